@@ -1,0 +1,565 @@
+//! The simulated arms: UR5 (CB3), Barrett WAM 7-DOF and a Baxter arm, with their DH tables
+//! (`reference/hardware-protocols.md` §10), joint ranges and speeds, and a position-
+//! controlled joint servo that follows joint-space or Cartesian motions exactly (the real
+//! arms track to ≤ 1 mm; Baxter's ±5 mm accuracy (003) is not modelled as error).
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use nalgebra::Isometry3;
+
+use crate::kinematics::{
+    CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError, solve_ik,
+};
+
+/// Which arm a model is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum ArmKind {
+    /// Universal Robots UR5 (CB3), 6 DOF (004).
+    Ur5,
+    /// Barrett WAM, 7 DOF (000).
+    Wam7,
+    /// One 7-DOF Baxter arm (003), in its own mount frame.
+    Baxter,
+}
+
+/// An arm's kinematic model and limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    /// Which arm.
+    pub kind: ArmKind,
+    /// Joint names, base to wrist.
+    pub joint_names: Vec<&'static str>,
+    /// The DH chain (base = mount in the world, tool = flange to tool frame).
+    pub chain: DhChain,
+    /// Per-joint ranges and speeds.
+    pub limits: Vec<JointLimit>,
+    /// Cartesian speed limit used for straight-line moves [m/s].
+    pub max_linear_speed: f64,
+    /// Payload limit [kg] (Baxter 2.2 kg, 003; UR5 5 kg; WAM 4 kg).
+    pub payload: f64,
+}
+
+fn lim(lower: f64, upper: f64, max_speed: f64, max_accel: f64) -> JointLimit {
+    JointLimit {
+        lower,
+        upper,
+        max_speed,
+        max_accel,
+    }
+}
+
+/// UR5 DH table, hardware-protocols.md §10.1 (UR's published nominal values).
+pub const UR5_DH: [DhLink; 6] = [
+    DhLink::new(0.0, FRAC_PI_2, 0.089159, 0.0),
+    DhLink::new(-0.425, 0.0, 0.0, 0.0),
+    DhLink::new(-0.39225, 0.0, 0.0, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.10915, 0.0),
+    DhLink::new(0.0, -FRAC_PI_2, 0.09465, 0.0),
+    DhLink::new(0.0, 0.0, 0.0823, 0.0),
+];
+
+/// WAM 7-DOF DH table, hardware-protocols.md §10.3 (libbarrett `wam7w.conf`, d7 = 0.0609).
+pub const WAM7_DH: [DhLink; 7] = [
+    DhLink::new(0.0, -FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.045, -FRAC_PI_2, 0.55, 0.0),
+    DhLink::new(-0.045, FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.0, -FRAC_PI_2, 0.30, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.0, 0.0, 0.0609, 0.0),
+];
+
+/// Baxter arm DH table, hardware-protocols.md §10.4 (from `baxter.urdf`; w2's d includes
+/// the 0.11355 m hand adapter).
+pub const BAXTER_DH: [DhLink; 7] = [
+    DhLink::new(0.069, -FRAC_PI_2, 0.27035, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.0, FRAC_PI_2),
+    DhLink::new(0.069, -FRAC_PI_2, 0.36442, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.010, -FRAC_PI_2, 0.37429, 0.0),
+    DhLink::new(0.0, FRAC_PI_2, 0.0, 0.0),
+    DhLink::new(0.0, 0.0, 0.229525, 0.0),
+];
+
+impl ArmModel {
+    /// UR5: every joint ±2π at 180°/s (UR5 CB3 data sheet [recall]; the wrist joints are
+    /// also 180°/s on the CB3 [recall]).
+    pub fn ur5() -> Self {
+        let l = lim(-2.0 * PI, 2.0 * PI, PI, 2.0 * PI);
+        Self {
+            kind: ArmKind::Ur5,
+            joint_names: vec![
+                "shoulder_pan",
+                "shoulder_lift",
+                "elbow",
+                "wrist_1",
+                "wrist_2",
+                "wrist_3",
+            ],
+            chain: DhChain::new(UR5_DH.to_vec()),
+            limits: vec![l; 6],
+            max_linear_speed: 1.0,
+            payload: 5.0,
+        }
+    }
+
+    /// WAM 7-DOF: joint ranges from the WAM manual / libbarrett `wam7w.conf` [recall];
+    /// speeds are the conservative values of libbarrett's velocity safety limits [recall].
+    pub fn wam7() -> Self {
+        Self {
+            kind: ArmKind::Wam7,
+            joint_names: vec!["j1", "j2", "j3", "j4", "j5", "j6", "j7"],
+            chain: DhChain::new(WAM7_DH.to_vec()),
+            limits: vec![
+                lim(-2.6, 2.6, 2.0, 6.0),
+                lim(-2.0, 2.0, 2.0, 6.0),
+                lim(-2.8, 2.8, 2.0, 6.0),
+                lim(-0.9, 3.1, 2.0, 6.0),
+                lim(-4.76, 1.24, 3.0, 10.0),
+                lim(-1.6, 1.6, 3.0, 10.0),
+                lim(-3.0, 3.0, 3.0, 10.0),
+            ],
+            max_linear_speed: 1.0,
+            payload: 4.0,
+        }
+    }
+
+    /// Baxter arm (left/right share the chain; the mount differs): ranges and speed limits
+    /// from `baxter.urdf` [recall: s0,s1,e0,e1 2.0 rad/s; w0,w1,w2 4.0 rad/s].
+    pub fn baxter() -> Self {
+        Self {
+            kind: ArmKind::Baxter,
+            joint_names: vec!["s0", "s1", "e0", "e1", "w0", "w1", "w2"],
+            chain: DhChain::new(BAXTER_DH.to_vec()),
+            limits: vec![
+                lim(-1.70167, 1.70167, 2.0, 4.0),
+                lim(-2.147, 1.047, 2.0, 4.0),
+                lim(-3.0541, 3.0541, 2.0, 4.0),
+                lim(-0.05, 2.618, 2.0, 4.0),
+                lim(-3.059, 3.059, 4.0, 8.0),
+                lim(-1.5707, 2.094, 4.0, 8.0),
+                lim(-3.059, 3.059, 4.0, 8.0),
+            ],
+            max_linear_speed: 0.5,
+            payload: 2.2,
+        }
+    }
+
+    /// The model of a kind.
+    pub fn of(kind: ArmKind) -> Self {
+        match kind {
+            ArmKind::Ur5 => Self::ur5(),
+            ArmKind::Wam7 => Self::wam7(),
+            ArmKind::Baxter => Self::baxter(),
+        }
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+
+    /// Check a joint target against length, finiteness and ranges.
+    pub fn check_joints(&self, q: &[f64]) -> Result<(), KinematicsError> {
+        if q.len() != self.dof() {
+            return Err(KinematicsError::WrongJointCount {
+                expected: self.dof(),
+                got: q.len(),
+            });
+        }
+        for (i, (&v, l)) in q.iter().zip(&self.limits).enumerate() {
+            if !v.is_finite() {
+                return Err(KinematicsError::NonFinite);
+            }
+            if !l.contains(v) {
+                return Err(KinematicsError::OutOfRange {
+                    joint: i,
+                    value: v,
+                    lower: l.lower,
+                    upper: l.upper,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the arm is doing.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArmMotion {
+    /// Holding its joints.
+    Idle,
+    /// Following a joint-space line.
+    Joint(JointMotion),
+    /// Following a Cartesian line of the tool frame.
+    Cartesian(CartesianMotion),
+}
+
+/// A simulated arm: model, joint state and the active motion.
+#[derive(Debug, Clone)]
+pub struct Arm {
+    /// Kinematics and limits.
+    pub model: ArmModel,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    motion: ArmMotion,
+    t_motion: f64,
+    fault: Option<String>,
+    ik: IkOptions,
+}
+
+impl Arm {
+    /// An arm at joint values `q` (clamped into range).
+    pub fn new(model: ArmModel, q: &[f64]) -> Result<Self, KinematicsError> {
+        model.check_joints(q)?;
+        let n = model.dof();
+        Ok(Self {
+            model,
+            q: q.to_vec(),
+            qd: vec![0.0; n],
+            motion: ArmMotion::Idle,
+            t_motion: 0.0,
+            fault: None,
+            ik: IkOptions {
+                max_iterations: 50,
+                ..IkOptions::default()
+            },
+        })
+    }
+
+    /// Joint positions [rad].
+    pub fn joints(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Joint velocities [rad/s].
+    pub fn joint_velocities(&self) -> &[f64] {
+        &self.qd
+    }
+
+    /// Tool pose in the world.
+    pub fn tool_pose(&self) -> Isometry3<f64> {
+        // q has the right length and finite values by construction.
+        self.model
+            .chain
+            .forward(&self.q)
+            .unwrap_or(self.model.chain.base)
+    }
+
+    /// Whether a motion is in progress.
+    pub fn is_moving(&self) -> bool {
+        !matches!(self.motion, ArmMotion::Idle)
+    }
+
+    /// The last motion fault (IK failure along a Cartesian line), if any.
+    pub fn fault(&self) -> Option<&str> {
+        self.fault.as_deref()
+    }
+
+    /// Start a joint-space move to `goal` at `speed_scale` of the joint speed limits.
+    pub fn command_joints(
+        &mut self,
+        goal: &[f64],
+        speed_scale: f64,
+    ) -> Result<(), KinematicsError> {
+        self.model.check_joints(goal)?;
+        self.motion = ArmMotion::Joint(JointMotion::plan(
+            &self.q,
+            goal,
+            &self.model.limits,
+            speed_scale,
+        ));
+        self.t_motion = 0.0;
+        self.fault = None;
+        Ok(())
+    }
+
+    /// Start a straight-line move of the tool frame to `goal` at `speed` [m/s] (capped by
+    /// the arm's limit). The goal is checked for reachability by IK before the move starts.
+    pub fn command_pose(
+        &mut self,
+        goal: Isometry3<f64>,
+        speed: f64,
+    ) -> Result<(), KinematicsError> {
+        let full = IkOptions {
+            max_iterations: 300,
+            ..self.ik
+        };
+        solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
+        let v = speed.clamp(1e-4, self.model.max_linear_speed);
+        self.motion = ArmMotion::Cartesian(CartesianMotion::plan(
+            self.tool_pose(),
+            goal,
+            v,
+            1.0,
+            4.0 * v,
+            4.0,
+        ));
+        self.t_motion = 0.0;
+        self.fault = None;
+        Ok(())
+    }
+
+    /// Stop where it is.
+    pub fn stop(&mut self) {
+        self.motion = ArmMotion::Idle;
+        self.qd.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    /// Advance the servo by `dt`.
+    pub fn step(&mut self, dt: f64) {
+        if dt <= 0.0 {
+            return;
+        }
+        self.t_motion += dt;
+        let prev = self.q.clone();
+        let mut done = false;
+        match &self.motion {
+            ArmMotion::Idle => {}
+            ArmMotion::Joint(m) => {
+                m.sample(self.t_motion, &mut self.q);
+                done = self.t_motion >= m.duration();
+            }
+            ArmMotion::Cartesian(m) => {
+                let target = m.sample(self.t_motion);
+                match solve_ik(
+                    &self.model.chain,
+                    &self.model.limits,
+                    &target,
+                    &self.q,
+                    &self.ik,
+                ) {
+                    Ok(sol) => self.q = sol.q,
+                    Err(e) => {
+                        self.fault = Some(e.to_string());
+                        done = true;
+                    }
+                }
+                done |= self.t_motion >= m.duration();
+            }
+        }
+        for ((v, q), p) in self.qd.iter_mut().zip(&self.q).zip(&prev) {
+            *v = (q - p) / dt;
+        }
+        if done {
+            self.motion = ArmMotion::Idle;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    fn assert_close(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) {
+        assert!((a - b).norm() < tol, "{a:?} vs {b:?}");
+    }
+
+    #[test]
+    fn ur5_flange_at_zero_joints_matches_the_dh_table() {
+        // By hand from §10.1: x = a2 + a3, y = −(d4 + d6), z = d1 − d5.
+        let p = ArmModel::ur5()
+            .chain
+            .forward(&[0.0; 6])
+            .unwrap()
+            .translation
+            .vector;
+        assert_close(
+            &p,
+            &Vector3::new(-0.425 - 0.39225, -0.10915 - 0.0823, 0.089159 - 0.09465),
+            1e-12,
+        );
+    }
+
+    #[test]
+    fn ur5_shoulder_lifted_points_the_upper_arm_up() {
+        // q2 = −π/2 turns links 2 and 3 vertical; the wrist offsets rotate about y0.
+        let p = ArmModel::ur5()
+            .chain
+            .forward(&[0.0, -FRAC_PI_2, 0.0, 0.0, 0.0, 0.0])
+            .unwrap()
+            .translation
+            .vector;
+        assert_close(
+            &p,
+            &Vector3::new(-0.09465, -0.19145, 0.089159 + 0.425 + 0.39225),
+            1e-9,
+        );
+    }
+
+    #[test]
+    fn base_joint_rotates_the_flange_about_z() {
+        for model in [ArmModel::ur5(), ArmModel::wam7(), ArmModel::baxter()] {
+            let mut q = vec![0.3; model.dof()];
+            let p0 = model.chain.forward(&q).unwrap().translation.vector;
+            q[0] += 0.5;
+            let p1 = model.chain.forward(&q).unwrap().translation.vector;
+            let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5);
+            assert_close(&p1, &(r * p0), 1e-9);
+        }
+    }
+
+    #[test]
+    fn wam_at_zero_joints_stands_straight_up() {
+        // §10.3: the a3/a4 offsets cancel; height d3 + d5 + d7.
+        let t = ArmModel::wam7().chain.forward(&[0.0; 7]).unwrap();
+        assert_close(
+            &t.translation.vector,
+            &Vector3::new(0.0, 0.0, 0.55 + 0.30 + 0.0609),
+            1e-12,
+        );
+        assert!(t.rotation.angle() < 1e-12);
+    }
+
+    #[test]
+    fn wam_elbow_bend_moves_the_forearm_forward() {
+        // q4 = π/2: the forearm (d5 + d7) turns to horizontal along +x of the elbow frame.
+        let p = ArmModel::wam7()
+            .chain
+            .forward(&[0.0, 0.0, 0.0, FRAC_PI_2, 0.0, 0.0, 0.0])
+            .unwrap()
+            .translation
+            .vector;
+        // Elbow at (0.045, 0, 0.55); link 4's a = −0.045 now points down z; forearm along x.
+        assert_close(
+            &p,
+            &Vector3::new(0.045 + 0.30 + 0.0609, 0.0, 0.55 + 0.045),
+            1e-9,
+        );
+    }
+
+    #[test]
+    fn baxter_at_zero_joints_stretches_forward() {
+        // §10.4 by hand: x = a1 + d3 + d5 + d7, z = d1 − a3 − a5.
+        let p = ArmModel::baxter()
+            .chain
+            .forward(&[0.0; 7])
+            .unwrap()
+            .translation
+            .vector;
+        assert_close(
+            &p,
+            &Vector3::new(
+                0.069 + 0.36442 + 0.37429 + 0.229525,
+                0.0,
+                0.27035 - 0.069 - 0.010,
+            ),
+            1e-9,
+        );
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        for model in [ArmModel::ur5(), ArmModel::wam7(), ArmModel::baxter()] {
+            let q: Vec<f64> = (0..model.dof()).map(|i| 0.2 + 0.1 * i as f64).collect();
+            let j = model.chain.jacobian(&q).unwrap();
+            let h = 1e-7;
+            for c in 0..model.dof() {
+                let mut qp = q.clone();
+                qp[c] += h;
+                let a = model.chain.forward(&q).unwrap().translation.vector;
+                let b = model.chain.forward(&qp).unwrap().translation.vector;
+                let fd = (b - a) / h;
+                for r in 0..3 {
+                    assert!(
+                        (fd[r] - j[(r, c)]).abs() < 1e-5,
+                        "{:?} joint {c}",
+                        model.kind
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ik_recovers_the_pose_of_known_joint_values() {
+        for model in [ArmModel::ur5(), ArmModel::wam7(), ArmModel::baxter()] {
+            let q_true: Vec<f64> = (0..model.dof()).map(|i| 0.4 - 0.15 * i as f64).collect();
+            let target = model.chain.forward(&q_true).unwrap();
+            let q0: Vec<f64> = q_true.iter().map(|v| v + 0.15).collect();
+            let sol = solve_ik(
+                &model.chain,
+                &model.limits,
+                &target,
+                &q0,
+                &IkOptions::default(),
+            )
+            .unwrap_or_else(|e| panic!("{:?}: {e}", model.kind));
+            let got = model.chain.forward(&sol.q).unwrap();
+            assert!((got.translation.vector - target.translation.vector).norm() < 1e-5);
+            assert!(got.rotation.angle_to(&target.rotation) < 1e-4);
+            for (v, l) in sol.q.iter().zip(&model.limits) {
+                assert!(l.contains(*v));
+            }
+        }
+    }
+
+    #[test]
+    fn ik_reports_an_unreachable_target() {
+        let model = ArmModel::ur5();
+        let far =
+            Isometry3::from_parts(Translation3::new(3.0, 0.0, 0.0), UnitQuaternion::identity());
+        let r = solve_ik(
+            &model.chain,
+            &model.limits,
+            &far,
+            &[0.0, -1.0, 1.0, 0.0, 1.0, 0.0],
+            &IkOptions::default(),
+        );
+        assert!(matches!(r, Err(KinematicsError::IkNotConverged { .. })));
+    }
+
+    #[test]
+    fn joint_motion_respects_speed_limits_and_arrives() {
+        let mut arm = Arm::new(ArmModel::baxter(), &[0.0; 7]).unwrap();
+        let goal = [0.5, -0.5, 0.3, 1.0, -0.4, 0.6, 0.2];
+        arm.command_joints(&goal, 1.0).unwrap();
+        let dt = 0.002;
+        for _ in 0..5000 {
+            arm.step(dt);
+            for (v, l) in arm.joint_velocities().iter().zip(&arm.model.limits) {
+                assert!(v.abs() <= l.max_speed * 1.001, "{v} > {}", l.max_speed);
+            }
+            if !arm.is_moving() {
+                break;
+            }
+        }
+        assert!(!arm.is_moving());
+        for (a, b) in arm.joints().iter().zip(goal) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn out_of_range_joint_command_is_rejected() {
+        let mut arm = Arm::new(ArmModel::baxter(), &[0.0; 7]).unwrap();
+        let r = arm.command_joints(&[0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0], 1.0);
+        assert!(matches!(
+            r,
+            Err(KinematicsError::OutOfRange { joint: 3, .. })
+        ));
+        assert!(!arm.is_moving());
+    }
+
+    #[test]
+    fn cartesian_motion_follows_a_straight_line() {
+        let q0 = [0.0, -1.2, 1.4, -1.77, -1.57, 0.0];
+        let mut arm = Arm::new(ArmModel::ur5(), &q0).unwrap();
+        let start = arm.tool_pose();
+        let goal = Translation3::new(0.0, 0.0, -0.15) * start;
+        arm.command_pose(goal, 0.25).unwrap();
+        let dir = (goal.translation.vector - start.translation.vector).normalize();
+        for _ in 0..2000 {
+            arm.step(0.004);
+            let p = arm.tool_pose().translation.vector - start.translation.vector;
+            let off_line = (p - dir * p.dot(&dir)).norm();
+            assert!(off_line < 1e-4, "left the line by {off_line}");
+            if !arm.is_moving() {
+                break;
+            }
+        }
+        assert!(arm.fault().is_none());
+        assert!((arm.tool_pose().translation.vector - goal.translation.vector).norm() < 1e-4);
+    }
+}

@@ -1,0 +1,165 @@
+//! Damped-least-squares inverse kinematics with joint limits (crates.md §6 pick: our own DLS
+//! on nalgebra). Step: `Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`, with `e` = (position error, orientation
+//! error as a rotation vector), clamped per step and projected onto the joint ranges.
+//! Deterministic: a fixed iteration order, no randomness; the caller gives the start.
+
+use nalgebra::{DMatrix, DVector, Isometry3};
+
+use super::{DhChain, JointLimit, KinematicsError};
+
+/// Tuning of the solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkOptions {
+    /// Damping λ (larger: more robust near singularities, slower).
+    pub damping: f64,
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Position tolerance [m].
+    pub position_tolerance: f64,
+    /// Orientation tolerance [rad].
+    pub orientation_tolerance: f64,
+    /// Weight of the orientation rows (0 = position only).
+    pub orientation_weight: f64,
+    /// Largest joint change per iteration [rad].
+    pub max_step: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        Self {
+            damping: 0.05,
+            max_iterations: 300,
+            position_tolerance: 1e-5,
+            orientation_tolerance: 1e-4,
+            orientation_weight: 1.0,
+            max_step: 0.2,
+        }
+    }
+}
+
+/// A converged solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkSolution {
+    /// Joint values, inside the limits.
+    pub q: Vec<f64>,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Final position error [m].
+    pub position_error: f64,
+    /// Final orientation error [rad].
+    pub orientation_error: f64,
+}
+
+/// Pose error of `current` towards `target`: (translation, rotation vector), parent frame.
+pub fn pose_error(current: &Isometry3<f64>, target: &Isometry3<f64>) -> ([f64; 3], [f64; 3]) {
+    let dp = target.translation.vector - current.translation.vector;
+    let dr = (target.rotation * current.rotation.inverse()).scaled_axis();
+    ([dp.x, dp.y, dp.z], [dr.x, dr.y, dr.z])
+}
+
+/// Solve for the tool pose `target` starting from `q0`.
+pub fn solve_ik(
+    chain: &DhChain,
+    limits: &[JointLimit],
+    target: &Isometry3<f64>,
+    q0: &[f64],
+    options: &IkOptions,
+) -> Result<IkSolution, KinematicsError> {
+    let n = chain.dof();
+    if limits.len() != n {
+        return Err(KinematicsError::WrongJointCount {
+            expected: n,
+            got: limits.len(),
+        });
+    }
+    if !(target.translation.vector.iter().all(|v| v.is_finite())
+        && target.rotation.coords.iter().all(|v| v.is_finite()))
+    {
+        return Err(KinematicsError::NonFinite);
+    }
+    let mut q: Vec<f64> = q0.to_vec();
+    chain.check_len(&q)?;
+    for (qi, l) in q.iter_mut().zip(limits) {
+        *qi = l.clamp(*qi);
+    }
+    let w = options.orientation_weight;
+    let rows = if w > 0.0 { 6 } else { 3 };
+    let mut pos_err = f64::INFINITY;
+    let mut ori_err = f64::INFINITY;
+    for it in 0..=options.max_iterations {
+        let current = chain.forward(&q)?;
+        let (dp, dr) = pose_error(&current, target);
+        pos_err = (dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]).sqrt();
+        ori_err = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+        let converged = pos_err <= options.position_tolerance
+            && (w == 0.0 || ori_err <= options.orientation_tolerance);
+        if converged {
+            return Ok(IkSolution {
+                q,
+                iterations: it,
+                position_error: pos_err,
+                orientation_error: ori_err,
+            });
+        }
+        if it == options.max_iterations {
+            break;
+        }
+        let jfull = chain.jacobian(&q)?;
+        let mut j = DMatrix::zeros(rows, n);
+        let mut e = DVector::zeros(rows);
+        for r in 0..3 {
+            e[r] = dp[r];
+            for c in 0..n {
+                j[(r, c)] = jfull[(r, c)];
+            }
+        }
+        if rows == 6 {
+            for r in 0..3 {
+                e[r + 3] = w * dr[r];
+                for c in 0..n {
+                    j[(r + 3, c)] = w * jfull[(r + 3, c)];
+                }
+            }
+        }
+        // Damping fades as the error shrinks, so the last iterations converge like
+        // Gauss–Newton while far-away starts stay robust near singularities.
+        let err_norm = e.norm();
+        let lambda = options.damping * err_norm / (err_norm + 0.01);
+        // Joints pinned at a limit and pushed outwards are taken out of the Jacobian and the
+        // step is solved again, so redundant arms use their other joints instead of stalling.
+        let mut dq = DVector::zeros(n);
+        for _pass in 0..3 {
+            let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * (lambda * lambda);
+            let Some(chol) = jjt.cholesky() else {
+                break;
+            };
+            dq = j.transpose() * chol.solve(&e);
+            let mut pinned = false;
+            for c in 0..n {
+                let blocked = (q[c] <= limits[c].lower && dq[c] < 0.0)
+                    || (q[c] >= limits[c].upper && dq[c] > 0.0);
+                if blocked && j.column(c).iter().any(|v| *v != 0.0) {
+                    j.column_mut(c).fill(0.0);
+                    pinned = true;
+                }
+            }
+            if !pinned {
+                break;
+            }
+        }
+        let largest = dq.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let scale = if largest > options.max_step {
+            options.max_step / largest
+        } else {
+            1.0
+        };
+        for ((qi, d), l) in q.iter_mut().zip(dq.iter()).zip(limits) {
+            *qi = l.clamp(*qi + d * scale);
+        }
+    }
+    Err(KinematicsError::IkNotConverged {
+        position_error: pos_err,
+        orientation_error: ori_err,
+        iterations: options.max_iterations,
+    })
+}

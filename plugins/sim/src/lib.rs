@@ -1,0 +1,3 @@
+//! tendon-sim
+pub mod arms;
+pub mod kinematics;
