@@ -1,0 +1,871 @@
+//! Validating a tree document and building the tree it describes.
+//!
+//! Compilation runs in two passes over the main tree, with subtrees instantiated in place:
+//!
+//! 1. **Plan.** Resolve every node kind, child count, port and blackboard key; give each key
+//!    a type by unifying the types of the ports that use it (and its initial value);
+//!    instantiate subtrees with their own scope, remapped keys aliasing the parent's slots;
+//!    check devices against the rig and that no two parallel branches command one device.
+//! 2. **Build.** Check keys that are read but never written, compile conditions against the
+//!    final key types, and, if nothing was wrong, call each kind's factory bottom-up.
+//!
+//! Every error is collected (deduplicated and sorted by position), so a user sees all the
+//! problems of a file at once. Trees the main tree does not use are planned on their own
+//! too, so their errors are reported as well.
+
+use std::collections::{BTreeSet, HashMap};
+
+use super::document::Document;
+use super::literal::to_value;
+use super::source::{suggest, Diagnostic, Span};
+use super::syntax::{Ast, AstKind, Field};
+use crate::tree::blackboard::{Blackboard, SlotId};
+use crate::tree::expr::{Expr, ExprError};
+use crate::tree::node::{Node, NodeId};
+use crate::tree::ports::{Binding, Direction, PortSpec};
+use crate::tree::registry::{BuildArgs, Children, NodeKind, Registry, SubTreeNode};
+use crate::tree::value::{Type, Value};
+use crate::tree::{NodeInfo, Tree};
+
+/// The devices a rig provides, as the validator needs them.
+pub trait DeviceCatalog {
+    /// The kind ("hand", "arm", ...) of the named device.
+    fn device_kind(&self, name: &str) -> Option<String>;
+    fn device_names(&self) -> Vec<String>;
+    /// How to name the rig in messages ("rig `sim_barrett_wam`").
+    fn describe(&self) -> String;
+}
+
+/// A simple device list (tests, tools).
+pub struct DeviceList {
+    pub name: String,
+    pub devices: Vec<(String, String)>,
+}
+
+impl DeviceCatalog for DeviceList {
+    fn device_kind(&self, name: &str) -> Option<String> {
+        self.devices.iter().find(|(n, _)| n == name).map(|(_, k)| k.clone())
+    }
+    fn device_names(&self) -> Vec<String> {
+        self.devices.iter().map(|(n, _)| n.clone()).collect()
+    }
+    fn describe(&self) -> String {
+        format!("rig `{}`", self.name)
+    }
+}
+
+/// Checks the document and builds its main tree.
+pub fn compile(doc: &Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Tree, Vec<Diagnostic>> {
+    let mut c = Compiler::new(doc, registry, rig);
+    let (plan, extra) = c.plan_all();
+    c.check_slots();
+    let exprs = c.compile_exprs(plan.as_ref());
+    for p in &extra {
+        c.compile_exprs(Some(p));
+    }
+    if !c.errors.is_empty() {
+        return Err(c.errors.into_iter().collect());
+    }
+    c.slots.truncate(c.main_len.0);
+    c.infos.truncate(c.main_len.1);
+    let plan = plan.expect("no errors means a main tree was planned");
+    let mut exprs = exprs.into_iter();
+    let root = match c.build(plan, &mut exprs) {
+        Ok(n) => n,
+        Err(d) => return Err(vec![d]),
+    };
+    let mut blackboard = Blackboard::new();
+    for s in c.slots {
+        let ty = s.ty.unwrap_or(Type::Any);
+        let initial = s.initial.map(|v| v.coerce(&ty));
+        blackboard.add_slot(s.name, ty, initial);
+    }
+    Ok(Tree {
+        root,
+        blackboard,
+        nodes: c.infos,
+    })
+}
+
+/// Checks the document without building anything.
+pub fn check(doc: &Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Vec<Diagnostic> {
+    let mut c = Compiler::new(doc, registry, rig);
+    let (plan, extra) = c.plan_all();
+    c.check_slots();
+    c.compile_exprs(plan.as_ref());
+    for p in &extra {
+        c.compile_exprs(Some(p));
+    }
+    c.errors.into_iter().collect()
+}
+
+struct SlotInfo {
+    name: String,
+    ty: Option<Type>,
+    /// Where the type came from, for messages.
+    typed_by: Option<(Span, String)>,
+    initial: Option<Value>,
+    written: bool,
+    read_at: Option<Span>,
+    /// Created in a tree planned on its own (not reached from main): its inputs may come
+    /// from the invocation, so "never written" is not checked.
+    standalone: bool,
+}
+
+struct Scope {
+    prefix: String,
+    keys: HashMap<String, SlotId>,
+    used: BTreeSet<String>,
+    standalone: bool,
+}
+
+enum PlanBinding {
+    Bound(Binding),
+    /// A condition: its text and the span of the string literal.
+    Expr(String, Span),
+}
+
+struct Plan {
+    id: NodeId,
+    kind: Option<&'static str>,
+    name: String,
+    scope: usize,
+    bindings: Vec<(&'static str, PlanBinding)>,
+    children: Vec<Plan>,
+    /// Devices this node and its descendants command.
+    devices: BTreeSet<String>,
+    span: Span,
+}
+
+struct Compiler<'a> {
+    doc: &'a Document,
+    registry: &'a Registry,
+    rig: Option<&'a dyn DeviceCatalog>,
+    slots: Vec<SlotInfo>,
+    scopes: Vec<Scope>,
+    errors: BTreeSet<Diagnostic>,
+    infos: Vec<NodeInfo>,
+    /// Subtree names being instantiated (cycle detection).
+    stack: Vec<String>,
+    /// Slots and node infos that belong to the main tree; the rest come from trees planned
+    /// only for their errors.
+    main_len: (usize, usize),
+}
+
+const RESERVED: [&str; 3] = ["name", "children", "child"];
+
+impl<'a> Compiler<'a> {
+    fn new(doc: &'a Document, registry: &'a Registry, rig: Option<&'a dyn DeviceCatalog>) -> Self {
+        Compiler {
+            doc,
+            registry,
+            rig,
+            slots: Vec::new(),
+            scopes: Vec::new(),
+            errors: BTreeSet::new(),
+            infos: Vec::new(),
+            stack: Vec::new(),
+            main_len: (0, 0),
+        }
+    }
+
+    fn error(&mut self, d: Diagnostic) {
+        self.errors.insert(d);
+    }
+
+    fn location(&self, span: Span) -> String {
+        let f = self.doc.sources.get(span.file);
+        let (l, c) = f.line_col(span.start as usize);
+        format!("{}:{l}:{c}", f.path.display())
+    }
+
+    fn line_of(&self, span: Span) -> usize {
+        self.doc.sources.get(span.file).line_col(span.start as usize).0
+    }
+
+    /// Plans the main tree, then every tree it does not reach (for their errors only; their
+    /// nodes and keys come after the main tree's, see `main_len`).
+    fn plan_all(&mut self) -> (Option<Plan>, Vec<Plan>) {
+        for (tree, def) in &self.doc.trees {
+            if self.registry.get(tree).is_some() {
+                self.error(Diagnostic::new(def.name_span, format!("tree name `{tree}` is already a node kind")).with_help("rename the tree"));
+            }
+        }
+        self.scopes.push(Scope {
+            prefix: String::new(),
+            keys: HashMap::new(),
+            used: BTreeSet::new(),
+            standalone: false,
+        });
+        self.initial_blackboard();
+        let main = self.doc.main.as_ref().and_then(|(m, _)| self.doc.trees.get(m));
+        let plan = main.and_then(|def| {
+            self.stack.push(def.name.clone());
+            let p = self.plan_node(&def.root, 0, "", 0);
+            self.stack.pop();
+            p
+        });
+        self.main_len = (self.slots.len(), self.infos.len());
+        // Initial values nobody uses are most likely typos.
+        for (key, span, _) in &self.doc.blackboard {
+            if !self.scopes[0].used.contains(key) {
+                let used: Vec<String> = self.scopes[0].used.iter().cloned().collect();
+                let mut d = Diagnostic::new(*span, format!("blackboard key `{key}` is set but no node uses it"));
+                if let Some(h) = suggest(key, used.iter().map(String::as_str)) {
+                    d = d.with_help(h);
+                }
+                self.errors.insert(d);
+            }
+        }
+        let reached: BTreeSet<String> = self.infos.iter().map(|i| i.kind.clone()).collect();
+        let main_name = self.doc.main.as_ref().map(|(m, _)| m.clone());
+        let mut extra = Vec::new();
+        for (tree, def) in &self.doc.trees {
+            if reached.contains(tree) || Some(tree) == main_name.as_ref() {
+                continue;
+            }
+            self.scopes.push(Scope {
+                prefix: format!("{tree}/"),
+                keys: HashMap::new(),
+                used: BTreeSet::new(),
+                standalone: true,
+            });
+            let scope = self.scopes.len() - 1;
+            self.stack.push(tree.clone());
+            extra.extend(self.plan_node(&def.root, scope, tree, 0));
+            self.stack.pop();
+        }
+        (plan, extra)
+    }
+
+    fn initial_blackboard(&mut self) {
+        for (key, span, ast) in &self.doc.blackboard {
+            match to_value(ast, &Type::Any, self.registry, &self.doc.sources) {
+                Ok(v) => {
+                    let ty = v.ty();
+                    let slot = self.new_slot(key.clone(), false);
+                    self.scopes[0].keys.insert(key.clone(), slot);
+                    let s = &mut self.slots[slot.0 as usize];
+                    s.ty = Some(ty);
+                    s.typed_by = Some((*span, "its initial value".into()));
+                    s.initial = Some(v);
+                    s.written = true;
+                }
+                Err(d) => self.error(d),
+            }
+        }
+    }
+
+    fn new_slot(&mut self, name: String, standalone: bool) -> SlotId {
+        self.slots.push(SlotInfo {
+            name,
+            ty: None,
+            typed_by: None,
+            initial: None,
+            written: false,
+            read_at: None,
+            standalone,
+        });
+        SlotId(self.slots.len() as u32 - 1)
+    }
+
+    /// The slot of `{key}` in `scope` (`{@key}`: the root scope), created on first use.
+    fn resolve(&mut self, scope: usize, key: &str) -> SlotId {
+        let (scope, key) = match key.strip_prefix('@') {
+            Some(k) => (0, k),
+            None => (scope, key),
+        };
+        self.scopes[scope].used.insert(key.to_string());
+        if let Some(s) = self.scopes[scope].keys.get(key) {
+            return *s;
+        }
+        let name = format!("{}{key}", self.scopes[scope].prefix);
+        let standalone = self.scopes[scope].standalone;
+        let slot = self.new_slot(name, standalone);
+        self.scopes[scope].keys.insert(key.to_string(), slot);
+        slot
+    }
+
+    /// Records that a port of type `ty` uses `slot` in `dir`, checking the types agree.
+    fn unify(&mut self, slot: SlotId, ty: &Type, dir: Direction, span: Span, port: &str, kind: &str) {
+        let location = self.location(span);
+        let s = &mut self.slots[slot.0 as usize];
+        if matches!(dir, Direction::Input | Direction::InOut) && s.read_at.is_none() {
+            s.read_at = Some(span);
+        }
+        if matches!(dir, Direction::Output | Direction::InOut) {
+            s.written = true;
+        }
+        if *ty == Type::Any {
+            return;
+        }
+        let Some(have) = s.ty.clone() else {
+            s.ty = Some(ty.clone());
+            s.typed_by = Some((span, format!("port `{port}` of {kind} at {location}")));
+            return;
+        };
+        let ok = match dir {
+            Direction::Input => ty.accepts(&have),
+            Direction::Output => have.accepts(ty),
+            Direction::InOut => have == *ty,
+        };
+        if !ok {
+            let verb = match dir {
+                Direction::Input => "reads",
+                Direction::Output => "writes",
+                Direction::InOut => "reads and writes",
+            };
+            let by = s.typed_by.as_ref().map(|(_, b)| b.clone()).unwrap_or_default();
+            let name = s.name.clone();
+            self.error(
+                Diagnostic::new(span, format!("blackboard key `{name}` is a {have}, but port `{port}` of {kind} {verb} a {ty}"))
+                    .with_help(format!("the key is a {have} because of {by}")),
+            );
+        }
+    }
+
+    fn plan_node(&mut self, ast: &Ast, scope: usize, parent_path: &str, depth: usize) -> Option<Plan> {
+        let (kind_name, kind_span, fields): (&str, Span, &[Field]) = match &ast.kind {
+            AstKind::Ident(n) => (n, ast.span, &[]),
+            AstKind::Struct { name: Some((n, s)), fields } => (n, *s, fields),
+            AstKind::Struct { name: None, .. } => {
+                self.error(Diagnostic::new(ast.span, "a node needs a kind before its parentheses, e.g. `Sequence([...])`"));
+                return None;
+            }
+            _ => {
+                self.error(Diagnostic::new(ast.span, format!("expected a node, found {}", ast.describe())));
+                return None;
+            }
+        };
+        if let Some(kind) = self.registry.get(kind_name) {
+            let kind = kind.clone();
+            return self.plan_kind(&kind, kind_span, ast.span, fields, scope, parent_path, depth);
+        }
+        if self.doc.trees.contains_key(kind_name) {
+            return self.plan_subtree(kind_name, kind_span, fields, scope, parent_path, depth);
+        }
+        let candidates: Vec<&str> = self
+            .registry
+            .kinds()
+            .map(|k| k.name)
+            .chain(self.doc.trees.keys().map(String::as_str))
+            .collect();
+        let mut d = Diagnostic::new(kind_span, format!("unknown node kind `{kind_name}`"));
+        if let Some(h) = suggest(kind_name, candidates) {
+            d = d.with_help(h);
+        } else {
+            d = d.with_help("`tendon nodes` lists every node kind");
+        }
+        self.error(d);
+        None
+    }
+
+    fn new_info(&mut self, kind: &str, name: &str, parent_path: &str, depth: usize, span: Span) -> (NodeId, String) {
+        let path = if parent_path.is_empty() {
+            name.to_string()
+        } else {
+            format!("{parent_path}/{name}")
+        };
+        let id = NodeId(self.infos.len() as u32);
+        let location = self.location(span);
+        self.infos.push(NodeInfo {
+            id,
+            kind: kind.to_string(),
+            name: name.to_string(),
+            path: path.clone(),
+            depth,
+            location,
+        });
+        (id, path)
+    }
+
+    fn instance_name(&mut self, fields: &[Field], default: &str) -> String {
+        for f in fields {
+            if let Field::Named { name, value, .. } = f {
+                if name == "name" {
+                    match &value.kind {
+                        AstKind::Str(s) if !s.is_empty() && !s.contains('/') => return s.clone(),
+                        _ => self.error(Diagnostic::new(value.span, "`name` is a non-empty string without `/`")),
+                    }
+                }
+            }
+        }
+        default.to_string()
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn plan_kind(
+        &mut self,
+        kind: &NodeKind,
+        kind_span: Span,
+        span: Span,
+        fields: &[Field],
+        scope: usize,
+        parent_path: &str,
+        depth: usize,
+    ) -> Option<Plan> {
+        let name = self.instance_name(fields, kind.name);
+        let (id, path) = self.new_info(kind.name, &name, parent_path, depth, kind_span);
+
+        // Split fields into ports and children.
+        let mut child_asts: Vec<&Ast> = Vec::new();
+        let mut children_given: Option<Span> = None;
+        let mut ports: Vec<(&str, Span, &Ast)> = Vec::new();
+        let positional: Vec<&Ast> = fields
+            .iter()
+            .filter_map(|f| match f {
+                Field::Positional(a) => Some(a),
+                _ => None,
+            })
+            .collect();
+        if let [only] = positional.as_slice() {
+            if let AstKind::List(items) = &only.kind {
+                child_asts.extend(items.iter());
+            } else {
+                child_asts.push(only);
+            }
+            children_given = Some(only.span);
+        } else if !positional.is_empty() {
+            child_asts.extend(positional.iter().copied());
+            children_given = Some(positional[0].span);
+        }
+        for f in fields {
+            let Field::Named { name, name_span, value } = f else { continue };
+            match name.as_str() {
+                "name" => {}
+                "children" | "child" => {
+                    if children_given.is_some() {
+                        self.error(Diagnostic::new(*name_span, "children are given twice"));
+                        continue;
+                    }
+                    children_given = Some(*name_span);
+                    match (&value.kind, name.as_str()) {
+                        (AstKind::List(items), "children") => child_asts.extend(items.iter()),
+                        (_, "child") => child_asts.push(value),
+                        _ => self.error(Diagnostic::new(value.span, "`children` is a list of nodes: children: [A, B]")),
+                    }
+                }
+                _ => {
+                    if let Some((_, first, _)) = ports.iter().find(|(n, ..)| n == name) {
+                        let line = self.line_of(*first);
+                        self.error(Diagnostic::new(*name_span, format!("port `{name}` is set twice (first on line {line})")));
+                        continue;
+                    }
+                    ports.push((name, *name_span, value));
+                }
+            }
+        }
+
+        // Ports.
+        let mut bindings = Vec::new();
+        let mut devices = BTreeSet::new();
+        let mut value_type: Option<Type> = None;
+        for (port, port_span, value) in &ports {
+            let Some(spec) = kind.port_spec(port) else {
+                let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
+                let mut d = Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));
+                d = d.with_help(
+                    suggest(port, names.iter().copied()).unwrap_or_else(|| match kind.ports.is_empty() {
+                        true => format!("{} has no ports", kind.name),
+                        false => format!("ports: {}", kind.ports.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")),
+                    }),
+                );
+                self.error(d);
+                continue;
+            };
+            if let Some(b) = self.bind_port(kind, spec, value, scope, &mut devices) {
+                if kind.name == "SetBlackboard" && spec.name == "value" {
+                    value_type = match &b {
+                        PlanBinding::Bound(Binding::Literal(v)) => Some(v.ty()),
+                        PlanBinding::Bound(Binding::Slot(s)) => self.slots[s.0 as usize].ty.clone(),
+                        PlanBinding::Expr(..) => None,
+                    };
+                }
+                bindings.push((spec.name, b));
+            }
+        }
+        for spec in &kind.ports {
+            if ports.iter().any(|(n, ..)| *n == spec.name) {
+                continue;
+            }
+            match (&spec.default, spec.direction) {
+                (Some(v), _) => bindings.push((spec.name, PlanBinding::Bound(Binding::Literal(v.clone())))),
+                (None, Direction::Output) if kind.name != "SetBlackboard" => {}
+                (None, _) => self.error(
+                    Diagnostic::new(kind_span, format!("{} is missing port `{}` ({})", kind.name, spec.name, spec.ty))
+                        .with_help(format!("{}: {}", spec.name, spec.doc)),
+                ),
+            }
+        }
+        // SetBlackboard's key takes the type of its value.
+        if let (Some(ty), Some((_, PlanBinding::Bound(Binding::Slot(key))))) =
+            (value_type, bindings.iter().find(|(n, _)| *n == "key"))
+        {
+            let key_span = ports.iter().find(|(n, ..)| *n == "key").map(|(_, s, _)| *s).unwrap_or(kind_span);
+            self.unify(*key, &ty, Direction::Output, key_span, "key", "SetBlackboard");
+        }
+
+        // Children.
+        let expected = match kind.children {
+            Children::CasesPlusDefault => bindings
+                .iter()
+                .find_map(|(n, b)| match (n, b) {
+                    (&"cases", PlanBinding::Bound(Binding::Literal(Value::Array(items)))) => Some(items.len() + 1),
+                    _ => None,
+                })
+                .map(|n| (n, n)),
+            Children::None => Some((0, 0)),
+            Children::One => Some((1, 1)),
+            Children::AtLeast(n) => Some((n, usize::MAX)),
+            Children::Between(a, b) => Some((a, b)),
+        };
+        if let Some((lo, hi)) = expected {
+            let n = child_asts.len();
+            if n < lo || n > hi {
+                let what = match kind.children {
+                    Children::CasesPlusDefault => format!("{lo} children (one per case plus a default)"),
+                    c => c.describe(),
+                };
+                self.error(Diagnostic::new(
+                    children_given.filter(|_| n > hi).unwrap_or(kind_span),
+                    format!("{} takes {what}, found {n}", kind.name),
+                ));
+            }
+        }
+        let mut children = Vec::new();
+        for c in child_asts {
+            if let Some(p) = self.plan_node(c, scope, &path, depth + 1) {
+                children.push(p);
+            }
+        }
+        if kind.name == "Parallel" {
+            self.check_parallel_devices(kind_span, &children);
+        }
+        for c in &children {
+            devices.extend(c.devices.iter().cloned());
+        }
+        Some(Plan {
+            id,
+            kind: Some(kind.name),
+            name,
+            scope,
+            bindings,
+            children,
+            devices,
+            span,
+        })
+    }
+
+    fn bind_port(
+        &mut self,
+        kind: &NodeKind,
+        spec: &PortSpec,
+        value: &Ast,
+        scope: usize,
+        devices: &mut BTreeSet<String>,
+    ) -> Option<PlanBinding> {
+        let key = match &value.kind {
+            AstKind::Str(s) => remap_key(s),
+            _ => None,
+        };
+        match &spec.ty {
+            Type::Expr => {
+                let AstKind::Str(text) = &value.kind else {
+                    self.error(Diagnostic::new(value.span, format!("`{}` is a condition, written as a string", spec.name)));
+                    return None;
+                };
+                for k in expr_keys(text) {
+                    let slot = self.resolve(scope, &k);
+                    let s = &mut self.slots[slot.0 as usize];
+                    s.read_at.get_or_insert(value.span);
+                }
+                return Some(PlanBinding::Expr(text.clone(), value.span));
+            }
+            Type::Device(dev_kind) => {
+                let AstKind::Str(dev) = &value.kind else {
+                    self.error(Diagnostic::new(value.span, format!("`{}` names a {dev_kind} device of the rig, as a string", spec.name)));
+                    return None;
+                };
+                if key.is_some() {
+                    self.error(Diagnostic::new(value.span, "device ports take the device's name, not a blackboard key"));
+                    return None;
+                }
+                if let Some(rig) = self.rig {
+                    match rig.device_kind(dev) {
+                        None => {
+                            let names = rig.device_names();
+                            let mut d = Diagnostic::new(value.span, format!("{} has no device `{dev}`", rig.describe()));
+                            d = d.with_help(suggest(dev, names.iter().map(String::as_str)).unwrap_or_else(|| {
+                                format!("its devices: {}", names.join(", "))
+                            }));
+                            self.error(d);
+                        }
+                        Some(k) if k != *dev_kind => self.error(Diagnostic::new(
+                            value.span,
+                            format!("device `{dev}` of {} is a {k}, but port `{}` of {} needs a {dev_kind}", rig.describe(), spec.name, kind.name),
+                        )),
+                        Some(_) => {}
+                    }
+                }
+                if spec.commands_device {
+                    devices.insert(dev.clone());
+                }
+                return Some(PlanBinding::Bound(Binding::Literal(Value::Str(dev.as_str().into()))));
+            }
+            _ => {}
+        }
+        if let Some(k) = key {
+            if let Err(m) = check_key_name(&k) {
+                self.error(Diagnostic::new(value.span, m));
+                return None;
+            }
+            let slot = self.resolve(scope, &k);
+            self.unify(slot, &spec.ty, spec.direction, value.span, spec.name, kind.name);
+            return Some(PlanBinding::Bound(Binding::Slot(slot)));
+        }
+        if spec.direction != Direction::Input {
+            self.error(
+                Diagnostic::new(value.span, format!("output port `{}` of {} must name a blackboard key", spec.name, kind.name))
+                    .with_help(format!("write it as \"{{{}}}\"", spec.name)),
+            );
+            return None;
+        }
+        match to_value(value, &spec.ty, self.registry, &self.doc.sources) {
+            Ok(v) => Some(PlanBinding::Bound(Binding::Literal(v))),
+            Err(mut d) => {
+                d.message = format!("port `{}` of {}: {}", spec.name, kind.name, d.message);
+                self.error(d);
+                None
+            }
+        }
+    }
+
+    fn check_parallel_devices(&mut self, span: Span, children: &[Plan]) {
+        for i in 0..children.len() {
+            for j in i + 1..children.len() {
+                if let Some(dev) = children[i].devices.intersection(&children[j].devices).next() {
+                    let (li, lj) = (self.line_of(children[i].span), self.line_of(children[j].span));
+                    self.error(
+                        Diagnostic::new(span, format!("two branches of this Parallel command device `{dev}`"))
+                            .with_help(format!("the branches on lines {li} and {lj} would send it conflicting commands; run them in sequence")),
+                    );
+                }
+            }
+        }
+    }
+
+    fn plan_subtree(
+        &mut self,
+        tree: &str,
+        span: Span,
+        fields: &[Field],
+        scope: usize,
+        parent_path: &str,
+        depth: usize,
+    ) -> Option<Plan> {
+        if let Some(pos) = self.stack.iter().position(|t| t == tree) {
+            let mut chain = self.stack[pos..].to_vec();
+            chain.push(tree.to_string());
+            self.error(Diagnostic::new(span, format!("subtree cycle: {}", chain.join(" → "))));
+            return None;
+        }
+        let name = self.instance_name(fields, tree);
+        let (id, path) = self.new_info(tree, &name, parent_path, depth, span);
+        let standalone = self.scopes[scope].standalone;
+        let mut sub = Scope {
+            prefix: format!("{path}/"),
+            keys: HashMap::new(),
+            used: BTreeSet::new(),
+            standalone,
+        };
+        let mut args = Vec::new();
+        for f in fields {
+            match f {
+                Field::Named { name, .. } if name == "name" => {}
+                Field::Named { name, name_span, value } => {
+                    let slot = match &value.kind {
+                        AstKind::Str(s) if remap_key(s).is_some() => {
+                            let k = remap_key(s).expect("checked");
+                            if let Err(m) = check_key_name(&k) {
+                                self.error(Diagnostic::new(value.span, m));
+                                continue;
+                            }
+                            self.resolve(scope, &k)
+                        }
+                        _ => match to_value(value, &Type::Any, self.registry, &self.doc.sources) {
+                            Ok(v) => {
+                                let slot = self.new_slot(format!("{path}/{name}"), standalone);
+                                let by = format!("the value given at {}", self.location(value.span));
+                                let s = &mut self.slots[slot.0 as usize];
+                                s.ty = Some(v.ty());
+                                s.typed_by = Some((value.span, by));
+                                s.initial = Some(v);
+                                s.written = true;
+                                slot
+                            }
+                            Err(d) => {
+                                self.error(d);
+                                continue;
+                            }
+                        },
+                    };
+                    sub.keys.insert(name.clone(), slot);
+                    args.push((name.clone(), *name_span));
+                }
+                Field::Positional(v) => self.error(
+                    Diagnostic::new(v.span, format!("subtree `{tree}` takes named key remappings, not children"))
+                        .with_help(format!("e.g. {tree}(target: \"{{object_pose}}\")")),
+                ),
+            }
+        }
+        self.scopes.push(sub);
+        let sub_scope = self.scopes.len() - 1;
+        let def = &self.doc.trees[tree];
+        self.stack.push(tree.to_string());
+        let child = self.plan_node(&def.root, sub_scope, &path, depth + 1);
+        self.stack.pop();
+        for (arg, arg_span) in args {
+            if !self.scopes[sub_scope].used.contains(&arg) {
+                let used: Vec<String> = self.scopes[sub_scope].used.iter().cloned().collect();
+                let mut d = Diagnostic::new(arg_span, format!("tree `{tree}` does not use a key `{arg}`"));
+                d = d.with_help(suggest(&arg, used.iter().map(String::as_str)).unwrap_or_else(|| match used.is_empty() {
+                    true => format!("`{tree}` uses no blackboard keys"),
+                    false => format!("its keys: {}", used.join(", ")),
+                }));
+                self.error(d);
+            }
+        }
+        let child = child?;
+        Some(Plan {
+            id,
+            kind: None,
+            name: tree.to_string(),
+            scope,
+            bindings: Vec::new(),
+            devices: child.devices.clone(),
+            children: vec![child],
+            span,
+        })
+    }
+
+    /// Keys read but never written nor initialised.
+    fn check_slots(&mut self) {
+        let mut found = Vec::new();
+        for s in &self.slots {
+            if let (false, Some(at), false) = (s.written, s.read_at, s.standalone) {
+                found.push((s.name.clone(), at));
+            }
+        }
+        for (name, at) in found {
+            let others: Vec<String> = self.slots.iter().filter(|s| s.written).map(|s| s.name.clone()).collect();
+            let mut d = Diagnostic::new(at, format!("blackboard key `{name}` is read here, but nothing writes it and it has no initial value"));
+            d = d.with_help(
+                suggest(&name, others.iter().map(String::as_str))
+                    .unwrap_or_else(|| "set it in the file's `blackboard` section or connect it to an output port".into()),
+            );
+            self.error(d);
+        }
+    }
+
+    /// Compiles every condition of the plan (in plan order) against the final key types.
+    fn compile_exprs(&mut self, plan: Option<&Plan>) -> Vec<Option<Expr>> {
+        let mut out = Vec::new();
+        if let Some(p) = plan {
+            self.compile_exprs_in(p, &mut out);
+        }
+        out
+    }
+
+    fn compile_exprs_in(&mut self, p: &Plan, out: &mut Vec<Option<Expr>>) {
+        for (_, b) in &p.bindings {
+            if let PlanBinding::Expr(text, span) = b {
+                let scope = p.scope;
+                let result = {
+                    let slots = &self.slots;
+                    let scopes = &self.scopes;
+                    let mut resolver = |key: &str, root: bool| -> Result<(SlotId, Type), String> {
+                        let sc = if root { 0 } else { scope };
+                        let slot = *scopes[sc].keys.get(key).ok_or_else(|| format!("unknown key `{key}`"))?;
+                        let s = &slots[slot.0 as usize];
+                        match &s.ty {
+                            Some(t) => Ok((slot, t.clone())),
+                            None => Err(format!("blackboard key `{}` has no type: no port or initial value gives it one", s.name)),
+                        }
+                    };
+                    Expr::compile(text, &mut resolver)
+                };
+                match result {
+                    Ok(e) => out.push(Some(e)),
+                    Err(ExprError { offset, len, message }) => {
+                        let lit = self.doc.sources.text(*span);
+                        let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
+                        self.error(Diagnostic::new(span.sub(body + offset, len), format!("in condition: {message}")));
+                        out.push(None);
+                    }
+                }
+            }
+        }
+        for c in &p.children {
+            self.compile_exprs_in(c, out);
+        }
+    }
+
+    fn build(&self, p: Plan, exprs: &mut impl Iterator<Item = Option<Expr>>) -> Result<Node, Diagnostic> {
+        let mut bindings = Vec::new();
+        let mut compiled = Vec::new();
+        for (name, b) in p.bindings {
+            match b {
+                PlanBinding::Bound(b) => bindings.push((name, b)),
+                PlanBinding::Expr(..) => compiled.push((name, exprs.next().flatten().expect("compiled without errors"))),
+            }
+        }
+        let mut children = Vec::with_capacity(p.children.len());
+        for c in p.children {
+            children.push(self.build(c, exprs)?);
+        }
+        let behavior = match p.kind {
+            None => Box::new(SubTreeNode::new(children.pop().expect("a subtree has its root"))),
+            Some(kind) => {
+                let kind = self.registry.get(kind).expect("planned kinds exist");
+                (kind.factory)(BuildArgs {
+                    name: &p.name,
+                    ports: &bindings,
+                    exprs: &compiled,
+                    children,
+                    resources: &self.registry.resources,
+                })
+                .map_err(|m| Diagnostic::new(p.span, format!("cannot build {}: {m}", kind.name)))?
+            }
+        };
+        Ok(Node::new(p.id, behavior))
+    }
+}
+
+/// `"{key}"` → `key`; anything else is a literal.
+fn remap_key(s: &str) -> Option<String> {
+    let inner = s.strip_prefix('{')?.strip_suffix('}')?;
+    Some(inner.trim().to_string())
+}
+
+fn check_key_name(k: &str) -> Result<(), String> {
+    let name = k.strip_prefix('@').unwrap_or(k);
+    if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '.') {
+        return Err(format!("`{{{k}}}` is not a valid blackboard key: use letters, digits, `_` and `.`"));
+    }
+    Ok(())
+}
+
+/// The `{key}` names in a condition's text.
+fn expr_keys(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(start) = rest.find('{') {
+        let Some(end) = rest[start..].find('}') else { break };
+        let k = rest[start + 1..start + end].trim();
+        if !k.is_empty() {
+            out.push(k.to_string());
+        }
+        rest = &rest[start + end + 1..];
+    }
+    out
+}

@@ -1,0 +1,262 @@
+//! The tree-file format: reading a file and its includes into named trees.
+//!
+//! ```ron
+//! Tendon(
+//!     main: "Pick",                          // the tree to run (optional with one tree)
+//!     rig: "rigs/sim_barrett_wam.ron",       // default rig, relative to this file
+//!     world: "worlds/table_household.ron",   // default world for simulated rigs
+//!     rate_hz: 100.0,                        // default tick rate
+//!     include: ["lib/common.ron"],           // files whose trees this file may use
+//!     blackboard: { "target": Pose(frame: "world", xyz: (0.6, 0.0, 0.1)) },
+//!     trees: {
+//!         "Pick": Sequence([ ... ]),
+//!     },
+//! )
+//! ```
+//!
+//! The outer name (`Tendon`) is optional. Included files have the same form; their trees
+//! join the including file's (a name defined twice is an error), their `main`, `rig`,
+//! `world` and `rate_hz` are ignored, and their `blackboard` values are merged.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::source::{suggest, Diagnostic, FileId, Sources, Span};
+use super::syntax::{self, Ast, AstKind, Field};
+
+/// A named tree as written.
+#[derive(Clone, Debug)]
+pub struct TreeDef {
+    pub name: String,
+    pub name_span: Span,
+    pub root: Ast,
+}
+
+/// A tree file with its includes resolved.
+#[derive(Default)]
+pub struct Document {
+    pub sources: Sources,
+    pub trees: BTreeMap<String, TreeDef>,
+    pub main: Option<(String, Span)>,
+    pub rig: Option<(PathBuf, Span)>,
+    pub world: Option<(PathBuf, Span)>,
+    pub rate_hz: Option<(f64, Span)>,
+    /// Initial blackboard values of the main tree, in file order.
+    pub blackboard: Vec<(String, Span, Ast)>,
+    /// The file that was loaded (the first source).
+    pub path: PathBuf,
+}
+
+const TOP_FIELDS: [&str; 7] = ["main", "rig", "world", "rate_hz", "include", "blackboard", "trees"];
+
+/// Reads `path` and everything it includes. Returns the document with every error found;
+/// the document is usable only when the list is empty.
+pub fn load(path: &Path) -> (Document, Vec<Diagnostic>) {
+    let mut doc = Document {
+        path: path.to_path_buf(),
+        ..Default::default()
+    };
+    let mut errors = Vec::new();
+    let mut stack = Vec::new();
+    load_file(&mut doc, path, None, true, &mut stack, &mut errors);
+    if errors.is_empty() && doc.main.is_none() {
+        if doc.trees.len() == 1 {
+            let (name, def) = doc.trees.iter().next().expect("one tree");
+            doc.main = Some((name.clone(), def.name_span));
+        } else if let Some(first) = doc.sources_span(path) {
+            errors.push(
+                Diagnostic::new(first, "this file defines several trees but no `main`")
+                    .with_help(format!("add `main: \"...\"`, one of: {}", doc.trees.keys().cloned().collect::<Vec<_>>().join(", "))),
+            );
+        }
+    }
+    if let Some((main, span)) = &doc.main {
+        if !doc.trees.contains_key(main) {
+            let mut d = Diagnostic::new(*span, format!("`main` names tree `{main}`, which is not defined"));
+            if let Some(h) = suggest(main, doc.trees.keys().map(String::as_str)) {
+                d = d.with_help(h);
+            }
+            errors.push(d);
+        }
+    }
+    (doc, errors)
+}
+
+impl Document {
+    fn sources_span(&self, path: &Path) -> Option<Span> {
+        self.sources.find(path).map(|f| Span::new(f, 0, 1))
+    }
+
+    /// Loads a tree file from text (for tests and tools); `path` names it in errors.
+    pub fn from_text(path: &Path, text: &str) -> (Document, Vec<Diagnostic>) {
+        let mut doc = Document {
+            path: path.to_path_buf(),
+            ..Default::default()
+        };
+        let mut errors = Vec::new();
+        let id = doc.sources.add(path, text.to_string());
+        read_document(&mut doc, id, true, &mut vec![path.to_path_buf()], &mut errors);
+        if errors.is_empty() && doc.main.is_none() && doc.trees.len() == 1 {
+            let (name, def) = doc.trees.iter().next().expect("one tree");
+            doc.main = Some((name.clone(), def.name_span));
+        }
+        (doc, errors)
+    }
+}
+
+fn load_file(
+    doc: &mut Document,
+    path: &Path,
+    included_at: Option<Span>,
+    top: bool,
+    stack: &mut Vec<PathBuf>,
+    errors: &mut Vec<Diagnostic>,
+) {
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if let Some(pos) = stack.iter().position(|p| *p == canonical) {
+        let chain: Vec<String> = stack[pos..]
+            .iter()
+            .chain(std::iter::once(&canonical))
+            .map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default())
+            .collect();
+        if let Some(at) = included_at {
+            errors.push(Diagnostic::new(at, format!("include cycle: {}", chain.join(" → "))));
+        }
+        return;
+    }
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            match included_at {
+                Some(at) => errors.push(Diagnostic::new(at, format!("cannot read included file {}: {e}", path.display()))),
+                None => {
+                    // No span to point at: record the file with its error as text.
+                    let id = doc.sources.add(path, String::new());
+                    errors.push(Diagnostic::new(Span::new(id, 0, 0), format!("cannot read {}: {e}", path.display())));
+                }
+            }
+            return;
+        }
+    };
+    let id = doc.sources.add(path, text);
+    stack.push(canonical);
+    read_document(doc, id, top, stack, errors);
+    stack.pop();
+}
+
+fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<PathBuf>, errors: &mut Vec<Diagnostic>) {
+    let text = doc.sources.get(id).text.clone();
+    let ast = match syntax::parse(id, &text) {
+        Ok(a) => a,
+        Err(e) => {
+            errors.push(Diagnostic::new(e.span, format!("syntax error: {}", e.message)));
+            return;
+        }
+    };
+    let fields = match &ast.kind {
+        AstKind::Struct { fields, .. } => fields,
+        _ => {
+            errors.push(
+                Diagnostic::new(ast.span, format!("a tree file is a struct `Tendon(trees: {{...}})`, found {}", ast.describe())),
+            );
+            return;
+        }
+    };
+    let dir = doc.sources.get(id).path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut includes = Vec::new();
+    for f in fields {
+        let (name, name_span, value) = match f {
+            Field::Named { name, name_span, value } => (name.as_str(), *name_span, value),
+            Field::Positional(v) => {
+                errors.push(Diagnostic::new(v.span, "expected a named field (`trees: {...}`)"));
+                continue;
+            }
+        };
+        match name {
+            "main" | "rig" | "world" => {
+                let Some(s) = string(value, errors) else { continue };
+                if !top {
+                    continue;
+                }
+                match name {
+                    "main" => doc.main = Some((s.to_string(), value.span)),
+                    "rig" => doc.rig = Some((dir.join(s), value.span)),
+                    _ => doc.world = Some((dir.join(s), value.span)),
+                }
+            }
+            "rate_hz" => match value.kind {
+                AstKind::Float(x) if x > 0.0 && x.is_finite() => doc.rate_hz = top.then_some((x, value.span)).or(doc.rate_hz),
+                AstKind::Int(i) if i > 0 => doc.rate_hz = top.then_some((i as f64, value.span)).or(doc.rate_hz),
+                _ => errors.push(Diagnostic::new(value.span, "`rate_hz` must be a positive number")),
+            },
+            "include" => match &value.kind {
+                AstKind::List(items) => {
+                    for item in items {
+                        if let Some(s) = string(item, errors) {
+                            includes.push((dir.join(s), item.span));
+                        }
+                    }
+                }
+                _ => errors.push(Diagnostic::new(value.span, "`include` is a list of file paths")),
+            },
+            "blackboard" => match &value.kind {
+                AstKind::Map(entries) => {
+                    for (k, v) in entries {
+                        if let Some(key) = string(k, errors) {
+                            if let Some(prev) = doc.blackboard.iter().find(|(n, ..)| n == key) {
+                                let (line, col) = doc.sources.get(prev.1.file).line_col(prev.1.start as usize);
+                                errors.push(Diagnostic::new(k.span, format!("blackboard key `{key}` is set twice (first at line {line}, column {col})")));
+                                continue;
+                            }
+                            doc.blackboard.push((key.to_string(), k.span, v.clone()));
+                        }
+                    }
+                }
+                _ => errors.push(Diagnostic::new(value.span, "`blackboard` is a map: { \"key\": value }")),
+            },
+            "trees" => match &value.kind {
+                AstKind::Map(entries) => {
+                    for (k, v) in entries {
+                        let Some(tree) = string(k, errors) else { continue };
+                        if let Some(prev) = doc.trees.get(tree) {
+                            let p = doc.sources.get(prev.name_span.file);
+                            let (line, col) = p.line_col(prev.name_span.start as usize);
+                            errors.push(Diagnostic::new(
+                                k.span,
+                                format!("tree `{tree}` is defined twice (first at {}:{line}:{col})", p.path.display()),
+                            ));
+                            continue;
+                        }
+                        doc.trees.insert(
+                            tree.to_string(),
+                            TreeDef {
+                                name: tree.to_string(),
+                                name_span: k.span,
+                                root: v.clone(),
+                            },
+                        );
+                    }
+                }
+                _ => errors.push(Diagnostic::new(value.span, "`trees` is a map: { \"Name\": Node(...) }")),
+            },
+            other => {
+                let mut d = Diagnostic::new(name_span, format!("unknown field `{other}` in a tree file"));
+                d = d.with_help(suggest(other, TOP_FIELDS).unwrap_or_else(|| format!("fields: {}", TOP_FIELDS.join(", "))));
+                errors.push(d);
+            }
+        }
+    }
+    for (path, span) in includes {
+        load_file(doc, &path, Some(span), false, stack, errors);
+    }
+}
+
+fn string<'a>(ast: &'a Ast, errors: &mut Vec<Diagnostic>) -> Option<&'a str> {
+    match &ast.kind {
+        AstKind::Str(s) => Some(s),
+        _ => {
+            errors.push(Diagnostic::new(ast.span, format!("expected a string, found {}", ast.describe())));
+            None
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! `IfThenElse` and `WhileDoElse`: a condition child chooses a branch.
+//!
+//! `IfThenElse` evaluates its condition once per run, then runs the chosen branch to its
+//! end. `WhileDoElse` re-evaluates it every tick; when the choice changes, the branch that
+//! was running is halted, and the other branch starts only once it is at rest — two
+//! branches are never active together. With two children the missing else-branch fails.
+
+use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+
+pub struct IfThenElse {
+    children: Vec<Node>,
+    /// 0 while the condition runs, then the chosen branch.
+    branch: usize,
+    finishing: Finishing,
+}
+
+impl IfThenElse {
+    pub fn new(children: Vec<Node>) -> Self {
+        IfThenElse {
+            children,
+            branch: 0,
+            finishing: Finishing::default(),
+        }
+    }
+}
+
+impl Behavior for IfThenElse {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        if self.branch == 0 {
+            match self.children[0].tick(ctx) {
+                Status::Running => return Status::Running,
+                Status::Success => self.branch = 1,
+                _ if self.children.len() == 3 => self.branch = 2,
+                _ => return self.finishing.begin(Status::Failure, &mut self.children, ctx),
+            }
+        }
+        let s = self.children[self.branch].tick(ctx);
+        if s == Status::Running {
+            return s;
+        }
+        self.branch = 0;
+        self.finishing.begin(s, &mut self.children, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.branch = 0;
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}
+
+pub struct WhileDoElse {
+    children: Vec<Node>,
+    finishing: Finishing,
+}
+
+impl WhileDoElse {
+    pub fn new(children: Vec<Node>) -> Self {
+        WhileDoElse {
+            children,
+            finishing: Finishing::default(),
+        }
+    }
+}
+
+impl Behavior for WhileDoElse {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        let (run, other) = match self.children[0].tick(ctx) {
+            Status::Running => return Status::Running,
+            Status::Success => (1, 2),
+            _ if self.children.len() == 3 => (2, 1),
+            _ => return self.finishing.begin(Status::Failure, &mut self.children, ctx),
+        };
+        if other < self.children.len() && self.children[other].halt(ctx) == Halt::Pending {
+            return Status::Running;
+        }
+        let s = self.children[run].tick(ctx);
+        if s == Status::Running {
+            return s;
+        }
+        self.finishing.begin(s, &mut self.children, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}

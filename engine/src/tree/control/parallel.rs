@@ -1,0 +1,101 @@
+//! `Parallel`: tick every unfinished child each tick; succeed or fail on thresholds.
+//!
+//! `success_count` children must succeed (negative counts from the end: -1 = all);
+//! `failure_count` failures end it with Failure (default 1), as does success becoming
+//! impossible. Thresholds are checked after each child, as in BehaviorTree.CPP. On a
+//! result, the still-running children are halted and the result is reported once they
+//! are all at rest.
+
+use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+
+pub struct Parallel {
+    children: Vec<Node>,
+    success_threshold: i64,
+    failure_threshold: i64,
+    /// Which children have finished in this run (allocated once, at build).
+    finished: Vec<bool>,
+    successes: usize,
+    failures: usize,
+    finishing: Finishing,
+}
+
+/// Resolves a Python-style threshold (negative counts from the end) for `n` children.
+pub fn resolve_threshold(t: i64, n: usize) -> usize {
+    if t < 0 {
+        (n as i64 + t + 1).max(0) as usize
+    } else {
+        t as usize
+    }
+}
+
+impl Parallel {
+    pub fn new(children: Vec<Node>, success_threshold: i64, failure_threshold: i64) -> Self {
+        let n = children.len();
+        Parallel {
+            children,
+            success_threshold,
+            failure_threshold,
+            finished: vec![false; n],
+            successes: 0,
+            failures: 0,
+            finishing: Finishing::default(),
+        }
+    }
+
+    fn reset_counts(&mut self) {
+        self.finished.iter_mut().for_each(|f| *f = false);
+        self.successes = 0;
+        self.failures = 0;
+    }
+}
+
+impl Behavior for Parallel {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        let n = self.children.len();
+        let need_success = resolve_threshold(self.success_threshold, n);
+        let need_failure = resolve_threshold(self.failure_threshold, n);
+        for i in 0..n {
+            if !self.finished[i] {
+                match self.children[i].tick(ctx) {
+                    Status::Success => {
+                        self.finished[i] = true;
+                        self.successes += 1;
+                    }
+                    Status::Failure => {
+                        self.finished[i] = true;
+                        self.failures += 1;
+                    }
+                    _ => {}
+                }
+            }
+            let result = if self.successes >= need_success {
+                Some(Status::Success)
+            } else if n - self.failures < need_success || self.failures >= need_failure.max(1) {
+                Some(Status::Failure)
+            } else {
+                None
+            };
+            if let Some(r) = result {
+                self.reset_counts();
+                return self.finishing.begin(r, &mut self.children, ctx);
+            }
+        }
+        Status::Running
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.finishing.clear();
+            self.reset_counts();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}

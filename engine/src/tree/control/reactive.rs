@@ -1,0 +1,63 @@
+//! `ReactiveSequence` and `ReactiveFallback`: re-check every child from the first, each tick.
+//!
+//! When a child is running, every other child is halted (so at most one child is active);
+//! an earlier child that changes its mind preempts a later running one. Results are
+//! reported only after the preempted children have finished halting.
+
+use crate::tree::node::{halt_all, halt_others, Behavior, Ctx, Finishing, Halt, Node, Status};
+
+pub struct Reactive {
+    children: Vec<Node>,
+    /// `Success` for ReactiveSequence (move on when a child succeeds), `Failure` for
+    /// ReactiveFallback.
+    advance_on: Status,
+    finishing: Finishing,
+}
+
+impl Reactive {
+    pub fn sequence(children: Vec<Node>) -> Self {
+        Reactive {
+            children,
+            advance_on: Status::Success,
+            finishing: Finishing::default(),
+        }
+    }
+    pub fn fallback(children: Vec<Node>) -> Self {
+        Reactive {
+            children,
+            advance_on: Status::Failure,
+            finishing: Finishing::default(),
+        }
+    }
+}
+
+impl Behavior for Reactive {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        for i in 0..self.children.len() {
+            let s = self.children[i].tick(ctx);
+            if s == Status::Running {
+                halt_others(&mut self.children, i, ctx);
+                return Status::Running;
+            }
+            if s != self.advance_on {
+                return self.finishing.begin(s, &mut self.children, ctx);
+            }
+        }
+        self.finishing.begin(self.advance_on, &mut self.children, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}

@@ -1,0 +1,85 @@
+//! `Sequence`, `SequenceWithMemory`, `Fallback`: run children in order.
+//!
+//! All three resume at the running child on the next tick (they are not reactive). They
+//! differ in what ends them and what they remember after a failure: `Sequence` restarts
+//! from the first child; `SequenceWithMemory` retries the failed child and skips those that
+//! already succeeded, also after a halt (as BehaviorTree.CPP does).
+
+use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+
+/// Which result moves to the next child.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Sequence { memory: bool },
+    Fallback,
+}
+
+pub struct Ordered {
+    children: Vec<Node>,
+    current: usize,
+    mode: Mode,
+    finishing: Finishing,
+}
+
+impl Ordered {
+    pub fn sequence(children: Vec<Node>) -> Self {
+        Self::new(children, Mode::Sequence { memory: false })
+    }
+    pub fn sequence_with_memory(children: Vec<Node>) -> Self {
+        Self::new(children, Mode::Sequence { memory: true })
+    }
+    pub fn fallback(children: Vec<Node>) -> Self {
+        Self::new(children, Mode::Fallback)
+    }
+    fn new(children: Vec<Node>, mode: Mode) -> Self {
+        Ordered {
+            children,
+            current: 0,
+            mode,
+            finishing: Finishing::default(),
+        }
+    }
+}
+
+impl Behavior for Ordered {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        let (advance_on, end_with) = match self.mode {
+            Mode::Sequence { .. } => (Status::Success, Status::Failure),
+            Mode::Fallback => (Status::Failure, Status::Success),
+        };
+        while self.current < self.children.len() {
+            let s = self.children[self.current].tick(ctx);
+            if s == Status::Running {
+                return Status::Running;
+            }
+            if s == end_with {
+                if self.mode != (Mode::Sequence { memory: true }) {
+                    self.current = 0;
+                }
+                return self.finishing.begin(end_with, &mut self.children, ctx);
+            }
+            debug_assert_eq!(s, advance_on);
+            self.current += 1;
+        }
+        self.current = 0;
+        self.finishing.begin(advance_on, &mut self.children, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.finishing.clear();
+            if self.mode != (Mode::Sequence { memory: true }) {
+                self.current = 0;
+            }
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}

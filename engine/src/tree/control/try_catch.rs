@@ -1,0 +1,115 @@
+//! `TryCatch`: run the try children as a sequence; if one fails, run the last child
+//! (the catch, or cleanup, branch) to its end and then fail.
+//!
+//! With `catch_on_halt` (the default), halting the node while the try block is running
+//! also runs the cleanup branch: the halt completes only once the cleanup has finished.
+//! That is what a grasping task needs ("whatever happens, open the hand and retract").
+//! A halt that arrives while the cleanup is already running lets it finish.
+
+use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Try(usize),
+    /// Running the cleanup branch; afterwards report Failure (tick) or Done (halt).
+    Catch,
+}
+
+pub struct TryCatch {
+    children: Vec<Node>,
+    catch_on_halt: bool,
+    phase: Phase,
+    finishing: Finishing,
+}
+
+impl TryCatch {
+    pub fn new(children: Vec<Node>, catch_on_halt: bool) -> Self {
+        TryCatch {
+            children,
+            catch_on_halt,
+            phase: Phase::Try(0),
+            finishing: Finishing::default(),
+        }
+    }
+
+    fn catch_index(&self) -> usize {
+        self.children.len() - 1
+    }
+
+    /// Runs the cleanup branch one tick; `Some` once it has finished.
+    fn run_catch(&mut self, ctx: &mut Ctx) -> Option<Status> {
+        let c = self.catch_index();
+        let s = self.children[c].tick(ctx);
+        (s != Status::Running).then_some(s)
+    }
+}
+
+impl Behavior for TryCatch {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+        }
+        if let Phase::Try(mut i) = self.phase {
+            while i < self.catch_index() {
+                match self.children[i].tick(ctx) {
+                    Status::Running => {
+                        self.phase = Phase::Try(i);
+                        return Status::Running;
+                    }
+                    Status::Success => i += 1,
+                    _ => break,
+                }
+            }
+            if i == self.catch_index() {
+                self.phase = Phase::Try(0);
+                return self.finishing.begin(Status::Success, &mut self.children, ctx);
+            }
+            self.phase = Phase::Catch;
+        }
+        match self.run_catch(ctx) {
+            None => Status::Running,
+            Some(_) => {
+                self.phase = Phase::Try(0);
+                self.finishing.begin(Status::Failure, &mut self.children, ctx)
+            }
+        }
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let c = self.catch_index();
+        let try_running = matches!(self.phase, Phase::Try(_))
+            && self.children[..c].iter().any(|n| matches!(n.status(), Status::Running | Status::Halting));
+        if try_running {
+            if halt_all(&mut self.children[..c], ctx) == Halt::Pending {
+                return Halt::Pending;
+            }
+            if self.catch_on_halt {
+                self.phase = Phase::Catch;
+                return Halt::Pending;
+            }
+        }
+        if self.phase == Phase::Catch && self.catch_on_halt_or_running(c) {
+            if self.run_catch(ctx).is_none() {
+                return Halt::Pending;
+            }
+            self.phase = Phase::Try(0);
+        }
+        let h = halt_all(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.phase = Phase::Try(0);
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.children
+    }
+}
+
+impl TryCatch {
+    /// The cleanup still has to run: it was started by a halt, or was already running.
+    fn catch_on_halt_or_running(&self, c: usize) -> bool {
+        self.catch_on_halt || self.children[c].status() == Status::Running
+    }
+}

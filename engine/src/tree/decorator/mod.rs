@@ -1,0 +1,195 @@
+//! Decorators: nodes with one child that change its result or when it runs.
+//!
+//! Every decorator reports its result only once its child is back at rest, and when it
+//! stops a running child (Timeout, Precondition) it waits for the child's halt to finish.
+
+use std::time::Duration;
+
+use crate::tree::expr::Expr;
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
+
+/// What a decorator does with its child's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// Swap Success and Failure.
+    Inverter,
+    ForceSuccess,
+    ForceFailure,
+    /// Re-run the child after a failure, up to `attempts` runs in all (-1 = forever).
+    Retry { attempts: i64 },
+    /// Re-run the child after a success, `cycles` runs in all (-1 = forever).
+    Repeat { cycles: i64 },
+    /// Re-run the child after every success; fail when it fails.
+    KeepRunningUntilFailure,
+    /// Fail (halting the child) when the child has run longer than this.
+    Timeout(Duration),
+    /// Wait this long before starting the child.
+    Delay(Duration),
+    /// Run the child once; afterwards return Success (`then_skip`) or its remembered result.
+    RunOnce { then_skip: bool },
+}
+
+pub struct Decorator {
+    kind: Kind,
+    child: [Node; 1],
+    /// Runs counted by Retry/Repeat.
+    count: i64,
+    /// When Timeout/Delay started.
+    started: Option<Duration>,
+    /// RunOnce's remembered result (survives halts: once means once).
+    once: Option<Status>,
+    finishing: Finishing,
+}
+
+impl Decorator {
+    pub fn new(kind: Kind, child: Node) -> Self {
+        Decorator {
+            kind,
+            child: [child],
+            count: 0,
+            started: None,
+            once: None,
+            finishing: Finishing::default(),
+        }
+    }
+
+    fn finish(&mut self, s: Status, ctx: &mut Ctx) -> Status {
+        self.count = 0;
+        self.started = None;
+        self.finishing.begin(s, &mut self.child, ctx)
+    }
+
+    /// Resets the finished child so it starts afresh next tick, and keeps running.
+    fn again(&mut self, ctx: &mut Ctx) -> Status {
+        self.child[0].halt(ctx);
+        Status::Running
+    }
+}
+
+impl Behavior for Decorator {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.child, ctx).unwrap_or(Status::Running);
+        }
+        match self.kind {
+            Kind::Timeout(limit) => {
+                let start = *self.started.get_or_insert(ctx.now);
+                if ctx.now.saturating_sub(start) >= limit {
+                    return self.finish(Status::Failure, ctx);
+                }
+            }
+            Kind::Delay(wait) => {
+                let start = *self.started.get_or_insert(ctx.now);
+                if ctx.now.saturating_sub(start) < wait {
+                    return Status::Running;
+                }
+            }
+            Kind::RunOnce { then_skip } => {
+                if let Some(r) = self.once {
+                    return if then_skip { Status::Success } else { r };
+                }
+            }
+            _ => {}
+        }
+        let s = self.child[0].tick(ctx);
+        if s == Status::Running {
+            return s;
+        }
+        let result = match (self.kind, s) {
+            (Kind::Inverter, Status::Success) => Status::Failure,
+            (Kind::Inverter, _) => Status::Success,
+            (Kind::ForceSuccess, _) => Status::Success,
+            (Kind::ForceFailure, _) => Status::Failure,
+            (Kind::Retry { attempts }, Status::Failure) => {
+                self.count += 1;
+                if attempts < 0 || self.count < attempts {
+                    return self.again(ctx);
+                }
+                Status::Failure
+            }
+            (Kind::Repeat { cycles }, Status::Success) => {
+                self.count += 1;
+                if cycles < 0 || self.count < cycles {
+                    return self.again(ctx);
+                }
+                Status::Success
+            }
+            (Kind::KeepRunningUntilFailure, Status::Success) => return self.again(ctx),
+            (Kind::RunOnce { .. }, s) => {
+                self.once = Some(s);
+                s
+            }
+            (_, s) => s,
+        };
+        self.finish(result, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = self.child[0].halt(ctx);
+        if h == Halt::Done {
+            self.count = 0;
+            self.started = None;
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.child
+    }
+}
+
+/// `Precondition`: tick the child while a condition holds; otherwise return `otherwise`.
+///
+/// The condition is checked every tick. If it turns false while the child is running, the
+/// child is halted and `otherwise` is returned once it is at rest. A condition that cannot
+/// be evaluated (a key not yet set) counts as false, with a warning.
+pub struct Precondition {
+    condition: Expr,
+    otherwise: Status,
+    child: [Node; 1],
+    finishing: Finishing,
+}
+
+impl Precondition {
+    pub fn new(condition: Expr, otherwise: Status, child: Node) -> Self {
+        Precondition {
+            condition,
+            otherwise,
+            child: [child],
+            finishing: Finishing::default(),
+        }
+    }
+}
+
+impl Behavior for Precondition {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.finishing.is_pending() {
+            return self.finishing.resume(&mut self.child, ctx).unwrap_or(Status::Running);
+        }
+        let holds = self.condition.eval(ctx.bb).unwrap_or_else(|e| {
+            tracing::warn!("Precondition: {e}; treating the condition as false");
+            false
+        });
+        if !holds {
+            return self.finishing.begin(self.otherwise, &mut self.child, ctx);
+        }
+        let s = self.child[0].tick(ctx);
+        if s == Status::Running {
+            return s;
+        }
+        self.finishing.begin(s, &mut self.child, ctx)
+    }
+
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        let h = self.child[0].halt(ctx);
+        if h == Halt::Done {
+            self.finishing.clear();
+        }
+        h
+    }
+
+    fn children(&self) -> &[Node] {
+        &self.child
+    }
+}

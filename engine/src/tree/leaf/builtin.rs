@@ -1,0 +1,99 @@
+//! Built-in leaves: AlwaysSuccess, AlwaysFailure, Wait, SetBlackboard, Condition.
+
+use std::time::Duration;
+
+use crate::tree::expr::Expr;
+use crate::tree::node::{Behavior, Ctx, Halt, Status};
+use crate::tree::ports::{Input, Output};
+use crate::tree::value::Value;
+
+use super::{ConditionCheck, StatefulAction};
+
+pub struct AlwaysSuccess;
+pub struct AlwaysFailure;
+
+impl Behavior for AlwaysSuccess {
+    #[inline]
+    fn tick(&mut self, _: &mut Ctx) -> Status {
+        Status::Success
+    }
+    fn halt(&mut self, _: &mut Ctx) -> Halt {
+        Halt::Done
+    }
+}
+
+impl Behavior for AlwaysFailure {
+    #[inline]
+    fn tick(&mut self, _: &mut Ctx) -> Status {
+        Status::Failure
+    }
+    fn halt(&mut self, _: &mut Ctx) -> Halt {
+        Halt::Done
+    }
+}
+
+/// Runs for a duration of the tree's clock, then succeeds.
+pub struct Wait {
+    pub duration: Duration,
+    started: Duration,
+}
+
+impl Wait {
+    pub fn new(duration: Duration) -> Self {
+        Wait {
+            duration,
+            started: Duration::ZERO,
+        }
+    }
+}
+
+impl StatefulAction for Wait {
+    fn on_start(&mut self, ctx: &mut Ctx) -> Status {
+        self.started = ctx.now;
+        self.on_running(ctx)
+    }
+    fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        if ctx.now.saturating_sub(self.started) >= self.duration {
+            Status::Success
+        } else {
+            Status::Running
+        }
+    }
+}
+
+/// Writes a value (a literal or another key's value) to a blackboard key.
+pub struct SetBlackboard {
+    pub value: Input<Value>,
+    pub key: Output<Value>,
+}
+
+impl Behavior for SetBlackboard {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        match self.value.get(ctx.bb) {
+            Ok(v) => {
+                self.key.set(ctx.bb, v);
+                Status::Success
+            }
+            Err(e) => {
+                tracing::warn!("SetBlackboard: {e}");
+                Status::Failure
+            }
+        }
+    }
+    fn halt(&mut self, _: &mut Ctx) -> Halt {
+        Halt::Done
+    }
+}
+
+/// Succeeds when its expression over blackboard values is true. An expression that cannot
+/// be evaluated (a key not yet set) fails, with a warning naming the key.
+pub struct CheckExpr(pub Expr);
+
+impl ConditionCheck for CheckExpr {
+    fn check(&mut self, ctx: &mut Ctx) -> bool {
+        self.0.eval(ctx.bb).unwrap_or_else(|e| {
+            tracing::warn!("Condition: {e}");
+            false
+        })
+    }
+}

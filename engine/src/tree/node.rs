@@ -1,0 +1,241 @@
+//! The node model: statuses, the [`Behavior`] trait every node implements, and the
+//! [`Node`] cell that records a node's status and enforces the halting protocol.
+//!
+//! # Halting takes ticks
+//!
+//! Unlike BehaviorTree.CPP, where `halt()` is one synchronous call, a tendon node may need
+//! several ticks to reach a safe state (open the hand, retract the arm). [`Behavior::halt`]
+//! is therefore called once per tick until it returns [`Halt::Done`]; in between the node's
+//! status is [`Status::Halting`]. A parent that halts a child waits for it: it keeps
+//! returning `Running` and only reports its own result once every child it halted is back
+//! to `Idle`. Ticking a node that is still halting continues its halt (and reports
+//! `Running`); the node starts afresh only after it has come to rest. So a halt, once begun,
+//! always completes before the same node moves again.
+
+use std::time::Duration;
+
+use super::blackboard::Blackboard;
+
+/// The status of a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Status {
+    /// Not started, or reset by its parent.
+    Idle,
+    Running,
+    Success,
+    Failure,
+    /// Halted and still bringing itself to a safe state.
+    Halting,
+}
+
+impl Status {
+    pub fn is_done(self) -> bool {
+        matches!(self, Status::Success | Status::Failure)
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Idle => "Idle",
+            Status::Running => "Running",
+            Status::Success => "Success",
+            Status::Failure => "Failure",
+            Status::Halting => "Halting",
+        }
+    }
+}
+
+/// Progress of a halt.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Halt {
+    /// The node is back at rest (Idle).
+    Done,
+    /// The node needs more ticks to reach its safe state.
+    Pending,
+}
+
+impl Halt {
+    /// `Done` only when both are done.
+    pub fn and(self, other: Halt) -> Halt {
+        if self == Halt::Done && other == Halt::Done {
+            Halt::Done
+        } else {
+            Halt::Pending
+        }
+    }
+}
+
+/// Receives status transitions as they happen (trace files, the live monitor, tests).
+pub trait Observer {
+    fn on_status(&mut self, node: NodeId, from: Status, to: Status, now: Duration);
+}
+
+/// Index of a node in its tree (depth-first pre-order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub struct NodeId(pub u32);
+
+/// What a node sees during a tick.
+pub struct Ctx<'a> {
+    pub bb: &'a mut Blackboard,
+    /// The tick's time on the tree's clock (simulated or wall), read once per tick.
+    pub now: Duration,
+    pub observer: Option<&'a mut dyn Observer>,
+}
+
+impl<'a> Ctx<'a> {
+    pub fn new(bb: &'a mut Blackboard, now: Duration) -> Self {
+        Ctx {
+            bb,
+            now,
+            observer: None,
+        }
+    }
+}
+
+/// The behaviour of one node. Control nodes and decorators own their children as [`Node`]s.
+pub trait Behavior: Send {
+    /// Advances the node by one tick. Returns `Running`, `Success` or `Failure`.
+    fn tick(&mut self, ctx: &mut Ctx) -> Status;
+
+    /// Brings the node back to rest. Called once per tick until it returns `Done`; must
+    /// also reset whatever the node remembers of its last run (memory that deliberately
+    /// survives a halt is documented per node). Also called on finished nodes to reset them.
+    fn halt(&mut self, ctx: &mut Ctx) -> Halt;
+
+    /// The node's children, for introspection (trees, traces, monitors).
+    fn children(&self) -> &[Node] {
+        &[]
+    }
+}
+
+/// A node in a tree: a behaviour plus its id and last status.
+pub struct Node {
+    id: NodeId,
+    status: Status,
+    behavior: Box<dyn Behavior>,
+}
+
+impl Node {
+    pub fn new(id: NodeId, behavior: Box<dyn Behavior>) -> Self {
+        Node {
+            id,
+            status: Status::Idle,
+            behavior,
+        }
+    }
+
+    pub fn id(&self) -> NodeId {
+        self.id
+    }
+
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    pub fn behavior(&self) -> &dyn Behavior {
+        &*self.behavior
+    }
+
+    /// Ticks the node. A node that is still halting continues its halt and reports `Running`.
+    #[inline]
+    pub fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.status == Status::Halting {
+            self.halt(ctx);
+            return Status::Running;
+        }
+        let s = self.behavior.tick(ctx);
+        debug_assert!(
+            matches!(s, Status::Running | Status::Success | Status::Failure),
+            "tick must return Running, Success or Failure"
+        );
+        self.set_status(ctx, s);
+        s
+    }
+
+    /// Halts (or resets) the node; call again each tick while it returns `Pending`.
+    #[inline]
+    pub fn halt(&mut self, ctx: &mut Ctx) -> Halt {
+        if self.status == Status::Idle {
+            return Halt::Done;
+        }
+        match self.behavior.halt(ctx) {
+            Halt::Done => {
+                self.set_status(ctx, Status::Idle);
+                Halt::Done
+            }
+            Halt::Pending => {
+                self.set_status(ctx, Status::Halting);
+                Halt::Pending
+            }
+        }
+    }
+
+    #[inline]
+    fn set_status(&mut self, ctx: &mut Ctx, s: Status) {
+        if s != self.status {
+            if let Some(o) = ctx.observer.as_deref_mut() {
+                o.on_status(self.id, self.status, s, ctx.now);
+            }
+            self.status = s;
+        }
+    }
+
+    /// Visits this node and its descendants depth-first, pre-order.
+    pub fn visit(&self, f: &mut dyn FnMut(&Node, usize)) {
+        fn go(n: &Node, depth: usize, f: &mut dyn FnMut(&Node, usize)) {
+            f(n, depth);
+            for c in n.behavior.children() {
+                go(c, depth + 1, f);
+            }
+        }
+        go(self, 0, f);
+    }
+}
+
+/// Halts every node in `nodes`; `Done` once all of them are at rest.
+pub fn halt_all(nodes: &mut [Node], ctx: &mut Ctx) -> Halt {
+    nodes.iter_mut().fold(Halt::Done, |acc, n| acc.and(n.halt(ctx)))
+}
+
+/// Halts every node in `nodes` except `keep`.
+pub fn halt_others(nodes: &mut [Node], keep: usize, ctx: &mut Ctx) -> Halt {
+    let mut h = Halt::Done;
+    for (i, n) in nodes.iter_mut().enumerate() {
+        if i != keep {
+            h = h.and(n.halt(ctx));
+        }
+    }
+    h
+}
+
+/// A control node's pending result: after deciding, a node first halts (resets) its
+/// children and reports its result only once they are all at rest.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Finishing(Option<Status>);
+
+impl Finishing {
+    /// Records `result` and tries to finish now: returns `result` if every child is at rest
+    /// after one halt step, else `Running` (the node will call [`Finishing::resume`]).
+    pub fn begin(&mut self, result: Status, children: &mut [Node], ctx: &mut Ctx) -> Status {
+        self.0 = Some(result);
+        self.resume(children, ctx).unwrap_or(Status::Running)
+    }
+
+    /// If a result is pending, continues halting children; returns the result once done.
+    pub fn resume(&mut self, children: &mut [Node], ctx: &mut Ctx) -> Option<Status> {
+        let result = self.0?;
+        if halt_all(children, ctx) == Halt::Done {
+            self.0 = None;
+            Some(result)
+        } else {
+            None
+        }
+    }
+
+    pub fn is_pending(&self) -> bool {
+        self.0.is_some()
+    }
+
+    pub fn clear(&mut self) {
+        self.0 = None;
+    }
+}

@@ -1,0 +1,483 @@
+//! The registry of node kinds: what the tree-file loader can build, with declared ports.
+//!
+//! Each [`NodeKind`] has a name, a category, how many children it takes, its ports and a
+//! doc line, and a factory that builds the node from its bound ports. The file loader
+//! validates a tree against these declarations before building anything, and `tendon
+//! nodes` prints them. Behaviour crates add their leaves with [`Registry::register`].
+
+use std::any::{Any, TypeId};
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+use std::time::Duration;
+
+use super::control::{conditional, parallel::Parallel, reactive::Reactive, sequence::Ordered, switch::Switch, try_catch::TryCatch};
+use super::decorator::{self, Decorator, Precondition};
+use super::expr::Expr;
+use super::leaf::scripted::{CallLog, Scripted};
+use super::leaf::{self, Action, Condition};
+use super::node::{Behavior, Halt, Node, Status};
+use super::ports::{Binding, Input, Output, PortSpec};
+
+use super::value::{PortValue, Type, Value, STATUS_ENUM};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+pub enum Category {
+    Control,
+    Decorator,
+    Action,
+    Condition,
+    SubTree,
+}
+
+/// How many children a kind takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Children {
+    None,
+    One,
+    AtLeast(usize),
+    Between(usize, usize),
+    /// One per entry of the `cases` port, plus a default (Switch).
+    CasesPlusDefault,
+}
+
+impl Children {
+    pub fn describe(&self) -> String {
+        match self {
+            Children::None => "no children".into(),
+            Children::One => "exactly one child".into(),
+            Children::AtLeast(1) => "at least one child".into(),
+            Children::AtLeast(n) => format!("at least {n} children"),
+            Children::Between(a, b) => format!("{a} or {b} children"),
+            Children::CasesPlusDefault => "one child per case plus a default".into(),
+        }
+    }
+}
+
+/// Shared objects a factory may need (device clients, the transport, call logs).
+#[derive(Default, Clone)]
+pub struct Resources(HashMap<TypeId, Arc<dyn Any + Send + Sync>>);
+
+impl Resources {
+    pub fn insert<T: Any + Send + Sync>(&mut self, v: T) {
+        self.0.insert(TypeId::of::<T>(), Arc::new(v));
+    }
+    pub fn get<T: Any + Send + Sync>(&self) -> Option<&T> {
+        self.0.get(&TypeId::of::<T>()).and_then(|a| a.downcast_ref())
+    }
+}
+
+/// What a factory receives: the node's bound ports, its children and the resources.
+pub struct BuildArgs<'a> {
+    /// The instance name (the kind's name unless the tree gives `name:`).
+    pub name: &'a str,
+    pub ports: &'a [(&'static str, Binding)],
+    pub exprs: &'a [(&'static str, Expr)],
+    pub children: Vec<Node>,
+    pub resources: &'a Resources,
+}
+
+impl BuildArgs<'_> {
+    fn binding(&self, port: &str) -> Result<&Binding, String> {
+        self.ports
+            .iter()
+            .find(|(n, _)| *n == port)
+            .map(|(_, b)| b)
+            .ok_or_else(|| format!("port `{port}` is not bound"))
+    }
+
+    pub fn input<T: PortValue>(&self, port: &str) -> Result<Input<T>, String> {
+        Ok(Input::new(self.binding(port)?.clone()))
+    }
+
+    pub fn output<T: PortValue>(&self, port: &str) -> Result<Output<T>, String> {
+        Ok(Output::new(match self.binding(port) {
+            Ok(Binding::Slot(s)) => Some(*s),
+            _ => None,
+        }))
+    }
+
+    /// A port that must hold a literal (counts, durations, options).
+    pub fn literal<T: PortValue>(&self, port: &str) -> Result<T, String> {
+        match self.binding(port)? {
+            Binding::Literal(v) => T::from_value(v).ok_or_else(|| format!("port `{port}` has the wrong type")),
+            Binding::Slot(_) => Err(format!("port `{port}` takes a literal, not a blackboard key")),
+        }
+    }
+
+    pub fn seconds(&self, port: &str) -> Result<Duration, String> {
+        let s: f64 = self.literal(port)?;
+        Duration::try_from_secs_f64(s).map_err(|_| format!("port `{port}`: {s} is not a valid duration in seconds"))
+    }
+
+    pub fn expr(&self, port: &str) -> Result<Expr, String> {
+        self.exprs
+            .iter()
+            .find(|(n, _)| *n == port)
+            .map(|(_, e)| e.clone())
+            .ok_or_else(|| format!("port `{port}` has no condition"))
+    }
+}
+
+pub type Factory = Arc<dyn Fn(BuildArgs) -> Result<Box<dyn Behavior>, String> + Send + Sync>;
+
+/// A buildable node kind with its declared interface.
+#[derive(Clone)]
+pub struct NodeKind {
+    pub name: &'static str,
+    pub category: Category,
+    pub children: Children,
+    pub ports: Vec<PortSpec>,
+    pub doc: &'static str,
+    pub factory: Factory,
+}
+
+impl NodeKind {
+    pub fn new(
+        name: &'static str,
+        category: Category,
+        children: Children,
+        doc: &'static str,
+        factory: impl Fn(BuildArgs) -> Result<Box<dyn Behavior>, String> + Send + Sync + 'static,
+    ) -> Self {
+        NodeKind {
+            name,
+            category,
+            children,
+            ports: Vec::new(),
+            doc,
+            factory: Arc::new(factory),
+        }
+    }
+
+    pub fn port(mut self, p: PortSpec) -> Self {
+        self.ports.push(p);
+        self
+    }
+
+    pub fn port_spec(&self, name: &str) -> Option<&PortSpec> {
+        self.ports.iter().find(|p| p.name == name)
+    }
+}
+
+/// Parses a literal of a registered serde type from its RON text.
+pub type DataParser = Arc<dyn Fn(&str) -> Result<Value, String> + Send + Sync>;
+
+/// Node kinds, user data types and the resources factories need.
+#[derive(Clone)]
+pub struct Registry {
+    kinds: BTreeMap<&'static str, NodeKind>,
+    data_types: BTreeMap<&'static str, DataParser>,
+    pub resources: Resources,
+}
+
+impl Default for Registry {
+    fn default() -> Self {
+        Self::with_builtins()
+    }
+}
+
+impl Registry {
+    /// An empty registry (no built-ins).
+    pub fn empty() -> Self {
+        Registry {
+            kinds: BTreeMap::new(),
+            data_types: BTreeMap::new(),
+            resources: Resources::default(),
+        }
+    }
+
+    pub fn register(&mut self, kind: NodeKind) {
+        self.kinds.insert(kind.name, kind);
+    }
+
+    pub fn get(&self, name: &str) -> Option<&NodeKind> {
+        self.kinds.get(name)
+    }
+
+    pub fn kinds(&self) -> impl Iterator<Item = &NodeKind> {
+        self.kinds.values()
+    }
+
+    /// Registers a serde type so it can be a port or blackboard type (`Type::Data(name)`)
+    /// and be written as a literal in tree files.
+    pub fn register_data<T>(&mut self, name: &'static str)
+    where
+        T: serde::de::DeserializeOwned + serde::Serialize + Send + Sync + std::fmt::Debug + 'static,
+    {
+        self.data_types.insert(
+            name,
+            Arc::new(move |text: &str| {
+                ron::from_str::<T>(text)
+                    .map(|v| Value::Data(name, Arc::new(v)))
+                    .map_err(|e| e.code.to_string())
+            }),
+        );
+    }
+
+    pub fn data_parser(&self, name: &str) -> Option<&DataParser> {
+        self.data_types.get(name)
+    }
+
+    /// All built-in control nodes, decorators and leaves.
+    pub fn with_builtins() -> Self {
+        let mut r = Self::empty();
+        builtins(&mut r);
+        r
+    }
+}
+
+/// A pass-through node marking where a subtree instance starts (for traces and monitors).
+pub struct SubTreeNode {
+    child: [Node; 1],
+}
+
+impl SubTreeNode {
+    pub fn new(child: Node) -> Self {
+        SubTreeNode { child: [child] }
+    }
+}
+
+impl Behavior for SubTreeNode {
+    #[inline]
+    fn tick(&mut self, ctx: &mut super::node::Ctx) -> Status {
+        self.child[0].tick(ctx)
+    }
+    fn halt(&mut self, ctx: &mut super::node::Ctx) -> Halt {
+        self.child[0].halt(ctx)
+    }
+    fn children(&self) -> &[Node] {
+        &self.child
+    }
+}
+
+fn one(mut children: Vec<Node>) -> Node {
+    children.pop().expect("validated: exactly one child")
+}
+
+fn boxed<B: Behavior + 'static>(b: B) -> Result<Box<dyn Behavior>, String> {
+    Ok(Box::new(b))
+}
+
+fn status_of(v: &Value) -> Status {
+    match v {
+        Value::Enum(_, 0) => Status::Success,
+        Value::Enum(_, 2) => Status::Running,
+        _ => Status::Failure,
+    }
+}
+
+fn builtins(r: &mut Registry) {
+    use Category::{Action as Act, Control, Decorator as Deco};
+    use Children as C;
+    let children_list = |name, doc, f: fn(Vec<Node>) -> Ordered| {
+        NodeKind::new(name, Control, C::AtLeast(1), doc, move |a| boxed(f(a.children)))
+    };
+    r.register(children_list(
+        "Sequence",
+        "Ticks children in order while they succeed; fails on the first failure and restarts from the first child next run; resumes the running child on the next tick.",
+        Ordered::sequence,
+    ));
+    r.register(children_list(
+        "SequenceWithMemory",
+        "Like Sequence, but after a failure (or a halt) resumes at the failed child instead of restarting: children that succeeded are not run again until the whole sequence succeeds.",
+        Ordered::sequence_with_memory,
+    ));
+    r.register(children_list(
+        "Fallback",
+        "Ticks children in order until one succeeds; fails if all fail; resumes the running child on the next tick.",
+        Ordered::fallback,
+    ));
+    r.register(NodeKind::new(
+        "ReactiveSequence",
+        Control,
+        C::AtLeast(1),
+        "Ticks every child from the first, each tick, while they succeed; a running child halts all others; a failure halts everything and fails.",
+        |a| boxed(Reactive::sequence(a.children)),
+    ));
+    r.register(NodeKind::new(
+        "ReactiveFallback",
+        Control,
+        C::AtLeast(1),
+        "Ticks every child from the first, each tick, until one succeeds; a running child halts all others.",
+        |a| boxed(Reactive::fallback(a.children)),
+    ));
+    r.register(
+        NodeKind::new(
+            "Parallel",
+            Control,
+            C::AtLeast(1),
+            "Ticks all unfinished children each tick; succeeds when `success_count` succeeded, fails when `failure_count` failed or success is impossible; then halts the rest.",
+            |a| {
+                let (s, f) = (a.literal("success_count")?, a.literal("failure_count")?);
+                boxed(Parallel::new(a.children, s, f))
+            },
+        )
+        .port(PortSpec::input("success_count", Type::Int, "successes needed; negative counts from the number of children (-1 = all)").with_default(-1i64))
+        .port(PortSpec::input("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64)),
+    );
+    r.register(NodeKind::new(
+        "IfThenElse",
+        Control,
+        C::Between(2, 3),
+        "Runs the first child (the condition) once; on success runs the second child, on failure the third (or fails). Returns that branch's result.",
+        |a| boxed(conditional::IfThenElse::new(a.children)),
+    ));
+    r.register(NodeKind::new(
+        "WhileDoElse",
+        Control,
+        C::Between(2, 3),
+        "Re-runs the first child (the condition) every tick; while it succeeds runs the second child, else the third (or fails); switching halts the other branch first.",
+        |a| boxed(conditional::WhileDoElse::new(a.children)),
+    ));
+    r.register(
+        NodeKind::new(
+            "Switch",
+            Control,
+            C::CasesPlusDefault,
+            "Runs the child whose case equals `variable` (read every tick), or the last child when none matches; switching halts the running child first.",
+            |a| {
+                let cases = match a.literal::<Value>("cases")? {
+                    Value::Array(items) => items.to_vec(),
+                    _ => return Err("`cases` must be a list".into()),
+                };
+                boxed(Switch::new(a.input("variable")?, cases, a.children))
+            },
+        )
+        .port(PortSpec::input("variable", Type::Any, "the value to match"))
+        .port(PortSpec::input("cases", Type::Array(Box::new(Type::Any)), "the values matched by the children, in order")),
+    );
+    r.register(
+        NodeKind::new(
+            "TryCatch",
+            Control,
+            C::AtLeast(2),
+            "Runs all but the last child as a sequence; if one fails, runs the last (cleanup) child to its end and fails. With `catch_on_halt`, a halt during the try block also runs the cleanup before the halt completes.",
+            |a| {
+                let catch_on_halt = a.literal("catch_on_halt")?;
+                boxed(TryCatch::new(a.children, catch_on_halt))
+            },
+        )
+        .port(PortSpec::input("catch_on_halt", Type::Bool, "also run the cleanup branch when halted").with_default(true)),
+    );
+
+    let deco = |name, doc, kind: fn(&BuildArgs) -> Result<decorator::Kind, String>| {
+        NodeKind::new(name, Deco, C::One, doc, move |a| {
+            let k = kind(&a)?;
+            boxed(Decorator::new(k, one(a.children)))
+        })
+    };
+    r.register(deco("Inverter", "Swaps its child's Success and Failure.", |_| Ok(decorator::Kind::Inverter)));
+    r.register(deco("ForceSuccess", "Succeeds whenever its child finishes.", |_| Ok(decorator::Kind::ForceSuccess)));
+    r.register(deco("ForceFailure", "Fails whenever its child finishes.", |_| Ok(decorator::Kind::ForceFailure)));
+    r.register(
+        deco(
+            "Retry",
+            "Re-runs its child after a failure (on the next tick), up to `attempts` runs in all; fails when they are used up.",
+            |a| Ok(decorator::Kind::Retry { attempts: a.literal("attempts")? }),
+        )
+        .port(PortSpec::input("attempts", Type::Int, "runs in all, -1 for no limit")),
+    );
+    r.register(
+        deco(
+            "Repeat",
+            "Re-runs its child after each success (on the next tick), `cycles` runs in all; fails as soon as the child fails.",
+            |a| Ok(decorator::Kind::Repeat { cycles: a.literal("cycles")? }),
+        )
+        .port(PortSpec::input("cycles", Type::Int, "runs in all, -1 for no limit")),
+    );
+    r.register(deco(
+        "KeepRunningUntilFailure",
+        "Re-runs its child after every success and stays Running; fails when the child fails.",
+        |_| Ok(decorator::Kind::KeepRunningUntilFailure),
+    ));
+    r.register(
+        deco(
+            "Timeout",
+            "Fails, halting its child, once the child has run for `seconds` of the tree's clock.",
+            |a| Ok(decorator::Kind::Timeout(a.seconds("seconds")?)),
+        )
+        .port(PortSpec::input("seconds", Type::Float, "time limit")),
+    );
+    r.register(
+        deco(
+            "Delay",
+            "Waits `seconds` of the tree's clock (Running), then runs its child.",
+            |a| Ok(decorator::Kind::Delay(a.seconds("seconds")?)),
+        )
+        .port(PortSpec::input("seconds", Type::Float, "time to wait")),
+    );
+    r.register(
+        deco(
+            "RunOnce",
+            "Runs its child to completion once; afterwards returns Success (`then_skip`) or the remembered result without ticking it.",
+            |a| Ok(decorator::Kind::RunOnce { then_skip: a.literal("then_skip")? }),
+        )
+        .port(PortSpec::input("then_skip", Type::Bool, "after the first run return Success instead of the remembered result").with_default(true)),
+    );
+    r.register(
+        NodeKind::new(
+            "Precondition",
+            Deco,
+            C::One,
+            "Ticks its child while the condition `if` holds (checked every tick); otherwise returns `else`, halting the child if it was running.",
+            |a| {
+                let otherwise = status_of(&a.literal::<Value>("else")?);
+                boxed(Precondition::new(a.expr("if")?, otherwise, one(a.children)))
+            },
+        )
+        .port(PortSpec::input("if", Type::Expr, "condition over blackboard keys, e.g. \"{force} < 5.0\""))
+        .port(PortSpec::input("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1))),
+    );
+
+    r.register(NodeKind::new("AlwaysSuccess", Act, C::None, "Succeeds.", |_| boxed(leaf::AlwaysSuccess)));
+    r.register(NodeKind::new("AlwaysFailure", Act, C::None, "Fails.", |_| boxed(leaf::AlwaysFailure)));
+    r.register(
+        NodeKind::new("Wait", Act, C::None, "Runs for `seconds` of the tree's clock, then succeeds.", |a| {
+            boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?)))
+        })
+        .port(PortSpec::input("seconds", Type::Float, "how long")),
+    );
+    r.register(
+        NodeKind::new(
+            "SetBlackboard",
+            Act,
+            C::None,
+            "Writes `value` (a literal or `{another_key}`) to the blackboard key `key`; the key takes the value's type.",
+            |a| boxed(leaf::SetBlackboard { value: a.input("value")?, key: a.output("key")? }),
+        )
+        .port(PortSpec::output("key", Type::Any, "the key to write, as \"{key}\""))
+        .port(PortSpec::input("value", Type::Any, "the value to write")),
+    );
+    r.register(
+        NodeKind::new(
+            "Condition",
+            Category::Condition,
+            C::None,
+            "Succeeds when the expression over blackboard values is true, e.g. \"{grip_force} > 2.5 && !{dropped}\".",
+            |a| boxed(Condition(leaf::CheckExpr(a.expr("if")?))),
+        )
+        .port(PortSpec::input("if", Type::Expr, "the condition")),
+    );
+    r.register(
+        NodeKind::new(
+            "Scripted",
+            Act,
+            C::None,
+            "Test leaf: plays back `results` one per tick (repeating the last) and takes `halt_ticks` ticks to halt; records its calls when the registry holds a CallLog.",
+            |a| {
+                let results = match a.literal::<Value>("results")? {
+                    Value::Array(items) => items.iter().map(status_of).collect::<Vec<_>>(),
+                    _ => return Err("`results` must be a list".into()),
+                };
+                if results.is_empty() {
+                    return Err("`results` must not be empty".into());
+                }
+                let halt_ticks: i64 = a.literal("halt_ticks")?;
+                let log = a.resources.get::<CallLog>().cloned();
+                boxed(Scripted::new(a.name, results, halt_ticks.clamp(0, u32::MAX as i64) as u32, log))
+            },
+        )
+        .port(PortSpec::input("results", Type::Array(Box::new(Type::Enum(&STATUS_ENUM))), "results to return: Running, Success, Failure"))
+        .port(PortSpec::input("halt_ticks", Type::Int, "ticks a halt takes while running").with_default(1i64)),
+    );
+}
