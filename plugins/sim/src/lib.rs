@@ -1,3 +1,10 @@
 //! tendon-sim
+pub mod agents;
 pub mod arms;
+pub mod geometry;
+pub mod grasp;
+pub mod hands;
 pub mod kinematics;
+pub mod objects;
+pub mod sensors;
+pub mod world_file;

@@ -1,0 +1,766 @@
+//! Hands: finger kinematics, actuation and their sensors.
+//!
+//! Every hand of the four documents is a set of planar serial fingers on a palm. A finger
+//! is driven by one actuator coordinate `s` (motor angle) through per-joint transmission
+//! rates; the rule that makes underactuated fingers wrap around objects (003, 004, 002 Fig.
+//! 13) — and the BH8's TorqueSwitch (000) — is the same: **a link that touches stops itself
+//! and every joint proximal to it; the joints distal to it keep moving at their "wrap"
+//! rates; when no joint can move the finger is stalled and further actuator travel turns
+//! into grip force** through the series stiffness of drive and object, up to the actuator's
+//! force limit, where the actuator itself stalls (002's t1: target − actual > 20°).
+//!
+//! Frames. Palm frame: origin at the palm centre, z the approach direction (out of the
+//! palm), the palm surface at z = 0. Finger base frame: origin at the proximal joint, y the
+//! joint axis, a link at angle φ points along (sin φ, 0, cos φ) so positive flexion curls it
+//! towards +x, the inner side. Link frame: z along the link, +x the inner pad normal.
+//!
+//! Simplifications (documented in the crate docs): fingers do not push free objects
+//! (objects are immovable until grasped); link contact stops a joint instantly (no finger
+//! dynamics); spread / pre-shape motion ignores collisions; a distal-only contact stops
+//! the proximal joint as well.
+
+pub mod bh8;
+pub mod reflex_sf;
+pub mod robotiq3f;
+pub mod t42;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
+
+use crate::geometry::{Geometry, Primitive};
+use crate::sensors::noise::gaussian;
+use crate::sensors::proximity::{self, ProximityMount};
+use crate::sensors::tactile::{self, TactileCell};
+
+/// Which hand a model is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum HandKind {
+    /// Barrett BH8 (000).
+    Bh8,
+    /// ReFlex SF (003).
+    ReflexSf,
+    /// Two ReFlex fingers on an OpenHand T42 base (002).
+    T42,
+    /// Robotiq 3-finger adaptive gripper (004).
+    Robotiq3f,
+}
+
+/// One link of a finger and the joint before it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkModel {
+    /// Length from this joint to the next [m].
+    pub length: f64,
+    /// Capsule radius (half the finger thickness) [m].
+    pub radius: f64,
+    /// Constant angle added at this joint [rad] (e.g. the BH8 fingertip's built-in bend).
+    pub fixed_offset: f64,
+    /// Joint range [rad].
+    pub limit: (f64, f64),
+    /// dθ/ds while every joint is free.
+    pub free_rate: f64,
+    /// dθ/ds once a more proximal link has stopped.
+    pub wrap_rate: f64,
+    /// Share of the tendon/drive force that appears as normal force on this link.
+    pub force_gain: f64,
+}
+
+/// The finger's actuator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorModel {
+    /// Actuator range [rad].
+    pub range: (f64, f64),
+    /// Speed [rad/s].
+    pub speed: f64,
+    /// Largest drive force at the contact [N] (torque limit over the lever).
+    pub max_force: f64,
+    /// Drive + pad stiffness at the contact [N/m].
+    pub stiffness: f64,
+    /// Contact travel per actuator radian once stalled [m/rad].
+    pub lever: f64,
+    /// Drive force while wrapping (springs of the free joints) [N].
+    pub preload: f64,
+}
+
+/// Spread / pre-shape: the finger base turns about the palm normal through `pivot`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpreadCoupling {
+    /// Pivot in the palm frame.
+    pub pivot: Vector3<f64>,
+    /// +1 or −1 (fingers spread symmetrically).
+    pub sign: f64,
+    /// Fraction of the spread coordinate applied to this finger.
+    pub ratio: f64,
+}
+
+/// A finger.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerModel {
+    /// Name (as the documents number them).
+    pub name: &'static str,
+    /// Base frame in the palm frame at zero spread.
+    pub base: Isometry3<f64>,
+    /// Spread coupling, if the finger spreads.
+    pub spread: Option<SpreadCoupling>,
+    /// Angle of the first link at zero flexion [rad].
+    pub zero_angle: f64,
+    /// Links, proximal first.
+    pub links: Vec<LinkModel>,
+    /// Its actuator.
+    pub actuator: ActuatorModel,
+    /// Proximity sensors.
+    pub proximity: Vec<ProximityMount>,
+    /// Tactile cells.
+    pub tactile: Vec<TactileCell>,
+}
+
+/// A hand model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandModel {
+    /// Which hand.
+    pub kind: HandKind,
+    /// Fingers.
+    pub fingers: Vec<FingerModel>,
+    /// Palm box half extents (the palm occupies z ∈ [−2·half.z, 0]).
+    pub palm_half: Vector3<f64>,
+    /// Hand mass [kg] (seen by the wrist F/T).
+    pub mass: f64,
+    /// Hand centre of mass in the palm frame [m].
+    pub com: Vector3<f64>,
+    /// Spread range [rad] (zero width: no spread).
+    pub spread_range: (f64, f64),
+    /// Spread speed [rad/s].
+    pub spread_speed: f64,
+    /// Friction coefficient of the finger pads.
+    pub pad_friction: f64,
+    /// Whether the actuator positions are reported (T42: no joint sensors, but the
+    /// Dynamixel reports its own position; Robotiq: one encoder per finger).
+    pub reports_actuators: bool,
+}
+
+impl FingerModel {
+    /// Base frame in the palm frame at a spread value.
+    pub fn base_at(&self, spread: f64) -> Isometry3<f64> {
+        match self.spread {
+            None => self.base,
+            Some(c) => {
+                let r =
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), c.sign * c.ratio * spread);
+                Translation3::from(c.pivot) * r * Translation3::from(-c.pivot) * self.base
+            }
+        }
+    }
+
+    /// Link frames (origin at each link's joint) in the palm frame.
+    pub fn link_frames(&self, spread: f64, joints: &[f64]) -> Vec<Isometry3<f64>> {
+        let base = self.base_at(spread);
+        let mut out = Vec::with_capacity(self.links.len());
+        let mut phi = self.zero_angle;
+        let mut p = Vector3::zeros();
+        for (l, &q) in self.links.iter().zip(joints) {
+            phi += q + l.fixed_offset;
+            let rot = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), phi);
+            out.push(base * Isometry3::from_parts(Translation3::from(p), rot));
+            p += Vector3::new(phi.sin(), 0.0, phi.cos()) * l.length;
+        }
+        out
+    }
+
+    /// Free-motion joint values at actuator position `s`.
+    pub fn free_joints(&self, s: f64) -> Vec<f64> {
+        let t = s - self.actuator.range.0;
+        self.links
+            .iter()
+            .map(|l| (l.free_rate * t).clamp(l.limit.0, l.limit.1))
+            .collect()
+    }
+}
+
+/// What a link touches.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub enum ObstacleId {
+    /// The table.
+    Table,
+    /// World object by index.
+    Object(usize),
+}
+
+/// Something fingers can touch, as the world hands it to the hand.
+#[derive(Debug, Clone, Copy)]
+pub struct Obstacle<'a> {
+    /// Which.
+    pub id: ObstacleId,
+    /// Geometry.
+    pub geometry: &'a Geometry,
+    /// Pose in the world.
+    pub pose: Isometry3<f64>,
+    /// Contact stiffness [N/m].
+    pub stiffness: f64,
+    /// IR reflectivity.
+    pub reflectivity: f64,
+}
+
+/// A link (or palm) contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkContact {
+    /// Finger index (`usize::MAX` for the palm).
+    pub finger: usize,
+    /// Link index within the finger.
+    pub link: usize,
+    /// What is touched.
+    pub obstacle: ObstacleId,
+    /// Contact point on the obstacle surface, world frame.
+    pub point: Point3<f64>,
+    /// Unit normal from the hand into the obstacle, world frame.
+    pub normal: Vector3<f64>,
+    /// Normal force the hand applies [N] (palm contacts: 0, a passive support).
+    pub force: f64,
+    /// Signed separation [m] (≤ 0 touching).
+    pub distance: f64,
+    /// Contact position along the link from its joint [m].
+    pub along: f64,
+    /// Contact position along the joint axis [m].
+    pub across: f64,
+}
+
+/// Palm finger index marker in `LinkContact::finger`.
+pub const PALM: usize = usize::MAX;
+/// Separation below which a link counts as touching [m].
+pub const TOUCH_TOLERANCE: f64 = 0.0005;
+/// Largest joint increment per collision sub-step [rad].
+const SUBSTEP_ANGLE: f64 = 0.01;
+
+/// One finger's state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerState {
+    /// Actuator position [rad].
+    pub actuator: f64,
+    /// Actuator target [rad].
+    pub target: f64,
+    /// Joint angles [rad].
+    pub joints: Vec<f64>,
+    /// Most distal link that has stopped on contact.
+    pub stopped_upto: Option<usize>,
+    /// Actuator travel since the finger stalled [rad] (elastic stretch).
+    pub excess: f64,
+    /// Drive force [N].
+    pub drive_force: f64,
+    /// Whether the actuator is stalled at its force limit.
+    pub force_limited: bool,
+}
+
+/// Readings a hand's own sensors produce each step.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct HandReadings {
+    /// Actuator positions [rad] (encoders / servo feedback), if the hand reports them.
+    pub actuator_positions: Vec<f64>,
+    /// Actuator targets [rad].
+    pub actuator_targets: Vec<f64>,
+    /// Spread / pre-shape [rad].
+    pub spread: f64,
+    /// Proximity readings per finger, 10-bit counts (empty if the hand has none).
+    pub proximity: Vec<Vec<u16>>,
+    /// Tactile cell forces per finger [N] (empty if none).
+    pub tactile: Vec<Vec<f64>>,
+    /// Whether each finger has stopped moving (reached target, stalled or at its limit).
+    pub finger_done: Vec<bool>,
+}
+
+/// A simulated hand.
+#[derive(Debug, Clone)]
+pub struct Hand {
+    /// Model.
+    pub model: HandModel,
+    /// Finger states.
+    pub fingers: Vec<FingerState>,
+    /// Spread [rad].
+    pub spread: f64,
+    /// Spread target [rad].
+    pub spread_target: f64,
+    /// Speed scale for the actuators (0, 1].
+    pub speed_scale: f64,
+    /// Contacts after the last step.
+    pub contacts: Vec<LinkContact>,
+    /// Sensor readings after the last step.
+    pub readings: HandReadings,
+    /// Noise of the proximity sensors [counts].
+    pub proximity_noise: f64,
+    /// Noise of the tactile cells [N].
+    pub tactile_noise: f64,
+    link_geoms: Vec<Vec<Geometry>>,
+    palm_geom: Geometry,
+}
+
+fn series(a: f64, b: f64) -> f64 {
+    if a <= 0.0 || b <= 0.0 {
+        0.0
+    } else {
+        a * b / (a + b)
+    }
+}
+
+impl Hand {
+    /// A hand, open.
+    pub fn new(model: HandModel) -> Self {
+        let fingers = model
+            .fingers
+            .iter()
+            .map(|f| FingerState {
+                actuator: f.actuator.range.0,
+                target: f.actuator.range.0,
+                joints: f.free_joints(f.actuator.range.0),
+                stopped_upto: None,
+                excess: 0.0,
+                drive_force: 0.0,
+                force_limited: false,
+            })
+            .collect();
+        let link_geoms = model
+            .fingers
+            .iter()
+            .map(|f| {
+                f.links
+                    .iter()
+                    .map(|l| {
+                        Geometry::single(Primitive::Capsule {
+                            radius: l.radius,
+                            half_height: l.length / 2.0,
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let palm_geom = Geometry::single(Primitive::Cuboid {
+            half: model.palm_half,
+        });
+        let spread = model.spread_range.0;
+        Self {
+            model,
+            fingers,
+            spread,
+            spread_target: spread,
+            speed_scale: 1.0,
+            contacts: Vec::new(),
+            readings: HandReadings::default(),
+            proximity_noise: proximity::DEFAULT_NOISE_COUNTS,
+            tactile_noise: tactile::TAKKTILE_RESOLUTION,
+            link_geoms,
+            palm_geom,
+        }
+    }
+
+    /// Command actuator targets [rad], one per finger (clamped to the ranges; extra or
+    /// missing values leave fingers unchanged). Non-finite values are ignored.
+    pub fn command_actuators(&mut self, targets: &[f64]) {
+        for ((f, m), t) in self
+            .fingers
+            .iter_mut()
+            .zip(&self.model.fingers)
+            .zip(targets)
+        {
+            if t.is_finite() {
+                f.target = t.clamp(m.actuator.range.0, m.actuator.range.1);
+            }
+        }
+    }
+
+    /// Command every finger to the same fraction of its actuator range (0 open, 1 closed).
+    pub fn command_closure(&mut self, fraction: f64) {
+        let targets: Vec<f64> = self
+            .model
+            .fingers
+            .iter()
+            .map(|m| {
+                m.actuator.range.0
+                    + fraction.clamp(0.0, 1.0) * (m.actuator.range.1 - m.actuator.range.0)
+            })
+            .collect();
+        self.command_actuators(&targets);
+    }
+
+    /// Command the spread / pre-shape [rad].
+    pub fn command_spread(&mut self, target: f64) {
+        if target.is_finite() {
+            self.spread_target = target.clamp(self.model.spread_range.0, self.model.spread_range.1);
+        }
+    }
+
+    /// Actuator speed scale (0, 1].
+    pub fn set_speed_scale(&mut self, scale: f64) {
+        if scale.is_finite() {
+            self.speed_scale = scale.clamp(1e-3, 1.0);
+        }
+    }
+
+    /// World pose of every finger link (palm pose given).
+    pub fn link_poses(&self, palm: &Isometry3<f64>, finger: usize) -> Vec<Isometry3<f64>> {
+        let f = &self.model.fingers[finger];
+        f.link_frames(self.spread, &self.fingers[finger].joints)
+            .into_iter()
+            .map(|t| palm * t)
+            .collect()
+    }
+
+    fn capsule_pose(frame: &Isometry3<f64>, link: &LinkModel) -> Isometry3<f64> {
+        frame * Translation3::new(0.0, 0.0, link.length / 2.0)
+    }
+
+    /// Deepest contact of one link against the obstacles.
+    fn link_contact(
+        &self,
+        finger: usize,
+        link: usize,
+        frame: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) -> Option<(ObstacleId, crate::geometry::ContactPoint)> {
+        let lm = &self.model.fingers[finger].links[link];
+        let pose = Self::capsule_pose(frame, lm);
+        let g = &self.link_geoms[finger][link];
+        let mut best: Option<(ObstacleId, crate::geometry::ContactPoint)> = None;
+        for o in obstacles {
+            if let Some(c) = g.contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE) {
+                if best.is_none_or(|(_, b)| c.distance < b.distance) {
+                    best = Some((o.id, c));
+                }
+            }
+        }
+        best
+    }
+
+    /// Advance actuators, spread and fingers by `dt` with the palm at `palm` (world), then
+    /// recompute contacts and sensor readings.
+    pub fn step<R: Rng + ?Sized>(
+        &mut self,
+        dt: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+        rng: &mut R,
+    ) {
+        if dt > 0.0 {
+            let ds = self.model.spread_speed * self.speed_scale * dt;
+            self.spread += (self.spread_target - self.spread).clamp(-ds, ds);
+            for i in 0..self.fingers.len() {
+                self.step_finger(i, dt, palm, obstacles);
+            }
+        }
+        self.update_contacts(palm, obstacles);
+        self.sense(palm, obstacles, rng);
+    }
+
+    fn step_finger(
+        &mut self,
+        i: usize,
+        dt: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) {
+        let m = self.model.fingers[i].clone();
+        let max_move = m.actuator.speed * self.speed_scale * dt;
+        let st = &self.fingers[i];
+        let delta = (st.target - st.actuator).clamp(-max_move, max_move);
+        if delta < 0.0 {
+            // Opening: first the elastic stretch unloads, then the springs open the joints.
+            let st = &mut self.fingers[i];
+            let unload = (-delta).min(st.excess);
+            st.excess -= unload;
+            st.actuator += delta;
+            if -delta > unload {
+                let free = m.free_joints(st.actuator);
+                for (q, f) in st.joints.iter_mut().zip(free) {
+                    *q = q.min(f);
+                }
+                st.stopped_upto = None;
+            }
+            st.force_limited = false;
+            return;
+        }
+        if delta == 0.0 {
+            return;
+        }
+        // Closing. Sub-step so no joint moves more than SUBSTEP_ANGLE between checks.
+        let max_rate = m
+            .links
+            .iter()
+            .map(|l| l.free_rate.abs().max(l.wrap_rate.abs()))
+            .fold(0.0, f64::max);
+        let n = ((delta * max_rate / SUBSTEP_ANGLE).ceil() as usize).clamp(1, 200);
+        let d = delta / n as f64;
+        for _ in 0..n {
+            let stalled = self.finger_stalled(i);
+            if stalled {
+                let st = &self.fingers[i];
+                let k = self.stall_stiffness(i, palm, obstacles);
+                let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
+                let st = &mut self.fingers[i];
+                if force >= m.actuator.max_force {
+                    st.force_limited = true;
+                    break;
+                }
+                st.excess += d;
+                st.actuator += d;
+                continue;
+            }
+            let st = &mut self.fingers[i];
+            let first_free = st.stopped_upto.map_or(0, |j| j + 1);
+            let wrapping = st.stopped_upto.is_some();
+            for (j, l) in m.links.iter().enumerate().skip(first_free) {
+                let rate = if wrapping { l.wrap_rate } else { l.free_rate };
+                st.joints[j] = (st.joints[j] + rate * d).clamp(l.limit.0, l.limit.1);
+            }
+            st.actuator += d;
+            // Contact check on the moving links.
+            let frames = m.link_frames(self.spread, &self.fingers[i].joints);
+            for j in first_free..m.links.len() {
+                let frame = palm * frames[j];
+                if let Some((_, c)) = self.link_contact(i, j, &frame, obstacles) {
+                    if c.distance <= 0.0 {
+                        let st = &mut self.fingers[i];
+                        st.stopped_upto = Some(st.stopped_upto.map_or(j, |s| s.max(j)));
+                    }
+                }
+            }
+        }
+    }
+
+    /// No joint of the finger can move: the last link stopped, or every free joint is at
+    /// its limit.
+    fn finger_stalled(&self, i: usize) -> bool {
+        let m = &self.model.fingers[i];
+        let st = &self.fingers[i];
+        let first_free = st.stopped_upto.map_or(0, |j| j + 1);
+        let wrapping = st.stopped_upto.is_some();
+        m.links.iter().enumerate().skip(first_free).all(|(j, l)| {
+            let rate = if wrapping { l.wrap_rate } else { l.free_rate };
+            (rate > 0.0 && st.joints[j] >= l.limit.1)
+                || (rate < 0.0 && st.joints[j] <= l.limit.0)
+                || rate == 0.0
+        })
+    }
+
+    /// Series stiffness of drive and the softest touched obstacle (a finger stalled on its
+    /// joint limits only sees the drive).
+    fn stall_stiffness(&self, i: usize, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) -> f64 {
+        let m = &self.model.fingers[i];
+        let frames = m.link_frames(self.spread, &self.fingers[i].joints);
+        let mut k_obj = f64::INFINITY;
+        for (j, fr) in frames.iter().enumerate() {
+            if let Some((id, c)) = self.link_contact(i, j, &(palm * fr), obstacles) {
+                if c.distance <= TOUCH_TOLERANCE {
+                    if let Some(o) = obstacles.iter().find(|o| o.id == id) {
+                        k_obj = k_obj.min(o.stiffness);
+                    }
+                }
+            }
+        }
+        if k_obj.is_finite() {
+            series(m.actuator.stiffness, k_obj)
+        } else {
+            m.actuator.stiffness
+        }
+    }
+
+    fn update_contacts(&mut self, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) {
+        let mut contacts = Vec::new();
+        for i in 0..self.fingers.len() {
+            let stalled = self.finger_stalled(i);
+            let m = &self.model.fingers[i];
+            let st = &self.fingers[i];
+            let k = if stalled {
+                self.stall_stiffness(i, palm, obstacles)
+            } else {
+                0.0
+            };
+            let drive = if stalled {
+                (m.actuator.preload + k * m.actuator.lever * st.excess).min(m.actuator.max_force)
+            } else if st.stopped_upto.is_some() {
+                m.actuator.preload
+            } else {
+                0.0
+            };
+            let frames = m.link_frames(self.spread, &st.joints);
+            let mut any = false;
+            for (j, fr) in frames.iter().enumerate() {
+                let frame = palm * fr;
+                if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) {
+                    if c.distance <= TOUCH_TOLERANCE {
+                        any = true;
+                        let local = frame.inverse() * c.point1;
+                        contacts.push(LinkContact {
+                            finger: i,
+                            link: j,
+                            obstacle: id,
+                            point: c.point2,
+                            normal: c.normal1,
+                            force: drive * m.links[j].force_gain,
+                            distance: c.distance,
+                            along: local.z,
+                            across: local.y,
+                        });
+                    }
+                }
+            }
+            self.fingers[i].drive_force = if any { drive } else { 0.0 };
+        }
+        // Palm: a passive support.
+        let palm_pose = palm * Translation3::new(0.0, 0.0, -self.model.palm_half.z);
+        for o in obstacles {
+            if let Some(c) =
+                self.palm_geom
+                    .contact(&palm_pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+            {
+                if c.distance <= TOUCH_TOLERANCE {
+                    contacts.push(LinkContact {
+                        finger: PALM,
+                        link: 0,
+                        obstacle: o.id,
+                        point: c.point2,
+                        normal: c.normal1,
+                        force: 0.0,
+                        distance: c.distance,
+                        along: 0.0,
+                        across: 0.0,
+                    });
+                }
+            }
+        }
+        self.contacts = contacts;
+    }
+
+    fn sense<R: Rng + ?Sized>(
+        &mut self,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+        rng: &mut R,
+    ) {
+        let mut r = HandReadings {
+            actuator_positions: if self.model.reports_actuators {
+                self.fingers.iter().map(|f| f.actuator).collect()
+            } else {
+                Vec::new()
+            },
+            actuator_targets: self.fingers.iter().map(|f| f.target).collect(),
+            spread: self.spread,
+            proximity: Vec::new(),
+            tactile: Vec::new(),
+            finger_done: Vec::new(),
+        };
+        let has_prox = self.model.fingers.iter().any(|f| !f.proximity.is_empty());
+        let has_tact = self.model.fingers.iter().any(|f| !f.tactile.is_empty());
+        for i in 0..self.fingers.len() {
+            let m = &self.model.fingers[i];
+            let st = &self.fingers[i];
+            r.finger_done.push(
+                (st.target - st.actuator).abs() < 1e-9
+                    || st.force_limited
+                    || self.finger_stalled(i) && st.target > st.actuator,
+            );
+            let frames: Vec<Isometry3<f64>> = m
+                .link_frames(self.spread, &st.joints)
+                .into_iter()
+                .map(|t| palm * t)
+                .collect();
+            if has_prox {
+                let mut v = Vec::with_capacity(m.proximity.len());
+                for s in &m.proximity {
+                    let fr = &frames[s.link.min(frames.len() - 1)];
+                    let origin = fr * Point3::from(s.position);
+                    let axis = (fr.rotation * s.direction).normalize();
+                    let counts = proximity_reading(&origin, &axis, obstacles);
+                    v.push(proximity::quantise(
+                        counts + gaussian(rng, self.proximity_noise),
+                    ));
+                }
+                r.proximity.push(v);
+            }
+            if has_tact {
+                let mut v = vec![0.0; m.tactile.len()];
+                for c in self.contacts.iter().filter(|c| c.finger == i) {
+                    let k = obstacles
+                        .iter()
+                        .find(|o| o.id == c.obstacle)
+                        .map_or(f64::INFINITY, |o| o.stiffness);
+                    let a = tactile::patch_radius(c.force, k);
+                    for (cell, out) in m.tactile.iter().zip(v.iter_mut()) {
+                        if cell.link == c.link {
+                            let rr = ((cell.along - c.along).powi(2)
+                                + (cell.across - c.across).powi(2))
+                            .sqrt();
+                            *out += tactile::cell_force(c.force, a, rr, cell.area);
+                        }
+                    }
+                }
+                for out in &mut v {
+                    *out = (*out + gaussian(rng, self.tactile_noise)).max(0.0);
+                }
+                r.tactile.push(v);
+            }
+        }
+        self.readings = r;
+    }
+
+    /// Hand's total drive force [N] (sum over fingers in contact).
+    pub fn grip_force(&self) -> f64 {
+        self.fingers.iter().map(|f| f.drive_force).sum()
+    }
+}
+
+/// Noise-free proximity reading for a sensor at `origin` looking along `axis`: a centre ray
+/// and four cone rays, weighted, against every obstacle.
+pub fn proximity_reading(
+    origin: &Point3<f64>,
+    axis: &Vector3<f64>,
+    obstacles: &[Obstacle<'_>],
+) -> f64 {
+    let perp1 = axis
+        .cross(&if axis.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        })
+        .normalize();
+    let perp2 = axis.cross(&perp1);
+    let (s, c) = proximity::CONE_HALF_ANGLE.sin_cos();
+    let rays = [
+        (*axis, 0.4),
+        ((axis * c + perp1 * s).normalize(), 0.15),
+        ((axis * c - perp1 * s).normalize(), 0.15),
+        ((axis * c + perp2 * s).normalize(), 0.15),
+        ((axis * c - perp2 * s).normalize(), 0.15),
+    ];
+    let mut total = 0.0;
+    for (dir, w) in rays {
+        let mut best: Option<(f64, f64, f64)> = None; // distance, incidence, reflectivity
+        for o in obstacles {
+            if let Some(h) = o
+                .geometry
+                .cast_ray(&o.pose, origin, &dir, proximity::MAX_RANGE)
+            {
+                if best.is_none_or(|b| h.distance < b.0) {
+                    let inc = (-h.normal.dot(&dir)).clamp(-1.0, 1.0).acos();
+                    best = Some((h.distance, inc, o.reflectivity));
+                }
+            }
+        }
+        if let Some((d, inc, refl)) = best {
+            // The sensor element sits INSET behind the pad; `d` is measured from it.
+            total += w
+                * refl.max(0.0)
+                * proximity::PEAK_COUNTS
+                * proximity::response(d)
+                * inc.cos().max(0.0);
+        }
+    }
+    total
+}
+
+/// Build a hand model from its kind and (Robotiq) tactile layout.
+pub fn model_for(spec: crate::world_file::HandModelSpec) -> HandModel {
+    use crate::world_file::HandModelSpec as S;
+    match spec {
+        S::Bh8 => bh8::model(),
+        S::ReflexSf => reflex_sf::model(),
+        S::T42 => t42::model(),
+        S::Robotiq3f { pads } => robotiq3f::model(pads),
+    }
+}

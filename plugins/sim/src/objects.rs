@@ -1,0 +1,353 @@
+//! Graspable objects and the table: geometry plus the physical properties the sensor and
+//! grasp models read — mass, friction, stiffness (002 measured it per object, Table 2/3),
+//! IR reflectivity (000: the peak proximity value scales the reference model; shiny and
+//! transparent objects give no optical return) and surface texture (003: the mouse sensor
+//! needs texture to track).
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{Geometry, Part, Primitive};
+
+/// A primitive or compound shape as written in world files (metres; cylinders along z).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ShapeSpec {
+    /// Box with full side lengths (x, y, z) [m].
+    Box { size: (f64, f64, f64) },
+    /// Cylinder standing on z.
+    Cylinder { diameter: f64, height: f64 },
+    /// Sphere.
+    Sphere { diameter: f64 },
+    /// Several primitives rigidly joined, each with a pose in the object frame.
+    Compound { parts: Vec<CompoundPart> },
+}
+
+/// One part of a compound shape.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompoundPart {
+    /// The part's shape (not itself a compound).
+    pub shape: ShapeSpec,
+    /// Its pose in the object frame.
+    #[serde(default)]
+    pub pose: PoseSpec,
+}
+
+/// A pose: position [m] and roll-pitch-yaw [rad] (`R = Rz(yaw) Ry(pitch) Rx(roll)`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct PoseSpec {
+    /// Position.
+    #[serde(default)]
+    pub xyz: (f64, f64, f64),
+    /// Roll, pitch, yaw.
+    #[serde(default)]
+    pub rpy: (f64, f64, f64),
+}
+
+impl PoseSpec {
+    /// As an isometry.
+    pub fn isometry(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(self.xyz.0, self.xyz.1, self.xyz.2),
+            UnitQuaternion::from_euler_angles(self.rpy.0, self.rpy.1, self.rpy.2),
+        )
+    }
+
+    fn is_finite(&self) -> bool {
+        [
+            self.xyz.0, self.xyz.1, self.xyz.2, self.rpy.0, self.rpy.1, self.rpy.2,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}
+
+impl ShapeSpec {
+    /// Check sizes are positive and finite; compounds are one level deep and non-empty.
+    pub fn validate(&self, nested: bool) -> Result<(), String> {
+        let pos = |v: f64, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{what} must be a positive number of metres, got {v}"
+                ))
+            }
+        };
+        match self {
+            Self::Box { size } => {
+                pos(size.0, "box size x")?;
+                pos(size.1, "box size y")?;
+                pos(size.2, "box size z")
+            }
+            Self::Cylinder { diameter, height } => {
+                pos(*diameter, "cylinder diameter")?;
+                pos(*height, "cylinder height")
+            }
+            Self::Sphere { diameter } => pos(*diameter, "sphere diameter"),
+            Self::Compound { parts } => {
+                if nested {
+                    return Err("a compound part cannot itself be a compound".into());
+                }
+                if parts.is_empty() {
+                    return Err("a compound needs at least one part".into());
+                }
+                for p in parts {
+                    if !p.pose.is_finite() {
+                        return Err("compound part pose must be finite".into());
+                    }
+                    p.shape.validate(true)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The geometry (parts) of the shape.
+    pub fn geometry(&self) -> Geometry {
+        let mut g = Geometry::default();
+        self.push_parts(&Isometry3::identity(), &mut g.parts);
+        g
+    }
+
+    fn push_parts(&self, local: &Isometry3<f64>, out: &mut Vec<Part>) {
+        match self {
+            Self::Box { size } => out.push(Part::new(
+                Primitive::Cuboid {
+                    half: Vector3::new(size.0, size.1, size.2) / 2.0,
+                },
+                *local,
+            )),
+            Self::Cylinder { diameter, height } => out.push(Part::new(
+                Primitive::Cylinder {
+                    radius: diameter / 2.0,
+                    half_height: height / 2.0,
+                },
+                *local,
+            )),
+            Self::Sphere { diameter } => out.push(Part::new(
+                Primitive::Sphere {
+                    radius: diameter / 2.0,
+                },
+                *local,
+            )),
+            Self::Compound { parts } => {
+                for p in parts {
+                    p.shape.push_parts(&(local * p.pose.isometry()), out);
+                }
+            }
+        }
+    }
+}
+
+/// Random placement error applied once when the world is built (seeded).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct PlacementNoise {
+    /// Standard deviation of the x and y position on the table [m].
+    #[serde(default)]
+    pub xy: f64,
+    /// Standard deviation of the yaw about the vertical [rad].
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+/// Object description as written in a world file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectSpec {
+    /// Unique name.
+    pub name: String,
+    /// Where the size comes from (document, table), for reports.
+    #[serde(default)]
+    pub source: String,
+    /// Geometry.
+    pub shape: ShapeSpec,
+    /// Pose. With `on_table` (default), z is the gap between the object's lowest point and
+    /// the table top (0 = resting on it); otherwise the pose is absolute in the world.
+    #[serde(default)]
+    pub pose: PoseSpec,
+    /// Whether the pose is relative to the table top.
+    #[serde(default = "default_true")]
+    pub on_table: bool,
+    /// Mass [kg].
+    pub mass: f64,
+    /// Centre of mass in the object frame [m] (e.g. a weight inside the tube of 003).
+    #[serde(default)]
+    pub com: (f64, f64, f64),
+    /// Coulomb friction coefficient against the finger pads.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Contact stiffness [N/m] (002 Tables 2 and 3).
+    #[serde(default = "default_stiffness")]
+    pub stiffness: f64,
+    /// IR reflectivity relative to the proximity reference surface (1 = the calibration
+    /// surface of 000; 0 = no optical return: shiny can, transparent cup).
+    #[serde(default = "default_reflectivity")]
+    pub reflectivity: f64,
+    /// Surface texture for the optical mouse sensor, 0 (glossy, untrackable) to 1.
+    #[serde(default = "default_texture")]
+    pub texture: f64,
+    /// Placement noise.
+    #[serde(default)]
+    pub placement_noise: PlacementNoise,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_friction() -> f64 {
+    0.6
+}
+fn default_stiffness() -> f64 {
+    20_000.0
+}
+fn default_reflectivity() -> f64 {
+    0.5
+}
+fn default_texture() -> f64 {
+    0.7
+}
+
+impl ObjectSpec {
+    /// Check the physical properties.
+    pub fn validate(&self) -> Result<(), String> {
+        self.shape.validate(false)?;
+        let pos = |v: f64, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{what} must be positive, got {v}"))
+            }
+        };
+        pos(self.mass, "mass [kg]")?;
+        pos(self.stiffness, "stiffness [N/m]")?;
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(format!("friction must be ≥ 0, got {}", self.friction));
+        }
+        for (v, what) in [
+            (self.reflectivity, "reflectivity"),
+            (self.texture, "texture"),
+        ] {
+            if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
+                return Err(format!("{what} must be in [0, 2], got {v}"));
+            }
+        }
+        if !self.pose.is_finite()
+            || ![self.com.0, self.com.1, self.com.2]
+                .iter()
+                .all(|v| v.is_finite())
+        {
+            return Err("pose and com must be finite".into());
+        }
+        if !(self.placement_noise.xy >= 0.0 && self.placement_noise.yaw >= 0.0) {
+            return Err("placement noise must be ≥ 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// The table: a slab whose top is at `height`, centred at (x, y).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableSpec {
+    /// Height of the table top above the floor (world z = 0) [m]. 003: about 0.75 m.
+    pub height: f64,
+    /// Centre of the top in x, y [m].
+    #[serde(default)]
+    pub center: (f64, f64),
+    /// Size of the top in x, y [m].
+    pub size: (f64, f64),
+    /// Friction against objects (pushing an object along the top).
+    #[serde(default = "default_table_friction")]
+    pub friction: f64,
+    /// IR reflectivity (the proximity sensors see the table too).
+    #[serde(default = "default_reflectivity")]
+    pub reflectivity: f64,
+    /// Texture for the mouse sensor.
+    #[serde(default = "default_texture")]
+    pub texture: f64,
+}
+
+fn default_table_friction() -> f64 {
+    0.4
+}
+
+impl TableSpec {
+    /// The slab's geometry (5 cm thick) and pose.
+    pub fn body(&self) -> (Geometry, Isometry3<f64>) {
+        let t = 0.05;
+        (
+            Geometry::single(Primitive::Cuboid {
+                half: Vector3::new(self.size.0 / 2.0, self.size.1 / 2.0, t / 2.0),
+            }),
+            Isometry3::translation(self.center.0, self.center.1, self.height - t / 2.0),
+        )
+    }
+
+    /// Whether (x, y) is over the top.
+    pub fn covers(&self, x: f64, y: f64) -> bool {
+        (x - self.center.0).abs() <= self.size.0 / 2.0
+            && (y - self.center.1).abs() <= self.size.1 / 2.0
+    }
+}
+
+/// What an object is doing, in the grasp model's terms.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum ObjectMotion {
+    /// Resting on the table (or on the floor).
+    Resting,
+    /// Falling freely.
+    Falling,
+    /// Held by a hand (index into the world's hands), moving with it, possibly slipping.
+    Held { hand: usize },
+    /// Taken by the receiver agent (handed over).
+    WithReceiver,
+}
+
+/// A simulated object.
+#[derive(Debug, Clone)]
+pub struct Object {
+    /// Its description.
+    pub spec: ObjectSpec,
+    /// Geometry in the object frame.
+    pub geometry: Geometry,
+    /// Current pose in the world.
+    pub pose: Isometry3<f64>,
+    /// Linear velocity of the object frame [m/s].
+    pub velocity: Vector3<f64>,
+    /// Linear acceleration in the last step [m/s²].
+    pub acceleration: Vector3<f64>,
+    /// Motion state.
+    pub motion: ObjectMotion,
+    /// Pose relative to the holding hand's palm while held.
+    pub in_hand: Option<Isometry3<f64>>,
+    /// Angular velocity of in-hand rotation (about the grasp axis) [rad/s].
+    pub in_hand_spin: f64,
+    /// Resting height of the object frame when first placed (lift detection).
+    pub rest_z: f64,
+}
+
+impl Object {
+    /// Build from a spec at a world pose.
+    pub fn new(spec: ObjectSpec, pose: Isometry3<f64>) -> Self {
+        let geometry = spec.shape.geometry();
+        Self {
+            spec,
+            geometry,
+            pose,
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            motion: ObjectMotion::Resting,
+            in_hand: None,
+            in_hand_spin: 0.0,
+            rest_z: pose.translation.z,
+        }
+    }
+
+    /// Centre of mass in the world.
+    pub fn com_world(&self) -> Point3<f64> {
+        self.pose * Point3::new(self.spec.com.0, self.spec.com.1, self.spec.com.2)
+    }
+
+    /// Weight [N] under gravity `g` [m/s²].
+    pub fn weight(&self, g: f64) -> f64 {
+        self.spec.mass * g
+    }
+}
