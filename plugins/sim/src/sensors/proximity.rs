@@ -5,7 +5,7 @@
 //! detector cones barely overlap, peaks a few mm out, and falls off roughly as 1/d² in the
 //! far field. We model
 //!
-//! `R(d) = (1 − exp(−(d/d_n)²)) / (d + d_0)²`, normalised to a peak of 1,
+//! `R(d) = (1 − exp(−(d/d_n)³)) / (d + d_0)²`, normalised to a peak of 1,
 //!
 //! and the reading `o = ρ · PEAK_COUNTS · R(d + inset) · cos φ + noise`, quantised to 10 bits,
 //! where ρ is the surface's IR reflectivity relative to the reference surface (000 scales a
@@ -38,7 +38,7 @@ pub const DEFAULT_NOISE_COUNTS: f64 = 2.0;
 
 fn raw(d: f64) -> f64 {
     let d = d.max(0.0);
-    (1.0 - (-(d / NEAR_FIELD_SCALE).powi(2)).exp()) / (d + FAR_FIELD_OFFSET).powi(2)
+    (1.0 - (-(d / NEAR_FIELD_SCALE).powi(3)).exp()) / (d + FAR_FIELD_OFFSET).powi(2)
 }
 
 /// Distance of the response peak and the peak's raw value, found once numerically.
