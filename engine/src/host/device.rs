@@ -1,0 +1,357 @@
+//! One device: its shared state (status, latest reading, pending command, the driver call in
+//! progress) and its I/O loop, which runs on the device's own thread.
+//!
+//! The I/O loop, once per period at the rig's `rate_hz`: write the pending command (if any),
+//! read the state, run the watchdog. Every driver call is recorded in [`DeviceShared`] while it
+//! runs, so the host's supervisor can see a call that does not return (see
+//! [`super::driver_host`]). Any failure — an error the driver reports, a panic its glue caught,
+//! a state of the wrong kind — faults the device with the driver's message, asks the driver
+//! once more to reach its safe state, and ends the loop; nothing else in the host is affected.
+
+use std::{
+    fmt,
+    sync::{
+        Arc, Mutex, MutexGuard,
+        atomic::{AtomicBool, Ordering},
+    },
+    time::{Duration, Instant},
+};
+
+use crossbeam_channel::{Receiver, RecvTimeoutError};
+use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceState};
+
+use super::{
+    driver::{CallFailure, DriverInstance},
+    envelope::SafetyEnvelope,
+    loader::DriverInfo,
+    rig::DeviceSpec,
+};
+
+/// A device's reading, as the host received it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSample {
+    /// When the host read it from the driver.
+    pub received: Instant,
+    /// Counts readings from 1, so a consumer can tell a new one from the one it saw.
+    pub sequence: u64,
+    pub state: DeviceState,
+}
+
+/// Where a device is in its life.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DeviceStatus {
+    /// Opening and starting its driver.
+    Starting,
+    /// Reading at its rate and accepting commands.
+    Running,
+    /// The watchdog brought it to its safe state (the reason says why); the next accepted
+    /// command resumes it.
+    SafeStopped(String),
+    /// Its driver failed (the message says how); it takes no more commands.
+    Faulted(String),
+    /// Shut down by the host.
+    Stopped,
+}
+
+impl fmt::Display for DeviceStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DeviceStatus::Starting => f.write_str("starting"),
+            DeviceStatus::Running => f.write_str("running"),
+            DeviceStatus::SafeStopped(reason) => write!(f, "safe-stopped: {reason}"),
+            DeviceStatus::Faulted(message) => write!(f, "faulted: {message}"),
+            DeviceStatus::Stopped => f.write_str("stopped"),
+        }
+    }
+}
+
+/// The driver functions, named for messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriverCall {
+    Open,
+    Describe,
+    Start,
+    Read,
+    Write,
+    Stop,
+    Close,
+}
+
+impl fmt::Display for DriverCall {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            DriverCall::Open => "open",
+            DriverCall::Describe => "describe",
+            DriverCall::Start => "start",
+            DriverCall::Read => "read",
+            DriverCall::Write => "write",
+            DriverCall::Stop => "stop",
+            DriverCall::Close => "close",
+        })
+    }
+}
+
+fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A poisoned lock only means another thread panicked while holding it; the data (plain
+    // status values) is still meaningful.
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// What the device thread, the supervisor and the host's callers share about one device.
+pub(crate) struct DeviceShared {
+    pub spec: DeviceSpec,
+    pub envelope: SafetyEnvelope,
+    status: Mutex<DeviceStatus>,
+    latest: Mutex<Option<StateSample>>,
+    /// The newest accepted command not yet written: commands are setpoints, a newer one
+    /// supersedes a pending one.
+    mailbox: Mutex<Option<DeviceCommand>>,
+    last_command: Mutex<Option<Instant>>,
+    description: Mutex<Option<DeviceDescription>>,
+    /// The driver call in progress and when it began.
+    call: Mutex<Option<(DriverCall, Instant)>>,
+    /// Set by the supervisor when a call overran: the thread is given up on.
+    abandoned: AtomicBool,
+}
+
+impl DeviceShared {
+    pub fn new(spec: DeviceSpec) -> DeviceShared {
+        DeviceShared {
+            envelope: SafetyEnvelope::new(spec.limits.clone()),
+            spec,
+            status: Mutex::new(DeviceStatus::Starting),
+            latest: Mutex::new(None),
+            mailbox: Mutex::new(None),
+            last_command: Mutex::new(None),
+            description: Mutex::new(None),
+            call: Mutex::new(None),
+            abandoned: AtomicBool::new(false),
+        }
+    }
+
+    pub fn status(&self) -> DeviceStatus {
+        lock(&self.status).clone()
+    }
+
+    pub fn latest(&self) -> Option<StateSample> {
+        lock(&self.latest).clone()
+    }
+
+    pub fn description(&self) -> Option<DeviceDescription> {
+        lock(&self.description).clone()
+    }
+
+    /// Queues a command that has passed the envelope, and feeds the watchdog.
+    pub fn post(&self, command: DeviceCommand) {
+        *lock(&self.mailbox) = Some(command);
+        *lock(&self.last_command) = Some(Instant::now());
+    }
+
+    /// Faults the device; the first fault's message is kept.
+    pub fn fault(&self, message: String) {
+        let mut status = lock(&self.status);
+        if !matches!(*status, DeviceStatus::Faulted(_)) {
+            tracing::error!(device = %self.spec.name, %message, "device faulted");
+            *status = DeviceStatus::Faulted(message);
+        }
+    }
+
+    /// Moves to `next` unless the device is faulted (a fault is final).
+    fn set_status(&self, next: DeviceStatus) {
+        let mut status = lock(&self.status);
+        if !matches!(*status, DeviceStatus::Faulted(_)) {
+            *status = next;
+        }
+    }
+
+    /// The call in progress, if any, and how long it has run.
+    pub fn call_in_progress(&self) -> Option<(DriverCall, Duration)> {
+        lock(&self.call).map(|(call, since)| (call, since.elapsed()))
+    }
+
+    pub fn abandon(&self, message: String) {
+        self.abandoned.store(true, Ordering::SeqCst);
+        self.fault(message);
+    }
+
+    pub fn is_abandoned(&self) -> bool {
+        self.abandoned.load(Ordering::SeqCst)
+    }
+}
+
+/// The device's I/O loop; returns when told to stop or when the device faults.
+pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
+    let io = DeviceIo {
+        shared: &shared,
+        driver_name: &info.name,
+    };
+    let Some(mut driver) = io.call(DriverCall::Open, || {
+        DriverInstance::open(info, &shared.spec.config.text)
+    }) else {
+        return;
+    };
+    let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
+        return io.fail_safe(driver);
+    };
+    let joints = shared.spec.limits.joints.len();
+    if shared.spec.kind.takes_commands() && description.joints.len() != joints {
+        shared.fault(format!(
+            "the rig's limits list {joints} joints, but driver `{}` describes {}: {:?}",
+            info.name,
+            description.joints.len(),
+            description
+                .joints
+                .iter()
+                .map(|j| &j.name)
+                .collect::<Vec<_>>()
+        ));
+        return io.fail_safe(driver);
+    }
+    *lock(&shared.description) = Some(description);
+    if io.call(DriverCall::Start, || driver.start()).is_none() {
+        return io.fail_safe(driver);
+    }
+    shared.set_status(DeviceStatus::Running);
+
+    let period = Duration::from_secs_f64(1.0 / shared.spec.rate_hz);
+    let timeout = Duration::from_secs_f64(shared.spec.watchdog.command_timeout_s);
+    let started = Instant::now();
+    let mut next_cycle = started;
+    let mut sequence = 0;
+    // Whether the watchdog has already stopped the current motion.
+    let mut tripped = false;
+    loop {
+        let pending = lock(&shared.mailbox).take();
+        if let Some(command) = pending {
+            if io
+                .call(DriverCall::Write, || driver.write(&command))
+                .is_none()
+            {
+                return io.fail_safe(driver);
+            }
+            tripped = false;
+            let mut status = lock(&shared.status);
+            if matches!(*status, DeviceStatus::SafeStopped(_)) {
+                *status = DeviceStatus::Running;
+            }
+        }
+        let Some(state) = io.call(DriverCall::Read, || driver.read()) else {
+            return io.fail_safe(driver);
+        };
+        if state.kind() != shared.spec.kind {
+            shared.fault(format!(
+                "driver `{}` returned a {} state for a {} device",
+                info.name,
+                state.kind(),
+                shared.spec.kind
+            ));
+            return io.fail_safe(driver);
+        }
+        let moving = state.is_moving();
+        sequence += 1;
+        *lock(&shared.latest) = Some(StateSample {
+            received: Instant::now(),
+            sequence,
+            state,
+        });
+        if moving && !tripped {
+            let last_command = lock(&shared.last_command).unwrap_or(started);
+            let quiet = last_command.elapsed();
+            if quiet > timeout {
+                if io.call(DriverCall::Stop, || driver.stop()).is_none() {
+                    return io.fail_safe(driver);
+                }
+                tripped = true;
+                let reason = format!(
+                    "watchdog: no command for {:.3} s while moving (command_timeout_s {}); \
+                     brought to its safe state",
+                    quiet.as_secs_f64(),
+                    shared.spec.watchdog.command_timeout_s
+                );
+                tracing::warn!(device = %shared.spec.name, %reason);
+                shared.set_status(DeviceStatus::SafeStopped(reason));
+            }
+        }
+        next_cycle += period;
+        let now = Instant::now();
+        if next_cycle < now {
+            // Overran a period: skip the missed cycles rather than burst to catch up.
+            next_cycle = now;
+        }
+        match stop.recv_timeout(next_cycle - now) {
+            Err(RecvTimeoutError::Timeout) => {}
+            // The host dropped its sender, or sent: shut down.
+            Ok(()) | Err(RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    io.call(DriverCall::Stop, || driver.stop());
+    shared.set_status(DeviceStatus::Stopped);
+    io.call(DriverCall::Close, || {
+        drop(driver);
+        Ok(())
+    });
+}
+
+/// Runs driver calls on the device thread, recording them for the supervisor.
+struct DeviceIo<'a> {
+    shared: &'a DeviceShared,
+    driver_name: &'a str,
+}
+
+impl DeviceIo<'_> {
+    /// Runs `call`, turning a failure into a fault with the driver's message. `None` means
+    /// the loop must end: the call failed, or the supervisor gave up on this thread meanwhile.
+    fn call<T>(
+        &self,
+        which: DriverCall,
+        call: impl FnOnce() -> Result<T, CallFailure>,
+    ) -> Option<T> {
+        *lock(&self.shared.call) = Some((which, Instant::now()));
+        let result = call();
+        *lock(&self.shared.call) = None;
+        if self.shared.is_abandoned() {
+            // The supervisor gave up on this thread: whatever the call produced (even a new
+            // driver) is left alone.
+            std::mem::forget(result);
+            return None;
+        }
+        match result {
+            Ok(value) => Some(value),
+            Err(failure) => {
+                let name = self.driver_name;
+                self.shared.fault(match failure {
+                    CallFailure::Error(message) => {
+                        format!("driver `{name}` reported a fault in {which}: {message}")
+                    }
+                    CallFailure::Panic(message) => {
+                        format!("driver `{name}` panicked in {which}: {message}")
+                    }
+                    CallFailure::Protocol(message) => {
+                        format!("driver `{name}` broke the plugin ABI in {which}: {message}")
+                    }
+                });
+                None
+            }
+        }
+    }
+
+    /// After a fault: one more attempt to bring the device to its safe state, then close.
+    /// An abandoned thread touches the driver no more.
+    fn fail_safe(&self, mut driver: DriverInstance) {
+        if self.shared.is_abandoned() {
+            std::mem::forget(driver);
+            return;
+        }
+        self.call(DriverCall::Stop, || driver.stop());
+        if self.shared.is_abandoned() {
+            std::mem::forget(driver);
+            return;
+        }
+        self.call(DriverCall::Close, || {
+            drop(driver);
+            Ok(())
+        });
+    }
+}

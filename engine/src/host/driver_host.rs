@@ -1,0 +1,404 @@
+//! The driver host: opens every device of a rig on its own I/O thread and is the only way to
+//! reach them — commands go in through [`DriverHost::send`], which checks them against the
+//! device's safety envelope first; readings come out through [`DriverHost::latest_state`].
+//! Both are non-blocking, so a tree tick (or, later, a transport callback) can call them.
+//!
+//! Faults stay local. A driver that reports an error or panics faults its own device (see
+//! [`super::device`]). A driver call that does not return within the device's
+//! `call_timeout_s` is found by the host's supervisor thread, which faults the device and gives
+//! up on its I/O thread: a thread cannot be killed, so it is left blocked in the plugin (the
+//! plugin stays loaded, so that is safe) and the host carries on without it.
+
+use std::{
+    fmt,
+    path::PathBuf,
+    sync::Arc,
+    thread::JoinHandle,
+    time::{Duration, Instant},
+};
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind};
+
+use super::{
+    device::{DeviceShared, DeviceStatus, StateSample, run_device},
+    driver::check_config,
+    envelope::Violation,
+    loader::{DriverInfo, LoadError, load_plugin},
+    rig::Rig,
+    search::{PluginSearch, library_file_name},
+    workspace_build::BuildError,
+};
+
+/// A place in a rig file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    pub path: PathBuf,
+    pub line: usize,
+    pub col: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}", self.path.display(), self.line, self.col)
+    }
+}
+
+/// Why the host could not start a rig. Each names the rig-file place of the device concerned.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum HostError {
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(
+        "{at}: device `{device}`: plugin `{plugin}` not found: no {file_name} in {searched}; \
+         build it, or point tendon at its directory with --plugin-dir DIR or TENDON_PLUGIN_PATH"
+    )]
+    PluginNotFound {
+        at: Location,
+        device: String,
+        plugin: String,
+        file_name: String,
+        searched: String,
+    },
+    #[error("{at}: device `{device}`: {source}")]
+    Load {
+        at: Location,
+        device: String,
+        source: LoadError,
+    },
+    #[error(
+        "{at}: device `{device}`: plugin `{plugin}` has no driver `{driver}`; it provides: \
+         {available}"
+    )]
+    UnknownDriver {
+        at: Location,
+        device: String,
+        plugin: String,
+        driver: String,
+        available: String,
+    },
+    #[error(
+        "{at}: device `{device}` is declared a {declared}, but driver `{driver}` drives a \
+         {driven}"
+    )]
+    KindMismatch {
+        at: Location,
+        device: String,
+        driver: String,
+        declared: DeviceKind,
+        driven: DeviceKind,
+    },
+    #[error(
+        "{at}: device `{device}`: config does not fit driver `{driver}`: {message}; the driver \
+         expects {schema}"
+    )]
+    Config {
+        at: Location,
+        device: String,
+        driver: String,
+        message: String,
+        schema: String,
+    },
+    #[error("cannot start a thread for device `{device}`: {message}")]
+    Spawn { device: String, message: String },
+}
+
+/// Why a command did not reach its device. The text is the reason a leaf fails with.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Rejected {
+    #[error("no device `{device}` in rig `{rig}` (devices: {known})")]
+    UnknownDevice {
+        rig: String,
+        device: String,
+        known: String,
+    },
+    #[error("device `{device}` is a {kind} and cannot take a {command} command")]
+    WrongKind {
+        device: String,
+        kind: DeviceKind,
+        command: DeviceKind,
+    },
+    #[error("device `{device}`: command outside the safety envelope: {violation}")]
+    Envelope {
+        device: String,
+        violation: Violation,
+    },
+    #[error("device `{device}` is faulted: {message}")]
+    Faulted { device: String, message: String },
+    #[error("device `{device}` is stopped")]
+    Stopped { device: String },
+}
+
+struct DeviceSlot {
+    shared: Arc<DeviceShared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// A running rig. Dropping it stops every device.
+pub struct DriverHost {
+    rig: String,
+    devices: Vec<DeviceSlot>,
+    /// Dropping it tells every device loop to stop.
+    stop_devices: Option<Sender<()>>,
+    /// Dropping it stops the supervisor.
+    stop_supervisor: Option<Sender<()>>,
+    supervisor: Option<JoinHandle<()>>,
+}
+
+impl DriverHost {
+    /// Loads every plugin the rig needs, checks every driver and config, and only then opens
+    /// and starts each device on its own thread. Returns once every device is running or
+    /// faulted (a device whose driver fails to open or start is faulted, not an error: the
+    /// rig was valid, the hardware was not there).
+    pub fn start(rig: &Rig, search: &PluginSearch) -> Result<DriverHost, HostError> {
+        if let Some(workspace) = search.workspace_build() {
+            workspace.build_plugins(&rig.plugins())?;
+        }
+        let mut resolved: Vec<(Arc<DeviceShared>, &'static DriverInfo)> = Vec::new();
+        for device in rig.devices() {
+            let at = Location {
+                path: rig.path.clone(),
+                line: device.position.0,
+                col: device.position.1,
+            };
+            let path = search
+                .find(&device.plugin)
+                .ok_or_else(|| HostError::PluginNotFound {
+                    at: at.clone(),
+                    device: device.name.clone(),
+                    plugin: device.plugin.clone(),
+                    file_name: library_file_name(&device.plugin)
+                        .to_string_lossy()
+                        .into_owned(),
+                    searched: search.describe(),
+                })?;
+            let plugin = load_plugin(&path).map_err(|source| HostError::Load {
+                at: at.clone(),
+                device: device.name.clone(),
+                source,
+            })?;
+            let info = plugin
+                .driver(&device.driver)
+                .ok_or_else(|| HostError::UnknownDriver {
+                    at: at.clone(),
+                    device: device.name.clone(),
+                    plugin: device.plugin.clone(),
+                    driver: device.driver.clone(),
+                    available: plugin.driver_names().join(", "),
+                })?;
+            if info.kind != device.kind {
+                return Err(HostError::KindMismatch {
+                    at,
+                    device: device.name.clone(),
+                    driver: info.name.clone(),
+                    declared: device.kind,
+                    driven: info.kind,
+                });
+            }
+            check_config(info, &device.config.text).map_err(|error| {
+                let (line, col) = device.config.rig_position(error.line, error.col);
+                HostError::Config {
+                    at: Location {
+                        path: rig.path.clone(),
+                        line,
+                        col,
+                    },
+                    device: device.name.clone(),
+                    driver: info.name.clone(),
+                    message: error.message,
+                    schema: info.config_schema.clone(),
+                }
+            })?;
+            resolved.push((Arc::new(DeviceShared::new(device.clone())), info));
+        }
+
+        let (stop_devices, stop_signal) = crossbeam_channel::bounded::<()>(0);
+        let (stop_supervisor, supervisor_signal) = crossbeam_channel::bounded::<()>(0);
+        let shared: Vec<Arc<DeviceShared>> = resolved.iter().map(|(s, _)| s.clone()).collect();
+        let supervisor = std::thread::Builder::new()
+            .name("tendon-host-supervisor".to_string())
+            .spawn(move || supervise(shared, supervisor_signal))
+            .map_err(|e| HostError::Spawn {
+                device: "(supervisor)".to_string(),
+                message: e.to_string(),
+            })?;
+        let mut host = DriverHost {
+            rig: rig.name.clone(),
+            devices: Vec::new(),
+            stop_devices: Some(stop_devices),
+            stop_supervisor: Some(stop_supervisor),
+            supervisor: Some(supervisor),
+        };
+        for (shared, info) in resolved {
+            let signal = stop_signal.clone();
+            let device = shared.clone();
+            let thread = std::thread::Builder::new()
+                .name(format!("tendon-device-{}", shared.spec.name))
+                .spawn(move || run_device(device, info, signal))
+                .map_err(|e| HostError::Spawn {
+                    device: shared.spec.name.clone(),
+                    message: e.to_string(),
+                })?;
+            host.devices.push(DeviceSlot {
+                shared,
+                thread: Some(thread),
+            });
+        }
+        // Every device leaves Starting: its driver starts, fails, or overruns its call timeout
+        // and the supervisor faults it.
+        while host
+            .devices
+            .iter()
+            .any(|slot| slot.shared.status() == DeviceStatus::Starting)
+        {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(host)
+    }
+
+    fn slot(&self, device: &str) -> Option<&DeviceSlot> {
+        self.devices
+            .iter()
+            .find(|slot| slot.shared.spec.name == device)
+    }
+
+    /// The rig's name.
+    pub fn rig_name(&self) -> &str {
+        &self.rig
+    }
+
+    /// The devices' names and kinds, in rig order.
+    pub fn devices(&self) -> impl Iterator<Item = (&str, DeviceKind)> {
+        self.devices
+            .iter()
+            .map(|slot| (slot.shared.spec.name.as_str(), slot.shared.spec.kind))
+    }
+
+    /// Checks `command` against the device's kind, status and safety envelope, then queues it
+    /// for the device's next cycle (superseding a command still pending). Never blocks.
+    pub fn send(&self, device: &str, command: DeviceCommand) -> Result<(), Rejected> {
+        let slot = self.slot(device).ok_or_else(|| Rejected::UnknownDevice {
+            rig: self.rig.clone(),
+            device: device.to_string(),
+            known: self
+                .devices
+                .iter()
+                .map(|slot| slot.shared.spec.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
+        let shared = &slot.shared;
+        match shared.status() {
+            DeviceStatus::Faulted(message) => {
+                return Err(Rejected::Faulted {
+                    device: device.to_string(),
+                    message,
+                });
+            }
+            DeviceStatus::Stopped => {
+                return Err(Rejected::Stopped {
+                    device: device.to_string(),
+                });
+            }
+            DeviceStatus::Starting | DeviceStatus::Running | DeviceStatus::SafeStopped(_) => {}
+        }
+        if command.kind() != shared.spec.kind {
+            return Err(Rejected::WrongKind {
+                device: device.to_string(),
+                kind: shared.spec.kind,
+                command: command.kind(),
+            });
+        }
+        shared
+            .envelope
+            .check(&command)
+            .map_err(|violation| Rejected::Envelope {
+                device: device.to_string(),
+                violation,
+            })?;
+        shared.post(command);
+        Ok(())
+    }
+
+    /// The device's latest reading.
+    pub fn latest_state(&self, device: &str) -> Option<StateSample> {
+        self.slot(device)?.shared.latest()
+    }
+
+    /// The device's status.
+    pub fn status(&self, device: &str) -> Option<DeviceStatus> {
+        Some(self.slot(device)?.shared.status())
+    }
+
+    /// The device's description, as its driver gave it when opened.
+    pub fn description(&self, device: &str) -> Option<DeviceDescription> {
+        self.slot(device)?.shared.description()
+    }
+
+    /// Stops every device: each loop brings its device to its safe state, closes its driver
+    /// and ends. Waits for each at most its call timeout (twice: stop, then close) plus one
+    /// period; a thread still busy then is abandoned. Idempotent.
+    pub fn stop_all(&mut self) {
+        drop(self.stop_devices.take());
+        for slot in &mut self.devices {
+            let Some(thread) = slot.thread.take() else {
+                continue;
+            };
+            let spec = &slot.shared.spec;
+            let patience =
+                Duration::from_secs_f64(2.0 * spec.watchdog.call_timeout_s + 1.0 / spec.rate_hz);
+            let deadline = Instant::now() + patience;
+            while !thread.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            if thread.is_finished() {
+                let _ = thread.join();
+            } else {
+                // Detach: it is blocked in the driver, which stays loaded.
+                tracing::warn!(device = %spec.name, "device thread did not finish; abandoned");
+            }
+        }
+        drop(self.stop_supervisor.take());
+        if let Some(supervisor) = self.supervisor.take() {
+            let _ = supervisor.join();
+        }
+    }
+}
+
+impl Drop for DriverHost {
+    fn drop(&mut self) {
+        self.stop_all();
+    }
+}
+
+/// Watches every device's driver call in progress; one that overruns its call timeout faults
+/// the device and abandons its thread.
+fn supervise(devices: Vec<Arc<DeviceShared>>, stop: Receiver<()>) {
+    let shortest = devices
+        .iter()
+        .map(|d| d.spec.watchdog.call_timeout_s)
+        .fold(f64::INFINITY, f64::min);
+    // Check often enough to notice an overrun within a tenth of the shortest timeout.
+    let poll = Duration::from_secs_f64((shortest / 10.0).clamp(0.001, 0.05));
+    loop {
+        match stop.recv_timeout(poll) {
+            Err(RecvTimeoutError::Timeout) => {}
+            Ok(()) | Err(RecvTimeoutError::Disconnected) => return,
+        }
+        for device in &devices {
+            if device.is_abandoned() {
+                continue;
+            }
+            let timeout = Duration::from_secs_f64(device.spec.watchdog.call_timeout_s);
+            if let Some((call, running)) = device.call_in_progress()
+                && running > timeout
+            {
+                device.abandon(format!(
+                    "driver `{}` did not return from {call} within {} s (call_timeout_s); its \
+                     I/O thread is abandoned",
+                    device.spec.driver, device.spec.watchdog.call_timeout_s
+                ));
+            }
+        }
+    }
+}

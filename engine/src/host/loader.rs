@@ -1,0 +1,319 @@
+//! Loading plugin libraries and reading their declarations, refusing anything that is not a
+//! compatible tendon plugin with a message that says what is wrong and what to do.
+//!
+//! Checks, in order — the file checks come before `dlopen`, because opening a library runs its
+//! initialisers, i.e. its code:
+//! 1. the file is not writable by other users (anyone could swap the code tendon runs);
+//! 2. the file starts like a shared library (ELF, Mach-O or PE);
+//! 3. `dlopen` succeeds (all symbols resolved now, not lazily mid-run);
+//! 4. it exports [`ENTRY_POINT`];
+//! 5. its ABI version and declaration size match this host's (read before any other field);
+//! 6. its api-crate version is semver-compatible with this host's;
+//! 7. its declaration is well formed (C strings, known device kinds).
+//!
+//! Libraries are never unloaded: a loaded plugin is leaked for the life of the process, because
+//! a plugin's thread-local destructors, and driver threads the host had to abandon, may still
+//! run its code. Loading the same file again returns the same [`Plugin`].
+
+use std::{
+    ffi::{CStr, c_char},
+    path::{Path, PathBuf},
+    sync::Mutex,
+};
+
+use tendon_plugin_api::{
+    DeviceKind,
+    abi::{
+        ABI_VERSION, API_VERSION, DriverDeclaration, ENTRY_POINT, ENTRY_POINT_SYMBOL, EntryPoint,
+        PluginDeclaration, api_versions_compatible,
+    },
+};
+
+/// A loaded, checked plugin. Lives until the process exits.
+#[derive(Debug)]
+pub struct Plugin {
+    /// The name the plugin declares.
+    pub name: String,
+    pub path: PathBuf,
+    /// The tendon-plugin-api version it was built against.
+    pub api_version: String,
+    pub drivers: Vec<DriverInfo>,
+}
+
+/// One driver a plugin declares.
+pub struct DriverInfo {
+    pub name: String,
+    pub kind: DeviceKind,
+    /// Human-readable config schema, as the driver declares it.
+    pub config_schema: String,
+    pub(crate) declaration: &'static DriverDeclaration,
+    pub(crate) free_buffer: unsafe extern "C" fn(tendon_plugin_api::abi::ByteBuffer),
+}
+
+impl std::fmt::Debug for DriverInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DriverInfo")
+            .field("name", &self.name)
+            .field("kind", &self.kind)
+            .field("config_schema", &self.config_schema)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Plugin {
+    /// The driver called `name`.
+    pub fn driver(&self, name: &str) -> Option<&DriverInfo> {
+        self.drivers.iter().find(|driver| driver.name == name)
+    }
+
+    /// The names of its drivers, for messages.
+    pub fn driver_names(&self) -> Vec<&str> {
+        self.drivers.iter().map(|d| d.name.as_str()).collect()
+    }
+}
+
+/// Why a plugin file was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LoadError {
+    #[error("cannot read plugin {path}: {message}")]
+    Unreadable { path: PathBuf, message: String },
+    #[error(
+        "refusing plugin {path}: it is writable by other users (mode {mode:o}), so anyone could \
+         replace the code tendon runs; fix with `chmod o-w {path}`"
+    )]
+    WritableByOthers { path: PathBuf, mode: u32 },
+    #[error("{path} is not a shared library ({reason}); a plugin is a cdylib built by cargo")]
+    NotSharedLibrary { path: PathBuf, reason: String },
+    #[error("cannot load plugin {path}: {message}")]
+    Open { path: PathBuf, message: String },
+    #[error(
+        "{path} is a shared library but not a tendon plugin: it has no entry point \
+         `{ENTRY_POINT}` (a plugin exports one with tendon_plugin_api::export_plugin!)"
+    )]
+    NoEntryPoint { path: PathBuf },
+    #[error(
+        "plugin {path} uses plugin ABI version {found} (declaration size {size}), but this tendon \
+         speaks ABI version {ABI_VERSION}: rebuild the plugin against tendon-plugin-api \
+         {API_VERSION}"
+    )]
+    AbiMismatch {
+        path: PathBuf,
+        found: u32,
+        size: u32,
+    },
+    #[error(
+        "plugin {path} was built against tendon-plugin-api {found}, which is incompatible with \
+         this tendon's {API_VERSION}: rebuild the plugin against tendon-plugin-api {API_VERSION}"
+    )]
+    ApiMismatch { path: PathBuf, found: String },
+    #[error("plugin {path} has a malformed declaration: {reason}")]
+    BadDeclaration { path: PathBuf, reason: String },
+}
+
+/// Every plugin loaded so far, by canonical path.
+static LOADED: Mutex<Vec<&'static Plugin>> = Mutex::new(Vec::new());
+
+/// Loads and checks the plugin at `path`, or returns the already loaded one.
+pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
+    let path = path.canonicalize().map_err(|e| LoadError::Unreadable {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    // The file checks run every time: the file may have changed since it was loaded.
+    check_permissions(&path)?;
+    check_magic(&path)?;
+    let mut loaded = LOADED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(plugin) = loaded.iter().find(|plugin| plugin.path == path) {
+        return Ok(plugin);
+    }
+    let library = open_library(&path)?;
+    // Safety: the entry point's type is fixed by the ABI; a library that exports the symbol
+    // with another type is not a tendon plugin, which the version checks below catch as far
+    // as any loader can.
+    let entry: EntryPoint = unsafe {
+        match library.get::<EntryPoint>(ENTRY_POINT_SYMBOL) {
+            Ok(symbol) => *symbol,
+            Err(_) => return Err(LoadError::NoEntryPoint { path }),
+        }
+    };
+    // Never unload (see the module docs).
+    std::mem::forget(library);
+    // Safety: calling the plugin's entry point, which returns a pointer to static data.
+    let declaration = unsafe { entry() };
+    // Safety: checked non-null; the plugin promises a 'static declaration.
+    let plugin = unsafe { read_declaration(&path, declaration) }?;
+    let plugin: &'static Plugin = Box::leak(Box::new(plugin));
+    loaded.push(plugin);
+    tracing::info!(plugin = %plugin.name, path = %path.display(), "loaded plugin");
+    Ok(plugin)
+}
+
+#[cfg(unix)]
+fn check_permissions(path: &Path) -> Result<(), LoadError> {
+    use std::os::unix::fs::PermissionsExt;
+    let metadata = std::fs::metadata(path).map_err(|e| LoadError::Unreadable {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mode = metadata.permissions().mode() & 0o7777;
+    if mode & 0o002 != 0 {
+        return Err(LoadError::WritableByOthers {
+            path: path.to_path_buf(),
+            mode,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(not(unix))]
+fn check_permissions(_path: &Path) -> Result<(), LoadError> {
+    Ok(())
+}
+
+/// Shared libraries start with one of these: ELF, Mach-O (32/64-bit, either byte order, fat),
+/// PE ("MZ").
+fn check_magic(path: &Path) -> Result<(), LoadError> {
+    use std::io::Read;
+    let mut head = [0u8; 4];
+    let read = std::fs::File::open(path)
+        .and_then(|mut file| file.read(&mut head))
+        .map_err(|e| LoadError::Unreadable {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let head = &head[..read];
+    let known: [&[u8]; 7] = [
+        b"\x7fELF",
+        &[0xfe, 0xed, 0xfa, 0xce],
+        &[0xfe, 0xed, 0xfa, 0xcf],
+        &[0xce, 0xfa, 0xed, 0xfe],
+        &[0xcf, 0xfa, 0xed, 0xfe],
+        &[0xca, 0xfe, 0xba, 0xbe],
+        b"MZ",
+    ];
+    if known.iter().any(|magic| head.starts_with(magic)) {
+        Ok(())
+    } else {
+        Err(LoadError::NotSharedLibrary {
+            path: path.to_path_buf(),
+            reason: "no ELF, Mach-O or PE header".to_string(),
+        })
+    }
+}
+
+fn open_library(path: &Path) -> Result<libloading::Library, LoadError> {
+    let error = |e: libloading::Error| LoadError::Open {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    #[cfg(unix)]
+    {
+        use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+        // Safety: loading a library runs its initialisers; the file checks above are what we
+        // can do before that. RTLD_NOW: unresolved symbols fail here, not in the middle of a run.
+        unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
+            .map(libloading::Library::from)
+            .map_err(error)
+    }
+    #[cfg(not(unix))]
+    {
+        // Safety: as above.
+        unsafe { libloading::Library::new(path) }.map_err(error)
+    }
+}
+
+/// Reads a C string the plugin declared.
+///
+/// # Safety
+/// `ptr` must be null or point at a nul-terminated string that lives forever.
+unsafe fn c_string(path: &Path, ptr: *const c_char, what: &str) -> Result<String, LoadError> {
+    let bad = |reason: String| LoadError::BadDeclaration {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if ptr.is_null() {
+        return Err(bad(format!("{what} is a null pointer")));
+    }
+    // Safety: guaranteed by the caller.
+    let text = unsafe { CStr::from_ptr(ptr) };
+    text.to_str()
+        .map(str::to_string)
+        .map_err(|_| bad(format!("{what} is not UTF-8")))
+}
+
+/// Checks the declaration, leading fields first.
+///
+/// # Safety
+/// `declaration` must be null or point at the plugin's static declaration.
+unsafe fn read_declaration(
+    path: &Path,
+    declaration: *const PluginDeclaration,
+) -> Result<Plugin, LoadError> {
+    let path_buf = path.to_path_buf();
+    if declaration.is_null() {
+        return Err(LoadError::BadDeclaration {
+            path: path_buf,
+            reason: "the entry point returned a null pointer".to_string(),
+        });
+    }
+    // Read only the two leading fields, which every ABI version shares, until they match.
+    let leading = declaration.cast::<u32>();
+    // Safety: every ABI version starts with two u32s.
+    let (abi_version, size) = unsafe { (leading.read(), leading.add(1).read()) };
+    if abi_version != ABI_VERSION || size as usize != size_of::<PluginDeclaration>() {
+        return Err(LoadError::AbiMismatch {
+            path: path_buf,
+            found: abi_version,
+            size,
+        });
+    }
+    // Safety: the ABI version and size match, so this is our layout.
+    let declaration: &'static PluginDeclaration = unsafe { &*declaration };
+    // Safety (all c_string calls): declared static C strings.
+    let api_version = unsafe { c_string(path, declaration.api_version, "api_version") }?;
+    if !api_versions_compatible(API_VERSION, &api_version) {
+        return Err(LoadError::ApiMismatch {
+            path: path_buf,
+            found: api_version,
+        });
+    }
+    let name = unsafe { c_string(path, declaration.plugin_name, "plugin_name") }?;
+    let table: &'static [DriverDeclaration] = if declaration.driver_count == 0 {
+        &[]
+    } else if declaration.drivers.is_null() {
+        return Err(LoadError::BadDeclaration {
+            path: path_buf,
+            reason: "drivers is a null pointer".to_string(),
+        });
+    } else {
+        // Safety: the plugin declares `driver_count` static entries.
+        unsafe { std::slice::from_raw_parts(declaration.drivers, declaration.driver_count) }
+    };
+    let mut drivers = Vec::with_capacity(table.len());
+    for entry in table {
+        let driver_name = unsafe { c_string(path, entry.name, "a driver name") }?;
+        let kind = unsafe { c_string(path, entry.kind, "a driver kind") }?;
+        let kind = kind
+            .parse::<DeviceKind>()
+            .map_err(|e| LoadError::BadDeclaration {
+                path: path.to_path_buf(),
+                reason: format!("driver `{driver_name}`: {e}"),
+            })?;
+        let config_schema = unsafe { c_string(path, entry.config_schema, "a config schema") }?;
+        drivers.push(DriverInfo {
+            name: driver_name,
+            kind,
+            config_schema,
+            declaration: entry,
+            free_buffer: declaration.free_buffer,
+        });
+    }
+    Ok(Plugin {
+        name,
+        path: path_buf,
+        api_version,
+        drivers,
+    })
+}

@@ -1,0 +1,29 @@
+//! The driver host: how vendor hardware reaches tendon.
+//!
+//! - [`rig`]: rig files — the devices, their plugins, drivers, configs and limits.
+//! - [`search`] and [`workspace_build`]: where plugin libraries are found, and building the
+//!   workspace's own plugins so that one `cargo run` produces what it loads.
+//! - [`loader`]: loading a plugin library and checking its declaration (refusals with reasons).
+//! - [`driver`]: a driver instance behind safe methods over the C ABI.
+//! - [`envelope`]: the safety envelope every command passes before a driver sees it.
+//! - [`device`]: one device's I/O loop and watchdog on its own thread.
+//! - [`driver_host`]: [`DriverHost`], the API the engine (and later the transport) uses.
+//!
+//! The ABI itself is documented in the `tendon-plugin-api` crate.
+
+pub mod device;
+pub mod driver;
+pub mod driver_host;
+pub mod envelope;
+pub mod loader;
+pub mod rig;
+pub mod search;
+pub mod workspace_build;
+
+pub use device::{DeviceStatus, StateSample};
+pub use driver_host::{DriverHost, HostError, Location, Rejected};
+pub use envelope::{SafetyEnvelope, Violation};
+pub use loader::{LoadError, Plugin, load_plugin};
+pub use rig::{DeviceSpec, Limits, Rig, RigError};
+pub use search::{PLUGIN_PATH_ENV, PluginSearch, SearchOrigin};
+pub use workspace_build::WorkspaceBuild;

@@ -1,0 +1,500 @@
+//! Rig files (`trees/rigs/*.ron`): the hardware a tree runs on — its devices, the plugin and
+//! driver behind each, the driver's config, and the limits of its safety envelope.
+//!
+//! # Format
+//!
+//! ```ron
+//! (
+//!     name: "example_gripper",
+//!     // Extra directories searched for plugins, relative to this file (optional).
+//!     plugin_dirs: ["../../target/debug"],
+//!     devices: [
+//!         (
+//!             name: "gripper",               // letters, digits, `-`, `_`
+//!             kind: hand,                    // hand | arm | wrench | motion | proximity | tactile
+//!             plugin: "tendon-plugin-example", // library libtendon_plugin_example.so
+//!             driver: "sim-gripper",         // one of the drivers the plugin declares
+//!             rate_hz: 100.0,                // the device's I/O loop rate
+//!             config: (max_aperture_m: 0.085, max_speed_m_s: 0.15, max_force_n: 60.0),
+//!             limits: (                      // the safety envelope; required for hands and arms
+//!                 joints: [(name: "aperture", min: 0.0, max: 0.085, max_speed: 0.1)],
+//!                 max_grip_force_n: 40.0,    // hands: the largest effort a command may ask
+//!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // arms, m
+//!                 max_tool_speed_m_s: 0.25,  // arms: Cartesian speed
+//!             ),
+//!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0), // optional; defaults
+//!         ),
+//!     ],
+//! )
+//! ```
+//!
+//! Optional fields are written bare (`max_grip_force_n: 40.0`, not `Some(40.0)`): tendon's
+//! files use ron's `implicit_some`. `config` is the driver's own: the rig loader keeps it as
+//! raw RON text together with where it starts in the file, and the driver's plugin checks it
+//! against the driver's config type; an error in it is reported at its rig-file line and
+//! column (see [`DriverConfig::rig_position`]).
+//!
+//! A hand's `limits.joints` has one entry per driver joint, in the driver's order; commands are
+//! checked against them by [`super::envelope`]. Cartesian arm commands are accepted only when
+//! `workspace` and `max_tool_speed_m_s` are both given.
+
+use std::{
+    collections::HashSet,
+    fmt,
+    path::{Path, PathBuf},
+};
+
+use ron::value::RawValue;
+use serde::Deserialize;
+use tendon_plugin_api::DeviceKind;
+
+/// A rig: a named set of devices.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    /// The rig's name (used in transport key expressions, so it is validated like a device
+    /// name).
+    pub name: String,
+    /// The file it was loaded from.
+    pub path: PathBuf,
+    /// Plugin directories named by the rig, resolved against the rig file's directory.
+    pub plugin_dirs: Vec<PathBuf>,
+    devices: Vec<DeviceSpec>,
+}
+
+/// One device of a rig.
+#[derive(Debug, Clone)]
+pub struct DeviceSpec {
+    pub name: String,
+    pub kind: DeviceKind,
+    /// Plugin name: a package name such as `tendon-plugin-example`, never a path.
+    pub plugin: String,
+    /// Driver name within the plugin.
+    pub driver: String,
+    pub rate_hz: f64,
+    pub config: DriverConfig,
+    pub limits: Limits,
+    pub watchdog: WatchdogSettings,
+    /// Where the device's entry (its `name`) is in the rig file: 1-based line and column.
+    pub position: (usize, usize),
+}
+
+/// A driver config as written in the rig file: raw RON text, checked by the driver's plugin.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DriverConfig {
+    pub text: String,
+    /// 1-based line of the config's first character in the rig file.
+    pub line: usize,
+    /// 1-based column (in characters) of the config's first character in the rig file.
+    pub col: usize,
+}
+
+impl DriverConfig {
+    /// Maps a 1-based (line, col) within the config text to the rig file: the config's first
+    /// line starts at its column in the file, its later lines are whole file lines.
+    pub fn rig_position(&self, line: usize, col: usize) -> (usize, usize) {
+        if line <= 1 {
+            (self.line, self.col + col.saturating_sub(1))
+        } else {
+            (self.line + line - 1, col)
+        }
+    }
+}
+
+/// The safety envelope of one device, from the rig file's `limits`.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// One per driver joint, in the driver's joint order.
+    #[serde(default)]
+    pub joints: Vec<JointLimit>,
+    /// The box (m, arm base frame) the tool must stay in for Cartesian commands.
+    #[serde(default)]
+    pub workspace: Option<WorkspaceBox>,
+    /// Largest effort a hand command may ask of any joint (N).
+    #[serde(default)]
+    pub max_grip_force_n: Option<f64>,
+    /// Fastest Cartesian tool speed (m/s).
+    #[serde(default)]
+    pub max_tool_speed_m_s: Option<f64>,
+}
+
+/// The range and speed allowed for one joint (rad or m, rad/s or m/s).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimit {
+    pub name: String,
+    pub min: f64,
+    pub max: f64,
+    pub max_speed: f64,
+}
+
+/// An axis-aligned box in the arm's base frame (m).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceBox {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+impl WorkspaceBox {
+    pub fn contains(&self, point: [f64; 3]) -> bool {
+        (0..3).all(|i| self.min[i] <= point[i] && point[i] <= self.max[i])
+    }
+}
+
+/// How long the host waits before it intervenes.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WatchdogSettings {
+    /// While the device moves, a gap of this long between commands brings it to its safe
+    /// state (s).
+    pub command_timeout_s: f64,
+    /// A driver call that has not returned after this long faults the device (s).
+    pub call_timeout_s: f64,
+}
+
+impl Default for WatchdogSettings {
+    fn default() -> Self {
+        WatchdogSettings {
+            command_timeout_s: 0.5,
+            call_timeout_s: 1.0,
+        }
+    }
+}
+
+/// A rig file that cannot be used, with where in the file the problem is.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub struct RigError {
+    pub path: PathBuf,
+    /// 1-based line and column, when the problem has a place in the file.
+    pub position: Option<(usize, usize)>,
+    pub message: String,
+}
+
+impl fmt::Display for RigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.position {
+            Some((line, col)) => {
+                write!(f, "{}:{line}:{col}: {}", self.path.display(), self.message)
+            }
+            None => write!(f, "{}: {}", self.path.display(), self.message),
+        }
+    }
+}
+
+/// The file as written, borrowing each config's raw text from the source.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile<'a> {
+    name: String,
+    #[serde(default)]
+    plugin_dirs: Vec<PathBuf>,
+    #[serde(borrow)]
+    devices: Vec<DeviceFile<'a>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DeviceFile<'a> {
+    name: String,
+    kind: DeviceKind,
+    plugin: String,
+    driver: String,
+    rate_hz: f64,
+    #[serde(borrow)]
+    config: &'a RawValue,
+    #[serde(default)]
+    limits: Limits,
+    #[serde(default)]
+    watchdog: WatchdogSettings,
+}
+
+impl Rig {
+    /// Reads and validates a rig file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Rig, RigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| RigError {
+            path: path.to_path_buf(),
+            position: None,
+            message: format!("cannot read rig file: {e}"),
+        })?;
+        Rig::parse(&text, path)
+    }
+
+    /// Parses and validates rig text; `path` names it in errors and anchors `plugin_dirs`.
+    pub fn parse(text: &str, path: impl AsRef<Path>) -> Result<Rig, RigError> {
+        let path = path.as_ref();
+        let error = |position, message: String| RigError {
+            path: path.to_path_buf(),
+            position,
+            message,
+        };
+        let file: RigFile<'_> = tendon_plugin_api::ron_options()
+            .from_str(text)
+            .map_err(|e| {
+                error(
+                    Some((e.span.start.line, e.span.start.col)),
+                    e.code.to_string(),
+                )
+            })?;
+        if !is_valid_name(&file.name) {
+            return Err(error(
+                locate(text, &file.name, text.len()),
+                format!("rig name `{}` {NAME_RULE}", file.name),
+            ));
+        }
+        let base = path.parent().unwrap_or(Path::new(""));
+        let plugin_dirs = file.plugin_dirs.iter().map(|dir| base.join(dir)).collect();
+        let mut names = HashSet::new();
+        let mut devices = Vec::with_capacity(file.devices.len());
+        for device in file.devices {
+            let raw = device.config.get_ron();
+            let offset = offset_in(text, raw);
+            let position = locate(text, &device.name, offset).unwrap_or((1, 1));
+            let (line, col) = line_col(text, offset);
+            let spec = DeviceSpec {
+                name: device.name,
+                kind: device.kind,
+                plugin: device.plugin,
+                driver: device.driver,
+                rate_hz: device.rate_hz,
+                config: DriverConfig {
+                    text: raw.to_string(),
+                    line,
+                    col,
+                },
+                limits: device.limits,
+                watchdog: device.watchdog,
+                position,
+            };
+            if !names.insert(spec.name.clone()) {
+                return Err(error(
+                    Some(position),
+                    format!("device `{}` is declared twice", spec.name),
+                ));
+            }
+            validate_device(&spec).map_err(|message| {
+                error(Some(position), format!("device `{}`: {message}", spec.name))
+            })?;
+            devices.push(spec);
+        }
+        Ok(Rig {
+            name: file.name,
+            path: path.to_path_buf(),
+            plugin_dirs,
+            devices,
+        })
+    }
+
+    /// The devices, in file order.
+    pub fn devices(&self) -> &[DeviceSpec] {
+        &self.devices
+    }
+
+    /// The device called `name`.
+    pub fn device(&self, name: &str) -> Option<&DeviceSpec> {
+        self.devices.iter().find(|device| device.name == name)
+    }
+
+    /// The distinct plugin names the rig needs, in first-use order.
+    pub fn plugins(&self) -> Vec<&str> {
+        let mut plugins: Vec<&str> = Vec::new();
+        for device in &self.devices {
+            if !plugins.contains(&device.plugin.as_str()) {
+                plugins.push(&device.plugin);
+            }
+        }
+        plugins
+    }
+}
+
+const NAME_RULE: &str = "must be non-empty and use only letters, digits, `-` and `_`";
+
+/// Rig, device and plugin names become key-expression segments and file names.
+fn is_valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+}
+
+/// Checks what serde cannot: names, rates, and limits that make sense for the kind.
+fn validate_device(device: &DeviceSpec) -> Result<(), String> {
+    if !is_valid_name(&device.name) {
+        return Err(format!("name {NAME_RULE}"));
+    }
+    if !is_valid_name(&device.plugin) {
+        return Err(format!(
+            "plugin `{}` {NAME_RULE}: name a plugin, not a path (plugin directories come from \
+             the rig's plugin_dirs, --plugin-dir and TENDON_PLUGIN_PATH)",
+            device.plugin
+        ));
+    }
+    if !(device.rate_hz.is_finite() && device.rate_hz > 0.0) {
+        return Err(format!("rate_hz must be positive, not {}", device.rate_hz));
+    }
+    let watchdog = &device.watchdog;
+    for (field, value) in [
+        ("command_timeout_s", watchdog.command_timeout_s),
+        ("call_timeout_s", watchdog.call_timeout_s),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(format!("watchdog {field} must be positive, not {value}"));
+        }
+    }
+    let limits = &device.limits;
+    for joint in &limits.joints {
+        let finite = joint.min.is_finite() && joint.max.is_finite() && joint.max_speed.is_finite();
+        if !finite || joint.min > joint.max || joint.max_speed <= 0.0 {
+            return Err(format!(
+                "joint limit `{}` needs finite min ≤ max and a positive max_speed (min {}, max {}, \
+                 max_speed {})",
+                joint.name, joint.min, joint.max, joint.max_speed
+            ));
+        }
+    }
+    if let Some(workspace) = &limits.workspace {
+        let ordered = (0..3).all(|i| {
+            workspace.min[i].is_finite()
+                && workspace.max[i].is_finite()
+                && workspace.min[i] < workspace.max[i]
+        });
+        if !ordered {
+            return Err(format!(
+                "workspace box needs finite min < max on every axis (min {:?}, max {:?})",
+                workspace.min, workspace.max
+            ));
+        }
+    }
+    for (field, value) in [
+        ("max_grip_force_n", limits.max_grip_force_n),
+        ("max_tool_speed_m_s", limits.max_tool_speed_m_s),
+    ] {
+        if let Some(value) = value
+            && !(value.is_finite() && value >= 0.0)
+        {
+            return Err(format!("{field} must be non-negative, not {value}"));
+        }
+    }
+    match device.kind {
+        DeviceKind::Hand | DeviceKind::Arm if limits.joints.is_empty() => Err(format!(
+            "a {} takes commands, so its limits must list every joint: limits: (joints: [(name: \
+             ..., min: ..., max: ..., max_speed: ...)])",
+            device.kind
+        )),
+        DeviceKind::Hand if limits.max_grip_force_n.is_none() => {
+            Err("a hand's limits need max_grip_force_n".to_string())
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Byte offset of `part` in `whole`; `part` must be a subslice of `whole` (ron's borrowed
+/// `RawValue` is). Falls back to a search if it is not.
+fn offset_in(whole: &str, part: &str) -> usize {
+    let start = whole.as_ptr() as usize;
+    let at = part.as_ptr() as usize;
+    if at >= start && at + part.len() <= start + whole.len() {
+        at - start
+    } else {
+        whole.find(part).unwrap_or(0)
+    }
+}
+
+/// 1-based line and column (in characters, as ron counts them) of a byte offset.
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = 1 + before.matches('\n').count();
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, 1 + before[line_start..].chars().count())
+}
+
+/// Position of the last string literal `"name"` before `limit`: where an entry is named.
+fn locate(text: &str, name: &str, limit: usize) -> Option<(usize, usize)> {
+    let literal = format!("\"{name}\"");
+    let offset = text[..limit.min(text.len())].rfind(&literal)?;
+    Some(line_col(text, offset))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RIG: &str = r#"(
+    name: "bench",
+    plugin_dirs: ["plugins"],
+    devices: [
+        (
+            name: "gripper",
+            kind: hand,
+            plugin: "tendon-plugin-example",
+            driver: "sim-gripper",
+            rate_hz: 100.0,
+            config: (max_aperture_m: 0.085,
+                max_speed_m_s: 0.15, max_force_n: 60.0),
+            limits: (
+                joints: [(name: "aperture", min: 0.0, max: 0.085, max_speed: 0.1)],
+                max_grip_force_n: 40.0,
+            ),
+        ),
+    ],
+)"#;
+
+    #[test]
+    fn loads_devices_with_their_raw_config_and_its_position() {
+        let rig = Rig::parse(RIG, "/rigs/bench.ron").unwrap();
+        assert_eq!(rig.name, "bench");
+        assert_eq!(rig.plugin_dirs, vec![PathBuf::from("/rigs/plugins")]);
+        let gripper = &rig.devices()[0];
+        assert_eq!(
+            (gripper.name.as_str(), gripper.kind),
+            ("gripper", DeviceKind::Hand)
+        );
+        assert!(gripper.config.text.starts_with("(max_aperture_m: 0.085,"));
+        assert_eq!((gripper.config.line, gripper.config.col), (11, 21));
+        assert_eq!(gripper.config.rig_position(2, 17), (12, 17));
+        assert_eq!(gripper.config.rig_position(1, 3), (11, 23));
+        assert_eq!(gripper.position, (6, 19));
+        assert_eq!(gripper.limits.max_grip_force_n, Some(40.0));
+        assert_eq!(gripper.watchdog, WatchdogSettings::default());
+    }
+
+    #[test]
+    fn syntax_errors_name_file_line_and_column() {
+        let broken = RIG.replace("rate_hz: 100.0", "rate_hz: fast");
+        let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+        assert_eq!(err.position.map(|p| p.0), Some(10));
+        assert!(err.to_string().starts_with("bench.ron:10:"), "{err}");
+    }
+
+    #[test]
+    fn unknown_kinds_are_refused_with_their_position() {
+        let broken = RIG.replace("kind: hand", "kind: gripper");
+        let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+        assert!(err.to_string().starts_with("bench.ron:7:"), "{err}");
+    }
+
+    #[test]
+    fn hands_without_a_grip_force_limit_are_refused() {
+        let broken = RIG.replace("max_grip_force_n: 40.0,", "");
+        let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "bench.ron:6:19: device `gripper`: a hand's limits need max_grip_force_n"
+        );
+    }
+
+    #[test]
+    fn plugin_paths_are_refused() {
+        let broken = RIG.replace("\"tendon-plugin-example\"", "\"/tmp/evil.so\"");
+        let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+        assert!(err.message.contains("name a plugin, not a path"), "{err}");
+    }
+
+    #[test]
+    fn inverted_joint_limits_are_refused() {
+        let broken = RIG.replace("min: 0.0, max: 0.085", "min: 0.1, max: 0.0");
+        let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+        assert!(err.message.contains("joint limit `aperture`"), "{err}");
+    }
+}

@@ -1,0 +1,165 @@
+//! Where plugins are looked for. A rig names plugins, never paths; the loader looks for each
+//! plugin's library file in these directories, first match wins:
+//!
+//! 1. `--plugin-dir DIR` (repeatable) — the user's explicit choice;
+//! 2. the `TENDON_PLUGIN_PATH` environment variable (directories separated like `PATH`);
+//! 3. the rig file's `plugin_dirs`, relative to the rig file;
+//! 4. the directory of the running `tendon` executable — where cargo puts the workspace's own
+//!    plugins, and where an installation puts plugins shipped with tendon.
+//!
+//! A plugin named `tendon-plugin-example` is the file `libtendon_plugin_example.so` on Linux
+//! (`libtendon_plugin_example.dylib` on macOS, `tendon_plugin_example.dll` on Windows): the
+//! name cargo gives a `cdylib` of that package.
+
+use std::{
+    fmt,
+    path::{Path, PathBuf},
+};
+
+use super::{rig::Rig, workspace_build::WorkspaceBuild};
+
+/// The environment variable listing extra plugin directories.
+pub const PLUGIN_PATH_ENV: &str = "TENDON_PLUGIN_PATH";
+
+/// Where a search directory came from, for messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchOrigin {
+    CommandLine,
+    Environment,
+    RigFile,
+    Executable,
+}
+
+impl fmt::Display for SearchOrigin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SearchOrigin::CommandLine => "--plugin-dir",
+            SearchOrigin::Environment => PLUGIN_PATH_ENV,
+            SearchOrigin::RigFile => "rig file plugin_dirs",
+            SearchOrigin::Executable => "next to the tendon executable",
+        })
+    }
+}
+
+/// The ordered plugin directories, and optionally a workspace whose plugin packages are built
+/// before they are looked for.
+#[derive(Debug, Clone, Default)]
+pub struct PluginSearch {
+    dirs: Vec<(PathBuf, SearchOrigin)>,
+    workspace: Option<WorkspaceBuild>,
+}
+
+impl PluginSearch {
+    /// An empty search: no directories, no workspace builds.
+    pub fn new() -> PluginSearch {
+        PluginSearch::default()
+    }
+
+    /// The standard search for a rig: `cli_dirs`, then [`PLUGIN_PATH_ENV`], then the rig's
+    /// `plugin_dirs`, then the executable's directory; plus, when tendon runs from its source
+    /// tree under cargo, building the rig's workspace plugins first ([`WorkspaceBuild`]).
+    pub fn for_rig(rig: &Rig, cli_dirs: &[PathBuf]) -> PluginSearch {
+        let mut search = PluginSearch::new();
+        for dir in cli_dirs {
+            search = search.with_dir(dir, SearchOrigin::CommandLine);
+        }
+        if let Some(paths) = std::env::var_os(PLUGIN_PATH_ENV) {
+            for dir in std::env::split_paths(&paths).filter(|p| !p.as_os_str().is_empty()) {
+                search = search.with_dir(dir, SearchOrigin::Environment);
+            }
+        }
+        for dir in &rig.plugin_dirs {
+            search = search.with_dir(dir, SearchOrigin::RigFile);
+        }
+        let workspace = WorkspaceBuild::detect();
+        let exe_dir = match &workspace {
+            Some(workspace) => Some(workspace.output_dir()),
+            None => std::env::current_exe()
+                .ok()
+                .and_then(|exe| exe.parent().map(Path::to_path_buf)),
+        };
+        if let Some(dir) = exe_dir {
+            search = search.with_dir(dir, SearchOrigin::Executable);
+        }
+        search.workspace = workspace;
+        search
+    }
+
+    /// Appends a directory.
+    pub fn with_dir(mut self, dir: impl Into<PathBuf>, origin: SearchOrigin) -> PluginSearch {
+        self.dirs.push((dir.into(), origin));
+        self
+    }
+
+    /// Builds workspace plugins with `workspace` before looking for them.
+    pub fn with_workspace_build(mut self, workspace: WorkspaceBuild) -> PluginSearch {
+        self.workspace = Some(workspace);
+        self
+    }
+
+    /// The directories, in search order.
+    pub fn dirs(&self) -> &[(PathBuf, SearchOrigin)] {
+        &self.dirs
+    }
+
+    pub fn workspace_build(&self) -> Option<&WorkspaceBuild> {
+        self.workspace.as_ref()
+    }
+
+    /// The path of `plugin`'s library in the first directory that has it.
+    pub fn find(&self, plugin: &str) -> Option<PathBuf> {
+        let file_name = library_file_name(plugin);
+        self.dirs
+            .iter()
+            .map(|(dir, _)| dir.join(&file_name))
+            .find(|path| path.is_file())
+    }
+
+    /// The directories, for a "not found" message.
+    pub fn describe(&self) -> String {
+        if self.dirs.is_empty() {
+            return "no plugin directories are configured".to_string();
+        }
+        self.dirs
+            .iter()
+            .map(|(dir, origin)| format!("{} ({origin})", dir.display()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// The platform's file name for plugin `plugin`'s library.
+pub fn library_file_name(plugin: &str) -> std::ffi::OsString {
+    libloading::library_filename(plugin.replace('-', "_"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plugin_names_map_to_cargo_cdylib_file_names() {
+        let name = library_file_name("tendon-plugin-example");
+        let name = name.to_string_lossy();
+        assert!(name.contains("tendon_plugin_example"), "{name}");
+    }
+
+    #[test]
+    fn finds_the_first_directory_that_has_the_plugin() {
+        let root = std::env::temp_dir().join(format!("tendon-search-{}", std::process::id()));
+        let (first, second) = (root.join("first"), root.join("second"));
+        std::fs::create_dir_all(&first).unwrap();
+        std::fs::create_dir_all(&second).unwrap();
+        std::fs::write(second.join(library_file_name("acme")), b"").unwrap();
+        let search = PluginSearch::new()
+            .with_dir(&first, SearchOrigin::CommandLine)
+            .with_dir(&second, SearchOrigin::RigFile);
+        assert_eq!(
+            search.find("acme"),
+            Some(second.join(library_file_name("acme")))
+        );
+        assert_eq!(search.find("other"), None);
+        assert!(search.describe().contains("(--plugin-dir)"));
+        std::fs::remove_dir_all(root).unwrap();
+    }
+}

@@ -1,0 +1,197 @@
+//! What a device is: its kind, and the description a driver gives of it (joints and their
+//! limits, finger geometry, sensor layouts, rates).
+//!
+//! The description is what the driver knows about its hardware; the rig file's limits are what
+//! the lab allows. The host enforces the rig's limits; descriptions feed geometry to the leaves.
+
+use std::{fmt, str::FromStr};
+
+use serde::{Deserialize, Serialize};
+
+/// The kinds of device tendon drives. A tree names devices by kind (`"hand"`, `"arm"`, ...),
+/// a rig declares each device's kind, and each driver declares the kind it drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DeviceKind {
+    /// A gripper or multi-fingered hand: joints, fingers, maybe per-finger sensors.
+    Hand,
+    /// A manipulator arm: joints and a tool frame.
+    Arm,
+    /// A six-axis force/torque sensor.
+    Wrench,
+    /// An optical motion sensor (a mouse sensor in the palm): counts with timestamps.
+    Motion,
+    /// Proximity (pretouch) sensors.
+    Proximity,
+    /// Tactile arrays.
+    Tactile,
+}
+
+impl DeviceKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [DeviceKind; 6] = [
+        DeviceKind::Hand,
+        DeviceKind::Arm,
+        DeviceKind::Wrench,
+        DeviceKind::Motion,
+        DeviceKind::Proximity,
+        DeviceKind::Tactile,
+    ];
+
+    /// The kind's name as written in tree and rig files.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            DeviceKind::Hand => "hand",
+            DeviceKind::Arm => "arm",
+            DeviceKind::Wrench => "wrench",
+            DeviceKind::Motion => "motion",
+            DeviceKind::Proximity => "proximity",
+            DeviceKind::Tactile => "tactile",
+        }
+    }
+
+    /// True for the kinds that take commands (and so need limits): hands and arms.
+    pub const fn takes_commands(self) -> bool {
+        matches!(self, DeviceKind::Hand | DeviceKind::Arm)
+    }
+
+    /// The kind's name as a C string, for the plugin declaration.
+    pub const fn as_c_str(self) -> &'static std::ffi::CStr {
+        match self {
+            DeviceKind::Hand => c"hand",
+            DeviceKind::Arm => c"arm",
+            DeviceKind::Wrench => c"wrench",
+            DeviceKind::Motion => c"motion",
+            DeviceKind::Proximity => c"proximity",
+            DeviceKind::Tactile => c"tactile",
+        }
+    }
+}
+
+impl fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A name that is not a device kind.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown device kind `{0}` (expected one of: hand, arm, wrench, motion, proximity, tactile)"
+)]
+pub struct UnknownDeviceKind(pub String);
+
+impl FromStr for DeviceKind {
+    type Err = UnknownDeviceKind;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        DeviceKind::ALL
+            .into_iter()
+            .find(|kind| kind.as_str() == s)
+            .ok_or_else(|| UnknownDeviceKind(s.to_string()))
+    }
+}
+
+/// Everything a driver can say about its device.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeviceDescription {
+    pub kind: DeviceKind,
+    /// Vendor model, e.g. "BH8-280" or "sim-gripper".
+    pub model: String,
+    /// Joints in the order of every joint vector in states and commands.
+    pub joints: Vec<JointDescription>,
+    /// Finger geometry (hands only).
+    pub fingers: Vec<FingerGeometry>,
+    /// Sensors in the order of every sensor array in states.
+    pub sensors: Vec<SensorLayout>,
+    /// The rates the device supports, in Hz.
+    pub rates: Rates,
+}
+
+/// One joint and the hardware's own limits on it (SI units: rad or m, rad/s or m/s, N·m or N).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointDescription {
+    pub name: String,
+    pub min_position: f64,
+    pub max_position: f64,
+    pub max_velocity: f64,
+    pub max_effort: f64,
+}
+
+/// A finger's kinematic chain: which joints move it and its link lengths (m), base first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FingerGeometry {
+    pub name: String,
+    /// Indices into [`DeviceDescription::joints`].
+    pub joints: Vec<usize>,
+    pub link_lengths_m: Vec<f64>,
+}
+
+/// Where a sensor sits and how its values are laid out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorLayout {
+    pub name: String,
+    /// The link or frame the sensor is mounted on, e.g. "finger_1_distal" or "palm".
+    pub mounted_on: String,
+    pub cells: CellLayout,
+}
+
+/// The arrangement of a sensor's values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CellLayout {
+    /// One value.
+    Single,
+    /// A row-major grid of `rows × cols` cells of `pitch_m` spacing (tactile arrays).
+    Grid { rows: u32, cols: u32, pitch_m: f64 },
+    /// Cells at explicit positions (m) in the mounting frame.
+    Points(Vec<[f64; 3]>),
+}
+
+impl CellLayout {
+    /// Number of values a reading of this layout carries.
+    pub fn len(&self) -> usize {
+        match self {
+            CellLayout::Single => 1,
+            CellLayout::Grid { rows, cols, .. } => (*rows as usize) * (*cols as usize),
+            CellLayout::Points(points) => points.len(),
+        }
+    }
+
+    /// True when the layout has no cells.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The I/O rates a device supports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Rates {
+    /// The rate the driver runs at unless the rig says otherwise (Hz).
+    pub default_hz: f64,
+    /// The fastest rate the device supports (Hz).
+    pub max_hz: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kind_names_round_trip_through_from_str() {
+        for kind in DeviceKind::ALL {
+            assert_eq!(kind.as_str().parse::<DeviceKind>(), Ok(kind));
+            assert_eq!(kind.as_c_str().to_str().unwrap(), kind.as_str());
+        }
+        let err = "gripper".parse::<DeviceKind>().unwrap_err();
+        assert!(err.to_string().contains("unknown device kind `gripper`"));
+    }
+
+    #[test]
+    fn kinds_are_written_in_lower_case_in_ron() {
+        assert_eq!(ron::to_string(&DeviceKind::Hand).unwrap(), "hand");
+        assert_eq!(
+            ron::from_str::<DeviceKind>("proximity").unwrap(),
+            DeviceKind::Proximity
+        );
+    }
+}

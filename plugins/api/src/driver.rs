@@ -1,0 +1,73 @@
+//! The driver trait a plugin author implements: safe Rust, no FFI in sight. The
+//! [`export_plugin!`](crate::export_plugin) macro turns implementations into the C ABI.
+
+use std::ffi::CStr;
+
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+
+use crate::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
+
+/// A device driver.
+///
+/// Lifecycle, as the tendon driver host runs it, all calls on the device's own I/O thread:
+/// `open(config)` → `start()` → (`write(cmd)`* `read()`)* at the rig's rate → `stop()` →
+/// drop. `stop()` is also how the host brings the device to its safe state (watchdog, fault,
+/// halt): it must be idempotent, and reads and writes may follow it. Every command a driver
+/// receives has already passed the rig's safety envelope.
+///
+/// Any `Err` from `start`, `read` or `write` marks the device faulted with the error's message
+/// (a driver that reports a fault); a panic does the same. A call that does not return within
+/// the rig's call timeout marks the device faulted and its thread is abandoned — so return
+/// promptly, and do blocking I/O with timeouts.
+pub trait Driver: Send + Sized + 'static {
+    /// The name rigs use for this driver, e.g. `c"sim-gripper"`.
+    const NAME: &'static CStr;
+    /// The kind of device it drives.
+    const KIND: DeviceKind;
+    /// A human-readable description of the config, in RON shape, shown to users when their
+    /// config does not fit, e.g. `c"(fingers: u32, max_aperture_m: f64)"`.
+    const CONFIG_SCHEMA: &'static CStr;
+    /// The driver's configuration, deserialised from the rig file's `config: (...)` with ron.
+    /// Its serde shape is the config schema that the host checks before opening anything.
+    type Config: DeserializeOwned;
+
+    /// Connects to the device (or, for a simulated one, builds it). Must not move anything.
+    fn open(config: Self::Config) -> Result<Self, DriverError>;
+    /// Starts I/O: enables the device so that reads return fresh data.
+    fn start(&mut self) -> Result<(), DriverError>;
+    /// Returns the device's current state. Called once per cycle at the rig's rate.
+    fn read(&mut self) -> Result<DeviceState, DriverError>;
+    /// Executes a command that has passed the safety envelope.
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError>;
+    /// Brings the device to its safe state: motion halted. Idempotent.
+    fn stop(&mut self) -> Result<(), DriverError>;
+    /// Describes the device: joints and their limits, geometry, sensor layouts, rates.
+    fn describe(&self) -> DeviceDescription;
+}
+
+/// An error a driver reports; its message is what the user sees on the faulted device.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, thiserror::Error)]
+#[error("{message}")]
+pub struct DriverError {
+    pub message: String,
+}
+
+impl DriverError {
+    pub fn new(message: impl Into<String>) -> Self {
+        DriverError {
+            message: message.into(),
+        }
+    }
+}
+
+impl From<String> for DriverError {
+    fn from(message: String) -> Self {
+        DriverError { message }
+    }
+}
+
+impl From<&str> for DriverError {
+    fn from(message: &str) -> Self {
+        DriverError::new(message)
+    }
+}

@@ -1,0 +1,263 @@
+//! The plugin-side glue that [`export_plugin!`](crate::export_plugin) instantiates for each
+//! driver: `extern "C"` functions, generic over the [`Driver`], that decode their inputs,
+//! call the safe trait method inside `catch_unwind`, and encode the outcome.
+//!
+//! Since Rust 1.81 a panic that reaches an `extern "C"` boundary aborts the process, so the
+//! host cannot catch it: every panic must be caught here, on the plugin side, and turned into
+//! [`CallStatus::PANIC`] with the panic's message. Plugins must be built with
+//! `panic = "unwind"` (the default) for that to work.
+
+use std::{
+    any::Any,
+    panic::{AssertUnwindSafe, catch_unwind},
+};
+
+use serde::Serialize;
+
+use crate::{
+    ConfigError, DeviceCommand, Driver, DriverError,
+    abi::{ByteBuffer, ByteSlice, CallStatus, DriverDeclaration, DriverHandle, PluginDeclaration},
+    codec, config,
+};
+
+impl DriverDeclaration {
+    /// The declaration of driver `D`, pointing at this module's glue instantiated for `D`.
+    pub const fn of<D: Driver>() -> DriverDeclaration {
+        DriverDeclaration {
+            name: D::NAME.as_ptr(),
+            kind: D::KIND.as_c_str().as_ptr(),
+            config_schema: D::CONFIG_SCHEMA.as_ptr(),
+            check_config: check_config::<D>,
+            open: open::<D>,
+            start: start::<D>,
+            read: read::<D>,
+            write: write::<D>,
+            stop: stop::<D>,
+            describe: describe::<D>,
+            close: close::<D>,
+        }
+    }
+}
+
+impl PluginDeclaration {
+    /// The declaration of a plugin named `name` (nul-terminated) providing `drivers`.
+    pub const fn new(name: &'static str, drivers: &'static [DriverDeclaration]) -> Self {
+        let bytes = name.as_bytes();
+        assert!(
+            !bytes.is_empty() && bytes[bytes.len() - 1] == 0,
+            "plugin name must be nul-terminated"
+        );
+        PluginDeclaration {
+            abi_version: crate::abi::ABI_VERSION,
+            declaration_size: size_of::<PluginDeclaration>() as u32,
+            api_version: crate::abi::API_VERSION_C.as_ptr(),
+            plugin_name: bytes.as_ptr().cast(),
+            drivers: drivers.as_ptr(),
+            driver_count: drivers.len(),
+            free_buffer,
+        }
+    }
+}
+
+/// Frees a buffer this library handed out.
+///
+/// # Safety
+/// `buffer` must come from this library's glue and not have been freed.
+pub unsafe extern "C" fn free_buffer(buffer: ByteBuffer) {
+    // Dropping a Vec<u8> cannot panic; nothing to catch.
+    drop(unsafe { buffer.into_vec() });
+}
+
+/// A call's outcome before it crosses the boundary: result bytes, or error bytes.
+type Outcome = Result<Vec<u8>, Vec<u8>>;
+
+fn encoded<T: Serialize>(value: &T) -> Vec<u8> {
+    codec::encode(value).unwrap_or_default()
+}
+
+fn driver_error(error: DriverError) -> Vec<u8> {
+    encoded(&error)
+}
+
+fn panic_message(payload: &(dyn Any + Send)) -> String {
+    if let Some(message) = payload.downcast_ref::<&str>() {
+        (*message).to_string()
+    } else if let Some(message) = payload.downcast_ref::<String>() {
+        message.clone()
+    } else {
+        "a panic with a non-string payload".to_string()
+    }
+}
+
+/// Runs `body` with every panic caught, and writes its outcome to `out`.
+fn guarded(out: *mut ByteBuffer, body: impl FnOnce() -> Outcome) -> CallStatus {
+    let (status, bytes) = match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(Ok(result)) => (CallStatus::OK, result),
+        Ok(Err(error)) => (CallStatus::ERROR, error),
+        Err(payload) => {
+            let message = panic_message(payload.as_ref());
+            // The payload's own destructor could panic; do not let that escape either.
+            let _ = catch_unwind(AssertUnwindSafe(move || drop(payload)));
+            (CallStatus::PANIC, driver_error(DriverError::new(message)))
+        }
+    };
+    if !out.is_null() {
+        // Safety: the host passes a valid pointer to a buffer slot for the result.
+        unsafe { out.write(ByteBuffer::from_vec(bytes)) };
+    }
+    status
+}
+
+fn config_text<'a>(config: ByteSlice) -> Result<&'a str, ConfigError> {
+    // Safety: the host passes a slice valid for the duration of the call.
+    let bytes = unsafe { config.as_bytes() };
+    std::str::from_utf8(bytes).map_err(|e| ConfigError {
+        message: format!("config is not UTF-8: {e}"),
+        line: 1,
+        col: 1,
+    })
+}
+
+fn parse<D: Driver>(config: ByteSlice) -> Result<D::Config, ConfigError> {
+    config::parse_config::<D::Config>(config_text(config)?)
+}
+
+/// # Safety
+/// The host must pass a byte slice valid for the call and a valid `out` slot.
+pub unsafe extern "C" fn check_config<D: Driver>(
+    config: ByteSlice,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    guarded(out, || {
+        parse::<D>(config)
+            .map(|_| Vec::new())
+            .map_err(|e| encoded(&e))
+    })
+}
+
+/// # Safety
+/// As [`check_config`], and `driver` must be a valid slot for the new handle.
+pub unsafe extern "C" fn open<D: Driver>(
+    config: ByteSlice,
+    driver: *mut DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    guarded(out, || {
+        let config = parse::<D>(config)
+            .map_err(|e| driver_error(DriverError::new(format!("config {e}"))))?;
+        let instance = D::open(config).map_err(driver_error)?;
+        let handle: DriverHandle = Box::into_raw(Box::new(instance)).cast();
+        // Safety: the host passes a valid slot.
+        unsafe { driver.write(handle) };
+        Ok(Vec::new())
+    })
+}
+
+/// Runs `call` on the driver behind `handle`.
+fn with_driver<D: Driver>(
+    handle: DriverHandle,
+    out: *mut ByteBuffer,
+    call: impl FnOnce(&mut D) -> Outcome,
+) -> CallStatus {
+    guarded(out, || {
+        if handle.is_null() {
+            return Err(driver_error(DriverError::new("null driver handle")));
+        }
+        // Safety: the handle came from `open::<D>` and the host calls one function at a time.
+        let driver = unsafe { &mut *handle.cast::<D>() };
+        call(driver)
+    })
+}
+
+/// # Safety
+/// `driver` must come from `open::<D>` and not be closed; `out` must be a valid slot.
+pub unsafe extern "C" fn start<D: Driver>(
+    driver: DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    with_driver::<D>(driver, out, |d| {
+        d.start().map(|()| Vec::new()).map_err(driver_error)
+    })
+}
+
+/// # Safety
+/// As [`start`].
+pub unsafe extern "C" fn read<D: Driver>(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus {
+    with_driver::<D>(driver, out, |d| {
+        d.read().map(|state| encoded(&state)).map_err(driver_error)
+    })
+}
+
+/// # Safety
+/// As [`start`], and `command` must be valid for the call.
+pub unsafe extern "C" fn write<D: Driver>(
+    driver: DriverHandle,
+    command: ByteSlice,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    with_driver::<D>(driver, out, |d| {
+        // Safety: the host passes a slice valid for the call.
+        let bytes = unsafe { command.as_bytes() };
+        let command: DeviceCommand = codec::decode(bytes)
+            .map_err(|e| driver_error(DriverError::new(format!("undecodable command: {e}"))))?;
+        d.write(&command).map(|()| Vec::new()).map_err(driver_error)
+    })
+}
+
+/// # Safety
+/// As [`start`].
+pub unsafe extern "C" fn stop<D: Driver>(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus {
+    with_driver::<D>(driver, out, |d| {
+        d.stop().map(|()| Vec::new()).map_err(driver_error)
+    })
+}
+
+/// # Safety
+/// As [`start`].
+pub unsafe extern "C" fn describe<D: Driver>(
+    driver: DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    with_driver::<D>(driver, out, |d| Ok(encoded(&d.describe())))
+}
+
+/// # Safety
+/// As [`start`]; the handle is invalid afterwards.
+pub unsafe extern "C" fn close<D: Driver>(
+    driver: DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    guarded(out, || {
+        if !driver.is_null() {
+            // Safety: the handle came from `Box::into_raw` in `open::<D>`.
+            drop(unsafe { Box::from_raw(driver.cast::<D>()) });
+        }
+        Ok(Vec::new())
+    })
+}
+
+/// Exports a plugin: generates the C entry point returning the plugin's static declaration,
+/// and the panic-catching glue for each driver.
+///
+/// ```ignore
+/// tendon_plugin_api::export_plugin! {
+///     name: "acme-grippers",
+///     drivers: [AcmeParallelGripper, AcmeVacuumCup],
+/// }
+/// ```
+///
+/// The crate must be a `cdylib` (`[lib] crate-type = ["cdylib"]`).
+#[macro_export]
+macro_rules! export_plugin {
+    (name: $name:literal, drivers: [$($driver:ty),+ $(,)?] $(,)?) => {
+        /// The tendon plugin entry point, generated by `tendon_plugin_api::export_plugin!`.
+        #[unsafe(no_mangle)]
+        pub extern "C" fn tendon_plugin_declaration_v1() -> *const $crate::abi::PluginDeclaration {
+            static DRIVERS: &[$crate::abi::DriverDeclaration] =
+                &[$($crate::abi::DriverDeclaration::of::<$driver>()),+];
+            static DECLARATION: $crate::abi::PluginDeclaration =
+                $crate::abi::PluginDeclaration::new(concat!($name, "\0"), DRIVERS);
+            &DECLARATION
+        }
+    };
+}

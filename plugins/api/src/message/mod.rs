@@ -1,0 +1,70 @@
+//! The messages devices exchange with tendon: one state and one command type per device kind,
+//! gathered into [`DeviceState`] and [`DeviceCommand`] so the host can route them without
+//! knowing the kind in advance. All quantities are SI (m, rad, N, N·m, s).
+//!
+//! Joint vectors are indexed like [`DeviceDescription::joints`](crate::DeviceDescription),
+//! sensor vectors like its `sensors`.
+
+mod arm;
+mod hand;
+mod sensor;
+
+pub use arm::{ArmCommand, ArmState, CartesianPose};
+pub use hand::{HandCommand, HandState, JointStates, JointTargets, SensorArray};
+pub use sensor::{MotionCounts, ProximityReading, TactileFrame, Wrench};
+
+use serde::{Deserialize, Serialize};
+
+use crate::DeviceKind;
+
+/// The latest reading of one device.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum DeviceState {
+    Hand(HandState),
+    Arm(ArmState),
+    Wrench(Wrench),
+    Motion(MotionCounts),
+    Proximity(ProximityReading),
+    Tactile(TactileFrame),
+}
+
+impl DeviceState {
+    /// The kind of device this state comes from.
+    pub fn kind(&self) -> DeviceKind {
+        match self {
+            DeviceState::Hand(_) => DeviceKind::Hand,
+            DeviceState::Arm(_) => DeviceKind::Arm,
+            DeviceState::Wrench(_) => DeviceKind::Wrench,
+            DeviceState::Motion(_) => DeviceKind::Motion,
+            DeviceState::Proximity(_) => DeviceKind::Proximity,
+            DeviceState::Tactile(_) => DeviceKind::Tactile,
+        }
+    }
+
+    /// True while the device is executing a motion; the host's watchdog watches exactly this.
+    /// Sensors never move.
+    pub fn is_moving(&self) -> bool {
+        match self {
+            DeviceState::Hand(hand) => hand.moving,
+            DeviceState::Arm(arm) => arm.moving,
+            _ => false,
+        }
+    }
+}
+
+/// A command for one device. Only actuated kinds take commands.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum DeviceCommand {
+    Hand(HandCommand),
+    Arm(ArmCommand),
+}
+
+impl DeviceCommand {
+    /// The kind of device this command is for.
+    pub fn kind(&self) -> DeviceKind {
+        match self {
+            DeviceCommand::Hand(_) => DeviceKind::Hand,
+            DeviceCommand::Arm(_) => DeviceKind::Arm,
+        }
+    }
+}

@@ -1,0 +1,40 @@
+//! Sensor readings: force/torque, motion counts, proximity, tactile.
+
+use serde::{Deserialize, Serialize};
+
+/// A force (N) and torque (N·m) in the sensor frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Wrench {
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+}
+
+/// Motion-sensor displacement counts since the previous reading, with the device's own
+/// timestamp, so that velocities and accelerations can be computed from true sample times.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MotionCounts {
+    pub dx: i32,
+    pub dy: i32,
+    /// Device timestamp of the reading (µs, monotonic, arbitrary origin).
+    pub timestamp_us: u64,
+    /// Surface quality if the sensor reports one (low means lifted or out of range).
+    pub surface_quality: Option<u8>,
+}
+
+/// One value per proximity sensor (m, or the sensor's raw units when uncalibrated), indexed
+/// like the description's sensors.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProximityReading {
+    pub values: Vec<f64>,
+    pub timestamp_us: u64,
+}
+
+/// One frame of a tactile array: cell values laid out as the description's
+/// [`CellLayout`](crate::CellLayout) for `sensor` says.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TactileFrame {
+    /// Index into the description's sensors.
+    pub sensor: u32,
+    pub cells: Vec<f64>,
+    pub timestamp_us: u64,
+}

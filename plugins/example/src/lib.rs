@@ -1,0 +1,34 @@
+//! # tendon-plugin-example
+//!
+//! A complete tendon driver plugin for a vendor to copy: two simulated devices behind the
+//! [`Driver`](tendon_plugin_api::Driver) trait, exported with one
+//! [`export_plugin!`](tendon_plugin_api::export_plugin) call.
+//!
+//! - [`SimGripper`] (`"sim-gripper"`, a hand): a parallel-jaw gripper with one aperture joint
+//!   and a force sensor per finger pad, optionally closing on a simulated object.
+//! - [`SimArm`] (`"sim-arm"`, an arm): joints that move toward their targets and a tool point
+//!   that moves in straight lines — a toy without kinematics, enough to exercise the host.
+//!
+//! A real driver replaces the simulated motion with its device's wire protocol, keeping the
+//! same shape: parse the config, connect in `open`, enable in `start`, exchange one frame per
+//! `read`/`write`, halt in `stop`.
+
+mod sim_arm;
+mod sim_gripper;
+
+pub use sim_arm::{SimArm, SimArmConfig};
+pub use sim_gripper::{SimGripper, SimGripperConfig};
+
+tendon_plugin_api::export_plugin! {
+    name: "tendon-plugin-example",
+    drivers: [SimGripper, SimArm],
+}
+
+/// Moves `position` toward `target` by at most `speed * dt`; returns the new position.
+fn step_toward(position: f64, target: f64, speed: f64, dt: f64) -> f64 {
+    let max_step = speed.abs() * dt;
+    position + (target - position).clamp(-max_step, max_step)
+}
+
+/// Positions within this distance of their target count as arrived (m or rad).
+const ARRIVED: f64 = 1e-9;

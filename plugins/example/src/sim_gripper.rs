@@ -1,0 +1,247 @@
+//! A simulated parallel-jaw gripper.
+
+use std::time::Instant;
+
+use serde::Deserialize;
+use tendon_plugin_api::{
+    CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
+    FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates, SensorArray,
+    SensorLayout,
+};
+
+use crate::{ARRIVED, step_toward};
+
+/// The rig file's `config: (...)` for `sim-gripper`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimGripperConfig {
+    /// Widest opening (m).
+    pub max_aperture_m: f64,
+    /// Fastest jaw speed (m/s).
+    pub max_speed_m_s: f64,
+    /// Strongest grip (N).
+    pub max_force_n: f64,
+    /// Width of a simulated object between the jaws (m); closing stops on it.
+    #[serde(default)]
+    pub object_width_m: Option<f64>,
+}
+
+/// A simulated parallel gripper: one joint, the aperture (m), and one force sensor per pad.
+pub struct SimGripper {
+    config: SimGripperConfig,
+    aperture: f64,
+    target: f64,
+    speed: f64,
+    grip_force: f64,
+    last_read: Instant,
+    started: bool,
+}
+
+impl SimGripper {
+    /// The force the pads press with: the commanded grip force while closed on the object.
+    fn pad_force(&self) -> f64 {
+        match self.config.object_width_m {
+            Some(width) if self.aperture <= width + ARRIVED && self.target < width => {
+                self.grip_force
+            }
+            _ => 0.0,
+        }
+    }
+}
+
+impl Driver for SimGripper {
+    const NAME: &'static std::ffi::CStr = c"sim-gripper";
+    const KIND: DeviceKind = DeviceKind::Hand;
+    const CONFIG_SCHEMA: &'static std::ffi::CStr =
+        c"(max_aperture_m: f64, max_speed_m_s: f64, max_force_n: f64, object_width_m: Option<f64>)";
+    type Config = SimGripperConfig;
+
+    fn open(config: SimGripperConfig) -> Result<Self, DriverError> {
+        if !(config.max_aperture_m > 0.0 && config.max_speed_m_s > 0.0) {
+            return Err(DriverError::new(
+                "max_aperture_m and max_speed_m_s must be positive",
+            ));
+        }
+        Ok(SimGripper {
+            aperture: config.max_aperture_m,
+            target: config.max_aperture_m,
+            speed: 0.0,
+            grip_force: 0.0,
+            last_read: Instant::now(),
+            started: false,
+            config,
+        })
+    }
+
+    fn start(&mut self) -> Result<(), DriverError> {
+        self.started = true;
+        self.last_read = Instant::now();
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        if !self.started {
+            return Err(DriverError::new("read before start"));
+        }
+        let now = Instant::now();
+        let dt = now.duration_since(self.last_read).as_secs_f64();
+        self.last_read = now;
+        // The jaws cannot close past the object.
+        let floor = self.config.object_width_m.unwrap_or(0.0);
+        let target = self.target.max(floor.min(self.aperture));
+        let previous = self.aperture;
+        self.aperture = step_toward(self.aperture, target, self.speed, dt);
+        let velocity = if dt > 0.0 {
+            (self.aperture - previous) / dt
+        } else {
+            0.0
+        };
+        let moving = (self.aperture - target).abs() > ARRIVED;
+        let force = self.pad_force();
+        Ok(DeviceState::Hand(HandState {
+            joints: JointStates {
+                positions: vec![self.aperture],
+                velocities: vec![velocity],
+                efforts: vec![force],
+            },
+            sensors: vec![
+                SensorArray {
+                    sensor: 0,
+                    values: vec![force],
+                },
+                SensorArray {
+                    sensor: 1,
+                    values: vec![force],
+                },
+            ],
+            moving,
+        }))
+    }
+
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        match command {
+            DeviceCommand::Hand(HandCommand::Move(targets)) => {
+                let (Some(&position), Some(&speed), Some(&force)) = (
+                    targets.positions.first(),
+                    targets.velocities.first(),
+                    targets.efforts.first(),
+                ) else {
+                    return Err(DriverError::new(
+                        "a move needs one position, velocity and effort",
+                    ));
+                };
+                self.target = position.clamp(0.0, self.config.max_aperture_m);
+                self.speed = speed.min(self.config.max_speed_m_s);
+                self.grip_force = force.min(self.config.max_force_n);
+                Ok(())
+            }
+            DeviceCommand::Hand(HandCommand::Stop) => self.stop(),
+            other => Err(DriverError::new(format!(
+                "sim-gripper takes hand commands, not {:?}",
+                other.kind()
+            ))),
+        }
+    }
+
+    fn stop(&mut self) -> Result<(), DriverError> {
+        // Safe state of a gripper: stop the jaws where they are and keep the grip (opening
+        // would drop what it holds).
+        self.target = self.aperture;
+        self.speed = 0.0;
+        Ok(())
+    }
+
+    fn describe(&self) -> DeviceDescription {
+        let pad = |name: &str, mounted_on: &str| SensorLayout {
+            name: name.to_string(),
+            mounted_on: mounted_on.to_string(),
+            cells: CellLayout::Single,
+        };
+        DeviceDescription {
+            kind: DeviceKind::Hand,
+            model: "sim-gripper".to_string(),
+            joints: vec![JointDescription {
+                name: "aperture".to_string(),
+                min_position: 0.0,
+                max_position: self.config.max_aperture_m,
+                max_velocity: self.config.max_speed_m_s,
+                max_effort: self.config.max_force_n,
+            }],
+            fingers: vec![
+                FingerGeometry {
+                    name: "left".to_string(),
+                    joints: vec![0],
+                    link_lengths_m: vec![0.05],
+                },
+                FingerGeometry {
+                    name: "right".to_string(),
+                    joints: vec![0],
+                    link_lengths_m: vec![0.05],
+                },
+            ],
+            sensors: vec![
+                pad("left_pad_force", "left"),
+                pad("right_pad_force", "right"),
+            ],
+            rates: Rates {
+                default_hz: 100.0,
+                max_hz: 1000.0,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tendon_plugin_api::JointTargets;
+
+    fn gripper(object_width_m: Option<f64>) -> SimGripper {
+        let mut gripper = SimGripper::open(SimGripperConfig {
+            max_aperture_m: 0.08,
+            max_speed_m_s: 1000.0,
+            max_force_n: 40.0,
+            object_width_m,
+        })
+        .unwrap();
+        gripper.start().unwrap();
+        gripper
+    }
+
+    fn close(gripper: &mut SimGripper, force: f64) {
+        let command = DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![0.0],
+            velocities: vec![1000.0],
+            efforts: vec![force],
+        }));
+        gripper.write(&command).unwrap();
+    }
+
+    fn hand(state: DeviceState) -> HandState {
+        match state {
+            DeviceState::Hand(hand) => hand,
+            other => panic!("not a hand state: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn closes_on_the_object_and_presses_with_the_commanded_force() {
+        let mut gripper = gripper(Some(0.03));
+        close(&mut gripper, 25.0);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        let state = hand(gripper.read().unwrap());
+        assert!((state.joints.positions[0] - 0.03).abs() < 1e-9);
+        assert_eq!(state.joints.efforts[0], 25.0);
+        assert!(!state.moving);
+    }
+
+    #[test]
+    fn stop_holds_the_jaws_where_they_are() {
+        let mut gripper = gripper(None);
+        close(&mut gripper, 10.0);
+        gripper.stop().unwrap();
+        let state = hand(gripper.read().unwrap());
+        assert!(!state.moving);
+        assert_eq!(state.joints.positions[0], 0.08);
+    }
+}
