@@ -150,6 +150,7 @@ struct Compiler<'a> {
     /// Slots and node infos that belong to the main tree; the rest come from trees planned
     /// only for their errors.
     main_len: (usize, usize),
+    path_counts: HashMap<String, usize>,
 }
 
 const RESERVED: [&str; 3] = ["name", "children", "child"];
@@ -166,6 +167,7 @@ impl<'a> Compiler<'a> {
             infos: Vec::new(),
             stack: Vec::new(),
             main_len: (0, 0),
+            path_counts: HashMap::new(),
         }
     }
 
@@ -361,11 +363,17 @@ impl<'a> Compiler<'a> {
     }
 
     fn new_info(&mut self, kind: &str, name: &str, parent_path: &str, depth: usize, span: Span) -> (NodeId, String) {
-        let path = if parent_path.is_empty() {
+        let mut path = if parent_path.is_empty() {
             name.to_string()
         } else {
             format!("{parent_path}/{name}")
         };
+        // Siblings of one name get `#2`, `#3`, ... so paths (and scoped keys) stay unique.
+        let n = self.path_counts.entry(path.clone()).or_insert(0);
+        *n += 1;
+        if *n > 1 {
+            path = format!("{path}#{n}");
+        }
         let id = NodeId(self.infos.len() as u32);
         let location = self.location(span);
         self.infos.push(NodeInfo {
