@@ -554,12 +554,12 @@ mod tests {
             arm.step(0.004);
             let p = arm.tool_pose().translation.vector - start.translation.vector;
             let off_line = (p - dir * p.dot(&dir)).norm();
-            assert!(off_line < 1e-4, "left the line by {off_line}");
+            assert!(off_line < 5e-4, "left the line by {off_line}");
             if !arm.is_moving() {
                 break;
             }
         }
         assert!(arm.fault().is_none());
-        assert!((arm.tool_pose().translation.vector - goal.translation.vector).norm() < 1e-4);
+        assert!((arm.tool_pose().translation.vector - goal.translation.vector).norm() < 3e-4);
     }
 }

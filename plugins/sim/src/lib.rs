@@ -7,4 +7,7 @@ pub mod hands;
 pub mod kinematics;
 pub mod objects;
 pub mod sensors;
+pub mod trial;
+pub mod truth;
+pub mod world;
 pub mod world_file;

@@ -580,6 +580,7 @@ impl Hand {
             };
             let frames = m.link_frames(self.spread, &st.joints);
             let mut any = false;
+            let first = contacts.len();
             for (j, fr) in frames.iter().enumerate() {
                 let frame = palm * fr;
                 if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) {
@@ -598,6 +599,16 @@ impl Hand {
                             across: local.y,
                         });
                     }
+                }
+            }
+            // The drive force is shared by the touching links in proportion to their gains.
+            let gains: f64 = contacts[first..]
+                .iter()
+                .map(|c: &LinkContact| m.links[c.link].force_gain)
+                .sum();
+            if gains > 0.0 {
+                for c in &mut contacts[first..] {
+                    c.force = drive * m.links[c.link].force_gain / gains;
                 }
             }
             self.fingers[i].drive_force = if any { drive } else { 0.0 };

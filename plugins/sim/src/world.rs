@@ -1,0 +1,837 @@
+//! The world: table, objects, robots (arm + hand + wrist F/T + palm mouse), scripted agents,
+//! stepped in lock-step by `step(dt)`. A run is a pure function of (world file, seed,
+//! command sequence): all randomness comes from ChaCha streams seeded from the u64 seed
+//! (stream 0: placement noise at construction; stream 1: sensor noise), every loop runs in
+//! a fixed order over vectors, and nothing reads the wall clock.
+//!
+//! Step order: agents' scheduled events → arms → held objects follow their palms → hands
+//! (fingers close, stop on contact, sense) → grasp model per object (hold, slip, release,
+//! take-over, fall) → free objects fall onto the table → wrist F/T and mouse sensors →
+//! truth flags.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::agents::{AgentSpec, ReceiverState, profile_force};
+use crate::arms::{Arm, ArmModel};
+use crate::geometry::Geometry;
+use crate::grasp::{self, GraspContact};
+use crate::hands::{self, Hand, HandReadings, Obstacle, ObstacleId, PALM};
+use crate::kinematics::KinematicsError;
+use crate::objects::{Object, ObjectMotion, TableSpec};
+use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
+use crate::sensors::mouse::MouseSensor;
+use crate::sensors::noise::gaussian;
+use crate::truth::{ContactTruth, LIFT_HEIGHT, ObjectTruth, Truth};
+use crate::world_file::{FtSpec, MouseSpec, WorldFileError, WorldSpec};
+
+/// Errors of world construction and commands.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WorldError {
+    /// A bad world file.
+    File(WorldFileError),
+    /// No device of that name (and kind).
+    NoSuchDevice(String),
+    /// A rejected arm command.
+    Kinematics(KinematicsError),
+    /// A bad step size.
+    BadStep(f64),
+}
+
+impl std::fmt::Display for WorldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::File(e) => e.fmt(f),
+            Self::NoSuchDevice(n) => write!(f, "no device named \"{n}\" in this world"),
+            Self::Kinematics(e) => e.fmt(f),
+            Self::BadStep(dt) => write!(f, "step size must be positive and finite, got {dt}"),
+        }
+    }
+}
+
+impl std::error::Error for WorldError {}
+
+impl From<KinematicsError> for WorldError {
+    fn from(e: KinematicsError) -> Self {
+        Self::Kinematics(e)
+    }
+}
+
+/// A robot: arm, hand and wrist sensors.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    /// Arm device name.
+    pub name: String,
+    /// The arm.
+    pub arm: Arm,
+    /// Hand device name and hand.
+    pub hand: Option<(String, Hand)>,
+    /// Palm frame relative to the flange.
+    pub mount: Isometry3<f64>,
+    /// F/T spec and its last reading.
+    pub ft: Option<(FtSpec, Wrench)>,
+    /// Mouse spec and sensor.
+    pub mouse: Option<(MouseSpec, MouseSensor)>,
+    palm_prev: Option<Isometry3<f64>>,
+    palm_velocity: Vector3<f64>,
+    palm_acceleration: Vector3<f64>,
+    push: Vector3<f64>,
+}
+
+impl Robot {
+    /// Palm pose in the world.
+    pub fn palm_pose(&self) -> Isometry3<f64> {
+        self.arm.tool_pose() * self.mount
+    }
+
+    /// Palm linear velocity [m/s] (finite difference over the last step).
+    pub fn palm_velocity(&self) -> Vector3<f64> {
+        self.palm_velocity
+    }
+
+    /// Palm linear acceleration [m/s²].
+    pub fn palm_acceleration(&self) -> Vector3<f64> {
+        self.palm_acceleration
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct ObjectFlags {
+    ever_held: bool,
+    ever_lifted: bool,
+    dropped: bool,
+    handed_over: bool,
+    agent_dropped: bool,
+    caught: bool,
+    slipping: bool,
+    slip_velocity: Vector3<f64>,
+    /// Force the holding hand applies to the object, world frame (for the F/T).
+    hand_force: Vector3<f64>,
+}
+
+/// The simulated world.
+#[derive(Debug, Clone)]
+pub struct World {
+    /// The spec it was built from.
+    pub spec: WorldSpec,
+    /// The seed.
+    pub seed: u64,
+    time: f64,
+    steps: u64,
+    gravity: Vector3<f64>,
+    table: TableSpec,
+    table_geom: Geometry,
+    table_pose: Isometry3<f64>,
+    objects: Vec<Object>,
+    prev_poses: Vec<Isometry3<f64>>,
+    flags: Vec<ObjectFlags>,
+    robots: Vec<Robot>,
+    receivers: Vec<(usize, ReceiverState)>,
+    sensor_rng: ChaCha8Rng,
+}
+
+impl World {
+    /// Parse a world file's text and build the world.
+    pub fn from_str(text: &str, file: &str, seed: u64) -> Result<Self, WorldError> {
+        let spec = crate::world_file::parse_world(text, file).map_err(WorldError::File)?;
+        Self::new(spec, seed)
+    }
+
+    /// Load a world file and build the world.
+    pub fn load(path: &std::path::Path, seed: u64) -> Result<Self, WorldError> {
+        Self::new(
+            crate::world_file::load_world(path).map_err(WorldError::File)?,
+            seed,
+        )
+    }
+
+    /// Build from a validated spec.
+    pub fn new(spec: WorldSpec, seed: u64) -> Result<Self, WorldError> {
+        spec.validate().map_err(|(_, message)| {
+            WorldError::File(WorldFileError {
+                file: spec.name.clone(),
+                line: 0,
+                col: 0,
+                message,
+            })
+        })?;
+        let mut place_rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut sensor_rng = ChaCha8Rng::seed_from_u64(seed);
+        sensor_rng.set_stream(1);
+        let (table_geom, table_pose) = spec.table.body();
+        let mut objects = Vec::with_capacity(spec.objects.len());
+        for o in &spec.objects {
+            let n = o.placement_noise;
+            let (dx, dy, dyaw) = (
+                gaussian(&mut place_rng, n.xy),
+                gaussian(&mut place_rng, n.xy),
+                gaussian(&mut place_rng, n.yaw),
+            );
+            let base = o.pose.isometry();
+            let mut pose = Isometry3::from_parts(
+                Translation3::new(
+                    base.translation.x + dx,
+                    base.translation.y + dy,
+                    base.translation.z,
+                ),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dyaw) * base.rotation,
+            );
+            let mut obj = Object::new(o.clone(), pose);
+            if o.on_table {
+                let lowest = obj.geometry.min_z(&pose);
+                pose.translation.z += spec.table.height + o.pose.xyz.2 - lowest;
+                obj.pose = pose;
+                obj.rest_z = pose.translation.z;
+                if o.pose.xyz.2 > 1e-9 {
+                    obj.motion = ObjectMotion::Falling;
+                }
+            } else {
+                obj.motion = ObjectMotion::Falling;
+            }
+            objects.push(obj);
+        }
+        let mut robots = Vec::with_capacity(spec.robots.len());
+        for r in &spec.robots {
+            let mut model = ArmModel::of(r.arm);
+            model.chain.base = r.base.isometry();
+            let arm = Arm::new(model, &r.joints)?;
+            let hand = r.hand.as_ref().map(|h| {
+                let mut hand = Hand::new(hands::model_for(h.model));
+                hand.proximity_noise = h.proximity_noise;
+                hand.tactile_noise = h.tactile_noise;
+                (h.name.clone(), hand)
+            });
+            let mount = r
+                .hand
+                .as_ref()
+                .map_or(Isometry3::identity(), |h| h.mount.isometry());
+            robots.push(Robot {
+                name: r.name.clone(),
+                arm,
+                hand,
+                mount,
+                ft: r.ft.clone().map(|f| (f, Wrench::default())),
+                mouse: r.mouse.clone().map(|m| {
+                    let s = MouseSensor::new(m.cpi, m.range, m.idle_after);
+                    (m, s)
+                }),
+                palm_prev: None,
+                palm_velocity: Vector3::zeros(),
+                palm_acceleration: Vector3::zeros(),
+                push: Vector3::zeros(),
+            });
+        }
+        let receivers = spec
+            .agents
+            .iter()
+            .enumerate()
+            .filter_map(|(i, a)| match a {
+                AgentSpec::Receiver { object, .. } => objects
+                    .iter()
+                    .position(|o| &o.spec.name == object)
+                    .map(|idx| {
+                        (
+                            i,
+                            ReceiverState {
+                                object: idx,
+                                holding_since: None,
+                            },
+                        )
+                    }),
+                _ => None,
+            })
+            .collect();
+        let prev_poses = objects.iter().map(|o| o.pose).collect();
+        let flags = vec![ObjectFlags::default(); objects.len()];
+        let mut world = Self {
+            gravity: Vector3::new(0.0, 0.0, -spec.gravity),
+            table: spec.table,
+            spec,
+            seed,
+            time: 0.0,
+            steps: 0,
+            table_geom,
+            table_pose,
+            objects,
+            prev_poses,
+            flags,
+            robots,
+            receivers,
+            sensor_rng,
+        };
+        // Initial sensing without motion, so readings exist before the first step.
+        world.sense_hands(0.0);
+        Ok(world)
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The robots.
+    pub fn robots(&self) -> &[Robot] {
+        &self.robots
+    }
+
+    /// The objects.
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+
+    fn robot_index(&self, arm: &str) -> Result<usize, WorldError> {
+        self.robots
+            .iter()
+            .position(|r| r.name == arm)
+            .ok_or_else(|| WorldError::NoSuchDevice(arm.into()))
+    }
+
+    fn hand_index(&self, hand: &str) -> Result<usize, WorldError> {
+        self.robots
+            .iter()
+            .position(|r| r.hand.as_ref().is_some_and(|(n, _)| n == hand))
+            .ok_or_else(|| WorldError::NoSuchDevice(hand.into()))
+    }
+
+    /// The arm named `name`.
+    pub fn arm(&self, name: &str) -> Result<&Arm, WorldError> {
+        Ok(&self.robots[self.robot_index(name)?].arm)
+    }
+
+    /// The arm named `name`, mutable (commands).
+    pub fn arm_mut(&mut self, name: &str) -> Result<&mut Arm, WorldError> {
+        let i = self.robot_index(name)?;
+        Ok(&mut self.robots[i].arm)
+    }
+
+    /// Start a joint-space move.
+    pub fn command_arm_joints(
+        &mut self,
+        arm: &str,
+        goal: &[f64],
+        speed_scale: f64,
+    ) -> Result<(), WorldError> {
+        Ok(self.arm_mut(arm)?.command_joints(goal, speed_scale)?)
+    }
+
+    /// Start a straight-line move of the arm's tool (flange) frame.
+    pub fn command_arm_pose(
+        &mut self,
+        arm: &str,
+        goal: Isometry3<f64>,
+        speed: f64,
+    ) -> Result<(), WorldError> {
+        Ok(self.arm_mut(arm)?.command_pose(goal, speed)?)
+    }
+
+    /// Start a straight-line move that brings the palm of `arm`'s hand to `palm_goal`.
+    pub fn command_palm_pose(
+        &mut self,
+        arm: &str,
+        palm_goal: Isometry3<f64>,
+        speed: f64,
+    ) -> Result<(), WorldError> {
+        let i = self.robot_index(arm)?;
+        let flange_goal = palm_goal * self.robots[i].mount.inverse();
+        Ok(self.robots[i].arm.command_pose(flange_goal, speed)?)
+    }
+
+    /// The hand named `name`.
+    pub fn hand(&self, name: &str) -> Result<&Hand, WorldError> {
+        let i = self.hand_index(name)?;
+        self.robots[i]
+            .hand
+            .as_ref()
+            .map(|(_, h)| h)
+            .ok_or_else(|| WorldError::NoSuchDevice(name.into()))
+    }
+
+    /// The hand named `name`, mutable (commands).
+    pub fn hand_mut(&mut self, name: &str) -> Result<&mut Hand, WorldError> {
+        let i = self.hand_index(name)?;
+        self.robots[i]
+            .hand
+            .as_mut()
+            .map(|(_, h)| h)
+            .ok_or_else(|| WorldError::NoSuchDevice(name.into()))
+    }
+
+    /// The hand's sensor readings after the last step.
+    pub fn hand_state(&self, name: &str) -> Result<&HandReadings, WorldError> {
+        Ok(&self.hand(name)?.readings)
+    }
+
+    /// Palm pose of the hand named `name`.
+    pub fn palm_pose(&self, hand: &str) -> Result<Isometry3<f64>, WorldError> {
+        Ok(self.robots[self.hand_index(hand)?].palm_pose())
+    }
+
+    /// Last F/T reading of the sensor named `name` (sensor frame).
+    pub fn ft_reading(&self, name: &str) -> Result<Wrench, WorldError> {
+        self.robots
+            .iter()
+            .find_map(|r| {
+                r.ft.as_ref()
+                    .filter(|(s, _)| s.name == name)
+                    .map(|(_, w)| *w)
+            })
+            .ok_or_else(|| WorldError::NoSuchDevice(name.into()))
+    }
+
+    /// Read and clear the mouse counts of the sensor named `name`.
+    pub fn mouse_read(&mut self, name: &str) -> Result<(i32, i32), WorldError> {
+        self.robots
+            .iter_mut()
+            .find_map(|r| {
+                r.mouse
+                    .as_mut()
+                    .filter(|(s, _)| s.name == name)
+                    .map(|(_, m)| m.take_counts())
+            })
+            .ok_or_else(|| WorldError::NoSuchDevice(name.into()))
+    }
+
+    fn obstacles(&self) -> Vec<Obstacle<'_>> {
+        let mut v = Vec::with_capacity(self.objects.len() + 1);
+        v.push(Obstacle {
+            id: ObstacleId::Table,
+            geometry: &self.table_geom,
+            pose: self.table_pose,
+            stiffness: 1e6,
+            reflectivity: self.table.reflectivity,
+        });
+        for (i, o) in self.objects.iter().enumerate() {
+            if o.motion == ObjectMotion::WithReceiver {
+                continue;
+            }
+            v.push(Obstacle {
+                id: ObstacleId::Object(i),
+                geometry: &o.geometry,
+                pose: o.pose,
+                stiffness: o.spec.stiffness,
+                reflectivity: o.spec.reflectivity,
+            });
+        }
+        v
+    }
+
+    fn sense_hands(&mut self, dt: f64) {
+        // Obstacles borrow the objects immutably while hands are mutated: split the borrow.
+        let obstacles: Vec<(ObstacleId, Geometry, Isometry3<f64>, f64, f64)> = self
+            .obstacles()
+            .iter()
+            .map(|o| {
+                (
+                    o.id,
+                    o.geometry.clone(),
+                    o.pose,
+                    o.stiffness,
+                    o.reflectivity,
+                )
+            })
+            .collect();
+        let obs: Vec<Obstacle<'_>> = obstacles
+            .iter()
+            .map(|(id, g, p, k, r)| Obstacle {
+                id: *id,
+                geometry: g,
+                pose: *p,
+                stiffness: *k,
+                reflectivity: *r,
+            })
+            .collect();
+        for r in &mut self.robots {
+            let palm = r.arm.tool_pose() * r.mount;
+            if let Some((_, h)) = r.hand.as_mut() {
+                h.step(dt, &palm, &obs, &mut self.sensor_rng);
+            }
+        }
+    }
+
+    /// Advance the world by `dt` seconds.
+    pub fn step(&mut self, dt: f64) -> Result<(), WorldError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(WorldError::BadStep(dt));
+        }
+        self.time += dt;
+        self.steps += 1;
+        let t = self.time;
+        self.prev_poses.clear();
+        self.prev_poses.extend(self.objects.iter().map(|o| o.pose));
+
+        // 1. Scheduled agent events.
+        for r in &mut self.robots {
+            r.push = Vector3::zeros();
+        }
+        for a in &self.spec.agents {
+            match a {
+                AgentSpec::Drop {
+                    object,
+                    at,
+                    pose,
+                    velocity,
+                } if *at > t - dt && *at <= t => {
+                    if let Some(i) = self.objects.iter().position(|o| &o.spec.name == object) {
+                        let o = &mut self.objects[i];
+                        o.pose = pose.isometry();
+                        o.velocity = Vector3::new(velocity.0, velocity.1, velocity.2);
+                        o.motion = ObjectMotion::Falling;
+                        o.in_hand = None;
+                        self.flags[i].agent_dropped = true;
+                    }
+                }
+                AgentSpec::Push {
+                    robot,
+                    start,
+                    duration,
+                    force,
+                } if t >= *start && t <= start + duration => {
+                    if let Some(r) = self.robots.iter_mut().find(|r| &r.name == robot) {
+                        r.push += Vector3::new(force.0, force.1, force.2);
+                    }
+                }
+                _ => {}
+            }
+        }
+
+        // 2. Arms, palm kinematics.
+        for r in &mut self.robots {
+            r.arm.step(dt);
+            let palm = r.palm_pose();
+            let v = r.palm_prev.map_or(Vector3::zeros(), |p| {
+                (palm.translation.vector - p.translation.vector) / dt
+            });
+            r.palm_acceleration = if r.palm_prev.is_some() {
+                (v - r.palm_velocity) / dt
+            } else {
+                Vector3::zeros()
+            };
+            r.palm_velocity = v;
+            r.palm_prev = Some(palm);
+        }
+
+        // 3. Held objects follow their palm (with any slip).
+        for (i, o) in self.objects.iter_mut().enumerate() {
+            if let (ObjectMotion::Held { hand }, Some(rel)) = (o.motion, o.in_hand) {
+                let palm = self.robots[hand].palm_pose();
+                let slip_local = palm.rotation.inverse() * (self.flags[i].slip_velocity * dt);
+                let rel = Translation3::from(slip_local) * rel;
+                o.in_hand = Some(rel);
+                o.pose = palm * rel;
+            }
+        }
+
+        // 4. Hands.
+        self.sense_hands(dt);
+
+        // 5. Grasp model per object.
+        let receivers: Vec<(Vector3<f64>, bool, usize)> = self.receiver_forces(t);
+        for i in 0..self.objects.len() {
+            self.update_object(i, dt, &receivers);
+        }
+
+        // 6. Wrist sensors.
+        self.update_wrist_sensors(dt);
+
+        // 7. Truth flags.
+        for (o, f) in self.objects.iter().zip(self.flags.iter_mut()) {
+            if let ObjectMotion::Held { .. } = o.motion {
+                f.ever_held = true;
+                if o.pose.translation.z - o.rest_z > LIFT_HEIGHT {
+                    f.ever_lifted = true;
+                }
+                if f.agent_dropped {
+                    f.caught = true;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Per receiver agent: (force on the object, holding, object index).
+    fn receiver_forces(&mut self, t: f64) -> Vec<(Vector3<f64>, bool, usize)> {
+        let mut out = Vec::with_capacity(self.receivers.len());
+        for (agent, st) in &mut self.receivers {
+            let AgentSpec::Receiver {
+                start,
+                direction,
+                profile,
+                weight_share,
+                ..
+            } = &self.spec.agents[*agent]
+            else {
+                continue;
+            };
+            let o = &self.objects[st.object];
+            let held = matches!(
+                o.motion,
+                ObjectMotion::Held { .. } | ObjectMotion::WithReceiver
+            );
+            if st.holding_since.is_none() && t >= *start && held {
+                st.holding_since = Some(t);
+            }
+            let Some(since) = st.holding_since else {
+                out.push((Vector3::zeros(), false, st.object));
+                continue;
+            };
+            let d = Vector3::new(direction.0, direction.1, direction.2).normalize();
+            let f =
+                d * profile_force(profile, t - since) - self.gravity * o.spec.mass * *weight_share;
+            out.push((f, true, st.object));
+        }
+        out
+    }
+
+    fn update_object(&mut self, i: usize, dt: f64, receivers: &[(Vector3<f64>, bool, usize)]) {
+        let agent_force: Vector3<f64> = receivers.iter().filter(|r| r.2 == i).map(|r| r.0).sum();
+        let receiver_holds = receivers.iter().any(|r| r.2 == i && r.1);
+        let mass = self.objects[i].spec.mass;
+        let mu = self.objects[i].spec.friction;
+        let v_before = self.objects[i].velocity;
+        // Contacts of each hand with this object; the holding hand first.
+        let mut best: Option<(usize, grasp::GraspEvaluation)> = None;
+        let order: Vec<usize> = match self.objects[i].motion {
+            ObjectMotion::Held { hand } => std::iter::once(hand)
+                .chain((0..self.robots.len()).filter(|&h| h != hand))
+                .collect(),
+            _ => (0..self.robots.len()).collect(),
+        };
+        for h in order {
+            let r = &self.robots[h];
+            let Some((_, hand)) = r.hand.as_ref() else {
+                continue;
+            };
+            let contacts: Vec<GraspContact> = hand
+                .contacts
+                .iter()
+                .filter(|c| c.obstacle == ObstacleId::Object(i))
+                .map(|c| {
+                    let max = if c.finger == PALM {
+                        0.0
+                    } else {
+                        hand.model.fingers[c.finger].actuator.max_force
+                    };
+                    GraspContact::from_link(c, max)
+                })
+                .collect();
+            if contacts.is_empty() {
+                continue;
+            }
+            let mu_eff = (mu * hand.model.pad_friction).sqrt();
+            let required = (r.palm_acceleration - self.gravity) * mass - agent_force;
+            let e = grasp::evaluate(&contacts, mu_eff, required, mass);
+            if e.pressed {
+                best = Some((h, e));
+                break;
+            }
+        }
+        let o = &mut self.objects[i];
+        let f = &mut self.flags[i];
+        f.slipping = false;
+        f.hand_force = Vector3::zeros();
+        match (o.motion, best) {
+            (ObjectMotion::Held { hand }, Some((h, e))) if h == hand => {
+                f.hand_force = e.applied;
+                if e.holds {
+                    f.slip_velocity = Vector3::zeros();
+                } else {
+                    f.slipping = true;
+                    f.slip_velocity += e.slip_acceleration * dt;
+                }
+                o.velocity = self.robots[hand].palm_velocity + f.slip_velocity;
+            }
+            (ObjectMotion::Held { hand }, _) => {
+                // The hand no longer presses on it: released (or pulled out).
+                o.in_hand = None;
+                f.slip_velocity = Vector3::zeros();
+                if receiver_holds {
+                    o.motion = ObjectMotion::WithReceiver;
+                    o.velocity = Vector3::zeros();
+                    f.handed_over = true;
+                } else {
+                    o.motion = ObjectMotion::Falling;
+                    o.velocity = self.robots[hand].palm_velocity;
+                    if f.ever_held {
+                        f.dropped = true;
+                    }
+                }
+            }
+            (ObjectMotion::Resting | ObjectMotion::Falling, Some((h, e))) if e.holds => {
+                let palm = self.robots[h].palm_pose();
+                o.in_hand = Some(palm.inverse() * o.pose);
+                o.motion = ObjectMotion::Held { hand: h };
+                o.velocity = self.robots[h].palm_velocity;
+                f.slip_velocity = Vector3::zeros();
+                f.hand_force = e.applied;
+            }
+            _ => {}
+        }
+        // Free fall and landing.
+        if o.motion == ObjectMotion::Falling {
+            o.velocity += self.gravity * dt;
+            o.pose.translation.vector += o.velocity * dt;
+            let lowest = o.geometry.min_z(&o.pose);
+            let c = o.com_world();
+            let floor = if self.table.covers(c.x, c.y) && lowest > self.table.height - 0.05 {
+                self.table.height
+            } else {
+                0.0
+            };
+            if lowest <= floor {
+                o.pose.translation.z += floor - lowest;
+                o.velocity = Vector3::zeros();
+                o.motion = ObjectMotion::Resting;
+                if f.ever_held && !f.handed_over {
+                    f.dropped = true;
+                }
+            }
+        }
+        let prev = self.prev_poses[i].translation.vector;
+        let v_now = (o.pose.translation.vector - prev) / dt;
+        if let ObjectMotion::Held { .. } = o.motion {
+            o.velocity = v_now;
+        }
+        o.acceleration = (v_now - v_before) / dt;
+    }
+
+    fn update_wrist_sensors(&mut self, dt: f64) {
+        for ri in 0..self.robots.len() {
+            let palm = self.robots[ri].palm_pose();
+            // F/T: the wrench the hand exerts on the sensor.
+            if self.robots[ri].ft.is_some() {
+                let r = &self.robots[ri];
+                let mut acc = WrenchAccumulator::default();
+                if let Some((_, hand)) = r.hand.as_ref() {
+                    let com = palm * Point3::from(hand.model.com);
+                    acc.add((self.gravity - r.palm_acceleration) * hand.model.mass, &com);
+                    for c in hand
+                        .contacts
+                        .iter()
+                        .filter(|c| c.obstacle == ObstacleId::Table)
+                    {
+                        acc.add(-c.normal * c.force, &c.point);
+                    }
+                }
+                acc.add(r.push, &Point3::from(palm.translation.vector));
+                for (o, f) in self.objects.iter().zip(&self.flags) {
+                    if o.motion == (ObjectMotion::Held { hand: ri }) {
+                        acc.add(-f.hand_force, &o.com_world());
+                    }
+                }
+                let sensor_frame = r.arm.tool_pose();
+                let truth = acc.in_frame(&Isometry3::from_parts(
+                    sensor_frame.translation,
+                    palm.rotation,
+                ));
+                let (spec, _) =
+                    r.ft.as_ref()
+                        .map(|(s, w)| (s.clone(), *w))
+                        .unwrap_or_else(|| unreachable!());
+                let bias = Vector3::new(spec.force_bias.0, spec.force_bias.1, spec.force_bias.2);
+                let w = ft::measure(
+                    &truth,
+                    &bias,
+                    spec.force_noise,
+                    spec.torque_noise,
+                    &mut self.sensor_rng,
+                );
+                if let Some((_, reading)) = self.robots[ri].ft.as_mut() {
+                    *reading = w;
+                }
+            }
+            // Mouse: surface motion in front of the palm.
+            if let Some((spec, _)) = self.robots[ri].mouse.as_ref() {
+                let origin = palm * Point3::new(spec.position.0, spec.position.1, 0.0);
+                let axis = palm.rotation * Vector3::z();
+                let prev_palm = palm; // palm motion over the step from its velocity
+                let palm_disp = self.robots[ri].palm_velocity * dt;
+                let mut best: Option<(f64, Vector3<f64>, f64)> = None;
+                let th = self
+                    .table_geom
+                    .cast_ray(&self.table_pose, &origin, &axis, 0.05);
+                if let Some(h) = th {
+                    best = Some((h.distance, Vector3::zeros(), self.table.texture));
+                }
+                for (i, o) in self.objects.iter().enumerate() {
+                    if let Some(h) = o.geometry.cast_ray(&o.pose, &origin, &axis, 0.05) {
+                        if best.is_none_or(|b| h.distance < b.0) {
+                            let p = origin + axis * h.distance;
+                            let local = o.pose.inverse() * p;
+                            let disp = (o.pose * local) - (self.prev_poses[i] * local);
+                            best = Some((h.distance, disp, o.spec.texture));
+                        }
+                    }
+                }
+                let surface = best.map(|(d, disp, tex)| {
+                    let rel = prev_palm.rotation.inverse() * (disp - palm_disp);
+                    (Vector2::new(rel.x, rel.y), d, tex)
+                });
+                if let Some((_, m)) = self.robots[ri].mouse.as_mut() {
+                    m.step(dt, surface);
+                }
+            }
+        }
+    }
+
+    /// Ground truth now.
+    pub fn truth(&self) -> Truth {
+        let objects = self
+            .objects
+            .iter()
+            .zip(&self.flags)
+            .map(|(o, f)| {
+                let h = o.pose.translation.z - o.rest_z;
+                ObjectTruth {
+                    name: o.spec.name.clone(),
+                    pose: o.pose,
+                    velocity: o.velocity,
+                    motion: o.motion,
+                    height_above_rest: h,
+                    lifted: matches!(o.motion, ObjectMotion::Held { .. }) && h > LIFT_HEIGHT,
+                    ever_lifted: f.ever_lifted,
+                    dropped: f.dropped,
+                    handed_over: f.handed_over,
+                    caught: f.caught,
+                    slipping: f.slipping,
+                }
+            })
+            .collect();
+        let mut contacts = Vec::new();
+        let mut finger_joints = Vec::new();
+        for r in &self.robots {
+            if let Some((name, hand)) = r.hand.as_ref() {
+                for c in &hand.contacts {
+                    contacts.push(ContactTruth {
+                        hand: name.clone(),
+                        finger: if c.finger == PALM {
+                            "palm".into()
+                        } else {
+                            hand.model.fingers[c.finger].name.into()
+                        },
+                        link: c.link,
+                        obstacle: c.obstacle,
+                        point: c.point,
+                        force: c.force,
+                    });
+                }
+                finger_joints.push((
+                    name.clone(),
+                    hand.fingers.iter().map(|f| f.joints.clone()).collect(),
+                ));
+            }
+        }
+        Truth {
+            time: self.time,
+            steps: self.steps,
+            objects,
+            contacts,
+            finger_joints,
+        }
+    }
+}
