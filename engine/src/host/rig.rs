@@ -90,8 +90,10 @@ pub struct DriverConfig {
 
 impl DriverConfig {
     /// Maps a 1-based (line, col) within the config text to the rig file: the config's first
-    /// line starts at its column in the file, its later lines are whole file lines.
+    /// line starts at its column in the file, its later lines are whole file lines. ron reports
+    /// an error at the whitespace before the offending value; this points at the value itself.
     pub fn rig_position(&self, line: usize, col: usize) -> (usize, usize) {
+        let (line, col) = skip_whitespace(&self.text, line, col);
         if line <= 1 {
             (self.line, self.col + col.saturating_sub(1))
         } else {
@@ -389,6 +391,30 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     }
 }
 
+/// The first non-whitespace position at or after 1-based (line, col) in `text`.
+fn skip_whitespace(text: &str, line: usize, col: usize) -> (usize, usize) {
+    let line_start: usize = text
+        .split_inclusive('\n')
+        .take(line.saturating_sub(1))
+        .map(str::len)
+        .sum();
+    let Some(rest) = text.get(line_start..) else {
+        return (line, col);
+    };
+    let offset = line_start
+        + rest
+            .char_indices()
+            .nth(col.saturating_sub(1))
+            .map_or(rest.len(), |(i, _)| i);
+    match text[offset..]
+        .char_indices()
+        .find(|(_, c)| !c.is_whitespace())
+    {
+        Some((skip, _)) => line_col(text, offset + skip),
+        None => (line, col),
+    }
+}
+
 /// Byte offset of `part` in `whole`; `part` must be a subslice of `whole` (ron's borrowed
 /// `RawValue` is). Falls back to a search if it is not.
 fn offset_in(whole: &str, part: &str) -> usize {
@@ -454,6 +480,8 @@ mod tests {
         assert_eq!((gripper.config.line, gripper.config.col), (11, 21));
         assert_eq!(gripper.config.rig_position(2, 17), (12, 17));
         assert_eq!(gripper.config.rig_position(1, 3), (11, 23));
+        // From the whitespace ron reports to the value after it, across lines too.
+        assert_eq!(gripper.config.rig_position(1, 24), (12, 17));
         assert_eq!(gripper.position, (6, 19));
         assert_eq!(gripper.limits.max_grip_force_n, Some(40.0));
         assert_eq!(gripper.watchdog, WatchdogSettings::default());

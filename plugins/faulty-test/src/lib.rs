@@ -1,7 +1,7 @@
 //! # tendon-plugin-faulty-test
 //!
 //! Drivers that misbehave on purpose, so the driver host's tests can show that a faulty
-//! driver faults only its own device and the host keeps running. Each is a hand that reads
+//! driver faults only its own device and the host keeps running. Each is a one-joint hand (joint `finger`) that reads
 //! normally `healthy_reads` times and then:
 //!
 //! - `panics-on-read` panics (the glue must catch it on the plugin side);
@@ -16,7 +16,7 @@ use std::{ffi::CStr, time::Duration};
 use serde::Deserialize;
 use tendon_plugin_api::{
     DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError, HandState,
-    JointStates, Rates,
+    JointDescription, JointStates, Rates,
 };
 
 /// Config of every faulty driver.
@@ -88,7 +88,13 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
         DeviceDescription {
             kind: DeviceKind::Hand,
             model: M::NAME.to_string_lossy().into_owned(),
-            joints: Vec::new(),
+            joints: vec![JointDescription {
+                name: "finger".to_string(),
+                min_position: 0.0,
+                max_position: 1.0,
+                max_velocity: 1.0,
+                max_effort: 1.0,
+            }],
             fingers: Vec::new(),
             sensors: Vec::new(),
             rates: Rates {

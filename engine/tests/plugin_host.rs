@@ -1,0 +1,662 @@
+//! The plugin loader and the driver host, end to end: real cdylibs built by this workspace,
+//! really `dlopen`ed. The first test to need them builds them (once per test process) with
+//! the same cargo, profile and target directory as this test binary — see
+//! `tendon::host::WorkspaceBuild` — so a clean checkout needs nothing but `cargo test`.
+//!
+//! No timing assertions beyond the functional bounds the host promises: the watchdog stops a
+//! device within its configured time (asserted against the configured value plus generous
+//! scheduling slack).
+
+use std::{
+    path::{Path, PathBuf},
+    sync::OnceLock,
+    time::{Duration, Instant},
+};
+
+use tendon::host::{
+    DeviceStatus, DriverHost, HostError, PluginSearch, Rejected, Rig, SearchOrigin, WorkspaceBuild,
+    load_plugin,
+};
+use tendon_plugin_api::{
+    ArmCommand, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand, HandState,
+    JointTargets,
+};
+
+/// Where the workspace's plugin artifacts are, after building them once.
+struct Artifacts {
+    /// `target/<profile>`: the example and faulty-test plugins.
+    plugins: PathBuf,
+    /// `target/<profile>/examples`: the broken fixture libraries.
+    broken: PathBuf,
+}
+
+fn artifacts() -> &'static Artifacts {
+    static ARTIFACTS: OnceLock<Artifacts> = OnceLock::new();
+    ARTIFACTS.get_or_init(|| {
+        let build = WorkspaceBuild::detect()
+            .expect("these tests run under cargo, from the workspace, in a cargo target dir");
+        build
+            .build(
+                &["tendon-plugin-example", "tendon-plugin-faulty-test"],
+                false,
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        build
+            .build(&["tendon-plugin-faulty-test"], true)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let plugins = build.output_dir();
+        Artifacts {
+            broken: plugins.join("examples"),
+            plugins,
+        }
+    })
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(test: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("tendon-plugin-host-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes a rig with `devices` (RON device entries) to `dir/rig.ron` and loads it.
+fn rig(dir: &Path, devices: &str) -> Rig {
+    let path = dir.join("rig.ron");
+    std::fs::write(
+        &path,
+        format!("(\n    name: \"test\",\n    devices: [\n{devices}\n    ],\n)\n"),
+    )
+    .unwrap();
+    Rig::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn search_in(dir: &Path) -> PluginSearch {
+    PluginSearch::new().with_dir(dir, SearchOrigin::CommandLine)
+}
+
+fn start(rig: &Rig, search: &PluginSearch) -> DriverHost {
+    DriverHost::start(rig, search).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn start_err(rig: &Rig, search: &PluginSearch) -> HostError {
+    match DriverHost::start(rig, search) {
+        Ok(_) => panic!("the host started a rig it should refuse"),
+        Err(e) => e,
+    }
+}
+
+/// Polls `condition` until it holds or `limit` passes; returns whether it held.
+fn eventually(limit: Duration, mut condition: impl FnMut() -> bool) -> bool {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if condition() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    condition()
+}
+
+/// Generous bound for things that should happen within a few device cycles.
+const PATIENCE: Duration = Duration::from_secs(10);
+
+/// A sim-gripper device entry.
+fn gripper(name: &str, extra: &str) -> String {
+    format!(
+        r#"        (
+            name: "{name}",
+            kind: hand,
+            plugin: "tendon-plugin-example",
+            driver: "sim-gripper",
+            rate_hz: 200.0,
+            config: (max_aperture_m: 0.08, max_speed_m_s: 0.2, max_force_n: 60.0, object_width_m: 0.03),
+            limits: (
+                joints: [(name: "aperture", min: 0.0, max: 0.08, max_speed: 0.2)],
+                max_grip_force_n: 40.0,
+            ),
+            {extra}
+        ),"#
+    )
+}
+
+/// A faulty-test device entry.
+fn faulty(name: &str, driver: &str, extra: &str) -> String {
+    format!(
+        r#"        (
+            name: "{name}",
+            kind: hand,
+            plugin: "tendon-plugin-faulty-test",
+            driver: "{driver}",
+            rate_hz: 200.0,
+            config: (healthy_reads: 3),
+            limits: (joints: [(name: "finger", min: 0.0, max: 1.0, max_speed: 1.0)], max_grip_force_n: 1.0),
+            {extra}
+        ),"#
+    )
+}
+
+fn hand_state(host: &DriverHost, device: &str) -> HandState {
+    match host.latest_state(device).map(|sample| sample.state) {
+        Some(DeviceState::Hand(hand)) => hand,
+        other => panic!("no hand state for `{device}`: {other:?}"),
+    }
+}
+
+fn grip(position: f64, speed: f64, force: f64) -> DeviceCommand {
+    DeviceCommand::Hand(HandCommand::Move(JointTargets {
+        positions: vec![position],
+        velocities: vec![speed],
+        efforts: vec![force],
+    }))
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+#[test]
+fn the_example_rig_loads_with_the_standard_search_and_its_gripper_closes_on_the_object() {
+    artifacts();
+    let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    // The search `tendon` itself uses: under cargo it builds the workspace plugins first.
+    let search = PluginSearch::for_rig(&rig, &[]);
+    assert!(search.workspace_build().is_some());
+    let mut host = start(&rig, &search);
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
+    let description = host.description("gripper").unwrap();
+    assert_eq!(description.kind, DeviceKind::Hand);
+    assert_eq!(description.joints[0].name, "aperture");
+
+    host.send("gripper", grip(0.0, 0.1, 30.0)).unwrap();
+    assert!(
+        eventually(PATIENCE, || {
+            let state = hand_state(&host, "gripper");
+            !state.moving && state.joints.efforts[0] == 30.0
+        }),
+        "the gripper should close on the object: {:?}",
+        hand_state(&host, "gripper")
+    );
+    let state = hand_state(&host, "gripper");
+    let width = 0.04; // object_width_m in the example rig
+    assert!(
+        (state.joints.positions[0] - width).abs() < 1e-6,
+        "{state:?}"
+    );
+    host.stop_all();
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Stopped));
+    assert!(matches!(
+        host.send("gripper", grip(0.08, 0.1, 0.0)),
+        Err(Rejected::Stopped { .. })
+    ));
+}
+
+#[test]
+fn drives_the_example_arm_in_joint_and_cartesian_space() {
+    let dir = scratch("arm");
+    let rig = rig(
+        &dir,
+        r#"        (
+            name: "arm",
+            kind: arm,
+            plugin: "tendon-plugin-example",
+            driver: "sim-arm",
+            rate_hz: 250.0,
+            config: (joints: 2, tool_start_m: (0.3, 0.0, 0.4)),
+            limits: (
+                joints: [
+                    (name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0),
+                    (name: "joint_2", min: -1.0, max: 1.0, max_speed: 2.0),
+                ],
+                workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
+                max_tool_speed_m_s: 1.0,
+            ),
+        ),"#,
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let arm = |host: &DriverHost| match host.latest_state("arm").map(|s| s.state) {
+        Some(DeviceState::Arm(arm)) => arm,
+        other => panic!("no arm state: {other:?}"),
+    };
+    host.send(
+        "arm",
+        DeviceCommand::Arm(ArmCommand::Joint {
+            positions: vec![0.5, -0.25],
+            velocities: vec![2.0, 2.0],
+        }),
+    )
+    .unwrap();
+    assert!(eventually(PATIENCE, || arm(&host).joints.positions == vec![0.5, -0.25]));
+    let target = [0.4, 0.1, 0.4];
+    host.send(
+        "arm",
+        DeviceCommand::Arm(ArmCommand::Cartesian {
+            pose: CartesianPose {
+                position: target,
+                orientation: [0.0, 0.0, 0.0, 1.0],
+            },
+            speed_m_s: 1.0,
+        }),
+    )
+    .unwrap();
+    assert!(eventually(PATIENCE, || {
+        let tool = arm(&host).tool.unwrap().position;
+        (0..3).all(|i| (tool[i] - target[i]).abs() < 1e-6)
+    }));
+}
+
+// ---- Refusals ---------------------------------------------------------------------------
+
+/// A rig with one device using `plugin`'s `driver`.
+fn one_device_rig(dir: &Path, plugin: &str, driver: &str) -> Rig {
+    rig(
+        dir,
+        &format!(
+            r#"        (
+            name: "gripper",
+            kind: hand,
+            plugin: "{plugin}",
+            driver: "{driver}",
+            rate_hz: 100.0,
+            config: (),
+            limits: (joints: [(name: "aperture", min: 0.0, max: 0.08, max_speed: 0.2)], max_grip_force_n: 40.0),
+        ),"#
+        ),
+    )
+}
+
+#[test]
+fn refuses_a_file_that_is_not_a_shared_library() {
+    let dir = scratch("not-a-library");
+    let file = dir.join(tendon::host::search::library_file_name("notes"));
+    std::fs::write(&file, "these are notes, not code\n").unwrap();
+    let rig = one_device_rig(&dir, "notes", "sim-gripper");
+    let message = start_err(&rig, &search_in(&dir)).to_string();
+    assert!(
+        message.contains("is not a shared library (no ELF, Mach-O or PE header)"),
+        "{message}"
+    );
+    assert!(
+        message.contains("rig.ron:5:19: device `gripper`"),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_shared_library_without_the_entry_point() {
+    let path = artifacts()
+        .broken
+        .join(tendon::host::search::library_file_name("no_entry_point"));
+    let message = load_plugin(&path).unwrap_err().to_string();
+    assert!(
+        message.contains(
+            "is a shared library but not a tendon plugin: it has no entry point \
+             `tendon_plugin_declaration_v1`"
+        ),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_plugin_of_another_abi_version() {
+    let dir = scratch("abi");
+    let rig = one_device_rig(&dir, "wrong_abi_version", "sim-gripper");
+    let message = start_err(&rig, &search_in(&artifacts().broken)).to_string();
+    assert!(
+        message.contains("uses plugin ABI version 99")
+            && message.contains("this tendon speaks ABI version 1"),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_plugin_built_against_an_incompatible_api_version() {
+    let path = artifacts()
+        .broken
+        .join(tendon::host::search::library_file_name("wrong_api_version"));
+    let message = load_plugin(&path).unwrap_err().to_string();
+    let expected = format!(
+        "was built against tendon-plugin-api 99.0.0, which is incompatible with this tendon's {}",
+        tendon_plugin_api::abi::API_VERSION
+    );
+    assert!(message.contains(&expected), "{message}");
+}
+
+#[test]
+fn refuses_a_driver_name_the_plugin_does_not_provide() {
+    let dir = scratch("unknown-driver");
+    let rig = one_device_rig(&dir, "tendon-plugin-example", "sim-grabber");
+    let message = start_err(&rig, &search_in(&artifacts().plugins)).to_string();
+    assert!(
+        message.ends_with(
+            "rig.ron:5:19: device `gripper`: plugin `tendon-plugin-example` has no driver \
+             `sim-grabber`; it provides: sim-gripper, sim-arm"
+        ),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_config_that_fails_its_schema_at_its_place_in_the_rig_file() {
+    let dir = scratch("bad-config");
+    let devices = gripper("gripper", "").replace("max_speed_m_s: 0.2", "max_speed_m_s: \"fast\"");
+    let rig = rig(&dir, &devices);
+    let text = std::fs::read_to_string(&rig.path).unwrap();
+    let line = 1 + text[..text.find("\"fast\"").unwrap()].matches('\n').count();
+    let err = start_err(&rig, &search_in(&artifacts().plugins));
+    let HostError::Config { at, message, .. } = &err else {
+        panic!("not a config error: {err}");
+    };
+    assert_eq!(at.path, rig.path);
+    assert_eq!(at.line, line, "{err}");
+    // The column points at the bad value.
+    let value_col = text
+        .lines()
+        .nth(line - 1)
+        .unwrap()
+        .find("\"fast\"")
+        .unwrap()
+        + 1;
+    assert_eq!(at.col, value_col, "{err}");
+    assert!(message.contains("Expected"), "{err}");
+    let shown = err.to_string();
+    assert!(
+        shown.contains("config does not fit driver `sim-gripper`")
+            && shown.contains("the driver expects (max_aperture_m: f64"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn refuses_a_config_with_a_field_the_schema_does_not_have() {
+    let dir = scratch("unknown-field");
+    let devices =
+        gripper("gripper", "").replace("max_force_n: 60.0", "max_force_n: 60.0, colour: 3");
+    let rig = rig(&dir, &devices);
+    let message = start_err(&rig, &search_in(&artifacts().plugins)).to_string();
+    assert!(message.contains("colour"), "{message}");
+}
+
+#[test]
+fn refuses_a_plugin_file_writable_by_other_users() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("writable");
+    let name = tendon::host::search::library_file_name("tendon-plugin-example");
+    let copy = dir.join(&name);
+    std::fs::copy(artifacts().plugins.join(&name), &copy).unwrap();
+    std::fs::set_permissions(&copy, std::fs::Permissions::from_mode(0o757)).unwrap();
+    let rig = one_device_rig(&dir, "tendon-plugin-example", "sim-gripper");
+    let message = start_err(&rig, &search_in(&dir)).to_string();
+    assert!(
+        message.contains("it is writable by other users (mode 757)")
+            && message.contains("chmod o-w"),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_plugin_it_cannot_find_and_says_where_it_looked() {
+    let dir = scratch("missing");
+    let rig = one_device_rig(&dir, "acme-gripper", "parallel");
+    let message = start_err(&rig, &search_in(&dir)).to_string();
+    assert!(
+        message.contains("plugin `acme-gripper` not found")
+            && message.contains("(--plugin-dir)")
+            && message.contains("TENDON_PLUGIN_PATH"),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_device_whose_kind_differs_from_its_driver() {
+    let dir = scratch("kind");
+    let devices = gripper("gripper", "").replace("kind: hand", "kind: arm");
+    let rig = rig(&dir, &devices);
+    let message = start_err(&rig, &search_in(&artifacts().plugins)).to_string();
+    assert!(
+        message
+            .contains("device `gripper` is declared a arm, but driver `sim-gripper` drives a hand"),
+        "{message}"
+    );
+}
+
+// ---- Faulty drivers ---------------------------------------------------------------------
+
+/// Starts a faulty device beside a healthy gripper, waits for the fault, and checks the host
+/// and the healthy device carry on. Returns the fault message.
+fn fault_leaves_the_host_running(test: &str, driver: &str, extra: &str) -> String {
+    let dir = scratch(test);
+    let devices = format!(
+        "{}\n{}",
+        faulty("faulty", driver, extra),
+        gripper("gripper", "")
+    );
+    let rig = rig(&dir, &devices);
+    let mut host = start(&rig, &search_in(&artifacts().plugins));
+    assert!(
+        eventually(PATIENCE, || matches!(
+            host.status("faulty"),
+            Some(DeviceStatus::Faulted(_))
+        )),
+        "the device should fault: {:?}",
+        host.status("faulty")
+    );
+    let Some(DeviceStatus::Faulted(message)) = host.status("faulty") else {
+        unreachable!()
+    };
+    // The faulted device takes no more commands, and says why.
+    match host.send("faulty", DeviceCommand::Hand(HandCommand::Stop)) {
+        Err(Rejected::Faulted {
+            message: reason, ..
+        }) => assert_eq!(reason, message),
+        other => panic!("a faulted device accepted a command: {other:?}"),
+    }
+    // The healthy device keeps reading and takes commands.
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
+    let seen = host.latest_state("gripper").unwrap().sequence;
+    assert!(eventually(PATIENCE, || host
+        .latest_state("gripper")
+        .unwrap()
+        .sequence
+        > seen + 3));
+    host.send("gripper", grip(0.0, 0.2, 10.0)).unwrap();
+    assert!(eventually(PATIENCE, || hand_state(&host, "gripper")
+        .joints
+        .positions[0]
+        < 0.08));
+    host.stop_all();
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Stopped));
+    message
+}
+
+#[test]
+fn a_panicking_driver_faults_its_device_and_the_host_keeps_running() {
+    let message = fault_leaves_the_host_running("panics", "panics-on-read", "");
+    assert_eq!(
+        message,
+        "driver `panics-on-read` panicked in read: simulated bug: finger index out of range"
+    );
+}
+
+#[test]
+fn a_driver_reporting_a_fault_faults_its_device_with_its_message() {
+    let message = fault_leaves_the_host_running("faults", "faults-on-read", "");
+    assert_eq!(
+        message,
+        "driver `faults-on-read` reported a fault in read: encoder fault on finger 2 (simulated)"
+    );
+}
+
+#[test]
+fn a_driver_that_blocks_forever_faults_its_device_and_the_host_keeps_running() {
+    let message =
+        fault_leaves_the_host_running("hangs", "hangs-on-read", "watchdog: (call_timeout_s: 0.2),");
+    assert_eq!(
+        message,
+        "driver `hangs-on-read` did not return from read within 0.2 s (call_timeout_s); its I/O \
+         thread is abandoned"
+    );
+}
+
+// ---- Safety envelope --------------------------------------------------------------------
+
+#[test]
+fn commands_outside_the_envelope_are_rejected_with_their_reason_and_never_reach_the_driver() {
+    let dir = scratch("envelope");
+    let rig = rig(&dir, &gripper("gripper", ""));
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let rejected = |command| match host.send("gripper", command) {
+        Err(Rejected::Envelope { violation, .. }) => violation.to_string(),
+        other => panic!("expected an envelope rejection, got {other:?}"),
+    };
+    assert_eq!(
+        rejected(grip(0.0, 0.1, 45.0)),
+        "joint `aperture` grip force 45 N exceeds the limit 40 N"
+    );
+    assert_eq!(
+        rejected(grip(0.1, 0.1, 10.0)),
+        "joint `aperture` position 0.1 is outside its range [0, 0.08]"
+    );
+    assert_eq!(
+        rejected(grip(0.0, 0.5, 10.0)),
+        "joint `aperture` speed 0.5 exceeds its limit 0.2"
+    );
+    let shown = host
+        .send("gripper", grip(0.0, 0.1, 45.0))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        shown,
+        "device `gripper`: command outside the safety envelope: joint `aperture` grip force 45 N \
+         exceeds the limit 40 N"
+    );
+    let wrong_kind = DeviceCommand::Arm(ArmCommand::Stop);
+    assert_eq!(
+        host.send("gripper", wrong_kind).unwrap_err().to_string(),
+        "device `gripper` is a hand and cannot take a arm command"
+    );
+    assert!(matches!(
+        host.send("nobody", DeviceCommand::Hand(HandCommand::Stop)),
+        Err(Rejected::UnknownDevice { .. })
+    ));
+    // None of them moved the jaws.
+    let seen = host.latest_state("gripper").unwrap().sequence;
+    assert!(eventually(PATIENCE, || host
+        .latest_state("gripper")
+        .unwrap()
+        .sequence
+        > seen + 5));
+    let state = hand_state(&host, "gripper");
+    assert_eq!(state.joints.positions[0], 0.08);
+    assert!(!state.moving);
+}
+
+#[test]
+fn cartesian_commands_outside_the_workspace_box_are_rejected() {
+    let dir = scratch("workspace");
+    let rig = rig(
+        &dir,
+        r#"        (
+            name: "arm",
+            kind: arm,
+            plugin: "tendon-plugin-example",
+            driver: "sim-arm",
+            rate_hz: 100.0,
+            config: (joints: 1, tool_start_m: (0.3, 0.0, 0.4)),
+            limits: (
+                joints: [(name: "joint_1", min: -1.0, max: 1.0, max_speed: 1.0)],
+                workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
+                max_tool_speed_m_s: 0.25,
+            ),
+        ),"#,
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let to = |position, speed_m_s| {
+        DeviceCommand::Arm(ArmCommand::Cartesian {
+            pose: CartesianPose {
+                position,
+                orientation: [0.0, 0.0, 0.0, 1.0],
+            },
+            speed_m_s,
+        })
+    };
+    let message = host
+        .send("arm", to([0.3, 0.0, 0.05], 0.1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("tool target [0.3, 0.0, 0.05] is outside the workspace box"),
+        "{message}"
+    );
+    let message = host
+        .send("arm", to([0.3, 0.0, 0.5], 0.5))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("tool speed 0.5 m/s exceeds the limit 0.25 m/s"),
+        "{message}"
+    );
+    assert_eq!(host.send("arm", to([0.3, 0.0, 0.5], 0.2)), Ok(()));
+}
+
+// ---- Watchdog ---------------------------------------------------------------------------
+
+#[test]
+fn the_watchdog_stops_a_moving_device_within_its_configured_time_when_commands_stop() {
+    let dir = scratch("watchdog");
+    let timeout_s = 0.3;
+    let rig = rig(
+        &dir,
+        &gripper(
+            "gripper",
+            &format!("watchdog: (command_timeout_s: {timeout_s}),"),
+        ),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    // A slow close: 0.05 m at 0.01 m/s would take 5 s, far longer than the timeout.
+    let sent = Instant::now();
+    host.send("gripper", grip(0.0, 0.01, 10.0)).unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("gripper"),
+        Some(DeviceStatus::SafeStopped(_))
+    )));
+    let stopped_after = sent.elapsed().as_secs_f64();
+    // Within the configured time, plus one device period and generous scheduling slack.
+    let period_s = 1.0 / rig.devices()[0].rate_hz;
+    let slack_s = 1.0;
+    assert!(
+        stopped_after >= timeout_s && stopped_after <= timeout_s + period_s + slack_s,
+        "stopped after {stopped_after} s; command_timeout_s is {timeout_s}"
+    );
+    let Some(DeviceStatus::SafeStopped(reason)) = host.status("gripper") else {
+        unreachable!()
+    };
+    assert!(reason.starts_with("watchdog: no command for"), "{reason}");
+    // Stopped where it was, partway, and no longer moving.
+    assert!(eventually(PATIENCE, || !hand_state(&host, "gripper").moving));
+    let held = hand_state(&host, "gripper").joints.positions[0];
+    assert!(held > 0.03 && held < 0.08, "{held}");
+    // A new command resumes the device.
+    host.send("gripper", grip(0.08, 0.2, 10.0)).unwrap();
+    assert!(eventually(PATIENCE, || host.status("gripper")
+        == Some(DeviceStatus::Running)));
+}
+
+#[test]
+fn the_watchdog_leaves_a_device_alone_while_commands_keep_coming() {
+    let dir = scratch("watchdog-fed");
+    let rig = rig(
+        &dir,
+        &gripper("gripper", "watchdog: (command_timeout_s: 0.5),"),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let until = Instant::now() + Duration::from_millis(1500);
+    while Instant::now() < until {
+        host.send("gripper", grip(0.0, 0.005, 10.0)).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
+    assert!(hand_state(&host, "gripper").moving);
+}
