@@ -150,6 +150,8 @@ impl DriverHost {
     /// and starts each device on its own thread. Returns once every device is running or
     /// faulted (a device whose driver fails to open or start is faulted, not an error: the
     /// rig was valid, the hardware was not there).
+    // Runs once per rig; a large error with the whole story is worth more than a small one.
+    #[allow(clippy::result_large_err)]
     pub fn start(rig: &Rig, search: &PluginSearch) -> Result<DriverHost, HostError> {
         if let Some(workspace) = search.workspace_build() {
             workspace.build_plugins(&rig.plugins())?;

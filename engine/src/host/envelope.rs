@@ -139,7 +139,7 @@ impl SafetyEnvelope {
             ));
         }
         let norm = orientation.iter().map(|q| q * q).sum::<f64>().sqrt();
-        if !((norm - 1.0).abs() < 1e-6) {
+        if norm.is_nan() || (norm - 1.0).abs() >= 1e-6 {
             return violation(format!(
                 "tool orientation {orientation:?} is not a unit quaternion (norm {norm})"
             ));
