@@ -22,7 +22,8 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
         name,
         base,
         spread,
-        zero_angle: 0.0,
+        // Open, the fingers splay slightly outwards [assumption], so a 60 mm object fits.
+        zero_angle: -0.2,
         links: vec![
             LinkModel {
                 length: PROXIMAL_LENGTH,
@@ -59,8 +60,8 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
 /// The ReFlex SF model.
 pub fn model() -> HandModel {
     let facing_minus_x = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), PI);
-    let p1 = Vector3::new(0.03, 0.025, 0.0);
-    let p2 = Vector3::new(0.03, -0.025, 0.0);
+    let p1 = Vector3::new(0.04, 0.025, 0.0);
+    let p2 = Vector3::new(0.04, -0.025, 0.0);
     HandModel {
         kind: HandKind::ReflexSf,
         fingers: vec![
@@ -82,7 +83,7 @@ pub fn model() -> HandModel {
                     ratio: 0.5,
                 }),
             ),
-            finger("finger3", Isometry3::translation(-0.03, 0.0, 0.0), None),
+            finger("finger3", Isometry3::translation(-0.04, 0.0, 0.0), None),
         ],
         palm_half: Vector3::new(0.045, 0.045, 0.02),
         mass: 0.65,

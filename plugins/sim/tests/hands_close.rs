@@ -1,0 +1,305 @@
+//! Each hand closing on each primitive: fingers stop on contact, joint by joint, and press.
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tendon_sim::geometry::{Geometry, Primitive};
+use tendon_sim::hands::{self, Hand, HandModel, Obstacle, ObstacleId};
+use tendon_sim::world_file::RobotiqPadsSpec;
+
+fn primitives() -> Vec<(&'static str, Geometry)> {
+    vec![
+        (
+            "box",
+            Geometry::single(Primitive::Cuboid {
+                half: Vector3::new(0.03, 0.03, 0.03),
+            }),
+        ),
+        (
+            "cylinder",
+            Geometry::single(Primitive::Cylinder {
+                radius: 0.03,
+                half_height: 0.05,
+            }),
+        ),
+        (
+            "sphere",
+            Geometry::single(Primitive::Sphere { radius: 0.032 }),
+        ),
+    ]
+}
+
+/// Object centre distance in front of the palm where each hand's fingers meet it.
+fn hands() -> Vec<(&'static str, HandModel, f64)> {
+    vec![
+        ("bh8", hands::bh8::model(), 0.06),
+        ("reflex_sf", hands::reflex_sf::model(), 0.07),
+        ("t42", hands::t42::model(), 0.055),
+        (
+            "robotiq3f",
+            hands::robotiq3f::model(RobotiqPadsSpec::RobotiqPads),
+            0.06,
+        ),
+    ]
+}
+
+fn close(model: HandModel, geometry: &Geometry, offset: f64) -> Hand {
+    let mut hand = Hand::new(model);
+    if hand.model.kind == hands::HandKind::Bh8 {
+        // Fingers 1 and 2 opposite finger 3 would be spread 0; use the cylindrical pre-shape.
+        hand.command_spread(0.0);
+    }
+    let palm = Isometry3::identity();
+    // Cylinders stand along the palm's y axis, across the fingers' closing plane.
+    let pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, offset),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let obstacles = [Obstacle {
+        id: ObstacleId::Object(0),
+        geometry,
+        pose,
+        stiffness: 20_000.0,
+        reflectivity: 0.5,
+    }];
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    hand.command_closure(1.0);
+    for _ in 0..3000 {
+        hand.step(0.002, &palm, &obstacles, &mut rng);
+    }
+    hand
+}
+
+#[test]
+fn every_hand_closes_on_every_primitive_and_every_finger_presses() {
+    for (hname, model, offset) in hands() {
+        for (pname, g) in primitives() {
+            let hand = close(model.clone(), &g, offset);
+            for (i, f) in hand.fingers.iter().enumerate() {
+                let touching = hand
+                    .contacts
+                    .iter()
+                    .any(|c| c.finger == i && c.obstacle == ObstacleId::Object(0));
+                assert!(
+                    touching,
+                    "{hname} finger {i} does not touch the {pname}: joints {:?}",
+                    f.joints
+                );
+                assert!(
+                    f.stopped_upto.is_some(),
+                    "{hname} finger {i} on {pname} never stopped on contact"
+                );
+                assert!(
+                    f.drive_force > 0.0,
+                    "{hname} finger {i} on {pname} does not press"
+                );
+                // Stopped before its proximal joint limit: it is the object that stopped it.
+                let l0 = &hand.model.fingers[i].links[0];
+                assert!(
+                    f.joints[0] < l0.limit.1,
+                    "{hname} finger {i} on {pname} ran to its limit"
+                );
+            }
+            // Penetration stays below a couple of millimetres.
+            for c in &hand.contacts {
+                assert!(
+                    c.distance > -0.003,
+                    "{hname} on {pname}: {} m deep",
+                    c.distance
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn underactuated_distal_joints_keep_closing_after_the_proximal_link_stops() {
+    // A box close to the palm stops the proximal links early; the distal links then wrap.
+    for (hname, model, _) in hands() {
+        // Half extents before the test's quarter turn about x: becomes 60 × 120 × 40 mm.
+        let g = Geometry::single(Primitive::Cuboid {
+            half: Vector3::new(0.03, 0.02, 0.06),
+        });
+        let free = close(model.clone(), &Geometry::default(), 0.0);
+        let hand = close(model, &g, 0.035);
+        for (i, f) in hand.fingers.iter().enumerate() {
+            let last = f.joints.len() - 1;
+            if f.stopped_upto == Some(0) || f.stopped_upto.is_some_and(|s| s < last) {
+                // The distal joint moved further than free closing would have taken it at the
+                // proximal stop: it wrapped.
+                let rate = hand.model.fingers[i].links[last].free_rate;
+                let at_stop =
+                    rate * f.joints[0] / hand.model.fingers[i].links[0].free_rate.max(1e-9);
+                assert!(
+                    f.joints[last] > at_stop + 0.05,
+                    "{hname} finger {i}: distal {} vs {at_stop}",
+                    f.joints[last]
+                );
+            }
+            assert!(
+                f.joints[0] < free.fingers[i].joints[0],
+                "{hname} finger {i}: proximal not stopped early"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_softer_object_lets_the_actuator_travel_further_before_stalling() {
+    // 002: stiffness shows in the actuator position at steady state (same geometry).
+    let g = Geometry::single(Primitive::Cylinder {
+        radius: 0.035,
+        half_height: 0.05,
+    });
+    let run = |k: f64| {
+        let mut hand = Hand::new(hands::t42::model());
+        let pose = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.0, 0.0, 0.055),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let obstacles = [Obstacle {
+            id: ObstacleId::Object(0),
+            geometry: &g,
+            pose,
+            stiffness: k,
+            reflectivity: 0.5,
+        }];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        hand.command_closure(1.0);
+        for _ in 0..2000 {
+            hand.step(0.002, &Isometry3::identity(), &obstacles, &mut rng);
+        }
+        hand.fingers.iter().map(|f| f.actuator).sum::<f64>()
+    };
+    let soft = run(156.0);
+    let hard = run(97_286.0);
+    assert!(soft > hard + 0.05, "soft {soft} vs hard {hard}");
+}
+
+#[test]
+fn takktile_cells_under_the_contact_report_pressure() {
+    let g = Geometry::single(Primitive::Cylinder {
+        radius: 0.03,
+        half_height: 0.05,
+    });
+    let hand = close(hands::t42::model(), &g, 0.055);
+    assert_eq!(hand.readings.tactile.len(), 2);
+    for (i, cells) in hand.readings.tactile.iter().enumerate() {
+        assert_eq!(cells.len(), 8, "5 proximal + 3 distal TakkTile");
+        let total: f64 = cells.iter().sum();
+        assert!(total > 0.1, "finger {i} feels nothing: {cells:?}");
+        // Cells on links not in contact read only noise.
+        for (c, v) in hand.model.fingers[i].tactile.iter().zip(cells) {
+            if !hand
+                .contacts
+                .iter()
+                .any(|k| k.finger == i && k.link == c.link)
+            {
+                assert!(*v < 0.05, "cell on a free link reads {v}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
+    let g = Geometry::single(Primitive::Cuboid {
+        half: Vector3::new(0.03, 0.06, 0.04),
+    });
+    let pose = Isometry3::translation(0.0, 0.0, 0.10);
+    let obstacles = [Obstacle {
+        id: ObstacleId::Object(0),
+        geometry: &g,
+        pose,
+        stiffness: 20_000.0,
+        reflectivity: 1.0,
+    }];
+    let mut hand = Hand::new(hands::bh8::model());
+    hand.proximity_noise = 0.0;
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut last = 0u16;
+    let mut rose = 0;
+    hand.command_closure(1.0);
+    hand.set_speed_scale(0.2);
+    for _ in 0..4000 {
+        hand.step(0.002, &Isometry3::identity(), &obstacles, &mut rng);
+        let v = *hand.readings.proximity[2].iter().max().unwrap();
+        if v > last {
+            rose += 1;
+        }
+        last = v;
+        if hand.fingers[2].stopped_upto == Some(1) {
+            break;
+        }
+    }
+    assert_eq!(hand.readings.proximity.len(), 3);
+    assert_eq!(hand.readings.proximity[0].len(), 4, "4 pairs per fingertip");
+    assert!(
+        rose > 10,
+        "finger 3's fingertip readings never rose: last {last}"
+    );
+    assert!(last > 100, "touching the reference surface reads {last}");
+}
+
+/// Place a wide plate facing BH8 finger 3's sensor 1 at `gap` from the pad, tilted by `tilt`.
+fn sensor_reading(gap: f64, reflectivity: f64, tilt: f64) -> u16 {
+    use nalgebra::{Point3, Translation3};
+    let mut hand = Hand::new(hands::bh8::model());
+    hand.proximity_noise = 0.0;
+    hand.fingers[2].joints = vec![0.9, 0.3];
+    let frame = hand.link_poses(&Isometry3::identity(), 2)[1];
+    let m = hand.model.fingers[2].proximity[0];
+    let origin = frame * Point3::from(m.position);
+    let axis = frame.rotation * m.direction;
+    let pad = origin + axis * tendon_sim::sensors::proximity::INSET;
+    // A 2 cm thick plate whose near face is `gap` beyond the pad, normal to the axis.
+    // Tilting turns the plate about the point where the sensor axis meets its face.
+    let look = UnitQuaternion::rotation_between(&Vector3::z(), &axis).unwrap();
+    let rot = look * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), tilt);
+    let hit = pad + axis * gap;
+    let centre = hit + rot * Vector3::new(0.0, 0.0, 0.01);
+    let pose = Isometry3::from_parts(Translation3::from(centre.coords), rot);
+    let g = Geometry::single(Primitive::Cuboid {
+        half: Vector3::new(0.1, 0.1, 0.01),
+    });
+    let obstacles = [Obstacle {
+        id: ObstacleId::Object(0),
+        geometry: &g,
+        pose,
+        stiffness: 1e5,
+        reflectivity,
+    }];
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    hand.step(0.0, &Isometry3::identity(), &obstacles, &mut rng);
+    hand.readings.proximity[2][0]
+}
+
+#[test]
+fn proximity_reading_follows_the_far_field_curve_reflectivity_and_incidence() {
+    use tendon_sim::sensors::proximity::expected_counts;
+    let mut prev = u16::MAX;
+    for gap_mm in [2.0, 5.0, 10.0, 20.0, 30.0, 40.0] {
+        let gap = gap_mm / 1000.0;
+        let r = sensor_reading(gap, 1.0, 0.0);
+        let e = expected_counts(gap, 1.0, 0.0);
+        // The cone rays see the plate slightly further and obliquely: within 10 %.
+        assert!(
+            (r as f64 - e).abs() <= 0.1 * e + 1.0,
+            "gap {gap_mm} mm: {r} vs {e:.1}"
+        );
+        assert!(r < prev, "not falling with distance at {gap_mm} mm");
+        prev = r;
+    }
+    let full = sensor_reading(0.01, 1.0, 0.0) as f64;
+    let half = sensor_reading(0.01, 0.5, 0.0) as f64;
+    assert!((half / full - 0.5).abs() < 0.02, "{half} / {full}");
+    assert!(
+        sensor_reading(0.01, 1.0, 0.6) < sensor_reading(0.01, 1.0, 0.0),
+        "oblique surfaces return less"
+    );
+    assert_eq!(
+        sensor_reading(0.01, 0.0, 0.0),
+        0,
+        "no optical return from a transparent/shiny surface"
+    );
+}
