@@ -4,3 +4,17 @@
 //! wrappers that bind them to ports and devices live in `leaves/`. The leaves arrive with
 //! their issues (pre-touch, classification, stability, handover); this crate is the home
 //! they plug into.
+
+use tendon::tree::Registry;
+
+/// Adds the grasping leaves of this crate to `registry`.
+pub fn register(registry: &mut Registry) {
+    let _ = registry;
+}
+
+/// The built-in nodes plus every grasping leaf: the registry `tendon` loads trees with.
+pub fn registry() -> Registry {
+    let mut r = Registry::with_builtins();
+    register(&mut r);
+    r
+}

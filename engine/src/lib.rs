@@ -11,4 +11,5 @@
 pub mod file;
 pub mod host;
 pub mod runtime;
+pub mod trace;
 pub mod tree;

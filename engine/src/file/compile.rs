@@ -107,6 +107,9 @@ struct SlotInfo {
     initial: Option<Value>,
     written: bool,
     read_at: Option<Span>,
+    /// Its initial value was malformed (already reported): errors that follow from it are
+    /// not reported again.
+    poisoned: bool,
     /// Created in a tree planned on its own (not reached from main): its inputs may come
     /// from the invocation, so "never written" is not checked.
     standalone: bool,
@@ -253,7 +256,13 @@ impl<'a> Compiler<'a> {
                     s.initial = Some(v);
                     s.written = true;
                 }
-                Err(d) => self.error(d),
+                Err(d) => {
+                    self.error(d);
+                    let slot = self.new_slot(key.clone(), false);
+                    self.scopes[0].keys.insert(key.clone(), slot);
+                    self.slots[slot.0 as usize].poisoned = true;
+                    self.slots[slot.0 as usize].written = true;
+                }
             }
         }
     }
@@ -266,6 +275,7 @@ impl<'a> Compiler<'a> {
             initial: None,
             written: false,
             read_at: None,
+            poisoned: false,
             standalone,
         });
         SlotId(self.slots.len() as u32 - 1)
@@ -320,8 +330,11 @@ impl<'a> Compiler<'a> {
             let by = s.typed_by.as_ref().map(|(_, b)| b.clone()).unwrap_or_default();
             let name = s.name.clone();
             self.error(
-                Diagnostic::new(span, format!("blackboard key `{name}` is a {have}, but port `{port}` of {kind} {verb} a {ty}"))
-                    .with_help(format!("the key is a {have} because of {by}")),
+                Diagnostic::new(
+                    span,
+                    format!("blackboard key `{name}` is {}, but port `{port}` of {kind} {verb} {}", have.with_article(), ty.with_article()),
+                )
+                .with_help(format!("the key is {} because of {by}", have.with_article())),
             );
         }
     }
@@ -610,7 +623,14 @@ impl<'a> Compiler<'a> {
                         }
                         Some(k) if k != *dev_kind => self.error(Diagnostic::new(
                             value.span,
-                            format!("device `{dev}` of {} is a {k}, but port `{}` of {} needs a {dev_kind}", rig.describe(), spec.name, kind.name),
+                            format!(
+                                "device `{dev}` of {} is {}, but port `{}` of {} needs {}",
+                                rig.describe(),
+                                article(&k),
+                                spec.name,
+                                kind.name,
+                                article(dev_kind)
+                            ),
                         )),
                         Some(_) => {}
                     }
@@ -621,6 +641,10 @@ impl<'a> Compiler<'a> {
                 return Some(PlanBinding::Bound(Binding::Literal(Value::Str(dev.as_str().into()))));
             }
             _ => {}
+        }
+        if let (Some(_), true) = (&key, spec.literal_only) {
+            self.error(Diagnostic::new(value.span, format!("port `{}` of {} takes a literal, not a blackboard key", spec.name, kind.name)));
+            return None;
         }
         if let Some(k) = key {
             if let Err(m) = check_key_name(&k) {
@@ -639,7 +663,24 @@ impl<'a> Compiler<'a> {
             return None;
         }
         match to_value(value, &spec.ty, self.registry, &self.doc.sources) {
-            Ok(v) => Some(PlanBinding::Bound(Binding::Literal(v))),
+            Ok(v) => {
+                let x = match v {
+                    Value::Int(i) => Some(i as f64),
+                    Value::Float(x) => Some(x),
+                    _ => None,
+                };
+                if let (Some(x), Some((lo, hi))) = (x, spec.range) {
+                    if !(lo..=hi).contains(&x) {
+                        let range = match hi {
+                            f64::INFINITY => format!("at least {lo}"),
+                            _ => format!("between {lo} and {hi}"),
+                        };
+                        self.error(Diagnostic::new(value.span, format!("port `{}` of {} must be {range}, found {x}", spec.name, kind.name)));
+                        return None;
+                    }
+                }
+                Some(PlanBinding::Bound(Binding::Literal(v)))
+            }
             Err(mut d) => {
                 d.message = format!("port `{}` of {}: {}", spec.name, kind.name, d.message);
                 self.error(d);
@@ -765,10 +806,18 @@ impl<'a> Compiler<'a> {
             }
         }
         for (name, at) in found {
-            let others: Vec<String> = self.slots.iter().filter(|s| s.written).map(|s| s.name.clone()).collect();
+            // Suggest keys of the same scope, by their local names.
+            let (prefix, local) = name.rsplit_once('/').map(|(p, l)| (format!("{p}/"), l)).unwrap_or((String::new(), &name));
+            let others: Vec<&str> = self
+                .slots
+                .iter()
+                .filter(|s| s.written)
+                .filter_map(|s| s.name.strip_prefix(prefix.as_str()))
+                .filter(|l| !l.contains('/'))
+                .collect();
             let mut d = Diagnostic::new(at, format!("blackboard key `{name}` is read here, but nothing writes it and it has no initial value"));
             d = d.with_help(
-                suggest(&name, others.iter().map(String::as_str))
+                suggest(local, others)
                     .unwrap_or_else(|| "set it in the file's `blackboard` section or connect it to an output port".into()),
             );
             self.error(d);
@@ -797,6 +846,8 @@ impl<'a> Compiler<'a> {
                         let s = &slots[slot.0 as usize];
                         match &s.ty {
                             Some(t) => Ok((slot, t.clone())),
+                            // Already reported: a malformed initial value, or a key nothing writes.
+                            None if s.poisoned || !s.written => Err(ALREADY_REPORTED.into()),
                             None => Err(format!("blackboard key `{}` has no type: no port or initial value gives it one", s.name)),
                         }
                     };
@@ -804,6 +855,7 @@ impl<'a> Compiler<'a> {
                 };
                 match result {
                     Ok(e) => out.push(Some(e)),
+                    Err(ExprError { message, .. }) if message == ALREADY_REPORTED => out.push(None),
                     Err(ExprError { offset, len, message }) => {
                         let lit = self.doc.sources.text(*span);
                         let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
@@ -847,6 +899,15 @@ impl<'a> Compiler<'a> {
         };
         Ok(Node::new(p.id, behavior))
     }
+}
+
+/// A resolver's answer for a key whose problem was reported already.
+const ALREADY_REPORTED: &str = "\u{0}already reported";
+
+/// "a hand", "an arm".
+fn article(word: &str) -> String {
+    let vowel = word.starts_with(['a', 'e', 'i', 'o', 'u']);
+    format!("{} {word}", if vowel { "an" } else { "a" })
 }
 
 /// `"{key}"` → `key`; anything else is a literal.

@@ -10,6 +10,7 @@
 pub mod compile;
 pub mod document;
 pub mod literal;
+mod rig_catalog;
 pub mod source;
 pub mod syntax;
 

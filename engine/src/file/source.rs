@@ -198,7 +198,12 @@ pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
     let mut best: Vec<(usize, &str)> = candidates
         .into_iter()
         .map(|c| (edit_distance(&lower, &c.to_lowercase()), c))
-        .filter(|(d, c)| *d <= (c.len().max(name.len()) / 3).max(1))
+        .filter(|(d, c)| {
+            let c = c.to_lowercase();
+            // Close in spelling, or an abbreviation of it (`secs` for `seconds`).
+            *d <= (c.len().max(name.len()) / 3).max(1)
+                || (lower.len() >= 3 && (c.starts_with(&lower) || *d == c.len().abs_diff(lower.len())))
+        })
         .collect();
     best.sort();
     best.dedup_by(|a, b| a.1 == b.1);
@@ -243,6 +248,8 @@ mod tests {
         assert_eq!(suggest("Sequense", c).unwrap(), "did you mean `Sequence`?");
         assert_eq!(suggest("sequence", c).unwrap(), "did you mean `Sequence`?");
         assert!(suggest("Grasp", c).is_none());
+        assert_eq!(suggest("Para", c).unwrap(), "did you mean `Parallel`?");
+        assert_eq!(suggest("secs", ["seconds", "name"]).unwrap(), "did you mean `seconds`?");
     }
 
     #[test]

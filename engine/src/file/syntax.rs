@@ -93,12 +93,14 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// An error at the current character, naming what was found there.
     fn error_here(&self, message: impl Into<String>) -> SyntaxError {
-        let len = self.src[self.pos.min(self.src.len())..]
-            .chars()
-            .next()
-            .map(char::len_utf8)
-            .unwrap_or(1);
+        let found = self.src[self.pos.min(self.src.len())..].chars().next();
+        let len = found.map(char::len_utf8).unwrap_or(1);
+        let message = match found {
+            Some(c) => format!("{}, found `{c}`", message.into()),
+            None => message.into(),
+        };
         self.error_at(self.pos, len, message)
     }
 
@@ -468,6 +470,13 @@ impl<'a> Parser<'a> {
                 break;
             }
         }
+        // `1.2.3`: swallow the rest so the error names the whole token.
+        if self.peek() == Some(b'.') {
+            while matches!(self.peek(), Some(c) if c.is_ascii_alphanumeric() || c == b'.' || c == b'_') {
+                self.pos += 1;
+            }
+            return Err(self.error_at(start, self.pos - start, format!("invalid number `{}`", &self.src[start..self.pos])));
+        }
         let text: String = self.src[body..self.pos].chars().filter(|c| *c != '_').collect();
         let bad = || self.error_at(start, self.pos - start, format!("invalid number `{}`", &self.src[start..self.pos]));
         if text.is_empty() {
@@ -535,7 +544,7 @@ mod tests {
             a.kind,
             AstKind::List(vec![
                 Ast { kind: AstKind::Int(1), span: Span::new(FileId(0), 8, 9) },
-                Ast { kind: AstKind::Int(2), span: Span::new(FileId(0), 32, 33) },
+                Ast { kind: AstKind::Int(2), span: Span::new(FileId(0), 34, 35) },
             ])
         );
     }
@@ -558,12 +567,12 @@ mod tests {
     fn errors_are_located() {
         let e = p("Sequence([AlwaysSuccess,, ])").unwrap_err();
         assert_eq!(e.span.start, 24);
-        assert_eq!(e.message, "expected a value");
+        assert_eq!(e.message, "expected a value, found `,`");
         let e = p("Sequence([AlwaysSuccess").unwrap_err();
         assert_eq!(e.message, "unclosed `[`");
         assert_eq!(e.span.start, 9);
         assert!(p("\"abc").unwrap_err().message.contains("unterminated string"));
-        assert!(p("1.2.3").is_err());
+        assert_eq!(p("1.2.3").unwrap_err().message, "invalid number `1.2.3`");
         assert!(p("(a: 1) x").unwrap_err().message.contains("after the end"));
         let deep = "[".repeat(1000);
         assert!(p(&deep).unwrap_err().message.contains("nesting"));

@@ -648,7 +648,7 @@ mod tests {
     #[test]
     fn type_errors_are_located() {
         let e = check("{force} > 2 && {grip} == Ajar").unwrap_err();
-        assert_eq!(e.offset, 26);
+        assert_eq!(e.offset, 25);
         assert!(e.message.contains("not a variant of Grip"), "{}", e.message);
         let e = check("{force} + 1").unwrap_err();
         assert!(e.message.contains("must be a bool"));

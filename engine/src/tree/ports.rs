@@ -29,6 +29,12 @@ pub struct PortSpec {
     /// For a device port: whether the node sends commands to the device (and so may not
     /// share it with a parallel branch) or only reads its state.
     pub commands_device: bool,
+    /// For a number: the inclusive range a literal must lie in, checked when the tree is
+    /// validated.
+    pub range: Option<(f64, f64)>,
+    /// The port takes a literal only (counts, durations, options fixed when the tree is
+    /// built), never a blackboard key.
+    pub literal_only: bool,
 }
 
 impl PortSpec {
@@ -40,6 +46,16 @@ impl PortSpec {
             default: None,
             doc,
             commands_device: false,
+            range: None,
+            literal_only: false,
+        }
+    }
+
+    /// An input that takes a literal only.
+    pub fn literal(name: &'static str, ty: Type, doc: &'static str) -> Self {
+        PortSpec {
+            literal_only: true,
+            ..Self::input(name, ty, doc)
         }
     }
 
@@ -68,6 +84,12 @@ impl PortSpec {
     /// A device the node only reads.
     pub fn read_device(name: &'static str, kind: &'static str, doc: &'static str) -> Self {
         Self::input(name, Type::Device(kind), doc)
+    }
+
+    /// Literals must lie in `lo..=hi`.
+    pub fn with_range(mut self, lo: f64, hi: f64) -> Self {
+        self.range = Some((lo, hi));
+        self
     }
 
     pub fn with_default(mut self, v: impl Into<Value>) -> Self {

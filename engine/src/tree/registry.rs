@@ -312,8 +312,8 @@ fn builtins(r: &mut Registry) {
                 boxed(Parallel::new(a.children, s, f))
             },
         )
-        .port(PortSpec::input("success_count", Type::Int, "successes needed; negative counts from the number of children (-1 = all)").with_default(-1i64))
-        .port(PortSpec::input("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64)),
+        .port(PortSpec::literal("success_count", Type::Int, "successes needed; negative counts from the number of children (-1 = all)").with_default(-1i64))
+        .port(PortSpec::literal("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64)),
     );
     r.register(NodeKind::new(
         "IfThenElse",
@@ -344,7 +344,7 @@ fn builtins(r: &mut Registry) {
             },
         )
         .port(PortSpec::input("variable", Type::Any, "the value to match"))
-        .port(PortSpec::input("cases", Type::Array(Box::new(Type::Any)), "the values matched by the children, in order")),
+        .port(PortSpec::literal("cases", Type::Array(Box::new(Type::Any)), "the values matched by the children, in order")),
     );
     r.register(
         NodeKind::new(
@@ -357,7 +357,7 @@ fn builtins(r: &mut Registry) {
                 boxed(TryCatch::new(a.children, catch_on_halt))
             },
         )
-        .port(PortSpec::input("catch_on_halt", Type::Bool, "also run the cleanup branch when halted").with_default(true)),
+        .port(PortSpec::literal("catch_on_halt", Type::Bool, "also run the cleanup branch when halted").with_default(true)),
     );
 
     let deco = |name, doc, kind: fn(&BuildArgs) -> Result<decorator::Kind, String>| {
@@ -375,7 +375,7 @@ fn builtins(r: &mut Registry) {
             "Re-runs its child after a failure (on the next tick), up to `attempts` runs in all; fails when they are used up.",
             |a| Ok(decorator::Kind::Retry { attempts: a.literal("attempts")? }),
         )
-        .port(PortSpec::input("attempts", Type::Int, "runs in all, -1 for no limit")),
+        .port(PortSpec::literal("attempts", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY)),
     );
     r.register(
         deco(
@@ -383,7 +383,7 @@ fn builtins(r: &mut Registry) {
             "Re-runs its child after each success (on the next tick), `cycles` runs in all; fails as soon as the child fails.",
             |a| Ok(decorator::Kind::Repeat { cycles: a.literal("cycles")? }),
         )
-        .port(PortSpec::input("cycles", Type::Int, "runs in all, -1 for no limit")),
+        .port(PortSpec::literal("cycles", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY)),
     );
     r.register(deco(
         "KeepRunningUntilFailure",
@@ -396,7 +396,7 @@ fn builtins(r: &mut Registry) {
             "Fails, halting its child, once the child has run for `seconds` of the tree's clock.",
             |a| Ok(decorator::Kind::Timeout(a.seconds("seconds")?)),
         )
-        .port(PortSpec::input("seconds", Type::Float, "time limit")),
+        .port(PortSpec::literal("seconds", Type::Float, "time limit").with_range(0.0, f64::INFINITY)),
     );
     r.register(
         deco(
@@ -404,7 +404,7 @@ fn builtins(r: &mut Registry) {
             "Waits `seconds` of the tree's clock (Running), then runs its child.",
             |a| Ok(decorator::Kind::Delay(a.seconds("seconds")?)),
         )
-        .port(PortSpec::input("seconds", Type::Float, "time to wait")),
+        .port(PortSpec::literal("seconds", Type::Float, "time to wait").with_range(0.0, f64::INFINITY)),
     );
     r.register(
         deco(
@@ -412,7 +412,7 @@ fn builtins(r: &mut Registry) {
             "Runs its child to completion once; afterwards returns Success (`then_skip`) or the remembered result without ticking it.",
             |a| Ok(decorator::Kind::RunOnce { then_skip: a.literal("then_skip")? }),
         )
-        .port(PortSpec::input("then_skip", Type::Bool, "after the first run return Success instead of the remembered result").with_default(true)),
+        .port(PortSpec::literal("then_skip", Type::Bool, "after the first run return Success instead of the remembered result").with_default(true)),
     );
     r.register(
         NodeKind::new(
@@ -426,7 +426,7 @@ fn builtins(r: &mut Registry) {
             },
         )
         .port(PortSpec::input("if", Type::Expr, "condition over blackboard keys, e.g. \"{force} < 5.0\""))
-        .port(PortSpec::input("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1))),
+        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1))),
     );
 
     r.register(NodeKind::new("AlwaysSuccess", Act, C::None, "Succeeds.", |_| boxed(leaf::AlwaysSuccess)));
@@ -435,7 +435,7 @@ fn builtins(r: &mut Registry) {
         NodeKind::new("Wait", Act, C::None, "Runs for `seconds` of the tree's clock, then succeeds.", |a| {
             boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?)))
         })
-        .port(PortSpec::input("seconds", Type::Float, "how long")),
+        .port(PortSpec::literal("seconds", Type::Float, "how long").with_range(0.0, f64::INFINITY)),
     );
     r.register(
         NodeKind::new(
@@ -477,7 +477,7 @@ fn builtins(r: &mut Registry) {
                 boxed(Scripted::new(a.name, results, halt_ticks.clamp(0, u32::MAX as i64) as u32, log))
             },
         )
-        .port(PortSpec::input("results", Type::Array(Box::new(Type::Enum(&STATUS_ENUM))), "results to return: Running, Success, Failure"))
-        .port(PortSpec::input("halt_ticks", Type::Int, "ticks a halt takes while running").with_default(1i64)),
+        .port(PortSpec::literal("results", Type::Array(Box::new(Type::Enum(&STATUS_ENUM))), "results to return: Running, Success, Failure"))
+        .port(PortSpec::literal("halt_ticks", Type::Int, "ticks a halt takes while running").with_default(1i64).with_range(0.0, 1e6)),
     );
 }

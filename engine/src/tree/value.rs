@@ -169,6 +169,15 @@ impl fmt::Display for Type {
     }
 }
 
+impl Type {
+    /// The type's name with its article: "a float", "an int".
+    pub fn with_article(&self) -> String {
+        let name = self.to_string();
+        let vowel = name.starts_with(['a', 'e', 'i', 'o', 'u', 'A', 'E', 'I', 'O', 'U']);
+        format!("{} {name}", if vowel { "an" } else { "a" })
+    }
+}
+
 impl Value {
     /// The type of this value (an empty array is an array of `Any`).
     pub fn ty(&self) -> Type {
