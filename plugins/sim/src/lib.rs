@@ -6,6 +6,7 @@ pub mod grasp;
 pub mod hands;
 pub mod kinematics;
 pub mod objects;
+pub mod outcomes;
 pub mod sensors;
 pub mod trial;
 pub mod truth;

@@ -1,0 +1,106 @@
+//! Outcome checks used by reports. They read ground truth after running scripted motions;
+//! the verdict comes from the physical model (did the object stay in the hand under the
+//! shaking's inertial loads, did the receiver end up with it, was the falling object held).
+
+use nalgebra::{Translation3, Vector3};
+
+use crate::objects::ObjectMotion;
+use crate::trial::run_until_still;
+use crate::truth::Truth;
+use crate::world::{World, WorldError};
+
+/// Parameters of the lift-and-shake stability test (004 labels a grasp stable if the object
+/// stays in the hand when lifted and shaken; 003 moves the arm fast and turns the wrist).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShakeTest {
+    /// Shake amplitude along each horizontal axis [m].
+    pub amplitude: f64,
+    /// Number of back-and-forth strokes.
+    pub strokes: usize,
+    /// Stroke speed [m/s].
+    pub speed: f64,
+    /// Step size [s].
+    pub dt: f64,
+}
+
+impl Default for ShakeTest {
+    fn default() -> Self {
+        Self {
+            amplitude: 0.05,
+            strokes: 4,
+            speed: 0.5,
+            dt: 0.002,
+        }
+    }
+}
+
+/// Result of a shake test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShakeResult {
+    /// Object lifted before shaking.
+    pub lifted_before: bool,
+    /// Object still lifted in the hand after shaking.
+    pub held_after: bool,
+    /// Largest slip seen during the test: the object moved in the hand.
+    pub slipped: bool,
+}
+
+impl ShakeResult {
+    /// Stable = lifted before and still held after.
+    pub fn stable(&self) -> bool {
+        self.lifted_before && self.held_after
+    }
+}
+
+/// Shake the lifted object with `arm` along x and y and report whether it stayed.
+pub fn lift_and_shake(
+    world: &mut World,
+    arm: &str,
+    hand: &str,
+    object: &str,
+    test: &ShakeTest,
+) -> Result<ShakeResult, WorldError> {
+    let lifted_before = world.truth().object(object).is_some_and(|o| o.lifted);
+    let start = world.palm_pose(hand)?;
+    let mut slipped = false;
+    for k in 0..test.strokes {
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let d = if k % 4 < 2 {
+            Vector3::new(sign, 0.0, 0.0)
+        } else {
+            Vector3::new(0.0, sign, 0.0)
+        };
+        let goal = Translation3::from(d * test.amplitude) * start;
+        world.command_palm_pose(arm, goal, test.speed)?;
+        let end = world.time() + 5.0;
+        while world.time() < end {
+            world.step(test.dt)?;
+            slipped |= world.truth().object(object).is_some_and(|o| o.slipping);
+            if !world.arm(arm)?.is_moving() {
+                break;
+            }
+        }
+    }
+    world.command_palm_pose(arm, start, test.speed)?;
+    run_until_still(world, arm, test.dt, 5.0)?;
+    let held_after = world.truth().object(object).is_some_and(|o| o.lifted);
+    Ok(ShakeResult {
+        lifted_before,
+        held_after,
+        slipped,
+    })
+}
+
+/// The receiver ended up with the object.
+pub fn handover_completed(truth: &Truth, object: &str) -> bool {
+    truth
+        .object(object)
+        .is_some_and(|o| o.handed_over && o.motion == ObjectMotion::WithReceiver)
+}
+
+/// A dropped object was caught: it is in a hand now, after a Drop agent released it.
+pub fn fall_caught(truth: &Truth, object: &str) -> bool {
+    truth
+        .object(object)
+        .is_some_and(|o| o.caught && matches!(o.motion, ObjectMotion::Held { .. }))
+}

@@ -1,0 +1,412 @@
+//! World-level behaviour: files, determinism, F/T, agents, outcomes.
+
+use std::path::PathBuf;
+
+use nalgebra::Vector3;
+use tendon_sim::objects::ObjectMotion;
+use tendon_sim::outcomes::{ShakeTest, fall_caught, handover_completed, lift_and_shake};
+use tendon_sim::trial::{TrialPlan, grasp_trial, run_for, run_until_still, top_down};
+use tendon_sim::world::World;
+use tendon_sim::world_file::{load_world, parse_world};
+
+fn worlds_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../trees/worlds")
+}
+
+fn load(name: &str, seed: u64) -> World {
+    World::load(&worlds_dir().join(name), seed).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn every_bundled_world_file_parses_and_builds() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(worlds_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let spec = load_world(&path).unwrap_or_else(|e| panic!("{e}"));
+            World::new(spec, 0).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 8, "only {n} world files");
+}
+
+#[test]
+fn everyday_objects_carry_the_published_sizes_and_stiffness() {
+    // 002 Table 3: dimensions (mm) and side-1 stiffness (kN/m).
+    let spec = load_world(&worlds_dir().join("ycb-everyday-002.ron")).unwrap();
+    let get = |n: &str| {
+        spec.objects
+            .iter()
+            .find(|o| o.name == n)
+            .unwrap_or_else(|| panic!("{n} missing"))
+    };
+    use tendon_sim::objects::ShapeSpec::*;
+    assert_eq!(
+        get("coffee_can").shape,
+        Cylinder {
+            diameter: 0.102,
+            height: 0.139
+        }
+    );
+    assert_eq!(
+        get("soup_can").shape,
+        Cylinder {
+            diameter: 0.066,
+            height: 0.101
+        }
+    );
+    assert_eq!(
+        get("sugar_box").shape,
+        Box {
+            size: (0.038, 0.089, 0.175)
+        }
+    );
+    assert_eq!(get("apple").shape, Sphere { diameter: 0.075 });
+    assert_eq!(get("peach").shape, Sphere { diameter: 0.059 });
+    assert_eq!(
+        get("cracker_box").shape,
+        Box {
+            size: (0.06, 0.16, 0.23)
+        }
+    );
+    assert_eq!(
+        get("gelatin_box").shape,
+        Box {
+            size: (0.028, 0.085, 0.073)
+        }
+    );
+    assert_eq!(get("coffee_can").stiffness, 67_200.0);
+    assert_eq!(get("cracker_box").stiffness, 2_600.0);
+    let sets = load_world(&worlds_dir().join("model-sets-002.ron")).unwrap();
+    let ks: Vec<f64> = sets
+        .objects
+        .iter()
+        .filter(|o| o.name.starts_with("set2_cylinder"))
+        .map(|o| o.stiffness)
+        .collect();
+    assert_eq!(ks, vec![156.0, 346.0, 2182.0, 97286.0], "002 Table 2");
+}
+
+#[test]
+fn a_bad_world_file_reports_line_and_column() {
+    let text = "World(\n    name: \"x\",\n    table: (height: 0.75, size: (1.0, 1.0)),\n    objects: [ (name: \"a\", shape: Cone(r: 1.0), mass: 1.0) ],\n)";
+    let e = parse_world(text, "bad.ron").unwrap_err();
+    assert_eq!(e.line, 4, "{e}");
+    assert!(e.col > 1 && e.to_string().starts_with("bad.ron:4:"), "{e}");
+    // Semantic errors point at the offending object.
+    let text = "World(\n    name: \"x\",\n    table: (height: 0.75, size: (1.0, 1.0)),\n    objects: [\n        (name: \"heavy\", shape: Sphere(diameter: 0.05), mass: -1.0),\n    ],\n)";
+    let e = parse_world(text, "bad.ron").unwrap_err();
+    assert_eq!(e.line, 5, "{e}");
+    assert!(e.message.contains("mass"), "{e}");
+    // Unknown robot in an agent.
+    let text = "World(name: \"x\", table: (height: 0.75, size: (1.0, 1.0)), agents: [Push(robot: \"nobody\", start: 0.0, duration: 1.0, force: (1.0, 0.0, 0.0))])";
+    assert!(
+        parse_world(text, "bad.ron")
+            .unwrap_err()
+            .message
+            .contains("nobody")
+    );
+}
+
+fn everyday_trial(seed: u64) -> (tendon_sim::trial::TrialOutcome, String) {
+    let mut w = load("ycb-varied-004.ron", seed);
+    let o = w
+        .truth()
+        .object("tomato_soup_can")
+        .unwrap()
+        .pose
+        .translation
+        .vector;
+    let plan = TrialPlan {
+        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
+        ..Default::default()
+    };
+    let out = grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &plan).unwrap();
+    let trace = format!(
+        "{:?}{:?}{:?}",
+        w.truth(),
+        w.hand_state("hand").unwrap(),
+        w.ft_reading("ft").unwrap()
+    );
+    (out, trace)
+}
+
+#[test]
+fn a_repeated_run_with_one_seed_is_bit_identical() {
+    let (a, ta) = everyday_trial(42);
+    let (b, tb) = everyday_trial(42);
+    assert_eq!(a, b);
+    assert_eq!(ta, tb);
+    let (_, tc) = everyday_trial(43);
+    assert_ne!(ta, tc, "another seed gives other noise and placement");
+}
+
+#[test]
+fn wrist_ft_feels_the_weight_of_the_lifted_object() {
+    let mut w = load("ycb-varied-004.ron", 5);
+    let name = "master_chef_can";
+    let o = w.truth().object(name).unwrap().pose.translation.vector;
+    let plan = TrialPlan {
+        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
+        ..Default::default()
+    };
+    // Reading with the hand open above the object: hand weight only.
+    let above = top_down(
+        plan.grasp_point + Vector3::new(0.0, 0.0, plan.lift_height),
+        0.0,
+    );
+    w.command_palm_pose("arm", above, 0.25).unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    run_for(&mut w, 0.002, 0.2).unwrap();
+    let before = w.ft_reading("ft").unwrap().force;
+    let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
+    assert!(out.lifted, "{out:?}");
+    let after = w.ft_reading("ft").unwrap().force;
+    let mass = w
+        .objects()
+        .iter()
+        .find(|o| o.spec.name == name)
+        .unwrap()
+        .spec
+        .mass;
+    // Palm down: sensor z is world −z, the extra load reads +m g along z.
+    let dz = after.z - before.z;
+    assert!(
+        (dz - mass * 9.81).abs() < 0.15,
+        "ΔFz {dz:.3} vs m g {:.3}",
+        mass * 9.81
+    );
+}
+
+#[test]
+fn lift_and_shake_keeps_a_firm_grasp() {
+    let run = |closure: f64| {
+        let mut w = load("ycb-varied-004.ron", 9);
+        let name = "tomato_soup_can";
+        let o = w.truth().object(name).unwrap().pose.translation.vector;
+        let plan = TrialPlan {
+            grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
+            closure,
+            ..Default::default()
+        };
+        grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
+        lift_and_shake(&mut w, "arm", "hand", name, &ShakeTest::default()).unwrap()
+    };
+    let firm = run(1.0);
+    assert!(firm.stable(), "{firm:?}");
+}
+
+#[test]
+fn lift_and_shake_reports_an_object_too_heavy_for_the_grip() {
+    let mut spec = load_world(&worlds_dir().join("ycb-varied-004.ron")).unwrap();
+    let name = "tomato_soup_can";
+    let can = spec.objects.iter_mut().find(|o| o.name == name).unwrap();
+    can.mass = 12.0; // far beyond μ Σ N of the Robotiq on a 66 mm can
+    can.friction = 0.3;
+    let mut w = World::new(spec, 9).unwrap();
+    let o = w.truth().object(name).unwrap().pose.translation.vector;
+    let plan = TrialPlan {
+        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
+        ..Default::default()
+    };
+    let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
+    assert!(!out.lifted, "{out:?}");
+    let r = lift_and_shake(&mut w, "arm", "hand", name, &ShakeTest::default()).unwrap();
+    assert!(!r.stable(), "{r:?}");
+}
+
+fn holding_world(file: &str) -> World {
+    let mut w = load(file, 1);
+    let o = w.truth().object("tube").unwrap().pose.translation.vector;
+    let plan = TrialPlan {
+        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.20),
+        lift_height: 0.25,
+        ..Default::default()
+    };
+    let out = grasp_trial(&mut w, "arm", "hand", "tube", &plan).unwrap();
+    assert!(out.lifted, "{file}: {out:?}");
+    w
+}
+
+#[test]
+fn receiver_takes_the_object_when_the_hand_opens() {
+    let mut w = holding_world("handover-200g-003.ron");
+    // The receiver's start time comes from the file; wait until it pulls, watch F_z unload.
+    let t_start = w
+        .spec
+        .agents
+        .iter()
+        .find_map(|a| match a {
+            tendon_sim::agents::AgentSpec::Receiver { start, .. } => Some(*start),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        w.time() < t_start - 0.1,
+        "trial took too long: {}",
+        w.time()
+    );
+    while w.time() < t_start - 0.1 {
+        w.step(0.002).unwrap();
+    }
+    let before = w.ft_reading("ft").unwrap().force.z;
+    while w.time() < t_start + 1.0 {
+        w.step(0.002).unwrap();
+    }
+    let during = w.ft_reading("ft").unwrap().force.z;
+    // The receiver pulls up (against the palm-down sensor's +z load) and carries weight.
+    assert!(during < before - 1.0, "F_z {before:.2} → {during:.2}");
+    assert!(
+        !handover_completed(&w.truth(), "tube"),
+        "not before the hand opens"
+    );
+    w.hand_mut("hand").unwrap().command_closure(0.0);
+    run_for(&mut w, 0.002, 1.0).unwrap();
+    let t = w.truth();
+    assert!(handover_completed(&t, "tube"), "{:?}", t.object("tube"));
+    assert!(!t.object("tube").unwrap().dropped);
+}
+
+#[test]
+fn opening_without_a_receiver_drops_the_object() {
+    let mut w = holding_world("push-003.ron");
+    w.hand_mut("hand").unwrap().command_closure(0.0);
+    run_for(&mut w, 0.002, 1.5).unwrap();
+    let t = w.truth();
+    let o = t.object("tube").unwrap();
+    assert!(o.dropped && o.motion == ObjectMotion::Resting, "{o:?}");
+    assert!(!handover_completed(&t, "tube"));
+}
+
+#[test]
+fn a_push_on_the_arm_shows_in_the_wrist_ft() {
+    let mut w = holding_world("push-003.ron");
+    let (t0, f0) = w
+        .spec
+        .agents
+        .iter()
+        .find_map(|a| match a {
+            tendon_sim::agents::AgentSpec::Push { start, force, .. } => Some((*start, *force)),
+            _ => None,
+        })
+        .unwrap();
+    let push = Vector3::new(f0.0, f0.1, f0.2).norm();
+    assert!(w.time() < t0 - 0.1, "trial took too long: {}", w.time());
+    while w.time() < t0 - 0.1 {
+        w.step(0.002).unwrap();
+    }
+    let before = w.ft_reading("ft").unwrap().force;
+    while w.time() < t0 + 0.2 {
+        w.step(0.002).unwrap();
+    }
+    let during = w.ft_reading("ft").unwrap().force;
+    // The wrist feels the push, whatever frame it is expressed in.
+    assert!(
+        ((during - before).norm() - push).abs() < 0.5,
+        "{:?}",
+        during - before
+    );
+    while w.time() < t0 + 0.6 {
+        w.step(0.002).unwrap();
+    }
+    assert!(
+        (w.ft_reading("ft").unwrap().force - before).norm() < 0.5,
+        "push over"
+    );
+}
+
+#[test]
+fn a_dropped_object_falls_past_the_palm_and_the_mouse_sees_it() {
+    let near = mouse_counts_during_drop(0.001);
+    assert!(near > 100, "mouse saw {near} counts 1 mm away");
+    let far = mouse_counts_during_drop(0.010);
+    assert_eq!(far, 0, "nothing beyond the mouse's few-mm range");
+}
+
+/// Sideways palm beside the drop line of fall-003, `gap` from the tube's surface; returns the
+/// mouse counts read at 100 Hz during the fall.
+fn mouse_counts_during_drop(gap: f64) -> i64 {
+    let mut w = load("fall-003.ron", 1);
+    // Put the open palm, facing sideways (+y), beside the drop line.
+    let tube_r = 0.0375;
+    let palm = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(0.55, -tube_r - gap, 1.05),
+        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
+    );
+    w.command_palm_pose("arm", palm, 0.3).unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    let at = w
+        .spec
+        .agents
+        .iter()
+        .find_map(|a| match a {
+            tendon_sim::agents::AgentSpec::Drop { at, .. } => Some(*at),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        w.time() < at,
+        "arm must be in place before the drop at {at} s (t = {})",
+        w.time()
+    );
+    w.mouse_read("mouse").unwrap();
+    let mut total = 0i64;
+    let mut reads = Vec::new();
+    while w.time() < at + 1.5 {
+        // 100 Hz reads (003), 2 ms steps.
+        for _ in 0..5 {
+            w.step(0.002).unwrap();
+        }
+        let (dx, dy) = w.mouse_read("mouse").unwrap();
+        total += (dx.abs() + dy.abs()) as i64;
+        reads.push((dx, dy));
+    }
+    let t = w.truth();
+    let o = t.object("tube").unwrap();
+    assert_eq!(o.motion, ObjectMotion::Resting, "landed on the table");
+    assert!(!fall_caught(&t, "tube"), "nobody closed the hand");
+    let _ = reads;
+    total
+}
+
+/// Drop the tube between the open fingers (palm facing down, tube released at palm level)
+/// and close the hand `delay` s after the release.
+fn catch_after(delay: f64) -> tendon_sim::truth::Truth {
+    let mut spec = load_world(&worlds_dir().join("fall-003.ron")).unwrap();
+    let palm_p = Vector3::new(0.55, 0.0, 1.10);
+    for a in &mut spec.agents {
+        if let tendon_sim::agents::AgentSpec::Drop { pose, .. } = a {
+            // Tube axis along the palm's y (across the fingers), centre 45 mm below the palm.
+            pose.xyz = (palm_p.x, palm_p.y, palm_p.z - 0.045);
+            pose.rpy = (std::f64::consts::FRAC_PI_2, 0.0, 0.0);
+        }
+    }
+    let at = spec
+        .agents
+        .iter()
+        .find_map(|a| match a {
+            tendon_sim::agents::AgentSpec::Drop { at, .. } => Some(*at),
+            _ => None,
+        })
+        .unwrap();
+    let mut w = World::new(spec, 1).unwrap();
+    w.command_palm_pose("arm", top_down(palm_p, 0.0), 0.3)
+        .unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    assert!(w.time() < at);
+    while w.time() < at + delay {
+        w.step(0.002).unwrap();
+    }
+    w.hand_mut("hand").unwrap().command_closure(1.0);
+    run_for(&mut w, 0.002, 1.5).unwrap();
+    w.truth()
+}
+
+#[test]
+fn closing_on_a_falling_object_in_time_catches_it_and_late_does_not() {
+    let early = catch_after(0.0);
+    assert!(fall_caught(&early, "tube"), "{:?}", early.object("tube"));
+    let late = catch_after(0.5);
+    assert!(!fall_caught(&late, "tube"), "{:?}", late.object("tube"));
+}
