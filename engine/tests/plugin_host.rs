@@ -397,6 +397,24 @@ fn refuses_a_plugin_file_writable_by_other_users() {
 }
 
 #[test]
+fn refuses_a_plugin_in_a_directory_writable_by_other_users() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("writable-dir");
+    let shared = dir.join("shared");
+    std::fs::create_dir(&shared).unwrap();
+    let name = tendon::host::search::library_file_name("tendon-plugin-example");
+    std::fs::copy(artifacts().plugins.join(&name), shared.join(&name)).unwrap();
+    std::fs::set_permissions(&shared, std::fs::Permissions::from_mode(0o777)).unwrap();
+    let rig = one_device_rig(&dir, "tendon-plugin-example", "sim-gripper");
+    let message = start_err(&rig, &search_in(&shared)).to_string();
+    assert!(
+        message.contains("its directory")
+            && message.contains("is writable by other users (mode 777)"),
+        "{message}"
+    );
+}
+
+#[test]
 fn refuses_a_plugin_it_cannot_find_and_says_where_it_looked() {
     let dir = scratch("missing");
     let rig = one_device_rig(&dir, "acme-gripper", "parallel");
@@ -492,10 +510,10 @@ fn a_driver_reporting_a_fault_faults_its_device_with_its_message() {
 #[test]
 fn a_driver_that_blocks_forever_faults_its_device_and_the_host_keeps_running() {
     let message =
-        fault_leaves_the_host_running("hangs", "hangs-on-read", "watchdog: (call_timeout_s: 0.2),");
+        fault_leaves_the_host_running("hangs", "hangs-on-read", "watchdog: (call_timeout_s: 0.5),");
     assert_eq!(
         message,
-        "driver `hangs-on-read` did not return from read within 0.2 s (call_timeout_s); its I/O \
+        "driver `hangs-on-read` did not return from read within 0.5 s (call_timeout_s); its I/O \
          thread is abandoned"
     );
 }

@@ -209,6 +209,13 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         ));
         return io.fail_safe(driver);
     }
+    if shared.spec.rate_hz > description.rates.max_hz {
+        shared.fault(format!(
+            "rate_hz {} is faster than the device's maximum rate, {} Hz",
+            shared.spec.rate_hz, description.rates.max_hz
+        ));
+        return io.fail_safe(driver);
+    }
     *lock(&shared.description) = Some(description);
     if io.call(DriverCall::Start, || driver.start()).is_none() {
         return io.fail_safe(driver);

@@ -2,7 +2,7 @@
 //! passes codec bytes in, takes the plugin's result buffer, copies it, and hands the buffer
 //! straight back to the plugin's `free_buffer` (whoever allocates frees).
 
-use std::fmt;
+use std::{ffi::CString, fmt};
 
 use tendon_plugin_api::{
     ConfigError, DeviceCommand, DeviceDescription, DeviceState, DriverError,
@@ -56,13 +56,22 @@ fn outcome(status: CallStatus, bytes: Vec<u8>) -> Result<Vec<u8>, CallFailure> {
     }
 }
 
+/// Config text as the C string the ABI passes.
+fn config_c_string(config: &str) -> Result<CString, String> {
+    CString::new(config).map_err(|_| "config contains a NUL character".to_string())
+}
+
 /// Checks `config` (RON text) against `info`'s config schema, in the plugin. The error's
 /// line and column are within `config`.
 pub fn check_config(info: &DriverInfo, config: &str) -> Result<(), ConfigError> {
+    let config = config_c_string(config).map_err(|message| ConfigError {
+        message,
+        line: 1,
+        col: 1,
+    })?;
     let mut out = ByteBuffer::EMPTY;
-    // Safety: a valid slice and output slot for the duration of the call.
-    let status =
-        unsafe { (info.declaration.check_config)(ByteSlice::new(config.as_bytes()), &mut out) };
+    // Safety: a valid C string and output slot for the duration of the call.
+    let status = unsafe { (info.declaration.check_config)(config.as_ptr(), &mut out) };
     let bytes = take(info, out);
     match status {
         CallStatus::OK => Ok(()),
@@ -99,12 +108,11 @@ unsafe impl Send for DriverInstance {}
 impl DriverInstance {
     /// Opens a driver from its RON config text.
     pub fn open(info: &'static DriverInfo, config: &str) -> Result<DriverInstance, CallFailure> {
+        let config = config_c_string(config).map_err(CallFailure::Error)?;
         let mut handle: DriverHandle = std::ptr::null_mut();
         let mut out = ByteBuffer::EMPTY;
-        // Safety: valid slice, handle slot and output slot for the duration of the call.
-        let status = unsafe {
-            (info.declaration.open)(ByteSlice::new(config.as_bytes()), &mut handle, &mut out)
-        };
+        // Safety: valid C string, handle slot and output slot for the duration of the call.
+        let status = unsafe { (info.declaration.open)(config.as_ptr(), &mut handle, &mut out) };
         outcome(status, take(info, out))?;
         if handle.is_null() {
             return Err(CallFailure::Protocol(

@@ -247,15 +247,25 @@ impl DriverHost {
             });
         }
         // Every device leaves Starting: its driver starts, fails, or overruns its call timeout
-        // and the supervisor faults it.
-        while host
-            .devices
-            .iter()
-            .any(|slot| slot.shared.status() == DeviceStatus::Starting)
-        {
+        // and the supervisor faults it. A device thread that ended without leaving Starting
+        // (a host bug) faults its device rather than hang the start.
+        loop {
+            let mut starting = false;
+            for slot in &host.devices {
+                if slot.shared.status() == DeviceStatus::Starting {
+                    if slot.thread.as_ref().is_some_and(JoinHandle::is_finished) {
+                        slot.shared
+                            .fault("the device thread ended while starting".to_string());
+                    } else {
+                        starting = true;
+                    }
+                }
+            }
+            if !starting {
+                return Ok(host);
+            }
             std::thread::sleep(Duration::from_millis(1));
         }
-        Ok(host)
     }
 
     fn slot(&self, device: &str) -> Option<&DeviceSlot> {

@@ -3,7 +3,8 @@
 //!
 //! Checks, in order — the file checks come before `dlopen`, because opening a library runs its
 //! initialisers, i.e. its code:
-//! 1. the file is not writable by other users (anyone could swap the code tendon runs);
+//! 1. the file, and its directory unless sticky, are not writable by other users (anyone
+//!    could swap the code tendon runs);
 //! 2. the file starts like a shared library (ELF, Mach-O or PE);
 //! 3. `dlopen` succeeds (all symbols resolved now, not lazily mid-run);
 //! 4. it exports [`ENTRY_POINT`];
@@ -82,6 +83,15 @@ pub enum LoadError {
          replace the code tendon runs; fix with `chmod o-w {path}`"
     )]
     WritableByOthers { path: PathBuf, mode: u32 },
+    #[error(
+        "refusing plugin {path}: its directory {dir} is writable by other users (mode \
+         {mode:o}), so anyone could replace the plugin; fix with `chmod o-w {dir}`"
+    )]
+    DirectoryWritableByOthers {
+        path: PathBuf,
+        dir: PathBuf,
+        mode: u32,
+    },
     #[error("{path} is not a shared library ({reason}); a plugin is a cdylib built by cargo")]
     NotSharedLibrary { path: PathBuf, reason: String },
     #[error("cannot load plugin {path}: {message}")]
@@ -163,6 +173,20 @@ fn check_permissions(path: &Path) -> Result<(), LoadError> {
             path: path.to_path_buf(),
             mode,
         });
+    }
+    // A directory others can write to lets them swap the file, unless it is sticky (as /tmp
+    // is), which limits renames and deletions to the file's owner.
+    if let Some(dir) = path.parent()
+        && let Ok(dir_metadata) = std::fs::metadata(dir)
+    {
+        let dir_mode = dir_metadata.permissions().mode() & 0o7777;
+        if dir_mode & 0o002 != 0 && dir_mode & 0o1000 == 0 {
+            return Err(LoadError::DirectoryWritableByOthers {
+                path: path.to_path_buf(),
+                dir: dir.to_path_buf(),
+                mode: dir_mode,
+            });
+        }
     }
     Ok(())
 }

@@ -92,12 +92,14 @@ pub struct DriverDeclaration {
     pub kind: *const c_char,
     /// Human-readable config schema (C string).
     pub config_schema: *const c_char,
-    /// Checks RON config text (UTF-8 bytes) against the driver's config type without opening
-    /// anything.
-    pub check_config: unsafe extern "C" fn(config: ByteSlice, out: *mut ByteBuffer) -> CallStatus,
-    /// Opens a driver from RON config text; on success writes the instance to `driver`.
+    /// Checks RON config text (a UTF-8 C string) against the driver's config type without
+    /// opening anything.
+    pub check_config:
+        unsafe extern "C" fn(config: *const c_char, out: *mut ByteBuffer) -> CallStatus,
+    /// Opens a driver from RON config text (a UTF-8 C string); on success writes the instance
+    /// to `driver`.
     pub open: unsafe extern "C" fn(
-        config: ByteSlice,
+        config: *const c_char,
         driver: *mut DriverHandle,
         out: *mut ByteBuffer,
     ) -> CallStatus,

@@ -9,6 +9,7 @@
 
 use std::{
     any::Any,
+    ffi::{CStr, c_char},
     panic::{AssertUnwindSafe, catch_unwind},
 };
 
@@ -108,24 +109,29 @@ fn guarded(out: *mut ByteBuffer, body: impl FnOnce() -> Outcome) -> CallStatus {
     status
 }
 
-fn config_text<'a>(config: ByteSlice) -> Result<&'a str, ConfigError> {
-    // Safety: the host passes a slice valid for the duration of the call.
-    let bytes = unsafe { config.as_bytes() };
-    std::str::from_utf8(bytes).map_err(|e| ConfigError {
-        message: format!("config is not UTF-8: {e}"),
+fn config_text<'a>(config: *const c_char) -> Result<&'a str, ConfigError> {
+    let error = |message: String| ConfigError {
+        message,
         line: 1,
         col: 1,
-    })
+    };
+    if config.is_null() {
+        return Err(error("no config (null pointer)".to_string()));
+    }
+    // Safety: the host passes a nul-terminated string valid for the duration of the call.
+    let text = unsafe { CStr::from_ptr(config) };
+    text.to_str()
+        .map_err(|e| error(format!("config is not UTF-8: {e}")))
 }
 
-fn parse<D: Driver>(config: ByteSlice) -> Result<D::Config, ConfigError> {
+fn parse<D: Driver>(config: *const c_char) -> Result<D::Config, ConfigError> {
     config::parse_config::<D::Config>(config_text(config)?)
 }
 
 /// # Safety
-/// The host must pass a byte slice valid for the call and a valid `out` slot.
+/// The host must pass a nul-terminated string valid for the call and a valid `out` slot.
 pub unsafe extern "C" fn check_config<D: Driver>(
-    config: ByteSlice,
+    config: *const c_char,
     out: *mut ByteBuffer,
 ) -> CallStatus {
     guarded(out, || {
@@ -138,7 +144,7 @@ pub unsafe extern "C" fn check_config<D: Driver>(
 /// # Safety
 /// As [`check_config`], and `driver` must be a valid slot for the new handle.
 pub unsafe extern "C" fn open<D: Driver>(
-    config: ByteSlice,
+    config: *const c_char,
     driver: *mut DriverHandle,
     out: *mut ByteBuffer,
 ) -> CallStatus {
