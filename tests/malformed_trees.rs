@@ -9,9 +9,9 @@
 use std::path::{Path, PathBuf};
 
 use tendon::file::{self, DeviceCatalog};
+use tendon::tree::Registry;
 use tendon::tree::ports::PortSpec;
 use tendon::tree::registry::{Category, Children, NodeKind};
-use tendon::tree::Registry;
 
 /// The product's registry plus two leaves with device ports, standing in for the grasping
 /// leaves so that the device checks can be exercised with the built-ins alone.
@@ -19,9 +19,13 @@ fn registry() -> Registry {
     let mut r = tendon_behaviors::registry();
     for (name, port, kind) in [("TestGrip", "hand", "hand"), ("TestMoveArm", "arm", "arm")] {
         r.register(
-            NodeKind::new(name, Category::Action, Children::None, "test leaf commanding a device", |_| {
-                Ok(Box::new(tendon::tree::leaf::AlwaysSuccess))
-            })
+            NodeKind::new(
+                name,
+                Category::Action,
+                Children::None,
+                "test leaf commanding a device",
+                |_| Ok(Box::new(tendon::tree::leaf::AlwaysSuccess)),
+            )
             .port(PortSpec::commanded_device(port, kind, "the device")),
         );
     }
@@ -39,7 +43,11 @@ fn render(path: &Path, registry: &Registry) -> String {
         .rig
         .as_ref()
         .map(|(p, _)| tendon::host::rig::Rig::load(p).expect("the corpus rigs load"));
-    let result = file::check(path, registry, rig.as_ref().map(|r| r as &dyn DeviceCatalog));
+    let result = file::check(
+        path,
+        registry,
+        rig.as_ref().map(|r| r as &dyn DeviceCatalog),
+    );
     let out = match result {
         Ok(_) => "no errors\n".to_string(),
         Err(e) => e.render(),
@@ -58,14 +66,26 @@ fn every_malformed_tree_is_refused_with_its_located_message() {
         .filter(|p| p.extension().is_some_and(|e| e == "ron"))
         .collect();
     files.sort();
-    assert!(files.len() >= 40, "the corpus has {} files, want at least 40", files.len());
+    assert!(
+        files.len() >= 40,
+        "the corpus has {} files, want at least 40",
+        files.len()
+    );
     let bless = std::env::var_os("TENDON_BLESS").is_some();
     let mut mismatches = Vec::new();
     for f in &files {
         let got = render(f, &registry);
-        assert!(!got.starts_with("no errors"), "{} was accepted", f.display());
+        assert!(
+            !got.starts_with("no errors"),
+            "{} was accepted",
+            f.display()
+        );
         // Every error names file:line:col.
-        assert!(got.contains(".ron:"), "{}: no location in\n{got}", f.display());
+        assert!(
+            got.contains(".ron:"),
+            "{}: no location in\n{got}",
+            f.display()
+        );
         let expected_path = f.with_extension("expected");
         if bless {
             std::fs::write(&expected_path, &got).expect("write .expected");
@@ -74,10 +94,18 @@ fn every_malformed_tree_is_refused_with_its_located_message() {
         let expected = std::fs::read_to_string(&expected_path)
             .unwrap_or_else(|_| panic!("{} has no .expected file (bless it)", f.display()));
         if got != expected {
-            mismatches.push(format!("--- {}\nexpected:\n{expected}\ngot:\n{got}", f.display()));
+            mismatches.push(format!(
+                "--- {}\nexpected:\n{expected}\ngot:\n{got}",
+                f.display()
+            ));
         }
     }
-    assert!(mismatches.is_empty(), "{} mismatches:\n{}", mismatches.len(), mismatches.join("\n"));
+    assert!(
+        mismatches.is_empty(),
+        "{} mismatches:\n{}",
+        mismatches.len(),
+        mismatches.join("\n")
+    );
 }
 
 #[test]
@@ -89,8 +117,13 @@ fn every_shipped_tree_checks_clean() {
         let p = e.expect("readable").path();
         if p.extension().is_some_and(|x| x == "ron") {
             let (doc, _) = file::document::load(&p);
-            let rig = doc.rig.as_ref().map(|(r, _)| tendon::host::rig::Rig::load(r).expect("rig loads"));
-            if let Err(e) = file::check(&p, &registry, rig.as_ref().map(|r| r as &dyn DeviceCatalog)) {
+            let rig = doc
+                .rig
+                .as_ref()
+                .map(|(r, _)| tendon::host::rig::Rig::load(r).expect("rig loads"));
+            if let Err(e) =
+                file::check(&p, &registry, rig.as_ref().map(|r| r as &dyn DeviceCatalog))
+            {
                 panic!("{} has errors:\n{e}", p.display());
             }
             checked += 1;

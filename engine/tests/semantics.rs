@@ -13,7 +13,10 @@ use Status::{Failure as F, Running as R, Success as S};
 #[test]
 fn a_parent_waits_for_the_children_it_halts() {
     let mut h = harness_with(
-        &format!("ReactiveSequence([Condition(if: \"{{ok}}\"), {}])", sh("act", "R", 3)),
+        &format!(
+            "ReactiveSequence([Condition(if: \"{{ok}}\"), {}])",
+            sh("act", "R", 3)
+        ),
         "\"ok\": true",
         "",
     );
@@ -31,7 +34,10 @@ fn a_parent_waits_for_the_children_it_halts() {
 #[test]
 fn a_halt_once_begun_completes_before_the_node_restarts() {
     let mut h = harness_with(
-        &format!("ReactiveSequence([Condition(if: \"{{ok}}\"), {}])", sh("act", "R", 3)),
+        &format!(
+            "ReactiveSequence([Condition(if: \"{{ok}}\"), {}])",
+            sh("act", "R", 3)
+        ),
         "\"ok\": true",
         "",
     );
@@ -44,7 +50,11 @@ fn a_halt_once_begun_completes_before_the_node_restarts() {
     assert_eq!(h.tick(), F);
     h.calls();
     assert_eq!(h.tick(), R);
-    assert_eq!(h.calls(), v(&["act:R"]), "restarts afresh after reaching rest");
+    assert_eq!(
+        h.calls(),
+        v(&["act:R"]),
+        "restarts afresh after reaching rest"
+    );
 }
 
 #[test]
@@ -63,25 +73,55 @@ fn ticking_a_halting_node_continues_its_halt() {
 
 #[test]
 fn a_tree_halt_is_done_only_when_every_halting_node_has_finished() {
-    let mut h = harness(&format!("Parallel([{}, {}])", sh("a", "R", 2), sh("b", "R", 4)));
+    let mut h = harness(&format!(
+        "Parallel([{}, {}])",
+        sh("a", "R", 2),
+        sh("b", "R", 4)
+    ));
     h.tick();
     h.calls();
     let steps: Vec<Halt> = (0..4).map(|_| h.halt()).collect();
-    assert_eq!(steps, vec![Halt::Pending, Halt::Pending, Halt::Pending, Halt::Done]);
-    assert_eq!(h.calls(), v(&["a:halt…", "b:halt…", "a:halt", "b:halt…", "b:halt…", "b:halt"]));
+    assert_eq!(
+        steps,
+        vec![Halt::Pending, Halt::Pending, Halt::Pending, Halt::Done]
+    );
+    assert_eq!(
+        h.calls(),
+        v(&[
+            "a:halt…",
+            "b:halt…",
+            "a:halt",
+            "b:halt…",
+            "b:halt…",
+            "b:halt"
+        ])
+    );
 }
 
 // ------------------------------------------------------------------ control nodes
 
 #[test]
 fn sequence_ticks_in_order_and_restarts_after_a_failure() {
-    let mut h = harness(&format!("Sequence([{}, {}, {}])", s("a", "S"), s("b", "RF"), s("c", "S")));
+    let mut h = harness(&format!(
+        "Sequence([{}, {}, {}])",
+        s("a", "S"),
+        s("b", "RF"),
+        s("c", "S")
+    ));
     assert_eq!(h.tick(), R);
     assert_eq!(h.ticks(), v(&["a:S", "b:R"]));
     assert_eq!(h.tick(), F);
-    assert_eq!(h.ticks(), v(&["b:F"]), "resumes the running child; c never runs");
+    assert_eq!(
+        h.ticks(),
+        v(&["b:F"]),
+        "resumes the running child; c never runs"
+    );
     assert_eq!(h.tick(), R);
-    assert_eq!(h.ticks(), v(&["a:S", "b:R"]), "the next run starts at the first child");
+    assert_eq!(
+        h.ticks(),
+        v(&["a:S", "b:R"]),
+        "the next run starts at the first child"
+    );
 }
 
 #[test]
@@ -93,7 +133,11 @@ fn sequence_succeeds_after_the_last_child_and_resets_children() {
 
 #[test]
 fn sequence_with_memory_resumes_at_the_failed_child_also_after_a_halt() {
-    let mut h = harness(&format!("SequenceWithMemory([{}, {}])", s("a", "S"), s("b", "RF")));
+    let mut h = harness(&format!(
+        "SequenceWithMemory([{}, {}])",
+        s("a", "S"),
+        s("b", "RF")
+    ));
     h.tick();
     assert_eq!(h.tick(), F);
     h.calls();
@@ -106,7 +150,12 @@ fn sequence_with_memory_resumes_at_the_failed_child_also_after_a_halt() {
 
 #[test]
 fn fallback_stops_at_the_first_success() {
-    let mut h = harness(&format!("Fallback([{}, {}, {}])", s("a", "F"), s("b", "RS"), s("c", "S")));
+    let mut h = harness(&format!(
+        "Fallback([{}, {}, {}])",
+        s("a", "F"),
+        s("b", "RS"),
+        s("c", "S")
+    ));
     assert_eq!(h.tick(), R);
     assert_eq!(h.ticks(), v(&["a:F", "b:R"]));
     assert_eq!(h.tick(), S);
@@ -117,18 +166,30 @@ fn fallback_stops_at_the_first_success() {
 
 #[test]
 fn reactive_sequence_rechecks_from_the_first_child_and_halts_the_others() {
-    let mut h = harness(&format!("ReactiveSequence([{}, {}])", s("a", "S"), s("b", "R")));
+    let mut h = harness(&format!(
+        "ReactiveSequence([{}, {}])",
+        s("a", "S"),
+        s("b", "R")
+    ));
     assert_eq!(h.tick(), R);
     assert_eq!(h.calls(), v(&["a:S", "b:R", "a:reset"]));
     assert_eq!(h.tick(), R);
-    assert_eq!(h.calls(), v(&["a:S", "b:R", "a:reset"]), "a is re-ticked every tick");
+    assert_eq!(
+        h.calls(),
+        v(&["a:S", "b:R", "a:reset"]),
+        "a is re-ticked every tick"
+    );
 }
 
 #[test]
 fn reactive_sequence_preempts_a_later_running_child() {
     // b runs, then the earlier child a starts running itself: b is halted.
     let mut h = harness_with(
-        &format!("ReactiveSequence([Fallback([Condition(if: \"{{ok}}\"), {}]), {}])", s("wait", "R"), sh("b", "R", 2)),
+        &format!(
+            "ReactiveSequence([Fallback([Condition(if: \"{{ok}}\"), {}]), {}])",
+            s("wait", "R"),
+            sh("b", "R", 2)
+        ),
         "\"ok\": true",
         "",
     );
@@ -144,7 +205,10 @@ fn reactive_sequence_preempts_a_later_running_child() {
 #[test]
 fn reactive_fallback_halts_the_running_child_when_an_earlier_one_succeeds() {
     let mut h = harness_with(
-        &format!("ReactiveFallback([Condition(if: \"{{done}}\"), {}])", sh("act", "R", 2)),
+        &format!(
+            "ReactiveFallback([Condition(if: \"{{done}}\"), {}])",
+            sh("act", "R", 2)
+        ),
         "\"done\": false",
         "",
     );
@@ -153,7 +217,11 @@ fn reactive_fallback_halts_the_running_child_when_an_earlier_one_succeeds() {
     assert_eq!(h.tick(), R, "waits for act's halt");
     assert_eq!(h.tick(), S);
     assert_eq!(h.calls(), v(&["act:R", "act:halt…", "act:halt"]));
-    let mut h = harness(&format!("ReactiveFallback([{}, {}])", s("a", "F"), s("b", "F")));
+    let mut h = harness(&format!(
+        "ReactiveFallback([{}, {}])",
+        s("a", "F"),
+        s("b", "F")
+    ));
     assert_eq!(h.tick(), F);
 }
 
@@ -169,7 +237,11 @@ fn parallel_succeeds_at_its_threshold_and_halts_the_rest() {
     assert_eq!(h.tick(), R);
     h.calls();
     assert_eq!(h.tick(), S);
-    assert_eq!(h.calls(), v(&["b:S", "a:reset", "b:reset", "c:halt"]), "a is not re-ticked; c is not ticked after the threshold");
+    assert_eq!(
+        h.calls(),
+        v(&["b:S", "a:reset", "b:reset", "c:halt"]),
+        "a is not re-ticked; c is not ticked after the threshold"
+    );
 }
 
 #[test]
@@ -183,22 +255,44 @@ fn parallel_fails_at_its_failure_threshold_or_when_success_is_impossible() {
         s("b", "F"),
         s("c", "R")
     ));
-    assert_eq!(h.tick(), F, "two of three failed: two successes are impossible");
-    assert_eq!(h.calls(), v(&["a:F", "b:F", "a:reset", "b:reset"]), "c is never ticked");
+    assert_eq!(
+        h.tick(),
+        F,
+        "two of three failed: two successes are impossible"
+    );
+    assert_eq!(
+        h.calls(),
+        v(&["a:F", "b:F", "a:reset", "b:reset"]),
+        "c is never ticked"
+    );
 }
 
 #[test]
 fn if_then_else_evaluates_its_condition_once_per_run() {
-    let mut h = harness(&format!("IfThenElse([{}, {}, {}])", s("c", "RS"), s("t", "S"), s("e", "S")));
+    let mut h = harness(&format!(
+        "IfThenElse([{}, {}, {}])",
+        s("c", "RS"),
+        s("t", "S"),
+        s("e", "S")
+    ));
     assert_eq!(h.tick(), R);
     assert_eq!(h.tick(), S);
     assert_eq!(h.ticks(), v(&["c:R", "c:S", "t:S"]));
-    let mut h = harness(&format!("IfThenElse([{}, {}, {}])", s("c", "F"), s("t", "S"), s("e", "F")));
+    let mut h = harness(&format!(
+        "IfThenElse([{}, {}, {}])",
+        s("c", "F"),
+        s("t", "S"),
+        s("e", "F")
+    ));
     assert_eq!(h.tick(), F);
     assert_eq!(h.ticks(), v(&["c:F", "e:F"]));
     let mut h = harness(&format!("IfThenElse([{}, {}])", s("c", "F"), s("t", "S")));
     assert_eq!(h.tick(), F, "no else-branch");
-    let mut h = harness_with(&format!("IfThenElse([Condition(if: \"{{ok}}\"), {}])", s("t", "RRS")), "\"ok\": true", "");
+    let mut h = harness_with(
+        &format!("IfThenElse([Condition(if: \"{{ok}}\"), {}])", s("t", "RRS")),
+        "\"ok\": true",
+        "",
+    );
     h.tick();
     h.set("ok", Value::Bool(false));
     assert_eq!(h.tick(), R, "the condition is not re-checked");
@@ -208,24 +302,41 @@ fn if_then_else_evaluates_its_condition_once_per_run() {
 #[test]
 fn while_do_else_switches_branches_only_after_the_halt_completes() {
     let mut h = harness_with(
-        &format!("WhileDoElse([Condition(if: \"{{ok}}\"), {}, {}])", sh("do", "R", 2), s("else", "S")),
+        &format!(
+            "WhileDoElse([Condition(if: \"{{ok}}\"), {}, {}])",
+            sh("do", "R", 2),
+            s("else", "S")
+        ),
         "\"ok\": true",
         "",
     );
     assert_eq!(h.tick(), R);
     h.set("ok", Value::Bool(false));
     assert_eq!(h.tick(), R);
-    assert_eq!(h.calls(), v(&["do:R", "do:halt…"]), "else does not start while do is halting");
+    assert_eq!(
+        h.calls(),
+        v(&["do:R", "do:halt…"]),
+        "else does not start while do is halting"
+    );
     assert_eq!(h.tick(), S);
     assert_eq!(h.ticks(), v(&["else:S"]));
-    let mut h = harness_with(&format!("WhileDoElse([Condition(if: \"{{ok}}\"), {}])", s("do", "R")), "\"ok\": false", "");
+    let mut h = harness_with(
+        &format!("WhileDoElse([Condition(if: \"{{ok}}\"), {}])", s("do", "R")),
+        "\"ok\": false",
+        "",
+    );
     assert_eq!(h.tick(), F, "no else-branch");
 }
 
 #[test]
 fn switch_runs_the_matching_case_and_halts_the_previous_one_first() {
     let mut h = harness_with(
-        &format!("Switch(variable: \"{{mode}}\", cases: [\"a\", \"b\"], [{}, {}, {}])", sh("A", "R", 2), s("B", "R"), s("D", "S")),
+        &format!(
+            "Switch(variable: \"{{mode}}\", cases: [\"a\", \"b\"], [{}, {}, {}])",
+            sh("A", "R", 2),
+            s("B", "R"),
+            s("D", "S")
+        ),
         "\"mode\": \"a\"",
         "",
     );
@@ -242,7 +353,12 @@ fn switch_runs_the_matching_case_and_halts_the_previous_one_first() {
 
 #[test]
 fn try_catch_runs_the_cleanup_after_a_failure_and_then_fails() {
-    let mut h = harness(&format!("TryCatch([{}, {}, {}])", s("a", "S"), s("b", "RF"), s("clean", "RS")));
+    let mut h = harness(&format!(
+        "TryCatch([{}, {}, {}])",
+        s("a", "S"),
+        s("b", "RF"),
+        s("clean", "RS")
+    ));
     assert_eq!(h.tick(), R);
     assert_eq!(h.tick(), R);
     assert_eq!(h.tick(), F);
@@ -254,14 +370,25 @@ fn try_catch_runs_the_cleanup_after_a_failure_and_then_fails() {
 
 #[test]
 fn try_catch_runs_the_cleanup_when_halted_and_the_halt_waits_for_it() {
-    let mut h = harness(&format!("TryCatch([{}, {}])", s("a", "R"), s("clean", "RS")));
+    let mut h = harness(&format!(
+        "TryCatch([{}, {}])",
+        s("a", "R"),
+        s("clean", "RS")
+    ));
     h.tick();
     h.calls();
     assert_eq!(h.halt(), Halt::Pending);
     assert_eq!(h.halt(), Halt::Pending);
     assert_eq!(h.halt(), Halt::Done);
-    assert_eq!(h.calls(), v(&["a:halt", "clean:R", "clean:S", "clean:reset"]));
-    let mut h = harness(&format!("TryCatch(catch_on_halt: false, [{}, {}])", s("a", "R"), s("clean", "S")));
+    assert_eq!(
+        h.calls(),
+        v(&["a:halt", "clean:R", "clean:S", "clean:reset"])
+    );
+    let mut h = harness(&format!(
+        "TryCatch(catch_on_halt: false, [{}, {}])",
+        s("a", "R"),
+        s("clean", "S")
+    ));
     h.tick();
     h.calls();
     assert_eq!(h.halt(), Halt::Done);
@@ -293,7 +420,11 @@ fn retry_reruns_a_failed_child_on_the_next_tick_until_attempts_run_out() {
     let mut h = harness(&format!("Retry(attempts: 3, {})", s("a", "F")));
     assert_eq!([h.tick(), h.tick(), h.tick()], [R, R, F]);
     assert_eq!(h.ticks(), v(&["a:F", "a:F", "a:F"]));
-    let mut h = harness_with("Retry(attempts: 5, Condition(if: \"{ok}\"))", "\"ok\": false", "");
+    let mut h = harness_with(
+        "Retry(attempts: 5, Condition(if: \"{ok}\"))",
+        "\"ok\": false",
+        "",
+    );
     assert_eq!(h.tick(), R);
     h.set("ok", Value::Bool(true));
     assert_eq!(h.tick(), S);
@@ -310,7 +441,11 @@ fn repeat_reruns_a_succeeding_child_and_fails_on_failure() {
 
 #[test]
 fn keep_running_until_failure_runs_until_the_child_fails() {
-    let mut h = harness_with("KeepRunningUntilFailure(Condition(if: \"{ok}\"))", "\"ok\": true", "");
+    let mut h = harness_with(
+        "KeepRunningUntilFailure(Condition(if: \"{ok}\"))",
+        "\"ok\": true",
+        "",
+    );
     assert_eq!([h.tick(), h.tick()], [R, R]);
     h.set("ok", Value::Bool(false));
     assert_eq!(h.tick(), F);
@@ -351,16 +486,34 @@ fn run_once_runs_its_child_once_and_remembers_across_halts() {
 
 #[test]
 fn precondition_checks_every_tick_and_halts_the_child_when_it_turns_false() {
-    let mut h = harness_with(&format!("Precondition(if: \"{{ok}}\", {})", sh("a", "R", 2)), "\"ok\": true", "");
+    let mut h = harness_with(
+        &format!("Precondition(if: \"{{ok}}\", {})", sh("a", "R", 2)),
+        "\"ok\": true",
+        "",
+    );
     assert_eq!(h.tick(), R);
     h.set("ok", Value::Bool(false));
     assert_eq!(h.tick(), R);
     assert_eq!(h.tick(), F);
     assert_eq!(h.calls(), v(&["a:R", "a:halt…", "a:halt"]));
-    let mut h = harness_with(&format!("Precondition(if: \"{{ok}}\", else: Success, {})", s("a", "F")), "\"ok\": false", "");
+    let mut h = harness_with(
+        &format!(
+            "Precondition(if: \"{{ok}}\", else: Success, {})",
+            s("a", "F")
+        ),
+        "\"ok\": false",
+        "",
+    );
     assert_eq!(h.tick(), S);
     assert!(h.ticks().is_empty());
-    let mut h = harness_with(&format!("Precondition(if: \"{{ok}}\", else: Running, {})", s("a", "S")), "\"ok\": false", "");
+    let mut h = harness_with(
+        &format!(
+            "Precondition(if: \"{{ok}}\", else: Running, {})",
+            s("a", "S")
+        ),
+        "\"ok\": false",
+        "",
+    );
     assert_eq!(h.tick(), R, "else: Running waits");
 }
 
@@ -374,11 +527,25 @@ fn subtrees_remap_ports_and_keep_their_other_keys_private() {
     assert_eq!(h.tick(), S);
     assert_eq!(h.get("b"), Some(Value::Int(7)));
     assert_eq!(h.get("c"), Some(Value::Int(7)));
-    assert_eq!(h.get("seen"), Some(Value::Bool(true)), "`@` reaches the root blackboard");
+    assert_eq!(
+        h.get("seen"),
+        Some(Value::Bool(true)),
+        "`@` reaches the root blackboard"
+    );
     assert_eq!(h.get("scratch"), None, "not in the parent's scope");
     assert_eq!(h.get("Sequence/Copy/scratch"), Some(Value::Int(1)));
-    assert_eq!(h.get("Sequence/Copy#2/scratch"), Some(Value::Int(1)), "each instance has its own scope");
-    let paths: Vec<&str> = h.tree.nodes.iter().filter(|n| n.kind == "Copy").map(|n| n.path.as_str()).collect();
+    assert_eq!(
+        h.get("Sequence/Copy#2/scratch"),
+        Some(Value::Int(1)),
+        "each instance has its own scope"
+    );
+    let paths: Vec<&str> = h
+        .tree
+        .nodes
+        .iter()
+        .filter(|n| n.kind == "Copy")
+        .map(|n| n.path.as_str())
+        .collect();
     assert_eq!(paths, ["Sequence/Copy", "Sequence/Copy#2"]);
 }
 
@@ -398,21 +565,35 @@ fn wait_runs_for_its_duration_on_the_trees_clock() {
 
 #[test]
 fn set_blackboard_writes_its_value_and_fails_on_an_unset_source() {
-    let mut h = harness("Sequence([SetBlackboard(key: \"{x}\", value: 2.5), SetBlackboard(key: \"{y}\", value: \"{x}\")])");
+    let mut h = harness(
+        "Sequence([SetBlackboard(key: \"{x}\", value: 2.5), SetBlackboard(key: \"{y}\", value: \"{x}\")])",
+    );
     assert_eq!(h.tick(), S);
     assert_eq!(h.get("y"), Some(Value::Float(2.5)));
-    let mut h = harness("Sequence([SetBlackboard(key: \"{b}\", value: \"{a}\"), SetBlackboard(key: \"{a}\", value: 1)])");
+    let mut h = harness(
+        "Sequence([SetBlackboard(key: \"{b}\", value: \"{a}\"), SetBlackboard(key: \"{a}\", value: 1)])",
+    );
     assert_eq!(h.tick(), F, "a is written only later");
 }
 
 #[test]
 fn condition_succeeds_when_its_expression_holds() {
-    let mut h = harness_with("Condition(if: \"{x} > 2 && {name} == 'cup'\")", "\"x\": 3.0, \"name\": \"cup\"", "");
+    let mut h = harness_with(
+        "Condition(if: \"{x} > 2 && {name} == 'cup'\")",
+        "\"x\": 3.0, \"name\": \"cup\"",
+        "",
+    );
     assert_eq!(h.tick(), S);
     h.set("x", Value::Float(1.0));
     assert_eq!(h.tick(), F);
-    let mut h = harness("Sequence([ForceSuccess(Condition(if: \"{x} > 2\")), SetBlackboard(key: \"{x}\", value: 3)])");
-    assert_eq!(h.tick(), S, "an unset key makes the condition fail, not panic");
+    let mut h = harness(
+        "Sequence([ForceSuccess(Condition(if: \"{x} > 2\")), SetBlackboard(key: \"{x}\", value: 3)])",
+    );
+    assert_eq!(
+        h.tick(),
+        S,
+        "an unset key makes the condition fail, not panic"
+    );
 }
 
 #[test]

@@ -17,7 +17,11 @@ use tendon::tree::registry::{Category, Children, NodeKind};
 use tendon::tree::{NodeId, NodeInfo, Observer, Registry, Status};
 
 #[derive(Parser)]
-#[command(name = "tendon", version, about = "A behaviour-tree task engine for robot grasping")]
+#[command(
+    name = "tendon",
+    version,
+    about = "A behaviour-tree task engine for robot grasping"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -80,7 +84,8 @@ struct RunArgs {
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("TENDON_LOG").unwrap_or_else(|_| "warn".into()),
+            tracing_subscriber::EnvFilter::try_from_env("TENDON_LOG")
+                .unwrap_or_else(|_| "warn".into()),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -132,7 +137,11 @@ fn check(registry: &Registry, trees: &[PathBuf], rig_override: Option<&Path>) ->
             }
         }
     }
-    if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
 }
 
 fn nodes(registry: &Registry, kind: Option<&str>, as_json: bool) -> ExitCode {
@@ -140,7 +149,8 @@ fn nodes(registry: &Registry, kind: Option<&str>, as_json: bool) -> ExitCode {
         Some(k) => match registry.get(k) {
             Some(n) => vec![n],
             None => {
-                let hint = file::source::suggest(k, registry.kinds().map(|n| n.name)).unwrap_or_default();
+                let hint =
+                    file::source::suggest(k, registry.kinds().map(|n| n.name)).unwrap_or_default();
                 eprintln!("error: unknown node kind `{k}` {hint}");
                 return ExitCode::FAILURE;
             }
@@ -149,10 +159,18 @@ fn nodes(registry: &Registry, kind: Option<&str>, as_json: bool) -> ExitCode {
     };
     if as_json {
         let list: Vec<_> = kinds.iter().map(|k| kind_json(k)).collect();
-        println!("{}", serde_json::to_string_pretty(&list).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&list).unwrap_or_default()
+        );
         return ExitCode::SUCCESS;
     }
-    for cat in [Category::Control, Category::Decorator, Category::Action, Category::Condition] {
+    for cat in [
+        Category::Control,
+        Category::Decorator,
+        Category::Action,
+        Category::Condition,
+    ] {
         let of_cat: Vec<_> = kinds.iter().filter(|k| k.category == cat).collect();
         if of_cat.is_empty() {
             continue;
@@ -164,8 +182,15 @@ fn nodes(registry: &Registry, kind: Option<&str>, as_json: bool) -> ExitCode {
                 println!("      children: {}", k.children.describe());
             }
             for p in &k.ports {
-                let default = p.default.as_ref().map(|d| format!(" = {d}")).unwrap_or_default();
-                println!("      {:<14} {:?} {}{default} — {}", p.name, p.direction, p.ty, p.doc);
+                let default = p
+                    .default
+                    .as_ref()
+                    .map(|d| format!(" = {d}"))
+                    .unwrap_or_default();
+                println!(
+                    "      {:<14} {:?} {}{default} — {}",
+                    p.name, p.direction, p.ty, p.doc
+                );
             }
         }
     }
@@ -217,14 +242,19 @@ impl LiveStatus {
             .iter()
             .filter(|n| self.running[n.id.0 as usize])
             .filter(|n| {
-                !self
-                    .nodes
-                    .iter()
-                    .any(|c| self.running[c.id.0 as usize] && c.depth > n.depth && c.path.starts_with(&format!("{}/", n.path)))
+                !self.nodes.iter().any(|c| {
+                    self.running[c.id.0 as usize]
+                        && c.depth > n.depth
+                        && c.path.starts_with(&format!("{}/", n.path))
+                })
             })
             .map(|n| n.path.as_str())
             .collect();
-        let line = format!("t={:>8.3}s  running: {}", (now - self.clock_start).as_secs_f64(), active.join(", "));
+        let line = format!(
+            "t={:>8.3}s  running: {}",
+            (now - self.clock_start).as_secs_f64(),
+            active.join(", ")
+        );
         let width = 120;
         eprint!("\r\x1b[2K{}", line.chars().take(width).collect::<String>());
     }
@@ -232,7 +262,10 @@ impl LiveStatus {
 
 fn run(registry: &Registry, args: RunArgs) -> ExitCode {
     let (doc, _) = file::document::load(&args.tree);
-    let rig_path = args.rig.clone().or(doc.rig.as_ref().map(|(p, _)| p.clone()));
+    let rig_path = args
+        .rig
+        .clone()
+        .or(doc.rig.as_ref().map(|(p, _)| p.clone()));
     let rig = match rig_path.as_deref().map(load_rig).transpose() {
         Ok(r) => r,
         Err(e) => {
@@ -240,7 +273,10 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let world = args.world.clone().or(doc.world.as_ref().map(|(p, _)| p.clone()));
+    let world = args
+        .world
+        .clone()
+        .or(doc.world.as_ref().map(|(p, _)| p.clone()));
     let mut trial_reports = Vec::new();
     let mut successes = 0u64;
     let interactive = std::io::stderr().is_terminal();
@@ -269,8 +305,14 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
 
         let mut trace = match &args.trace {
             Some(p) => {
-                let p = if args.trials > 1 { trial_path(p, seed) } else { p.clone() };
-                match std::fs::File::create(&p).and_then(|f| TraceWriter::new(f, &task.main, &task.tree.nodes)) {
+                let p = if args.trials > 1 {
+                    trial_path(p, seed)
+                } else {
+                    p.clone()
+                };
+                match std::fs::File::create(&p)
+                    .and_then(|f| TraceWriter::new(f, &task.main, &task.tree.nodes))
+                {
                     Ok(t) => Some(t),
                     Err(e) => {
                         eprintln!("error: cannot write the trace {}: {e}", p.display());
@@ -330,7 +372,10 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
     }
     let n = trial_reports.len() as u64;
     if n > 1 {
-        println!("{successes}/{n} trials succeeded ({:.1}%)", 100.0 * successes as f64 / n as f64);
+        println!(
+            "{successes}/{n} trials succeeded ({:.1}%)",
+            100.0 * successes as f64 / n as f64
+        );
     }
     if let Some(path) = &args.report {
         let report = if args.trials > 1 {
@@ -346,16 +391,27 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
         } else {
             trial_reports.pop().unwrap_or_default()
         };
-        if let Err(e) = std::fs::write(path, serde_json::to_string_pretty(&report).unwrap_or_default()) {
+        if let Err(e) = std::fs::write(
+            path,
+            serde_json::to_string_pretty(&report).unwrap_or_default(),
+        ) {
             eprintln!("error: cannot write the report {}: {e}", path.display());
             return ExitCode::FAILURE;
         }
     }
-    if successes == n { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    if successes == n {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 fn print_summary(main: &str, seed: u64, s: &RunSummary) {
-    let stopped = s.stopped.as_ref().map(|r| format!(" ({r})")).unwrap_or_default();
+    let stopped = s
+        .stopped
+        .as_ref()
+        .map(|r| format!(" ({r})"))
+        .unwrap_or_default();
     println!(
         "{main} [seed {seed}]: {}{stopped} after {} ticks, {:.3} s on the tree's clock, {:.3} s wall, {} missed deadlines",
         s.status.as_str(),
@@ -367,8 +423,14 @@ fn print_summary(main: &str, seed: u64, s: &RunSummary) {
 }
 
 fn trial_path(p: &Path, seed: u64) -> PathBuf {
-    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let ext = p.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = p
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
     p.with_file_name(format!("{stem}.seed{seed}{ext}"))
 }
 

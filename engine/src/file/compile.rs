@@ -17,7 +17,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use super::document::Document;
 use super::literal::to_value;
-use super::source::{suggest, Diagnostic, Span};
+use super::source::{Diagnostic, Span, suggest};
 use super::syntax::{Ast, AstKind, Field};
 use crate::tree::blackboard::{Blackboard, SlotId};
 use crate::tree::expr::{Expr, ExprError};
@@ -44,7 +44,10 @@ pub struct DeviceList {
 
 impl DeviceCatalog for DeviceList {
     fn device_kind(&self, name: &str) -> Option<String> {
-        self.devices.iter().find(|(n, _)| n == name).map(|(_, k)| k.clone())
+        self.devices
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, k)| k.clone())
     }
     fn device_names(&self) -> Vec<String> {
         self.devices.iter().map(|(n, _)| n.clone()).collect()
@@ -55,7 +58,11 @@ impl DeviceCatalog for DeviceList {
 }
 
 /// Checks the document and builds its main tree.
-pub fn compile(doc: &Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Tree, Vec<Diagnostic>> {
+pub fn compile(
+    doc: &Document,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Result<Tree, Vec<Diagnostic>> {
     let mut c = Compiler::new(doc, registry, rig);
     let (plan, extra) = c.plan_all();
     c.check_slots();
@@ -88,7 +95,11 @@ pub fn compile(doc: &Document, registry: &Registry, rig: Option<&dyn DeviceCatal
 }
 
 /// Checks the document without building anything.
-pub fn check(doc: &Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Vec<Diagnostic> {
+pub fn check(
+    doc: &Document,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Vec<Diagnostic> {
     let mut c = Compiler::new(doc, registry, rig);
     let (plan, extra) = c.plan_all();
     c.check_slots();
@@ -185,7 +196,11 @@ impl<'a> Compiler<'a> {
     }
 
     fn line_of(&self, span: Span) -> usize {
-        self.doc.sources.get(span.file).line_col(span.start as usize).0
+        self.doc
+            .sources
+            .get(span.file)
+            .line_col(span.start as usize)
+            .0
     }
 
     /// Plans the main tree, then every tree it does not reach (for their errors only; their
@@ -193,7 +208,13 @@ impl<'a> Compiler<'a> {
     fn plan_all(&mut self) -> (Option<Plan>, Vec<Plan>) {
         for (tree, def) in &self.doc.trees {
             if self.registry.get(tree).is_some() {
-                self.error(Diagnostic::new(def.name_span, format!("tree name `{tree}` is already a node kind")).with_help("rename the tree"));
+                self.error(
+                    Diagnostic::new(
+                        def.name_span,
+                        format!("tree name `{tree}` is already a node kind"),
+                    )
+                    .with_help("rename the tree"),
+                );
             }
         }
         self.scopes.push(Scope {
@@ -203,7 +224,11 @@ impl<'a> Compiler<'a> {
             standalone: false,
         });
         self.initial_blackboard();
-        let main = self.doc.main.as_ref().and_then(|(m, _)| self.doc.trees.get(m));
+        let main = self
+            .doc
+            .main
+            .as_ref()
+            .and_then(|(m, _)| self.doc.trees.get(m));
         let plan = main.and_then(|def| {
             self.stack.push(def.name.clone());
             let p = self.plan_node(&def.root, 0, "", 0);
@@ -215,7 +240,10 @@ impl<'a> Compiler<'a> {
         for (key, span, _) in &self.doc.blackboard {
             if !self.scopes[0].used.contains(key) {
                 let used: Vec<String> = self.scopes[0].used.iter().cloned().collect();
-                let mut d = Diagnostic::new(*span, format!("blackboard key `{key}` is set but no node uses it"));
+                let mut d = Diagnostic::new(
+                    *span,
+                    format!("blackboard key `{key}` is set but no node uses it"),
+                );
                 if let Some(h) = suggest(key, used.iter().map(String::as_str)) {
                     d = d.with_help(h);
                 }
@@ -299,7 +327,15 @@ impl<'a> Compiler<'a> {
     }
 
     /// Records that a port of type `ty` uses `slot` in `dir`, checking the types agree.
-    fn unify(&mut self, slot: SlotId, ty: &Type, dir: Direction, span: Span, port: &str, kind: &str) {
+    fn unify(
+        &mut self,
+        slot: SlotId,
+        ty: &Type,
+        dir: Direction,
+        span: Span,
+        port: &str,
+        kind: &str,
+    ) {
         let location = self.location(span);
         let s = &mut self.slots[slot.0 as usize];
         if matches!(dir, Direction::Input | Direction::InOut) && s.read_at.is_none() {
@@ -327,34 +363,68 @@ impl<'a> Compiler<'a> {
                 Direction::Output => "writes",
                 Direction::InOut => "reads and writes",
             };
-            let by = s.typed_by.as_ref().map(|(_, b)| b.clone()).unwrap_or_default();
+            let by = s
+                .typed_by
+                .as_ref()
+                .map(|(_, b)| b.clone())
+                .unwrap_or_default();
             let name = s.name.clone();
             self.error(
                 Diagnostic::new(
                     span,
-                    format!("blackboard key `{name}` is {}, but port `{port}` of {kind} {verb} {}", have.with_article(), ty.with_article()),
+                    format!(
+                        "blackboard key `{name}` is {}, but port `{port}` of {kind} {verb} {}",
+                        have.with_article(),
+                        ty.with_article()
+                    ),
                 )
-                .with_help(format!("the key is {} because of {by}", have.with_article())),
+                .with_help(format!(
+                    "the key is {} because of {by}",
+                    have.with_article()
+                )),
             );
         }
     }
 
-    fn plan_node(&mut self, ast: &Ast, scope: usize, parent_path: &str, depth: usize) -> Option<Plan> {
+    fn plan_node(
+        &mut self,
+        ast: &Ast,
+        scope: usize,
+        parent_path: &str,
+        depth: usize,
+    ) -> Option<Plan> {
         let (kind_name, kind_span, fields): (&str, Span, &[Field]) = match &ast.kind {
             AstKind::Ident(n) => (n, ast.span, &[]),
-            AstKind::Struct { name: Some((n, s)), fields } => (n, *s, fields),
+            AstKind::Struct {
+                name: Some((n, s)),
+                fields,
+            } => (n, *s, fields),
             AstKind::Struct { name: None, .. } => {
-                self.error(Diagnostic::new(ast.span, "a node needs a kind before its parentheses, e.g. `Sequence([...])`"));
+                self.error(Diagnostic::new(
+                    ast.span,
+                    "a node needs a kind before its parentheses, e.g. `Sequence([...])`",
+                ));
                 return None;
             }
             _ => {
-                self.error(Diagnostic::new(ast.span, format!("expected a node, found {}", ast.describe())));
+                self.error(Diagnostic::new(
+                    ast.span,
+                    format!("expected a node, found {}", ast.describe()),
+                ));
                 return None;
             }
         };
         if let Some(kind) = self.registry.get(kind_name) {
             let kind = kind.clone();
-            return self.plan_kind(&kind, kind_span, ast.span, fields, scope, parent_path, depth);
+            return self.plan_kind(
+                &kind,
+                kind_span,
+                ast.span,
+                fields,
+                scope,
+                parent_path,
+                depth,
+            );
         }
         if self.doc.trees.contains_key(kind_name) {
             return self.plan_subtree(kind_name, kind_span, fields, scope, parent_path, depth);
@@ -375,7 +445,14 @@ impl<'a> Compiler<'a> {
         None
     }
 
-    fn new_info(&mut self, kind: &str, name: &str, parent_path: &str, depth: usize, span: Span) -> (NodeId, String) {
+    fn new_info(
+        &mut self,
+        kind: &str,
+        name: &str,
+        parent_path: &str,
+        depth: usize,
+        span: Span,
+    ) -> (NodeId, String) {
         let mut path = if parent_path.is_empty() {
             name.to_string()
         } else {
@@ -406,7 +483,10 @@ impl<'a> Compiler<'a> {
                 if name == "name" {
                     match &value.kind {
                         AstKind::Str(s) if !s.is_empty() && !s.contains('/') => return s.clone(),
-                        _ => self.error(Diagnostic::new(value.span, "`name` is a non-empty string without `/`")),
+                        _ => self.error(Diagnostic::new(
+                            value.span,
+                            "`name` is a non-empty string without `/`",
+                        )),
                     }
                 }
             }
@@ -451,7 +531,14 @@ impl<'a> Compiler<'a> {
             children_given = Some(positional[0].span);
         }
         for f in fields {
-            let Field::Named { name, name_span, value } = f else { continue };
+            let Field::Named {
+                name,
+                name_span,
+                value,
+            } = f
+            else {
+                continue;
+            };
             match name.as_str() {
                 "name" => {}
                 "children" | "child" => {
@@ -463,13 +550,19 @@ impl<'a> Compiler<'a> {
                     match (&value.kind, name.as_str()) {
                         (AstKind::List(items), "children") => child_asts.extend(items.iter()),
                         (_, "child") => child_asts.push(value),
-                        _ => self.error(Diagnostic::new(value.span, "`children` is a list of nodes: children: [A, B]")),
+                        _ => self.error(Diagnostic::new(
+                            value.span,
+                            "`children` is a list of nodes: children: [A, B]",
+                        )),
                     }
                 }
                 _ => {
                     if let Some((_, first, _)) = ports.iter().find(|(n, ..)| n == name) {
                         let line = self.line_of(*first);
-                        self.error(Diagnostic::new(*name_span, format!("port `{name}` is set twice (first on line {line})")));
+                        self.error(Diagnostic::new(
+                            *name_span,
+                            format!("port `{name}` is set twice (first on line {line})"),
+                        ));
                         continue;
                     }
                     ports.push((name, *name_span, value));
@@ -484,13 +577,21 @@ impl<'a> Compiler<'a> {
         for (port, port_span, value) in &ports {
             let Some(spec) = kind.port_spec(port) else {
                 let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
-                let mut d = Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));
-                d = d.with_help(
-                    suggest(port, names.iter().copied()).unwrap_or_else(|| match kind.ports.is_empty() {
+                let mut d =
+                    Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));
+                d = d.with_help(suggest(port, names.iter().copied()).unwrap_or_else(|| {
+                    match kind.ports.is_empty() {
                         true => format!("{} has no ports", kind.name),
-                        false => format!("ports: {}", kind.ports.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")),
-                    }),
-                );
+                        false => format!(
+                            "ports: {}",
+                            kind.ports
+                                .iter()
+                                .map(|p| p.name)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    }
+                }));
                 self.error(d);
                 continue;
             };
@@ -510,11 +611,19 @@ impl<'a> Compiler<'a> {
                 continue;
             }
             match (&spec.default, spec.direction) {
-                (Some(v), _) => bindings.push((spec.name, PlanBinding::Bound(Binding::Literal(v.clone())))),
+                (Some(v), _) => {
+                    bindings.push((spec.name, PlanBinding::Bound(Binding::Literal(v.clone()))))
+                }
                 (None, Direction::Output) if kind.name != "SetBlackboard" => {}
                 (None, _) => self.error(
-                    Diagnostic::new(kind_span, format!("{} is missing port `{}` ({})", kind.name, spec.name, spec.ty))
-                        .with_help(format!("{}: {}", spec.name, spec.doc)),
+                    Diagnostic::new(
+                        kind_span,
+                        format!(
+                            "{} is missing port `{}` ({})",
+                            kind.name, spec.name, spec.ty
+                        ),
+                    )
+                    .with_help(format!("{}: {}", spec.name, spec.doc)),
                 ),
             }
         }
@@ -522,8 +631,19 @@ impl<'a> Compiler<'a> {
         if let (Some(ty), Some((_, PlanBinding::Bound(Binding::Slot(key))))) =
             (value_type, bindings.iter().find(|(n, _)| *n == "key"))
         {
-            let key_span = ports.iter().find(|(n, ..)| *n == "key").map(|(_, s, _)| *s).unwrap_or(kind_span);
-            self.unify(*key, &ty, Direction::Output, key_span, "key", "SetBlackboard");
+            let key_span = ports
+                .iter()
+                .find(|(n, ..)| *n == "key")
+                .map(|(_, s, _)| *s)
+                .unwrap_or(kind_span);
+            self.unify(
+                *key,
+                &ty,
+                Direction::Output,
+                key_span,
+                "key",
+                "SetBlackboard",
+            );
         }
 
         // Children.
@@ -531,7 +651,9 @@ impl<'a> Compiler<'a> {
             Children::CasesPlusDefault => bindings
                 .iter()
                 .find_map(|(n, b)| match (n, b) {
-                    (&"cases", PlanBinding::Bound(Binding::Literal(Value::Array(items)))) => Some(items.len() + 1),
+                    (&"cases", PlanBinding::Bound(Binding::Literal(Value::Array(items)))) => {
+                        Some(items.len() + 1)
+                    }
                     _ => None,
                 })
                 .map(|n| (n, n)),
@@ -544,7 +666,9 @@ impl<'a> Compiler<'a> {
             let n = child_asts.len();
             if n < lo || n > hi {
                 let what = match kind.children {
-                    Children::CasesPlusDefault => format!("{lo} children (one per case plus a default)"),
+                    Children::CasesPlusDefault => {
+                        format!("{lo} children (one per case plus a default)")
+                    }
                     c => c.describe(),
                 };
                 self.error(Diagnostic::new(
@@ -592,7 +716,10 @@ impl<'a> Compiler<'a> {
         match &spec.ty {
             Type::Expr => {
                 let AstKind::Str(text) = &value.kind else {
-                    self.error(Diagnostic::new(value.span, format!("`{}` is a condition, written as a string", spec.name)));
+                    self.error(Diagnostic::new(
+                        value.span,
+                        format!("`{}` is a condition, written as a string", spec.name),
+                    ));
                     return None;
                 };
                 for k in expr_keys(text) {
@@ -604,21 +731,35 @@ impl<'a> Compiler<'a> {
             }
             Type::Device(dev_kind) => {
                 let AstKind::Str(dev) = &value.kind else {
-                    self.error(Diagnostic::new(value.span, format!("`{}` names a {dev_kind} device of the rig, as a string", spec.name)));
+                    self.error(Diagnostic::new(
+                        value.span,
+                        format!(
+                            "`{}` names a {dev_kind} device of the rig, as a string",
+                            spec.name
+                        ),
+                    ));
                     return None;
                 };
                 if key.is_some() {
-                    self.error(Diagnostic::new(value.span, "device ports take the device's name, not a blackboard key"));
+                    self.error(Diagnostic::new(
+                        value.span,
+                        "device ports take the device's name, not a blackboard key",
+                    ));
                     return None;
                 }
                 if let Some(rig) = self.rig {
                     match rig.device_kind(dev) {
                         None => {
                             let names = rig.device_names();
-                            let mut d = Diagnostic::new(value.span, format!("{} has no device `{dev}`", rig.describe()));
-                            d = d.with_help(suggest(dev, names.iter().map(String::as_str)).unwrap_or_else(|| {
-                                format!("its devices: {}", names.join(", "))
-                            }));
+                            let mut d = Diagnostic::new(
+                                value.span,
+                                format!("{} has no device `{dev}`", rig.describe()),
+                            );
+                            d = d.with_help(
+                                suggest(dev, names.iter().map(String::as_str)).unwrap_or_else(
+                                    || format!("its devices: {}", names.join(", ")),
+                                ),
+                            );
                             self.error(d);
                         }
                         Some(k) if k != *dev_kind => self.error(Diagnostic::new(
@@ -638,12 +779,20 @@ impl<'a> Compiler<'a> {
                 if spec.commands_device {
                     devices.insert(dev.clone());
                 }
-                return Some(PlanBinding::Bound(Binding::Literal(Value::Str(dev.as_str().into()))));
+                return Some(PlanBinding::Bound(Binding::Literal(Value::Str(
+                    dev.as_str().into(),
+                ))));
             }
             _ => {}
         }
         if let (Some(_), true) = (&key, spec.literal_only) {
-            self.error(Diagnostic::new(value.span, format!("port `{}` of {} takes a literal, not a blackboard key", spec.name, kind.name)));
+            self.error(Diagnostic::new(
+                value.span,
+                format!(
+                    "port `{}` of {} takes a literal, not a blackboard key",
+                    spec.name, kind.name
+                ),
+            ));
             return None;
         }
         if let Some(k) = key {
@@ -652,13 +801,26 @@ impl<'a> Compiler<'a> {
                 return None;
             }
             let slot = self.resolve(scope, &k);
-            self.unify(slot, &spec.ty, spec.direction, value.span, spec.name, kind.name);
+            self.unify(
+                slot,
+                &spec.ty,
+                spec.direction,
+                value.span,
+                spec.name,
+                kind.name,
+            );
             return Some(PlanBinding::Bound(Binding::Slot(slot)));
         }
         if spec.direction != Direction::Input {
             self.error(
-                Diagnostic::new(value.span, format!("output port `{}` of {} must name a blackboard key", spec.name, kind.name))
-                    .with_help(format!("write it as \"{{{}}}\"", spec.name)),
+                Diagnostic::new(
+                    value.span,
+                    format!(
+                        "output port `{}` of {} must name a blackboard key",
+                        spec.name, kind.name
+                    ),
+                )
+                .with_help(format!("write it as \"{{{}}}\"", spec.name)),
             );
             return None;
         }
@@ -675,7 +837,13 @@ impl<'a> Compiler<'a> {
                             f64::INFINITY => format!("at least {lo}"),
                             _ => format!("between {lo} and {hi}"),
                         };
-                        self.error(Diagnostic::new(value.span, format!("port `{}` of {} must be {range}, found {x}", spec.name, kind.name)));
+                        self.error(Diagnostic::new(
+                            value.span,
+                            format!(
+                                "port `{}` of {} must be {range}, found {x}",
+                                spec.name, kind.name
+                            ),
+                        ));
                         return None;
                     }
                 }
@@ -692,8 +860,15 @@ impl<'a> Compiler<'a> {
     fn check_parallel_devices(&mut self, span: Span, children: &[Plan]) {
         for i in 0..children.len() {
             for j in i + 1..children.len() {
-                if let Some(dev) = children[i].devices.intersection(&children[j].devices).next() {
-                    let (li, lj) = (self.line_of(children[i].span), self.line_of(children[j].span));
+                if let Some(dev) = children[i]
+                    .devices
+                    .intersection(&children[j].devices)
+                    .next()
+                {
+                    let (li, lj) = (
+                        self.line_of(children[i].span),
+                        self.line_of(children[j].span),
+                    );
                     self.error(
                         Diagnostic::new(span, format!("two branches of this Parallel command device `{dev}`"))
                             .with_help(format!("the branches on lines {li} and {lj} would send it conflicting commands; run them in sequence")),
@@ -715,7 +890,10 @@ impl<'a> Compiler<'a> {
         if let Some(pos) = self.stack.iter().position(|t| t == tree) {
             let mut chain = self.stack[pos..].to_vec();
             chain.push(tree.to_string());
-            self.error(Diagnostic::new(span, format!("subtree cycle: {}", chain.join(" → "))));
+            self.error(Diagnostic::new(
+                span,
+                format!("subtree cycle: {}", chain.join(" → ")),
+            ));
             return None;
         }
         let name = self.instance_name(fields, tree);
@@ -731,7 +909,11 @@ impl<'a> Compiler<'a> {
         for f in fields {
             match f {
                 Field::Named { name, .. } if name == "name" => {}
-                Field::Named { name, name_span, value } => {
+                Field::Named {
+                    name,
+                    name_span,
+                    value,
+                } => {
                     let slot = match &value.kind {
                         AstKind::Str(s) if remap_key(s).is_some() => {
                             let k = remap_key(s).expect("checked");
@@ -744,7 +926,8 @@ impl<'a> Compiler<'a> {
                         _ => match to_value(value, &Type::Any, self.registry, &self.doc.sources) {
                             Ok(v) => {
                                 let slot = self.new_slot(format!("{path}/{name}"), standalone);
-                                let by = format!("the value given at {}", self.location(value.span));
+                                let by =
+                                    format!("the value given at {}", self.location(value.span));
                                 let s = &mut self.slots[slot.0 as usize];
                                 s.ty = Some(v.ty());
                                 s.typed_by = Some((value.span, by));
@@ -762,8 +945,11 @@ impl<'a> Compiler<'a> {
                     args.push((name.clone(), *name_span));
                 }
                 Field::Positional(v) => self.error(
-                    Diagnostic::new(v.span, format!("subtree `{tree}` takes named key remappings, not children"))
-                        .with_help(format!("e.g. {tree}(target: \"{{object_pose}}\")")),
+                    Diagnostic::new(
+                        v.span,
+                        format!("subtree `{tree}` takes named key remappings, not children"),
+                    )
+                    .with_help(format!("e.g. {tree}(target: \"{{object_pose}}\")")),
                 ),
             }
         }
@@ -776,11 +962,18 @@ impl<'a> Compiler<'a> {
         for (arg, arg_span) in args {
             if !self.scopes[sub_scope].used.contains(&arg) {
                 let used: Vec<String> = self.scopes[sub_scope].used.iter().cloned().collect();
-                let mut d = Diagnostic::new(arg_span, format!("tree `{tree}` does not use a key `{arg}`"));
-                d = d.with_help(suggest(&arg, used.iter().map(String::as_str)).unwrap_or_else(|| match used.is_empty() {
-                    true => format!("`{tree}` uses no blackboard keys"),
-                    false => format!("its keys: {}", used.join(", ")),
-                }));
+                let mut d = Diagnostic::new(
+                    arg_span,
+                    format!("tree `{tree}` does not use a key `{arg}`"),
+                );
+                d = d.with_help(
+                    suggest(&arg, used.iter().map(String::as_str)).unwrap_or_else(|| {
+                        match used.is_empty() {
+                            true => format!("`{tree}` uses no blackboard keys"),
+                            false => format!("its keys: {}", used.join(", ")),
+                        }
+                    }),
+                );
                 self.error(d);
             }
         }
@@ -807,7 +1000,10 @@ impl<'a> Compiler<'a> {
         }
         for (name, at) in found {
             // Suggest keys of the same scope, by their local names.
-            let (prefix, local) = name.rsplit_once('/').map(|(p, l)| (format!("{p}/"), l)).unwrap_or((String::new(), &name));
+            let (prefix, local) = name
+                .rsplit_once('/')
+                .map(|(p, l)| (format!("{p}/"), l))
+                .unwrap_or((String::new(), &name));
             let others: Vec<&str> = self
                 .slots
                 .iter()
@@ -815,11 +1011,15 @@ impl<'a> Compiler<'a> {
                 .filter_map(|s| s.name.strip_prefix(prefix.as_str()))
                 .filter(|l| !l.contains('/'))
                 .collect();
-            let mut d = Diagnostic::new(at, format!("blackboard key `{name}` is read here, but nothing writes it and it has no initial value"));
-            d = d.with_help(
-                suggest(local, others)
-                    .unwrap_or_else(|| "set it in the file's `blackboard` section or connect it to an output port".into()),
+            let mut d = Diagnostic::new(
+                at,
+                format!(
+                    "blackboard key `{name}` is read here, but nothing writes it and it has no initial value"
+                ),
             );
+            d = d.with_help(suggest(local, others).unwrap_or_else(|| {
+                "set it in the file's `blackboard` section or connect it to an output port".into()
+            }));
             self.error(d);
         }
     }
@@ -842,13 +1042,19 @@ impl<'a> Compiler<'a> {
                     let scopes = &self.scopes;
                     let mut resolver = |key: &str, root: bool| -> Result<(SlotId, Type), String> {
                         let sc = if root { 0 } else { scope };
-                        let slot = *scopes[sc].keys.get(key).ok_or_else(|| format!("unknown key `{key}`"))?;
+                        let slot = *scopes[sc]
+                            .keys
+                            .get(key)
+                            .ok_or_else(|| format!("unknown key `{key}`"))?;
                         let s = &slots[slot.0 as usize];
                         match &s.ty {
                             Some(t) => Ok((slot, t.clone())),
                             // Already reported: a malformed initial value, or a key nothing writes.
                             None if s.poisoned || !s.written => Err(ALREADY_REPORTED.into()),
-                            None => Err(format!("blackboard key `{}` has no type: no port or initial value gives it one", s.name)),
+                            None => Err(format!(
+                                "blackboard key `{}` has no type: no port or initial value gives it one",
+                                s.name
+                            )),
                         }
                     };
                     Expr::compile(text, &mut resolver)
@@ -856,10 +1062,17 @@ impl<'a> Compiler<'a> {
                 match result {
                     Ok(e) => out.push(Some(e)),
                     Err(ExprError { message, .. }) if message == ALREADY_REPORTED => out.push(None),
-                    Err(ExprError { offset, len, message }) => {
+                    Err(ExprError {
+                        offset,
+                        len,
+                        message,
+                    }) => {
                         let lit = self.doc.sources.text(*span);
                         let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
-                        self.error(Diagnostic::new(span.sub(body + offset, len), format!("in condition: {message}")));
+                        self.error(Diagnostic::new(
+                            span.sub(body + offset, len),
+                            format!("in condition: {message}"),
+                        ));
                         out.push(None);
                     }
                 }
@@ -870,13 +1083,20 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn build(&self, p: Plan, exprs: &mut impl Iterator<Item = Option<Expr>>) -> Result<Node, Diagnostic> {
+    fn build(
+        &self,
+        p: Plan,
+        exprs: &mut impl Iterator<Item = Option<Expr>>,
+    ) -> Result<Node, Diagnostic> {
         let mut bindings = Vec::new();
         let mut compiled = Vec::new();
         for (name, b) in p.bindings {
             match b {
                 PlanBinding::Bound(b) => bindings.push((name, b)),
-                PlanBinding::Expr(..) => compiled.push((name, exprs.next().flatten().expect("compiled without errors"))),
+                PlanBinding::Expr(..) => compiled.push((
+                    name,
+                    exprs.next().flatten().expect("compiled without errors"),
+                )),
             }
         }
         let mut children = Vec::with_capacity(p.children.len());
@@ -884,7 +1104,9 @@ impl<'a> Compiler<'a> {
             children.push(self.build(c, exprs)?);
         }
         let behavior = match p.kind {
-            None => Box::new(SubTreeNode::new(children.pop().expect("a subtree has its root"))),
+            None => Box::new(SubTreeNode::new(
+                children.pop().expect("a subtree has its root"),
+            )),
             Some(kind) => {
                 let kind = self.registry.get(kind).expect("planned kinds exist");
                 (kind.factory)(BuildArgs {
@@ -918,8 +1140,14 @@ fn remap_key(s: &str) -> Option<String> {
 
 fn check_key_name(k: &str) -> Result<(), String> {
     let name = k.strip_prefix('@').unwrap_or(k);
-    if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '.') {
-        return Err(format!("`{{{k}}}` is not a valid blackboard key: use letters, digits, `_` and `.`"));
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_alphanumeric() || c == '_' || c == '.')
+    {
+        return Err(format!(
+            "`{{{k}}}` is not a valid blackboard key: use letters, digits, `_` and `.`"
+        ));
     }
     Ok(())
 }
@@ -929,7 +1157,9 @@ fn expr_keys(text: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut rest = text;
     while let Some(start) = rest.find('{') {
-        let Some(end) = rest[start..].find('}') else { break };
+        let Some(end) = rest[start..].find('}') else {
+            break;
+        };
         let k = rest[start + 1..start + end].trim();
         if !k.is_empty() {
             out.push(k.to_string());

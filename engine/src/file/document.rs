@@ -21,7 +21,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::source::{suggest, Diagnostic, FileId, Sources, Span};
+use super::source::{Diagnostic, FileId, Sources, Span, suggest};
 use super::syntax::{self, Ast, AstKind, Field};
 
 /// A named tree as written.
@@ -47,7 +47,15 @@ pub struct Document {
     pub path: PathBuf,
 }
 
-const TOP_FIELDS: [&str; 7] = ["main", "rig", "world", "rate_hz", "include", "blackboard", "trees"];
+const TOP_FIELDS: [&str; 7] = [
+    "main",
+    "rig",
+    "world",
+    "rate_hz",
+    "include",
+    "blackboard",
+    "trees",
+];
 
 /// Reads `path` and everything it includes. Returns the document with every error found;
 /// the document is usable only when the list is empty.
@@ -57,37 +65,14 @@ pub fn load(path: &Path) -> (Document, Vec<Diagnostic>) {
         ..Default::default()
     };
     let mut errors = Vec::new();
-    let mut stack = Vec::new();
-    load_file(&mut doc, path, None, true, &mut stack, &mut errors);
-    if errors.is_empty() && doc.main.is_none() {
-        if doc.trees.len() == 1 {
-            let (name, def) = doc.trees.iter().next().expect("one tree");
-            doc.main = Some((name.clone(), def.name_span));
-        } else if let Some(first) = doc.sources_span(path) {
-            errors.push(
-                Diagnostic::new(first, "this file defines several trees but no `main`")
-                    .with_help(format!("add `main: \"...\"`, one of: {}", doc.trees.keys().cloned().collect::<Vec<_>>().join(", "))),
-            );
-        }
-    }
-    if let Some((main, span)) = &doc.main {
-        if !doc.trees.contains_key(main) {
-            let mut d = Diagnostic::new(*span, format!("`main` names tree `{main}`, which is not defined"));
-            if let Some(h) = suggest(main, doc.trees.keys().map(String::as_str)) {
-                d = d.with_help(h);
-            }
-            errors.push(d);
-        }
-    }
+    load_file(&mut doc, path, None, true, &mut Vec::new(), &mut errors);
+    resolve_main(&mut doc, &mut errors);
     (doc, errors)
 }
 
 impl Document {
-    fn sources_span(&self, path: &Path) -> Option<Span> {
-        self.sources.find(path).map(|f| Span::new(f, 0, 1))
-    }
-
-    /// Loads a tree file from text (for tests and tools); `path` names it in errors.
+    /// Loads a tree file from text (for tests and tools); `path` names it in errors and
+    /// anchors its includes.
     pub fn from_text(path: &Path, text: &str) -> (Document, Vec<Diagnostic>) {
         let mut doc = Document {
             path: path.to_path_buf(),
@@ -95,12 +80,53 @@ impl Document {
         };
         let mut errors = Vec::new();
         let id = doc.sources.add(path, text.to_string());
-        read_document(&mut doc, id, true, &mut vec![path.to_path_buf()], &mut errors);
-        if errors.is_empty() && doc.main.is_none() && doc.trees.len() == 1 {
+        read_document(
+            &mut doc,
+            id,
+            true,
+            &mut vec![path.to_path_buf()],
+            &mut errors,
+        );
+        resolve_main(&mut doc, &mut errors);
+        (doc, errors)
+    }
+}
+
+/// Without `main`, a file's only tree is its main tree; `main` must name a defined tree.
+fn resolve_main(doc: &mut Document, errors: &mut Vec<Diagnostic>) {
+    if !errors.is_empty() {
+        return;
+    }
+    match &doc.main {
+        None if doc.trees.len() == 1 => {
             let (name, def) = doc.trees.iter().next().expect("one tree");
             doc.main = Some((name.clone(), def.name_span));
         }
-        (doc, errors)
+        None => {
+            let names: Vec<&str> = doc.trees.keys().map(String::as_str).collect();
+            let file = doc.sources.find(&doc.path).unwrap_or(FileId(0));
+            let msg = match names.is_empty() {
+                true => "this file defines no trees".to_string(),
+                false => "this file defines several trees but no `main`".to_string(),
+            };
+            errors.push(Diagnostic::new(Span::new(file, 0, 1), msg).with_help(
+                match names.is_empty() {
+                    true => "add `trees: { \"Main\": Sequence([...]) }`".to_string(),
+                    false => format!("add `main: \"...\"`, one of: {}", names.join(", ")),
+                },
+            ));
+        }
+        Some((main, span)) if !doc.trees.contains_key(main) => {
+            let mut d = Diagnostic::new(
+                *span,
+                format!("`main` names tree `{main}`, which is not defined"),
+            );
+            if let Some(h) = suggest(main, doc.trees.keys().map(String::as_str)) {
+                d = d.with_help(h);
+            }
+            errors.push(d);
+        }
+        Some(_) => {}
     }
 }
 
@@ -117,10 +143,17 @@ fn load_file(
         let chain: Vec<String> = stack[pos..]
             .iter()
             .chain(std::iter::once(&canonical))
-            .map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default())
+            .map(|p| {
+                p.file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
             .collect();
         if let Some(at) = included_at {
-            errors.push(Diagnostic::new(at, format!("include cycle: {}", chain.join(" → "))));
+            errors.push(Diagnostic::new(
+                at,
+                format!("include cycle: {}", chain.join(" → ")),
+            ));
         }
         return;
     }
@@ -128,11 +161,17 @@ fn load_file(
         Ok(t) => t,
         Err(e) => {
             match included_at {
-                Some(at) => errors.push(Diagnostic::new(at, format!("cannot read included file {}: {e}", path.display()))),
+                Some(at) => errors.push(Diagnostic::new(
+                    at,
+                    format!("cannot read included file {}: {e}", path.display()),
+                )),
                 None => {
                     // No span to point at: record the file with its error as text.
                     let id = doc.sources.add(path, String::new());
-                    errors.push(Diagnostic::new(Span::new(id, 0, 0), format!("cannot read {}: {e}", path.display())));
+                    errors.push(Diagnostic::new(
+                        Span::new(id, 0, 0),
+                        format!("cannot read {}: {e}", path.display()),
+                    ));
                 }
             }
             return;
@@ -144,37 +183,65 @@ fn load_file(
     stack.pop();
 }
 
-fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<PathBuf>, errors: &mut Vec<Diagnostic>) {
+fn read_document(
+    doc: &mut Document,
+    id: FileId,
+    top: bool,
+    stack: &mut Vec<PathBuf>,
+    errors: &mut Vec<Diagnostic>,
+) {
     let text = doc.sources.get(id).text.clone();
     let ast = match syntax::parse(id, &text) {
         Ok(a) => a,
         Err(e) => {
-            errors.push(Diagnostic::new(e.span, format!("syntax error: {}", e.message)));
+            errors.push(Diagnostic::new(
+                e.span,
+                format!("syntax error: {}", e.message),
+            ));
             return;
         }
     };
     let fields = match &ast.kind {
         AstKind::Struct { fields, .. } => fields,
         _ => {
-            errors.push(
-                Diagnostic::new(ast.span, format!("a tree file is a struct `Tendon(trees: {{...}})`, found {}", ast.describe())),
-            );
+            errors.push(Diagnostic::new(
+                ast.span,
+                format!(
+                    "a tree file is a struct `Tendon(trees: {{...}})`, found {}",
+                    ast.describe()
+                ),
+            ));
             return;
         }
     };
-    let dir = doc.sources.get(id).path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = doc
+        .sources
+        .get(id)
+        .path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let mut includes = Vec::new();
     for f in fields {
         let (name, name_span, value) = match f {
-            Field::Named { name, name_span, value } => (name.as_str(), *name_span, value),
+            Field::Named {
+                name,
+                name_span,
+                value,
+            } => (name.as_str(), *name_span, value),
             Field::Positional(v) => {
-                errors.push(Diagnostic::new(v.span, "expected a named field (`trees: {...}`)"));
+                errors.push(Diagnostic::new(
+                    v.span,
+                    "expected a named field (`trees: {...}`)",
+                ));
                 continue;
             }
         };
         match name {
             "main" | "rig" | "world" => {
-                let Some(s) = string(value, errors) else { continue };
+                let Some(s) = string(value, errors) else {
+                    continue;
+                };
                 if !top {
                     continue;
                 }
@@ -185,9 +252,16 @@ fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<Path
                 }
             }
             "rate_hz" => match value.kind {
-                AstKind::Float(x) if x > 0.0 && x.is_finite() => doc.rate_hz = top.then_some((x, value.span)).or(doc.rate_hz),
-                AstKind::Int(i) if i > 0 => doc.rate_hz = top.then_some((i as f64, value.span)).or(doc.rate_hz),
-                _ => errors.push(Diagnostic::new(value.span, "`rate_hz` must be a positive number")),
+                AstKind::Float(x) if x > 0.0 && x.is_finite() => {
+                    doc.rate_hz = top.then_some((x, value.span)).or(doc.rate_hz)
+                }
+                AstKind::Int(i) if i > 0 => {
+                    doc.rate_hz = top.then_some((i as f64, value.span)).or(doc.rate_hz)
+                }
+                _ => errors.push(Diagnostic::new(
+                    value.span,
+                    "`rate_hz` must be a positive number",
+                )),
             },
             "include" => match &value.kind {
                 AstKind::List(items) => {
@@ -197,14 +271,18 @@ fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<Path
                         }
                     }
                 }
-                _ => errors.push(Diagnostic::new(value.span, "`include` is a list of file paths")),
+                _ => errors.push(Diagnostic::new(
+                    value.span,
+                    "`include` is a list of file paths",
+                )),
             },
             "blackboard" => match &value.kind {
                 AstKind::Map(entries) => {
                     for (k, v) in entries {
                         if let Some(key) = string(k, errors) {
                             if let Some(prev) = doc.blackboard.iter().find(|(n, ..)| n == key) {
-                                let (line, col) = doc.sources.get(prev.1.file).line_col(prev.1.start as usize);
+                                let (line, col) =
+                                    doc.sources.get(prev.1.file).line_col(prev.1.start as usize);
                                 errors.push(Diagnostic::new(k.span, format!("blackboard key `{key}` is set twice (first at line {line}, column {col})")));
                                 continue;
                             }
@@ -212,18 +290,26 @@ fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<Path
                         }
                     }
                 }
-                _ => errors.push(Diagnostic::new(value.span, "`blackboard` is a map: { \"key\": value }")),
+                _ => errors.push(Diagnostic::new(
+                    value.span,
+                    "`blackboard` is a map: { \"key\": value }",
+                )),
             },
             "trees" => match &value.kind {
                 AstKind::Map(entries) => {
                     for (k, v) in entries {
-                        let Some(tree) = string(k, errors) else { continue };
+                        let Some(tree) = string(k, errors) else {
+                            continue;
+                        };
                         if let Some(prev) = doc.trees.get(tree) {
                             let p = doc.sources.get(prev.name_span.file);
                             let (line, col) = p.line_col(prev.name_span.start as usize);
                             errors.push(Diagnostic::new(
                                 k.span,
-                                format!("tree `{tree}` is defined twice (first at {}:{line}:{col})", p.path.display()),
+                                format!(
+                                    "tree `{tree}` is defined twice (first at {}:{line}:{col})",
+                                    p.path.display()
+                                ),
                             ));
                             continue;
                         }
@@ -237,11 +323,18 @@ fn read_document(doc: &mut Document, id: FileId, top: bool, stack: &mut Vec<Path
                         );
                     }
                 }
-                _ => errors.push(Diagnostic::new(value.span, "`trees` is a map: { \"Name\": Node(...) }")),
+                _ => errors.push(Diagnostic::new(
+                    value.span,
+                    "`trees` is a map: { \"Name\": Node(...) }",
+                )),
             },
             other => {
-                let mut d = Diagnostic::new(name_span, format!("unknown field `{other}` in a tree file"));
-                d = d.with_help(suggest(other, TOP_FIELDS).unwrap_or_else(|| format!("fields: {}", TOP_FIELDS.join(", "))));
+                let mut d =
+                    Diagnostic::new(name_span, format!("unknown field `{other}` in a tree file"));
+                d = d.with_help(
+                    suggest(other, TOP_FIELDS)
+                        .unwrap_or_else(|| format!("fields: {}", TOP_FIELDS.join(", "))),
+                );
                 errors.push(d);
             }
         }
@@ -255,7 +348,10 @@ fn string<'a>(ast: &'a Ast, errors: &mut Vec<Diagnostic>) -> Option<&'a str> {
     match &ast.kind {
         AstKind::Str(s) => Some(s),
         _ => {
-            errors.push(Diagnostic::new(ast.span, format!("expected a string, found {}", ast.describe())));
+            errors.push(Diagnostic::new(
+                ast.span,
+                format!("expected a string, found {}", ast.describe()),
+            ));
             None
         }
     }

@@ -46,7 +46,10 @@ impl LoadError {
 
     /// One `file:line:col: message` line per error.
     pub fn short(&self) -> Vec<String> {
-        self.diagnostics.iter().map(|d| d.short(&self.sources)).collect()
+        self.diagnostics
+            .iter()
+            .map(|d| d.short(&self.sources))
+            .collect()
     }
 }
 
@@ -62,7 +65,11 @@ impl std::fmt::Display for LoadError {
     }
 }
 
-fn into_task(doc: Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Task, LoadError> {
+fn into_task(
+    doc: Document,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Result<Task, LoadError> {
     match compile::compile(&doc, registry, rig) {
         Ok(tree) => Ok(Task {
             tree,
@@ -80,7 +87,11 @@ fn into_task(doc: Document, registry: &Registry, rig: Option<&dyn DeviceCatalog>
 }
 
 /// Reads, validates and builds the tree file at `path`.
-pub fn load(path: &Path, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Task, LoadError> {
+pub fn load(
+    path: &Path,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Result<Task, LoadError> {
     let (doc, errors) = document::load(path);
     if !errors.is_empty() {
         return Err(LoadError {
@@ -92,7 +103,12 @@ pub fn load(path: &Path, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -
 }
 
 /// Like [`load`], from text (`path` names the text in errors and anchors includes).
-pub fn load_str(path: &Path, text: &str, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Task, LoadError> {
+pub fn load_str(
+    path: &Path,
+    text: &str,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Result<Task, LoadError> {
     let (doc, errors) = Document::from_text(path, text);
     if !errors.is_empty() {
         return Err(LoadError {
@@ -104,7 +120,11 @@ pub fn load_str(path: &Path, text: &str, registry: &Registry, rig: Option<&dyn D
 }
 
 /// Validates a tree file without building it; the errors, if any.
-pub fn check(path: &Path, registry: &Registry, rig: Option<&dyn DeviceCatalog>) -> Result<Document, LoadError> {
+pub fn check(
+    path: &Path,
+    registry: &Registry,
+    rig: Option<&dyn DeviceCatalog>,
+) -> Result<Document, LoadError> {
     let (doc, mut errors) = document::load(path);
     if errors.is_empty() {
         errors = compile::check(&doc, registry, rig);

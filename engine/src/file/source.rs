@@ -27,7 +27,11 @@ impl Span {
     /// A sub-range, `offset` bytes in from this span's start.
     pub fn sub(self, offset: usize, len: usize) -> Span {
         let start = (self.start as usize + offset).min(self.end as usize);
-        Span::new(self.file, start, (start + len.max(1)).min(self.end as usize).max(start))
+        Span::new(
+            self.file,
+            start,
+            (start + len.max(1)).min(self.end as usize).max(start),
+        )
     }
 }
 
@@ -94,7 +98,9 @@ impl Sources {
 
     pub fn text(&self, span: Span) -> &str {
         let f = self.get(span.file);
-        f.text.get(span.start as usize..span.end as usize).unwrap_or("")
+        f.text
+            .get(span.start as usize..span.end as usize)
+            .unwrap_or("")
     }
 }
 
@@ -202,7 +208,8 @@ pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
             let c = c.to_lowercase();
             // Close in spelling, or an abbreviation of it (`secs` for `seconds`).
             *d <= (c.len().max(name.len()) / 3).max(1)
-                || (lower.len() >= 3 && (c.starts_with(&lower) || *d == c.len().abs_diff(lower.len())))
+                || (lower.len() >= 3
+                    && (c.starts_with(&lower) || *d == c.len().abs_diff(lower.len())))
         })
         .collect();
     best.sort();
@@ -221,7 +228,9 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -249,7 +258,10 @@ mod tests {
         assert_eq!(suggest("sequence", c).unwrap(), "did you mean `Sequence`?");
         assert!(suggest("Grasp", c).is_none());
         assert_eq!(suggest("Para", c).unwrap(), "did you mean `Parallel`?");
-        assert_eq!(suggest("secs", ["seconds", "name"]).unwrap(), "did you mean `seconds`?");
+        assert_eq!(
+            suggest("secs", ["seconds", "name"]).unwrap(),
+            "did you mean `seconds`?"
+        );
     }
 
     #[test]
@@ -259,6 +271,9 @@ mod tests {
         let d = Diagnostic::new(Span::new(id, 6, 14), "unknown node kind `Sequense`");
         let r = d.render(&s);
         assert!(r.contains("--> t.ron:2:5"), "{r}");
-        assert!(r.contains("2 |     Sequense([])\n  |     ^^^^^^^^\n"), "{r}");
+        assert!(
+            r.contains("2 |     Sequense([])\n  |     ^^^^^^^^\n"),
+            "{r}"
+        );
     }
 }

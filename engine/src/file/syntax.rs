@@ -42,7 +42,11 @@ pub enum AstKind {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Field {
-    Named { name: String, name_span: Span, value: Ast },
+    Named {
+        name: String,
+        name_span: Span,
+        value: Ast,
+    },
     Positional(Ast),
 }
 
@@ -83,7 +87,11 @@ struct Parser<'a> {
 
 impl<'a> Parser<'a> {
     fn span(&self, start: usize) -> Span {
-        Span::new(self.file, start, self.pos.max(start + 1).min(self.b.len().max(start + 1)))
+        Span::new(
+            self.file,
+            start,
+            self.pos.max(start + 1).min(self.b.len().max(start + 1)),
+        )
     }
 
     fn error_at(&self, start: usize, len: usize, message: impl Into<String>) -> SyntaxError {
@@ -123,7 +131,9 @@ impl<'a> Parser<'a> {
                     let mut depth = 1;
                     while depth > 0 {
                         match (self.peek(), self.b.get(self.pos + 1)) {
-                            (None, _) => return Err(self.error_at(start, 2, "unterminated block comment")),
+                            (None, _) => {
+                                return Err(self.error_at(start, 2, "unterminated block comment"));
+                            }
                             (Some(b'*'), Some(b'/')) => {
                                 depth -= 1;
                                 self.pos += 2
@@ -147,7 +157,11 @@ impl<'a> Parser<'a> {
             self.pos += 1;
             Ok(())
         } else if self.peek().is_none() {
-            Err(self.error_at(self.pos.saturating_sub(1), 1, format!("unexpected end of file: expected {what}")))
+            Err(self.error_at(
+                self.pos.saturating_sub(1),
+                1,
+                format!("unexpected end of file: expected {what}"),
+            ))
         } else {
             Err(self.error_here(format!("expected {what}")))
         }
@@ -161,14 +175,22 @@ impl<'a> Parser<'a> {
         }
         let start = self.pos;
         let r = match self.peek() {
-            None => Err(self.error_at(start.saturating_sub(1), 1, "unexpected end of file: expected a value")),
+            None => Err(self.error_at(
+                start.saturating_sub(1),
+                1,
+                "unexpected end of file: expected a value",
+            )),
             Some(b'(') => self.structure(start, None),
             Some(b'[') => self.list(start),
             Some(b'{') => self.map(start),
             Some(b'"') => self.string(start),
-            Some(b'r') if matches!(self.b.get(self.pos + 1), Some(b'"' | b'#')) => self.raw_string(start),
+            Some(b'r') if matches!(self.b.get(self.pos + 1), Some(b'"' | b'#')) => {
+                self.raw_string(start)
+            }
             Some(b'\'') => self.char_lit(start),
-            Some(c) if c.is_ascii_digit() || c == b'-' || c == b'+' || c == b'.' => self.number(start),
+            Some(c) if c.is_ascii_digit() || c == b'-' || c == b'+' || c == b'.' => {
+                self.number(start)
+            }
             Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
                 let name = self.ident();
                 let name_span = self.span(start);
@@ -182,7 +204,11 @@ impl<'a> Parser<'a> {
                         span: name_span,
                     }),
                     "inf" | "NaN" => Ok(Ast {
-                        kind: AstKind::Float(if name == "inf" { f64::INFINITY } else { f64::NAN }),
+                        kind: AstKind::Float(if name == "inf" {
+                            f64::INFINITY
+                        } else {
+                            f64::NAN
+                        }),
                         span: name_span,
                     }),
                     _ => {
@@ -215,7 +241,11 @@ impl<'a> Parser<'a> {
     }
 
     /// Parses `(...)` after an optional name; fields are `name: value` or values.
-    fn structure(&mut self, start: usize, name: Option<(String, Span)>) -> Result<Ast, SyntaxError> {
+    fn structure(
+        &mut self,
+        start: usize,
+        name: Option<(String, Span)>,
+    ) -> Result<Ast, SyntaxError> {
         let open = self.pos;
         self.expect(b'(', "`(`")?;
         let mut fields = Vec::new();
@@ -328,7 +358,9 @@ impl<'a> Parser<'a> {
     fn escape(&mut self) -> Result<char, SyntaxError> {
         let at = self.pos;
         self.pos += 1; // backslash
-        let c = self.peek().ok_or_else(|| self.error_at(at, 1, "unterminated escape"))?;
+        let c = self
+            .peek()
+            .ok_or_else(|| self.error_at(at, 1, "unterminated escape"))?;
         self.pos += 1;
         Ok(match c {
             b'n' => '\n',
@@ -437,7 +469,11 @@ impl<'a> Parser<'a> {
         }
         if self.src[self.pos..].starts_with("inf") {
             self.pos += 3;
-            let v = if negative { f64::NEG_INFINITY } else { f64::INFINITY };
+            let v = if negative {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            };
             return Ok(Ast {
                 kind: AstKind::Float(v),
                 span: self.span(start),
@@ -472,13 +508,27 @@ impl<'a> Parser<'a> {
         }
         // `1.2.3`: swallow the rest so the error names the whole token.
         if self.peek() == Some(b'.') {
-            while matches!(self.peek(), Some(c) if c.is_ascii_alphanumeric() || c == b'.' || c == b'_') {
+            while matches!(self.peek(), Some(c) if c.is_ascii_alphanumeric() || c == b'.' || c == b'_')
+            {
                 self.pos += 1;
             }
-            return Err(self.error_at(start, self.pos - start, format!("invalid number `{}`", &self.src[start..self.pos])));
+            return Err(self.error_at(
+                start,
+                self.pos - start,
+                format!("invalid number `{}`", &self.src[start..self.pos]),
+            ));
         }
-        let text: String = self.src[body..self.pos].chars().filter(|c| *c != '_').collect();
-        let bad = || self.error_at(start, self.pos - start, format!("invalid number `{}`", &self.src[start..self.pos]));
+        let text: String = self.src[body..self.pos]
+            .chars()
+            .filter(|c| *c != '_')
+            .collect();
+        let bad = || {
+            self.error_at(
+                start,
+                self.pos - start,
+                format!("invalid number `{}`", &self.src[start..self.pos]),
+            )
+        };
         if text.is_empty() {
             return Err(bad());
         }
@@ -506,7 +556,9 @@ impl Ast {
             AstKind::Str(_) => "a string".into(),
             AstKind::Char(_) => "a character".into(),
             AstKind::Ident(n) => format!("`{n}`"),
-            AstKind::Struct { name: Some((n, _)), .. } => format!("`{n}(...)`"),
+            AstKind::Struct {
+                name: Some((n, _)), ..
+            } => format!("`{n}(...)`"),
             AstKind::Struct { name: None, .. } => "a tuple".into(),
             AstKind::List(_) => "a list".into(),
             AstKind::Map(_) => "a map".into(),
@@ -526,14 +578,22 @@ mod tests {
     fn parses_structs_lists_maps_and_literals_with_spans() {
         let a = p("Tree(main: \"A\", trees: {\"A\": Sequence([AlwaysSuccess, Wait(seconds: 1.5)])}, n: -0x1F, e: 1e-3)")
             .unwrap();
-        let AstKind::Struct { name, fields } = &a.kind else { panic!() };
+        let AstKind::Struct { name, fields } = &a.kind else {
+            panic!()
+        };
         assert_eq!(name.as_ref().unwrap().0, "Tree");
         assert_eq!(fields.len(), 4);
-        let Field::Named { value, .. } = &fields[2] else { panic!() };
+        let Field::Named { value, .. } = &fields[2] else {
+            panic!()
+        };
         assert_eq!(value.kind, AstKind::Int(-31));
-        let Field::Named { value, .. } = &fields[3] else { panic!() };
+        let Field::Named { value, .. } = &fields[3] else {
+            panic!()
+        };
         assert_eq!(value.kind, AstKind::Float(1e-3));
-        let Field::Named { name_span, .. } = &fields[0] else { panic!() };
+        let Field::Named { name_span, .. } = &fields[0] else {
+            panic!()
+        };
         assert_eq!((name_span.start, name_span.end), (5, 9));
     }
 
@@ -543,22 +603,36 @@ mod tests {
         assert_eq!(
             a.kind,
             AstKind::List(vec![
-                Ast { kind: AstKind::Int(1), span: Span::new(FileId(0), 8, 9) },
-                Ast { kind: AstKind::Int(2), span: Span::new(FileId(0), 34, 35) },
+                Ast {
+                    kind: AstKind::Int(1),
+                    span: Span::new(FileId(0), 8, 9)
+                },
+                Ast {
+                    kind: AstKind::Int(2),
+                    span: Span::new(FileId(0), 34, 35)
+                },
             ])
         );
     }
 
     #[test]
     fn strings_escape_and_raw_strings_do_not() {
-        assert_eq!(p(r#""a\n\u{e9}""#).unwrap().kind, AstKind::Str("a\né".into()));
-        assert_eq!(p(r##"r#"{x} > "1""#"##).unwrap().kind, AstKind::Str("{x} > \"1\"".into()));
+        assert_eq!(
+            p(r#""a\n\u{e9}""#).unwrap().kind,
+            AstKind::Str("a\né".into())
+        );
+        assert_eq!(
+            p(r##"r#"{x} > "1""#"##).unwrap().kind,
+            AstKind::Str("{x} > \"1\"".into())
+        );
     }
 
     #[test]
     fn mixed_named_and_positional_fields() {
         let a = p("Retry(attempts: 3, Approach(arm: \"arm\"))").unwrap();
-        let AstKind::Struct { fields, .. } = a.kind else { panic!() };
+        let AstKind::Struct { fields, .. } = a.kind else {
+            panic!()
+        };
         assert!(matches!(fields[0], Field::Named { .. }));
         assert!(matches!(fields[1], Field::Positional(_)));
     }
@@ -571,7 +645,12 @@ mod tests {
         let e = p("Sequence([AlwaysSuccess").unwrap_err();
         assert_eq!(e.message, "unclosed `[`");
         assert_eq!(e.span.start, 9);
-        assert!(p("\"abc").unwrap_err().message.contains("unterminated string"));
+        assert!(
+            p("\"abc")
+                .unwrap_err()
+                .message
+                .contains("unterminated string")
+        );
         assert_eq!(p("1.2.3").unwrap_err().message, "invalid number `1.2.3`");
         assert!(p("(a: 1) x").unwrap_err().message.contains("after the end"));
         let deep = "[".repeat(1000);
@@ -580,7 +659,22 @@ mod tests {
 
     #[test]
     fn no_input_panics() {
-        for s in ["", "(", ")", "r#", "'", "'ab'", "-", "0x", "\"\\u{110000}\"", "\"\\x", "é", "{1}", "(a:", "/*"] {
+        for s in [
+            "",
+            "(",
+            ")",
+            "r#",
+            "'",
+            "'ab'",
+            "-",
+            "0x",
+            "\"\\u{110000}\"",
+            "\"\\x",
+            "é",
+            "{1}",
+            "(a:",
+            "/*",
+        ] {
             let _ = p(s);
         }
     }

@@ -1,8 +1,8 @@
 //! The one clock every timed node reads: wall time for real rigs, simulated time for
 //! simulated rigs and tests.
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 pub trait Clock: Send + Sync {
@@ -21,7 +21,9 @@ pub struct WallClock {
 
 impl WallClock {
     pub fn new() -> Self {
-        WallClock { start: Instant::now() }
+        WallClock {
+            start: Instant::now(),
+        }
     }
 }
 

@@ -1,8 +1,8 @@
 //! The runner: ticks a tree's root at a fixed rate on one clock until it finishes, counting
 //! missed deadlines, and halts it to a safe state when asked to stop.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::clock::Clock;
@@ -69,7 +69,10 @@ impl<'a> Runner<'a> {
                 stopped = Some("stopped by request".to_string());
             } else if let Some(limit) = self.time_limit {
                 if next - start >= limit {
-                    stopped = Some(format!("time limit of {:.3} s reached", limit.as_secs_f64()));
+                    stopped = Some(format!(
+                        "time limit of {:.3} s reached",
+                        limit.as_secs_f64()
+                    ));
                 }
             }
             if stopped.is_some() {
@@ -117,14 +120,20 @@ impl<'a> Runner<'a> {
             if let Some(h) = hook.as_deref_mut() {
                 h.before_tick(*next, self.period);
             }
-            let h = tree.halt(self.clock.now(), observer.as_deref_mut().map(|o| o as &mut dyn Observer));
+            let h = tree.halt(
+                self.clock.now(),
+                observer.as_deref_mut().map(|o| o as &mut dyn Observer),
+            );
             *ticks += 1;
             *next += self.period;
             if h == Halt::Done {
                 return Status::Idle;
             }
         }
-        tracing::error!("the tree did not reach a safe state within {} halt ticks", self.max_halt_ticks);
+        tracing::error!(
+            "the tree did not reach a safe state within {} halt ticks",
+            self.max_halt_ticks
+        );
         Status::Halting
     }
 }

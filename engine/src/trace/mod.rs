@@ -42,7 +42,11 @@ impl<W: Write> Observer for TraceWriter<W> {
         if self.error.is_some() {
             return;
         }
-        let path = self.paths.get(node.0 as usize).map(String::as_str).unwrap_or("?");
+        let path = self
+            .paths
+            .get(node.0 as usize)
+            .map(String::as_str)
+            .unwrap_or("?");
         if let Err(e) = writeln!(
             self.out,
             "{{\"t\":{:.6},\"node\":{},\"from\":\"{}\",\"to\":\"{}\"}}",

@@ -32,7 +32,12 @@ impl Blackboard {
     }
 
     /// Adds a slot. `name` is its fully scoped name (`Pick/target` for a subtree's key).
-    pub fn add_slot(&mut self, name: impl Into<String>, ty: Type, initial: Option<Value>) -> SlotId {
+    pub fn add_slot(
+        &mut self,
+        name: impl Into<String>,
+        ty: Type,
+        initial: Option<Value>,
+    ) -> SlotId {
         self.slots.push(Slot {
             name: name.into(),
             ty,

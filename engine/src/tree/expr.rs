@@ -136,9 +136,9 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
                 i += 1
             }
             b'{' => {
-                let end = src[i..]
-                    .find('}')
-                    .ok_or_else(|| err(i, 1, "unclosed `{`: blackboard keys are written `{key}`"))?;
+                let end = src[i..].find('}').ok_or_else(|| {
+                    err(i, 1, "unclosed `{`: blackboard keys are written `{key}`")
+                })?;
                 let inner = src[i + 1..i + end].trim();
                 let (root, name) = match inner.strip_prefix('@') {
                     Some(n) => (true, n),
@@ -162,7 +162,8 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
                 i += end + 2;
             }
             b'0'..=b'9' | b'.' => {
-                while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'.' || b[i] == b'_') {
+                while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'.' || b[i] == b'_')
+                {
                     // exponent sign
                     if (b[i] == b'e' || b[i] == b'E')
                         && i + 1 < b.len()
@@ -178,7 +179,11 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
                 } else {
                     text.parse::<i64>().map(Tok::Int).ok()
                 };
-                out.push((tok.ok_or_else(|| err(start, i - start, "invalid number"))?, start, i - start));
+                out.push((
+                    tok.ok_or_else(|| err(start, i - start, "invalid number"))?,
+                    start,
+                    i - start,
+                ));
             }
             c if c.is_ascii_alphabetic() || c == b'_' => {
                 while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
@@ -188,7 +193,8 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
             }
             _ => {
                 const OPS: [&str; 16] = [
-                    "||", "&&", "==", "!=", "<=", ">=", "<", ">", "+", "-", "*", "/", "!", "and", "or", "not",
+                    "||", "&&", "==", "!=", "<=", ">=", "<", ">", "+", "-", "*", "/", "!", "and",
+                    "or", "not",
                 ];
                 let op = OPS[..13]
                     .iter()
@@ -298,7 +304,11 @@ impl<R: KeyResolver> Parser<'_, R> {
     }
 
     fn err<T>(&self, (offset, len): (usize, usize), message: String) -> Result<T, ExprError> {
-        Err(ExprError { offset, len, message })
+        Err(ExprError {
+            offset,
+            len,
+            message,
+        })
     }
 
     fn known(&self, t: Typed, _ctx: usize) -> Result<(Node, ScalarTy), ExprError> {
@@ -332,7 +342,10 @@ impl<R: KeyResolver> Parser<'_, R> {
             let r = self.and()?;
             let ln = self.bool_operand(l, at, "||")?;
             let rn = self.bool_operand(r, rat, "||")?;
-            l = Typed::Known(Node::Bin(BinOp::Or, Box::new(ln), Box::new(rn)), ScalarTy::Bool);
+            l = Typed::Known(
+                Node::Bin(BinOp::Or, Box::new(ln), Box::new(rn)),
+                ScalarTy::Bool,
+            );
         }
         Ok(l)
     }
@@ -346,7 +359,10 @@ impl<R: KeyResolver> Parser<'_, R> {
             let r = self.cmp()?;
             let ln = self.bool_operand(l, at, "&&")?;
             let rn = self.bool_operand(r, rat, "&&")?;
-            l = Typed::Known(Node::Bin(BinOp::And, Box::new(ln), Box::new(rn)), ScalarTy::Bool);
+            l = Typed::Known(
+                Node::Bin(BinOp::And, Box::new(ln), Box::new(rn)),
+                ScalarTy::Bool,
+            );
         }
         Ok(l)
     }
@@ -368,12 +384,14 @@ impl<R: KeyResolver> Parser<'_, R> {
         let r = self.add()?;
         // Bare identifiers name a variant of the other side's enum.
         let (l, r) = match (l, r) {
-            (Typed::Ident(n, o, len), Typed::Known(rn, ScalarTy::Enum(e))) => {
-                (self.variant(e, &n, o, len)?, Typed::Known(rn, ScalarTy::Enum(e)))
-            }
-            (Typed::Known(ln, ScalarTy::Enum(e)), Typed::Ident(n, o, len)) => {
-                (Typed::Known(ln, ScalarTy::Enum(e)), self.variant(e, &n, o, len)?)
-            }
+            (Typed::Ident(n, o, len), Typed::Known(rn, ScalarTy::Enum(e))) => (
+                self.variant(e, &n, o, len)?,
+                Typed::Known(rn, ScalarTy::Enum(e)),
+            ),
+            (Typed::Known(ln, ScalarTy::Enum(e)), Typed::Ident(n, o, len)) => (
+                Typed::Known(ln, ScalarTy::Enum(e)),
+                self.variant(e, &n, o, len)?,
+            ),
             other => other,
         };
         let (ln, lt) = self.known(l, 0)?;
@@ -390,15 +408,28 @@ impl<R: KeyResolver> Parser<'_, R> {
             }
             (a, b) => return self.err(at, format!("cannot compare {a} with {b}")),
         };
-        Ok(Typed::Known(Node::Bin(op, Box::new(ln), Box::new(rn)), ScalarTy::Bool))
+        Ok(Typed::Known(
+            Node::Bin(op, Box::new(ln), Box::new(rn)),
+            ScalarTy::Bool,
+        ))
     }
 
-    fn variant(&self, e: &'static EnumType, name: &str, off: usize, len: usize) -> Result<Typed, ExprError> {
+    fn variant(
+        &self,
+        e: &'static EnumType,
+        name: &str,
+        off: usize,
+        len: usize,
+    ) -> Result<Typed, ExprError> {
         match e.index_of(name) {
             Some(i) => Ok(Typed::Known(Node::Enum(i), ScalarTy::Enum(e))),
             None => self.err(
                 (off, len),
-                format!("`{name}` is not a variant of {} (expected one of {})", e.name, e.variants.join(", ")),
+                format!(
+                    "`{name}` is not a variant of {} (expected one of {})",
+                    e.name,
+                    e.variants.join(", ")
+                ),
             ),
         }
     }
@@ -407,7 +438,9 @@ impl<R: KeyResolver> Parser<'_, R> {
         let (ln, lt) = self.known(l, 0)?;
         let (rn, rt) = self.known(r, 0)?;
         Ok(match (lt, rt) {
-            (ScalarTy::Int, ScalarTy::Int) => Typed::Known(Node::Bin(op, Box::new(ln), Box::new(rn)), ScalarTy::Int),
+            (ScalarTy::Int, ScalarTy::Int) => {
+                Typed::Known(Node::Bin(op, Box::new(ln), Box::new(rn)), ScalarTy::Int)
+            }
             (ScalarTy::Float, ScalarTy::Float) => {
                 Typed::Known(Node::Bin(op, Box::new(ln), Box::new(rn)), ScalarTy::Float)
             }
@@ -492,10 +525,11 @@ impl<R: KeyResolver> Parser<'_, R> {
             Tok::Str(s) => Typed::Known(Node::Str(s), ScalarTy::Str),
             Tok::Ident(name) => Typed::Ident(name, off, len),
             Tok::Key(name, root) => {
-                let (slot, ty) = self
-                    .resolver
-                    .resolve(&name, root)
-                    .map_err(|m| ExprError { offset: off, len, message: m })?;
+                let (slot, ty) = self.resolver.resolve(&name, root).map_err(|m| ExprError {
+                    offset: off,
+                    len,
+                    message: m,
+                })?;
                 self.keys.push((name.clone(), off));
                 let sty = match ty {
                     Type::Bool => ScalarTy::Bool,
@@ -611,7 +645,10 @@ mod tests {
         variants: &["Open", "Closed"],
     };
 
-    fn board() -> (Blackboard, impl FnMut(&str, bool) -> Result<(SlotId, Type), String>) {
+    fn board() -> (
+        Blackboard,
+        impl FnMut(&str, bool) -> Result<(SlotId, Type), String>,
+    ) {
         let mut bb = Blackboard::new();
         let f = bb.add_slot("force", Type::Float, Some(Value::Float(3.0)));
         let n = bb.add_slot("attempts", Type::Int, Some(Value::Int(2)));
@@ -640,9 +677,15 @@ mod tests {
         assert!(!check("{force} > 2.5 && {dropped}").unwrap());
         assert!(check("{attempts} >= 3 || {grip} == Closed").unwrap());
         assert!(check("{attempts} * 2 == 4").unwrap());
-        assert!(check("{attempts} < {force}").unwrap(), "int widens to float");
+        assert!(
+            check("{attempts} < {force}").unwrap(),
+            "int widens to float"
+        );
         assert!(check("not ({force} - 1 < 0) and true").unwrap());
-        assert!(check("(1 + 2) * 3 == 9 && 1 + 2 * 3 == 7").unwrap(), "precedence");
+        assert!(
+            check("(1 + 2) * 3 == 9 && 1 + 2 * 3 == 7").unwrap(),
+            "precedence"
+        );
     }
 
     #[test]
@@ -660,8 +703,18 @@ mod tests {
         assert_eq!((e.offset, e.len), (0, 7));
         let e = check("force > 1").unwrap_err();
         assert!(e.message.contains("written `{force}`"));
-        assert!(check("({force} > 1").unwrap_err().message.contains("unclosed"));
-        assert!(check("{force} > ").unwrap_err().message.contains("ends too early"));
+        assert!(
+            check("({force} > 1")
+                .unwrap_err()
+                .message
+                .contains("unclosed")
+        );
+        assert!(
+            check("{force} > ")
+                .unwrap_err()
+                .message
+                .contains("ends too early")
+        );
     }
 
     #[test]

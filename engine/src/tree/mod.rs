@@ -45,7 +45,11 @@ pub struct Tree {
 
 impl Tree {
     /// Ticks the root once at time `now`.
-    pub fn tick<'a>(&'a mut self, now: Duration, observer: Option<&'a mut (dyn Observer + 'a)>) -> Status {
+    pub fn tick<'a>(
+        &'a mut self,
+        now: Duration,
+        observer: Option<&'a mut (dyn Observer + 'a)>,
+    ) -> Status {
         let mut ctx = Ctx {
             bb: &mut self.blackboard,
             now,
@@ -55,7 +59,11 @@ impl Tree {
     }
 
     /// One step of halting the whole tree; call each tick until it returns `Done`.
-    pub fn halt<'a>(&'a mut self, now: Duration, observer: Option<&'a mut (dyn Observer + 'a)>) -> Halt {
+    pub fn halt<'a>(
+        &'a mut self,
+        now: Duration,
+        observer: Option<&'a mut (dyn Observer + 'a)>,
+    ) -> Halt {
         let mut ctx = Ctx {
             bb: &mut self.blackboard,
             now,

@@ -193,7 +193,9 @@ impl Node {
 
 /// Halts every node in `nodes`; `Done` once all of them are at rest.
 pub fn halt_all(nodes: &mut [Node], ctx: &mut Ctx) -> Halt {
-    nodes.iter_mut().fold(Halt::Done, |acc, n| acc.and(n.halt(ctx)))
+    nodes
+        .iter_mut()
+        .fold(Halt::Done, |acc, n| acc.and(n.halt(ctx)))
 }
 
 /// Halts every node in `nodes` except `keep`.

@@ -168,7 +168,9 @@ impl<T: PortValue> Input<T> {
     pub fn value<'a>(&'a self, bb: &'a Blackboard) -> Result<&'a Value, PortError> {
         match &self.binding {
             Binding::Literal(v) => Ok(v),
-            Binding::Slot(s) => bb.get(*s).ok_or_else(|| PortError::Unset(bb.name(*s).to_string())),
+            Binding::Slot(s) => bb
+                .get(*s)
+                .ok_or_else(|| PortError::Unset(bb.name(*s).to_string())),
         }
     }
 
@@ -182,7 +184,10 @@ impl<T: PortValue> Input<T> {
 
     fn type_error(&self, bb: &Blackboard, v: &Value) -> PortError {
         PortError::WrongType {
-            key: self.slot().map(|s| bb.name(s).to_string()).unwrap_or_default(),
+            key: self
+                .slot()
+                .map(|s| bb.name(s).to_string())
+                .unwrap_or_default(),
             found: v.ty(),
             expected: T::port_type(),
         }

@@ -10,7 +10,10 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 use std::time::Duration;
 
-use super::control::{conditional, parallel::Parallel, reactive::Reactive, sequence::Ordered, switch::Switch, try_catch::TryCatch};
+use super::control::{
+    conditional, parallel::Parallel, reactive::Reactive, sequence::Ordered, switch::Switch,
+    try_catch::TryCatch,
+};
 use super::decorator::{self, Decorator, Precondition};
 use super::expr::Expr;
 use super::leaf::scripted::{CallLog, Scripted};
@@ -18,7 +21,7 @@ use super::leaf::{self, Action, Condition};
 use super::node::{Behavior, Halt, Node, Status};
 use super::ports::{Binding, Input, Output, PortSpec};
 
-use super::value::{PortValue, Type, Value, STATUS_ENUM};
+use super::value::{PortValue, STATUS_ENUM, Type, Value};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 pub enum Category {
@@ -62,7 +65,9 @@ impl Resources {
         self.0.insert(TypeId::of::<T>(), Arc::new(v));
     }
     pub fn get<T: Any + Send + Sync>(&self) -> Option<&T> {
-        self.0.get(&TypeId::of::<T>()).and_then(|a| a.downcast_ref())
+        self.0
+            .get(&TypeId::of::<T>())
+            .and_then(|a| a.downcast_ref())
     }
 }
 
@@ -99,14 +104,19 @@ impl BuildArgs<'_> {
     /// A port that must hold a literal (counts, durations, options).
     pub fn literal<T: PortValue>(&self, port: &str) -> Result<T, String> {
         match self.binding(port)? {
-            Binding::Literal(v) => T::from_value(v).ok_or_else(|| format!("port `{port}` has the wrong type")),
-            Binding::Slot(_) => Err(format!("port `{port}` takes a literal, not a blackboard key")),
+            Binding::Literal(v) => {
+                T::from_value(v).ok_or_else(|| format!("port `{port}` has the wrong type"))
+            }
+            Binding::Slot(_) => Err(format!(
+                "port `{port}` takes a literal, not a blackboard key"
+            )),
         }
     }
 
     pub fn seconds(&self, port: &str) -> Result<Duration, String> {
         let s: f64 = self.literal(port)?;
-        Duration::try_from_secs_f64(s).map_err(|_| format!("port `{port}`: {s} is not a valid duration in seconds"))
+        Duration::try_from_secs_f64(s)
+            .map_err(|_| format!("port `{port}`: {s} is not a valid duration in seconds"))
     }
 
     pub fn expr(&self, port: &str) -> Result<Expr, String> {
@@ -270,7 +280,9 @@ fn builtins(r: &mut Registry) {
     use Category::{Action as Act, Control, Decorator as Deco};
     use Children as C;
     let children_list = |name, doc, f: fn(Vec<Node>) -> Ordered| {
-        NodeKind::new(name, Control, C::AtLeast(1), doc, move |a| boxed(f(a.children)))
+        NodeKind::new(name, Control, C::AtLeast(1), doc, move |a| {
+            boxed(f(a.children))
+        })
     };
     r.register(children_list(
         "Sequence",
@@ -366,9 +378,21 @@ fn builtins(r: &mut Registry) {
             boxed(Decorator::new(k, one(a.children)))
         })
     };
-    r.register(deco("Inverter", "Swaps its child's Success and Failure.", |_| Ok(decorator::Kind::Inverter)));
-    r.register(deco("ForceSuccess", "Succeeds whenever its child finishes.", |_| Ok(decorator::Kind::ForceSuccess)));
-    r.register(deco("ForceFailure", "Fails whenever its child finishes.", |_| Ok(decorator::Kind::ForceFailure)));
+    r.register(deco(
+        "Inverter",
+        "Swaps its child's Success and Failure.",
+        |_| Ok(decorator::Kind::Inverter),
+    ));
+    r.register(deco(
+        "ForceSuccess",
+        "Succeeds whenever its child finishes.",
+        |_| Ok(decorator::Kind::ForceSuccess),
+    ));
+    r.register(deco(
+        "ForceFailure",
+        "Fails whenever its child finishes.",
+        |_| Ok(decorator::Kind::ForceFailure),
+    ));
     r.register(
         deco(
             "Retry",
@@ -396,7 +420,9 @@ fn builtins(r: &mut Registry) {
             "Fails, halting its child, once the child has run for `seconds` of the tree's clock.",
             |a| Ok(decorator::Kind::Timeout(a.seconds("seconds")?)),
         )
-        .port(PortSpec::literal("seconds", Type::Float, "time limit").with_range(0.0, f64::INFINITY)),
+        .port(
+            PortSpec::literal("seconds", Type::Float, "time limit").with_range(0.0, f64::INFINITY),
+        ),
     );
     r.register(
         deco(
@@ -404,7 +430,10 @@ fn builtins(r: &mut Registry) {
             "Waits `seconds` of the tree's clock (Running), then runs its child.",
             |a| Ok(decorator::Kind::Delay(a.seconds("seconds")?)),
         )
-        .port(PortSpec::literal("seconds", Type::Float, "time to wait").with_range(0.0, f64::INFINITY)),
+        .port(
+            PortSpec::literal("seconds", Type::Float, "time to wait")
+                .with_range(0.0, f64::INFINITY),
+        ),
     );
     r.register(
         deco(
@@ -429,12 +458,28 @@ fn builtins(r: &mut Registry) {
         .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1))),
     );
 
-    r.register(NodeKind::new("AlwaysSuccess", Act, C::None, "Succeeds.", |_| boxed(leaf::AlwaysSuccess)));
-    r.register(NodeKind::new("AlwaysFailure", Act, C::None, "Fails.", |_| boxed(leaf::AlwaysFailure)));
+    r.register(NodeKind::new(
+        "AlwaysSuccess",
+        Act,
+        C::None,
+        "Succeeds.",
+        |_| boxed(leaf::AlwaysSuccess),
+    ));
+    r.register(NodeKind::new(
+        "AlwaysFailure",
+        Act,
+        C::None,
+        "Fails.",
+        |_| boxed(leaf::AlwaysFailure),
+    ));
     r.register(
-        NodeKind::new("Wait", Act, C::None, "Runs for `seconds` of the tree's clock, then succeeds.", |a| {
-            boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?)))
-        })
+        NodeKind::new(
+            "Wait",
+            Act,
+            C::None,
+            "Runs for `seconds` of the tree's clock, then succeeds.",
+            |a| boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?))),
+        )
         .port(PortSpec::literal("seconds", Type::Float, "how long").with_range(0.0, f64::INFINITY)),
     );
     r.register(

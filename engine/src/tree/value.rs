@@ -103,7 +103,10 @@ pub struct EnumType {
 
 impl EnumType {
     pub fn index_of(&self, variant: &str) -> Option<u16> {
-        self.variants.iter().position(|v| *v == variant).map(|i| i as u16)
+        self.variants
+            .iter()
+            .position(|v| *v == variant)
+            .map(|i| i as u16)
     }
 }
 
@@ -203,7 +206,11 @@ impl Value {
         match (self, ty) {
             (Value::Int(i), Type::Float) => Value::Float(i as f64),
             (Value::Array(items), Type::Array(inner)) if **inner == Type::Float => Value::Array(
-                items.iter().map(|v| v.clone().coerce(inner)).collect::<Vec<_>>().into(),
+                items
+                    .iter()
+                    .map(|v| v.clone().coerce(inner))
+                    .collect::<Vec<_>>()
+                    .into(),
             ),
             (v, _) => v,
         }
@@ -229,7 +236,9 @@ impl Value {
                 "force": [w.force.x, w.force.y, w.force.z],
                 "torque": [w.torque.x, w.torque.y, w.torque.z]
             }),
-            Value::Array(items) => serde_json::Value::Array(items.iter().map(Value::to_json).collect()),
+            Value::Array(items) => {
+                serde_json::Value::Array(items.iter().map(Value::to_json).collect())
+            }
             Value::Data(_, d) => json!(d.to_ron()),
         }
     }

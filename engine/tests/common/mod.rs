@@ -16,7 +16,9 @@ pub struct Harness {
 
 /// Builds `Tendon(blackboard: {bb}, trees: {"Main": root, extra...})`.
 pub fn harness_with(root: &str, blackboard: &str, extra_trees: &str) -> Harness {
-    let text = format!("Tendon(main: \"Main\", blackboard: {{{blackboard}}}, trees: {{\"Main\": {root}, {extra_trees}}})");
+    let text = format!(
+        "Tendon(main: \"Main\", blackboard: {{{blackboard}}}, trees: {{\"Main\": {root}, {extra_trees}}})"
+    );
     let log = CallLog::default();
     let mut registry = Registry::with_builtins();
     registry.resources.insert(log.clone());
@@ -49,7 +51,10 @@ pub fn sh(name: &str, script: &str, halt_ticks: u32) -> String {
             _ => panic!("script letters are R, S, F"),
         })
         .collect();
-    format!("Scripted(name: \"{name}\", results: [{}], halt_ticks: {halt_ticks})", results.join(", "))
+    format!(
+        "Scripted(name: \"{name}\", results: [{}], halt_ticks: {halt_ticks})",
+        results.join(", ")
+    )
 }
 
 impl Harness {
@@ -80,11 +85,18 @@ impl Harness {
 
     /// Only the ticks, in order (`a:S`, ...).
     pub fn ticks(&mut self) -> Vec<String> {
-        self.calls().into_iter().filter(|c| !c.contains("halt") && !c.contains("reset")).collect()
+        self.calls()
+            .into_iter()
+            .filter(|c| !c.contains("halt") && !c.contains("reset"))
+            .collect()
     }
 
     pub fn set(&mut self, key: &str, v: Value) {
-        let slot = self.tree.blackboard.find(key).unwrap_or_else(|| panic!("no key {key}"));
+        let slot = self
+            .tree
+            .blackboard
+            .find(key)
+            .unwrap_or_else(|| panic!("no key {key}"));
         self.tree.blackboard.set(slot, v);
     }
 

@@ -5,7 +5,7 @@
 //! was running is halted, and the other branch starts only once it is at rest — two
 //! branches are never active together. With two children the missing else-branch fails.
 
-use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 
 pub struct IfThenElse {
     children: Vec<Node>,
@@ -27,14 +27,21 @@ impl IfThenElse {
 impl Behavior for IfThenElse {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         if self.branch == 0 {
             match self.children[0].tick(ctx) {
                 Status::Running => return Status::Running,
                 Status::Success => self.branch = 1,
                 _ if self.children.len() == 3 => self.branch = 2,
-                _ => return self.finishing.begin(Status::Failure, &mut self.children, ctx),
+                _ => {
+                    return self
+                        .finishing
+                        .begin(Status::Failure, &mut self.children, ctx);
+                }
             }
         }
         let s = self.children[self.branch].tick(ctx);
@@ -76,13 +83,20 @@ impl WhileDoElse {
 impl Behavior for WhileDoElse {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         let (run, other) = match self.children[0].tick(ctx) {
             Status::Running => return Status::Running,
             Status::Success => (1, 2),
             _ if self.children.len() == 3 => (2, 1),
-            _ => return self.finishing.begin(Status::Failure, &mut self.children, ctx),
+            _ => {
+                return self
+                    .finishing
+                    .begin(Status::Failure, &mut self.children, ctx);
+            }
         };
         if other < self.children.len() && self.children[other].halt(ctx) == Halt::Pending {
             return Status::Running;

@@ -6,7 +6,7 @@
 //! result, the still-running children are halted and the result is reported once they
 //! are all at rest.
 
-use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 
 pub struct Parallel {
     children: Vec<Node>,
@@ -52,7 +52,10 @@ impl Parallel {
 impl Behavior for Parallel {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         let n = self.children.len();
         let need_success = resolve_threshold(self.success_threshold, n);

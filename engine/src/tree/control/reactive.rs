@@ -4,7 +4,7 @@
 //! an earlier child that changes its mind preempts a later running one. Results are
 //! reported only after the preempted children have finished halting.
 
-use crate::tree::node::{halt_all, halt_others, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all, halt_others};
 
 pub struct Reactive {
     children: Vec<Node>,
@@ -34,7 +34,10 @@ impl Reactive {
 impl Behavior for Reactive {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         for i in 0..self.children.len() {
             let s = self.children[i].tick(ctx);
@@ -46,7 +49,8 @@ impl Behavior for Reactive {
                 return self.finishing.begin(s, &mut self.children, ctx);
             }
         }
-        self.finishing.begin(self.advance_on, &mut self.children, ctx)
+        self.finishing
+            .begin(self.advance_on, &mut self.children, ctx)
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {

@@ -5,7 +5,7 @@
 //! from the first child; `SequenceWithMemory` retries the failed child and skips those that
 //! already succeeded, also after a halt (as BehaviorTree.CPP does).
 
-use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 
 /// Which result moves to the next child.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,7 +44,10 @@ impl Ordered {
 impl Behavior for Ordered {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         let (advance_on, end_with) = match self.mode {
             Mode::Sequence { .. } => (Status::Success, Status::Failure),

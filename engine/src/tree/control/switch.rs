@@ -3,7 +3,7 @@
 //! The value is read every tick. When it selects another child than the running one, the
 //! running child is halted first and the new one starts once it is at rest.
 
-use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 use crate::tree::ports::Input;
 use crate::tree::value::Value;
 
@@ -32,7 +32,10 @@ impl Switch {
 impl Behavior for Switch {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         let selected = match self.variable.value(ctx.bb) {
             Ok(v) => self

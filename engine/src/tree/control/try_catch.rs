@@ -6,7 +6,7 @@
 //! That is what a grasping task needs ("whatever happens, open the hand and retract").
 //! A halt that arrives while the cleanup is already running lets it finish.
 
-use crate::tree::node::{halt_all, Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -47,7 +47,10 @@ impl TryCatch {
 impl Behavior for TryCatch {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.children, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.children, ctx)
+                .unwrap_or(Status::Running);
         }
         if let Phase::Try(mut i) = self.phase {
             while i < self.catch_index() {
@@ -62,7 +65,9 @@ impl Behavior for TryCatch {
             }
             if i == self.catch_index() {
                 self.phase = Phase::Try(0);
-                return self.finishing.begin(Status::Success, &mut self.children, ctx);
+                return self
+                    .finishing
+                    .begin(Status::Success, &mut self.children, ctx);
             }
             self.phase = Phase::Catch;
         }
@@ -70,7 +75,8 @@ impl Behavior for TryCatch {
             None => Status::Running,
             Some(_) => {
                 self.phase = Phase::Try(0);
-                self.finishing.begin(Status::Failure, &mut self.children, ctx)
+                self.finishing
+                    .begin(Status::Failure, &mut self.children, ctx)
             }
         }
     }
@@ -78,7 +84,9 @@ impl Behavior for TryCatch {
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
         let c = self.catch_index();
         let try_running = matches!(self.phase, Phase::Try(_))
-            && self.children[..c].iter().any(|n| matches!(n.status(), Status::Running | Status::Halting));
+            && self.children[..c]
+                .iter()
+                .any(|n| matches!(n.status(), Status::Running | Status::Halting));
         if try_running {
             if halt_all(&mut self.children[..c], ctx) == Halt::Pending {
                 return Halt::Pending;

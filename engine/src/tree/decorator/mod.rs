@@ -16,9 +16,13 @@ pub enum Kind {
     ForceSuccess,
     ForceFailure,
     /// Re-run the child after a failure, up to `attempts` runs in all (-1 = forever).
-    Retry { attempts: i64 },
+    Retry {
+        attempts: i64,
+    },
     /// Re-run the child after a success, `cycles` runs in all (-1 = forever).
-    Repeat { cycles: i64 },
+    Repeat {
+        cycles: i64,
+    },
     /// Re-run the child after every success; fail when it fails.
     KeepRunningUntilFailure,
     /// Fail (halting the child) when the child has run longer than this.
@@ -26,7 +30,9 @@ pub enum Kind {
     /// Wait this long before starting the child.
     Delay(Duration),
     /// Run the child once; afterwards return Success (`then_skip`) or its remembered result.
-    RunOnce { then_skip: bool },
+    RunOnce {
+        then_skip: bool,
+    },
 }
 
 pub struct Decorator {
@@ -69,7 +75,10 @@ impl Decorator {
 impl Behavior for Decorator {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.child, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.child, ctx)
+                .unwrap_or(Status::Running);
         }
         match self.kind {
             Kind::Timeout(limit) => {
@@ -165,7 +174,10 @@ impl Precondition {
 impl Behavior for Precondition {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.finishing.is_pending() {
-            return self.finishing.resume(&mut self.child, ctx).unwrap_or(Status::Running);
+            return self
+                .finishing
+                .resume(&mut self.child, ctx)
+                .unwrap_or(Status::Running);
         }
         let holds = self.condition.eval(ctx.bb).unwrap_or_else(|e| {
             tracing::warn!("Precondition: {e}; treating the condition as false");

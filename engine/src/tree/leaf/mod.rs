@@ -33,7 +33,10 @@ pub struct Action<A> {
 
 impl<A: StatefulAction> Action<A> {
     pub fn new(inner: A) -> Self {
-        Action { inner, running: false }
+        Action {
+            inner,
+            running: false,
+        }
     }
 }
 

@@ -62,9 +62,10 @@ impl Scripted {
         }
     }
 
-    fn record(&self, c: Call) {
+    /// Records a call built by `c`, only when there is a log (no allocation otherwise).
+    fn record(&self, c: impl FnOnce(String) -> Call) {
         if let Some(l) = &self.log {
-            l.push(c);
+            l.push(c(self.name.clone()));
         }
     }
 }
@@ -74,13 +75,13 @@ impl Behavior for Scripted {
         let i = self.step.unwrap_or(0);
         let s = self.results[i.min(self.results.len() - 1)];
         self.step = (s == Status::Running).then_some(i + 1);
-        self.record(Call::Tick(self.name.clone(), s));
+        self.record(|n| Call::Tick(n, s));
         s
     }
 
     fn halt(&mut self, _: &mut Ctx) -> Halt {
         if self.step.is_none() {
-            self.record(Call::Reset(self.name.clone()));
+            self.record(Call::Reset);
             return Halt::Done;
         }
         let left = self.halt_left.get_or_insert(self.halt_ticks);
@@ -92,7 +93,7 @@ impl Behavior for Scripted {
             *left -= 1;
             Halt::Pending
         };
-        self.record(Call::Halt(self.name.clone(), h));
+        self.record(|n| Call::Halt(n, h));
         h
     }
 }

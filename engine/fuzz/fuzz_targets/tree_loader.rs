@@ -1,0 +1,40 @@
+//! Fuzzes the tree-file loader: any text must give a tree or located errors, never a panic.
+//! Run from `engine/`: `cargo fuzz run -s none tree_loader fuzz/seeds` (see README).
+#![no_main]
+
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+use tendon::file::{compile, document::Document, DeviceList};
+use tendon::tree::Registry;
+
+thread_local! {
+    static REGISTRY: Registry = Registry::with_builtins();
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let rig = DeviceList {
+        name: "fuzz".into(),
+        devices: vec![("hand".into(), "hand".into()), ("arm".into(), "arm".into())],
+    };
+    REGISTRY.with(|registry| {
+        let (doc, errors) = Document::from_text(Path::new("fuzz.ron"), text);
+        for e in &errors {
+            let _ = e.render(&doc.sources);
+        }
+        if errors.is_empty() {
+            let checked = compile::check(&doc, registry, Some(&rig));
+            for e in &checked {
+                let _ = e.render(&doc.sources);
+            }
+            if let Ok(mut tree) = compile::compile(&doc, registry, Some(&rig)) {
+                // A few ticks and a halt of whatever was built.
+                for i in 1..5u64 {
+                    tree.tick(std::time::Duration::from_millis(i * 10), None);
+                }
+                tree.halt(std::time::Duration::from_millis(60), None);
+            }
+        }
+    });
+});
