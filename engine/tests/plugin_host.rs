@@ -121,8 +121,8 @@ fn gripper(name: &str, extra: &str) -> String {
     )
 }
 
-/// A faulty-test device entry.
-fn faulty(name: &str, driver: &str, extra: &str) -> String {
+/// A faulty-test device entry; `config` is the RON config.
+fn faulty(name: &str, driver: &str, config: &str, extra: &str) -> String {
     format!(
         r#"        (
             name: "{name}",
@@ -130,7 +130,7 @@ fn faulty(name: &str, driver: &str, extra: &str) -> String {
             plugin: "tendon-plugin-faulty-test",
             driver: "{driver}",
             rate_hz: 200.0,
-            config: (healthy_reads: 3),
+            config: {config},
             limits: (joints: [(name: "finger", min: 0.0, max: 1.0, max_speed: 1.0)], max_grip_force_n: 1.0),
             {extra}
         ),"#
@@ -442,17 +442,24 @@ fn refuses_a_device_whose_kind_differs_from_its_driver() {
 
 // ---- Faulty drivers ---------------------------------------------------------------------
 
-/// Starts a faulty device beside a healthy gripper, waits for the fault, and checks the host
-/// and the healthy device carry on. Returns the fault message.
-fn fault_leaves_the_host_running(test: &str, driver: &str, extra: &str) -> String {
+/// Starts a faulty device beside a healthy gripper, `provoke`s it, waits for the fault, and
+/// checks that the host and the healthy device carry on. Returns the fault message.
+fn fault_leaves_the_host_running(
+    test: &str,
+    driver: &str,
+    config: &str,
+    extra: &str,
+    provoke: impl Fn(&DriverHost),
+) -> String {
     let dir = scratch(test);
     let devices = format!(
         "{}\n{}",
-        faulty("faulty", driver, extra),
+        faulty("faulty", driver, config, extra),
         gripper("gripper", "")
     );
     let rig = rig(&dir, &devices);
     let mut host = start(&rig, &search_in(&artifacts().plugins));
+    provoke(&host);
     assert!(
         eventually(PATIENCE, || matches!(
             host.status("faulty"),
@@ -474,48 +481,167 @@ fn fault_leaves_the_host_running(test: &str, driver: &str, extra: &str) -> Strin
     // The healthy device keeps reading and takes commands.
     assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
     let seen = host.latest_state("gripper").unwrap().sequence;
-    assert!(eventually(PATIENCE, || host
-        .latest_state("gripper")
-        .unwrap()
-        .sequence
-        > seen + 3));
+    assert!(eventually(PATIENCE, || {
+        host.latest_state("gripper").unwrap().sequence > seen + 3
+    }));
     host.send("gripper", grip(0.0, 0.2, 10.0)).unwrap();
-    assert!(eventually(PATIENCE, || hand_state(&host, "gripper")
-        .joints
-        .positions[0]
-        < 0.08));
+    assert!(eventually(PATIENCE, || {
+        hand_state(&host, "gripper").joints.positions[0] < 0.08
+    }));
     host.stop_all();
     assert_eq!(host.status("gripper"), Some(DeviceStatus::Stopped));
     message
 }
 
+const AFTER_THREE_READS: &str = "(healthy_reads: 3)";
+
+fn nothing(_: &DriverHost) {}
+
 #[test]
 fn a_panicking_driver_faults_its_device_and_the_host_keeps_running() {
-    let message = fault_leaves_the_host_running("panics", "panics-on-read", "");
+    let message =
+        fault_leaves_the_host_running("panics", "panicking-hand", AFTER_THREE_READS, "", nothing);
     assert_eq!(
         message,
-        "driver `panics-on-read` panicked in read: simulated bug: finger index out of range"
+        "driver `panicking-hand` panicked in read: simulated bug: finger index out of range"
     );
 }
 
 #[test]
 fn a_driver_reporting_a_fault_faults_its_device_with_its_message() {
-    let message = fault_leaves_the_host_running("faults", "faults-on-read", "");
+    let message =
+        fault_leaves_the_host_running("faults", "faulting-hand", AFTER_THREE_READS, "", nothing);
     assert_eq!(
         message,
-        "driver `faults-on-read` reported a fault in read: encoder fault on finger 2 (simulated)"
+        "driver `faulting-hand` reported a fault in read: encoder fault on finger 2 (simulated)"
     );
 }
 
 #[test]
 fn a_driver_that_blocks_forever_faults_its_device_and_the_host_keeps_running() {
-    let message =
-        fault_leaves_the_host_running("hangs", "hangs-on-read", "watchdog: (call_timeout_s: 0.5),");
+    let message = fault_leaves_the_host_running(
+        "hangs",
+        "hanging-hand",
+        AFTER_THREE_READS,
+        "watchdog: (call_timeout_s: 0.5),",
+        nothing,
+    );
     assert_eq!(
         message,
-        "driver `hangs-on-read` did not return from read within 0.5 s (call_timeout_s); its I/O \
+        "driver `hanging-hand` did not return from read within 0.5 s (call_timeout_s); its I/O \
          thread is abandoned"
     );
+}
+
+#[test]
+fn a_driver_that_panics_while_opening_faults_its_device_and_the_rig_still_starts() {
+    let message = fault_leaves_the_host_running(
+        "panics-open",
+        "panicking-hand",
+        "(healthy_reads: 0, misbehave_in: open)",
+        "",
+        nothing,
+    );
+    assert_eq!(
+        message,
+        "driver `panicking-hand` panicked in open: simulated bug: finger index out of range"
+    );
+}
+
+#[test]
+fn a_driver_that_hangs_while_starting_faults_its_device_and_the_rig_still_starts() {
+    let message = fault_leaves_the_host_running(
+        "hangs-start",
+        "hanging-hand",
+        "(healthy_reads: 0, misbehave_in: start)",
+        "watchdog: (call_timeout_s: 0.5),",
+        nothing,
+    );
+    assert!(
+        message.contains("did not return from start within 0.5 s"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_driver_that_faults_on_a_command_faults_its_device() {
+    let message = fault_leaves_the_host_running(
+        "faults-write",
+        "faulting-hand",
+        "(healthy_reads: 0, misbehave_in: write)",
+        "",
+        |host| {
+            host.send(
+                "faulty",
+                DeviceCommand::Hand(HandCommand::Move(JointTargets {
+                    positions: vec![0.5],
+                    velocities: vec![0.5],
+                    efforts: vec![0.5],
+                })),
+            )
+            .unwrap()
+        },
+    );
+    assert_eq!(
+        message,
+        "driver `faulting-hand` reported a fault in write: encoder fault on finger 2 (simulated)"
+    );
+}
+
+// ---- Stopping ---------------------------------------------------------------------------
+
+#[test]
+fn a_stop_command_halts_the_motion_and_the_device_stays_running() {
+    let dir = scratch("stop");
+    // A watchdog slow enough not to interfere.
+    let rig = rig(&dir, &gripper("gripper", QUIET_WATCHDOG));
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    host.send("gripper", grip(0.0, 0.01, 10.0)).unwrap();
+    assert!(eventually(PATIENCE, || hand_state(&host, "gripper").moving));
+    host.send("gripper", DeviceCommand::Hand(HandCommand::Stop))
+        .unwrap();
+    assert!(eventually(PATIENCE, || !hand_state(&host, "gripper").moving));
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
+}
+
+/// A watchdog slow enough not to interfere with a test's own stops.
+const QUIET_WATCHDOG: &str = "watchdog: (command_timeout_s: 5.0),";
+
+#[test]
+fn halt_all_brings_every_device_to_its_safe_state_until_its_next_command() {
+    let dir = scratch("halt-all");
+    let rig = rig(
+        &dir,
+        &format!(
+            "{}\n{}",
+            gripper("left", QUIET_WATCHDOG),
+            gripper("right", QUIET_WATCHDOG)
+        ),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    for device in ["left", "right"] {
+        host.send(device, grip(0.0, 0.01, 10.0)).unwrap();
+    }
+    assert!(eventually(PATIENCE, || {
+        hand_state(&host, "left").moving && hand_state(&host, "right").moving
+    }));
+    host.halt_all("emergency stop");
+    for device in ["left", "right"] {
+        assert!(eventually(PATIENCE, || {
+            host.status(device)
+                == Some(DeviceStatus::SafeStopped(
+                    "halted: emergency stop".to_string(),
+                ))
+        }));
+        assert!(eventually(PATIENCE, || !hand_state(&host, device).moving));
+    }
+    host.send("left", grip(0.08, 0.2, 10.0)).unwrap();
+    assert!(eventually(PATIENCE, || host.status("left")
+        == Some(DeviceStatus::Running)));
+    assert!(matches!(
+        host.status("right"),
+        Some(DeviceStatus::SafeStopped(_))
+    ));
 }
 
 // ---- Safety envelope --------------------------------------------------------------------

@@ -1,8 +1,9 @@
 //! One device: its shared state (status, latest reading, pending command, the driver call in
 //! progress) and its I/O loop, which runs on the device's own thread.
 //!
-//! The I/O loop, once per period at the rig's `rate_hz`: write the pending command (if any),
-//! read the state, run the watchdog. Every driver call is recorded in [`DeviceShared`] while it
+//! The I/O loop, once per period at the rig's `rate_hz`: handle a requested halt or write the
+//! pending command (if any), read the state, run the watchdog. Halts, `Stop` commands and
+//! watchdog trips all call the driver's `stop`, its one safe-state routine. Every driver call is recorded in [`DeviceShared`] while it
 //! runs, so the host's supervisor can see a call that does not return (see
 //! [`super::driver_host`]). Any failure — an error the driver reports, a panic its glue caught,
 //! a state of the wrong kind — faults the device with the driver's message, asks the driver
@@ -109,6 +110,8 @@ pub(crate) struct DeviceShared {
     /// supersedes a pending one.
     mailbox: Mutex<Option<DeviceCommand>>,
     last_command: Mutex<Option<Instant>>,
+    /// A requested halt and its reason, handled before any pending command.
+    halt: Mutex<Option<String>>,
     description: Mutex<Option<DeviceDescription>>,
     /// The driver call in progress and when it began.
     call: Mutex<Option<(DriverCall, Instant)>>,
@@ -125,6 +128,7 @@ impl DeviceShared {
             latest: Mutex::new(None),
             mailbox: Mutex::new(None),
             last_command: Mutex::new(None),
+            halt: Mutex::new(None),
             description: Mutex::new(None),
             call: Mutex::new(None),
             abandoned: AtomicBool::new(false),
@@ -147,6 +151,12 @@ impl DeviceShared {
     pub fn post(&self, command: DeviceCommand) {
         *lock(&self.mailbox) = Some(command);
         *lock(&self.last_command) = Some(Instant::now());
+    }
+
+    /// Asks the device loop to bring the device to its safe state at its next cycle,
+    /// discarding any pending command.
+    pub fn request_halt(&self, reason: String) {
+        *lock(&self.halt) = Some(reason);
     }
 
     /// Faults the device; the first fault's message is kept.
@@ -230,12 +240,23 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     // Whether the watchdog has already stopped the current motion.
     let mut tripped = false;
     loop {
+        let halt = lock(&shared.halt).take();
         let pending = lock(&shared.mailbox).take();
-        if let Some(command) = pending {
-            if io
-                .call(DriverCall::Write, || driver.write(&command))
-                .is_none()
-            {
+        if let Some(reason) = halt {
+            // A halt overrides any pending command.
+            if io.call(DriverCall::Stop, || driver.stop()).is_none() {
+                return io.fail_safe(driver);
+            }
+            tripped = true;
+            shared.set_status(DeviceStatus::SafeStopped(reason));
+        } else if let Some(command) = pending {
+            // Every stop, commanded or not, goes through the driver's one safe-state routine.
+            let done = if command.is_stop() {
+                io.call(DriverCall::Stop, || driver.stop())
+            } else {
+                io.call(DriverCall::Write, || driver.write(&command))
+            };
+            if done.is_none() {
                 return io.fail_safe(driver);
             }
             tripped = false;

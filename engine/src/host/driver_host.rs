@@ -332,6 +332,17 @@ impl DriverHost {
         Ok(())
     }
 
+    /// Brings every device that takes commands to its safe state at its next cycle, whatever
+    /// commands are pending (an emergency stop or a halted tree); each becomes
+    /// [`DeviceStatus::SafeStopped`] with `reason`, until its next accepted command.
+    pub fn halt_all(&self, reason: &str) {
+        for slot in &self.devices {
+            if slot.shared.spec.kind.takes_commands() {
+                slot.shared.request_halt(format!("halted: {reason}"));
+            }
+        }
+    }
+
     /// The device's latest reading.
     pub fn latest_state(&self, device: &str) -> Option<StateSample> {
         self.slot(device)?.shared.latest()

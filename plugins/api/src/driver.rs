@@ -37,9 +37,11 @@ pub trait Driver: Send + Sized + 'static {
     fn start(&mut self) -> Result<(), DriverError>;
     /// Returns the device's current state. Called once per cycle at the rig's rate.
     fn read(&mut self) -> Result<DeviceState, DriverError>;
-    /// Executes a command that has passed the safety envelope.
+    /// Executes a command that has passed the safety envelope. `Stop` commands do not come
+    /// here: the host calls [`Driver::stop`] for them.
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError>;
-    /// Brings the device to its safe state: motion halted. Idempotent.
+    /// Brings the device to its safe state: motion halted. Idempotent. The host calls it for a
+    /// `Stop` command, a halt, a watchdog trip, after a fault, and at shutdown.
     fn stop(&mut self) -> Result<(), DriverError>;
     /// Describes the device: joints and their limits, geometry, sensor layouts, rates.
     fn describe(&self) -> DeviceDescription;

@@ -1,12 +1,13 @@
 //! # tendon-plugin-faulty-test
 //!
 //! Drivers that misbehave on purpose, so the driver host's tests can show that a faulty
-//! driver faults only its own device and the host keeps running. Each is a one-joint hand (joint `finger`) that reads
-//! normally `healthy_reads` times and then:
+//! driver faults only its own device and the host keeps running. Each is a one-joint hand
+//! (joint `finger`) that misbehaves in the call its config's `misbehave_in` names (by default
+//! `read`, after `healthy_reads` good reads):
 //!
-//! - `panics-on-read` panics (the glue must catch it on the plugin side);
-//! - `hangs-on-read` never returns (the host must notice and abandon the thread);
-//! - `faults-on-read` returns a driver error, as a real driver does on a hardware fault.
+//! - `panicking-hand` panics (the glue must catch it on the plugin side);
+//! - `hanging-hand` never returns (the host must notice and abandon the thread);
+//! - `faulting-hand` returns a driver error, as a real driver does on a hardware fault.
 //!
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
@@ -23,20 +24,45 @@ use tendon_plugin_api::{
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultyConfig {
-    /// How many reads succeed before the driver misbehaves.
+    /// How many reads succeed before the driver misbehaves (when it misbehaves in `read`).
     pub healthy_reads: u32,
+    /// Which call misbehaves; `read` unless the config says otherwise.
+    #[serde(default)]
+    pub misbehave_in: Call,
 }
 
-/// What a faulty driver does once its healthy reads are used up.
-trait Misbehaviour {
+/// The driver calls a faulty driver can misbehave in.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Call {
+    Open,
+    Start,
+    #[default]
+    Read,
+    Write,
+}
+
+/// What a faulty driver does instead of its job.
+pub trait Misbehaviour {
     const NAME: &'static CStr;
-    fn misbehave() -> Result<DeviceState, DriverError>;
+    /// Panics, never returns, or returns the fault to report.
+    fn misbehave() -> DriverError;
 }
 
-/// A one-joint hand that reads `healthy_reads` times, then misbehaves as `M` says.
+/// A one-joint hand that misbehaves as `M` says, in the call its config names.
 pub struct FaultyHand<M> {
     reads_left: u32,
+    misbehave_in: Call,
     misbehaviour: std::marker::PhantomData<fn() -> M>,
+}
+
+impl<M: Misbehaviour> FaultyHand<M> {
+    fn check(&self, call: Call) -> Result<(), DriverError> {
+        if self.misbehave_in == call {
+            return Err(M::misbehave());
+        }
+        Ok(())
+    }
 }
 
 fn healthy_state() -> DeviceState {
@@ -54,30 +80,34 @@ fn healthy_state() -> DeviceState {
 impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
     const NAME: &'static CStr = M::NAME;
     const KIND: DeviceKind = DeviceKind::Hand;
-    const CONFIG_SCHEMA: &'static CStr = c"(healthy_reads: u32)";
+    const CONFIG_SCHEMA: &'static CStr =
+        c"(healthy_reads: u32, misbehave_in: open | start | read | write)";
     type Config = FaultyConfig;
 
     fn open(config: FaultyConfig) -> Result<Self, DriverError> {
-        Ok(FaultyHand {
+        let hand = FaultyHand {
             reads_left: config.healthy_reads,
+            misbehave_in: config.misbehave_in,
             misbehaviour: std::marker::PhantomData,
-        })
+        };
+        hand.check(Call::Open)?;
+        Ok(hand)
     }
 
     fn start(&mut self) -> Result<(), DriverError> {
-        Ok(())
+        self.check(Call::Start)
     }
 
     fn read(&mut self) -> Result<DeviceState, DriverError> {
         if self.reads_left == 0 {
-            return M::misbehave();
+            self.check(Call::Read)?;
         }
-        self.reads_left -= 1;
+        self.reads_left = self.reads_left.saturating_sub(1);
         Ok(healthy_state())
     }
 
     fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {
-        Ok(())
+        self.check(Call::Write)
     }
 
     fn stop(&mut self) -> Result<(), DriverError> {
@@ -107,16 +137,16 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
 
 pub struct Panics;
 impl Misbehaviour for Panics {
-    const NAME: &'static CStr = c"panics-on-read";
-    fn misbehave() -> Result<DeviceState, DriverError> {
+    const NAME: &'static CStr = c"panicking-hand";
+    fn misbehave() -> DriverError {
         panic!("simulated bug: finger index out of range");
     }
 }
 
 pub struct Hangs;
 impl Misbehaviour for Hangs {
-    const NAME: &'static CStr = c"hangs-on-read";
-    fn misbehave() -> Result<DeviceState, DriverError> {
+    const NAME: &'static CStr = c"hanging-hand";
+    fn misbehave() -> DriverError {
         loop {
             std::thread::sleep(Duration::from_secs(3600));
         }
@@ -125,9 +155,9 @@ impl Misbehaviour for Hangs {
 
 pub struct Faults;
 impl Misbehaviour for Faults {
-    const NAME: &'static CStr = c"faults-on-read";
-    fn misbehave() -> Result<DeviceState, DriverError> {
-        Err(DriverError::new("encoder fault on finger 2 (simulated)"))
+    const NAME: &'static CStr = c"faulting-hand";
+    fn misbehave() -> DriverError {
+        DriverError::new("encoder fault on finger 2 (simulated)")
     }
 }
 

@@ -67,4 +67,13 @@ impl DeviceCommand {
             DeviceCommand::Arm(_) => DeviceKind::Arm,
         }
     }
+
+    /// True for `Stop`: the host executes it through [`Driver::stop`](crate::Driver::stop),
+    /// the driver's safe-state routine, rather than `write`.
+    pub fn is_stop(&self) -> bool {
+        matches!(
+            self,
+            DeviceCommand::Hand(HandCommand::Stop) | DeviceCommand::Arm(ArmCommand::Stop)
+        )
+    }
 }
