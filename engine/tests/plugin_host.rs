@@ -434,8 +434,9 @@ fn refuses_a_device_whose_kind_differs_from_its_driver() {
     let rig = rig(&dir, &devices);
     let message = start_err(&rig, &search_in(&artifacts().plugins)).to_string();
     assert!(
-        message
-            .contains("device `gripper` is declared a arm, but driver `sim-gripper` drives a hand"),
+        message.contains(
+            "device `gripper` is declared with kind arm, but driver `sim-gripper` drives kind hand"
+        ),
         "{message}"
     );
 }
@@ -679,7 +680,7 @@ fn commands_outside_the_envelope_are_rejected_with_their_reason_and_never_reach_
     let wrong_kind = DeviceCommand::Arm(ArmCommand::Stop);
     assert_eq!(
         host.send("gripper", wrong_kind).unwrap_err().to_string(),
-        "device `gripper` is a hand and cannot take a arm command"
+        "device `gripper` is of kind hand and cannot take a command for kind arm"
     );
     assert!(matches!(
         host.send("nobody", DeviceCommand::Hand(HandCommand::Stop)),

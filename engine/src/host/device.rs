@@ -3,9 +3,9 @@
 //!
 //! The I/O loop, once per period at the rig's `rate_hz`: handle a requested halt or write the
 //! pending command (if any), read the state, run the watchdog. Halts, `Stop` commands and
-//! watchdog trips all call the driver's `stop`, its one safe-state routine. Every driver call is recorded in [`DeviceShared`] while it
-//! runs, so the host's supervisor can see a call that does not return (see
-//! [`super::driver_host`]). Any failure — an error the driver reports, a panic its glue caught,
+//! watchdog trips all call the driver's `stop`, its one safe-state routine. Every driver call
+//! is recorded in the shared state while it runs, so the host's supervisor can see a call that
+//! does not return (see [`super::driver_host`]). Any failure — an error the driver reports, a panic its glue caught,
 //! a state of the wrong kind — faults the device with the driver's message, asks the driver
 //! once more to reach its safe state, and ends the loop; nothing else in the host is affected.
 
@@ -270,7 +270,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         };
         if state.kind() != shared.spec.kind {
             shared.fault(format!(
-                "driver `{}` returned a {} state for a {} device",
+                "driver `{}` returned a state of kind {} for a device of kind {}",
                 info.name,
                 state.kind(),
                 shared.spec.kind

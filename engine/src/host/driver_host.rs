@@ -78,8 +78,8 @@ pub enum HostError {
         available: String,
     },
     #[error(
-        "{at}: device `{device}` is declared a {declared}, but driver `{driver}` drives a \
-         {driven}"
+        "{at}: device `{device}` is declared with kind {declared}, but driver `{driver}` drives \
+         kind {driven}"
     )]
     KindMismatch {
         at: Location,
@@ -112,7 +112,7 @@ pub enum Rejected {
         device: String,
         known: String,
     },
-    #[error("device `{device}` is a {kind} and cannot take a {command} command")]
+    #[error("device `{device}` is of kind {kind} and cannot take a command for kind {command}")]
     WrongKind {
         device: String,
         kind: DeviceKind,

@@ -380,7 +380,7 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     }
     match device.kind {
         DeviceKind::Hand | DeviceKind::Arm if limits.joints.is_empty() => Err(format!(
-            "a {} takes commands, so its limits must list every joint: limits: (joints: [(name: \
+            "a device of kind {} takes commands, so its limits must list every joint: limits: (joints: [(name: \
              ..., min: ..., max: ..., max_speed: ...)])",
             device.kind
         )),
