@@ -230,6 +230,18 @@ impl Geometry {
         best
     }
 
+    /// World axis-aligned bounding box (mins, maxs) of the body.
+    pub fn aabb(&self, body: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for p in &self.parts {
+            let b = p.shape.dyn_shape().compute_aabb(&p.world_pose(body));
+            lo = lo.inf(&from_pvec(b.mins));
+            hi = hi.sup(&from_pvec(b.maxs));
+        }
+        (lo, hi)
+    }
+
     /// Lowest world z of the body (from the parts' bounding boxes).
     pub fn min_z(&self, body: &Isometry3<f64>) -> f64 {
         self.parts

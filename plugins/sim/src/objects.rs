@@ -322,13 +322,17 @@ pub struct Object {
     pub in_hand_spin: f64,
     /// Resting height of the object frame when first placed (lift detection).
     pub rest_z: f64,
+    /// Radius of a sphere about the object origin that contains it [m] (broad phase).
+    pub bounding_radius: f64,
 }
 
 impl Object {
     /// Build from a spec at a world pose.
     pub fn new(spec: ObjectSpec, pose: Isometry3<f64>) -> Self {
         let geometry = spec.shape.geometry();
+        let bounding_radius = geometry.bounding_radius();
         Self {
+            bounding_radius,
             spec,
             geometry,
             pose,

@@ -58,6 +58,9 @@ impl From<KinematicsError> for WorldError {
     }
 }
 
+/// Stiffness of the table top for contacts [N/m] (a rigid slab).
+pub const TABLE_STIFFNESS: f64 = 1e6;
+
 /// A robot: arm, hand and wrist sensors.
 #[derive(Debug, Clone)]
 pub struct Robot {
@@ -397,60 +400,41 @@ impl World {
             .ok_or_else(|| WorldError::NoSuchDevice(name.into()))
     }
 
-    fn obstacles(&self) -> Vec<Obstacle<'_>> {
-        let mut v = Vec::with_capacity(self.objects.len() + 1);
-        v.push(Obstacle {
+    fn sense_hands(&mut self, dt: f64) {
+        // Disjoint field borrows: objects and table are read while robots are mutated.
+        let table = Obstacle {
             id: ObstacleId::Table,
             geometry: &self.table_geom,
             pose: self.table_pose,
-            stiffness: 1e6,
+            stiffness: TABLE_STIFFNESS,
             reflectivity: self.table.reflectivity,
-        });
-        for (i, o) in self.objects.iter().enumerate() {
-            if o.motion == ObjectMotion::WithReceiver {
-                continue;
-            }
-            v.push(Obstacle {
-                id: ObstacleId::Object(i),
-                geometry: &o.geometry,
-                pose: o.pose,
-                stiffness: o.spec.stiffness,
-                reflectivity: o.spec.reflectivity,
-            });
-        }
-        v
-    }
-
-    fn sense_hands(&mut self, dt: f64) {
-        // Obstacles borrow the objects immutably while hands are mutated: split the borrow.
-        let obstacles: Vec<(ObstacleId, Geometry, Isometry3<f64>, f64, f64)> = self
-            .obstacles()
-            .iter()
-            .map(|o| {
-                (
-                    o.id,
-                    o.geometry.clone(),
-                    o.pose,
-                    o.stiffness,
-                    o.reflectivity,
-                )
-            })
-            .collect();
-        let obs: Vec<Obstacle<'_>> = obstacles
-            .iter()
-            .map(|(id, g, p, k, r)| Obstacle {
-                id: *id,
-                geometry: g,
-                pose: *p,
-                stiffness: *k,
-                reflectivity: *r,
-            })
-            .collect();
+        };
+        let mut near: Vec<Obstacle<'_>> = Vec::with_capacity(self.objects.len() + 1);
         for r in &mut self.robots {
             let palm = r.arm.tool_pose() * r.mount;
-            if let Some((_, h)) = r.hand.as_mut() {
-                h.step(dt, &palm, &obs, &mut self.sensor_rng);
+            let Some((_, h)) = r.hand.as_mut() else {
+                continue;
+            };
+            // Broad phase: only objects whose bounding sphere can meet the hand this step.
+            near.clear();
+            near.push(table);
+            let reach = h.reach() + 0.02;
+            for (i, o) in self.objects.iter().enumerate() {
+                if o.motion == ObjectMotion::WithReceiver {
+                    continue;
+                }
+                let d = (o.pose.translation.vector - palm.translation.vector).norm();
+                if d <= reach + o.bounding_radius {
+                    near.push(Obstacle {
+                        id: ObstacleId::Object(i),
+                        geometry: &o.geometry,
+                        pose: o.pose,
+                        stiffness: o.spec.stiffness,
+                        reflectivity: o.spec.reflectivity,
+                    });
+                }
             }
+            h.step(dt, &palm, &near, &mut self.sensor_rng);
         }
     }
 

@@ -267,6 +267,25 @@ pub struct HandReadings {
     pub finger_done: Vec<bool>,
 }
 
+/// What one finger's last contact query saw, so an unchanged configuration (finger still,
+/// obstacles fixed relative to the palm — a held object) reuses it instead of querying again.
+#[derive(Debug, Clone, Default)]
+struct ContactCache {
+    joints: Vec<f64>,
+    spread: f64,
+    palm: Option<Isometry3<f64>>,
+    relative: Vec<(ObstacleId, Isometry3<f64>)>,
+    contacts: Vec<LinkContact>,
+}
+
+/// Pose tolerance under which a configuration counts as unchanged [m, rad].
+const CACHE_TOLERANCE: f64 = 1e-12;
+
+fn same_pose(a: &Isometry3<f64>, b: &Isometry3<f64>) -> bool {
+    (a.translation.vector - b.translation.vector).amax() <= CACHE_TOLERANCE
+        && (a.rotation.coords - b.rotation.coords).amax() <= CACHE_TOLERANCE
+}
+
 /// A simulated hand.
 #[derive(Debug, Clone)]
 pub struct Hand {
@@ -290,6 +309,7 @@ pub struct Hand {
     pub tactile_noise: f64,
     link_geoms: Vec<Vec<Geometry>>,
     palm_geom: Geometry,
+    cache: Vec<ContactCache>,
 }
 
 fn series(a: f64, b: f64) -> f64 {
@@ -316,7 +336,7 @@ impl Hand {
                 force_limited: false,
             })
             .collect();
-        let link_geoms = model
+        let link_geoms: Vec<Vec<Geometry>> = model
             .fingers
             .iter()
             .map(|f| {
@@ -345,6 +365,7 @@ impl Hand {
             readings: HandReadings::default(),
             proximity_noise: proximity::DEFAULT_NOISE_COUNTS,
             tactile_noise: tactile::TAKKTILE_RESOLUTION,
+            cache: vec![ContactCache::default(); link_geoms.len()],
             link_geoms,
             palm_geom,
         }
@@ -417,8 +438,17 @@ impl Hand {
         let lm = &self.model.fingers[finger].links[link];
         let pose = Self::capsule_pose(frame, lm);
         let g = &self.link_geoms[finger][link];
+        // Broad phase: the link's bounding box against each obstacle's.
+        let a = frame.translation.vector;
+        let b = (frame * Point3::new(0.0, 0.0, lm.length)).coords;
+        let pad = Vector3::repeat(lm.radius + TOUCH_TOLERANCE);
+        let (lo, hi) = (a.inf(&b) - pad, a.sup(&b) + pad);
         let mut best: Option<(ObstacleId, crate::geometry::ContactPoint)> = None;
         for o in obstacles {
+            let (olo, ohi) = o.geometry.aabb(&o.pose);
+            if (0..3).any(|k| hi[k] < olo[k] || lo[k] > ohi[k]) {
+                continue;
+            }
             if let Some(c) = g.contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE) {
                 if best.is_none_or(|(_, b)| c.distance < b.distance) {
                     best = Some((o.id, c));
@@ -455,7 +485,7 @@ impl Hand {
         palm: &Isometry3<f64>,
         obstacles: &[Obstacle<'_>],
     ) {
-        let m = self.model.fingers[i].clone();
+        let m = &self.model.fingers[i];
         let max_move = m.actuator.speed * self.speed_scale * dt;
         let st = &self.fingers[i];
         let delta = (st.target - st.actuator).clamp(-max_move, max_move);
@@ -486,13 +516,13 @@ impl Hand {
             .fold(0.0, f64::max);
         let n = ((delta * max_rate / SUBSTEP_ANGLE).ceil() as usize).clamp(1, 200);
         let d = delta / n as f64;
+        let mut stall_k: Option<f64> = None;
         for _ in 0..n {
-            let stalled = self.finger_stalled(i);
-            if stalled {
-                let st = &self.fingers[i];
-                let k = self.stall_stiffness(i, palm, obstacles);
-                let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
+            if self.finger_stalled(i) {
+                let k = *stall_k.get_or_insert_with(|| self.stall_stiffness(i, palm, obstacles));
+                let m = &self.model.fingers[i];
                 let st = &mut self.fingers[i];
+                let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
                 if force >= m.actuator.max_force {
                     st.force_limited = true;
                     break;
@@ -501,26 +531,74 @@ impl Hand {
                 st.actuator += d;
                 continue;
             }
-            let st = &mut self.fingers[i];
-            let first_free = st.stopped_upto.map_or(0, |j| j + 1);
-            let wrapping = st.stopped_upto.is_some();
-            for (j, l) in m.links.iter().enumerate().skip(first_free) {
-                let rate = if wrapping { l.wrap_rate } else { l.free_rate };
-                st.joints[j] = (st.joints[j] + rate * d).clamp(l.limit.0, l.limit.1);
-            }
-            st.actuator += d;
-            // Contact check on the moving links.
-            let frames = m.link_frames(self.spread, &self.fingers[i].joints);
-            for j in first_free..m.links.len() {
-                let frame = palm * frames[j];
-                if let Some((_, c)) = self.link_contact(i, j, &frame, obstacles) {
-                    if c.distance <= 0.0 {
-                        let st = &mut self.fingers[i];
-                        st.stopped_upto = Some(st.stopped_upto.map_or(j, |s| s.max(j)));
+            self.close_substep(i, d, palm, obstacles);
+        }
+    }
+
+    /// Move the free joints by one actuator increment `d`; if a link would penetrate,
+    /// bisect the increment so it stops just at the surface, and stop it.
+    fn close_substep(
+        &mut self,
+        i: usize,
+        d: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) {
+        let m = &self.model.fingers[i];
+        let st = &self.fingers[i];
+        let first_free = st.stopped_upto.map_or(0, |j| j + 1);
+        let wrapping = st.stopped_upto.is_some();
+        let saved = st.joints.clone();
+        let rates: Vec<f64> = m
+            .links
+            .iter()
+            .map(|l| if wrapping { l.wrap_rate } else { l.free_rate })
+            .collect();
+        let config = |f: f64| -> Vec<f64> {
+            saved
+                .iter()
+                .zip(&m.links)
+                .zip(&rates)
+                .enumerate()
+                .map(|(j, ((q, l), r))| {
+                    if j >= first_free {
+                        (q + r * d * f).clamp(l.limit.0, l.limit.1)
+                    } else {
+                        *q
                     }
+                })
+                .collect()
+        };
+        // Most distal moving link that penetrates in a configuration.
+        let penetrating = |hand: &Self, joints: &[f64]| -> Option<usize> {
+            let frames = m.link_frames(hand.spread, joints);
+            (first_free..m.links.len()).rev().find(|&j| {
+                hand.link_contact(i, j, &(palm * frames[j]), obstacles)
+                    .is_some_and(|(_, c)| c.distance <= 0.0)
+            })
+        };
+        let full = config(1.0);
+        let Some(mut hit) = penetrating(self, &full) else {
+            let st = &mut self.fingers[i];
+            st.joints = full;
+            st.actuator += d;
+            return;
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..5 {
+            let mid = 0.5 * (lo + hi);
+            match penetrating(self, &config(mid)) {
+                Some(j) => {
+                    hi = mid;
+                    hit = j;
                 }
+                None => lo = mid,
             }
         }
+        let st = &mut self.fingers[i];
+        st.joints = config(lo);
+        st.actuator += d;
+        st.stopped_upto = Some(st.stopped_upto.map_or(hit, |s| s.max(hit)));
     }
 
     /// No joint of the finger can move: the last link stopped, or every free joint is at
@@ -538,21 +616,22 @@ impl Hand {
         })
     }
 
-    /// Series stiffness of drive and the softest touched obstacle (a finger stalled on its
-    /// joint limits only sees the drive).
-    fn stall_stiffness(&self, i: usize, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) -> f64 {
+    /// Series stiffness of drive and the softest obstacle the finger touched at the last
+    /// contact update (a finger stalled on its joint limits only sees the drive). Using the
+    /// previous step's contacts saves a second round of geometry queries per step.
+    fn stall_stiffness(&self, i: usize, _palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) -> f64 {
         let m = &self.model.fingers[i];
-        let frames = m.link_frames(self.spread, &self.fingers[i].joints);
-        let mut k_obj = f64::INFINITY;
-        for (j, fr) in frames.iter().enumerate() {
-            if let Some((id, c)) = self.link_contact(i, j, &(palm * fr), obstacles) {
-                if c.distance <= TOUCH_TOLERANCE {
-                    if let Some(o) = obstacles.iter().find(|o| o.id == id) {
-                        k_obj = k_obj.min(o.stiffness);
-                    }
-                }
-            }
-        }
+        let k_obj = self
+            .contacts
+            .iter()
+            .filter(|c| c.finger == i)
+            .filter_map(|c| {
+                obstacles
+                    .iter()
+                    .find(|o| o.id == c.obstacle)
+                    .map(|o| o.stiffness)
+            })
+            .fold(f64::INFINITY, f64::min);
         if k_obj.is_finite() {
             series(m.actuator.stiffness, k_obj)
         } else {
@@ -566,10 +645,83 @@ impl Hand {
             let stalled = self.finger_stalled(i);
             let m = &self.model.fingers[i];
             let st = &self.fingers[i];
-            let k = if stalled {
-                self.stall_stiffness(i, palm, obstacles)
+            let first = contacts.len();
+            let mut k_obj = f64::INFINITY;
+            let palm_inv = palm.inverse();
+            let relative: Vec<(ObstacleId, Isometry3<f64>)> = obstacles
+                .iter()
+                .map(|o| (o.id, palm_inv * o.pose))
+                .collect();
+            let cached = &self.cache[i];
+            let unchanged = cached.palm.is_some()
+                && cached.spread == self.spread
+                && cached.joints == st.joints
+                && cached.relative.len() == relative.len()
+                && cached
+                    .relative
+                    .iter()
+                    .zip(&relative)
+                    .all(|(a, b)| a.0 == b.0 && same_pose(&a.1, &b.1));
+            if unchanged {
+                // Everything the finger touches moved rigidly with the palm: carry the
+                // contacts along instead of querying again.
+                let motion = palm * cached.palm.map_or(Isometry3::identity(), |p| p.inverse());
+                for c in &cached.contacts {
+                    let mut c = *c;
+                    c.point = motion * c.point;
+                    c.normal = motion.rotation * c.normal;
+                    if let Some(o) = obstacles.iter().find(|o| o.id == c.obstacle) {
+                        k_obj = k_obj.min(o.stiffness);
+                    }
+                    contacts.push(c);
+                }
+            }
+            let frames = if unchanged {
+                Vec::new()
             } else {
-                0.0
+                m.link_frames(self.spread, &st.joints)
+            };
+            for (j, fr) in frames.iter().enumerate() {
+                let frame = palm * fr;
+                if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) {
+                    if c.distance <= TOUCH_TOLERANCE {
+                        if let Some(o) = obstacles.iter().find(|o| o.id == id) {
+                            k_obj = k_obj.min(o.stiffness);
+                        }
+                        let local = frame.inverse() * c.point1;
+                        contacts.push(LinkContact {
+                            finger: i,
+                            link: j,
+                            obstacle: id,
+                            point: c.point2,
+                            normal: c.normal1,
+                            force: 0.0,
+                            distance: c.distance,
+                            along: local.z,
+                            across: local.y,
+                        });
+                    }
+                }
+            }
+            if !unchanged {
+                self.cache[i] = ContactCache {
+                    joints: st.joints.clone(),
+                    spread: self.spread,
+                    palm: Some(*palm),
+                    relative,
+                    contacts: contacts[first..].to_vec(),
+                };
+            } else {
+                // Keep the reference relative poses of the actual query (no drift); move
+                // the stored contacts with the palm.
+                self.cache[i].palm = Some(*palm);
+                self.cache[i].contacts = contacts[first..].to_vec();
+            }
+            let any = contacts.len() > first;
+            let k = if k_obj.is_finite() {
+                series(m.actuator.stiffness, k_obj)
+            } else {
+                m.actuator.stiffness
             };
             let drive = if stalled {
                 (m.actuator.preload + k * m.actuator.lever * st.excess).min(m.actuator.max_force)
@@ -578,29 +730,6 @@ impl Hand {
             } else {
                 0.0
             };
-            let frames = m.link_frames(self.spread, &st.joints);
-            let mut any = false;
-            let first = contacts.len();
-            for (j, fr) in frames.iter().enumerate() {
-                let frame = palm * fr;
-                if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) {
-                    if c.distance <= TOUCH_TOLERANCE {
-                        any = true;
-                        let local = frame.inverse() * c.point1;
-                        contacts.push(LinkContact {
-                            finger: i,
-                            link: j,
-                            obstacle: id,
-                            point: c.point2,
-                            normal: c.normal1,
-                            force: drive * m.links[j].force_gain,
-                            distance: c.distance,
-                            along: local.z,
-                            across: local.y,
-                        });
-                    }
-                }
-            }
             // The drive force is shared by the touching links in proportion to their gains.
             let gains: f64 = contacts[first..]
                 .iter()
@@ -615,7 +744,14 @@ impl Hand {
         }
         // Palm: a passive support.
         let palm_pose = palm * Translation3::new(0.0, 0.0, -self.model.palm_half.z);
+        let (plo, phi) = self.palm_geom.aabb(&palm_pose);
         for o in obstacles {
+            let (olo, ohi) = o.geometry.aabb(&o.pose);
+            if (0..3)
+                .any(|k| phi[k] + TOUCH_TOLERANCE < olo[k] || plo[k] - TOUCH_TOLERANCE > ohi[k])
+            {
+                continue;
+            }
             if let Some(c) =
                 self.palm_geom
                     .contact(&palm_pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
@@ -708,6 +844,23 @@ impl Hand {
             }
         }
         self.readings = r;
+    }
+
+    /// Radius about the palm origin that contains the palm and every finger at any pose [m].
+    pub fn reach(&self) -> f64 {
+        let palm = self.model.palm_half.norm() * 2.0;
+        let fingers = self
+            .model
+            .fingers
+            .iter()
+            .map(|f| {
+                let base = f.base.translation.vector.norm()
+                    + f.spread
+                        .map_or(0.0, |s| (f.base.translation.vector - s.pivot).norm());
+                base + f.links.iter().map(|l| l.length + l.radius).sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        palm.max(fingers) + crate::sensors::proximity::MAX_RANGE
     }
 
     /// Hand's total drive force [N] (sum over fingers in contact).
