@@ -379,6 +379,7 @@ fn refuses_a_config_with_a_field_the_schema_does_not_have() {
     assert!(message.contains("colour"), "{message}");
 }
 
+#[cfg(unix)]
 #[test]
 fn refuses_a_plugin_file_writable_by_other_users() {
     use std::os::unix::fs::PermissionsExt;
@@ -396,6 +397,7 @@ fn refuses_a_plugin_file_writable_by_other_users() {
     );
 }
 
+#[cfg(unix)]
 #[test]
 fn refuses_a_plugin_in_a_directory_writable_by_other_users() {
     use std::os::unix::fs::PermissionsExt;
