@@ -183,13 +183,12 @@ impl Geometry {
                 part.shape
                     .dyn_shape()
                     .cast_ray_and_get_normal(&pose, &ray, max_distance, true)
+                && best.is_none_or(|b| hit.time_of_impact < b.distance)
             {
-                if best.is_none_or(|b| hit.time_of_impact < b.distance) {
-                    best = Some(RayHit {
-                        distance: hit.time_of_impact,
-                        normal: from_pvec(hit.normal),
-                    });
-                }
+                best = Some(RayHit {
+                    distance: hit.time_of_impact,
+                    normal: from_pvec(hit.normal),
+                });
             }
         }
         best

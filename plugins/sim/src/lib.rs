@@ -1,4 +1,88 @@
-//! tendon-sim
+//! # tendon-sim — the simulated world
+//!
+//! A deterministic, seeded world in which every leaf of tendon is developed, tested and
+//! measured, and in which each source document's experiment can be rerun (SEEDS-DIGEST.md):
+//! a table and objects (boxes, cylinders, spheres, compounds) with mass, friction,
+//! stiffness, IR reflectivity and texture; UR5, Barrett WAM and Baxter arms with their DH
+//! kinematics; the BH8, ReFlex SF, ReFlex/T42 and Robotiq 3F hands with their actuation
+//! and sensors; a wrist F/T and a palm mouse sensor; scripted agents (receiver, push, drop);
+//! ground truth and outcome checks for tests and reports.
+//!
+//! The core here is plain Rust with no dependency on the plugin API; a driver layer maps
+//! device commands and states onto [`world::World`]'s methods (`command_arm_joints`,
+//! `command_arm_pose`, `hand_mut(..).command_actuators`, `hand_state`, `ft_reading`,
+//! `mouse_read`, `step`, `truth`).
+//!
+//! ## Modules (one concept each)
+//! - [`kinematics`]: DH chains ([`kinematics::dh`]), damped-least-squares IK
+//!   ([`kinematics::ik`]), trapezoidal joint and Cartesian motion ([`kinematics::motion`]).
+//! - [`arms`]: the three arm models (DH tables of hardware-protocols.md §10, limits) and the
+//!   position servo.
+//! - [`geometry`]: the parry3d boundary (nalgebra ↔ glam conversion, shapes as convex parts).
+//! - [`objects`], [`world_file`]: objects, table, and the `trees/worlds/*.ron` format.
+//! - [`hands`]: the generic underactuated finger model and one file per hand.
+//! - [`sensors`]: proximity (000), tactile (002/004), F/T (003), mouse (003), noise.
+//! - [`grasp`]: the quasi-static grasp (hold / slip) model.
+//! - [`agents`]: receiver, push, drop scripts.
+//! - [`world`]: stepping; [`truth`]: ground truth; [`outcomes`]: lift-and-shake, handover,
+//!   fall caught; [`trial`]: a scripted approach–close–lift trial (benchmark unit).
+//!
+//! ## Physical model and its simplifications
+//!
+//! **Determinism.** `World::new(spec, seed)` seeds ChaCha8 streams (stream 0: placement
+//! noise, once; stream 1: sensor noise, drawn in a fixed order every step). No hash-map
+//! iteration, no wall clock, no threads: the same world, seed and command sequence give a
+//! bit-identical run (tested).
+//!
+//! **Arms** are ideal position servos: joint-space moves follow a synchronised trapezoidal
+//! profile within each joint's speed and acceleration limits; Cartesian moves follow a
+//! straight line (lerp + slerp) solved by DLS IK each step (0.2 mm / 1 mrad tracking). No
+//! dynamics, no compliance, no tracking error (Baxter's ±5 mm accuracy is not modelled).
+//! A push on the arm is felt by the F/T sensor but does not deflect the arm.
+//!
+//! **Fingers** are planar serial chains of capsules driven by one actuator coordinate each
+//! through per-joint transmission rates. Underactuation (003, 004, 002) and the BH8's
+//! TorqueSwitch (000) share one rule: a link that touches stops itself and every joint
+//! proximal to it; distal joints continue at their wrap rates; when nothing can move, further
+//! actuator travel stretches the series spring of drive and object (`k_series = k_drive ·
+//! k_obj / (k_drive + k_obj)`) into grip force, up to the actuator's force limit, where the
+//! actuator stalls (so soft objects let the actuator travel further — 002's stiffness cue).
+//! Contact stops are found by bisecting the joint increment (≤ 0.1 mm overshoot). The drive
+//! force is shared among the touching links by fixed gains. *Simplifications:* no finger
+//! dynamics; a distal-only contact stops the whole finger; spread/pre-shape motion ignores
+//! collisions; fingers do not push free objects (objects are immovable until grasped, so
+//! 000's "knocked over" failures are not reproduced); free objects pass through an open hand.
+//!
+//! **Grasp** ([`grasp`]): quasi-static. The hand must supply `F_req = m (a_palm − g) −
+//! F_receiver`; the grip's net push is subtracted, the remainder is taken first by extra
+//! normal force (palm: unbounded; fingers: up to their drive limit), then by pooled Coulomb
+//! friction `μ Σ N` (μ = √(μ_object μ_pad)). If that is not enough the object slips relative
+//! to the hand (kinetic friction 0.8 μ) and falls once no contact presses. A resting or
+//! falling object becomes held when a hand's contacts support it. *Simplifications:* no
+//! torques — no in-hand rotation yet; friction cones are pooled, not per contact; objects
+//! do not tumble, bounce or slide on the table; a falling object lands flat (its pose keeps
+//! its orientation) on the table or the floor.
+//!
+//! **Sensors.** Proximity (000): `R(d) = (1 − e^{−(d/d_n)³})/(d + d_0)²`, peak ≈ 3 mm, far
+//! field ≈ 1/d², scaled by reflectivity and cos(incidence), cone of five rays, 10-bit,
+//! background subtraction leaving Gaussian noise; sensors inset 4 mm. Tactile: Hertzian
+//! patch pressure at each cell centre × cell area, patch widened by the pad layer.
+//! F/T: the wrench the hand exerts on the sensor (hand weight and inertia, the held
+//! object's supported load including the receiver's pull, pushes, table contacts), in a
+//! frame at the flange with the palm's orientation (z = approach), with bias, noise and the
+//! Gamma's ranges. Mouse: counts of the surface motion in front of the palm at its cpi,
+//! nothing beyond `range` or on textureless surfaces, idle after `idle_after` with the first
+//! motion lost while waking, ±127 per read.
+//!
+//! **Agents** act by time and force only. The world never knows which behaviour or tree is
+//! running: every outcome comes from contact forces, friction, gravity and the agents.
+//!
+//! Constants from the documents are named and cited where they are defined; values marked
+//! `[recall]` or `[assumption]` are not from the documents and should be checked.
+
+// Units are written in brackets, `[m]`, `[N]`; they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod agents;
 pub mod arms;
 pub mod geometry;

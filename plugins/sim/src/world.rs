@@ -743,13 +743,13 @@ impl World {
                     best = Some((h.distance, Vector3::zeros(), self.table.texture));
                 }
                 for (i, o) in self.objects.iter().enumerate() {
-                    if let Some(h) = o.geometry.cast_ray(&o.pose, &origin, &axis, 0.05) {
-                        if best.is_none_or(|b| h.distance < b.0) {
-                            let p = origin + axis * h.distance;
-                            let local = o.pose.inverse() * p;
-                            let disp = (o.pose * local) - (self.prev_poses[i] * local);
-                            best = Some((h.distance, disp, o.spec.texture));
-                        }
+                    if let Some(h) = o.geometry.cast_ray(&o.pose, &origin, &axis, 0.05)
+                        && best.is_none_or(|b| h.distance < b.0)
+                    {
+                        let p = origin + axis * h.distance;
+                        let local = o.pose.inverse() * p;
+                        let disp = (o.pose * local) - (self.prev_poses[i] * local);
+                        best = Some((h.distance, disp, o.spec.texture));
                     }
                 }
                 let surface = best.map(|(d, disp, tex)| {

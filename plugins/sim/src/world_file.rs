@@ -183,7 +183,7 @@ fn default_idle() -> f64 {
 /// A world file error with its position.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldFileError {
-    /// File name (or "<string>").
+    /// File name (or a label such as `inline`).
     pub file: String,
     /// 1-based line, 0 if unknown.
     pub line: usize,

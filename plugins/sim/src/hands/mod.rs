@@ -449,10 +449,10 @@ impl Hand {
             if (0..3).any(|k| hi[k] < olo[k] || lo[k] > ohi[k]) {
                 continue;
             }
-            if let Some(c) = g.contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE) {
-                if best.is_none_or(|(_, b)| c.distance < b.distance) {
-                    best = Some((o.id, c));
-                }
+            if let Some(c) = g.contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+                && best.is_none_or(|(_, b)| c.distance < b.distance)
+            {
+                best = Some((o.id, c));
             }
         }
         best
@@ -683,24 +683,24 @@ impl Hand {
             };
             for (j, fr) in frames.iter().enumerate() {
                 let frame = palm * fr;
-                if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) {
-                    if c.distance <= TOUCH_TOLERANCE {
-                        if let Some(o) = obstacles.iter().find(|o| o.id == id) {
-                            k_obj = k_obj.min(o.stiffness);
-                        }
-                        let local = frame.inverse() * c.point1;
-                        contacts.push(LinkContact {
-                            finger: i,
-                            link: j,
-                            obstacle: id,
-                            point: c.point2,
-                            normal: c.normal1,
-                            force: 0.0,
-                            distance: c.distance,
-                            along: local.z,
-                            across: local.y,
-                        });
+                if let Some((id, c)) = self.link_contact(i, j, &frame, obstacles)
+                    && c.distance <= TOUCH_TOLERANCE
+                {
+                    if let Some(o) = obstacles.iter().find(|o| o.id == id) {
+                        k_obj = k_obj.min(o.stiffness);
                     }
+                    let local = frame.inverse() * c.point1;
+                    contacts.push(LinkContact {
+                        finger: i,
+                        link: j,
+                        obstacle: id,
+                        point: c.point2,
+                        normal: c.normal1,
+                        force: 0.0,
+                        distance: c.distance,
+                        along: local.z,
+                        across: local.y,
+                    });
                 }
             }
             if !unchanged {
@@ -755,20 +755,19 @@ impl Hand {
             if let Some(c) =
                 self.palm_geom
                     .contact(&palm_pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+                && c.distance <= TOUCH_TOLERANCE
             {
-                if c.distance <= TOUCH_TOLERANCE {
-                    contacts.push(LinkContact {
-                        finger: PALM,
-                        link: 0,
-                        obstacle: o.id,
-                        point: c.point2,
-                        normal: c.normal1,
-                        force: 0.0,
-                        distance: c.distance,
-                        along: 0.0,
-                        across: 0.0,
-                    });
-                }
+                contacts.push(LinkContact {
+                    finger: PALM,
+                    link: 0,
+                    obstacle: o.id,
+                    point: c.point2,
+                    normal: c.normal1,
+                    force: 0.0,
+                    distance: c.distance,
+                    along: 0.0,
+                    across: 0.0,
+                });
             }
         }
         self.contacts = contacts;
@@ -899,11 +898,10 @@ pub fn proximity_reading(
             if let Some(h) = o
                 .geometry
                 .cast_ray(&o.pose, origin, &dir, proximity::MAX_RANGE)
+                && best.is_none_or(|b| h.distance < b.0)
             {
-                if best.is_none_or(|b| h.distance < b.0) {
-                    let inc = (-h.normal.dot(&dir)).clamp(-1.0, 1.0).acos();
-                    best = Some((h.distance, inc, o.reflectivity));
-                }
+                let inc = (-h.normal.dot(&dir)).clamp(-1.0, 1.0).acos();
+                best = Some((h.distance, inc, o.reflectivity));
             }
         }
         if let Some((d, inc, refl)) = best {
