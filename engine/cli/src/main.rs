@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 use serde_json::json;
 
 use tendon::file::{self, DeviceCatalog};
+use tendon::host::{DriverHost, PluginSearch, Rig};
 use tendon::runtime::{Clock, RunSummary, Runner, SimClock, WallClock};
 use tendon::trace::{Tee, TraceWriter};
 use tendon::tree::registry::{Category, Children, NodeKind};
@@ -79,6 +80,10 @@ struct RunArgs {
     /// Tick on the wall clock even without hardware (default: simulated time, lock-step).
     #[arg(long)]
     wall_clock: bool,
+    /// Look for driver plugins here first (repeatable; then $TENDON_PLUGIN_PATH, the rig's
+    /// plugin_dirs, and the directory of this executable).
+    #[arg(long = "plugin-dir")]
+    plugin_dirs: Vec<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -98,11 +103,9 @@ fn main() -> ExitCode {
     }
 }
 
-/// Loads a rig file's device list, reporting its errors.
-fn load_rig(path: &Path) -> Result<Box<dyn DeviceCatalog>, String> {
-    tendon::host::rig::Rig::load(path)
-        .map(|r| Box::new(r) as Box<dyn DeviceCatalog>)
-        .map_err(|e| e.to_string())
+/// Loads a rig file, reporting its errors with their location.
+fn load_rig(path: &Path) -> Result<Rig, String> {
+    Rig::load(path).map_err(|e| format!("error: {e}"))
 }
 
 fn check(registry: &Registry, trees: &[PathBuf], rig_override: Option<&Path>) -> ExitCode {
@@ -128,7 +131,10 @@ fn check(registry: &Registry, trees: &[PathBuf], rig_override: Option<&Path>) ->
             },
             _ => None,
         };
-        let rig = override_rig.as_deref().or(own_rig.as_deref());
+        let rig = override_rig
+            .as_ref()
+            .or(own_rig.as_ref())
+            .map(|r| r as &dyn DeviceCatalog);
         match file::check(path, registry, rig) {
             Ok(_) => println!("ok: {}", path.display()),
             Err(e) => {
@@ -277,6 +283,24 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
         .world
         .clone()
         .or(doc.world.as_ref().map(|(p, _)| p.clone()));
+    let catalog = rig.as_ref().map(|r| r as &dyn DeviceCatalog);
+    // Validate everything before anything moves.
+    if let Err(e) = file::check(&args.tree, registry, catalog) {
+        eprint!("{}", e.render());
+        return ExitCode::FAILURE;
+    }
+    // The rig's devices run for the whole run: plugins are loaded (and, under cargo, built)
+    // and every driver opened before the first tick.
+    let mut host = match &rig {
+        Some(r) => match DriverHost::start(r, &PluginSearch::for_rig(r, &args.plugin_dirs)) {
+            Ok(h) => Some(h),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+        None => None,
+    };
     let mut trial_reports = Vec::new();
     let mut successes = 0u64;
     let interactive = std::io::stderr().is_terminal();
@@ -284,7 +308,7 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
     install_ctrlc(stop.clone());
     for trial in 0..args.trials.max(1) {
         let seed = args.seed + trial;
-        let mut task = match file::load(&args.tree, registry, rig.as_deref()) {
+        let mut task = match file::load(&args.tree, registry, catalog) {
             Ok(t) => t,
             Err(e) => {
                 eprint!("{}", e.render());
@@ -363,12 +387,16 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
             "deadline_misses": summary.deadline_misses,
             "stopped": summary.stopped,
             "blackboard": task.tree.blackboard.to_json(),
+            "devices": device_statuses(host.as_ref()),
             // Ground truth comes from a simulated world; none is attached to this run.
             "truth": serde_json::Value::Null,
         }));
         if stop.load(Ordering::Acquire) {
             break;
         }
+    }
+    if let Some(h) = host.as_mut() {
+        h.stop_all();
     }
     let n = trial_reports.len() as u64;
     if n > 1 {
@@ -404,6 +432,20 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
     } else {
         ExitCode::FAILURE
     }
+}
+
+/// Each device's status at the end of a trial ("Running", or why it stopped or faulted).
+fn device_statuses(host: Option<&DriverHost>) -> serde_json::Value {
+    let Some(h) = host else { return json!({}) };
+    let mut out = serde_json::Map::new();
+    for (name, _) in h.devices() {
+        let status = h
+            .status(&name)
+            .map(|s| format!("{s:?}"))
+            .unwrap_or_default();
+        out.insert(name.to_string(), json!(status));
+    }
+    serde_json::Value::Object(out)
 }
 
 fn print_summary(main: &str, seed: u64, s: &RunSummary) {

@@ -21,13 +21,29 @@ fn temp(name: &str) -> PathBuf {
 
 #[test]
 fn check_accepts_the_shipped_trees_and_refuses_a_malformed_one_with_its_location() {
-    let ok = tendon().args(["check", "trees/demo.ron", "trees/pick_example.ron"]).output().unwrap();
-    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let ok = tendon()
+        .args(["check", "trees/demo.ron", "trees/pick_example.ron"])
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
     assert_eq!(String::from_utf8_lossy(&ok.stdout).lines().count(), 2);
-    let bad = tendon().args(["check", "tests/malformed/13_unknown_kind_with_suggestion.ron"]).output().unwrap();
+    let bad = tendon()
+        .args([
+            "check",
+            "tests/malformed/13_unknown_kind_with_suggestion.ron",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(bad.status.code(), Some(1));
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("tests/malformed/13_unknown_kind_with_suggestion.ron:1:24"), "{err}");
+    assert!(
+        err.contains("tests/malformed/13_unknown_kind_with_suggestion.ron:1:24"),
+        "{err}"
+    );
     assert!(err.contains("did you mean `Sequence`?"), "{err}");
 }
 
@@ -42,9 +58,26 @@ fn run_reports_json_with_the_required_fields() {
         .arg(&trace)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    for field in ["tree", "rig", "world", "seed", "status", "ticks", "sim_time_s", "wall_time_s", "deadline_misses", "blackboard", "truth"] {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for field in [
+        "tree",
+        "rig",
+        "world",
+        "seed",
+        "status",
+        "ticks",
+        "sim_time_s",
+        "wall_time_s",
+        "deadline_misses",
+        "blackboard",
+        "truth",
+    ] {
         assert!(r.get(field).is_some(), "no `{field}` in {r}");
     }
     assert_eq!(r["status"], "Success");
@@ -55,20 +88,31 @@ fn run_reports_json_with_the_required_fields() {
     let header: serde_json::Value = serde_json::from_str(lines.next().unwrap()).unwrap();
     assert_eq!(header["tree"], "DemoPick");
     let last: serde_json::Value = serde_json::from_str(trace.lines().last().unwrap()).unwrap();
-    assert_eq!((last["node"].as_str(), last["to"].as_str()), (Some("TryCatch"), Some("Success")));
+    assert_eq!(
+        (last["node"].as_str(), last["to"].as_str()),
+        (Some("TryCatch"), Some("Success"))
+    );
 }
 
 #[test]
 fn trials_report_each_run_and_the_totals_and_fail_the_exit_code_when_one_fails() {
     let report = temp("trials.json");
-    let out = tendon().args(["run", "trees/demo.ron", "--trials", "3", "--report"]).arg(&report).output().unwrap();
+    let out = tendon()
+        .args(["run", "trees/demo.ron", "--trials", "3", "--report"])
+        .arg(&report)
+        .output()
+        .unwrap();
     assert!(out.status.success());
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["trials"].as_array().unwrap().len(), 3);
     assert_eq!(r["trials"][2]["seed"], 2);
     assert_eq!(r["totals"]["success_rate"], 1.0);
     // A task that times out fails, and so does the process.
-    let out = tendon().args(["run", "trees/demo.ron", "--time-limit", "1.0"]).output().unwrap();
+    let out = tendon()
+        .args(["run", "trees/demo.ron", "--time-limit", "1.0"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("time limit"));
 }
@@ -78,11 +122,30 @@ fn nodes_lists_every_kind_with_ports_also_as_json() {
     let out = tendon().args(["nodes", "--json"]).output().unwrap();
     assert!(out.status.success());
     let kinds: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let names: Vec<&str> = kinds.as_array().unwrap().iter().map(|k| k["name"].as_str().unwrap()).collect();
-    for k in ["Sequence", "ReactiveSequence", "Parallel", "TryCatch", "Timeout", "Precondition", "SetBlackboard", "Condition"] {
+    let names: Vec<&str> = kinds
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["name"].as_str().unwrap())
+        .collect();
+    for k in [
+        "Sequence",
+        "ReactiveSequence",
+        "Parallel",
+        "TryCatch",
+        "Timeout",
+        "Precondition",
+        "SetBlackboard",
+        "Condition",
+    ] {
         assert!(names.contains(&k), "{k} missing from {names:?}");
     }
-    let timeout = kinds.as_array().unwrap().iter().find(|k| k["name"] == "Timeout").unwrap();
+    let timeout = kinds
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|k| k["name"] == "Timeout")
+        .unwrap();
     assert_eq!(timeout["ports"][0]["name"], "seconds");
     assert_eq!(timeout["ports"][0]["type"], "float");
     let one = tendon().args(["nodes", "Retry"]).output().unwrap();
@@ -94,7 +157,10 @@ fn nodes_lists_every_kind_with_ports_also_as_json() {
 
 #[test]
 fn a_missing_tree_file_is_a_clear_error() {
-    let out = tendon().args(["run", "trees/no_such.ron"]).output().unwrap();
+    let out = tendon()
+        .args(["run", "trees/no_such.ron"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("cannot read trees/no_such.ron"), "{err}");
