@@ -194,3 +194,148 @@ mod tests {
         assert!(!evaluate(&pinch(5.0), 0.2, big, 0.1).holds);
     }
 }
+
+/// A contact as the rotation check sees it: where, which way, how hard, how wide.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatchContact {
+    /// Contact point, world.
+    pub point: nalgebra::Point3<f64>,
+    /// Unit normal from hand into object.
+    pub normal: Vector3<f64>,
+    /// Normal force [N].
+    pub force: f64,
+    /// Contact patch radius [m].
+    pub patch_radius: f64,
+}
+
+/// A pinch too weak to stop the object turning about the grasp axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationSlip {
+    /// A point on the grasp axis (midpoint of the opposed pair), world.
+    pub axis_point: nalgebra::Point3<f64>,
+    /// Unit axis direction, world.
+    pub axis: Vector3<f64>,
+    /// Load torque about the axis minus kinetic torsional friction [N·m] (signed along `axis`).
+    pub net_torque: f64,
+    /// Moment of inertia of the object about the axis [kg·m²].
+    pub inertia: f64,
+}
+
+/// Distance from the grasp axis beyond which a contact blocks rotation about it [m].
+pub const OFF_AXIS_BLOCK: f64 = 0.01;
+
+/// In-hand rotation check. A grasp whose pressing contacts all lie near one line (a pinch)
+/// can only resist a torque about that line by torsional friction, μ Σ N_i a_i over the
+/// contact patches (a_i: patch radius); a contact off the line blocks the rotation by its
+/// normal force (caged). `load` is the non-hand force on the object (gravity, inertia,
+/// receiver) acting at `com`; `gyration` is the object's radius of gyration [m].
+pub fn rotation_slip(
+    contacts: &[PatchContact],
+    mu: f64,
+    com: &nalgebra::Point3<f64>,
+    load: &Vector3<f64>,
+    mass: f64,
+    gyration: f64,
+) -> Option<RotationSlip> {
+    let pressing: Vec<&PatchContact> = contacts.iter().filter(|c| c.force > 0.0).collect();
+    // The most opposed pair defines the grasp axis.
+    let mut best: Option<(usize, usize, f64)> = None;
+    for i in 0..pressing.len() {
+        for j in i + 1..pressing.len() {
+            let opp = -pressing[i].normal.dot(&pressing[j].normal);
+            if opp > 0.5 && best.is_none_or(|b| opp > b.2) {
+                best = Some((i, j, opp));
+            }
+        }
+    }
+    let (i, j, _) = best?;
+    let (a, b) = (pressing[i].point, pressing[j].point);
+    let span = b - a;
+    if span.norm() < 1e-6 {
+        return None;
+    }
+    let axis = span.normalize();
+    let mid = nalgebra::center(&a, &b);
+    // Every contact, pressing or a passive support, must lie near the axis.
+    if contacts.iter().any(|c| {
+        let r = c.point - mid;
+        (r - axis * r.dot(&axis)).norm() > OFF_AXIS_BLOCK
+    }) {
+        return None;
+    }
+    let tau = (com - mid).cross(load).dot(&axis);
+    let capacity: f64 = pressing.iter().map(|c| mu * c.force * c.patch_radius).sum();
+    if tau.abs() <= capacity {
+        return None;
+    }
+    let r = com - mid;
+    let d = (r - axis * r.dot(&axis)).norm();
+    let inertia = mass * (d * d + gyration * gyration);
+    let net = tau - tau.signum() * KINETIC_RATIO * capacity;
+    Some(RotationSlip {
+        axis_point: mid,
+        axis,
+        net_torque: net,
+        inertia,
+    })
+}
+
+#[cfg(test)]
+mod rotation_tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    fn pinch_at_x(force: f64) -> Vec<PatchContact> {
+        vec![
+            PatchContact {
+                point: Point3::new(0.0, -0.03, 0.0),
+                normal: Vector3::y(),
+                force,
+                patch_radius: 0.005,
+            },
+            PatchContact {
+                point: Point3::new(0.0, 0.03, 0.0),
+                normal: -Vector3::y(),
+                force,
+                patch_radius: 0.005,
+            },
+        ]
+    }
+
+    #[test]
+    fn an_off_centre_pinch_turns_under_gravity_unless_squeezed_hard() {
+        // Grasp axis along y through the origin; the centre of mass 10 cm out along x:
+        // gravity's torque about y is m g 0.1.
+        let com = Point3::new(0.1, 0.0, 0.0);
+        let load = Vector3::new(0.0, 0.0, -0.3 * 9.81);
+        let slip = rotation_slip(&pinch_at_x(5.0), 0.8, &com, &load, 0.3, 0.05).expect("turns");
+        assert!((slip.axis.y.abs() - 1.0).abs() < 1e-12);
+        // τ = (r × F)·y = (0.1 x̂ × −2.94 ẑ)·ŷ = +0.294 N·m; capacity 2·0.8·5·0.005 = 0.04.
+        assert!(
+            (slip.net_torque - (0.2943 - 0.8 * 0.04)).abs() < 1e-3,
+            "{}",
+            slip.net_torque
+        );
+        assert!(
+            rotation_slip(&pinch_at_x(5.0), 0.8, &Point3::origin(), &load, 0.3, 0.05).is_none(),
+            "centred"
+        );
+        assert!(
+            rotation_slip(&pinch_at_x(100.0), 0.8, &com, &load, 0.3, 0.05).is_none(),
+            "squeezed"
+        );
+    }
+
+    #[test]
+    fn a_third_contact_off_the_axis_blocks_the_rotation() {
+        let mut c = pinch_at_x(5.0);
+        c.push(PatchContact {
+            point: Point3::new(0.0, 0.0, 0.04),
+            normal: -Vector3::z(),
+            force: 5.0,
+            patch_radius: 0.005,
+        });
+        let com = Point3::new(0.1, 0.0, 0.0);
+        assert!(rotation_slip(&c, 0.8, &com, &Vector3::new(0.0, 0.0, -3.0), 0.3, 0.05).is_none());
+    }
+}

@@ -58,8 +58,12 @@
 //! normal force (palm: unbounded; fingers: up to their drive limit), then by pooled Coulomb
 //! friction `μ Σ N` (μ = √(μ_object μ_pad)). If that is not enough the object slips relative
 //! to the hand (kinetic friction 0.8 μ) and falls once no contact presses. A resting or
-//! falling object becomes held when a hand's contacts support it. *Simplifications:* no
-//! torques — no in-hand rotation yet; friction cones are pooled, not per contact; objects
+//! falling object becomes held when a hand's contacts support it. In-hand rotation: a pinch
+//! (all contacts near one line) resists torque about that grasp axis only by torsional
+//! friction μ Σ N a over the contact patches; a larger load torque turns the object about the
+//! axis until gravity's lever shrinks (an off-centre pinch swings the object down). A contact
+//! off the axis blocks the rotation. *Simplifications:* friction cones are pooled, not per
+//! contact; torques about axes other than a pinch's are assumed resisted; objects
 //! do not tumble, bounce or slide on the table; a falling object lands flat (its pose keeps
 //! its orientation) on the table or the floor.
 //!

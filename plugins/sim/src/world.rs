@@ -615,9 +615,30 @@ impl World {
                 break;
             }
         }
+        // In-hand rotation of a pinch about its grasp axis (see grasp::rotation_slip).
+        let rotation = match (self.objects[i].motion, best) {
+            (ObjectMotion::Held { hand }, Some((h, _))) if h == hand => {
+                self.rotation_slip(i, h, agent_force)
+            }
+            _ => None,
+        };
         let o = &mut self.objects[i];
         let f = &mut self.flags[i];
         f.slipping = false;
+        match (rotation, o.motion) {
+            (Some(rot), ObjectMotion::Held { hand }) => {
+                o.in_hand_spin += rot.net_torque / rot.inertia.max(1e-9) * dt;
+                let turn = UnitQuaternion::from_axis_angle(
+                    &nalgebra::Unit::new_normalize(rot.axis),
+                    o.in_hand_spin * dt,
+                );
+                let about = rot.axis_point.coords;
+                o.pose = Translation3::from(about) * turn * Translation3::from(-about) * o.pose;
+                o.in_hand = Some(self.robots[hand].palm_pose().inverse() * o.pose);
+                f.slipping = true;
+            }
+            _ => o.in_hand_spin = 0.0,
+        }
         f.hand_force = Vector3::zeros();
         match (o.motion, best) {
             (ObjectMotion::Held { hand }, Some((h, e))) if h == hand => {
@@ -682,6 +703,40 @@ impl World {
             o.velocity = v_now;
         }
         o.acceleration = (v_now - v_before) / dt;
+    }
+
+    fn rotation_slip(
+        &self,
+        i: usize,
+        h: usize,
+        agent_force: Vector3<f64>,
+    ) -> Option<grasp::RotationSlip> {
+        let o = &self.objects[i];
+        let r = &self.robots[h];
+        let (_, hand) = r.hand.as_ref()?;
+        let k = o.spec.stiffness;
+        let contacts: Vec<grasp::PatchContact> = hand
+            .contacts
+            .iter()
+            .filter(|c| c.obstacle == ObstacleId::Object(i))
+            .map(|c| grasp::PatchContact {
+                point: c.point,
+                normal: c.normal,
+                force: c.force,
+                patch_radius: crate::sensors::tactile::patch_radius(c.force, k),
+            })
+            .collect();
+        let mass = o.spec.mass;
+        let load = self.gravity * mass + agent_force - r.palm_acceleration * mass;
+        let mu = (o.spec.friction * hand.model.pad_friction).sqrt();
+        grasp::rotation_slip(
+            &contacts,
+            mu,
+            &o.com_world(),
+            &load,
+            mass,
+            o.bounding_radius / 2.0,
+        )
     }
 
     fn update_wrist_sensors(&mut self, dt: f64) {
