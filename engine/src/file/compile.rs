@@ -479,15 +479,15 @@ impl<'a> Compiler<'a> {
 
     fn instance_name(&mut self, fields: &[Field], default: &str) -> String {
         for f in fields {
-            if let Field::Named { name, value, .. } = f {
-                if name == "name" {
-                    match &value.kind {
-                        AstKind::Str(s) if !s.is_empty() && !s.contains('/') => return s.clone(),
-                        _ => self.error(Diagnostic::new(
-                            value.span,
-                            "`name` is a non-empty string without `/`",
-                        )),
-                    }
+            if let Field::Named { name, value, .. } = f
+                && name == "name"
+            {
+                match &value.kind {
+                    AstKind::Str(s) if !s.is_empty() && !s.contains('/') => return s.clone(),
+                    _ => self.error(Diagnostic::new(
+                        value.span,
+                        "`name` is a non-empty string without `/`",
+                    )),
                 }
             }
         }
@@ -831,21 +831,21 @@ impl<'a> Compiler<'a> {
                     Value::Float(x) => Some(x),
                     _ => None,
                 };
-                if let (Some(x), Some((lo, hi))) = (x, spec.range) {
-                    if !(lo..=hi).contains(&x) {
-                        let range = match hi {
-                            f64::INFINITY => format!("at least {lo}"),
-                            _ => format!("between {lo} and {hi}"),
-                        };
-                        self.error(Diagnostic::new(
-                            value.span,
-                            format!(
-                                "port `{}` of {} must be {range}, found {x}",
-                                spec.name, kind.name
-                            ),
-                        ));
-                        return None;
-                    }
+                if let (Some(x), Some((lo, hi))) = (x, spec.range)
+                    && !(lo..=hi).contains(&x)
+                {
+                    let range = match hi {
+                        f64::INFINITY => format!("at least {lo}"),
+                        _ => format!("between {lo} and {hi}"),
+                    };
+                    self.error(Diagnostic::new(
+                        value.span,
+                        format!(
+                            "port `{}` of {} must be {range}, found {x}",
+                            spec.name, kind.name
+                        ),
+                    ));
+                    return None;
                 }
                 Some(PlanBinding::Bound(Binding::Literal(v)))
             }

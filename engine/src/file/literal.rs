@@ -50,7 +50,7 @@ pub fn to_value(
                 name: Some((n, _)),
                 fields,
             },
-        ) if n == "Pose" => Value::Pose(pose(ast, fields)?),
+        ) if n == "Pose" => Value::Pose(pose(fields)?),
         (
             Type::Wrench,
             AstKind::Struct {
@@ -59,7 +59,7 @@ pub fn to_value(
             },
         ) if n == "Wrench" => {
             let mut w = Wrench::default();
-            for (name, value) in named(ast, fields, &["force", "torque"])? {
+            for (name, value) in named(fields, &["force", "torque"])? {
                 let v = vec3(value)?;
                 if name == "force" {
                     w.force = v
@@ -190,11 +190,7 @@ fn vec3(ast: &Ast) -> Result<Vector3<f64>, Diagnostic> {
 }
 
 /// The named fields of a struct literal, refusing unknown and positional ones.
-fn named<'a>(
-    ast: &Ast,
-    fields: &'a [Field],
-    allowed: &[&str],
-) -> Result<Vec<(&'a str, &'a Ast)>, Diagnostic> {
+fn named<'a>(fields: &'a [Field], allowed: &[&str]) -> Result<Vec<(&'a str, &'a Ast)>, Diagnostic> {
     let mut out = Vec::new();
     for f in fields {
         match f {
@@ -219,17 +215,16 @@ fn named<'a>(
             }
         }
     }
-    let _ = ast;
     Ok(out)
 }
 
 /// `Pose(frame: "world", xyz: (x, y, z), rpy: (r, p, y))` or with `quat: (w, x, y, z)`.
-fn pose(ast: &Ast, fields: &[Field]) -> Result<Pose, Diagnostic> {
+fn pose(fields: &[Field]) -> Result<Pose, Diagnostic> {
     let mut frame: Arc<str> = "world".into();
     let mut xyz = Vector3::zeros();
     let mut rot = UnitQuaternion::identity();
     let mut seen_rot = false;
-    for (name, value) in named(ast, fields, &["frame", "xyz", "rpy", "quat"])? {
+    for (name, value) in named(fields, &["frame", "xyz", "rpy", "quat"])? {
         match name {
             "frame" => match &value.kind {
                 AstKind::Str(s) => frame = s.as_str().into(),

@@ -67,13 +67,13 @@ impl<'a> Runner<'a> {
         let status = loop {
             if self.stop.load(Ordering::Acquire) {
                 stopped = Some("stopped by request".to_string());
-            } else if let Some(limit) = self.time_limit {
-                if next - start >= limit {
-                    stopped = Some(format!(
-                        "time limit of {:.3} s reached",
-                        limit.as_secs_f64()
-                    ));
-                }
+            } else if let Some(limit) = self.time_limit
+                && next - start >= limit
+            {
+                stopped = Some(format!(
+                    "time limit of {:.3} s reached",
+                    limit.as_secs_f64()
+                ));
             }
             if stopped.is_some() {
                 break self.halt(tree, &mut next, &mut hook, &mut observer, &mut ticks);

@@ -192,14 +192,17 @@ fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
                 out.push((Tok::Ident(src[start..i].to_string()), start, i - start));
             }
             _ => {
-                const OPS: [&str; 16] = [
-                    "||", "&&", "==", "!=", "<=", ">=", "<", ">", "+", "-", "*", "/", "!", "and",
-                    "or", "not",
+                // Two-character operators first, so `<=` is not read as `<`.
+                const OPS: [&str; 13] = [
+                    "||", "&&", "==", "!=", "<=", ">=", "<", ">", "+", "-", "*", "/", "!",
                 ];
-                let op = OPS[..13]
+                let op = OPS
                     .iter()
                     .find(|op| src[i..].starts_with(**op))
-                    .ok_or_else(|| err(i, 1, &format!("unexpected character `{}`", c as char)))?;
+                    .ok_or_else(|| {
+                        let ch = src[i..].chars().next().unwrap_or('?');
+                        err(i, ch.len_utf8(), &format!("unexpected character `{ch}`"))
+                    })?;
                 out.push((Tok::Op(op), i, op.len()));
                 i += op.len();
             }
@@ -263,7 +266,7 @@ impl Expr {
                 message: "unexpected token after the end of the condition".into(),
             });
         }
-        let (node, ty) = p.known(t, 0)?;
+        let (node, ty) = p.known(t)?;
         if ty != ScalarTy::Bool {
             return Err(ExprError {
                 offset: 0,
@@ -311,7 +314,7 @@ impl<R: KeyResolver> Parser<'_, R> {
         })
     }
 
-    fn known(&self, t: Typed, _ctx: usize) -> Result<(Node, ScalarTy), ExprError> {
+    fn known(&self, t: Typed) -> Result<(Node, ScalarTy), ExprError> {
         match t {
             Typed::Known(n, ty) => Ok((n, ty)),
             Typed::Ident(name, off, len) => match name.as_str() {
@@ -326,7 +329,7 @@ impl<R: KeyResolver> Parser<'_, R> {
     }
 
     fn bool_operand(&self, t: Typed, at: (usize, usize), op: &str) -> Result<Node, ExprError> {
-        let (n, ty) = self.known(t, 0)?;
+        let (n, ty) = self.known(t)?;
         if ty != ScalarTy::Bool {
             return self.err(at, format!("`{op}` needs bool operands, found {ty}"));
         }
@@ -394,8 +397,8 @@ impl<R: KeyResolver> Parser<'_, R> {
             ),
             other => other,
         };
-        let (ln, lt) = self.known(l, 0)?;
-        let (rn, rt) = self.known(r, 0)?;
+        let (ln, lt) = self.known(l)?;
+        let (rn, rt) = self.known(r)?;
         let ordered = matches!(op, BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge);
         let (ln, rn) = match (lt, rt) {
             (ScalarTy::Int, ScalarTy::Float) => (Node::ToFloat(Box::new(ln)), rn),
@@ -435,8 +438,8 @@ impl<R: KeyResolver> Parser<'_, R> {
     }
 
     fn arith(&self, op: BinOp, l: Typed, r: Typed, at: (usize, usize)) -> Result<Typed, ExprError> {
-        let (ln, lt) = self.known(l, 0)?;
-        let (rn, rt) = self.known(r, 0)?;
+        let (ln, lt) = self.known(l)?;
+        let (rn, rt) = self.known(r)?;
         Ok(match (lt, rt) {
             (ScalarTy::Int, ScalarTy::Int) => {
                 Typed::Known(Node::Bin(op, Box::new(ln), Box::new(rn)), ScalarTy::Int)
@@ -504,7 +507,7 @@ impl<R: KeyResolver> Parser<'_, R> {
             Some("-") => {
                 self.pos += 1;
                 let t = self.unary()?;
-                let (n, ty) = self.known(t, 0)?;
+                let (n, ty) = self.known(t)?;
                 if !matches!(ty, ScalarTy::Int | ScalarTy::Float) {
                     return self.err(at, format!("cannot negate a {ty}"));
                 }

@@ -233,11 +233,24 @@ impl Finishing {
         }
     }
 
-    pub fn is_pending(&self) -> bool {
-        self.0.is_some()
+    /// The preamble of a control node's tick: while a result is pending, continue halting
+    /// the children and return `Some(Running)`, then `Some(result)`; `None` otherwise.
+    pub fn poll(&mut self, children: &mut [Node], ctx: &mut Ctx) -> Option<Status> {
+        self.is_pending()
+            .then(|| self.resume(children, ctx).unwrap_or(Status::Running))
     }
 
-    pub fn clear(&mut self) {
-        self.0 = None;
+    /// A control node's halt: halts every child, and forgets a pending result once they
+    /// are all at rest.
+    pub fn halt(&mut self, children: &mut [Node], ctx: &mut Ctx) -> Halt {
+        let h = halt_all(children, ctx);
+        if h == Halt::Done {
+            self.0 = None;
+        }
+        h
+    }
+
+    pub fn is_pending(&self) -> bool {
+        self.0.is_some()
     }
 }

@@ -5,7 +5,7 @@
 //! was running is halted, and the other branch starts only once it is at rest — two
 //! branches are never active together. With two children the missing else-branch fails.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
 pub struct IfThenElse {
     children: Vec<Node>,
@@ -26,11 +26,8 @@ impl IfThenElse {
 
 impl Behavior for IfThenElse {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         if self.branch == 0 {
             match self.children[0].tick(ctx) {
@@ -53,10 +50,9 @@ impl Behavior for IfThenElse {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
+        let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
             self.branch = 0;
-            self.finishing.clear();
         }
         h
     }
@@ -82,11 +78,8 @@ impl WhileDoElse {
 
 impl Behavior for WhileDoElse {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         let (run, other) = match self.children[0].tick(ctx) {
             Status::Running => return Status::Running,
@@ -109,11 +102,7 @@ impl Behavior for WhileDoElse {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
-        if h == Halt::Done {
-            self.finishing.clear();
-        }
-        h
+        self.finishing.halt(&mut self.children, ctx)
     }
 
     fn children(&self) -> &[Node] {

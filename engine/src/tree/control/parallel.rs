@@ -6,7 +6,7 @@
 //! result, the still-running children are halted and the result is reported once they
 //! are all at rest.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
 pub struct Parallel {
     children: Vec<Node>,
@@ -51,11 +51,8 @@ impl Parallel {
 
 impl Behavior for Parallel {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         let n = self.children.len();
         let need_success = resolve_threshold(self.success_threshold, n);
@@ -90,9 +87,8 @@ impl Behavior for Parallel {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
+        let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
-            self.finishing.clear();
             self.reset_counts();
         }
         h

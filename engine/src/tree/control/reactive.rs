@@ -4,7 +4,7 @@
 //! an earlier child that changes its mind preempts a later running one. Results are
 //! reported only after the preempted children have finished halting.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all, halt_others};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_others};
 
 pub struct Reactive {
     children: Vec<Node>,
@@ -33,11 +33,8 @@ impl Reactive {
 
 impl Behavior for Reactive {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         for i in 0..self.children.len() {
             let s = self.children[i].tick(ctx);
@@ -54,11 +51,7 @@ impl Behavior for Reactive {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
-        if h == Halt::Done {
-            self.finishing.clear();
-        }
-        h
+        self.finishing.halt(&mut self.children, ctx)
     }
 
     fn children(&self) -> &[Node] {

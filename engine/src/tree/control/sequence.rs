@@ -5,7 +5,7 @@
 //! from the first child; `SequenceWithMemory` retries the failed child and skips those that
 //! already succeeded, also after a halt (as BehaviorTree.CPP does).
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
 /// Which result moves to the next child.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,11 +43,8 @@ impl Ordered {
 
 impl Behavior for Ordered {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         let (advance_on, end_with) = match self.mode {
             Mode::Sequence { .. } => (Status::Success, Status::Failure),
@@ -72,12 +69,9 @@ impl Behavior for Ordered {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
-        if h == Halt::Done {
-            self.finishing.clear();
-            if self.mode != (Mode::Sequence { memory: true }) {
-                self.current = 0;
-            }
+        let h = self.finishing.halt(&mut self.children, ctx);
+        if h == Halt::Done && self.mode != (Mode::Sequence { memory: true }) {
+            self.current = 0;
         }
         h
     }

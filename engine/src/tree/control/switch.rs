@@ -3,7 +3,7 @@
 //! The value is read every tick. When it selects another child than the running one, the
 //! running child is halted first and the new one starts once it is at rest.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 use crate::tree::ports::Input;
 use crate::tree::value::Value;
 
@@ -31,11 +31,8 @@ impl Switch {
 
 impl Behavior for Switch {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         let selected = match self.variable.value(ctx.bb) {
             Ok(v) => self
@@ -64,10 +61,9 @@ impl Behavior for Switch {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = halt_all(&mut self.children, ctx);
+        let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
             self.running = None;
-            self.finishing.clear();
         }
         h
     }

@@ -46,11 +46,8 @@ impl TryCatch {
 
 impl Behavior for TryCatch {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.children, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
+            return s;
         }
         if let Phase::Try(mut i) = self.phase {
             while i < self.catch_index() {
@@ -102,10 +99,9 @@ impl Behavior for TryCatch {
             }
             self.phase = Phase::Try(0);
         }
-        let h = halt_all(&mut self.children, ctx);
+        let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
             self.phase = Phase::Try(0);
-            self.finishing.clear();
         }
         h
     }

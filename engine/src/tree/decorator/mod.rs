@@ -74,11 +74,8 @@ impl Decorator {
 
 impl Behavior for Decorator {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.child, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.child, ctx) {
+            return s;
         }
         match self.kind {
             Kind::Timeout(limit) => {
@@ -134,11 +131,10 @@ impl Behavior for Decorator {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = self.child[0].halt(ctx);
+        let h = self.finishing.halt(&mut self.child, ctx);
         if h == Halt::Done {
             self.count = 0;
             self.started = None;
-            self.finishing.clear();
         }
         h
     }
@@ -173,11 +169,8 @@ impl Precondition {
 
 impl Behavior for Precondition {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.finishing.is_pending() {
-            return self
-                .finishing
-                .resume(&mut self.child, ctx)
-                .unwrap_or(Status::Running);
+        if let Some(s) = self.finishing.poll(&mut self.child, ctx) {
+            return s;
         }
         let holds = self.condition.eval(ctx.bb).unwrap_or_else(|e| {
             tracing::warn!("Precondition: {e}; treating the condition as false");
@@ -194,11 +187,7 @@ impl Behavior for Precondition {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        let h = self.child[0].halt(ctx);
-        if h == Halt::Done {
-            self.finishing.clear();
-        }
-        h
+        self.finishing.halt(&mut self.child, ctx)
     }
 
     fn children(&self) -> &[Node] {
