@@ -135,8 +135,16 @@ fn every_shipped_tree_checks_clean() {
 #[test]
 fn the_readme_example_is_the_shipped_example_tree() {
     let readme = std::fs::read_to_string(tests_dir().join("../README.md")).expect("README.md");
-    let start = readme.find("```ron\n// trees/pick_example.ron").expect("the example block") + "```ron\n".len();
+    let start = readme
+        .find("```ron\n// trees/pick_example.ron")
+        .expect("the example block")
+        + "```ron\n".len();
     let end = start + readme[start..].find("```").expect("closing fence");
-    let file = std::fs::read_to_string(tests_dir().join("../trees/pick_example.ron")).expect("the example tree");
-    assert_eq!(&readme[start..end], file, "README.md and trees/pick_example.ron differ");
+    let file = std::fs::read_to_string(tests_dir().join("../trees/pick_example.ron"))
+        .expect("the example tree");
+    assert_eq!(
+        &readme[start..end],
+        file,
+        "README.md and trees/pick_example.ron differ"
+    );
 }

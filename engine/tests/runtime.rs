@@ -17,7 +17,9 @@ use tendon::tree::{Registry, Status, Type, Value};
 
 fn load(registry: &Registry, root: &str) -> tendon::tree::Tree {
     let text = format!("Tendon(trees: {{\"Main\": {root}}})");
-    tendon::file::load_str(Path::new("t.ron"), &text, registry, None).unwrap_or_else(|e| panic!("{e}")).tree
+    tendon::file::load_str(Path::new("t.ron"), &text, registry, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .tree
 }
 
 #[test]
@@ -67,8 +69,15 @@ fn a_time_limit_halts_the_tree_to_rest_through_multi_tick_halts() {
     assert_eq!(s.status, Status::Idle, "stopped and at rest");
     assert!(s.stopped.as_deref().unwrap().contains("time limit"));
     assert_eq!(tree.status(), Status::Idle);
-    let halts = log.snapshot().iter().filter(|c| matches!(c, tendon::tree::leaf::scripted::Call::Halt(..))).count();
-    assert_eq!(halts, 3, "the runner kept halting until the leaf reached rest");
+    let halts = log
+        .snapshot()
+        .iter()
+        .filter(|c| matches!(c, tendon::tree::leaf::scripted::Call::Halt(..)))
+        .count();
+    assert_eq!(
+        halts, 3,
+        "the runner kept halting until the leaf reached rest"
+    );
     assert_eq!(s.ticks, 5 + 3);
 }
 
@@ -99,7 +108,13 @@ impl Behavior for Slow {
 #[test]
 fn ticks_that_overrun_their_period_count_as_missed_deadlines() {
     let mut registry = Registry::with_builtins();
-    registry.register(NodeKind::new("Slow", Category::Action, Children::None, "sleeps 30 ms", |_| Ok(Box::new(Slow))));
+    registry.register(NodeKind::new(
+        "Slow",
+        Category::Action,
+        Children::None,
+        "sleeps 30 ms",
+        |_| Ok(Box::new(Slow)),
+    ));
     let clock = WallClock::new();
     let mut runner = Runner::new(&clock, 100.0);
     runner.time_limit = Some(Duration::from_millis(200));
@@ -107,7 +122,11 @@ fn ticks_that_overrun_their_period_count_as_missed_deadlines() {
     let s = runner.run(&mut tree, None, None);
     // Every 30 ms tick overruns a 10 ms period.
     assert!(s.deadline_misses >= 1);
-    assert_eq!(s.deadline_misses + 1, s.ticks, "all ticks but the halt step missed: {s:?}");
+    assert_eq!(
+        s.deadline_misses + 1,
+        s.ticks,
+        "all ticks but the halt step missed: {s:?}"
+    );
 }
 
 #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -121,8 +140,12 @@ struct UsePlan(Input<Value>, tendon::tree::ports::Output<f64>);
 
 impl Behavior for UsePlan {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Ok(Value::Data(_, d)) = self.0.get(ctx.bb) else { return Status::Failure };
-        let Some(plan) = d.as_any().downcast_ref::<GraspPlan>() else { return Status::Failure };
+        let Ok(Value::Data(_, d)) = self.0.get(ctx.bb) else {
+            return Status::Failure;
+        };
+        let Some(plan) = d.as_any().downcast_ref::<GraspPlan>() else {
+            return Status::Failure;
+        };
         let w = plan.width_m;
         self.1.set(ctx.bb, w);
         Status::Success
@@ -137,13 +160,20 @@ fn serde_types_are_typed_ports_written_as_ron_literals() {
     let mut registry = Registry::with_builtins();
     registry.register_data::<GraspPlan>("GraspPlan");
     registry.register(
-        NodeKind::new("UsePlan", Category::Action, Children::None, "reads a plan", |a| {
-            Ok(Box::new(UsePlan(a.input("plan")?, a.output("width")?)))
-        })
+        NodeKind::new(
+            "UsePlan",
+            Category::Action,
+            Children::None,
+            "reads a plan",
+            |a| Ok(Box::new(UsePlan(a.input("plan")?, a.output("width")?))),
+        )
         .port(PortSpec::input("plan", Type::Data("GraspPlan"), "the plan"))
         .port(PortSpec::output("width", Type::Float, "its width")),
     );
-    let mut tree = load(&registry, "UsePlan(plan: (width_m: 0.08, fingers: [\"f1\", \"f2\"]), width: \"{w}\")");
+    let mut tree = load(
+        &registry,
+        "UsePlan(plan: (width_m: 0.08, fingers: [\"f1\", \"f2\"]), width: \"{w}\")",
+    );
     assert_eq!(tree.tick(Duration::ZERO, None), Status::Success);
     let slot = tree.blackboard.find("w").unwrap();
     assert_eq!(tree.blackboard.get(slot), Some(&Value::Float(0.08)));
@@ -155,5 +185,9 @@ fn serde_types_are_typed_ports_written_as_ron_literals() {
     )
     .err()
     .expect("a malformed plan is refused");
-    assert!(err.short()[0].contains("t.ron:1:38: port `plan` of UsePlan: not a valid GraspPlan"), "{:?}", err.short());
+    assert!(
+        err.short()[0].contains("t.ron:1:38: port `plan` of UsePlan: not a valid GraspPlan"),
+        "{:?}",
+        err.short()
+    );
 }
