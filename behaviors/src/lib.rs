@@ -5,11 +5,13 @@
 //! their issues (pre-touch, classification, stability, handover); this crate is the home
 //! they plug into.
 
+pub mod leaves;
+
 use tendon::tree::Registry;
 
 /// Adds the grasping leaves of this crate to `registry`.
 pub fn register(registry: &mut Registry) {
-    let _ = registry;
+    leaves::register(registry);
 }
 
 /// The built-in nodes plus every grasping leaf: the registry `tendon` loads trees with.

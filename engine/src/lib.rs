@@ -12,4 +12,5 @@ pub mod file;
 pub mod host;
 pub mod runtime;
 pub mod trace;
+pub mod transport;
 pub mod tree;

@@ -14,6 +14,10 @@ use tendon::file::{self, DeviceCatalog};
 use tendon::host::{DriverHost, PluginSearch, Rig};
 use tendon::runtime::{Clock, RunSummary, Runner, SimClock, WallClock};
 use tendon::trace::{Tee, TraceWriter};
+use tendon::transport::{
+    self, BridgeOptions, HostBridge, Mode, SessionOptions, StatusPublisher, TreeOptions,
+    TreeTransport,
+};
 use tendon::tree::registry::{Category, Children, NodeKind};
 use tendon::tree::{NodeId, NodeInfo, Observer, Registry, Status};
 
@@ -48,6 +52,121 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Serve a rig's devices on zenoh, for trees run elsewhere (`tendon run --connect`), until
+    /// Ctrl-C. Listens on tcp/127.0.0.1:7447 unless told otherwise.
+    Host(HostArgs),
+    /// Print every tendon message on KEY_EXPR, decoded (e.g. `tendon/**`,
+    /// `tendon/lab/dev/arm/state`).
+    Echo(EchoArgs),
+    /// List the live devices with their info.
+    Devices(DevicesArgs),
+    /// Emergency stop: halt every device of a rig (of every rig found, without --rig).
+    Stop(StopArgs),
+}
+
+/// Where this process's zenoh session goes.
+#[derive(clap::Args, Clone, Default)]
+struct NetArgs {
+    /// Connect to this zenoh endpoint (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Listen on this zenoh endpoint (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// A zenoh JSON5 config file (a router, TLS, access control); --connect and --listen add
+    /// to it.
+    #[arg(long = "zenoh-config")]
+    zenoh_config: Option<PathBuf>,
+}
+
+impl NetArgs {
+    fn is_empty(&self) -> bool {
+        self.connect.is_empty() && self.listen.is_empty() && self.zenoh_config.is_none()
+    }
+
+    fn options(&self) -> SessionOptions {
+        SessionOptions {
+            mode: if self.is_empty() {
+                Mode::InProcess
+            } else {
+                Mode::Network {
+                    listen: self.listen.clone(),
+                    connect: self.connect.clone(),
+                }
+            },
+            config_file: self.zenoh_config.clone(),
+        }
+    }
+
+    /// For the tools (echo, devices, stop): connect to the default host endpoint when nothing
+    /// is given.
+    fn or_default_connect(&self) -> SessionOptions {
+        let mut net = self.clone();
+        if net.is_empty() {
+            net.connect.push(DEFAULT_ENDPOINT.to_string());
+        }
+        net.options()
+    }
+}
+
+/// Where `tendon host` listens, and the tools connect, by default.
+const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+#[derive(clap::Args)]
+struct HostArgs {
+    rig: PathBuf,
+    #[command(flatten)]
+    net: NetArgs,
+    /// Refuse readings older than this (s) for every device (default: five device periods,
+    /// at least 50 ms).
+    #[arg(long = "max-age")]
+    max_age_s: Option<f64>,
+    /// Look for driver plugins here first (repeatable).
+    #[arg(long = "plugin-dir")]
+    plugin_dirs: Vec<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct EchoArgs {
+    key_expr: String,
+    #[command(flatten)]
+    net: NetArgs,
+    /// Exit after this many messages.
+    #[arg(long)]
+    count: Option<u64>,
+    /// Exit after this many seconds.
+    #[arg(long)]
+    timeout: Option<f64>,
+}
+
+#[derive(clap::Args)]
+struct DevicesArgs {
+    /// Only this rig's devices.
+    #[arg(long)]
+    rig: Option<String>,
+    #[command(flatten)]
+    net: NetArgs,
+    /// How long to wait for answers (s).
+    #[arg(long, default_value_t = 2.0)]
+    timeout: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct StopArgs {
+    /// The rig to stop (default: every rig with live devices).
+    #[arg(long)]
+    rig: Option<String>,
+    /// Why (shown by every device's status).
+    #[arg(long, default_value = "tendon stop")]
+    reason: String,
+    #[command(flatten)]
+    net: NetArgs,
+    /// How long to look for rigs (s).
+    #[arg(long, default_value_t = 2.0)]
+    timeout: f64,
 }
 
 #[derive(clap::Args)]
@@ -84,6 +203,15 @@ struct RunArgs {
     /// plugin_dirs, and the directory of this executable).
     #[arg(long = "plugin-dir")]
     plugin_dirs: Vec<PathBuf>,
+    /// zenoh: by default the tree and the rig's devices share one in-process session with no
+    /// sockets. --connect EP runs the tree against a `tendon host` there instead; --listen EP
+    /// also lets other processes (`tendon echo`) see a one-process run.
+    #[command(flatten)]
+    net: NetArgs,
+    /// With --zenoh-config and no --connect: the devices are served by a `tendon host` the
+    /// config reaches (a router), not by this process.
+    #[arg(long)]
+    remote: bool,
 }
 
 fn main() -> ExitCode {
@@ -97,7 +225,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let registry = tendon_behaviors::registry();
     match cli.command {
-        Command::Run(args) => run(&registry, args),
+        Command::Run(args) => run(registry, args),
+        Command::Host(args) => host(args),
+        Command::Echo(args) => echo(args),
+        Command::Devices(args) => devices(args),
+        Command::Stop(args) => estop(args),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
         Command::Nodes { kind, json } => nodes(&registry, kind.as_deref(), json),
     }
@@ -266,7 +398,36 @@ impl LiveStatus {
     }
 }
 
-fn run(registry: &Registry, args: RunArgs) -> ExitCode {
+fn run(mut registry: Registry, args: RunArgs) -> ExitCode {
+    let code = run_inner(&mut registry, &args);
+    // The registry's resources hold the tree transport's device links: drop them before the
+    // session closes.
+    drop(registry);
+    code
+}
+
+/// The zenoh side of a run: the session, the in-process host (unless split) and the tree's
+/// transport. Closed in order by [`RunLink::close`].
+struct RunLink {
+    session: zenoh::Session,
+    bridge: Option<HostBridge>,
+    transport: TreeTransport,
+}
+
+impl RunLink {
+    fn close(self, registry: &mut Registry) {
+        self.transport.finish();
+        registry.resources = Default::default();
+        drop(self.transport);
+        if let Some(bridge) = self.bridge {
+            // Dropping the last handle stops every device.
+            drop(bridge.close());
+        }
+        transport::session::close(&self.session);
+    }
+}
+
+fn run_inner(registry: &mut Registry, args: &RunArgs) -> ExitCode {
     let (doc, _) = file::document::load(&args.tree);
     let rig_path = args
         .rig
@@ -289,11 +450,27 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
         eprint!("{}", e.render());
         return ExitCode::FAILURE;
     }
+    let stop = Arc::new(AtomicBool::new(false));
+    install_ctrlc(stop.clone());
     // The rig's devices run for the whole run: plugins are loaded (and, under cargo, built)
-    // and every driver opened before the first tick.
-    let mut host = match &rig {
-        Some(r) => match DriverHost::start(r, &PluginSearch::for_rig(r, &args.plugin_dirs)) {
-            Ok(h) => Some(h),
+    // and every driver opened before the first tick. Leaves reach them over zenoh: an
+    // in-process session with no sockets, unless the run is split (--connect).
+    let tree_name = doc
+        .main
+        .as_ref()
+        .map(|(m, _)| m.clone())
+        .or_else(|| {
+            args.tree
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+        })
+        .unwrap_or_else(|| "tree".to_string());
+    let link = match &rig {
+        Some(r) => match start_link(r, args, &tree_name, stop.clone()) {
+            Ok(l) => {
+                registry.resources.insert(l.transport.clone());
+                Some(l)
+            }
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::FAILURE;
@@ -301,11 +478,78 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
         },
         None => None,
     };
+    let code = run_trials(
+        registry,
+        args,
+        rig.as_ref(),
+        rig_path,
+        world,
+        link.as_ref(),
+        stop,
+    );
+    if let Some(l) = link {
+        l.close(registry);
+    }
+    code
+}
+
+fn start_link(
+    rig: &Rig,
+    args: &RunArgs,
+    tree_name: &str,
+    stop: Arc<AtomicBool>,
+) -> Result<RunLink, String> {
+    let split = !args.net.connect.is_empty() || args.remote;
+    let session = transport::session::open(&args.net.options()).map_err(|e| e.to_string())?;
+    let bridge = if split {
+        None
+    } else {
+        let started = DriverHost::start(rig, &PluginSearch::for_rig(rig, &args.plugin_dirs))
+            .map_err(|e| e.to_string())
+            .and_then(|host| {
+                HostBridge::start(&session, Arc::new(host), rig, BridgeOptions::default())
+                    .map_err(|e| e.to_string())
+            });
+        match started {
+            Ok(b) => Some(b),
+            Err(e) => {
+                transport::session::close(&session);
+                return Err(e);
+            }
+        }
+    };
+    match TreeTransport::new(&session, &rig.name, tree_name, stop, TreeOptions::default()) {
+        Ok(transport) => Ok(RunLink {
+            session,
+            bridge,
+            transport,
+        }),
+        Err(e) => {
+            drop(bridge);
+            transport::session::close(&session);
+            Err(e.to_string())
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_trials(
+    registry: &Registry,
+    args: &RunArgs,
+    rig: Option<&Rig>,
+    rig_path: Option<PathBuf>,
+    world: Option<PathBuf>,
+    link: Option<&RunLink>,
+    stop: Arc<AtomicBool>,
+) -> ExitCode {
+    let catalog = rig.map(|r| r as &dyn DeviceCatalog);
+    let host = link
+        .and_then(|l| l.bridge.as_ref())
+        .map(|b| b.host().as_ref());
+    let transport = link.map(|l| &l.transport);
     let mut trial_reports = Vec::new();
     let mut successes = 0u64;
     let interactive = std::io::stderr().is_terminal();
-    let stop = Arc::new(AtomicBool::new(false));
-    install_ctrlc(stop.clone());
     for trial in 0..args.trials.max(1) {
         let seed = args.seed + trial;
         let mut task = match file::load(&args.tree, registry, catalog) {
@@ -315,6 +559,12 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
                 return ExitCode::FAILURE;
             }
         };
+        if let Some(t) = transport
+            && let Err(e) = t.wait_for_readings(Duration::from_secs(3))
+        {
+            eprintln!("error: {e} (within 3 s of the tree being built)");
+            return ExitCode::FAILURE;
+        }
         let rate = args.rate.or(task.rate_hz).unwrap_or(100.0);
         if !(rate > 0.0 && rate.is_finite()) {
             eprintln!("error: --rate must be a positive number of Hz");
@@ -352,9 +602,20 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
             last_draw: Instant::now(),
             clock_start: clock.now(),
         });
+        let mut status_pub = match transport.map(|t| StatusPublisher::new(t, &task.tree.nodes)) {
+            Some(Ok(p)) => Some(p),
+            Some(Err(e)) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+            None => None,
+        };
         let mut observers: Vec<&mut dyn Observer> = Vec::new();
         if let Some(t) = trace.as_mut() {
             observers.push(t);
+        }
+        if let Some(p) = status_pub.as_mut() {
+            observers.push(p);
         }
         if let Some(l) = live.as_mut() {
             observers.push(l);
@@ -374,6 +635,17 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
             successes += 1;
         }
         print_summary(&task.main, seed, &summary);
+        let failures = transport.map(|t| t.take_failures()).unwrap_or_default();
+        for f in &failures {
+            println!("  {} failed: {}", f.node, f.reason);
+        }
+        let estop = transport.and_then(|t| t.estop());
+        if let Some(e) = &estop {
+            println!("  stopped by {e}");
+        }
+        if let Some(t) = transport {
+            t.publish_blackboard(&task.tree.blackboard);
+        }
         trial_reports.push(json!({
             "tree": task.path,
             "main": task.main,
@@ -387,16 +659,15 @@ fn run(registry: &Registry, args: RunArgs) -> ExitCode {
             "deadline_misses": summary.deadline_misses,
             "stopped": summary.stopped,
             "blackboard": task.tree.blackboard.to_json(),
-            "devices": device_statuses(host.as_ref()),
+            "devices": device_statuses(host),
+            "failures": failures.iter().map(|f| json!({"node": f.node, "reason": f.reason})).collect::<Vec<_>>(),
+            "estop": estop,
             // Ground truth comes from a simulated world; none is attached to this run.
             "truth": serde_json::Value::Null,
         }));
         if stop.load(Ordering::Acquire) {
             break;
         }
-    }
-    if let Some(h) = host.as_mut() {
-        h.stop_all();
     }
     let n = trial_reports.len() as u64;
     if n > 1 {
@@ -487,5 +758,379 @@ fn install_ctrlc(stop: Arc<AtomicBool>) {
     });
     if let Err(e) = result {
         tracing::warn!("cannot install the Ctrl-C handler: {e}");
+    }
+}
+
+/// `tendon host RIG`: serves the rig's devices until Ctrl-C (or SIGTERM).
+fn host(args: HostArgs) -> ExitCode {
+    let rig = match load_rig(&args.rig) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let max_age = match args.max_age_s {
+        Some(s) => match Duration::try_from_secs_f64(s) {
+            Ok(d) if s > 0.0 => Some(d),
+            _ => {
+                eprintln!("error: --max-age must be a positive number of seconds, not {s}");
+                return ExitCode::FAILURE;
+            }
+        },
+        None => None,
+    };
+    let mut net = args.net.clone();
+    if net.is_empty() {
+        net.listen.push(DEFAULT_ENDPOINT.to_string());
+    }
+    let session = match transport::session::open(&net.options()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let started = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &args.plugin_dirs))
+        .map_err(|e| e.to_string())
+        .and_then(|h| {
+            HostBridge::start(
+                &session,
+                Arc::new(h),
+                &rig,
+                BridgeOptions { max_age, sim: None },
+            )
+            .map_err(|e| e.to_string())
+        });
+    let bridge = match started {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {e}");
+            transport::session::close(&session);
+            return ExitCode::FAILURE;
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::Release)) {
+        tracing::warn!("cannot install the Ctrl-C handler: {e}");
+    }
+    let endpoints = if net.listen.is_empty() {
+        net.connect.join(", ")
+    } else {
+        net.listen.join(", ")
+    };
+    println!(
+        "serving rig `{}` ({}) on {endpoints}; Ctrl-C to stop",
+        rig.name,
+        rig.devices()
+            .iter()
+            .map(|d| format!("{} ({})", d.name, d.kind))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    while !stop.load(Ordering::Acquire) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    eprintln!("stopping every device");
+    drop(bridge.close());
+    transport::session::close(&session);
+    ExitCode::SUCCESS
+}
+
+/// `tendon echo KEY_EXPR`: prints every message on the key expression, decoded.
+fn echo(args: EchoArgs) -> ExitCode {
+    let key = match zenoh::key_expr::KeyExpr::try_from(args.key_expr.clone()) {
+        Ok(k) => k,
+        Err(e) => {
+            eprintln!("error: `{}` is not a key expression: {e}", args.key_expr);
+            return ExitCode::FAILURE;
+        }
+    };
+    let session = match transport::session::open(&args.net.or_default_connect()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let code = echo_on(&session, key, &args);
+    transport::session::close(&session);
+    code
+}
+
+fn echo_on(
+    session: &zenoh::Session,
+    key: zenoh::key_expr::KeyExpr<'static>,
+    args: &EchoArgs,
+) -> ExitCode {
+    use zenoh::Wait;
+    let (tx, rx) = crossbeam_channel::bounded::<String>(4096);
+    let t = tx.clone();
+    let sub = session
+        .declare_subscriber(key.clone())
+        .callback(move |sample| {
+            let k = sample.key_expr().as_str();
+            let bytes = sample.payload().to_bytes();
+            let line = match transport::describe(k, &bytes) {
+                Ok(text) => format!("{k} {text}"),
+                Err(e) => format!("{k} <{e}; {} bytes>", bytes.len()),
+            };
+            // A full queue drops lines rather than stall zenoh's receiving thread.
+            let _ = t.try_send(line);
+        })
+        .wait();
+    let tokens = session
+        .liveliness()
+        .declare_subscriber(key)
+        .history(true)
+        .callback(move |sample| {
+            let what = match sample.kind() {
+                zenoh::sample::SampleKind::Put => "alive",
+                zenoh::sample::SampleKind::Delete => "gone",
+            };
+            let _ = tx.try_send(format!("{} <liveliness: {what}>", sample.key_expr()));
+        })
+        .wait();
+    let (_sub, _tokens) = match (sub, tokens) {
+        (Ok(s), Ok(t)) => (s, t),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("error: cannot subscribe: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let _ = ctrlc::set_handler(move || s.store(true, Ordering::Release));
+    let deadline = args
+        .timeout
+        .and_then(|t| Duration::try_from_secs_f64(t).ok())
+        .map(|d| Instant::now() + d);
+    let mut seen = 0u64;
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    while !stop.load(Ordering::Acquire) {
+        if args.count.is_some_and(|c| seen >= c) || deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
+        if let Ok(line) = rx.recv_timeout(Duration::from_millis(50)) {
+            seen += 1;
+            if writeln!(out, "{line}").and_then(|_| out.flush()).is_err() {
+                break; // stdout closed (e.g. `| head`)
+            }
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+/// Every live device token on the session: (rig, device).
+fn live_devices(
+    session: &zenoh::Session,
+    rig: Option<&str>,
+    timeout: Duration,
+) -> Result<Vec<(String, String)>, String> {
+    use zenoh::Wait;
+    let pattern = match rig {
+        Some(r) => transport::RigKeys::new(r)
+            .map_err(|e| e.to_string())?
+            .all_devices(),
+        None => "tendon/*/dev/*".to_string(),
+    };
+    let replies = session
+        .liveliness()
+        .get(pattern)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| e.to_string())?;
+    let mut found = Vec::new();
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result()
+            && let Some(transport::Topic::DeviceToken { rig, device }) =
+                transport::Topic::parse(sample.key_expr().as_str())
+        {
+            found.push((rig, device));
+        }
+    }
+    found.sort();
+    found.dedup();
+    Ok(found)
+}
+
+/// `tendon devices`: the live devices and their info.
+fn devices(args: DevicesArgs) -> ExitCode {
+    let session = match transport::session::open(&args.net.or_default_connect()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let code = devices_on(&session, &args);
+    transport::session::close(&session);
+    code
+}
+
+fn devices_on(session: &zenoh::Session, args: &DevicesArgs) -> ExitCode {
+    use zenoh::Wait;
+    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
+    let found = match live_devices(session, args.rig.as_deref(), timeout) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if found.is_empty() {
+        eprintln!("no live devices found");
+        return ExitCode::FAILURE;
+    }
+    let mut list = Vec::new();
+    for (rig, device) in found {
+        let keys = match transport::RigKeys::new(&rig) {
+            Ok(k) => k,
+            Err(_) => continue,
+        };
+        let info = session
+            .get(keys.info(&device))
+            .timeout(timeout)
+            .wait()
+            .ok()
+            .and_then(|replies| replies.recv().ok())
+            .and_then(|reply| {
+                reply
+                    .result()
+                    .ok()
+                    .map(|s| s.payload().to_bytes().into_owned())
+            })
+            .and_then(|bytes| {
+                transport::messages::decode::<transport::messages::InfoMsg>(&bytes).ok()
+            });
+        list.push((rig, device, info));
+    }
+    if args.json {
+        let v: Vec<_> = list
+            .iter()
+            .map(|(rig, device, info)| json!({"rig": rig, "device": device, "info": info}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        return ExitCode::SUCCESS;
+    }
+    for (rig, device, info) in &list {
+        match info {
+            Some(i) => println!(
+                "{rig}/{device}: {} {} (plugin {}, driver {}), {} Hz, max age {:.0} ms, {}",
+                i.kind,
+                i.description
+                    .as_ref()
+                    .map(|d| d.model.as_str())
+                    .unwrap_or("?"),
+                i.plugin,
+                i.driver,
+                i.rate_hz,
+                i.max_age_ns as f64 / 1e6,
+                i.health
+            ),
+            None => println!("{rig}/{device}: live, but its info did not answer"),
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+/// `tendon stop`: the e-stop.
+fn estop(args: StopArgs) -> ExitCode {
+    let session = match transport::session::open(&args.net.or_default_connect()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let code = estop_on(&session, &args);
+    transport::session::close(&session);
+    code
+}
+
+fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
+    use zenoh::Wait;
+    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
+    let rigs: Vec<String> = match &args.rig {
+        Some(r) => vec![r.clone()],
+        None => match live_devices(session, None, timeout) {
+            Ok(found) => {
+                let mut rigs: Vec<String> = found.into_iter().map(|(r, _)| r).collect();
+                rigs.dedup();
+                rigs
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+    };
+    if rigs.is_empty() {
+        eprintln!("error: no rig with live devices found: nothing to stop");
+        return ExitCode::FAILURE;
+    }
+    let origin = format!("`tendon stop` (pid {})", std::process::id());
+    let msg = transport::messages::EstopMsg {
+        reason: args.reason.clone(),
+        origin,
+    };
+    let mut failed = false;
+    for rig in rigs {
+        let keys = match transport::RigKeys::new(&rig) {
+            Ok(k) => k,
+            Err(e) => {
+                eprintln!("error: {e}");
+                failed = true;
+                continue;
+            }
+        };
+        let publisher = match session
+            .declare_publisher(keys.estop())
+            .priority(zenoh::qos::Priority::RealTime)
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .express(true)
+            .wait()
+        {
+            Ok(p) => p,
+            Err(e) => {
+                eprintln!("error: rig `{rig}`: {e}");
+                failed = true;
+                continue;
+            }
+        };
+        // Discovery is asynchronous: wait until the host's e-stop subscriber is known.
+        let deadline = Instant::now() + timeout;
+        let mut matched = false;
+        while Instant::now() < deadline {
+            if publisher
+                .matching_status()
+                .wait()
+                .map(|m| m.matching())
+                .unwrap_or(false)
+            {
+                matched = true;
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if !matched {
+            eprintln!("error: rig `{rig}`: no host listens for its e-stop");
+            failed = true;
+            continue;
+        }
+        match publisher.put(transport::messages::encode(&msg)).wait() {
+            Ok(()) => println!("e-stop sent to rig `{rig}`"),
+            Err(e) => {
+                eprintln!("error: rig `{rig}`: {e}");
+                failed = true;
+            }
+        }
+    }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
     }
 }

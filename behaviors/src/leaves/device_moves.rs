@@ -1,0 +1,227 @@
+//! Generic device leaves: move an arm's joints, move a hand's joints. They are the simplest
+//! real users of the typed device clients and the way tree files drive a rig without a
+//! grasping algorithm (tests, demos, bring-up).
+//!
+//! Both follow one protocol: send the command on start; resend it every tick while the motion
+//! lasts (so the host's watchdog, which stops a moving device that gets no command for
+//! `command_timeout_s`, sees the tree alive); succeed once a reading taken after the host
+//! accepted the command shows the device at rest, writing the joint positions reached to
+//! `reached`. They fail — with the reason reported to the transport — when the host rejects
+//! the command (safety envelope, faulted device), when the device's liveliness goes, or when
+//! its latest reading is stale. Halting sends `Stop`.
+
+use std::sync::Arc;
+
+use tendon::transport::{ArmClient, CommandId, DeviceError, HandClient, TreeTransport};
+use tendon::tree::node::{Ctx, Halt, Status};
+use tendon::tree::ports::Output;
+use tendon::tree::registry::BuildArgs;
+
+use tendon::transport::api::JointTargets;
+
+/// The state of a device reading as the move leaves need it.
+struct Reading {
+    sequence: u64,
+    moving: bool,
+    positions: Vec<f64>,
+}
+
+/// What differs between the arm and the hand.
+trait Mover: Send {
+    fn send(&self) -> Result<CommandId, DeviceError>;
+    fn read(&self) -> Result<Reading, DeviceError>;
+    fn stop(&self) -> Result<CommandId, DeviceError>;
+    fn rejection_since(&self, id: CommandId) -> Option<DeviceError>;
+    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>>;
+}
+
+struct ArmJoints {
+    client: ArmClient,
+    positions: Vec<f64>,
+    speed: f64,
+}
+
+impl Mover for ArmJoints {
+    fn send(&self) -> Result<CommandId, DeviceError> {
+        self.client.move_joints(
+            self.positions.clone(),
+            vec![self.speed; self.positions.len()],
+        )
+    }
+    fn read(&self) -> Result<Reading, DeviceError> {
+        let s = self.client.state()?;
+        Ok(Reading {
+            sequence: s.sequence,
+            moving: s.value.moving,
+            positions: s.value.joints.positions,
+        })
+    }
+    fn stop(&self) -> Result<CommandId, DeviceError> {
+        self.client.stop()
+    }
+    fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
+        self.client.link().rejection_since(id)
+    }
+    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+        self.client.link().ack(id)
+    }
+}
+
+struct HandJoints {
+    client: HandClient,
+    positions: Vec<f64>,
+    speed: f64,
+    force: f64,
+}
+
+impl Mover for HandJoints {
+    fn send(&self) -> Result<CommandId, DeviceError> {
+        let n = self.positions.len();
+        self.client.move_to(JointTargets {
+            positions: self.positions.clone(),
+            velocities: vec![self.speed; n],
+            efforts: vec![self.force; n],
+        })
+    }
+    fn read(&self) -> Result<Reading, DeviceError> {
+        let s = self.client.state()?;
+        Ok(Reading {
+            sequence: s.sequence,
+            moving: s.value.moving,
+            positions: s.value.joints.positions,
+        })
+    }
+    fn stop(&self) -> Result<CommandId, DeviceError> {
+        self.client.stop()
+    }
+    fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
+        self.client.link().rejection_since(id)
+    }
+    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+        self.client.link().ack(id)
+    }
+}
+
+/// A device move as a stateful action.
+pub struct DeviceMove {
+    name: String,
+    transport: TreeTransport,
+    mover: Box<dyn Mover>,
+    reached: Output<Arc<[f64]>>,
+    first: Option<CommandId>,
+    /// The reading counter when the host's acceptance was first seen.
+    baseline: Option<u64>,
+}
+
+impl DeviceMove {
+    fn fail(&self, e: DeviceError) -> Status {
+        self.transport.report_failure(&self.name, &e.to_string());
+        Status::Failure
+    }
+}
+
+impl tendon::tree::leaf::StatefulAction for DeviceMove {
+    fn on_start(&mut self, ctx: &mut Ctx) -> Status {
+        self.baseline = None;
+        match self.mover.send() {
+            Ok(id) => {
+                self.first = Some(id);
+                self.on_running(ctx)
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        let Some(first) = self.first else {
+            return Status::Failure;
+        };
+        if let Some(e) = self.mover.rejection_since(first) {
+            return self.fail(e);
+        }
+        let reading = match self.mover.read() {
+            Ok(r) => r,
+            Err(e) => return self.fail(e),
+        };
+        match self.baseline {
+            None => {
+                if let Some(Ok(())) = self.mover.acked(first) {
+                    self.baseline = Some(reading.sequence);
+                }
+            }
+            Some(b) if reading.sequence > b && !reading.moving => {
+                self.reached.set(ctx.bb, reading.positions.into());
+                return Status::Success;
+            }
+            Some(_) => {}
+        }
+        // Keep commanding while the motion lasts: the host's watchdog expects it.
+        if let Err(e) = self.mover.send() {
+            return self.fail(e);
+        }
+        Status::Running
+    }
+
+    fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
+        // A device that cannot take the stop (lost, faulted) is being brought to its safe
+        // state by its host (tree liveliness, watchdog); nothing more to do from here.
+        let _ = self.mover.stop();
+        self.first = None;
+        self.baseline = None;
+        Halt::Done
+    }
+}
+
+fn transport(a: &BuildArgs) -> Result<TreeTransport, String> {
+    a.resources.get::<TreeTransport>().cloned().ok_or_else(|| {
+        "device leaves need a rig: give the tree a rig (or --rig) so that tendon connects it"
+            .to_string()
+    })
+}
+
+fn positions(a: &BuildArgs) -> Result<Vec<f64>, String> {
+    let p: Arc<[f64]> = a.literal("positions")?;
+    if p.iter().any(|x| !x.is_finite()) {
+        return Err("`positions` must be finite numbers".to_string());
+    }
+    Ok(p.to_vec())
+}
+
+/// Builds a `MoveArmJoints` leaf.
+pub fn move_arm_joints(a: BuildArgs) -> Result<DeviceMove, String> {
+    let t = transport(&a)?;
+    let device: Arc<str> = a.literal("arm")?;
+    let client = t.arm(&device).map_err(|e| e.to_string())?;
+    Ok(DeviceMove {
+        name: a.name.to_string(),
+        mover: Box::new(ArmJoints {
+            client,
+            positions: positions(&a)?,
+            speed: a.literal("speed")?,
+        }),
+        transport: t,
+        reached: a.output("reached")?,
+        first: None,
+        baseline: None,
+    })
+}
+
+/// Builds a `MoveHand` leaf.
+pub fn move_hand(a: BuildArgs) -> Result<DeviceMove, String> {
+    let t = transport(&a)?;
+    let device: Arc<str> = a.literal("hand")?;
+    let client = t.hand(&device).map_err(|e| e.to_string())?;
+    Ok(DeviceMove {
+        name: a.name.to_string(),
+        mover: Box::new(HandJoints {
+            client,
+            positions: positions(&a)?,
+            speed: a.literal("speed")?,
+            force: a.literal("force")?,
+        }),
+        transport: t,
+        reached: a.output("reached")?,
+        first: None,
+        baseline: None,
+    })
+}

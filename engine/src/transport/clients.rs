@@ -1,0 +1,569 @@
+//! Tree side: typed device clients, the only way leaves reach devices.
+//!
+//! A client keeps the device's latest reading as zenoh delivers it (a subscriber callback
+//! that decodes and stores it under a mutex), so a leaf's read never waits for the network:
+//! it locks, checks and copies. Every read is checked, in this order:
+//!
+//! 1. **Liveliness.** The host holds a liveliness token per device. When it goes — the host
+//!    closed, crashed or became unreachable — the client is marked lost at once (from the
+//!    liveliness callback) and every read and command after that fails with
+//!    [`DeviceError::Lost`], naming the device and how long ago it was lost. A leaf that
+//!    reads its device each tick so fails on the first tick after the loss.
+//! 2. **Health.** A faulted or stopped device fails with the host's own message.
+//! 3. **Age.** A reading older than the device's maximum age (from its `info`, see
+//!    [`super::host_side::default_max_age`]) fails with [`DeviceError::Stale`] naming the
+//!    device, the age and the limit. Stale data is never returned.
+//!
+//! Commands are published on the device's `cmd` key with a per-client sequence number; the
+//! host answers each with an ack, and [`DeviceLink::ack`] reports a rejection (safety
+//! envelope, faulted device) with the host's reason.
+
+use std::{
+    collections::VecDeque,
+    sync::{
+        Arc, Mutex, MutexGuard,
+        atomic::{AtomicU64, Ordering},
+    },
+    time::{Duration, Instant},
+};
+
+use tendon_plugin_api::{
+    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand,
+    HandState, JointTargets, MotionCounts, ProximityReading, TactileFrame, Wrench,
+};
+use zenoh::{
+    Session, Wait,
+    pubsub::{Publisher, Subscriber},
+    qos::{CongestionControl, Priority},
+    sample::SampleKind,
+};
+
+use super::{
+    keys::RigKeys,
+    messages::{AckMsg, CommandMsg, Health, InfoMsg, StateMsg, decode, encode},
+};
+
+/// Why a device read or command failed. The text is the reason its leaf fails with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeviceError {
+    #[error(
+        "device `{device}` lost its liveliness {:.1} ms ago: its host is gone or unreachable",
+        ago.as_secs_f64() * 1e3
+    )]
+    Lost { device: String, ago: Duration },
+    #[error("device `{device}` has published no reading yet")]
+    NoData { device: String },
+    #[error(
+        "device `{device}`: the latest reading is {:.1} ms old, older than its maximum age of \
+         {:.1} ms; stale data is not used",
+        age.as_secs_f64() * 1e3, max_age.as_secs_f64() * 1e3
+    )]
+    Stale {
+        device: String,
+        age: Duration,
+        max_age: Duration,
+    },
+    #[error("device `{device}` is faulted: {message}")]
+    Faulted { device: String, message: String },
+    #[error("device `{device}` is stopped")]
+    Stopped { device: String },
+    #[error("device `{device}` rejected the command: {reason}")]
+    Rejected { device: String, reason: String },
+    #[error("device `{device}` is a {found} device, not a {expected} device")]
+    WrongKind {
+        device: String,
+        expected: DeviceKind,
+        found: DeviceKind,
+    },
+    #[error("device `{device}` of rig `{rig}` is not reachable: {message}")]
+    Unreachable {
+        rig: String,
+        device: String,
+        message: String,
+    },
+    #[error("device `{device}`: zenoh: {message}")]
+    Transport { device: String, message: String },
+}
+
+/// A checked reading.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample<T> {
+    /// When the device was read, on this process's monotonic clock.
+    pub read_at: Instant,
+    /// Its age at the moment it was checked.
+    pub age: Duration,
+    /// The host's reading counter: a leaf can tell a new reading from one it has seen.
+    pub sequence: u64,
+    pub value: T,
+}
+
+/// A command's number, to ask for its ack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CommandId(pub u64);
+
+struct Latest {
+    read_at: Instant,
+    sequence: u64,
+    state: DeviceState,
+}
+
+struct LinkState {
+    latest: Option<Latest>,
+    health: Health,
+    /// When the device's liveliness token went.
+    lost_at: Option<Instant>,
+    /// Recent acks: (sequence, result).
+    acks: VecDeque<(u64, Result<(), String>)>,
+}
+
+const ACKS_KEPT: usize = 64;
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// One device as the tree sees it: subscriptions, the latest reading, liveliness, acks.
+/// Shared by every client of the device in a tree.
+pub struct DeviceLink {
+    device: String,
+    info: InfoMsg,
+    max_age: Duration,
+    origin: u64,
+    next: AtomicU64,
+    shared: Arc<Mutex<LinkState>>,
+    cmd: Publisher<'static>,
+    _subscribers: Vec<Subscriber<()>>,
+}
+
+impl DeviceLink {
+    /// Connects to `device` of the rig: asks its `info` (waiting at most `timeout`), then
+    /// subscribes to its state, acks and liveliness. Blocks; call it while building a tree,
+    /// never in a tick.
+    pub fn connect(
+        session: &Session,
+        keys: &RigKeys,
+        device: &str,
+        origin: u64,
+        timeout: Duration,
+        max_age: Option<Duration>,
+    ) -> Result<DeviceLink, DeviceError> {
+        let unreachable = |message: String| DeviceError::Unreachable {
+            rig: keys.rig().to_string(),
+            device: device.to_string(),
+            message,
+        };
+        let zerr = |e: zenoh::Error| DeviceError::Transport {
+            device: device.to_string(),
+            message: e.to_string(),
+        };
+        let replies = session
+            .get(keys.info(device))
+            .timeout(timeout)
+            .wait()
+            .map_err(zerr)?;
+        let mut info = None;
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                Ok(sample) => match decode::<InfoMsg>(&sample.payload().to_bytes()) {
+                    Ok(i) => {
+                        info = Some(i);
+                        break;
+                    }
+                    Err(e) => return Err(unreachable(format!("its info does not decode: {e}"))),
+                },
+                Err(e) => {
+                    return Err(unreachable(format!(
+                        "its info query failed: {}",
+                        e.payload().try_to_string().unwrap_or_default()
+                    )));
+                }
+            }
+        }
+        let info = info.ok_or_else(|| {
+            unreachable(format!(
+                "no answer to `{}` within {:.1} s (is its host running, and reachable from \
+                 here?)",
+                keys.info(device),
+                timeout.as_secs_f64()
+            ))
+        })?;
+        let max_age = max_age.unwrap_or(Duration::from_nanos(info.max_age_ns));
+        let shared = Arc::new(Mutex::new(LinkState {
+            latest: None,
+            health: info.health.clone(),
+            lost_at: None,
+            acks: VecDeque::with_capacity(ACKS_KEPT),
+        }));
+        let mut subscribers = Vec::new();
+        let s = shared.clone();
+        let name = device.to_string();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.state(device))
+                .callback(move |sample| {
+                    let arrived = Instant::now();
+                    match decode::<StateMsg>(&sample.payload().to_bytes()) {
+                        Ok(msg) => {
+                            let mut st = lock(&s);
+                            st.health = msg.health;
+                            if let Some(state) = msg.state {
+                                let read_at = arrived
+                                    .checked_sub(Duration::from_nanos(msg.age_ns))
+                                    .unwrap_or(arrived);
+                                st.latest = Some(Latest {
+                                    read_at,
+                                    sequence: msg.sequence,
+                                    state,
+                                });
+                            }
+                        }
+                        Err(e) => tracing::warn!(device = %name, "ignoring a state: {e}"),
+                    }
+                })
+                .wait()
+                .map_err(zerr)?,
+        );
+        let s = shared.clone();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.ack(device))
+                .callback(move |sample| {
+                    if let Ok(ack) = decode::<AckMsg>(&sample.payload().to_bytes())
+                        && ack.origin == origin
+                    {
+                        let mut st = lock(&s);
+                        if st.acks.len() == ACKS_KEPT {
+                            st.acks.pop_front();
+                        }
+                        st.acks.push_back((ack.sequence, ack.result));
+                    }
+                })
+                .wait()
+                .map_err(zerr)?,
+        );
+        let s = shared.clone();
+        subscribers.push(
+            session
+                .liveliness()
+                .declare_subscriber(keys.device(device))
+                .history(true)
+                .callback(move |sample| {
+                    let mut st = lock(&s);
+                    match sample.kind() {
+                        SampleKind::Delete => {
+                            st.lost_at.get_or_insert_with(Instant::now);
+                        }
+                        // The host came back (a restarted `tendon host`): a new reading must
+                        // arrive before one is used again.
+                        SampleKind::Put => {
+                            if st.lost_at.take().is_some() {
+                                st.latest = None;
+                            }
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zerr)?,
+        );
+        let cmd = session
+            .declare_publisher(keys.cmd(device))
+            .express(true)
+            .priority(Priority::InteractiveHigh)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        Ok(DeviceLink {
+            device: device.to_string(),
+            info,
+            max_age,
+            origin,
+            next: AtomicU64::new(1),
+            shared,
+            cmd,
+            _subscribers: subscribers,
+        })
+    }
+
+    pub fn device(&self) -> &str {
+        &self.device
+    }
+
+    pub fn kind(&self) -> DeviceKind {
+        self.info.kind
+    }
+
+    /// What the host said about the device when the link was made.
+    pub fn info(&self) -> &InfoMsg {
+        &self.info
+    }
+
+    /// The age beyond which a reading is refused.
+    pub fn max_age(&self) -> Duration {
+        self.max_age
+    }
+
+    fn check_health(&self, st: &LinkState) -> Result<(), DeviceError> {
+        if let Some(at) = st.lost_at {
+            return Err(DeviceError::Lost {
+                device: self.device.clone(),
+                ago: at.elapsed(),
+            });
+        }
+        match &st.health {
+            Health::Faulted(message) => Err(DeviceError::Faulted {
+                device: self.device.clone(),
+                message: message.clone(),
+            }),
+            Health::Stopped => Err(DeviceError::Stopped {
+                device: self.device.clone(),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// Fails when the device is lost, faulted or stopped (no staleness check).
+    pub fn check(&self) -> Result<(), DeviceError> {
+        self.check_health(&lock(&self.shared))
+    }
+
+    /// True once a reading has arrived (fresh or not).
+    pub fn has_reading(&self) -> bool {
+        lock(&self.shared).latest.is_some()
+    }
+
+    /// The device's status as last published.
+    pub fn health(&self) -> Health {
+        lock(&self.shared).health.clone()
+    }
+
+    /// Calls `f` on the latest reading if it passes every check; never blocks on the network
+    /// and allocates nothing itself.
+    pub fn with_latest<R>(
+        &self,
+        f: impl FnOnce(&DeviceState, Instant, Duration, u64) -> R,
+    ) -> Result<R, DeviceError> {
+        let st = lock(&self.shared);
+        self.check_health(&st)?;
+        let latest = st.latest.as_ref().ok_or_else(|| DeviceError::NoData {
+            device: self.device.clone(),
+        })?;
+        let age = latest.read_at.elapsed();
+        if age > self.max_age {
+            return Err(DeviceError::Stale {
+                device: self.device.clone(),
+                age,
+                max_age: self.max_age,
+            });
+        }
+        Ok(f(&latest.state, latest.read_at, age, latest.sequence))
+    }
+
+    /// Publishes a command; the host's verdict arrives later ([`DeviceLink::ack`]).
+    pub fn send(&self, command: DeviceCommand) -> Result<CommandId, DeviceError> {
+        self.check()?;
+        if command.kind() != self.info.kind {
+            return Err(DeviceError::WrongKind {
+                device: self.device.clone(),
+                expected: command.kind(),
+                found: self.info.kind,
+            });
+        }
+        let sequence = self.next.fetch_add(1, Ordering::Relaxed);
+        let msg = CommandMsg {
+            origin: self.origin,
+            sequence,
+            command,
+        };
+        // No lock is held here: in one process the host's callback, and its ack's, run
+        // inside this put.
+        self.cmd
+            .put(encode(&msg))
+            .wait()
+            .map_err(|e| DeviceError::Transport {
+                device: self.device.clone(),
+                message: e.to_string(),
+            })?;
+        Ok(CommandId(sequence))
+    }
+
+    /// The host's verdict on command `id`: `None` until it arrives (or when it is too old to
+    /// be remembered), then `Ok` or [`DeviceError::Rejected`] with the host's reason.
+    pub fn ack(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+        let st = lock(&self.shared);
+        st.acks
+            .iter()
+            .rev()
+            .find(|(s, _)| *s == id.0)
+            .map(|(_, r)| {
+                r.clone().map_err(|reason| DeviceError::Rejected {
+                    device: self.device.clone(),
+                    reason,
+                })
+            })
+    }
+
+    /// Fails if any command up to `id` was rejected: the reason of the newest rejection.
+    pub fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
+        let st = lock(&self.shared);
+        st.acks
+            .iter()
+            .rev()
+            .filter(|(s, _)| *s >= id.0)
+            .find_map(|(_, r)| r.as_ref().err())
+            .map(|reason| DeviceError::Rejected {
+                device: self.device.clone(),
+                reason: reason.clone(),
+            })
+    }
+}
+
+macro_rules! typed_read {
+    ($link:expr, $variant:ident) => {
+        $link
+            .with_latest(|state, read_at, age, sequence| match state {
+                DeviceState::$variant(v) => Ok(Sample {
+                    read_at,
+                    age,
+                    sequence,
+                    value: v.clone(),
+                }),
+                other => Err(DeviceError::WrongKind {
+                    device: $link.device.clone(),
+                    expected: DeviceKind::$variant,
+                    found: other.kind(),
+                }),
+            })
+            .and_then(|r| r)
+    };
+}
+
+macro_rules! client {
+    ($(#[$doc:meta])* $name:ident, $kind:ident) => {
+        $(#[$doc])*
+        #[derive(Clone)]
+        pub struct $name {
+            link: Arc<DeviceLink>,
+        }
+
+        impl $name {
+            /// Wraps a link to a device of this client's kind.
+            pub fn new(link: Arc<DeviceLink>) -> Result<Self, DeviceError> {
+                if link.kind() != DeviceKind::$kind {
+                    return Err(DeviceError::WrongKind {
+                        device: link.device.clone(),
+                        expected: DeviceKind::$kind,
+                        found: link.kind(),
+                    });
+                }
+                Ok($name { link })
+            }
+
+            /// The shared link (info, health, acks).
+            pub fn link(&self) -> &DeviceLink {
+                &self.link
+            }
+
+            pub fn device(&self) -> &str {
+                &self.link.device
+            }
+        }
+    };
+}
+
+client!(
+    /// A hand (gripper): joint state and sensors; joint-target and stop commands.
+    HandClient,
+    Hand
+);
+client!(
+    /// An arm: joint and tool state; joint, Cartesian and stop commands.
+    ArmClient,
+    Arm
+);
+client!(
+    /// A force/torque sensor.
+    WrenchClient,
+    Wrench
+);
+client!(
+    /// A motion (optical mouse) sensor.
+    MotionClient,
+    Motion
+);
+client!(
+    /// Proximity sensors.
+    ProximityClient,
+    Proximity
+);
+client!(
+    /// A tactile array (the latest frame, of whichever sensor sent it last).
+    TactileClient,
+    Tactile
+);
+
+impl HandClient {
+    /// The latest checked reading.
+    pub fn state(&self) -> Result<Sample<HandState>, DeviceError> {
+        typed_read!(self.link, Hand)
+    }
+    /// Moves the joints to `targets` (checked by the host's safety envelope).
+    pub fn move_to(&self, targets: JointTargets) -> Result<CommandId, DeviceError> {
+        self.link
+            .send(DeviceCommand::Hand(HandCommand::Move(targets)))
+    }
+    /// Stops where it is.
+    pub fn stop(&self) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Hand(HandCommand::Stop))
+    }
+}
+
+impl ArmClient {
+    pub fn state(&self) -> Result<Sample<ArmState>, DeviceError> {
+        typed_read!(self.link, Arm)
+    }
+    /// Moves the joints to `positions` at most at `velocities`.
+    pub fn move_joints(
+        &self,
+        positions: Vec<f64>,
+        velocities: Vec<f64>,
+    ) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::Joint {
+            positions,
+            velocities,
+        }))
+    }
+    /// Moves the tool to `pose` in a straight line at `speed_m_s`.
+    pub fn move_tool(&self, pose: CartesianPose, speed_m_s: f64) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::Cartesian {
+            pose,
+            speed_m_s,
+        }))
+    }
+    pub fn stop(&self) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::Stop))
+    }
+}
+
+impl WrenchClient {
+    pub fn reading(&self) -> Result<Sample<Wrench>, DeviceError> {
+        typed_read!(self.link, Wrench)
+    }
+}
+
+impl MotionClient {
+    pub fn reading(&self) -> Result<Sample<MotionCounts>, DeviceError> {
+        typed_read!(self.link, Motion)
+    }
+}
+
+impl ProximityClient {
+    pub fn reading(&self) -> Result<Sample<ProximityReading>, DeviceError> {
+        typed_read!(self.link, Proximity)
+    }
+}
+
+impl TactileClient {
+    pub fn reading(&self) -> Result<Sample<TactileFrame>, DeviceError> {
+        typed_read!(self.link, Tactile)
+    }
+}

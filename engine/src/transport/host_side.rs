@@ -1,0 +1,387 @@
+//! The host side: a [`DriverHost`] on zenoh.
+//!
+//! For each device of the rig, [`HostBridge`] declares
+//! - a liveliness token `tendon/<rig>/dev/<device>` (dropped when the bridge closes or the
+//!   process dies, which tells every client at once);
+//! - a publisher of [`StateMsg`] on `.../state`, fed by one thread that polls the host for
+//!   new readings (at a quarter of the fastest device period) and publishes each new reading
+//!   once, and any status change (fault, safe stop) at once;
+//! - a subscriber on `.../cmd` that passes each [`CommandMsg`] to [`DriverHost::send`] — the
+//!   safety envelope and device status checks — and answers with an [`AckMsg`] on `.../ack`;
+//! - a queryable `.../info` answering [`InfoMsg`].
+//!
+//! For the rig it subscribes to `tendon/<rig>/estop` ([`EstopMsg`]: halts every device at
+//! once) and to the liveliness of trees (`tendon/<rig>/tree/*`): when a tree's token goes —
+//! its process ended or died, or its link was cut — every device is halted. The device
+//! watchdog (no command while moving for `command_timeout_s`) stays underneath as the last
+//! line. A simulated rig also serves `sim/reset` and `sim/step` through a [`SimControl`].
+
+use std::{
+    sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+    },
+    thread::JoinHandle,
+    time::Duration,
+};
+
+use zenoh::{
+    Session, Wait,
+    liveliness::LivelinessToken,
+    pubsub::{Publisher, Subscriber},
+    qos::{CongestionControl, Priority},
+    query::Queryable,
+    sample::SampleKind,
+};
+
+use super::{
+    keys::{RigKeys, check_name},
+    messages::{
+        AckMsg, CommandMsg, EstopMsg, Health, InfoMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg,
+        decode, encode, unix_ns,
+    },
+};
+use crate::host::{DeviceSpec, DriverHost, Rig};
+
+/// Why the bridge could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error("{0}")]
+    Name(#[from] super::keys::BadName),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+fn z(e: impl std::fmt::Display) -> BridgeError {
+    BridgeError::Zenoh(e.to_string())
+}
+
+/// A reading older than this is refused by clients: five device periods, and never less than
+/// 50 ms (so that a loaded machine's scheduling hiccups are not faults), nor more than 1 s.
+pub fn default_max_age(rate_hz: f64) -> Duration {
+    Duration::from_secs_f64((5.0 / rate_hz).clamp(0.05, 1.0))
+}
+
+/// A lock-step simulated world, stepped by the tree side over the transport.
+pub trait SimControl: Send + Sync {
+    /// Starts a new trial: the world (its file's text, or the host's own) and the seed.
+    /// Returns the world's step count (0).
+    fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, String>;
+    /// Advances the world by `dt`; returns the new step count.
+    fn step(&self, dt: Duration) -> Result<u64, String>;
+    /// Ground truth as JSON text, published on `sim/truth` after each step.
+    fn truth(&self) -> Option<String> {
+        None
+    }
+}
+
+/// Options of a [`HostBridge`].
+#[derive(Clone, Default)]
+pub struct BridgeOptions {
+    /// Overrides [`default_max_age`] for every device.
+    pub max_age: Option<Duration>,
+    /// Serves `sim/reset` and `sim/step`.
+    pub sim: Option<Arc<dyn SimControl>>,
+}
+
+/// A running [`DriverHost`] served on a zenoh session. Close it with [`HostBridge::close`]
+/// (or drop it) before closing the session.
+pub struct HostBridge {
+    host: Arc<DriverHost>,
+    _tokens: Vec<LivelinessToken>,
+    _subscribers: Vec<Subscriber<()>>,
+    _queryables: Vec<Queryable<()>>,
+    stop: Arc<AtomicBool>,
+    publisher: Option<JoinHandle<()>>,
+}
+
+fn info_of(rig: &str, spec: &DeviceSpec, host: &DriverHost, max_age: Duration) -> InfoMsg {
+    InfoMsg {
+        rig: rig.to_string(),
+        device: spec.name.clone(),
+        kind: spec.kind,
+        plugin: spec.plugin.clone(),
+        driver: spec.driver.clone(),
+        rate_hz: spec.rate_hz,
+        max_age_ns: max_age.as_nanos() as u64,
+        command_timeout_s: spec.watchdog.command_timeout_s,
+        health: host
+            .status(&spec.name)
+            .map(|s| Health::from(&s))
+            .unwrap_or(Health::Stopped),
+        limits: format!("{:?}", spec.limits),
+        description: host.description(&spec.name),
+    }
+}
+
+impl HostBridge {
+    /// Serves `host` (started from `rig`) on `session`.
+    pub fn start(
+        session: &Session,
+        host: Arc<DriverHost>,
+        rig: &Rig,
+        options: BridgeOptions,
+    ) -> Result<HostBridge, BridgeError> {
+        let keys = RigKeys::new(&rig.name)?;
+        let mut tokens = Vec::new();
+        let mut subscribers = Vec::new();
+        let mut queryables = Vec::new();
+        let mut state_publishers = Vec::new();
+        for spec in rig.devices() {
+            let device = check_name(&spec.name)?.to_string();
+            let max_age = options
+                .max_age
+                .unwrap_or_else(|| default_max_age(spec.rate_hz));
+            let state = session
+                .declare_publisher(keys.state(&device))
+                .express(true)
+                .congestion_control(CongestionControl::Drop)
+                .wait()
+                .map_err(z)?;
+            state_publishers.push((device.clone(), state));
+
+            let ack: Publisher<'static> = session
+                .declare_publisher(keys.ack(&device))
+                .express(true)
+                .priority(Priority::InteractiveHigh)
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(z)?;
+            let h = host.clone();
+            let name = device.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(keys.cmd(&device))
+                    .callback(move |sample| {
+                        let bytes = sample.payload().to_bytes();
+                        let msg: CommandMsg = match decode(&bytes) {
+                            Ok(m) => m,
+                            Err(e) => {
+                                tracing::warn!(device = %name, "ignoring a command: {e}");
+                                return;
+                            }
+                        };
+                        let result = h.send(&name, msg.command).map_err(|r| r.to_string());
+                        let reply = AckMsg {
+                            origin: msg.origin,
+                            sequence: msg.sequence,
+                            result,
+                        };
+                        if let Err(e) = ack.put(encode(&reply)).wait() {
+                            tracing::warn!(device = %name, "cannot acknowledge a command: {e}");
+                        }
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+
+            let h = host.clone();
+            let spec_c = spec.clone();
+            let rig_name = rig.name.clone();
+            queryables.push(
+                session
+                    .declare_queryable(keys.info(&device))
+                    .callback(move |query| {
+                        let info = info_of(&rig_name, &spec_c, &h, max_age);
+                        if let Err(e) = query.reply(query.key_expr().clone(), encode(&info)).wait()
+                        {
+                            tracing::warn!(device = %spec_c.name, "cannot answer info: {e}");
+                        }
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+            // The token last: a client that sees it finds everything else declared.
+            tokens.push(
+                session
+                    .liveliness()
+                    .declare_token(keys.device(&device))
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
+
+        let h = host.clone();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.estop())
+                .callback(move |sample| {
+                    let reason = match decode::<EstopMsg>(&sample.payload().to_bytes()) {
+                        Ok(m) => format!("e-stop from {}: {}", m.origin, m.reason),
+                        Err(e) => format!("e-stop (undecodable message: {e})"),
+                    };
+                    tracing::warn!("{reason}");
+                    h.halt_all(&reason);
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        let h = host.clone();
+        subscribers.push(
+            session
+                .liveliness()
+                .declare_subscriber(keys.all_trees())
+                .callback(move |sample| {
+                    if sample.kind() == SampleKind::Delete {
+                        let tree = sample
+                            .key_expr()
+                            .as_str()
+                            .rsplit('/')
+                            .next()
+                            .unwrap_or("?")
+                            .to_string();
+                        let reason = format!("tree `{tree}` is gone (its liveliness token ended)");
+                        tracing::info!("{reason}; halting every device");
+                        h.halt_all(&reason);
+                    }
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        if let Some(sim) = &options.sim {
+            let s = sim.clone();
+            queryables.push(
+                session
+                    .declare_queryable(keys.sim_reset())
+                    .callback(move |query| {
+                        let result = match query.payload().map(|p| p.to_bytes()) {
+                            Some(bytes) => match decode::<SimMsg>(&bytes) {
+                                Ok(SimMsg::Reset(m)) => s.reset(m.world.as_deref(), m.seed),
+                                Ok(other) => Err(format!("not a sim reset request: {other:?}")),
+                                Err(e) => Err(format!("bad sim reset request: {e}")),
+                            },
+                            None => Err("a sim reset request needs a SimResetMsg".to_string()),
+                        };
+                        let _ = query
+                            .reply(
+                                query.key_expr().clone(),
+                                encode(&SimMsg::Reply(SimReplyMsg { result })),
+                            )
+                            .wait();
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+            let s = sim.clone();
+            let truth: Publisher<'static> = session
+                .declare_publisher(keys.sim_truth())
+                .wait()
+                .map_err(z)?;
+            queryables.push(
+                session
+                    .declare_queryable(keys.sim_step())
+                    .callback(move |query| {
+                        let result = match query.payload().map(|p| p.to_bytes()) {
+                            Some(bytes) => match decode::<SimMsg>(&bytes) {
+                                Ok(SimMsg::Step(m)) => s.step(Duration::from_nanos(m.dt_ns)),
+                                Ok(other) => Err(format!("not a sim step request: {other:?}")),
+                                Err(e) => Err(format!("bad sim step request: {e}")),
+                            },
+                            None => Err("a sim step request needs a SimStepMsg".to_string()),
+                        };
+                        let _ = query
+                            .reply(
+                                query.key_expr().clone(),
+                                encode(&SimMsg::Reply(SimReplyMsg {
+                                    result: result.clone(),
+                                })),
+                            )
+                            .wait();
+                        if let (Ok(step), Some(json)) = (result, s.truth()) {
+                            let _ = truth.put(encode(&SimTruthMsg { step, json })).wait();
+                        }
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
+
+        let stop = Arc::new(AtomicBool::new(false));
+        let fastest = rig
+            .devices()
+            .iter()
+            .map(|d| d.rate_hz)
+            .fold(1.0f64, f64::max);
+        let poll = Duration::from_secs_f64((0.25 / fastest).clamp(100e-6, 5e-3));
+        let h = host.clone();
+        let s = stop.clone();
+        let publisher = std::thread::Builder::new()
+            .name("tendon-state-publisher".to_string())
+            .spawn(move || publish_states(h, state_publishers, poll, s))
+            .map_err(z)?;
+        Ok(HostBridge {
+            host,
+            _tokens: tokens,
+            _subscribers: subscribers,
+            _queryables: queryables,
+            stop,
+            publisher: Some(publisher),
+        })
+    }
+
+    /// The host it serves.
+    pub fn host(&self) -> &Arc<DriverHost> {
+        &self.host
+    }
+
+    /// Undeclares everything (the devices' tokens go: clients fail at once) and stops the
+    /// publishing thread. Returns the host.
+    pub fn close(mut self) -> Arc<DriverHost> {
+        self.shutdown();
+        self.host.clone()
+    }
+
+    fn shutdown(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(t) = self.publisher.take() {
+            let _ = t.join();
+        }
+        self._tokens.clear();
+        self._subscribers.clear();
+        self._queryables.clear();
+    }
+}
+
+impl Drop for HostBridge {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// Publishes each device's new readings and status changes until `stop`.
+fn publish_states(
+    host: Arc<DriverHost>,
+    publishers: Vec<(String, Publisher<'static>)>,
+    poll: Duration,
+    stop: Arc<AtomicBool>,
+) {
+    let mut last: Vec<(u64, Option<Health>)> = vec![(0, None); publishers.len()];
+    while !stop.load(Ordering::Acquire) {
+        for ((device, publisher), last) in publishers.iter().zip(last.iter_mut()) {
+            let health = host
+                .status(device)
+                .map(|s| Health::from(&s))
+                .unwrap_or(Health::Stopped);
+            let sample = host.latest_state(device);
+            let sequence = sample.as_ref().map_or(0, |s| s.sequence);
+            if sequence == last.0 && last.1.as_ref() == Some(&health) {
+                continue;
+            }
+            let age = sample
+                .as_ref()
+                .map_or(Duration::ZERO, |s| s.received.elapsed());
+            let msg = StateMsg {
+                sequence,
+                age_ns: age.as_nanos() as u64,
+                stamp_unix_ns: unix_ns().saturating_sub(age.as_nanos() as u64),
+                health: health.clone(),
+                state: sample.map(|s| s.state),
+            };
+            if let Err(e) = publisher.put(encode(&msg)).wait() {
+                tracing::warn!(%device, "cannot publish the state: {e}");
+            }
+            *last = (sequence, Some(health));
+        }
+        std::thread::sleep(poll);
+    }
+}

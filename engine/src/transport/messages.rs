@@ -1,0 +1,222 @@
+//! The payload of every key in [`super::keys`], and the one codec they are written in:
+//! [`tendon_plugin_api::codec`] (postcard behind a version byte), the same bytes the plugin
+//! ABI uses. postcard is not self-describing, so a reader knows a payload's type from its key
+//! ([`super::keys::Topic`]); [`describe`] does exactly that for `tendon echo`.
+
+use serde::{Deserialize, Serialize};
+use tendon_plugin_api::{
+    DeviceCommand, DeviceDescription, DeviceKind, DeviceState, codec::CodecError,
+};
+
+use super::keys::Topic;
+use crate::host::DeviceStatus;
+
+/// A device's status as it travels (mirrors [`DeviceStatus`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Health {
+    Starting,
+    Running,
+    SafeStopped(String),
+    Faulted(String),
+    Stopped,
+}
+
+impl From<&DeviceStatus> for Health {
+    fn from(s: &DeviceStatus) -> Self {
+        match s {
+            DeviceStatus::Starting => Health::Starting,
+            DeviceStatus::Running => Health::Running,
+            DeviceStatus::SafeStopped(r) => Health::SafeStopped(r.clone()),
+            DeviceStatus::Faulted(m) => Health::Faulted(m.clone()),
+            DeviceStatus::Stopped => Health::Stopped,
+        }
+    }
+}
+
+impl std::fmt::Display for Health {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Health::Starting => f.write_str("starting"),
+            Health::Running => f.write_str("running"),
+            Health::SafeStopped(r) => write!(f, "safe-stopped: {r}"),
+            Health::Faulted(m) => write!(f, "faulted: {m}"),
+            Health::Stopped => f.write_str("stopped"),
+        }
+    }
+}
+
+/// `tendon/<rig>/dev/<device>/state`: the device's latest reading and status. Published by
+/// the host when the device produces a new reading or its status changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateMsg {
+    /// The host's reading counter (from 1); 0 before the first reading.
+    pub sequence: u64,
+    /// How old the reading was when the host published it (ns). A receiver dates the
+    /// reading as `arrival - age_ns`: no clock synchronisation is needed across machines,
+    /// and the time in flight is not counted (µs on one machine).
+    pub age_ns: u64,
+    /// Wall-clock time of the reading (ns since the Unix epoch), for people and logs only.
+    pub stamp_unix_ns: u64,
+    pub health: Health,
+    pub state: Option<DeviceState>,
+}
+
+/// `tendon/<rig>/dev/<device>/cmd`: a command from a tree's device client.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandMsg {
+    /// Identifies the sending client, so that acks reach their sender.
+    pub origin: u64,
+    /// The client's command counter (from 1).
+    pub sequence: u64,
+    pub command: DeviceCommand,
+}
+
+/// `tendon/<rig>/dev/<device>/ack`: whether the host accepted a command (safety envelope,
+/// device status, kind); the error is the reason a leaf fails with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AckMsg {
+    pub origin: u64,
+    pub sequence: u64,
+    pub result: Result<(), String>,
+}
+
+/// The reply of the `tendon/<rig>/dev/<device>/info` queryable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InfoMsg {
+    pub rig: String,
+    pub device: String,
+    pub kind: DeviceKind,
+    pub plugin: String,
+    pub driver: String,
+    pub rate_hz: f64,
+    /// A reading older than this is refused by every client (ns).
+    pub max_age_ns: u64,
+    /// The host's watchdog: a moving device with no command for this long is stopped (s).
+    pub command_timeout_s: f64,
+    pub health: Health,
+    /// The safety envelope, as text.
+    pub limits: String,
+    pub description: Option<DeviceDescription>,
+}
+
+/// `tendon/<rig>/tree/<tree>/status`: one node's status transition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TreeStatusMsg {
+    pub tree: String,
+    /// Time on the tree's clock (s).
+    pub clock_s: f64,
+    pub node: u32,
+    pub path: String,
+    pub from: String,
+    pub to: String,
+}
+
+/// `tendon/<rig>/tree/<tree>/bb/<key>`: a blackboard value, as JSON text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BlackboardMsg {
+    pub tree: String,
+    pub key: String,
+    pub version: u64,
+    pub value_json: String,
+}
+
+/// `tendon/<rig>/tree/<tree>/failure`: why a device leaf failed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailureMsg {
+    pub tree: String,
+    pub node: String,
+    pub reason: String,
+}
+
+/// `tendon/<rig>/estop`: halt every device of the rig now.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstopMsg {
+    pub reason: String,
+    /// Who pressed it (e.g. `tendon stop` on host x, pid y).
+    pub origin: String,
+}
+
+/// The request of the `tendon/<rig>/sim/reset` queryable: start a new trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimResetMsg {
+    /// The world file, as its text (the tree side chooses it, so a split run is as
+    /// reproducible as a one-process run), or `None` for the host's own.
+    pub world: Option<String>,
+    pub seed: u64,
+}
+
+/// The request of the `tendon/<rig>/sim/step` queryable: advance the world by `dt_ns`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimStepMsg {
+    pub step: u64,
+    pub dt_ns: u64,
+}
+
+/// The reply of `sim/reset` and `sim/step`: the world's step count, or why it could not.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimReplyMsg {
+    pub result: Result<u64, String>,
+}
+
+/// `tendon/<rig>/sim/truth`: the simulated world's ground truth, as JSON text (for tests and
+/// reports, never for leaves).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimTruthMsg {
+    pub step: u64,
+    pub json: String,
+}
+
+/// What travels on `sim/reset` and `sim/step`, requests and replies alike (one enum, so that
+/// a reader of either key can tell a request from a reply).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SimMsg {
+    Reset(SimResetMsg),
+    Step(SimStepMsg),
+    Reply(SimReplyMsg),
+}
+
+/// Encodes a message with the project codec.
+pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
+    // postcard cannot fail on these types (no maps with non-string keys, no unsized
+    // sequences); an empty payload would be refused by every reader.
+    tendon_plugin_api::codec::encode(msg).unwrap_or_default()
+}
+
+/// Decodes a message written by [`encode`].
+pub fn decode<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, CodecError> {
+    tendon_plugin_api::codec::decode(bytes)
+}
+
+/// Decodes the payload of `key` by its topic and renders it as one line of JSON: what
+/// `tendon echo` prints. Errors say what the key is and why the bytes do not decode.
+pub fn describe(key: &str, bytes: &[u8]) -> Result<String, String> {
+    let topic = Topic::parse(key).ok_or_else(|| format!("`{key}` is not a tendon key"))?;
+    fn show<T: serde::de::DeserializeOwned + Serialize>(
+        topic: &Topic,
+        bytes: &[u8],
+    ) -> Result<String, String> {
+        let msg: T = decode(bytes).map_err(|e| format!("cannot decode a {topic}: {e}"))?;
+        serde_json::to_string(&msg).map_err(|e| format!("cannot render a {topic}: {e}"))
+    }
+    match &topic {
+        Topic::DeviceToken { .. } | Topic::TreeToken { .. } => Ok("alive".to_string()),
+        Topic::State { .. } => show::<StateMsg>(&topic, bytes),
+        Topic::Command { .. } => show::<CommandMsg>(&topic, bytes),
+        Topic::Ack { .. } => show::<AckMsg>(&topic, bytes),
+        Topic::Info { .. } => show::<InfoMsg>(&topic, bytes),
+        Topic::TreeStatus { .. } => show::<TreeStatusMsg>(&topic, bytes),
+        Topic::TreeFailure { .. } => show::<FailureMsg>(&topic, bytes),
+        Topic::Blackboard { .. } => show::<BlackboardMsg>(&topic, bytes),
+        Topic::SimReset { .. } | Topic::SimStep { .. } => show::<SimMsg>(&topic, bytes),
+        Topic::SimTruth { .. } => show::<SimTruthMsg>(&topic, bytes),
+        Topic::Estop { .. } => show::<EstopMsg>(&topic, bytes),
+    }
+}
+
+/// Nanoseconds since the Unix epoch, now (0 if the clock is before 1970).
+pub fn unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}

@@ -1,0 +1,22 @@
+//! The zenoh transport: how leaves and drivers talk.
+#![doc = include_str!("README.md")]
+
+/// The device message types the clients speak (re-exported for leaf crates).
+pub use tendon_plugin_api as api;
+
+pub mod clients;
+pub mod host_side;
+pub mod keys;
+pub mod messages;
+pub mod session;
+pub mod tree_side;
+
+pub use clients::{
+    ArmClient, CommandId, DeviceError, DeviceLink, HandClient, MotionClient, ProximityClient,
+    Sample, TactileClient, WrenchClient,
+};
+pub use host_side::{BridgeError, BridgeOptions, HostBridge, SimControl, default_max_age};
+pub use keys::{RigKeys, Topic};
+pub use messages::describe;
+pub use session::{Mode, SessionError, SessionOptions};
+pub use tree_side::{SimLink, StatusPublisher, TreeOptions, TreeTransport, TreeTransportError};

@@ -1,0 +1,133 @@
+//! Opening the one zenoh session a process uses.
+//!
+//! - [`Mode::InProcess`] (the default of `tendon run`): a peer with multicast scouting off,
+//!   no listener and no connection — the process opens no socket at all. The tree side and
+//!   the driver host share this one session; zenoh delivers a put to the same session's
+//!   subscribers synchronously, on the putting thread.
+//! - [`Mode::Network`]: listen on and/or connect to the given endpoints
+//!   (`tcp/127.0.0.1:7447`, `unixsock-stream/PATH`, ...), still with multicast scouting off
+//!   unless a zenoh config file says otherwise.
+//!
+//! A zenoh JSON5 config file (`--zenoh-config FILE`: a router to connect to, TLS, access
+//! control) is the base; tendon then turns multicast scouting off unless the file sets it,
+//! and adds the endpoints given on the command line.
+
+use std::path::Path;
+
+use zenoh::{Config, Session, Wait};
+
+/// Why a session could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error("zenoh config {path}: {message}")]
+    ConfigFile { path: String, message: String },
+    #[error("zenoh endpoint `{endpoint}`: {message}")]
+    Endpoint { endpoint: String, message: String },
+    #[error("cannot open the zenoh session: {0}")]
+    Open(String),
+}
+
+/// Where a session's links go.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// No sockets: everything in this process.
+    #[default]
+    InProcess,
+    /// Listen on `listen` and connect to `connect` (either may be empty).
+    Network {
+        listen: Vec<String>,
+        connect: Vec<String>,
+    },
+}
+
+/// How to open a session.
+#[derive(Debug, Clone, Default)]
+pub struct SessionOptions {
+    pub mode: Mode,
+    /// A zenoh JSON5 config file to start from.
+    pub config_file: Option<std::path::PathBuf>,
+}
+
+fn endpoints_json(endpoints: &[String]) -> Result<String, SessionError> {
+    for e in endpoints {
+        let Some((proto, addr)) = e.split_once('/') else {
+            return Err(SessionError::Endpoint {
+                endpoint: e.clone(),
+                message: "expected PROTOCOL/ADDRESS, e.g. tcp/127.0.0.1:7447".to_string(),
+            });
+        };
+        if proto.is_empty() || addr.is_empty() || e.contains('"') {
+            return Err(SessionError::Endpoint {
+                endpoint: e.clone(),
+                message: "expected PROTOCOL/ADDRESS, e.g. tcp/127.0.0.1:7447".to_string(),
+            });
+        }
+    }
+    serde_json::to_string(endpoints).map_err(|e| SessionError::Open(e.to_string()))
+}
+
+/// Builds the zenoh config for `options`.
+pub fn config(options: &SessionOptions) -> Result<Config, SessionError> {
+    let mut from_file = false;
+    let mut c = match &options.config_file {
+        Some(path) => {
+            from_file = true;
+            load_file(path)?
+        }
+        None => Config::default(),
+    };
+    let set = |c: &mut Config, key: &str, value: &str| {
+        c.insert_json5(key, value)
+            .map_err(|e| SessionError::Open(format!("setting {key}: {e}")))
+    };
+    // Multicast scouting sends UDP to 224.0.0.224: off unless the user's file asks for it.
+    let file_sets_scouting = from_file
+        && c.get_json("scouting/multicast/enabled")
+            .map(|v| v != "null")
+            .unwrap_or(false);
+    if !file_sets_scouting {
+        set(&mut c, "scouting/multicast/enabled", "false")?;
+    }
+    match &options.mode {
+        Mode::InProcess => {
+            if !from_file {
+                set(&mut c, "mode", "\"peer\"")?;
+            }
+            set(&mut c, "listen/endpoints", "[]")?;
+            set(&mut c, "connect/endpoints", "[]")?;
+        }
+        Mode::Network { listen, connect } => {
+            // The default peer listener is tcp/[::]:0, on every interface: never wanted.
+            if !listen.is_empty() || !from_file {
+                set(&mut c, "listen/endpoints", &endpoints_json(listen)?)?;
+            }
+            if !connect.is_empty() {
+                set(&mut c, "connect/endpoints", &endpoints_json(connect)?)?;
+            }
+        }
+    }
+    Ok(c)
+}
+
+fn load_file(path: &Path) -> Result<Config, SessionError> {
+    Config::from_file(path).map_err(|e| SessionError::ConfigFile {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Opens a session for `options`. Call only from a plain thread (never inside a
+/// current-thread tokio runtime), and close it with [`close`] before the process exits.
+pub fn open(options: &SessionOptions) -> Result<Session, SessionError> {
+    let c = config(options)?;
+    zenoh::open(c)
+        .wait()
+        .map_err(|e| SessionError::Open(e.to_string()))
+}
+
+/// Closes a session (zenoh's own close timeout bounds the wait).
+pub fn close(session: &Session) {
+    if let Err(e) = session.close().wait() {
+        tracing::warn!("closing the zenoh session: {e}");
+    }
+}

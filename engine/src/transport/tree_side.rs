@@ -1,0 +1,384 @@
+//! Tree side: [`TreeTransport`], the resource leaves get their device clients from, and what
+//! a running tree publishes under `tendon/<rig>/tree/<tree>/...`.
+//!
+//! Put a [`TreeTransport`] into `Registry::resources` before loading a tree; a leaf's factory
+//! takes it with `args.resources.get::<TreeTransport>()` and asks it for a client of the
+//! device its port names ([`TreeTransport::arm`], ...). Clients of one device share one
+//! [`DeviceLink`]. The transport also holds the tree's liveliness token (the host halts every
+//! device when it goes), turns an e-stop into a stop request for the runner, and collects
+//! the reasons device leaves failed with ([`TreeTransport::report_failure`]).
+
+use std::{
+    collections::HashMap,
+    sync::{
+        Arc, Mutex, MutexGuard,
+        atomic::{AtomicBool, Ordering},
+    },
+    time::Duration,
+};
+
+use zenoh::{
+    Session, Wait,
+    liveliness::LivelinessToken,
+    pubsub::{Publisher, Subscriber},
+};
+
+use super::{
+    clients::{
+        ArmClient, DeviceError, DeviceLink, HandClient, MotionClient, ProximityClient,
+        TactileClient, WrenchClient,
+    },
+    keys::{BadName, RigKeys},
+    messages::{
+        BlackboardMsg, EstopMsg, FailureMsg, SimMsg, SimResetMsg, SimStepMsg, TreeStatusMsg,
+        decode, encode,
+    },
+};
+use crate::{
+    runtime::TickHook,
+    tree::{Blackboard, NodeId, NodeInfo, Observer, Status},
+};
+
+/// Why the tree side could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum TreeTransportError {
+    #[error("{0}")]
+    Name(#[from] BadName),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+fn z(e: impl std::fmt::Display) -> TreeTransportError {
+    TreeTransportError::Zenoh(e.to_string())
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Options of the tree side.
+#[derive(Debug, Clone)]
+pub struct TreeOptions {
+    /// How long to wait for a device's info when a leaf is built.
+    pub connect_timeout: Duration,
+    /// Overrides every device's maximum age.
+    pub max_age: Option<Duration>,
+}
+
+impl Default for TreeOptions {
+    fn default() -> Self {
+        TreeOptions {
+            connect_timeout: Duration::from_secs(3),
+            max_age: None,
+        }
+    }
+}
+
+struct Inner {
+    session: Session,
+    keys: RigKeys,
+    tree: String,
+    origin: u64,
+    options: TreeOptions,
+    links: Mutex<HashMap<String, Arc<DeviceLink>>>,
+    failures: Mutex<Vec<FailureMsg>>,
+    failure_pub: Publisher<'static>,
+    estop: Arc<Mutex<Option<String>>>,
+    token: Mutex<Option<LivelinessToken>>,
+    _estop_sub: Subscriber<()>,
+}
+
+/// The tree's side of the transport (cheap to clone).
+#[derive(Clone)]
+pub struct TreeTransport(Arc<Inner>);
+
+fn origin_id() -> u64 {
+    // Unique per client in practice: pid, start time and a per-process counter.
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let t = super::messages::unix_ns();
+    let n = COUNT.fetch_add(1, Ordering::Relaxed);
+    (u64::from(std::process::id()) << 40) ^ t.rotate_left(17) ^ n
+}
+
+impl TreeTransport {
+    /// The tree side for tree `tree` on rig `rig`. `stop` is set on an e-stop (give it to the
+    /// runner, which then halts the tree). Declares the tree's liveliness token.
+    pub fn new(
+        session: &Session,
+        rig: &str,
+        tree: &str,
+        stop: Arc<AtomicBool>,
+        options: TreeOptions,
+    ) -> Result<TreeTransport, TreeTransportError> {
+        let keys = RigKeys::new(rig)?;
+        let estop = Arc::new(Mutex::new(None));
+        let e = estop.clone();
+        let estop_sub = session
+            .declare_subscriber(keys.estop())
+            .callback(move |sample| {
+                let reason = match decode::<EstopMsg>(&sample.payload().to_bytes()) {
+                    Ok(m) => format!("e-stop from {}: {}", m.origin, m.reason),
+                    Err(err) => format!("e-stop (undecodable: {err})"),
+                };
+                tracing::warn!("{reason}");
+                *lock(&e) = Some(reason);
+                stop.store(true, Ordering::Release);
+            })
+            .wait()
+            .map_err(z)?;
+        let failure_pub = session
+            .declare_publisher(keys.tree_failure(tree))
+            .wait()
+            .map_err(z)?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.tree(tree))
+            .wait()
+            .map_err(z)?;
+        Ok(TreeTransport(Arc::new(Inner {
+            session: session.clone(),
+            keys,
+            tree: tree.to_string(),
+            origin: origin_id(),
+            options,
+            links: Mutex::new(HashMap::new()),
+            failures: Mutex::new(Vec::new()),
+            failure_pub,
+            estop,
+            token: Mutex::new(Some(token)),
+            _estop_sub: estop_sub,
+        })))
+    }
+
+    pub fn session(&self) -> &Session {
+        &self.0.session
+    }
+
+    pub fn keys(&self) -> &RigKeys {
+        &self.0.keys
+    }
+
+    pub fn tree(&self) -> &str {
+        &self.0.tree
+    }
+
+    /// The link to `device`, made on first use (blocks up to the connect timeout: call it
+    /// while building the tree).
+    pub fn link(&self, device: &str) -> Result<Arc<DeviceLink>, DeviceError> {
+        if let Some(link) = lock(&self.0.links).get(device) {
+            return Ok(link.clone());
+        }
+        let link = Arc::new(DeviceLink::connect(
+            &self.0.session,
+            &self.0.keys,
+            device,
+            self.0.origin,
+            self.0.options.connect_timeout,
+            self.0.options.max_age,
+        )?);
+        lock(&self.0.links).insert(device.to_string(), link.clone());
+        Ok(link)
+    }
+
+    pub fn hand(&self, device: &str) -> Result<HandClient, DeviceError> {
+        HandClient::new(self.link(device)?)
+    }
+    pub fn arm(&self, device: &str) -> Result<ArmClient, DeviceError> {
+        ArmClient::new(self.link(device)?)
+    }
+    pub fn wrench(&self, device: &str) -> Result<WrenchClient, DeviceError> {
+        WrenchClient::new(self.link(device)?)
+    }
+    pub fn motion(&self, device: &str) -> Result<MotionClient, DeviceError> {
+        MotionClient::new(self.link(device)?)
+    }
+    pub fn proximity(&self, device: &str) -> Result<ProximityClient, DeviceError> {
+        ProximityClient::new(self.link(device)?)
+    }
+    pub fn tactile(&self, device: &str) -> Result<TactileClient, DeviceError> {
+        TactileClient::new(self.link(device)?)
+    }
+
+    /// Waits until every linked device has sent a reading (call after building the tree,
+    /// before the first tick), so that a leaf's first read finds data.
+    pub fn wait_for_readings(&self, timeout: Duration) -> Result<(), DeviceError> {
+        let links: Vec<Arc<DeviceLink>> = lock(&self.0.links).values().cloned().collect();
+        let deadline = std::time::Instant::now() + timeout;
+        for link in links {
+            while !link.has_reading() {
+                link.check()?;
+                if std::time::Instant::now() >= deadline {
+                    return Err(DeviceError::NoData {
+                        device: link.device().to_string(),
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        Ok(())
+    }
+
+    /// Records and publishes why node `node` failed; logged as an error.
+    pub fn report_failure(&self, node: &str, reason: &str) {
+        tracing::error!(%node, "{reason}");
+        let msg = FailureMsg {
+            tree: self.0.tree.clone(),
+            node: node.to_string(),
+            reason: reason.to_string(),
+        };
+        let _ = self.0.failure_pub.put(encode(&msg)).wait();
+        lock(&self.0.failures).push(msg);
+    }
+
+    /// Every failure reported so far, oldest first; clears them.
+    pub fn take_failures(&self) -> Vec<FailureMsg> {
+        std::mem::take(&mut *lock(&self.0.failures))
+    }
+
+    /// The e-stop that stopped the tree, if one did.
+    pub fn estop(&self) -> Option<String> {
+        lock(&self.0.estop).clone()
+    }
+
+    /// Publishes every blackboard entry that has a value (at the end of a run).
+    pub fn publish_blackboard(&self, bb: &Blackboard) {
+        for (slot, name, value) in bb.entries() {
+            let Some(value) = value else { continue };
+            let msg = BlackboardMsg {
+                tree: self.0.tree.clone(),
+                key: name.to_string(),
+                version: bb.version(slot),
+                value_json: value.to_json().to_string(),
+            };
+            let _ = self
+                .0
+                .session
+                .put(self.0.keys.blackboard(&self.0.tree, name), encode(&msg))
+                .wait();
+        }
+    }
+
+    /// Drops the tree's liveliness token and every device link (the host then halts the
+    /// rig's devices). Called at the end of a run; idempotent.
+    pub fn finish(&self) {
+        lock(&self.0.token).take();
+        lock(&self.0.links).clear();
+    }
+}
+
+/// An [`Observer`] that publishes every node status transition on `tree/<tree>/status`.
+pub struct StatusPublisher {
+    tree: String,
+    paths: Vec<String>,
+    publisher: Publisher<'static>,
+}
+
+impl StatusPublisher {
+    pub fn new(
+        transport: &TreeTransport,
+        nodes: &[NodeInfo],
+    ) -> Result<StatusPublisher, TreeTransportError> {
+        let publisher = transport
+            .0
+            .session
+            .declare_publisher(transport.0.keys.tree_status(&transport.0.tree))
+            .wait()
+            .map_err(z)?;
+        Ok(StatusPublisher {
+            tree: transport.0.tree.clone(),
+            paths: nodes.iter().map(|n| n.path.clone()).collect(),
+            publisher,
+        })
+    }
+}
+
+impl Observer for StatusPublisher {
+    fn on_status(&mut self, node: NodeId, from: Status, to: Status, now: Duration) {
+        let msg = TreeStatusMsg {
+            tree: self.tree.clone(),
+            clock_s: now.as_secs_f64(),
+            node: node.0,
+            path: self.paths.get(node.0 as usize).cloned().unwrap_or_default(),
+            from: from.as_str().to_string(),
+            to: to.as_str().to_string(),
+        };
+        let _ = self.publisher.put(encode(&msg)).wait();
+    }
+}
+
+/// Steps a simulated world served by a host ([`super::host_side::SimControl`]) in lock-step:
+/// a [`TickHook`] that asks `sim/step` before every tick and waits for the answer.
+pub struct SimLink {
+    session: Session,
+    keys: RigKeys,
+    timeout: Duration,
+    step: u64,
+    /// The first error, after which the world is no longer stepped.
+    pub error: Option<String>,
+}
+
+impl SimLink {
+    pub fn new(transport: &TreeTransport, timeout: Duration) -> SimLink {
+        SimLink {
+            session: transport.0.session.clone(),
+            keys: transport.0.keys.clone(),
+            timeout,
+            step: 0,
+            error: None,
+        }
+    }
+
+    fn ask(&self, key: String, payload: Vec<u8>) -> Result<u64, String> {
+        let replies = self
+            .session
+            .get(key.clone())
+            .payload(payload)
+            .timeout(self.timeout)
+            .wait()
+            .map_err(|e| format!("{key}: {e}"))?;
+        match replies.recv() {
+            Ok(reply) => match reply.result() {
+                Ok(sample) => match decode::<SimMsg>(&sample.payload().to_bytes()) {
+                    Ok(SimMsg::Reply(r)) => r.result.map_err(|e| format!("{key}: {e}")),
+                    Ok(other) => Err(format!("{key}: expected a reply, got {other:?}")),
+                    Err(e) => Err(format!("{key}: {e}")),
+                },
+                Err(e) => Err(format!(
+                    "{key}: {}",
+                    e.payload().try_to_string().unwrap_or_default()
+                )),
+            },
+            Err(_) => Err(format!(
+                "{key}: no simulated world answered within {:.1} s",
+                self.timeout.as_secs_f64()
+            )),
+        }
+    }
+
+    /// Starts a trial: the tree side chooses the world (its text) and the seed.
+    pub fn reset(&mut self, world: Option<String>, seed: u64) -> Result<u64, String> {
+        self.step = 0;
+        self.error = None;
+        self.ask(
+            self.keys.sim_reset(),
+            encode(&SimMsg::Reset(SimResetMsg { world, seed })),
+        )
+    }
+}
+
+impl TickHook for SimLink {
+    fn before_tick(&mut self, _now: Duration, dt: Duration) {
+        if self.error.is_some() {
+            return;
+        }
+        self.step += 1;
+        let msg = SimStepMsg {
+            step: self.step,
+            dt_ns: dt.as_nanos() as u64,
+        };
+        if let Err(e) = self.ask(self.keys.sim_step(), encode(&SimMsg::Step(msg))) {
+            tracing::error!("{e}");
+            self.error = Some(e);
+        }
+    }
+}

@@ -1,0 +1,681 @@
+//! The zenoh transport in one process: key schema and codec, typed clients (staleness,
+//! liveliness, command acks), the host bridge over the example rig's real plugin, the
+//! e-stop, tree liveliness, and zero sockets in the default mode.
+//!
+//! Every session here is in-process (no listener, multicast scouting off); the tests that
+//! cross processes are in `engine/cli/tests/transport_split.rs`.
+
+use std::{
+    path::{Path, PathBuf},
+    sync::{Arc, atomic::AtomicBool},
+    time::{Duration, Instant},
+};
+
+use tendon::host::{DeviceStatus, DriverHost, PluginSearch, Rig};
+use tendon::transport::{
+    self, BridgeOptions, DeviceError, DeviceLink, HandClient, HostBridge, Mode, RigKeys,
+    SessionOptions, TreeOptions, TreeTransport,
+    api::{
+        ArmState, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, HandCommand,
+        HandState, JointTargets, Rates, TactileFrame, Wrench,
+    },
+    messages::{
+        AckMsg, BlackboardMsg, CommandMsg, EstopMsg, FailureMsg, Health, InfoMsg, SimMsg,
+        SimReplyMsg, SimResetMsg, SimStepMsg, SimTruthMsg, StateMsg, TreeStatusMsg, describe,
+        encode,
+    },
+};
+use zenoh::{Session, Wait};
+
+fn in_process() -> Session {
+    transport::session::open(&SessionOptions {
+        mode: Mode::InProcess,
+        config_file: None,
+    })
+    .expect("an in-process session opens")
+}
+
+fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
+    InfoMsg {
+        rig: "bench".into(),
+        device: device.into(),
+        kind,
+        plugin: "fake".into(),
+        driver: "fake".into(),
+        rate_hz: 100.0,
+        max_age_ns: max_age.as_nanos() as u64,
+        command_timeout_s: 0.5,
+        health: Health::Running,
+        limits: String::new(),
+        description: None,
+    }
+}
+
+/// A device served by hand, without a driver host: token, info, state publisher, and a
+/// command subscriber that rejects every command whose aperture is above 0.05.
+struct FakeDevice {
+    state: zenoh::pubsub::Publisher<'static>,
+    token: Option<zenoh::liveliness::LivelinessToken>,
+    _info: zenoh::query::Queryable<()>,
+    _cmd: zenoh::pubsub::Subscriber<()>,
+}
+
+impl FakeDevice {
+    fn new(session: &Session, device: &str, kind: DeviceKind, max_age: Duration) -> FakeDevice {
+        let keys = RigKeys::new("bench").unwrap();
+        let i = info(device, kind, max_age);
+        let info_q = session
+            .declare_queryable(keys.info(device))
+            .callback(move |q| {
+                q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
+            })
+            .wait()
+            .unwrap();
+        let ack = session.declare_publisher(keys.ack(device)).wait().unwrap();
+        let cmd = session
+            .declare_subscriber(keys.cmd(device))
+            .callback(move |s| {
+                let msg: CommandMsg = transport::messages::decode(&s.payload().to_bytes()).unwrap();
+                let result = match &msg.command {
+                    DeviceCommand::Hand(HandCommand::Move(t)) if t.positions[0] > 0.05 => {
+                        Err("aperture 0.06 is above the joint's max 0.05".to_string())
+                    }
+                    _ => Ok(()),
+                };
+                let reply = AckMsg {
+                    origin: msg.origin,
+                    sequence: msg.sequence,
+                    result,
+                };
+                ack.put(encode(&reply)).wait().unwrap();
+            })
+            .wait()
+            .unwrap();
+        FakeDevice {
+            state: session
+                .declare_publisher(keys.state(device))
+                .wait()
+                .unwrap(),
+            token: Some(
+                session
+                    .liveliness()
+                    .declare_token(keys.device(device))
+                    .wait()
+                    .unwrap(),
+            ),
+            _info: info_q,
+            _cmd: cmd,
+        }
+    }
+
+    fn publish(&self, sequence: u64, age: Duration, state: DeviceState) {
+        let msg = StateMsg {
+            sequence,
+            age_ns: age.as_nanos() as u64,
+            stamp_unix_ns: 0,
+            health: Health::Running,
+            state: Some(state),
+        };
+        self.state.put(encode(&msg)).wait().unwrap();
+    }
+}
+
+fn hand_state(aperture: f64) -> DeviceState {
+    DeviceState::Hand(HandState {
+        joints: tendon::transport::api::JointStates {
+            positions: vec![aperture],
+            velocities: vec![0.0],
+            efforts: vec![0.0],
+        },
+        sensors: vec![],
+        moving: false,
+    })
+}
+
+fn link(session: &Session, device: &str) -> Arc<DeviceLink> {
+    Arc::new(
+        DeviceLink::connect(
+            session,
+            &RigKeys::new("bench").unwrap(),
+            device,
+            7,
+            Duration::from_secs(2),
+            None,
+        )
+        .unwrap_or_else(|e| panic!("{e}")),
+    )
+}
+
+#[test]
+fn a_fresh_reading_is_returned_with_its_timestamp_and_sequence() {
+    let session = in_process();
+    let dev = FakeDevice::new(
+        &session,
+        "gripper",
+        DeviceKind::Hand,
+        Duration::from_millis(50),
+    );
+    let hand = HandClient::new(link(&session, "gripper")).unwrap();
+    assert!(matches!(hand.state(), Err(DeviceError::NoData { .. })));
+    let before = Instant::now();
+    dev.publish(1, Duration::from_millis(2), hand_state(0.03));
+    let s = hand.state().unwrap();
+    assert_eq!(s.sequence, 1);
+    assert_eq!(s.value.joints.positions, vec![0.03]);
+    // Dated by its age at publication, on this process's clock.
+    assert!(s.read_at <= before, "read_at is arrival minus the 2 ms age");
+    assert!(s.age >= Duration::from_millis(2));
+    drop((hand, dev));
+    transport::session::close(&session);
+}
+
+#[test]
+fn a_reading_older_than_the_max_age_is_refused_naming_device_and_age() {
+    let session = in_process();
+    let max_age = Duration::from_millis(30);
+    let dev = FakeDevice::new(&session, "gripper", DeviceKind::Hand, max_age);
+    let hand = HandClient::new(link(&session, "gripper")).unwrap();
+    // Old on arrival.
+    dev.publish(1, Duration::from_millis(200), hand_state(0.03));
+    let err = hand.state().unwrap_err();
+    match &err {
+        DeviceError::Stale {
+            device,
+            age,
+            max_age: m,
+        } => {
+            assert_eq!(device, "gripper");
+            assert!(*age >= Duration::from_millis(200));
+            assert_eq!(*m, max_age);
+        }
+        other => panic!("expected Stale, got {other:?}"),
+    }
+    let text = err.to_string();
+    assert!(
+        text.contains("`gripper`") && text.contains("ms old"),
+        "{text}"
+    );
+    // Fresh, then left to age: the same reading becomes unusable.
+    dev.publish(2, Duration::ZERO, hand_state(0.03));
+    assert!(hand.state().is_ok());
+    std::thread::sleep(max_age + Duration::from_millis(10));
+    assert!(matches!(hand.state(), Err(DeviceError::Stale { .. })));
+    drop((hand, dev));
+    transport::session::close(&session);
+}
+
+#[test]
+fn losing_the_device_liveliness_fails_reads_and_commands_at_once() {
+    let session = in_process();
+    let mut dev = FakeDevice::new(
+        &session,
+        "gripper",
+        DeviceKind::Hand,
+        Duration::from_secs(1),
+    );
+    let hand = HandClient::new(link(&session, "gripper")).unwrap();
+    dev.publish(1, Duration::ZERO, hand_state(0.03));
+    assert!(hand.state().is_ok());
+    dev.token.take(); // the host goes
+    let err = hand.state().unwrap_err();
+    assert!(matches!(err, DeviceError::Lost { .. }), "{err:?}");
+    assert!(err.to_string().contains("lost its liveliness"), "{err}");
+    assert!(matches!(hand.stop(), Err(DeviceError::Lost { .. })));
+    drop((hand, dev));
+    transport::session::close(&session);
+}
+
+#[test]
+fn a_rejected_command_comes_back_with_the_hosts_reason() {
+    let session = in_process();
+    let dev = FakeDevice::new(
+        &session,
+        "gripper",
+        DeviceKind::Hand,
+        Duration::from_secs(1),
+    );
+    let hand = HandClient::new(link(&session, "gripper")).unwrap();
+    let t = |p: f64| JointTargets {
+        positions: vec![p],
+        velocities: vec![0.1],
+        efforts: vec![10.0],
+    };
+    let ok = hand.move_to(t(0.02)).unwrap();
+    // In one process the ack arrives inside the put.
+    assert_eq!(hand.link().ack(ok), Some(Ok(())));
+    let bad = hand.move_to(t(0.06)).unwrap();
+    let err = hand.link().ack(bad).unwrap().unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("rejected the command: aperture 0.06"),
+        "{err}"
+    );
+    assert!(hand.link().rejection_since(ok).is_some());
+    drop((hand, dev));
+    transport::session::close(&session);
+}
+
+#[test]
+fn a_client_of_the_wrong_kind_or_an_absent_device_is_refused_clearly() {
+    let session = in_process();
+    let dev = FakeDevice::new(&session, "ft", DeviceKind::Wrench, Duration::from_secs(1));
+    let err = HandClient::new(link(&session, "ft")).err().unwrap();
+    assert!(
+        err.to_string()
+            .contains("is a wrench device, not a hand device"),
+        "{err}"
+    );
+    let err = DeviceLink::connect(
+        &session,
+        &RigKeys::new("bench").unwrap(),
+        "nothing",
+        1,
+        Duration::from_millis(100),
+        None,
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("is not reachable"), "{err}");
+    drop(dev);
+    transport::session::close(&session);
+}
+
+/// Every message type, encoded and decoded by key as `tendon echo` does.
+#[test]
+fn echo_decodes_every_message_type_by_its_key() {
+    let k = RigKeys::new("lab").unwrap();
+    let cases: Vec<(String, Vec<u8>, &str)> = vec![
+        (
+            k.state("ft"),
+            encode(&StateMsg {
+                sequence: 3,
+                age_ns: 10,
+                stamp_unix_ns: 1,
+                health: Health::Running,
+                state: Some(DeviceState::Wrench(Wrench {
+                    force: [0.0, 0.0, -9.8],
+                    torque: [0.0; 3],
+                })),
+            }),
+            "-9.8",
+        ),
+        (
+            k.state("arm"),
+            encode(&StateMsg {
+                sequence: 1,
+                age_ns: 0,
+                stamp_unix_ns: 0,
+                health: Health::SafeStopped("watchdog".into()),
+                state: Some(DeviceState::Arm(ArmState::default())),
+            }),
+            "watchdog",
+        ),
+        (
+            k.state("skin"),
+            encode(&StateMsg {
+                sequence: 1,
+                age_ns: 0,
+                stamp_unix_ns: 0,
+                health: Health::Running,
+                state: Some(DeviceState::Tactile(TactileFrame {
+                    sensor: 2,
+                    cells: vec![0.5],
+                    timestamp_us: 9,
+                })),
+            }),
+            "Tactile",
+        ),
+        (
+            k.cmd("gripper"),
+            encode(&CommandMsg {
+                origin: 1,
+                sequence: 2,
+                command: DeviceCommand::Hand(HandCommand::Stop),
+            }),
+            "Stop",
+        ),
+        (
+            k.ack("gripper"),
+            encode(&AckMsg {
+                origin: 1,
+                sequence: 2,
+                result: Err("outside the envelope".into()),
+            }),
+            "outside the envelope",
+        ),
+        (
+            k.info("gripper"),
+            encode(&InfoMsg {
+                description: Some(DeviceDescription {
+                    kind: DeviceKind::Hand,
+                    model: "sim-gripper".into(),
+                    joints: vec![],
+                    fingers: vec![],
+                    sensors: vec![],
+                    rates: Rates {
+                        default_hz: 100.0,
+                        max_hz: 500.0,
+                    },
+                }),
+                ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
+            }),
+            "sim-gripper",
+        ),
+        (
+            k.tree_status("Pick"),
+            encode(&TreeStatusMsg {
+                tree: "Pick".into(),
+                clock_s: 0.5,
+                node: 3,
+                path: "Pick/Sequence/Close".into(),
+                from: "Idle".into(),
+                to: "Running".into(),
+            }),
+            "Pick/Sequence/Close",
+        ),
+        (
+            k.blackboard("Pick", "grip_force"),
+            encode(&BlackboardMsg {
+                tree: "Pick".into(),
+                key: "grip_force".into(),
+                version: 4,
+                value_json: "12.5".into(),
+            }),
+            "12.5",
+        ),
+        (
+            k.tree_failure("Pick"),
+            encode(&FailureMsg {
+                tree: "Pick".into(),
+                node: "Close".into(),
+                reason: "device `gripper` lost its liveliness".into(),
+            }),
+            "lost its liveliness",
+        ),
+        (
+            k.estop(),
+            encode(&EstopMsg {
+                reason: "operator".into(),
+                origin: "tendon stop".into(),
+            }),
+            "operator",
+        ),
+        (
+            k.sim_reset(),
+            encode(&SimMsg::Reset(SimResetMsg {
+                world: Some("(objects: [])".into()),
+                seed: 42,
+            })),
+            "42",
+        ),
+        (
+            k.sim_step(),
+            encode(&SimMsg::Step(SimStepMsg {
+                step: 7,
+                dt_ns: 10_000_000,
+            })),
+            "10000000",
+        ),
+        (
+            k.sim_step(),
+            encode(&SimMsg::Reply(SimReplyMsg { result: Ok(7) })),
+            "Reply",
+        ),
+        (
+            k.sim_truth(),
+            encode(&SimTruthMsg {
+                step: 7,
+                json: "{\"lifted\":true}".into(),
+            }),
+            "lifted",
+        ),
+    ];
+    for (key, bytes, needle) in cases {
+        let text = describe(&key, &bytes).unwrap_or_else(|e| panic!("{key}: {e}"));
+        assert!(text.contains(needle), "{key}: {text}");
+    }
+    // Refusals say what went wrong.
+    let e = describe(&k.state("ft"), &[99, 1, 2]).unwrap_err();
+    assert!(
+        e.contains("cannot decode a device state") && e.contains("version 99"),
+        "{e}"
+    );
+    let e = describe(&k.state("ft"), &[]).unwrap_err();
+    assert!(e.contains("empty"), "{e}");
+    assert!(
+        describe("not/tendon", &[1])
+            .unwrap_err()
+            .contains("not a tendon key")
+    );
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The example rig's real plugin, served in process: the path `tendon run` takes by default.
+#[test]
+fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
+    let session = in_process();
+    let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[]))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let bridge = HostBridge::start(&session, Arc::new(host), &rig, BridgeOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Test",
+        stop.clone(),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let hand = tree.hand("gripper").unwrap();
+    assert_eq!(hand.link().info().driver, "sim-gripper");
+    assert_eq!(
+        hand.link().max_age(),
+        transport::default_max_age(100.0),
+        "the host's default max age for a 100 Hz device"
+    );
+    let arm = tree.arm("arm").unwrap();
+    let wait = |what: &str, mut f: Box<dyn FnMut() -> bool + '_>| {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while !f() {
+            assert!(Instant::now() < deadline, "timed out waiting for {what}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    };
+    wait("a gripper reading", Box::new(|| hand.state().is_ok()));
+    // Close on the 4 cm object.
+    let id = hand
+        .move_to(JointTargets {
+            positions: vec![0.0],
+            velocities: vec![0.1],
+            efforts: vec![20.0],
+        })
+        .unwrap();
+    assert_eq!(hand.link().ack(id), Some(Ok(())));
+    wait(
+        "the gripper to close on the object",
+        Box::new(|| {
+            hand.state()
+                .map(|s| !s.value.moving && (s.value.joints.positions[0] - 0.04).abs() < 1e-6)
+                .unwrap_or(false)
+        }),
+    );
+    // A command outside the envelope is rejected with the host's reason.
+    let id = hand
+        .move_to(JointTargets {
+            positions: vec![0.08],
+            velocities: vec![0.1],
+            efforts: vec![80.0],
+        })
+        .unwrap();
+    let err = hand.link().ack(id).unwrap().unwrap_err();
+    assert!(err.to_string().contains("safety envelope"), "{err}");
+    // A slow arm move, then the e-stop: every commanding device is halted, the tree is told.
+    arm.move_joints(vec![1.0; 6], vec![0.05; 6]).unwrap();
+    wait(
+        "the arm to move",
+        Box::new(|| arm.state().map(|s| s.value.moving).unwrap_or(false)),
+    );
+    let estop = session
+        .declare_publisher(RigKeys::new(&rig.name).unwrap().estop())
+        .wait()
+        .unwrap();
+    estop
+        .put(encode(&EstopMsg {
+            reason: "test".into(),
+            origin: "the test".into(),
+        }))
+        .wait()
+        .unwrap();
+    assert!(
+        stop.load(std::sync::atomic::Ordering::Acquire),
+        "the runner's stop flag is set"
+    );
+    assert!(tree.estop().unwrap().contains("test"));
+    let h = bridge.host().clone();
+    wait(
+        "the arm to be halted",
+        Box::new(|| matches!(h.status("arm"), Some(DeviceStatus::SafeStopped(_)))),
+    );
+    wait(
+        "the arm to rest",
+        Box::new(|| arm.state().map(|s| !s.value.moving).unwrap_or(false)),
+    );
+    assert!(matches!(arm.link().health(), Health::SafeStopped(r) if r.contains("e-stop")));
+    drop((hand, arm, h));
+    // The tree's liveliness ends: the host halts its devices (already halted here), and
+    // closing the bridge drops the device tokens.
+    tree.finish();
+    drop(tree);
+    drop(estop);
+    drop(bridge.close());
+    transport::session::close(&session);
+}
+
+fn socket_count() -> usize {
+    std::fs::read_dir("/proc/self/fd")
+        .map(|dir| {
+            dir.filter_map(|e| e.ok())
+                .filter(|e| {
+                    std::fs::read_link(e.path())
+                        .map(|t| t.to_string_lossy().starts_with("socket:"))
+                        .unwrap_or(false)
+                })
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+/// The default mode opens no socket: every test in this file is in-process, so the count
+/// of the process's socket descriptors does not move while a session is open and used.
+#[cfg(target_os = "linux")]
+#[test]
+fn the_default_session_opens_no_sockets() {
+    let before = socket_count();
+    let session = in_process();
+    let dev = FakeDevice::new(
+        &session,
+        "gripper",
+        DeviceKind::Hand,
+        Duration::from_secs(1),
+    );
+    let hand = HandClient::new(link(&session, "gripper")).unwrap();
+    dev.publish(1, Duration::ZERO, hand_state(0.03));
+    assert!(hand.state().is_ok());
+    assert_eq!(
+        socket_count(),
+        before,
+        "an in-process session opened a socket"
+    );
+    drop((hand, dev));
+    transport::session::close(&session);
+}
+
+/// A world that counts its steps: enough to see lock-step stepping over the transport.
+#[derive(Default)]
+struct CountingWorld {
+    state: std::sync::Mutex<(u64, u64, Duration)>, // seed, steps, simulated time
+}
+
+impl transport::SimControl for CountingWorld {
+    fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, String> {
+        if world == Some("bad") {
+            return Err("world file: no objects".into());
+        }
+        *self.state.lock().unwrap() = (seed, 0, Duration::ZERO);
+        Ok(0)
+    }
+    fn step(&self, dt: Duration) -> Result<u64, String> {
+        let mut s = self.state.lock().unwrap();
+        s.1 += 1;
+        s.2 += dt;
+        Ok(s.1)
+    }
+    fn truth(&self) -> Option<String> {
+        let s = self.state.lock().unwrap();
+        Some(format!("{{\"seed\":{},\"steps\":{}}}", s.0, s.1))
+    }
+}
+
+#[test]
+fn the_tree_side_resets_and_steps_a_simulated_world_in_lock_step() {
+    use tendon::runtime::TickHook;
+    let session = in_process();
+    let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[]))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let world = Arc::new(CountingWorld::default());
+    let bridge = HostBridge::start(
+        &session,
+        Arc::new(host),
+        &rig,
+        BridgeOptions {
+            max_age: None,
+            sim: Some(world.clone()),
+        },
+    )
+    .unwrap();
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Sim",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let truth = session
+        .declare_subscriber(RigKeys::new(&rig.name).unwrap().sim_truth())
+        .with(zenoh::handlers::RingChannel::new(4))
+        .wait()
+        .unwrap();
+    let mut sim = transport::SimLink::new(&tree, Duration::from_secs(2));
+    assert_eq!(sim.reset(Some("(objects: [])".into()), 42), Ok(0));
+    for _ in 0..3 {
+        sim.before_tick(Duration::ZERO, Duration::from_millis(10));
+    }
+    assert_eq!(sim.error, None);
+    assert_eq!(
+        *world.state.lock().unwrap(),
+        (42, 3, Duration::from_millis(30)),
+        "each tick stepped the world by its period before returning"
+    );
+    let sample = truth
+        .try_recv()
+        .unwrap()
+        .expect("truth is published after a step");
+    let text = describe(sample.key_expr().as_str(), &sample.payload().to_bytes()).unwrap();
+    assert!(text.contains("seed") && text.contains("42"), "{text}");
+    let err = sim.reset(Some("bad".into()), 1).unwrap_err();
+    assert!(err.contains("no objects"), "{err}");
+    drop(truth);
+    tree.finish();
+    drop(tree);
+    drop(bridge.close());
+    transport::session::close(&session);
+}
