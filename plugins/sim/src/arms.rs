@@ -8,7 +8,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::Isometry3;
 
 use crate::kinematics::{
-    CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError, solve_ik,
+    CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError,
+    solve_ik, solve_ik_best,
 };
 
 /// Which arm a model is.
@@ -184,6 +185,11 @@ impl ArmModel {
     }
 }
 
+/// Cartesian tracking error that aborts a straight-line move [m].
+pub const TRACKING_FAULT_POSITION: f64 = 1e-3;
+/// Cartesian tracking orientation error that aborts a straight-line move [rad].
+pub const TRACKING_FAULT_ORIENTATION: f64 = 1e-2;
+
 /// What the arm is doing.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ArmMotion {
@@ -220,6 +226,7 @@ impl Arm {
             motion: ArmMotion::Idle,
             t_motion: 0.0,
             fault: None,
+            // Per servo step the target moves little: a few iterations from the last joints.
             ik: IkOptions {
                 max_iterations: 50,
                 ..IkOptions::default()
@@ -300,6 +307,22 @@ impl Arm {
         Ok(())
     }
 
+    /// Move the tool to `goal` in joint space (IK once, then a synchronised joint move at
+    /// `speed_scale`): the path is not straight, but it never passes a singularity the way
+    /// a long Cartesian line may.
+    pub fn command_pose_via_joints(
+        &mut self,
+        goal: Isometry3<f64>,
+        speed_scale: f64,
+    ) -> Result<(), KinematicsError> {
+        let full = IkOptions {
+            max_iterations: 300,
+            ..self.ik
+        };
+        let sol = solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
+        self.command_joints(&sol.q, speed_scale)
+    }
+
     /// Stop where it is.
     pub fn stop(&mut self) {
         self.motion = ArmMotion::Idle;
@@ -322,14 +345,30 @@ impl Arm {
             }
             ArmMotion::Cartesian(m) => {
                 let target = m.sample(self.t_motion);
-                match solve_ik(
+                // Track with the best iterate; fault only if it strays beyond a
+                // repeatability-scale bound (the goal itself was checked at command time).
+                match solve_ik_best(
                     &self.model.chain,
                     &self.model.limits,
                     &target,
                     &self.q,
                     &self.ik,
                 ) {
-                    Ok(sol) => self.q = sol.q,
+                    Ok(sol)
+                        if sol.position_error <= TRACKING_FAULT_POSITION
+                            && sol.orientation_error <= TRACKING_FAULT_ORIENTATION =>
+                    {
+                        self.q = sol.q
+                    }
+                    Ok(sol) => {
+                        let e = KinematicsError::IkNotConverged {
+                            position_error: sol.position_error,
+                            orientation_error: sol.orientation_error,
+                            iterations: sol.iterations,
+                        };
+                        self.fault = Some(e.to_string());
+                        done = true;
+                    }
                     Err(e) => {
                         self.fault = Some(e.to_string());
                         done = true;

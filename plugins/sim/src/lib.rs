@@ -26,6 +26,8 @@
 //! - [`agents`]: receiver, push, drop scripts.
 //! - [`world`]: stepping; [`truth`]: ground truth; [`outcomes`]: lift-and-shake, handover,
 //!   fall caught; [`trial`]: a scripted approach–close–lift trial (benchmark unit).
+//! - [`driver`]: the simulated devices behind `tendon-plugin-api`'s `Driver` trait, one
+//!   shared world per (world file, seed), and the `sim/step` / `sim/truth` functions.
 //!
 //! ## Physical model and its simplifications
 //!
@@ -89,6 +91,7 @@
 
 pub mod agents;
 pub mod arms;
+pub mod driver;
 pub mod geometry;
 pub mod grasp;
 pub mod hands;

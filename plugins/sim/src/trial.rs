@@ -106,7 +106,9 @@ pub fn grasp_trial(
     );
     let at = top_down(plan.grasp_point, plan.yaw);
     world.hand_mut(hand)?.command_closure(0.0);
-    world.command_palm_pose(arm, above, plan.speed)?;
+    // 003's two-step approach: to 25 cm above the grasp point (joint space), then straight
+    // down.
+    world.command_palm_pose_via_joints(arm, above, 0.5)?;
     run_until_still(world, arm, plan.dt, 10.0)?;
     world.command_palm_pose(arm, at, plan.speed)?;
     run_until_still(world, arm, plan.dt, 10.0)?;

@@ -345,6 +345,20 @@ impl World {
         Ok(self.robots[i].arm.command_pose(flange_goal, speed)?)
     }
 
+    /// Bring the palm of `arm`'s hand to `palm_goal` by a joint-space move.
+    pub fn command_palm_pose_via_joints(
+        &mut self,
+        arm: &str,
+        palm_goal: Isometry3<f64>,
+        speed_scale: f64,
+    ) -> Result<(), WorldError> {
+        let i = self.robot_index(arm)?;
+        let flange_goal = palm_goal * self.robots[i].mount.inverse();
+        Ok(self.robots[i]
+            .arm
+            .command_pose_via_joints(flange_goal, speed_scale)?)
+    }
+
     /// The hand named `name`.
     pub fn hand(&self, name: &str) -> Result<&Hand, WorldError> {
         let i = self.hand_index(name)?;

@@ -334,8 +334,15 @@ fn mouse_counts_during_drop(gap: f64) -> i64 {
         nalgebra::Translation3::new(0.55, -tube_r - gap, 1.05),
         nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
     );
-    w.command_palm_pose("arm", palm, 0.3).unwrap();
+    w.command_palm_pose_via_joints("arm", palm, 0.5).unwrap();
     run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    let reached = w.palm_pose("hand").unwrap();
+    assert!(
+        (reached.translation.vector - palm.translation.vector).norm() < 1e-3,
+        "palm did not reach its pose: {:?} ({:?})",
+        reached.translation,
+        w.arm("arm").unwrap().fault()
+    );
     let at = w
         .spec
         .agents

@@ -57,8 +57,33 @@ pub fn pose_error(current: &Isometry3<f64>, target: &Isometry3<f64>) -> ([f64; 3
     ([dp.x, dp.y, dp.z], [dr.x, dr.y, dr.z])
 }
 
-/// Solve for the tool pose `target` starting from `q0`.
+/// Solve for the tool pose `target` starting from `q0`; on failure the error reports how
+/// close it came (see [`solve_ik_best`] for the joint values themselves).
 pub fn solve_ik(
+    chain: &DhChain,
+    limits: &[JointLimit],
+    target: &Isometry3<f64>,
+    q0: &[f64],
+    options: &IkOptions,
+) -> Result<IkSolution, KinematicsError> {
+    let sol = solve_ik_best(chain, limits, target, q0, options)?;
+    let w = options.orientation_weight;
+    if sol.position_error <= options.position_tolerance
+        && (w == 0.0 || sol.orientation_error <= options.orientation_tolerance)
+    {
+        Ok(sol)
+    } else {
+        Err(KinematicsError::IkNotConverged {
+            position_error: sol.position_error,
+            orientation_error: sol.orientation_error,
+            iterations: sol.iterations,
+        })
+    }
+}
+
+/// Like [`solve_ik`], but returns the last iterate even when it missed the tolerance
+/// (errors only for malformed input).
+pub fn solve_ik_best(
     chain: &DhChain,
     limits: &[JointLimit],
     target: &Isometry3<f64>,
@@ -84,13 +109,11 @@ pub fn solve_ik(
     }
     let w = options.orientation_weight;
     let rows = if w > 0.0 { 6 } else { 3 };
-    let mut pos_err = f64::INFINITY;
-    let mut ori_err = f64::INFINITY;
     for it in 0..=options.max_iterations {
         let current = chain.forward(&q)?;
         let (dp, dr) = pose_error(&current, target);
-        pos_err = (dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]).sqrt();
-        ori_err = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+        let pos_err = (dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]).sqrt();
+        let ori_err = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
         let converged = pos_err <= options.position_tolerance
             && (w == 0.0 || ori_err <= options.orientation_tolerance);
         if converged {
@@ -157,9 +180,14 @@ pub fn solve_ik(
             *qi = l.clamp(*qi + d * scale);
         }
     }
-    Err(KinematicsError::IkNotConverged {
+    let current = chain.forward(&q)?;
+    let (dp, dr) = pose_error(&current, target);
+    let pos_err = (dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]).sqrt();
+    let ori_err = (dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]).sqrt();
+    Ok(IkSolution {
+        q,
+        iterations: options.max_iterations,
         position_error: pos_err,
         orientation_error: ori_err,
-        iterations: options.max_iterations,
     })
 }

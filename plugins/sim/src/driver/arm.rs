@@ -1,0 +1,152 @@
+//! `sim-arm`: joint states and tool pose out, joint / Cartesian / stop commands in.
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use tendon_plugin_api::{
+    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DeviceState,
+    Driver, DriverError, JointDescription, JointStates, Rates,
+};
+
+use super::{CONFIG_SCHEMA, SharedWorld, SimDeviceConfig, lock, session};
+
+/// A simulated arm of the world.
+pub struct SimArm {
+    world: SharedWorld,
+    name: String,
+}
+
+fn pose_to_api(p: &Isometry3<f64>) -> CartesianPose {
+    let q = p.rotation.coords;
+    CartesianPose {
+        position: [p.translation.x, p.translation.y, p.translation.z],
+        orientation: [q.x, q.y, q.z, q.w],
+    }
+}
+
+fn pose_from_api(p: &CartesianPose) -> Result<Isometry3<f64>, DriverError> {
+    let [x, y, z, w] = p.orientation;
+    let q = Quaternion::new(w, x, y, z);
+    let usable = q.norm().is_finite() && q.norm() > 1e-9;
+    if !usable || p.position.iter().any(|v| !v.is_finite()) {
+        return Err(DriverError::new(
+            "Cartesian pose must be finite with a non-zero quaternion (x, y, z, w)",
+        ));
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(p.position[0], p.position[1], p.position[2]),
+        UnitQuaternion::from_quaternion(q),
+    ))
+}
+
+impl Driver for SimArm {
+    const NAME: &'static std::ffi::CStr = c"sim-arm";
+    const KIND: DeviceKind = DeviceKind::Arm;
+    const CONFIG_SCHEMA: &'static std::ffi::CStr = CONFIG_SCHEMA;
+    type Config = SimDeviceConfig;
+
+    fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
+        let world = session(&config.world, config.seed)?;
+        lock(&world)?
+            .arm(&config.device)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        Ok(Self {
+            world,
+            name: config.device,
+        })
+    }
+
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        let w = lock(&self.world)?;
+        let arm = w
+            .arm(&self.name)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        Ok(DeviceState::Arm(ArmState {
+            joints: JointStates {
+                positions: arm.joints().to_vec(),
+                velocities: arm.joint_velocities().to_vec(),
+                efforts: Vec::new(),
+            },
+            tool: Some(pose_to_api(&arm.tool_pose())),
+            moving: arm.is_moving(),
+        }))
+    }
+
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        let mut w = lock(&self.world)?;
+        let err = |e: crate::world::WorldError| DriverError::new(e.to_string());
+        match command {
+            DeviceCommand::Arm(ArmCommand::Joint {
+                positions,
+                velocities,
+            }) => {
+                // Speed: the fastest requested joint speed as a fraction of its limit.
+                let arm = w.arm(&self.name).map_err(err)?;
+                let scale = velocities
+                    .iter()
+                    .zip(&arm.model.limits)
+                    .map(|(v, l)| v.abs() / l.max_speed)
+                    .fold(0.0, f64::max);
+                let scale = if scale > 0.0 { scale.min(1.0) } else { 1.0 };
+                w.command_arm_joints(&self.name, positions, scale)
+                    .map_err(err)
+            }
+            DeviceCommand::Arm(ArmCommand::Cartesian { pose, speed_m_s }) => {
+                let goal = pose_from_api(pose)?;
+                w.command_arm_pose(&self.name, goal, *speed_m_s)
+                    .map_err(err)
+            }
+            DeviceCommand::Arm(ArmCommand::Stop) => {
+                w.arm_mut(&self.name).map_err(err)?.stop();
+                Ok(())
+            }
+            other => Err(DriverError::new(format!(
+                "sim-arm takes arm commands, not {}",
+                other.kind()
+            ))),
+        }
+    }
+
+    fn stop(&mut self) -> Result<(), DriverError> {
+        let mut w = lock(&self.world)?;
+        w.arm_mut(&self.name)
+            .map_err(|e| DriverError::new(e.to_string()))?
+            .stop();
+        Ok(())
+    }
+
+    fn describe(&self) -> DeviceDescription {
+        let joints = lock(&self.world)
+            .ok()
+            .and_then(|w| {
+                w.arm(&self.name).ok().map(|a| {
+                    a.model
+                        .joint_names
+                        .iter()
+                        .zip(&a.model.limits)
+                        .map(|(n, l)| JointDescription {
+                            name: (*n).to_string(),
+                            min_position: l.lower,
+                            max_position: l.upper,
+                            max_velocity: l.max_speed,
+                            max_effort: 0.0,
+                        })
+                        .collect()
+                })
+            })
+            .unwrap_or_default();
+        DeviceDescription {
+            kind: DeviceKind::Arm,
+            model: format!("sim-arm:{}", self.name),
+            joints,
+            fingers: Vec::new(),
+            sensors: Vec::new(),
+            rates: Rates {
+                default_hz: 500.0,
+                max_hz: 1000.0,
+            },
+        }
+    }
+}

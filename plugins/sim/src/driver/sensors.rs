@@ -1,0 +1,135 @@
+//! `sim-ft` (wrist wrench, sensor frame) and `sim-mouse` (palm motion counts since the last
+//! read, as a USB mouse reports them).
+
+use tendon_plugin_api::{
+    CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
+    MotionCounts, Rates, SensorLayout, Wrench,
+};
+
+use super::{CONFIG_SCHEMA, SharedWorld, SimDeviceConfig, lock, micros, session};
+
+/// A simulated wrist F/T sensor.
+pub struct SimWrench {
+    world: SharedWorld,
+    name: String,
+}
+
+/// A simulated palm mouse sensor.
+pub struct SimMotion {
+    world: SharedWorld,
+    name: String,
+}
+
+fn no_commands(kind: &str, c: &DeviceCommand) -> Result<(), DriverError> {
+    Err(DriverError::new(format!(
+        "{kind} takes no commands (got a {} command)",
+        c.kind()
+    )))
+}
+
+fn single(name: &str, kind: DeviceKind, hz: f64) -> DeviceDescription {
+    DeviceDescription {
+        kind,
+        model: name.to_string(),
+        joints: Vec::new(),
+        fingers: Vec::new(),
+        sensors: vec![SensorLayout {
+            name: name.to_string(),
+            mounted_on: "wrist".into(),
+            cells: CellLayout::Single,
+        }],
+        rates: Rates {
+            default_hz: hz,
+            max_hz: hz.max(1000.0),
+        },
+    }
+}
+
+impl Driver for SimWrench {
+    const NAME: &'static std::ffi::CStr = c"sim-ft";
+    const KIND: DeviceKind = DeviceKind::Wrench;
+    const CONFIG_SCHEMA: &'static std::ffi::CStr = CONFIG_SCHEMA;
+    type Config = SimDeviceConfig;
+
+    fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
+        let world = session(&config.world, config.seed)?;
+        lock(&world)?
+            .ft_reading(&config.device)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        Ok(Self {
+            world,
+            name: config.device,
+        })
+    }
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        let w = lock(&self.world)?
+            .ft_reading(&self.name)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        Ok(DeviceState::Wrench(Wrench {
+            force: [w.force.x, w.force.y, w.force.z],
+            torque: [w.torque.x, w.torque.y, w.torque.z],
+        }))
+    }
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        no_commands("sim-ft", command)
+    }
+    fn stop(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+    fn describe(&self) -> DeviceDescription {
+        single("sim-ft", DeviceKind::Wrench, 1000.0)
+    }
+}
+
+impl Driver for SimMotion {
+    const NAME: &'static std::ffi::CStr = c"sim-mouse";
+    const KIND: DeviceKind = DeviceKind::Motion;
+    const CONFIG_SCHEMA: &'static std::ffi::CStr = CONFIG_SCHEMA;
+    type Config = SimDeviceConfig;
+
+    fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
+        let world = session(&config.world, config.seed)?;
+        let ok = lock(&world)?.robots().iter().any(|r| {
+            r.mouse
+                .as_ref()
+                .is_some_and(|(m, _)| m.name == config.device)
+        });
+        if !ok {
+            return Err(DriverError::new(format!(
+                "no mouse sensor named \"{}\" in this world",
+                config.device
+            )));
+        }
+        Ok(Self {
+            world,
+            name: config.device,
+        })
+    }
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        let mut w = lock(&self.world)?;
+        let (dx, dy) = w
+            .mouse_read(&self.name)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        Ok(DeviceState::Motion(MotionCounts {
+            dx,
+            dy,
+            timestamp_us: micros(w.time()),
+            surface_quality: None,
+        }))
+    }
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        no_commands("sim-mouse", command)
+    }
+    fn stop(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+    fn describe(&self) -> DeviceDescription {
+        single("sim-mouse (ADNS-2051)", DeviceKind::Motion, 100.0)
+    }
+}
