@@ -303,3 +303,73 @@ fn proximity_reading_follows_the_far_field_curve_reflectivity_and_incidence() {
         "no optical return from a transparent/shiny surface"
     );
 }
+
+#[test]
+fn t42_open_loop_ramp_stalls_only_after_contact() {
+    // 002 §5.2: targets ramp 270° over 3.25 s; t1 is the first instant Σ target − Σ actual
+    // exceeds T_stall = 20°. It must come after the fingers touch the object, and come.
+    let g = Geometry::single(Primitive::Cylinder {
+        radius: 0.035,
+        half_height: 0.05,
+    });
+    let pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, 0.055),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let obstacles = [Obstacle {
+        id: ObstacleId::Object(0),
+        geometry: &g,
+        pose,
+        stiffness: 49_400.0,
+        reflectivity: 0.5,
+    }];
+    let mut hand = Hand::new(hands::t42::model());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let dt = 0.01; // 100 Hz, as logged in 002
+    let rate = hands::t42::STROKE / hands::t42::CLOSE_TIME;
+    let t_stall = 20f64.to_radians();
+    let (mut first_contact, mut t1) = (None, None);
+    for k in 1..=400 {
+        let t = k as f64 * dt;
+        let target = (rate * t).min(hands::t42::STROKE);
+        hand.command_actuators(&[target, target]);
+        hand.step(dt, &Isometry3::identity(), &obstacles, &mut rng);
+        if first_contact.is_none() && !hand.contacts.is_empty() {
+            first_contact = Some(t);
+        }
+        let lag: f64 = hand.fingers.iter().map(|f| f.target - f.actuator).sum();
+        if t1.is_none() && lag > t_stall {
+            t1 = Some(t);
+        }
+    }
+    let (c, t1) = (first_contact.expect("touches"), t1.expect("stalls"));
+    assert!(t1 > c, "stall at {t1} s before contact at {c} s");
+    assert!(
+        t1 < hands::t42::CLOSE_TIME,
+        "stall detected within the ramp"
+    );
+}
+
+#[test]
+fn reflex_preshape_turns_fingers_one_and_two_to_face_each_other() {
+    let mut hand = Hand::new(hands::reflex_sf::model());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    // The finger's inner side, projected on the palm plane.
+    let inward = |h: &Hand, f: usize| {
+        let v = h.link_poses(&Isometry3::identity(), f)[0].rotation * Vector3::x();
+        Vector3::new(v.x, v.y, 0.0).normalize()
+    };
+    // Pre-shape 0: fingers 1 and 2 face finger 3 (inner sides along −x).
+    assert!(inward(&hand, 0).x < -0.9 && inward(&hand, 1).x < -0.9);
+    hand.command_spread(std::f64::consts::PI);
+    for _ in 0..2000 {
+        hand.step(0.002, &Isometry3::identity(), &[], &mut rng);
+    }
+    let (a, b) = (inward(&hand, 0), inward(&hand, 1));
+    // Finger 1 sits at +y, finger 2 at −y: facing each other means 1 looks along −y.
+    assert!(
+        a.y < -0.99 && b.y > 0.99,
+        "fingers 1 and 2 should face each other: {a:?} {b:?}"
+    );
+    assert!(a.x.abs() < 0.1, "perpendicular to finger 3");
+}

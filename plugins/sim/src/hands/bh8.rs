@@ -101,7 +101,7 @@ pub fn model() -> HandModel {
                 f1,
                 Some(SpreadCoupling {
                     pivot: Vector3::new(0.025, 0.025, 0.0),
-                    sign: -1.0,
+                    sign: 1.0,
                     ratio: 1.0,
                 }),
             ),
@@ -110,7 +110,7 @@ pub fn model() -> HandModel {
                 f2,
                 Some(SpreadCoupling {
                     pivot: Vector3::new(0.025, -0.025, 0.0),
-                    sign: 1.0,
+                    sign: -1.0,
                     ratio: 1.0,
                 }),
             ),

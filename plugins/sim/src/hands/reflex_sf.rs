@@ -70,7 +70,7 @@ pub fn model() -> HandModel {
                 Isometry3::from_parts(Translation3::from(p1), facing_minus_x),
                 Some(SpreadCoupling {
                     pivot: p1,
-                    sign: -1.0,
+                    sign: 1.0,
                     ratio: 0.5,
                 }),
             ),
@@ -79,7 +79,7 @@ pub fn model() -> HandModel {
                 Isometry3::from_parts(Translation3::from(p2), facing_minus_x),
                 Some(SpreadCoupling {
                     pivot: p2,
-                    sign: 1.0,
+                    sign: -1.0,
                     ratio: 0.5,
                 }),
             ),
