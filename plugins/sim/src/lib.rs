@@ -66,8 +66,9 @@
 //! axis until gravity's lever shrinks (an off-centre pinch swings the object down). A contact
 //! off the axis blocks the rotation. *Simplifications:* friction cones are pooled, not per
 //! contact; torques about axes other than a pinch's are assumed resisted; objects
-//! do not tumble, bounce or slide on the table; a falling object lands flat (its pose keeps
-//! its orientation) on the table or the floor.
+//! do not tumble, bounce or slide on the table; a falling object lands with its orientation
+//! unchanged on the table or the floor; objects do not collide with one another (world files
+//! must place them apart; a falling object passes through others).
 //!
 //! **Sensors.** Proximity (000): `R(d) = (1 − e^{−(d/d_n)³})/(d + d_0)²`, peak ≈ 3 mm, far
 //! field ≈ 1/d², scaled by reflectivity and cos(incidence), cone of five rays, 10-bit,

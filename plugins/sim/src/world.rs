@@ -757,7 +757,7 @@ impl World {
         for ri in 0..self.robots.len() {
             let palm = self.robots[ri].palm_pose();
             // F/T: the wrench the hand exerts on the sensor.
-            if self.robots[ri].ft.is_some() {
+            if let Some(spec) = self.robots[ri].ft.as_ref().map(|(s, _)| s.clone()) {
                 let r = &self.robots[ri];
                 let mut acc = WrenchAccumulator::default();
                 if let Some((_, hand)) = r.hand.as_ref() {
@@ -782,10 +782,6 @@ impl World {
                     sensor_frame.translation,
                     palm.rotation,
                 ));
-                let (spec, _) =
-                    r.ft.as_ref()
-                        .map(|(s, w)| (s.clone(), *w))
-                        .unwrap_or_else(|| unreachable!());
                 let bias = Vector3::new(spec.force_bias.0, spec.force_bias.1, spec.force_bias.2);
                 let w = ft::measure(
                     &truth,

@@ -417,3 +417,36 @@ fn closing_on_a_falling_object_in_time_catches_it_and_late_does_not() {
     let late = catch_after(0.5);
     assert!(!fall_caught(&late, "tube"), "{:?}", late.object("tube"));
 }
+
+#[test]
+fn placement_noise_is_seeded_and_of_the_configured_size() {
+    let spec = load_world(&worlds_dir().join("ycb-everyday-002.ron")).unwrap();
+    let nominal: Vec<(f64, f64)> = spec
+        .objects
+        .iter()
+        .map(|o| (o.pose.xyz.0, o.pose.xyz.1))
+        .collect();
+    let sigma = spec.objects[0].placement_noise.xy;
+    assert!(sigma > 0.0);
+    let placed = |seed: u64| -> Vec<(f64, f64)> {
+        World::new(spec.clone(), seed)
+            .unwrap()
+            .objects()
+            .iter()
+            .map(|o| (o.pose.translation.x, o.pose.translation.y))
+            .collect()
+    };
+    assert_eq!(placed(3), placed(3));
+    assert_ne!(placed(3), placed(4));
+    let mut moved = 0;
+    for seed in 0..20 {
+        for (p, n) in placed(seed).iter().zip(&nominal) {
+            let d = ((p.0 - n.0).powi(2) + (p.1 - n.1).powi(2)).sqrt();
+            assert!(d < 6.0 * sigma, "seed {seed}: moved {d} m with σ = {sigma}");
+            if d > 0.1 * sigma {
+                moved += 1;
+            }
+        }
+    }
+    assert!(moved > 150, "noise rarely applied: {moved}");
+}
