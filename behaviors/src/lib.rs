@@ -7,6 +7,8 @@
 
 pub mod leaves;
 
+pub mod pretouch;
+
 use tendon::tree::Registry;
 
 /// Adds the grasping leaves of this crate to `registry`.

@@ -1,0 +1,618 @@
+//! The belief-state filter over one finger's surface pose (000 §IV-C and §IV-E).
+//!
+//! "For each finger, let S be the set of all possible states s_t … we will track the belief
+//! state b_t = P(s_0 | o_1…o_t, a_1…a_t), the probability distribution over all possible
+//! surface poses in S seen at the first time step, given all observations and hand poses
+//! since." The object is static and locally planar, so each candidate s_0 fixes what the
+//! finger sees at every later pose a_t; the update (000 eq. 2) is
+//!
+//!   b_t(s_0) ∝ P(o_t | a_t, s_0) · b_{t−1}(s_0),
+//!
+//! with the observation model P(o_t | a_t, s_0) = N(o_t − C(s_t); 0, σ²I) (000 §IV-D), where
+//! s_t is s_0 mapped through the hand's motion from a_0 to a_t (the *motion update*,
+//! [`SurfacePose::seen_from`]) and C the forward model (`lwlr`, precomputed as a
+//! [`ForwardTable`]). The prior is uniform; the estimate is the expectation (000 eq. 3),
+//! reported with its spread (standard deviation per axis) as a confidence.
+//!
+//! Implementation, for one update of a 20 × 31 × 31 grid to run in well under 100 µs:
+//! - the belief is kept as log-probabilities (`f32`), so an update is an addition, not a
+//!   product and an exponential; it is re-based by the previous maximum each update, so the
+//!   values stay bounded however long the filter runs;
+//! - the motion mapping is done once per orientation (31 × 31), not per state: for a fixed
+//!   normal, the seen distance d_t is affine in d_0 (d_t = a·d_0 + b), so the 20 distances
+//!   walk the table along a straight line;
+//! - per orientation the four table rows around the seen orientation are blended once
+//!   (bilinear in the angles), then each distance interpolates linearly along d;
+//! - all buffers are allocated when the filter is made; `update` allocates nothing.
+//!
+//! "It is also simple to place a higher weight on new data, to make the adjustment faster"
+//! (000 §IV-C, footnote 4): [`BeliefParams::forgetting`] γ < 1 discounts old evidence,
+//! log b_t = γ · log b_{t−1} + log P(o_t | …).
+
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+
+use super::calibration::{CONSTELLATION_SENSORS, NORMALISED_FLOOR, Readings};
+use super::lwlr::ForwardTable;
+use super::pose_grid::PoseGrid;
+use super::surface_pose::{MIN_VISIBLE_COS, SurfacePose, fast_atan2, surface_normal};
+
+/// Standard deviation σ of the observation model on the 1..100 scale (000 §IV-D: "σ was set
+/// to be 25, since we expect significant deviations from our model values").
+pub const OBSERVATION_SIGMA: f64 = 25.0;
+
+/// Tuning of the filter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeliefParams {
+    /// σ of the Gaussian observation model, 1..100 scale.
+    pub sigma: f64,
+    /// γ ∈ (0, 1]: weight of old evidence per update (1 = plain Bayes, 000 eq. 2).
+    pub forgetting: f64,
+}
+
+impl Default for BeliefParams {
+    fn default() -> Self {
+        Self {
+            sigma: OBSERVATION_SIGMA,
+            forgetting: 1.0,
+        }
+    }
+}
+
+/// Why the filter could not be made or updated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BeliefError {
+    /// The parameters or grid are unusable.
+    Config(String),
+    /// An observation or pose was not finite; the belief is unchanged.
+    BadInput(String),
+}
+
+impl std::fmt::Display for BeliefError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Config(m) => write!(f, "belief filter: {m}"),
+            Self::BadInput(m) => write!(f, "belief update skipped: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for BeliefError {}
+
+/// The expected surface pose and its spread, in the reference pad frame (the finger's pad
+/// frame at the first observation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeliefEstimate {
+    /// E[s_0] (000 eq. 3).
+    pub mean: SurfacePose,
+    /// Standard deviation of each component of s_0 under the belief.
+    pub spread: SurfacePose,
+    /// The most probable grid state.
+    pub mode: SurfacePose,
+    /// Observations combined so far.
+    pub updates: u64,
+}
+
+/// One finger's belief over s_0 on a uniform grid (module docs).
+#[derive(Debug, Clone)]
+pub struct BeliefFilter {
+    grid: PoseGrid,
+    params: BeliefParams,
+    /// Surface normal of each orientation node (j, k), in the reference pad frame.
+    normals: Vec<Vector3<f64>>,
+    /// log b(s_0) per node, up to a constant, in grid order.
+    log_belief: Vec<f32>,
+    /// Largest value of `log_belief`.
+    max_log: f32,
+    /// Scratch: one orientation's table profile along d, blended over the angles.
+    profile: Vec<[f32; CONSTELLATION_SENSORS]>,
+    /// Pad pose in the world at the first observation (a_0).
+    reference: Option<Isometry3<f64>>,
+    updates: u64,
+}
+
+impl BeliefFilter {
+    /// A filter with a uniform prior over `grid`, to be updated with `table` (or any table
+    /// with no more distances: the scratch profile is sized for it, `update` refuses larger).
+    pub fn new(
+        grid: PoseGrid,
+        params: BeliefParams,
+        table: &ForwardTable,
+    ) -> Result<Self, BeliefError> {
+        grid.validate().map_err(BeliefError::Config)?;
+        if !(params.sigma.is_finite() && params.sigma > 0.0) {
+            return Err(BeliefError::Config(format!(
+                "sigma must be positive (got {})",
+                params.sigma
+            )));
+        }
+        if !(params.forgetting > 0.0 && params.forgetting <= 1.0) {
+            return Err(BeliefError::Config(format!(
+                "forgetting must be in (0, 1] (got {})",
+                params.forgetting
+            )));
+        }
+        let mut normals = Vec::with_capacity(grid.x_rot.count * grid.z_rot.count);
+        for j in 0..grid.x_rot.count {
+            for k in 0..grid.z_rot.count {
+                normals.push(surface_normal(grid.x_rot.value(j), grid.z_rot.value(k)));
+            }
+        }
+        Ok(Self {
+            grid,
+            params,
+            normals,
+            log_belief: vec![0.0; grid.len()],
+            max_log: 0.0,
+            profile: vec![[0.0; CONSTELLATION_SENSORS]; table.grid().d.count],
+            reference: None,
+            updates: 0,
+        })
+    }
+
+    /// The state grid.
+    pub fn grid(&self) -> &PoseGrid {
+        &self.grid
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &BeliefParams {
+        &self.params
+    }
+
+    /// Back to the uniform prior, forgetting the reference pose.
+    pub fn reset(&mut self) {
+        self.log_belief.fill(0.0);
+        self.max_log = 0.0;
+        self.reference = None;
+        self.updates = 0;
+    }
+
+    /// The pad pose of the first observation, which s_0 is expressed in.
+    pub fn reference(&self) -> Option<&Isometry3<f64>> {
+        self.reference.as_ref()
+    }
+
+    /// Observations combined so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Combine one observation: `observation` is sensors 1–3 on the 1..100 scale
+    /// (`Reflectivity::normalise` with the object's reflectivity), `pad_pose` the finger's
+    /// pad frame in the world when it was taken (a_t). The first observation fixes the
+    /// reference frame. Allocates nothing.
+    pub fn update(
+        &mut self,
+        table: &ForwardTable,
+        observation: &Readings,
+        pad_pose: &Isometry3<f64>,
+    ) -> Result<(), BeliefError> {
+        if observation.iter().any(|o| !o.is_finite()) {
+            return Err(BeliefError::BadInput(format!(
+                "observation {observation:?} is not finite"
+            )));
+        }
+        let pose_ok = pad_pose.translation.vector.iter().all(|v| v.is_finite())
+            && pad_pose.rotation.coords.iter().all(|v| v.is_finite());
+        if !pose_ok {
+            return Err(BeliefError::BadInput("pad pose is not finite".into()));
+        }
+        let tg = *table.grid();
+        if tg.d.count > self.profile.len() {
+            return Err(BeliefError::Config(format!(
+                "table has {} distances, the filter was made for {}",
+                tg.d.count,
+                self.profile.len()
+            )));
+        }
+        let reference = *self.reference.get_or_insert(*pad_pose);
+        // relative = T_t⁻¹ · T_0 maps reference-pad coordinates into the current pad frame.
+        let rel = pad_pose.inverse() * reference;
+        let r: Matrix3<f64> = *rel.rotation.to_rotation_matrix().matrix();
+        let t = rel.translation.vector;
+
+        let inv_two_var = (0.5 / (self.params.sigma * self.params.sigma)) as f32;
+        let o = observation.map(|v| v as f32);
+        let floor = NORMALISED_FLOOR as f32;
+        let unseen_ll = -inv_two_var * o.iter().map(|v| (v - floor) * (v - floor)).sum::<f32>();
+        let gamma = self.params.forgetting as f32;
+        let shift = self.max_log;
+
+        let nd = self.grid.d.count;
+        let (bel_d_min, bel_d_step) = (self.grid.d.min, self.grid.d.step());
+        let tnd = tg.d.count;
+        let t_inv_step = 1.0 / tg.d.step();
+        let t_last = (tnd - 1) as f64;
+        let values = table.values();
+        let mut max_log = f32::NEG_INFINITY;
+
+        for (jk, m0) in self.normals.iter().enumerate() {
+            let slice = &mut self.log_belief[jk * nd..(jk + 1) * nd];
+            let mt = r * m0;
+            if mt.y <= MIN_VISIBLE_COS {
+                // The candidate plane is edge-on or behind the pad now: no return expected.
+                for l in slice.iter_mut() {
+                    *l = gamma * (*l - shift) + unseen_ll;
+                    max_log = max_log.max(*l);
+                }
+                continue;
+            }
+            let x_t = fast_atan2(mt.z, mt.y);
+            let z_t = fast_atan2(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt());
+            let (j0, fx) = tg.x_rot.locate(x_t);
+            let (k0, fz) = tg.z_rot.locate(z_t);
+            let (fx, fz) = (fx as f32, fz as f32);
+            let w = [
+                (1.0 - fx) * (1.0 - fz),
+                (1.0 - fx) * fz,
+                fx * (1.0 - fz),
+                fx * fz,
+            ];
+            let rows = [
+                tg.index(0, j0, k0),
+                tg.index(0, j0, k0 + 1),
+                tg.index(0, j0 + 1, k0),
+                tg.index(0, j0 + 1, k0 + 1),
+            ];
+            // d_t = a·d_0 + b along the current pad normal; in table units
+            // u_i = u_0 + i·du.
+            let a = m0.y / mt.y;
+            let b = mt.dot(&t) / mt.y;
+            let u0 = (a * bel_d_min + b - tg.d.min) * t_inv_step;
+            let du = a * bel_d_step * t_inv_step;
+            let u_end = u0 + du * (nd - 1) as f64;
+            let lo = u0.min(u_end).clamp(0.0, t_last).floor() as usize;
+            let hi = (u0.max(u_end).clamp(0.0, t_last).ceil() as usize).min(tnd - 1);
+            let lo = lo.min(tnd - 2);
+            let hi = hi.max(lo + 1);
+            for (n, p) in self.profile[lo..=hi].iter_mut().enumerate() {
+                let i = lo + n;
+                let (v0, v1, v2, v3) = (
+                    &values[rows[0] + i],
+                    &values[rows[1] + i],
+                    &values[rows[2] + i],
+                    &values[rows[3] + i],
+                );
+                for s in 0..CONSTELLATION_SENSORS {
+                    p[s] = w[0] * v0[s] + w[1] * v1[s] + w[2] * v2[s] + w[3] * v3[s];
+                }
+            }
+            let profile = &self.profile;
+            for (i, l) in slice.iter_mut().enumerate() {
+                let u = (u0 + du * i as f64).clamp(0.0, t_last);
+                let i0 = (u as usize).clamp(lo, hi - 1);
+                let f = (u - i0 as f64) as f32;
+                let (p0, p1) = (&profile[i0], &profile[i0 + 1]);
+                let mut ll = 0.0f32;
+                for s in 0..CONSTELLATION_SENSORS {
+                    let pred = p0[s] + f * (p1[s] - p0[s]);
+                    let e = o[s] - pred;
+                    ll += e * e;
+                }
+                *l = gamma * (*l - shift) - inv_two_var * ll;
+                max_log = max_log.max(*l);
+            }
+        }
+        self.max_log = max_log;
+        self.updates += 1;
+        Ok(())
+    }
+
+    /// The belief's expectation, spread and mode (000 eq. 3), in the reference pad frame.
+    pub fn estimate(&self) -> BeliefEstimate {
+        let g = &self.grid;
+        let mut total = 0.0f64;
+        let mut m1 = [0.0f64; 3];
+        let mut m2 = [0.0f64; 3];
+        let mut best = (0usize, f32::NEG_INFINITY);
+        let nd = g.d.count;
+        for jk in 0..g.x_rot.count * g.z_rot.count {
+            let x = g.x_rot.value(jk / g.z_rot.count);
+            let z = g.z_rot.value(jk % g.z_rot.count);
+            for i in 0..nd {
+                let l = self.log_belief[jk * nd + i];
+                if l > best.1 {
+                    best = (jk * nd + i, l);
+                }
+                let p = ((l - self.max_log) as f64).exp();
+                let d = g.d.value(i);
+                total += p;
+                for (c, v) in [d, x, z].into_iter().enumerate() {
+                    m1[c] += p * v;
+                    m2[c] += p * v * v;
+                }
+            }
+        }
+        let mean = m1.map(|v| v / total);
+        let var: Vec<f64> = (0..3)
+            .map(|c| (m2[c] / total - mean[c] * mean[c]).max(0.0))
+            .collect();
+        BeliefEstimate {
+            mean: SurfacePose::new(mean[0], mean[1], mean[2]),
+            spread: SurfacePose::new(var[0].sqrt(), var[1].sqrt(), var[2].sqrt()),
+            mode: g.pose_at(best.0),
+            updates: self.updates,
+        }
+    }
+
+    /// The probability of each grid state (normalised), in grid order. Allocates.
+    pub fn probabilities(&self) -> Vec<f64> {
+        let p: Vec<f64> = self
+            .log_belief
+            .iter()
+            .map(|l| ((l - self.max_log) as f64).exp())
+            .collect();
+        let total: f64 = p.iter().sum();
+        p.into_iter().map(|v| v / total).collect()
+    }
+
+    /// The surface pose `pose` (in the reference frame) seen from the pad at `pad_pose` now;
+    /// `None` before the first observation or when that plane is not in front of the pad.
+    pub fn seen_now(&self, pose: &SurfacePose, pad_pose: &Isometry3<f64>) -> Option<SurfacePose> {
+        let reference = self.reference?;
+        pose.seen_from(&(pad_pose.inverse() * reference))
+    }
+
+    /// The plane of `pose` (in the reference frame) in the world: a point on it and its unit
+    /// normal pointing towards where the finger was; `None` before the first observation.
+    pub fn plane_in_world(&self, pose: &SurfacePose) -> Option<(Point3<f64>, Vector3<f64>)> {
+        let reference = self.reference?;
+        Some((
+            reference * pose.point(),
+            reference.rotation * -pose.normal(),
+        ))
+    }
+
+    /// Memory the filter holds [bytes]: belief, normals, scratch, and the struct.
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + std::mem::size_of_val(self.log_belief.as_slice())
+            + std::mem::size_of_val(self.normals.as_slice())
+            + std::mem::size_of_val(self.profile.as_slice())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pretouch::calibration::CalibrationSet;
+    use crate::pretouch::lwlr::ForwardModel;
+    use crate::pretouch::pose_grid::Axis;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    /// A synthetic constellation: three sensors at the triangle's corners on a 12 mm base,
+    /// 4 mm behind the pad, each reading ∝ cos(incidence) / (ray length + 5 mm)².
+    fn synthetic_readings(s: &SurfacePose) -> Readings {
+        let sensors = [
+            Point3::new(-0.006, -0.004, -0.004),
+            Point3::new(0.006, -0.004, -0.004),
+            Point3::new(0.0, -0.004, 0.008),
+        ];
+        let m = s.normal();
+        sensors.map(|p| {
+            // Ray p + λŷ meets the plane m·x = d·m_y where λ = (d m_y − m·p) / m_y.
+            let lambda = (s.d * m.y - m.dot(&p.coords)) / m.y;
+            if lambda <= 0.0 || m.y <= 0.0 {
+                return 0.0;
+            }
+            900.0 * m.y * (0.009f64 * 0.009) / (lambda + 0.005).powi(2)
+        })
+    }
+
+    fn synthetic_model() -> (ForwardModel, ForwardTable) {
+        let a = 80f64.to_radians();
+        let grid = PoseGrid::new(
+            Axis::new(0.0, 0.04, 21).unwrap(),
+            Axis::new(-a, a, 17).unwrap(),
+            Axis::new(-a, a, 17).unwrap(),
+        )
+        .unwrap();
+        let set = CalibrationSet::record("synthetic", grid, synthetic_readings).unwrap();
+        let model = ForwardModel::new(&set);
+        let table = model.tabulate(model.table_grid_for(&PoseGrid::default_belief()));
+        (model, table)
+    }
+
+    /// The finger's pad pose at step `n` of a closing motion: it advances towards the surface
+    /// along its normal while pitching about x (curling) and rolling a little (spread).
+    fn pad_pose_at(n: usize) -> Isometry3<f64> {
+        let f = n as f64 / 30.0;
+        let rot = UnitQuaternion::from_euler_angles(
+            (-25.0 + 50.0 * f).to_radians(),
+            0.0,
+            (10.0 * (6.0 * f).sin()).to_radians(),
+        );
+        Isometry3::from_parts(Translation3::new(0.0, 0.02 * f, 0.004 * f), rot)
+    }
+
+    #[test]
+    fn the_belief_converges_on_a_tilted_plane() {
+        let (model, table) = synthetic_model();
+        let mut filter =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        // The true surface, expressed in the pad frame of the first observation.
+        let truth = SurfacePose::new(0.024, 20f64.to_radians(), -12f64.to_radians());
+        let start = pad_pose_at(0);
+        let prior = filter.estimate();
+        let reflectivity = model.reference();
+        for n in 0..30 {
+            let pose = pad_pose_at(n);
+            let seen = truth.seen_from(&(pose.inverse() * start)).unwrap();
+            let raw = synthetic_readings(&seen);
+            filter
+                .update(&table, &reflectivity.normalise(&raw), &pose)
+                .unwrap();
+        }
+        let e = filter.estimate();
+        assert_eq!(e.updates, 30);
+        assert!((e.mean.d - truth.d).abs() < 0.003, "d {:?}", e.mean);
+        assert!(
+            (e.mean.x_rot - truth.x_rot).abs().to_degrees() < 6.0,
+            "x_rot {}",
+            e.mean.x_rot.to_degrees()
+        );
+        assert!(
+            (e.mean.z_rot - truth.z_rot).abs().to_degrees() < 12.0,
+            "z_rot {}",
+            e.mean.z_rot.to_degrees()
+        );
+        // The spread shrank from the uniform prior's on every axis.
+        assert!(e.spread.d < 0.5 * prior.spread.d);
+        assert!(e.spread.x_rot < 0.5 * prior.spread.x_rot);
+        assert!(e.spread.z_rot < prior.spread.z_rot);
+    }
+
+    #[test]
+    fn a_uniform_prior_has_the_grid_centre_as_expectation() {
+        let (_, table) = synthetic_model();
+        let g = PoseGrid::default_belief();
+        let f = BeliefFilter::new(g, BeliefParams::default(), &table).unwrap();
+        let e = f.estimate();
+        assert!((e.mean.d - 0.019).abs() < 1e-9);
+        assert!(e.mean.x_rot.abs() < 1e-9 && e.mean.z_rot.abs() < 1e-9);
+        // Uniform over 20 values 2 mm apart: sd = 2 mm · √((20² − 1)/12).
+        let sd = 0.002 * ((400.0f64 - 1.0) / 12.0).sqrt();
+        assert!((e.spread.d - sd).abs() < 1e-9, "{} vs {sd}", e.spread.d);
+        assert_eq!(f.reference(), None);
+    }
+
+    #[test]
+    fn one_update_without_motion_is_the_gaussian_likelihood_of_the_table() {
+        // With no motion s_t = s_0, and a table on the belief grid itself the prediction is
+        // the table value at each node exactly, so after one update
+        // b(s) ∝ exp(−|o − C(s)|² / 2σ²) node by node.
+        let (model, _) = synthetic_model();
+        let g = PoseGrid::new(
+            Axis::new(0.0, 0.04, 11).unwrap(),
+            Axis::new(-0.6, 0.6, 7).unwrap(),
+            Axis::new(-0.6, 0.6, 5).unwrap(),
+        )
+        .unwrap();
+        let table = model.tabulate(g);
+        let mut f = BeliefFilter::new(g, BeliefParams::default(), &table).unwrap();
+        let o = [60.0, 40.0, 20.0];
+        f.update(&table, &o, &Isometry3::identity()).unwrap();
+        let p = f.probabilities();
+        let lik: Vec<f64> = table
+            .values()
+            .iter()
+            .map(|c| {
+                let e2: f64 = (0..3).map(|s| (o[s] - c[s] as f64).powi(2)).sum();
+                (-e2 / (2.0 * OBSERVATION_SIGMA * OBSERVATION_SIGMA)).exp()
+            })
+            .collect();
+        let total: f64 = lik.iter().sum();
+        for (n, (a, b)) in p.iter().zip(&lik).enumerate() {
+            assert!(
+                (a - b / total).abs() < 1e-4 * (b / total) + 1e-9,
+                "node {n}: {a} vs {}",
+                b / total
+            );
+        }
+    }
+
+    #[test]
+    fn forgetting_lets_the_estimate_follow_a_changed_surface() {
+        // The finger holds still over surface A (12 mm) for 30 readings, then the surface
+        // under it changes to B (6 mm) for 10 more. Plain Bayes weighs all 40 equally and
+        // stays between; with γ = 0.7 A's evidence has decayed by 0.7¹⁰ ≈ 0.03, so the
+        // forgetful estimate is nearer B.
+        let (model, table) = synthetic_model();
+        let r = model.reference();
+        let a = SurfacePose::new(0.012, 0.0, 0.0);
+        let b = SurfacePose::new(0.006, 0.0, 0.0);
+        let run = |gamma: f64| {
+            let params = BeliefParams {
+                forgetting: gamma,
+                ..Default::default()
+            };
+            let mut f = BeliefFilter::new(PoseGrid::default_belief(), params, &table).unwrap();
+            for n in 0..40 {
+                let s = if n < 30 { a } else { b };
+                f.update(
+                    &table,
+                    &r.normalise(&synthetic_readings(&s)),
+                    &Isometry3::identity(),
+                )
+                .unwrap();
+            }
+            f.estimate().mean.d
+        };
+        let plain = run(1.0);
+        let forgetful = run(0.7);
+        assert!(
+            (forgetful - b.d).abs() < (plain - b.d).abs(),
+            "forgetful {forgetful}, plain {plain}"
+        );
+    }
+
+    #[test]
+    fn bad_inputs_leave_the_belief_unchanged() {
+        let (_, table) = synthetic_model();
+        let mut f =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        f.update(&table, &[50.0, 40.0, 30.0], &Isometry3::identity())
+            .unwrap();
+        let before = f.probabilities();
+        assert!(matches!(
+            f.update(&table, &[f64::NAN, 1.0, 1.0], &Isometry3::identity()),
+            Err(BeliefError::BadInput(_))
+        ));
+        let nan_pose = Isometry3::translation(f64::INFINITY, 0.0, 0.0);
+        assert!(f.update(&table, &[1.0; 3], &nan_pose).is_err());
+        assert_eq!(f.probabilities(), before);
+        assert_eq!(f.updates(), 1);
+        let bad = BeliefParams {
+            sigma: 0.0,
+            forgetting: 1.0,
+        };
+        assert!(BeliefFilter::new(PoseGrid::default_belief(), bad, &table).is_err());
+        let bad = BeliefParams {
+            sigma: 25.0,
+            forgetting: 1.5,
+        };
+        assert!(BeliefFilter::new(PoseGrid::default_belief(), bad, &table).is_err());
+    }
+
+    #[test]
+    fn long_runs_stay_bounded_and_reset_restores_the_prior() {
+        let (_, table) = synthetic_model();
+        let mut f =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        for _ in 0..2000 {
+            f.update(&table, &[100.0, 1.0, 100.0], &Isometry3::identity())
+                .unwrap();
+        }
+        assert!(
+            f.max_log.is_finite() && f.max_log.abs() < 100.0,
+            "{}",
+            f.max_log
+        );
+        let e = f.estimate();
+        assert!(e.mean.d.is_finite() && e.spread.d.is_finite());
+        f.reset();
+        let p = f.probabilities();
+        assert!(p.iter().all(|v| (v - p[0]).abs() < 1e-15));
+        assert_eq!(f.updates(), 0);
+    }
+
+    #[test]
+    fn estimates_map_into_the_current_frame_and_the_world() {
+        let (_, table) = synthetic_model();
+        let mut f =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        let s = SurfacePose::new(0.02, 0.0, 0.0);
+        assert!(f.seen_now(&s, &Isometry3::identity()).is_none());
+        let a0 = Isometry3::translation(1.0, 2.0, 3.0);
+        f.update(&table, &[50.0; 3], &a0).unwrap();
+        // 5 mm further along the pad normal (world y here), the plane is 5 mm nearer.
+        let now = f
+            .seen_now(&s, &Isometry3::translation(1.0, 2.005, 3.0))
+            .unwrap();
+        assert!((now.d - 0.015).abs() < 1e-12);
+        let (p, n) = f.plane_in_world(&s).unwrap();
+        assert!((p - Point3::new(1.0, 2.02, 3.0)).norm() < 1e-12);
+        assert!((n + Vector3::y()).norm() < 1e-12);
+        assert!(f.memory_bytes() > 20 * 31 * 31 * 4);
+    }
+}
