@@ -17,8 +17,10 @@ pub struct TrialPlan {
     pub approach_height: f64,
     /// How high to lift [m].
     pub lift_height: f64,
-    /// Closure fraction commanded (0..1).
+    /// Closure fraction commanded at the grasp (0..1).
     pub closure: f64,
+    /// Closure fraction held during the approach (pre-shape; 0 = fully open).
+    pub preshape: f64,
     /// Arm speed [m/s].
     pub speed: f64,
     /// Step size [s].
@@ -35,6 +37,7 @@ impl Default for TrialPlan {
             approach_height: 0.25,
             lift_height: 0.15,
             closure: 1.0,
+            preshape: 0.0,
             speed: 0.25,
             dt: 0.002,
             close_time: 2.0,
@@ -105,7 +108,7 @@ pub fn grasp_trial(
         plan.yaw,
     );
     let at = top_down(plan.grasp_point, plan.yaw);
-    world.hand_mut(hand)?.command_closure(0.0);
+    world.hand_mut(hand)?.command_closure(plan.preshape);
     // 003's two-step approach: to 25 cm above the grasp point (joint space), then straight
     // down.
     world.command_palm_pose_via_joints(arm, above, 0.5)?;

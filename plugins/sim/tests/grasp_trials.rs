@@ -57,3 +57,40 @@ fn an_off_centre_pinch_lets_the_object_turn_in_the_hand() {
     eprintln!("turned: centred {centred:.4} rad, off-centre {off:.4} rad");
     assert!(off > 0.3, "off-centre pinch turned only {off} rad");
 }
+
+#[test]
+fn wam_and_bh8_lift_a_household_box_of_000() {
+    let path = format!(
+        "{}/../../trees/worlds/household-000.ron",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut w = World::load(std::path::Path::new(&path), 2).unwrap_or_else(|e| panic!("{e}"));
+    let name = "yellow_box";
+    let o = w.truth().object(name).unwrap().pose.translation.vector;
+    let top = 0.75 + 0.12;
+    // Fingers pre-closed towards the approach direction so their sweep clears the neighbours.
+    let plan = TrialPlan {
+        grasp_point: nalgebra::Vector3::new(o.x, o.y, top + 0.02),
+        preshape: 0.3,
+        ..Default::default()
+    };
+    let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap_or_else(|e| panic!("{e}"));
+    let t = w.truth();
+    assert!(
+        out.lifted,
+        "{out:?} {:?} {:?} palm {:?}",
+        t.finger_joints,
+        t.contacts
+            .iter()
+            .map(|c| (&c.finger, c.link, c.obstacle, c.point))
+            .collect::<Vec<_>>(),
+        w.palm_pose("hand").unwrap().translation
+    );
+    // All three fingers carry it.
+    for f in ["F1", "F2", "F3"] {
+        assert!(
+            t.contacts.iter().any(|c| c.finger == f && c.force > 0.0),
+            "{f} not pressing"
+        );
+    }
+}

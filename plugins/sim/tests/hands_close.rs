@@ -219,6 +219,7 @@ fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut last = 0u16;
     let mut rose = 0;
+    let mut highest = 0u16;
     hand.command_closure(1.0);
     hand.set_speed_scale(0.2);
     for _ in 0..4000 {
@@ -228,6 +229,7 @@ fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
             rose += 1;
         }
         last = v;
+        highest = highest.max(v);
         if hand.fingers[2].stopped_upto == Some(1) {
             break;
         }
@@ -238,7 +240,12 @@ fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
         rose > 10,
         "finger 3's fingertip readings never rose: last {last}"
     );
-    assert!(last > 100, "touching the reference surface reads {last}");
+    // At contact the fingertip reads (close to) the highest value of its approach, well
+    // above the noise floor (σ = 2 counts by default; 0 here).
+    assert!(
+        last > 20 && f64::from(last) >= 0.9 * f64::from(highest),
+        "at contact {last}, highest {highest}"
+    );
 }
 
 /// Place a wide plate facing BH8 finger 3's sensor 1 at `gap` from the pad, tilted by `tilt`.

@@ -16,6 +16,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use super::{ActuatorModel, FingerModel, HandKind, HandModel, LinkModel, SpreadCoupling};
 use crate::sensors::proximity::{INSET, ProximityMount};
 
+/// Distance of the flexion joints from the palm centre along x [m]: the spread axis at
+/// A_w = 25 mm plus the knuckle A1 = 50 mm [recall: BH8 kinematics].
+pub const KNUCKLE_X: f64 = 0.075;
 /// Inner link length [m].
 pub const INNER_LENGTH: f64 = 0.070;
 /// Outer link length (to the fingertip) [m].
@@ -90,9 +93,9 @@ pub fn model() -> HandModel {
     // Fingers 1 and 2 sit at +x and face −x (their local x, the inner side, is world −x);
     // finger 3 sits at −x facing +x.
     let facing_minus_x = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), PI);
-    let f1 = Isometry3::from_parts(Translation3::new(0.05, 0.025, 0.0), facing_minus_x);
-    let f2 = Isometry3::from_parts(Translation3::new(0.05, -0.025, 0.0), facing_minus_x);
-    let f3 = Isometry3::translation(-0.05, 0.0, 0.0);
+    let f1 = Isometry3::from_parts(Translation3::new(KNUCKLE_X, 0.025, 0.0), facing_minus_x);
+    let f2 = Isometry3::from_parts(Translation3::new(KNUCKLE_X, -0.025, 0.0), facing_minus_x);
+    let f3 = Isometry3::translation(-KNUCKLE_X, 0.0, 0.0);
     HandModel {
         kind: HandKind::Bh8,
         fingers: vec![
