@@ -84,13 +84,21 @@ fn run_reports_json_with_the_required_fields() {
     assert_eq!(r["seed"], 7);
     assert_eq!(r["blackboard"]["lifted"], true);
     let trace = std::fs::read_to_string(&trace).unwrap();
-    let mut lines = trace.lines();
-    let header: serde_json::Value = serde_json::from_str(lines.next().unwrap()).unwrap();
-    assert_eq!(header["tree"], "DemoPick");
-    let last: serde_json::Value = serde_json::from_str(trace.lines().last().unwrap()).unwrap();
+    let lines: Vec<serde_json::Value> = trace
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines[0]["tree"], "DemoPick");
+    let last_status = lines.iter().rev().find(|l| l.get("to").is_some()).unwrap();
     assert_eq!(
-        (last["node"].as_str(), last["to"].as_str()),
+        (last_status["node"].as_str(), last_status["to"].as_str()),
         (Some("TryCatch"), Some("Success"))
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["key"] == "lifted" && l["value"] == true),
+        "the trace records blackboard writes"
     );
 }
 

@@ -84,6 +84,9 @@ impl<'a> Runner<'a> {
             }
             let now = self.clock.now();
             let s = tree.tick(now, observer.as_deref_mut().map(|o| o as &mut dyn Observer));
+            if let Some(o) = observer.as_deref_mut() {
+                o.after_tick(&tree.blackboard, now);
+            }
             ticks += 1;
             next += self.period;
             if !self.clock.is_simulated() && self.clock.now() > next {

@@ -1,6 +1,8 @@
 //! Execution traces: every status transition of a run, as JSON lines.
 //!
-//! Each line is `{"t": seconds, "node": "path", "from": "Idle", "to": "Running"}`;
+//! Each line is a status transition `{"t": seconds, "node": "path", "from": "Idle", "to":
+//! "Running"}` or, after a tick, a blackboard write `{"t": seconds, "key": "name", "value":
+//! ...}` (initial values are written after the first tick);
 //! the first line describes the tree (`{"tree": ..., "nodes": [...]}`) so a trace can be
 //! read without the tree file. Writing goes through a buffer: the observer does not block a
 //! tick on I/O.
@@ -8,11 +10,13 @@
 use std::io::{self, Write};
 use std::time::Duration;
 
-use crate::tree::{NodeId, NodeInfo, Observer, Status};
+use crate::tree::blackboard::ChangeTracker;
+use crate::tree::{Blackboard, NodeId, NodeInfo, Observer, Status};
 
 pub struct TraceWriter<W: Write> {
     out: io::BufWriter<W>,
     paths: Vec<String>,
+    changes: ChangeTracker,
     error: Option<io::Error>,
 }
 
@@ -24,6 +28,7 @@ impl<W: Write> TraceWriter<W> {
         Ok(TraceWriter {
             out,
             paths: nodes.iter().map(|n| n.path.clone()).collect(),
+            changes: ChangeTracker::default(),
             error: None,
         })
     }
@@ -58,6 +63,25 @@ impl<W: Write> Observer for TraceWriter<W> {
             self.error = Some(e);
         }
     }
+
+    fn after_tick(&mut self, bb: &Blackboard, now: Duration) {
+        if self.error.is_none()
+            && let Err(e) = self.write_changes(bb, now)
+        {
+            self.error = Some(e);
+        }
+    }
+}
+
+impl<W: Write> TraceWriter<W> {
+    fn write_changes(&mut self, bb: &Blackboard, now: Duration) -> io::Result<()> {
+        for (_, key, value) in self.changes.changed(bb) {
+            let line =
+                serde_json::json!({ "t": now.as_secs_f64(), "key": key, "value": value.to_json() });
+            writeln!(self.out, "{line}")?;
+        }
+        Ok(())
+    }
 }
 
 /// Fans one status stream out to several observers.
@@ -67,6 +91,12 @@ impl Observer for Tee<'_> {
     fn on_status(&mut self, node: NodeId, from: Status, to: Status, now: Duration) {
         for o in self.0.iter_mut() {
             o.on_status(node, from, to, now);
+        }
+    }
+
+    fn after_tick(&mut self, bb: &Blackboard, now: Duration) {
+        for o in self.0.iter_mut() {
+            o.after_tick(bb, now);
         }
     }
 }

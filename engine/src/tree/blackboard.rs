@@ -20,6 +20,36 @@ struct Slot {
     version: u64,
 }
 
+/// Finds the slots written since the last look, by their versions (no value is copied).
+#[derive(Debug, Default)]
+pub struct ChangeTracker {
+    /// The version of each slot at the last look; `None` before its value was first seen.
+    seen: Vec<Option<u64>>,
+}
+
+impl ChangeTracker {
+    /// The slots written since the previous call (every slot holding a value, the first
+    /// time), with their scoped names and new values.
+    pub fn changed<'a>(
+        &'a mut self,
+        bb: &'a Blackboard,
+    ) -> impl Iterator<Item = (SlotId, &'a str, &'a Value)> + 'a {
+        self.seen.resize(bb.slots.len(), None);
+        bb.slots
+            .iter()
+            .zip(self.seen.iter_mut())
+            .enumerate()
+            .filter_map(|(i, (slot, seen))| {
+                let value = slot.value.as_ref()?;
+                if *seen == Some(slot.version) {
+                    return None;
+                }
+                *seen = Some(slot.version);
+                Some((SlotId(i as u32), slot.name.as_str(), value))
+            })
+    }
+}
+
 /// The typed slots of one tree instance.
 #[derive(Debug, Default)]
 pub struct Blackboard {
@@ -103,5 +133,30 @@ impl Blackboard {
             }
         }
         serde_json::Value::Object(map)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_change_tracker_reports_initial_values_once_then_each_write() {
+        let mut bb = Blackboard::new();
+        let a = bb.add_slot("a", Type::Int, Some(Value::Int(1)));
+        let b = bb.add_slot("b", Type::Int, None);
+        let mut t = ChangeTracker::default();
+        let names = |t: &mut ChangeTracker, bb: &Blackboard| {
+            t.changed(bb)
+                .map(|(_, n, _)| n.to_string())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(names(&mut t, &bb), ["a"]);
+        assert!(names(&mut t, &bb).is_empty());
+        bb.set(b, Value::Int(2));
+        assert_eq!(names(&mut t, &bb), ["b"]);
+        bb.set(a, Value::Int(3));
+        bb.set(a, Value::Int(4));
+        assert_eq!(names(&mut t, &bb), ["a"]);
     }
 }

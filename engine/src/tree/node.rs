@@ -67,6 +67,10 @@ impl Halt {
 /// Receives status transitions as they happen (trace files, the live monitor, tests).
 pub trait Observer {
     fn on_status(&mut self, node: NodeId, from: Status, to: Status, now: Duration);
+
+    /// Called by the runner after every tick, with the blackboard as the tick left it
+    /// (see [`ChangeTracker`](super::blackboard::ChangeTracker) to find what changed).
+    fn after_tick(&mut self, _bb: &Blackboard, _now: Duration) {}
 }
 
 /// Index of a node in its tree (depth-first pre-order).
