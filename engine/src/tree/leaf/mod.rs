@@ -3,10 +3,11 @@
 //! A stateful, non-blocking action implements [`StatefulAction`] (start / running / halted
 //! callbacks, like BehaviorTree.CPP's `StatefulActionNode`) and is wrapped in [`Action`]; a
 //! condition implements [`ConditionCheck`] and is wrapped in [`Condition`]. Long work goes to
-//! a worker thread and the action stays `Running`: a tick must never block.
+//! a [`worker::Worker`] thread and the action stays `Running`: a tick must never block.
 
 mod builtin;
 pub mod scripted;
+pub mod worker;
 
 pub use builtin::{AlwaysFailure, AlwaysSuccess, CheckExpr, SetBlackboard, Wait};
 
