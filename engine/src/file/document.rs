@@ -47,6 +47,9 @@ pub struct Document {
     pub path: PathBuf,
 }
 
+/// Tick rates a tree may ask for: from one tick in 1000 s to 100 kHz.
+pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 0.001..=100_000.0;
+
 const TOP_FIELDS: [&str; 7] = [
     "main",
     "rig",
@@ -251,18 +254,28 @@ fn read_document(
                     _ => doc.world = Some((dir.join(s), value.span)),
                 }
             }
-            "rate_hz" => match value.kind {
-                AstKind::Float(x) if x > 0.0 && x.is_finite() => {
-                    doc.rate_hz = top.then_some((x, value.span)).or(doc.rate_hz)
+            "rate_hz" => {
+                let hz = match value.kind {
+                    AstKind::Float(x) => Some(x),
+                    AstKind::Int(i) => Some(i as f64),
+                    _ => None,
+                };
+                match hz {
+                    Some(hz) if RATE_RANGE_HZ.contains(&hz) => {
+                        if top {
+                            doc.rate_hz = Some((hz, value.span));
+                        }
+                    }
+                    _ => errors.push(Diagnostic::new(
+                        value.span,
+                        format!(
+                            "`rate_hz` must be a number of Hz from {} to {}",
+                            RATE_RANGE_HZ.start(),
+                            RATE_RANGE_HZ.end()
+                        ),
+                    )),
                 }
-                AstKind::Int(i) if i > 0 => {
-                    doc.rate_hz = top.then_some((i as f64, value.span)).or(doc.rate_hz)
-                }
-                _ => errors.push(Diagnostic::new(
-                    value.span,
-                    "`rate_hz` must be a positive number",
-                )),
-            },
+            }
             "include" => match &value.kind {
                 AstKind::List(items) => {
                     for item in items {

@@ -41,10 +41,18 @@ pub struct Runner<'a> {
 }
 
 impl<'a> Runner<'a> {
+    /// A runner ticking at `rate_hz`, clamped to the rates tree files may ask for
+    /// ([`RATE_RANGE_HZ`](crate::file::document::RATE_RANGE_HZ)).
     pub fn new(clock: &'a dyn Clock, rate_hz: f64) -> Self {
+        let range = crate::file::document::RATE_RANGE_HZ;
+        let hz = if rate_hz.is_nan() {
+            *range.start()
+        } else {
+            rate_hz.clamp(*range.start(), *range.end())
+        };
         Runner {
             clock,
-            period: Duration::from_secs_f64(1.0 / rate_hz),
+            period: Duration::from_secs_f64(1.0 / hz),
             time_limit: None,
             stop: Arc::new(AtomicBool::new(false)),
             max_halt_ticks: 10_000,
