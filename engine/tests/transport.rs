@@ -31,6 +31,7 @@ fn in_process() -> Session {
     transport::session::open(&SessionOptions {
         mode: Mode::InProcess,
         config_file: None,
+        router: false,
     })
     .expect("an in-process session opens")
 }
@@ -80,7 +81,7 @@ impl FakeDevice {
                     DeviceCommand::Hand(HandCommand::Move(t)) if t.positions[0] > 0.05 => {
                         Err("aperture 0.06 is above the joint's max 0.05".to_string())
                     }
-                    _ => Ok(()),
+                    _ => Ok(0),
                 };
                 let reply = AckMsg {
                     origin: msg.origin,
@@ -242,7 +243,7 @@ fn a_rejected_command_comes_back_with_the_hosts_reason() {
     };
     let ok = hand.move_to(t(0.02)).unwrap();
     // In one process the ack arrives inside the put.
-    assert_eq!(hand.link().ack(ok), Some(Ok(())));
+    assert!(matches!(hand.link().ack(ok), Some(Ok(_))));
     let bad = hand.move_to(t(0.06)).unwrap();
     let err = hand.link().ack(bad).unwrap().unwrap_err();
     assert!(
@@ -496,7 +497,7 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
             efforts: vec![20.0],
         })
         .unwrap();
-    assert_eq!(hand.link().ack(id), Some(Ok(())));
+    assert!(matches!(hand.link().ack(id), Some(Ok(_))));
     wait(
         "the gripper to close on the object",
         Box::new(|| {

@@ -18,9 +18,19 @@ use tendon::tree::ports::Output;
 use tendon::tree::registry::BuildArgs;
 
 use tendon::transport::api::JointTargets;
+use tendon::transport::{DeviceLink, messages::Health};
+
+fn halted(link: &DeviceLink) -> Option<String> {
+    match link.health() {
+        Health::SafeStopped(reason) => Some(reason),
+        _ => None,
+    }
+}
 
 /// The state of a device reading as the move leaves need it.
 struct Reading {
+    /// Why the host brought the device to its safe state, if it did.
+    halted: Option<String>,
     sequence: u64,
     moving: bool,
     positions: Vec<f64>,
@@ -28,11 +38,12 @@ struct Reading {
 
 /// What differs between the arm and the hand.
 trait Mover: Send {
+    fn device(&self) -> &str;
     fn send(&self) -> Result<CommandId, DeviceError>;
     fn read(&self) -> Result<Reading, DeviceError>;
     fn stop(&self) -> Result<CommandId, DeviceError>;
     fn rejection_since(&self, id: CommandId) -> Option<DeviceError>;
-    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>>;
+    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>>;
 }
 
 struct ArmJoints {
@@ -42,6 +53,9 @@ struct ArmJoints {
 }
 
 impl Mover for ArmJoints {
+    fn device(&self) -> &str {
+        self.client.device()
+    }
     fn send(&self) -> Result<CommandId, DeviceError> {
         self.client.move_joints(
             self.positions.clone(),
@@ -51,6 +65,7 @@ impl Mover for ArmJoints {
     fn read(&self) -> Result<Reading, DeviceError> {
         let s = self.client.state()?;
         Ok(Reading {
+            halted: halted(self.client.link()),
             sequence: s.sequence,
             moving: s.value.moving,
             positions: s.value.joints.positions,
@@ -62,7 +77,7 @@ impl Mover for ArmJoints {
     fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
         self.client.link().rejection_since(id)
     }
-    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
         self.client.link().ack(id)
     }
 }
@@ -75,6 +90,9 @@ struct HandJoints {
 }
 
 impl Mover for HandJoints {
+    fn device(&self) -> &str {
+        self.client.device()
+    }
     fn send(&self) -> Result<CommandId, DeviceError> {
         let n = self.positions.len();
         self.client.move_to(JointTargets {
@@ -86,6 +104,7 @@ impl Mover for HandJoints {
     fn read(&self) -> Result<Reading, DeviceError> {
         let s = self.client.state()?;
         Ok(Reading {
+            halted: halted(self.client.link()),
             sequence: s.sequence,
             moving: s.value.moving,
             positions: s.value.joints.positions,
@@ -97,7 +116,7 @@ impl Mover for HandJoints {
     fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
         self.client.link().rejection_since(id)
     }
-    fn acked(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
         self.client.link().ack(id)
     }
 }
@@ -109,7 +128,7 @@ pub struct DeviceMove {
     mover: Box<dyn Mover>,
     reached: Output<Arc<[f64]>>,
     first: Option<CommandId>,
-    /// The reading counter when the host's acceptance was first seen.
+    /// The first reading (sequence) that reflects the command, from the host's ack.
     baseline: Option<u64>,
 }
 
@@ -143,13 +162,25 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
             Ok(r) => r,
             Err(e) => return self.fail(e),
         };
+        if let (Some(b), Some(reason)) = (self.baseline, &reading.halted)
+            && reading.sequence >= b
+        {
+            // Halted by the host (e-stop, watchdog, a tree gone) after accepting the move:
+            // at rest, but not where it was sent.
+            let e = format!(
+                "device `{}` was halted by its host: {reason}",
+                self.mover.device()
+            );
+            self.transport.report_failure(&self.name, &e);
+            return Status::Failure;
+        }
         match self.baseline {
             None => {
-                if let Some(Ok(())) = self.mover.acked(first) {
-                    self.baseline = Some(reading.sequence);
+                if let Some(Ok(applied_from)) = self.mover.acked(first) {
+                    self.baseline = Some(applied_from);
                 }
             }
-            Some(b) if reading.sequence > b && !reading.moving => {
+            Some(b) if reading.sequence >= b && !reading.moving => {
                 self.reached.set(ctx.bb, reading.positions.into());
                 return Status::Success;
             }

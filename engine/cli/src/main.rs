@@ -95,6 +95,7 @@ impl NetArgs {
                 }
             },
             config_file: self.zenoh_config.clone(),
+            router: false,
         }
     }
 
@@ -784,7 +785,12 @@ fn host(args: HostArgs) -> ExitCode {
     if net.is_empty() {
         net.listen.push(DEFAULT_ENDPOINT.to_string());
     }
-    let session = match transport::session::open(&net.options()) {
+    // A router, so that trees, `echo` and `stop` connected to this host reach one another.
+    let options = SessionOptions {
+        router: true,
+        ..net.options()
+    };
+    let session = match transport::session::open(&options) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

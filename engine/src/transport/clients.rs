@@ -113,7 +113,7 @@ struct LinkState {
     /// When the device's liveliness token went.
     lost_at: Option<Instant>,
     /// Recent acks: (sequence, result).
-    acks: VecDeque<(u64, Result<(), String>)>,
+    acks: VecDeque<(u64, Result<u64, String>)>,
 }
 
 const ACKS_KEPT: usize = 64;
@@ -387,8 +387,9 @@ impl DeviceLink {
     }
 
     /// The host's verdict on command `id`: `None` until it arrives (or when it is too old to
-    /// be remembered), then `Ok` or [`DeviceError::Rejected`] with the host's reason.
-    pub fn ack(&self, id: CommandId) -> Option<Result<(), DeviceError>> {
+    /// be remembered), then `Ok(n)` — readings from sequence `n` on reflect the command — or
+    /// [`DeviceError::Rejected`] with the host's reason.
+    pub fn ack(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
         let st = lock(&self.shared);
         st.acks
             .iter()

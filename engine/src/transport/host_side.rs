@@ -17,8 +17,9 @@
 //! line. A simulated rig also serves `sim/reset` and `sim/step` through a [`SimControl`].
 
 use std::{
+    collections::{HashMap, HashSet},
     sync::{
-        Arc,
+        Arc, Mutex,
         atomic::{AtomicBool, Ordering},
     },
     thread::JoinHandle,
@@ -75,6 +76,33 @@ pub trait SimControl: Send + Sync {
     }
 }
 
+/// The e-stop latch: a client that commanded the rig before an e-stop may not command it
+/// again (its leaves would otherwise resume the motion with their next command); a new run,
+/// a new client, may.
+#[derive(Default)]
+struct EstopLatch {
+    commanded: HashSet<u64>,
+    stopped: HashMap<u64, String>,
+}
+
+impl EstopLatch {
+    fn admit(&mut self, origin: u64) -> Result<(), String> {
+        if let Some(reason) = self.stopped.get(&origin) {
+            return Err(format!(
+                "{reason}; this run may not command the rig again (start a new run)"
+            ));
+        }
+        self.commanded.insert(origin);
+        Ok(())
+    }
+
+    fn trip(&mut self, reason: &str) {
+        for origin in self.commanded.drain() {
+            self.stopped.insert(origin, reason.to_string());
+        }
+    }
+}
+
 /// Options of a [`HostBridge`].
 #[derive(Clone, Default)]
 pub struct BridgeOptions {
@@ -127,6 +155,7 @@ impl HostBridge {
         let mut subscribers = Vec::new();
         let mut queryables = Vec::new();
         let mut state_publishers = Vec::new();
+        let latch = Arc::new(Mutex::new(EstopLatch::default()));
         for spec in rig.devices() {
             let device = check_name(&spec.name)?.to_string();
             let max_age = options
@@ -149,6 +178,7 @@ impl HostBridge {
                 .map_err(z)?;
             let h = host.clone();
             let name = device.clone();
+            let l = latch.clone();
             subscribers.push(
                 session
                     .declare_subscriber(keys.cmd(&device))
@@ -161,7 +191,21 @@ impl HostBridge {
                                 return;
                             }
                         };
-                        let result = h.send(&name, msg.command).map_err(|r| r.to_string());
+                        let result = match l
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .admit(msg.origin)
+                        {
+                            Err(refusal) => Err(refusal),
+                            Ok(()) => h
+                                .send(&name, msg.command)
+                                .map(|()| {
+                                    // The device loop may be between taking its mailbox and
+                                    // storing reading L+1: only L+2 on surely saw the command.
+                                    h.latest_state(&name).map_or(0, |s| s.sequence) + 2
+                                })
+                                .map_err(|r| r.to_string()),
+                        };
                         let reply = AckMsg {
                             origin: msg.origin,
                             sequence: msg.sequence,
@@ -202,6 +246,7 @@ impl HostBridge {
         }
 
         let h = host.clone();
+        let l = latch.clone();
         subscribers.push(
             session
                 .declare_subscriber(keys.estop())
@@ -211,6 +256,7 @@ impl HostBridge {
                         Err(e) => format!("e-stop (undecodable message: {e})"),
                     };
                     tracing::warn!("{reason}");
+                    l.lock().unwrap_or_else(|p| p.into_inner()).trip(&reason);
                     h.halt_all(&reason);
                 })
                 .wait()
@@ -358,11 +404,14 @@ fn publish_states(
     let mut last: Vec<(u64, Option<Health>)> = vec![(0, None); publishers.len()];
     while !stop.load(Ordering::Acquire) {
         for ((device, publisher), last) in publishers.iter().zip(last.iter_mut()) {
+            // The reading first, then the status: a status read after a reading is at least as
+            // new as it (a reading taken after a command's write never shows the safe stop the
+            // command ended).
+            let sample = host.latest_state(device);
             let health = host
                 .status(device)
                 .map(|s| Health::from(&s))
                 .unwrap_or(Health::Stopped);
-            let sample = host.latest_state(device);
             let sequence = sample.as_ref().map_or(0, |s| s.sequence);
             if sequence == last.0 && last.1.as_ref() == Some(&health) {
                 continue;

@@ -77,7 +77,9 @@ pub struct CommandMsg {
 pub struct AckMsg {
     pub origin: u64,
     pub sequence: u64,
-    pub result: Result<(), String>,
+    /// `Ok(n)`: accepted, and every reading with sequence `n` or later was taken after the
+    /// device's driver got the command (earlier ones may predate it).
+    pub result: Result<u64, String>,
 }
 
 /// The reply of the `tendon/<rig>/dev/<device>/info` queryable.

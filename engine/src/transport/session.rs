@@ -46,6 +46,10 @@ pub struct SessionOptions {
     pub mode: Mode,
     /// A zenoh JSON5 config file to start from.
     pub config_file: Option<std::path::PathBuf>,
+    /// Run as a zenoh router: `tendon host` does, so that every process connected to it
+    /// (trees, `echo`, `stop`) reaches every other through it. zenoh peers do not forward
+    /// traffic between two other peers.
+    pub router: bool,
 }
 
 fn endpoints_json(endpoints: &[String]) -> Result<String, SessionError> {
@@ -88,15 +92,24 @@ pub fn config(options: &SessionOptions) -> Result<Config, SessionError> {
     if !file_sets_scouting {
         set(&mut c, "scouting/multicast/enabled", "false")?;
     }
+    if options.router {
+        set(&mut c, "mode", "\"router\"")?;
+    }
     match &options.mode {
         Mode::InProcess => {
-            if !from_file {
+            if !from_file && !options.router {
                 set(&mut c, "mode", "\"peer\"")?;
             }
             set(&mut c, "listen/endpoints", "[]")?;
             set(&mut c, "connect/endpoints", "[]")?;
         }
         Mode::Network { listen, connect } => {
+            // A process that only connects (a tree, `echo`, `stop`) is a zenoh client of the
+            // host's router: everything reaches it through the router, and it opens without
+            // the peer's scouting wait.
+            if !from_file && !options.router && listen.is_empty() && !connect.is_empty() {
+                set(&mut c, "mode", "\"client\"")?;
+            }
             // The default peer listener is tcp/[::]:0, on every interface: never wanted.
             if !listen.is_empty() || !from_file {
                 set(&mut c, "listen/endpoints", &endpoints_json(listen)?)?;

@@ -1,0 +1,359 @@
+//! The transport across processes: `tendon host` and `tendon run --connect` as two real
+//! processes talking over TCP on 127.0.0.1 (a free port per test; multicast scouting off).
+//!
+//! - the same scripted tree gives the same result in one process and split, run after run;
+//! - killing the host mid-run fails the tree on liveliness loss, within 100 ms of it;
+//! - killing the tree mid-motion makes the host stop the motion;
+//! - `tendon stop` halts every device and the tree; `echo` and `devices` show the rig.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tendon() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
+    c.current_dir(repo());
+    c
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+const RIG: &str = "trees/rigs/example_gripper.ron";
+const MOVE: &str = "engine/cli/tests/transport/move.ron";
+const SLOW: &str = "engine/cli/tests/transport/slow_move.ron";
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tendon-split-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The tests of this file run one at a time: each starts a host and a tree at device rates,
+/// and on a 2-core machine several at once starve the device loops into stale readings
+/// (which the clients then rightly refuse).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A free TCP port on 127.0.0.1 (bound, read, released).
+fn free_endpoint() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+/// A child process killed when the test ends, however it ends.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `tendon host RIG --listen EP` and waits for it to serve.
+///
+/// With `--max-age 0.2`: on this shared 2-core test machine, with other builds running, the
+/// device threads of a host at 100–125 Hz are sometimes not scheduled for more than the
+/// default 50 ms, and clients then (rightly) refuse the stale reading and fail the run. These
+/// tests are about the transport across processes; the staleness rule itself is tested in
+/// `engine/tests/transport.rs`.
+fn host(endpoint: &str) -> Proc {
+    let mut child = tendon()
+        .args(["host", RIG, "--listen", endpoint, "--max-age", "0.2"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    assert!(line.starts_with("serving rig"), "host said: {line:?}");
+    Proc(child)
+}
+
+fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// What must be identical between runs: status, blackboard (rounded to 1 µm / 1 µrad), and
+/// the failures.
+fn outcome(r: &serde_json::Value) -> String {
+    let bb: Vec<String> = r["blackboard"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(k, v)| {
+            let vals: Vec<String> = v
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| format!("{:.6}", x.as_f64().unwrap()))
+                .collect();
+            format!("{k}={}", vals.join(","))
+        })
+        .collect();
+    format!("{} | {} | {}", r["status"], bb.join(" "), r["failures"])
+}
+
+#[test]
+fn the_same_tree_gives_the_same_result_in_one_process_and_split_run_after_run() {
+    let _serial = serial();
+    let one = temp("one.json");
+    let out = tendon()
+        .args(["run", MOVE, "--wall-clock", "--report"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let expected = outcome(&report(&one));
+    assert!(expected.contains("closed=0.040000"), "{expected}");
+
+    let ep = free_endpoint();
+    let _host = host(&ep);
+    for run in 0..2 {
+        let split = temp(&format!("split{run}.json"));
+        let out = tendon()
+            .args(["run", MOVE, "--wall-clock", "--connect", &ep, "--report"])
+            .arg(&split)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "split run {run}: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(outcome(&report(&split)), expected, "split run {run}");
+    }
+}
+
+/// The ms figure in "lost its liveliness 3.2 ms ago".
+fn lost_ms(reason: &str) -> Option<f64> {
+    let rest = reason.split("lost its liveliness ").nth(1)?;
+    rest.split(" ms ago").next()?.trim().parse().ok()
+}
+
+#[test]
+fn killing_the_host_mid_run_fails_the_tree_on_liveliness_loss_within_100_ms() {
+    let _serial = serial();
+    let ep = free_endpoint();
+    let mut host = host(&ep);
+    let path = temp("killed_host.json");
+    let mut tree = Proc(
+        tendon()
+            .args(["run", SLOW, "--wall-clock", "--connect", &ep, "--report"])
+            .arg(&path)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    if let Some(status) = tree.0.try_wait().unwrap() {
+        let mut out = String::new();
+        use std::io::Read;
+        tree.0
+            .stdout
+            .take()
+            .unwrap()
+            .read_to_string(&mut out)
+            .unwrap();
+        panic!("the slow move ended early ({status}): {out}");
+    }
+    let killed = Instant::now();
+    host.0.kill().unwrap(); // SIGKILL: no goodbye, the socket just closes
+    let status = tree.0.wait().unwrap();
+    let exit_after = killed.elapsed();
+    assert!(!status.success());
+    let r = report(&path);
+    assert_eq!(r["status"], "Failure");
+    let reason = r["failures"][0]["reason"].as_str().unwrap().to_string();
+    assert!(
+        reason.contains("device `arm` lost its liveliness") && reason.contains("host is gone"),
+        "{reason}"
+    );
+    let ms = lost_ms(&reason).unwrap_or_else(|| panic!("no figure in {reason:?}"));
+    eprintln!(
+        "liveliness loss -> leaf failure: {ms} ms; SIGKILL of the host -> tree process exit: \
+         {:.1} ms",
+        exit_after.as_secs_f64() * 1e3
+    );
+    assert!(
+        ms < 100.0,
+        "the tree failed {ms} ms after the liveliness loss"
+    );
+}
+
+/// `tendon devices --connect EP` output.
+fn devices(ep: &str) -> String {
+    let out = tendon()
+        .args(["devices", "--connect", ep, "--timeout", "1"])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn arm_line(listing: &str) -> String {
+    listing
+        .lines()
+        .find(|l| l.starts_with("example_gripper/arm:"))
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Polls until `f` holds, for at most `limit`.
+fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let end = Instant::now() + limit;
+    while Instant::now() < end {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    f()
+}
+
+/// One `state` message of the arm, as `tendon echo` prints it.
+fn arm_state(ep: &str) -> String {
+    let out = tendon()
+        .args([
+            "echo",
+            "tendon/example_gripper/dev/arm/state",
+            "--connect",
+            ep,
+            "--count",
+            "1",
+            "--timeout",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn killing_the_tree_mid_motion_makes_the_host_stop_the_motion() {
+    let _serial = serial();
+    let ep = free_endpoint();
+    let _host = host(&ep);
+    let mut tree = Proc(
+        tendon()
+            .args(["run", SLOW, "--wall-clock", "--connect", &ep])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    assert!(
+        eventually(Duration::from_secs(5), || arm_state(&ep)
+            .contains("\"moving\":true")),
+        "the arm should be moving: {}",
+        arm_state(&ep)
+    );
+    tree.0.kill().unwrap();
+    let _ = tree.0.wait();
+    let mut listing = String::new();
+    assert!(
+        eventually(Duration::from_secs(3), || {
+            listing = devices(&ep);
+            arm_line(&listing).contains("safe-stopped")
+        }),
+        "the arm should be safe-stopped: {listing}"
+    );
+    let line = arm_line(&listing);
+    assert!(
+        line.contains("tree `SlowMove` is gone") || line.contains("watchdog"),
+        "{line}"
+    );
+    assert!(
+        eventually(Duration::from_secs(2), || arm_state(&ep)
+            .contains("\"moving\":false")),
+        "the arm should be at rest: {}",
+        arm_state(&ep)
+    );
+}
+
+#[test]
+fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
+    let _serial = serial();
+    let ep = free_endpoint();
+    let _host = host(&ep);
+    let listing = devices(&ep);
+    assert!(
+        listing.contains("example_gripper/gripper: hand sim-gripper")
+            && listing.contains("example_gripper/arm: arm"),
+        "{listing}"
+    );
+    // echo decodes live traffic.
+    let out = tendon()
+        .args([
+            "echo",
+            "tendon/**",
+            "--connect",
+            &ep,
+            "--count",
+            "5",
+            "--timeout",
+            "5",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("/state {\"sequence\":"), "{text}");
+    assert!(!text.contains("cannot decode"), "{text}");
+
+    let path = temp("estop.json");
+    let mut tree = Proc(
+        tendon()
+            .args(["run", SLOW, "--wall-clock", "--connect", &ep, "--report"])
+            .arg(&path)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    assert!(
+        eventually(Duration::from_secs(5), || arm_state(&ep)
+            .contains("\"moving\":true")),
+        "the arm should be moving"
+    );
+    let out = tendon()
+        .args(["stop", "--connect", &ep, "--reason", "operator test"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("e-stop sent to rig `example_gripper`"));
+    let status = tree.0.wait().unwrap();
+    assert!(!status.success(), "an e-stopped run does not succeed");
+    let r = report(&path);
+    assert!(
+        r["estop"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("operator test"),
+        "{r}"
+    );
+    let mut listing = String::new();
+    assert!(
+        eventually(Duration::from_secs(3), || {
+            listing = devices(&ep);
+            arm_line(&listing).contains("safe-stopped")
+        }),
+        "{listing}"
+    );
+}
