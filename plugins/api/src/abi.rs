@@ -10,7 +10,8 @@
 use std::ffi::{CStr, c_char, c_void};
 
 /// Version of the layout of [`PluginDeclaration`] and [`DriverDeclaration`] and of the calling
-/// conventions of their functions. Bump on any change to this module.
+/// conventions of their functions. Bump on any change to them. (The optional
+/// [`SimulationDeclaration`] has its own entry point and version, so adding it left this at 1.)
 pub const ABI_VERSION: u32 = 1;
 
 /// The exported symbol a plugin must provide: `extern "C" fn() -> *const PluginDeclaration`.
@@ -19,6 +20,19 @@ pub const ENTRY_POINT: &str = "tendon_plugin_declaration_v1";
 
 /// [`ENTRY_POINT`] nul-terminated, as `dlsym` wants it.
 pub const ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_declaration_v1\0";
+
+/// The optional second symbol a plugin with a simulated world exports:
+/// `extern "C" fn() -> *const SimulationDeclaration`. A plugin without it has no simulation.
+pub const SIMULATION_ENTRY_POINT: &str = "tendon_plugin_simulation_v1";
+
+/// [`SIMULATION_ENTRY_POINT`] nul-terminated, as `dlsym` wants it.
+pub const SIMULATION_ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_simulation_v1\0";
+
+/// Version of the layout of [`SimulationDeclaration`] and of its functions' conventions.
+pub const SIMULATION_ABI_VERSION: u32 = 1;
+
+/// The type of the simulation entry point.
+pub type SimulationEntryPoint = unsafe extern "C" fn() -> *const SimulationDeclaration;
 
 /// The version of this crate (tendon-plugin-api) that the plugin was built against.
 pub const API_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -121,6 +135,43 @@ pub struct DriverDeclaration {
 
 // Safety: as for `PluginDeclaration`: immutable pointers to static data and functions.
 unsafe impl Sync for DriverDeclaration {}
+
+/// What a plugin's simulation entry point returns: a `'static` table of lock-step controls
+/// over the world its devices share (see [`crate::simulation`]). Every function returns a
+/// [`CallStatus`]; on anything but [`CallStatus::OK`] it writes a message to `error`: a
+/// nul-terminated UTF-8 string allocated by the plugin, which the host hands back to
+/// `free_string` (whoever allocates frees). Byte results go back to `free_buffer`.
+#[repr(C)]
+#[derive(Debug)]
+pub struct SimulationDeclaration {
+    /// Must equal the host's [`SIMULATION_ABI_VERSION`]; checked first.
+    pub abi_version: u32,
+    /// `size_of::<SimulationDeclaration>()` on the plugin side; checked with `abi_version`.
+    pub declaration_size: u32,
+    /// Starts a new trial. `world`: null for the world the devices were opened with, else
+    /// `world_len` bytes of world-file text (UTF-8, not nul-terminated). On success writes
+    /// the world's step count (0) to `steps`.
+    pub reset: unsafe extern "C" fn(
+        world: *const u8,
+        world_len: usize,
+        seed: u64,
+        steps: *mut u64,
+        error: *mut *mut c_char,
+    ) -> CallStatus,
+    /// Applies the pending commands and advances the world by `dt_ns` nanoseconds; on success
+    /// writes the new step count to `steps`.
+    pub step:
+        unsafe extern "C" fn(dt_ns: u64, steps: *mut u64, error: *mut *mut c_char) -> CallStatus,
+    /// Ground truth: on success writes UTF-8 JSON text to `out`.
+    pub truth: unsafe extern "C" fn(out: *mut ByteBuffer, error: *mut *mut c_char) -> CallStatus,
+    /// Frees a buffer `truth` returned.
+    pub free_buffer: unsafe extern "C" fn(ByteBuffer),
+    /// Frees an error string this plugin returned.
+    pub free_string: unsafe extern "C" fn(*mut c_char),
+}
+
+// Safety: immutable `'static` data: function pointers only.
+unsafe impl Sync for SimulationDeclaration {}
 
 /// The outcome of an ABI call. A plain integer, not a Rust enum, so that no value the other
 /// side writes can be an invalid discriminant.

@@ -16,8 +16,11 @@ use std::{
 use serde::Serialize;
 
 use crate::{
-    ConfigError, DeviceCommand, Driver, DriverError,
-    abi::{ByteBuffer, ByteSlice, CallStatus, DriverDeclaration, DriverHandle, PluginDeclaration},
+    ConfigError, DeviceCommand, Driver, DriverError, Simulation,
+    abi::{
+        ByteBuffer, ByteSlice, CallStatus, DriverDeclaration, DriverHandle, PluginDeclaration,
+        SIMULATION_ABI_VERSION, SimulationDeclaration,
+    },
     codec, config,
 };
 
@@ -242,6 +245,128 @@ pub unsafe extern "C" fn close<D: Driver>(
     })
 }
 
+impl SimulationDeclaration {
+    /// The simulation declaration of `S`, pointing at this module's glue instantiated for `S`.
+    pub const fn of<S: Simulation>() -> SimulationDeclaration {
+        SimulationDeclaration {
+            abi_version: SIMULATION_ABI_VERSION,
+            declaration_size: size_of::<SimulationDeclaration>() as u32,
+            reset: simulation_reset::<S>,
+            step: simulation_step::<S>,
+            truth: simulation_truth::<S>,
+            free_buffer,
+            free_string,
+        }
+    }
+}
+
+/// Frees an error string this library handed out.
+///
+/// # Safety
+/// `text` must be null or come from this library's simulation glue, and not be freed yet.
+pub unsafe extern "C" fn free_string(text: *mut c_char) {
+    if !text.is_null() {
+        // Safety: guaranteed by the caller: the string came from `CString::into_raw`.
+        drop(unsafe { std::ffi::CString::from_raw(text) });
+    }
+}
+
+/// Runs a simulation call with every panic caught; writes its error, if any, to `error` as a
+/// C string the host frees with [`free_string`].
+fn guarded_simulation(
+    error: *mut *mut c_char,
+    body: impl FnOnce() -> Result<(), String>,
+) -> CallStatus {
+    let (status, message) = match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(Ok(())) => return CallStatus::OK,
+        Ok(Err(message)) => (CallStatus::ERROR, message),
+        Err(payload) => {
+            let message = panic_message(payload.as_ref());
+            let _ = catch_unwind(AssertUnwindSafe(move || drop(payload)));
+            (
+                CallStatus::PANIC,
+                format!("the simulation panicked: {message}"),
+            )
+        }
+    };
+    if !error.is_null() {
+        // A message cannot carry NUL bytes as a C string; show them escaped.
+        let text = std::ffi::CString::new(message.replace('\0', "\\0")).unwrap_or_default();
+        // Safety: the host passes a valid slot for the message.
+        unsafe { error.write(text.into_raw()) };
+    }
+    status
+}
+
+/// # Safety
+/// `world` must be null or point at `world_len` readable bytes for the call; `steps` and
+/// `error` must be valid slots.
+pub unsafe extern "C" fn simulation_reset<S: Simulation>(
+    world: *const u8,
+    world_len: usize,
+    seed: u64,
+    steps: *mut u64,
+    error: *mut *mut c_char,
+) -> CallStatus {
+    guarded_simulation(error, || {
+        let text = if world.is_null() {
+            None
+        } else {
+            // Safety: the host passes `world_len` bytes valid for the call.
+            let bytes = unsafe {
+                ByteSlice {
+                    ptr: world,
+                    len: world_len,
+                }
+                .as_bytes()
+            };
+            Some(
+                std::str::from_utf8(bytes)
+                    .map_err(|e| format!("the world text is not UTF-8: {e}"))?,
+            )
+        };
+        let count = S::reset(text, seed)?;
+        if !steps.is_null() {
+            // Safety: the host passes a valid slot.
+            unsafe { steps.write(count) };
+        }
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `steps` and `error` must be valid slots.
+pub unsafe extern "C" fn simulation_step<S: Simulation>(
+    dt_ns: u64,
+    steps: *mut u64,
+    error: *mut *mut c_char,
+) -> CallStatus {
+    guarded_simulation(error, || {
+        let count = S::step(std::time::Duration::from_nanos(dt_ns))?;
+        if !steps.is_null() {
+            // Safety: the host passes a valid slot.
+            unsafe { steps.write(count) };
+        }
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `out` and `error` must be valid slots.
+pub unsafe extern "C" fn simulation_truth<S: Simulation>(
+    out: *mut ByteBuffer,
+    error: *mut *mut c_char,
+) -> CallStatus {
+    guarded_simulation(error, || {
+        let json = S::truth()?;
+        if !out.is_null() {
+            // Safety: the host passes a valid slot.
+            unsafe { out.write(ByteBuffer::from_vec(json.into_bytes())) };
+        }
+        Ok(())
+    })
+}
+
 /// Exports a plugin: generates the C entry point returning the plugin's static declaration,
 /// and the panic-catching glue for each driver.
 ///
@@ -252,9 +377,37 @@ pub unsafe extern "C" fn close<D: Driver>(
 /// }
 /// ```
 ///
+/// A plugin whose devices share a simulated world also names its
+/// [`Simulation`](crate::Simulation), which exports the optional second entry point
+/// `tendon_plugin_simulation_v1` (lock-step `reset` / `step` / `truth`):
+///
+/// ```ignore
+/// tendon_plugin_api::export_plugin! {
+///     name: "tendon-sim-plugin",
+///     drivers: [SimArm, SimHand],
+///     simulation: LockStepWorld,
+/// }
+/// ```
+///
 /// The crate must be a `cdylib` (`[lib] crate-type = ["cdylib"]`).
 #[macro_export]
 macro_rules! export_plugin {
+    (
+        name: $name:literal,
+        drivers: [$($driver:ty),+ $(,)?],
+        simulation: $simulation:ty $(,)?
+    ) => {
+        $crate::export_plugin! { name: $name, drivers: [$($driver),+] }
+
+        /// The tendon simulation entry point, generated by `tendon_plugin_api::export_plugin!`.
+        #[unsafe(no_mangle)]
+        pub extern "C" fn tendon_plugin_simulation_v1()
+        -> *const $crate::abi::SimulationDeclaration {
+            static SIMULATION: $crate::abi::SimulationDeclaration =
+                $crate::abi::SimulationDeclaration::of::<$simulation>();
+            &SIMULATION
+        }
+    };
     (name: $name:literal, drivers: [$($driver:ty),+ $(,)?] $(,)?) => {
         /// The tendon plugin entry point, generated by `tendon_plugin_api::export_plugin!`.
         #[unsafe(no_mangle)]

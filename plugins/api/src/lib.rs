@@ -25,6 +25,12 @@
 //! - **Never unloaded.** The host keeps every library loaded for the life of the process: a
 //!   plugin's thread-local destructors and leaked threads may still point into it.
 //!
+//! - **Simulation is optional.** A plugin whose devices live in a simulated world may also
+//!   export [`abi::SIMULATION_ENTRY_POINT`], a table of lock-step controls (`reset`, `step`,
+//!   `truth`) generated from a [`Simulation`] by the `simulation:` arm of
+//!   [`export_plugin!`]; see the [`simulation`] module docs for the lock-step rule. A plugin
+//!   without it has no simulation; nothing else about it changes.
+//!
 //! ## Writing a plugin
 //!
 //! Implement [`Driver`] for each device type, then call [`export_plugin!`] once. See the
@@ -38,6 +44,7 @@ mod driver;
 #[doc(hidden)]
 pub mod glue;
 mod message;
+pub mod simulation;
 
 pub use config::{ConfigError, parse_config, ron_options};
 pub use device::{
@@ -49,3 +56,4 @@ pub use message::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, HandCommand, HandState,
     JointStates, JointTargets, MotionCounts, ProximityReading, SensorArray, TactileFrame, Wrench,
 };
+pub use simulation::Simulation;
