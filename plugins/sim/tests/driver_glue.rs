@@ -36,14 +36,17 @@ fn devices_share_one_world_and_only_step_moves_it() {
         velocities: vec![],
     }))
     .unwrap();
-    // Reading does not advance time.
+    // Reading does not advance time, and a command takes effect at the next step only.
     let DeviceState::Arm(a1) = arm.read().unwrap() else {
         panic!()
     };
-    assert_eq!(a1.joints.positions, a0.joints.positions);
+    assert_eq!(a1, a0);
+    let mut t = driver::step(&world_path(), seed, 0.002).unwrap();
+    let DeviceState::Arm(a1) = arm.read().unwrap() else {
+        panic!()
+    };
     assert!(a1.moving);
-    let mut t = 0.0;
-    for _ in 0..1000 {
+    for _ in 1..1000 {
         t = driver::step(&world_path(), seed, 0.002).unwrap();
     }
     assert!((t - 2.0).abs() < 1e-9);
@@ -124,5 +127,76 @@ fn bad_configs_and_commands_are_errors_not_panics() {
     assert!(e.message.contains("outside its range"), "{e}");
     assert_eq!(SimArm::KIND, DeviceKind::Arm);
     assert!(driver::step(&world_path(), seed, -1.0).is_err());
+    driver::end_session(&world_path(), seed).unwrap();
+}
+
+/// Runs a short scripted trial with the devices' writes and reads in the given order between
+/// steps; returns the final ground truth.
+fn scripted_run(seed: u64, arm_first: bool) -> tendon_sim::truth::Truth {
+    let mut arm = SimArm::open(config(seed, "arm")).unwrap();
+    let mut hand = SimHand::open(config(seed, "hand")).unwrap();
+    let DeviceState::Arm(a0) = arm.read().unwrap() else {
+        panic!("arm state")
+    };
+    let goal: Vec<f64> = a0.joints.positions.iter().map(|q| q + 0.05).collect();
+    let arm_cmd = DeviceCommand::Arm(ArmCommand::Joint {
+        positions: goal,
+        velocities: vec![],
+    });
+    let hand_cmd = DeviceCommand::Hand(HandCommand::Move(JointTargets {
+        positions: vec![0.8, 0.8, 0.8, 0.3],
+        velocities: vec![],
+        efforts: vec![],
+    }));
+    for i in 0..300 {
+        if i == 10 {
+            if arm_first {
+                arm.write(&arm_cmd).unwrap();
+                let _ = hand.read().unwrap();
+                hand.write(&hand_cmd).unwrap();
+            } else {
+                hand.write(&hand_cmd).unwrap();
+                let _ = arm.read().unwrap();
+                arm.write(&arm_cmd).unwrap();
+            }
+        }
+        let _ = (arm.read().unwrap(), hand.read().unwrap());
+        driver::step(&world_path(), seed, 0.002).unwrap();
+    }
+    let truth = driver::truth(&world_path(), seed).unwrap();
+    driver::end_session(&world_path(), seed).unwrap();
+    truth
+}
+
+#[test]
+fn the_order_of_device_reads_and_writes_between_steps_does_not_change_a_run() {
+    let a = scripted_run(1003, true);
+    let b = scripted_run(1004, false);
+    let c = scripted_run(1003, false);
+    // Same seed, other interleaving: bit-identical truth.
+    assert_eq!(format!("{a:?}"), format!("{c:?}"));
+    assert!(a.steps == 300 && b.steps == 300);
+}
+
+#[test]
+fn reads_between_steps_see_the_world_as_of_the_last_step() {
+    let seed = 1005;
+    let mut arm = SimArm::open(config(seed, "arm")).unwrap();
+    let mut hand = SimHand::open(config(seed, "hand")).unwrap();
+    driver::step(&world_path(), seed, 0.002).unwrap();
+    let before = (arm.read().unwrap(), hand.read().unwrap());
+    arm.write(&DeviceCommand::Arm(ArmCommand::Stop)).unwrap();
+    hand.write(&DeviceCommand::Hand(HandCommand::Move(JointTargets {
+        positions: vec![1.0, 1.0, 1.0, 0.5],
+        velocities: vec![],
+        efforts: vec![],
+    })))
+    .unwrap();
+    assert_eq!((arm.read().unwrap(), hand.read().unwrap()), before);
+    driver::step(&world_path(), seed, 0.002).unwrap();
+    let DeviceState::Hand(h) = hand.read().unwrap() else {
+        panic!()
+    };
+    assert!(h.moving, "the hand's move started at the step");
     driver::end_session(&world_path(), seed).unwrap();
 }

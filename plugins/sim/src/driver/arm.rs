@@ -6,12 +6,12 @@ use tendon_plugin_api::{
     Driver, DriverError, JointDescription, JointStates, Rates,
 };
 
-use super::{CONFIG_SCHEMA, SharedWorld, SimDeviceConfig, lock, session};
+use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
 
-/// A simulated arm of the world.
+/// A simulated arm of the world. Its commands take effect at the next step (see the
+/// lock-step rule in [`super`]).
 pub struct SimArm {
-    world: SharedWorld,
-    name: String,
+    device: Attachment,
 }
 
 fn pose_to_api(p: &Isometry3<f64>) -> CartesianPose {
@@ -44,13 +44,8 @@ impl Driver for SimArm {
     type Config = SimDeviceConfig;
 
     fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
-        let world = session(&config.world, config.seed)?;
-        lock(&world)?
-            .arm(&config.device)
-            .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(Self {
-            world,
-            name: config.device,
+            device: Attachment::open(&config, Role::Arm)?,
         })
     }
 
@@ -59,9 +54,10 @@ impl Driver for SimArm {
     }
 
     fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let w = lock(&self.world)?;
+        let mut w = lock(&self.device.world)?;
+        w.take_fault(Role::Arm, &self.device.name)?;
         let arm = w
-            .arm(&self.name)
+            .arm(&self.device.name)
             .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(DeviceState::Arm(ArmState {
             joints: JointStates {
@@ -75,53 +71,66 @@ impl Driver for SimArm {
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
-        let mut w = lock(&self.world)?;
+        let name = self.device.name.as_str();
+        let mut w = lock(&self.device.world)?;
+        w.take_fault(Role::Arm, name)?;
         let err = |e: crate::world::WorldError| DriverError::new(e.to_string());
-        match command {
+        // Checked now, on a copy of the arm as of the last step (so a bad command is this
+        // write's error), applied to the world at the next step.
+        let mut trial = w.arm(name).map_err(err)?.clone();
+        let pending = match command {
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,
                 velocities,
             }) => {
                 // Speed: the fastest requested joint speed as a fraction of its limit.
-                let arm = w.arm(&self.name).map_err(err)?;
                 let scale = velocities
                     .iter()
-                    .zip(&arm.model.limits)
+                    .zip(&trial.model.limits)
                     .map(|(v, l)| v.abs() / l.max_speed)
                     .fold(0.0, f64::max);
                 let scale = if scale > 0.0 { scale.min(1.0) } else { 1.0 };
-                w.command_arm_joints(&self.name, positions, scale)
-                    .map_err(err)
+                trial
+                    .command_joints(positions, scale)
+                    .map_err(|e| err(e.into()))?;
+                Pending::ArmJoints {
+                    goal: positions.clone(),
+                    speed_scale: scale,
+                }
             }
             DeviceCommand::Arm(ArmCommand::Cartesian { pose, speed_m_s }) => {
                 let goal = pose_from_api(pose)?;
-                w.command_arm_pose(&self.name, goal, *speed_m_s)
-                    .map_err(err)
+                trial
+                    .command_pose(goal, *speed_m_s)
+                    .map_err(|e| err(e.into()))?;
+                Pending::ArmPose {
+                    goal,
+                    speed: *speed_m_s,
+                }
             }
-            DeviceCommand::Arm(ArmCommand::Stop) => {
-                w.arm_mut(&self.name).map_err(err)?.stop();
-                Ok(())
+            DeviceCommand::Arm(ArmCommand::Stop) => Pending::ArmStop,
+            other => {
+                return Err(DriverError::new(format!(
+                    "sim-arm takes arm commands, not {}",
+                    other.kind()
+                )));
             }
-            other => Err(DriverError::new(format!(
-                "sim-arm takes arm commands, not {}",
-                other.kind()
-            ))),
-        }
+        };
+        w.defer(Role::Arm, name, pending);
+        Ok(())
     }
 
     fn stop(&mut self) -> Result<(), DriverError> {
-        let mut w = lock(&self.world)?;
-        w.arm_mut(&self.name)
-            .map_err(|e| DriverError::new(e.to_string()))?
-            .stop();
+        let mut w = lock(&self.device.world)?;
+        w.defer(Role::Arm, &self.device.name, Pending::ArmStop);
         Ok(())
     }
 
     fn describe(&self) -> DeviceDescription {
-        let joints = lock(&self.world)
+        let joints = lock(&self.device.world)
             .ok()
             .and_then(|w| {
-                w.arm(&self.name).ok().map(|a| {
+                w.arm(&self.device.name).ok().map(|a| {
                     a.model
                         .joint_names
                         .iter()
@@ -139,7 +148,7 @@ impl Driver for SimArm {
             .unwrap_or_default();
         DeviceDescription {
             kind: DeviceKind::Arm,
-            model: format!("sim-arm:{}", self.name),
+            model: format!("sim-arm:{}", self.device.name),
             joints,
             fingers: Vec::new(),
             sensors: Vec::new(),

@@ -9,12 +9,12 @@ use tendon_plugin_api::{
     SensorLayout,
 };
 
-use super::{CONFIG_SCHEMA, SharedWorld, SimDeviceConfig, lock, session};
+use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
 
-/// A simulated hand of the world.
+/// A simulated hand of the world. Its commands take effect at the next step (see the
+/// lock-step rule in [`super`]).
 pub struct SimHand {
-    world: SharedWorld,
-    name: String,
+    device: Attachment,
 }
 
 impl Driver for SimHand {
@@ -24,13 +24,8 @@ impl Driver for SimHand {
     type Config = SimDeviceConfig;
 
     fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
-        let world = session(&config.world, config.seed)?;
-        lock(&world)?
-            .hand(&config.device)
-            .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(Self {
-            world,
-            name: config.device,
+            device: Attachment::open(&config, Role::Hand)?,
         })
     }
 
@@ -39,9 +34,10 @@ impl Driver for SimHand {
     }
 
     fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let w = lock(&self.world)?;
+        let mut w = lock(&self.device.world)?;
+        w.take_fault(Role::Hand, &self.device.name)?;
         let hand = w
-            .hand(&self.name)
+            .hand(&self.device.name)
             .map_err(|e| DriverError::new(e.to_string()))?;
         let r = &hand.readings;
         let mut positions = r.actuator_positions.clone();
@@ -76,22 +72,18 @@ impl Driver for SimHand {
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
-        let mut w = lock(&self.world)?;
-        let hand = w
-            .hand_mut(&self.name)
-            .map_err(|e| DriverError::new(e.to_string()))?;
+        let name = self.device.name.as_str();
+        let mut w = lock(&self.device.world)?;
+        w.take_fault(Role::Hand, name)?;
+        let hand = w.hand(name).map_err(|e| DriverError::new(e.to_string()))?;
         let n = hand.fingers.len();
-        match command {
+        // Checked now against the hand as of the last step, applied at the next step.
+        let pending = match command {
             DeviceCommand::Hand(HandCommand::Move(t)) => {
                 if t.positions.len() < n || t.positions.iter().any(|v| !v.is_finite()) {
                     return Err(DriverError::new(format!(
-                        "{} needs {n} finite actuator targets",
-                        self.name
+                        "{name} needs {n} finite actuator targets"
                     )));
-                }
-                hand.command_actuators(&t.positions[..n]);
-                if let Some(s) = t.positions.get(n) {
-                    hand.command_spread(*s);
                 }
                 let scale = t
                     .velocities
@@ -99,19 +91,22 @@ impl Driver for SimHand {
                     .zip(&hand.model.fingers)
                     .map(|(v, f)| v.abs() / f.actuator.speed)
                     .fold(0.0, f64::max);
-                hand.set_speed_scale(if scale > 0.0 { scale } else { 1.0 });
-                Ok(())
+                Pending::HandMove {
+                    actuators: t.positions[..n].to_vec(),
+                    spread: t.positions.get(n).copied(),
+                    speed_scale: if scale > 0.0 { scale } else { 1.0 },
+                }
             }
-            DeviceCommand::Hand(HandCommand::Stop) => {
-                let here: Vec<f64> = hand.fingers.iter().map(|f| f.actuator).collect();
-                hand.command_actuators(&here);
-                Ok(())
+            DeviceCommand::Hand(HandCommand::Stop) => Pending::HandStop,
+            other => {
+                return Err(DriverError::new(format!(
+                    "sim-hand takes hand commands, not {}",
+                    other.kind()
+                )));
             }
-            other => Err(DriverError::new(format!(
-                "sim-hand takes hand commands, not {}",
-                other.kind()
-            ))),
-        }
+        };
+        w.defer(Role::Hand, name, pending);
+        Ok(())
     }
 
     fn stop(&mut self) -> Result<(), DriverError> {
@@ -121,7 +116,7 @@ impl Driver for SimHand {
     fn describe(&self) -> DeviceDescription {
         let mut d = DeviceDescription {
             kind: DeviceKind::Hand,
-            model: format!("sim-hand:{}", self.name),
+            model: format!("sim-hand:{}", self.device.name),
             joints: Vec::new(),
             fingers: Vec::new(),
             sensors: Vec::new(),
@@ -130,8 +125,10 @@ impl Driver for SimHand {
                 max_hz: 1000.0,
             },
         };
-        let Ok(w) = lock(&self.world) else { return d };
-        let Ok(hand) = w.hand(&self.name) else {
+        let Ok(w) = lock(&self.device.world) else {
+            return d;
+        };
+        let Ok(hand) = w.hand(&self.device.name) else {
             return d;
         };
         d.model = format!("sim-hand:{:?}", hand.model.kind);

@@ -6,18 +6,16 @@ use tendon_plugin_api::{
     MotionCounts, Rates, SensorLayout, Wrench,
 };
 
-use super::{CONFIG_SCHEMA, SharedWorld, SimDeviceConfig, lock, micros, session};
+use super::{Attachment, CONFIG_SCHEMA, Role, SimDeviceConfig, lock, micros};
 
 /// A simulated wrist F/T sensor.
 pub struct SimWrench {
-    world: SharedWorld,
-    name: String,
+    device: Attachment,
 }
 
 /// A simulated palm mouse sensor.
 pub struct SimMotion {
-    world: SharedWorld,
-    name: String,
+    device: Attachment,
 }
 
 fn no_commands(kind: &str, c: &DeviceCommand) -> Result<(), DriverError> {
@@ -52,21 +50,16 @@ impl Driver for SimWrench {
     type Config = SimDeviceConfig;
 
     fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
-        let world = session(&config.world, config.seed)?;
-        lock(&world)?
-            .ft_reading(&config.device)
-            .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(Self {
-            world,
-            name: config.device,
+            device: Attachment::open(&config, Role::Wrench)?,
         })
     }
     fn start(&mut self) -> Result<(), DriverError> {
         Ok(())
     }
     fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let w = lock(&self.world)?
-            .ft_reading(&self.name)
+        let w = lock(&self.device.world)?
+            .ft_reading(&self.device.name)
             .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(DeviceState::Wrench(Wrench {
             force: [w.force.x, w.force.y, w.force.z],
@@ -91,30 +84,18 @@ impl Driver for SimMotion {
     type Config = SimDeviceConfig;
 
     fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
-        let world = session(&config.world, config.seed)?;
-        let ok = lock(&world)?.robots().iter().any(|r| {
-            r.mouse
-                .as_ref()
-                .is_some_and(|(m, _)| m.name == config.device)
-        });
-        if !ok {
-            return Err(DriverError::new(format!(
-                "no mouse sensor named \"{}\" in this world",
-                config.device
-            )));
-        }
         Ok(Self {
-            world,
-            name: config.device,
+            device: Attachment::open(&config, Role::Mouse)?,
         })
     }
     fn start(&mut self) -> Result<(), DriverError> {
         Ok(())
     }
     fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let mut w = lock(&self.world)?;
+        let mut w = lock(&self.device.world)?;
         let (dx, dy) = w
-            .mouse_read(&self.name)
+            .world_mut()
+            .mouse_read(&self.device.name)
             .map_err(|e| DriverError::new(e.to_string()))?;
         Ok(DeviceState::Motion(MotionCounts {
             dx,
