@@ -24,9 +24,10 @@ use super::{
     device::{DeviceShared, DeviceStatus, StateSample, run_device},
     driver::check_config,
     envelope::Violation,
-    loader::{DriverInfo, LoadError, load_plugin},
+    loader::{DriverInfo, LoadError, Plugin, load_plugin},
     rig::Rig,
     search::{PluginSearch, library_file_name},
+    sim_control::{PluginSimulation, SimulationMix},
     workspace_build::BuildError,
 };
 
@@ -143,6 +144,44 @@ pub struct DriverHost {
     /// Dropping it stops the supervisor.
     stop_supervisor: Option<Sender<()>>,
     supervisor: Option<JoinHandle<()>>,
+    /// The rig's lock-step simulation, decided once at start.
+    simulation: Result<Option<Arc<PluginSimulation>>, SimulationMix>,
+}
+
+/// The simulation of a rig whose devices come from `device_plugins` (device, plugin).
+fn rig_simulation(
+    rig: &str,
+    device_plugins: &[(String, &'static Plugin)],
+) -> Result<Option<Arc<PluginSimulation>>, SimulationMix> {
+    let simulated: Vec<&(String, &'static Plugin)> = device_plugins
+        .iter()
+        .filter(|(_, plugin)| plugin.simulation().is_some())
+        .collect();
+    let Some((_, first)) = simulated.first() else {
+        return Ok(None);
+    };
+    if simulated.iter().any(|(_, p)| p.path != first.path) {
+        return Err(SimulationMix::SeveralSimulations {
+            rig: rig.to_string(),
+            devices: simulated
+                .iter()
+                .map(|(d, p)| (d.clone(), p.name.clone()))
+                .collect(),
+        });
+    }
+    if simulated.len() < device_plugins.len() {
+        return Err(SimulationMix::SimulatedAndReal {
+            rig: rig.to_string(),
+            plugin: first.name.clone(),
+            simulated: simulated.iter().map(|(d, _)| d.clone()).collect(),
+            real: device_plugins
+                .iter()
+                .filter(|(_, p)| p.simulation().is_none())
+                .map(|(d, p)| (d.clone(), p.name.clone()))
+                .collect(),
+        });
+    }
+    Ok(first.simulation().map(Arc::new))
 }
 
 impl DriverHost {
@@ -157,6 +196,7 @@ impl DriverHost {
             workspace.build_plugins(&rig.plugins())?;
         }
         let mut resolved: Vec<(Arc<DeviceShared>, &'static DriverInfo)> = Vec::new();
+        let mut device_plugins: Vec<(String, &'static Plugin)> = Vec::new();
         for device in rig.devices() {
             let at = Location {
                 path: rig.path.clone(),
@@ -212,6 +252,7 @@ impl DriverHost {
                 }
             })?;
             resolved.push((Arc::new(DeviceShared::new(device.clone())), info));
+            device_plugins.push((device.name.clone(), plugin));
         }
 
         let (stop_devices, stop_signal) = crossbeam_channel::bounded::<()>(0);
@@ -230,7 +271,11 @@ impl DriverHost {
             stop_devices: Some(stop_devices),
             stop_supervisor: Some(stop_supervisor),
             supervisor: Some(supervisor),
+            simulation: rig_simulation(&rig.name, &device_plugins),
         };
+        if let Err(mix) = &host.simulation {
+            tracing::warn!(%mix, "no lock-step simulation for this rig");
+        }
         for (shared, info) in resolved {
             let signal = stop_signal.clone();
             let device = shared.clone();
@@ -277,6 +322,15 @@ impl DriverHost {
     /// The rig's name.
     pub fn rig_name(&self) -> &str {
         &self.rig
+    }
+
+    /// The lock-step simulation of the rig's world: `Ok(Some)` when every device comes from
+    /// one plugin that exports a simulation (the devices share its world, which only
+    /// [`PluginSimulation::step`] advances), `Ok(None)` for a rig of real hardware, and a
+    /// [`SimulationMix`] naming the devices when the rig mixes simulated and real devices or
+    /// two simulation plugins. Every call returns the same simulation.
+    pub fn simulation(&self) -> Result<Option<Arc<PluginSimulation>>, SimulationMix> {
+        self.simulation.clone()
     }
 
     /// The devices' names and kinds, in rig order.

@@ -10,7 +10,9 @@
 //! 4. it exports [`ENTRY_POINT`];
 //! 5. its ABI version and declaration size match this host's (read before any other field);
 //! 6. its api-crate version is semver-compatible with this host's;
-//! 7. its declaration is well formed (C strings, known device kinds).
+//! 7. its declaration is well formed (C strings, known device kinds);
+//! 8. if it exports the optional [`SIMULATION_ENTRY_POINT`], its simulation declaration's ABI
+//!    version and size match this host's (a plugin without it simply has no simulation).
 //!
 //! Libraries are never unloaded: a loaded plugin is leaked for the life of the process, because
 //! a plugin's thread-local destructors, and driver threads the host had to abandon, may still
@@ -26,7 +28,9 @@ use tendon_plugin_api::{
     DeviceKind,
     abi::{
         ABI_VERSION, API_VERSION, DriverDeclaration, ENTRY_POINT, ENTRY_POINT_SYMBOL, EntryPoint,
-        PluginDeclaration, api_versions_compatible,
+        PluginDeclaration, SIMULATION_ABI_VERSION, SIMULATION_ENTRY_POINT,
+        SIMULATION_ENTRY_POINT_SYMBOL, SimulationDeclaration, SimulationEntryPoint,
+        api_versions_compatible,
     },
 };
 
@@ -39,6 +43,8 @@ pub struct Plugin {
     /// The tendon-plugin-api version it was built against.
     pub api_version: String,
     pub drivers: Vec<DriverInfo>,
+    /// The plugin's lock-step simulation control, if it exports one.
+    simulation: Option<&'static SimulationDeclaration>,
 }
 
 /// One driver a plugin declares.
@@ -65,6 +71,14 @@ impl Plugin {
     /// The driver called `name`.
     pub fn driver(&self, name: &str) -> Option<&DriverInfo> {
         self.drivers.iter().find(|driver| driver.name == name)
+    }
+
+    /// The plugin's simulation control — present when the plugin exports
+    /// [`SIMULATION_ENTRY_POINT`] (its devices share a simulated world that the host steps in
+    /// lock-step); `None` for a plugin of real hardware.
+    pub fn simulation(&'static self) -> Option<super::sim_control::PluginSimulation> {
+        self.simulation
+            .map(|declaration| super::sim_control::PluginSimulation::new(self, declaration))
     }
 
     /// The names of its drivers, for messages.
@@ -148,12 +162,24 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
             Err(_) => return Err(LoadError::NoEntryPoint { path }),
         }
     };
+    // Safety: as for the entry point; this one is optional.
+    let simulation_entry: Option<SimulationEntryPoint> = unsafe {
+        library
+            .get::<SimulationEntryPoint>(SIMULATION_ENTRY_POINT_SYMBOL)
+            .ok()
+            .map(|symbol| *symbol)
+    };
     // Never unload (see the module docs).
     std::mem::forget(library);
     // Safety: calling the plugin's entry point, which returns a pointer to static data.
     let declaration = unsafe { entry() };
     // Safety: checked non-null; the plugin promises a 'static declaration.
-    let plugin = unsafe { read_declaration(&path, declaration) }?;
+    let mut plugin = unsafe { read_declaration(&path, declaration) }?;
+    if let Some(simulation_entry) = simulation_entry {
+        // Safety: as for the entry point: a pointer to the plugin's static declaration.
+        let declaration = unsafe { simulation_entry() };
+        plugin.simulation = Some(unsafe { read_simulation_declaration(&path, declaration) }?);
+    }
     let plugin: &'static Plugin = Box::leak(Box::new(plugin));
     loaded.push(plugin);
     tracing::info!(plugin = %plugin.name, path = %path.display(), "loaded plugin");
@@ -339,5 +365,39 @@ unsafe fn read_declaration(
         path: path_buf,
         api_version,
         drivers,
+        simulation: None,
     })
+}
+
+/// Checks a simulation declaration, leading fields first.
+///
+/// # Safety
+/// `declaration` must be null or point at the plugin's static simulation declaration.
+unsafe fn read_simulation_declaration(
+    path: &Path,
+    declaration: *const SimulationDeclaration,
+) -> Result<&'static SimulationDeclaration, LoadError> {
+    if declaration.is_null() {
+        return Err(LoadError::BadDeclaration {
+            path: path.to_path_buf(),
+            reason: format!("`{SIMULATION_ENTRY_POINT}` returned a null pointer"),
+        });
+    }
+    let leading = declaration.cast::<u32>();
+    // Safety: every simulation ABI version starts with two u32s.
+    let (abi_version, size) = unsafe { (leading.read(), leading.add(1).read()) };
+    if abi_version != SIMULATION_ABI_VERSION || size as usize != size_of::<SimulationDeclaration>()
+    {
+        return Err(LoadError::BadDeclaration {
+            path: path.to_path_buf(),
+            reason: format!(
+                "its simulation interface has ABI version {abi_version} (declaration size \
+                 {size}), but this tendon speaks simulation ABI version \
+                 {SIMULATION_ABI_VERSION}: rebuild the plugin against tendon-plugin-api \
+                 {API_VERSION}"
+            ),
+        });
+    }
+    // Safety: the version and size match, so this is our layout, and it is static.
+    Ok(unsafe { &*declaration })
 }

@@ -8,6 +8,8 @@
 //! - [`envelope`]: the safety envelope every command passes before a driver sees it.
 //! - [`device`]: one device's I/O loop and watchdog on its own thread.
 //! - [`driver_host`]: [`DriverHost`], the API the engine (and later the transport) uses.
+//! - [`sim_control`]: [`PluginSimulation`], a plugin's lock-step simulation control (`sim/reset`,
+//!   `sim/step`, `sim/truth`) for a rig of simulated devices.
 //!
 //! The ABI itself is documented in the `tendon-plugin-api` crate.
 
@@ -18,6 +20,7 @@ pub mod envelope;
 pub mod loader;
 pub mod rig;
 pub mod search;
+pub mod sim_control;
 pub mod workspace_build;
 
 pub use device::{DeviceStatus, StateSample};
@@ -26,4 +29,5 @@ pub use envelope::{SafetyEnvelope, Violation};
 pub use loader::{LoadError, Plugin, load_plugin};
 pub use rig::{DeviceSpec, Limits, Rig, RigError};
 pub use search::{PLUGIN_PATH_ENV, PluginSearch, SearchOrigin};
+pub use sim_control::{PluginSimulation, SimulationError, SimulationMix};
 pub use workspace_build::WorkspaceBuild;
