@@ -31,8 +31,8 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 
-use super::calibration::{CONSTELLATION_SENSORS, NORMALISED_FLOOR, Readings};
-use super::lwlr::ForwardTable;
+use super::calibration::{NORMALISED_FLOOR, Readings};
+use super::lwlr::{ForwardTable, TABLE_LANES};
 use super::pose_grid::PoseGrid;
 use super::surface_pose::{MIN_VISIBLE_COS, SurfacePose, fast_atan2, surface_normal};
 
@@ -92,6 +92,19 @@ pub struct BeliefEstimate {
     pub updates: u64,
 }
 
+/// The cell of grid coordinate `u` on an axis of `cells` cells, and the fraction into it,
+/// clamped to the axis (NaN goes to the first node).
+#[inline]
+fn cell(u: f64, cells: usize) -> (usize, f32) {
+    let u = if u.is_nan() {
+        0.0
+    } else {
+        u.clamp(0.0, cells as f64)
+    };
+    let i = (u as usize).min(cells - 1);
+    (i, (u - i as f64) as f32)
+}
+
 /// One finger's belief over s_0 on a uniform grid (module docs).
 #[derive(Debug, Clone)]
 pub struct BeliefFilter {
@@ -104,7 +117,7 @@ pub struct BeliefFilter {
     /// Largest value of `log_belief`.
     max_log: f32,
     /// Scratch: one orientation's table profile along d, blended over the angles.
-    profile: Vec<[f32; CONSTELLATION_SENSORS]>,
+    profile: Vec<[f32; TABLE_LANES]>,
     /// Pad pose in the world at the first observation (a_0).
     reference: Option<Isometry3<f64>>,
     updates: u64,
@@ -143,7 +156,7 @@ impl BeliefFilter {
             normals,
             log_belief: vec![0.0; grid.len()],
             max_log: 0.0,
-            profile: vec![[0.0; CONSTELLATION_SENSORS]; table.grid().d.count],
+            profile: vec![[0.0; TABLE_LANES]; table.grid().d.count],
             reference: None,
             updates: 0,
         })
@@ -211,10 +224,69 @@ impl BeliefFilter {
         let r: Matrix3<f64> = *rel.rotation.to_rotation_matrix().matrix();
         let t = rel.translation.vector;
 
+        self.max_log = self.accumulate_dispatch(table, observation, &r, &t);
+        self.updates += 1;
+        Ok(())
+    }
+
+    /// Run [`Self::accumulate`] compiled for AVX2 and FMA when the CPU has them (checked at
+    /// run time; the workspace builds for baseline x86-64), else for the baseline.
+    fn accumulate_dispatch(
+        &mut self,
+        table: &ForwardTable,
+        observation: &Readings,
+        r: &Matrix3<f64>,
+        t: &Vector3<f64>,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above), the only
+                // requirement of calling a function compiled with those features enabled.
+                return unsafe { self.accumulate_avx2_fma(table, observation, r, t) };
+            }
+        }
+        self.accumulate(table, observation, r, t)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn accumulate_avx2_fma(
+        &mut self,
+        table: &ForwardTable,
+        observation: &Readings,
+        r: &Matrix3<f64>,
+        t: &Vector3<f64>,
+    ) -> f32 {
+        self.accumulate(table, observation, r, t)
+    }
+
+    /// The measurement update of every state for the motion (r, t) = T_t⁻¹ · T_0; returns
+    /// the new largest log-belief.
+    #[inline(always)]
+    fn accumulate(
+        &mut self,
+        table: &ForwardTable,
+        observation: &Readings,
+        r: &Matrix3<f64>,
+        t: &Vector3<f64>,
+    ) -> f32 {
+        let tg = *table.grid();
         let inv_two_var = (0.5 / (self.params.sigma * self.params.sigma)) as f32;
-        let o = observation.map(|v| v as f32);
+        let o = [
+            observation[0] as f32,
+            observation[1] as f32,
+            observation[2] as f32,
+            0.0,
+        ];
         let floor = NORMALISED_FLOOR as f32;
-        let unseen_ll = -inv_two_var * o.iter().map(|v| (v - floor) * (v - floor)).sum::<f32>();
+        let unseen_ll = -inv_two_var
+            * o[..3]
+                .iter()
+                .map(|v| (v - floor) * (v - floor))
+                .sum::<f32>();
         let gamma = self.params.forgetting as f32;
         let shift = self.max_log;
 
@@ -222,8 +294,12 @@ impl BeliefFilter {
         let (bel_d_min, bel_d_step) = (self.grid.d.min, self.grid.d.step());
         let tnd = tg.d.count;
         let t_inv_step = 1.0 / tg.d.step();
-        let t_last = (tnd - 1) as f64;
-        let values = table.values();
+        let t_last = (tnd - 1) as f32;
+        let (x_min, x_inv, x_cells) = (tg.x_rot.min, 1.0 / tg.x_rot.step(), tg.x_rot.count - 1);
+        let (z_min, z_inv, z_cells) = (tg.z_rot.min, 1.0 / tg.z_rot.step(), tg.z_rot.count - 1);
+        let flat = table.values().as_flattened();
+        let row_len = TABLE_LANES * tnd;
+        let profile = &mut self.profile[..tnd];
         let mut max_log = f32::NEG_INFINITY;
 
         for (jk, m0) in self.normals.iter().enumerate() {
@@ -233,69 +309,60 @@ impl BeliefFilter {
                 // The candidate plane is edge-on or behind the pad now: no return expected.
                 for l in slice.iter_mut() {
                     *l = gamma * (*l - shift) + unseen_ll;
-                    max_log = max_log.max(*l);
+                    if *l > max_log {
+                        max_log = *l;
+                    }
                 }
                 continue;
             }
+            // The seen orientation, located in the table (clamped: constant extrapolation).
             let x_t = fast_atan2(mt.z, mt.y);
             let z_t = fast_atan2(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt());
-            let (j0, fx) = tg.x_rot.locate(x_t);
-            let (k0, fz) = tg.z_rot.locate(z_t);
-            let (fx, fz) = (fx as f32, fz as f32);
+            let (j0, fx) = cell((x_t - x_min) * x_inv, x_cells);
+            let (k0, fz) = cell((z_t - z_min) * z_inv, z_cells);
             let w = [
                 (1.0 - fx) * (1.0 - fz),
                 (1.0 - fx) * fz,
                 fx * (1.0 - fz),
                 fx * fz,
             ];
-            let rows = [
-                tg.index(0, j0, k0),
-                tg.index(0, j0, k0 + 1),
-                tg.index(0, j0 + 1, k0),
-                tg.index(0, j0 + 1, k0 + 1),
-            ];
-            // d_t = a·d_0 + b along the current pad normal; in table units
-            // u_i = u_0 + i·du.
-            let a = m0.y / mt.y;
-            let b = mt.dot(&t) / mt.y;
-            let u0 = (a * bel_d_min + b - tg.d.min) * t_inv_step;
-            let du = a * bel_d_step * t_inv_step;
-            let u_end = u0 + du * (nd - 1) as f64;
-            let lo = u0.min(u_end).clamp(0.0, t_last).floor() as usize;
-            let hi = (u0.max(u_end).clamp(0.0, t_last).ceil() as usize).min(tnd - 1);
-            let lo = lo.min(tnd - 2);
-            let hi = hi.max(lo + 1);
-            for (n, p) in self.profile[lo..=hi].iter_mut().enumerate() {
-                let i = lo + n;
-                let (v0, v1, v2, v3) = (
-                    &values[rows[0] + i],
-                    &values[rows[1] + i],
-                    &values[rows[2] + i],
-                    &values[rows[3] + i],
-                );
-                for s in 0..CONSTELLATION_SENSORS {
-                    p[s] = w[0] * v0[s] + w[1] * v1[s] + w[2] * v2[s] + w[3] * v3[s];
-                }
+            // Blend the four distance profiles around it (flat runs of f32: vectorised).
+            let row = |j: usize, k: usize| {
+                let start = TABLE_LANES * tg.index(0, j, k);
+                &flat[start..start + row_len]
+            };
+            let (r0, r1, r2, r3) = (
+                row(j0, k0),
+                row(j0, k0 + 1),
+                row(j0 + 1, k0),
+                row(j0 + 1, k0 + 1),
+            );
+            let p = profile.as_flattened_mut();
+            for ((((p, a), b), c), d) in p.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+                *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
             }
-            let profile = &self.profile;
+            // d_t = a·d_0 + b along the current pad normal; in table units u_i = u_0 + i·du.
+            let a = m0.y / mt.y;
+            let b = mt.dot(t) / mt.y;
+            let u0 = ((a * bel_d_min + b - tg.d.min) * t_inv_step) as f32;
+            let du = (a * bel_d_step * t_inv_step) as f32;
             for (i, l) in slice.iter_mut().enumerate() {
-                let u = (u0 + du * i as f64).clamp(0.0, t_last);
-                let i0 = (u as usize).clamp(lo, hi - 1);
-                let f = (u - i0 as f64) as f32;
-                let (p0, p1) = (&profile[i0], &profile[i0 + 1]);
+                let u = (u0 + du * i as f32).clamp(0.0, t_last);
+                let i0 = (u as usize).min(tnd - 2);
+                let f = u - i0 as f32;
+                let (p0, p1) = (profile[i0], profile[i0 + 1]);
                 let mut ll = 0.0f32;
-                for s in 0..CONSTELLATION_SENSORS {
-                    let pred = p0[s] + f * (p1[s] - p0[s]);
-                    let e = o[s] - pred;
+                for s in 0..TABLE_LANES {
+                    let e = o[s] - (p0[s] + f * (p1[s] - p0[s]));
                     ll += e * e;
                 }
                 *l = gamma * (*l - shift) - inv_two_var * ll;
-                max_log = max_log.max(*l);
+                if *l > max_log {
+                    max_log = *l;
+                }
             }
         }
-        self.max_log = max_log;
-        self.updates += 1;
-        Ok(())
+        max_log
     }
 
     /// The belief's expectation, spread and mode (000 eq. 3), in the reference pad frame.
@@ -498,6 +565,7 @@ mod tests {
             .iter()
             .map(|c| {
                 let e2: f64 = (0..3).map(|s| (o[s] - c[s] as f64).powi(2)).sum();
+                assert_eq!(c[3], 0.0);
                 (-e2 / (2.0 * OBSERVATION_SIGMA * OBSERVATION_SIGMA)).exp()
             })
             .collect();

@@ -231,7 +231,10 @@ impl ForwardModel {
     /// Evaluate the model once at every node of `grid`.
     pub fn tabulate(&self, grid: PoseGrid) -> ForwardTable {
         let values = (0..grid.len())
-            .map(|n| self.predict(&grid.pose_at(n)).map(|v| v as f32))
+            .map(|n| {
+                let [a, b, c] = self.predict(&grid.pose_at(n));
+                [a as f32, b as f32, c as f32, 0.0]
+            })
             .collect();
         ForwardTable { grid, values }
     }
@@ -270,11 +273,16 @@ fn insert_nearest(best: &mut [(usize, f64); NEIGHBOURS], idx: usize, r2: f64) {
     }
 }
 
+/// Lanes per table node: sensors 1–3 and one lane of zero padding, so that a node is one
+/// 16-byte SIMD word and a distance profile a flat run of `f32`s the belief update blends
+/// with vector instructions.
+pub const TABLE_LANES: usize = 4;
+
 /// The forward model precomputed at every node of a grid, `f32` per sensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForwardTable {
     grid: PoseGrid,
-    values: Vec<[f32; CONSTELLATION_SENSORS]>,
+    values: Vec<[f32; TABLE_LANES]>,
 }
 
 impl ForwardTable {
@@ -283,8 +291,8 @@ impl ForwardTable {
         &self.grid
     }
 
-    /// The readings at every node, in grid order.
-    pub fn values(&self) -> &[[f32; CONSTELLATION_SENSORS]] {
+    /// The readings at every node, in grid order: sensors 1–3 in lanes 0–2, lane 3 zero.
+    pub fn values(&self) -> &[[f32; TABLE_LANES]] {
         &self.values
     }
 
@@ -549,11 +557,12 @@ mod tests {
         let mid = SurfacePose::new(0.5 * (a.d + b.d), a.x_rot, a.z_rot);
         let (ta, tb, tm) = (table.lookup(&a), table.lookup(&b), table.lookup(&mid));
         assert!((tm[0] - 0.5 * (ta[0] + tb[0])).abs() < 1e-4);
-        // 13·11·9 nodes × 3 sensors × 4 bytes, plus the struct.
+        // 13·11·9 nodes × 4 lanes × 4 bytes, plus the struct.
         assert_eq!(
             table.memory_bytes(),
-            13 * 11 * 9 * 12 + std::mem::size_of::<ForwardTable>()
+            13 * 11 * 9 * 16 + std::mem::size_of::<ForwardTable>()
         );
+        assert!(table.values().iter().all(|v| v[3] == 0.0));
     }
 
     #[test]
