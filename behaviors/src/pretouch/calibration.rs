@@ -199,7 +199,8 @@ impl CalibrationSet {
                  finite and not negative"
             )));
         }
-        if !(self.peak() > 0.0) {
+        let peak = self.peak();
+        if peak.is_nan() || peak <= 0.0 {
             return Err(invalid(
                 "the reference surface reads nothing parallel to the pad at the nearest \
                  distance: it has no peak to scale objects by"
@@ -233,6 +234,86 @@ impl CalibrationSet {
     /// Readings at node (i, j, k).
     pub fn at(&self, i: usize, j: usize, k: usize) -> &Readings {
         &self.readings[self.grid.index(i, j, k)]
+    }
+}
+
+/// Records a calibration set one pose at a time, for a rig driven by a tree: ask for the
+/// next pose, move the reference surface there, settle, average the readings, record them;
+/// repeat until there is no next pose, then finish. Poses come in grid order (d fastest), so
+/// the rig sweeps distance at each orientation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationRecorder {
+    description: String,
+    grid: PoseGrid,
+    readings: Vec<Readings>,
+}
+
+impl CalibrationRecorder {
+    /// A recorder for `grid`.
+    pub fn new(description: impl Into<String>, grid: PoseGrid) -> Result<Self, CalibrationError> {
+        grid.validate()
+            .map_err(|message| CalibrationError::Invalid {
+                file: "<recorder>".into(),
+                message,
+            })?;
+        Ok(Self {
+            description: description.into(),
+            grid,
+            readings: Vec::with_capacity(grid.len()),
+        })
+    }
+
+    /// The pose to record next, `None` when every pose has been recorded.
+    pub fn next_pose(&self) -> Option<SurfacePose> {
+        (self.readings.len() < self.grid.len()).then(|| self.grid.pose_at(self.readings.len()))
+    }
+
+    /// Poses recorded so far, and in all.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.readings.len(), self.grid.len())
+    }
+
+    /// Record the readings at the pose [`Self::next_pose`] returned.
+    pub fn record(&mut self, readings: Readings) -> Result<(), CalibrationError> {
+        let invalid = |message: String| CalibrationError::Invalid {
+            file: "<recorder>".into(),
+            message,
+        };
+        if self.next_pose().is_none() {
+            return Err(invalid(format!(
+                "all {} poses are already recorded",
+                self.grid.len()
+            )));
+        }
+        if readings.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err(invalid(format!(
+                "readings {readings:?} at pose #{} must be finite and not negative",
+                self.readings.len()
+            )));
+        }
+        self.readings.push(readings);
+        Ok(())
+    }
+
+    /// The calibration set, once every pose is recorded.
+    pub fn finish(self) -> Result<CalibrationSet, CalibrationError> {
+        if let Some(pose) = self.next_pose() {
+            return Err(CalibrationError::Invalid {
+                file: "<recorder>".into(),
+                message: format!(
+                    "only {} of {} poses recorded (next: {pose:?})",
+                    self.readings.len(),
+                    self.grid.len()
+                ),
+            });
+        }
+        let set = CalibrationSet {
+            description: self.description,
+            grid: self.grid,
+            readings: self.readings,
+        };
+        set.validate("<recorder>")?;
+        Ok(set)
     }
 }
 
@@ -401,6 +482,34 @@ mod tests {
         // Parallel (x = z = 0, midway between the ±0.5 rad nodes) at d = 0:
         // (100, 50 + 10·0, 50 + 10·0) → the peak is 100.
         assert!((set.peak() - 100.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_recorder_visits_the_grid_in_order_and_matches_record() {
+        let mut r = CalibrationRecorder::new("test", small_grid()).unwrap();
+        let reading = |s: &SurfacePose| {
+            [
+                100.0 - 1000.0 * s.d,
+                50.0 + 10.0 * s.x_rot,
+                50.0 + 10.0 * s.z_rot,
+            ]
+        };
+        assert!(r.record([f64::NAN, 0.0, 0.0]).is_err());
+        while let Some(pose) = r.next_pose() {
+            r.record(reading(&pose)).unwrap();
+        }
+        assert_eq!(r.progress(), (12, 12));
+        assert!(
+            r.record([1.0; 3])
+                .unwrap_err()
+                .to_string()
+                .contains("already")
+        );
+        assert_eq!(r.finish().unwrap(), small_set());
+        let mut early = CalibrationRecorder::new("test", small_grid()).unwrap();
+        early.record([1.0; 3]).unwrap();
+        let e = early.finish().unwrap_err().to_string();
+        assert!(e.contains("only 1 of 12"), "{e}");
     }
 
     #[test]

@@ -41,7 +41,7 @@ pub mod pose_grid;
 pub mod surface_pose;
 
 pub use belief::{BeliefEstimate, BeliefFilter, BeliefParams};
-pub use calibration::{CalibrationSet, PeakEstimator, Readings, Reflectivity};
+pub use calibration::{CalibrationRecorder, CalibrationSet, PeakEstimator, Readings, Reflectivity};
 pub use lwlr::{ForwardModel, ForwardTable};
 pub use pose_grid::{Axis, PoseGrid};
 pub use surface_pose::SurfacePose;

@@ -79,7 +79,7 @@ impl SurfacePose {
 }
 
 fn from_plane(m: &Vector3<f64>, p: &Point3<f64>) -> Option<SurfacePose> {
-    if !(m.y > MIN_VISIBLE_COS) {
+    if m.y.is_nan() || m.y <= MIN_VISIBLE_COS {
         return None;
     }
     let d = m.dot(&p.coords) / m.y;
