@@ -19,7 +19,7 @@ pub const MAX_TRACE_STEPS: usize = 100_000;
 /// How to approach a target grasp pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ApproachSpec {
-    /// Distance from the pre-grasp pose to the target along the approach axis [m].
+    /// Distance from the pre-grasp pose to the target along the approach axis (m).
     pub standoff: f64,
     /// Direction of travel over the final segment, in the target's frame.
     pub approach_axis: Vector3<f64>,
@@ -68,9 +68,9 @@ impl std::error::Error for ApproachError {}
 /// A sphere bounding part of the hand, in the palm frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandSphere {
-    /// Centre in the palm frame [m].
+    /// Centre in the palm frame (m).
     pub centre: Point3<f64>,
-    /// Radius [m].
+    /// Radius (m).
     pub radius: f64,
 }
 
@@ -84,7 +84,7 @@ pub struct StraightSegment {
 }
 
 impl StraightSegment {
-    /// Length of the segment [m].
+    /// Length of the segment (m).
     pub fn length(&self) -> f64 {
         (self.end.translation.vector - self.start.translation.vector).norm()
     }

@@ -82,7 +82,7 @@ impl std::error::Error for BeliefError {}
 /// frame at the first observation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeliefEstimate {
-    /// E[s_0] (000 eq. 3).
+    /// E\[s_0\] (000 eq. 3).
     pub mean: SurfacePose,
     /// Standard deviation of each component of s_0 under the belief.
     pub spread: SurfacePose,
@@ -430,7 +430,7 @@ impl BeliefFilter {
         ))
     }
 
-    /// Memory the filter holds [bytes]: belief, normals, scratch, and the struct.
+    /// Memory the filter holds (bytes): belief, normals, scratch, and the struct.
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
             + std::mem::size_of_val(self.log_belief.as_slice())

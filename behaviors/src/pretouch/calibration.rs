@@ -322,7 +322,7 @@ impl CalibrationRecorder {
 /// value, the model becomes roughly invariant to surface brightness").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Reflectivity {
-    /// The object's peak reading [counts].
+    /// The object's peak reading (counts).
     pub peak: f64,
 }
 
@@ -370,7 +370,7 @@ impl Reflectivity {
 /// below `detection_floor` (no return). Allocation-free; feed it every reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeakEstimator {
-    /// Raw readings at or below this are treated as no return [counts].
+    /// Raw readings at or below this are treated as no return (counts).
     pub detection_floor: f64,
     peak: f64,
     samples: usize,
@@ -382,7 +382,7 @@ pub enum ReflectivityError {
     /// No reading rose above the detection floor: the object returned no light (000 §V-C:
     /// the failures on a shiny aluminium can and a transparent cup).
     NoReturn {
-        /// The floor [counts].
+        /// The floor (counts).
         detection_floor: f64,
         /// Readings observed.
         readings: usize,

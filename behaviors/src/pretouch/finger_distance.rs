@@ -61,7 +61,7 @@ impl ParallelProfile {
         ok.then_some(Self { d, readings })
     }
 
-    /// The largest distance the profile covers [m].
+    /// The largest distance the profile covers (m).
     pub fn range(&self) -> f64 {
         self.d[self.d.len() - 1]
     }
@@ -112,7 +112,7 @@ pub enum GapSource {
 /// A finger's measured gap to the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GapMeasurement {
-    /// Gap along the pad normal [m].
+    /// Gap along the pad normal (m).
     pub gap: f64,
     /// Where it came from.
     pub source: GapSource,
@@ -121,9 +121,9 @@ pub struct GapMeasurement {
 /// What one finger should do this cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FingerCommand {
-    /// Speed of the pad towards the surface along its normal [m/s]; negative backs off.
+    /// Speed of the pad towards the surface along its normal (m/s); negative backs off.
     pub closing_speed: f64,
-    /// Measured gap minus target gap [m], `None` when no surface is seen.
+    /// Measured gap minus target gap (m), `None` when no surface is seen.
     pub error: Option<f64>,
     /// The measurement used, `None` when no surface is seen.
     pub source: Option<GapSource>,
@@ -132,14 +132,14 @@ pub struct FingerCommand {
 /// The finger distance controller's gains (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FingerDistanceController {
-    /// Closing speed per metre of gap error [1/s].
+    /// Closing speed per metre of gap error (1/s).
     pub gain: f64,
-    /// Largest closing or backing-off speed [m/s].
+    /// Largest closing or backing-off speed (m/s).
     pub max_speed: f64,
-    /// Closing speed while no sensor sees a surface [m/s] (searching inwards; the leaf
+    /// Closing speed while no sensor sees a surface (m/s) (searching inwards; the leaf
     /// fails when the finger reaches its range without seeing one).
     pub search_speed: f64,
-    /// The belief's distance is used once its standard deviation in d is below this [m].
+    /// The belief's distance is used once its standard deviation in d is below this (m).
     pub belief_spread_limit: f64,
 }
 
@@ -218,13 +218,13 @@ pub fn joint_rate(closing_speed: f64, pad_speed_per_joint_rate: f64) -> Option<f
 /// The desired gap, steadily decreasing while the fingers keep up (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GapSchedule {
-    /// Gap to start from [m].
+    /// Gap to start from (m).
     pub initial: f64,
-    /// Gap to end at [m] (0: touching; slightly negative to press).
+    /// Gap to end at (m) (0: touching; slightly negative to press).
     pub final_gap: f64,
-    /// How fast the gap decreases [m/s].
+    /// How fast the gap decreases (m/s).
     pub rate: f64,
-    /// The gap moves on only while every finger is within this of it [m].
+    /// The gap moves on only while every finger is within this of it (m).
     pub sync_tolerance: f64,
     target: f64,
 }
@@ -260,7 +260,7 @@ impl GapSchedule {
         })
     }
 
-    /// The current desired gap [m].
+    /// The current desired gap (m).
     pub fn target(&self) -> f64 {
         self.target
     }

@@ -22,9 +22,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
 /// One finger joint's preferred configuration: the middle of its range (000 §V-B).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointRange {
-    /// Lower limit [rad].
+    /// Lower limit (rad).
     pub min: f64,
-    /// Upper limit [rad].
+    /// Upper limit (rad).
     pub max: f64,
 }
 
@@ -72,17 +72,17 @@ pub fn apply_twist(pose: &Isometry3<f64>, x: &Vector6<f64>) -> Isometry3<f64> {
 /// Step sizes and limits of the descent.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KinematicConfigurationController {
-    /// Gradient step for the translation: v = −step · ∂κ/∂v [m² per unit κ].
+    /// Gradient step for the translation: v = −step · ∂κ/∂v (m² per unit κ).
     pub translation_step_size: f64,
-    /// Gradient step for the rotation: ω = −step · ∂κ/∂ω [rad² per unit κ].
+    /// Gradient step for the rotation: ω = −step · ∂κ/∂ω (rad² per unit κ).
     pub rotation_step_size: f64,
-    /// Finite-difference perturbation of translations [m].
+    /// Finite-difference perturbation of translations (m).
     pub epsilon_translation: f64,
-    /// Finite-difference perturbation of rotations [rad].
+    /// Finite-difference perturbation of rotations (rad).
     pub epsilon_rotation: f64,
-    /// Largest translation per step [m].
+    /// Largest translation per step (m).
     pub max_translation_step: f64,
-    /// Largest rotation per step [rad].
+    /// Largest rotation per step (rad).
     pub max_rotation_step: f64,
     /// Which twist components may move (v_x, v_y, v_z, ω_x, ω_y, ω_z in the hand frame):
     /// e.g. keep the approach axis to the finger distance controller.

@@ -318,7 +318,7 @@ impl ForwardTable {
         out
     }
 
-    /// Memory held by the table [bytes] (values plus the struct itself).
+    /// Memory held by the table (bytes) (values plus the struct itself).
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>() + std::mem::size_of_val(self.values.as_slice())
     }

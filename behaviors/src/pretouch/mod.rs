@@ -12,7 +12,7 @@
 //!   raw readings o_t ──► Reflectivity::normalise ──► 1..100 ─┐                  ▼
 //!   (sensors 1–3)        (peak value, §III-A)                ├──► BeliefFilter (§IV-C, E)
 //!   pad pose a_t ────────────────────────────────────────────┘     belief.rs
-//!   (hand kinematics)                                                │ E[s], spread
+//!   (hand kinematics)                                                │ E\[s\], spread
 //!                                                                    ▼
 //!   raw, normalised ──────────────► FingerDistanceController (§V-A) ──► finger motions
 //!                                    finger_distance.rs

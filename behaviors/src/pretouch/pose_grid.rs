@@ -99,11 +99,11 @@ pub const MAX_GRID_NODES: usize = 4_000_000;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PoseGrid {
-    /// Distance from the pad along its normal [m].
+    /// Distance from the pad along its normal (m).
     pub d: Axis,
-    /// Surface rotation about the pad's x axis (pitch) [rad].
+    /// Surface rotation about the pad's x axis (pitch) (rad).
     pub x_rot: Axis,
-    /// Surface rotation about the pad's z axis (roll) [rad].
+    /// Surface rotation about the pad's z axis (roll) (rad).
     pub z_rot: Axis,
 }
 

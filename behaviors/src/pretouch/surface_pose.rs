@@ -29,11 +29,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurfacePose {
-    /// Distance from the pad centre to the surface along the pad normal [m].
+    /// Distance from the pad centre to the surface along the pad normal (m).
     pub d: f64,
-    /// Rotation of the surface about the pad's x axis (pitch) [rad].
+    /// Rotation of the surface about the pad's x axis (pitch) (rad).
     pub x_rot: f64,
-    /// Rotation of the surface about the pad's z axis (roll) [rad].
+    /// Rotation of the surface about the pad's z axis (roll) (rad).
     pub z_rot: f64,
 }
 
@@ -136,7 +136,7 @@ pub fn fast_atan2(y: f64, x: f64) -> f64 {
     if y < 0.0 { -r } else { r }
 }
 
-/// Largest error of [`fast_atan2`] [rad] (about 0.0006°), checked by a test.
+/// Largest error of [`fast_atan2`] (rad) (about 0.0006°), checked by a test.
 pub const FAST_ATAN2_MAX_ERROR: f64 = 1.2e-5;
 
 #[cfg(test)]
