@@ -13,7 +13,7 @@ use std::{
     fmt,
     sync::{
         Arc, Mutex, MutexGuard,
-        atomic::{AtomicBool, Ordering},
+        atomic::{AtomicBool, AtomicU64, Ordering},
     },
     time::{Duration, Instant},
 };
@@ -117,6 +117,16 @@ pub(crate) struct DeviceShared {
     call: Mutex<Option<(DriverCall, Instant)>>,
     /// Set by the supervisor when a call overran: the thread is given up on.
     abandoned: AtomicBool,
+    /// Requests (commands and halts) accepted so far; incremented after the request is in
+    /// place, so a cycle that sees the count also sees the request.
+    requests: AtomicU64,
+    /// The request count a completed cycle began with: every request up to it has reached
+    /// the driver (lock-step delivery, see [`super::sim_control`]).
+    served: AtomicU64,
+    /// Cycles begun so far, and the number of the last completed one: a cycle numbered above
+    /// a mark taken at some moment read its state after that moment.
+    cycles_begun: AtomicU64,
+    cycles_completed: AtomicU64,
 }
 
 impl DeviceShared {
@@ -132,6 +142,10 @@ impl DeviceShared {
             description: Mutex::new(None),
             call: Mutex::new(None),
             abandoned: AtomicBool::new(false),
+            requests: AtomicU64::new(0),
+            served: AtomicU64::new(0),
+            cycles_begun: AtomicU64::new(0),
+            cycles_completed: AtomicU64::new(0),
         }
     }
 
@@ -151,12 +165,60 @@ impl DeviceShared {
     pub fn post(&self, command: DeviceCommand) {
         *lock(&self.mailbox) = Some(command);
         *lock(&self.last_command) = Some(Instant::now());
+        self.requests.fetch_add(1, Ordering::SeqCst);
     }
 
     /// Asks the device loop to bring the device to its safe state at its next cycle,
     /// discarding any pending command.
     pub fn request_halt(&self, reason: String) {
         *lock(&self.halt) = Some(reason);
+        self.requests.fetch_add(1, Ordering::SeqCst);
+    }
+
+    /// Whether the device loop is still cycling (not faulted, stopped or abandoned).
+    fn cycling(&self) -> bool {
+        !self.is_abandoned()
+            && matches!(
+                self.status(),
+                DeviceStatus::Running | DeviceStatus::SafeStopped(_)
+            )
+    }
+
+    /// Waits until `done` holds, the device stops cycling, or `patience` passes.
+    fn wait_for(&self, what: &str, mut done: impl FnMut() -> bool) -> Result<(), String> {
+        let spec = &self.spec;
+        let patience =
+            Duration::from_secs_f64(2.0 * spec.watchdog.call_timeout_s + 4.0 / spec.rate_hz + 1.0);
+        let deadline = Instant::now() + patience;
+        while !done() && self.cycling() {
+            if Instant::now() > deadline {
+                return Err(format!(
+                    "device `{}` did not {what} within {:.3} s",
+                    spec.name,
+                    patience.as_secs_f64()
+                ));
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+        Ok(())
+    }
+
+    /// Waits until every command and halt accepted so far has reached the driver (or the
+    /// device stopped cycling).
+    pub fn await_delivery(&self) -> Result<(), String> {
+        let mark = self.requests.load(Ordering::SeqCst);
+        self.wait_for("take its pending command", || {
+            self.served.load(Ordering::SeqCst) >= mark
+        })
+    }
+
+    /// Waits until the device has published a reading taken after this call began (or the
+    /// device stopped cycling).
+    pub fn await_fresh_reading(&self) -> Result<(), String> {
+        let mark = self.cycles_begun.load(Ordering::SeqCst);
+        self.wait_for("read a fresh state", || {
+            self.cycles_completed.load(Ordering::SeqCst) > mark
+        })
     }
 
     /// Faults the device; the first fault's message is kept.
@@ -240,6 +302,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     // Whether the watchdog has already stopped the current motion.
     let mut tripped = false;
     loop {
+        let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
+        let requests = shared.requests.load(Ordering::SeqCst);
         let halt = lock(&shared.halt).take();
         let pending = lock(&shared.mailbox).take();
         if let Some(reason) = halt {
@@ -284,6 +348,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             sequence,
             state,
         });
+        shared.served.store(requests, Ordering::SeqCst);
+        shared.cycles_completed.store(cycle, Ordering::SeqCst);
         if moving && !tripped {
             let last_command = lock(&shared.last_command).unwrap_or(started);
             let quiet = last_command.elapsed();

@@ -152,7 +152,7 @@ pub struct DriverHost {
 fn rig_simulation(
     rig: &str,
     device_plugins: &[(String, &'static Plugin)],
-) -> Result<Option<Arc<PluginSimulation>>, SimulationMix> {
+) -> Result<Option<PluginSimulation>, SimulationMix> {
     let simulated: Vec<&(String, &'static Plugin)> = device_plugins
         .iter()
         .filter(|(_, plugin)| plugin.simulation().is_some())
@@ -181,7 +181,7 @@ fn rig_simulation(
                 .collect(),
         });
     }
-    Ok(first.simulation().map(Arc::new))
+    Ok(first.simulation())
 }
 
 impl DriverHost {
@@ -271,7 +271,10 @@ impl DriverHost {
             stop_devices: Some(stop_devices),
             stop_supervisor: Some(stop_supervisor),
             supervisor: Some(supervisor),
-            simulation: rig_simulation(&rig.name, &device_plugins),
+            simulation: rig_simulation(&rig.name, &device_plugins).map(|simulation| {
+                let devices = resolved.iter().map(|(shared, _)| shared.clone()).collect();
+                simulation.map(|s| Arc::new(s.with_devices(devices)))
+            }),
         };
         if let Err(mix) = &host.simulation {
             tracing::warn!(%mix, "no lock-step simulation for this rig");

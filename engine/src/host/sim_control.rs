@@ -23,12 +23,19 @@ use std::{
 
 use tendon_plugin_api::abi::{ByteBuffer, CallStatus, SimulationDeclaration};
 
-use super::loader::Plugin;
+use super::{device::DeviceShared, loader::Plugin};
 
 /// A loaded plugin's lock-step simulation control.
+///
+/// Got from [`DriverHost::simulation`](super::DriverHost::simulation), it also knows the rig's
+/// devices, and [`step`](Self::step) first waits until every command the host accepted has
+/// reached its driver — so which step a command lands in depends on when it was sent relative
+/// to the step calls, not on how the device threads happened to be scheduled.
 pub struct PluginSimulation {
     plugin: &'static Plugin,
     declaration: &'static SimulationDeclaration,
+    /// The rig devices whose commands a step waits for.
+    devices: Vec<std::sync::Arc<DeviceShared>>,
 }
 
 impl fmt::Debug for PluginSimulation {
@@ -123,7 +130,29 @@ impl PluginSimulation {
         PluginSimulation {
             plugin,
             declaration,
+            devices: Vec::new(),
         }
+    }
+
+    /// The same control, synchronised with the rig's device loops.
+    pub(crate) fn with_devices(mut self, devices: Vec<std::sync::Arc<DeviceShared>>) -> Self {
+        self.devices = devices;
+        self
+    }
+
+    /// Waits until every device of the rig has published a reading taken after the last
+    /// step, so that [`DriverHost::latest_state`](super::DriverHost::latest_state) shows the
+    /// world as of that step. (A faulted or stopped device is not waited for.)
+    pub fn await_fresh_readings(&self) -> Result<(), SimulationError> {
+        for device in &self.devices {
+            device
+                .await_fresh_reading()
+                .map_err(|message| SimulationError::Request {
+                    plugin: self.plugin.name.clone(),
+                    message,
+                })?;
+        }
+        Ok(())
     }
 
     /// The plugin whose world this controls.
@@ -161,9 +190,18 @@ impl PluginSimulation {
         }
     }
 
-    /// Applies the commands the devices accepted since the last step, then advances the
-    /// world by `dt`. Returns the new step count.
+    /// Waits until every command the host accepted has reached its driver, then applies the
+    /// commands the devices accepted since the last step and advances the world by `dt`.
+    /// Returns the new step count.
     pub fn step(&self, dt: Duration) -> Result<u64, SimulationError> {
+        for device in &self.devices {
+            device
+                .await_delivery()
+                .map_err(|message| SimulationError::Request {
+                    plugin: self.plugin.name.clone(),
+                    message,
+                })?;
+        }
         let dt_ns = u64::try_from(dt.as_nanos()).map_err(|_| SimulationError::Request {
             plugin: self.plugin.name.clone(),
             message: format!("a step of {dt:?} is too long to pass as nanoseconds"),

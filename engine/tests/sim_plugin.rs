@@ -1,0 +1,325 @@
+//! The simulated world as a plugin, end to end: the `tendon-sim-plugin` cdylib built by this
+//! workspace (see `tendon::host::WorkspaceBuild`), really `dlopen`ed by the driver host with
+//! each shipped sim rig, and stepped in lock-step through its simulation interface.
+//!
+//! The plugin's simulated worlds are process-wide (one per world file and seed, shared by the
+//! devices that name it), so these tests take turns: each holds [`serial`]'s lock. The shipped
+//! rigs name their world files relative to the repository root, so each test runs from there.
+//! No timing assertions: lock-step runs are compared step for step.
+
+use std::{
+    path::{Path, PathBuf},
+    sync::{Mutex, MutexGuard, OnceLock},
+    time::Duration,
+};
+
+use serde_json::Value;
+use tendon::host::{
+    DeviceStatus, DriverHost, PluginSearch, PluginSimulation, Rig, SimulationError, SimulationMix,
+    WorkspaceBuild, load_plugin,
+};
+use tendon_plugin_api::{DeviceCommand, DeviceState, HandCommand, JointTargets};
+
+const DT: Duration = Duration::from_millis(2);
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// One test at a time, from the repository root.
+fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let guard = LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    std::env::set_current_dir(repo_root()).unwrap();
+    guard
+}
+
+/// Where the workspace's plugins are, after building the sim plugin and its test fixture once.
+fn plugin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let build = WorkspaceBuild::detect()
+            .expect("these tests run under cargo, from the workspace, in a cargo target dir");
+        build
+            .build(&["tendon-sim-plugin", "tendon-plugin-example"], false)
+            .unwrap_or_else(|e| panic!("{e}"));
+        build
+            .build(&["tendon-sim-plugin"], true)
+            .unwrap_or_else(|e| panic!("{e}"));
+        build.output_dir()
+    })
+}
+
+fn load_rig(path: &Path) -> Rig {
+    Rig::load(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Starts a rig with the standard search (which builds the workspace plugins it names).
+fn start(rig: &Rig) -> DriverHost {
+    plugin_dir();
+    DriverHost::start(rig, &PluginSearch::for_rig(rig, &[])).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn simulation(host: &DriverHost) -> std::sync::Arc<PluginSimulation> {
+    host.simulation()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .expect("a rig of sim devices has a simulation")
+}
+
+fn truth(sim: &PluginSimulation) -> Value {
+    let text = sim.truth().unwrap_or_else(|e| panic!("{e}"));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("truth is not JSON ({e}): {text}"))
+}
+
+fn shipped_rig(name: &str) -> PathBuf {
+    repo_root().join("trees/rigs").join(name)
+}
+
+const SIM_RIGS: [&str; 3] = [
+    "sim_barrett_wam.ron",
+    "sim_ur5_robotiq.ron",
+    "sim_baxter_reflex.ron",
+];
+
+#[test]
+fn every_sim_rig_starts_through_the_plugin_and_its_world_rests_until_stepped() {
+    let _serial = serial();
+    for file in SIM_RIGS {
+        let rig = load_rig(&shipped_rig(file));
+        let host = start(&rig);
+        for (device, _) in host.devices() {
+            assert_eq!(
+                host.status(device),
+                Some(DeviceStatus::Running),
+                "{file}: device `{device}`"
+            );
+        }
+        let sim = simulation(&host);
+        assert_eq!(sim.plugin().name, "tendon-sim-plugin");
+        assert_eq!(sim.reset(None, 7).unwrap(), 0);
+        for expected in 1..=100 {
+            assert_eq!(sim.step(DT).unwrap(), expected);
+        }
+        let t = truth(&sim);
+        assert_eq!(t["steps"], 100, "{file}");
+        assert!((t["time"].as_f64().unwrap() - 0.2).abs() < 1e-12, "{file}");
+        let objects = t["objects"].as_array().unwrap();
+        assert!(!objects.is_empty(), "{file}");
+        for object in objects {
+            // Nothing touched them: every object still rests where it was placed.
+            assert_eq!(object["motion"], "Resting", "{file}: {object}");
+            assert!(object["height_above_rest"].as_f64().unwrap().abs() < 1e-9);
+            assert_eq!(object["lifted"], false);
+        }
+        assert_eq!(t["contacts"].as_array().unwrap().len(), 0, "{file}");
+        sim.await_fresh_readings().unwrap();
+        let Some(DeviceState::Arm(arm)) = host.latest_state("arm").map(|s| s.state) else {
+            panic!("{file}: no arm state")
+        };
+        assert!(!arm.moving, "{file}");
+    }
+}
+
+/// The BH8's close command: all three fingers to 2 rad at 2 rad/s, the spread at 0.
+fn close_bh8() -> DeviceCommand {
+    DeviceCommand::Hand(HandCommand::Move(JointTargets {
+        positions: vec![2.0, 2.0, 2.0, 0.0],
+        velocities: vec![2.0, 2.0, 2.0, 1.0],
+        efforts: vec![10.0, 10.0, 10.0, 0.0],
+    }))
+}
+
+/// One lock-step trial on the WAM rig: reset with `seed`, close the hand in free air (the
+/// command re-sent every 5 steps, as a tree ticking at 100 Hz would), 300 steps of 2 ms.
+/// Returns the truth JSON text at the end.
+fn bh8_trial(host: &DriverHost, sim: &PluginSimulation, seed: u64) -> String {
+    sim.reset(None, seed).unwrap();
+    for step in 0..300 {
+        if step % 5 == 0 {
+            host.send("hand", close_bh8()).unwrap();
+        }
+        sim.step(DT).unwrap();
+    }
+    sim.truth().unwrap()
+}
+
+#[test]
+fn a_hand_command_sent_between_steps_moves_the_fingers_in_the_simulated_world() {
+    let _serial = serial();
+    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let host = start(&rig);
+    let sim = simulation(&host);
+    let t: Value = serde_json::from_str(&bh8_trial(&host, &sim, 3)).unwrap();
+    assert_eq!(t["steps"], 300);
+    let (hand, fingers) = (&t["finger_joints"][0][0], &t["finger_joints"][0][1]);
+    assert_eq!(hand, "hand");
+    let fingers = fingers.as_array().unwrap();
+    assert_eq!(fingers.len(), 3);
+    for finger in fingers {
+        // Closed in free air: each finger's proximal joint turned well away from open.
+        let proximal = finger[0].as_f64().unwrap();
+        assert!(proximal > 0.5, "fingers {fingers:?}");
+    }
+    sim.await_fresh_readings().unwrap();
+    let Some(DeviceState::Hand(state)) = host.latest_state("hand").map(|s| s.state) else {
+        panic!("no hand state")
+    };
+    // The command took effect at the first step and the actuators closed at the commanded
+    // 2 rad/s ever since: 300 steps × 2 ms × 2 rad/s = 1.2 rad, short of the 2 rad target.
+    for actuator in &state.joints.positions[..3] {
+        assert!(
+            (actuator - 1.2).abs() < 1e-9,
+            "{:?}",
+            state.joints.positions
+        );
+    }
+}
+
+#[test]
+fn runs_with_the_same_seed_are_bit_identical_and_another_seed_differs() {
+    let _serial = serial();
+    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let host = start(&rig);
+    let sim = simulation(&host);
+    let first = bh8_trial(&host, &sim, 11);
+    let again = bh8_trial(&host, &sim, 11);
+    let other = bh8_trial(&host, &sim, 12);
+    assert_eq!(first, again);
+    // Another seed places the objects differently (placement noise).
+    assert_ne!(first, other);
+    let (a, b): (Value, Value) = (
+        serde_json::from_str(&first).unwrap(),
+        serde_json::from_str(&other).unwrap(),
+    );
+    assert_ne!(a["objects"][0]["pose"], b["objects"][0]["pose"]);
+    assert_eq!(a["finger_joints"], b["finger_joints"]);
+}
+
+#[test]
+fn a_bad_world_text_or_step_is_a_clear_error_and_the_world_carries_on() {
+    let _serial = serial();
+    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let host = start(&rig);
+    let sim = simulation(&host);
+    sim.reset(None, 5).unwrap();
+    sim.step(DT).unwrap();
+
+    let error = sim
+        .reset(Some("World(name: \"broken\", table: ("), 5)
+        .unwrap_err();
+    let SimulationError::Refused { plugin, message } = &error else {
+        panic!("{error}")
+    };
+    assert_eq!(plugin, "tendon-sim-plugin");
+    assert!(
+        message.contains("the world text given to sim/reset"),
+        "{message}"
+    );
+
+    // A valid world without the rig's devices is refused, naming them.
+    let other = std::fs::read_to_string("trees/worlds/household-000.ron")
+        .unwrap()
+        .replace(
+            "(name: \"hand\", model: Bh8)",
+            "(name: \"gripper\", model: Bh8)",
+        );
+    let error = sim.reset(Some(&other), 5).unwrap_err().to_string();
+    assert!(error.contains("`hand`"), "{error}");
+
+    let error = sim.step(Duration::ZERO).unwrap_err().to_string();
+    assert!(error.contains("step size must be positive"), "{error}");
+
+    // None of it touched the world: it steps on from where it was.
+    assert_eq!(sim.step(DT).unwrap(), 2);
+    // And a good world text starts a new trial.
+    let text = std::fs::read_to_string("trees/worlds/household-000.ron").unwrap();
+    assert_eq!(sim.reset(Some(&text), 5).unwrap(), 0);
+    assert_eq!(sim.step(DT).unwrap(), 1);
+}
+
+#[test]
+fn a_panic_inside_the_simulation_is_caught_in_the_plugin_and_reported() {
+    let _serial = serial();
+    let path = plugin_dir()
+        .join("examples")
+        .join(libloading::library_filename("panicking_simulation"));
+    let plugin = load_plugin(&path).unwrap_or_else(|e| panic!("{e}"));
+    let sim = plugin
+        .simulation()
+        .expect("the fixture exports a simulation");
+    assert_eq!(sim.reset(None, 1).unwrap(), 0);
+    let error = sim.step(DT).unwrap_err();
+    let SimulationError::Panicked { plugin, message } = &error else {
+        panic!("{error}")
+    };
+    assert_eq!(plugin, "panicking-simulation");
+    assert!(message.contains("the world fell over"), "{message}");
+    let error = sim.truth().unwrap_err().to_string();
+    assert!(error.contains("no truth today"), "{error}");
+    // The process carries on, and so does the plugin.
+    assert_eq!(sim.reset(None, 2).unwrap(), 0);
+}
+
+#[test]
+fn the_simulation_needs_open_devices_and_a_plugin_of_real_hardware_has_none() {
+    let _serial = serial();
+    let sim_plugin =
+        load_plugin(&plugin_dir().join(libloading::library_filename("tendon_sim_plugin"))).unwrap();
+    // Earlier hosts have stopped: their devices closed, so their worlds are gone.
+    let error = sim_plugin
+        .simulation()
+        .unwrap()
+        .reset(None, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("no simulated device is open"), "{error}");
+    let example =
+        load_plugin(&plugin_dir().join(libloading::library_filename("tendon_plugin_example")))
+            .unwrap();
+    assert!(example.simulation().is_none());
+}
+
+#[test]
+fn a_rig_mixing_simulated_and_real_devices_says_which_are_which() {
+    let _serial = serial();
+    let dir = std::env::temp_dir().join(format!("tendon-sim-plugin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mixed.ron");
+    let world = repo_root().join("trees/worlds/household-000.ron");
+    std::fs::write(
+        &path,
+        format!(
+            r#"(
+    name: "mixed",
+    devices: [
+        (name: "ft", kind: wrench, plugin: "tendon-sim-plugin", driver: "sim-ft", rate_hz: 100.0,
+         config: (world: "{}", seed: 1, device: "ft")),
+        (name: "gripper", kind: hand, plugin: "tendon-plugin-example", driver: "sim-gripper",
+         rate_hz: 100.0,
+         config: (max_aperture_m: 0.085, max_speed_m_s: 0.15, max_force_n: 60.0),
+         limits: (joints: [(name: "aperture", min: 0.0, max: 0.085, max_speed: 0.1)],
+                  max_grip_force_n: 40.0)),
+    ],
+)
+"#,
+            world.display()
+        ),
+    )
+    .unwrap();
+    let rig = load_rig(&path);
+    let host = start(&rig);
+    let mix = host.simulation().unwrap_err();
+    assert!(
+        matches!(&mix, SimulationMix::SimulatedAndReal { simulated, real, .. }
+            if simulated == &["ft".to_string()]
+                && real == &[("gripper".to_string(), "tendon-plugin-example".to_string())]),
+        "{mix:?}"
+    );
+    let message = mix.to_string();
+    assert!(
+        message.contains("mixes simulated and real devices") && message.contains("`gripper`"),
+        "{message}"
+    );
+    drop(host);
+    let _ = std::fs::remove_dir_all(dir);
+}
