@@ -554,7 +554,13 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
     tree.finish();
     drop(tree);
     drop(estop);
-    drop(bridge.close());
+    let host = bridge.close();
+    assert_eq!(
+        Arc::strong_count(&host),
+        1,
+        "closing the bridge releases the host, so dropping it stops every device"
+    );
+    drop(host);
     transport::session::close(&session);
 }
 
