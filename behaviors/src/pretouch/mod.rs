@@ -30,6 +30,18 @@
 //!
 //! Units: metres and radians everywhere; readings raw (counts) or on 000's 1..100 scale,
 //! as each function says.
+//!
+//! The simulated BH8's calibration set ships as `trees/calibration/sim_bh8_proximity.ron`
+//! (generated from `tendon-sim`'s proximity model by `behaviors/tests/sim_calibration.rs`,
+//! which also checks the file still matches the simulator).
+//!
+//! # Cost
+//!
+//! `cargo bench -p tendon-behaviors --bench belief_update` (shipped calibration, default
+//! 20 × 31 × 31 belief grid, three sensors): one finger's update ≈ 0.2 ms and an estimate
+//! ≈ 0.19 ms on the 2-vCPU build machine under a load average of 2.4–3 (other builds);
+//! the precomputed forward model (21 × 33 × 33 nodes × 4 `f32` lanes) is 357 KiB, the
+//! filter 98 KiB per finger, and tabulating the model takes ≈ 45 ms, once.
 
 pub mod approach;
 pub mod belief;
