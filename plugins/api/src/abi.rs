@@ -5,7 +5,9 @@
 //! in. The host reads it in this order, refusing at the first mismatch:
 //! [`PluginDeclaration::abi_version`] and [`PluginDeclaration::declaration_size`] (before any
 //! other field: a future ABI may have a different layout after them), then
-//! [`PluginDeclaration::api_version`], then the driver table.
+//! [`PluginDeclaration::api_version`], then the driver table. A plugin may also export
+//! [`SIMULATION_ENTRY_POINT`], returning a [`SimulationDeclaration`] (lock-step control of a
+//! simulated world; see [`crate::simulation`]), checked the same way — version and size first.
 
 use std::ffi::{CStr, c_char, c_void};
 

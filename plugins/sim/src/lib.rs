@@ -27,7 +27,10 @@
 //! - [`world`]: stepping; [`truth`]: ground truth; [`outcomes`]: lift-and-shake, handover,
 //!   fall caught; [`trial`]: a scripted approach–close–lift trial (benchmark unit).
 //! - [`driver`]: the simulated devices behind `tendon-plugin-api`'s `Driver` trait, one
-//!   shared world per (world file, seed), and the `sim/step` / `sim/truth` functions.
+//!   shared world per (world file, seed), the lock-step rule (reads see the last step,
+//!   commands take effect at the next), and [`driver::LockStep`], the plugin ABI's
+//!   simulation interface (`sim/reset`, `sim/step`, `sim/truth`). The cdylib tendon loads is
+//!   the thin `plugin/` crate, `tendon-sim-plugin`.
 //!
 //! ## Physical model and its simplifications
 //!
