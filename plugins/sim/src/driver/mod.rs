@@ -311,11 +311,11 @@ impl Attachment {
 
 impl Drop for Attachment {
     fn drop(&mut self) {
-        // Lock order everywhere: the table, then a session.
-        let Ok(mut table) = SESSIONS.lock() else {
-            return;
-        };
-        let Ok(mut s) = self.world.lock() else { return };
+        // Lock order everywhere: the table, then a session. A session poisoned by a panic
+        // while stepping is still unregistered, so that it ends with its last device and the
+        // next rig starts afresh.
+        let mut table = SESSIONS.lock().unwrap_or_else(|p| p.into_inner());
+        let mut s = self.world.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(i) = s
             .devices
             .iter()
