@@ -346,10 +346,49 @@ impl BeliefFilter {
             let b = mt.dot(t) / mt.y;
             let u0 = ((a * bel_d_min + b - tg.d.min) * t_inv_step) as f32;
             let du = (a * bel_d_step * t_inv_step) as f32;
-            for (i, l) in slice.iter_mut().enumerate() {
-                let u = (u0 + du * i as f32).clamp(0.0, t_last);
+            // u is increasing in i (du > 0): states before `first` see the surface nearer
+            // than the table's first distance, states from `end` on beyond its last; both are
+            // clamped to the end profiles (constant extrapolation), the rest interpolate.
+            let first = if u0 >= 0.0 {
+                0
+            } else {
+                ((-u0 / du).ceil() as usize).min(nd)
+            };
+            let end = if u0 > t_last {
+                first
+            } else {
+                (((t_last - u0) / du).floor() as usize + 1).clamp(first, nd)
+            };
+            let error = |p: &[f32; TABLE_LANES]| {
+                let mut ll = 0.0f32;
+                for s in 0..TABLE_LANES {
+                    let e = o[s] - p[s];
+                    ll += e * e;
+                }
+                -inv_two_var * ll
+            };
+            let (near_ll, far_ll) = (error(&profile[0]), error(&profile[tnd - 1]));
+            let (near, rest) = slice.split_at_mut(first);
+            let (middle, far) = rest.split_at_mut(end - first);
+            for l in near.iter_mut() {
+                *l = gamma * (*l - shift) + near_ll;
+                if *l > max_log {
+                    max_log = *l;
+                }
+            }
+            for l in far.iter_mut() {
+                *l = gamma * (*l - shift) + far_ll;
+                if *l > max_log {
+                    max_log = *l;
+                }
+            }
+            let mut u = u0 + du * first as f32;
+            for l in middle.iter_mut() {
+                // `as` saturates, and rounding can put u a hair outside [0, t_last]: the index
+                // stays in range and f a hair outside [0, 1].
                 let i0 = (u as usize).min(tnd - 2);
                 let f = u - i0 as f32;
+                u += du;
                 let (p0, p1) = (profile[i0], profile[i0 + 1]);
                 let mut ll = 0.0f32;
                 for s in 0..TABLE_LANES {
