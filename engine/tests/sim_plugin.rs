@@ -129,6 +129,26 @@ fn close_bh8() -> DeviceCommand {
     }))
 }
 
+/// The shipped WAM rig with a watchdog that cannot trip during a test. The host's watchdog
+/// runs on wall time, not simulated time: on a heavily loaded machine a pause between two
+/// re-sent commands could otherwise trip it and stop the hand at a step that depends on the
+/// machine, not on the run.
+fn patient_wam_rig() -> Rig {
+    let text = std::fs::read_to_string(shipped_rig("sim_barrett_wam.ron")).unwrap();
+    assert!(text.contains("command_timeout_s: 0.5"));
+    let dir = std::env::temp_dir().join(format!("tendon-sim-plugin-wam-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sim_barrett_wam.ron");
+    std::fs::write(
+        &path,
+        text.replace("command_timeout_s: 0.5", "command_timeout_s: 60.0"),
+    )
+    .unwrap();
+    let rig = load_rig(&path);
+    let _ = std::fs::remove_dir_all(dir);
+    rig
+}
+
 /// One lock-step trial on the WAM rig: reset with `seed`, close the hand in free air (the
 /// command re-sent every 5 steps, as a tree ticking at 100 Hz would), 300 steps of 2 ms.
 /// Returns the truth JSON text at the end.
@@ -146,7 +166,7 @@ fn bh8_trial(host: &DriverHost, sim: &PluginSimulation, seed: u64) -> String {
 #[test]
 fn a_hand_command_sent_between_steps_moves_the_fingers_in_the_simulated_world() {
     let _serial = serial();
-    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let rig = patient_wam_rig();
     let host = start(&rig);
     let sim = simulation(&host);
     let t: Value = serde_json::from_str(&bh8_trial(&host, &sim, 3)).unwrap();
@@ -178,7 +198,7 @@ fn a_hand_command_sent_between_steps_moves_the_fingers_in_the_simulated_world() 
 #[test]
 fn runs_with_the_same_seed_are_bit_identical_and_another_seed_differs() {
     let _serial = serial();
-    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let rig = patient_wam_rig();
     let host = start(&rig);
     let sim = simulation(&host);
     let first = bh8_trial(&host, &sim, 11);
