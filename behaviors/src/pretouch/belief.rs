@@ -31,8 +31,8 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 
-use super::calibration::{NORMALISED_FLOOR, Readings};
-use super::lwlr::{ForwardTable, TABLE_LANES};
+use super::calibration::{CONSTELLATION_SENSORS, NORMALISED_FLOOR, Readings};
+use super::lwlr::ForwardTable;
 use super::pose_grid::PoseGrid;
 use super::surface_pose::{MIN_VISIBLE_COS, SurfacePose, fast_atan2, surface_normal};
 
@@ -116,8 +116,12 @@ pub struct BeliefFilter {
     log_belief: Vec<f32>,
     /// Largest value of `log_belief`.
     max_log: f32,
-    /// Scratch: one orientation's table profile along d, blended over the angles.
-    profile: Vec<[f32; TABLE_LANES]>,
+    /// Scratch: one orientation's table row (sensor-major), blended over the angles.
+    profile: Vec<f32>,
+    /// Scratch: |o − C(d_n)|² at each table distance of the blended row.
+    err_sq: Vec<f32>,
+    /// Scratch: (o − C(d_n)) · (o − C(d_{n+1})) for neighbouring table distances.
+    err_cross: Vec<f32>,
     /// Pad pose in the world at the first observation (a_0).
     reference: Option<Isometry3<f64>>,
     updates: u64,
@@ -156,7 +160,9 @@ impl BeliefFilter {
             normals,
             log_belief: vec![0.0; grid.len()],
             max_log: 0.0,
-            profile: vec![[0.0; TABLE_LANES]; table.grid().d.count],
+            profile: vec![0.0; CONSTELLATION_SENSORS * table.grid().d.count],
+            err_sq: vec![0.0; table.grid().d.count],
+            err_cross: vec![0.0; table.grid().d.count],
             reference: None,
             updates: 0,
         })
@@ -211,11 +217,11 @@ impl BeliefFilter {
             return Err(BeliefError::BadInput("pad pose is not finite".into()));
         }
         let tg = *table.grid();
-        if tg.d.count > self.profile.len() {
+        if tg.d.count > self.err_sq.len() {
             return Err(BeliefError::Config(format!(
                 "table has {} distances, the filter was made for {}",
                 tg.d.count,
-                self.profile.len()
+                self.err_sq.len()
             )));
         }
         let reference = *self.reference.get_or_insert(*pad_pose);
@@ -275,18 +281,9 @@ impl BeliefFilter {
     ) -> f32 {
         let tg = *table.grid();
         let inv_two_var = (0.5 / (self.params.sigma * self.params.sigma)) as f32;
-        let o = [
-            observation[0] as f32,
-            observation[1] as f32,
-            observation[2] as f32,
-            0.0,
-        ];
+        let o = observation.map(|v| v as f32);
         let floor = NORMALISED_FLOOR as f32;
-        let unseen_ll = -inv_two_var
-            * o[..3]
-                .iter()
-                .map(|v| (v - floor) * (v - floor))
-                .sum::<f32>();
+        let unseen_ll = -inv_two_var * o.iter().map(|v| (v - floor) * (v - floor)).sum::<f32>();
         let gamma = self.params.forgetting as f32;
         let shift = self.max_log;
 
@@ -297,9 +294,10 @@ impl BeliefFilter {
         let t_last = (tnd - 1) as f32;
         let (x_min, x_inv, x_cells) = (tg.x_rot.min, 1.0 / tg.x_rot.step(), tg.x_rot.count - 1);
         let (z_min, z_inv, z_cells) = (tg.z_rot.min, 1.0 / tg.z_rot.step(), tg.z_rot.count - 1);
-        let flat = table.values().as_flattened();
-        let row_len = TABLE_LANES * tnd;
-        let profile = &mut self.profile[..tnd];
+        let row_len = CONSTELLATION_SENSORS * tnd;
+        let profile = &mut self.profile[..row_len];
+        let err_sq = &mut self.err_sq[..tnd];
+        let err_cross = &mut self.err_cross[..tnd - 1];
         let mut max_log = f32::NEG_INFINITY;
 
         for (jk, m0) in self.normals.iter().enumerate() {
@@ -326,20 +324,30 @@ impl BeliefFilter {
                 fx * (1.0 - fz),
                 fx * fz,
             ];
-            // Blend the four distance profiles around it (flat runs of f32: vectorised).
-            let row = |j: usize, k: usize| {
-                let start = TABLE_LANES * tg.index(0, j, k);
-                &flat[start..start + row_len]
-            };
+            // Blend the four rows around it (flat runs of f32: vectorised).
             let (r0, r1, r2, r3) = (
-                row(j0, k0),
-                row(j0, k0 + 1),
-                row(j0 + 1, k0),
-                row(j0 + 1, k0 + 1),
+                table.row(j0, k0),
+                table.row(j0, k0 + 1),
+                table.row(j0 + 1, k0),
+                table.row(j0 + 1, k0 + 1),
             );
-            let p = profile.as_flattened_mut();
-            for ((((p, a), b), c), d) in p.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
+            for ((((p, a), b), c), d) in profile.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
                 *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
+            }
+            // The squared error at each table distance, and the cross terms between
+            // neighbours: with e(f) = (1 − f)·e_n + f·e_{n+1} along d, the interpolated
+            // squared error is (1 − f)²|e_n|² + 2f(1 − f) e_n·e_{n+1} + f²|e_{n+1}|² exactly,
+            // so the per-state work is three loads and a few multiplies.
+            let (c0, rest) = profile.split_at(tnd);
+            let (c1, c2) = rest.split_at(tnd);
+            for (n, q) in err_sq.iter_mut().enumerate() {
+                let (e0, e1, e2) = (o[0] - c0[n], o[1] - c1[n], o[2] - c2[n]);
+                *q = e0 * e0 + e1 * e1 + e2 * e2;
+            }
+            for (n, q) in err_cross.iter_mut().enumerate() {
+                *q = (o[0] - c0[n]) * (o[0] - c0[n + 1])
+                    + (o[1] - c1[n]) * (o[1] - c1[n + 1])
+                    + (o[2] - c2[n]) * (o[2] - c2[n + 1]);
             }
             // d_t = a·d_0 + b along the current pad normal; in table units u_i = u_0 + i·du.
             let a = m0.y / mt.y;
@@ -359,15 +367,7 @@ impl BeliefFilter {
             } else {
                 (((t_last - u0) / du).floor() as usize + 1).clamp(first, nd)
             };
-            let error = |p: &[f32; TABLE_LANES]| {
-                let mut ll = 0.0f32;
-                for s in 0..TABLE_LANES {
-                    let e = o[s] - p[s];
-                    ll += e * e;
-                }
-                -inv_two_var * ll
-            };
-            let (near_ll, far_ll) = (error(&profile[0]), error(&profile[tnd - 1]));
+            let (near_ll, far_ll) = (-inv_two_var * err_sq[0], -inv_two_var * err_sq[tnd - 1]);
             let (near, rest) = slice.split_at_mut(first);
             let (middle, far) = rest.split_at_mut(end - first);
             for l in near.iter_mut() {
@@ -389,12 +389,8 @@ impl BeliefFilter {
                 let i0 = (u as usize).min(tnd - 2);
                 let f = u - i0 as f32;
                 u += du;
-                let (p0, p1) = (profile[i0], profile[i0 + 1]);
-                let mut ll = 0.0f32;
-                for s in 0..TABLE_LANES {
-                    let e = o[s] - (p0[s] + f * (p1[s] - p0[s]));
-                    ll += e * e;
-                }
+                let g = 1.0 - f;
+                let ll = g * g * err_sq[i0] + 2.0 * f * g * err_cross[i0] + f * f * err_sq[i0 + 1];
                 *l = gamma * (*l - shift) - inv_two_var * ll;
                 if *l > max_log {
                     max_log = *l;
@@ -599,12 +595,10 @@ mod tests {
         let o = [60.0, 40.0, 20.0];
         f.update(&table, &o, &Isometry3::identity()).unwrap();
         let p = f.probabilities();
-        let lik: Vec<f64> = table
-            .values()
-            .iter()
+        let lik: Vec<f64> = (0..g.len())
+            .map(|n| table.value(n))
             .map(|c| {
                 let e2: f64 = (0..3).map(|s| (o[s] - c[s] as f64).powi(2)).sum();
-                assert_eq!(c[3], 0.0);
                 (-e2 / (2.0 * OBSERVATION_SIGMA * OBSERVATION_SIGMA)).exp()
             })
             .collect();

@@ -230,12 +230,19 @@ impl ForwardModel {
 
     /// Evaluate the model once at every node of `grid`.
     pub fn tabulate(&self, grid: PoseGrid) -> ForwardTable {
-        let values = (0..grid.len())
-            .map(|n| {
-                let [a, b, c] = self.predict(&grid.pose_at(n));
-                [a as f32, b as f32, c as f32, 0.0]
-            })
-            .collect();
+        let nd = grid.d.count;
+        let mut values = vec![0.0f32; CONSTELLATION_SENSORS * grid.len()];
+        for (n, row) in values
+            .chunks_exact_mut(CONSTELLATION_SENSORS * nd)
+            .enumerate()
+        {
+            for i in 0..nd {
+                let r = self.predict(&grid.pose_at(n * nd + i));
+                for s in 0..CONSTELLATION_SENSORS {
+                    row[s * nd + i] = r[s] as f32;
+                }
+            }
+        }
         ForwardTable { grid, values }
     }
 
@@ -273,16 +280,16 @@ fn insert_nearest(best: &mut [(usize, f64); NEIGHBOURS], idx: usize, r2: f64) {
     }
 }
 
-/// Lanes per table node: sensors 1–3 and one lane of zero padding, so that a node is one
-/// 16-byte SIMD word and a distance profile a flat run of `f32`s the belief update blends
-/// with vector instructions.
-pub const TABLE_LANES: usize = 4;
-
 /// The forward model precomputed at every node of a grid, `f32` per sensor.
+///
+/// Layout: one *row* per orientation (x_rot_j, z_rot_k), rows in grid order; within a row,
+/// sensor 1's readings at every distance, then sensor 2's, then sensor 3's
+/// (`[(j·n_z + k)][sensor][i]`). A row is one contiguous run the belief update blends with
+/// vector instructions, and each sensor's distance profile is contiguous within it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForwardTable {
     grid: PoseGrid,
-    values: Vec<[f32; TABLE_LANES]>,
+    values: Vec<f32>,
 }
 
 impl ForwardTable {
@@ -291,9 +298,20 @@ impl ForwardTable {
         &self.grid
     }
 
-    /// The readings at every node, in grid order: sensors 1–3 in lanes 0–2, lane 3 zero.
-    pub fn values(&self) -> &[[f32; TABLE_LANES]] {
-        &self.values
+    /// Readings of sensors 1–3 at node `index` (grid order).
+    pub fn value(&self, index: usize) -> [f32; CONSTELLATION_SENSORS] {
+        let nd = self.grid.d.count;
+        let (row, i) = (index / nd, index % nd);
+        let base = row * CONSTELLATION_SENSORS * nd;
+        std::array::from_fn(|s| self.values[base + s * nd + i])
+    }
+
+    /// The row of orientation node (j, k): `CONSTELLATION_SENSORS × d.count` readings,
+    /// sensor-major (type docs).
+    pub fn row(&self, j: usize, k: usize) -> &[f32] {
+        let len = CONSTELLATION_SENSORS * self.grid.d.count;
+        let start = (j * self.grid.z_rot.count + k) * len;
+        &self.values[start..start + len]
     }
 
     /// Trilinear interpolation of the table at `s`, each coordinate clamped to the grid
@@ -307,7 +325,7 @@ impl ForwardTable {
         for (dj, wx) in [(0, 1.0 - fx), (1, fx)] {
             for (dk, wz) in [(0, 1.0 - fz), (1, fz)] {
                 for (di, wd) in [(0, 1.0 - fd), (1, fd)] {
-                    let v = &self.values[g.index(i + di, j + dj, k + dk)];
+                    let v = self.value(g.index(i + di, j + dj, k + dk));
                     let w = wx * wz * wd;
                     for s in 0..CONSTELLATION_SENSORS {
                         out[s] += w * v[s] as f64;
@@ -542,7 +560,10 @@ mod tests {
         )
         .unwrap();
         let table = model.tabulate(table_grid);
-        assert_eq!(table.values().len(), 13 * 11 * 9);
+        // Node (i, j, k)'s readings sit in row (j, k) at s · 13 + i.
+        let row = table.row(4, 5);
+        let v = table.value(table_grid.index(3, 4, 5));
+        assert_eq!([row[3], row[13 + 3], row[26 + 3]], v);
         for n in [0, 17, 500, 13 * 11 * 9 - 1] {
             let s = table_grid.pose_at(n);
             let t = table.lookup(&s);
@@ -557,12 +578,11 @@ mod tests {
         let mid = SurfacePose::new(0.5 * (a.d + b.d), a.x_rot, a.z_rot);
         let (ta, tb, tm) = (table.lookup(&a), table.lookup(&b), table.lookup(&mid));
         assert!((tm[0] - 0.5 * (ta[0] + tb[0])).abs() < 1e-4);
-        // 13·11·9 nodes × 4 lanes × 4 bytes, plus the struct.
+        // 13·11·9 nodes × 3 sensors × 4 bytes, plus the struct.
         assert_eq!(
             table.memory_bytes(),
-            13 * 11 * 9 * 16 + std::mem::size_of::<ForwardTable>()
+            13 * 11 * 9 * 12 + std::mem::size_of::<ForwardTable>()
         );
-        assert!(table.values().iter().all(|v| v[3] == 0.0));
     }
 
     #[test]
