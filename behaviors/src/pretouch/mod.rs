@@ -38,10 +38,12 @@
 //! # Cost
 //!
 //! `cargo bench -p tendon-behaviors --bench belief_update` (shipped calibration, default
-//! 20 × 31 × 31 belief grid, three sensors): one finger's update ≈ 0.2 ms and an estimate
-//! ≈ 0.19 ms on the 2-vCPU build machine under a load average of 2.4–3 (other builds);
-//! the precomputed forward model (21 × 33 × 33 nodes × 4 `f32` lanes) is 357 KiB, the
-//! filter 98 KiB per finger, and tabulating the model takes ≈ 45 ms, once.
+//! 20 × 31 × 31 belief grid, three sensors), on the 2-vCPU build machine while other builds
+//! ran (load average ≈ 2.5): one finger's update ≈ 0.16 ms, a three-finger hand ≈ 0.47 ms,
+//! an estimate (expectation and spread) ≈ 0.16 ms. The precomputed forward model
+//! (21 × 33 × 33 nodes × 3 sensors, `f32`) holds 268 KiB and takes ≈ 40–50 ms to tabulate,
+//! once; each finger's filter holds 98 KiB. Updates allocate nothing
+//! (`tests/belief_allocation.rs`).
 
 pub mod approach;
 pub mod belief;
