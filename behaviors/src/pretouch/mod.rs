@@ -39,7 +39,8 @@
 //!
 //! `cargo bench -p tendon-behaviors --bench belief_update` (shipped calibration, default
 //! 20 × 31 × 31 belief grid, three sensors), on the 2-vCPU build machine while other builds
-//! ran (load average ≈ 2.5): one finger's update ≈ 0.16 ms, a three-finger hand ≈ 0.47 ms,
+//! ran (load average ≈ 2.5): one finger's update 0.16–0.22 ms between runs, a three-finger
+//! hand 0.47–0.62 ms,
 //! an estimate (expectation and spread) ≈ 0.16 ms. The precomputed forward model
 //! (21 × 33 × 33 nodes × 3 sensors, `f32`) holds 268 KiB and takes ≈ 40–50 ms to tabulate,
 //! once; each finger's filter holds 98 KiB. Updates allocate nothing
