@@ -343,7 +343,6 @@ fn sustained(session: &Session, secs: f64) {
     let ft = WrenchClient::new(link(session, "ft")).unwrap();
     let arm = ArmClient::new(link(session, "arm")).unwrap();
     let skin = TactileClient::new(link(session, "skin")).unwrap();
-    let (mut seen_ft, mut seen_arm, mut seen_skin) = (0u64, 0u64, 0u64);
     let (mut new_ft, mut new_arm, mut new_skin) = (0u64, 0u64, 0u64);
     let mut refused = 0u64;
     let mut late = 0u64;
@@ -355,9 +354,9 @@ fn sustained(session: &Session, secs: f64) {
     {
         std::thread::sleep(Duration::from_millis(1));
     }
-    seen_ft = ft.reading().map_or(0, |s| s.sequence);
-    seen_arm = arm.state().map_or(0, |s| s.sequence);
-    seen_skin = skin.reading().map_or(0, |s| s.sequence);
+    let mut seen_ft = ft.reading().map_or(0, |s| s.sequence);
+    let mut seen_arm = arm.state().map_or(0, |s| s.sequence);
+    let mut seen_skin = skin.reading().map_or(0, |s| s.sequence);
     let period = Duration::from_millis(1);
     let start = Instant::now();
     let mut next = start;

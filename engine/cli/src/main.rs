@@ -213,6 +213,10 @@ struct RunArgs {
     /// config reaches (a router), not by this process.
     #[arg(long)]
     remote: bool,
+    /// Refuse device readings older than this (s), for every device (default: each device's
+    /// own maximum age, from its host: five periods, at least 50 ms).
+    #[arg(long = "max-age")]
+    max_age_s: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -500,6 +504,17 @@ fn start_link(
     tree_name: &str,
     stop: Arc<AtomicBool>,
 ) -> Result<RunLink, String> {
+    let max_age = match args.max_age_s {
+        Some(s) => match Duration::try_from_secs_f64(s) {
+            Ok(d) if s > 0.0 => Some(d),
+            _ => {
+                return Err(format!(
+                    "--max-age must be a positive number of seconds, not {s}"
+                ));
+            }
+        },
+        None => None,
+    };
     let split = !args.net.connect.is_empty() || args.remote;
     let session = transport::session::open(&args.net.options()).map_err(|e| e.to_string())?;
     let bridge = if split {
@@ -519,7 +534,11 @@ fn start_link(
             }
         }
     };
-    match TreeTransport::new(&session, &rig.name, tree_name, stop, TreeOptions::default()) {
+    let options = TreeOptions {
+        max_age,
+        ..TreeOptions::default()
+    };
+    match TreeTransport::new(&session, &rig.name, tree_name, stop, options) {
         Ok(transport) => Ok(RunLink {
             session,
             bridge,
@@ -627,10 +646,10 @@ fn run_trials(
         if interactive {
             eprint!("\r\x1b[2K");
         }
-        if let Some(t) = trace {
-            if let Err(e) = t.finish() {
-                eprintln!("error: writing the trace: {e}");
-            }
+        if let Some(t) = trace
+            && let Err(e) = t.finish()
+        {
+            eprintln!("error: writing the trace: {e}");
         }
         if summary.status == Status::Success {
             successes += 1;
@@ -711,10 +730,7 @@ fn device_statuses(host: Option<&DriverHost>) -> serde_json::Value {
     let Some(h) = host else { return json!({}) };
     let mut out = serde_json::Map::new();
     for (name, _) in h.devices() {
-        let status = h
-            .status(&name)
-            .map(|s| format!("{s:?}"))
-            .unwrap_or_default();
+        let status = h.status(name).map(|s| format!("{s:?}")).unwrap_or_default();
         out.insert(name.to_string(), json!(status));
     }
     serde_json::Value::Object(out)

@@ -106,7 +106,8 @@ fn the_same_tree_gives_the_same_result_in_one_process_and_split_run_after_run() 
     let _serial = serial();
     let one = temp("one.json");
     let out = tendon()
-        .args(["run", MOVE, "--wall-clock", "--report"])
+        // --max-age 0.2 as the split runs get from their host (see `host`).
+        .args(["run", MOVE, "--wall-clock", "--max-age", "0.2", "--report"])
         .arg(&one)
         .output()
         .unwrap();
@@ -356,4 +357,93 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
         }),
         "{listing}"
     );
+}
+
+/// Runs `tendon echo KEY --connect EP` in the background while `run` runs, then returns
+/// what it printed.
+fn echo_during(ep: &str, key: &str, run: impl FnOnce()) -> String {
+    let child = tendon()
+        .args(["echo", key, "--connect", ep, "--timeout", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut echo = Proc(child);
+    // No readiness signal from echo's subscription: give it time to be declared.
+    std::thread::sleep(Duration::from_millis(700));
+    run();
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = echo.0.kill();
+    let mut out = String::new();
+    use std::io::Read;
+    echo.0
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
+    out
+}
+
+#[test]
+fn a_running_tree_publishes_its_status_and_blackboard_in_one_process_and_split() {
+    let _serial = serial();
+    // One process, with a listener so that echo can watch it: the slow move runs, echo
+    // attaches, Ctrl-C halts the tree, whose transitions and blackboard echo then shows.
+    let ep = free_endpoint();
+    let mut run = Proc(
+        tendon()
+            // --max-age 0.2: see `host` (this machine's scheduling stalls).
+            .args([
+                "run",
+                SLOW,
+                "--wall-clock",
+                "--listen",
+                &ep,
+                "--max-age",
+                "0.2",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    assert!(
+        eventually(Duration::from_secs(10), || devices(&ep)
+            .contains("example_gripper/arm")),
+        "the one-process run should serve its devices on {ep}"
+    );
+    let seen = echo_during(&ep, "tendon/example_gripper/tree/**", || {
+        let pid = run.0.id().to_string();
+        let killed = Command::new("kill").args(["-INT", &pid]).status().unwrap();
+        assert!(killed.success());
+        let _ = run.0.wait();
+    });
+    assert!(
+        seen.contains("tendon/example_gripper/tree/SlowMove/status {\"tree\":\"SlowMove\"")
+            && seen.contains("\"path\":\"slow\",\"from\":\"Running\",\"to\":\"Idle\"")
+            && seen.contains("<liveliness: gone>"),
+        "{seen}"
+    );
+    // Split: the tree's messages reach echo through the host's router.
+    let ep = free_endpoint();
+    let _host = host(&ep);
+    let seen = echo_during(&ep, "tendon/example_gripper/tree/**", || {
+        let out = tendon()
+            .args(["run", MOVE, "--wall-clock", "--connect", &ep])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    });
+    assert!(
+        seen.contains("tree/Move/status {")
+            && seen.contains("\"path\":\"Sequence/close\"")
+            && seen.contains("tree/Move/bb/closed {"),
+        "{seen}"
+    );
+    assert!(!seen.contains("cannot decode"), "{seen}");
 }

@@ -161,14 +161,11 @@ impl DeviceLink {
             .timeout(timeout)
             .wait()
             .map_err(zerr)?;
-        let mut info = None;
-        while let Ok(reply) = replies.recv() {
-            match reply.result() {
+        // The first answer decides (one host serves a device).
+        let info = match replies.recv() {
+            Ok(reply) => match reply.result() {
                 Ok(sample) => match decode::<InfoMsg>(&sample.payload().to_bytes()) {
-                    Ok(i) => {
-                        info = Some(i);
-                        break;
-                    }
+                    Ok(i) => Some(i),
                     Err(e) => return Err(unreachable(format!("its info does not decode: {e}"))),
                 },
                 Err(e) => {
@@ -177,8 +174,9 @@ impl DeviceLink {
                         e.payload().try_to_string().unwrap_or_default()
                     )));
                 }
-            }
-        }
+            },
+            Err(_) => None,
+        };
         let info = info.ok_or_else(|| {
             unreachable(format!(
                 "no answer to `{}` within {:.1} s (is its host running, and reachable from \
