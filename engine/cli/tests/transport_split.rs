@@ -447,3 +447,82 @@ fn a_running_tree_publishes_its_status_and_blackboard_in_one_process_and_split()
     );
     assert!(!seen.contains("cannot decode"), "{seen}");
 }
+
+/// The process's open sockets and its thread count, from /proc.
+#[cfg(target_os = "linux")]
+fn sockets_and_threads(pid: u32) -> (usize, usize) {
+    let sockets = std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| {
+                    std::fs::read_link(e.path())
+                        .map(|t| t.to_string_lossy().starts_with("socket:"))
+                        .unwrap_or(false)
+                })
+                .count()
+        })
+        .unwrap_or(0);
+    let threads = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .map(|d| d.count())
+        .unwrap_or(0);
+    (sockets, threads)
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_default_run_opens_no_socket() {
+    let _serial = serial();
+    let mut run = Proc(
+        tendon()
+            .args(["run", SLOW, "--wall-clock", "--max-age", "0.2"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let pid = run.0.id();
+    // Running: the main thread, the supervisor, two device threads, the state publisher
+    // and zenoh's runtime threads exist.
+    assert!(
+        eventually(Duration::from_secs(10), || sockets_and_threads(pid).1 >= 6),
+        "the run should be up: {:?} (sockets, threads)",
+        sockets_and_threads(pid)
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let (sockets, threads) = sockets_and_threads(pid);
+    assert!(run.0.try_wait().unwrap().is_none(), "still running");
+    eprintln!("one-process run: {sockets} sockets, {threads} threads");
+    assert_eq!(
+        sockets, 0,
+        "a one-process run has {sockets} sockets ({threads} threads)"
+    );
+    let interrupted = Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(interrupted.success());
+    let _ = run.0.wait();
+    // The count does see sockets: the same run with a listener has at least one.
+    let ep = free_endpoint();
+    let run = Proc(
+        tendon()
+            .args([
+                "run",
+                SLOW,
+                "--wall-clock",
+                "--max-age",
+                "0.2",
+                "--listen",
+                &ep,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let pid = run.0.id();
+    assert!(
+        eventually(Duration::from_secs(10), || sockets_and_threads(pid).0 >= 1),
+        "a run with --listen should show its listening socket"
+    );
+}
