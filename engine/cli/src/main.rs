@@ -223,7 +223,9 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("TENDON_LOG")
-                .unwrap_or_else(|_| "warn".into()),
+                // zenoh's own warnings (connection retries, scouting) are noise at the
+                // command line; its errors are reported by tendon.
+                .unwrap_or_else(|_| "warn,zenoh=error".into()),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -865,7 +867,11 @@ fn echo(args: EchoArgs) -> ExitCode {
     let key = match zenoh::key_expr::KeyExpr::try_from(args.key_expr.clone()) {
         Ok(k) => k,
         Err(e) => {
-            eprintln!("error: `{}` is not a key expression: {e}", args.key_expr);
+            eprintln!(
+                "error: `{}` is not a key expression: {}",
+                args.key_expr,
+                transport::session::without_source_location(&e.to_string())
+            );
             return ExitCode::FAILURE;
         }
     };

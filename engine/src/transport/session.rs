@@ -133,14 +133,73 @@ fn load_file(path: &Path) -> Result<Config, SessionError> {
 /// current-thread tokio runtime), and close it with [`close`] before the process exits.
 pub fn open(options: &SessionOptions) -> Result<Session, SessionError> {
     let c = config(options)?;
-    zenoh::open(c)
-        .wait()
-        .map_err(|e| SessionError::Open(e.to_string()))
+    zenoh::open(c).wait().map_err(|e| {
+        let mut message = without_source_location(&e.to_string());
+        if let Mode::Network { listen, connect } = &options.mode
+            && listen.is_empty()
+            && !connect.is_empty()
+        {
+            message = format!(
+                "{message} (nothing answers at {}: is `tendon host` running there?)",
+                connect.join(", ")
+            );
+        }
+        SessionError::Open(message)
+    })
+}
+
+/// zenoh's error texts end in ` at <source file>:<line>` (several times when nested): what
+/// a user needs is the part before.
+pub fn without_source_location(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(" at /") {
+        out.push_str(&rest[..i]);
+        // Skip to the end of the location: the next `.`-terminated path:line, or `]`.
+        let after = &rest[i + 4..];
+        let end = after
+            .find(|c: char| c == ']' || c.is_whitespace())
+            .unwrap_or(after.len());
+        rest = &after[end..];
+    }
+    out.push_str(rest);
+    out.trim_end_matches(['.', ' ']).trim().to_string()
 }
 
 /// Closes a session (zenoh's own close timeout bounds the wait).
 pub fn close(session: &Session) {
     if let Err(e) = session.close().wait() {
         tracing::warn!("closing the zenoh session: {e}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn source_locations_are_cut_from_zenoh_errors() {
+        let e = "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!  at /root/.cargo/registry/src/zenoh-1.10.2/src/net/runtime/orchestrator.rs:447.";
+        assert_eq!(
+            without_source_location(e),
+            "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!"
+        );
+        assert_eq!(without_source_location("plain"), "plain");
+    }
+
+    #[test]
+    fn the_default_config_has_no_listener_no_connection_and_no_scouting() {
+        let c = config(&SessionOptions::default()).unwrap();
+        assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
+        assert_eq!(c.get_json("connect/endpoints").unwrap(), "[]");
+        assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+        let bad = config(&SessionOptions {
+            mode: Mode::Network {
+                listen: vec!["nonsense".into()],
+                connect: vec![],
+            },
+            ..SessionOptions::default()
+        });
+        assert!(bad.unwrap_err().to_string().contains("PROTOCOL/ADDRESS"));
     }
 }
