@@ -51,6 +51,7 @@ fn info(device: &str, kind: DeviceKind, rate_hz: f64) -> InfoMsg {
         max_age_ns: transport::default_max_age(rate_hz).as_nanos() as u64,
         command_timeout_s: 0.5,
         health: Health::Running,
+        simulated: false,
         limits: String::new(),
         description: None,
     }

@@ -47,6 +47,7 @@ fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
         max_age_ns: max_age.as_nanos() as u64,
         command_timeout_s: 0.5,
         health: Health::Running,
+        simulated: false,
         limits: String::new(),
         description: None,
     }
@@ -419,7 +420,10 @@ fn echo_decodes_every_message_type_by_its_key() {
         ),
         (
             k.sim_step(),
-            encode(&SimMsg::Reply(SimReplyMsg { result: Ok(7) })),
+            encode(&SimMsg::Reply(SimReplyMsg {
+                result: Ok(7),
+                readings: vec![("arm".into(), 3)],
+            })),
             "Reply",
         ),
         (
@@ -661,7 +665,7 @@ fn the_tree_side_resets_and_steps_a_simulated_world_in_lock_step() {
         .with(zenoh::handlers::RingChannel::new(4))
         .wait()
         .unwrap();
-    let mut sim = transport::SimLink::new(&tree, Duration::from_secs(2));
+    let mut sim = transport::SimLink::new(&tree, Duration::from_secs(2)).unwrap();
     assert_eq!(sim.reset(Some("(objects: [])".into()), 42), Ok(0));
     for _ in 0..3 {
         sim.before_tick(Duration::ZERO, Duration::from_millis(10));
@@ -678,6 +682,11 @@ fn the_tree_side_resets_and_steps_a_simulated_world_in_lock_step() {
         .expect("truth is published after a step");
     let text = describe(sample.key_expr().as_str(), &sample.payload().to_bytes()).unwrap();
     assert!(text.contains("seed") && text.contains("42"), "{text}");
+    assert_eq!(
+        sim.truth().as_deref(),
+        Some("{\"seed\":42,\"steps\":3}"),
+        "the truth as of the last step, on request"
+    );
     let err = sim.reset(Some("bad".into()), 1).unwrap_err();
     assert!(err.contains("no objects"), "{err}");
     drop(truth);

@@ -2,9 +2,9 @@
 //! real users of the typed device clients and the way tree files drive a rig without a
 //! grasping algorithm (tests, demos, bring-up).
 //!
-//! Both follow one protocol: send the command on start; resend it every tick while the motion
-//! lasts (so the host's watchdog, which stops a moving device that gets no command for
-//! `command_timeout_s`, sees the tree alive); succeed once a reading taken after the host
+//! Both follow one protocol: send the command on start; resend it every 0.1 s of the tree's
+//! clock while the motion lasts (so the host's watchdog, which stops a moving device that gets
+//! no command for `command_timeout_s`, sees the tree alive); succeed once a reading taken after the host
 //! accepted the command shows the device at rest, writing the joint positions reached to
 //! `reached`. They fail — with the reason reported to the transport — when the host rejects
 //! the command (safety envelope, faulted device), when the device's liveliness goes, or when
@@ -130,6 +130,8 @@ pub struct DeviceMove {
     first: Option<CommandId>,
     /// The first reading (sequence) that reflects the command, from the host's ack.
     baseline: Option<u64>,
+    /// When the command was last sent (tree clock).
+    sent_at: std::time::Duration,
 }
 
 impl DeviceMove {
@@ -145,6 +147,7 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
         match self.mover.send() {
             Ok(id) => {
                 self.first = Some(id);
+                self.sent_at = ctx.now;
                 self.on_running(ctx)
             }
             Err(e) => self.fail(e),
@@ -186,9 +189,14 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
             }
             Some(_) => {}
         }
-        // Keep commanding while the motion lasts: the host's watchdog expects it.
-        if let Err(e) = self.mover.send() {
-            return self.fail(e);
+        // Keep commanding while the motion lasts, as a heartbeat for the host's watchdog
+        // (which stops a moving device that gets no command for `command_timeout_s`, 0.5 s
+        // by default): the same command again every 0.1 s of the tree's clock.
+        if ctx.now.saturating_sub(self.sent_at) >= RESEND_EVERY {
+            if let Err(e) = self.mover.send() {
+                return self.fail(e);
+            }
+            self.sent_at = ctx.now;
         }
         Status::Running
     }
@@ -202,6 +210,9 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
         Halt::Done
     }
 }
+
+/// How often a move resends its command while the device moves.
+const RESEND_EVERY: std::time::Duration = std::time::Duration::from_millis(100);
 
 fn transport(a: &BuildArgs) -> Result<TreeTransport, String> {
     a.resources.get::<TreeTransport>().cloned().ok_or_else(|| {
@@ -234,6 +245,7 @@ pub fn move_arm_joints(a: BuildArgs) -> Result<DeviceMove, String> {
         reached: a.output("reached")?,
         first: None,
         baseline: None,
+        sent_at: std::time::Duration::ZERO,
     })
 }
 
@@ -254,5 +266,6 @@ pub fn move_hand(a: BuildArgs) -> Result<DeviceMove, String> {
         reached: a.output("reached")?,
         first: None,
         baseline: None,
+        sent_at: std::time::Duration::ZERO,
     })
 }

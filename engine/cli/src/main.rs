@@ -12,10 +12,10 @@ use serde_json::json;
 
 use tendon::file::{self, DeviceCatalog};
 use tendon::host::{DriverHost, PluginSearch, Rig};
-use tendon::runtime::{Clock, RunSummary, Runner, SimClock, WallClock};
+use tendon::runtime::{Clock, RunSummary, Runner, SimClock, TickHook, WallClock};
 use tendon::trace::{Tee, TraceWriter};
 use tendon::transport::{
-    self, BridgeOptions, HostBridge, Mode, SessionOptions, StatusPublisher, TreeOptions,
+    self, BridgeOptions, HostBridge, Mode, SessionOptions, SimLink, StatusPublisher, TreeOptions,
     TreeTransport,
 };
 use tendon::tree::registry::{Category, Children, NodeKind};
@@ -500,6 +500,16 @@ fn run_inner(registry: &mut Registry, args: &RunArgs) -> ExitCode {
     code
 }
 
+/// The lock-step control of a simulated rig, for the bridge to serve; an error for a rig
+/// mixing simulated and real devices.
+fn simulation_of(host: &DriverHost) -> Result<Option<Arc<dyn transport::SimControl>>, String> {
+    match host.simulation() {
+        Ok(Some(sim)) => Ok(Some(Arc::new(transport::host_side::HostSimulation(sim)))),
+        Ok(None) => Ok(None),
+        Err(mix) => Err(mix.to_string()),
+    }
+}
+
 fn start_link(
     rig: &Rig,
     args: &RunArgs,
@@ -525,8 +535,14 @@ fn start_link(
         let started = DriverHost::start(rig, &PluginSearch::for_rig(rig, &args.plugin_dirs))
             .map_err(|e| e.to_string())
             .and_then(|host| {
-                HostBridge::start(&session, Arc::new(host), rig, BridgeOptions::default())
-                    .map_err(|e| e.to_string())
+                let sim = simulation_of(&host)?;
+                HostBridge::start(
+                    &session,
+                    Arc::new(host),
+                    rig,
+                    BridgeOptions { max_age: None, sim },
+                )
+                .map_err(|e| e.to_string())
             });
         match started {
             Ok(b) => Some(b),
@@ -572,6 +588,7 @@ fn run_trials(
     let mut trial_reports = Vec::new();
     let mut successes = 0u64;
     let interactive = std::io::stderr().is_terminal();
+    let mut world_link: Option<SimLink> = None;
     for trial in 0..args.trials.max(1) {
         let seed = args.seed + trial;
         let mut task = match file::load(&args.tree, registry, catalog) {
@@ -643,7 +660,37 @@ fn run_trials(
             observers.push(l);
         }
         let mut tee = Tee(observers);
-        let summary = runner.run(&mut task.tree, None, Some(&mut tee));
+        // A simulated rig runs in lock-step: reset to this trial's world and seed, then one
+        // step of the tick's period before every tick.
+        if world_link.is_none()
+            && let Some(t) = transport.filter(|t| t.is_simulated())
+        {
+            match SimLink::new(t, Duration::from_secs(10)) {
+                Ok(s) => world_link = Some(s),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+        }
+        if let Some(s) = world_link.as_mut() {
+            let text = match &world {
+                Some(p) => match std::fs::read_to_string(p) {
+                    Ok(t) => Some(t),
+                    Err(e) => {
+                        eprintln!("error: cannot read the world {}: {e}", p.display());
+                        return ExitCode::FAILURE;
+                    }
+                },
+                None => None,
+            };
+            if let Err(e) = s.reset(text, seed) {
+                eprintln!("error: resetting the simulated world: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+        let hook = world_link.as_mut().map(|s| s as &mut dyn TickHook);
+        let summary = runner.run(&mut task.tree, hook, Some(&mut tee));
         drop(tee);
         if interactive {
             eprint!("\r\x1b[2K");
@@ -653,9 +700,18 @@ fn run_trials(
         {
             eprintln!("error: writing the trace: {e}");
         }
-        if summary.status == Status::Success {
+        let sim_error = world_link.as_ref().and_then(|s| s.error.clone());
+        if let Some(e) = &sim_error {
+            println!("  simulation failed: {e}");
+        }
+        if summary.status == Status::Success && sim_error.is_none() {
             successes += 1;
         }
+        let truth = world_link
+            .as_mut()
+            .and_then(|s| s.truth())
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .unwrap_or(serde_json::Value::Null);
         print_summary(&task.main, seed, &summary);
         let failures = transport.map(|t| t.take_failures()).unwrap_or_default();
         for f in &failures {
@@ -685,7 +741,7 @@ fn run_trials(
             "failures": failures.iter().map(|f| json!({"node": f.node, "reason": f.reason})).collect::<Vec<_>>(),
             "estop": estop,
             // Ground truth comes from a simulated world; none is attached to this run.
-            "truth": serde_json::Value::Null,
+            "truth": truth,
         }));
         if stop.load(Ordering::Acquire) {
             break;
@@ -818,13 +874,9 @@ fn host(args: HostArgs) -> ExitCode {
     let started = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &args.plugin_dirs))
         .map_err(|e| e.to_string())
         .and_then(|h| {
-            HostBridge::start(
-                &session,
-                Arc::new(h),
-                &rig,
-                BridgeOptions { max_age, sim: None },
-            )
-            .map_err(|e| e.to_string())
+            let sim = simulation_of(&h)?;
+            HostBridge::start(&session, Arc::new(h), &rig, BridgeOptions { max_age, sim })
+                .map_err(|e| e.to_string())
         });
     let bridge = match started {
         Ok(b) => b,

@@ -526,3 +526,64 @@ fn a_default_run_opens_no_socket() {
         "a run with --listen should show its listening socket"
     );
 }
+
+const SIM_MOVE: &str = "engine/cli/tests/transport/sim_move.ron";
+
+/// What must be identical between lock-step runs of a simulated rig: everything but the wall
+/// time — status, ticks, clock time, blackboard, failures and the world's ground truth.
+fn sim_outcome(r: &serde_json::Value) -> String {
+    format!(
+        "{} | {} ticks | {} s | {} | {} | truth {}",
+        r["status"], r["ticks"], r["sim_time_s"], r["blackboard"], r["failures"], r["truth"]
+    )
+}
+
+#[test]
+fn a_simulated_rig_runs_the_same_in_lock_step_in_one_process_and_split_run_after_run() {
+    let _serial = serial();
+    let one = temp("sim_one.json");
+    let out = tendon()
+        .args(["run", SIM_MOVE, "--seed", "3", "--report"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let expected = sim_outcome(&report(&one));
+    assert!(
+        expected.contains("\"objects\"") && expected.contains("arm_at"),
+        "the report has the world's truth and the leaf's output: {expected}"
+    );
+    let ep = free_endpoint();
+    let mut child = tendon()
+        .args(["host", "trees/rigs/sim_barrett_wam.ron", "--listen", &ep])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(line.starts_with("serving rig"), "host said: {line:?}");
+    let _host = Proc(child);
+    // The tree side resets the world (seed 3) over the transport before each run, so the
+    // host serves run after run and each is the same as the one-process run.
+    for run in 0..2 {
+        let split = temp(&format!("sim_split{run}.json"));
+        let out = tendon()
+            .args(["run", SIM_MOVE, "--seed", "3", "--connect", &ep, "--report"])
+            .arg(&split)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "split run {run}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        assert_eq!(sim_outcome(&report(&split)), expected, "split run {run}");
+    }
+}

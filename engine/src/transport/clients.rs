@@ -12,7 +12,9 @@
 //! 2. **Health.** A faulted or stopped device fails with the host's own message.
 //! 3. **Age.** A reading older than the device's maximum age (from its `info`, see
 //!    [`super::host_side::default_max_age`]) fails with [`DeviceError::Stale`] naming the
-//!    device, the age and the limit. Stale data is never returned.
+//!    device, the age and the limit. Stale data is never returned. (A simulated device in
+//!    lock-step is fresh by step instead: the tree reads only after the step's readings
+//!    arrived, see [`super::tree_side::SimLink`].)
 //!
 //! Commands are published on the device's `cmd` key with a per-client sequence number; the
 //! host answers each with an ack, and [`DeviceLink::ack`] reports a rejection (safety
@@ -324,6 +326,11 @@ impl DeviceLink {
         self.check_health(&lock(&self.shared))
     }
 
+    /// The latest reading's sequence (0 before the first).
+    pub fn sequence(&self) -> u64 {
+        lock(&self.shared).latest.as_ref().map_or(0, |l| l.sequence)
+    }
+
     /// True once a reading has arrived (fresh or not).
     pub fn has_reading(&self) -> bool {
         lock(&self.shared).latest.is_some()
@@ -346,7 +353,10 @@ impl DeviceLink {
             device: self.device.clone(),
         })?;
         let age = latest.read_at.elapsed();
-        if age > self.max_age {
+        // A simulated device in lock-step is fresh by step, not by wall time: before each
+        // tick the tree waits for the readings of that tick's step (see `SimLink`), and
+        // between steps the world does not move, however long a step takes to compute.
+        if age > self.max_age && !self.info.simulated {
             return Err(DeviceError::Stale {
                 device: self.device.clone(),
                 age,

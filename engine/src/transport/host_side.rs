@@ -123,7 +123,13 @@ pub struct HostBridge {
     publisher: Option<JoinHandle<()>>,
 }
 
-fn info_of(rig: &str, spec: &DeviceSpec, host: &DriverHost, max_age: Duration) -> InfoMsg {
+fn info_of(
+    rig: &str,
+    spec: &DeviceSpec,
+    host: &DriverHost,
+    max_age: Duration,
+    simulated: bool,
+) -> InfoMsg {
     InfoMsg {
         rig: rig.to_string(),
         device: spec.name.clone(),
@@ -137,6 +143,7 @@ fn info_of(rig: &str, spec: &DeviceSpec, host: &DriverHost, max_age: Duration) -
             .status(&spec.name)
             .map(|s| Health::from(&s))
             .unwrap_or(Health::Stopped),
+        simulated,
         limits: format!("{:?}", spec.limits),
         description: host.description(&spec.name),
     }
@@ -222,11 +229,12 @@ impl HostBridge {
             let h = host.clone();
             let spec_c = spec.clone();
             let rig_name = rig.name.clone();
+            let simulated = options.sim.is_some();
             queryables.push(
                 session
                     .declare_queryable(keys.info(&device))
                     .callback(move |query| {
-                        let info = info_of(&rig_name, &spec_c, &h, max_age);
+                        let info = info_of(&rig_name, &spec_c, &h, max_age, simulated);
                         if let Err(e) = query.reply(query.key_expr().clone(), encode(&info)).wait()
                         {
                             tracing::warn!(device = %spec_c.name, "cannot answer info: {e}");
@@ -245,6 +253,11 @@ impl HostBridge {
             );
         }
 
+        let publishers = Arc::new(StatePublishers {
+            host: host.clone(),
+            last: Mutex::new(vec![(0, None); state_publishers.len()]),
+            list: state_publishers,
+        });
         let h = host.clone();
         let l = latch.clone();
         subscribers.push(
@@ -286,6 +299,7 @@ impl HostBridge {
         );
         if let Some(sim) = &options.sim {
             let s = sim.clone();
+            let p = publishers.clone();
             queryables.push(
                 session
                     .declare_queryable(keys.sim_reset())
@@ -298,17 +312,49 @@ impl HostBridge {
                             },
                             None => Err("a sim reset request needs a SimResetMsg".to_string()),
                         };
+                        let readings = if result.is_ok() {
+                            p.publish_changed()
+                        } else {
+                            Vec::new()
+                        };
                         let _ = query
                             .reply(
                                 query.key_expr().clone(),
-                                encode(&SimMsg::Reply(SimReplyMsg { result })),
+                                encode(&SimMsg::Reply(SimReplyMsg { result, readings })),
                             )
                             .wait();
                     })
                     .wait()
                     .map_err(z)?,
             );
+            // `sim/truth` is also a queryable: the truth as of the last step, on request (the
+            // tree side asks at the end of a trial, so the report does not depend on when
+            // the last publication arrived).
             let s = sim.clone();
+            let last_step = Arc::new(std::sync::atomic::AtomicU64::new(0));
+            let l = last_step.clone();
+            queryables.push(
+                session
+                    .declare_queryable(keys.sim_truth())
+                    .callback(move |query| {
+                        let _ = match s.truth() {
+                            Some(json) => query
+                                .reply(
+                                    query.key_expr().clone(),
+                                    encode(&SimTruthMsg {
+                                        step: l.load(Ordering::Acquire),
+                                        json,
+                                    }),
+                                )
+                                .wait(),
+                            None => query.reply_err("the simulation has no ground truth").wait(),
+                        };
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+            let s = sim.clone();
+            let p = publishers.clone();
             let truth: Publisher<'static> = session
                 .declare_publisher(keys.sim_truth())
                 .wait()
@@ -325,14 +371,23 @@ impl HostBridge {
                             },
                             None => Err("a sim step request needs a SimStepMsg".to_string()),
                         };
+                        let readings = if result.is_ok() {
+                            p.publish_changed()
+                        } else {
+                            Vec::new()
+                        };
                         let _ = query
                             .reply(
                                 query.key_expr().clone(),
                                 encode(&SimMsg::Reply(SimReplyMsg {
                                     result: result.clone(),
+                                    readings,
                                 })),
                             )
                             .wait();
+                        if let Ok(step) = result {
+                            last_step.store(step, Ordering::Release);
+                        }
                         if let (Ok(step), Some(json)) = (result, s.truth()) {
                             let _ = truth.put(encode(&SimTruthMsg { step, json })).wait();
                         }
@@ -349,11 +404,11 @@ impl HostBridge {
             .map(|d| d.rate_hz)
             .fold(1.0f64, f64::max);
         let poll = Duration::from_secs_f64((0.25 / fastest).clamp(100e-6, 5e-3));
-        let h = host.clone();
         let s = stop.clone();
+        let p = publishers.clone();
         let publisher = std::thread::Builder::new()
             .name("tendon-state-publisher".to_string())
-            .spawn(move || publish_states(h, state_publishers, poll, s))
+            .spawn(move || publish_states(p, poll, s))
             .map_err(z)?;
         Ok(HostBridge {
             host,
@@ -394,25 +449,33 @@ impl Drop for HostBridge {
     }
 }
 
-/// Publishes each device's new readings and status changes until `stop`.
-fn publish_states(
+/// The state publishers of a rig's devices and what each last published. Shared by the
+/// polling thread and the `sim/step` and `sim/reset` answers (which publish the readings of
+/// the new step before they reply); the lock keeps their publications in order.
+struct StatePublishers {
     host: Arc<DriverHost>,
-    publishers: Vec<(String, Publisher<'static>)>,
-    poll: Duration,
-    stop: Arc<AtomicBool>,
-) {
-    let mut last: Vec<(u64, Option<Health>)> = vec![(0, None); publishers.len()];
-    while !stop.load(Ordering::Acquire) {
-        for ((device, publisher), last) in publishers.iter().zip(last.iter_mut()) {
+    list: Vec<(String, Publisher<'static>)>,
+    last: Mutex<Vec<(u64, Option<Health>)>>,
+}
+
+impl StatePublishers {
+    /// Publishes each device whose reading or status changed; returns every device's reading
+    /// sequence as published.
+    fn publish_changed(&self) -> Vec<(String, u64)> {
+        let mut last = self.last.lock().unwrap_or_else(|p| p.into_inner());
+        let mut sequences = Vec::with_capacity(self.list.len());
+        for ((device, publisher), last) in self.list.iter().zip(last.iter_mut()) {
             // The reading first, then the status: a status read after a reading is at least as
             // new as it (a reading taken after a command's write never shows the safe stop the
             // command ended).
-            let sample = host.latest_state(device);
-            let health = host
+            let sample = self.host.latest_state(device);
+            let health = self
+                .host
                 .status(device)
                 .map(|s| Health::from(&s))
                 .unwrap_or(Health::Stopped);
             let sequence = sample.as_ref().map_or(0, |s| s.sequence);
+            sequences.push((device.clone(), sequence));
             if sequence == last.0 && last.1.as_ref() == Some(&health) {
                 continue;
             }
@@ -431,6 +494,40 @@ fn publish_states(
             }
             *last = (sequence, Some(health));
         }
+        sequences
+    }
+}
+
+/// Publishes each device's new readings and status changes until `stop`.
+fn publish_states(publishers: Arc<StatePublishers>, poll: Duration, stop: Arc<AtomicBool>) {
+    while !stop.load(Ordering::Acquire) {
+        publishers.publish_changed();
         std::thread::sleep(poll);
+    }
+}
+
+/// A rig's plugin simulation as the bridge serves it: after a reset or a step, it waits until
+/// every device has read the world as of then (so the readings published with the answer
+/// show that world).
+pub struct HostSimulation(pub Arc<crate::host::sim_control::PluginSimulation>);
+
+impl SimControl for HostSimulation {
+    fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, String> {
+        let steps = self.0.reset(world, seed).map_err(|e| e.to_string())?;
+        self.0.await_fresh_readings().map_err(|e| e.to_string())?;
+        Ok(steps)
+    }
+
+    fn step(&self, dt: Duration) -> Result<u64, String> {
+        let steps = self.0.step(dt).map_err(|e| e.to_string())?;
+        self.0.await_fresh_readings().map_err(|e| e.to_string())?;
+        Ok(steps)
+    }
+
+    fn truth(&self) -> Option<String> {
+        self.0
+            .truth()
+            .inspect_err(|error| tracing::warn!(%error, "no ground truth"))
+            .ok()
     }
 }

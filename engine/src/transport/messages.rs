@@ -96,6 +96,8 @@ pub struct InfoMsg {
     /// The host's watchdog: a moving device with no command for this long is stopped (s).
     pub command_timeout_s: f64,
     pub health: Health,
+    /// True for a simulated rig stepped in lock-step over `sim/step`.
+    pub simulated: bool,
     /// The safety envelope, as text.
     pub limits: String,
     pub description: Option<DeviceDescription>,
@@ -158,6 +160,9 @@ pub struct SimStepMsg {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimReplyMsg {
     pub result: Result<u64, String>,
+    /// Each device's reading sequence once the world reached this step: the tree waits for
+    /// these before its tick, so it reads the world as of the step.
+    pub readings: Vec<(String, u64)>,
 }
 
 /// `tendon/<rig>/sim/truth`: the simulated world's ground truth, as JSON text (for tests and

@@ -218,6 +218,36 @@ impl TreeTransport {
         Ok(())
     }
 
+    /// Waits until each named device's latest reading has at least the given sequence (the
+    /// readings a simulation step produced). Devices this tree has no link to are skipped.
+    pub fn wait_for_sequences(
+        &self,
+        readings: &[(String, u64)],
+        timeout: Duration,
+    ) -> Result<(), DeviceError> {
+        let deadline = std::time::Instant::now() + timeout;
+        for (device, sequence) in readings {
+            let Some(link) = lock(&self.0.links).get(device).cloned() else {
+                continue;
+            };
+            while link.sequence() < *sequence {
+                link.check()?;
+                if std::time::Instant::now() >= deadline {
+                    return Err(DeviceError::NoData {
+                        device: device.clone(),
+                    });
+                }
+                std::thread::yield_now();
+            }
+        }
+        Ok(())
+    }
+
+    /// True when the rig is simulated (its host steps it over `sim/step`).
+    pub fn is_simulated(&self) -> bool {
+        lock(&self.0.links).values().any(|l| l.info().simulated)
+    }
+
     /// Records and publishes why node `node` failed; logged as an error.
     pub fn report_failure(&self, node: &str, reason: &str) {
         tracing::error!(%node, "{reason}");
@@ -307,10 +337,13 @@ impl Observer for StatusPublisher {
 }
 
 /// Steps a simulated world served by a host ([`super::host_side::SimControl`]) in lock-step:
-/// a [`TickHook`] that asks `sim/step` before every tick and waits for the answer.
+/// a [`TickHook`] that asks `sim/step` before every tick and waits for the answer, and then
+/// for the readings of the new step to arrive, so the tick reads the world as of the step.
+///
+/// The step request travels at the commands' priority, behind them on the same link, so the
+/// host has taken every command of the last tick before it steps.
 pub struct SimLink {
-    session: Session,
-    keys: RigKeys,
+    transport: TreeTransport,
     timeout: Duration,
     step: u64,
     /// The first error, after which the world is no longer stepped.
@@ -318,41 +351,55 @@ pub struct SimLink {
 }
 
 impl SimLink {
-    pub fn new(transport: &TreeTransport, timeout: Duration) -> SimLink {
-        SimLink {
-            session: transport.0.session.clone(),
-            keys: transport.0.keys.clone(),
+    pub fn new(
+        transport: &TreeTransport,
+        timeout: Duration,
+    ) -> Result<SimLink, TreeTransportError> {
+        Ok(SimLink {
+            transport: transport.clone(),
             timeout,
             step: 0,
             error: None,
-        }
+        })
     }
 
     fn ask(&self, key: String, payload: Vec<u8>) -> Result<u64, String> {
         let replies = self
+            .transport
+            .0
             .session
             .get(key.clone())
             .payload(payload)
+            .priority(zenoh::qos::Priority::InteractiveHigh)
             .timeout(self.timeout)
             .wait()
             .map_err(|e| format!("{key}: {e}"))?;
-        match replies.recv() {
+        let reply = match replies.recv() {
             Ok(reply) => match reply.result() {
                 Ok(sample) => match decode::<SimMsg>(&sample.payload().to_bytes()) {
-                    Ok(SimMsg::Reply(r)) => r.result.map_err(|e| format!("{key}: {e}")),
-                    Ok(other) => Err(format!("{key}: expected a reply, got {other:?}")),
-                    Err(e) => Err(format!("{key}: {e}")),
+                    Ok(SimMsg::Reply(r)) => r,
+                    Ok(other) => return Err(format!("{key}: expected a reply, got {other:?}")),
+                    Err(e) => return Err(format!("{key}: {e}")),
                 },
-                Err(e) => Err(format!(
-                    "{key}: {}",
-                    e.payload().try_to_string().unwrap_or_default()
-                )),
+                Err(e) => {
+                    return Err(format!(
+                        "{key}: {}",
+                        e.payload().try_to_string().unwrap_or_default()
+                    ));
+                }
             },
-            Err(_) => Err(format!(
-                "{key}: no simulated world answered within {:.1} s",
-                self.timeout.as_secs_f64()
-            )),
-        }
+            Err(_) => {
+                return Err(format!(
+                    "{key}: no simulated world answered within {:.1} s",
+                    self.timeout.as_secs_f64()
+                ));
+            }
+        };
+        let steps = reply.result.map_err(|e| format!("{key}: {e}"))?;
+        self.transport
+            .wait_for_sequences(&reply.readings, self.timeout)
+            .map_err(|e| format!("{key}: {e}"))?;
+        Ok(steps)
     }
 
     /// Starts a trial: the tree side chooses the world (its text) and the seed.
@@ -360,9 +407,27 @@ impl SimLink {
         self.step = 0;
         self.error = None;
         self.ask(
-            self.keys.sim_reset(),
+            self.transport.0.keys.sim_reset(),
             encode(&SimMsg::Reset(SimResetMsg { world, seed })),
         )
+    }
+
+    /// The world's ground truth now (JSON text), asked of the host's `sim/truth`.
+    pub fn truth(&mut self) -> Option<String> {
+        let key = self.transport.0.keys.sim_truth();
+        let replies = self
+            .transport
+            .0
+            .session
+            .get(key)
+            .timeout(self.timeout)
+            .wait()
+            .ok()?;
+        let reply = replies.recv().ok()?;
+        let sample = reply.result().ok()?;
+        decode::<super::messages::SimTruthMsg>(&sample.payload().to_bytes())
+            .ok()
+            .map(|t| t.json)
     }
 }
 
@@ -376,7 +441,7 @@ impl TickHook for SimLink {
             step: self.step,
             dt_ns: dt.as_nanos() as u64,
         };
-        if let Err(e) = self.ask(self.keys.sim_step(), encode(&SimMsg::Step(msg))) {
+        if let Err(e) = self.ask(self.transport.0.keys.sim_step(), encode(&SimMsg::Step(msg))) {
             tracing::error!("{e}");
             self.error = Some(e);
         }
