@@ -36,7 +36,7 @@ use super::{
 };
 use crate::{
     runtime::TickHook,
-    tree::{Blackboard, NodeId, NodeInfo, Observer, Status},
+    tree::{Blackboard, NodeId, NodeInfo, Observer, Status, blackboard::ChangeTracker},
 };
 
 /// Why the tree side could not start.
@@ -273,19 +273,25 @@ impl TreeTransport {
     /// Publishes every blackboard entry that has a value (at the end of a run).
     pub fn publish_blackboard(&self, bb: &Blackboard) {
         for (slot, name, value) in bb.entries() {
-            let Some(value) = value else { continue };
-            let msg = BlackboardMsg {
-                tree: self.0.tree.clone(),
-                key: name.to_string(),
-                version: bb.version(slot),
-                value_json: value.to_json().to_string(),
-            };
-            let _ = self
-                .0
-                .session
-                .put(self.0.keys.blackboard(&self.0.tree, name), encode(&msg))
-                .wait();
+            if let Some(value) = value {
+                self.publish_entry(name, bb.version(slot), value);
+            }
         }
+    }
+
+    /// Publishes one blackboard entry on `tree/<tree>/bb/<key>`.
+    fn publish_entry(&self, name: &str, version: u64, value: &crate::tree::Value) {
+        let msg = BlackboardMsg {
+            tree: self.0.tree.clone(),
+            key: name.to_string(),
+            version,
+            value_json: value.to_json().to_string(),
+        };
+        let _ = self
+            .0
+            .session
+            .put(self.0.keys.blackboard(&self.0.tree, name), encode(&msg))
+            .wait();
     }
 
     /// Drops the tree's liveliness token and every device link (the host then halts the
@@ -297,10 +303,13 @@ impl TreeTransport {
 }
 
 /// An [`Observer`] that publishes every node status transition on `tree/<tree>/status`.
+/// Also publishes the blackboard entries each tick wrote, after the tick.
 pub struct StatusPublisher {
     tree: String,
     paths: Vec<String>,
     publisher: Publisher<'static>,
+    transport: TreeTransport,
+    changes: ChangeTracker,
 }
 
 impl StatusPublisher {
@@ -318,6 +327,8 @@ impl StatusPublisher {
             tree: transport.0.tree.clone(),
             paths: nodes.iter().map(|n| n.path.clone()).collect(),
             publisher,
+            transport: transport.clone(),
+            changes: ChangeTracker::default(),
         })
     }
 }
@@ -333,6 +344,12 @@ impl Observer for StatusPublisher {
             to: to.as_str().to_string(),
         };
         let _ = self.publisher.put(encode(&msg)).wait();
+    }
+
+    fn after_tick(&mut self, bb: &Blackboard, _now: Duration) {
+        for (slot, name, value) in self.changes.changed(bb) {
+            self.transport.publish_entry(name, bb.version(slot), value);
+        }
     }
 }
 
