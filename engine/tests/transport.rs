@@ -485,6 +485,11 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
         "the host's default max age for a 100 Hz device"
     );
     let arm = tree.arm("arm").unwrap();
+    assert_eq!(
+        arm.link().max_age(),
+        Duration::from_millis(80),
+        "the rig's max_age_s for the arm"
+    );
     let wait = |what: &str, mut f: Box<dyn FnMut() -> bool + '_>| {
         let deadline = Instant::now() + Duration::from_secs(5);
         while !f() {

@@ -23,6 +23,7 @@
 //!                 max_tool_speed_m_s: 0.25,  // arms: Cartesian speed
 //!             ),
 //!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0), // optional; defaults
+//!             max_age_s: 0.05,               // optional: readings older than this are never used
 //!         ),
 //!     ],
 //! )
@@ -74,6 +75,8 @@ pub struct DeviceSpec {
     pub config: DriverConfig,
     pub limits: Limits,
     pub watchdog: WatchdogSettings,
+    /// The oldest reading a leaf may use; `None`: the transport's default for the rate.
+    pub max_age: Option<std::time::Duration>,
     /// Where the device's entry (its `name`) is in the rig file: 1-based line and column.
     pub position: (usize, usize),
 }
@@ -209,6 +212,8 @@ struct DeviceFile<'a> {
     limits: Limits,
     #[serde(default)]
     watchdog: WatchdogSettings,
+    #[serde(default)]
+    max_age_s: Option<f64>,
 }
 
 impl Rig {
@@ -254,6 +259,21 @@ impl Rig {
             let offset = offset_in(text, raw);
             let position = locate(text, &device.name, offset).unwrap_or((1, 1));
             let (line, col) = line_col(text, offset);
+            let max_age = match device.max_age_s {
+                None => None,
+                Some(s) if s > 0.0 && s <= MAX_AGE_LIMIT_S => {
+                    Some(std::time::Duration::from_secs_f64(s))
+                }
+                Some(s) => {
+                    return Err(error(
+                        Some(position),
+                        format!(
+                            "device `{}`: max_age_s must be more than 0 and at most {MAX_AGE_LIMIT_S} s, not {s}",
+                            device.name
+                        ),
+                    ));
+                }
+            };
             let spec = DeviceSpec {
                 name: device.name,
                 kind: device.kind,
@@ -267,6 +287,7 @@ impl Rig {
                 },
                 limits: device.limits,
                 watchdog: device.watchdog,
+                max_age,
                 position,
             };
             if !names.insert(spec.name.clone()) {
@@ -321,6 +342,9 @@ fn is_valid_name(name: &str) -> bool {
 }
 
 /// Checks what serde cannot: names, rates, and limits that make sense for the kind.
+/// The largest `max_age_s` a rig may give: older data is never fit to act on.
+const MAX_AGE_LIMIT_S: f64 = 60.0;
+
 fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     if !is_valid_name(&device.name) {
         return Err(format!("name {NAME_RULE}"));
@@ -465,6 +489,29 @@ mod tests {
         ),
     ],
 )"#;
+
+    #[test]
+    fn a_device_may_set_its_maximum_data_age_within_bounds() {
+        let rig = Rig::parse(
+            &RIG.replace("rate_hz: 100.0,", "rate_hz: 100.0, max_age_s: 0.2,"),
+            "r.ron",
+        )
+        .unwrap();
+        assert_eq!(
+            rig.devices()[0].max_age,
+            Some(std::time::Duration::from_millis(200))
+        );
+        assert_eq!(Rig::parse(RIG, "r.ron").unwrap().devices()[0].max_age, None);
+        let err = Rig::parse(
+            &RIG.replace("rate_hz: 100.0,", "rate_hz: 100.0, max_age_s: -1.0,"),
+            "r.ron",
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("max_age_s must be more than 0"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn loads_devices_with_their_raw_config_and_its_position() {

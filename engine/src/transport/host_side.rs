@@ -106,7 +106,7 @@ impl EstopLatch {
 /// Options of a [`HostBridge`].
 #[derive(Clone, Default)]
 pub struct BridgeOptions {
-    /// Overrides [`default_max_age`] for every device.
+    /// Overrides each device's maximum age (the rig's `max_age_s`, else [`default_max_age`]).
     pub max_age: Option<Duration>,
     /// Serves `sim/reset` and `sim/step`.
     pub sim: Option<Arc<dyn SimControl>>,
@@ -165,8 +165,10 @@ impl HostBridge {
         let latch = Arc::new(Mutex::new(EstopLatch::default()));
         for spec in rig.devices() {
             let device = check_name(&spec.name)?.to_string();
+            // --max-age over the rig's `max_age_s` over the default for the rate.
             let max_age = options
                 .max_age
+                .or(spec.max_age)
                 .unwrap_or_else(|| default_max_age(spec.rate_hz));
             let state = session
                 .declare_publisher(keys.state(&device))
