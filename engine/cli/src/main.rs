@@ -590,7 +590,7 @@ fn run_trials(
     let interactive = std::io::stderr().is_terminal();
     let mut world_link: Option<SimLink> = None;
     for trial in 0..args.trials.max(1) {
-        let seed = args.seed + trial;
+        let seed = args.seed.wrapping_add(trial);
         let mut task = match file::load(&args.tree, registry, catalog) {
             Ok(t) => t,
             Err(e) => {
@@ -613,7 +613,13 @@ fn run_trials(
         let wall = WallClock::new();
         let clock: &dyn Clock = if args.wall_clock { &wall } else { &sim };
         let mut runner = Runner::new(clock, rate);
-        runner.time_limit = Some(Duration::from_secs_f64(args.time_limit.max(0.0)));
+        if !(args.time_limit >= 0.0) {
+            eprintln!("error: --time-limit must be a number of seconds, 0 or more");
+            return ExitCode::FAILURE;
+        }
+        // A limit too large for a Duration is no limit.
+        runner.time_limit =
+            Some(Duration::try_from_secs_f64(args.time_limit).unwrap_or(Duration::MAX));
         runner.stop = stop.clone();
 
         let mut trace = match &args.trace {
