@@ -38,12 +38,20 @@ struct Reading {
 
 /// What differs between the arm and the hand.
 trait Mover: Send {
-    fn device(&self) -> &str;
+    fn link(&self) -> &DeviceLink;
     fn send(&self) -> Result<CommandId, DeviceError>;
     fn read(&self) -> Result<Reading, DeviceError>;
     fn stop(&self) -> Result<CommandId, DeviceError>;
-    fn rejection_since(&self, id: CommandId) -> Option<DeviceError>;
-    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>>;
+
+    fn device(&self) -> &str {
+        self.link().device()
+    }
+    fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
+        self.link().rejection_since(id)
+    }
+    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
+        self.link().ack(id)
+    }
 }
 
 struct ArmJoints {
@@ -53,8 +61,8 @@ struct ArmJoints {
 }
 
 impl Mover for ArmJoints {
-    fn device(&self) -> &str {
-        self.client.device()
+    fn link(&self) -> &DeviceLink {
+        self.client.link()
     }
     fn send(&self) -> Result<CommandId, DeviceError> {
         self.client.move_joints(
@@ -74,12 +82,6 @@ impl Mover for ArmJoints {
     fn stop(&self) -> Result<CommandId, DeviceError> {
         self.client.stop()
     }
-    fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
-        self.client.link().rejection_since(id)
-    }
-    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
-        self.client.link().ack(id)
-    }
 }
 
 struct HandJoints {
@@ -90,8 +92,8 @@ struct HandJoints {
 }
 
 impl Mover for HandJoints {
-    fn device(&self) -> &str {
-        self.client.device()
+    fn link(&self) -> &DeviceLink {
+        self.client.link()
     }
     fn send(&self) -> Result<CommandId, DeviceError> {
         let n = self.positions.len();
@@ -112,12 +114,6 @@ impl Mover for HandJoints {
     }
     fn stop(&self) -> Result<CommandId, DeviceError> {
         self.client.stop()
-    }
-    fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
-        self.client.link().rejection_since(id)
-    }
-    fn acked(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
-        self.client.link().ack(id)
     }
 }
 
