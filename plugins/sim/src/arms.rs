@@ -270,6 +270,15 @@ impl Arm {
         speed_scale: f64,
     ) -> Result<(), KinematicsError> {
         self.model.check_joints(goal)?;
+        // The same goal again (a controller re-sending its setpoint to keep the watchdog
+        // fed) continues the motion under way instead of restarting it from rest.
+        if let ArmMotion::Joint(m) = &self.motion
+            && m.speed_scale == speed_scale.clamp(1e-3, 1.0)
+            && m.goal.len() == goal.len()
+            && m.goal.iter().zip(goal).all(|(a, b)| (a - b).abs() < 1e-9)
+        {
+            return Ok(());
+        }
         self.motion = ArmMotion::Joint(JointMotion::plan(
             &self.q,
             goal,
@@ -393,6 +402,45 @@ mod tests {
 
     fn assert_close(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) {
         assert!((a - b).norm() < tol, "{a:?} vs {b:?}");
+    }
+
+    /// Steps `arm` at 2 ms until it stops, calling `every_100ms` each 0.1 s; the time taken.
+    fn time_to_arrive(arm: &mut Arm, mut every_100ms: impl FnMut(&mut Arm)) -> f64 {
+        let mut t = 0.0;
+        for i in 1..=50_000 {
+            arm.step(0.002);
+            t += 0.002;
+            if !arm.is_moving() {
+                return t;
+            }
+            if i % 50 == 0 {
+                every_100ms(arm);
+            }
+        }
+        panic!("the arm did not arrive in 100 s");
+    }
+
+    #[test]
+    fn resending_the_same_joint_goal_continues_the_motion_instead_of_restarting_it() {
+        let goal = [0.8, -1.2, 1.0, -1.0, -1.2, 0.3];
+        let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+        let mut once = Arm::new(ArmModel::ur5(), &start).unwrap();
+        once.command_joints(&goal, 0.5).unwrap();
+        let t_once = time_to_arrive(&mut once, |_| {});
+        let mut resent = Arm::new(ArmModel::ur5(), &start).unwrap();
+        resent.command_joints(&goal, 0.5).unwrap();
+        let t_resent = time_to_arrive(&mut resent, |a| a.command_joints(&goal, 0.5).unwrap());
+        assert!(
+            (t_once - t_resent).abs() < 1e-9,
+            "{t_once} s vs {t_resent} s"
+        );
+        // A new goal does restart the plan.
+        let mut changed = Arm::new(ArmModel::ur5(), &start).unwrap();
+        changed.command_joints(&goal, 0.5).unwrap();
+        let other = [0.7, -1.2, 1.0, -1.0, -1.2, 0.3];
+        let t_changed = time_to_arrive(&mut changed, |a| a.command_joints(&other, 0.5).unwrap());
+        assert!(t_changed > t_once, "{t_changed} s vs {t_once} s");
+        assert!((changed.joints()[0] - 0.7).abs() < 1e-6);
     }
 
     #[test]

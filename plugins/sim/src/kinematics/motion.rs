@@ -76,6 +76,8 @@ pub struct JointMotion {
     pub goal: Vec<f64>,
     /// Profile of the path parameter.
     pub profile: TrapezoidProfile,
+    /// The fraction of the joints' limits it was planned at.
+    pub speed_scale: f64,
 }
 
 impl JointMotion {
@@ -95,6 +97,7 @@ impl JointMotion {
             start: start.to_vec(),
             goal: goal.to_vec(),
             profile: TrapezoidProfile::new(v, a),
+            speed_scale: scale,
         }
     }
 
