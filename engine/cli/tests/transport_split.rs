@@ -36,8 +36,25 @@ fn temp(name: &str) -> PathBuf {
 /// (which the clients then rightly refuse).
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// Under `cargo nextest` each test is its own process, so the mutex alone does not keep them
+/// apart: `.config/nextest.toml` puts this file's tests in a test group of one thread.
 fn serial() -> std::sync::MutexGuard<'static, ()> {
-    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
+    let guard = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    build_plugins_once();
+    guard
+}
+
+/// Builds the plugins the test rigs load before any `tendon` process starts: on a fresh
+/// checkout the first `tendon run` would otherwise build them itself, and a test waiting for
+/// the run to come up would time out on the build.
+fn build_plugins_once() {
+    static BUILT: std::sync::OnceLock<()> = std::sync::OnceLock::new();
+    BUILT.get_or_init(|| {
+        let build = tendon::host::WorkspaceBuild::detect().expect("tests run under cargo");
+        build
+            .build_plugins(&["tendon-plugin-example", "tendon-sim-plugin"])
+            .unwrap_or_else(|e| panic!("{e}"));
+    });
 }
 
 /// A free TCP port on 127.0.0.1 (bound, read, released).
