@@ -131,6 +131,19 @@ pub struct DeviceMove {
 }
 
 impl DeviceMove {
+    /// A move that has not started, writing what it reached to the `reached` port.
+    fn new(a: &BuildArgs, transport: TreeTransport, mover: Box<dyn Mover>) -> Result<Self, String> {
+        Ok(DeviceMove {
+            name: a.name.to_string(),
+            transport,
+            mover,
+            reached: a.output("reached")?,
+            first: None,
+            baseline: None,
+            sent_at: std::time::Duration::ZERO,
+        })
+    }
+
     fn fail(&self, e: DeviceError) -> Status {
         self.transport.report_failure(&self.name, &e.to_string());
         Status::Failure
@@ -230,19 +243,12 @@ pub fn move_arm_joints(a: BuildArgs) -> Result<DeviceMove, String> {
     let t = transport(&a)?;
     let device: Arc<str> = a.literal("arm")?;
     let client = t.arm(&device).map_err(|e| e.to_string())?;
-    Ok(DeviceMove {
-        name: a.name.to_string(),
-        mover: Box::new(ArmJoints {
-            client,
-            positions: positions(&a)?,
-            speed: a.literal("speed")?,
-        }),
-        transport: t,
-        reached: a.output("reached")?,
-        first: None,
-        baseline: None,
-        sent_at: std::time::Duration::ZERO,
-    })
+    let mover = ArmJoints {
+        client,
+        positions: positions(&a)?,
+        speed: a.literal("speed")?,
+    };
+    DeviceMove::new(&a, t, Box::new(mover))
 }
 
 /// Builds a `MoveHand` leaf.
@@ -250,18 +256,11 @@ pub fn move_hand(a: BuildArgs) -> Result<DeviceMove, String> {
     let t = transport(&a)?;
     let device: Arc<str> = a.literal("hand")?;
     let client = t.hand(&device).map_err(|e| e.to_string())?;
-    Ok(DeviceMove {
-        name: a.name.to_string(),
-        mover: Box::new(HandJoints {
-            client,
-            positions: positions(&a)?,
-            speed: a.literal("speed")?,
-            force: a.literal("force")?,
-        }),
-        transport: t,
-        reached: a.output("reached")?,
-        first: None,
-        baseline: None,
-        sent_at: std::time::Duration::ZERO,
-    })
+    let mover = HandJoints {
+        client,
+        positions: positions(&a)?,
+        speed: a.literal("speed")?,
+        force: a.literal("force")?,
+    };
+    DeviceMove::new(&a, t, Box::new(mover))
 }
