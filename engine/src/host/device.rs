@@ -18,7 +18,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use crossbeam_channel::{Receiver, RecvTimeoutError};
+use crossbeam_channel::{Receiver, Sender};
 use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceState};
 
 use super::{
@@ -127,11 +127,20 @@ pub(crate) struct DeviceShared {
     /// a mark taken at some moment read its state after that moment.
     cycles_begun: AtomicU64,
     cycles_completed: AtomicU64,
+    /// Wakes the I/O loop for an early cycle. Only the lock-step waits use it: a simulated
+    /// world changes only in a step, so waiting out a slow device's period after each step
+    /// would only add latency (a 100 Hz hand made every step cost up to 10 ms). Real devices
+    /// keep their fixed rate.
+    wake_tx: Sender<()>,
+    wake_rx: Receiver<()>,
 }
 
 impl DeviceShared {
     pub fn new(spec: DeviceSpec) -> DeviceShared {
+        let (wake_tx, wake_rx) = crossbeam_channel::bounded(1);
         DeviceShared {
+            wake_tx,
+            wake_rx,
             envelope: SafetyEnvelope::new(spec.limits.clone()),
             spec,
             status: Mutex::new(DeviceStatus::Starting),
@@ -207,6 +216,7 @@ impl DeviceShared {
     /// device stopped cycling).
     pub fn await_delivery(&self) -> Result<(), String> {
         let mark = self.requests.load(Ordering::SeqCst);
+        self.wake();
         self.wait_for("take its pending command", || {
             self.served.load(Ordering::SeqCst) >= mark
         })
@@ -216,9 +226,16 @@ impl DeviceShared {
     /// device stopped cycling).
     pub fn await_fresh_reading(&self) -> Result<(), String> {
         let mark = self.cycles_begun.load(Ordering::SeqCst);
+        self.wake();
         self.wait_for("read a fresh state", || {
             self.cycles_completed.load(Ordering::SeqCst) > mark
         })
+    }
+
+    /// Asks the I/O loop for a cycle now instead of at its next period (a wake already
+    /// pending is enough).
+    fn wake(&self) {
+        let _ = self.wake_tx.try_send(());
     }
 
     /// Faults the device; the first fault's message is kept.
@@ -374,10 +391,12 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             // Overran a period: skip the missed cycles rather than burst to catch up.
             next_cycle = now;
         }
-        match stop.recv_timeout(next_cycle - now) {
-            Err(RecvTimeoutError::Timeout) => {}
+        crossbeam_channel::select! {
             // The host dropped its sender, or sent: shut down.
-            Ok(()) | Err(RecvTimeoutError::Disconnected) => break,
+            recv(stop) -> _ => break,
+            // A lock-step wait wants a cycle now.
+            recv(shared.wake_rx) -> _ => next_cycle = Instant::now(),
+            default(next_cycle - now) => {}
         }
     }
     io.call(DriverCall::Stop, || driver.stop());
