@@ -320,8 +320,11 @@ pub struct Object {
     pub in_hand: Option<Isometry3<f64>>,
     /// Angular velocity of in-hand rotation (about the grasp axis) [rad/s].
     pub in_hand_spin: f64,
-    /// Resting height of the object frame when first placed (lift detection).
+    /// Resting height of the object frame when first placed (lift detection; after being
+    /// knocked over, its height lying down).
     pub rest_z: f64,
+    /// Pose when first placed (after placement noise), for the displacement in the truth.
+    pub initial_pose: Isometry3<f64>,
     /// Radius of a sphere about the object origin that contains it [m] (broad phase).
     pub bounding_radius: f64,
 }
@@ -342,6 +345,7 @@ impl Object {
             in_hand: None,
             in_hand_spin: 0.0,
             rest_z: pose.translation.z,
+            initial_pose: pose,
         }
     }
 

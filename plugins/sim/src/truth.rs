@@ -1,6 +1,7 @@
 //! Ground truth (`sim/truth`): what really happened, for tests and reports only — leaves
 //! never see it. Object poses and motion states, hand contacts, and the outcome flags the
-//! reports need (lifted, dropped, handed over, caught after a drop).
+//! reports need (lifted, dropped, handed over, caught after a drop, displaced and knocked
+//! over by a push).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -33,6 +34,21 @@ pub struct ObjectTruth {
     pub caught: bool,
     /// Slipping in the hand in the last step.
     pub slipping: bool,
+    /// Displacement of the centre of mass from where the object was first placed [m]
+    /// (pushes, knocks, lifts, drops alike); see [`ObjectTruth::pushed_distance`].
+    pub displacement: Vector3<f64>,
+    /// Was moved by a push (slid or knocked over) while free on the table.
+    pub pushed: bool,
+    /// Was knocked over by a push (turned 90° about a support edge onto its side).
+    pub knocked_over: bool,
+}
+
+impl ObjectTruth {
+    /// Horizontal distance of the centre of mass from where the object was first placed [m]
+    /// ("pushed 2.3 cm").
+    pub fn pushed_distance(&self) -> f64 {
+        self.displacement.xy().norm()
+    }
 }
 
 /// Truth about one hand contact.

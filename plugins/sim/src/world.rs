@@ -5,9 +5,9 @@
 //! a fixed order over vectors, and nothing reads the wall clock.
 //!
 //! Step order: agents' scheduled events → arms → held objects follow their palms → hands
-//! (fingers close, stop on contact, sense) → grasp model per object (hold, slip, release,
-//! take-over, fall) → free objects fall onto the table → wrist F/T and mouse sensors →
-//! truth flags.
+//! (fingers close, stop on contact or push free objects resting on the table aside or over,
+//! sense) → grasp model per object (hold, slip, release, take-over, fall) → free objects fall
+//! onto the table → wrist F/T and mouse sensors → truth flags.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::SeedableRng;
@@ -17,7 +17,7 @@ use crate::agents::{AgentSpec, ReceiverState, profile_force};
 use crate::arms::{Arm, ArmModel};
 use crate::geometry::Geometry;
 use crate::grasp::{self, GraspContact};
-use crate::hands::{self, Hand, HandReadings, Obstacle, ObstacleId, PALM};
+use crate::hands::{self, Hand, HandReadings, Obstacle, ObstacleId, PALM, Pushable, Tilt};
 use crate::kinematics::KinematicsError;
 use crate::objects::{Object, ObjectMotion, TableSpec};
 use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
@@ -108,6 +108,12 @@ struct ObjectFlags {
     agent_dropped: bool,
     caught: bool,
     slipping: bool,
+    /// Moved by a push while free on the table.
+    pushed: bool,
+    /// Knocked over by a push.
+    knocked_over: bool,
+    /// A tip in progress (pushed about a support edge, not yet past it).
+    tilt: Option<Tilt>,
     slip_velocity: Vector3<f64>,
     /// Force the holding hand applies to the object, world frame (for the F/T).
     hand_force: Vector3<f64>,
@@ -185,6 +191,7 @@ impl World {
                 let lowest = obj.geometry.min_z(&pose);
                 pose.translation.z += spec.table.height + o.pose.xyz.2 - lowest;
                 obj.pose = pose;
+                obj.initial_pose = pose;
                 obj.rest_z = pose.translation.z;
                 if o.pose.xyz.2 > 1e-9 {
                     obj.motion = ObjectMotion::Falling;
@@ -423,7 +430,24 @@ impl World {
             stiffness: TABLE_STIFFNESS,
             reflectivity: self.table.reflectivity,
         };
+        let gravity = self.gravity.norm();
         let mut near: Vec<Obstacle<'_>> = Vec::with_capacity(self.objects.len() + 1);
+        let mut pushable: Vec<Option<Pushable>> = Vec::with_capacity(self.objects.len() + 1);
+        // What a pushed object can run into: every other object not in a receiver's hands.
+        let blockers: Vec<Obstacle<'_>> = self
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.motion != ObjectMotion::WithReceiver)
+            .map(|(i, o)| Obstacle {
+                id: ObstacleId::Object(i),
+                geometry: &o.geometry,
+                pose: o.pose,
+                stiffness: o.spec.stiffness,
+                reflectivity: o.spec.reflectivity,
+            })
+            .collect();
+        let mut moved: Vec<(usize, Isometry3<f64>, bool, Option<Tilt>)> = Vec::new();
         for r in &mut self.robots {
             let palm = r.arm.tool_pose() * r.mount;
             let Some((_, h)) = r.hand.as_mut() else {
@@ -432,6 +456,8 @@ impl World {
             // Broad phase: only objects whose bounding sphere can meet the hand this step.
             near.clear();
             near.push(table);
+            pushable.clear();
+            pushable.push(None);
             let reach = h.reach() + 0.02;
             for (i, o) in self.objects.iter().enumerate() {
                 if o.motion == ObjectMotion::WithReceiver {
@@ -446,9 +472,68 @@ impl World {
                         stiffness: o.spec.stiffness,
                         reflectivity: o.spec.reflectivity,
                     });
+                    pushable.push(pushable_on(o, &self.table, gravity, self.flags[i].tilt));
                 }
             }
-            h.step(dt, &palm, &near, &mut self.sensor_rng);
+            let events = h.step_pushing(
+                dt,
+                &palm,
+                &mut near,
+                &pushable,
+                &blockers,
+                &mut self.sensor_rng,
+            );
+            for e in events {
+                if let (ObstacleId::Object(i), Some(o)) =
+                    (e.obstacle, near.iter().find(|o| o.id == e.obstacle))
+                {
+                    moved.push((i, o.pose, e.knocked_over, e.tilt));
+                }
+            }
+        }
+        drop(near);
+        drop(blockers);
+        // Tips not pushed on this step: held by a hand as they are, or set back upright.
+        for (i, (o, f)) in self.objects.iter_mut().zip(&mut self.flags).enumerate() {
+            let Some(t) = f.tilt else {
+                continue;
+            };
+            if moved.iter().any(|m| m.0 == i) {
+                continue;
+            }
+            let touched = self.robots.iter().any(|r| {
+                r.hand.as_ref().is_some_and(|(_, h)| {
+                    h.contacts
+                        .iter()
+                        .any(|c| c.obstacle == ObstacleId::Object(i))
+                })
+            });
+            if o.motion != ObjectMotion::Resting {
+                f.tilt = None;
+            } else if !touched {
+                o.pose = Translation3::from(t.edge.coords)
+                    * UnitQuaternion::from_axis_angle(&t.axis, -t.angle)
+                    * Translation3::from(-t.edge.coords)
+                    * o.pose;
+                f.tilt = None;
+            }
+        }
+        for (i, pose, knocked, tilt) in moved {
+            let o = &mut self.objects[i];
+            let f = &mut self.flags[i];
+            o.pose = pose;
+            f.pushed = true;
+            f.tilt = tilt;
+            if knocked {
+                f.knocked_over = true;
+                // It now rests lying down: lifts are measured from there.
+                o.rest_z = pose.translation.z;
+            }
+            let c = o.com_world();
+            if !self.table.covers(c.x, c.y) {
+                // Pushed off the edge.
+                o.motion = ObjectMotion::Falling;
+            }
         }
     }
 
@@ -848,6 +933,9 @@ impl World {
                     handed_over: f.handed_over,
                     caught: f.caught,
                     slipping: f.slipping,
+                    displacement: o.com_world() - o.initial_pose * com_local(o),
+                    pushed: f.pushed,
+                    knocked_over: f.knocked_over,
                 }
             })
             .collect();
@@ -883,4 +971,38 @@ impl World {
             finger_joints,
         }
     }
+}
+
+fn com_local(o: &Object) -> Point3<f64> {
+    Point3::new(o.spec.com.0, o.spec.com.1, o.spec.com.2)
+}
+
+/// How a free object resists a push, if it rests on the table (not held, not falling, not
+/// on the floor).
+fn pushable_on(
+    o: &Object,
+    table: &TableSpec,
+    gravity: f64,
+    tilt: Option<Tilt>,
+) -> Option<Pushable> {
+    if o.motion != ObjectMotion::Resting {
+        return None;
+    }
+    let c = o.com_world();
+    if !table.covers(c.x, c.y) || (o.geometry.min_z(&o.pose) - table.height).abs() > 1e-3 {
+        return None;
+    }
+    Some(Pushable {
+        weight: o.spec.mass * gravity,
+        mu: (o.spec.friction * table.friction).sqrt(),
+        com: com_local(o),
+        table_z: table.height,
+        can_topple: !o
+            .geometry
+            .parts
+            .iter()
+            .all(|p| matches!(p.primitive, crate::geometry::Primitive::Sphere { .. })),
+        radius: o.bounding_radius,
+        tilt,
+    })
 }

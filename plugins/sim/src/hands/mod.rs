@@ -14,12 +14,16 @@
 //! joint axis, a link at angle φ points along (sin φ, 0, cos φ) so positive flexion curls it
 //! towards +x, the inner side. Link frame: z along the link, +x the inner pad normal.
 //!
-//! Simplifications (documented in the crate docs): fingers do not push free objects
-//! (objects are immovable until grasped); link contact stops a joint instantly (no finger
-//! dynamics); spread / pre-shape motion ignores collisions; a distal-only contact stops
-//! the proximal joint as well.
+//! Free objects resting on the table give way to a link or the palm that presses on them
+//! hard enough: they slide or are knocked over ([`push`]), and the link keeps its motion.
+//!
+//! Simplifications (documented in the crate docs): link contact stops a joint instantly (no
+//! finger dynamics); spread / pre-shape motion ignores collisions; a distal-only contact stops
+//! the proximal joint as well; a stopped link stays stopped if the object is later pushed
+//! away from it (until the finger opens).
 
 pub mod bh8;
+pub mod push;
 pub mod reflex_sf;
 pub mod robotiq3f;
 pub mod t42;
@@ -31,6 +35,9 @@ use crate::geometry::{Geometry, Primitive};
 use crate::sensors::noise::gaussian;
 use crate::sensors::proximity::{self, ProximityMount};
 use crate::sensors::tactile::{self, TactileCell};
+
+use push::{PushCtx, Pusher};
+pub use push::{PushEvent, Pushable, Tilt};
 
 /// Which hand a model is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -230,6 +237,8 @@ pub const PALM: usize = usize::MAX;
 pub const TOUCH_TOLERANCE: f64 = 0.0005;
 /// Largest joint increment per collision sub-step [rad].
 const SUBSTEP_ANGLE: f64 = 0.01;
+/// Pushes tried per finger sub-step before the link stops anyway.
+const MAX_PUSHES_PER_SUBSTEP: usize = 4;
 
 /// One finger's state.
 #[derive(Debug, Clone, PartialEq)]
@@ -310,6 +319,8 @@ pub struct Hand {
     link_geoms: Vec<Vec<Geometry>>,
     palm_geom: Geometry,
     cache: Vec<ContactCache>,
+    /// Normal force each finger pushed a free object with during this step [N].
+    push_force: Vec<f64>,
 }
 
 fn series(a: f64, b: f64) -> f64 {
@@ -366,6 +377,7 @@ impl Hand {
             proximity_noise: proximity::DEFAULT_NOISE_COUNTS,
             tactile_noise: tactile::TAKKTILE_RESOLUTION,
             cache: vec![ContactCache::default(); link_geoms.len()],
+            push_force: vec![0.0; link_geoms.len()],
             link_geoms,
             palm_geom,
         }
@@ -459,7 +471,8 @@ impl Hand {
     }
 
     /// Advance actuators, spread and fingers by `dt` with the palm at `palm` (world), then
-    /// recompute contacts and sensor readings.
+    /// recompute contacts and sensor readings. Every obstacle is immovable (see
+    /// [`Hand::step_pushing`] for free objects that give way).
     pub fn step<R: Rng + ?Sized>(
         &mut self,
         dt: f64,
@@ -467,15 +480,46 @@ impl Hand {
         obstacles: &[Obstacle<'_>],
         rng: &mut R,
     ) {
+        let mut obstacles = obstacles.to_vec();
+        self.step_pushing(dt, palm, &mut obstacles, &[], &[], rng);
+    }
+
+    /// [`Hand::step`] where some obstacles are free objects resting on the table
+    /// (`pushable[k]` describes how `obstacles[k]` resists; `None`: immovable): a link or the
+    /// palm pressing on one hard enough pushes or knocks it over ([`push`]) and keeps its
+    /// motion. Moved obstacles get their new pose in `obstacles`; a pushed object stops
+    /// against any of `blockers` (other objects, matched by id). Returns the pushes.
+    pub fn step_pushing<R: Rng + ?Sized>(
+        &mut self,
+        dt: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &mut [Obstacle<'_>],
+        pushable: &[Option<Pushable>],
+        blockers: &[Obstacle<'_>],
+        rng: &mut R,
+    ) -> Vec<PushEvent> {
+        self.push_force.iter_mut().for_each(|f| *f = 0.0);
+        let pushing = dt > 0.0 && pushable.iter().any(Option::is_some);
+        let mut ctx = PushCtx {
+            pushable,
+            blockers,
+            events: Vec::new(),
+            tilts: pushable.iter().map(|p| p.and_then(|p| p.tilt)).collect(),
+        };
         if dt > 0.0 {
             let ds = self.model.spread_speed * self.speed_scale * dt;
             self.spread += (self.spread_target - self.spread).clamp(-ds, ds);
             for i in 0..self.fingers.len() {
-                self.step_finger(i, dt, palm, obstacles);
+                let push = if pushing { Some(&mut ctx) } else { None };
+                self.step_finger(i, dt, palm, obstacles, push);
             }
         }
         self.update_contacts(palm, obstacles);
+        if pushing && self.push_carried(palm, obstacles, &mut ctx) {
+            self.update_contacts(palm, obstacles);
+        }
         self.sense(palm, obstacles, rng);
+        ctx.events
     }
 
     fn step_finger(
@@ -483,7 +527,8 @@ impl Hand {
         i: usize,
         dt: f64,
         palm: &Isometry3<f64>,
-        obstacles: &[Obstacle<'_>],
+        obstacles: &mut [Obstacle<'_>],
+        mut push: Option<&mut PushCtx<'_, '_>>,
     ) {
         let m = &self.model.fingers[i];
         let max_move = m.actuator.speed * self.speed_scale * dt;
@@ -531,18 +576,20 @@ impl Hand {
                 st.actuator += d;
                 continue;
             }
-            self.close_substep(i, d, palm, obstacles);
+            self.close_substep(i, d, palm, obstacles, push.as_deref_mut());
         }
     }
 
-    /// Move the free joints by one actuator increment `d`; if a link would penetrate,
-    /// bisect the increment so it stops just at the surface, and stop it.
+    /// Move the free joints by one actuator increment `d`; if a link would penetrate, and
+    /// the obstacle does not give way to the push ([`push`]), bisect the increment so it
+    /// stops just at the surface, and stop it.
     fn close_substep(
         &mut self,
         i: usize,
         d: f64,
         palm: &Isometry3<f64>,
-        obstacles: &[Obstacle<'_>],
+        obstacles: &mut [Obstacle<'_>],
+        mut push: Option<&mut PushCtx<'_, '_>>,
     ) {
         let m = &self.model.fingers[i];
         let st = &self.fingers[i];
@@ -570,7 +617,7 @@ impl Hand {
                 .collect()
         };
         // Most distal moving link that penetrates in a configuration.
-        let penetrating = |hand: &Self, joints: &[f64]| -> Option<usize> {
+        let penetrating = |hand: &Self, obstacles: &[Obstacle<'_>], joints: &[f64]| {
             let frames = m.link_frames(hand.spread, joints);
             (first_free..m.links.len()).rev().find(|&j| {
                 hand.link_contact(i, j, &(palm * frames[j]), obstacles)
@@ -578,7 +625,41 @@ impl Hand {
             })
         };
         let full = config(1.0);
-        let Some(mut hit) = penetrating(self, &full) else {
+        let mut pushes = 0;
+        let mut push_force: f64 = 0.0;
+        let hit = loop {
+            let Some(j) = penetrating(self, obstacles, &full) else {
+                break None;
+            };
+            let Some(ctx) = push.as_deref_mut() else {
+                break Some(j);
+            };
+            if pushes >= MAX_PUSHES_PER_SUBSTEP {
+                break Some(j);
+            }
+            // The deepest contact of that link: does its obstacle give way?
+            let frame = palm * m.link_frames(self.spread, &full)[j];
+            let Some((id, c)) = self.link_contact(i, j, &frame, obstacles) else {
+                break Some(j);
+            };
+            let Some(k) = obstacles.iter().position(|o| o.id == id) else {
+                break Some(j);
+            };
+            let pusher = Pusher {
+                finger: i,
+                force_limit: m.actuator.max_force,
+                point: c.point2,
+                normal: c.normal1,
+                distance: c.distance,
+            };
+            match self.try_push(k, &pusher, palm, obstacles, ctx) {
+                Some(f) => push_force = push_force.max(f),
+                None => break Some(j),
+            }
+            pushes += 1;
+        };
+        self.push_force[i] = self.push_force[i].max(push_force);
+        let Some(mut hit) = hit else {
             let st = &mut self.fingers[i];
             st.joints = full;
             st.actuator += d;
@@ -587,7 +668,7 @@ impl Hand {
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..5 {
             let mid = 0.5 * (lo + hi);
-            match penetrating(self, &config(mid)) {
+            match penetrating(self, obstacles, &config(mid)) {
                 Some(j) => {
                     hi = mid;
                     hit = j;
@@ -730,6 +811,8 @@ impl Hand {
             } else {
                 0.0
             };
+            // A finger that pushed a free object presses with the friction limit.
+            let drive = drive.max(self.push_force[i]);
             // The drive force is shared by the touching links in proportion to their gains.
             let gains: f64 = contacts[first..]
                 .iter()

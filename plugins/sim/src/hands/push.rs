@@ -1,0 +1,331 @@
+//! Pushing free objects: what a finger link or the palm does to an object resting on the table
+//! that it presses on (not held).
+//!
+//! Quasi-static and planar. A pusher (a closing finger link, whose drive can press up to its
+//! force limit; or the palm / a link carried into the object by the arm, a position servo with
+//! no force limit) meets an object resting on the table along the contact normal `n` (hand →
+//! object); only its horizontal part `n_h` pushes, in the direction `u = n_h / |n_h|`. The
+//! horizontal force needed to make the object slide is the table's static friction plus
+//! whatever opposes the push from the other side:
+//!
+//! `F_slide = μ (m g + F_down)`, μ = √(μ_object μ_table),
+//!
+//! where `F_down` is the downward part of the pusher's force. Opposed contacts cancel: if
+//! another finger or the palm touches the object from the far side (`n_j · u < −0.1`) the
+//! object is pinched and nothing pushes it (the drives of the hands' fingers are equal, and the
+//! grasp model decides what a pinch does; links the arm carries into an object caught between
+//! them stay interpenetrating, as before this model). The force needed to tip it over the support
+//! edge in the push direction is `F_tip = m g · lever / h` (lever: horizontal distance from the
+//! centre of mass to the edge of the footprint along `u`; h: height of the contact above the
+//! table); spheres do not tip. If the pusher can supply more than `min(F_slide, F_tip)`
+//! horizontally, it keeps its motion and the object gives way:
+//!
+//! - `F_tip < F_slide`: the object tips about the support edge: it is turned about the edge
+//!   by `Δφ = s / h` (s: the pusher's advance into it, see below), so the pusher keeps its
+//!   motion. The tilt is kept while the push goes on; once the centre of mass passes over the
+//!   edge the object is knocked over — turned on to 90° and laid on the table (a discrete
+//!   event). If the push stops first, or other contacts come to oppose it (fingers closing
+//!   from the other side), it does not fall: the world sets a tilted object that no push
+//!   holds back upright, and a grasp holds it as it is;
+//! - otherwise it slides: it is translated along `u` just far enough to clear the pusher
+//!   (`s = depth / |n_h|`), and turned about z through the contact point by
+//!   `Δθ = s · b / (c² + b²)` (b: signed lever of the push about the centre of mass, c: half
+//!   the object's bounding radius, a stand-in for the support's radius of gyration), so an
+//!   off-centre push turns the object towards the push; the pusher's normal force is the
+//!   friction limit `F_slide / |n_h|`.
+//!
+//! A move that would make the object interpenetrate another object (by more than
+//! [`BLOCK_DEPTH`]) is refused: the object stops and the pusher stops on it as on any obstacle.
+//! Otherwise the pusher stops (the finger's ordinary contact stop). Nearly vertical pushes
+//! (`|n_h| <` [`MIN_PUSH_SLOPE`], a link pressing down on the top) are carried by the table and
+//! push nothing.
+
+use std::f64::consts::FRAC_PI_2;
+
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use super::{Hand, Obstacle, ObstacleId, PALM, TOUCH_TOLERANCE};
+
+/// How a free object resting on the table resists a push (world → hand, one per obstacle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pushable {
+    /// Weight m g [N].
+    pub weight: f64,
+    /// Friction coefficient against the table, √(μ_object μ_table).
+    pub mu: f64,
+    /// Centre of mass in the object frame [m].
+    pub com: Point3<f64>,
+    /// Height of the table top [m].
+    pub table_z: f64,
+    /// Whether it can tip over an edge (spheres cannot).
+    pub can_topple: bool,
+    /// Radius about the object origin that contains it [m].
+    pub radius: f64,
+    /// A tip in progress from earlier steps.
+    pub tilt: Option<Tilt>,
+}
+
+/// A tip in progress: the object turned by `angle` about a support edge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tilt {
+    /// A point on the edge, world [m].
+    pub edge: Point3<f64>,
+    /// The edge direction (the rotation axis, z × push direction).
+    pub axis: Unit<Vector3<f64>>,
+    /// Angle turned so far [rad].
+    pub angle: f64,
+}
+
+/// One push that moved an obstacle during a hand step (hand → world).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PushEvent {
+    /// Which obstacle moved (its new pose is in the obstacle slice).
+    pub obstacle: ObstacleId,
+    /// It was knocked over (rather than slid or tipped).
+    pub knocked_over: bool,
+    /// The tip in progress after this push, if it is tipping.
+    pub tilt: Option<Tilt>,
+}
+
+/// Horizontal share of the contact normal below which a contact pushes nothing.
+pub const MIN_PUSH_SLOPE: f64 = 0.3;
+/// Gap left between pusher and pushed object after a slide [m].
+const CLEARANCE: f64 = 1e-5;
+/// Interpenetration of two objects that blocks a push [m].
+pub const BLOCK_DEPTH: f64 = 1e-4;
+/// Height above the table at which the footprint's edge is probed [m].
+const SUPPORT_PROBE: f64 = 1e-3;
+/// Normal component along the push below which another contact opposes it.
+const OPPOSED: f64 = -0.1;
+
+/// What the hand needs to push during a step.
+pub(super) struct PushCtx<'p, 'b> {
+    /// Per obstacle (parallel to the obstacle slice): how it resists, if it can be pushed.
+    pub pushable: &'p [Option<Pushable>],
+    /// Every object a pushed object may run into (its own entry is skipped by id).
+    pub blockers: &'p [Obstacle<'b>],
+    /// Pushes so far.
+    pub events: Vec<PushEvent>,
+    /// Tip in progress per obstacle (parallel to the obstacle slice).
+    pub tilts: Vec<Option<Tilt>>,
+}
+
+/// The contact that pushes.
+pub(super) struct Pusher {
+    /// Finger index, or [`PALM`].
+    pub finger: usize,
+    /// Largest normal force it can press with [N] (infinite: carried by the arm).
+    pub force_limit: f64,
+    /// Contact point on the object, world.
+    pub point: Point3<f64>,
+    /// Unit normal from the hand into the object, world.
+    pub normal: Vector3<f64>,
+    /// Signed separation (negative: penetration) [m].
+    pub distance: f64,
+}
+
+/// Horizontal distance from `com` to the edge of the object's footprint along `u` [m]
+/// (0 if the probe misses).
+fn support_lever(o: &Obstacle<'_>, com: &Point3<f64>, u: &Vector3<f64>, p: &Pushable) -> f64 {
+    let reach = 2.0 * p.radius + 0.01;
+    let origin = Point3::new(com.x, com.y, p.table_z + SUPPORT_PROBE) + u * reach;
+    o.geometry
+        .cast_ray(&o.pose, &origin, &(-u), 2.0 * reach)
+        .map_or(0.0, |h| (reach - h.distance).max(0.0))
+}
+
+/// Whether `o` at `pose` would interpenetrate one of the blockers.
+fn blocked(o: &Obstacle<'_>, pose: &Isometry3<f64>, blockers: &[Obstacle<'_>]) -> bool {
+    let (lo, hi) = o.geometry.aabb(pose);
+    blockers.iter().filter(|b| b.id != o.id).any(|b| {
+        let (blo, bhi) = b.geometry.aabb(&b.pose);
+        if (0..3).any(|k| hi[k] < blo[k] || lo[k] > bhi[k]) {
+            return false;
+        }
+        o.geometry
+            .contact(pose, b.geometry, &b.pose, 0.0)
+            .is_some_and(|c| c.distance < -BLOCK_DEPTH)
+    })
+}
+
+impl Hand {
+    /// Whether another finger or the palm touches `o` from the far side of a push along `u`
+    /// (the object is pinched).
+    fn opposed(
+        &self,
+        finger: usize,
+        o: &Obstacle<'_>,
+        u: &Vector3<f64>,
+        palm: &Isometry3<f64>,
+    ) -> bool {
+        let one = std::slice::from_ref(o);
+        for j in 0..self.fingers.len() {
+            if j == finger {
+                continue;
+            }
+            let m = &self.model.fingers[j];
+            let frames = m.link_frames(self.spread, &self.fingers[j].joints);
+            for (l, fr) in frames.iter().enumerate() {
+                if let Some((_, c)) = self.link_contact(j, l, &(palm * fr), one)
+                    && c.distance <= TOUCH_TOLERANCE
+                    && c.normal1.dot(u) < OPPOSED
+                {
+                    return true;
+                }
+            }
+        }
+        if finger != PALM {
+            let palm_pose = palm * Translation3::new(0.0, 0.0, -self.model.palm_half.z);
+            if let Some(c) =
+                self.palm_geom
+                    .contact(&palm_pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+                && c.distance <= TOUCH_TOLERANCE
+                && c.normal1.dot(u) < OPPOSED
+            {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Try to resolve the pusher's penetration into obstacle `k` by moving the obstacle
+    /// (module docs). On success the obstacle's pose is updated, the push is recorded, and the
+    /// pusher's normal force is returned.
+    pub(super) fn try_push(
+        &self,
+        k: usize,
+        pusher: &Pusher,
+        palm: &Isometry3<f64>,
+        obstacles: &mut [Obstacle<'_>],
+        ctx: &mut PushCtx<'_, '_>,
+    ) -> Option<f64> {
+        let p = ctx.pushable.get(k).copied().flatten()?;
+        let n = pusher.normal;
+        let nh = Vector3::new(n.x, n.y, 0.0);
+        let slope = nh.norm();
+        if slope < MIN_PUSH_SLOPE {
+            return None;
+        }
+        let u = nh / slope;
+        let o = obstacles[k];
+        let limited = pusher.force_limit.is_finite();
+        if self.opposed(pusher.finger, &o, &u, palm) {
+            return None;
+        }
+        let down = if limited {
+            (-n.z).max(0.0) * pusher.force_limit
+        } else {
+            0.0
+        };
+        let slide = p.mu * (p.weight + down);
+        let com = o.pose * p.com;
+        let h = pusher.point.z - p.table_z;
+        let lever = if p.can_topple && h > SUPPORT_PROBE {
+            support_lever(&o, &com, &u, &p)
+        } else {
+            0.0
+        };
+        let tip = if lever > 0.0 {
+            p.weight * lever / h
+        } else {
+            f64::INFINITY
+        };
+        let need = slide.min(tip);
+        // Horizontal force the pusher can supply (infinite for the arm).
+        if pusher.force_limit * slope <= need {
+            return None;
+        }
+        let s = (-pusher.distance + CLEARANCE).max(0.0) / slope;
+        let tipping = tip < slide;
+        let mut knocked = false;
+        let mut tilt = None;
+        let pose = if tipping {
+            let t = ctx.tilts[k].unwrap_or(Tilt {
+                edge: Point3::new(com.x, com.y, p.table_z) + u * lever,
+                axis: Unit::new_normalize(Vector3::z().cross(&u)),
+                angle: 0.0,
+            });
+            let about = |angle: f64| {
+                Translation3::from(t.edge.coords)
+                    * UnitQuaternion::from_axis_angle(&t.axis, angle)
+                    * Translation3::from(-t.edge.coords)
+                    * o.pose
+            };
+            let dphi = s / h;
+            let tilted = about(dphi);
+            let dir = t.axis.cross(&Vector3::z());
+            if (tilted * p.com - t.edge).dot(&dir) >= 0.0 || t.angle + dphi >= FRAC_PI_2 {
+                // The centre of mass passed over the edge: it falls on to its side.
+                knocked = true;
+                let mut pose = about((FRAC_PI_2 - t.angle).max(0.0));
+                pose.translation.z += p.table_z - o.geometry.min_z(&pose);
+                pose
+            } else {
+                tilt = Some(Tilt {
+                    angle: t.angle + dphi,
+                    ..t
+                });
+                tilted
+            }
+        } else {
+            let r = pusher.point - com;
+            let b = r.x * u.y - r.y * u.x;
+            let c = 0.5 * p.radius;
+            let dtheta = s * b / (c * c + b * b);
+            let pivot = Vector3::new(pusher.point.x, pusher.point.y, 0.0);
+            Translation3::from(u * s + pivot)
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dtheta)
+                * Translation3::from(-pivot)
+                * o.pose
+        };
+        if blocked(&o, &pose, ctx.blockers) {
+            return None;
+        }
+        obstacles[k].pose = pose;
+        ctx.tilts[k] = tilt;
+        ctx.events.push(PushEvent {
+            obstacle: o.id,
+            knocked_over: knocked,
+            tilt,
+        });
+        Some(need / slope)
+    }
+
+    /// Pushes by the arm: links and palm the arm carried into a pushable object (deeper than
+    /// the touch tolerance) push it without force limit. Returns whether anything moved.
+    pub(super) fn push_carried(
+        &mut self,
+        palm: &Isometry3<f64>,
+        obstacles: &mut [Obstacle<'_>],
+        ctx: &mut PushCtx<'_, '_>,
+    ) -> bool {
+        let mut moved: Vec<ObstacleId> = Vec::new();
+        let contacts = std::mem::take(&mut self.contacts);
+        for c in &contacts {
+            if c.distance >= -TOUCH_TOLERANCE
+                || !matches!(c.obstacle, ObstacleId::Object(_))
+                || moved.contains(&c.obstacle)
+            {
+                continue;
+            }
+            let Some(k) = obstacles.iter().position(|o| o.id == c.obstacle) else {
+                continue;
+            };
+            let pusher = Pusher {
+                finger: c.finger,
+                force_limit: f64::INFINITY,
+                point: c.point,
+                normal: c.normal,
+                distance: c.distance,
+            };
+            if let Some(force) = self.try_push(k, &pusher, palm, obstacles, ctx) {
+                moved.push(c.obstacle);
+                if c.finger != PALM {
+                    self.push_force[c.finger] = self.push_force[c.finger].max(force);
+                }
+            }
+        }
+        self.contacts = contacts;
+        !moved.is_empty()
+    }
+}
