@@ -1,0 +1,223 @@
+//! Free objects on the table give way to a finger or the palm that presses on them hard
+//! enough: they slide at the friction limit, tip over an edge and fall, stop against other
+//! objects; a pinch from both sides is a grasp, not a push.
+
+use nalgebra::{Isometry3, Vector3};
+use tendon_sim::objects::ObjectMotion;
+use tendon_sim::trial::{run_for, run_until_still, top_down};
+use tendon_sim::world::World;
+
+/// A table, a WAM with a BH8, and `objects` (world-file syntax), no placement noise.
+fn world(objects: &str) -> World {
+    let text = format!(
+        r#"World(name: "push", table: (height: 0.75, center: (0.65, 0.0), size: (1.0, 1.3), friction: 0.4),
+      objects: [{objects}],
+      robots: [(name: "arm", arm: Wam7, base: (xyz: (0.2, 0.0, 0.75)),
+                joints: [0.0, 0.0, 0.0, 1.57, 0.0, 0.0, 0.0],
+                hand: Some((name: "hand", model: Bh8)), ft: None, mouse: None)])"#
+    );
+    World::from_str(&text, "push.ron", 1).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn object(name: &str, shape: &str, x: f64, y: f64, mass: f64) -> String {
+    format!(
+        "(name: \"{name}\", shape: {shape}, pose: (xyz: ({x}, {y}, 0.0)), mass: {mass}, friction: 0.5)"
+    )
+}
+
+/// Bring the palm, pointing down, to `p`: a joint move to 15 cm above, then straight down.
+fn palm_to(w: &mut World, p: Vector3<f64>) {
+    w.command_palm_pose_via_joints("arm", top_down(p + Vector3::new(0.0, 0.0, 0.15), 0.0), 0.5)
+        .unwrap();
+    run_until_still(w, "arm", 0.002, 10.0).unwrap();
+    w.command_palm_pose("arm", top_down(p, 0.0), 0.1).unwrap();
+    run_until_still(w, "arm", 0.002, 10.0).unwrap();
+}
+
+/// Palm height for the fingertips' sweep to clear the table (knuckle ≥ 0.75 + 0.115).
+const PALM_Z: f64 = 0.87;
+/// Finger 3 (F3) closes alone, towards +x; fingers 1 and 2 stay open.
+fn close_finger3(w: &mut World) {
+    w.hand_mut("hand")
+        .unwrap()
+        .command_actuators(&[0.0, 0.0, 3.0]);
+    run_for(w, 0.002, 2.5).unwrap();
+}
+
+fn finger3_stopped(w: &World) -> bool {
+    w.hand("hand").unwrap().fingers[2].stopped_upto.is_some()
+}
+
+const BOX: &str = "Box(size: (0.08, 0.08, 0.06))";
+
+#[test]
+fn a_single_finger_pushes_a_light_box_off_centre_without_stopping() {
+    // 100 g: the table resists with μ m g = √(0.5·0.4)·0.98 N ≈ 0.44 N, the BH8 finger
+    // presses up to 15 N. The box sits 2 cm off the finger's line: it turns as it slides.
+    let mut w = world(&object("box", BOX, 0.65, 0.02, 0.1));
+    palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+    assert!(
+        !w.truth().object("box").unwrap().pushed,
+        "untouched by the approach"
+    );
+    close_finger3(&mut w);
+    let t = w.truth();
+    let o = t.object("box").unwrap();
+    assert!(o.pushed && !o.knocked_over, "{o:?}");
+    assert!(
+        o.displacement.x > 0.005,
+        "pushed along the finger's closing direction: {o:?}"
+    );
+    assert!(
+        o.displacement.z.abs() < 1e-6,
+        "still on the table: {:?}",
+        o.displacement
+    );
+    assert!(
+        (o.pushed_distance() - o.displacement.xy().norm()).abs() < 1e-12
+            && o.pushed_distance() > 0.005
+    );
+    // Pushed off-centre (at y = 0, 2 cm to the −y side of its centre): it turns
+    // counter-clockwise seen from above, and its turning face steers it towards +y.
+    let yaw = o.pose.rotation.euler_angles().2;
+    assert!(yaw > 0.01, "yaw {yaw}");
+    assert!(o.displacement.y > 0.0, "{:?}", o.displacement);
+    assert!(!finger3_stopped(&w), "the push does not stop the finger");
+    assert_eq!(o.motion, ObjectMotion::Resting);
+}
+
+#[test]
+fn a_heavy_object_is_not_pushed_and_stops_the_finger() {
+    // Same box, 5 kg: μ m g ≈ 21.9 N > the finger's 15 N.
+    let mut w = world(&object("box", BOX, 0.65, 0.02, 5.0));
+    palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+    close_finger3(&mut w);
+    let t = w.truth();
+    let o = t.object("box").unwrap();
+    assert!(!o.pushed && !o.knocked_over, "{o:?}");
+    assert!(o.displacement.norm() < 1e-12, "{:?}", o.displacement);
+    assert!(finger3_stopped(&w), "the finger stops on it");
+    assert!(
+        t.contacts.iter().any(|c| c.finger == "F3" && c.force > 1.0),
+        "and presses on it: {:?}",
+        t.contacts
+    );
+}
+
+/// Carry the open hand sideways (+y) through a 20 cm tall, 5 cm wide, 100 g cylinder with the
+/// palm's lower face at `palm_z`; returns the cylinder's truth.
+fn sweep_palm_through_tall_cylinder(palm_z: f64) -> tendon_sim::truth::ObjectTruth {
+    let mut w = world(&object(
+        "tall",
+        "Cylinder(diameter: 0.05, height: 0.2)",
+        0.65,
+        0.0,
+        0.1,
+    ));
+    palm_to(&mut w, Vector3::new(0.65, -0.15, palm_z));
+    assert!(!w.truth().object("tall").unwrap().pushed);
+    w.command_palm_pose("arm", top_down(Vector3::new(0.65, 0.05, palm_z), 0.0), 0.1)
+        .unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    run_for(&mut w, 0.002, 0.2).unwrap();
+    w.truth().object("tall").unwrap().clone()
+}
+
+#[test]
+fn a_tall_light_cylinder_pushed_near_its_top_is_knocked_over() {
+    // Contact 17–20 cm up: tipping needs m g · 2.5 cm / h ≈ 0.13 N, sliding 0.44 N.
+    let o = sweep_palm_through_tall_cylinder(0.75 + 0.17);
+    assert!(o.pushed && o.knocked_over, "{o:?}");
+    // Lying on its side: its axis is horizontal, its centre 2.5 cm above the table.
+    let axis = o.pose.rotation * Vector3::z();
+    assert!(axis.z.abs() < 1e-6, "axis {axis:?}");
+    assert!(
+        (o.pose.translation.z - (0.75 + 0.025)).abs() < 1e-6,
+        "{:?}",
+        o.pose
+    );
+    assert!(
+        o.displacement.y > 0.05,
+        "fell along the push: {:?}",
+        o.displacement
+    );
+    assert_eq!(o.motion, ObjectMotion::Resting);
+}
+
+#[test]
+fn a_tall_light_cylinder_pushed_near_its_base_slides() {
+    // Contact 0.5–4.5 cm up: tipping needs ≥ m g · 2.5 cm / 4.5 cm ≈ 0.54 N > sliding 0.44 N.
+    let o = sweep_palm_through_tall_cylinder(0.755);
+    assert!(o.pushed && !o.knocked_over, "{o:?}");
+    let axis = o.pose.rotation * Vector3::z();
+    assert!(axis.z > 1.0 - 1e-9, "still upright: {axis:?}");
+    assert!(
+        o.displacement.y > 0.05,
+        "slid along the push: {:?}",
+        o.displacement
+    );
+    assert!(o.displacement.z.abs() < 1e-9);
+}
+
+#[test]
+fn a_symmetric_bh8_closure_grasps_without_pushing_the_object_away() {
+    // Centred between the fingers: all three touch at nearly the same time.
+    let mut w = world(&object("box", BOX, 0.65, 0.0, 0.1));
+    palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+    w.hand_mut("hand").unwrap().command_closure(1.0);
+    run_for(&mut w, 0.002, 2.0).unwrap();
+    let t = w.truth();
+    let o = t.object("box").unwrap();
+    assert!(matches!(o.motion, ObjectMotion::Held { .. }), "{o:?}");
+    assert!(!o.knocked_over);
+    assert!(o.pushed_distance() < 0.005, "{:?}", o.displacement);
+    for f in ["F1", "F2", "F3"] {
+        assert!(
+            t.contacts.iter().any(|c| c.finger == f && c.force > 1.0),
+            "{f} presses: {:?}",
+            t.contacts
+        );
+    }
+    // And it lifts.
+    w.command_palm_pose(
+        "arm",
+        top_down(Vector3::new(0.65, 0.0, PALM_Z + 0.1), 0.0),
+        0.1,
+    )
+    .unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    assert!(w.truth().object("box").unwrap().lifted);
+}
+
+#[test]
+fn a_pushed_object_stops_against_another_object() {
+    // The light box is pushed towards a second box 1 cm beyond it; it stops there, the second
+    // box does not move, and the finger stops on the first.
+    let objects = format!(
+        "{}, {}",
+        object("box", BOX, 0.65, 0.0, 0.1),
+        object(
+            "wall",
+            "Box(size: (0.04, 0.2, 0.06))",
+            0.65 + 0.04 + 0.01 + 0.02,
+            0.0,
+            0.1
+        )
+    );
+    let mut w = world(&objects);
+    palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+    close_finger3(&mut w);
+    let t = w.truth();
+    let (o, wall) = (t.object("box").unwrap(), t.object("wall").unwrap());
+    assert!(o.pushed, "{o:?}");
+    assert!(
+        o.displacement.x > 0.008,
+        "it reached the wall: {:?}",
+        o.displacement
+    );
+    // Its far face (x + 4 cm) is at the wall's near face (0.70) within the blocking depth.
+    let far = o.pose.translation.x + 0.04 * o.pose.rotation.euler_angles().2.cos();
+    assert!(far < 0.70 + 2e-4, "box face at {far}, wall at 0.70");
+    assert!(!wall.pushed && wall.displacement.norm() < 1e-12, "{wall:?}");
+    assert!(finger3_stopped(&w), "the blocked box stops the finger");
+}
