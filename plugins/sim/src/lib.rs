@@ -20,7 +20,8 @@
 //!   position servo.
 //! - [`geometry`]: the parry3d boundary (nalgebra ↔ glam conversion, shapes as convex parts).
 //! - [`objects`], [`world_file`]: objects, table, and the `trees/worlds/*.ron` format.
-//! - [`hands`]: the generic underactuated finger model and one file per hand.
+//! - [`hands`]: the generic underactuated finger model and one file per hand;
+//!   [`hands::push`]: fingers and palm pushing free objects on the table.
 //! - [`sensors`]: proximity (000), tactile (002/004), F/T (003), mouse (003), noise.
 //! - [`grasp`]: the quasi-static grasp (hold / slip) model.
 //! - [`agents`]: receiver, push, drop scripts.
@@ -55,8 +56,38 @@
 //! Contact stops are found by bisecting the joint increment (≤ 0.1 mm overshoot). The drive
 //! force is shared among the touching links by fixed gains. *Simplifications:* no finger
 //! dynamics; a distal-only contact stops the whole finger; spread/pre-shape motion ignores
-//! collisions; fingers do not push free objects (objects are immovable until grasped, so
-//! 000's "knocked over" failures are not reproduced); free objects pass through an open hand.
+//! collisions; a stopped link stays stopped if the object is later pushed away from it (until
+//! the finger opens).
+//!
+//! **Pushing** ([`hands::push`]): a free object resting on the table (not held) gives way to a
+//! finger link or the palm pressing on it, quasi-statically and in the table plane. Only the
+//! horizontal part of the contact normal pushes (direction u; a contact within ~17° of
+//! vertical pushes nothing, the table carries it). Sliding needs `F_slide = μ (m g + F_down)`
+//! horizontally (μ = √(μ_object μ_table), F_down the downward part of the push); tipping over
+//! the footprint's edge in the push direction needs `F_tip = m g · lever / h` (lever from the
+//! centre of mass to that edge, h the contact height; spheres do not tip). A closing finger
+//! can press up to its actuator's force limit; links and palm carried into the object by the
+//! arm (a position servo) have no limit. If the pusher can supply more than the smaller of the
+//! two, it keeps its motion and the object gives way: it slides just clear of the pusher
+//! (turning about z through the contact by `s b / (c² + b²)` for a push at lever b off its
+//! centre of mass, c half its bounding radius), the pusher pressing with the friction limit;
+//! or, if `F_tip < F_slide`, it tilts about the edge as the pusher advances and, once its
+//! centre of mass passes over the edge, is knocked over — turned to 90° and laid on the
+//! table, a discrete event flagged in the truth (it stays a free object). A tilt that no
+//! push or contact holds any more falls back upright. Otherwise the link stops on it as on any
+//! obstacle, so the drive limit decides: a 15 N BH8 finger moves a 2 kg box (μ m g ≈ 9 N)
+//! but not a 5 kg one (≈ 22 N). Opposed contacts cancel: another finger or the palm touching
+//! the object from the far side (n · u < −0.1) blocks the push outright (the object is
+//! pinched and the grasp model decides), whatever the two drives' limits. A push that would
+//! make the object interpenetrate another object (by more than 0.1 mm) is refused: the pushed
+//! object stops, the other is treated as immovable, and the pusher stops on the first. An
+//! object pushed until its centre of mass leaves the table falls. *Simplifications:* no
+//! dynamics (no sliding on after the push, no tumbling beyond the one 90° knock, no rolling —
+//! a cylinder lying on its side is knocked a quarter turn like a box); the table's friction
+//! is one Coulomb force at the centre of mass, so the turning rule is a heuristic, not a
+//! limit-surface solution; pushes do not chain (an object stops at another instead of pushing
+//! it); links the arm carries into an object caught between other contacts stay
+//! interpenetrating; finger pushes are resolved finger by finger within a step.
 //!
 //! **Grasp** ([`grasp`]): quasi-static. The hand must supply `F_req = m (a_palm − g) −
 //! F_receiver`; the grip's net push is subtracted, the remainder is taken first by extra
@@ -68,10 +99,11 @@
 //! friction μ Σ N a over the contact patches; a larger load torque turns the object about the
 //! axis until gravity's lever shrinks (an off-centre pinch swings the object down). A contact
 //! off the axis blocks the rotation. *Simplifications:* friction cones are pooled, not per
-//! contact; torques about axes other than a pinch's are assumed resisted; objects
-//! do not tumble, bounce or slide on the table; a falling object lands with its orientation
-//! unchanged on the table or the floor; objects do not collide with one another (world files
-//! must place them apart; a falling object passes through others).
+//! contact; torques about axes other than a pinch's are assumed resisted; objects move on the
+//! table only when pushed (above) and do not bounce; a falling object lands with its
+//! orientation unchanged on the table or the floor; only a pushed object collides with
+//! others (world files must place them apart; a falling or held object passes through
+//! others).
 //!
 //! **Sensors.** Proximity (000): `R(d) = (1 − e^{−(d/d_n)³})/(d + d_0)²`, peak ≈ 3 mm, far
 //! field ≈ 1/d², scaled by reflectivity and cos(incidence), cone of five rays, 10-bit,

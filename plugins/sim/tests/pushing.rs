@@ -104,6 +104,18 @@ fn a_heavy_object_is_not_pushed_and_stops_the_finger() {
     );
 }
 
+#[test]
+fn a_2_kg_box_is_still_pushed_by_one_bh8_finger() {
+    // μ m g ≈ 8.8 N < 15 N: the drive limit, not "heaviness", decides (cf. the 2 kg ski boot of
+    // household-000, μ m g ≈ 9.6 N).
+    let mut w = world(&object("box", BOX, 0.65, 0.02, 2.0));
+    palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+    close_finger3(&mut w);
+    let o = w.truth().object("box").unwrap().clone();
+    assert!(o.pushed && o.displacement.x > 0.005, "{o:?}");
+    assert!(!finger3_stopped(&w));
+}
+
 /// Carry the open hand sideways (+y) through a 20 cm tall, 5 cm wide, 100 g cylinder with the
 /// palm's lower face at `palm_z`; returns the cylinder's truth.
 fn sweep_palm_through_tall_cylinder(palm_z: f64) -> tendon_sim::truth::ObjectTruth {
@@ -220,4 +232,22 @@ fn a_pushed_object_stops_against_another_object() {
     assert!(far < 0.70 + 2e-4, "box face at {far}, wall at 0.70");
     assert!(!wall.pushed && wall.displacement.norm() < 1e-12, "{wall:?}");
     assert!(finger3_stopped(&w), "the blocked box stops the finger");
+}
+
+#[test]
+fn a_slow_finger_pushes_as_far_as_a_fast_one() {
+    // Quasi-static: the push depends on where the finger goes, not how fast.
+    let run = |scale: f64| {
+        let mut w = world(&object("box", BOX, 0.65, 0.02, 0.1));
+        palm_to(&mut w, Vector3::new(0.65, 0.0, PALM_Z));
+        w.hand_mut("hand").unwrap().set_speed_scale(scale);
+        w.hand_mut("hand")
+            .unwrap()
+            .command_actuators(&[0.0, 0.0, 3.0]);
+        run_for(&mut w, 0.002, 2.5 / scale).unwrap();
+        w.truth().object("box").unwrap().displacement
+    };
+    let (fast, slow) = (run(1.0), run(0.25));
+    assert!(fast.x > 0.005, "{fast:?}");
+    assert!((fast - slow).norm() < 1e-3, "fast {fast:?} slow {slow:?}");
 }
