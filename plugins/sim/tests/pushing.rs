@@ -2,7 +2,7 @@
 //! enough: they slide at the friction limit, tip over an edge and fall, stop against other
 //! objects; a pinch from both sides is a grasp, not a push.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 use tendon_sim::objects::ObjectMotion;
 use tendon_sim::trial::{run_for, run_until_still, top_down};
 use tendon_sim::world::World;
