@@ -34,11 +34,20 @@ use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use super::calibration::{CONSTELLATION_SENSORS, NORMALISED_FLOOR, Readings};
 use super::lwlr::ForwardTable;
 use super::pose_grid::PoseGrid;
-use super::surface_pose::{MIN_VISIBLE_COS, SurfacePose, fast_atan2, surface_normal};
+#[cfg(doc)]
+use super::surface_pose::fast_atan2;
+use super::surface_pose::{MIN_VISIBLE_COS, SurfacePose, surface_normal};
 
 /// Standard deviation σ of the observation model on the 1..100 scale (000 §IV-D: "σ was set
 /// to be 25, since we expect significant deviations from our model values").
 pub const OBSERVATION_SIGMA: f64 = 25.0;
+
+/// States whose log-belief is more than this many nats below the largest count as probability
+/// zero in [`BeliefFilter::estimate`] and [`BeliefFilter::probabilities`] (e^−30 ≈ 10⁻¹³:
+/// even all 19 220 states of the default grid that far down weigh less than 2·10⁻⁹ of the
+/// most probable one, below the `f32` rounding of the log-belief itself). The update still
+/// accumulates evidence for them, so they come back if later observations favour them.
+pub const NEGLIGIBLE_LOG: f32 = 30.0;
 
 /// Tuning of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,6 +114,169 @@ fn cell(u: f64, cells: usize) -> (usize, f32) {
     (i, (u - i as f64) as f32)
 }
 
+/// atan2(y, x) for x > 0, exactly as [`fast_atan2`] computes it there (same operations, same
+/// result), but with selects instead of branches: the orientations' octants alternate in no
+/// order the branch predictor could learn.
+#[inline(always)]
+fn atan2_right_half(y: f64, x: f64) -> f64 {
+    let ay = y.abs();
+    let swap = ay > x;
+    let (num, den) = if swap { (x, ay) } else { (ay, x) };
+    let a = num / den;
+    let s = a * a;
+    let mut r = ((((-0.011_721_200_9 * s + 0.052_653_332_9) * s - 0.116_432_957_6) * s
+        + 0.193_543_546_6)
+        * s
+        - 0.332_623_397_8)
+        * s
+        + 0.999_977_255_3;
+    r *= a;
+    let r = if swap {
+        std::f64::consts::FRAC_PI_2 - r
+    } else {
+        r
+    };
+    if y < 0.0 { -r } else { r }
+}
+
+/// The largest of `v` (−∞ when empty), in eight independent lanes (vectorised).
+#[inline(always)]
+fn max_of(v: &[f32]) -> f32 {
+    let mut m = [f32::NEG_INFINITY; 8];
+    let mut chunks = v.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            m[k] = if c[k] > m[k] { c[k] } else { m[k] };
+        }
+    }
+    for (k, &x) in chunks.remainder().iter().enumerate() {
+        m[k] = if x > m[k] { x } else { m[k] };
+    }
+    m.into_iter()
+        .fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
+}
+
+/// e^t for t ∈ [−[`NEGLIGIBLE_LOG`] − 1, 0], branch-free so a loop of them vectorises:
+/// Cody–Waite reduction by ln 2 and Cephes' `expf` polynomial, relative error below 3·10⁻⁷
+/// (a test checks), less than the rounding of the `f32` log-belief it is applied to.
+/// Exactly 1 at t = 0.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // Cephes' coefficients as published
+fn exp_small(t: f32) -> f32 {
+    let n = (t * std::f32::consts::LOG2_E).round_ties_even();
+    let r = t - n * 0.693_359_375;
+    let r = r - n * -2.121_944_4e-4;
+    let p = ((((1.987_569_15e-4 * r + 1.398_199_950_7e-3) * r + 8.333_451_907_3e-3) * r
+        + 4.166_579_589_4e-2)
+        * r
+        + 1.666_666_545_9e-1)
+        * r
+        + 5.000_000_120_1e-1;
+    let e = p * r * r + r + 1.0;
+    e * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
+/// The unnormalised probability e^(l − max) of a log-belief `l`, zero when it is more than
+/// [`NEGLIGIBLE_LOG`] below the largest `max`.
+#[inline(always)]
+fn weight(l: f32, max: f32) -> f32 {
+    let t = l - max;
+    if t >= -NEGLIGIBLE_LOG {
+        exp_small(t)
+    } else {
+        0.0
+    }
+}
+
+/// The distance loop of one orientation ([`BeliefFilter::accumulate`]), eight states at a
+/// time: u_i = u_0 + i·du clamped to [0, last], the interpolated squared error gathered from
+/// `err_sq` and `err_cross` at ⌊u_i⌋, and l_i ← γ(l_i − shift) − ll_i/2σ²; returns the largest
+/// new l_i. `k` = [u_0, du, last, γ, shift, −1/2σ²]. The same arithmetic as the scalar loop
+/// there, up to rounding (fused multiply-adds).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn distances_avx2_fma(l: &mut [f32], err_sq: &[f32], err_cross: &[f32], k: [f32; 6]) -> f32 {
+    use std::arch::x86_64::*;
+    let [u0, du, last, gamma, shift, neg_inv_two_var] = k;
+    let tnd = err_sq.len();
+    // Every gathered index is in 0..=tnd − 2 (clamped below), so all three gathers stay
+    // inside their slices.
+    assert!(tnd >= 2 && err_cross.len() >= tnd - 1 && tnd <= i32::MAX as usize);
+    let lane = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let lane_i = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let (vu0, vdu, vlast) = (_mm256_set1_ps(u0), _mm256_set1_ps(du), _mm256_set1_ps(last));
+    let (zero, one, two) = (
+        _mm256_setzero_ps(),
+        _mm256_set1_ps(1.0),
+        _mm256_set1_ps(2.0),
+    );
+    let (vgamma, vshift) = (_mm256_set1_ps(gamma), _mm256_set1_ps(shift));
+    let vk = _mm256_set1_ps(neg_inv_two_var);
+    let top = _mm256_set1_epi32(tnd as i32 - 2);
+    let neg_inf = _mm256_set1_ps(f32::NEG_INFINITY);
+    let mut vmax = neg_inf;
+    let n = l.len();
+    let mut i = 0;
+    while i < n {
+        let idx = _mm256_add_ps(_mm256_set1_ps(i as f32), lane);
+        // max(u, 0) first: a NaN u becomes 0 (maxps returns its second operand then).
+        let u = _mm256_min_ps(_mm256_max_ps(_mm256_fmadd_ps(vdu, idx, vu0), zero), vlast);
+        let i0 = _mm256_min_epi32(_mm256_cvttps_epi32(u), top);
+        let f = _mm256_sub_ps(u, _mm256_cvtepi32_ps(i0));
+        let g = _mm256_sub_ps(one, f);
+        // SAFETY: indices in 0..=tnd − 2 (asserted above): err_sq[i0], err_sq[i0 + 1] and
+        // err_cross[i0] are all in bounds.
+        let (q0, q1, qc) = unsafe {
+            (
+                _mm256_i32gather_ps::<4>(err_sq.as_ptr(), i0),
+                _mm256_i32gather_ps::<4>(err_sq.as_ptr().add(1), i0),
+                _mm256_i32gather_ps::<4>(err_cross.as_ptr(), i0),
+            )
+        };
+        let ll = _mm256_fmadd_ps(
+            _mm256_mul_ps(g, g),
+            q0,
+            _mm256_fmadd_ps(
+                _mm256_mul_ps(two, _mm256_mul_ps(f, g)),
+                qc,
+                _mm256_mul_ps(_mm256_mul_ps(f, f), q1),
+            ),
+        );
+        let p = l[i..].as_mut_ptr();
+        if n - i >= 8 {
+            // SAFETY: l[i..i + 8] is in bounds.
+            unsafe {
+                let old = _mm256_loadu_ps(p);
+                let new =
+                    _mm256_fmadd_ps(vk, ll, _mm256_mul_ps(vgamma, _mm256_sub_ps(old, vshift)));
+                _mm256_storeu_ps(p, new);
+                vmax = _mm256_max_ps(vmax, new);
+            }
+        } else {
+            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32((n - i) as i32), lane_i);
+            // SAFETY: the mask selects exactly l[i..n].
+            unsafe {
+                let old = _mm256_maskload_ps(p, mask);
+                let new =
+                    _mm256_fmadd_ps(vk, ll, _mm256_mul_ps(vgamma, _mm256_sub_ps(old, vshift)));
+                _mm256_maskstore_ps(p, mask, new);
+                vmax = _mm256_max_ps(
+                    vmax,
+                    _mm256_blendv_ps(neg_inf, new, _mm256_castsi256_ps(mask)),
+                );
+            }
+        }
+        i += 8;
+    }
+    let mut m = [0.0f32; 8];
+    // SAFETY: m holds eight f32.
+    unsafe { _mm256_storeu_ps(m.as_mut_ptr(), vmax) };
+    max_of(&m)
+}
+
 /// One finger's belief over s_0 on a uniform grid (module docs).
 #[derive(Debug, Clone)]
 pub struct BeliefFilter {
@@ -116,6 +288,8 @@ pub struct BeliefFilter {
     log_belief: Vec<f32>,
     /// Largest value of `log_belief`.
     max_log: f32,
+    /// Largest value of `log_belief` per orientation node (j, k) (its `d.count` states).
+    orient_max: Vec<f32>,
     /// Scratch: one orientation's table row (sensor-major), blended over the angles.
     profile: Vec<f32>,
     /// Scratch: |o − C(d_n)|² at each table distance of the blended row.
@@ -160,6 +334,7 @@ impl BeliefFilter {
             normals,
             log_belief: vec![0.0; grid.len()],
             max_log: 0.0,
+            orient_max: vec![0.0; grid.x_rot.count * grid.z_rot.count],
             profile: vec![0.0; CONSTELLATION_SENSORS * table.grid().d.count],
             err_sq: vec![0.0; table.grid().d.count],
             err_cross: vec![0.0; table.grid().d.count],
@@ -181,6 +356,7 @@ impl BeliefFilter {
     /// Back to the uniform prior, forgetting the reference pose.
     pub fn reset(&mut self) {
         self.log_belief.fill(0.0);
+        self.orient_max.fill(0.0);
         self.max_log = 0.0;
         self.reference = None;
         self.updates = 0;
@@ -254,7 +430,7 @@ impl BeliefFilter {
                 return unsafe { self.accumulate_avx2_fma(table, observation, r, t) };
             }
         }
-        self.accumulate(table, observation, r, t)
+        self.accumulate::<false>(table, observation, r, t)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -266,13 +442,15 @@ impl BeliefFilter {
         r: &Matrix3<f64>,
         t: &Vector3<f64>,
     ) -> f32 {
-        self.accumulate(table, observation, r, t)
+        self.accumulate::<true>(table, observation, r, t)
     }
 
     /// The measurement update of every state for the motion (r, t) = T_t⁻¹ · T_0; returns
-    /// the new largest log-belief.
+    /// the new largest log-belief (and records each orientation's largest in `orient_max`).
+    /// `AVX2`: the distances of each orientation go through [`distances_avx2_fma`] (only
+    /// from [`Self::accumulate_avx2_fma`]).
     #[inline(always)]
-    fn accumulate(
+    fn accumulate<const AVX2: bool>(
         &mut self,
         table: &ForwardTable,
         observation: &Readings,
@@ -298,24 +476,28 @@ impl BeliefFilter {
         let profile = &mut self.profile[..row_len];
         let err_sq = &mut self.err_sq[..tnd];
         let err_cross = &mut self.err_cross[..tnd - 1];
-        let mut max_log = f32::NEG_INFINITY;
 
-        for (jk, m0) in self.normals.iter().enumerate() {
-            let slice = &mut self.log_belief[jk * nd..(jk + 1) * nd];
+        for ((m0, slice), orient_max) in self
+            .normals
+            .iter()
+            .zip(self.log_belief.chunks_exact_mut(nd))
+            .zip(self.orient_max.iter_mut())
+        {
             let mt = r * m0;
             if mt.y <= MIN_VISIBLE_COS {
                 // The candidate plane is edge-on or behind the pad now: no return expected.
+                // v ↦ γ(v − shift) + c is monotone (rounding included), so the largest value
+                // maps to the new largest.
                 for l in slice.iter_mut() {
                     *l = gamma * (*l - shift) + unseen_ll;
-                    if *l > max_log {
-                        max_log = *l;
-                    }
                 }
+                *orient_max = gamma * (*orient_max - shift) + unseen_ll;
                 continue;
             }
             // The seen orientation, located in the table (clamped: constant extrapolation).
-            let x_t = fast_atan2(mt.z, mt.y);
-            let z_t = fast_atan2(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt());
+            // Both atan2 have a positive x here (m_t,y > 0).
+            let x_t = atan2_right_half(mt.z, mt.y);
+            let z_t = atan2_right_half(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt());
             let (j0, fx) = cell((x_t - x_min) * x_inv, x_cells);
             let (k0, fz) = cell((z_t - z_min) * z_inv, z_cells);
             let w = [
@@ -354,95 +536,128 @@ impl BeliefFilter {
             let b = mt.dot(t) / mt.y;
             let u0 = ((a * bel_d_min + b - tg.d.min) * t_inv_step) as f32;
             let du = (a * bel_d_step * t_inv_step) as f32;
-            // u is increasing in i (du > 0): states before `first` see the surface nearer
-            // than the table's first distance, states from `end` on beyond its last; both are
-            // clamped to the end profiles (constant extrapolation), the rest interpolate.
-            let first = if u0 >= 0.0 {
-                0
-            } else {
-                ((-u0 / du).ceil() as usize).min(nd)
-            };
-            let end = if u0 > t_last {
-                first
-            } else {
-                (((t_last - u0) / du).floor() as usize + 1).clamp(first, nd)
-            };
-            let (near_ll, far_ll) = (-inv_two_var * err_sq[0], -inv_two_var * err_sq[tnd - 1]);
-            let (near, rest) = slice.split_at_mut(first);
-            let (middle, far) = rest.split_at_mut(end - first);
-            for l in near.iter_mut() {
-                *l = gamma * (*l - shift) + near_ll;
-                if *l > max_log {
-                    max_log = *l;
-                }
+            // One branch-free pass over the distances: u is clamped to the table, so states
+            // that see the surface nearer than its first distance (or beyond its last) take
+            // the end profile exactly (f = 0 at the first node, f = 1 at the last: constant
+            // extrapolation), the rest interpolate.
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` is true only in the instance called from
+                // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
+                *orient_max = unsafe {
+                    distances_avx2_fma(
+                        slice,
+                        err_sq,
+                        err_cross,
+                        [u0, du, t_last, gamma, shift, -inv_two_var],
+                    )
+                };
+                continue;
             }
-            for l in far.iter_mut() {
-                *l = gamma * (*l - shift) + far_ll;
-                if *l > max_log {
-                    max_log = *l;
-                }
-            }
-            let mut u = u0 + du * first as f32;
-            for l in middle.iter_mut() {
-                // `as` saturates, and rounding can put u a hair outside [0, t_last]: the index
-                // stays in range and f a hair outside [0, 1].
-                let i0 = (u as usize).min(tnd - 2);
+            for (i, l) in slice.iter_mut().enumerate() {
+                let u = (u0 + du * i as f32).max(0.0).min(t_last);
+                let i0 = (u as i32 as usize).min(tnd - 2);
                 let f = u - i0 as f32;
-                u += du;
                 let g = 1.0 - f;
                 let ll = g * g * err_sq[i0] + 2.0 * f * g * err_cross[i0] + f * f * err_sq[i0 + 1];
                 *l = gamma * (*l - shift) - inv_two_var * ll;
-                if *l > max_log {
-                    max_log = *l;
-                }
             }
+            *orient_max = max_of(slice);
         }
-        max_log
+        max_of(&self.orient_max)
     }
 
     /// The belief's expectation, spread and mode (000 eq. 3), in the reference pad frame.
+    ///
+    /// States more than [`NEGLIGIBLE_LOG`] below the most probable one count as zero, and
+    /// whole orientations whose largest value is that far down are skipped. The sums run
+    /// lane-wise over the distances (one accumulator per distance, summed at the end), so
+    /// the loop vectorises and needs no horizontal sum per orientation.
     pub fn estimate(&self) -> BeliefEstimate {
+        const LANES: usize = 32;
         let g = &self.grid;
+        let (nd, nz) = (g.d.count, g.z_rot.count);
+        let max = self.max_log;
+        let cut = max - NEGLIGIBLE_LOG;
         let mut total = 0.0f64;
         let mut m1 = [0.0f64; 3];
         let mut m2 = [0.0f64; 3];
-        let mut best = (0usize, f32::NEG_INFINITY);
-        let nd = g.d.count;
-        for jk in 0..g.x_rot.count * g.z_rot.count {
-            let x = g.x_rot.value(jk / g.z_rot.count);
-            let z = g.z_rot.value(jk % g.z_rot.count);
-            for i in 0..nd {
-                let l = self.log_belief[jk * nd + i];
-                if l > best.1 {
-                    best = (jk * nd + i, l);
+        for start in (0..nd).step_by(LANES) {
+            let w = (nd - start).min(LANES);
+            // Per distance: Σ p, Σ p·x, Σ p·x², Σ p·z, Σ p·z² over the orientations.
+            let mut sums = [[0.0f64; LANES]; 5];
+            for (jk, (row, &row_max)) in self
+                .log_belief
+                .chunks_exact(nd)
+                .zip(&self.orient_max)
+                .enumerate()
+            {
+                if row_max < cut {
+                    continue;
                 }
-                let p = ((l - self.max_log) as f64).exp();
-                let d = g.d.value(i);
-                total += p;
-                for (c, v) in [d, x, z].into_iter().enumerate() {
-                    m1[c] += p * v;
-                    m2[c] += p * v * v;
+                let x = g.x_rot.value(jk / nz);
+                let z = g.z_rot.value(jk % nz);
+                let (xx, zz) = (x * x, z * z);
+                let [s0, sx, sxx, sz, szz] = &mut sums;
+                let (s0, sx, sxx) = (&mut s0[..w], &mut sx[..w], &mut sxx[..w]);
+                let (sz, szz) = (&mut sz[..w], &mut szz[..w]);
+                for (i, &l) in row[start..start + w].iter().enumerate() {
+                    let p = weight(l, max) as f64;
+                    s0[i] += p;
+                    sx[i] += p * x;
+                    sxx[i] += p * xx;
+                    sz[i] += p * z;
+                    szz[i] += p * zz;
                 }
+            }
+            let [s0, sx, sxx, sz, szz] = &sums;
+            for i in 0..w {
+                let d = g.d.value(start + i);
+                total += s0[i];
+                m1[0] += s0[i] * d;
+                m2[0] += s0[i] * d * d;
+                m1[1] += sx[i];
+                m2[1] += sxx[i];
+                m1[2] += sz[i];
+                m2[2] += szz[i];
             }
         }
         let mean = m1.map(|v| v / total);
-        let var: Vec<f64> = (0..3)
-            .map(|c| (m2[c] / total - mean[c] * mean[c]).max(0.0))
-            .collect();
+        let var: [f64; 3] = std::array::from_fn(|c| (m2[c] / total - mean[c] * mean[c]).max(0.0));
+        // The mode: the first state holding the largest value (the first strictly greater
+        // one in grid order, as a scan would find).
+        let best = self
+            .orient_max
+            .iter()
+            .position(|&m| m == max)
+            .and_then(|jk| {
+                let row = &self.log_belief[jk * nd..(jk + 1) * nd];
+                row.iter().position(|&l| l == max).map(|i| jk * nd + i)
+            })
+            .unwrap_or(0);
         BeliefEstimate {
             mean: SurfacePose::new(mean[0], mean[1], mean[2]),
             spread: SurfacePose::new(var[0].sqrt(), var[1].sqrt(), var[2].sqrt()),
-            mode: g.pose_at(best.0),
+            mode: g.pose_at(best),
             updates: self.updates,
         }
     }
 
-    /// The probability of each grid state (normalised), in grid order. Allocates.
+    /// The probability of each grid state (normalised), in grid order; states more than
+    /// [`NEGLIGIBLE_LOG`] below the most probable are zero, as in [`Self::estimate`].
+    /// Allocates.
     pub fn probabilities(&self) -> Vec<f64> {
         let p: Vec<f64> = self
             .log_belief
             .iter()
-            .map(|l| ((l - self.max_log) as f64).exp())
+            .map(|&l| {
+                let t = l - self.max_log;
+                if t >= -NEGLIGIBLE_LOG {
+                    (t as f64).exp()
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let total: f64 = p.iter().sum();
         p.into_iter().map(|v| v / total).collect()
