@@ -46,6 +46,8 @@ pub const ACTUATOR_MAX: f64 = INNER_MAX + OUTER_MAX;
 pub const SPREAD_MAX: f64 = PI;
 /// Centre of fingertip sensors 1–3 along the outer link [m] (sensors at 22, 22 and 34 mm).
 pub const PAD_CENTRE_ALONG: f64 = (0.022 + 0.022 + 0.034) / 3.0;
+/// Outer link length, joint to fingertip [m].
+pub const OUTER_LENGTH: f64 = 0.058;
 /// Number of fingers.
 pub const FINGERS: usize = 3;
 
@@ -126,6 +128,18 @@ impl Bh8 {
         let p1 = self.pad_in_palm(finger, hi, spread);
         let normal = self.pad_in_palm(finger, a, spread).rotation * Vector3::y();
         (p1.translation.vector - p0.translation.vector).dot(&normal) / (hi - lo)
+    }
+
+    /// The gap between the outer link's pad face and a plane seen from the pad frame: the
+    /// plane at distance `d` along the pad normal with unit normal `m` (pad frame, pointing
+    /// away from the finger). The nearest of the pad centre, the fingertip and the joint end
+    /// of the pad face counts: a curled finger meeting a surface at an angle touches with its
+    /// tip first, long before the pad centre would (000's fingers "curl", §III-A).
+    pub fn pad_face_gap(&self, d: f64, m: &Vector3<f64>) -> f64 {
+        let tip = OUTER_LENGTH - PAD_CENTRE_ALONG;
+        let base = PAD_CENTRE_ALONG;
+        let centre = d * m.y;
+        centre.min(centre - tip * m.z).min(centre + base * m.z)
     }
 
     /// The actuator range over which the finger moves freely (the pre-touch range), the
@@ -211,6 +225,22 @@ mod tests {
             let v = h.pad_normal_speed(2, a, 0.0);
             assert!(v > 0.03 && v < 0.2, "a = {a}: {v} m/rad");
         }
+    }
+
+    #[test]
+    fn a_tilted_surface_is_nearest_the_fingertip() {
+        let h = Bh8;
+        // Parallel: the gap is d everywhere on the face.
+        assert!((h.pad_face_gap(0.02, &Vector3::y()) - 0.02).abs() < 1e-12);
+        // Tilted 30° about the pad x axis towards the tip: the tip, 32 mm beyond the pad
+        // centre, is nearer by 32 mm · sin 30°.
+        let m = Vector3::new(0.0, 30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let expected = 0.02 * m.y - (OUTER_LENGTH - PAD_CENTRE_ALONG) * m.z;
+        assert!((h.pad_face_gap(0.02, &m) - expected).abs() < 1e-12);
+        // Tilted the other way, the joint end is nearest.
+        let m = Vector3::new(0.0, m.y, -m.z);
+        let expected = 0.02 * m.y - PAD_CENTRE_ALONG * 0.5;
+        assert!((h.pad_face_gap(0.02, &m) - expected).abs() < 1e-12);
     }
 
     #[test]

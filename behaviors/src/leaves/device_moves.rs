@@ -17,7 +17,8 @@ use tendon::tree::node::{Ctx, Halt, Status};
 use tendon::tree::ports::Output;
 use tendon::tree::registry::BuildArgs;
 
-use tendon::transport::api::JointTargets;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use tendon::transport::api::{CartesianPose, JointTargets};
 use tendon::transport::{DeviceLink, messages::Health};
 
 fn halted(link: &DeviceLink) -> Option<String> {
@@ -42,6 +43,18 @@ trait Mover: Send {
     fn send(&self) -> Result<CommandId, DeviceError>;
     fn read(&self) -> Result<Reading, DeviceError>;
     fn stop(&self) -> Result<CommandId, DeviceError>;
+
+    /// Called when the move starts, before the first send: a move whose goal depends on
+    /// where the device is, or on the blackboard, works it out here. An error fails the
+    /// leaf with that reason.
+    fn begin(&mut self, _ctx: &Ctx) -> Result<(), String> {
+        Ok(())
+    }
+    /// Called when the device has come to rest at the current goal: `true` if there is a
+    /// next goal (sent at once), `false` if the move is done.
+    fn advance(&mut self) -> bool {
+        false
+    }
 
     fn device(&self) -> &str {
         self.link().device()
@@ -153,6 +166,10 @@ impl DeviceMove {
 impl tendon::tree::leaf::StatefulAction for DeviceMove {
     fn on_start(&mut self, ctx: &mut Ctx) -> Status {
         self.baseline = None;
+        if let Err(reason) = self.mover.begin(ctx) {
+            self.transport.report_failure(&self.name, &reason);
+            return Status::Failure;
+        }
         match self.mover.send() {
             Ok(id) => {
                 self.first = Some(id);
@@ -193,8 +210,20 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
                 }
             }
             Some(b) if reading.sequence >= b && !reading.moving => {
-                self.reached.set(ctx.bb, reading.positions.into());
-                return Status::Success;
+                if !self.mover.advance() {
+                    self.reached.set(ctx.bb, reading.positions.into());
+                    return Status::Success;
+                }
+                // The next goal: send it now and wait for its own ack.
+                self.baseline = None;
+                match self.mover.send() {
+                    Ok(id) => {
+                        self.first = Some(id);
+                        self.sent_at = ctx.now;
+                    }
+                    Err(e) => return self.fail(e),
+                }
+                return Status::Running;
             }
             Some(_) => {}
         }
@@ -223,7 +252,7 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
 /// How often a move resends its command while the device moves.
 const RESEND_EVERY: std::time::Duration = std::time::Duration::from_millis(100);
 
-fn transport(a: &BuildArgs) -> Result<TreeTransport, String> {
+pub(crate) fn transport(a: &BuildArgs) -> Result<TreeTransport, String> {
     a.resources.get::<TreeTransport>().cloned().ok_or_else(|| {
         "device leaves need a rig: give the tree a rig (or --rig) so that tendon connects it"
             .to_string()
@@ -263,4 +292,120 @@ pub fn move_hand(a: BuildArgs) -> Result<DeviceMove, String> {
         force: a.literal("force")?,
     };
     DeviceMove::new(&a, t, Box::new(mover))
+}
+
+/// A tool pose from the arm's report: position and unit quaternion `[x, y, z, w]`.
+pub fn pose_from_api(p: &CartesianPose) -> Option<Isometry3<f64>> {
+    let [x, y, z, w] = p.orientation;
+    let q = Quaternion::new(w, x, y, z);
+    let ok = q.norm().is_finite() && q.norm() > 1e-9 && p.position.iter().all(|v| v.is_finite());
+    ok.then(|| {
+        Isometry3::from_parts(
+            Translation3::new(p.position[0], p.position[1], p.position[2]),
+            UnitQuaternion::from_quaternion(q),
+        )
+    })
+}
+
+/// A tool pose as the arm takes it.
+pub fn pose_to_api(p: &Isometry3<f64>) -> CartesianPose {
+    let q = p.rotation.coords;
+    CartesianPose {
+        position: [p.translation.x, p.translation.y, p.translation.z],
+        orientation: [q.x, q.y, q.z, q.w],
+    }
+}
+
+/// The arm's current tool pose, from its latest checked reading.
+pub fn tool_pose(client: &ArmClient) -> Result<Isometry3<f64>, String> {
+    let s = client.state().map_err(|e| e.to_string())?;
+    s.value
+        .tool
+        .as_ref()
+        .and_then(pose_from_api)
+        .ok_or_else(|| format!("arm `{}` reports no usable tool pose", client.device()))
+}
+
+/// Plans a tool move when it starts: from the blackboard and the tool's pose then, the
+/// straight-line segments (goal, speed) to follow.
+pub type ToolPlan =
+    Box<dyn FnMut(&Ctx, &Isometry3<f64>) -> Result<Vec<(Isometry3<f64>, f64)>, String> + Send>;
+
+/// Straight-line tool moves through a list of goals, planned at start.
+struct ArmTool {
+    client: ArmClient,
+    plan: ToolPlan,
+    goals: Vec<(Isometry3<f64>, f64)>,
+    index: usize,
+}
+
+impl Mover for ArmTool {
+    fn link(&self) -> &DeviceLink {
+        self.client.link()
+    }
+    fn begin(&mut self, ctx: &Ctx) -> Result<(), String> {
+        let now = tool_pose(&self.client)?;
+        self.goals = (self.plan)(ctx, &now)?;
+        self.index = 0;
+        if self.goals.is_empty() {
+            return Err("the move has no goal".into());
+        }
+        Ok(())
+    }
+    fn advance(&mut self) -> bool {
+        self.index += 1;
+        self.index < self.goals.len()
+    }
+    fn send(&self) -> Result<CommandId, DeviceError> {
+        let (goal, speed) = self.goals[self.index.min(self.goals.len() - 1)];
+        self.client.move_tool(pose_to_api(&goal), speed)
+    }
+    fn read(&self) -> Result<Reading, DeviceError> {
+        let s = self.client.state()?;
+        Ok(Reading {
+            halted: halted(self.client.link()),
+            sequence: s.sequence,
+            moving: s.value.moving,
+            positions: s.value.joints.positions,
+        })
+    }
+    fn stop(&self) -> Result<CommandId, DeviceError> {
+        self.client.stop()
+    }
+}
+
+/// A leaf that moves the arm's tool in straight lines through the goals `plan` gives when
+/// it starts (device port `arm`, output `reached`).
+pub fn tool_move(a: BuildArgs, plan: ToolPlan) -> Result<DeviceMove, String> {
+    let t = transport(&a)?;
+    let device: Arc<str> = a.literal("arm")?;
+    let client = t.arm(&device).map_err(|e| e.to_string())?;
+    let mover = ArmTool {
+        client,
+        plan,
+        goals: Vec::new(),
+        index: 0,
+    };
+    DeviceMove::new(&a, t, Box::new(mover))
+}
+
+/// Builds a `MoveTool` leaf: the tool moves by `offset` (world frame) from where it is.
+pub fn move_tool(a: BuildArgs) -> Result<DeviceMove, String> {
+    let offset: Vector3<f64> = a.literal("offset")?;
+    let speed: f64 = a.literal("speed")?;
+    if !offset.iter().all(|v| v.is_finite()) {
+        return Err("`offset` must be finite".into());
+    }
+    tool_move(
+        a,
+        Box::new(move |_, now| {
+            Ok(vec![(
+                Isometry3::from_parts(
+                    Translation3::from(now.translation.vector + offset),
+                    now.rotation,
+                ),
+                speed,
+            )])
+        }),
+    )
 }

@@ -1,12 +1,15 @@
 //! The BT leaf wrappers that bind ports and devices to the algorithms.
 
 pub mod device_moves;
+pub mod pretouch;
 
 use tendon::tree::Registry;
 use tendon::tree::leaf::Action;
 use tendon::tree::ports::PortSpec;
 use tendon::tree::registry::{Category, Children, NodeKind};
-use tendon::tree::value::Type;
+use tendon::tree::value::{Type, Value};
+
+use nalgebra::Vector3;
 
 /// Adds the generic device leaves.
 pub fn register(r: &mut Registry) {
@@ -36,5 +39,102 @@ pub fn register(r: &mut Registry) {
         .port(PortSpec::literal("speed", Type::Float, "joint speed").with_range(0.0, f64::INFINITY))
         .port(PortSpec::literal("force", Type::Float, "the largest effort (N)").with_range(0.0, f64::INFINITY))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
+    );
+    r.register(
+        NodeKind::new(
+            "MoveTool",
+            Category::Action,
+            Children::None,
+            "Moves the arm's tool in a straight line by `offset` (world frame, m) from where it is when the leaf starts, at `speed`; succeeds when the arm is at rest there. Fails with the reason on a rejected command, a lost device or stale data; halting stops the arm.",
+            |a| Ok(Box::new(Action::new(device_moves::move_tool(a)?))),
+        )
+        .port(PortSpec::commanded_device("arm", "arm", "the arm to move"))
+        .port(PortSpec::literal("offset", Type::Vec3, "displacement of the tool (m), world frame"))
+        .port(PortSpec::literal("speed", Type::Float, "tool speed (m/s)").with_range(0.0, f64::INFINITY))
+        .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
+    );
+    register_pretouch(r);
+}
+
+/// The pre-touch leaves of 000 (see [`pretouch`]).
+fn register_pretouch(r: &mut Registry) {
+    let surfaces = Type::Data(pretouch::SURFACE_ESTIMATE);
+    r.register_data::<pretouch::SurfaceEstimate>(pretouch::SURFACE_ESTIMATE);
+    let calibration = || {
+        PortSpec::literal(
+            "calibration",
+            Type::Str,
+            "calibration set of the fingertip proximity sensors (000 §III-A), path relative to the working directory",
+        )
+    };
+    let reflectivity = || {
+        PortSpec::input("reflectivity", Type::Float, "the object's IR brightness relative to the calibration surface: its peak reading over the calibration's (000 §III-A)").with_default(1.0).with_range(1e-6, 1e6)
+    };
+    let floor = || {
+        PortSpec::literal(
+            "detection_floor",
+            Type::Float,
+            "raw readings at or below this count as no return (counts)",
+        )
+        .with_default(5.0)
+        .with_range(0.0, 1023.0)
+    };
+    r.register(
+        NodeKind::new(
+            "Approach",
+            Category::Action,
+            Children::None,
+            "Moves the palm (the arm's tool frame) to the pre-grasp pose `standoff` back from `target` along `approach_axis` (in the target's frame), then straight in to `target` at `final_speed` (000 §V-C, 003's two-step approach). Fails with the reason if the straight final segment would bring the open hand below `support_height`, on a rejected command, a lost device or stale data; halting stops the arm.",
+            |a| Ok(Box::new(Action::new(pretouch::approach(a)?))),
+        )
+        .port(PortSpec::commanded_device("arm", "arm", "the arm carrying the hand"))
+        .port(PortSpec::input("target", Type::Pose, "the grasp pose of the palm (world)"))
+        .port(PortSpec::literal("standoff", Type::Float, "distance of the pre-grasp pose from the target (m)").with_default(0.10).with_range(0.0, 1.0))
+        .port(PortSpec::literal("approach_axis", Type::Vec3, "direction of the final segment in the target's frame").with_default(Value::Vec3(Vector3::z())))
+        .port(PortSpec::literal("speed", Type::Float, "tool speed to the pre-grasp pose (m/s)").with_default(0.15).with_range(0.0, 2.0))
+        .port(PortSpec::literal("final_speed", Type::Float, "tool speed over the final segment (m/s)").with_default(0.05).with_range(0.0, 2.0))
+        .port(PortSpec::literal("support_height", Type::Float, "height of the support surface the open hand must stay above (m, world z)").with_default(-1e9))
+        .port(PortSpec::output("reached", Type::Vector, "arm joint positions at the target")),
+    );
+    r.register(
+        NodeKind::new(
+            "EstimatePose",
+            Category::Action,
+            Children::None,
+            "Estimates the surface pose (distance, x_rot, z_rot) in front of each finger of a BH8 with fingertip proximity sensors with 000's belief-state grid filter, combining every reading over the hand's motion; writes the estimates and their spread to `surfaces` each cycle and runs until halted (put it in a Parallel beside PreTouchClose). Fails with the reason on a lost device or stale data.",
+            |a| Ok(Box::new(Action::new(pretouch::estimate_pose(a)?))),
+        )
+        .port(PortSpec::read_device("hand", "hand", "the hand with fingertip proximity sensors"))
+        .port(PortSpec::read_device("arm", "arm", "the arm carrying it (its tool frame is the palm)"))
+        .port(calibration())
+        .port(reflectivity())
+        .port(floor())
+        .port(PortSpec::literal("forgetting", Type::Float, "weight of old evidence per update, 1 = plain Bayes (000 §IV-E)").with_default(1.0).with_range(1e-3, 1.0))
+        .port(PortSpec::output("surfaces", surfaces.clone(), "per finger: the expected surface pose seen from the pad now, its spread, and the plane in the world")),
+    );
+    r.register(
+        NodeKind::new(
+            "PreTouchClose",
+            Category::Action,
+            Children::None,
+            "Closes a BH8's fingers on an object without touching it first (000 §V): each finger keeps a desired gap to the surface, read from raw proximity readings normalised by the reflectivity and, once confident, from `surfaces` (EstimatePose); the gap shrinks from `initial_gap` to `final_gap` only while every finger keeps up, so they arrive together; meanwhile the arm centres the hand so the fingers bend equally (`reconfigure`). Succeeds at `final_gap`. Fails with the reason if a finger touches what its sensors never saw (transparent or mirror-like), or closes its range without seeing anything. Halting stops the arm and opens the hand.",
+            |a| Ok(Box::new(Action::new(pretouch::pretouch_close(a)?))),
+        )
+        .port(PortSpec::commanded_device("hand", "hand", "the hand with fingertip proximity sensors"))
+        .port(PortSpec::commanded_device("arm", "arm", "the arm carrying it (its tool frame is the palm)"))
+        .port(calibration())
+        .port(reflectivity())
+        .port(PortSpec::input("surfaces", surfaces, "EstimatePose's estimates"))
+        .port(PortSpec::literal("initial_gap", Type::Float, "desired gap to start from (m)").with_default(0.02).with_range(0.0, 0.05))
+        .port(PortSpec::literal("final_gap", Type::Float, "desired gap to end at (m)").with_default(0.002).with_range(-0.01, 0.05))
+        .port(PortSpec::literal("gap_rate", Type::Float, "how fast the desired gap shrinks (m/s)").with_default(0.01).with_range(1e-4, 0.5))
+        .port(PortSpec::literal("sync_tolerance", Type::Float, "the gap shrinks only while every finger is within this of it (m)").with_default(0.004).with_range(1e-4, 0.05))
+        .port(PortSpec::literal("max_speed", Type::Float, "fastest pad speed towards or away from the surface (m/s)").with_default(0.05).with_range(1e-4, 0.5))
+        .port(PortSpec::literal("search_speed", Type::Float, "pad closing speed while a finger sees nothing (m/s)").with_default(0.02).with_range(0.0, 0.5))
+        .port(PortSpec::literal("reconfigure", Type::Bool, "run the kinematic configuration controller (000 §V-B)").with_default(true))
+        .port(floor())
+        .port(PortSpec::literal("contact_effort", Type::Float, "a finger whose drive effort exceeds this is touching (N)").with_default(0.5).with_range(0.0, 100.0))
+        .port(PortSpec::literal("force", Type::Float, "effort limit of the closing fingers (N)").with_default(5.0).with_range(0.0, 100.0))
+        .port(PortSpec::output("observed_peak", Type::Float, "brightest reading seen, relative to the calibration's peak (a lower bound on the object's reflectivity)")),
     );
 }

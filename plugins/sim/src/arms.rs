@@ -210,6 +210,8 @@ pub struct Arm {
     qd: Vec<f64>,
     motion: ArmMotion,
     t_motion: f64,
+    /// The speed the Cartesian motion under way was commanded at [m/s].
+    cartesian_speed: f64,
     fault: Option<String>,
     ik: IkOptions,
 }
@@ -225,6 +227,7 @@ impl Arm {
             qd: vec![0.0; n],
             motion: ArmMotion::Idle,
             t_motion: 0.0,
+            cartesian_speed: 0.0,
             fault: None,
             // Per servo step the target moves little: a few iterations from the last joints.
             ik: IkOptions {
@@ -297,12 +300,22 @@ impl Arm {
         goal: Isometry3<f64>,
         speed: f64,
     ) -> Result<(), KinematicsError> {
+        let v = speed.clamp(1e-4, self.model.max_linear_speed);
+        // The same goal again (a controller re-sending its setpoint to keep the watchdog
+        // fed) continues the line under way instead of restarting it from rest.
+        if let ArmMotion::Cartesian(m) = &self.motion
+            && self.cartesian_speed == v
+            && (m.goal.translation.vector - goal.translation.vector).norm() < 1e-9
+            && m.goal.rotation.angle_to(&goal.rotation) < 1e-9
+        {
+            return Ok(());
+        }
         let full = IkOptions {
             max_iterations: 300,
             ..self.ik
         };
         solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
-        let v = speed.clamp(1e-4, self.model.max_linear_speed);
+        self.cartesian_speed = v;
         self.motion = ArmMotion::Cartesian(CartesianMotion::plan(
             self.tool_pose(),
             goal,
