@@ -329,3 +329,67 @@ impl Hand {
         !moved.is_empty()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Geometry, Primitive};
+
+    fn obstacle(geometry: &Geometry, pose: Isometry3<f64>, i: usize) -> Obstacle<'_> {
+        Obstacle {
+            id: ObstacleId::Object(i),
+            geometry,
+            pose,
+            stiffness: 1e4,
+            reflectivity: 0.5,
+        }
+    }
+
+    #[test]
+    fn the_support_lever_is_the_footprint_edge_in_the_push_direction() {
+        // A 10 × 6 × 4 cm box on a table at 0.75, yawed 90°: along +x its half width is 3 cm.
+        let g = Geometry::single(Primitive::Cuboid {
+            half: Vector3::new(0.05, 0.03, 0.02),
+        });
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.2, 0.1, 0.77),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), FRAC_PI_2),
+        );
+        let o = obstacle(&g, pose, 0);
+        let p = Pushable {
+            weight: 1.0,
+            mu: 0.5,
+            com: Point3::origin(),
+            table_z: 0.75,
+            can_topple: true,
+            radius: g.bounding_radius(),
+            tilt: None,
+        };
+        let com = pose * p.com;
+        let along_x = support_lever(&o, &com, &Vector3::x(), &p);
+        let along_y = support_lever(&o, &com, &Vector3::y(), &p);
+        assert!((along_x - 0.03).abs() < 1e-9, "{along_x}");
+        assert!((along_y - 0.05).abs() < 1e-9, "{along_y}");
+    }
+
+    #[test]
+    fn a_move_into_another_object_is_blocked_and_its_own_entry_is_skipped() {
+        let g = Geometry::single(Primitive::Cuboid {
+            half: Vector3::repeat(0.02),
+        });
+        let a = obstacle(&g, Isometry3::translation(0.0, 0.0, 0.02), 0);
+        let b = obstacle(&g, Isometry3::translation(0.05, 0.0, 0.02), 1);
+        let blockers = [a, b];
+        // 1 cm gap: moving 0.9 cm is fine, 1.1 cm is not.
+        assert!(!blocked(
+            &a,
+            &Isometry3::translation(0.009, 0.0, 0.02),
+            &blockers
+        ));
+        assert!(blocked(
+            &a,
+            &Isometry3::translation(0.011, 0.0, 0.02),
+            &blockers
+        ));
+    }
+}
