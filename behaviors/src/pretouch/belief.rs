@@ -277,6 +277,94 @@ unsafe fn distances_avx2_fma(l: &mut [f32], err_sq: &[f32], err_cross: &[f32], k
     max_of(&m)
 }
 
+/// `n` rounded up to whole 8-lane vectors, plus one more vector (room for the shifted loads
+/// of the cross terms).
+fn padded(n: usize) -> usize {
+    n.div_ceil(8) * 8 + 8
+}
+
+/// One orientation's blended table row and errors ([`BeliefFilter::accumulate`]), eight
+/// distances at a time: e_s = o_s − Σ w_q · rows[q][s] for each sensor s (kept in `e`, each
+/// sensor's run [`padded`]), err_sq[n] = |e(n)|² and err_cross[n] = e(n) · e(n + 1). Entries
+/// at n ≥ tnd (err_cross: n ≥ tnd − 1) are finite filler. The same arithmetic as the scalar
+/// loops there, up to rounding (fused multiply-adds).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn row_errors_avx2_fma(
+    rows: [&[f32]; 4],
+    w: [f32; 4],
+    o: [f32; CONSTELLATION_SENSORS],
+    tnd: usize,
+    err_sq: &mut [f32],
+    err_cross: &mut [f32],
+    e: &mut [f32],
+) {
+    use std::arch::x86_64::*;
+    let chunks = tnd.div_ceil(8);
+    let run = padded(tnd);
+    assert!(
+        tnd >= 1
+            && rows.iter().all(|r| r.len() >= CONSTELLATION_SENSORS * tnd)
+            && err_sq.len() >= run - 8
+            && err_cross.len() >= run - 8
+            && e.len() >= CONSTELLATION_SENSORS * run
+    );
+    let lane_i = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let vw = [
+        _mm256_set1_ps(w[0]),
+        _mm256_set1_ps(w[1]),
+        _mm256_set1_ps(w[2]),
+        _mm256_set1_ps(w[3]),
+    ];
+    for (s, &os) in o.iter().enumerate() {
+        let vo = _mm256_set1_ps(os);
+        for c in 0..chunks {
+            let at = s * tnd + 8 * c;
+            let left = tnd - 8 * c;
+            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(left.min(8) as i32), lane_i);
+            // SAFETY: the masked lanes are `at..at + left.min(8)`, within each row's
+            // sensor-s run (asserted length); `e` holds CONSTELLATION_SENSORS runs of `run`.
+            unsafe {
+                let q0 = _mm256_maskload_ps(rows[0].as_ptr().add(at), mask);
+                let q1 = _mm256_maskload_ps(rows[1].as_ptr().add(at), mask);
+                let q2 = _mm256_maskload_ps(rows[2].as_ptr().add(at), mask);
+                let q3 = _mm256_maskload_ps(rows[3].as_ptr().add(at), mask);
+                let pred = _mm256_fmadd_ps(
+                    vw[3],
+                    q3,
+                    _mm256_fmadd_ps(
+                        vw[2],
+                        q2,
+                        _mm256_fmadd_ps(vw[1], q1, _mm256_mul_ps(vw[0], q0)),
+                    ),
+                );
+                _mm256_storeu_ps(e.as_mut_ptr().add(s * run + 8 * c), _mm256_sub_ps(vo, pred));
+            }
+        }
+    }
+    for c in 0..chunks {
+        let mut sq = _mm256_setzero_ps();
+        let mut cross = _mm256_setzero_ps();
+        for s in 0..CONSTELLATION_SENSORS {
+            // SAFETY: s·run + 8c + 1 + 8 ≤ s·run + run (run ≥ 8·chunks + 8).
+            unsafe {
+                let p = e.as_ptr().add(s * run + 8 * c);
+                let (e0, e1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(1)));
+                sq = _mm256_fmadd_ps(e0, e0, sq);
+                cross = _mm256_fmadd_ps(e0, e1, cross);
+            }
+        }
+        // SAFETY: 8c + 8 ≤ run − 8 ≤ both lengths (asserted).
+        unsafe {
+            _mm256_storeu_ps(err_sq.as_mut_ptr().add(8 * c), sq);
+            _mm256_storeu_ps(err_cross.as_mut_ptr().add(8 * c), cross);
+        }
+    }
+}
+
 /// One finger's belief over s_0 on a uniform grid (module docs).
 #[derive(Debug, Clone)]
 pub struct BeliefFilter {
@@ -290,7 +378,10 @@ pub struct BeliefFilter {
     max_log: f32,
     /// Largest value of `log_belief` per orientation node (j, k) (its `d.count` states).
     orient_max: Vec<f32>,
-    /// Scratch: one orientation's table row (sensor-major), blended over the angles.
+    /// Most table distances the scratch below is sized for.
+    table_d_capacity: usize,
+    /// Scratch: one orientation's table row (sensor-major), blended over the angles (the
+    /// AVX2 path keeps o − C there instead, each sensor's run [`padded`]).
     profile: Vec<f32>,
     /// Scratch: |o − C(d_n)|² at each table distance of the blended row.
     err_sq: Vec<f32>,
@@ -335,9 +426,10 @@ impl BeliefFilter {
             log_belief: vec![0.0; grid.len()],
             max_log: 0.0,
             orient_max: vec![0.0; grid.x_rot.count * grid.z_rot.count],
-            profile: vec![0.0; CONSTELLATION_SENSORS * table.grid().d.count],
-            err_sq: vec![0.0; table.grid().d.count],
-            err_cross: vec![0.0; table.grid().d.count],
+            table_d_capacity: table.grid().d.count,
+            profile: vec![0.0; CONSTELLATION_SENSORS * padded(table.grid().d.count)],
+            err_sq: vec![0.0; padded(table.grid().d.count)],
+            err_cross: vec![0.0; padded(table.grid().d.count)],
             reference: None,
             updates: 0,
         })
@@ -393,11 +485,10 @@ impl BeliefFilter {
             return Err(BeliefError::BadInput("pad pose is not finite".into()));
         }
         let tg = *table.grid();
-        if tg.d.count > self.err_sq.len() {
+        if tg.d.count > self.table_d_capacity {
             return Err(BeliefError::Config(format!(
                 "table has {} distances, the filter was made for {}",
-                tg.d.count,
-                self.err_sq.len()
+                tg.d.count, self.table_d_capacity
             )));
         }
         let reference = *self.reference.get_or_insert(*pad_pose);
@@ -472,10 +563,9 @@ impl BeliefFilter {
         let t_last = (tnd - 1) as f32;
         let (x_min, x_inv, x_cells) = (tg.x_rot.min, 1.0 / tg.x_rot.step(), tg.x_rot.count - 1);
         let (z_min, z_inv, z_cells) = (tg.z_rot.min, 1.0 / tg.z_rot.step(), tg.z_rot.count - 1);
-        let row_len = CONSTELLATION_SENSORS * tnd;
-        let profile = &mut self.profile[..row_len];
-        let err_sq = &mut self.err_sq[..tnd];
-        let err_cross = &mut self.err_cross[..tnd - 1];
+        let profile = &mut self.profile[..];
+        let err_sq = &mut self.err_sq[..];
+        let err_cross = &mut self.err_cross[..];
 
         for ((m0, slice), orient_max) in self
             .normals
@@ -513,23 +603,42 @@ impl BeliefFilter {
                 table.row(j0 + 1, k0),
                 table.row(j0 + 1, k0 + 1),
             );
-            for ((((p, a), b), c), d) in profile.iter_mut().zip(r0).zip(r1).zip(r2).zip(r3) {
-                *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
-            }
-            // The squared error at each table distance, and the cross terms between
-            // neighbours: with e(f) = (1 − f)·e_n + f·e_{n+1} along d, the interpolated
-            // squared error is (1 − f)²|e_n|² + 2f(1 − f) e_n·e_{n+1} + f²|e_{n+1}|² exactly,
-            // so the per-state work is three loads and a few multiplies.
-            let (c0, rest) = profile.split_at(tnd);
-            let (c1, c2) = rest.split_at(tnd);
-            for (n, q) in err_sq.iter_mut().enumerate() {
-                let (e0, e1, e2) = (o[0] - c0[n], o[1] - c1[n], o[2] - c2[n]);
-                *q = e0 * e0 + e1 * e1 + e2 * e2;
-            }
-            for (n, q) in err_cross.iter_mut().enumerate() {
-                *q = (o[0] - c0[n]) * (o[0] - c0[n + 1])
-                    + (o[1] - c1[n]) * (o[1] - c1[n + 1])
-                    + (o[2] - c2[n]) * (o[2] - c2[n + 1]);
+            #[cfg(target_arch = "x86_64")]
+            let vector = AVX2;
+            #[cfg(not(target_arch = "x86_64"))]
+            let vector = false;
+            if vector {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `AVX2` is true only in the instance called from
+                // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
+                unsafe {
+                    row_errors_avx2_fma([r0, r1, r2, r3], w, o, tnd, err_sq, err_cross, profile)
+                };
+            } else {
+                for ((((p, a), b), c), d) in profile[..CONSTELLATION_SENSORS * tnd]
+                    .iter_mut()
+                    .zip(r0)
+                    .zip(r1)
+                    .zip(r2)
+                    .zip(r3)
+                {
+                    *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
+                }
+                // The squared error at each table distance, and the cross terms between
+                // neighbours: with e(f) = (1 − f)·e_n + f·e_{n+1} along d, the interpolated
+                // squared error is (1 − f)²|e_n|² + 2f(1 − f) e_n·e_{n+1} + f²|e_{n+1}|² exactly,
+                // so the per-state work is three loads and a few multiplies.
+                let (c0, rest) = profile[..CONSTELLATION_SENSORS * tnd].split_at(tnd);
+                let (c1, c2) = rest.split_at(tnd);
+                for (n, q) in err_sq[..tnd].iter_mut().enumerate() {
+                    let (e0, e1, e2) = (o[0] - c0[n], o[1] - c1[n], o[2] - c2[n]);
+                    *q = e0 * e0 + e1 * e1 + e2 * e2;
+                }
+                for (n, q) in err_cross[..tnd - 1].iter_mut().enumerate() {
+                    *q = (o[0] - c0[n]) * (o[0] - c0[n + 1])
+                        + (o[1] - c1[n]) * (o[1] - c1[n + 1])
+                        + (o[2] - c2[n]) * (o[2] - c2[n + 1]);
+                }
             }
             // d_t = a·d_0 + b along the current pad normal; in table units u_i = u_0 + i·du.
             let a = m0.y / mt.y;
@@ -547,8 +656,8 @@ impl BeliefFilter {
                 *orient_max = unsafe {
                     distances_avx2_fma(
                         slice,
-                        err_sq,
-                        err_cross,
+                        &err_sq[..tnd],
+                        &err_cross[..tnd - 1],
                         [u0, du, t_last, gamma, shift, -inv_two_var],
                     )
                 };
