@@ -105,12 +105,9 @@ pub struct BeliefEstimate {
 /// clamped to the axis (NaN goes to the first node).
 #[inline]
 fn cell(u: f64, cells: usize) -> (usize, f32) {
-    let u = if u.is_nan() {
-        0.0
-    } else {
-        u.clamp(0.0, cells as f64)
-    };
-    let i = (u as usize).min(cells - 1);
+    // `max` returns the other operand for a NaN: the first node.
+    let u = u.max(0.0).min(cells as f64);
+    let i = (u as u32 as usize).min(cells - 1);
     (i, (u - i as f64) as f32)
 }
 
@@ -271,10 +268,13 @@ unsafe fn distances_avx2_fma(l: &mut [f32], err_sq: &[f32], err_cross: &[f32], k
         }
         i += 8;
     }
-    let mut m = [0.0f32; 8];
-    // SAFETY: m holds eight f32.
-    unsafe { _mm256_storeu_ps(m.as_mut_ptr(), vmax) };
-    max_of(&m)
+    // Horizontal maximum: halves, then quarters, then the last pair.
+    let h = _mm_max_ps(
+        _mm256_castps256_ps128(vmax),
+        _mm256_extractf128_ps::<1>(vmax),
+    );
+    let h = _mm_max_ps(h, _mm_movehl_ps(h, h));
+    _mm_cvtss_f32(_mm_max_ss(h, _mm_shuffle_ps::<1>(h, h)))
 }
 
 /// `n` rounded up to whole 8-lane vectors, plus one more vector (room for the shifted loads
