@@ -888,6 +888,152 @@ mod tests {
         assert!(e.spread.z_rot < prior.spread.z_rot);
     }
 
+    /// The straightforward filter, state by state in f64: the motion update by
+    /// `SurfacePose::seen_from`, the prediction by trilinear `ForwardTable::lookup`.
+    fn reference_log_likelihood(
+        table: &ForwardTable,
+        grid: &PoseGrid,
+        o: &Readings,
+        rel: &Isometry3<f64>,
+    ) -> Vec<f64> {
+        let k = 0.5 / (OBSERVATION_SIGMA * OBSERVATION_SIGMA);
+        (0..grid.len())
+            .map(|n| {
+                let c = match grid.pose_at(n).seen_from(rel) {
+                    Some(seen) => table.lookup(&seen),
+                    None => [NORMALISED_FLOOR; 3],
+                };
+                -k * (0..3).map(|s| (o[s] - c[s]).powi(2)).sum::<f64>()
+            })
+            .collect()
+    }
+
+    fn check_against_reference(filter: &mut BeliefFilter, table: &ForwardTable) {
+        let grid = *filter.grid();
+        let start = pad_pose_at(0);
+        let mut reference = vec![0.0f64; grid.len()];
+        let observations = [[42.0, 37.0, 55.0], [60.0, 20.0, 35.0], [15.0, 18.0, 12.0]];
+        for (n, o) in observations.iter().enumerate() {
+            let pose = pad_pose_at(7 * n);
+            filter.update(table, o, &pose).unwrap();
+            let ll = reference_log_likelihood(table, &grid, o, &(pose.inverse() * start));
+            for (r, l) in reference.iter_mut().zip(ll) {
+                *r += l;
+            }
+        }
+        let max = reference.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let fmax = filter.max_log as f64;
+        let mut checked = 0;
+        for (n, (&r, &l)) in reference.iter().zip(&filter.log_belief).enumerate() {
+            // Relative to the most probable state; fast_atan2's 1.2e-5 rad and f32 rounding
+            // move a log-likelihood of tens of nats by well under 0.01.
+            let (want, got) = (r - max, l as f64 - fmax);
+            if want > -40.0 {
+                checked += 1;
+                assert!(
+                    (want - got).abs() < 0.01 + 1e-4 * want.abs(),
+                    "state {n}: {got} vs {want}"
+                );
+            }
+        }
+        assert!(checked > 1000, "{checked} states compared");
+        // The estimate against the f64 sum over every state.
+        let p: Vec<f64> = reference.iter().map(|r| (r - max).exp()).collect();
+        let total: f64 = p.iter().sum();
+        let e = filter.estimate();
+        let mean_d: f64 = p
+            .iter()
+            .enumerate()
+            .map(|(n, p)| p * grid.pose_at(n).d)
+            .sum::<f64>()
+            / total;
+        let mean_x: f64 = p
+            .iter()
+            .enumerate()
+            .map(|(n, p)| p * grid.pose_at(n).x_rot)
+            .sum::<f64>()
+            / total;
+        assert!((e.mean.d - mean_d).abs() < 1e-5, "{} vs {mean_d}", e.mean.d);
+        assert!(
+            (e.mean.x_rot - mean_x).abs() < 1e-3,
+            "{} vs {mean_x}",
+            e.mean.x_rot
+        );
+        let best = (0..grid.len())
+            .max_by(|&a, &b| reference[a].total_cmp(&reference[b]))
+            .unwrap();
+        let mode = grid.pose_at(best);
+        // The mode may be a near-tie neighbour; it must be as probable up to the tolerance.
+        let mode_n = (0..grid.len())
+            .find(|&n| grid.pose_at(n) == e.mode)
+            .unwrap();
+        assert!(
+            reference[mode_n] > reference[best] - 0.02,
+            "{:?} vs {mode:?}",
+            e.mode
+        );
+    }
+
+    #[test]
+    fn the_update_matches_the_state_by_state_filter() {
+        let (_, table) = synthetic_model();
+        let mut f =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        check_against_reference(&mut f, &table);
+    }
+
+    #[test]
+    fn the_portable_update_matches_the_vector_one() {
+        let (_, table) = synthetic_model();
+        let mut vector =
+            BeliefFilter::new(PoseGrid::default_belief(), BeliefParams::default(), &table).unwrap();
+        let mut portable = vector.clone();
+        for n in 0..10 {
+            let pose = pad_pose_at(3 * n);
+            let o = [30.0 + n as f64, 40.0, 50.0 - n as f64];
+            vector.update(&table, &o, &pose).unwrap();
+            // The baseline instance, whatever the CPU.
+            let reference = *portable.reference.get_or_insert(pose);
+            let rel = pose.inverse() * reference;
+            let r = *rel.rotation.to_rotation_matrix().matrix();
+            portable.max_log =
+                portable.accumulate::<false>(&table, &o, &r, &rel.translation.vector);
+            portable.updates += 1;
+        }
+        for (a, b) in vector.log_belief.iter().zip(&portable.log_belief) {
+            assert!((a - b).abs() <= 1e-4 * a.abs().max(1.0), "{a} vs {b}");
+        }
+        assert_eq!(vector.orient_max.len(), portable.orient_max.len());
+        let (ev, ep) = (vector.estimate(), portable.estimate());
+        assert!((ev.mean.d - ep.mean.d).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_helpers_are_exact_where_it_matters() {
+        use crate::pretouch::surface_pose::fast_atan2;
+        for i in 0..400 {
+            let a = -1.55 + 3.1 * i as f64 / 399.0;
+            for r in [1e-3, 0.7, 1.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                assert_eq!(atan2_right_half(y, x).to_bits(), fast_atan2(y, x).to_bits());
+            }
+        }
+        assert_eq!(exp_small(0.0), 1.0);
+        let mut worst: f64 = 0.0;
+        for i in 0..=31_000 {
+            let t = -(i as f32) * 0.001;
+            let want = (t as f64).exp();
+            worst = worst.max((exp_small(t) as f64 - want).abs() / want);
+        }
+        assert!(worst < 3e-7, "exp_small relative error {worst}");
+        assert_eq!(weight(-30.5, 0.0), 0.0);
+        assert_eq!(
+            max_of(&[1.0, 5.0, -2.0, 3.0, 0.0, 4.9, 5.0, 1.0, 7.0, -1.0]),
+            7.0
+        );
+        assert_eq!(max_of(&[]), f32::NEG_INFINITY);
+    }
+
     #[test]
     fn a_uniform_prior_has_the_grid_centre_as_expectation() {
         let (_, table) = synthetic_model();
