@@ -567,111 +567,136 @@ impl BeliefFilter {
         let err_sq = &mut self.err_sq[..];
         let err_cross = &mut self.err_cross[..];
 
-        for ((m0, slice), orient_max) in self
-            .normals
-            .iter()
-            .zip(self.log_belief.chunks_exact_mut(nd))
-            .zip(self.orient_max.iter_mut())
-        {
-            let mt = r * m0;
-            if mt.y <= MIN_VISIBLE_COS {
-                // The candidate plane is edge-on or behind the pad now: no return expected.
-                // v ↦ γ(v − shift) + c is monotone (rounding included), so the largest value
-                // maps to the new largest.
-                for l in slice.iter_mut() {
-                    *l = gamma * (*l - shift) + unseen_ll;
+        // Orientations in batches: first the motion mapping of every normal of the batch
+        // (the rotation, both atan2 and the affine d_t = a·d_0 + b, branch-free: vectorised
+        // across orientations), then each orientation's rows and distances.
+        const BATCH: usize = 64;
+        let n_orient = self.normals.len();
+        let mut base = 0;
+        while base < n_orient {
+            let len = (n_orient - base).min(BATCH);
+            let mut batch = [[0.0f64; BATCH]; 5];
+            {
+                let [my, ux, uz, aa, bb] = &mut batch;
+                let (my, ux, uz) = (&mut my[..len], &mut ux[..len], &mut uz[..len]);
+                let (aa, bb) = (&mut aa[..len], &mut bb[..len]);
+                let normals = &self.normals[base..base + len];
+                for q in 0..len {
+                    let m0 = &normals[q];
+                    let mt = r * m0;
+                    my[q] = mt.y;
+                    // The seen orientation in table units. Both atan2 have a positive x where
+                    // it is used (m_t,y > MIN_VISIBLE_COS).
+                    ux[q] = (atan2_right_half(mt.z, mt.y) - x_min) * x_inv;
+                    uz[q] = (atan2_right_half(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt()) - z_min)
+                        * z_inv;
+                    // d_t = a·d_0 + b along the current pad normal.
+                    aa[q] = m0.y / mt.y;
+                    bb[q] = mt.dot(t) / mt.y;
                 }
-                *orient_max = gamma * (*orient_max - shift) + unseen_ll;
-                continue;
             }
-            // The seen orientation, located in the table (clamped: constant extrapolation).
-            // Both atan2 have a positive x here (m_t,y > 0).
-            let x_t = atan2_right_half(mt.z, mt.y);
-            let z_t = atan2_right_half(-mt.x, (mt.y * mt.y + mt.z * mt.z).sqrt());
-            let (j0, fx) = cell((x_t - x_min) * x_inv, x_cells);
-            let (k0, fz) = cell((z_t - z_min) * z_inv, z_cells);
-            let w = [
-                (1.0 - fx) * (1.0 - fz),
-                (1.0 - fx) * fz,
-                fx * (1.0 - fz),
-                fx * fz,
-            ];
-            // Blend the four rows around it (flat runs of f32: vectorised).
-            let (r0, r1, r2, r3) = (
-                table.row(j0, k0),
-                table.row(j0, k0 + 1),
-                table.row(j0 + 1, k0),
-                table.row(j0 + 1, k0 + 1),
-            );
-            #[cfg(target_arch = "x86_64")]
-            let vector = AVX2;
-            #[cfg(not(target_arch = "x86_64"))]
-            let vector = false;
-            if vector {
+            let [my, ux, uz, aa, bb] = &batch;
+            for q in 0..len {
+                let jk = base + q;
+                let slice = &mut self.log_belief[jk * nd..(jk + 1) * nd];
+                let orient_max = &mut self.orient_max[jk];
+                if my[q] <= MIN_VISIBLE_COS {
+                    // The candidate plane is edge-on or behind the pad now: no return
+                    // expected. v ↦ γ(v − shift) + c is monotone (rounding included), so the
+                    // largest value maps to the new largest.
+                    for l in slice.iter_mut() {
+                        *l = gamma * (*l - shift) + unseen_ll;
+                    }
+                    *orient_max = gamma * (*orient_max - shift) + unseen_ll;
+                    continue;
+                }
+                // Located in the table (clamped: constant extrapolation).
+                let (j0, fx) = cell(ux[q], x_cells);
+                let (k0, fz) = cell(uz[q], z_cells);
+                let (a, b) = (aa[q], bb[q]);
+                let w = [
+                    (1.0 - fx) * (1.0 - fz),
+                    (1.0 - fx) * fz,
+                    fx * (1.0 - fz),
+                    fx * fz,
+                ];
+                // Blend the four rows around it (flat runs of f32: vectorised).
+                let (r0, r1, r2, r3) = (
+                    table.row(j0, k0),
+                    table.row(j0, k0 + 1),
+                    table.row(j0 + 1, k0),
+                    table.row(j0 + 1, k0 + 1),
+                );
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: `AVX2` is true only in the instance called from
-                // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
-                unsafe {
-                    row_errors_avx2_fma([r0, r1, r2, r3], w, o, tnd, err_sq, err_cross, profile)
-                };
-            } else {
-                for ((((p, a), b), c), d) in profile[..CONSTELLATION_SENSORS * tnd]
-                    .iter_mut()
-                    .zip(r0)
-                    .zip(r1)
-                    .zip(r2)
-                    .zip(r3)
-                {
-                    *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
+                let vector = AVX2;
+                #[cfg(not(target_arch = "x86_64"))]
+                let vector = false;
+                if vector {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `AVX2` is true only in the instance called from
+                    // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
+                    unsafe {
+                        row_errors_avx2_fma([r0, r1, r2, r3], w, o, tnd, err_sq, err_cross, profile)
+                    };
+                } else {
+                    for ((((p, a), b), c), d) in profile[..CONSTELLATION_SENSORS * tnd]
+                        .iter_mut()
+                        .zip(r0)
+                        .zip(r1)
+                        .zip(r2)
+                        .zip(r3)
+                    {
+                        *p = w[0] * a + w[1] * b + w[2] * c + w[3] * d;
+                    }
+                    // The squared error at each table distance, and the cross terms between
+                    // neighbours: with e(f) = (1 − f)·e_n + f·e_{n+1} along d, the interpolated
+                    // squared error is (1 − f)²|e_n|² + 2f(1 − f) e_n·e_{n+1} + f²|e_{n+1}|² exactly,
+                    // so the per-state work is three loads and a few multiplies.
+                    let (c0, rest) = profile[..CONSTELLATION_SENSORS * tnd].split_at(tnd);
+                    let (c1, c2) = rest.split_at(tnd);
+                    for (n, q) in err_sq[..tnd].iter_mut().enumerate() {
+                        let (e0, e1, e2) = (o[0] - c0[n], o[1] - c1[n], o[2] - c2[n]);
+                        *q = e0 * e0 + e1 * e1 + e2 * e2;
+                    }
+                    for (n, q) in err_cross[..tnd - 1].iter_mut().enumerate() {
+                        *q = (o[0] - c0[n]) * (o[0] - c0[n + 1])
+                            + (o[1] - c1[n]) * (o[1] - c1[n + 1])
+                            + (o[2] - c2[n]) * (o[2] - c2[n + 1]);
+                    }
                 }
-                // The squared error at each table distance, and the cross terms between
-                // neighbours: with e(f) = (1 − f)·e_n + f·e_{n+1} along d, the interpolated
-                // squared error is (1 − f)²|e_n|² + 2f(1 − f) e_n·e_{n+1} + f²|e_{n+1}|² exactly,
-                // so the per-state work is three loads and a few multiplies.
-                let (c0, rest) = profile[..CONSTELLATION_SENSORS * tnd].split_at(tnd);
-                let (c1, c2) = rest.split_at(tnd);
-                for (n, q) in err_sq[..tnd].iter_mut().enumerate() {
-                    let (e0, e1, e2) = (o[0] - c0[n], o[1] - c1[n], o[2] - c2[n]);
-                    *q = e0 * e0 + e1 * e1 + e2 * e2;
+                // In table units u_i = u_0 + i·du.
+                let u0 = ((a * bel_d_min + b - tg.d.min) * t_inv_step) as f32;
+                let du = (a * bel_d_step * t_inv_step) as f32;
+                // One branch-free pass over the distances: u is clamped to the table, so states
+                // that see the surface nearer than its first distance (or beyond its last) take
+                // the end profile exactly (f = 0 at the first node, f = 1 at the last: constant
+                // extrapolation), the rest interpolate.
+                #[cfg(target_arch = "x86_64")]
+                if AVX2 {
+                    // SAFETY: `AVX2` is true only in the instance called from
+                    // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
+                    *orient_max = unsafe {
+                        distances_avx2_fma(
+                            slice,
+                            &err_sq[..tnd],
+                            &err_cross[..tnd - 1],
+                            [u0, du, t_last, gamma, shift, -inv_two_var],
+                        )
+                    };
+                    continue;
                 }
-                for (n, q) in err_cross[..tnd - 1].iter_mut().enumerate() {
-                    *q = (o[0] - c0[n]) * (o[0] - c0[n + 1])
-                        + (o[1] - c1[n]) * (o[1] - c1[n + 1])
-                        + (o[2] - c2[n]) * (o[2] - c2[n + 1]);
+                for (i, l) in slice.iter_mut().enumerate() {
+                    let u = (u0 + du * i as f32).max(0.0).min(t_last);
+                    let i0 = (u as i32 as usize).min(tnd - 2);
+                    let f = u - i0 as f32;
+                    let g = 1.0 - f;
+                    let ll =
+                        g * g * err_sq[i0] + 2.0 * f * g * err_cross[i0] + f * f * err_sq[i0 + 1];
+                    *l = gamma * (*l - shift) - inv_two_var * ll;
                 }
+                *orient_max = max_of(slice);
             }
-            // d_t = a·d_0 + b along the current pad normal; in table units u_i = u_0 + i·du.
-            let a = m0.y / mt.y;
-            let b = mt.dot(t) / mt.y;
-            let u0 = ((a * bel_d_min + b - tg.d.min) * t_inv_step) as f32;
-            let du = (a * bel_d_step * t_inv_step) as f32;
-            // One branch-free pass over the distances: u is clamped to the table, so states
-            // that see the surface nearer than its first distance (or beyond its last) take
-            // the end profile exactly (f = 0 at the first node, f = 1 at the last: constant
-            // extrapolation), the rest interpolate.
-            #[cfg(target_arch = "x86_64")]
-            if AVX2 {
-                // SAFETY: `AVX2` is true only in the instance called from
-                // `accumulate_avx2_fma`, which runs only when the CPU has AVX2 and FMA.
-                *orient_max = unsafe {
-                    distances_avx2_fma(
-                        slice,
-                        &err_sq[..tnd],
-                        &err_cross[..tnd - 1],
-                        [u0, du, t_last, gamma, shift, -inv_two_var],
-                    )
-                };
-                continue;
-            }
-            for (i, l) in slice.iter_mut().enumerate() {
-                let u = (u0 + du * i as f32).max(0.0).min(t_last);
-                let i0 = (u as i32 as usize).min(tnd - 2);
-                let f = u - i0 as f32;
-                let g = 1.0 - f;
-                let ll = g * g * err_sq[i0] + 2.0 * f * g * err_cross[i0] + f * f * err_sq[i0 + 1];
-                *l = gamma * (*l - shift) - inv_two_var * ll;
-            }
-            *orient_max = max_of(slice);
+            base += len;
         }
         max_of(&self.orient_max)
     }
