@@ -108,7 +108,6 @@ fn register_pretouch(r: &mut Registry) {
         .port(PortSpec::read_device("arm", "arm", "the arm carrying it (its tool frame is the palm)"))
         .port(calibration())
         .port(reflectivity())
-        .port(floor())
         .port(PortSpec::literal("forgetting", Type::Float, "weight of old evidence per update, 1 = plain Bayes (000 §IV-E)").with_default(1.0).with_range(1e-3, 1.0))
         .port(PortSpec::output("surfaces", surfaces.clone(), "per finger: the expected surface pose seen from the pad now, its spread, and the plane in the world")),
     );

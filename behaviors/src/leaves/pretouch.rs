@@ -127,6 +127,42 @@ impl ProximityModel {
     }
 }
 
+/// When a finger's belief may start: once its readings put the surface well inside the
+/// belief grid's distances, for a few readings in a row. The belief lives in the pad frame
+/// of its first observation; a surface beyond the grid there (a first return that is only
+/// noise, or a dim far field) could never be represented, and "nothing seen" would pull the
+/// belief to the grid's far end.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StartGate {
+    in_a_row: u32,
+}
+
+impl StartGate {
+    /// Readings in a row that must agree.
+    pub const READINGS: u32 = 3;
+    /// The apparent distance (a parallel surface giving the brightest reading) must be
+    /// under this fraction of the grid's largest distance.
+    pub const GRID_FRACTION: f64 = 0.8;
+
+    /// Takes one reading; `true` once the belief may start (and from then on).
+    pub fn admit(&mut self, model: &ProximityModel, refl: &Reflectivity, raw: &Readings) -> bool {
+        if self.in_a_row >= Self::READINGS {
+            return true;
+        }
+        let near = model
+            .profile
+            .nearest_apparent_distance(&refl.normalise(raw))
+            .is_some_and(|d| d < Self::GRID_FRACTION * model.grid.d.max);
+        self.in_a_row = if near { self.in_a_row + 1 } else { 0 };
+        self.in_a_row >= Self::READINGS
+    }
+
+    /// Whether the belief has started.
+    pub fn open(&self) -> bool {
+        self.in_a_row >= Self::READINGS
+    }
+}
+
 /// One consistent view of the hand and the arm.
 struct Snapshot {
     hand_sequence: u64,
@@ -226,8 +262,7 @@ pub struct EstimatePose {
     view: HandView,
     model: Arc<ProximityModel>,
     filters: Vec<BeliefFilter>,
-    started: [bool; FINGERS],
-    detection_floor: f64,
+    gates: [StartGate; FINGERS],
     reflectivity: Input<f64>,
     surfaces: Output<Value>,
     last_sequence: Option<u64>,
@@ -252,8 +287,7 @@ pub fn estimate_pose(a: BuildArgs) -> Result<EstimatePose, String> {
         transport,
         model,
         filters,
-        started: [false; FINGERS],
-        detection_floor: a.literal("detection_floor")?,
+        gates: [StartGate::default(); FINGERS],
         reflectivity: a.input("reflectivity")?,
         surfaces: a.output("surfaces")?,
         last_sequence: None,
@@ -265,7 +299,7 @@ impl StatefulAction for EstimatePose {
         for f in &mut self.filters {
             f.reset();
         }
-        self.started = [false; FINGERS];
+        self.gates = [StartGate::default(); FINGERS];
         self.last_sequence = None;
         self.on_running(ctx)
     }
@@ -292,12 +326,7 @@ impl StatefulAction for EstimatePose {
         };
         for f in 0..FINGERS {
             let raw = snap.raw[f];
-            // A finger's belief starts with its first return (before, the surface may be
-            // beyond the grid's distances, and "nothing seen" would pull it to the far end).
-            if !self.started[f] && raw.iter().any(|o| *o > self.detection_floor) {
-                self.started[f] = true;
-            }
-            if !self.started[f] {
+            if !self.gates[f].admit(&self.model, &refl, &raw) {
                 continue;
             }
             let filter = &mut self.filters[f];

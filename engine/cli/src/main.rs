@@ -1,5 +1,7 @@
 //! `tendon`: run, check and inspect grasping task trees.
 
+mod experiment;
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -62,6 +64,9 @@ enum Command {
     Devices(DevicesArgs),
     /// Emergency stop: halt every device of a rig (of every rig found, without --rig).
     Stop(StopArgs),
+    /// Rerun a source document's experiment in the simulated world.
+    #[command(subcommand)]
+    Experiment(experiment::Experiment),
 }
 
 /// Where this process's zenoh session goes.
@@ -217,6 +222,40 @@ struct RunArgs {
     /// own maximum age, from its host: five periods, at least 50 ms).
     #[arg(long = "max-age")]
     max_age_s: Option<f64>,
+    /// Set a blackboard key before the first tick, overriding the tree file's value
+    /// (repeatable): `--set 'target=Pose(frame: "world", xyz: (0.5, 0.0, 0.9))'`. The value
+    /// is written as in a tree file and must have the key's type.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+    sets: Vec<(String, String)>,
+}
+
+fn parse_set(arg: &str) -> Result<(String, String), String> {
+    match arg.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.to_string())),
+        _ => Err(format!("expected KEY=VALUE, not `{arg}`")),
+    }
+}
+
+/// Applies `--set` overrides to a built task's blackboard.
+fn apply_sets(
+    task: &mut file::Task,
+    sets: &[(String, String)],
+    registry: &Registry,
+) -> Result<(), String> {
+    for (key, text) in sets {
+        let bb = &mut task.tree.blackboard;
+        let slot = bb.find(key).ok_or_else(|| {
+            let keys: Vec<&str> = bb.entries().map(|(_, n, _)| n).collect();
+            let help = tendon::file::source::suggest(key, keys.iter().copied())
+                .map(|s| format!(" (did you mean `{s}`?)"))
+                .unwrap_or_default();
+            format!("--set {key}: the tree has no blackboard key `{key}`{help}")
+        })?;
+        let ty = bb.ty(slot).clone();
+        let value = file::parse_literal(&format!("--set {key}"), text, &ty, registry)?;
+        bb.set(slot, value);
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -237,6 +276,7 @@ fn main() -> ExitCode {
         Command::Echo(args) => echo(args),
         Command::Devices(args) => devices(args),
         Command::Stop(args) => estop(args),
+        Command::Experiment(e) => experiment::run(e),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
         Command::Nodes { kind, json } => nodes(&registry, kind.as_deref(), json),
     }
@@ -598,6 +638,10 @@ fn run_trials(
                 return ExitCode::FAILURE;
             }
         };
+        if let Err(e) = apply_sets(&mut task, &args.sets, registry) {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
         if let Some(t) = transport
             && let Err(e) = t.wait_for_readings(Duration::from_secs(3))
         {

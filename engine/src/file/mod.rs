@@ -138,3 +138,18 @@ pub fn check(
         })
     }
 }
+
+/// Parses `text`, written as in a tree file, as a value of type `ty` (a command line's
+/// `--set key=value`). The error names `origin` and points into the text.
+pub fn parse_literal(
+    origin: &str,
+    text: &str,
+    ty: &crate::tree::value::Type,
+    registry: &Registry,
+) -> Result<crate::tree::value::Value, String> {
+    let mut sources = source::Sources::default();
+    let file = sources.add(origin, text.to_string());
+    let ast = syntax::parse(file, text)
+        .map_err(|e| source::Diagnostic::new(e.span, e.message).render(&sources))?;
+    literal::to_value(&ast, ty, registry, &sources).map_err(|d| d.render(&sources))
+}

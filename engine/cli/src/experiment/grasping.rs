@@ -1,0 +1,250 @@
+//! `tendon experiment pretouch-grasping`: 000's grasping trials — the reactive pre-touch tree
+//! (`trees/pretouch_grasp.ron`) against an open-loop close (`trees/pretouch_open_loop.ron`)
+//! on the household objects of `household-000`, with the objects' placement noise raised
+//! to `--noise-xy` / `--noise-yaw`, on the same seeds.
+//!
+//! Each trial is a real `tendon run` of the tree in its own process (the same command a user
+//! runs), aimed at the object's nominal pose (`--set target=...`): the grasp pose is the
+//! palm facing down over the nominal centre, high enough for the fingers' inner links to
+//! clear the object's top ([`super::table1::palm_height`]). The object's reflectivity is measured once per object
+//! as in Table I (the peak reading of a slow close, [`super::table1::measure_reflectivity`])
+//! and given to the tree (`--set reflectivity=...`). A trial succeeds when the tree succeeds
+//! and the ground truth shows the object lifted in the hand at the end; the report also
+//! gives how far the grasp pushed the object and whether it was knocked over.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde::Serialize;
+use tendon_sim::world_file::load_world;
+
+/// The household objects the trials grasp (000 §V-C: Table I's six, the shiny can and the
+/// transparent cup that return no light, and the ski boot too heavy to lift).
+pub const OBJECTS: [&str; 9] = [
+    "brown_wood_bowl",
+    "beige_plastic_bowl",
+    "black_plastic_box",
+    "blue_plastic_box",
+    "cardboard_box",
+    "yellow_box",
+    "shiny_can",
+    "transparent_cup",
+    "ski_boot",
+];
+
+/// One trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct Trial {
+    pub object: String,
+    pub seed: u64,
+    pub controller: String,
+    pub success: bool,
+    pub tree_status: String,
+    /// Why a leaf failed, if one did.
+    pub failures: Vec<String>,
+    /// How far the object's centre of mass ended from where it was placed (m).
+    pub displacement_m: Option<f64>,
+    pub knocked_over: bool,
+    pub sim_time_s: f64,
+}
+
+/// Totals per controller.
+#[derive(Debug, Clone, Serialize)]
+pub struct Totals {
+    pub controller: String,
+    pub trials: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub knocked_over: usize,
+    /// Mean displacement of the objects that were lifted (m).
+    pub mean_displacement_m: f64,
+}
+
+/// The whole experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct Grasping {
+    pub world: PathBuf,
+    pub noise_xy_m: f64,
+    pub noise_yaw_rad: f64,
+    pub seeds: Vec<u64>,
+    pub reflectivity: Vec<(String, f64)>,
+    pub trials: Vec<Trial>,
+    pub totals: Vec<Totals>,
+    /// 000's own grasping result: 26 trials on 21 objects, 3 failures.
+    pub paper: String,
+}
+
+/// The options of a run.
+pub struct Options<'a> {
+    pub world: &'a Path,
+    pub calibration: &'a Path,
+    pub reactive_tree: &'a Path,
+    pub open_loop_tree: &'a Path,
+    pub seeds: u64,
+    pub noise_xy: f64,
+    pub noise_yaw: f64,
+    pub objects: Vec<String>,
+    pub work_dir: &'a Path,
+}
+
+/// Runs every object on every seed with both trees.
+pub fn run(o: &Options) -> Result<Grasping, String> {
+    let spec = load_world(o.world).map_err(|e| e.to_string())?;
+    let text =
+        std::fs::read_to_string(o.world).map_err(|e| format!("{}: {e}", o.world.display()))?;
+    let noisy = raise_noise(&text, o.noise_xy, o.noise_yaw)?;
+    std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
+    let noisy_path = o.work_dir.join("world.ron");
+    std::fs::write(&noisy_path, noisy).map_err(|e| format!("{}: {e}", noisy_path.display()))?;
+    let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut trials = Vec::new();
+    let mut reflectivity = Vec::new();
+    for name in &o.objects {
+        let object = spec
+            .objects
+            .iter()
+            .find(|x| &x.name == name)
+            .ok_or_else(|| format!("{} has no object `{name}`", o.world.display()))?;
+        let measured = super::table1::measure_reflectivity(object, &model)?;
+        // No return at all (the shiny can, the cup): the tree gets the calibration surface's
+        // brightness, and must fail on its own evidence.
+        let rel = if measured > 0.0 { measured } else { 1.0 };
+        reflectivity.push((name.clone(), measured));
+        let z = super::table1::palm_height(object, spec.table.height);
+        let (x, y, _) = object.pose.xyz;
+        let target = format!(
+            "target=Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
+        );
+        for seed in 1..=o.seeds {
+            for (controller, tree) in [
+                ("reactive", o.reactive_tree),
+                ("open-loop", o.open_loop_tree),
+            ] {
+                let report = o.work_dir.join(format!("{name}-{seed}-{controller}.json"));
+                let out = Command::new(&exe)
+                    .arg("run")
+                    .arg(tree)
+                    .arg("--world")
+                    .arg(&noisy_path)
+                    .arg("--seed")
+                    .arg(seed.to_string())
+                    .arg("--set")
+                    .arg(&target)
+                    .arg("--set")
+                    .arg(format!("reflectivity={rel}"))
+                    .arg("--report")
+                    .arg(&report)
+                    .output()
+                    .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+                let parsed = std::fs::read_to_string(&report)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .ok_or_else(|| {
+                        format!(
+                            "{controller} trial on {name} (seed {seed}) wrote no report: {}",
+                            String::from_utf8_lossy(&out.stderr)
+                        )
+                    })?;
+                trials.push(trial_of(&parsed, name, seed, controller));
+            }
+        }
+    }
+    let totals = ["reactive", "open-loop"]
+        .iter()
+        .map(|c| totals_of(&trials, c))
+        .collect();
+    Ok(Grasping {
+        world: o.world.to_path_buf(),
+        noise_xy_m: o.noise_xy,
+        noise_yaw_rad: o.noise_yaw,
+        seeds: (1..=o.seeds).collect(),
+        reflectivity,
+        trials,
+        totals,
+        paper: "000 §V-C: 26 grasps of 21 objects, 23 succeeded (failures: a shiny can and a \
+                transparent cup with no optical return, a ski boot too heavy to lift)"
+            .into(),
+    })
+}
+
+/// The world text with every object's placement noise set to (`xy`, `yaw`).
+fn raise_noise(text: &str, xy: f64, yaw: f64) -> Result<String, String> {
+    let key = "placement_noise: (";
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    let mut n = 0;
+    while let Some(i) = rest.find(key) {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + key.len()..];
+        let close = after
+            .find(')')
+            .ok_or("a placement_noise of the world is not closed")?;
+        out.push_str(&format!("placement_noise: (xy: {xy}, yaw: {yaw})"));
+        rest = &after[close + 1..];
+        n += 1;
+    }
+    out.push_str(rest);
+    if n == 0 {
+        return Err("the world's objects have no placement_noise to raise".into());
+    }
+    Ok(out)
+}
+
+fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> Trial {
+    let status = r["status"].as_str().unwrap_or("?").to_string();
+    let object = r["truth"]["objects"]
+        .as_array()
+        .and_then(|a| a.iter().find(|o| o["name"] == name));
+    let lifted = object.is_some_and(|o| o["lifted"].as_bool() == Some(true));
+    let displacement = object.and_then(|o| {
+        let d = o["displacement"].as_array()?;
+        let v: Vec<f64> = d.iter().filter_map(|x| x.as_f64()).collect();
+        (v.len() == 3).then(|| (v[0] * v[0] + v[1] * v[1]).sqrt())
+    });
+    Trial {
+        object: name.to_string(),
+        seed,
+        controller: controller.to_string(),
+        success: status == "Success" && lifted,
+        tree_status: status,
+        failures: r["failures"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|f| {
+                        format!(
+                            "{}: {}",
+                            f["node"].as_str().unwrap_or("?"),
+                            f["reason"].as_str().unwrap_or("?")
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
+        displacement_m: displacement,
+        knocked_over: object.is_some_and(|o| o["knocked_over"].as_bool() == Some(true)),
+        sim_time_s: r["sim_time_s"].as_f64().unwrap_or(0.0),
+    }
+}
+
+fn totals_of(trials: &[Trial], controller: &str) -> Totals {
+    let mine: Vec<&Trial> = trials
+        .iter()
+        .filter(|t| t.controller == controller)
+        .collect();
+    let successes = mine.iter().filter(|t| t.success).count();
+    let lifted: Vec<f64> = mine
+        .iter()
+        .filter(|t| t.success)
+        .filter_map(|t| t.displacement_m)
+        .collect();
+    Totals {
+        controller: controller.to_string(),
+        trials: mine.len(),
+        successes,
+        success_rate: successes as f64 / mine.len().max(1) as f64,
+        knocked_over: mine.iter().filter(|t| t.knocked_over).count(),
+        mean_displacement_m: lifted.iter().sum::<f64>() / lifted.len().max(1) as f64,
+    }
+}

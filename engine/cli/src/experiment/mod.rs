@@ -1,0 +1,189 @@
+//! `tendon experiment`: the source documents' experiments, rerun in the simulated world, with
+//! our numbers printed beside the paper's (`--json FILE` writes them).
+
+pub mod grasping;
+pub mod table1;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Subcommand;
+
+#[derive(Subcommand)]
+pub enum Experiment {
+    /// 000 Table I: pose estimation error of EstimatePose's filter on six objects at 0/10/20°.
+    PretouchTable1 {
+        /// World with the objects (by name) and the WAM + BH8.
+        #[arg(long, default_value = "trees/worlds/household-000.ron")]
+        world: PathBuf,
+        /// Calibration set of the fingertip sensors.
+        #[arg(long, default_value = "trees/calibration/sim_bh8_proximity.ron")]
+        calibration: PathBuf,
+        /// Trials per object and orientation (seeds 1..=N).
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// Write the results as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// 000 §V-C: grasp trials, the reactive pre-touch tree against an open-loop close.
+    PretouchGrasping {
+        #[arg(long, default_value = "trees/worlds/household-000.ron")]
+        world: PathBuf,
+        #[arg(long, default_value = "trees/calibration/sim_bh8_proximity.ron")]
+        calibration: PathBuf,
+        #[arg(long, default_value = "trees/pretouch_grasp.ron")]
+        reactive: PathBuf,
+        #[arg(long, default_value = "trees/pretouch_open_loop.ron")]
+        open_loop: PathBuf,
+        /// Seeds 1..=N per object and controller.
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// Standard deviation of each object's position on the table (m).
+        #[arg(long, default_value_t = 0.015)]
+        noise_xy: f64,
+        /// Standard deviation of each object's yaw (rad).
+        #[arg(long, default_value_t = 0.15)]
+        noise_yaw: f64,
+        /// Only these objects (repeatable; default: all nine).
+        #[arg(long = "object")]
+        objects: Vec<String>,
+        /// Where the trials' reports go.
+        #[arg(long, default_value = "target/experiments/pretouch-grasping")]
+        work_dir: PathBuf,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+fn write_json(path: &Option<PathBuf>, value: &impl serde::Serialize) -> Result<(), String> {
+    if let Some(p) = path {
+        let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+        std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// Runs one experiment and prints its table.
+pub fn run(e: Experiment) -> ExitCode {
+    let result = match e {
+        Experiment::PretouchTable1 {
+            world,
+            calibration,
+            seeds,
+            json,
+        } => table1::run(&world, &calibration, seeds.max(1)).and_then(|t| {
+            print_table1(&t);
+            write_json(&json, &t)
+        }),
+        Experiment::PretouchGrasping {
+            world,
+            calibration,
+            reactive,
+            open_loop,
+            seeds,
+            noise_xy,
+            noise_yaw,
+            objects,
+            work_dir,
+            json,
+        } => {
+            let objects = if objects.is_empty() {
+                grasping::OBJECTS.iter().map(|s| s.to_string()).collect()
+            } else {
+                objects
+            };
+            grasping::run(&grasping::Options {
+                world: &world,
+                calibration: &calibration,
+                reactive_tree: &reactive,
+                open_loop_tree: &open_loop,
+                seeds: seeds.max(1),
+                noise_xy,
+                noise_yaw,
+                objects,
+                work_dir: &work_dir,
+            })
+            .and_then(|g| {
+                print_grasping(&g);
+                write_json(&json, &g)
+            })
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn print_table1(t: &table1::Table1) {
+    println!("000 Table I, simulated ({})", t.protocol);
+    println!(
+        "{:<20} {:>5} {:>6}  {:>8} {:>8} {:>8}",
+        "object", "deg", "refl", "|d| cm", "|x| deg", "|z| deg"
+    );
+    for r in &t.trials {
+        println!(
+            "{:<20} {:>5.0} {:>6.2}  {:>8.2} {:>8.1} {:>8.1}",
+            r.object,
+            r.orientation_deg,
+            r.reflectivity,
+            r.abs_error[0],
+            r.abs_error[1],
+            r.abs_error[2]
+        );
+    }
+    println!(
+        "{:<33}  {:>8.2} {:>8.1} {:>8.1}",
+        "mean |error|, tendon", t.mean_abs_error[0], t.mean_abs_error[1], t.mean_abs_error[2]
+    );
+    println!(
+        "{:<33}  {:>8.2} {:>8.1} {:>8.1}",
+        "mean |error|, 000 Table I",
+        t.paper_mean_abs_error[0],
+        t.paper_mean_abs_error[1],
+        t.paper_mean_abs_error[2]
+    );
+}
+
+fn print_grasping(g: &grasping::Grasping) {
+    println!(
+        "000 grasping trials, simulated: {} objects, seeds {:?}, placement noise {} m / {} rad",
+        g.reflectivity.len(),
+        g.seeds,
+        g.noise_xy_m,
+        g.noise_yaw_rad
+    );
+    println!(
+        "{:<20} {:>4} {:<10} {:<8} {:>9} {:>8}  failure",
+        "object", "seed", "controller", "result", "pushed cm", "knocked"
+    );
+    for t in &g.trials {
+        println!(
+            "{:<20} {:>4} {:<10} {:<8} {:>9} {:>8}  {}",
+            t.object,
+            t.seed,
+            t.controller,
+            if t.success { "lifted" } else { "failed" },
+            t.displacement_m
+                .map_or("-".to_string(), |d| format!("{:.1}", d * 100.0)),
+            if t.knocked_over { "yes" } else { "no" },
+            t.failures.first().map(String::as_str).unwrap_or("")
+        );
+    }
+    for s in &g.totals {
+        println!(
+            "{:<10} {}/{} lifted ({:.0}%), {} knocked over, mean push of lifted objects {:.1} cm",
+            s.controller,
+            s.successes,
+            s.trials,
+            100.0 * s.success_rate,
+            s.knocked_over,
+            100.0 * s.mean_displacement_m
+        );
+    }
+    println!("paper: {}", g.paper);
+}
