@@ -1,7 +1,8 @@
 //! One belief update (000 §IV-E) of one finger — three sensors, a 20 × 31 × 31 grid — with
 //! the forward model of the shipped simulated-BH8 calibration precomputed as a table; also
-//! the estimate (expectation and spread), the precomputation itself, and a whole hand
-//! (three fingers). Prints the memory of the precomputed model.
+//! the estimate (expectation and spread; of a concentrated and of a broad belief), the
+//! precomputation itself, and a whole hand (three fingers). Prints the memory of the
+//! precomputed model.
 //!
 //! `cargo bench -p tendon-behaviors --bench belief_update`
 
@@ -85,9 +86,17 @@ fn bench(c: &mut Criterion) {
         })
     });
 
+    // After many updates (the belief is concentrated: most orientations are more than
+    // NEGLIGIBLE_LOG below the mode and skipped) and after one (broad: nearly all count).
     c.bench_function("belief_estimate/one_finger_20x31x31", |b| {
         b.iter(|| black_box(one.estimate()))
     });
+    let mut broad = filter.clone();
+    broad.update(&table, &observation, &pose(0)).unwrap();
+    c.bench_function(
+        "belief_estimate/one_finger_20x31x31_after_one_update",
+        |b| b.iter(|| black_box(broad.estimate())),
+    );
 
     let mut slow = c.benchmark_group("precompute");
     slow.sample_size(10);

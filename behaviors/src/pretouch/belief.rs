@@ -160,7 +160,10 @@ fn max_of(v: &[f32]) -> f32 {
 #[inline(always)]
 #[allow(clippy::excessive_precision)] // Cephes' coefficients as published
 fn exp_small(t: f32) -> f32 {
-    let n = (t * std::f32::consts::LOG2_E).round_ties_even();
+    // Round to nearest (even) by adding and subtracting 1.5·2²³ (|t·log₂e| < 2²²): plain
+    // arithmetic, which vectorises on every x86-64 (a rounding instruction needs SSE4.1).
+    const ROUND: f32 = 12_582_912.0;
+    let n = (t * std::f32::consts::LOG2_E + ROUND) - ROUND;
     let r = t - n * 0.693_359_375;
     let r = r - n * -2.121_944_4e-4;
     let p = ((((1.987_569_15e-4 * r + 1.398_199_950_7e-3) * r + 8.333_451_907_3e-3) * r
@@ -708,6 +711,27 @@ impl BeliefFilter {
     /// lane-wise over the distances (one accumulator per distance, summed at the end), so
     /// the loop vectorises and needs no horizontal sum per orientation.
     pub fn estimate(&self) -> BeliefEstimate {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+                return unsafe { self.estimate_avx2_fma() };
+            }
+        }
+        self.estimate_portable()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn estimate_avx2_fma(&self) -> BeliefEstimate {
+        self.estimate_portable()
+    }
+
+    /// [`Self::estimate`], compiled for whatever features its caller has.
+    #[inline(always)]
+    fn estimate_portable(&self) -> BeliefEstimate {
         const LANES: usize = 32;
         let g = &self.grid;
         let (nd, nz) = (g.d.count, g.z_rot.count);
@@ -735,8 +759,13 @@ impl BeliefFilter {
                 let [s0, sx, sxx, sz, szz] = &mut sums;
                 let (s0, sx, sxx) = (&mut s0[..w], &mut sx[..w], &mut sxx[..w]);
                 let (sz, szz) = (&mut sz[..w], &mut szz[..w]);
-                for (i, &l) in row[start..start + w].iter().enumerate() {
-                    let p = weight(l, max) as f64;
+                let mut ps = [0.0f32; LANES];
+                let ps = &mut ps[..w];
+                for (p, &l) in ps.iter_mut().zip(&row[start..start + w]) {
+                    *p = weight(l, max);
+                }
+                for i in 0..w {
+                    let p = ps[i] as f64;
                     s0[i] += p;
                     sx[i] += p * x;
                     sxx[i] += p * xx;
