@@ -14,15 +14,28 @@
 //! [`ForwardTable`]). The prior is uniform; the estimate is the expectation (000 eq. 3),
 //! reported with its spread (standard deviation per axis) as a confidence.
 //!
-//! Implementation, for one update of a 20 × 31 × 31 grid to run in well under 100 µs:
+//! Implementation, for one update of a 20 × 31 × 31 grid to run in well under 100 µs
+//! (figures in the `pretouch` module docs, `# Cost`):
 //! - the belief is kept as log-probabilities (`f32`), so an update is an addition, not a
 //!   product and an exponential; it is re-based by the previous maximum each update, so the
 //!   values stay bounded however long the filter runs;
 //! - the motion mapping is done once per orientation (31 × 31), not per state: for a fixed
-//!   normal, the seen distance d_t is affine in d_0 (d_t = a·d_0 + b), so the 20 distances
-//!   walk the table along a straight line;
+//!   normal, the seen orientation (hence the table cell and angular weights) is the same for
+//!   every d_0, and the seen distance is affine in it (d_t = a·d_0 + b), so the 20 distances
+//!   walk the table along a straight line; the mapping of 64 orientations at a time is one
+//!   branch-free pass (the rotation, two atan2, a and b), vectorised across orientations;
 //! - per orientation the four table rows around the seen orientation are blended once
-//!   (bilinear in the angles), then each distance interpolates linearly along d;
+//!   (bilinear in the angles) into the errors o − C at each table distance, and their
+//!   squares and neighbour products; each state then needs three gathered values (the
+//!   interpolated squared error is exact in them), eight states per AVX2 instruction;
+//! - the update keeps each orientation's largest log-belief, so the estimate skips whole
+//!   orientations, and counts single states as zero, more than [`NEGLIGIBLE_LOG`] below the
+//!   most probable state (negligible: e^−30 ≈ 10⁻¹³); the update itself skips nothing, so
+//!   evidence for such states keeps accumulating and they come back if it favours them;
+//! - with AVX2 and FMA (checked at run time, the workspace builds for baseline x86-64) the
+//!   update's per-orientation work runs explicitly vectorised code (`std::arch`) with the
+//!   same arithmetic as the portable path, up to rounding (a test compares both, and both
+//!   against a state-by-state `f64` filter), and the estimate is compiled for AVX2;
 //! - all buffers are allocated when the filter is made; `update` allocates nothing.
 //!
 //! "It is also simple to place a higher weight on new data, to make the adjustment faster"
