@@ -1,5 +1,5 @@
-//! The belief update allocates nothing (its buffers are made with the filter): counted by a
-//! global allocator wrapper in this test binary.
+//! The belief update allocates nothing (its buffers are made with the filter), nor does the
+//! estimate: counted by a global allocator wrapper in this test binary.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -66,6 +66,13 @@ fn belief_updates_allocate_nothing() {
     let v: Vec<u8> = std::hint::black_box(Vec::with_capacity(16));
     assert!(ALLOCATIONS.load(Ordering::SeqCst) > before + during);
     drop(v);
+    // The estimate allocates nothing either (its sums live on the stack).
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
     let e = filter.estimate();
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst),
+        before,
+        "the estimate allocated"
+    );
     assert_eq!(e.updates, 50);
 }
