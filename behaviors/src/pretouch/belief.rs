@@ -856,12 +856,16 @@ impl BeliefFilter {
         ))
     }
 
-    /// Memory the filter holds (bytes): belief, normals, scratch, and the struct.
+    /// Memory the filter holds (bytes): belief, per-orientation maxima, normals, scratch,
+    /// and the struct.
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
             + std::mem::size_of_val(self.log_belief.as_slice())
+            + std::mem::size_of_val(self.orient_max.as_slice())
             + std::mem::size_of_val(self.normals.as_slice())
             + std::mem::size_of_val(self.profile.as_slice())
+            + std::mem::size_of_val(self.err_sq.as_slice())
+            + std::mem::size_of_val(self.err_cross.as_slice())
     }
 }
 

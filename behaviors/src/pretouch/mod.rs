@@ -37,14 +37,17 @@
 //!
 //! # Cost
 //!
-//! `cargo bench -p tendon-behaviors --bench belief_update` (shipped calibration, default
-//! 20 × 31 × 31 belief grid, three sensors), on the 2-vCPU build machine while other builds
-//! ran (load average ≈ 2.5): one finger's update 0.16–0.22 ms between runs, a three-finger
-//! hand 0.47–0.62 ms,
-//! an estimate (expectation and spread) ≈ 0.16 ms. The precomputed forward model
-//! (21 × 33 × 33 nodes × 3 sensors, `f32`) holds 268 KiB and takes ≈ 40–50 ms to tabulate,
-//! once; each finger's filter holds 98 KiB. Updates allocate nothing
-//! (`tests/belief_allocation.rs`).
+//! `cargo bench -p tendon-behaviors --bench belief_update -- --warm-up-time 1
+//! --measurement-time 3` (shipped calibration, default 20 × 31 × 31 belief grid, three
+//! sensors), on the 2-vCPU build machine (AVX2 and FMA) while other work ran (load average
+//! 1.3–1.8), 2026-12-12: one finger's update 61–65 µs (medians of two runs; 0.16–0.22 ms
+//! before it was vectorised), a three-finger hand 0.19–0.26 ms; an estimate (expectation
+//! and spread) ≈ 2 µs of a concentrated belief (orientations more than 30 nats below the
+//! mode are skipped) and ≈ 50 µs of a broad one (after a single update). The precomputed
+//! forward model (21 × 33 × 33 nodes × 3 sensors, `f32`) holds 274 524 bytes (268 KiB) and
+//! takes ≈ 40 ms to tabulate, once; each finger's filter holds 102 KiB. Updates and
+//! estimates allocate nothing (`tests/belief_allocation.rs`). A CPU without AVX2 and FMA
+//! runs the portable path of `belief`, which these figures do not cover.
 
 pub mod approach;
 pub mod belief;
