@@ -40,7 +40,7 @@ use crate::hands::bh8::{self, FINGERS, INNER_MAX};
 use crate::pretouch::approach::{ApproachSpec, plan_approach};
 use crate::pretouch::calibration::{CalibrationSet, Readings, Reflectivity};
 use crate::pretouch::finger_distance::{
-    FingerDistanceController, GapSchedule, GapSource, ParallelProfile, joint_rate,
+    FingerDistanceController, GapMeasurement, GapSchedule, GapSource, ParallelProfile, joint_rate,
 };
 use crate::pretouch::kinematic_configuration::KinematicConfigurationController;
 use crate::pretouch::{
@@ -172,6 +172,8 @@ struct Snapshot {
     palm: Isometry3<f64>,
     pads: [Isometry3<f64>; FINGERS],
     raw: [Readings; FINGERS],
+    /// Sensor 4 of each fingertip (tilted towards the tip), if the hand has it.
+    tip: [Option<f64>; FINGERS],
 }
 
 /// The hand and arm a pre-touch leaf reads.
@@ -227,6 +229,7 @@ impl HandView {
             efforts: [effort(0), effort(1), effort(2)],
             palm,
             pads: std::array::from_fn(|f| palm * self.kin.pad_in_palm(f, actuators[f], spread)),
+            tip: std::array::from_fn(|f| prox[f].values.get(3).copied()),
             raw: std::array::from_fn(|f| {
                 let v = &prox[f].values;
                 [v[0], v[1], v[2]]
@@ -544,10 +547,11 @@ impl StatefulAction for PreTouchClose {
         for f in 0..FINGERS {
             let raw = snap.raw[f];
             let brightest = raw.iter().copied().fold(0.0, f64::max);
-            if brightest > self.detection_floor {
+            let tip = snap.tip[f].filter(|o| o.is_finite() && *o > self.detection_floor);
+            if brightest > self.detection_floor || tip.is_some() {
                 self.seen[f] = true;
-                self.peak = self.peak.max(brightest);
             }
+            self.peak = self.peak.max(brightest);
             touching[f] = snap.efforts[f] > self.contact_effort;
             if touching[f] && !self.seen[f] {
                 let reason = format!(
@@ -582,6 +586,28 @@ impl StatefulAction for PreTouchClose {
                     m.gap = self.view.kin.pad_face_gap(m.gap, &normal);
                     m
                 });
+            // Sensor 4 looks ahead of the fingertip (000 §II: "for a wider field of view"):
+            // not used for pose, but a curled finger's tip meets a surface before sensors
+            // 1–3 see it, so until the belief takes over its apparent distance (read
+            // through sensor 3's parallel profile) bounds the gap.
+            let tip_gap = tip.and_then(|o| {
+                self.model
+                    .profile
+                    .apparent_distance(2, refl.normalise_one(o))
+            });
+            let measured = match (measured, tip_gap) {
+                (Some(m), _) if m.source == GapSource::Belief => Some(m),
+                (Some(m), Some(g)) => Some(GapMeasurement {
+                    gap: m.gap.min(g),
+                    ..m
+                }),
+                (Some(m), None) => Some(m),
+                (None, Some(g)) => Some(GapMeasurement {
+                    gap: g,
+                    source: GapSource::Raw,
+                }),
+                (None, None) => None,
+            };
             if let (Some(m), Some(s)) = (measured, surface)
                 && m.source == GapSource::Belief
             {

@@ -1,10 +1,11 @@
 //! `tendon experiment pretouch-grasping`: 000's grasping trials — the reactive pre-touch tree
 //! (`trees/pretouch_grasp.ron`) against an open-loop close (`trees/pretouch_open_loop.ron`)
-//! on the household objects of `household-000`, with the objects' placement noise raised
-//! to `--noise-xy` / `--noise-yaw`, on the same seeds.
+//! on the household objects of `household-000`, one object at a time ([`PLACE`]), with its
+//! placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
 //!
 //! Each trial is a real `tendon run` of the tree in its own process (the same command a user
-//! runs), aimed at the object's nominal pose (`--set target=...`): the grasp pose is the
+//! runs), on a world of the robot and that object, aimed at the object's nominal pose
+//! (`--set target=...`): the grasp pose is the
 //! palm facing down over the nominal centre, high enough for the fingers' inner links to
 //! clear the object's top ([`super::table1::palm_height`]). The object's reflectivity is measured once per object
 //! as in Table I (the peak reading of a slow close, [`super::table1::measure_reflectivity`])
@@ -16,7 +17,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde::Serialize;
-use tendon_sim::world_file::load_world;
+use tendon_sim::objects::{ObjectSpec, PlacementNoise};
+use tendon_sim::world_file::{WorldSpec, load_world};
 
 /// The household objects the trials grasp (000 §V-C: Table I's six, the shiny can and the
 /// transparent cup that return no light, and the ski boot too heavy to lift).
@@ -90,12 +92,7 @@ pub struct Options<'a> {
 /// Runs every object on every seed with both trees.
 pub fn run(o: &Options) -> Result<Grasping, String> {
     let spec = load_world(o.world).map_err(|e| e.to_string())?;
-    let text =
-        std::fs::read_to_string(o.world).map_err(|e| format!("{}: {e}", o.world.display()))?;
-    let noisy = raise_noise(&text, o.noise_xy, o.noise_yaw)?;
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
-    let noisy_path = o.work_dir.join("world.ron");
-    std::fs::write(&noisy_path, noisy).map_err(|e| format!("{}: {e}", noisy_path.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut trials = Vec::new();
@@ -106,13 +103,16 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
             .iter()
             .find(|x| &x.name == name)
             .ok_or_else(|| format!("{} has no object `{name}`", o.world.display()))?;
+        let world_path = o.work_dir.join(format!("{name}-world.ron"));
+        let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
+        std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         let measured = super::table1::measure_reflectivity(object, &model)?;
         // No return at all (the shiny can, the cup): the tree gets the calibration surface's
         // brightness, and must fail on its own evidence.
         let rel = if measured > 0.0 { measured } else { 1.0 };
         reflectivity.push((name.clone(), measured));
         let z = super::table1::palm_height(object, spec.table.height);
-        let (x, y, _) = object.pose.xyz;
+        let (x, y) = PLACE;
         let target = format!(
             "target=Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
         );
@@ -122,19 +122,21 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
                 ("open-loop", o.open_loop_tree),
             ] {
                 let report = o.work_dir.join(format!("{name}-{seed}-{controller}.json"));
-                let out = Command::new(&exe)
-                    .arg("run")
+                let mut cmd = Command::new(&exe);
+                cmd.arg("run")
                     .arg(tree)
                     .arg("--world")
-                    .arg(&noisy_path)
+                    .arg(&world_path)
                     .arg("--seed")
                     .arg(seed.to_string())
                     .arg("--set")
                     .arg(&target)
-                    .arg("--set")
-                    .arg(format!("reflectivity={rel}"))
                     .arg("--report")
-                    .arg(&report)
+                    .arg(&report);
+                if controller == "reactive" {
+                    cmd.arg("--set").arg(format!("reflectivity={rel}"));
+                }
+                let out = cmd
                     .output()
                     .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
                 let parsed = std::fs::read_to_string(&report)
@@ -168,27 +170,23 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
     })
 }
 
-/// The world text with every object's placement noise set to (`xy`, `yaw`).
-fn raise_noise(text: &str, xy: f64, yaw: f64) -> Result<String, String> {
-    let key = "placement_noise: (";
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    let mut n = 0;
-    while let Some(i) = rest.find(key) {
-        out.push_str(&rest[..i]);
-        let after = &rest[i + key.len()..];
-        let close = after
-            .find(')')
-            .ok_or("a placement_noise of the world is not closed")?;
-        out.push_str(&format!("placement_noise: (xy: {xy}, yaw: {yaw})"));
-        rest = &after[close + 1..];
-        n += 1;
-    }
-    out.push_str(rest);
-    if n == 0 {
-        return Err("the world's objects have no placement_noise to raise".into());
-    }
-    Ok(out)
+/// Where the object of a trial stands (world x, y): in reach of the WAM with the palm
+/// facing down.
+pub const PLACE: (f64, f64) = (0.7, 0.15);
+
+/// The world of one object's trials: the robot and that object alone at [`PLACE`], with
+/// its placement noise set to (`xy`, `yaw`), as RON. One object at a time, as 000 grasped
+/// them: the open BH8 spans 37 cm, wider than the gaps between `household-000`'s objects.
+fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<String, String> {
+    let mut w = spec.clone();
+    let mut o = object.clone();
+    o.pose.xyz = (PLACE.0, PLACE.1, o.pose.xyz.2);
+    o.placement_noise = PlacementNoise { xy, yaw };
+    w.name = format!("{}-{}", spec.name, object.name);
+    w.objects = vec![o];
+    w.agents.clear();
+    ron::ser::to_string_pretty(&w, ron::ser::PrettyConfig::default().struct_names(true))
+        .map_err(|e| e.to_string())
 }
 
 fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> Trial {
