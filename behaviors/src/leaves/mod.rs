@@ -74,9 +74,9 @@ fn register_pretouch(r: &mut Registry) {
         PortSpec::literal(
             "detection_floor",
             Type::Float,
-            "raw readings at or below this count as no return (counts)",
+            "raw readings at or below this count as no return (counts; six times the simulated sensor's noise)",
         )
-        .with_default(5.0)
+        .with_default(12.0)
         .with_range(0.0, 1023.0)
     };
     r.register(

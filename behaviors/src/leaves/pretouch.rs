@@ -553,15 +553,6 @@ impl StatefulAction for PreTouchClose {
             }
             self.peak = self.peak.max(brightest);
             touching[f] = snap.efforts[f] > self.contact_effort;
-            if touching[f] && !self.seen[f] {
-                let reason = format!(
-                    "finger {} touched something its proximity sensors never saw (no optical \
-                     return: a transparent or mirror-like surface); the pre-touch close stops",
-                    FINGER_NAMES[f]
-                );
-                self.open_hand();
-                return fail(&self.transport, &self.name, &reason);
-            }
             let surface = estimate
                 .as_ref()
                 .and_then(|e| e.fingers.get(f).copied().flatten());
@@ -608,6 +599,20 @@ impl StatefulAction for PreTouchClose {
                 }),
                 (None, None) => None,
             };
+            // A touch while the finger's sensors see nothing: the finger met something that
+            // returns no light (000 §V-C: a transparent cup, a shiny can). Pre-touch cannot
+            // work on it; stop, safely. (A touch while the sensors see the surface, however
+            // dimly — a curled fingertip meeting a side at an angle — counts as arrived.)
+            if touching[f] && measured.is_none() {
+                let reason = format!(
+                    "finger {} touched something its proximity sensors do not see: no optical \
+                     return from it (a transparent or mirror-like surface); the pre-touch \
+                     close stops",
+                    FINGER_NAMES[f]
+                );
+                self.open_hand();
+                return fail(&self.transport, &self.name, &reason);
+            }
             if let (Some(m), Some(s)) = (measured, surface)
                 && m.source == GapSource::Belief
             {

@@ -131,6 +131,8 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
                     .arg(seed.to_string())
                     .arg("--set")
                     .arg(&target)
+                    .arg("--time-limit")
+                    .arg("120")
                     .arg("--report")
                     .arg(&report);
                 if controller == "reactive" {

@@ -40,10 +40,10 @@ pub enum Experiment {
         #[arg(long, default_value_t = 3)]
         seeds: u64,
         /// Standard deviation of each object's position on the table (m).
-        #[arg(long, default_value_t = 0.015)]
+        #[arg(long, default_value_t = 0.02)]
         noise_xy: f64,
         /// Standard deviation of each object's yaw (rad).
-        #[arg(long, default_value_t = 0.15)]
+        #[arg(long, default_value_t = 0.2)]
         noise_yaw: f64,
         /// Only these objects (repeatable; default: all nine).
         #[arg(long = "object")]

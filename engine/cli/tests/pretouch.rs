@@ -1,0 +1,194 @@
+//! The pre-touch grasp of 000 as users run it: `trees/pretouch_grasp.ron` on the simulated
+//! WAM + BH8 rig (the sim plugin loaded by `dlopen`, stepped in lock-step), and the
+//! experiments' plumbing, each a real `tendon` process.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tendon() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
+    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    c
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tendon-pretouch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Runs a tree on the sim rig; the report.
+fn run(tree: &str, seed: u64, extra: &[&str]) -> serde_json::Value {
+    let report = temp(&format!("{}-{seed}.json", tree.replace('/', "_")));
+    let out = tendon()
+        .args([
+            "run",
+            tree,
+            "--seed",
+            &seed.to_string(),
+            "--max-age",
+            "0.5",
+            "--report",
+        ])
+        .arg(&report)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        report.exists(),
+        "no report: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json(&report)
+}
+
+fn object<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    report["truth"]["objects"]
+        .as_array()
+        .and_then(|a| a.iter().find(|o| o["name"] == name))
+        .unwrap_or_else(|| panic!("no `{name}` in the truth: {report}"))
+}
+
+#[test]
+fn the_pretouch_grasp_lifts_the_box_on_several_seeds_without_pushing_it() {
+    for seed in 1..=3 {
+        let r = run("trees/pretouch_grasp.ron", seed, &[]);
+        assert_eq!(r["status"], "Success", "seed {seed}: {}", r["failures"]);
+        let boxed = object(&r, "blue_plastic_box");
+        assert_eq!(boxed["lifted"], true, "seed {seed}: {boxed}");
+        // The fingers arrived together: the box was not pushed across the table.
+        let d = boxed["displacement"].as_array().unwrap();
+        let pushed = (d[0].as_f64().unwrap().powi(2) + d[1].as_f64().unwrap().powi(2)).sqrt();
+        assert!(pushed < 0.005, "seed {seed}: pushed {pushed} m");
+        // EstimatePose wrote an estimate for the fingers that saw the box.
+        let surfaces = r["blackboard"]["surfaces"].as_str().unwrap();
+        assert!(
+            surfaces.matches("Some(").count() >= 2,
+            "seed {seed}: {surfaces}"
+        );
+        assert!(r["blackboard"]["observed_peak"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn a_halted_pretouch_close_leaves_the_hand_open() {
+    // The close is cut short by a timeout, then the tree waits: the halt must have opened the
+    // hand (its safe state), from well into the close.
+    let tree = temp("halted.ron");
+    std::fs::write(
+        &tree,
+        format!(
+            r#"Tendon(
+    main: "Halted",
+    rig: "{rig}",
+    rate_hz: 100.0,
+    blackboard: {{
+        "target": Pose(frame: "world", xyz: (0.55, 0.45, 0.885), rpy: (3.14159265, 0.0, 0.0)),
+    }},
+    trees: {{
+        "Halted": Sequence([
+            Approach(arm: "arm", target: "{{target}}", support_height: 0.75),
+            ForceSuccess(Timeout(seconds: 2.0, Parallel(success_count: 1, [
+                EstimatePose(hand: "hand", arm: "arm", calibration: "trees/calibration/sim_bh8_proximity.ron", reflectivity: 0.61, surfaces: "{{surfaces}}"),
+                PreTouchClose(hand: "hand", arm: "arm", calibration: "trees/calibration/sim_bh8_proximity.ron", reflectivity: 0.61, surfaces: "{{surfaces}}", gap_rate: 0.001),
+            ]))),
+            Wait(seconds: 3.0),
+        ]),
+    }},
+)"#,
+            rig = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../trees/rigs/sim_barrett_wam.ron")
+                .display()
+        ),
+    )
+    .unwrap();
+    let r = run(tree.to_str().unwrap(), 1, &[]);
+    assert_eq!(r["status"], "Success", "{}", r["failures"]);
+    let joints = &r["truth"]["finger_joints"][0][1];
+    for (f, finger) in joints.as_array().unwrap().iter().enumerate() {
+        let inner = finger[0].as_f64().unwrap();
+        assert!(
+            inner < 0.02,
+            "finger {f} still closed at {inner} rad: {joints}"
+        );
+    }
+}
+
+#[test]
+fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
+    let out_json = temp("transparent.json");
+    let out = tendon()
+        .args([
+            "experiment",
+            "pretouch-grasping",
+            "--object",
+            "transparent_cup",
+            "--seeds",
+            "1",
+            "--work-dir",
+        ])
+        .arg(temp("transparent-work"))
+        .arg("--json")
+        .arg(&out_json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let g = json(&out_json);
+    let reactive = g["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["controller"] == "reactive")
+        .unwrap();
+    assert_eq!(reactive["success"], false, "{reactive}");
+    let reason = reactive["failures"][0].as_str().unwrap();
+    assert!(reason.contains("PreTouchClose"), "{reason}");
+    assert!(reason.contains("no optical return"), "{reason}");
+    // The measured reflectivity of a transparent cup is nothing.
+    assert_eq!(g["reflectivity"][0][1].as_f64(), Some(0.0));
+    // The table shows both controllers.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("reactive") && stdout.contains("open-loop"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn table1_prints_our_errors_beside_the_papers() {
+    let out_json = temp("table1.json");
+    let out = tendon()
+        .args(["experiment", "pretouch-table1", "--seeds", "1", "--json"])
+        .arg(&out_json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("000 Table I"), "{stdout}");
+    let t = json(&out_json);
+    assert_eq!(t["trials"].as_array().unwrap().len(), 18);
+    // No worse than the paper on any component (0.40 cm, 5.3°, 17.7°).
+    let ours = t["mean_abs_error"].as_array().unwrap();
+    let paper = t["paper_mean_abs_error"].as_array().unwrap();
+    for c in 0..3 {
+        assert!(
+            ours[c].as_f64().unwrap() <= paper[c].as_f64().unwrap(),
+            "component {c}: {} vs the paper's {}",
+            ours[c],
+            paper[c]
+        );
+    }
+}
