@@ -458,18 +458,19 @@ fn side_normal_in_pad(kin: &Bh8, f: usize, actuator: f64, spread: f64) -> Vector
 }
 
 impl PreTouchClose {
-    /// κ at palm pose `palm`: each finger at the actuator position that puts its pad at the
-    /// current target gap from its estimated plane (000 §V-B).
+    /// κ at palm pose `palm`: each finger that sees a surface at the actuator position that
+    /// puts its pad at the current target gap from that surface's plane (finger, point,
+    /// normal towards the finger; world) (000 §V-B).
     fn kappa(
         &self,
         palm: &Isometry3<f64>,
         spread: f64,
-        planes: &[(Point3<f64>, Vector3<f64>)],
+        planes: &[(usize, Point3<f64>, Vector3<f64>)],
     ) -> Option<f64> {
         let range = self.view.kin.flexion_range();
         let inv = palm.inverse();
         let mut kappa = 0.0;
-        for (f, (point, normal)) in planes.iter().enumerate() {
+        for &(f, point, normal) in planes {
             let p = (inv * point).coords;
             let n = inv.rotation * normal;
             let a = self.view.kin.actuator_for_gap(
@@ -557,26 +558,40 @@ impl StatefulAction for PreTouchClose {
                 .as_ref()
                 .and_then(|e| e.fingers.get(f).copied().flatten());
             let belief = surface.map(|s| (s.d, s.spread[0]));
-            let measured = (brightest > self.detection_floor)
+            let along = (brightest > self.detection_floor)
                 .then(|| {
                     self.controller
                         .measure(&self.model.profile, &refl.normalise(&raw), belief)
                 })
-                .flatten()
-                .map(|mut m| {
-                    // The controlled gap is the pad face's nearest point's. On the belief,
-                    // the surface is the estimated plane; on raw readings, assume what a
-                    // top-down grasp meets: a side parallel to the approach axis, facing the
-                    // finger.
-                    let normal = match (m.source, surface) {
-                        (GapSource::Belief, Some(s)) => {
-                            SurfacePose::new(s.d, s.x_rot, s.z_rot).normal()
-                        }
-                        _ => side_normal_in_pad(&self.view.kin, f, snap.actuators[f], snap.spread),
-                    };
-                    m.gap = self.view.kin.pad_face_gap(m.gap, &normal);
-                    m
-                });
+                .flatten();
+            // The surface the measurement implies, in the pad frame (normal pointing away
+            // from the finger): the estimated plane on the belief; on raw readings, what a
+            // top-down grasp meets — a side parallel to the approach axis, facing the finger.
+            let normal = match (along.map(|m| m.source), surface) {
+                (Some(GapSource::Belief), Some(s)) => {
+                    SurfacePose::new(s.d, s.x_rot, s.z_rot).normal()
+                }
+                _ => side_normal_in_pad(&self.view.kin, f, snap.actuators[f], snap.spread),
+            };
+            // That plane in the world, for the configuration controller.
+            match (along, surface) {
+                (Some(m), Some(s)) if m.source == GapSource::Belief => planes.push((
+                    f,
+                    Point3::from(Vector3::from(s.point)),
+                    Vector3::from(s.normal),
+                )),
+                (Some(m), _) => {
+                    let pad = &snap.pads[f];
+                    let point = pad * Point3::new(0.0, m.gap, 0.0);
+                    planes.push((f, point, -(pad.rotation * normal)));
+                }
+                (None, _) => {}
+            }
+            // The controlled gap is the pad face's nearest point's.
+            let measured = along.map(|mut m| {
+                m.gap = self.view.kin.pad_face_gap(m.gap, &normal);
+                m
+            });
             // Sensor 4 looks ahead of the fingertip (000 §II: "for a wider field of view"):
             // not used for pose, but a curled finger's tip meets a surface before sensors
             // 1–3 see it, so until the belief takes over its apparent distance (read
@@ -612,14 +627,6 @@ impl StatefulAction for PreTouchClose {
                 );
                 self.open_hand();
                 return fail(&self.transport, &self.name, &reason);
-            }
-            if let (Some(m), Some(s)) = (measured, surface)
-                && m.source == GapSource::Belief
-            {
-                planes.push((
-                    Point3::from(Vector3::from(s.point)),
-                    Vector3::from(s.normal),
-                ));
             }
             let command = self.controller.command(measured, self.schedule.target());
             errors[f] = if touching[f] {
@@ -687,8 +694,10 @@ impl StatefulAction for PreTouchClose {
         if let Err(e) = self.view.hand.move_to(command) {
             return fail(&self.transport, &self.name, &e.to_string());
         }
-        // Kinematic configuration controller, once every finger follows a belief.
-        if self.reconfigure && planes.len() == FINGERS {
+        // Kinematic configuration controller, on every finger that sees a surface: with one
+        // side seen and the other not, it moves the hand away from the seen side — towards
+        // the object's centre.
+        if self.reconfigure && !planes.is_empty() {
             let step = self
                 .configuration
                 .step(&snap.palm, |p| self.kappa(p, snap.spread, &planes));
