@@ -1,17 +1,20 @@
 //! Outcome checks used by reports. They read ground truth after running scripted motions;
 //! the verdict comes from the physical model (did the object stay in the hand under the
 //! shaking's inertial loads, did the receiver end up with it, was the falling object held).
+//! [`outcomes`] computes all three for every object into the ground truth's `outcomes`
+//! section ([`crate::truth::Outcomes`]), which is what reports embed; the shake runs on a
+//! clone of the world, so reading the truth never changes a run.
 
 use nalgebra::{Translation3, Vector3};
 
 use crate::objects::ObjectMotion;
 use crate::trial::run_until_still;
-use crate::truth::Truth;
+use crate::truth::{ObjectOutcome, Outcomes, Truth};
 use crate::world::{World, WorldError};
 
 /// Parameters of the lift-and-shake stability test (004 labels a grasp stable if the object
 /// stays in the hand when lifted and shaken; 003 moves the arm fast and turns the wrist).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShakeTest {
     /// Shake amplitude along each horizontal axis [m].
     pub amplitude: f64,
@@ -52,7 +55,9 @@ impl ShakeResult {
     }
 }
 
-/// Shake the lifted object with `arm` along x and y and report whether it stayed.
+/// Shake the lifted object with `arm` along x and y and report whether it stayed. Steps
+/// `world` (use a clone to judge a grasp without disturbing a run); reads only
+/// [`World::state_truth`].
 pub fn lift_and_shake(
     world: &mut World,
     arm: &str,
@@ -60,7 +65,7 @@ pub fn lift_and_shake(
     object: &str,
     test: &ShakeTest,
 ) -> Result<ShakeResult, WorldError> {
-    let lifted_before = world.truth().object(object).is_some_and(|o| o.lifted);
+    let lifted_before = world.state_truth().object(object).is_some_and(|o| o.lifted);
     let start = world.palm_pose(hand)?;
     let mut slipped = false;
     for k in 0..test.strokes {
@@ -75,7 +80,10 @@ pub fn lift_and_shake(
         let end = world.time() + 5.0;
         while world.time() < end {
             world.step(test.dt)?;
-            slipped |= world.truth().object(object).is_some_and(|o| o.slipping);
+            slipped |= world
+                .state_truth()
+                .object(object)
+                .is_some_and(|o| o.slipping);
             if !world.arm(arm)?.is_moving() {
                 break;
             }
@@ -83,7 +91,7 @@ pub fn lift_and_shake(
     }
     world.command_palm_pose(arm, start, test.speed)?;
     run_until_still(world, arm, test.dt, 5.0)?;
-    let held_after = world.truth().object(object).is_some_and(|o| o.lifted);
+    let held_after = world.state_truth().object(object).is_some_and(|o| o.lifted);
     Ok(ShakeResult {
         lifted_before,
         held_after,
@@ -103,4 +111,56 @@ pub fn fall_caught(truth: &Truth, object: &str) -> bool {
     truth
         .object(object)
         .is_some_and(|o| o.caught && matches!(o.motion, ObjectMotion::Held { .. }))
+}
+
+/// The outcome verdicts of `state` without the shake: handover and fall caught from the
+/// truth flags, `shake_*` `None` (what [`World::state_truth`] carries).
+pub fn outcomes_without_shake(state: &Truth) -> Outcomes {
+    Outcomes {
+        shake_test: ShakeTest::default(),
+        objects: state
+            .objects
+            .iter()
+            .map(|o| ObjectOutcome {
+                name: o.name.clone(),
+                handed_over: handover_completed(state, &o.name),
+                fall_caught: fall_caught(state, &o.name),
+                shake_stable: None,
+                shake_slipped: None,
+                shake_error: None,
+            })
+            .collect(),
+    }
+}
+
+/// The outcome verdicts of `state` (the world's [`World::state_truth`] now): handover and
+/// fall caught from the truth flags, and for each object lifted in a hand the
+/// [`lift_and_shake`] verdict with `test`, run by that hand's arm on a clone of `world`
+/// (one clone per lifted object). `world` is not changed.
+pub fn outcomes(world: &World, state: &Truth, test: &ShakeTest) -> Outcomes {
+    let mut out = outcomes_without_shake(state);
+    out.shake_test = *test;
+    for ((verdict, o), obj) in out
+        .objects
+        .iter_mut()
+        .zip(&state.objects)
+        .zip(world.objects())
+    {
+        let (true, ObjectMotion::Held { hand }) = (o.lifted, obj.motion) else {
+            continue;
+        };
+        let robot = &world.robots()[hand];
+        let Some((hand_name, _)) = robot.hand.as_ref() else {
+            continue;
+        };
+        let mut trial = world.clone();
+        match lift_and_shake(&mut trial, &robot.name, hand_name, &o.name, test) {
+            Ok(r) => {
+                verdict.shake_stable = Some(r.stable());
+                verdict.shake_slipped = Some(r.slipped);
+            }
+            Err(e) => verdict.shake_error = Some(e.to_string()),
+        }
+    }
+    out
 }

@@ -124,7 +124,7 @@ pub fn grasp_trial(
     world.command_palm_pose(arm, lift, plan.speed)?;
     run_until_still(world, arm, plan.dt, 10.0)?;
     run_for(world, plan.dt, 0.5)?;
-    let truth = world.truth();
+    let truth = world.state_truth();
     let o = truth
         .object(object)
         .ok_or_else(|| WorldError::NoSuchDevice(object.into()))?;

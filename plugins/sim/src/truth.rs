@@ -1,13 +1,40 @@
 //! Ground truth (`sim/truth`): what really happened, for tests and reports only — leaves
 //! never see it. Object poses and motion states, hand contacts, and the outcome flags the
 //! reports need (lifted, dropped, handed over, caught after a drop, displaced and knocked
-//! over by a push).
+//! over by a push), and the outcome verdicts of [`crate::outcomes`].
+//!
+//! ## JSON (`sim/truth`, embedded in `tendon run --report`)
+//!
+//! The serde encoding of [`Truth`]; field names are stable: `time`, `steps`, `objects`
+//! ([`ObjectTruth`]), `contacts` ([`ContactTruth`]), `finger_joints`, and `outcomes`
+//! ([`Outcomes`]):
+//!
+//! ```json
+//! "outcomes": {
+//!   "shake_test": {"amplitude": 0.05, "strokes": 4, "speed": 0.5, "dt": 0.002},
+//!   "objects": [
+//!     {"name": "tomato_soup_can", "handed_over": false, "fall_caught": false,
+//!      "shake_stable": true, "shake_slipped": false, "shake_error": null}
+//!   ]
+//! }
+//! ```
+//!
+//! One entry per object, in world-file order. `handed_over` is
+//! [`crate::outcomes::handover_completed`], `fall_caught` is [`crate::outcomes::fall_caught`].
+//! `shake_stable` / `shake_slipped` are the verdict of [`crate::outcomes::lift_and_shake`] with
+//! the default [`ShakeTest`] (`shake_test`), run by the arm of the holding hand on a **clone**
+//! of the world (the hand keeping its current command, agents acting by time as usual): the
+//! run itself is not touched. They are `null` unless the object is `lifted` now, and in
+//! [`crate::world::World::state_truth`] (the per-step snapshot, which skips the shake);
+//! `shake_error` says why the shake could not be run (a move the arm refused), else `null`.
+//! Everything comes from the physical model, never from which tree runs.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::hands::ObstacleId;
 use crate::objects::ObjectMotion;
+use crate::outcomes::ShakeTest;
 
 /// Truth about one object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,6 +108,43 @@ pub struct Truth {
     pub contacts: Vec<ContactTruth>,
     /// Finger joint angles per hand, per finger [rad].
     pub finger_joints: Vec<(String, Vec<Vec<f64>>)>,
+    /// Outcome verdicts (absent in truth JSON written before they existed: empty).
+    #[serde(default)]
+    pub outcomes: Outcomes,
+}
+
+/// The outcome checks of reports, per object (see the module docs for the JSON).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Outcomes {
+    /// The shake test the `shake_*` verdicts ran.
+    pub shake_test: ShakeTest,
+    /// One per object, in world-file order.
+    pub objects: Vec<ObjectOutcome>,
+}
+
+/// Outcome verdicts about one object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectOutcome {
+    /// Object name.
+    pub name: String,
+    /// The receiver ended up with it ([`crate::outcomes::handover_completed`]).
+    pub handed_over: bool,
+    /// Released by a Drop agent and held by a hand now ([`crate::outcomes::fall_caught`]).
+    pub fall_caught: bool,
+    /// Lift-and-shake verdict on a clone of the world: still lifted in the hand after the
+    /// shake. `None` unless the object is lifted now (or in a per-step snapshot).
+    pub shake_stable: Option<bool>,
+    /// It slipped in the hand during that shake. `None` when `shake_stable` is.
+    pub shake_slipped: Option<bool>,
+    /// Why the shake could not be run, if it could not (then the verdicts are `None`).
+    pub shake_error: Option<String>,
+}
+
+impl Outcomes {
+    /// The verdicts about the object named `name`.
+    pub fn object(&self, name: &str) -> Option<&ObjectOutcome> {
+        self.objects.iter().find(|o| o.name == name)
+    }
 }
 
 impl Truth {

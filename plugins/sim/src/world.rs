@@ -223,7 +223,8 @@ impl World {
                 mount,
                 ft: r.ft.clone().map(|f| (f, Wrench::default())),
                 mouse: r.mouse.clone().map(|m| {
-                    let s = MouseSensor::new(m.cpi, m.range, m.idle_after);
+                    let mut s = MouseSensor::new(m.cpi, m.range, m.idle_after);
+                    s.noise = m.noise_counts;
                     (m, s)
                 }),
                 palm_prev: None,
@@ -907,14 +908,26 @@ impl World {
                     (Vector2::new(rel.x, rel.y), d, tex)
                 });
                 if let Some((_, m)) = self.robots[ri].mouse.as_mut() {
-                    m.step(dt, surface);
+                    m.step(dt, surface, &mut self.sensor_rng);
                 }
             }
         }
     }
 
-    /// Ground truth now.
+    /// Ground truth now, with its outcome verdicts: for every object lifted in a hand, a
+    /// lift-and-shake test with the default [`crate::outcomes::ShakeTest`] on a clone of this
+    /// world (so a truth with a held object costs a few thousand steps of the clone; this
+    /// world is not changed). What `sim/truth` and reports serve.
     pub fn truth(&self) -> Truth {
+        let mut t = self.state_truth();
+        t.outcomes = crate::outcomes::outcomes(self, &t, &crate::outcomes::ShakeTest::default());
+        t
+    }
+
+    /// Ground truth now without the lift-and-shake verdicts (`shake_*` are `None`; handover
+    /// and fall caught are filled in): the cheap per-step snapshot for scripted motions and
+    /// tests.
+    pub fn state_truth(&self) -> Truth {
         let objects = self
             .objects
             .iter()
@@ -963,13 +976,16 @@ impl World {
                 ));
             }
         }
-        Truth {
+        let mut t = Truth {
             time: self.time,
             steps: self.steps,
             objects,
             contacts,
             finger_joints,
-        }
+            outcomes: crate::truth::Outcomes::default(),
+        };
+        t.outcomes = crate::outcomes::outcomes_without_shake(&t);
+        t
     }
 }
 

@@ -168,6 +168,12 @@ pub struct MouseSpec {
     /// Position on the palm (palm frame) [m].
     #[serde(default)]
     pub position: (f64, f64),
+    /// Count noise: standard deviation [counts] per 10 ms of tracking a moving surface (one
+    /// 100 Hz read of 003), on each axis; drawn from the sensor-noise stream only while it
+    /// counts (see [`crate::sensors::mouse`]). Default 0: exact counts, and no draws, so
+    /// worlds that do not set it run bit-identical to before it existed.
+    #[serde(default)]
+    pub noise_counts: f64,
 }
 
 fn default_cpi() -> f64 {
@@ -319,6 +325,12 @@ impl WorldSpec {
                     return Err((
                         m.name.clone(),
                         "mouse cpi, range and idle_after must be positive".into(),
+                    ));
+                }
+                if !(m.noise_counts.is_finite() && m.noise_counts >= 0.0) {
+                    return Err((
+                        m.name.clone(),
+                        "mouse noise_counts must be finite and not negative".into(),
                     ));
                 }
             }

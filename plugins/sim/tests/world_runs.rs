@@ -450,3 +450,192 @@ fn placement_noise_is_seeded_and_of_the_configured_size() {
     }
     assert!(moved > 150, "noise rarely applied: {moved}");
 }
+
+/// The tomato soup can of ycb-varied-004 (seed 9) grasped and lifted 15 cm; `weaken` edits
+/// its spec first.
+fn lifted_can(weaken: impl FnOnce(&mut tendon_sim::objects::ObjectSpec)) -> World {
+    let mut spec = load_world(&worlds_dir().join("ycb-varied-004.ron")).unwrap();
+    let name = "tomato_soup_can";
+    weaken(spec.objects.iter_mut().find(|o| o.name == name).unwrap());
+    let mut w = World::new(spec, 9).unwrap();
+    let o = w
+        .state_truth()
+        .object(name)
+        .unwrap()
+        .pose
+        .translation
+        .vector;
+    let plan = TrialPlan {
+        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
+        ..Default::default()
+    };
+    let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
+    assert!(out.lifted, "{out:?}");
+    w
+}
+
+#[test]
+fn truth_outcomes_judge_a_firm_grasp_shake_stable() {
+    let w = lifted_can(|_| {});
+    let start = std::time::Instant::now();
+    let t = w.truth();
+    println!(
+        "truth() with one lifted object: {:?} (state_truth: {:?})",
+        start.elapsed(),
+        {
+            let s = std::time::Instant::now();
+            let _ = w.state_truth();
+            s.elapsed()
+        }
+    );
+    let can = t.outcomes.object("tomato_soup_can").unwrap();
+    assert_eq!(can.shake_stable, Some(true), "{can:?}");
+    assert_eq!(can.shake_slipped, Some(false), "{can:?}");
+    assert_eq!(can.shake_error, None);
+    assert!(!can.handed_over && !can.fall_caught);
+    // Objects not lifted get no shake verdict; one entry per object, in world-file order.
+    assert_eq!(t.outcomes.objects.len(), t.objects.len());
+    for (v, o) in t.outcomes.objects.iter().zip(&t.objects) {
+        assert_eq!(v.name, o.name);
+        if o.name != "tomato_soup_can" {
+            assert_eq!((v.shake_stable, v.shake_slipped), (None, None), "{v:?}");
+        }
+    }
+    assert_eq!(t.outcomes.shake_test, ShakeTest::default());
+    // The per-step snapshot skips the shake.
+    let s = w.state_truth();
+    assert_eq!(
+        s.outcomes.object("tomato_soup_can").unwrap().shake_stable,
+        None
+    );
+    // Stable JSON field names.
+    let json = serde_json::to_value(&t).unwrap();
+    let o = &json["outcomes"]["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["name"] == "tomato_soup_can")
+        .unwrap();
+    assert_eq!(o["shake_stable"], serde_json::json!(true));
+    for key in ["handed_over", "fall_caught", "shake_slipped", "shake_error"] {
+        assert!(o.get(key).is_some(), "{key} missing: {o}");
+    }
+    assert_eq!(json["outcomes"]["shake_test"]["strokes"], 4);
+}
+
+#[test]
+fn truth_outcomes_judge_a_weak_grasp_not_shake_stable() {
+    // Lifted, but 2 kg at μ 0.3 does not survive the shake's inertial loads.
+    let w = lifted_can(|can| {
+        can.mass = 2.0;
+        can.friction = 0.3;
+    });
+    let t = w.truth();
+    let can = t.outcomes.object("tomato_soup_can").unwrap();
+    assert_eq!(can.shake_stable, Some(false), "{can:?}");
+    assert_eq!(can.shake_slipped, Some(true), "{can:?}");
+    // The run itself still holds it: the shake ran on a clone.
+    assert!(t.object("tomato_soup_can").unwrap().lifted);
+}
+
+#[test]
+fn truth_outcomes_report_handover_and_fall_caught() {
+    let mut w = holding_world("handover-200g-003.ron");
+    // The receiver pulls from t = 12 s; the hand opens 1 s later.
+    while w.time() < 13.0 {
+        w.step(0.002).unwrap();
+    }
+    assert!(!w.truth().outcomes.object("tube").unwrap().handed_over);
+    w.hand_mut("hand").unwrap().command_closure(0.0);
+    run_for(&mut w, 0.002, 1.0).unwrap();
+    let t = w.truth();
+    let v = t.outcomes.object("tube").unwrap();
+    assert_eq!(v.handed_over, handover_completed(&t, "tube"));
+    assert!(v.handed_over, "{:?}", t.object("tube"));
+    assert_eq!(v.shake_stable, None, "not in a hand any more");
+    let early = catch_after(0.0);
+    assert!(early.outcomes.object("tube").unwrap().fall_caught);
+    let late = catch_after(0.5);
+    assert!(!late.outcomes.object("tube").unwrap().fall_caught);
+}
+
+/// A run holding the can: truth calls (or none) every `every` steps during a 1 s hold with a
+/// slow sideways move; returns the trace at the end.
+fn held_run(truth_every: Option<usize>) -> String {
+    let mut w = lifted_can(|_| {});
+    let palm = w.palm_pose("hand").unwrap();
+    let goal = nalgebra::Translation3::new(0.05, 0.0, 0.0) * palm;
+    w.command_palm_pose("arm", goal, 0.1).unwrap();
+    for n in 0..500 {
+        w.step(0.002).unwrap();
+        if let Some(k) = truth_every
+            && n % k == 0
+        {
+            let a = w.truth();
+            let b = w.truth();
+            assert_eq!(a, b, "truth twice gives the same");
+            assert_eq!(
+                a.outcomes.object("tomato_soup_can").unwrap().shake_stable,
+                Some(true)
+            );
+        }
+    }
+    format!(
+        "{:?}{:?}{:?}",
+        w.truth(),
+        w.hand_state("hand").unwrap(),
+        w.ft_reading("ft").unwrap()
+    )
+}
+
+#[test]
+fn reading_the_truth_mid_run_leaves_the_run_bit_identical() {
+    assert_eq!(held_run(None), held_run(Some(125)));
+}
+
+/// The drop of fall-003 past the palm 1 mm away (as above) with mouse count noise `sigma`;
+/// the per-read counts and the final F/T reading.
+fn noisy_drop(sigma: f64, seed: u64) -> (Vec<(i32, i32)>, String) {
+    let mut spec = load_world(&worlds_dir().join("fall-003.ron")).unwrap();
+    spec.robots[0].mouse.as_mut().unwrap().noise_counts = sigma;
+    let mut w = World::new(spec, seed).unwrap();
+    let palm = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(0.55, -0.0375 - 0.001, 1.05),
+        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2),
+    );
+    w.command_palm_pose_via_joints("arm", palm, 0.5).unwrap();
+    run_until_still(&mut w, "arm", 0.002, 10.0).unwrap();
+    w.mouse_read("mouse").unwrap();
+    let mut reads = Vec::new();
+    while w.time() < 7.5 {
+        for _ in 0..5 {
+            w.step(0.002).unwrap();
+        }
+        reads.push(w.mouse_read("mouse").unwrap());
+    }
+    (reads, format!("{:?}", w.ft_reading("ft").unwrap()))
+}
+
+#[test]
+fn mouse_count_noise_is_seeded_and_only_while_tracking() {
+    let (exact, ft_exact) = noisy_drop(0.0, 1);
+    let (a, ft_a) = noisy_drop(2.0, 1);
+    let (b, ft_b) = noisy_drop(2.0, 1);
+    assert_eq!((&a, &ft_a), (&b, &ft_b), "bit-identical for a seed");
+    assert_ne!(a, exact, "noise changes the counts");
+    assert_ne!(noisy_drop(2.0, 2).0, a, "another seed, other noise");
+    // Reads with no surface motion in range (before the drop, after the tube is gone) stay
+    // exact: noise only while it tracks.
+    for (i, (n, e)) in a.iter().zip(&exact).enumerate() {
+        if *e == (0, 0)
+            && i + 1 < exact.len()
+            && exact[i + 1] == (0, 0)
+            && i > 0
+            && exact[i - 1] == (0, 0)
+        {
+            assert_eq!(n, e, "read {i}: noise without tracking");
+        }
+    }
+    // The noise draws shift the later F/T noise of the shared stream (documented).
+    let _ = (ft_exact, ft_a);
+}

@@ -4,8 +4,18 @@
 //! cleared by the driver. Failure modes from 003 §4.5: it idles after a while without motion
 //! and the first motion only wakes it (that motion is lost), and it reads nothing when the
 //! surface is more than a few mm away — or too glossy to have texture.
+//!
+//! Count noise: while it tracks a moving surface, each step adds a Gaussian error to the
+//! accumulated (sub-count) motion, of standard deviation `noise` counts per
+//! [`NOISE_PERIOD`] (one 100 Hz read of 003) — a random walk, so a read spanning T seconds
+//! of tracking carries σ·√(T / 10 ms). Nothing is drawn (and nothing counted) beyond range,
+//! on glossy surfaces, while idle or waking, or over a still surface (the chip's frame
+//! correlation does not move), nor when `noise` is 0.
 
 use nalgebra::Vector2;
+use rand::Rng;
+
+use crate::sensors::noise::gaussian;
 
 /// ADNS-2051 resolution used in 003 [counts per inch].
 pub const ADNS2051_CPI: f64 = 400.0;
@@ -21,6 +31,9 @@ pub const MIN_TEXTURE: f64 = 0.2;
 pub const DELTA_LIMIT: i32 = 127;
 /// Metres per inch.
 pub const METRES_PER_INCH: f64 = 0.0254;
+/// Tracking time over which the count noise has its configured σ [s] (one read at 003's
+/// 100 Hz).
+pub const NOISE_PERIOD: f64 = 0.01;
 
 /// Power state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -42,6 +55,8 @@ pub struct MouseSensor {
     pub range: f64,
     /// Idle timeout [s].
     pub idle_after: f64,
+    /// Count noise: σ [counts] per [`NOISE_PERIOD`] of tracking, on each axis.
+    pub noise: f64,
     /// Power state.
     pub state: MouseState,
     still: f64,
@@ -51,12 +66,13 @@ pub struct MouseSensor {
 }
 
 impl MouseSensor {
-    /// A sensor, awake.
+    /// A sensor, awake, without count noise.
     pub fn new(cpi: f64, range: f64, idle_after: f64) -> Self {
         Self {
             cpi,
             range,
             idle_after,
+            noise: 0.0,
             state: MouseState::Awake,
             still: 0.0,
             waking: 0.0,
@@ -67,7 +83,14 @@ impl MouseSensor {
 
     /// Advance by `dt` with the surface in front of it having moved by `displacement` [m]
     /// in the sensor plane, at `distance` [m] with `texture`; `None` if no surface in view.
-    pub fn step(&mut self, dt: f64, surface: Option<(Vector2<f64>, f64, f64)>) {
+    /// Count noise is drawn from `rng` (x, then y) only while it counts a moving surface and
+    /// `noise > 0`.
+    pub fn step<R: Rng + ?Sized>(
+        &mut self,
+        dt: f64,
+        surface: Option<(Vector2<f64>, f64, f64)>,
+        rng: &mut R,
+    ) {
         let trackable = surface.filter(|(_, d, tex)| *d <= self.range && *tex >= MIN_TEXTURE);
         let moving = trackable.is_some_and(|(dx, _, _)| dx.norm() > 1e-9);
         match self.state {
@@ -99,6 +122,12 @@ impl MouseSensor {
         }
         if let Some((dx, _, _)) = trackable {
             self.residual += dx / METRES_PER_INCH * self.cpi;
+            if moving && self.noise > 0.0 {
+                let sigma = self.noise * (dt / NOISE_PERIOD).sqrt();
+                let nx = gaussian(rng, sigma);
+                let ny = gaussian(rng, sigma);
+                self.residual += Vector2::new(nx, ny);
+            }
             let cx = self.residual.x.trunc();
             let cy = self.residual.y.trunc();
             self.residual.x -= cx;
@@ -123,6 +152,12 @@ impl MouseSensor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn rng() -> ChaCha8Rng {
+        ChaCha8Rng::seed_from_u64(3)
+    }
 
     fn surface(dx: f64) -> Option<(Vector2<f64>, f64, f64)> {
         Some((Vector2::new(dx, 0.0), 0.001, 0.8))
@@ -130,10 +165,11 @@ mod tests {
 
     #[test]
     fn counts_follow_the_cpi() {
+        let mut r = rng();
         let mut m = MouseSensor::new(400.0, TRACKING_RANGE, IDLE_AFTER);
         // 10 steps of 0.254 mm = 2.54 mm = 0.1 inch → 40 counts.
         for _ in 0..10 {
-            m.step(0.001, surface(0.000254));
+            m.step(0.001, surface(0.000254), &mut r);
         }
         assert_eq!(m.take_counts(), (40, 0));
         assert_eq!(m.take_counts(), (0, 0), "reading clears");
@@ -141,35 +177,112 @@ mod tests {
 
     #[test]
     fn no_reading_beyond_its_range_or_on_glossy_surfaces() {
+        let mut r = rng();
         let mut m = MouseSensor::new(400.0, TRACKING_RANGE, IDLE_AFTER);
-        m.step(0.001, Some((Vector2::new(0.01, 0.0), 0.01, 0.8)));
-        m.step(0.001, Some((Vector2::new(0.01, 0.0), 0.001, 0.05)));
+        m.step(0.001, Some((Vector2::new(0.01, 0.0), 0.01, 0.8)), &mut r);
+        m.step(0.001, Some((Vector2::new(0.01, 0.0), 0.001, 0.05)), &mut r);
         assert_eq!(m.take_counts(), (0, 0));
     }
 
     #[test]
     fn idle_sensor_loses_the_first_motion() {
+        let mut r = rng();
         let mut m = MouseSensor::new(400.0, TRACKING_RANGE, 0.5);
         for _ in 0..600 {
-            m.step(0.001, surface(0.0));
+            m.step(0.001, surface(0.0), &mut r);
         }
         assert_eq!(m.state, MouseState::Asleep);
         // 40 ms of motion while waking: lost.
         for _ in 0..40 {
-            m.step(0.001, surface(0.001));
+            m.step(0.001, surface(0.001), &mut r);
         }
         assert_eq!(m.take_counts(), (0, 0));
         // After the wake latency it counts again.
         for _ in 0..20 {
-            m.step(0.001, surface(0.001));
+            m.step(0.001, surface(0.001), &mut r);
         }
         assert!(m.take_counts().0 > 0);
     }
 
     #[test]
     fn a_fast_surface_saturates_the_delta_register() {
+        let mut r = rng();
         let mut m = MouseSensor::new(400.0, TRACKING_RANGE, IDLE_AFTER);
-        m.step(0.01, surface(0.05)); // 5 cm in one read: 787 counts
+        m.step(0.01, surface(0.05), &mut r); // 5 cm in one read: 787 counts
         assert_eq!(m.take_counts(), (DELTA_LIMIT, 0));
+    }
+
+    /// Reads at 003's 100 Hz (5 steps of 2 ms) of a surface moving 4 counts per read.
+    fn noisy_reads(noise: f64, n: usize, r: &mut ChaCha8Rng) -> Vec<i32> {
+        let mut m = MouseSensor::new(400.0, TRACKING_RANGE, IDLE_AFTER);
+        m.noise = noise;
+        (0..n)
+            .map(|_| {
+                for _ in 0..5 {
+                    m.step(0.002, surface(0.254e-3 / 5.0), r);
+                }
+                m.take_counts().0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn count_noise_has_its_configured_spread_per_read() {
+        let mut r = rng();
+        let sigma = 5.0;
+        let n = 20_000;
+        let reads = noisy_reads(sigma, n, &mut r);
+        let mean = reads.iter().map(|&c| f64::from(c)).sum::<f64>() / n as f64;
+        let var = reads
+            .iter()
+            .map(|&c| (f64::from(c) - mean).powi(2))
+            .sum::<f64>()
+            / n as f64;
+        // Per-read counts carry the noise plus the change of the sub-count remainder
+        // (< 1 count), so the spread is σ to within a few per cent.
+        assert!((mean - 4.0).abs() < 0.1, "mean {mean}");
+        assert!(
+            (var.sqrt() - sigma).abs() < 0.04 * sigma,
+            "spread {} vs σ {sigma}",
+            var.sqrt()
+        );
+    }
+
+    #[test]
+    fn zero_noise_gives_the_exact_counts_and_draws_nothing() {
+        let mut r = rng();
+        let reads = noisy_reads(0.0, 1000, &mut r);
+        assert!(reads.iter().all(|&c| c == 4), "{reads:?}");
+        assert_eq!(r.get_word_pos(), rng().get_word_pos(), "no draw at σ = 0");
+    }
+
+    #[test]
+    fn no_noise_beyond_range_when_idle_or_still() {
+        let mut r = rng();
+        let mut m = MouseSensor::new(400.0, TRACKING_RANGE, 0.5);
+        m.noise = 5.0;
+        // Out of range, glossy, no surface, still surface: nothing counted, nothing drawn.
+        for _ in 0..100 {
+            m.step(0.002, Some((Vector2::new(1e-4, 0.0), 0.01, 0.8)), &mut r);
+            m.step(0.002, Some((Vector2::new(1e-4, 0.0), 0.001, 0.05)), &mut r);
+            m.step(0.002, None, &mut r);
+        }
+        for _ in 0..400 {
+            m.step(0.002, surface(0.0), &mut r);
+        }
+        assert_eq!(m.state, MouseState::Asleep);
+        assert_eq!(m.take_counts(), (0, 0));
+        assert_eq!(r.get_word_pos(), rng().get_word_pos());
+        // Waking: the motion is lost, and so is its noise.
+        for _ in 0..20 {
+            m.step(0.002, surface(1e-4), &mut r);
+        }
+        assert_eq!(m.take_counts(), (0, 0));
+        assert_eq!(r.get_word_pos(), rng().get_word_pos());
+        // Awake (after the 50 ms wake latency) and moving: noise is drawn.
+        for _ in 0..30 {
+            m.step(0.002, surface(1e-4), &mut r);
+        }
+        assert_ne!(r.get_word_pos(), rng().get_word_pos());
     }
 }
