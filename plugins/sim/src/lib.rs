@@ -25,8 +25,9 @@
 //! - [`sensors`]: proximity (000), tactile (002/004), F/T (003), mouse (003), noise.
 //! - [`grasp`]: the quasi-static grasp (hold / slip) model.
 //! - [`agents`]: receiver, push, drop scripts.
-//! - [`world`]: stepping; [`truth`]: ground truth; [`outcomes`]: lift-and-shake, handover,
-//!   fall caught; [`trial`]: a scripted approach–close–lift trial (benchmark unit).
+//! - [`world`]: stepping; [`truth`]: ground truth, with the `outcomes` section reports
+//!   embed; [`outcomes`]: lift-and-shake (run on a clone of the world), handover, fall
+//!   caught; [`trial`]: a scripted approach–close–lift trial (benchmark unit).
 //! - [`driver`]: the simulated devices behind `tendon-plugin-api`'s `Driver` trait, one
 //!   shared world per (world file, seed), the lock-step rule (reads see the last step,
 //!   commands take effect at the next), and [`driver::LockStep`], the plugin ABI's
@@ -114,7 +115,17 @@
 //! frame at the flange with the palm's orientation (z = approach), with bias, noise and the
 //! Gamma's ranges. Mouse: counts of the surface motion in front of the palm at its cpi,
 //! nothing beyond `range` or on textureless surfaces, idle after `idle_after` with the first
-//! motion lost while waking, ±127 per read.
+//! motion lost while waking, ±127 per read; count noise `noise_counts` (σ in counts per
+//! 10 ms of tracking, a random walk on the sub-count remainder, default 0) drawn from the
+//! sensor-noise stream only while it counts a moving surface — none beyond range, when idle
+//! or waking, or over a still surface — so a zero σ draws nothing and leaves the stream
+//! (and every other sensor's noise) as without it.
+//!
+//! **Outcomes.** `World::truth` (what `sim/truth` serves) adds per object `handed_over`,
+//! `fall_caught` and, for an object lifted in a hand, `shake_stable` / `shake_slipped`: the
+//! default lift-and-shake test run by that arm on a clone of the world (≈ 50 ms of wall time
+//! per lifted object on the 2-core VM), leaving the run bit-identical (tested).
+//! `World::state_truth` is the same snapshot without the shake, for per-step use.
 //!
 //! **Agents** act by time and force only. The world never knows which behaviour or tree is
 //! running: every outcome comes from contact forces, friction, gravity and the agents.
