@@ -129,24 +129,10 @@ fn close_bh8() -> DeviceCommand {
     }))
 }
 
-/// The shipped WAM rig with a watchdog that cannot trip during a test. The host's watchdog
-/// runs on wall time, not simulated time: on a heavily loaded machine a pause between two
-/// re-sent commands could otherwise trip it and stop the hand at a step that depends on the
-/// machine, not on the run.
-fn patient_wam_rig() -> Rig {
-    let text = std::fs::read_to_string(shipped_rig("sim_barrett_wam.ron")).unwrap();
-    assert!(text.contains("command_timeout_s: 0.5"));
-    let dir = std::env::temp_dir().join(format!("tendon-sim-plugin-wam-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("sim_barrett_wam.ron");
-    std::fs::write(
-        &path,
-        text.replace("command_timeout_s: 0.5", "command_timeout_s: 60.0"),
-    )
-    .unwrap();
-    let rig = load_rig(&path);
-    let _ = std::fs::remove_dir_all(dir);
-    rig
+/// The shipped WAM rig (its watchdog stops a device left moving for 0.5 s without a
+/// command — 0.5 s of simulated time on a simulated rig, so a loaded machine cannot trip it).
+fn wam_rig() -> Rig {
+    load_rig(&shipped_rig("sim_barrett_wam.ron"))
 }
 
 /// One lock-step trial on the WAM rig: reset with `seed`, close the hand in free air (the
@@ -166,7 +152,7 @@ fn bh8_trial(host: &DriverHost, sim: &PluginSimulation, seed: u64) -> String {
 #[test]
 fn a_hand_command_sent_between_steps_moves_the_fingers_in_the_simulated_world() {
     let _serial = serial();
-    let rig = patient_wam_rig();
+    let rig = wam_rig();
     let host = start(&rig);
     let sim = simulation(&host);
     let t: Value = serde_json::from_str(&bh8_trial(&host, &sim, 3)).unwrap();
@@ -198,7 +184,7 @@ fn a_hand_command_sent_between_steps_moves_the_fingers_in_the_simulated_world() 
 #[test]
 fn runs_with_the_same_seed_are_bit_identical_and_another_seed_differs() {
     let _serial = serial();
-    let rig = patient_wam_rig();
+    let rig = wam_rig();
     let host = start(&rig);
     let sim = simulation(&host);
     let first = bh8_trial(&host, &sim, 11);
@@ -342,4 +328,37 @@ fn a_rig_mixing_simulated_and_real_devices_says_which_are_which() {
     );
     drop(host);
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_simulated_devices_watchdog_counts_simulated_time_not_wall_time() {
+    let _serial = serial();
+    let rig = wam_rig();
+    let host = start(&rig);
+    let sim = simulation(&host);
+    sim.reset(None, 1).unwrap();
+    host.send("hand", close_bh8()).unwrap();
+    sim.step(DT).unwrap();
+    // A second of wall time with no step: the world did not move, nothing to stop.
+    std::thread::sleep(Duration::from_secs(1));
+    sim.step(DT).unwrap();
+    sim.await_fresh_readings().unwrap();
+    assert_eq!(host.status("hand"), Some(DeviceStatus::Running));
+    // 0.4 s of simulated time without a command while moving: still within 0.5 s.
+    for _ in 0..198 {
+        sim.step(DT).unwrap();
+    }
+    sim.await_fresh_readings().unwrap();
+    assert_eq!(host.status("hand"), Some(DeviceStatus::Running));
+    // Past 0.5 s of simulated time: the watchdog brings the hand to its safe state.
+    for _ in 0..60 {
+        sim.step(DT).unwrap();
+    }
+    sim.await_fresh_readings().unwrap();
+    match host.status("hand") {
+        Some(DeviceStatus::SafeStopped(reason)) => {
+            assert!(reason.contains("watchdog"), "{reason}")
+        }
+        other => panic!("expected the watchdog to stop the hand, got {other:?}"),
+    }
 }

@@ -12,7 +12,7 @@
 use std::{
     fmt,
     sync::{
-        Arc, Mutex, MutexGuard,
+        Arc, Mutex, MutexGuard, OnceLock,
         atomic::{AtomicBool, AtomicU64, Ordering},
     },
     time::{Duration, Instant},
@@ -110,6 +110,13 @@ pub(crate) struct DeviceShared {
     /// supersedes a pending one.
     mailbox: Mutex<Option<DeviceCommand>>,
     last_command: Mutex<Option<Instant>>,
+    /// For a device of a lock-step simulation: the simulated time its host has stepped
+    /// (µs), shared by the simulation's devices; the watchdog then counts simulated time,
+    /// since a simulated device moves only in a step (a slow machine between steps is no
+    /// reason to stop it).
+    sim_clock: OnceLock<Arc<AtomicU64>>,
+    /// `sim_clock` when the last command was accepted (µs).
+    last_command_sim: AtomicU64,
     /// A requested halt and its reason, handled before any pending command.
     halt: Mutex<Option<String>>,
     description: Mutex<Option<DeviceDescription>>,
@@ -147,6 +154,8 @@ impl DeviceShared {
             latest: Mutex::new(None),
             mailbox: Mutex::new(None),
             last_command: Mutex::new(None),
+            sim_clock: OnceLock::new(),
+            last_command_sim: AtomicU64::new(0),
             halt: Mutex::new(None),
             description: Mutex::new(None),
             call: Mutex::new(None),
@@ -174,6 +183,10 @@ impl DeviceShared {
     pub fn post(&self, command: DeviceCommand) {
         *lock(&self.mailbox) = Some(command);
         *lock(&self.last_command) = Some(Instant::now());
+        if let Some(clock) = self.sim_clock.get() {
+            self.last_command_sim
+                .store(clock.load(Ordering::SeqCst), Ordering::SeqCst);
+        }
         self.requests.fetch_add(1, Ordering::SeqCst);
     }
 
@@ -230,6 +243,27 @@ impl DeviceShared {
         self.wait_for("read a fresh state", || {
             self.cycles_completed.load(Ordering::SeqCst) > mark
         })
+    }
+
+    /// Makes the watchdog count `clock`'s simulated time (µs) instead of wall time: the
+    /// device belongs to a lock-step simulation.
+    pub fn use_sim_clock(&self, clock: Arc<AtomicU64>) {
+        self.last_command_sim
+            .store(clock.load(Ordering::SeqCst), Ordering::SeqCst);
+        let _ = self.sim_clock.set(clock);
+    }
+
+    /// How long the device has gone without a command: simulated time for a simulated
+    /// device, wall time since `started` (or the last command) otherwise.
+    fn quiet_for(&self, started: Instant) -> Duration {
+        match self.sim_clock.get() {
+            Some(clock) => Duration::from_micros(
+                clock
+                    .load(Ordering::SeqCst)
+                    .saturating_sub(self.last_command_sim.load(Ordering::SeqCst)),
+            ),
+            None => lock(&self.last_command).unwrap_or(started).elapsed(),
+        }
     }
 
     /// Asks the I/O loop for a cycle now instead of at its next period (a wake already
@@ -368,8 +402,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
         if moving && !tripped {
-            let last_command = lock(&shared.last_command).unwrap_or(started);
-            let quiet = last_command.elapsed();
+            let quiet = shared.quiet_for(started);
             if quiet > timeout {
                 if io.call(DriverCall::Stop, || driver.stop()).is_none() {
                     return io.fail_safe(driver);

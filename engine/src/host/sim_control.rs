@@ -36,6 +36,8 @@ pub struct PluginSimulation {
     declaration: &'static SimulationDeclaration,
     /// The rig devices whose commands a step waits for.
     devices: Vec<std::sync::Arc<DeviceShared>>,
+    /// Simulated time stepped so far (µs): the devices' watchdogs count it.
+    stepped_us: std::sync::Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl fmt::Debug for PluginSimulation {
@@ -131,11 +133,15 @@ impl PluginSimulation {
             plugin,
             declaration,
             devices: Vec::new(),
+            stepped_us: Default::default(),
         }
     }
 
     /// The same control, synchronised with the rig's device loops.
     pub(crate) fn with_devices(mut self, devices: Vec<std::sync::Arc<DeviceShared>>) -> Self {
+        for d in &devices {
+            d.use_sim_clock(self.stepped_us.clone());
+        }
         self.devices = devices;
         self
     }
@@ -210,7 +216,12 @@ impl PluginSimulation {
         // Safety: valid output slots for the call.
         let status = unsafe { (self.declaration.step)(dt_ns, &mut steps, &mut error) };
         match status {
-            CallStatus::OK => Ok(steps),
+            CallStatus::OK => {
+                let us = u64::try_from(dt.as_micros()).unwrap_or(u64::MAX);
+                self.stepped_us
+                    .fetch_add(us, std::sync::atomic::Ordering::SeqCst);
+                Ok(steps)
+            }
             status => Err(self.failure(status, error)),
         }
     }
