@@ -70,7 +70,8 @@ pub trait SimControl: Send + Sync {
     fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, String>;
     /// Advances the world by `dt`; returns the new step count.
     fn step(&self, dt: Duration) -> Result<u64, String>;
-    /// Ground truth as JSON text, published on `sim/truth` after each step.
+    /// Ground truth as JSON text, published on `sim/truth` after each step while anyone
+    /// subscribes to it, and served on request.
     fn truth(&self) -> Option<String> {
         None
     }
@@ -390,7 +391,15 @@ impl HostBridge {
                         if let Ok(step) = result {
                             last_step.store(step, Ordering::Release);
                         }
-                        if let (Ok(step), Some(json)) = (result, s.truth()) {
+                        // Only for a listener: the truth can be costly (the sim judges a
+                        // held object's grasp by shaking a copy of the world).
+                        let listened = truth
+                            .matching_status()
+                            .wait()
+                            .map_or(true, |m| m.matching());
+                        if let (true, Ok(step)) = (listened, result)
+                            && let Some(json) = s.truth()
+                        {
                             let _ = truth.put(encode(&SimTruthMsg { step, json })).wait();
                         }
                     })
