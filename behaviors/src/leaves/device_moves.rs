@@ -67,6 +67,17 @@ trait Mover: Send {
     }
 }
 
+/// An arm's reading as the moves need it.
+fn arm_reading(client: &ArmClient) -> Result<Reading, DeviceError> {
+    let s = client.state()?;
+    Ok(Reading {
+        halted: halted(client.link()),
+        sequence: s.sequence,
+        moving: s.value.moving,
+        positions: s.value.joints.positions,
+    })
+}
+
 struct ArmJoints {
     client: ArmClient,
     positions: Vec<f64>,
@@ -84,13 +95,7 @@ impl Mover for ArmJoints {
         )
     }
     fn read(&self) -> Result<Reading, DeviceError> {
-        let s = self.client.state()?;
-        Ok(Reading {
-            halted: halted(self.client.link()),
-            sequence: s.sequence,
-            moving: s.value.moving,
-            positions: s.value.joints.positions,
-        })
+        arm_reading(&self.client)
     }
     fn stop(&self) -> Result<CommandId, DeviceError> {
         self.client.stop()
@@ -361,13 +366,7 @@ impl Mover for ArmTool {
         self.client.move_tool(pose_to_api(&goal), speed)
     }
     fn read(&self) -> Result<Reading, DeviceError> {
-        let s = self.client.state()?;
-        Ok(Reading {
-            halted: halted(self.client.link()),
-            sequence: s.sequence,
-            moving: s.value.moving,
-            positions: s.value.joints.positions,
-        })
+        arm_reading(&self.client)
     }
     fn stop(&self) -> Result<CommandId, DeviceError> {
         self.client.stop()

@@ -243,7 +243,14 @@ fn calibration(a: &BuildArgs) -> Result<Arc<ProximityModel>, String> {
     ProximityModel::load(Path::new(&*path)).map_err(|e| format!("`calibration`: {e}"))
 }
 
-fn reflectivity(model: &ProximityModel, relative: f64) -> Result<Reflectivity, String> {
+/// The object's reflectivity from the `reflectivity` port (relative to the calibration
+/// surface), as the model's peak reading scaled by it.
+fn reflectivity(
+    model: &ProximityModel,
+    port: &Input<f64>,
+    ctx: &Ctx,
+) -> Result<Reflectivity, String> {
+    let relative = port.get(ctx.bb).map_err(|e| e.to_string())?;
     Reflectivity::from_peak(model.reference.peak * relative).ok_or_else(|| {
         format!("`reflectivity` must be a positive brightness relative to the calibration surface, not {relative}")
     })
@@ -316,11 +323,7 @@ impl StatefulAction for EstimatePose {
             return Status::Running;
         }
         self.last_sequence = Some(snap.hand_sequence);
-        let relative = match self.reflectivity.get(ctx.bb) {
-            Ok(r) => r,
-            Err(e) => return fail(&self.transport, &self.name, &e.to_string()),
-        };
-        let refl = match reflectivity(&self.model, relative) {
+        let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
             Ok(r) => r,
             Err(e) => return fail(&self.transport, &self.name, &e),
         };
@@ -527,11 +530,7 @@ impl StatefulAction for PreTouchClose {
             None => 0.0,
         };
         self.last = Some((snap.hand_sequence, ctx.now));
-        let relative = match self.reflectivity.get(ctx.bb) {
-            Ok(r) => r,
-            Err(e) => return fail(&self.transport, &self.name, &e.to_string()),
-        };
-        let refl = match reflectivity(&self.model, relative) {
+        let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
             Ok(r) => r,
             Err(e) => return fail(&self.transport, &self.name, &e),
         };
