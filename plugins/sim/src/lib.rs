@@ -90,6 +90,20 @@
 //! it); links the arm carries into an object caught between other contacts stay
 //! interpenetrating; finger pushes are resolved finger by finger within a step.
 //!
+//! **Fixed objects** (`fixed: true` in the world file, [`objects::ObjectSpec::fixed`]):
+//! fixtures such as 000 §III-A's calibration card on a post. One stays exactly at its placed
+//! pose for the whole run — absolute with `on_table: false`; with `on_table: true` "fixed where
+//! it rests" (placed like a resting object, z the gap above the table top, and kept there
+//! even with a gap); placement noise, if the file gives any, is applied once as to any object.
+//! Its motion state is [`objects::ObjectMotion::Fixed`]: no gravity, never pushed, tipped,
+//! grasped, lifted or dropped (the grasp model skips it; `lifted`, `dropped`, `pushed` stay
+//! false). The hands treat it like the table: an immovable obstacle that stops the links that
+//! touch it (the series spring uses the object's `stiffness`), whose contact forces the wrist
+//! F/T feels as it feels table contacts; a pushed free object stops against it. Proximity,
+//! tactile and mouse sensors see it with its reflectivity and texture like any object. World
+//! files may not name a fixed object in a `Receiver` or `Drop` agent. *Simplification:* a
+//! falling or held object passes through it, as through any other object.
+//!
 //! **Grasp** ([`grasp`]): quasi-static. The hand must supply `F_req = m (a_palm − g) −
 //! F_receiver`; the grip's net push is subtracted, the remainder is taken first by extra
 //! normal force (palm: unbounded; fingers: up to their drive limit), then by pooled Coulomb

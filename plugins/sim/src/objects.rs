@@ -167,6 +167,17 @@ pub struct ObjectSpec {
     /// Whether the pose is relative to the table top.
     #[serde(default = "default_true")]
     pub on_table: bool,
+    /// A fixed object (a fixture: a calibration card on a post, a shelf): it stays exactly at
+    /// its pose — no gravity, never pushed, tipped, grasped, lifted or dropped. The hands treat
+    /// it like the table, an immovable obstacle that stops the links touching it (with this
+    /// object's `stiffness`); proximity, tactile and mouse sensors see it like any object.
+    /// With `on_table: false` the pose is absolute; with `on_table: true` (the default) it is
+    /// "fixed where it rests": placed as a resting object would be (z = the gap between its
+    /// lowest point and the table top) and held there, even with a gap (it does not fall).
+    /// Placement noise applies to it as to any object, so a fixture whose pose must be exact
+    /// gives none (the default). Default `false`.
+    #[serde(default)]
+    pub fixed: bool,
     /// Mass [kg].
     pub mass: f64,
     /// Centre of mass in the object frame [m] (e.g. a weight inside the tube of 003).
@@ -299,6 +310,8 @@ pub enum ObjectMotion {
     Held { hand: usize },
     /// Taken by the receiver agent (handed over).
     WithReceiver,
+    /// A fixed object ([`ObjectSpec::fixed`]): immovable, for ever, in this state.
+    Fixed,
 }
 
 /// A simulated object.
@@ -333,6 +346,11 @@ impl Object {
     /// Build from a spec at a world pose.
     pub fn new(spec: ObjectSpec, pose: Isometry3<f64>) -> Self {
         let geometry = spec.shape.geometry();
+        let motion = if spec.fixed {
+            ObjectMotion::Fixed
+        } else {
+            ObjectMotion::Resting
+        };
         let bounding_radius = geometry.bounding_radius();
         Self {
             bounding_radius,
@@ -341,7 +359,7 @@ impl Object {
             pose,
             velocity: Vector3::zeros(),
             acceleration: Vector3::zeros(),
-            motion: ObjectMotion::Resting,
+            motion,
             in_hand: None,
             in_hand_spin: 0.0,
             rest_z: pose.translation.z,

@@ -45,7 +45,9 @@ pub struct ObjectTruth {
     pub pose: Isometry3<f64>,
     /// Velocity [m/s].
     pub velocity: Vector3<f64>,
-    /// Motion state.
+    /// Motion state (JSON `"Resting"`, `"Falling"`, `{"Held": {"hand": 0}}`,
+    /// `"WithReceiver"`, or `"Fixed"` for a fixed object — a fixture that never moves, whose
+    /// `lifted`, `ever_lifted`, `dropped`, `pushed` and `knocked_over` are always false).
     pub motion: ObjectMotion,
     /// Height of the object frame above where it first rested [m].
     pub height_above_rest: f64,

@@ -199,6 +199,10 @@ impl World {
             } else {
                 obj.motion = ObjectMotion::Falling;
             }
+            if o.fixed {
+                // Held where it was placed: no gravity, whatever the gap (objects.rs).
+                obj.motion = ObjectMotion::Fixed;
+            }
             objects.push(obj);
         }
         let mut robots = Vec::with_capacity(spec.robots.len());
@@ -561,7 +565,11 @@ impl World {
                     pose,
                     velocity,
                 } if *at > t - dt && *at <= t => {
-                    if let Some(i) = self.objects.iter().position(|o| &o.spec.name == object) {
+                    if let Some(i) = self
+                        .objects
+                        .iter()
+                        .position(|o| &o.spec.name == object && !o.spec.fixed)
+                    {
                         let o = &mut self.objects[i];
                         o.pose = pose.isometry();
                         o.velocity = Vector3::new(velocity.0, velocity.1, velocity.2);
@@ -673,6 +681,10 @@ impl World {
     }
 
     fn update_object(&mut self, i: usize, dt: f64, receivers: &[(Vector3<f64>, bool, usize)]) {
+        if self.objects[i].motion == ObjectMotion::Fixed {
+            // Immovable: no grasp, no gravity (hands stop on it as on the table).
+            return;
+        }
         let agent_force: Vector3<f64> = receivers.iter().filter(|r| r.2 == i).map(|r| r.0).sum();
         let receiver_holds = receivers.iter().any(|r| r.2 == i && r.1);
         let mass = self.objects[i].spec.mass;
@@ -849,11 +861,11 @@ impl World {
                 if let Some((_, hand)) = r.hand.as_ref() {
                     let com = palm * Point3::from(hand.model.com);
                     acc.add((self.gravity - r.palm_acceleration) * hand.model.mass, &com);
-                    for c in hand
-                        .contacts
-                        .iter()
-                        .filter(|c| c.obstacle == ObstacleId::Table)
-                    {
+                    // The table and fixed objects push back on the hand.
+                    for c in hand.contacts.iter().filter(|c| match c.obstacle {
+                        ObstacleId::Table => true,
+                        ObstacleId::Object(i) => self.objects[i].motion == ObjectMotion::Fixed,
+                    }) {
                         acc.add(-c.normal * c.force, &c.point);
                     }
                 }

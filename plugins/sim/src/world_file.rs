@@ -18,6 +18,14 @@
 //!     agents: [],
 //! )
 //! ```
+//! A fixed object (a fixture that never moves, see [`crate::objects::ObjectSpec::fixed`]),
+//! e.g. 000's calibration card on a post, absolute pose:
+//!
+//! ```ron
+//! (name: "card", shape: Box(size: (0.08, 0.08, 0.005)),
+//!  pose: (xyz: (0.7, 0.0, 0.95), rpy: (0.0, 1.5708, 0.0)), fixed: true, on_table: false,
+//!  mass: 0.05, reflectivity: 1.0)
+//! ```
 //! Units are SI (metres, kilograms, seconds, newtons, radians). Object sizes in the bundled
 //! worlds are the published ones (see `object_sets`).
 
@@ -344,6 +352,17 @@ impl WorldSpec {
         for a in &self.agents {
             a.validate(&names, &self.robots)
                 .map_err(|m| (a.anchor().to_string(), m))?;
+            // A fixed object cannot be handed over or released to fall.
+            if let AgentSpec::Receiver { object, .. } | AgentSpec::Drop { object, .. } = a
+                && self.objects.iter().any(|o| &o.name == object && o.fixed)
+            {
+                return Err((
+                    object.clone(),
+                    format!(
+                        "object \"{object}\" is fixed: no receiver can take it, no drop release it"
+                    ),
+                ));
+            }
         }
         Ok(())
     }
