@@ -1,5 +1,6 @@
 //! The BT leaf wrappers that bind ports and devices to the algorithms.
 
+pub mod calibrate;
 pub mod device_moves;
 pub mod pretouch;
 
@@ -54,6 +55,33 @@ pub fn register(r: &mut Registry) {
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
     );
     register_pretouch(r);
+    register_calibration(r);
+}
+
+/// The calibration leaf of the pre-touch sensors (see [`calibrate`]).
+fn register_calibration(r: &mut Registry) {
+    r.register(
+        NodeKind::new(
+            "CollectCalibration",
+            Category::Action,
+            Children::None,
+            "Records a calibration set of one BH8 finger's proximity sensors 1-3 (000 §III-A): holds the finger at `posture`, moves the palm so that the reference surface (`surface`: its frame, +z out of it) appears from the pad at every pose of a grid over distance and the two rotations, averages `samples` readings at each, and saves the set to `file`. Fails with the reason (the pose the arm refused, a device lost) and writes nothing then; halting stops the arm.",
+            |a| Ok(Box::new(Action::new(calibrate::collect_calibration(a)?))),
+        )
+        .port(PortSpec::commanded_device("hand", "hand", "the hand with fingertip proximity sensors"))
+        .port(PortSpec::commanded_device("arm", "arm", "the arm carrying it (its tool frame is the palm)"))
+        .port(PortSpec::input("surface", Type::Pose, "the reference surface's frame (world; +z out of the surface)"))
+        .port(PortSpec::literal("finger", Type::Int, "which finger (1-3)").with_default(3i64).with_range(1.0, 3.0))
+        .port(PortSpec::literal("posture", Type::Float, "the finger's actuator position while recording (rad)").with_default(0.6).with_range(0.0, 2.5))
+        .port(PortSpec::literal("max_distance", Type::Float, "largest distance of the grid (m); the grid starts at 0").with_default(0.04).with_range(0.005, 0.2))
+        .port(PortSpec::literal("distances", Type::Int, "distances of the grid").with_default(21i64).with_range(2.0, 1000.0))
+        .port(PortSpec::literal("max_angle", Type::Float, "largest |x_rot|, |z_rot| of the grid (degrees)").with_default(80.0).with_range(0.0, 89.0))
+        .port(PortSpec::literal("angles", Type::Int, "values of each rotation in the grid").with_default(17i64).with_range(2.0, 1000.0))
+        .port(PortSpec::literal("samples", Type::Int, "readings averaged at each pose").with_default(4i64).with_range(1.0, 1000.0))
+        .port(PortSpec::literal("file", Type::Str, "where to save the set (RON)"))
+        .port(PortSpec::literal("description", Type::Str, "what was calibrated, saved in the file").with_default("a BH8 fingertip's proximity sensors 1-3, recorded by CollectCalibration"))
+        .port(PortSpec::output("recorded", Type::Int, "poses recorded")),
+    );
 }
 
 /// The pre-touch leaves of 000 (see [`pretouch`]).
@@ -134,6 +162,7 @@ fn register_pretouch(r: &mut Registry) {
         .port(floor())
         .port(PortSpec::literal("contact_effort", Type::Float, "a finger whose drive effort exceeds this is touching (N)").with_default(0.5).with_range(0.0, 100.0))
         .port(PortSpec::literal("force", Type::Float, "effort limit of the closing fingers (N)").with_default(5.0).with_range(0.0, 100.0))
+        .port(PortSpec::output("palm", Type::Pose, "the palm pose when the close ended, success or not: where the configuration controller had centred the hand (a retry can re-approach there)"))
         .port(PortSpec::output("observed_peak", Type::Float, "brightest reading seen, relative to the calibration's peak (a lower bound on the object's reflectivity)")),
     );
 }

@@ -396,6 +396,7 @@ pub struct PreTouchClose {
     reflectivity: Input<f64>,
     surfaces: Input<Value>,
     observed_peak: Output<f64>,
+    palm: Output<Pose>,
     seen: [bool; FINGERS],
     peak: f64,
     last: Option<(u64, Duration)>,
@@ -441,6 +442,7 @@ pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
         reflectivity: a.input("reflectivity")?,
         surfaces: a.input("surfaces")?,
         observed_peak: a.output("observed_peak")?,
+        palm: a.output("palm")?,
         seen: [false; FINGERS],
         peak: 0.0,
         last: None,
@@ -448,6 +450,13 @@ pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
 }
 
 const FINGER_NAMES: [&str; FINGERS] = ["F1", "F2", "F3"];
+
+fn world_pose(iso: &Isometry3<f64>) -> Pose {
+    Pose {
+        frame: "world".into(),
+        iso: *iso,
+    }
+}
 
 /// In finger `f`'s pad frame, the normal (pointing away from the finger) of a surface
 /// parallel to the palm normal and facing the finger: the side of an object grasped top-down.
@@ -624,6 +633,7 @@ impl StatefulAction for PreTouchClose {
                      close stops",
                     FINGER_NAMES[f]
                 );
+                self.palm.set(ctx.bb, world_pose(&snap.palm));
                 self.open_hand();
                 return fail(&self.transport, &self.name, &reason);
             }
@@ -644,6 +654,7 @@ impl StatefulAction for PreTouchClose {
                      seeing a surface (nothing within range, or no optical return)",
                     FINGER_NAMES[f]
                 );
+                self.palm.set(ctx.bb, world_pose(&snap.palm));
                 self.open_hand();
                 return fail(&self.transport, &self.name, &reason);
             }
@@ -668,6 +679,7 @@ impl StatefulAction for PreTouchClose {
             let _ = self.view.arm.stop();
             self.observed_peak
                 .set(ctx.bb, self.peak / self.model.reference.peak);
+            self.palm.set(ctx.bb, world_pose(&snap.palm));
             return Status::Success;
         }
         // Finger distance controller: each finger's closing speed as an actuator target a

@@ -192,3 +192,52 @@ fn table1_prints_our_errors_beside_the_papers() {
         );
     }
 }
+
+#[test]
+fn a_calibration_recorded_on_the_rig_agrees_with_the_sensor_model_it_was_generated_from() {
+    use tendon_behaviors::pretouch::calibration::CalibrationSet;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let recorded_path = root.join("target/calibration/bh8_f3.ron");
+    let _ = std::fs::remove_file(&recorded_path);
+    let r = run("trees/calibrate_bh8.ron", 1, &[]);
+    assert_eq!(r["status"], "Success", "{}", r["failures"]);
+    let recorded = CalibrationSet::load(&recorded_path).unwrap_or_else(|e| panic!("{e}"));
+    let g = recorded.grid;
+    assert_eq!(r["blackboard"]["recorded"].as_i64(), Some(g.len() as i64));
+    assert_eq!((g.d.count, g.x_rot.count, g.z_rot.count), (21, 7, 7));
+    // The shipped set is generated from the simulated sensor's model on a ±80° grid with the
+    // same 2 mm and 10° steps: every recorded node is one of its nodes.
+    let shipped =
+        CalibrationSet::load(&root.join("trees/calibration/sim_bh8_proximity.ron")).unwrap();
+    let sg = shipped.grid;
+    let offset = |a: &tendon_behaviors::pretouch::pose_grid::Axis,
+                  b: &tendon_behaviors::pretouch::pose_grid::Axis| {
+        let o = ((a.min - b.min) / b.step()).round();
+        assert!((b.min + o * b.step() - a.min).abs() < 1e-9 && (a.step() - b.step()).abs() < 1e-9);
+        o as usize
+    };
+    let (oj, ok) = (offset(&g.x_rot, &sg.x_rot), offset(&g.z_rot, &sg.z_rot));
+    let (mut total, mut n, mut off) = (0.0, 0usize, 0usize);
+    for j in 0..g.x_rot.count {
+        for k in 0..g.z_rot.count {
+            for i in 0..g.d.count {
+                let (a, b) = (recorded.at(i, j, k), shipped.at(i, j + oj, k + ok));
+                for s in 0..3 {
+                    let diff = (a[s] - b[s]).abs();
+                    total += diff;
+                    n += 1;
+                    // Noise (σ 2 counts, 4 readings averaged) and 10-bit quantisation.
+                    if diff > f64::max(3.0, 0.05 * b[s]) {
+                        off += 1;
+                    }
+                }
+            }
+        }
+    }
+    let mean = total / n as f64;
+    assert!(mean < 1.5, "mean |recorded − model| = {mean} counts");
+    assert!(
+        off * 100 < n,
+        "{off} of {n} readings off by more than 3 counts and 5%"
+    );
+}

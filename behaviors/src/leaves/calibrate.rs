@@ -1,0 +1,396 @@
+//! `CollectCalibration`: records a calibration set of a finger's proximity sensors on a rig
+//! (000 §III-A: readings of a reference surface at a grid of known surface poses) and saves
+//! it, for `EstimatePose` and `PreTouchClose` to load.
+//!
+//! The reference surface is a flat, matte card of known pose (`surface`: its frame, +z out
+//! of the face the finger sees), small enough to stand between the fingers: a BH8's pads
+//! face into the hand, so a surface seen from a pad at 0–4 cm lies inside the hand. The finger is held at a fixed actuator position
+//! (`posture`) with the other fingers open, and the arm moves the palm so that the
+//! surface appears from the finger's pad at each grid pose in turn, d fastest
+//! ([`CalibrationRecorder`]); at each the leaf averages `samples` fresh readings of sensors
+//! 1–3. The arm's tool frame must be the palm. A pose the arm refuses (out of reach, the
+//! safety envelope) fails the leaf with the pose named: choose a reachable surface pose or a
+//! smaller grid.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use tendon::transport::api::JointTargets;
+use tendon::transport::{CommandId, TreeTransport};
+use tendon::tree::leaf::StatefulAction;
+use tendon::tree::node::{Ctx, Halt, Status};
+use tendon::tree::ports::{Input, Output};
+use tendon::tree::registry::BuildArgs;
+use tendon::tree::value::Pose;
+
+use super::device_moves::{pose_to_api, transport};
+use crate::hands::Bh8;
+use crate::hands::bh8::FINGERS;
+use crate::pretouch::SurfacePose;
+use crate::pretouch::calibration::{CONSTELLATION_SENSORS, CalibrationRecorder, Readings};
+use crate::pretouch::pose_grid::{Axis, PoseGrid};
+
+/// The pad pose (world) from which a surface with frame `surface` (+z out of it) is seen at
+/// `s`: the surface's normal away from the finger is `m(s)` in the pad frame, and the pad
+/// normal meets the surface at the surface frame's origin, `d` from the pad.
+pub fn pad_pose_seeing(surface: &Isometry3<f64>, s: &SurfacePose) -> Isometry3<f64> {
+    // m(s) = R_x(x_rot) R_z(z_rot) ŷ; a fixed turn maps ŷ to −ẑ (into the surface).
+    let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), s.x_rot)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s.z_rot);
+    let y_to_minus_z =
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+    let rotation = surface.rotation * y_to_minus_z * q.inverse();
+    let origin = surface.translation.vector - rotation * Vector3::new(0.0, s.d, 0.0);
+    Isometry3::from_parts(Translation3::from(origin), rotation)
+}
+
+/// Whether a device has come to rest after the command `id` took effect: `applied_from` is
+/// the first reading that reflects it, from the host's ack.
+fn settled(
+    link: &tendon::transport::DeviceLink,
+    id: CommandId,
+    applied_from: &mut Option<u64>,
+    sequence: u64,
+    moving: bool,
+) -> Result<bool, String> {
+    if let Some(e) = link.rejection_since(id) {
+        return Err(e.to_string());
+    }
+    if applied_from.is_none()
+        && let Some(Ok(from)) = link.ack(id)
+    {
+        *applied_from = Some(from);
+    }
+    Ok(applied_from.is_some_and(|from| sequence >= from && !moving))
+}
+
+/// Why the host brought a device to its safe state, if it did.
+fn halted(link: &tendon::transport::DeviceLink) -> Option<String> {
+    match link.health() {
+        tendon::transport::messages::Health::SafeStopped(reason) => Some(reason),
+        _ => None,
+    }
+}
+
+/// How long to wait for a device to settle or a reading to arrive before giving up.
+const PATIENCE: Duration = Duration::from_secs(10);
+/// How often a move is re-sent while the arm moves (the host's watchdog).
+const RESEND_EVERY: Duration = Duration::from_millis(100);
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Waiting for the hand to reach the posture.
+    Posture,
+    /// Waiting for the arm to reach the pose being recorded.
+    Moving,
+    /// Averaging readings at the pose.
+    Sampling,
+}
+
+/// The `CollectCalibration` leaf (module docs).
+pub struct CollectCalibration {
+    name: String,
+    transport: TreeTransport,
+    hand: tendon::transport::HandClient,
+    arm: tendon::transport::ArmClient,
+    kin: Bh8,
+    finger: usize,
+    posture: f64,
+    grid: PoseGrid,
+    samples: u32,
+    file: PathBuf,
+    description: String,
+    surface: Input<Pose>,
+    recorded: Output<i64>,
+    recorder: Option<CalibrationRecorder>,
+    phase: Phase,
+    command: Option<(CommandId, Duration)>,
+    applied_from: Option<u64>,
+    since: Duration,
+    sum: Readings,
+    taken: u32,
+    last_sequence: u64,
+    goal: Isometry3<f64>,
+    /// When the hand's posture was last sent.
+    hand_sent: Duration,
+}
+
+/// Builds a `CollectCalibration` leaf.
+pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
+    let t = transport(&a)?;
+    let hand: Arc<str> = a.literal("hand")?;
+    let arm: Arc<str> = a.literal("arm")?;
+    let finger: i64 = a.literal("finger")?;
+    let finger = usize::try_from(finger - 1)
+        .ok()
+        .filter(|f| *f < FINGERS)
+        .ok_or_else(|| format!("`finger` must be 1, 2 or 3 (the BH8's F1–F3), not {finger}"))?;
+    let d_max: f64 = a.literal("max_distance")?;
+    let d_count: i64 = a.literal("distances")?;
+    let angle: f64 = a.literal("max_angle")?;
+    let a_count: i64 = a.literal("angles")?;
+    let count = |n: i64, what: &str| {
+        usize::try_from(n)
+            .ok()
+            .filter(|n| *n >= 2)
+            .ok_or_else(|| format!("`{what}` must be at least 2, not {n}"))
+    };
+    let rot = angle.to_radians();
+    let grid = PoseGrid::new(
+        Axis::new(0.0, d_max, count(d_count, "distances")?)?,
+        Axis::new(-rot, rot, count(a_count, "angles")?)?,
+        Axis::new(-rot, rot, count(a_count, "angles")?)?,
+    )?;
+    let samples: i64 = a.literal("samples")?;
+    let file: Arc<str> = a.literal("file")?;
+    let description: Arc<str> = a.literal("description")?;
+    Ok(CollectCalibration {
+        name: a.name.to_string(),
+        hand: t.hand(&hand).map_err(|e| e.to_string())?,
+        arm: t.arm(&arm).map_err(|e| e.to_string())?,
+        transport: t,
+        kin: Bh8,
+        finger,
+        posture: a.literal("posture")?,
+        grid,
+        samples: u32::try_from(samples.max(1)).unwrap_or(1),
+        file: PathBuf::from(&*file),
+        description: description.to_string(),
+        surface: a.input("surface")?,
+        recorded: a.output("recorded")?,
+        recorder: None,
+        phase: Phase::Posture,
+        command: None,
+        applied_from: None,
+        since: Duration::ZERO,
+        sum: [0.0; CONSTELLATION_SENSORS],
+        taken: 0,
+        last_sequence: 0,
+        goal: Isometry3::identity(),
+        hand_sent: Duration::ZERO,
+    })
+}
+
+impl CollectCalibration {
+    fn fail(&self, reason: &str) -> Status {
+        self.transport.report_failure(&self.name, reason);
+        Status::Failure
+    }
+
+    fn posture_command(&self) -> JointTargets {
+        let mut positions = vec![0.0; FINGERS + 1];
+        positions[self.finger] = self.posture;
+        JointTargets {
+            positions,
+            velocities: vec![1.0; FINGERS + 1],
+            efforts: vec![5.0; FINGERS + 1],
+        }
+    }
+
+    /// The palm pose from which the surface is seen at the next grid pose.
+    fn next_goal(&self, surface: &Isometry3<f64>) -> Option<Isometry3<f64>> {
+        let s = self.recorder.as_ref()?.next_pose()?;
+        let pad_in_palm = self.kin.pad_in_palm(self.finger, self.posture, 0.0);
+        Some(pad_pose_seeing(surface, &s) * pad_in_palm.inverse())
+    }
+
+    fn send_goal(&self) -> Result<CommandId, String> {
+        self.arm
+            .move_tool(pose_to_api(&self.goal), 0.1)
+            .map_err(|e| e.to_string())
+    }
+}
+
+impl StatefulAction for CollectCalibration {
+    fn on_start(&mut self, ctx: &mut Ctx) -> Status {
+        self.recorder = match CalibrationRecorder::new(self.description.clone(), self.grid) {
+            Ok(r) => Some(r),
+            Err(e) => return self.fail(&e.to_string()),
+        };
+        self.phase = Phase::Posture;
+        self.applied_from = None;
+        self.since = ctx.now;
+        match self.hand.move_to(self.posture_command()) {
+            Ok(id) => self.command = Some((id, ctx.now)),
+            Err(e) => return self.fail(&e.to_string()),
+        }
+        self.hand_sent = ctx.now;
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        if ctx.now.saturating_sub(self.since) > PATIENCE {
+            let what = match self.phase {
+                Phase::Posture => "the hand to reach its posture".to_string(),
+                Phase::Moving => format!(
+                    "the arm to reach {:?}",
+                    self.goal.translation.vector.as_slice()
+                ),
+                Phase::Sampling => "fresh readings".to_string(),
+            };
+            return self.fail(&format!("waited {} s for {what}", PATIENCE.as_secs()));
+        }
+        let surface = match self.surface.get(ctx.bb) {
+            Ok(p) => p.iso,
+            Err(e) => return self.fail(&e.to_string()),
+        };
+        for (device, link) in [("hand", self.hand.link()), ("arm", self.arm.link())] {
+            if let Some(reason) = halted(link) {
+                return self.fail(&format!("the {device} was halted by its host: {reason}"));
+            }
+        }
+        // The posture is held all along: re-sent as the host's watchdog expects of a
+        // commanded device (a finger touching the card counts as moving).
+        if ctx.now.saturating_sub(self.hand_sent) >= RESEND_EVERY {
+            if let Err(e) = self.hand.move_to(self.posture_command()) {
+                return self.fail(&e.to_string());
+            }
+            self.hand_sent = ctx.now;
+        }
+        match self.phase {
+            Phase::Posture => {
+                let Some((id, _)) = self.command else {
+                    return Status::Failure;
+                };
+                let state = match self.hand.state() {
+                    Ok(s) => s,
+                    Err(e) => return self.fail(&e.to_string()),
+                };
+                match settled(
+                    self.hand.link(),
+                    id,
+                    &mut self.applied_from,
+                    state.sequence,
+                    state.value.moving,
+                ) {
+                    Err(e) => return self.fail(&e),
+                    Ok(false) => return Status::Running,
+                    Ok(true) => {}
+                }
+                self.start_next(ctx, &surface)
+            }
+            Phase::Moving => {
+                let Some((id, sent)) = self.command else {
+                    return Status::Failure;
+                };
+                let state = match self.arm.state() {
+                    Ok(s) => s,
+                    Err(e) => return self.fail(&e.to_string()),
+                };
+                match settled(
+                    self.arm.link(),
+                    id,
+                    &mut self.applied_from,
+                    state.sequence,
+                    state.value.moving,
+                ) {
+                    Err(e) => {
+                        let pose = self.recorder.as_ref().and_then(|r| r.next_pose());
+                        return self.fail(&format!("the arm refused the pose for {pose:?}: {e}"));
+                    }
+                    Ok(false) => {
+                        if ctx.now.saturating_sub(sent) >= RESEND_EVERY {
+                            if let Err(e) = self.send_goal() {
+                                return self.fail(&e);
+                            }
+                            // Acks are awaited for the first send; the rest keep it alive.
+                            self.command = Some((id, ctx.now));
+                        }
+                        return Status::Running;
+                    }
+                    Ok(true) => {}
+                }
+                self.phase = Phase::Sampling;
+                self.since = ctx.now;
+                self.sum = [0.0; CONSTELLATION_SENSORS];
+                self.taken = 0;
+                self.last_sequence = state.sequence;
+                Status::Running
+            }
+            Phase::Sampling => {
+                let state = match self.hand.state() {
+                    Ok(s) => s,
+                    Err(e) => return self.fail(&e.to_string()),
+                };
+                if state.sequence == self.last_sequence {
+                    return Status::Running;
+                }
+                self.last_sequence = state.sequence;
+                let arrays = &state.value.sensors;
+                let Some(values) = arrays
+                    .len()
+                    .checked_sub(FINGERS - self.finger)
+                    .and_then(|i| arrays.get(i))
+                    .map(|a| &a.values)
+                    .filter(|v| v.len() >= CONSTELLATION_SENSORS)
+                else {
+                    return self.fail("the hand reports no proximity sensors for the finger");
+                };
+                for (s, v) in self.sum.iter_mut().zip(values.iter()) {
+                    *s += v;
+                }
+                self.taken += 1;
+                if self.taken < self.samples {
+                    return Status::Running;
+                }
+                let mean = self.sum.map(|v| v / f64::from(self.taken));
+                if let Some(r) = self.recorder.as_mut()
+                    && let Err(e) = r.record(mean)
+                {
+                    return self.fail(&e.to_string());
+                }
+                self.start_next(ctx, &surface)
+            }
+        }
+    }
+
+    fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
+        let _ = self.arm.stop();
+        Halt::Done
+    }
+}
+
+impl CollectCalibration {
+    /// Moves on to the next grid pose, or saves the set when every pose is recorded.
+    fn start_next(&mut self, ctx: &mut Ctx, surface: &Isometry3<f64>) -> Status {
+        match self.next_goal(surface) {
+            Some(goal) => {
+                self.goal = goal;
+                self.phase = Phase::Moving;
+                self.applied_from = None;
+                self.since = ctx.now;
+                match self.send_goal() {
+                    Ok(id) => self.command = Some((id, ctx.now)),
+                    Err(e) => return self.fail(&e),
+                }
+                Status::Running
+            }
+            None => {
+                let Some(recorder) = self.recorder.take() else {
+                    return Status::Failure;
+                };
+                let (n, _) = recorder.progress();
+                let set = match recorder.finish() {
+                    Ok(s) => s,
+                    Err(e) => return self.fail(&e.to_string()),
+                };
+                let header = format!(
+                    "Calibration set recorded by tendon's CollectCalibration ({} poses).",
+                    n
+                );
+                if let Some(dir) = self.file.parent().filter(|d| !d.as_os_str().is_empty())
+                    && let Err(e) = std::fs::create_dir_all(dir)
+                {
+                    return self.fail(&format!("cannot create {}: {e}", dir.display()));
+                }
+                if let Err(e) = set.save(&self.file, &header) {
+                    return self.fail(&e.to_string());
+                }
+                self.recorded.set(ctx.bb, n as i64);
+                Status::Success
+            }
+        }
+    }
+}
