@@ -5,11 +5,12 @@
 //!
 //! ```text
 //! Sequence
-//!   Approach                      pre-grasp pose, then the straight final segment
-//!   Parallel(success_count: 1)
-//!     EstimatePose  ──{surfaces}──► PreTouchClose     both end when the close succeeds
-//!   MoveHand                      close on the object
-//!   MoveTool                      lift
+//!   Retry(attempts: 2)              a failed close opens the hand; try again from {palm}
+//!     Approach                      pre-grasp pose, then the straight final segment
+//!     Timeout(Parallel(success_count: 1))
+//!       EstimatePose  ──{surfaces}──► PreTouchClose     both end when the close succeeds
+//!   MoveHand                        close on the object
+//!   MoveTool                        lift
 //! ```
 //!
 //! The hand is a Barrett BH8 ([`crate::hands::Bh8`]): its state gives the three flexion
