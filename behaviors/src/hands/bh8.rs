@@ -20,33 +20,33 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 
 use crate::pretouch::kinematic_configuration::JointRange;
 
-/// Flexion joints' distance from the palm centre along x [m].
+/// Flexion joints' distance from the palm centre along x (m).
 pub const KNUCKLE_X: f64 = 0.075;
-/// Fingers 1 and 2's offset from the palm's x axis [m].
+/// Fingers 1 and 2's offset from the palm's x axis (m).
 pub const KNUCKLE_Y: f64 = 0.025;
-/// Spread pivots' distance from the palm centre along x [m].
+/// Spread pivots' distance from the palm centre along x (m).
 pub const SPREAD_PIVOT_X: f64 = 0.025;
-/// Inner link length [m].
+/// Inner link length (m).
 pub const INNER_LENGTH: f64 = 0.070;
-/// Finger half thickness: the pad surface's distance from the link axis [m].
+/// Finger half thickness: the pad surface's distance from the link axis (m).
 pub const FINGER_RADIUS: f64 = 0.0095;
-/// Inner joint range [rad] (0–140°).
+/// Inner joint range (rad) (0–140°).
 pub const INNER_MAX: f64 = 140.0 * PI / 180.0;
-/// Outer joint range relative to its built-in bend [rad] (0–48°).
+/// Outer joint range relative to its built-in bend (rad) (0–48°).
 pub const OUTER_MAX: f64 = 48.0 * PI / 180.0;
-/// Outer link built-in bend Φ3 [rad].
+/// Outer link built-in bend Φ3 (rad).
 pub const OUTER_BEND: f64 = 42.0 * PI / 180.0;
-/// Inner link angle above the palm plane at zero flexion Φ2 [rad].
+/// Inner link angle above the palm plane at zero flexion Φ2 (rad).
 pub const INNER_BEND: f64 = 2.46 * PI / 180.0;
 /// Outer/inner coupling while the finger moves freely.
 pub const OUTER_COUPLING: f64 = 1.0 / 3.0;
-/// Actuator range [rad]: the inner joint's range plus the outer's breakaway travel.
+/// Actuator range (rad): the inner joint's range plus the outer's breakaway travel.
 pub const ACTUATOR_MAX: f64 = INNER_MAX + OUTER_MAX;
-/// Spread range [rad].
+/// Spread range (rad).
 pub const SPREAD_MAX: f64 = PI;
-/// Centre of fingertip sensors 1–3 along the outer link [m] (sensors at 22, 22 and 34 mm).
+/// Centre of fingertip sensors 1–3 along the outer link (m) (sensors at 22, 22 and 34 mm).
 pub const PAD_CENTRE_ALONG: f64 = (0.022 + 0.022 + 0.034) / 3.0;
-/// Outer link length, joint to fingertip [m].
+/// Outer link length, joint to fingertip (m).
 pub const OUTER_LENGTH: f64 = 0.058;
 /// Number of fingers.
 pub const FINGERS: usize = 3;
@@ -115,7 +115,7 @@ impl Bh8 {
         self.outer_link(finger, a, spread) * self.pad_in_link()
     }
 
-    /// How fast the pad moves along its own normal per unit actuator rate, at `a` [m/rad]
+    /// How fast the pad moves along its own normal per unit actuator rate, at `a` (m/rad)
     /// (positive: closing moves the pad the way it faces).
     pub fn pad_normal_speed(&self, finger: usize, a: f64, spread: f64) -> f64 {
         let h = 1e-4;

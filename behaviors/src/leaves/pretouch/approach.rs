@@ -1,0 +1,59 @@
+//! `Approach`: the pre-grasp pose and the straight final segment, as a leaf.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use tendon::tree::ports::Input;
+use tendon::tree::registry::BuildArgs;
+use tendon::tree::value::Pose;
+
+use crate::hands::Bh8;
+use crate::hands::bh8::{self, FINGERS};
+use crate::leaves::device_moves::{self, DeviceMove};
+use crate::pretouch::approach::{ApproachSpec, plan_approach};
+
+/// The open BH8 as spheres in the palm frame, for checking the final segment: the palm and
+/// each open fingertip.
+pub fn bh8_open_hand_spheres() -> Vec<crate::pretouch::approach::HandSphere> {
+    use crate::pretouch::approach::HandSphere;
+    let kin = Bh8;
+    let mut s = vec![HandSphere {
+        centre: Point3::new(0.0, 0.0, -0.02),
+        radius: 0.045,
+    }];
+    for f in 0..FINGERS {
+        let tip = kin.outer_link(f, 0.0, 0.0) * Point3::new(0.0, 0.0, 0.04);
+        s.push(HandSphere {
+            centre: tip,
+            radius: bh8::FINGER_RADIUS + 0.005,
+        });
+    }
+    s
+}
+
+/// Builds an `Approach` leaf: the palm to the pre-grasp pose `standoff` back from `target`
+/// along `approach_axis`, then straight in to the target, refusing a final segment that
+/// would bring the open hand below `support_height` (the table top).
+pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
+    let target: Input<Pose> = a.input("target")?;
+    let axis: Vector3<f64> = a.literal("approach_axis")?;
+    let spec = ApproachSpec {
+        standoff: a.literal("standoff")?,
+        approach_axis: axis,
+    };
+    let speed: f64 = a.literal("speed")?;
+    let final_speed: f64 = a.literal("final_speed")?;
+    let support: f64 = a.literal("support_height")?;
+    let spheres = bh8_open_hand_spheres();
+    // Checked now, so a bad spec is a build error, not a failure at run time.
+    plan_approach(&Isometry3::identity(), &spec).map_err(|e| e.to_string())?;
+    device_moves::tool_move(
+        a,
+        Box::new(move |ctx, _now| {
+            let target = target.get(ctx.bb).map_err(|e| e.to_string())?;
+            let segment = plan_approach(&target.iso, &spec).map_err(|e| e.to_string())?;
+            segment
+                .check_clear(&spheres, 0.002, |p| p.z - support)
+                .map_err(|e| format!("{e} (support surface at z = {support} m)"))?;
+            Ok(vec![(segment.start, speed), (segment.end, final_speed)])
+        }),
+    )
+}

@@ -1,0 +1,393 @@
+//! `PreTouchClose`: 000's reactive grasp closure controller, as a leaf.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use tendon::transport::TreeTransport;
+use tendon::transport::api::JointTargets;
+use tendon::tree::leaf::StatefulAction;
+use tendon::tree::node::{Ctx, Halt, Status};
+use tendon::tree::ports::{Input, Output};
+use tendon::tree::registry::BuildArgs;
+use tendon::tree::value::{Pose, Value};
+
+use crate::hands::Bh8;
+use crate::hands::bh8::{FINGERS, INNER_MAX};
+use crate::leaves::device_moves::{pose_to_api, transport};
+use crate::pretouch::SurfacePose;
+use crate::pretouch::finger_distance::{
+    FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
+};
+use crate::pretouch::kinematic_configuration::KinematicConfigurationController;
+
+use super::hand_view::HandView;
+use super::model::ProximityModel;
+use super::surfaces::SurfaceEstimate;
+use super::{calibration, fail, reflectivity};
+
+/// How far ahead of the current actuator position a closing command aims, as time at the
+/// commanded rate: long enough to keep the finger moving between cycles, short enough that
+/// a finger stops near where the controller last wanted it.
+const COMMAND_HORIZON_S: f64 = 0.05;
+/// Fastest actuator rate the close commands (rad/s).
+const MAX_ACTUATOR_RATE: f64 = 1.0;
+/// Arm speed of the kinematic configuration controller's moves (m/s).
+const RECONFIGURE_SPEED: f64 = 0.05;
+
+/// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
+pub struct PreTouchClose {
+    name: String,
+    transport: TreeTransport,
+    view: HandView,
+    model: Arc<ProximityModel>,
+    controller: FingerDistanceController,
+    configuration: KinematicConfigurationController,
+    schedule_spec: GapSchedule,
+    schedule: GapSchedule,
+    reconfigure: bool,
+    detection_floor: f64,
+    contact_effort: f64,
+    force: f64,
+    reflectivity: Input<f64>,
+    surfaces: Input<Value>,
+    observed_peak: Output<f64>,
+    palm: Output<Pose>,
+    seen: [bool; FINGERS],
+    peak: f64,
+    last: Option<(u64, Duration)>,
+}
+
+/// Builds a `PreTouchClose` leaf.
+pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
+    let transport = transport(&a)?;
+    let model = calibration(&a)?;
+    let schedule = GapSchedule::new(
+        a.literal("initial_gap")?,
+        a.literal("final_gap")?,
+        a.literal("gap_rate")?,
+        a.literal("sync_tolerance")?,
+    )?;
+    let controller = FingerDistanceController {
+        max_speed: a.literal("max_speed")?,
+        search_speed: a.literal("search_speed")?,
+        ..FingerDistanceController::default()
+    };
+    let configuration = KinematicConfigurationController {
+        // Centre the hand and turn it about its approach axis; the distance along the
+        // approach is the finger distance controller's (000 §V-B: "fingers bent equally,
+        // hand centred on the object").
+        free: [true, true, false, false, false, true],
+        max_translation_step: 0.0005,
+        max_rotation_step: 0.005,
+        ..KinematicConfigurationController::default()
+    };
+    Ok(PreTouchClose {
+        name: a.name.to_string(),
+        view: HandView::new(&a, &transport)?,
+        transport,
+        model,
+        controller,
+        configuration,
+        schedule_spec: schedule,
+        schedule,
+        reconfigure: a.literal("reconfigure")?,
+        detection_floor: a.literal("detection_floor")?,
+        contact_effort: a.literal("contact_effort")?,
+        force: a.literal("force")?,
+        reflectivity: a.input("reflectivity")?,
+        surfaces: a.input("surfaces")?,
+        observed_peak: a.output("observed_peak")?,
+        palm: a.output("palm")?,
+        seen: [false; FINGERS],
+        peak: 0.0,
+        last: None,
+    })
+}
+
+const FINGER_NAMES: [&str; FINGERS] = ["F1", "F2", "F3"];
+
+fn world_pose(iso: &Isometry3<f64>) -> Pose {
+    Pose {
+        frame: "world".into(),
+        iso: *iso,
+    }
+}
+
+/// In finger `f`'s pad frame, the normal (pointing away from the finger) of a surface
+/// parallel to the palm normal and facing the finger: the side of an object grasped top-down.
+fn side_normal_in_pad(kin: &Bh8, f: usize, actuator: f64, spread: f64) -> Vector3<f64> {
+    let pad = kin.pad_in_palm(f, actuator, spread);
+    let n = pad.rotation * Vector3::y();
+    let side = Vector3::new(n.x, n.y, 0.0)
+        .try_normalize(1e-9)
+        .unwrap_or_else(|| n.normalize());
+    pad.rotation.inverse() * side
+}
+
+impl PreTouchClose {
+    /// κ at palm pose `palm`: each finger that sees a surface at the actuator position that
+    /// puts its pad at the current target gap from that surface's plane (finger, point,
+    /// normal towards the finger; world) (000 §V-B).
+    fn kappa(
+        &self,
+        palm: &Isometry3<f64>,
+        spread: f64,
+        planes: &[(usize, Point3<f64>, Vector3<f64>)],
+    ) -> Option<f64> {
+        let range = self.view.kin.flexion_range();
+        let inv = palm.inverse();
+        let mut kappa = 0.0;
+        for &(f, point, normal) in planes {
+            let p = (inv * point).coords;
+            let n = inv.rotation * normal;
+            let a = self.view.kin.actuator_for_gap(
+                f,
+                spread,
+                &p,
+                &n,
+                self.schedule.target(),
+                (0.0, INNER_MAX),
+            )?;
+            kappa += range.kinematic_error(a).powi(2);
+        }
+        Some(kappa)
+    }
+
+    fn open_hand(&self) {
+        let _ = self.view.hand.move_to(JointTargets {
+            positions: vec![0.0; FINGERS]
+                .into_iter()
+                .chain([self.last_spread()])
+                .collect(),
+            velocities: vec![MAX_ACTUATOR_RATE; FINGERS + 1],
+            efforts: vec![self.force; FINGERS + 1],
+        });
+    }
+
+    fn last_spread(&self) -> f64 {
+        self.view
+            .hand
+            .state()
+            .ok()
+            .and_then(|s| s.value.joints.positions.get(FINGERS).copied())
+            .unwrap_or(0.0)
+    }
+}
+
+impl StatefulAction for PreTouchClose {
+    fn on_start(&mut self, ctx: &mut Ctx) -> Status {
+        self.schedule = self.schedule_spec;
+        self.seen = [false; FINGERS];
+        self.peak = 0.0;
+        self.last = None;
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        let snap = match self.view.read() {
+            Ok(s) => s,
+            Err(e) => return fail(&self.transport, &self.name, &e),
+        };
+        let dt = match self.last {
+            Some((seq, _)) if seq == snap.hand_sequence => return Status::Running,
+            Some((_, t)) => ctx.now.saturating_sub(t).as_secs_f64(),
+            None => 0.0,
+        };
+        self.last = Some((snap.hand_sequence, ctx.now));
+        let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
+            Ok(r) => r,
+            Err(e) => return fail(&self.transport, &self.name, &e),
+        };
+        let estimate = self
+            .surfaces
+            .value(ctx.bb)
+            .ok()
+            .and_then(SurfaceEstimate::from_value)
+            .cloned();
+        let mut errors = [None; FINGERS];
+        let mut speeds = [0.0; FINGERS];
+        let mut touching = [false; FINGERS];
+        let mut planes = Vec::with_capacity(FINGERS);
+        for f in 0..FINGERS {
+            let raw = snap.raw[f];
+            let brightest = raw.iter().copied().fold(0.0, f64::max);
+            let tip = snap.tip[f].filter(|o| o.is_finite() && *o > self.detection_floor);
+            if brightest > self.detection_floor || tip.is_some() {
+                self.seen[f] = true;
+            }
+            self.peak = self.peak.max(brightest);
+            touching[f] = snap.efforts[f] > self.contact_effort;
+            let surface = estimate
+                .as_ref()
+                .and_then(|e| e.fingers.get(f).copied().flatten());
+            let belief = surface.map(|s| (s.d, s.spread[0]));
+            let along = (brightest > self.detection_floor)
+                .then(|| {
+                    self.controller
+                        .measure(&self.model.profile, &refl.normalise(&raw), belief)
+                })
+                .flatten();
+            // The surface the measurement implies, in the pad frame (normal pointing away
+            // from the finger): the estimated plane on the belief; on raw readings, what a
+            // top-down grasp meets — a side parallel to the approach axis, facing the finger.
+            let normal = match (along.map(|m| m.source), surface) {
+                (Some(GapSource::Belief), Some(s)) => {
+                    SurfacePose::new(s.d, s.x_rot, s.z_rot).normal()
+                }
+                _ => side_normal_in_pad(&self.view.kin, f, snap.actuators[f], snap.spread),
+            };
+            // That plane in the world, for the configuration controller.
+            match (along, surface) {
+                (Some(m), Some(s)) if m.source == GapSource::Belief => planes.push((
+                    f,
+                    Point3::from(Vector3::from(s.point)),
+                    Vector3::from(s.normal),
+                )),
+                (Some(m), _) => {
+                    let pad = &snap.pads[f];
+                    let point = pad * Point3::new(0.0, m.gap, 0.0);
+                    planes.push((f, point, -(pad.rotation * normal)));
+                }
+                (None, _) => {}
+            }
+            // The controlled gap is the pad face's nearest point's.
+            let measured = along.map(|mut m| {
+                m.gap = self.view.kin.pad_face_gap(m.gap, &normal);
+                m
+            });
+            // Sensor 4 looks ahead of the fingertip (000 §II: "for a wider field of view"):
+            // not used for pose, but a curled finger's tip meets a surface before sensors
+            // 1–3 see it, so until the belief takes over its apparent distance (read
+            // through sensor 3's parallel profile) bounds the gap.
+            let tip_gap = tip.and_then(|o| {
+                self.model
+                    .profile
+                    .apparent_distance(2, refl.normalise_one(o))
+            });
+            let measured = match (measured, tip_gap) {
+                (Some(m), _) if m.source == GapSource::Belief => Some(m),
+                (Some(m), Some(g)) => Some(GapMeasurement {
+                    gap: m.gap.min(g),
+                    ..m
+                }),
+                (Some(m), None) => Some(m),
+                (None, Some(g)) => Some(GapMeasurement {
+                    gap: g,
+                    source: GapSource::Raw,
+                }),
+                (None, None) => None,
+            };
+            // A touch while the finger's sensors see nothing: the finger met something that
+            // returns no light (000 §V-C: a transparent cup, a shiny can). Pre-touch cannot
+            // work on it; stop, safely. (A touch while the sensors see the surface, however
+            // dimly — a curled fingertip meeting a side at an angle — counts as arrived.)
+            if touching[f] && measured.is_none() {
+                let reason = format!(
+                    "finger {} touched something its proximity sensors do not see: no optical \
+                     return from it (a transparent or mirror-like surface); the pre-touch \
+                     close stops",
+                    FINGER_NAMES[f]
+                );
+                self.palm.set(ctx.bb, world_pose(&snap.palm));
+                self.open_hand();
+                return fail(&self.transport, &self.name, &reason);
+            }
+            let command = self.controller.command(measured, self.schedule.target());
+            errors[f] = if touching[f] {
+                Some(0.0)
+            } else {
+                command.error
+            };
+            speeds[f] = if touching[f] {
+                0.0
+            } else {
+                command.closing_speed
+            };
+            if !self.seen[f] && snap.actuators[f] >= 0.95 * INNER_MAX {
+                let reason = format!(
+                    "finger {} closed to the end of its range without its proximity sensors \
+                     seeing a surface (nothing within range, or no optical return)",
+                    FINGER_NAMES[f]
+                );
+                self.palm.set(ctx.bb, world_pose(&snap.palm));
+                self.open_hand();
+                return fail(&self.transport, &self.name, &reason);
+            }
+        }
+        self.schedule.advance(dt, &errors);
+        tracing::debug!(
+            leaf = %self.name,
+            target_gap = self.schedule.target(),
+            actuators = ?snap.actuators,
+            raw = ?snap.raw,
+            errors = ?errors,
+            speeds = ?speeds,
+            touching = ?touching,
+            "pre-touch close cycle"
+        );
+        let done = self.schedule.finished()
+            && errors
+                .iter()
+                .all(|e| e.is_some_and(|e| e.abs() <= self.schedule.sync_tolerance));
+        if done {
+            let _ = self.view.hand.stop();
+            let _ = self.view.arm.stop();
+            self.observed_peak
+                .set(ctx.bb, self.peak / self.model.reference.peak);
+            self.palm.set(ctx.bb, world_pose(&snap.palm));
+            return Status::Success;
+        }
+        // Finger distance controller: each finger's closing speed as an actuator target a
+        // short horizon ahead.
+        let mut positions = Vec::with_capacity(FINGERS + 1);
+        let mut velocities = Vec::with_capacity(FINGERS + 1);
+        for f in 0..FINGERS {
+            let a = snap.actuators[f];
+            let pad_speed = self.view.kin.pad_normal_speed(f, a, snap.spread);
+            let rate = joint_rate(speeds[f], pad_speed)
+                .unwrap_or(0.0)
+                .clamp(-MAX_ACTUATOR_RATE, MAX_ACTUATOR_RATE);
+            positions.push((a + rate * COMMAND_HORIZON_S).clamp(0.0, INNER_MAX));
+            velocities.push(rate.abs().max(1e-3));
+        }
+        positions.push(snap.spread);
+        velocities.push(MAX_ACTUATOR_RATE);
+        let command = JointTargets {
+            positions,
+            velocities,
+            efforts: vec![self.force; FINGERS + 1],
+        };
+        if let Err(e) = self.view.hand.move_to(command) {
+            return fail(&self.transport, &self.name, &e.to_string());
+        }
+        // Kinematic configuration controller, on every finger that sees a surface: with one
+        // side seen and the other not, it moves the hand away from the seen side — towards
+        // the object's centre.
+        if self.reconfigure && !planes.is_empty() {
+            let step = self
+                .configuration
+                .step(&snap.palm, |p| self.kappa(p, snap.spread, &planes));
+            if let Some(step) = step {
+                let moves = step.twist.fixed_rows::<3>(0).norm() > 1e-5
+                    || step.twist.fixed_rows::<3>(3).norm() > 1e-4;
+                if moves
+                    && let Err(e) = self
+                        .view
+                        .arm
+                        .move_tool(pose_to_api(&step.pose), RECONFIGURE_SPEED)
+                {
+                    return fail(&self.transport, &self.name, &e.to_string());
+                }
+            }
+        }
+        Status::Running
+    }
+
+    fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
+        // The safe state of a pre-touch close: the arm still, the hand open.
+        let _ = self.view.arm.stop();
+        self.open_hand();
+        Halt::Done
+    }
+}
