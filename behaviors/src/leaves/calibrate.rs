@@ -25,7 +25,7 @@ use tendon::tree::ports::{Input, Output};
 use tendon::tree::registry::BuildArgs;
 use tendon::tree::value::Pose;
 
-use super::device_moves::{pose_to_api, transport};
+use super::device_moves::{halted, pose_to_api, transport};
 use crate::hands::Bh8;
 use crate::hands::bh8::FINGERS;
 use crate::pretouch::SurfacePose;
@@ -64,14 +64,6 @@ fn settled(
         *applied_from = Some(from);
     }
     Ok(applied_from.is_some_and(|from| sequence >= from && !moving))
-}
-
-/// Why the host brought a device to its safe state, if it did.
-fn halted(link: &tendon::transport::DeviceLink) -> Option<String> {
-    match link.health() {
-        tendon::transport::messages::Health::SafeStopped(reason) => Some(reason),
-        _ => None,
-    }
 }
 
 /// How long to wait for a device to settle or a reading to arrive before giving up.

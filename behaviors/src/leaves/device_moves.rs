@@ -21,7 +21,8 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use tendon::transport::api::{CartesianPose, JointTargets};
 use tendon::transport::{DeviceLink, messages::Health};
 
-fn halted(link: &DeviceLink) -> Option<String> {
+/// Why the host brought the device to its safe state, if it did.
+pub(crate) fn halted(link: &DeviceLink) -> Option<String> {
     match link.health() {
         Health::SafeStopped(reason) => Some(reason),
         _ => None,

@@ -1,23 +1,7 @@
 //! The `tendon` binary, run as a real process.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn tendon() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
-    c.current_dir(repo());
-    c
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tendon-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+mod common;
+use common::{temp, tendon};
 
 #[test]
 fn check_accepts_the_shipped_trees_and_refuses_a_malformed_one_with_its_location() {

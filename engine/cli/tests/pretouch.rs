@@ -2,20 +2,10 @@
 //! WAM + BH8 rig (the sim plugin loaded by `dlopen`, stepped in lock-step), and the
 //! experiments' plumbing, each a real `tendon` process.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn tendon() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
-    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
-    c
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tendon-pretouch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+mod common;
+use common::{repo, temp, tendon};
 
 fn json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -101,9 +91,7 @@ fn a_halted_pretouch_close_leaves_the_hand_open() {
         ]),
     }},
 )"#,
-            rig = Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../trees/rigs/sim_barrett_wam.ron")
-                .display()
+            rig = repo().join("trees/rigs/sim_barrett_wam.ron").display()
         ),
     )
     .unwrap();
@@ -196,7 +184,7 @@ fn table1_prints_our_errors_beside_the_papers() {
 #[test]
 fn a_calibration_recorded_on_the_rig_agrees_with_the_sensor_model_it_was_generated_from() {
     use tendon_behaviors::pretouch::calibration::CalibrationSet;
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let root = repo();
     let recorded_path = root.join("target/calibration/bh8_f3.ron");
     let _ = std::fs::remove_file(&recorded_path);
     let r = run("trees/calibrate_bh8.ron", 1, &[]);

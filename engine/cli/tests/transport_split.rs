@@ -7,29 +7,16 @@
 //! - `tendon stop` halts every device and the tree; `echo` and `devices` show the rig.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn tendon() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
-    c.current_dir(repo());
-    c
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{temp, tendon};
 
 const RIG: &str = "trees/rigs/example_gripper.ron";
 const MOVE: &str = "engine/cli/tests/transport/move.ron";
 const SLOW: &str = "engine/cli/tests/transport/slow_move.ron";
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tendon-split-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
 
 /// The tests of this file run one at a time: each starts a host and a tree at device rates,
 /// and on a 2-core machine several at once starve the device loops into stale readings

@@ -307,25 +307,10 @@ impl HostBridge {
                 session
                     .declare_queryable(keys.sim_reset())
                     .callback(move |query| {
-                        let result = match query.payload().map(|p| p.to_bytes()) {
-                            Some(bytes) => match decode::<SimMsg>(&bytes) {
-                                Ok(SimMsg::Reset(m)) => s.reset(m.world.as_deref(), m.seed),
-                                Ok(other) => Err(format!("not a sim reset request: {other:?}")),
-                                Err(e) => Err(format!("bad sim reset request: {e}")),
-                            },
-                            None => Err("a sim reset request needs a SimResetMsg".to_string()),
-                        };
-                        let readings = if result.is_ok() {
-                            p.publish_changed()
-                        } else {
-                            Vec::new()
-                        };
-                        let _ = query
-                            .reply(
-                                query.key_expr().clone(),
-                                encode(&SimMsg::Reply(SimReplyMsg { result, readings })),
-                            )
-                            .wait();
+                        let _ = serve_sim_request(&query, &p, "reset", |m| match m {
+                            SimMsg::Reset(m) => Some(s.reset(m.world.as_deref(), m.seed)),
+                            _ => None,
+                        });
                     })
                     .wait()
                     .map_err(z)?,
@@ -366,28 +351,10 @@ impl HostBridge {
                 session
                     .declare_queryable(keys.sim_step())
                     .callback(move |query| {
-                        let result = match query.payload().map(|p| p.to_bytes()) {
-                            Some(bytes) => match decode::<SimMsg>(&bytes) {
-                                Ok(SimMsg::Step(m)) => s.step(Duration::from_nanos(m.dt_ns)),
-                                Ok(other) => Err(format!("not a sim step request: {other:?}")),
-                                Err(e) => Err(format!("bad sim step request: {e}")),
-                            },
-                            None => Err("a sim step request needs a SimStepMsg".to_string()),
-                        };
-                        let readings = if result.is_ok() {
-                            p.publish_changed()
-                        } else {
-                            Vec::new()
-                        };
-                        let _ = query
-                            .reply(
-                                query.key_expr().clone(),
-                                encode(&SimMsg::Reply(SimReplyMsg {
-                                    result: result.clone(),
-                                    readings,
-                                })),
-                            )
-                            .wait();
+                        let result = serve_sim_request(&query, &p, "step", |m| match m {
+                            SimMsg::Step(m) => Some(s.step(Duration::from_nanos(m.dt_ns))),
+                            _ => None,
+                        });
                         if let Ok(step) = result {
                             last_step.store(step, Ordering::Release);
                         }
@@ -463,6 +430,39 @@ impl Drop for HostBridge {
 /// The state publishers of a rig's devices and what each last published. Shared by the
 /// polling thread and the `sim/step` and `sim/reset` answers (which publish the readings of
 /// the new step before they reply); the lock keeps their publications in order.
+/// Serves one `sim/<what>` request: decodes it, lets `call` run it (`None`: the message is
+/// not a `<what>` request), publishes the readings the call changed, and replies with the
+/// result and those readings. Returns the result.
+fn serve_sim_request(
+    query: &zenoh::query::Query,
+    publishers: &StatePublishers,
+    what: &str,
+    call: impl FnOnce(&SimMsg) -> Option<Result<u64, String>>,
+) -> Result<u64, String> {
+    let result = match query.payload().map(|p| p.to_bytes()) {
+        Some(bytes) => match decode::<SimMsg>(&bytes) {
+            Ok(m) => call(&m).unwrap_or_else(|| Err(format!("not a sim {what} request: {m:?}"))),
+            Err(e) => Err(format!("bad sim {what} request: {e}")),
+        },
+        None => Err(format!("a sim {what} request needs a message")),
+    };
+    let readings = if result.is_ok() {
+        publishers.publish_changed()
+    } else {
+        Vec::new()
+    };
+    let _ = query
+        .reply(
+            query.key_expr().clone(),
+            encode(&SimMsg::Reply(SimReplyMsg {
+                result: result.clone(),
+                readings,
+            })),
+        )
+        .wait();
+    result
+}
+
 struct StatePublishers {
     host: Arc<DriverHost>,
     list: Vec<(String, Publisher<'static>)>,

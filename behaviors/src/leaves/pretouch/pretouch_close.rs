@@ -23,7 +23,7 @@ use crate::pretouch::kinematic_configuration::KinematicConfigurationController;
 
 use super::hand_view::HandView;
 use super::model::ProximityModel;
-use super::surfaces::SurfaceEstimate;
+use super::surfaces::{FingerSurface, SurfaceEstimate};
 use super::{calibration, fail, reflectivity};
 
 /// How far ahead of the current actuator position a closing command aims, as time at the
@@ -199,12 +199,15 @@ impl StatefulAction for PreTouchClose {
             Ok(r) => r,
             Err(e) => return fail(&self.transport, &self.name, &e),
         };
-        let estimate = self
-            .surfaces
-            .value(ctx.bb)
-            .ok()
-            .and_then(SurfaceEstimate::from_value)
-            .cloned();
+        // Each finger's estimate, copied out of the blackboard.
+        let estimate: [Option<FingerSurface>; FINGERS] = {
+            let e = self
+                .surfaces
+                .value(ctx.bb)
+                .ok()
+                .and_then(SurfaceEstimate::from_value);
+            std::array::from_fn(|f| e.and_then(|e| e.fingers.get(f).copied().flatten()))
+        };
         let mut errors = [None; FINGERS];
         let mut speeds = [0.0; FINGERS];
         let mut touching = [false; FINGERS];
@@ -218,9 +221,7 @@ impl StatefulAction for PreTouchClose {
             }
             self.peak = self.peak.max(brightest);
             touching[f] = snap.efforts[f] > self.contact_effort;
-            let surface = estimate
-                .as_ref()
-                .and_then(|e| e.fingers.get(f).copied().flatten());
+            let surface = estimate[f];
             let belief = surface.map(|s| (s.d, s.spread[0]));
             let along = (brightest > self.detection_floor)
                 .then(|| {

@@ -231,9 +231,8 @@ fn close(
     spec.agents.clear();
     let pad_in_palm = kin.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
     let palm_goal = palm_down(PALM_XY.0, PALM_XY.1, palm_height(object, spec.table.height));
-    spec.robots[0].joints = joints_for_palm(&spec, seed, &palm_goal)?;
-    let probe = World::new(spec.clone(), seed).map_err(|e| e.to_string())?;
-    let palm = probe.robots()[0].palm_pose();
+    let (joints, palm) = joints_for_palm(&spec, seed, &palm_goal)?;
+    spec.robots[0].joints = joints;
     let pad = palm * pad_in_palm;
     spec.objects = vec![placed_against(object, &pad, deg, spec.table.height)?];
     let mut world = World::new(spec, seed).map_err(|e| e.to_string())?;
@@ -273,7 +272,7 @@ fn close(
         let truth = true_surface(&world, &pad);
         // Scored before anything touches: a touch would push the object (and pre-touch is
         // about the estimate a grasp acts on before contact).
-        let touched = !world.truth().contacts.is_empty();
+        let touched = !world.state_truth().contacts.is_empty();
         if touched || truth.is_some_and(|t| t.d < EVALUATE_AT_GAP) {
             break;
         }
@@ -295,8 +294,12 @@ fn close(
 }
 
 /// Arm joints that put the palm at `goal`, found by the simulated arm's own IK (a joint
-/// move run to its end).
-fn joints_for_palm(spec: &WorldSpec, seed: u64, goal: &Isometry3<f64>) -> Result<Vec<f64>, String> {
+/// move run to its end), and the palm pose they give.
+fn joints_for_palm(
+    spec: &WorldSpec,
+    seed: u64,
+    goal: &Isometry3<f64>,
+) -> Result<(Vec<f64>, Isometry3<f64>), String> {
     let mut world = World::new(spec.clone(), seed).map_err(|e| e.to_string())?;
     let arm = spec.robots[0].name.clone();
     world
@@ -308,7 +311,8 @@ fn joints_for_palm(spec: &WorldSpec, seed: u64, goal: &Isometry3<f64>) -> Result
             break;
         }
     }
-    Ok(world.robots()[0].arm.joints().to_vec())
+    let robot = &world.robots()[0];
+    Ok((robot.arm.joints().to_vec(), robot.palm_pose()))
 }
 
 /// The object standing on the table with its side against F3's pad (`pad`, at the

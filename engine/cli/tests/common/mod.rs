@@ -1,0 +1,30 @@
+//! What the `tendon` process tests share: the binary, run from the repository root, and a
+//! scratch directory per test binary and process.
+
+#![allow(dead_code)] // each test binary uses part of it
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The `tendon` binary under test, run from the repository root.
+pub fn tendon() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
+    c.current_dir(repo());
+    c
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A path named `name` in this test binary's scratch directory (created).
+pub fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "tendon-{}-{}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
