@@ -40,10 +40,6 @@ pub const OUTER_BEND: f64 = 42.0 * PI / 180.0;
 pub const INNER_BEND: f64 = 2.46 * PI / 180.0;
 /// Outer/inner coupling while the finger moves freely.
 pub const OUTER_COUPLING: f64 = 1.0 / 3.0;
-/// Actuator range (rad): the inner joint's range plus the outer's breakaway travel.
-pub const ACTUATOR_MAX: f64 = INNER_MAX + OUTER_MAX;
-/// Spread range (rad).
-pub const SPREAD_MAX: f64 = PI;
 /// Centre of fingertip sensors 1–3 along the outer link (m) (sensors at 22, 22 and 34 mm).
 pub const PAD_CENTRE_ALONG: f64 = (0.022 + 0.022 + 0.034) / 3.0;
 /// Outer link length, joint to fingertip (m).

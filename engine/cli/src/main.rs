@@ -219,8 +219,8 @@ struct RunArgs {
     #[arg(long)]
     remote: bool,
     /// Refuse device readings older than this (s), for every device (default: each device's
-    /// own maximum age, from its host: five periods, at least 50 ms; 2 s for a simulated rig
-    /// run in lock-step in this process, where every tick's readings are fresh by design).
+    /// own maximum age, from its host: five periods, at least 50 ms; a simulated rig's
+    /// readings are fresh by step, not by age).
     #[arg(long = "max-age")]
     max_age_s: Option<f64>,
     /// Set a blackboard key before the first tick, overriding the tree file's value
@@ -551,9 +551,6 @@ fn simulation_of(host: &DriverHost) -> Result<Option<Arc<dyn transport::SimContr
     }
 }
 
-/// The readings' age limit of an in-process lock-step simulation without `--max-age`.
-const LOCK_STEP_MAX_AGE: Duration = Duration::from_secs(2);
-
 fn start_link(
     rig: &Rig,
     args: &RunArgs,
@@ -573,7 +570,6 @@ fn start_link(
     };
     let split = !args.net.connect.is_empty() || args.remote;
     let session = transport::session::open(&args.net.options()).map_err(|e| e.to_string())?;
-    let mut simulated = false;
     let bridge = if split {
         None
     } else {
@@ -581,7 +577,6 @@ fn start_link(
             .map_err(|e| e.to_string())
             .and_then(|host| {
                 let sim = simulation_of(&host)?;
-                simulated = sim.is_some();
                 HostBridge::start(
                     &session,
                     Arc::new(host),
@@ -598,10 +593,6 @@ fn start_link(
             }
         }
     };
-    // In a lock-step simulation every tick follows a step whose fresh readings the host
-    // awaited, so a reading's wall-clock age says nothing about its freshness (a loaded
-    // machine only makes it older); the default limit then only has to catch a hung host.
-    let max_age = max_age.or(simulated.then_some(LOCK_STEP_MAX_AGE));
     let options = TreeOptions {
         max_age,
         ..TreeOptions::default()

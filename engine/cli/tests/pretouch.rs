@@ -16,15 +16,7 @@ fn json(path: &Path) -> serde_json::Value {
 fn run(tree: &str, seed: u64, extra: &[&str]) -> serde_json::Value {
     let report = temp(&format!("{}-{seed}.json", tree.replace('/', "_")));
     let out = tendon()
-        .args([
-            "run",
-            tree,
-            "--seed",
-            &seed.to_string(),
-            "--max-age",
-            "0.5",
-            "--report",
-        ])
+        .args(["run", tree, "--seed", &seed.to_string(), "--report"])
         .arg(&report)
         .args(extra)
         .output()
