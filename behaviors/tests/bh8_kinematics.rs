@@ -45,3 +45,18 @@ fn pad_frames_match_the_simulated_bh8() {
         }
     }
 }
+
+#[test]
+fn the_sideways_posture_turns_the_pad_parallel_to_the_palm() {
+    let k = Bh8;
+    for f in 0..3 {
+        for spread in [0.0, 0.8, 1.5] {
+            let a = k.sideways_actuator(f, spread);
+            assert!(a > 0.0 && a < 1.0, "finger {f} spread {spread}: {a}");
+            let normal = |a: f64| k.pad_in_palm(f, a, spread).rotation * Vector3::y();
+            assert!(normal(a).z.abs() < 1e-6, "finger {f}: {}", normal(a));
+            // Opening tilts the pad towards the table (palm +z), curling on towards the palm.
+            assert!(normal(a - 0.2).z > 0.0 && normal(a + 0.2).z < 0.0);
+        }
+    }
+}

@@ -1,20 +1,34 @@
-//! A steady-state tick allocates nothing: measured with a counting global allocator.
+//! A steady-state tick allocates nothing: measured with a counting global allocator that
+//! counts only the ticking thread's allocations (the harness's own threads allocate at any
+//! time: a process-wide flag once counted 4 of theirs on a loaded machine).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use tendon::tree::{Registry, Status};
 
 struct Counting;
 
-static COUNTING: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    // Const-initialised and without a destructor: reading it never allocates.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+fn counting() -> bool {
+    COUNTING.try_with(Cell::get).unwrap_or(false)
+}
+
+fn set_counting(on: bool) {
+    COUNTING.with(|c| c.set(on));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(layout) }
@@ -23,7 +37,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.realloc(ptr, layout, new_size) }
@@ -47,12 +61,12 @@ fn allocations_per_run(text: &str, warmup: usize, n: usize) -> (usize, Vec<Statu
     }
     let mut statuses = Vec::with_capacity(n);
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
+    set_counting(true);
     for _ in 0..n {
         now += dt;
         statuses.push(tree.tick(now, None));
     }
-    COUNTING.store(false, Ordering::SeqCst);
+    set_counting(false);
     (ALLOCATIONS.load(Ordering::SeqCst), statuses)
 }
 
@@ -61,9 +75,9 @@ fn allocations_per_run(text: &str, warmup: usize, n: usize) -> (usize, Vec<Statu
 fn steady_state_ticks_allocate_nothing() {
     // The counter sees allocations at all.
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
+    set_counting(true);
     std::hint::black_box(vec![1u8; 16]);
-    COUNTING.store(false, Ordering::SeqCst);
+    set_counting(false);
     assert!(
         ALLOCATIONS.load(Ordering::SeqCst) > 0,
         "the counting allocator counts"

@@ -126,6 +126,31 @@ impl Bh8 {
         (p1.translation.vector - p0.translation.vector).dot(&normal) / (hi - lo)
     }
 
+    /// The actuator position at which finger `finger`'s pad looks sideways: its normal
+    /// parallel to the palm, as it is when it faces the side of an object grasped from above.
+    /// Opening from there tilts the pad towards the table, curling on tilts it up towards
+    /// the palm. Found by bisection over the flexion range (the normal's palm-z component
+    /// falls monotonically as the finger curls).
+    pub fn sideways_actuator(&self, finger: usize, spread: f64) -> f64 {
+        let z = |a: f64| (self.pad_in_palm(finger, a, spread).rotation * Vector3::y()).z;
+        let (mut lo, mut hi) = (0.0, INNER_MAX);
+        if z(lo) <= 0.0 {
+            return lo;
+        }
+        if z(hi) >= 0.0 {
+            return hi;
+        }
+        for _ in 0..40 {
+            let m = 0.5 * (lo + hi);
+            if z(m) > 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
     /// The gap between the outer link's pad face and a plane seen from the pad frame: the
     /// plane at distance `d` along the pad normal with unit normal `m` (pad frame, pointing
     /// away from the finger). The nearest of the pad centre, the fingertip and the joint end

@@ -51,6 +51,7 @@
 
 pub mod approach;
 pub mod belief;
+pub mod blind_finger;
 pub mod calibration;
 pub mod finger_distance;
 pub mod kinematic_configuration;

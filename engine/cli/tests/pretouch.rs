@@ -54,6 +54,12 @@ fn the_pretouch_grasp_lifts_the_box_on_several_seeds_without_pushing_it() {
             "seed {seed}: {surfaces}"
         );
         assert!(r["blackboard"]["observed_peak"].as_f64().unwrap() > 0.0);
+        // 000 moves the lifted object to verify the grasp: the sim's shake keeps it in hand.
+        let outcome = r["truth"]["outcomes"]["objects"]
+            .as_array()
+            .and_then(|a| a.iter().find(|o| o["name"] == "blue_plastic_box"))
+            .unwrap();
+        assert_eq!(outcome["shake_stable"], true, "seed {seed}: {outcome}");
     }
 }
 

@@ -9,7 +9,7 @@ use nalgebra::Isometry3;
 
 use crate::kinematics::{
     CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError,
-    solve_ik, solve_ik_best,
+    centring_step, solve_ik, solve_ik_best,
 };
 
 /// Which arm a model is.
@@ -190,6 +190,10 @@ pub const TRACKING_FAULT_POSITION: f64 = 1e-3;
 /// Cartesian tracking orientation error that aborts a straight-line move [rad].
 pub const TRACKING_FAULT_ORIENTATION: f64 = 1e-2;
 
+/// Fastest joint motion [rad/s] a redundant arm makes in its null space, while following a
+/// Cartesian line, to centre its joints in their ranges (well under the joint speed limits).
+pub const CENTRING_SPEED: f64 = 0.3;
+
 /// What the arm is doing.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ArmMotion {
@@ -315,14 +319,28 @@ impl Arm {
             ..self.ik
         };
         solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
+        // A new goal while a line is under way (a controller streaming setpoints) starts
+        // from the tool's current speed along the new line instead of from rest; otherwise
+        // a goal replaced every tick would never get the tool moving.
+        let start = self.tool_pose();
+        let start_speed = match &self.motion {
+            ArmMotion::Cartesian(m) => {
+                let dir = (goal.translation.vector - start.translation.vector)
+                    .try_normalize(1e-12)
+                    .unwrap_or_default();
+                m.linear_velocity(self.t_motion).dot(&dir).clamp(0.0, v)
+            }
+            _ => 0.0,
+        };
         self.cartesian_speed = v;
-        self.motion = ArmMotion::Cartesian(CartesianMotion::plan(
-            self.tool_pose(),
+        self.motion = ArmMotion::Cartesian(CartesianMotion::plan_from_speed(
+            start,
             goal,
             v,
             1.0,
             4.0 * v,
             4.0,
+            start_speed,
         ));
         self.t_motion = 0.0;
         self.fault = None;
@@ -367,13 +385,22 @@ impl Arm {
             }
             ArmMotion::Cartesian(m) => {
                 let target = m.sample(self.t_motion);
+                // A redundant arm spends its spare freedom on staying clear of its joint
+                // limits (the IK below corrects the tool for the step's first-order drift).
+                let start = centring_step(
+                    &self.model.chain,
+                    &self.model.limits,
+                    &self.q,
+                    CENTRING_SPEED * dt,
+                )
+                .unwrap_or_else(|_| self.q.clone());
                 // Track with the best iterate; fault only if it strays beyond a
                 // repeatability-scale bound (the goal itself was checked at command time).
                 match solve_ik_best(
                     &self.model.chain,
                     &self.model.limits,
                     &target,
-                    &self.q,
+                    &start,
                     &self.ik,
                 ) {
                     Ok(sol)
@@ -661,5 +688,62 @@ mod tests {
         }
         assert!(arm.fault().is_none());
         assert!((arm.tool_pose().translation.vector - goal.translation.vector).norm() < 3e-4);
+    }
+    #[test]
+    fn a_goal_streamed_ahead_every_tick_keeps_the_tool_moving_at_speed() {
+        // A controller (PreTouchClose's configuration controller) sends a new goal 0.5 mm
+        // ahead of the tool every 10 ms. Each goal is a place to stop, so the tool settles
+        // where it can still stop within 0.5 mm at the line's deceleration (4 × 0.05 m/s²):
+        // v = √(2 · 0.2 · 0.0005) ≈ 1.41 cm/s. Restarting each line from rest, as the arm
+        // did, gave 0.5 · 0.2 · 0.01² = 10 µm a tick: 1 mm/s.
+        let q0 = [0.0, -1.2, 1.4, -1.77, -1.57, 0.0];
+        let mut arm = Arm::new(ArmModel::ur5(), &q0).unwrap();
+        let start = arm.tool_pose().translation.vector;
+        for _ in 0..100 {
+            let goal = Translation3::new(0.0005, 0.0, 0.0) * arm.tool_pose();
+            arm.command_pose(goal, 0.05).unwrap();
+            for _ in 0..5 {
+                arm.step(0.002);
+            }
+        }
+        let travelled = arm.tool_pose().translation.vector.x - start.x;
+        // 1 s of streaming at up to 1.41 cm/s, less the first ticks' acceleration.
+        assert!(travelled > 0.010, "travelled {travelled} m in 1 s");
+        assert!(travelled < 0.0142, "travelled {travelled} m in 1 s");
+        assert!(arm.fault().is_none());
+    }
+
+    #[test]
+    fn centring_moves_the_joints_towards_mid_range_and_leaves_the_tool_where_it_is() {
+        let model = ArmModel::wam7();
+        let q = [0.9, 0.6, -0.4, 1.9, -2.7, 1.5, 2.8];
+        let cost = |q: &[f64]| -> f64 {
+            q.iter()
+                .zip(&model.limits)
+                .map(|(q, l)| {
+                    let half = 0.5 * (l.upper - l.lower);
+                    ((q - 0.5 * (l.upper + l.lower)) / half).powi(2)
+                })
+                .sum()
+        };
+        let tool = model.chain.forward(&q).unwrap();
+        let next = centring_step(&model.chain, &model.limits, &q, 1e-3).unwrap();
+        let moved = next
+            .iter()
+            .zip(&q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 0.0 && moved <= 1e-3 + 1e-12, "moved {moved}");
+        assert!(cost(&next) < cost(&q));
+        let after = model.chain.forward(&next).unwrap();
+        // First order in the null space: the tool moves by far less than the joints do.
+        assert!((after.translation.vector - tool.translation.vector).norm() < 1e-5);
+        // A 6-DOF arm has no spare freedom: no change.
+        let ur5 = ArmModel::ur5();
+        let q6 = [0.0, -1.2, 1.4, -1.77, -1.57, 0.0];
+        assert_eq!(
+            centring_step(&ur5.chain, &ur5.limits, &q6, 1e-3).unwrap(),
+            q6.to_vec()
+        );
     }
 }

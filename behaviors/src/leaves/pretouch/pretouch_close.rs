@@ -16,6 +16,7 @@ use crate::hands::Bh8;
 use crate::hands::bh8::{FINGERS, INNER_MAX};
 use crate::leaves::device_moves::{pose_to_api, transport};
 use crate::pretouch::SurfacePose;
+use crate::pretouch::blind_finger::{BlindAction, BlindFailure, BlindFinger, blind_action};
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
 };
@@ -34,6 +35,10 @@ const COMMAND_HORIZON_S: f64 = 0.05;
 const MAX_ACTUATOR_RATE: f64 = 1.0;
 /// Arm speed of the kinematic configuration controller's moves (m/s).
 const RECONFIGURE_SPEED: f64 = 0.05;
+/// How far blind fingers may move the palm towards their sides in one close (m): the
+/// sensors' useful range (000 §II: 2–40 mm), beyond which a finger that still sees nothing
+/// has the object beside it, not in front of it.
+const SEEK_DISTANCE: f64 = 0.04;
 
 /// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
 pub struct PreTouchClose {
@@ -54,6 +59,8 @@ pub struct PreTouchClose {
     observed_peak: Output<f64>,
     palm: Output<Pose>,
     seen: [bool; FINGERS],
+    /// How far blind fingers have moved the palm towards their sides in this close (m).
+    sought: f64,
     peak: f64,
     last: Option<(u64, Duration)>,
 }
@@ -100,6 +107,7 @@ pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
         observed_peak: a.output("observed_peak")?,
         palm: a.output("palm")?,
         seen: [false; FINGERS],
+        sought: 0.0,
         peak: 0.0,
         last: None,
     })
@@ -179,6 +187,7 @@ impl StatefulAction for PreTouchClose {
     fn on_start(&mut self, ctx: &mut Ctx) -> Status {
         self.schedule = self.schedule_spec;
         self.seen = [false; FINGERS];
+        self.sought = 0.0;
         self.peak = 0.0;
         self.last = None;
         self.on_running(ctx)
@@ -211,6 +220,7 @@ impl StatefulAction for PreTouchClose {
         let mut errors = [None; FINGERS];
         let mut speeds = [0.0; FINGERS];
         let mut touching = [false; FINGERS];
+        let mut gaps: [Option<GapMeasurement>; FINGERS] = [None; FINGERS];
         let mut planes = Vec::with_capacity(FINGERS);
         for f in 0..FINGERS {
             let raw = snap.raw[f];
@@ -279,41 +289,70 @@ impl StatefulAction for PreTouchClose {
                 }),
                 (None, None) => None,
             };
-            // A touch while the finger's sensors see nothing: the finger met something that
-            // returns no light (000 §V-C: a transparent cup, a shiny can). Pre-touch cannot
-            // work on it; stop, safely. (A touch while the sensors see the surface, however
-            // dimly — a curled fingertip meeting a side at an angle — counts as arrived.)
-            if touching[f] && measured.is_none() {
-                let reason = format!(
-                    "finger {} touched something its proximity sensors do not see: no optical \
-                     return from it (a transparent or mirror-like surface); the pre-touch \
-                     close stops",
-                    FINGER_NAMES[f]
-                );
-                self.palm.set(ctx.bb, world_pose(&snap.palm));
-                self.open_hand();
-                return fail(&self.transport, &self.name, &reason);
-            }
-            let command = self.controller.command(measured, self.schedule.target());
-            errors[f] = if touching[f] {
-                Some(0.0)
-            } else {
-                command.error
+            gaps[f] = measured;
+        }
+        // Each finger's speed: the distance controller's on a finger that sees its surface;
+        // the blind-finger rule (`pretouch::blind_finger`) on one that does not.
+        let mut seek = Vector3::zeros();
+        let mut holding = false;
+        for f in 0..FINGERS {
+            let action = match gaps[f] {
+                Some(_) if touching[f] => BlindAction::Done,
+                Some(_) => {
+                    let command = self.controller.command(gaps[f], self.schedule.target());
+                    errors[f] = command.error;
+                    speeds[f] = command.closing_speed;
+                    continue;
+                }
+                None => blind_action(&BlindFinger {
+                    touching: touching[f],
+                    others_see: (0..FINGERS).any(|g| g != f && gaps[g].is_some()),
+                    seen_before: self.seen[f],
+                    actuator: snap.actuators[f],
+                    sideways: self.view.kin.sideways_actuator(f, snap.spread),
+                    range_end: 0.95 * INNER_MAX,
+                    seek_left: self.sought < SEEK_DISTANCE,
+                }),
             };
-            speeds[f] = if touching[f] {
-                0.0
-            } else {
-                command.closing_speed
-            };
-            if !self.seen[f] && snap.actuators[f] >= 0.95 * INNER_MAX {
-                let reason = format!(
-                    "finger {} closed to the end of its range without its proximity sensors \
-                     seeing a surface (nothing within range, or no optical return)",
-                    FINGER_NAMES[f]
-                );
-                self.palm.set(ctx.bb, world_pose(&snap.palm));
-                self.open_hand();
-                return fail(&self.transport, &self.name, &reason);
+            match action {
+                BlindAction::Search => {
+                    speeds[f] = self
+                        .controller
+                        .command(None, self.schedule.target())
+                        .closing_speed;
+                }
+                BlindAction::Hold => {
+                    holding = true;
+                    // Towards the side this finger closes to, in the palm's plane.
+                    let palm_z = snap.palm.rotation * Vector3::z();
+                    let n = snap.pads[f].rotation * Vector3::y();
+                    seek += (n - palm_z * n.dot(&palm_z))
+                        .try_normalize(1e-9)
+                        .unwrap_or_default();
+                }
+                BlindAction::Done => errors[f] = Some(0.0),
+                BlindAction::Fail(why) => {
+                    let reason = match why {
+                        // A touch while no finger sees anything: the finger met something
+                        // that returns no light (000 §V-C: a transparent cup, a shiny can).
+                        // Pre-touch cannot work on it; stop, safely.
+                        BlindFailure::TouchedUnseen => format!(
+                            "finger {} touched something its proximity sensors do not see: no \
+                             optical return from it (a transparent or mirror-like surface); the \
+                             pre-touch close stops",
+                            FINGER_NAMES[f]
+                        ),
+                        BlindFailure::RangeExhausted => format!(
+                            "finger {} closed to the end of its range without its proximity \
+                             sensors seeing a surface (nothing within range, or no optical \
+                             return)",
+                            FINGER_NAMES[f]
+                        ),
+                    };
+                    self.palm.set(ctx.bb, world_pose(&snap.palm));
+                    self.open_hand();
+                    return fail(&self.transport, &self.name, &reason);
+                }
             }
         }
         self.schedule.advance(dt, &errors);
@@ -334,9 +373,35 @@ impl StatefulAction for PreTouchClose {
         if done {
             let _ = self.view.hand.stop();
             let _ = self.view.arm.stop();
+            self.palm.set(ctx.bb, world_pose(&snap.palm));
+            // Blind fingers count as arrived, so the close can end with the object beside
+            // the hand rather than in it: a grasp needs two fingers that face each other,
+            // each seeing or touching the object.
+            let on_object = |f: usize| gaps[f].is_some() || touching[f];
+            let normal = |f: usize| snap.pads[f].rotation * Vector3::y();
+            let opposed = (0..FINGERS).any(|f| {
+                (f + 1..FINGERS)
+                    .any(|g| on_object(f) && on_object(g) && normal(f).dot(&normal(g)) < 0.0)
+            });
+            if !opposed {
+                let seeing: Vec<&str> = (0..FINGERS)
+                    .filter(|&f| on_object(f))
+                    .map(|f| FINGER_NAMES[f])
+                    .collect();
+                let reason = format!(
+                    "the close ended without two opposed fingers seeing or touching the object \
+                     (on it: {}): it is not between the fingers",
+                    if seeing.is_empty() {
+                        "none".to_string()
+                    } else {
+                        seeing.join(", ")
+                    }
+                );
+                self.open_hand();
+                return fail(&self.transport, &self.name, &reason);
+            }
             self.observed_peak
                 .set(ctx.bb, self.peak / self.model.reference.peak);
-            self.palm.set(ctx.bb, world_pose(&snap.palm));
             return Status::Success;
         }
         // Finger distance controller: each finger's closing speed as an actuator target a
@@ -362,25 +427,57 @@ impl StatefulAction for PreTouchClose {
         if let Err(e) = self.view.hand.move_to(command) {
             return fail(&self.transport, &self.name, &e.to_string());
         }
-        // Kinematic configuration controller, on every finger that sees a surface: with one
-        // side seen and the other not, it moves the hand away from the seen side — towards
-        // the object's centre.
-        if self.reconfigure && !planes.is_empty() {
-            let step = self
-                .configuration
-                .step(&snap.palm, |p| self.kappa(p, snap.spread, &planes));
-            if let Some(step) = step {
+        // Kinematic configuration controller, on every finger that sees a surface; a
+        // blind finger holding at its sideways posture moves the palm towards its side
+        // instead of the controller's translation (the rotation stays the controller's).
+        let step = (self.reconfigure && !planes.is_empty())
+            .then(|| {
+                self.configuration
+                    .step(&snap.palm, |p| self.kappa(p, snap.spread, &planes))
+            })
+            .flatten();
+        if let Some(step) = &step {
+            tracing::debug!(
+                leaf = %self.name,
+                palm = ?snap.palm.translation.vector.as_slice(),
+                kappa = step.error,
+                twist = ?step.twist.as_slice(),
+                "kinematic configuration step"
+            );
+        }
+        // The seek distance is spent while any finger holds, also when the holding fingers'
+        // directions cancel (two blind fingers facing each other): they then wait it out.
+        let step_length = self.configuration.max_translation_step;
+        if holding {
+            self.sought += step_length;
+        }
+        let seek = (self.reconfigure && holding)
+            .then(|| seek.try_normalize(1e-9))
+            .flatten()
+            .map(|dir| dir * step_length);
+        let goal = match (step, seek) {
+            (Some(step), Some(seek)) => Some(Isometry3::from_parts(
+                (snap.palm.translation.vector + seek).into(),
+                step.pose.rotation,
+            )),
+            (None, Some(seek)) => Some(Isometry3::from_parts(
+                (snap.palm.translation.vector + seek).into(),
+                snap.palm.rotation,
+            )),
+            (Some(step), None) => {
                 let moves = step.twist.fixed_rows::<3>(0).norm() > 1e-5
                     || step.twist.fixed_rows::<3>(3).norm() > 1e-4;
-                if moves
-                    && let Err(e) = self
-                        .view
-                        .arm
-                        .move_tool(pose_to_api(&step.pose), RECONFIGURE_SPEED)
-                {
-                    return fail(&self.transport, &self.name, &e.to_string());
-                }
+                moves.then_some(step.pose)
             }
+            (None, None) => None,
+        };
+        if let Some(goal) = goal
+            && let Err(e) = self
+                .view
+                .arm
+                .move_tool(pose_to_api(&goal), RECONFIGURE_SPEED)
+        {
+            return fail(&self.transport, &self.name, &e.to_string());
         }
         Status::Running
     }

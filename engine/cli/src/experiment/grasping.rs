@@ -1,5 +1,6 @@
 //! `tendon experiment pretouch-grasping`: 000's grasping trials — the reactive pre-touch tree
-//! (`trees/pretouch_grasp.ron`) against an open-loop close (`trees/pretouch_open_loop.ron`)
+//! (`trees/pretouch_grasp.ron`), the same with a blind close as its fallback
+//! (`trees/pretouch_grasp_fallback.ron`), and an open-loop close (`trees/pretouch_open_loop.ron`)
 //! on the household objects of `household-000`, one object at a time ([`PLACE`]), with its
 //! placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
 //!
@@ -9,9 +10,11 @@
 //! palm facing down over the nominal centre, high enough for the fingers' inner links to
 //! clear the object's top ([`super::table1::palm_height`]). The object's reflectivity is measured once per object
 //! as in Table I (the peak reading of a slow close, [`super::table1::measure_reflectivity`])
-//! and given to the tree (`--set reflectivity=...`). A trial succeeds when the tree succeeds
-//! and the ground truth shows the object lifted in the hand at the end; the report also
-//! gives how far the grasp pushed the object and whether it was knocked over.
+//! and given to the tree (`--set reflectivity=...`). A trial succeeds when the tree succeeds,
+//! the ground truth shows the object lifted in the hand at the end, and the grasp holds it
+//! through the sim's shake test — 000 "picks up the object and moves it to verify that the
+//! grasp is stable" (the report's `outcomes.shake_stable`, run on a copy of the world). The
+//! report also gives how far the grasp pushed the object and whether it was knocked over.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -34,6 +37,12 @@ pub const OBJECTS: [&str; 9] = [
     "ski_boot",
 ];
 
+/// The controllers compared: the pre-touch tree, the same with a blind close as its
+/// fallback, and the open-loop close.
+pub const REACTIVE: &str = "reactive";
+pub const FALLBACK: &str = "reactive+fallback";
+pub const OPEN_LOOP: &str = "open-loop";
+
 /// One trial.
 #[derive(Debug, Clone, Serialize)]
 pub struct Trial {
@@ -42,6 +51,11 @@ pub struct Trial {
     pub controller: String,
     pub success: bool,
     pub tree_status: String,
+    /// The object was in the hand, off the table, when the tree ended.
+    pub lifted: bool,
+    /// The shake test's verdict on a lifted object: `stable`, `slipped` (held, but moved in
+    /// the hand), `dropped`, or why the test could not run; `None` when nothing was lifted.
+    pub shake: Option<String>,
     /// Why a leaf failed, if one did.
     pub failures: Vec<String>,
     /// How far the object's centre of mass ended from where it was placed (m).
@@ -55,6 +69,8 @@ pub struct Trial {
 pub struct Totals {
     pub controller: String,
     pub trials: usize,
+    /// Trials that ended with the object lifted (held through the shake or not).
+    pub lifted: usize,
     pub successes: usize,
     pub success_rate: f64,
     pub knocked_over: usize,
@@ -81,6 +97,7 @@ pub struct Options<'a> {
     pub world: &'a Path,
     pub calibration: &'a Path,
     pub reactive_tree: &'a Path,
+    pub fallback_tree: &'a Path,
     pub open_loop_tree: &'a Path,
     pub seeds: u64,
     pub noise_xy: f64,
@@ -118,8 +135,9 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         );
         for seed in 1..=o.seeds {
             for (controller, tree) in [
-                ("reactive", o.reactive_tree),
-                ("open-loop", o.open_loop_tree),
+                (REACTIVE, o.reactive_tree),
+                (FALLBACK, o.fallback_tree),
+                (OPEN_LOOP, o.open_loop_tree),
             ] {
                 let report = o.work_dir.join(format!("{name}-{seed}-{controller}.json"));
                 let mut cmd = Command::new(&exe);
@@ -135,7 +153,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
                     .arg("120")
                     .arg("--report")
                     .arg(&report);
-                if controller == "reactive" {
+                if controller != OPEN_LOOP {
                     cmd.arg("--set").arg(format!("reflectivity={rel}"));
                 }
                 let out = cmd
@@ -154,7 +172,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
             }
         }
     }
-    let totals = ["reactive", "open-loop"]
+    let totals = [REACTIVE, FALLBACK, OPEN_LOOP]
         .iter()
         .map(|c| totals_of(&trials, c))
         .collect();
@@ -197,6 +215,12 @@ fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> T
         .as_array()
         .and_then(|a| a.iter().find(|o| o["name"] == name));
     let lifted = object.is_some_and(|o| o["lifted"].as_bool() == Some(true));
+    let shake = r["truth"]["outcomes"]["objects"]
+        .as_array()
+        .and_then(|a| a.iter().find(|o| o["name"] == name))
+        .filter(|_| lifted)
+        .map(shake_verdict);
+    let stable = shake.as_deref() == Some("stable");
     let displacement = object.and_then(|o| {
         let d = o["displacement"].as_array()?;
         let v: Vec<f64> = d.iter().filter_map(|x| x.as_f64()).collect();
@@ -206,8 +230,10 @@ fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> T
         object: name.to_string(),
         seed,
         controller: controller.to_string(),
-        success: status == "Success" && lifted,
+        success: status == "Success" && lifted && stable,
         tree_status: status,
+        lifted,
+        shake,
         failures: r["failures"]
             .as_array()
             .map(|a| {
@@ -228,6 +254,19 @@ fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> T
     }
 }
 
+/// One object's shake outcome as a word (see [`Trial::shake`]).
+fn shake_verdict(o: &serde_json::Value) -> String {
+    if let Some(e) = o["shake_error"].as_str() {
+        return format!("not run: {e}");
+    }
+    match (o["shake_stable"].as_bool(), o["shake_slipped"].as_bool()) {
+        (Some(true), Some(true)) => "slipped".into(),
+        (Some(true), _) => "stable".into(),
+        (Some(false), _) => "dropped".into(),
+        (None, _) => "not run".into(),
+    }
+}
+
 fn totals_of(trials: &[Trial], controller: &str) -> Totals {
     let mine: Vec<&Trial> = trials
         .iter()
@@ -242,6 +281,7 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
     Totals {
         controller: controller.to_string(),
         trials: mine.len(),
+        lifted: mine.iter().filter(|t| t.lifted).count(),
         successes,
         success_rate: successes as f64 / mine.len().max(1) as f64,
         knocked_over: mine.iter().filter(|t| t.knocked_over).count(),

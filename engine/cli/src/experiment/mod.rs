@@ -26,7 +26,8 @@ pub enum Experiment {
         #[arg(long)]
         json: Option<PathBuf>,
     },
-    /// 000 §V-C: grasp trials, the reactive pre-touch tree against an open-loop close.
+    /// 000 §V-C: grasp trials, the reactive pre-touch tree (alone, and with a blind close as
+    /// its fallback) against an open-loop close.
     PretouchGrasping {
         #[arg(long, default_value = "trees/worlds/household-000.ron")]
         world: PathBuf,
@@ -34,6 +35,9 @@ pub enum Experiment {
         calibration: PathBuf,
         #[arg(long, default_value = "trees/pretouch_grasp.ron")]
         reactive: PathBuf,
+        /// The reactive tree with a blind close as its fallback.
+        #[arg(long, default_value = "trees/pretouch_grasp_fallback.ron")]
+        fallback: PathBuf,
         #[arg(long, default_value = "trees/pretouch_open_loop.ron")]
         open_loop: PathBuf,
         /// Seeds 1..=N per object and controller.
@@ -80,6 +84,7 @@ pub fn run(e: Experiment) -> ExitCode {
             world,
             calibration,
             reactive,
+            fallback,
             open_loop,
             seeds,
             noise_xy,
@@ -97,6 +102,7 @@ pub fn run(e: Experiment) -> ExitCode {
                 world: &world,
                 calibration: &calibration,
                 reactive_tree: &reactive,
+                fallback_tree: &fallback,
                 open_loop_tree: &open_loop,
                 seeds: seeds.max(1),
                 noise_xy,
@@ -158,16 +164,27 @@ fn print_grasping(g: &grasping::Grasping) {
         g.noise_yaw_rad
     );
     println!(
-        "{:<20} {:>4} {:<10} {:<8} {:>9} {:>8}  failure",
-        "object", "seed", "controller", "result", "pushed cm", "knocked"
+        "{:<20} {:>4} {:<17} {:<8} {:<8} {:>9} {:>8}  failure",
+        "object", "seed", "controller", "result", "shake", "pushed cm", "knocked"
     );
     for t in &g.trials {
         println!(
-            "{:<20} {:>4} {:<10} {:<8} {:>9} {:>8}  {}",
+            "{:<20} {:>4} {:<17} {:<8} {:<8} {:>9} {:>8}  {}",
             t.object,
             t.seed,
             t.controller,
-            if t.success { "lifted" } else { "failed" },
+            match (t.success, t.lifted) {
+                (true, _) => "success",
+                (false, true) => "lifted",
+                (false, false) => "failed",
+            },
+            t.shake
+                .as_deref()
+                .map_or("-", |v| if v.starts_with("not run") {
+                    "not run"
+                } else {
+                    v
+                }),
             t.displacement_m
                 .map_or("-".to_string(), |d| format!("{:.1}", d * 100.0)),
             if t.knocked_over { "yes" } else { "no" },
@@ -176,11 +193,13 @@ fn print_grasping(g: &grasping::Grasping) {
     }
     for s in &g.totals {
         println!(
-            "{:<10} {}/{} lifted ({:.0}%), {} knocked over, mean push of lifted objects {:.1} cm",
+            "{:<17} {}/{} held through the shake ({:.0}%), {} lifted, {} knocked over, \
+             mean push of held objects {:.1} cm",
             s.controller,
             s.successes,
             s.trials,
             100.0 * s.success_rate,
+            s.lifted,
             s.knocked_over,
             100.0 * s.mean_displacement_m
         );

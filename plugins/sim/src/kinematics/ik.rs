@@ -191,3 +191,62 @@ pub fn solve_ik_best(
         orientation_error: ori_err,
     })
 }
+
+/// Largest gradient gain of [`centring_step`]: with the cost's gradient `2 (q − mid) / half²`,
+/// one step closes at most `0.1 / half²` of a joint's distance to its middle.
+const CENTRING_GAIN: f64 = 0.05;
+
+/// One step of joint-range centring in the tool's null space, for redundant arms (the 7-DOF
+/// WAM and Baxter): `Δq = (I − J⁺J) · (−rate · ∇c)` with the cost
+/// `c = Σ ((q_i − mid_i) / half_range_i)²`, so the spare degree of freedom drifts the joints
+/// away from their limits while the tool pose stays (to first order) where it is. Without it,
+/// a long straight line tracked by plain DLS can end with a joint pinned at its limit, from
+/// where a short further move has no solution (the shake after a WAM grasp did). `rate` is the
+/// largest joint change [rad] the step may make; the result is clamped into the ranges. A
+/// chain with no more joints than task rows gets no change.
+pub fn centring_step(
+    chain: &DhChain,
+    limits: &[JointLimit],
+    q: &[f64],
+    rate: f64,
+) -> Result<Vec<f64>, KinematicsError> {
+    let n = chain.dof();
+    if limits.len() != n {
+        return Err(KinematicsError::WrongJointCount {
+            expected: n,
+            got: limits.len(),
+        });
+    }
+    chain.check_len(q)?;
+    if n <= 6 || rate <= 0.0 {
+        return Ok(q.to_vec());
+    }
+    let j = chain.jacobian(q)?;
+    let grad = DVector::from_iterator(
+        n,
+        q.iter().zip(limits).map(|(qi, l)| {
+            let half = 0.5 * (l.upper - l.lower);
+            let mid = 0.5 * (l.upper + l.lower);
+            2.0 * (qi - mid) / (half * half)
+        }),
+    );
+    // Undamped pseudo-inverse when J J^T is well conditioned; a little damping otherwise, so
+    // the projection stays bounded near a singularity.
+    let jjt = &j * j.transpose() + DMatrix::identity(6, 6) * 1e-6;
+    let Some(chol) = jjt.cholesky() else {
+        return Ok(q.to_vec());
+    };
+    let projected = &grad - j.transpose() * chol.solve(&(&j * &grad));
+    let largest = projected.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    if largest < 1e-12 {
+        return Ok(q.to_vec());
+    }
+    // Capped at `rate`; near the middle the gradient's own size takes over, so the joints
+    // settle instead of oscillating about it.
+    let gain = (rate / largest).min(CENTRING_GAIN);
+    Ok(q.iter()
+        .zip(projected.iter())
+        .zip(limits)
+        .map(|((qi, d), l)| l.clamp(qi - d * gain))
+        .collect())
+}

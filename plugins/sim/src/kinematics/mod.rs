@@ -7,7 +7,7 @@ pub mod ik;
 pub mod motion;
 
 pub use dh::{DhChain, DhLink};
-pub use ik::{IkOptions, IkSolution, solve_ik, solve_ik_best};
+pub use ik::{IkOptions, IkSolution, centring_step, solve_ik, solve_ik_best};
 pub use motion::{CartesianMotion, JointMotion, TrapezoidProfile};
 
 /// Joint range and speed of one revolute joint.

@@ -7,42 +7,72 @@ use nalgebra::{Isometry3, Translation3};
 
 use super::JointLimit;
 
-/// A trapezoidal (or triangular, for short moves) profile from 0 to 1.
+/// A trapezoidal (or triangular, for short moves) profile of s from 0 to 1, starting at
+/// speed `v0` (0 from rest; a streamed goal that replaces a line under way starts at the
+/// speed the tool already has, as a real arm's Cartesian streaming does).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrapezoidProfile {
+    /// Speed of s at the start [1/s].
+    pub v0: f64,
     /// Peak speed of s [1/s].
     pub v: f64,
     /// Acceleration of s [1/s²].
     pub a: f64,
+    /// Deceleration of s in the last phase [1/s²] (`a`, unless the start speed needs more
+    /// to stop by s = 1).
+    pub d: f64,
     /// Time spent accelerating [s].
     pub t_accel: f64,
+    /// Time spent cruising at `v` [s].
+    pub t_cruise: f64,
     /// Total duration [s].
     pub duration: f64,
 }
 
 impl TrapezoidProfile {
-    /// A profile with peak speed `v` and acceleration `a` (both > 0) over a unit path.
+    /// A profile from rest with peak speed `v` and acceleration `a` (both > 0) over a unit
+    /// path.
     pub fn new(v: f64, a: f64) -> Self {
+        Self::with_start_speed(v, a, 0.0)
+    }
+
+    /// A profile that starts at speed `v0` (clamped to [0, `v`]).
+    pub fn with_start_speed(v: f64, a: f64, v0: f64) -> Self {
         let v = if v.is_finite() && v > 0.0 { v } else { 1e9 };
         let a = if a.is_finite() && a > 0.0 { a } else { 1e9 };
-        let t_accel = v / a;
-        if a * t_accel * t_accel >= 1.0 {
-            // Triangular: never reaches v.
-            let t = (1.0 / a).sqrt();
-            Self {
-                v: a * t,
-                a,
-                t_accel: t,
-                duration: 2.0 * t,
-            }
+        let v0 = if v0.is_finite() {
+            v0.clamp(0.0, v)
         } else {
-            let cruise = (1.0 - a * t_accel * t_accel) / v;
-            Self {
-                v,
+            0.0
+        };
+        if v0 * v0 / (2.0 * a) >= 1.0 {
+            // Too fast to stop by s = 1 at `a`: brake harder, straight away.
+            let d = 0.5 * v0 * v0;
+            return Self {
+                v0,
+                v: v0,
                 a,
-                t_accel,
-                duration: 2.0 * t_accel + cruise,
-            }
+                d,
+                t_accel: 0.0,
+                t_cruise: 0.0,
+                duration: v0 / d,
+            };
+        }
+        // Peak speed: v, or less when accelerating to v and braking from it needs more path
+        // than there is ((vp² − v0²) / 2a + vp² / 2a = 1).
+        let vp = v.min((a + 0.5 * v0 * v0).sqrt());
+        let t_accel = (vp - v0) / a;
+        let s_accel = (vp * vp - v0 * v0) / (2.0 * a);
+        let s_decel = vp * vp / (2.0 * a);
+        let t_cruise = ((1.0 - s_accel - s_decel) / vp).max(0.0);
+        Self {
+            v0,
+            v: vp,
+            a,
+            d: a,
+            t_accel,
+            t_cruise,
+            duration: t_accel + t_cruise + vp / a,
         }
     }
 
@@ -55,15 +85,31 @@ impl TrapezoidProfile {
             return 1.0;
         }
         let ta = self.t_accel;
+        let tc = ta + self.t_cruise;
         let s = if t < ta {
-            0.5 * self.a * t * t
-        } else if t <= self.duration - ta {
-            0.5 * self.a * ta * ta + self.v * (t - ta)
+            self.v0 * t + 0.5 * self.a * t * t
+        } else if t <= tc {
+            self.v0 * ta + 0.5 * self.a * ta * ta + self.v * (t - ta)
         } else {
             let tr = self.duration - t;
-            1.0 - 0.5 * self.a * tr * tr
+            1.0 - 0.5 * self.d * tr * tr
         };
         s.clamp(0.0, 1.0)
+    }
+
+    /// ds/dt at time t.
+    pub fn speed(&self, t: f64) -> f64 {
+        if t < 0.0 || t >= self.duration {
+            return 0.0;
+        }
+        let tc = self.t_accel + self.t_cruise;
+        if t < self.t_accel {
+            self.v0 + self.a * t
+        } else if t <= tc {
+            self.v
+        } else {
+            self.d * (self.duration - t)
+        }
     }
 }
 
@@ -136,6 +182,28 @@ impl CartesianMotion {
         linear_accel: f64,
         angular_accel: f64,
     ) -> Self {
+        Self::plan_from_speed(
+            start,
+            goal,
+            linear_speed,
+            angular_speed,
+            linear_accel,
+            angular_accel,
+            0.0,
+        )
+    }
+
+    /// Like [`CartesianMotion::plan`], with the tool already moving at `start_speed` [m/s]
+    /// along the new line.
+    pub fn plan_from_speed(
+        start: Isometry3<f64>,
+        goal: Isometry3<f64>,
+        linear_speed: f64,
+        angular_speed: f64,
+        linear_accel: f64,
+        angular_accel: f64,
+        start_speed: f64,
+    ) -> Self {
         let dist = (goal.translation.vector - start.translation.vector).norm();
         let angle = start.rotation.angle_to(&goal.rotation);
         let mut v: f64 = f64::INFINITY;
@@ -148,10 +216,15 @@ impl CartesianMotion {
             v = v.min(angular_speed / angle);
             a = a.min(angular_accel / angle);
         }
+        let v0 = if dist > 1e-12 {
+            start_speed / dist
+        } else {
+            0.0
+        };
         Self {
             start,
             goal,
-            profile: TrapezoidProfile::new(v, a),
+            profile: TrapezoidProfile::with_start_speed(v, a, v0),
         }
     }
 
@@ -170,5 +243,44 @@ impl CartesianMotion {
     /// Duration [s].
     pub fn duration(&self) -> f64 {
         self.profile.duration
+    }
+
+    /// Linear velocity of the tool at time t since the start [m/s].
+    pub fn linear_velocity(&self, t: f64) -> nalgebra::Vector3<f64> {
+        (self.goal.translation.vector - self.start.translation.vector) * self.profile.speed(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_profile_with_a_start_speed_starts_at_it_and_ends_at_rest_on_the_goal() {
+        for (v, a, v0) in [
+            (2.0, 4.0, 0.0),
+            (2.0, 4.0, 1.5),
+            (100.0, 400.0, 100.0),
+            (1.0, 1.0, 1.0),
+        ] {
+            let p = TrapezoidProfile::with_start_speed(v, a, v0);
+            assert!((p.speed(0.0) - v0).abs() < 1e-9, "{p:?}");
+            assert!((p.s(p.duration) - 1.0).abs() < 1e-12);
+            assert!(p.speed(p.duration) == 0.0);
+            // Continuous and monotonic, never faster than the peak.
+            let n = 1000;
+            let mut last = 0.0;
+            for i in 1..=n {
+                let t = p.duration * i as f64 / n as f64;
+                let s = p.s(t);
+                assert!(s >= last - 1e-12 && s - last < p.v.max(v0) * p.duration / n as f64 + 1e-9);
+                last = s;
+            }
+        }
+        // From rest it is the plain trapezoid.
+        assert_eq!(
+            TrapezoidProfile::with_start_speed(2.0, 4.0, 0.0),
+            TrapezoidProfile::new(2.0, 4.0)
+        );
     }
 }
