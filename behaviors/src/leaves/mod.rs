@@ -141,6 +141,26 @@ fn register_pretouch(r: &mut Registry) {
     );
     r.register(
         NodeKind::new(
+            "MeasureReflectivity",
+            Category::Action,
+            Children::None,
+            "Measures a new object's IR reflectivity as 000 §III-A does: holds `finger` where its pad looks sideways (the others open), moves the palm slowly along the pad's normal until the pad touches the object's side (drive effort above `contact_effort`, or the reading no longer growing over `plateau` of travel), and writes the peak reading of sensors 1-3 over the calibration's peak to `reflectivity`; then moves the palm back and opens the hand. Run it with the palm above the object (after `Approach`). Fails with the reason if the finger touches with its peak at or below `detection_floor` (no optical return: a transparent or mirror-like object), if the palm travels `max_travel` (or runs 2 s over the time that takes) without a touch, saying whether the finger saw anything, if the fingers cannot reach the posture in 3 s, on a rejected command or a lost device; halting stops the arm and opens the hand.",
+            |a| Ok(Box::new(Action::new(pretouch::measure_reflectivity(a)?))),
+        )
+        .port(PortSpec::commanded_device("hand", "hand", "the hand with fingertip proximity sensors"))
+        .port(PortSpec::commanded_device("arm", "arm", "the arm carrying it (its tool frame is the palm)"))
+        .port(calibration())
+        .port(PortSpec::literal("finger", Type::Int, "which finger measures (1-3)").with_default(3i64).with_range(1.0, 3.0))
+        .port(PortSpec::literal("speed", Type::Float, "palm speed towards the object (m/s)").with_default(0.01).with_range(1e-4, 0.1))
+        .port(PortSpec::literal("max_travel", Type::Float, "farthest the palm moves looking for the side (m)").with_default(0.12).with_range(0.001, 0.5))
+        .port(PortSpec::literal("plateau", Type::Float, "travel without a brighter reading that counts as touching (m)").with_default(0.003).with_range(1e-4, 0.05))
+        .port(PortSpec::literal("contact_effort", Type::Float, "a finger whose drive effort exceeds this is touching (N)").with_default(0.5).with_range(0.0, 100.0))
+        .port(floor())
+        .port(PortSpec::literal("force", Type::Float, "effort limit of the hand's moves (N)").with_default(5.0).with_range(0.0, 100.0))
+        .port(PortSpec::output("reflectivity", Type::Float, "the object's brightness relative to the calibration surface (written also when it fails for no optical return)")),
+    );
+    r.register(
+        NodeKind::new(
             "PreTouchClose",
             Category::Action,
             Children::None,

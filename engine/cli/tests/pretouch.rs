@@ -147,6 +147,47 @@ fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
         stdout.contains("reactive") && stdout.contains("open-loop"),
         "{stdout}"
     );
+    // Measuring the cup's reflectivity on the rig first stops before any grasp, with the
+    // reason: the measuring finger never sees it.
+    let work = temp("transparent-work");
+    let aimed =
+        json(&work.join("transparent_cup-1-reactive.json"))["blackboard"]["target"]["xyz"].clone();
+    let target = format!(
+        "target=Pose(frame: \"world\", xyz: ({}, {}, {}), rpy: (3.141592653589793, 0.0, 0.0))",
+        aimed[0], aimed[1], aimed[2]
+    );
+    let world = work.join("transparent_cup-world.ron");
+    let world = world.to_str().unwrap();
+    let r = run(
+        "trees/pretouch_grasp_new_object.ron",
+        1,
+        &["--world", world, "--set", &target],
+    );
+    assert_eq!(r["status"], "Failure", "{}", r["failures"]);
+    assert_eq!(
+        r["failures"][0]["node"], "MeasureReflectivity",
+        "{}",
+        r["failures"]
+    );
+    let reason = r["failures"][0]["reason"].as_str().unwrap();
+    assert!(reason.contains("no optical return"), "{reason}");
+    assert_eq!(object(&r, "transparent_cup")["lifted"], false);
+}
+
+#[test]
+fn a_new_objects_reflectivity_measured_on_the_rig_matches_the_world_and_the_grasp_follows() {
+    // The blue box has reflectivity 0.6 in household-000.
+    for seed in [1, 2] {
+        let r = run("trees/pretouch_grasp_new_object.ron", seed, &[]);
+        assert_eq!(r["status"], "Success", "seed {seed}: {}", r["failures"]);
+        let measured = r["blackboard"]["reflectivity"].as_f64().unwrap();
+        assert!(
+            (measured - 0.6).abs() < 0.03,
+            "seed {seed}: measured {measured}"
+        );
+        let boxed = object(&r, "blue_plastic_box");
+        assert_eq!(boxed["lifted"], true, "seed {seed}: {boxed}");
+    }
 }
 
 #[test]
@@ -225,5 +266,59 @@ fn a_calibration_recorded_on_the_rig_agrees_with_the_sensor_model_it_was_generat
     assert!(
         off * 100 < n,
         "{off} of {n} readings off by more than 3 counts and 5%"
+    );
+}
+
+#[test]
+fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
+    // Seed 2 of the grasping experiment puts the cardboard box 3.9 cm off the pose the tree
+    // aims at, along the F3 side, beyond F3's view: F3 must wait sideways while the palm moves
+    // over, and the hand end centred on the box.
+    let work = temp("offset-work");
+    let out_json = temp("offset.json");
+    let out = tendon()
+        .args([
+            "experiment",
+            "pretouch-grasping",
+            "--object",
+            "cardboard_box",
+            "--seeds",
+            "2",
+            "--work-dir",
+        ])
+        .arg(&work)
+        .arg("--json")
+        .arg(&out_json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let g = json(&out_json);
+    let reactive = g["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["controller"] == "reactive" && t["seed"] == 2)
+        .unwrap();
+    assert_eq!(reactive["success"], true, "{reactive}");
+    assert_eq!(reactive["shake"], "stable", "{reactive}");
+    let report = json(&work.join("cardboard_box-2-reactive.json"));
+    // Where it stood: where it ended less how far the grasp moved it.
+    let boxed = object(&report, "cardboard_box");
+    let placed = boxed["pose"]["translation"][0].as_f64().unwrap()
+        - boxed["displacement"][0].as_f64().unwrap();
+    let aimed = report["blackboard"]["target"]["xyz"][0].as_f64().unwrap();
+    let palm = report["blackboard"]["grasp_pose"]["xyz"][0]
+        .as_f64()
+        .unwrap();
+    let offset = placed - aimed;
+    assert!(offset.abs() > 0.03, "the box stood {offset} m off");
+    // The close moved the palm most of the way over the box.
+    assert!(
+        (palm - placed).abs() < 0.25 * offset.abs(),
+        "palm at x {palm}, box at {placed}, aimed at {aimed}"
     );
 }

@@ -23,12 +23,14 @@
 mod approach;
 mod estimate_pose;
 mod hand_view;
+mod measure_reflectivity;
 mod model;
 mod pretouch_close;
 mod surfaces;
 
 pub use approach::{approach, bh8_open_hand_spheres};
 pub use estimate_pose::{EstimatePose, estimate_pose};
+pub use measure_reflectivity::{MeasureReflectivity, measure_reflectivity};
 pub use model::{ProximityModel, StartGate};
 pub use pretouch_close::{PreTouchClose, pretouch_close};
 pub use surfaces::{FingerSurface, SURFACE_ESTIMATE, SurfaceEstimate};
