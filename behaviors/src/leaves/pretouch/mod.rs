@@ -1,10 +1,12 @@
-//! The pre-touch leaves of 000 — `Approach`, `EstimatePose`, `PreTouchClose` — binding the
-//! algorithms of [`crate::pretouch`] to a hand with fingertip proximity sensors and its arm.
+//! The pre-touch leaves of 000 — `Approach`, `EstimatePose`, `PreTouchClose`, and
+//! `MeasureReflectivity` for a new object — binding the algorithms of [`crate::pretouch`] to a
+//! hand with fingertip proximity sensors and its arm.
 //!
 //! A reactive grasp in a tree (`trees/pretouch_grasp.ron`):
 //!
 //! ```text
 //! Sequence
+//!   MoveArmJoints                   a palm-down ready pose
 //!   Retry(attempts: 2)              a failed close opens the hand; try again from {palm}
 //!     Approach                      pre-grasp pose, then the straight final segment
 //!     Timeout(Parallel(success_count: 1))
@@ -12,6 +14,10 @@
 //!   MoveHand                        close on the object
 //!   MoveTool                        lift
 //! ```
+//!
+//! `trees/pretouch_grasp_fallback.ron` puts a blind close behind the retry (`Fallback`), for
+//! objects the sensors cannot see; `trees/pretouch_grasp_new_object.ron` runs
+//! `MeasureReflectivity` before it, for an object whose reflectivity is not known.
 //!
 //! The hand is a Barrett BH8 ([`crate::hands::Bh8`]): its state gives the three flexion
 //! actuators and the spread, and its last three sensor arrays are the fingertips' proximity
