@@ -15,7 +15,7 @@ use serde_json::json;
 use tendon::file::{self, DeviceCatalog};
 use tendon::host::{DriverHost, PluginSearch, Rig};
 use tendon::runtime::{Clock, RunSummary, Runner, SimClock, TickHook, WallClock};
-use tendon::trace::{Tee, TraceWriter};
+use tendon::trace::{Tee, TimeoutWatch, TraceWriter};
 use tendon::transport::{
     self, BridgeOptions, HostBridge, Mode, SessionOptions, SimLink, StatusPublisher, TreeOptions,
     TreeTransport,
@@ -700,7 +700,8 @@ fn run_trials(
             }
             None => None,
         };
-        let mut observers: Vec<&mut dyn Observer> = Vec::new();
+        let mut timeouts = TimeoutWatch::new(&task.tree.nodes);
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut timeouts];
         if let Some(t) = trace.as_mut() {
             observers.push(t);
         }
@@ -764,9 +765,20 @@ fn run_trials(
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
             .unwrap_or(serde_json::Value::Null);
         print_summary(&task.main, seed, &summary);
-        let failures = transport.map(|t| t.take_failures()).unwrap_or_default();
-        for f in &failures {
-            println!("  {} failed: {}", f.node, f.reason);
+        // The leaves' reasons, then the timeouts' (engine decorators report none of their
+        // own).
+        let mut failures: Vec<(String, String)> = transport
+            .map(|t| t.take_failures())
+            .unwrap_or_default()
+            .into_iter()
+            .map(|f| (f.node, f.reason))
+            .collect();
+        failures.extend(timeouts.expired.iter().map(|e| {
+            let name = task.tree.nodes[e.node.0 as usize].name.clone();
+            (name, TimeoutWatch::reason(&task.tree.nodes, e))
+        }));
+        for (node, reason) in &failures {
+            println!("  {node} failed: {reason}");
         }
         let estop = transport.and_then(|t| t.estop());
         if let Some(e) = &estop {
@@ -789,7 +801,7 @@ fn run_trials(
             "stopped": summary.stopped,
             "blackboard": task.tree.blackboard.to_json(),
             "devices": device_statuses(host),
-            "failures": failures.iter().map(|f| json!({"node": f.node, "reason": f.reason})).collect::<Vec<_>>(),
+            "failures": failures.iter().map(|(node, reason)| json!({"node": node, "reason": reason})).collect::<Vec<_>>(),
             "estop": estop,
             // Ground truth comes from a simulated world; none is attached to this run.
             "truth": truth,

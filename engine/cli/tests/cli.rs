@@ -110,6 +110,34 @@ fn trials_report_each_run_and_the_totals_and_fail_the_exit_code_when_one_fails()
 }
 
 #[test]
+fn a_timeout_that_runs_out_gives_the_report_a_reason() {
+    let tree = temp("timeout.ron");
+    std::fs::write(
+        &tree,
+        r#"Tendon(trees: {"T": Sequence([Timeout(seconds: 0.2, Wait(name: "slow", seconds: 5.0))])})"#,
+    )
+    .unwrap();
+    let report = temp("timeout.json");
+    let out = tendon()
+        .arg("run")
+        .arg(&tree)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let failures = r["failures"].as_array().unwrap();
+    assert_eq!(failures.len(), 1, "{failures:?}");
+    assert_eq!(failures[0]["node"], "Timeout");
+    let reason = failures[0]["reason"].as_str().unwrap();
+    assert!(reason.contains("`slow` was still running"), "{reason}");
+    assert!(reason.contains("timeout.ron:1:"), "{reason}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Timeout failed: timed out"));
+}
+
+#[test]
 fn nodes_lists_every_kind_with_ports_also_as_json() {
     let out = tendon().args(["nodes", "--json"]).output().unwrap();
     assert!(out.status.success());

@@ -7,6 +7,10 @@
 //! read without the tree file. Writing goes through a buffer: the observer does not block a
 //! tick on I/O.
 
+mod timeouts;
+
+pub use timeouts::{Expired, TimeoutWatch};
+
 use std::io::{self, Write};
 use std::time::Duration;
 
