@@ -19,7 +19,9 @@
 //!   that two opposed fingers see or touch the object.
 //!
 //! With no finger seeing anything, 000's failures stand: a touch means an object that
-//! returns no light; a finger closed to the end of its range means nothing within range.
+//! returns no light (unless this finger saw the surface earlier in the close: then the object
+//! is dim, seen only close in, and the touch is an arrival); a finger closed to the end of its
+//! range means nothing within range.
 
 /// What a blind finger does this cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,6 +74,9 @@ pub fn blind_action(b: &BlindFinger) -> BlindAction {
         } else {
             BlindAction::Search
         }
+    } else if b.touching && b.seen_before {
+        // It saw the surface earlier and touches it now: a dim object, not an invisible one.
+        BlindAction::Done
     } else if b.touching {
         BlindAction::Fail(BlindFailure::TouchedUnseen)
     } else if b.actuator >= b.range_end && !b.seen_before {
@@ -122,6 +127,13 @@ mod tests {
             blind_action(&end),
             BlindAction::Fail(BlindFailure::RangeExhausted)
         );
+        // A finger that saw the surface earlier and touches it now met a dim object.
+        let dim = BlindFinger {
+            touching: true,
+            seen_before: true,
+            ..finger()
+        };
+        assert_eq!(blind_action(&dim), BlindAction::Done);
         // A finger that had seen the surface and lost it is not proof of an empty hand.
         let lost = BlindFinger {
             seen_before: true,
