@@ -2,10 +2,11 @@
 
 pub mod calibrate;
 pub mod device_moves;
+pub mod hand_holds;
 pub mod pretouch;
 
 use tendon::tree::Registry;
-use tendon::tree::leaf::Action;
+use tendon::tree::leaf::{Action, Condition};
 use tendon::tree::ports::PortSpec;
 use tendon::tree::registry::{Category, Children, NodeKind};
 use tendon::tree::value::{Type, Value};
@@ -14,6 +15,19 @@ use nalgebra::Vector3;
 
 /// Adds the generic device leaves.
 pub fn register(r: &mut Registry) {
+    r.register(
+        NodeKind::new(
+            "HandHolds",
+            Category::Condition,
+            Children::None,
+            "Succeeds if at least `fingers` of the hand's finger drives (its first `finger_joints` joints) push against a contact now (effort above `contact_effort`); fails with the reason otherwise. After a lift it tells a grasp that held from one that slipped or closed beside the object (`MoveHand` succeeds either way).",
+            |a| Ok(Box::new(Condition(hand_holds::hand_holds(a)?))),
+        )
+        .port(PortSpec::read_device("hand", "hand", "the hand to check"))
+        .port(PortSpec::literal("fingers", Type::Int, "fingers that must be in contact").with_default(2i64).with_range(1.0, 10.0))
+        .port(PortSpec::literal("finger_joints", Type::Int, "how many of the hand's first joints are finger drives (a BH8: 3, then the spread)").with_default(3i64).with_range(1.0, 10.0))
+        .port(PortSpec::literal("contact_effort", Type::Float, "a finger whose drive effort exceeds this is in contact (N)").with_default(0.5).with_range(0.0, 100.0)),
+    );
     r.register(
         NodeKind::new(
             "MoveArmJoints",

@@ -322,3 +322,21 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
         "palm at x {palm}, box at {placed}, aimed at {aimed}"
     );
 }
+
+#[test]
+fn a_close_on_nothing_fails_the_task_with_the_reason_instead_of_succeeding() {
+    // The open-loop tree aimed at an empty patch of the table: the hand closes and lifts
+    // nothing; `MoveHand` and `MoveTool` succeed, `HandHolds` does not.
+    let r = run(
+        "trees/pretouch_open_loop.ron",
+        1,
+        &[
+            "--set",
+            "target=Pose(frame: \"world\", xyz: (0.55, 0.0, 0.885), rpy: (3.14159265, 0.0, 0.0))",
+        ],
+    );
+    assert_eq!(r["status"], "Failure", "{}", r["failures"]);
+    assert_eq!(r["failures"][0]["node"], "holding", "{}", r["failures"]);
+    let reason = r["failures"][0]["reason"].as_str().unwrap();
+    assert!(reason.contains("holds nothing"), "{reason}");
+}

@@ -13,6 +13,7 @@
 //!       EstimatePose  ──{surfaces}──► PreTouchClose     both end when the close succeeds
 //!   MoveHand                        close on the object
 //!   MoveTool                        lift
+//!   HandHolds                       still holding something?
 //! ```
 //!
 //! `trees/pretouch_grasp_fallback.ron` puts a blind close behind the retry (`Fallback`), for
