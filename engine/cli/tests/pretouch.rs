@@ -36,6 +36,29 @@ fn object<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Valu
         .unwrap_or_else(|| panic!("no `{name}` in the truth: {report}"))
 }
 
+/// Runs the grasping experiment on one object over seeds 1..=`seeds`, its trials' reports in
+/// `temp("{name}-work")`: the experiment's JSON and what it printed.
+fn grasping(object: &str, seeds: u64, name: &str) -> (serde_json::Value, String) {
+    let out_json = temp(&format!("{name}.json"));
+    let out = tendon()
+        .args(["experiment", "pretouch-grasping", "--object", object])
+        .args(["--seeds", &seeds.to_string(), "--work-dir"])
+        .arg(temp(&format!("{name}-work")))
+        .arg("--json")
+        .arg(&out_json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (
+        json(&out_json),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+    )
+}
+
 #[test]
 fn the_pretouch_grasp_lifts_the_box_on_several_seeds_without_pushing_it() {
     for seed in 1..=3 {
@@ -107,28 +130,7 @@ fn a_halted_pretouch_close_leaves_the_hand_open() {
 
 #[test]
 fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
-    let out_json = temp("transparent.json");
-    let out = tendon()
-        .args([
-            "experiment",
-            "pretouch-grasping",
-            "--object",
-            "transparent_cup",
-            "--seeds",
-            "1",
-            "--work-dir",
-        ])
-        .arg(temp("transparent-work"))
-        .arg("--json")
-        .arg(&out_json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let g = json(&out_json);
+    let (g, stdout) = grasping("transparent_cup", 1, "transparent");
     let reactive = g["trials"]
         .as_array()
         .unwrap()
@@ -141,10 +143,11 @@ fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
     assert!(reason.contains("no optical return"), "{reason}");
     // The measured reflectivity of a transparent cup is nothing.
     assert_eq!(g["reflectivity"][0][1].as_f64(), Some(0.0));
-    // The table shows both controllers.
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    // The table shows the three controllers.
     assert!(
-        stdout.contains("reactive") && stdout.contains("open-loop"),
+        ["reactive ", "reactive+fallback", "open-loop"]
+            .iter()
+            .all(|c| stdout.contains(c)),
         "{stdout}"
     );
     // Measuring the cup's reflectivity on the rig first stops before any grasp, with the
@@ -274,29 +277,8 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
     // Seed 2 of the grasping experiment puts the cardboard box 3.9 cm off the pose the tree
     // aims at, along the F3 side, beyond F3's view: F3 must wait sideways while the palm moves
     // over, and the hand end centred on the box.
+    let (g, _) = grasping("cardboard_box", 2, "offset");
     let work = temp("offset-work");
-    let out_json = temp("offset.json");
-    let out = tendon()
-        .args([
-            "experiment",
-            "pretouch-grasping",
-            "--object",
-            "cardboard_box",
-            "--seeds",
-            "2",
-            "--work-dir",
-        ])
-        .arg(&work)
-        .arg("--json")
-        .arg(&out_json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let g = json(&out_json);
     let reactive = g["trials"]
         .as_array()
         .unwrap()
