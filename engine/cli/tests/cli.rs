@@ -1,7 +1,7 @@
 //! The `tendon` binary, run as a real process.
 
 mod common;
-use common::{temp, tendon};
+use common::{succeed, temp, tendon};
 
 #[test]
 fn check_accepts_the_shipped_trees_and_refuses_a_malformed_one_with_its_location() {
@@ -35,17 +35,12 @@ fn check_accepts_the_shipped_trees_and_refuses_a_malformed_one_with_its_location
 fn run_reports_json_with_the_required_fields() {
     let report = temp("demo.json");
     let trace = temp("demo.jsonl");
-    let out = tendon()
-        .args(["run", "trees/demo.ron", "--seed", "7", "--report"])
-        .arg(&report)
-        .arg("--trace")
-        .arg(&trace)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        tendon()
+            .args(["run", "trees/demo.ron", "--seed", "7", "--report"])
+            .arg(&report)
+            .arg("--trace")
+            .arg(&trace),
     );
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();

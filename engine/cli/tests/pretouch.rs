@@ -5,7 +5,7 @@
 use std::path::Path;
 
 mod common;
-use common::{repo, temp, tendon};
+use common::{repo, succeed, temp, tendon};
 
 fn json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -40,18 +40,13 @@ fn object<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Valu
 /// `temp("{name}-work")`: the experiment's JSON and what it printed.
 fn grasping(object: &str, seeds: u64, name: &str) -> (serde_json::Value, String) {
     let out_json = temp(&format!("{name}.json"));
-    let out = tendon()
-        .args(["experiment", "pretouch-grasping", "--object", object])
-        .args(["--seeds", &seeds.to_string(), "--work-dir"])
-        .arg(temp(&format!("{name}-work")))
-        .arg("--json")
-        .arg(&out_json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeed(
+        tendon()
+            .args(["experiment", "pretouch-grasping", "--object", object])
+            .args(["--seeds", &seeds.to_string(), "--work-dir"])
+            .arg(temp(&format!("{name}-work")))
+            .arg("--json")
+            .arg(&out_json),
     );
     (
         json(&out_json),
@@ -196,15 +191,10 @@ fn a_new_objects_reflectivity_measured_on_the_rig_matches_the_world_and_the_gras
 #[test]
 fn table1_prints_our_errors_beside_the_papers() {
     let out_json = temp("table1.json");
-    let out = tendon()
-        .args(["experiment", "pretouch-table1", "--seeds", "1", "--json"])
-        .arg(&out_json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeed(
+        tendon()
+            .args(["experiment", "pretouch-table1", "--seeds", "1", "--json"])
+            .arg(&out_json),
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("000 Table I"), "{stdout}");

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::Vector3;
 use tendon_sim::trial::{TrialPlan, grasp_trial};
 use tendon_sim::world::World;
 use tendon_sim::world_file::load_world;
@@ -18,17 +17,7 @@ fn bench(c: &mut Criterion) {
     let spec = load_world(&path).expect("world file");
     let run = || {
         let mut w = World::new(spec.clone(), 7).expect("world");
-        let o = w
-            .truth()
-            .object("tomato_soup_can")
-            .expect("can")
-            .pose
-            .translation
-            .vector;
-        let plan = TrialPlan {
-            grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
-            ..Default::default()
-        };
+        let plan = TrialPlan::over(&w, "tomato_soup_can", 0.75 + 0.135).expect("can");
         grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &plan).expect("trial")
     };
     // Real-time factor from the median of five warm runs (criterion's distribution follows).

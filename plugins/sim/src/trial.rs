@@ -45,6 +45,18 @@ impl Default for TrialPlan {
     }
 }
 
+impl TrialPlan {
+    /// The default plan aimed straight down at `object` of `world` where it stands now, with
+    /// the palm at height `palm_z` (world z); `None` if the world has no such object.
+    pub fn over(world: &World, object: &str, palm_z: f64) -> Option<Self> {
+        let o = world.state_truth().object(object)?.pose.translation.vector;
+        Some(Self {
+            grasp_point: Vector3::new(o.x, o.y, palm_z),
+            ..Self::default()
+        })
+    }
+}
+
 /// What happened.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialOutcome {

@@ -1,11 +1,15 @@
 //! Fixed objects (`fixed: true`): they stay exactly where the world file puts them, stop the
 //! fingers like the table does, and are seen by the proximity sensors like any object.
 
+mod common;
+
+use common::{PALM_Z, close_finger3, palm_to};
+
 use nalgebra::{Point3, Vector3};
 use tendon_sim::hands::{self, Obstacle, ObstacleId};
 use tendon_sim::objects::ObjectMotion;
 use tendon_sim::sensors::proximity;
-use tendon_sim::trial::{run_for, run_until_still, top_down};
+use tendon_sim::trial::run_for;
 use tendon_sim::world::{TABLE_STIFFNESS, World};
 
 /// A table, a WAM with a noise-free BH8, and `objects` (world-file syntax).
@@ -32,14 +36,6 @@ fn card_pitched(x: f64, y: f64, z: f64, pitch: f64, fixed: bool, on_table: bool)
          pose: (xyz: ({x}, {y}, {z}), rpy: (0.0, {pitch}, 0.0)), fixed: {fixed}, \
          on_table: {on_table}, mass: 0.05, reflectivity: 1.0)"
     )
-}
-
-fn palm_to(w: &mut World, p: Vector3<f64>) {
-    w.command_palm_pose_via_joints("arm", top_down(p + Vector3::new(0.0, 0.0, 0.15), 0.0), 0.5)
-        .unwrap();
-    run_until_still(w, "arm", 0.002, 10.0).unwrap();
-    w.command_palm_pose("arm", top_down(p, 0.0), 0.1).unwrap();
-    run_until_still(w, "arm", 0.002, 10.0).unwrap();
 }
 
 #[test]
@@ -99,15 +95,6 @@ fn world_files_without_fixed_default_to_free_and_agents_cannot_move_fixed_object
         let e = World::from_str(&text(agent), "f.ron", 1).unwrap_err();
         assert!(e.to_string().contains("is fixed"), "{e}");
     }
-}
-
-const PALM_Z: f64 = 0.87;
-/// Fingers 1 and 2 stay open; finger 3 (F3) closes towards +x.
-fn close_finger3(w: &mut World) {
-    w.hand_mut("hand")
-        .unwrap()
-        .command_actuators(&[0.0, 0.0, 3.0]);
-    run_for(w, 0.002, 2.5).unwrap();
 }
 
 #[test]

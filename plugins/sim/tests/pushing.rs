@@ -2,6 +2,10 @@
 //! enough: they slide at the friction limit, tip over an edge and fall, stop against other
 //! objects; a pinch from both sides is a grasp, not a push.
 
+mod common;
+
+use common::{PALM_Z, close_finger3, palm_to};
+
 use nalgebra::Vector3;
 use tendon_sim::objects::ObjectMotion;
 use tendon_sim::trial::{run_for, run_until_still, top_down};
@@ -23,25 +27,6 @@ fn object(name: &str, shape: &str, x: f64, y: f64, mass: f64) -> String {
     format!(
         "(name: \"{name}\", shape: {shape}, pose: (xyz: ({x}, {y}, 0.0)), mass: {mass}, friction: 0.5)"
     )
-}
-
-/// Bring the palm, pointing down, to `p`: a joint move to 15 cm above, then straight down.
-fn palm_to(w: &mut World, p: Vector3<f64>) {
-    w.command_palm_pose_via_joints("arm", top_down(p + Vector3::new(0.0, 0.0, 0.15), 0.0), 0.5)
-        .unwrap();
-    run_until_still(w, "arm", 0.002, 10.0).unwrap();
-    w.command_palm_pose("arm", top_down(p, 0.0), 0.1).unwrap();
-    run_until_still(w, "arm", 0.002, 10.0).unwrap();
-}
-
-/// Palm height for the fingertips' sweep to clear the table (knuckle ≥ 0.75 + 0.115).
-const PALM_Z: f64 = 0.87;
-/// Finger 3 (F3) closes alone, towards +x; fingers 1 and 2 stay open.
-fn close_finger3(w: &mut World) {
-    w.hand_mut("hand")
-        .unwrap()
-        .command_actuators(&[0.0, 0.0, 3.0]);
-    run_for(w, 0.002, 2.5).unwrap();
 }
 
 fn finger3_stopped(w: &World) -> bool {

@@ -9,6 +9,10 @@ use tendon_sim::trial::{TrialPlan, grasp_trial, run_for, run_until_still, top_do
 use tendon_sim::world::World;
 use tendon_sim::world_file::{load_world, parse_world};
 
+/// Palm height (world z) of the Robotiq grasp trials on ycb-varied-004's cans: 0.135 m over
+/// the table top at 0.75 m.
+const PALM_OVER_TABLE: f64 = 0.75 + 0.135;
+
 fn worlds_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../trees/worlds")
 }
@@ -111,17 +115,7 @@ fn a_bad_world_file_reports_line_and_column() {
 
 fn everyday_trial(seed: u64) -> (tendon_sim::trial::TrialOutcome, String) {
     let mut w = load("ycb-varied-004.ron", seed);
-    let o = w
-        .truth()
-        .object("tomato_soup_can")
-        .unwrap()
-        .pose
-        .translation
-        .vector;
-    let plan = TrialPlan {
-        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
-        ..Default::default()
-    };
+    let plan = TrialPlan::over(&w, "tomato_soup_can", PALM_OVER_TABLE).unwrap();
     let out = grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &plan).unwrap();
     let trace = format!(
         "{:?}{:?}{:?}",
@@ -146,11 +140,7 @@ fn a_repeated_run_with_one_seed_is_bit_identical() {
 fn wrist_ft_feels_the_weight_of_the_lifted_object() {
     let mut w = load("ycb-varied-004.ron", 5);
     let name = "master_chef_can";
-    let o = w.truth().object(name).unwrap().pose.translation.vector;
-    let plan = TrialPlan {
-        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
-        ..Default::default()
-    };
+    let plan = TrialPlan::over(&w, name, PALM_OVER_TABLE).unwrap();
     // Reading with the hand open above the object: hand weight only.
     let above = top_down(
         plan.grasp_point + Vector3::new(0.0, 0.0, plan.lift_height),
@@ -184,11 +174,9 @@ fn lift_and_shake_keeps_a_firm_grasp() {
     let run = |closure: f64| {
         let mut w = load("ycb-varied-004.ron", 9);
         let name = "tomato_soup_can";
-        let o = w.truth().object(name).unwrap().pose.translation.vector;
         let plan = TrialPlan {
-            grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
             closure,
-            ..Default::default()
+            ..TrialPlan::over(&w, name, PALM_OVER_TABLE).unwrap()
         };
         grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
         lift_and_shake(&mut w, "arm", "hand", name, &ShakeTest::default()).unwrap()
@@ -205,11 +193,7 @@ fn lift_and_shake_reports_an_object_too_heavy_for_the_grip() {
     can.mass = 12.0; // far beyond μ Σ N of the Robotiq on a 66 mm can
     can.friction = 0.3;
     let mut w = World::new(spec, 9).unwrap();
-    let o = w.truth().object(name).unwrap().pose.translation.vector;
-    let plan = TrialPlan {
-        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
-        ..Default::default()
-    };
+    let plan = TrialPlan::over(&w, name, PALM_OVER_TABLE).unwrap();
     let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
     assert!(!out.lifted, "{out:?}");
     let r = lift_and_shake(&mut w, "arm", "hand", name, &ShakeTest::default()).unwrap();
@@ -458,17 +442,7 @@ fn lifted_can(weaken: impl FnOnce(&mut tendon_sim::objects::ObjectSpec)) -> Worl
     let name = "tomato_soup_can";
     weaken(spec.objects.iter_mut().find(|o| o.name == name).unwrap());
     let mut w = World::new(spec, 9).unwrap();
-    let o = w
-        .state_truth()
-        .object(name)
-        .unwrap()
-        .pose
-        .translation
-        .vector;
-    let plan = TrialPlan {
-        grasp_point: Vector3::new(o.x, o.y, 0.75 + 0.135),
-        ..Default::default()
-    };
+    let plan = TrialPlan::over(&w, name, PALM_OVER_TABLE).unwrap();
     let out = grasp_trial(&mut w, "arm", "hand", name, &plan).unwrap();
     assert!(out.lifted, "{out:?}");
     w

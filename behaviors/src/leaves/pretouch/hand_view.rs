@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use nalgebra::Isometry3;
+use tendon::transport::api::JointTargets;
 use tendon::transport::{ArmClient, HandClient, TreeTransport};
 use tendon::tree::registry::BuildArgs;
 
@@ -41,6 +42,39 @@ impl HandView {
             arm: t.arm(&arm).map_err(|e| e.to_string())?,
             kin: Bh8,
         })
+    }
+
+    /// Commands the hand's joints — the three flexion actuators, then the spread — at
+    /// `rate` with at most `force`.
+    pub(super) fn command(
+        &self,
+        positions: [f64; FINGERS + 1],
+        rate: f64,
+        force: f64,
+    ) -> Result<(), String> {
+        self.hand
+            .move_to(JointTargets {
+                positions: positions.to_vec(),
+                velocities: vec![rate; FINGERS + 1],
+                efforts: vec![force; FINGERS + 1],
+            })
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }
+
+    /// Opens the fingers and keeps the spread where it is: the safe state the pre-touch
+    /// leaves leave the hand in when they fail or are halted. Best effort: a hand that cannot
+    /// be reached is being brought to its safe state by the host anyway.
+    pub(super) fn open(&self, rate: f64, force: f64) {
+        let spread = self
+            .hand
+            .state()
+            .ok()
+            .and_then(|s| s.value.joints.positions.get(FINGERS).copied())
+            .unwrap_or(0.0);
+        let mut open = [0.0; FINGERS + 1];
+        open[FINGERS] = spread;
+        let _ = self.command(open, rate, force);
     }
 
     pub(super) fn read(&self) -> Result<Snapshot, String> {

@@ -18,7 +18,6 @@ use std::time::Duration;
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 use tendon::transport::TreeTransport;
-use tendon::transport::api::JointTargets;
 use tendon::tree::leaf::StatefulAction;
 use tendon::tree::node::{Ctx, Halt, Status};
 use tendon::tree::ports::Output;
@@ -107,15 +106,7 @@ pub fn measure_reflectivity(a: BuildArgs) -> Result<MeasureReflectivity, String>
 
 impl MeasureReflectivity {
     fn hold_posture(&self) -> Result<(), String> {
-        self.view
-            .hand
-            .move_to(JointTargets {
-                positions: self.posture.to_vec(),
-                velocities: vec![POSTURE_RATE; FINGERS + 1],
-                efforts: vec![self.force; FINGERS + 1],
-            })
-            .map(|_| ())
-            .map_err(|e| e.to_string())
+        self.view.command(self.posture, POSTURE_RATE, self.force)
     }
 
     fn move_palm(&self, goal: &Isometry3<f64>, speed: f64) -> Result<(), String> {
@@ -127,13 +118,7 @@ impl MeasureReflectivity {
     }
 
     fn open_hand(&self) {
-        let mut open = self.posture;
-        open[..FINGERS].fill(0.0);
-        let _ = self.view.hand.move_to(JointTargets {
-            positions: open.to_vec(),
-            velocities: vec![POSTURE_RATE; FINGERS + 1],
-            efforts: vec![self.force; FINGERS + 1],
-        });
+        self.view.open(POSTURE_RATE, self.force);
     }
 
     fn failed(&self, reason: &str) -> Status {

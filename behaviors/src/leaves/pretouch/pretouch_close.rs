@@ -163,23 +163,7 @@ impl PreTouchClose {
     }
 
     fn open_hand(&self) {
-        let _ = self.view.hand.move_to(JointTargets {
-            positions: vec![0.0; FINGERS]
-                .into_iter()
-                .chain([self.last_spread()])
-                .collect(),
-            velocities: vec![MAX_ACTUATOR_RATE; FINGERS + 1],
-            efforts: vec![self.force; FINGERS + 1],
-        });
-    }
-
-    fn last_spread(&self) -> f64 {
-        self.view
-            .hand
-            .state()
-            .ok()
-            .and_then(|s| s.value.joints.positions.get(FINGERS).copied())
-            .unwrap_or(0.0)
+        self.view.open(MAX_ACTUATOR_RATE, self.force);
     }
 }
 
