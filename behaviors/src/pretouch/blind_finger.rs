@@ -12,7 +12,9 @@
 //!   translates the palm along the finger's closing direction, up to a seek distance), so
 //!   that the hand centres on the object and the finger comes to see the side it faces;
 //! - a blind finger that touches something has met the object the others see: it has
-//!   arrived ([`BlindAction::Done`]), not found an invisible object;
+//!   arrived ([`BlindAction::Done`]), not found an invisible object (the leaf holds a touch
+//!   for the rest of the close: at contact the flag flickers, and a finger closing on
+//!   between flickers pushes the object away);
 //! - a blind finger whose seek distance is used up closes on at the search speed, as in
 //!   000, until it touches (the object the others see, behind the pad's view) or reaches
 //!   the end of its range: both count as [`BlindAction::Done`], and the leaf then checks
@@ -25,7 +27,10 @@
 //! them, and the object off to that side (a box offset along the F1–F2 line, seen by one
 //! of the two). Without it, F1 or F2 holding opposite a holding F3 pull the palm both ways
 //! and it stays where it is. Not for a finger that saw the surface earlier in the close: that
-//! one is not beside the edge, it reads a dim surface around the floor.
+//! one is not beside the edge, it reads a dim surface around the floor. The seek distance is
+//! the hand's: while any blind finger has such a sideways pull, every holding finger holds
+//! until the palm has moved that far (a finger opposite, closing on after the plain seek
+//! distance, meets the corner of an object still off to the side, and turns it away).
 //!
 //! With no finger seeing anything, 000's failures stand: a touch means an object that
 //! returns no light (unless a finger saw the surface earlier in the close: then the object is

@@ -36,15 +36,16 @@ fn object<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Valu
         .unwrap_or_else(|| panic!("no `{name}` in the truth: {report}"))
 }
 
-/// Runs the grasping experiment on one object over seeds 1..=`seeds`, its trials' reports in
+/// Runs the grasping experiment on one object and one seed, its trials' reports in
 /// `temp("{name}-work")`: the experiment's JSON and what it printed.
-fn grasping(object: &str, seeds: u64, name: &str, extra: &[&str]) -> (serde_json::Value, String) {
+fn grasping(object: &str, seed: u64, name: &str, extra: &[&str]) -> (serde_json::Value, String) {
     let out_json = temp(&format!("{name}.json"));
     let out = succeed(
         tendon()
             .args(["experiment", "pretouch-grasping", "--object", object])
             .args(extra)
-            .args(["--seeds", &seeds.to_string(), "--work-dir"])
+            .args(["--first-seed", &seed.to_string(), "--seeds", "1"])
+            .arg("--work-dir")
             .arg(temp(&format!("{name}-work")))
             .arg("--json")
             .arg(&out_json),
@@ -319,6 +320,46 @@ fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pos
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     let failures = reactive["failures"].to_string();
     assert!(!failures.contains("no optical return"), "{failures}");
+}
+
+#[test]
+fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
+    // At 4 cm placement noise, seed 8 puts the yellow box 7.1 cm off the pose the tree aims
+    // at, along the line through F1 and F2: only F1 is over it. F2 holds sideways and pulls
+    // the palm towards F1; F3, opposite, must hold too until the palm is over the box (closing
+    // on, it met the box's corner and turned it away), and a finger that touches must stay
+    // where it touched (its contact flag flickers, and closing on between flickers pushed the
+    // box off).
+    let (g, _) = grasping("yellow_box", 8, "f1-f2-offset", &["--noise-xy", "0.04"]);
+    let reactive = g["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["controller"] == "reactive")
+        .unwrap();
+    assert_eq!(reactive["success"], true, "{reactive}");
+    assert_eq!(reactive["shake"], "stable", "{reactive}");
+    // The first close found it: no retry.
+    assert_eq!(reactive["failures"], serde_json::json!([]), "{reactive}");
+    let report = json(&temp("f1-f2-offset-work").join("yellow_box-8-reactive.json"));
+    let boxed = object(&report, "yellow_box");
+    let at = |i: usize| {
+        boxed["pose"]["translation"][i].as_f64().unwrap()
+            - boxed["displacement"][i].as_f64().unwrap()
+    };
+    let aimed = &report["blackboard"]["target"]["xyz"];
+    let off = (
+        at(0) - aimed[0].as_f64().unwrap(),
+        at(1) - aimed[1].as_f64().unwrap(),
+    );
+    assert!(
+        off.1.abs() > 0.06 && off.0.abs() < 0.01,
+        "the box stood {off:?} m off"
+    );
+    // Lifted with the hand (0.1 m) and otherwise barely moved.
+    let d = &boxed["displacement"];
+    let pushed = d[0].as_f64().unwrap().hypot(d[1].as_f64().unwrap());
+    assert!(pushed < 0.01, "pushed {pushed} m");
 }
 
 #[test]

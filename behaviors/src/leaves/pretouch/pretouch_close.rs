@@ -17,7 +17,7 @@ use crate::hands::bh8::{FINGERS, INNER_MAX};
 use crate::leaves::device_moves::{pose_to_api, transport};
 use crate::pretouch::SurfacePose;
 use crate::pretouch::blind_finger::{
-    BlindAction, BlindFailure, BlindFinger, Pad, blind_action, seek_pull,
+    BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, blind_action, seek_pull,
 };
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
@@ -38,11 +38,12 @@ const MAX_ACTUATOR_RATE: f64 = 1.0;
 /// Arm speed of the kinematic configuration controller's moves (m/s).
 const RECONFIGURE_SPEED: f64 = 0.05;
 /// How far blind fingers may move the palm the way they face in one close (m), counted as
-/// the palm's motion; a finger pulled sideways towards a seeing finger beside it may go that
-/// finger's offset further (`SeekPull::lateral_reach`). Chosen by measurement, not from the
-/// sensors' 4 cm range: on the grasp experiment at σ 4 cm (10 seeds, Table I's six objects)
-/// 0.5 / 1 / 4 cm held 44 / 48 / 44 of 60. A longer seek carries the hand past a box's side;
-/// the fingers closing on find the object as well.
+/// the palm's motion; while a blind finger is pulled sideways towards a seeing finger beside
+/// it, all blind fingers may go that finger's offset further (`SeekPull::lateral_reach`).
+/// Chosen by measurement, not from the sensors' 4 cm range: on the grasp experiment at σ 4 cm
+/// (10 seeds, Table I's six objects, before the sideways pull was the hand's) 0.5 / 1 / 4 cm
+/// held 44 / 48 / 44 of 60. A longer seek carries the hand past a box's side; the fingers
+/// closing on find the object as well.
 const SEEK_DISTANCE: f64 = 0.01;
 
 /// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
@@ -66,6 +67,8 @@ pub struct PreTouchClose {
     seen: [bool; FINGERS],
     /// Fingers that saw their surface last cycle.
     seeing: [bool; FINGERS],
+    /// Fingers that have touched something in this close.
+    touched: [bool; FINGERS],
     /// How far blind fingers have moved the palm towards their sides in this close (m).
     sought: f64,
     /// The palm's position last cycle.
@@ -117,6 +120,7 @@ pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
         palm: a.output("palm")?,
         seen: [false; FINGERS],
         seeing: [false; FINGERS],
+        touched: [false; FINGERS],
         sought: 0.0,
         last_palm: None,
         peak: 0.0,
@@ -183,6 +187,7 @@ impl StatefulAction for PreTouchClose {
         self.schedule = self.schedule_spec;
         self.seen = [false; FINGERS];
         self.seeing = [false; FINGERS];
+        self.touched = [false; FINGERS];
         self.sought = 0.0;
         self.last_palm = None;
         self.peak = 0.0;
@@ -227,7 +232,11 @@ impl StatefulAction for PreTouchClose {
                 self.seen[f] = true;
             }
             self.peak = self.peak.max(brightest);
-            touching[f] = snap.efforts[f] > self.contact_effort;
+            // A touch holds for the rest of the close. At contact the drive effort hovers
+            // around the threshold and the flag flickers; a finger that has touched has
+            // arrived, and closing on between flickers would push the object away.
+            self.touched[f] |= snap.efforts[f] > self.contact_effort;
+            touching[f] = self.touched[f];
             let surface = estimate[f];
             let belief = surface.map(|s| (s.d, s.spread[0]));
             // A finger that saw its surface last cycle keeps seeing it while its belief is
@@ -303,30 +312,41 @@ impl StatefulAction for PreTouchClose {
             position: snap.pads[g].translation.vector,
             normal: snap.pads[g].rotation * Vector3::y(),
         };
+        // Each blind finger's pull. The seek budget is the hand's: while a blind finger is
+        // pulled sideways towards a seeing finger beside it, the palm is on its way over the
+        // object, and the other blind fingers hold too (a finger opposite that closed on
+        // after the plain seek distance would meet the object's corner and push it away).
+        let pulls: [Option<SeekPull>; FINGERS] = std::array::from_fn(|f| {
+            gaps[f].is_none().then(|| {
+                let seeing = (0..FINGERS).filter(|&g| g != f && gaps[g].is_some());
+                seek_pull(&palm_z, &pad(f), self.seen[f], seeing.map(pad))
+            })
+        });
+        let lateral_reach = pulls
+            .iter()
+            .flatten()
+            .map(|p| p.lateral_reach)
+            .fold(0.0, f64::max);
+        let seek_left = self.sought < SEEK_DISTANCE + lateral_reach;
         for f in 0..FINGERS {
-            let (action, pull) = match gaps[f] {
-                Some(_) if touching[f] => (BlindAction::Done, None),
+            let action = match gaps[f] {
+                Some(_) if touching[f] => BlindAction::Done,
                 Some(_) => {
                     let command = self.controller.command(gaps[f], self.schedule.target());
                     errors[f] = command.error;
                     speeds[f] = command.closing_speed;
                     continue;
                 }
-                None => {
-                    let seeing = (0..FINGERS).filter(|&g| g != f && gaps[g].is_some());
-                    let pull = seek_pull(&palm_z, &pad(f), self.seen[f], seeing.map(pad));
-                    let action = blind_action(&BlindFinger {
-                        touching: touching[f],
-                        others_see: (0..FINGERS).any(|g| g != f && gaps[g].is_some()),
-                        seen_before: self.seen[f],
-                        others_seen_before: (0..FINGERS).any(|g| g != f && self.seen[g]),
-                        actuator: snap.actuators[f],
-                        sideways: self.view.kin.sideways_actuator(f, snap.spread),
-                        range_end: 0.95 * INNER_MAX,
-                        seek_left: self.sought < SEEK_DISTANCE + pull.lateral_reach,
-                    });
-                    (action, Some(pull))
-                }
+                None => blind_action(&BlindFinger {
+                    touching: touching[f],
+                    others_see: (0..FINGERS).any(|g| g != f && gaps[g].is_some()),
+                    seen_before: self.seen[f],
+                    others_seen_before: (0..FINGERS).any(|g| g != f && self.seen[g]),
+                    actuator: snap.actuators[f],
+                    sideways: self.view.kin.sideways_actuator(f, snap.spread),
+                    range_end: 0.95 * INNER_MAX,
+                    seek_left,
+                }),
             };
             match action {
                 BlindAction::Search => {
@@ -337,7 +357,7 @@ impl StatefulAction for PreTouchClose {
                 }
                 BlindAction::Hold => {
                     holding = true;
-                    seek += pull.map_or_else(Vector3::zeros, |p| p.direction);
+                    seek += pulls[f].map_or_else(Vector3::zeros, |p| p.direction);
                 }
                 BlindAction::Done => errors[f] = Some(0.0),
                 BlindAction::Fail(why) => {

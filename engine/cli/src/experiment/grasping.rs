@@ -100,10 +100,18 @@ pub struct Options<'a> {
     pub fallback_tree: &'a Path,
     pub open_loop_tree: &'a Path,
     pub seeds: u64,
+    /// The first seed (the trials run seeds `first_seed..first_seed + seeds`).
+    pub first_seed: u64,
     pub noise_xy: f64,
     pub noise_yaw: f64,
     pub objects: Vec<String>,
     pub work_dir: &'a Path,
+}
+
+impl Options<'_> {
+    fn seed_range(&self) -> std::ops::Range<u64> {
+        self.first_seed..self.first_seed.saturating_add(self.seeds)
+    }
 }
 
 /// Runs every object on every seed with both trees.
@@ -133,7 +141,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         let target = format!(
             "target=Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
         );
-        for seed in 1..=o.seeds {
+        for seed in o.seed_range() {
             for (controller, tree) in [
                 (REACTIVE, o.reactive_tree),
                 (FALLBACK, o.fallback_tree),
@@ -180,7 +188,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         world: o.world.to_path_buf(),
         noise_xy_m: o.noise_xy,
         noise_yaw_rad: o.noise_yaw,
-        seeds: (1..=o.seeds).collect(),
+        seeds: o.seed_range().collect(),
         reflectivity,
         trials,
         totals,

@@ -40,9 +40,12 @@ pub enum Experiment {
         fallback: PathBuf,
         #[arg(long, default_value = "trees/pretouch_open_loop.ron")]
         open_loop: PathBuf,
-        /// Seeds 1..=N per object and controller.
+        /// How many seeds per object and controller (1..=N, or from --first-seed).
         #[arg(long, default_value_t = 3)]
         seeds: u64,
+        /// Start the seeds here instead of at 1 (to rerun one trial: `--first-seed 8 --seeds 1`).
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
         /// Standard deviation of each object's position on the table (m).
         #[arg(long, default_value_t = 0.02)]
         noise_xy: f64,
@@ -87,6 +90,7 @@ pub fn run(e: Experiment) -> ExitCode {
             fallback,
             open_loop,
             seeds,
+            first_seed,
             noise_xy,
             noise_yaw,
             objects,
@@ -105,6 +109,7 @@ pub fn run(e: Experiment) -> ExitCode {
                 fallback_tree: &fallback,
                 open_loop_tree: &open_loop,
                 seeds: seeds.max(1),
+                first_seed,
                 noise_xy,
                 noise_yaw,
                 objects,
