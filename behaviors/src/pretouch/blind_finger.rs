@@ -170,6 +170,17 @@ pub fn seek_pull(
     pull
 }
 
+/// How far the palm may move for the blind fingers in one close (m): `seek_distance` the way
+/// they face, plus the farthest sideways reach of any blind finger's pull. The budget is the
+/// hand's, shared by every holding finger (module docs).
+pub fn seek_budget<'a>(seek_distance: f64, pulls: impl IntoIterator<Item = &'a SeekPull>) -> f64 {
+    seek_distance
+        + pulls
+            .into_iter()
+            .map(|p| p.lateral_reach)
+            .fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,8 +319,15 @@ mod tests {
         assert_eq!(opposite.lateral_reach, 0.0);
         // F2 and F3 holding while F1 alone sees: the facing pulls cancel and the palm
         // moves along the F1–F2 line, towards F1.
-        let total =
-            seek_pull(&z, &f2, false, [f1]).direction + seek_pull(&z, &f3, false, [f1]).direction;
-        assert!(close(total, Vector3::y()));
+        let (f2_pull, f3_pull) = (
+            seek_pull(&z, &f2, false, [f1]),
+            seek_pull(&z, &f3, false, [f1]),
+        );
+        assert!(close(f2_pull.direction + f3_pull.direction, Vector3::y()));
+        // F3 has no sideways reach of its own, but holds for as long as F2's pull reaches: the
+        // budget is the hand's.
+        assert_eq!(f3_pull.lateral_reach, 0.0);
+        assert!((seek_budget(0.01, [&f3_pull]) - 0.01).abs() < 1e-12);
+        assert!((seek_budget(0.01, [&f3_pull, &f2_pull]) - 0.06).abs() < 1e-12);
     }
 }

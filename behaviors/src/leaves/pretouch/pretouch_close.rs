@@ -17,7 +17,7 @@ use crate::hands::bh8::{FINGERS, INNER_MAX};
 use crate::leaves::device_moves::{pose_to_api, transport};
 use crate::pretouch::SurfacePose;
 use crate::pretouch::blind_finger::{
-    BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, blind_action, seek_pull,
+    BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, blind_action, seek_budget, seek_pull,
 };
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
@@ -312,22 +312,15 @@ impl StatefulAction for PreTouchClose {
             position: snap.pads[g].translation.vector,
             normal: snap.pads[g].rotation * Vector3::y(),
         };
-        // Each blind finger's pull. The seek budget is the hand's: while a blind finger is
-        // pulled sideways towards a seeing finger beside it, the palm is on its way over the
-        // object, and the other blind fingers hold too (a finger opposite that closed on
-        // after the plain seek distance would meet the object's corner and push it away).
+        // Each blind finger's pull, and the seek budget they share (`seek_budget`: while one
+        // is pulled sideways, the others hold too).
         let pulls: [Option<SeekPull>; FINGERS] = std::array::from_fn(|f| {
             gaps[f].is_none().then(|| {
                 let seeing = (0..FINGERS).filter(|&g| g != f && gaps[g].is_some());
                 seek_pull(&palm_z, &pad(f), self.seen[f], seeing.map(pad))
             })
         });
-        let lateral_reach = pulls
-            .iter()
-            .flatten()
-            .map(|p| p.lateral_reach)
-            .fold(0.0, f64::max);
-        let seek_left = self.sought < SEEK_DISTANCE + lateral_reach;
+        let seek_left = self.sought < seek_budget(SEEK_DISTANCE, pulls.iter().flatten());
         for f in 0..FINGERS {
             let action = match gaps[f] {
                 Some(_) if touching[f] => BlindAction::Done,

@@ -109,6 +109,7 @@ pub struct Options<'a> {
 }
 
 impl Options<'_> {
+    /// The seeds the trials run on.
     fn seed_range(&self) -> std::ops::Range<u64> {
         self.first_seed..self.first_seed.saturating_add(self.seeds)
     }
