@@ -56,6 +56,14 @@ fn grasping(object: &str, seed: u64, name: &str, extra: &[&str]) -> (serde_json:
     )
 }
 
+/// The trial of `controller` in a one-seed [`grasping`] run.
+fn trial<'a>(g: &'a serde_json::Value, controller: &str) -> &'a serde_json::Value {
+    g["trials"]
+        .as_array()
+        .and_then(|ts| ts.iter().find(|t| t["controller"] == controller))
+        .unwrap_or_else(|| panic!("no {controller} trial in {g}"))
+}
+
 #[test]
 fn the_pretouch_grasp_lifts_the_box_on_several_seeds_without_pushing_it() {
     for seed in 1..=3 {
@@ -128,12 +136,7 @@ fn a_halted_pretouch_close_leaves_the_hand_open() {
 #[test]
 fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
     let (g, stdout) = grasping("transparent_cup", 1, "transparent", &[]);
-    let reactive = g["trials"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["controller"] == "reactive")
-        .unwrap();
+    let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], false, "{reactive}");
     let reason = reactive["failures"][0].as_str().unwrap();
     assert!(reason.contains("PreTouchClose"), "{reason}");
@@ -271,12 +274,7 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
     // over, and the hand end centred on the box.
     let (g, _) = grasping("cardboard_box", 2, "offset", &[]);
     let work = temp("offset-work");
-    let reactive = g["trials"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["controller"] == "reactive" && t["seed"] == 2)
-        .unwrap();
+    let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     let report = json(&work.join("cardboard_box-2-reactive.json"));
@@ -310,12 +308,7 @@ fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pos
         "dim-offset",
         &["--noise-xy", "0.04"],
     );
-    let reactive = g["trials"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["controller"] == "reactive" && t["seed"] == 3)
-        .unwrap();
+    let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     let failures = reactive["failures"].to_string();
@@ -331,12 +324,7 @@ fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
     // where it touched (its contact flag flickers, and closing on between flickers pushed the
     // box off).
     let (g, _) = grasping("yellow_box", 8, "f1-f2-offset", &["--noise-xy", "0.04"]);
-    let reactive = g["trials"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["controller"] == "reactive")
-        .unwrap();
+    let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     // The first close found it: no retry.
