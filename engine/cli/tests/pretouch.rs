@@ -316,6 +316,18 @@ fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pos
 }
 
 #[test]
+fn a_box_read_around_the_detection_floor_is_closed_on_without_stalling() {
+    // At 2 cm placement noise, seed 10 puts the blue box (reflectivity 0.6) where all three
+    // fingers read it at 8–15 counts at the initial 2 cm gap, around the 12-count floor: each
+    // flickered between seeing and blind, the gap schedule waited for every finger, and both
+    // closes timed out. A finger that sees keeps seeing down to three quarters of the floor.
+    let (g, _) = grasping("blue_plastic_box", 10, "floor-flicker", &[]);
+    let reactive = trial(&g, "reactive");
+    assert_eq!(reactive["success"], true, "{reactive}");
+    assert_eq!(reactive["failures"], serde_json::json!([]), "{reactive}");
+}
+
+#[test]
 fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
     // At 4 cm placement noise, seed 8 puts the yellow box 7.1 cm off the pose the tree aims
     // at, along the line through F1 and F2: only F1 is over it. F2 holds sideways and pulls

@@ -46,6 +46,14 @@ const RECONFIGURE_SPEED: f64 = 0.05;
 /// closing on find the object as well.
 const SEEK_DISTANCE: f64 = 0.01;
 
+/// A finger that sees its surface stops seeing it when its brightest reading falls under this
+/// fraction of the detection floor (and its belief is not confident): a Schmitt trigger on
+/// the floor (9 counts: 4.5 times the simulated sensor's noise). Chosen by measurement on the
+/// grasp experiment (10 seeds, Table I's six objects, σ 2 / 4 cm): without it 59 / 54 of 60,
+/// with 0.75 60 / 56, with 0.5 55 / 54 (the black box, read at a quarter of the calibration's
+/// brightness, gets gaps from readings in the noise and its closes time out).
+const RELEASE_FLOOR: f64 = 0.75;
+
 /// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
 pub struct PreTouchClose {
     name: String,
@@ -240,10 +248,14 @@ impl StatefulAction for PreTouchClose {
             let surface = estimate[f];
             let belief = surface.map(|s| (s.d, s.spread[0]));
             // A finger that saw its surface last cycle keeps seeing it while its belief is
-            // confident (the belief holds every reading so far), also when a reading dips under
-            // the floor. Without it, a dim surface read around the floor flickers a finger
-            // between the distance controller and the blind-finger rule from cycle to cycle.
-            let believed = self.seeing[f] && belief.is_some_and(|b| self.controller.confident(b));
+            // confident (the belief holds every reading so far), or while its brightest reading
+            // stays above half the floor, also when a reading dips under the floor. Without it,
+            // a surface read around the floor flickers a finger between the distance
+            // controller and the blind-finger rule from cycle to cycle, and the gap schedule,
+            // waiting for every finger, stalls.
+            let believed = self.seeing[f]
+                && (belief.is_some_and(|b| self.controller.confident(b))
+                    || brightest > RELEASE_FLOOR * self.detection_floor);
             let along = (brightest > self.detection_floor || believed)
                 .then(|| {
                     self.controller
