@@ -368,12 +368,14 @@ impl StatefulAction for PreTouchClose {
                 BlindAction::Fail(why) => {
                     let reason = match why {
                         // A touch while no finger sees anything: the finger met something
-                        // that returns no light (000 §V-C: a transparent cup, a shiny can).
-                        // Pre-touch cannot work on it; stop, safely.
+                        // that returns no light (000 §V-C: a transparent cup, a shiny can), or
+                        // the edge of an object far off its expected pose before any sensor
+                        // faced it. Pre-touch cannot work on the first; stop, safely.
                         BlindFailure::TouchedUnseen => format!(
-                            "finger {} touched something its proximity sensors do not see: no \
-                             optical return from it (a transparent or mirror-like surface); the \
-                             pre-touch close stops",
+                            "finger {} touched something before any finger's proximity sensors \
+                             saw a surface: no optical return from it (a transparent or \
+                             mirror-like surface), or an edge out of the sensors' view (an \
+                             object far off its expected pose); the pre-touch close stops",
                             FINGER_NAMES[f]
                         ),
                         BlindFailure::RangeExhausted => format!(
