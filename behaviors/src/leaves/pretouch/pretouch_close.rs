@@ -249,10 +249,10 @@ impl StatefulAction for PreTouchClose {
             let belief = surface.map(|s| (s.d, s.spread[0]));
             // A finger that saw its surface last cycle keeps seeing it while its belief is
             // confident (the belief holds every reading so far), or while its brightest reading
-            // stays above half the floor, also when a reading dips under the floor. Without it,
-            // a surface read around the floor flickers a finger between the distance
-            // controller and the blind-finger rule from cycle to cycle, and the gap schedule,
-            // waiting for every finger, stalls.
+            // stays above `RELEASE_FLOOR` of the floor, also when a reading dips under the
+            // floor. Without it, a surface read around the floor flickers a finger between the
+            // distance controller and the blind-finger rule from cycle to cycle, and the gap
+            // schedule, waiting for every finger, stalls.
             let believed = self.seeing[f]
                 && (belief.is_some_and(|b| self.controller.confident(b))
                     || brightest > RELEASE_FLOOR * self.detection_floor);
