@@ -33,7 +33,8 @@
 //! distance, meets the corner of an object still off to the side, and turns it away).
 //!
 //! With no finger seeing anything, 000's failures stand: a touch means an object that
-//! returns no light (unless a finger saw the surface earlier in the close: then the object is
+//! returns no light, or the edge of an object far off its expected pose that no sensor has
+//! faced yet, which the optical sensors cannot tell apart (unless a finger saw the surface earlier in the close: then the object is
 //! dim, seen only close in or around the detection floor, and the touch is an arrival); a
 //! finger closed to the end of its range means nothing within range (unless a finger saw the
 //! surface: then it has arrived as far as it can, and the close's check for two opposed
@@ -57,7 +58,8 @@ pub enum BlindAction {
 /// Why a blind finger stops the close.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BlindFailure {
-    /// It touched something no finger sees: an object that returns no light.
+    /// It touched something no finger sees: an object that returns no light, or the edge of
+    /// one far off its expected pose that no sensor faced yet (the two look the same here).
     TouchedUnseen,
     /// It closed to the end of its range and no finger ever saw a surface.
     RangeExhausted,

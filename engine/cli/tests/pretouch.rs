@@ -298,10 +298,11 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
 #[test]
 fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pose() {
     // At 4 cm placement noise, seed 3 puts the black box (reflectivity 0.25) 4.9 cm and
-    // 3.1 cm off the pose the tree aims at. F2 reads it around the detection floor, seeing it
-    // one cycle and not the next, and F1 meets it blind: that used to end the close as "no
-    // optical return" on the cycles F2 saw nothing. A touch or a finger at the end of its
-    // range after any finger saw the object is an arrival now.
+    // 3.1 cm off the pose the tree aims at. F2 reads it around the detection floor and F1
+    // meets it blind: that once ended the close as "no optical return" on the cycles F2 saw
+    // nothing (a touch after any finger saw the object is an arrival now; the hysteresis on
+    // the floor keeps F2 seeing), and later F1, touching on and off, closed on and turned the
+    // box away (a touch now holds).
     let (g, _) = grasping(
         "black_plastic_box",
         3,
@@ -313,6 +314,20 @@ fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pos
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     let failures = reactive["failures"].to_string();
     assert!(!failures.contains("no optical return"), "{failures}");
+}
+
+#[test]
+fn a_seed_range_past_the_largest_seed_is_refused() {
+    let out = tendon()
+        .args(["experiment", "pretouch-grasping", "--object", "yellow_box"])
+        .args(["--first-seed", &u64::MAX.to_string(), "--seeds", "2"])
+        .arg("--work-dir")
+        .arg(temp("seed-overflow-work"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--first-seed"), "{stderr}");
 }
 
 #[test]

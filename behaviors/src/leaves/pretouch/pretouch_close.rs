@@ -41,14 +41,16 @@ const RECONFIGURE_SPEED: f64 = 0.05;
 /// the palm's motion; while a blind finger is pulled sideways towards a seeing finger beside
 /// it, all blind fingers may go that finger's offset further (`SeekPull::lateral_reach`).
 /// Chosen by measurement, not from the sensors' 4 cm range: on the grasp experiment at σ 4 cm
-/// (10 seeds, Table I's six objects, before the sideways pull was the hand's) 0.5 / 1 / 4 cm
+/// (10 seeds, Table I's six objects, before the sideways pull was the hand's, the touch latch
+/// and the Schmitt trigger on the floor) 0.5 / 1 / 4 cm
 /// held 44 / 48 / 44 of 60. A longer seek carries the hand past a box's side; the fingers
 /// closing on find the object as well.
 const SEEK_DISTANCE: f64 = 0.01;
 
 /// A finger that sees its surface stops seeing it when its brightest reading falls under this
-/// fraction of the detection floor (and its belief is not confident): a Schmitt trigger on
-/// the floor (9 counts: 4.5 times the simulated sensor's noise). Chosen by measurement on the
+/// fraction of `detection_floor` (and its belief is not confident): a Schmitt trigger on the
+/// floor (9 counts at the default 12: 4.5 times the simulated sensor's noise). Chosen by
+/// measurement on the
 /// grasp experiment (10 seeds, Table I's six objects, σ 2 / 4 cm): without it 59 / 54 of 60,
 /// with 0.75 60 / 56, with 0.5 55 / 54 (the black box, read at a quarter of the calibration's
 /// brightness, gets gaps from readings in the noise and its closes time out).
@@ -325,9 +327,12 @@ impl StatefulAction for PreTouchClose {
             normal: snap.pads[g].rotation * Vector3::y(),
         };
         // Each blind finger's pull, and the seek budget they share (`seek_budget`: while one
-        // is pulled sideways, the others hold too).
+        // is pulled sideways, the others hold too). Not for a finger that has arrived (touched,
+        // or at the end of its range): it no longer pulls.
+        let range_end = 0.95 * INNER_MAX;
         let pulls: [Option<SeekPull>; FINGERS] = std::array::from_fn(|f| {
-            gaps[f].is_none().then(|| {
+            let arrived = touching[f] || snap.actuators[f] >= range_end;
+            (gaps[f].is_none() && !arrived).then(|| {
                 let seeing = (0..FINGERS).filter(|&g| g != f && gaps[g].is_some());
                 seek_pull(&palm_z, &pad(f), self.seen[f], seeing.map(pad))
             })
@@ -349,7 +354,7 @@ impl StatefulAction for PreTouchClose {
                     others_seen_before: (0..FINGERS).any(|g| g != f && self.seen[g]),
                     actuator: snap.actuators[f],
                     sideways: self.view.kin.sideways_actuator(f, snap.spread),
-                    range_end: 0.95 * INNER_MAX,
+                    range_end,
                     seek_left,
                 }),
             };

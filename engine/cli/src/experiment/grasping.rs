@@ -110,13 +110,20 @@ pub struct Options<'a> {
 
 impl Options<'_> {
     /// The seeds the trials run on.
-    fn seed_range(&self) -> std::ops::Range<u64> {
-        self.first_seed..self.first_seed.saturating_add(self.seeds)
+    fn seed_range(&self) -> Result<std::ops::Range<u64>, String> {
+        let end = self.first_seed.checked_add(self.seeds).ok_or_else(|| {
+            format!(
+                "--first-seed {} with --seeds {} runs past the largest seed",
+                self.first_seed, self.seeds
+            )
+        })?;
+        Ok(self.first_seed..end)
     }
 }
 
 /// Runs every object on every seed with both trees.
 pub fn run(o: &Options) -> Result<Grasping, String> {
+    let seeds = o.seed_range()?;
     let spec = load_world(o.world).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
@@ -142,7 +149,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         let target = format!(
             "target=Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
         );
-        for seed in o.seed_range() {
+        for seed in seeds.clone() {
             for (controller, tree) in [
                 (REACTIVE, o.reactive_tree),
                 (FALLBACK, o.fallback_tree),
@@ -189,7 +196,7 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         world: o.world.to_path_buf(),
         noise_xy_m: o.noise_xy,
         noise_yaw_rad: o.noise_yaw,
-        seeds: o.seed_range().collect(),
+        seeds: seeds.collect(),
         reflectivity,
         trials,
         totals,

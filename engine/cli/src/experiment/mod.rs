@@ -43,7 +43,8 @@ pub enum Experiment {
         /// How many seeds per object and controller (1..=N, or from --first-seed).
         #[arg(long, default_value_t = 3)]
         seeds: u64,
-        /// Start the seeds here instead of at 1 (to rerun one trial: `--first-seed 8 --seeds 1`).
+        /// Start the seeds here instead of at 1 (`--first-seed 8 --seeds 1 --object O` reruns one
+        /// object's trials on seed 8).
         #[arg(long, default_value_t = 1)]
         first_seed: u64,
         /// Standard deviation of each object's position on the table (m).
