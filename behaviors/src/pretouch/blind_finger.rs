@@ -32,13 +32,13 @@
 //! until the palm has moved that far (a finger opposite, closing on after the plain seek
 //! distance, meets the corner of an object still off to the side, and turns it away).
 //!
-//! With no finger seeing anything, 000's failures stand: a touch means an object that
-//! returns no light, or the edge of an object far off its expected pose that no sensor has
-//! faced yet, which the optical sensors cannot tell apart (unless a finger saw the surface earlier in the close: then the object is
-//! dim, seen only close in or around the detection floor, and the touch is an arrival); a
-//! finger closed to the end of its range means nothing within range (unless a finger saw the
-//! surface: then it has arrived as far as it can, and the close's check for two opposed
-//! fingers on the object decides).
+//! With no finger seeing anything, 000's failures stand: a touch means an object that returns
+//! no light, or the edge of an object far off its expected pose that no sensor has faced yet,
+//! which the optical sensors cannot tell apart (unless a finger saw the surface earlier in the
+//! close: then the object is dim, seen only close in or around the detection floor, and the
+//! touch is an arrival); a finger closed to the end of its range means nothing within range
+//! (unless a finger saw the surface: then it has arrived as far as it can, and the close's
+//! check for two opposed fingers on the object decides).
 
 use nalgebra::Vector3;
 
@@ -87,10 +87,16 @@ pub struct BlindFinger {
     pub seek_left: bool,
 }
 
+/// Whether a finger has come as far as it will in this close: it touches something, or it is
+/// at the end of its closing range. Such a finger no longer moves, nor pulls the palm.
+pub fn arrived(touching: bool, actuator: f64, range_end: f64) -> bool {
+    touching || actuator >= range_end
+}
+
 /// The rule of the module docs.
 pub fn blind_action(b: &BlindFinger) -> BlindAction {
     if b.others_see {
-        if b.touching || b.actuator >= b.range_end {
+        if arrived(b.touching, b.actuator, b.range_end) {
             BlindAction::Done
         } else if b.actuator >= b.sideways && b.seek_left {
             BlindAction::Hold

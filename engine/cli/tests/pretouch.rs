@@ -36,6 +36,13 @@ fn object<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Valu
         .unwrap_or_else(|| panic!("no `{name}` in the truth: {report}"))
 }
 
+/// Where an object of the truth stood before the trial, along world axis `axis`: where it
+/// ended less how far the trial moved it.
+fn placed(object: &serde_json::Value, axis: usize) -> f64 {
+    object["pose"]["translation"][axis].as_f64().unwrap()
+        - object["displacement"][axis].as_f64().unwrap()
+}
+
 /// Runs the grasping experiment on one object and one seed, its trials' reports in
 /// `temp("{name}-work")`: the experiment's JSON and what it printed.
 fn grasping(object: &str, seed: u64, name: &str, extra: &[&str]) -> (serde_json::Value, String) {
@@ -278,20 +285,17 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     let report = json(&work.join("cardboard_box-2-reactive.json"));
-    // Where it stood: where it ended less how far the grasp moved it.
-    let boxed = object(&report, "cardboard_box");
-    let placed = boxed["pose"]["translation"][0].as_f64().unwrap()
-        - boxed["displacement"][0].as_f64().unwrap();
+    let stood = placed(object(&report, "cardboard_box"), 0);
     let aimed = report["blackboard"]["target"]["xyz"][0].as_f64().unwrap();
     let palm = report["blackboard"]["grasp_pose"]["xyz"][0]
         .as_f64()
         .unwrap();
-    let offset = placed - aimed;
+    let offset = stood - aimed;
     assert!(offset.abs() > 0.03, "the box stood {offset} m off");
     // The close moved the palm most of the way over the box.
     assert!(
-        (palm - placed).abs() < 0.25 * offset.abs(),
-        "palm at x {palm}, box at {placed}, aimed at {aimed}"
+        (palm - stood).abs() < 0.25 * offset.abs(),
+        "palm at x {palm}, box at {stood}, aimed at {aimed}"
     );
 }
 
@@ -358,14 +362,10 @@ fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
     assert_eq!(reactive["failures"], serde_json::json!([]), "{reactive}");
     let report = json(&temp("f1-f2-offset-work").join("yellow_box-8-reactive.json"));
     let boxed = object(&report, "yellow_box");
-    let at = |i: usize| {
-        boxed["pose"]["translation"][i].as_f64().unwrap()
-            - boxed["displacement"][i].as_f64().unwrap()
-    };
     let aimed = &report["blackboard"]["target"]["xyz"];
     let off = (
-        at(0) - aimed[0].as_f64().unwrap(),
-        at(1) - aimed[1].as_f64().unwrap(),
+        placed(boxed, 0) - aimed[0].as_f64().unwrap(),
+        placed(boxed, 1) - aimed[1].as_f64().unwrap(),
     );
     assert!(
         off.1.abs() > 0.06 && off.0.abs() < 0.01,

@@ -17,7 +17,8 @@ use crate::hands::bh8::{FINGERS, INNER_MAX};
 use crate::leaves::device_moves::{pose_to_api, transport};
 use crate::pretouch::SurfacePose;
 use crate::pretouch::blind_finger::{
-    BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, blind_action, seek_budget, seek_pull,
+    BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, arrived, blind_action, seek_budget,
+    seek_pull,
 };
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
@@ -37,23 +38,21 @@ const COMMAND_HORIZON_S: f64 = 0.05;
 const MAX_ACTUATOR_RATE: f64 = 1.0;
 /// Arm speed of the kinematic configuration controller's moves (m/s).
 const RECONFIGURE_SPEED: f64 = 0.05;
-/// How far blind fingers may move the palm the way they face in one close (m), counted as
-/// the palm's motion; while a blind finger is pulled sideways towards a seeing finger beside
-/// it, all blind fingers may go that finger's offset further (`SeekPull::lateral_reach`).
-/// Chosen by measurement, not from the sensors' 4 cm range: on the grasp experiment at σ 4 cm
-/// (10 seeds, Table I's six objects, before the sideways pull was the hand's, the touch latch
-/// and the Schmitt trigger on the floor) 0.5 / 1 / 4 cm
-/// held 44 / 48 / 44 of 60. A longer seek carries the hand past a box's side; the fingers
-/// closing on find the object as well.
+/// How far blind fingers may move the palm the way they face in one close (m), counted as the
+/// palm's motion; while a blind finger is pulled sideways towards a seeing finger beside it,
+/// all blind fingers may go that finger's offset further (`SeekPull::lateral_reach`). Chosen by
+/// measurement, not from the sensors' 4 cm range: on the grasp experiment at σ 4 cm (10 seeds,
+/// Table I's six objects, before the sideways pull was the hand's, the touch latch and the
+/// Schmitt trigger on the floor) 0.5 / 1 / 4 cm held 44 / 48 / 44 of 60. A longer seek carries
+/// the hand past a box's side; the fingers closing on find the object as well.
 const SEEK_DISTANCE: f64 = 0.01;
 
 /// A finger that sees its surface stops seeing it when its brightest reading falls under this
 /// fraction of `detection_floor` (and its belief is not confident): a Schmitt trigger on the
 /// floor (9 counts at the default 12: 4.5 times the simulated sensor's noise). Chosen by
-/// measurement on the
-/// grasp experiment (10 seeds, Table I's six objects, σ 2 / 4 cm): without it 59 / 54 of 60,
-/// with 0.75 60 / 56, with 0.5 55 / 54 (the black box, read at a quarter of the calibration's
-/// brightness, gets gaps from readings in the noise and its closes time out).
+/// measurement on the grasp experiment (10 seeds, Table I's six objects, σ 2 / 4 cm): without
+/// it 59 / 54 of 60, with 0.75 60 / 56, with 0.5 55 / 54 (the black box, read at a quarter of
+/// the calibration's brightness, gets gaps from readings in the noise and its closes time out).
 const RELEASE_FLOOR: f64 = 0.75;
 
 /// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
@@ -331,8 +330,7 @@ impl StatefulAction for PreTouchClose {
         // or at the end of its range): it no longer pulls.
         let range_end = 0.95 * INNER_MAX;
         let pulls: [Option<SeekPull>; FINGERS] = std::array::from_fn(|f| {
-            let arrived = touching[f] || snap.actuators[f] >= range_end;
-            (gaps[f].is_none() && !arrived).then(|| {
+            (gaps[f].is_none() && !arrived(touching[f], snap.actuators[f], range_end)).then(|| {
                 let seeing = (0..FINGERS).filter(|&g| g != f && gaps[g].is_some());
                 seek_pull(&palm_z, &pad(f), self.seen[f], seeing.map(pad))
             })
