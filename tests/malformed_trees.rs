@@ -66,12 +66,27 @@ fn every_malformed_tree_is_refused_with_its_located_message() {
         .filter(|p| p.extension().is_some_and(|e| e == "ron"))
         .collect();
     files.sort();
-    assert!(
-        files.len() >= 40,
-        "the corpus has {} files, want at least 40",
-        files.len()
-    );
+    // Every case has its expected message, and every expected message its case.
+    let expected_files = std::fs::read_dir(&dir)
+        .expect("tests/malformed exists")
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "expected"))
+        })
+        .count();
     let bless = std::env::var_os("TENDON_BLESS").is_some();
+    assert!(
+        !(bless && std::env::var_os("CI").is_some()),
+        "TENDON_BLESS is set under CI: a test may not bless itself"
+    );
+    if !bless {
+        assert_eq!(
+            expected_files,
+            files.len(),
+            "{} cases but {expected_files} .expected files",
+            files.len()
+        );
+    }
     let mut mismatches = Vec::new();
     for f in &files {
         let got = render(f, &registry);

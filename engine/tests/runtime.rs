@@ -147,8 +147,10 @@ impl Behavior for UsePlan {
             return Status::Failure;
         };
         let w = plan.width_m;
-        self.1.set(ctx.bb, w);
-        Status::Success
+        match self.1.set(ctx.bb, w) {
+            Ok(()) => Status::Success,
+            Err(_) => Status::Failure,
+        }
     }
     fn halt(&mut self, _: &mut Ctx) -> Halt {
         Halt::Done

@@ -182,13 +182,14 @@ fn reactive_sequence_rechecks_from_the_first_child_and_halts_the_others() {
 }
 
 #[test]
-fn reactive_sequence_preempts_a_later_running_child() {
-    // b runs, then the earlier child a starts running itself: b is halted.
+fn reactive_sequence_preempts_a_later_running_child_and_waits_for_its_halt() {
+    // b runs, then the earlier child `wait` starts running itself: b is halted, and `wait`
+    // is not ticked again until b is at rest, so the two never act together.
     let mut h = harness_with(
         &format!(
             "ReactiveSequence([Fallback([Condition(if: \"{{ok}}\"), {}]), {}])",
             s("wait", "R"),
-            sh("b", "R", 2)
+            sh("b", "R", 3)
         ),
         "\"ok\": true",
         "",
@@ -199,7 +200,35 @@ fn reactive_sequence_preempts_a_later_running_child() {
     assert_eq!(h.tick(), R);
     assert_eq!(h.calls(), v(&["wait:R", "b:halt…"]));
     assert_eq!(h.tick(), R);
-    assert_eq!(h.calls(), v(&["wait:R", "b:halt"]));
+    assert_eq!(h.calls(), v(&["b:halt…"]), "only the halt goes on");
+    assert_eq!(h.tick(), R);
+    assert_eq!(
+        h.calls(),
+        v(&["b:halt", "wait:R"]),
+        "the preempting child runs on once b is at rest"
+    );
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["wait:R"]));
+}
+
+#[test]
+fn reactive_fallback_preemption_waits_for_the_halt_too() {
+    let mut h = harness_with(
+        &format!(
+            "ReactiveFallback([Sequence([Condition(if: \"{{urgent}}\"), {}]), {}])",
+            s("react", "R"),
+            sh("work", "R", 2)
+        ),
+        "\"urgent\": false",
+        "",
+    );
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["work:R"]));
+    h.set("urgent", Value::Bool(true));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.calls(), v(&["react:R", "work:halt…"]));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.calls(), v(&["work:halt", "react:R"]));
 }
 
 #[test]

@@ -380,8 +380,10 @@ impl CollectCalibration {
                 if let Err(e) = set.save(&self.file, &header) {
                     return self.fail(&e.to_string());
                 }
-                self.recorded.set(ctx.bb, n as i64);
-                Status::Success
+                match self.recorded.set(ctx.bb, n as i64) {
+                    Ok(()) => Status::Success,
+                    Err(e) => self.fail(&e.to_string()),
+                }
             }
         }
     }

@@ -217,7 +217,10 @@ impl tendon::tree::leaf::StatefulAction for DeviceMove {
             }
             Some(b) if reading.sequence >= b && !reading.moving => {
                 if !self.mover.advance() {
-                    self.reached.set(ctx.bb, reading.positions.into());
+                    if let Err(e) = self.reached.set(ctx.bb, reading.positions.into()) {
+                        self.transport.report_failure(&self.name, &e.to_string());
+                        return Status::Failure;
+                    }
                     return Status::Success;
                 }
                 // The next goal: send it now and wait for its own ack.

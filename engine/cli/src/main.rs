@@ -254,7 +254,8 @@ fn apply_sets(
         })?;
         let ty = bb.ty(slot).clone();
         let value = file::parse_literal(&format!("--set {key}"), text, &ty, registry)?;
-        bb.set(slot, value);
+        bb.set(slot, value)
+            .map_err(|e| format!("--set {key}: {e}"))?;
     }
     Ok(())
 }

@@ -65,6 +65,7 @@ pub fn compile(
 ) -> Result<Tree, Vec<Diagnostic>> {
     let mut c = Compiler::new(doc, registry, rig);
     let (plan, extra) = c.plan_all();
+    c.infer_flows();
     c.check_slots();
     let exprs = c.compile_exprs(plan.as_ref());
     for p in &extra {
@@ -102,6 +103,7 @@ pub fn check(
 ) -> Vec<Diagnostic> {
     let mut c = Compiler::new(doc, registry, rig);
     let (plan, extra) = c.plan_all();
+    c.infer_flows();
     c.check_slots();
     c.compile_exprs(plan.as_ref());
     for p in &extra {
@@ -118,12 +120,29 @@ struct SlotInfo {
     initial: Option<Value>,
     written: bool,
     read_at: Option<Span>,
+    /// Its type came only from the values copied into it (`SetBlackboard`), so later
+    /// copies may still widen it (an int key that is also given a float becomes a float).
+    typed_by_flow: bool,
     /// Its initial value was malformed (already reported): errors that follow from it are
     /// not reported again.
     poisoned: bool,
     /// Created in a tree planned on its own (not reached from main): its inputs may come
     /// from the invocation, so "never written" is not checked.
     standalone: bool,
+}
+
+/// A value copied into a key at run time (`SetBlackboard`): the key's type must accept the
+/// source's, whatever order the nodes are planned in (see [`Compiler::infer_flows`]).
+struct Flow {
+    to: SlotId,
+    from: FlowSource,
+    /// The `key` port of the node that copies.
+    span: Span,
+}
+
+enum FlowSource {
+    Literal(Type),
+    Slot(SlotId),
 }
 
 struct Scope {
@@ -165,6 +184,7 @@ struct Compiler<'a> {
     /// only for their errors.
     main_len: (usize, usize),
     path_counts: HashMap<String, usize>,
+    flows: Vec<Flow>,
 }
 
 const RESERVED: [&str; 3] = ["name", "children", "child"];
@@ -182,6 +202,7 @@ impl<'a> Compiler<'a> {
             stack: Vec::new(),
             main_len: (0, 0),
             path_counts: HashMap::new(),
+            flows: Vec::new(),
         }
     }
 
@@ -303,6 +324,7 @@ impl<'a> Compiler<'a> {
             initial: None,
             written: false,
             read_at: None,
+            typed_by_flow: false,
             poisoned: false,
             standalone,
         });
@@ -573,7 +595,7 @@ impl<'a> Compiler<'a> {
         // Ports.
         let mut bindings = Vec::new();
         let mut devices = BTreeSet::new();
-        let mut value_type: Option<Type> = None;
+        let mut copied: Option<FlowSource> = None;
         for (port, port_span, value) in &ports {
             let Some(spec) = kind.port_spec(port) else {
                 let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
@@ -597,9 +619,11 @@ impl<'a> Compiler<'a> {
             };
             if let Some(b) = self.bind_port(kind, spec, value, scope, &mut devices) {
                 if kind.name == "SetBlackboard" && spec.name == "value" {
-                    value_type = match &b {
-                        PlanBinding::Bound(Binding::Literal(v)) => Some(v.ty()),
-                        PlanBinding::Bound(Binding::Slot(s)) => self.slots[s.0 as usize].ty.clone(),
+                    copied = match &b {
+                        PlanBinding::Bound(Binding::Literal(v)) => {
+                            Some(FlowSource::Literal(v.ty()))
+                        }
+                        PlanBinding::Bound(Binding::Slot(s)) => Some(FlowSource::Slot(*s)),
                         PlanBinding::Expr(..) => None,
                     };
                 }
@@ -627,23 +651,20 @@ impl<'a> Compiler<'a> {
                 ),
             }
         }
-        // SetBlackboard's key takes the type of its value.
-        if let (Some(ty), Some((_, PlanBinding::Bound(Binding::Slot(key))))) =
-            (value_type, bindings.iter().find(|(n, _)| *n == "key"))
+        // SetBlackboard's key takes the type of its value, once every use is known.
+        if let (Some(from), Some((_, PlanBinding::Bound(Binding::Slot(key))))) =
+            (copied, bindings.iter().find(|(n, _)| *n == "key"))
         {
-            let key_span = ports
+            let span = ports
                 .iter()
                 .find(|(n, ..)| *n == "key")
                 .map(|(_, s, _)| *s)
                 .unwrap_or(kind_span);
-            self.unify(
-                *key,
-                &ty,
-                Direction::Output,
-                key_span,
-                "key",
-                "SetBlackboard",
-            );
+            self.flows.push(Flow {
+                to: *key,
+                from,
+                span,
+            });
         }
 
         // Children.
@@ -990,6 +1011,69 @@ impl<'a> Compiler<'a> {
         })
     }
 
+    /// Types the keys that values are copied into, to a fixpoint over every copy in the
+    /// document (not in planning order), then checks each copy: a key whose type cannot
+    /// hold what is copied into it is an error, so no write of a built tree can change a
+    /// key's type at run time.
+    fn infer_flows(&mut self) {
+        let source = |slots: &[SlotInfo], f: &Flow| match &f.from {
+            FlowSource::Literal(t) => Some(t.clone()),
+            FlowSource::Slot(s) => slots[s.0 as usize].ty.clone(),
+        };
+        let mut changed = true;
+        while changed {
+            changed = false;
+            for f in &self.flows {
+                let Some(from) = source(&self.slots, f) else {
+                    continue;
+                };
+                let to = &self.slots[f.to.0 as usize];
+                let widened = match &to.ty {
+                    None => Some(from),
+                    Some(have) if to.typed_by_flow => join(have, &from).filter(|t| t != have),
+                    Some(_) => None,
+                };
+                if let Some(ty) = widened {
+                    let by = format!("the SetBlackboard at {}", self.location(f.span));
+                    let to = &mut self.slots[f.to.0 as usize];
+                    to.ty = Some(ty);
+                    to.typed_by = Some((f.span, by));
+                    to.typed_by_flow = true;
+                    changed = true;
+                }
+            }
+        }
+        for i in 0..self.flows.len() {
+            let f = &self.flows[i];
+            let to = &self.slots[f.to.0 as usize];
+            let (Some(have), Some(from)) = (to.ty.clone(), source(&self.slots, f)) else {
+                continue;
+            };
+            if to.poisoned || have.accepts(&from) {
+                continue;
+            }
+            let by = to
+                .typed_by
+                .as_ref()
+                .map(|(_, b)| b.clone())
+                .unwrap_or_default();
+            let d = Diagnostic::new(
+                f.span,
+                format!(
+                    "SetBlackboard writes {} to blackboard key `{}`, which is {}",
+                    from.with_article(),
+                    to.name,
+                    have.with_article()
+                ),
+            )
+            .with_help(format!(
+                "the key is {} because of {by}",
+                have.with_article()
+            ));
+            self.error(d);
+        }
+    }
+
     /// Keys read but never written nor initialised.
     fn check_slots(&mut self) {
         let mut found = Vec::new();
@@ -1120,6 +1204,17 @@ impl<'a> Compiler<'a> {
             }
         };
         Ok(Node::new(p.id, behavior))
+    }
+}
+
+/// The narrowest type that holds values of both `a` and `b`, if there is one.
+fn join(a: &Type, b: &Type) -> Option<Type> {
+    match (a, b) {
+        _ if a == b => Some(a.clone()),
+        (Type::Any, t) | (t, Type::Any) => Some(t.clone()),
+        (Type::Int, Type::Float) | (Type::Float, Type::Int) => Some(Type::Float),
+        (Type::Array(x), Type::Array(y)) => join(x, y).map(|t| Type::Array(Box::new(t))),
+        _ => None,
     }
 }
 

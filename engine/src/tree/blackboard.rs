@@ -7,6 +7,15 @@
 
 use super::value::{Type, Value};
 
+/// A write refused because the value's type does not fit the slot's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("blackboard key `{key}` is {}, it cannot hold {}", slot.with_article(), value.with_article())]
+pub struct TypeMismatch {
+    pub key: String,
+    pub slot: Type,
+    pub value: Type,
+}
+
 /// Index of a blackboard slot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SlotId(pub u32);
@@ -89,11 +98,21 @@ impl Blackboard {
         self.slots[slot.0 as usize].value.as_ref()
     }
 
-    /// Writes a value; the type was checked when the tree was built.
-    pub fn set(&mut self, slot: SlotId, value: Value) {
+    /// Writes a value. Validation proves every write of a built tree fits its slot; the
+    /// check here keeps that true for values no validator saw (a plugin's leaf, a tool), so
+    /// a slot never holds a value of another type than its own.
+    pub fn set(&mut self, slot: SlotId, value: Value) -> Result<(), TypeMismatch> {
         let s = &mut self.slots[slot.0 as usize];
+        if !value.fits(&s.ty) {
+            return Err(TypeMismatch {
+                key: s.name.clone(),
+                slot: s.ty.clone(),
+                value: value.ty(),
+            });
+        }
         s.value = Some(value.coerce(&s.ty));
         s.version += 1;
+        Ok(())
     }
 
     pub fn name(&self, slot: SlotId) -> &str {
@@ -153,10 +172,26 @@ mod tests {
         };
         assert_eq!(names(&mut t, &bb), ["a"]);
         assert!(names(&mut t, &bb).is_empty());
-        bb.set(b, Value::Int(2));
+        bb.set(b, Value::Int(2)).unwrap();
         assert_eq!(names(&mut t, &bb), ["b"]);
-        bb.set(a, Value::Int(3));
-        bb.set(a, Value::Int(4));
+        bb.set(a, Value::Int(3)).unwrap();
+        bb.set(a, Value::Int(4)).unwrap();
         assert_eq!(names(&mut t, &bb), ["a"]);
+    }
+
+    #[test]
+    fn a_write_of_another_type_is_refused_and_the_slot_keeps_its_value() {
+        let mut bb = Blackboard::new();
+        let n = bb.add_slot("n", Type::Int, Some(Value::Int(1)));
+        let e = bb.set(n, Value::Float(2.5)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "blackboard key `n` is an int, it cannot hold a float"
+        );
+        assert_eq!(bb.get(n), Some(&Value::Int(1)));
+        assert_eq!(bb.version(n), 0, "a refused write is no write");
+        let x = bb.add_slot("x", Type::Float, None);
+        bb.set(x, Value::Int(2)).unwrap();
+        assert_eq!(bb.get(x), Some(&Value::Float(2.0)), "ints widen to floats");
     }
 }

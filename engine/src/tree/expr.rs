@@ -72,7 +72,8 @@ enum Node {
     Float(f64),
     Str(String),
     Enum(u16),
-    Slot(SlotId),
+    /// A blackboard key, with the type it was compiled against (checked when read).
+    Slot(SlotId, ScalarTy),
     Not(Box<Node>),
     Neg(Box<Node>),
     Bin(BinOp, Box<Node>, Box<Node>),
@@ -95,8 +96,20 @@ enum Scalar<'a> {
 pub enum EvalError {
     #[error("blackboard key `{0}` has no value yet")]
     Unset(String),
-    #[error("blackboard key `{0}` holds a value of the wrong type")]
-    WrongType(String),
+    #[error("blackboard key `{key}` holds {found}, but the condition was checked for {expected}")]
+    WrongType {
+        key: String,
+        found: String,
+        expected: String,
+    },
+    #[error("integer overflow in `{0}`")]
+    Overflow(&'static str),
+    #[error("integer division by zero")]
+    DivisionByZero,
+    /// Operands whose types the checker did not expect: only reachable if a key changed
+    /// type behind the checker's back, which validation rules out.
+    #[error("operands of `{0}` have types the condition was not checked for")]
+    Mismatch(&'static str),
 }
 
 // ---------------------------------------------------------------- lexer
@@ -284,7 +297,7 @@ impl Expr {
     pub fn eval(&self, bb: &Blackboard) -> Result<bool, EvalError> {
         match eval(&self.root, bb)? {
             Scalar::Bool(b) => Ok(b),
-            _ => unreachable!("type-checked to bool"),
+            _ => Err(EvalError::Mismatch("condition")),
         }
     }
 }
@@ -547,7 +560,7 @@ impl<R: KeyResolver> Parser<'_, R> {
                         );
                     }
                 };
-                Typed::Known(Node::Slot(slot), sty)
+                Typed::Known(Node::Slot(slot, sty), sty)
             }
             Tok::LParen => {
                 let inner = self.or()?;
@@ -571,39 +584,66 @@ fn eval<'a>(n: &'a Node, bb: &'a Blackboard) -> Result<Scalar<'a>, EvalError> {
         Node::Float(x) => Scalar::Float(*x),
         Node::Str(s) => Scalar::Str(s),
         Node::Enum(i) => Scalar::Enum(*i),
-        Node::Slot(s) => match bb.get(*s) {
-            None => return Err(EvalError::Unset(bb.name(*s).to_string())),
-            Some(Value::Bool(b)) => Scalar::Bool(*b),
-            Some(Value::Int(i)) => Scalar::Int(*i),
-            Some(Value::Float(x)) => Scalar::Float(*x),
-            Some(Value::Str(s)) => Scalar::Str(s),
-            Some(Value::Enum(_, i)) => Scalar::Enum(*i),
-            Some(_) => return Err(EvalError::WrongType(bb.name(*s).to_string())),
-        },
+        Node::Slot(s, expected) => read_slot(bb, *s, *expected)?,
         Node::ToFloat(inner) => match eval(inner, bb)? {
             Scalar::Int(i) => Scalar::Float(i as f64),
             other => other,
         },
         Node::Not(inner) => match eval(inner, bb)? {
             Scalar::Bool(b) => Scalar::Bool(!b),
-            _ => unreachable!(),
+            _ => return Err(EvalError::Mismatch("!")),
         },
         Node::Neg(inner) => match eval(inner, bb)? {
-            Scalar::Int(i) => Scalar::Int(i.wrapping_neg()),
+            Scalar::Int(i) => Scalar::Int(i.checked_neg().ok_or(EvalError::Overflow("-"))?),
             Scalar::Float(x) => Scalar::Float(-x),
-            _ => unreachable!(),
+            _ => return Err(EvalError::Mismatch("-")),
         },
         Node::Bin(BinOp::And, l, r) => Scalar::Bool(truthy(eval(l, bb)?) && truthy(eval(r, bb)?)),
         Node::Bin(BinOp::Or, l, r) => Scalar::Bool(truthy(eval(l, bb)?) || truthy(eval(r, bb)?)),
-        Node::Bin(op, l, r) => binary(*op, eval(l, bb)?, eval(r, bb)?),
+        Node::Bin(op, l, r) => binary(*op, eval(l, bb)?, eval(r, bb)?)?,
     })
+}
+
+/// Reads a key's value as the scalar type the condition was compiled for. An int where a
+/// float is expected widens; anything else is a [`EvalError::WrongType`], never a panic.
+fn read_slot(bb: &Blackboard, s: SlotId, expected: ScalarTy) -> Result<Scalar<'_>, EvalError> {
+    let value = bb
+        .get(s)
+        .ok_or_else(|| EvalError::Unset(bb.name(s).to_string()))?;
+    Ok(match (value, expected) {
+        (Value::Bool(b), ScalarTy::Bool) => Scalar::Bool(*b),
+        (Value::Int(i), ScalarTy::Int) => Scalar::Int(*i),
+        (Value::Int(i), ScalarTy::Float) => Scalar::Float(*i as f64),
+        (Value::Float(x), ScalarTy::Float) => Scalar::Float(*x),
+        (Value::Str(s), ScalarTy::Str) => Scalar::Str(s),
+        (Value::Enum(t, i), ScalarTy::Enum(e)) if t.name == e.name => Scalar::Enum(*i),
+        _ => {
+            return Err(EvalError::WrongType {
+                key: bb.name(s).to_string(),
+                found: value.ty().with_article(),
+                expected: Type::from(expected).with_article(),
+            });
+        }
+    })
+}
+
+impl From<ScalarTy> for Type {
+    fn from(t: ScalarTy) -> Type {
+        match t {
+            ScalarTy::Bool => Type::Bool,
+            ScalarTy::Int => Type::Int,
+            ScalarTy::Float => Type::Float,
+            ScalarTy::Str => Type::Str,
+            ScalarTy::Enum(e) => Type::Enum(e),
+        }
+    }
 }
 
 fn truthy(s: Scalar) -> bool {
     matches!(s, Scalar::Bool(true))
 }
 
-fn binary<'a>(op: BinOp, l: Scalar<'a>, r: Scalar<'a>) -> Scalar<'a> {
+fn binary<'a>(op: BinOp, l: Scalar<'a>, r: Scalar<'a>) -> Result<Scalar<'a>, EvalError> {
     use std::cmp::Ordering;
     let ord: Option<Ordering> = match (l, r) {
         (Scalar::Int(a), Scalar::Int(b)) => Some(a.cmp(&b)),
@@ -613,7 +653,7 @@ fn binary<'a>(op: BinOp, l: Scalar<'a>, r: Scalar<'a>) -> Scalar<'a> {
         (Scalar::Enum(a), Scalar::Enum(b)) => Some(a.cmp(&b)),
         _ => None,
     };
-    match op {
+    Ok(match op {
         BinOp::Eq => Scalar::Bool(ord == Some(Ordering::Equal)),
         BinOp::Ne => Scalar::Bool(ord != Some(Ordering::Equal)),
         BinOp::Lt => Scalar::Bool(ord == Some(Ordering::Less)),
@@ -621,21 +661,48 @@ fn binary<'a>(op: BinOp, l: Scalar<'a>, r: Scalar<'a>) -> Scalar<'a> {
         BinOp::Gt => Scalar::Bool(ord == Some(Ordering::Greater)),
         BinOp::Ge => Scalar::Bool(matches!(ord, Some(Ordering::Greater | Ordering::Equal))),
         BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => match (l, r) {
-            (Scalar::Int(a), Scalar::Int(b)) => Scalar::Int(match op {
-                BinOp::Add => a.wrapping_add(b),
-                BinOp::Sub => a.wrapping_sub(b),
-                BinOp::Mul => a.wrapping_mul(b),
-                _ => a.checked_div(b).unwrap_or(0),
-            }),
+            (Scalar::Int(a), Scalar::Int(b)) => Scalar::Int(int_arithmetic(op, a, b)?),
             (Scalar::Float(a), Scalar::Float(b)) => Scalar::Float(match op {
                 BinOp::Add => a + b,
                 BinOp::Sub => a - b,
                 BinOp::Mul => a * b,
                 _ => a / b,
             }),
-            _ => unreachable!(),
+            _ => return Err(EvalError::Mismatch(op.symbol())),
         },
-        BinOp::And | BinOp::Or => unreachable!(),
+        BinOp::And | BinOp::Or => return Err(EvalError::Mismatch(op.symbol())),
+    })
+}
+
+/// Checked integer arithmetic: overflow and division by zero are errors, never a wrapped
+/// or made-up number.
+fn int_arithmetic(op: BinOp, a: i64, b: i64) -> Result<i64, EvalError> {
+    let r = match op {
+        BinOp::Add => a.checked_add(b),
+        BinOp::Sub => a.checked_sub(b),
+        BinOp::Mul => a.checked_mul(b),
+        _ if b == 0 => return Err(EvalError::DivisionByZero),
+        _ => a.checked_div(b),
+    };
+    r.ok_or(EvalError::Overflow(op.symbol()))
+}
+
+impl BinOp {
+    fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Or => "||",
+            BinOp::And => "&&",
+            BinOp::Eq => "==",
+            BinOp::Ne => "!=",
+            BinOp::Lt => "<",
+            BinOp::Le => "<=",
+            BinOp::Gt => ">",
+            BinOp::Ge => ">=",
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+        }
     }
 }
 
@@ -727,5 +794,65 @@ mod tests {
         let mut r = |_: &str, _: bool| Ok((s, Type::Int));
         let e = Expr::compile("{x} == 1", &mut r).unwrap();
         assert_eq!(e.eval(&bb), Err(EvalError::Unset("x".into())));
+    }
+
+    fn eval_with(src: &str, ty: Type, value: Value) -> Result<bool, EvalError> {
+        let mut bb = Blackboard::new();
+        let s = bb.add_slot("x", ty.clone(), Some(value));
+        let mut r = |_: &str, _: bool| Ok((s, ty.clone()));
+        Expr::compile(src, &mut r).unwrap().eval(&bb)
+    }
+
+    #[test]
+    fn integer_overflow_and_division_by_zero_are_errors_not_wrapped_numbers() {
+        let max = Value::Int(i64::MAX);
+        assert_eq!(
+            eval_with("{x} + 1 > 0", Type::Int, max.clone()),
+            Err(EvalError::Overflow("+"))
+        );
+        assert_eq!(
+            eval_with("{x} * 2 > 0", Type::Int, max),
+            Err(EvalError::Overflow("*"))
+        );
+        let min = Value::Int(i64::MIN);
+        assert_eq!(
+            eval_with("-{x} > 0", Type::Int, min.clone()),
+            Err(EvalError::Overflow("-"))
+        );
+        assert_eq!(
+            eval_with("{x} / -1 > 0", Type::Int, min),
+            Err(EvalError::Overflow("/"))
+        );
+        assert_eq!(
+            eval_with("1 / {x} == 0", Type::Int, Value::Int(0)),
+            Err(EvalError::DivisionByZero)
+        );
+        assert_eq!(
+            eval_with("7 / {x} == 3", Type::Int, Value::Int(2)),
+            Ok(true)
+        );
+        // Floats follow IEEE 754: 1 / 0 is infinite, not an error.
+        assert_eq!(
+            eval_with("1.0 / {x} > 1e300", Type::Float, Value::Float(0.0)),
+            Ok(true)
+        );
+    }
+
+    #[test]
+    fn a_key_holding_another_type_than_checked_is_an_error_not_a_panic() {
+        let mut bb = Blackboard::new();
+        // A slot of type `any` lets a float in where the condition was compiled for an int.
+        let s = bb.add_slot("n", Type::Any, Some(Value::Float(2.5)));
+        let mut r = |_: &str, _: bool| Ok((s, Type::Int));
+        let e = Expr::compile("{n} + 1 > 0", &mut r).unwrap().eval(&bb);
+        assert_eq!(
+            e,
+            Err(EvalError::WrongType {
+                key: "n".into(),
+                found: "a float".into(),
+                expected: "an int".into()
+            })
+        );
+        assert!(e.unwrap_err().to_string().contains("checked for an int"));
     }
 }

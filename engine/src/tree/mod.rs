@@ -15,7 +15,7 @@ pub mod value;
 
 use std::time::Duration;
 
-pub use blackboard::{Blackboard, SlotId};
+pub use blackboard::{Blackboard, SlotId, TypeMismatch};
 pub use node::{Behavior, Ctx, Halt, Node, NodeId, Observer, Status};
 pub use registry::{Registry, Resources};
 pub use value::{Pose, Type, Value, Wrench};

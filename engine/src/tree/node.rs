@@ -213,6 +213,40 @@ pub fn halt_others(nodes: &mut [Node], keep: usize, ctx: &mut Ctx) -> Halt {
     h
 }
 
+/// The child a control node is switching away from. It is halted, and until it is at rest
+/// the node ticks no other child, so two branches of one node never act together (one
+/// arm is never commanded by the branch that is stopping it and the one taking over).
+/// WhileDoElse, Switch, ReactiveSequence and ReactiveFallback share it.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Leaving(Option<usize>);
+
+impl Leaving {
+    /// One halt step of `child`; `true` if it is at rest. A child still halting is
+    /// remembered, and [`Leaving::settled`] continues its halt on the next ticks.
+    pub fn leave(&mut self, child: usize, children: &mut [Node], ctx: &mut Ctx) -> bool {
+        let done = children[child].halt(ctx) == Halt::Done;
+        match (done, self.0) {
+            (false, _) => self.0 = Some(child),
+            (true, Some(c)) if c == child => self.0 = None,
+            _ => {}
+        }
+        done
+    }
+
+    /// Continues the halt of the child being left; `true` once none is left halting.
+    pub fn settled(&mut self, children: &mut [Node], ctx: &mut Ctx) -> bool {
+        match self.0 {
+            None => true,
+            Some(c) => self.leave(c, children, ctx),
+        }
+    }
+
+    /// Forgets the child being left (after the node halted all its children).
+    pub fn clear(&mut self) {
+        self.0 = None;
+    }
+}
+
 /// A control node's pending result: after deciding, a node first halts (resets) its
 /// children and reports its result only once they are all at rest.
 #[derive(Debug, Default, Clone, Copy)]

@@ -6,7 +6,7 @@
 
 use std::marker::PhantomData;
 
-use super::blackboard::{Blackboard, SlotId};
+use super::blackboard::{Blackboard, SlotId, TypeMismatch};
 use super::value::{PortValue, Type, Value};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -209,9 +209,12 @@ impl<T: PortValue> Output<T> {
         }
     }
 
-    pub fn set(&self, bb: &mut Blackboard, v: T) {
-        if let Some(s) = self.slot {
-            bb.set(s, v.into_value());
+    /// Writes the output, if the tree connected it. Refused (see [`Blackboard::set`]) only
+    /// when the value does not fit the key, which validation rules out for typed ports.
+    pub fn set(&self, bb: &mut Blackboard, v: T) -> Result<(), TypeMismatch> {
+        match self.slot {
+            Some(s) => bb.set(s, v.into_value()),
+            None => Ok(()),
         }
     }
 

@@ -201,6 +201,26 @@ impl Value {
         }
     }
 
+    /// Whether the value may be stored where `ty` is expected ([`Type::accepts`] for a
+    /// value: ints widen to floats). Allocates nothing, unlike comparing [`Value::ty`].
+    pub fn fits(&self, ty: &Type) -> bool {
+        match (self, ty) {
+            (_, Type::Any) => true,
+            (Value::Bool(_), Type::Bool)
+            | (Value::Int(_), Type::Int | Type::Float)
+            | (Value::Float(_), Type::Float)
+            | (Value::Str(_), Type::Str)
+            | (Value::Vector(_), Type::Vector)
+            | (Value::Vec3(_), Type::Vec3)
+            | (Value::Pose(_), Type::Pose)
+            | (Value::Wrench(_), Type::Wrench) => true,
+            (Value::Enum(e, _), Type::Enum(t)) => e.name == t.name,
+            (Value::Array(items), Type::Array(t)) => items.iter().all(|v| v.fits(t)),
+            (Value::Data(n, _), Type::Data(m)) => n == m,
+            _ => false,
+        }
+    }
+
     /// Converts the value to `ty` where the conversion is implicit (int to float).
     pub fn coerce(self, ty: &Type) -> Value {
         match (self, ty) {
@@ -327,6 +347,34 @@ mod tests {
         assert!(!Type::Int.accepts(&Type::Float));
         assert!(!Type::Str.accepts(&Type::Bool));
         assert_eq!(Value::Int(3).coerce(&Type::Float), Value::Float(3.0));
+    }
+
+    #[test]
+    fn a_value_fits_the_types_that_accept_its_own() {
+        let values = [
+            Value::Bool(true),
+            Value::Int(1),
+            Value::Float(1.5),
+            Value::Str("a".into()),
+            Value::Array(vec![Value::Int(1), Value::Int(2)].into()),
+            Value::Array(Vec::new().into()),
+            Value::Enum(&STATUS_ENUM, 1),
+        ];
+        let types = [
+            Type::Bool,
+            Type::Int,
+            Type::Float,
+            Type::Str,
+            Type::Array(Box::new(Type::Float)),
+            Type::Array(Box::new(Type::Int)),
+            Type::Enum(&STATUS_ENUM),
+            Type::Any,
+        ];
+        for v in &values {
+            for t in &types {
+                assert_eq!(v.fits(t), t.accepts(&v.ty()), "{v:?} in {t}");
+            }
+        }
     }
 
     #[test]

@@ -97,7 +97,10 @@ impl Harness {
             .blackboard
             .find(key)
             .unwrap_or_else(|| panic!("no key {key}"));
-        self.tree.blackboard.set(slot, v);
+        self.tree
+            .blackboard
+            .set(slot, v)
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 
     pub fn get(&self, key: &str) -> Option<Value> {

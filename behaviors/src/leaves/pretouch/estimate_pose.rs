@@ -111,9 +111,13 @@ impl StatefulAction for EstimatePose {
                 normal: normal.into(),
             });
         }
-        self.surfaces
-            .set(ctx.bb, Value::Data(SURFACE_ESTIMATE, Arc::new(out)));
-        Status::Running
+        match self
+            .surfaces
+            .set(ctx.bb, Value::Data(SURFACE_ESTIMATE, Arc::new(out)))
+        {
+            Ok(()) => Status::Running,
+            Err(e) => fail(&self.transport, &self.name, &e.to_string()),
+        }
     }
 
     fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {

@@ -262,7 +262,9 @@ impl StatefulAction for MeasureReflectivity {
                 if travelled(&start) < ARRIVED {
                     let _ = self.view.arm.stop();
                     self.open_hand();
-                    self.reflectivity.set(ctx.bb, reflectivity);
+                    if let Err(e) = self.reflectivity.set(ctx.bb, reflectivity) {
+                        return fail(&self.transport, &self.name, &e.to_string());
+                    }
                     if self.peak <= self.detection_floor {
                         return fail(
                             &self.transport,

@@ -388,7 +388,8 @@ impl StatefulAction for PreTouchClose {
                             FINGER_NAMES[f]
                         ),
                     };
-                    self.palm.set(ctx.bb, world_pose(&snap.palm));
+                    // The close fails either way; a refused write only loses the palm pose.
+                    let _ = self.palm.set(ctx.bb, world_pose(&snap.palm));
                     self.open_hand();
                     return fail(&self.transport, &self.name, &reason);
                 }
@@ -414,7 +415,10 @@ impl StatefulAction for PreTouchClose {
         if done {
             let _ = self.view.hand.stop();
             let _ = self.view.arm.stop();
-            self.palm.set(ctx.bb, world_pose(&snap.palm));
+            if let Err(e) = self.palm.set(ctx.bb, world_pose(&snap.palm)) {
+                self.open_hand();
+                return fail(&self.transport, &self.name, &e.to_string());
+            }
             // Blind fingers count as arrived, so the close can end with the object beside
             // the hand rather than in it: a grasp needs two fingers that face each other,
             // each seeing or touching the object.
@@ -441,8 +445,13 @@ impl StatefulAction for PreTouchClose {
                 self.open_hand();
                 return fail(&self.transport, &self.name, &reason);
             }
-            self.observed_peak
-                .set(ctx.bb, self.peak / self.model.reference.peak);
+            if let Err(e) = self
+                .observed_peak
+                .set(ctx.bb, self.peak / self.model.reference.peak)
+            {
+                self.open_hand();
+                return fail(&self.transport, &self.name, &e.to_string());
+            }
             return Status::Success;
         }
         // Finger distance controller: each finger's closing speed as an actuator target a

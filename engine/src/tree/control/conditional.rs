@@ -5,7 +5,7 @@
 //! was running is halted, and the other branch starts only once it is at rest — two
 //! branches are never active together. With two children the missing else-branch fails.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Leaving, Node, Status};
 
 pub struct IfThenElse {
     children: Vec<Node>,
@@ -64,6 +64,8 @@ impl Behavior for IfThenElse {
 
 pub struct WhileDoElse {
     children: Vec<Node>,
+    /// The branch the condition turned away from, while it halts.
+    leaving: Leaving,
     finishing: Finishing,
 }
 
@@ -71,6 +73,7 @@ impl WhileDoElse {
     pub fn new(children: Vec<Node>) -> Self {
         WhileDoElse {
             children,
+            leaving: Leaving::default(),
             finishing: Finishing::default(),
         }
     }
@@ -91,7 +94,7 @@ impl Behavior for WhileDoElse {
                     .begin(Status::Failure, &mut self.children, ctx);
             }
         };
-        if other < self.children.len() && self.children[other].halt(ctx) == Halt::Pending {
+        if other < self.children.len() && !self.leaving.leave(other, &mut self.children, ctx) {
             return Status::Running;
         }
         let s = self.children[run].tick(ctx);
@@ -102,7 +105,11 @@ impl Behavior for WhileDoElse {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        self.finishing.halt(&mut self.children, ctx)
+        let h = self.finishing.halt(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.leaving.clear();
+        }
+        h
     }
 
     fn children(&self) -> &[Node] {

@@ -1,31 +1,36 @@
 //! `ReactiveSequence` and `ReactiveFallback`: re-check every child from the first, each tick.
 //!
 //! When a child is running, every other child is halted (so at most one child is active);
-//! an earlier child that changes its mind preempts a later running one. Results are
-//! reported only after the preempted children have finished halting.
+//! an earlier child that changes its mind preempts a later running one. A preemption waits
+//! for the halt: the preempting child had its one tick (that tick is how it preempted, as
+//! in BehaviorTree.CPP), then no child is ticked until the preempted one is at rest, so two
+//! children never act together. Results are reported only after the preempted children
+//! have finished halting.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_others};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Leaving, Node, Status};
 
 pub struct Reactive {
     children: Vec<Node>,
     /// `Success` for ReactiveSequence (move on when a child succeeds), `Failure` for
     /// ReactiveFallback.
     advance_on: Status,
+    /// A preempted child still halting.
+    leaving: Leaving,
     finishing: Finishing,
 }
 
 impl Reactive {
     pub fn sequence(children: Vec<Node>) -> Self {
-        Reactive {
-            children,
-            advance_on: Status::Success,
-            finishing: Finishing::default(),
-        }
+        Self::new(children, Status::Success)
     }
     pub fn fallback(children: Vec<Node>) -> Self {
+        Self::new(children, Status::Failure)
+    }
+    fn new(children: Vec<Node>, advance_on: Status) -> Self {
         Reactive {
             children,
-            advance_on: Status::Failure,
+            advance_on,
+            leaving: Leaving::default(),
             finishing: Finishing::default(),
         }
     }
@@ -36,10 +41,15 @@ impl Behavior for Reactive {
         if let Some(s) = self.finishing.poll(&mut self.children, ctx) {
             return s;
         }
+        if !self.leaving.settled(&mut self.children, ctx) {
+            return Status::Running;
+        }
         for i in 0..self.children.len() {
             let s = self.children[i].tick(ctx);
             if s == Status::Running {
-                halt_others(&mut self.children, i, ctx);
+                for j in (0..self.children.len()).filter(|j| *j != i) {
+                    self.leaving.leave(j, &mut self.children, ctx);
+                }
                 return Status::Running;
             }
             if s != self.advance_on {
@@ -51,7 +61,11 @@ impl Behavior for Reactive {
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
-        self.finishing.halt(&mut self.children, ctx)
+        let h = self.finishing.halt(&mut self.children, ctx);
+        if h == Halt::Done {
+            self.leaving.clear();
+        }
+        h
     }
 
     fn children(&self) -> &[Node] {

@@ -3,7 +3,7 @@
 //! The value is read every tick. When it selects another child than the running one, the
 //! running child is halted first and the new one starts once it is at rest.
 
-use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Leaving, Node, Status};
 use crate::tree::ports::Input;
 use crate::tree::value::Value;
 
@@ -12,6 +12,8 @@ pub struct Switch {
     cases: Vec<Value>,
     children: Vec<Node>,
     running: Option<usize>,
+    /// The child the variable turned away from, while it halts.
+    leaving: Leaving,
     finishing: Finishing,
 }
 
@@ -24,6 +26,7 @@ impl Switch {
             cases,
             children,
             running: None,
+            leaving: Leaving::default(),
             finishing: Finishing::default(),
         }
     }
@@ -46,7 +49,7 @@ impl Behavior for Switch {
             }
         };
         if let Some(r) = self.running.filter(|r| *r != selected) {
-            if self.children[r].halt(ctx) == Halt::Pending {
+            if !self.leaving.leave(r, &mut self.children, ctx) {
                 return Status::Running;
             }
             self.running = None;
@@ -64,6 +67,7 @@ impl Behavior for Switch {
         let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
             self.running = None;
+            self.leaving.clear();
         }
         h
     }

@@ -69,11 +69,12 @@ pub struct SetBlackboard {
 
 impl Behavior for SetBlackboard {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match self.value.get(ctx.bb) {
-            Ok(v) => {
-                self.key.set(ctx.bb, v);
-                Status::Success
-            }
+        let written = match self.value.get(ctx.bb) {
+            Ok(v) => self.key.set(ctx.bb, v).map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        match written {
+            Ok(()) => Status::Success,
             Err(e) => {
                 tracing::warn!("SetBlackboard: {e}");
                 Status::Failure
