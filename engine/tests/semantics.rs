@@ -138,6 +138,12 @@ fn sequence_with_memory_resumes_at_the_failed_child_also_after_a_halt() {
         s("a", "S"),
         s("b", "RF")
     ));
+    assert_eq!(h.tick(), R);
+    assert_eq!(
+        h.ticks(),
+        v(&["a:S"]),
+        "a started and succeeded: the tick is given back"
+    );
     h.tick();
     assert_eq!(h.tick(), F);
     h.calls();
@@ -445,10 +451,23 @@ fn inverter_force_success_and_force_failure_map_results() {
 }
 
 #[test]
-fn retry_reruns_a_failed_child_on_the_next_tick_until_attempts_run_out() {
+fn retry_reruns_a_failed_child_until_attempts_run_out() {
+    // A run that started and failed in one tick is retried on the next tick.
     let mut h = harness(&format!("Retry(attempts: 3, {})", s("a", "F")));
     assert_eq!([h.tick(), h.tick(), h.tick()], [R, R, F]);
     assert_eq!(h.ticks(), v(&["a:F", "a:F", "a:F"]));
+    // A run that began in an earlier tick is retried at once, in the tick it failed.
+    let mut h = harness(&format!("Retry(attempts: 3, {})", s("a", "RF")));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["a:R"]));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["a:F", "a:R"]));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.tick(), F);
+    assert_eq!(h.ticks(), v(&["a:F", "a:R", "a:F"]));
+    let mut h = harness(&format!("Retry(attempts: 0, {})", s("a", "S")));
+    assert_eq!(h.tick(), F, "no attempts: fails without ticking");
+    assert!(h.ticks().is_empty());
     let mut h = harness_with(
         "Retry(attempts: 5, Condition(if: \"{ok}\"))",
         "\"ok\": false",
@@ -466,6 +485,16 @@ fn repeat_reruns_a_succeeding_child_and_fails_on_failure() {
     assert_eq!(h.ticks(), v(&["a:S", "a:S", "a:S"]));
     let mut h = harness(&format!("Repeat(cycles: 3, {})", s("a", "F")));
     assert_eq!(h.tick(), F);
+    let mut h = harness(&format!("Repeat(cycles: 2, {})", s("a", "RS")));
+    assert_eq!([h.tick(), h.tick()], [R, R]);
+    assert_eq!(
+        h.ticks(),
+        v(&["a:R", "a:S", "a:R"]),
+        "the next run starts in the tick the last one began earlier and ended"
+    );
+    assert_eq!(h.tick(), S);
+    let mut h = harness(&format!("Repeat(cycles: 0, {})", s("a", "F")));
+    assert_eq!(h.tick(), S, "no cycles: succeeds without ticking");
 }
 
 #[test]
@@ -514,9 +543,31 @@ fn run_once_runs_its_child_once_and_remembers_across_halts() {
 }
 
 #[test]
-fn precondition_checks_every_tick_and_halts_the_child_when_it_turns_false() {
+fn precondition_checks_before_the_child_starts_then_lets_it_run() {
     let mut h = harness_with(
-        &format!("Precondition(if: \"{{ok}}\", {})", sh("a", "R", 2)),
+        &format!("Precondition(if: \"{{ok}}\", {})", s("a", "RRS")),
+        "\"ok\": true",
+        "",
+    );
+    assert_eq!(h.tick(), R);
+    h.set("ok", Value::Bool(false));
+    assert_eq!(
+        [h.tick(), h.tick()],
+        [R, S],
+        "a started: it runs to its end"
+    );
+    assert_eq!(h.ticks(), v(&["a:R", "a:R", "a:S"]));
+    assert_eq!(h.tick(), F, "the next run is checked again");
+    assert!(h.ticks().is_empty());
+}
+
+#[test]
+fn precondition_with_recheck_halts_the_child_when_it_turns_false() {
+    let mut h = harness_with(
+        &format!(
+            "Precondition(if: \"{{ok}}\", recheck: true, {})",
+            sh("a", "R", 2)
+        ),
         "\"ok\": true",
         "",
     );

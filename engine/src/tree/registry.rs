@@ -448,14 +448,16 @@ fn builtins(r: &mut Registry) {
             "Precondition",
             Deco,
             C::One,
-            "Ticks its child while the condition `if` holds (checked every tick); otherwise returns `else`, halting the child if it was running.",
+            "Checks the condition `if` before its child starts (as BehaviorTree.CPP): while it holds the child runs to its end; otherwise returns `else`. With `recheck: true` the condition is checked on every tick and a running child is halted when it turns false.",
             |a| {
                 let otherwise = status_of(&a.literal::<Value>("else")?);
-                boxed(Precondition::new(a.expr("if")?, otherwise, one(a.children)))
+                let recheck = a.literal::<bool>("recheck")?;
+                boxed(Precondition::new(a.expr("if")?, otherwise, recheck, one(a.children)))
             },
         )
         .port(PortSpec::input("if", Type::Expr, "condition over blackboard keys, e.g. \"{force} < 5.0\""))
-        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1))),
+        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1)))
+        .port(PortSpec::literal("recheck", Type::Bool, "check the condition on every tick, halting the running child when it turns false").with_default(false)),
     );
 
     r.register(NodeKind::new(

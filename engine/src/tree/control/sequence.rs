@@ -3,7 +3,9 @@
 //! All three resume at the running child on the next tick (they are not reactive). They
 //! differ in what ends them and what they remember after a failure: `Sequence` restarts
 //! from the first child; `SequenceWithMemory` retries the failed child and skips those that
-//! already succeeded, also after a halt (as BehaviorTree.CPP does).
+//! already succeeded, also after a halt (as BehaviorTree.CPP does). Like BT.CPP's, a
+//! `SequenceWithMemory` gives the tick back after a child that started and succeeded in
+//! the same tick (it returns Running and goes on with the next child on the next tick).
 
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
@@ -51,6 +53,7 @@ impl Behavior for Ordered {
             Mode::Fallback => (Status::Failure, Status::Success),
         };
         while self.current < self.children.len() {
+            let started_now = self.children[self.current].status() == Status::Idle;
             let s = self.children[self.current].tick(ctx);
             if s == Status::Running {
                 return Status::Running;
@@ -63,6 +66,12 @@ impl Behavior for Ordered {
             }
             debug_assert_eq!(s, advance_on);
             self.current += 1;
+            if self.mode == (Mode::Sequence { memory: true })
+                && started_now
+                && self.current < self.children.len()
+            {
+                return Status::Running;
+            }
         }
         self.current = 0;
         self.finishing.begin(advance_on, &mut self.children, ctx)

@@ -16,10 +16,13 @@ pub enum Kind {
     ForceSuccess,
     ForceFailure,
     /// Re-run the child after a failure, up to `attempts` runs in all (-1 = forever).
+    /// As in BehaviorTree.CPP, a run that started in this tick ends the tick (Running);
+    /// after a run that began in an earlier tick, the next one starts in this tick.
     Retry {
         attempts: i64,
     },
-    /// Re-run the child after a success, `cycles` runs in all (-1 = forever).
+    /// Re-run the child after a success, `cycles` runs in all (-1 = forever); when to
+    /// start the next run as for `Retry`.
     Repeat {
         cycles: i64,
     },
@@ -70,6 +73,37 @@ impl Decorator {
         self.child[0].halt(ctx);
         Status::Running
     }
+
+    /// Retry and Repeat: runs the child until a run ends with `until` or `limit` runs
+    /// (-1: no limit) are done. A child that started its run in this tick gets no second
+    /// start in it, so a child that finishes at once cannot spin inside one tick.
+    fn repeat(&mut self, until: Status, limit: i64, ctx: &mut Ctx) -> Status {
+        let otherwise = match until {
+            Status::Success => Status::Failure,
+            _ => Status::Success,
+        };
+        if limit == 0 {
+            return self.finish(otherwise, ctx);
+        }
+        loop {
+            let started_now = self.child[0].status() == Status::Idle;
+            let s = self.child[0].tick(ctx);
+            if s == Status::Running {
+                return s;
+            }
+            if s == until {
+                return self.finish(until, ctx);
+            }
+            self.count += 1;
+            if limit > 0 && self.count >= limit {
+                return self.finish(otherwise, ctx);
+            }
+            if started_now {
+                return self.again(ctx);
+            }
+            self.child[0].halt(ctx);
+        }
+    }
 }
 
 impl Behavior for Decorator {
@@ -95,6 +129,8 @@ impl Behavior for Decorator {
                     return if then_skip { Status::Success } else { r };
                 }
             }
+            Kind::Retry { attempts } => return self.repeat(Status::Success, attempts, ctx),
+            Kind::Repeat { cycles } => return self.repeat(Status::Failure, cycles, ctx),
             _ => {}
         }
         let s = self.child[0].tick(ctx);
@@ -106,20 +142,6 @@ impl Behavior for Decorator {
             (Kind::Inverter, _) => Status::Success,
             (Kind::ForceSuccess, _) => Status::Success,
             (Kind::ForceFailure, _) => Status::Failure,
-            (Kind::Retry { attempts }, Status::Failure) => {
-                self.count += 1;
-                if attempts < 0 || self.count < attempts {
-                    return self.again(ctx);
-                }
-                Status::Failure
-            }
-            (Kind::Repeat { cycles }, Status::Success) => {
-                self.count += 1;
-                if cycles < 0 || self.count < cycles {
-                    return self.again(ctx);
-                }
-                Status::Success
-            }
             (Kind::KeepRunningUntilFailure, Status::Success) => return self.again(ctx),
             (Kind::RunOnce { .. }, s) => {
                 self.once = Some(s);
@@ -144,23 +166,27 @@ impl Behavior for Decorator {
     }
 }
 
-/// `Precondition`: tick the child while a condition holds; otherwise return `otherwise`.
+/// `Precondition`: tick the child if a condition holds; otherwise return `otherwise`.
 ///
-/// The condition is checked every tick. If it turns false while the child is running, the
-/// child is halted and `otherwise` is returned once it is at rest. A condition that cannot
-/// be evaluated (a key not yet set) counts as false, with a warning.
+/// As in BehaviorTree.CPP, the condition is checked before the child starts, and a child
+/// that started runs to its end. With `recheck` it is checked on every tick: if it turns
+/// false while the child is running, the child is halted and `otherwise` is returned once
+/// it is at rest. A condition that cannot be evaluated (a key not yet set) counts as
+/// false, with a warning.
 pub struct Precondition {
     condition: Expr,
     otherwise: Status,
+    recheck: bool,
     child: [Node; 1],
     finishing: Finishing,
 }
 
 impl Precondition {
-    pub fn new(condition: Expr, otherwise: Status, child: Node) -> Self {
+    pub fn new(condition: Expr, otherwise: Status, recheck: bool, child: Node) -> Self {
         Precondition {
             condition,
             otherwise,
+            recheck,
             child: [child],
             finishing: Finishing::default(),
         }
@@ -172,10 +198,12 @@ impl Behavior for Precondition {
         if let Some(s) = self.finishing.poll(&mut self.child, ctx) {
             return s;
         }
-        let holds = self.condition.eval(ctx.bb).unwrap_or_else(|e| {
-            tracing::warn!("Precondition: {e}; treating the condition as false");
-            false
-        });
+        let started = self.child[0].status() != Status::Idle;
+        let holds = (started && !self.recheck)
+            || self.condition.eval(ctx.bb).unwrap_or_else(|e| {
+                tracing::warn!("Precondition: {e}; treating the condition as false");
+                false
+            });
         if !holds {
             return self.finishing.begin(self.otherwise, &mut self.child, ctx);
         }

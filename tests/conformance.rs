@@ -1,0 +1,987 @@
+//! Conformance with BehaviorTree.CPP v4, checked against BT.CPP itself.
+//!
+//! Every case is one tree, written once as a [`Spec`] and rendered both as a tendon RON tree
+//! and as BT.CPP v4 XML. Both engines run it with the same scripted leaf results and the
+//! same blackboard changes between ticks; after every tick and every halt the test compares
+//! the root's result, which scripted leaves were ticked or halted (in order), and the
+//! status of every node. BT.CPP runs in `conformance/btcpp_runner.py` over the PyPI package
+//! `behaviortreepy` (BT.CPP 4.8.2), installed into `target/btcpp-venv` by `.ci/run` (or by
+//! this test on first use).
+//!
+//! Where tendon deliberately differs, a case says so ([`Case::differs`]) and the test
+//! checks that it *does* differ there, so a stale exception cannot hide a regression.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value as Json, json};
+use tendon::tree::leaf::scripted::{Call, CallLog};
+use tendon::tree::{Halt, Registry, Status, Value};
+
+/// A tree both engines can run. Leaves are scripted (`Scripted` in both) or conditions on
+/// a boolean key (`Condition` / `ScriptCondition`).
+#[derive(Clone, Debug)]
+enum Spec {
+    /// A control node whose kind has the same name in both engines.
+    Control(&'static str, Vec<Spec>),
+    Parallel(i64, i64, Vec<Spec>),
+    /// Switch on the int key `v`, with cases 1 and 2 and a default.
+    Switch(Vec<Spec>),
+    /// A decorator whose kind has the same name in both engines and no ports.
+    Decorator(&'static str, Box<Spec>),
+    Retry(i64, Box<Spec>),
+    Repeat(i64, Box<Spec>),
+    /// Runs its child while the bool key holds, else returns Failure.
+    Precondition(&'static str, Box<Spec>),
+    RunOnce(Box<Spec>),
+    Leaf(String, Vec<Status>),
+    Condition(&'static str),
+    AlwaysSuccess,
+    AlwaysFailure,
+}
+
+const KEYS: [&str; 2] = ["ok", "go"];
+
+impl Spec {
+    fn ron(&self, out: &mut String) {
+        let children = |out: &mut String, c: &[Spec]| {
+            out.push('[');
+            for (i, s) in c.iter().enumerate() {
+                if i > 0 {
+                    out.push_str(", ");
+                }
+                s.ron(out);
+            }
+            out.push(']');
+        };
+        match self {
+            Spec::Control(kind, c) => {
+                write!(out, "{kind}(").unwrap();
+                children(out, c);
+                out.push(')');
+            }
+            Spec::Parallel(s, f, c) => {
+                write!(out, "Parallel(success_count: {s}, failure_count: {f}, ").unwrap();
+                children(out, c);
+                out.push(')');
+            }
+            Spec::Switch(c) => {
+                out.push_str("Switch(variable: \"{v}\", cases: [1, 2], ");
+                children(out, c);
+                out.push(')');
+            }
+            Spec::Decorator(kind, c) => {
+                write!(out, "{kind}(").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::Retry(n, c) => {
+                write!(out, "Retry(attempts: {n}, child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::Repeat(n, c) => {
+                write!(out, "Repeat(cycles: {n}, child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::Precondition(key, c) => {
+                write!(out, "Precondition(if: \"{{{key}}}\", child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::RunOnce(c) => {
+                out.push_str("RunOnce(then_skip: false, child: ");
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::Leaf(name, script) => {
+                let results: Vec<&str> = script.iter().map(|s| s.as_str()).collect();
+                write!(
+                    out,
+                    "Scripted(name: \"{name}\", results: [{}])",
+                    results.join(", ")
+                )
+                .unwrap();
+            }
+            Spec::Condition(key) => write!(out, "Condition(if: \"{{{key}}}\")").unwrap(),
+            Spec::AlwaysSuccess => out.push_str("AlwaysSuccess"),
+            Spec::AlwaysFailure => out.push_str("AlwaysFailure"),
+        }
+    }
+
+    fn xml(&self, out: &mut String) {
+        let tag = |out: &mut String, open: &str, c: &[Spec], close: &str| {
+            write!(out, "<{open}>").unwrap();
+            for s in c {
+                s.xml(out);
+            }
+            write!(out, "</{close}>").unwrap();
+        };
+        match self {
+            Spec::Control(kind, c) => tag(out, kind, c, kind),
+            Spec::Parallel(s, f, c) => tag(
+                out,
+                &format!("Parallel success_count=\"{s}\" failure_count=\"{f}\""),
+                c,
+                "Parallel",
+            ),
+            Spec::Switch(c) => tag(
+                out,
+                "Switch2 variable=\"{v}\" case_1=\"1\" case_2=\"2\"",
+                c,
+                "Switch2",
+            ),
+            Spec::Decorator(kind, c) => tag(out, kind, std::slice::from_ref(c), kind),
+            Spec::Retry(n, c) => tag(
+                out,
+                &format!("RetryUntilSuccessful num_attempts=\"{n}\""),
+                std::slice::from_ref(c),
+                "RetryUntilSuccessful",
+            ),
+            Spec::Repeat(n, c) => tag(
+                out,
+                &format!("Repeat num_cycles=\"{n}\""),
+                std::slice::from_ref(c),
+                "Repeat",
+            ),
+            Spec::Precondition(key, c) => tag(
+                out,
+                &format!("Precondition if=\"{key}\" else=\"FAILURE\""),
+                std::slice::from_ref(c),
+                "Precondition",
+            ),
+            Spec::RunOnce(c) => tag(
+                out,
+                "RunOnce then_skip=\"false\"",
+                std::slice::from_ref(c),
+                "RunOnce",
+            ),
+            Spec::Leaf(name, script) => {
+                let results: Vec<&str> = script.iter().map(|s| btcpp_status(*s)).collect();
+                write!(
+                    out,
+                    "<Scripted name=\"{name}\" results=\"{}\"/>",
+                    results.join(";")
+                )
+                .unwrap();
+            }
+            Spec::Condition(key) => write!(out, "<ScriptCondition code=\"{key}\"/>").unwrap(),
+            Spec::AlwaysSuccess => out.push_str("<AlwaysSuccess/>"),
+            Spec::AlwaysFailure => out.push_str("<AlwaysFailure/>"),
+        }
+    }
+
+    /// The blackboard keys the tree reads.
+    fn keys(&self) -> std::collections::BTreeSet<&'static str> {
+        let mut out = std::collections::BTreeSet::new();
+        self.visit(&mut |s| match s {
+            Spec::Condition(k) | Spec::Precondition(k, _) => {
+                out.insert(*k);
+            }
+            Spec::Switch(_) => {
+                out.insert("v");
+            }
+            _ => {}
+        });
+        out
+    }
+
+    fn visit(&self, f: &mut dyn FnMut(&Spec)) {
+        f(self);
+        match self {
+            Spec::Control(_, c) | Spec::Parallel(_, _, c) | Spec::Switch(c) => {
+                c.iter().for_each(|c| c.visit(f))
+            }
+            Spec::Decorator(_, c)
+            | Spec::Retry(_, c)
+            | Spec::Repeat(_, c)
+            | Spec::Precondition(_, c)
+            | Spec::RunOnce(c) => c.visit(f),
+            _ => {}
+        }
+    }
+
+    /// Each node's kind and its place under its parent, in pre-order (node ids).
+    fn layout(&self) -> Vec<Place> {
+        fn go(s: &Spec, parent: Option<usize>, index: usize, out: &mut Vec<Place>) {
+            let mut kinds = Vec::new();
+            s.kinds(&mut kinds);
+            let me = out.len();
+            out.push(Place {
+                parent: parent.map(|p| (out[p].kind, index)),
+                kind: kinds[0],
+            });
+            let children: Vec<&Spec> = match s {
+                Spec::Control(_, c) | Spec::Parallel(_, _, c) | Spec::Switch(c) => {
+                    c.iter().collect()
+                }
+                Spec::Decorator(_, c)
+                | Spec::Retry(_, c)
+                | Spec::Repeat(_, c)
+                | Spec::Precondition(_, c)
+                | Spec::RunOnce(c) => vec![&**c],
+                _ => vec![],
+            };
+            for (i, c) in children.into_iter().enumerate() {
+                go(c, Some(me), i, out);
+            }
+        }
+        let mut out = Vec::new();
+        go(self, None, 0, &mut out);
+        out
+    }
+
+    fn kinds_used(&self) -> Vec<&'static str> {
+        let mut k = Vec::new();
+        self.kinds(&mut k);
+        k
+    }
+
+    /// The node kinds used, for the coverage check.
+    fn kinds(&self, out: &mut Vec<&'static str>) {
+        let (kind, children): (&'static str, Vec<&Spec>) = match self {
+            Spec::Control(k, c) => (k, c.iter().collect()),
+            Spec::Parallel(_, _, c) => ("Parallel", c.iter().collect()),
+            Spec::Switch(c) => ("Switch", c.iter().collect()),
+            Spec::Decorator(k, c) => (k, vec![&**c]),
+            Spec::Retry(_, c) => ("Retry", vec![&**c]),
+            Spec::Repeat(_, c) => ("Repeat", vec![&**c]),
+            Spec::Precondition(_, c) => ("Precondition", vec![&**c]),
+            Spec::RunOnce(c) => ("RunOnce", vec![&**c]),
+            Spec::Leaf(..) => ("Scripted", vec![]),
+            Spec::Condition(_) => ("Condition", vec![]),
+            Spec::AlwaysSuccess => ("AlwaysSuccess", vec![]),
+            Spec::AlwaysFailure => ("AlwaysFailure", vec![]),
+        };
+        out.push(kind);
+        for c in children {
+            c.kinds(out);
+        }
+    }
+}
+
+fn btcpp_status(s: Status) -> &'static str {
+    match s {
+        Status::Idle => "IDLE",
+        Status::Running => "RUNNING",
+        Status::Success => "SUCCESS",
+        Status::Failure => "FAILURE",
+        Status::Halting => "HALTING",
+    }
+}
+
+/// A node's kind and, but for the root, its parent's kind and its index among the siblings.
+struct Place {
+    kind: &'static str,
+    parent: Option<(&'static str, usize)>,
+}
+
+impl Place {
+    /// Where BT.CPP leaves a finished child at its result when the parent finishes or is
+    /// reset, and tendon resets it (tendon starts every run from Idle): the children of a
+    /// SequenceWithMemory that succeeded before one failed, and the failed condition of
+    /// an IfThenElse without an else branch. The difference is in the status only: neither
+    /// engine ticks such a child again before resetting it.
+    fn left_unreset_by_btcpp(&self) -> bool {
+        matches!(
+            self.parent,
+            Some(("SequenceWithMemory", _)) | Some(("IfThenElse", 0))
+        )
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Step {
+    Tick,
+    Set(&'static str, bool),
+    SetV(i64),
+    Halt,
+}
+
+struct Case {
+    name: String,
+    tree: Spec,
+    steps: Vec<Step>,
+    /// Why tendon deliberately differs from BT.CPP on this tree (the test then checks that
+    /// the two do differ).
+    differs: Option<&'static str>,
+}
+
+impl Case {
+    fn new(name: String, tree: Spec, steps: Vec<Step>) -> Case {
+        // tendon refuses initial values nobody reads (most likely typos): keep the keys,
+        // and the changes of keys, that the tree uses.
+        let used = tree.keys();
+        let steps = steps
+            .into_iter()
+            .filter(|s| match s {
+                Step::Set(k, _) => used.contains(k),
+                Step::SetV(_) => used.contains("v"),
+                _ => true,
+            })
+            .collect();
+        Case {
+            name,
+            tree,
+            steps,
+            differs: None,
+        }
+    }
+
+    fn ron(&self) -> String {
+        let mut root = String::new();
+        self.tree.ron(&mut root);
+        let initial: Vec<String> = self
+            .tree
+            .keys()
+            .into_iter()
+            .map(|k| match k {
+                "v" => "\"v\": 0".to_string(),
+                "ok" => "\"ok\": true".to_string(),
+                k => format!("\"{k}\": false"),
+            })
+            .collect();
+        format!(
+            "Tendon(main: \"Main\", blackboard: {{{}}}, trees: {{\"Main\": {root}}})",
+            initial.join(", ")
+        )
+    }
+
+    fn xml(&self) -> String {
+        let mut root = String::new();
+        self.tree.xml(&mut root);
+        format!(
+            "<root BTCPP_format=\"4\" main_tree_to_execute=\"Main\">\
+             <BehaviorTree ID=\"Main\">{root}</BehaviorTree></root>"
+        )
+    }
+
+    fn btcpp_input(&self) -> Json {
+        let steps: Vec<Json> = self
+            .steps
+            .iter()
+            .map(|s| match s {
+                Step::Tick => json!({"tick": true}),
+                Step::Halt => json!({"halt": true}),
+                Step::Set(k, b) => json!({"set": {*k: {"type": "bool", "value": b}}}),
+                // BT.CPP's Switch reads its variable as a string.
+                Step::SetV(v) => json!({"set": {"v": {"type": "string", "value": v.to_string()}}}),
+            })
+            .collect();
+        json!({
+            "name": self.name,
+            "xml": self.xml(),
+            "blackboard": {
+                "ok": {"type": "bool", "value": true},
+                "go": {"type": "bool", "value": false},
+                "v": {"type": "string", "value": "0"},
+            },
+            "steps": steps,
+        })
+    }
+}
+
+/// What one engine did in one step.
+#[derive(Debug, PartialEq)]
+struct Observed {
+    root: String,
+    calls: Vec<String>,
+    statuses: Vec<String>,
+}
+
+/// Runs a case in tendon.
+fn run_tendon(case: &Case) -> Result<Vec<Observed>, String> {
+    let log = CallLog::default();
+    let mut registry = Registry::with_builtins();
+    registry.resources.insert(log.clone());
+    let mut task = tendon::file::load_str(Path::new("case.ron"), &case.ron(), &registry, None)
+        .map_err(|e| e.to_string())?;
+    let tree = &mut task.tree;
+    let mut now = Duration::ZERO;
+    let mut out = Vec::new();
+    for step in &case.steps {
+        now += Duration::from_millis(10);
+        let root = match step {
+            Step::Tick => btcpp_status(tree.tick(now, None)),
+            Step::Halt => match tree.halt(now, None) {
+                Halt::Done => "IDLE",
+                Halt::Pending => "HALTING",
+            },
+            Step::Set(k, b) => {
+                let slot = tree.blackboard.find(k).expect("the case's keys exist");
+                tree.blackboard
+                    .set(slot, Value::Bool(*b))
+                    .map_err(|e| e.to_string())?;
+                continue;
+            }
+            Step::SetV(v) => {
+                let slot = tree.blackboard.find("v").expect("the case's keys exist");
+                tree.blackboard
+                    .set(slot, Value::Int(*v))
+                    .map_err(|e| e.to_string())?;
+                continue;
+            }
+        };
+        let calls = log
+            .take()
+            .into_iter()
+            .filter_map(|c| match c {
+                Call::Tick(n, s) => Some(format!("{n}:{}", &s.as_str()[..1])),
+                Call::Halt(n, Halt::Done) => Some(format!("{n}:halt")),
+                Call::Halt(n, Halt::Pending) => Some(format!("{n}:halt…")),
+                // BT.CPP calls nothing when it resets a leaf that has finished.
+                Call::Reset(_) => None,
+            })
+            .collect();
+        let statuses = tree
+            .statuses()
+            .into_iter()
+            .map(|s| btcpp_status(s).to_string())
+            .collect();
+        out.push(Observed {
+            root: root.to_string(),
+            calls,
+            statuses,
+        });
+    }
+    Ok(out)
+}
+
+/// The BT.CPP runs of every case, in order.
+fn run_btcpp(cases: &[Case]) -> Vec<Result<Vec<Observed>, String>> {
+    let python = btcpp_python();
+    let runner = Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_runner.py");
+    let input = json!({"cases": cases.iter().map(Case::btcpp_input).collect::<Vec<_>>()});
+    let mut child = Command::new(&python)
+        .arg(&runner)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+    child
+        .stdin
+        .take()
+        .expect("piped")
+        .write_all(input.to_string().as_bytes())
+        .expect("write the cases");
+    let output = child.wait_with_output().expect("the runner ends");
+    assert!(
+        output.status.success(),
+        "the BT.CPP runner failed: {}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let result: Json = serde_json::from_slice(&output.stdout).expect("the runner writes JSON");
+    eprintln!(
+        "BehaviorTree.CPP {} (behaviortreepy {})",
+        result["btcpp_version"], result["behaviortreepy_version"]
+    );
+    let results = result["cases"].as_array().expect("cases");
+    assert_eq!(results.len(), cases.len());
+    results
+        .iter()
+        .map(|r| {
+            if let Some(e) = r["error"].as_str() {
+                return Err(e.to_string());
+            }
+            Ok(r["steps"]
+                .as_array()
+                .expect("steps")
+                .iter()
+                .filter(|s| s["kind"] == "tick" || s["kind"] == "halt")
+                .map(|s| {
+                    let strings = |v: &Json| -> Vec<String> {
+                        v.as_array()
+                            .map(|a| {
+                                a.iter()
+                                    .map(|x| x.as_str().unwrap_or("?").to_string())
+                                    .collect()
+                            })
+                            .unwrap_or_default()
+                    };
+                    Observed {
+                        root: s["root"].as_str().unwrap_or("?").to_string(),
+                        calls: strings(&s["calls"]),
+                        statuses: strings(&s["statuses"]),
+                    }
+                })
+                .collect())
+        })
+        .collect()
+}
+
+/// The Python with `behaviortreepy`: `TENDON_BTCPP_PYTHON`, else `target/btcpp-venv`,
+/// created here if it does not exist yet.
+fn btcpp_python() -> PathBuf {
+    if let Some(p) = std::env::var_os("TENDON_BTCPP_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/btcpp-venv");
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        let run = |cmd: &mut Command| {
+            let st = cmd.status().expect("python3 runs");
+            assert!(st.success(), "{cmd:?} failed: {st}");
+        };
+        run(Command::new("python3").arg("-m").arg("venv").arg(&venv));
+        run(Command::new(&python).args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "behaviortreepy==0.1.4",
+        ]));
+    }
+    python
+}
+
+// ------------------------------------------------------------------ the cases
+
+fn leaf(name: &str, script: &str) -> Spec {
+    Spec::Leaf(
+        name.to_string(),
+        script
+            .chars()
+            .map(|c| match c {
+                'R' => Status::Running,
+                'S' => Status::Success,
+                _ => Status::Failure,
+            })
+            .collect(),
+    )
+}
+
+fn ticks(n: usize) -> Vec<Step> {
+    let mut s = vec![Step::Tick; n];
+    s.push(Step::Halt);
+    s
+}
+
+/// Trees written by hand, one or more per built-in, on the paths that tell the nodes apart.
+fn written_cases() -> Vec<Case> {
+    use Spec::*;
+    use Step::{Set, Tick};
+    let case = |name: &str, tree: Spec, steps: Vec<Step>| Case::new(name.to_string(), tree, steps);
+    let b = |s: Spec| Box::new(s);
+    vec![
+        case(
+            "sequence",
+            Control(
+                "Sequence",
+                vec![leaf("a", "RS"), leaf("b", "RRS"), leaf("c", "F")],
+            ),
+            ticks(6),
+        ),
+        case(
+            "sequence_with_memory",
+            Control(
+                "SequenceWithMemory",
+                vec![leaf("a", "S"), leaf("b", "RF"), leaf("c", "S")],
+            ),
+            ticks(6),
+        ),
+        case(
+            "fallback",
+            Control(
+                "Fallback",
+                vec![leaf("a", "RF"), leaf("b", "F"), leaf("c", "RS")],
+            ),
+            ticks(5),
+        ),
+        case(
+            "reactive_sequence_condition_turns_false",
+            Control("ReactiveSequence", vec![Condition("ok"), leaf("a", "R")]),
+            vec![
+                Tick,
+                Tick,
+                Set("ok", false),
+                Tick,
+                Set("ok", true),
+                Tick,
+                Step::Halt,
+            ],
+        ),
+        case(
+            "reactive_sequence_preempted_by_an_earlier_child",
+            Control(
+                "ReactiveSequence",
+                vec![
+                    Control("Fallback", vec![Condition("ok"), leaf("wait", "R")]),
+                    leaf("b", "R"),
+                ],
+            ),
+            vec![Tick, Set("ok", false), Tick, Tick, Step::Halt],
+        ),
+        case(
+            "reactive_fallback",
+            Control("ReactiveFallback", vec![Condition("go"), leaf("a", "RRS")]),
+            vec![Tick, Tick, Set("go", true), Tick, Tick, Step::Halt],
+        ),
+        case(
+            "parallel_threshold",
+            Parallel(
+                2,
+                2,
+                vec![leaf("a", "RS"), leaf("b", "RRS"), leaf("c", "R")],
+            ),
+            ticks(4),
+        ),
+        case(
+            "parallel_failure",
+            Parallel(-1, 1, vec![leaf("a", "RRF"), leaf("b", "R")]),
+            ticks(4),
+        ),
+        case(
+            "if_then_else",
+            Control(
+                "IfThenElse",
+                vec![leaf("c", "RF"), leaf("then", "S"), leaf("else", "RS")],
+            ),
+            ticks(5),
+        ),
+        case(
+            "while_do_else_switches_branch",
+            Control(
+                "WhileDoElse",
+                vec![Condition("ok"), leaf("do", "R"), leaf("else", "R")],
+            ),
+            vec![
+                Tick,
+                Tick,
+                Set("ok", false),
+                Tick,
+                Tick,
+                Set("ok", true),
+                Tick,
+                Step::Halt,
+            ],
+        ),
+        case(
+            "switch_changes_case",
+            Switch(vec![
+                leaf("one", "R"),
+                leaf("two", "R"),
+                leaf("default", "R"),
+            ]),
+            vec![
+                Tick,
+                Step::SetV(1),
+                Tick,
+                Tick,
+                Step::SetV(2),
+                Tick,
+                Step::SetV(7),
+                Tick,
+                Step::Halt,
+            ],
+        ),
+        case(
+            "inverter_force",
+            Control(
+                "Sequence",
+                vec![
+                    Decorator("Inverter", b(leaf("a", "RF"))),
+                    Decorator("ForceSuccess", b(leaf("b", "F"))),
+                    Decorator("ForceFailure", b(leaf("c", "RS"))),
+                ],
+            ),
+            ticks(4),
+        ),
+        case(
+            "retry_of_a_failing_leaf",
+            Retry(3, b(leaf("a", "F"))),
+            ticks(5),
+        ),
+        case(
+            "retry_of_a_running_leaf_that_fails",
+            Retry(3, b(leaf("a", "RF"))),
+            ticks(6),
+        ),
+        case(
+            "repeat_of_a_running_leaf",
+            Repeat(3, b(leaf("a", "RS"))),
+            ticks(6),
+        ),
+        case(
+            "repeat_of_a_succeeding_leaf",
+            Repeat(2, b(leaf("a", "S"))),
+            ticks(4),
+        ),
+        case(
+            "keep_running_until_failure",
+            Decorator("KeepRunningUntilFailure", b(leaf("a", "RS"))),
+            ticks(4),
+        ),
+        case(
+            "run_once",
+            Repeat(3, b(RunOnce(b(leaf("a", "RS"))))),
+            ticks(5),
+        ),
+        case(
+            "precondition",
+            Precondition("ok", b(leaf("a", "RRS"))),
+            vec![
+                Tick,
+                Set("ok", false),
+                Tick,
+                Set("ok", true),
+                Tick,
+                Tick,
+                Tick,
+                Step::Halt,
+            ],
+        ),
+        case(
+            "halt_mid_run",
+            Control("Sequence", vec![leaf("a", "S"), leaf("b", "R")]),
+            vec![Tick, Step::Halt, Tick, Step::Halt],
+        ),
+        Case {
+            differs: Some(
+                "BT.CPP does not reset WhileDoElse's condition while a branch runs, so a \
+                 stateful (Running-capable) condition keeps its first result; tendon \
+                 re-checks it every tick",
+            ),
+            ..case(
+                "while_do_else_with_a_stateful_condition",
+                Control(
+                    "WhileDoElse",
+                    vec![leaf("c", "S"), leaf("do", "R"), leaf("else", "R")],
+                ),
+                ticks(3),
+            )
+        },
+        Case {
+            differs: Some(
+                "BT.CPP's IfThenElse without an else branch leaves a failed condition at \
+                 Failure, so a stateful condition returns that result on the next run \
+                 without being ticked; tendon resets it and ticks it again",
+            ),
+            ..case(
+                "if_then_else_with_a_stateful_condition",
+                Control(
+                    "Fallback",
+                    vec![
+                        Control("IfThenElse", vec![leaf("c", "FS"), leaf("then", "S")]),
+                        leaf("other", "F"),
+                    ],
+                ),
+                ticks(3),
+            )
+        },
+        Case {
+            differs: Some(
+                "BT.CPP's Precondition does not forget on halt that its child started, so \
+                 the next run skips the check; tendon checks before every start",
+            ),
+            ..case(
+                "precondition_after_a_halt",
+                Precondition("ok", b(leaf("a", "R"))),
+                vec![Tick, Step::Halt, Set("ok", false), Tick, Step::Halt],
+            )
+        },
+        case(
+            "always",
+            Control("Fallback", vec![AlwaysFailure, AlwaysSuccess]),
+            ticks(2),
+        ),
+    ]
+}
+
+/// Random trees over the same kinds, with random scripts and blackboard changes.
+fn generated_cases(n: usize, seed: u64) -> Vec<Case> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let mut names = 0;
+            let tree = random_tree(&mut rng, 0, &mut names);
+            let mut steps = Vec::new();
+            for _ in 0..rng.random_range(4..12) {
+                match rng.random_range(0..10) {
+                    0 | 1 => steps.push(Step::Set(
+                        KEYS[rng.random_range(0..KEYS.len())],
+                        rng.random_bool(0.5),
+                    )),
+                    2 => steps.push(Step::SetV(rng.random_range(0..3))),
+                    3 => steps.push(Step::Halt),
+                    _ => {}
+                }
+                steps.push(Step::Tick);
+            }
+            steps.push(Step::Halt);
+            // BT.CPP's Precondition skips its check after a halt (see the written case
+            // `precondition_after_a_halt`): halt such trees only at the end.
+            let has_precondition = tree.kinds_used().contains(&"Precondition");
+            let last = steps.len() - 1;
+            let steps = steps
+                .into_iter()
+                .enumerate()
+                .filter(|(i, s)| !(has_precondition && matches!(s, Step::Halt) && *i != last))
+                .map(|(_, s)| s)
+                .collect();
+            Case::new(format!("generated_{seed}_{i}"), tree, steps)
+        })
+        .collect()
+}
+
+fn random_tree(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
+    let leafy = depth >= 3 || rng.random_bool(0.25 + 0.2 * depth as f64);
+    if leafy {
+        return match rng.random_range(0..10) {
+            0 | 1 => Spec::Condition(KEYS[rng.random_range(0..KEYS.len())]),
+            2 => Spec::AlwaysSuccess,
+            3 => Spec::AlwaysFailure,
+            _ => {
+                *names += 1;
+                let len = rng.random_range(1..4);
+                let script: String = (0..len)
+                    .map(|_| ['R', 'R', 'S', 'F'][rng.random_range(0..4)])
+                    .collect();
+                leaf(&format!("l{names}"), &script)
+            }
+        };
+    }
+    let n = rng.random_range(1..4);
+    let kids = |rng: &mut ChaCha8Rng, n: usize, names: &mut usize| -> Vec<Spec> {
+        (0..n).map(|_| random_tree(rng, depth + 1, names)).collect()
+    };
+    let one =
+        |rng: &mut ChaCha8Rng, names: &mut usize| Box::new(random_tree(rng, depth + 1, names));
+    match rng.random_range(0..15) {
+        0 => Spec::Control("Sequence", kids(rng, n, names)),
+        1 => Spec::Control("SequenceWithMemory", kids(rng, n, names)),
+        2 => Spec::Control("Fallback", kids(rng, n, names)),
+        3 => Spec::Control("ReactiveSequence", kids(rng, n, names)),
+        4 => Spec::Control("ReactiveFallback", kids(rng, n, names)),
+        5 => {
+            let s = rng.random_range(1..=n as i64);
+            let f = rng.random_range(1..=n as i64);
+            Spec::Parallel(s, f, kids(rng, n, names))
+        }
+        6 | 7 => {
+            // BT.CPP does not reset these nodes' condition child, so a scripted (stateful)
+            // condition keeps its first result (see the written cases
+            // `..._with_a_stateful_condition`): the condition is a condition leaf.
+            let key = KEYS[rng.random_range(0..KEYS.len())];
+            let mut c = vec![Spec::Condition(key)];
+            let (kind, branches) = match rng.random_bool(0.5) {
+                true => ("IfThenElse", rng.random_range(1..3)),
+                false => ("WhileDoElse", 2),
+            };
+            c.extend(kids(rng, branches, names));
+            Spec::Control(kind, c)
+        }
+        8 => Spec::Switch(kids(rng, 3, names)),
+        9 => {
+            let kind = ["Inverter", "ForceSuccess", "ForceFailure"][rng.random_range(0..3)];
+            Spec::Decorator(kind, one(rng, names))
+        }
+        10 => Spec::Retry(n as i64, one(rng, names)),
+        11 => Spec::Repeat(n as i64, one(rng, names)),
+        12 => Spec::Decorator("KeepRunningUntilFailure", one(rng, names)),
+        13 => {
+            let key = KEYS[rng.random_range(0..KEYS.len())];
+            Spec::Precondition(key, one(rng, names))
+        }
+        _ => Spec::RunOnce(one(rng, names)),
+    }
+}
+
+// ------------------------------------------------------------------ the test
+
+#[test]
+fn tendon_runs_every_case_as_behaviortree_cpp_does() {
+    let mut cases = written_cases();
+    cases.extend(generated_cases(120, 1));
+    let btcpp = run_btcpp(&cases);
+    let mut compared_steps = 0;
+    let mut unreset = 0;
+    let mut mismatches = Vec::new();
+    let mut kinds = Vec::new();
+    for (case, theirs) in cases.iter().zip(btcpp) {
+        case.tree.kinds(&mut kinds);
+        let ours = run_tendon(case);
+        let verdict = match (&ours, &theirs) {
+            (Ok(o), Ok(t)) => first_difference(o, t, &case.tree.layout(), &mut unreset),
+            (Err(e), _) => Some(format!("tendon refused the tree: {e}")),
+            (_, Err(e)) => Some(format!("BT.CPP refused the tree: {e}")),
+        };
+        compared_steps += ours.as_ref().map(Vec::len).unwrap_or(0);
+        match (verdict, case.differs) {
+            (None, None) | (Some(_), Some(_)) => {}
+            (Some(d), None) => mismatches.push(format!(
+                "--- {}\n{}\n{}\n{d}",
+                case.name,
+                case.ron(),
+                case.xml()
+            )),
+            (None, Some(why)) => mismatches.push(format!(
+                "--- {}: expected to differ ({why}), but tendon now agrees with BT.CPP",
+                case.name
+            )),
+        }
+    }
+    kinds.sort();
+    kinds.dedup();
+    println!(
+        "compared {} trees, {compared_steps} ticks and halts, over {} node kinds: {}",
+        cases.len(),
+        kinds.len(),
+        kinds.join(", ")
+    );
+    println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
+    assert!(
+        mismatches.is_empty(),
+        "{} of {} trees differ from BT.CPP:\n{}",
+        mismatches.len(),
+        cases.len(),
+        mismatches.join("\n")
+    );
+}
+
+/// The first step at which the two runs differ, described.
+fn first_difference(
+    ours: &[Observed],
+    theirs: &[Observed],
+    layout: &[Place],
+    unreset: &mut usize,
+) -> Option<String> {
+    if ours.len() != theirs.len() {
+        return Some(format!(
+            "tendon ran {} steps, BT.CPP {}",
+            ours.len(),
+            theirs.len()
+        ));
+    }
+    for (i, (o, t)) in ours.iter().zip(theirs).enumerate() {
+        // A finished root goes back to Idle in BT.CPP; tendon keeps its result.
+        let root_done = matches!(o.root.as_str(), "SUCCESS" | "FAILURE");
+        let statuses_agree = o.statuses.len() == t.statuses.len()
+            && o.statuses.len() == layout.len()
+            && o.statuses
+                .iter()
+                .zip(&t.statuses)
+                .enumerate()
+                .all(|(n, (a, b))| {
+                    let stale = a == "IDLE"
+                        && matches!(b.as_str(), "SUCCESS" | "FAILURE")
+                        && layout[n].left_unreset_by_btcpp();
+                    *unreset += stale as usize;
+                    a == b || stale || (n == 0 && root_done && b == "IDLE" && *a == o.root)
+                });
+        if o.root != t.root || o.calls != t.calls || !statuses_agree {
+            return Some(format!(
+                "step {i}:\n  tendon: {} {:?} {:?}\n  BT.CPP: {} {:?} {:?}",
+                o.root, o.calls, o.statuses, t.root, t.calls, t.statuses
+            ));
+        }
+    }
+    None
+}
