@@ -406,7 +406,7 @@ fn try_catch_runs_the_cleanup_after_a_failure_and_then_fails() {
 #[test]
 fn try_catch_runs_the_cleanup_when_halted_and_the_halt_waits_for_it() {
     let mut h = harness(&format!(
-        "TryCatch([{}, {}])",
+        "TryCatch(catch_on_halt: true, [{}, {}])",
         s("a", "R"),
         s("clean", "RS")
     ));
@@ -419,15 +419,44 @@ fn try_catch_runs_the_cleanup_when_halted_and_the_halt_waits_for_it() {
         h.calls(),
         v(&["a:halt", "clean:R", "clean:S", "clean:reset"])
     );
+    let mut h = harness(&format!("TryCatch([{}, {}])", s("a", "R"), s("clean", "S")));
+    h.tick();
+    h.calls();
+    assert_eq!(
+        h.halt(),
+        Halt::Done,
+        "catch_on_halt is off by default, as in BT.CPP"
+    );
+    assert_eq!(h.calls(), v(&["a:halt"]));
+}
+
+#[test]
+fn a_halt_ends_even_when_the_cleanup_never_does() {
+    // The cleanup runs for cleanup_s of the tree's clock (0.1 s per step here), then is
+    // halted itself: a halt always completes.
     let mut h = harness(&format!(
-        "TryCatch(catch_on_halt: false, [{}, {}])",
+        "TryCatch(catch_on_halt: true, cleanup_s: 0.25, [{}, {}])",
         s("a", "R"),
-        s("clean", "S")
+        sh("clean", "R", 2)
     ));
     h.tick();
     h.calls();
-    assert_eq!(h.halt(), Halt::Done);
-    assert_eq!(h.calls(), v(&["a:halt"]));
+    let steps: Vec<Halt> = (0..6).map(|_| h.halt()).collect();
+    use Halt::{Done as D, Pending as P};
+    assert_eq!(steps[..5], [P, P, P, P, P]);
+    assert_eq!(steps[5], D);
+    assert_eq!(
+        h.calls(),
+        v(&[
+            "a:halt",
+            "clean:R",
+            "clean:R",
+            "clean:R",
+            "clean:halt…",
+            "clean:halt"
+        ])
+    );
+    assert_eq!(h.tree.status(), Status::Idle);
 }
 
 // ------------------------------------------------------------------ decorators

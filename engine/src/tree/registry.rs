@@ -363,13 +363,15 @@ fn builtins(r: &mut Registry) {
             "TryCatch",
             Control,
             C::AtLeast(2),
-            "Runs all but the last child as a sequence; if one fails, runs the last (cleanup) child to its end and fails. With `catch_on_halt`, a halt during the try block also runs the cleanup before the halt completes.",
+            "Runs all but the last child as a sequence; if one fails, runs the last (cleanup) child to its end and fails. With `catch_on_halt`, a halt during the try block also runs the cleanup before the halt completes, for at most `cleanup_s` of the tree's clock.",
             |a| {
                 let catch_on_halt = a.literal("catch_on_halt")?;
-                boxed(TryCatch::new(a.children, catch_on_halt))
+                let limit = a.seconds("cleanup_s")?;
+                boxed(TryCatch::new(a.children, catch_on_halt, limit))
             },
         )
-        .port(PortSpec::literal("catch_on_halt", Type::Bool, "also run the cleanup branch when halted").with_default(true)),
+        .port(PortSpec::literal("catch_on_halt", Type::Bool, "also run the cleanup branch when halted (BT.CPP's default: false)").with_default(false))
+        .port(PortSpec::literal("cleanup_s", Type::Float, "how long a halt lets the cleanup run before halting it, so a halt always ends").with_default(10.0).with_range(0.0, 1e6)),
     );
 
     let deco = |name, doc, kind: fn(&BuildArgs) -> Result<decorator::Kind, String>| {

@@ -1,10 +1,14 @@
 //! `TryCatch`: run the try children as a sequence; if one fails, run the last child
 //! (the catch, or cleanup, branch) to its end and then fail.
 //!
-//! With `catch_on_halt` (the default), halting the node while the try block is running
-//! also runs the cleanup branch: the halt completes only once the cleanup has finished.
-//! That is what a grasping task needs ("whatever happens, open the hand and retract").
-//! A halt that arrives while the cleanup is already running lets it finish.
+//! With `catch_on_halt` (off by default, as in BehaviorTree.CPP), halting the node while
+//! the try block is running also runs the cleanup branch: the halt completes once the
+//! cleanup has finished. That is what a grasping task needs ("whatever happens, open the
+//! hand and retract"). A halt that arrives while the cleanup is already running lets it
+//! finish. A halt always ends: a cleanup still running `cleanup_s` after the halt began is
+//! halted itself.
+
+use std::time::Duration;
 
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status, halt_all};
 
@@ -18,15 +22,21 @@ enum Phase {
 pub struct TryCatch {
     children: Vec<Node>,
     catch_on_halt: bool,
+    /// How long a halt lets the cleanup run.
+    cleanup_limit: Duration,
+    /// When the halt began running (or letting finish) the cleanup.
+    cleanup_since: Option<Duration>,
     phase: Phase,
     finishing: Finishing,
 }
 
 impl TryCatch {
-    pub fn new(children: Vec<Node>, catch_on_halt: bool) -> Self {
+    pub fn new(children: Vec<Node>, catch_on_halt: bool, cleanup_limit: Duration) -> Self {
         TryCatch {
             children,
             catch_on_halt,
+            cleanup_limit,
+            cleanup_since: None,
             phase: Phase::Try(0),
             finishing: Finishing::default(),
         }
@@ -94,14 +104,23 @@ impl Behavior for TryCatch {
             }
         }
         if self.phase == Phase::Catch && self.catch_on_halt_or_running(c) {
-            if self.run_catch(ctx).is_none() {
-                return Halt::Pending;
+            let since = *self.cleanup_since.get_or_insert(ctx.now);
+            if ctx.now.saturating_sub(since) < self.cleanup_limit {
+                if self.run_catch(ctx).is_none() {
+                    return Halt::Pending;
+                }
+            } else {
+                tracing::warn!(
+                    "TryCatch: the cleanup was still running {:.1} s after the halt; halting it",
+                    self.cleanup_limit.as_secs_f64()
+                );
             }
             self.phase = Phase::Try(0);
         }
         let h = self.finishing.halt(&mut self.children, ctx);
         if h == Halt::Done {
             self.phase = Phase::Try(0);
+            self.cleanup_since = None;
         }
         h
     }
