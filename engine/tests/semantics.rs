@@ -713,3 +713,43 @@ fn scripted_leaf_plays_its_script_and_takes_its_halt_ticks() {
     h.tick();
     assert_eq!([h.halt(), h.halt()], [Halt::Pending, Halt::Done]);
 }
+
+// ------------------------------------------------------------------ BehaviorTree.CPP's names
+
+#[test]
+fn behaviortree_cpp_names_of_kinds_and_ports_build_the_same_nodes() {
+    let mut h = harness(&format!(
+        "RetryUntilSuccessful(num_attempts: 2, {})",
+        s("a", "F")
+    ));
+    assert_eq!([h.tick(), h.tick()], [R, F]);
+    let mut h = harness(&format!("Repeat(num_cycles: 2, {})", s("a", "S")));
+    assert_eq!([h.tick(), h.tick()], [R, S]);
+    // 0.1 s per tick: Sleep(msec: 250) is Wait(seconds: 0.25).
+    let mut h = harness("Sleep(msec: 250)");
+    assert_eq!([h.tick(), h.tick(), h.tick(), h.tick()], [R, R, R, S]);
+    let mut h = harness(&format!("Timeout(msec: 150, {})", s("a", "R")));
+    assert_eq!([h.tick(), h.tick(), h.tick()], [R, R, F]);
+    let mut h = harness(&format!("Delay(delay_msec: 150, {})", s("a", "S")));
+    assert_eq!([h.tick(), h.tick(), h.tick()], [R, R, S]);
+}
+
+#[test]
+fn switch_n_takes_its_cases_as_ports() {
+    let mut h = harness_with(
+        &format!(
+            "Switch3(variable: \"{{mode}}\", case_1: \"open\", case_2: \"close\", case_3: \"hold\", [{}, {}, {}, {}])",
+            s("O", "S"),
+            s("C", "S"),
+            s("H", "S"),
+            s("D", "S")
+        ),
+        "\"mode\": \"close\"",
+        "",
+    );
+    assert_eq!(h.tick(), S);
+    assert_eq!(h.ticks(), v(&["C:S"]));
+    h.set("mode", Value::Str("other".into()));
+    assert_eq!(h.tick(), S);
+    assert_eq!(h.ticks(), v(&["D:S"]));
+}

@@ -596,8 +596,9 @@ impl<'a> Compiler<'a> {
         let mut bindings = Vec::new();
         let mut devices = BTreeSet::new();
         let mut copied: Option<FlowSource> = None;
+        let mut given: HashMap<&str, Span> = HashMap::new();
         for (port, port_span, value) in &ports {
-            let Some(spec) = kind.port_spec(port) else {
+            let Some((spec, scale)) = kind.resolve_port(port) else {
                 let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
                 let mut d =
                     Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));
@@ -617,8 +618,26 @@ impl<'a> Compiler<'a> {
                 self.error(d);
                 continue;
             };
-            if let Some(b) = self.bind_port(kind, spec, value, scope, &mut devices) {
-                if kind.name == "SetBlackboard" && spec.name == "value" {
+            // A port given twice, once by an alias (`msec` and `seconds`).
+            if let Some(first) = given.insert(spec.name, *port_span) {
+                let line = self.line_of(first);
+                self.error(Diagnostic::new(
+                    *port_span,
+                    format!(
+                        "port `{}` is set twice (first on line {line}; `{port}` is another name for it)",
+                        spec.name
+                    ),
+                ));
+                continue;
+            }
+            if let Some(mut b) = self.bind_port(kind, spec, value, scope, &mut devices) {
+                if let PlanBinding::Bound(Binding::Literal(v)) = &mut b
+                    && scale != 1.0
+                    && let Some(x) = v.as_f64()
+                {
+                    *v = Value::Float(x * scale);
+                }
+                if kind.copies.is_some_and(|(_, value)| value == spec.name) {
                     copied = match &b {
                         PlanBinding::Bound(Binding::Literal(v)) => {
                             Some(FlowSource::Literal(v.ty()))
@@ -631,14 +650,14 @@ impl<'a> Compiler<'a> {
             }
         }
         for spec in &kind.ports {
-            if ports.iter().any(|(n, ..)| *n == spec.name) {
+            if given.contains_key(spec.name) {
                 continue;
             }
             match (&spec.default, spec.direction) {
                 (Some(v), _) => {
                     bindings.push((spec.name, PlanBinding::Bound(Binding::Literal(v.clone()))))
                 }
-                (None, Direction::Output) if kind.name != "SetBlackboard" => {}
+                (None, Direction::Output) if kind.copies.is_none() => {}
                 (None, _) => self.error(
                     Diagnostic::new(
                         kind_span,
@@ -652,14 +671,11 @@ impl<'a> Compiler<'a> {
             }
         }
         // SetBlackboard's key takes the type of its value, once every use is known.
+        let key_port = kind.copies.map(|(key, _)| key).unwrap_or_default();
         if let (Some(from), Some((_, PlanBinding::Bound(Binding::Slot(key))))) =
-            (copied, bindings.iter().find(|(n, _)| *n == "key"))
+            (copied, bindings.iter().find(|(n, _)| *n == key_port))
         {
-            let span = ports
-                .iter()
-                .find(|(n, ..)| *n == "key")
-                .map(|(_, s, _)| *s)
-                .unwrap_or(kind_span);
+            let span = given.get(key_port).copied().unwrap_or(kind_span);
             self.flows.push(Flow {
                 to: *key,
                 from,
@@ -698,14 +714,30 @@ impl<'a> Compiler<'a> {
                 ));
             }
         }
+        let child_count = child_asts.len();
         let mut children = Vec::new();
         for c in child_asts {
             if let Some(p) = self.plan_node(c, scope, &path, depth + 1) {
                 children.push(p);
             }
         }
-        if kind.name == "Parallel" {
-            self.check_parallel_devices(kind_span, &children);
+        if kind.concurrent_children {
+            self.check_parallel_devices(kind.name, kind_span, &children);
+        }
+        let literals: Vec<(&'static str, Value)> = bindings
+            .iter()
+            .filter_map(|(n, b)| match b {
+                PlanBinding::Bound(Binding::Literal(v)) => Some((*n, v.clone())),
+                _ => None,
+            })
+            .collect();
+        for check in &kind.checks {
+            if let Err((port, message)) = check(&literals, child_count) {
+                self.error(Diagnostic::new(
+                    given.get(port).copied().unwrap_or(kind_span),
+                    message,
+                ));
+            }
         }
         for c in &children {
             devices.extend(c.devices.iter().cloned());
@@ -878,7 +910,7 @@ impl<'a> Compiler<'a> {
         }
     }
 
-    fn check_parallel_devices(&mut self, span: Span, children: &[Plan]) {
+    fn check_parallel_devices(&mut self, kind: &str, span: Span, children: &[Plan]) {
         for i in 0..children.len() {
             for j in i + 1..children.len() {
                 if let Some(dev) = children[i]
@@ -891,7 +923,7 @@ impl<'a> Compiler<'a> {
                         self.line_of(children[j].span),
                     );
                     self.error(
-                        Diagnostic::new(span, format!("two branches of this Parallel command device `{dev}`"))
+                        Diagnostic::new(span, format!("two branches of this {kind} command device `{dev}`"))
                             .with_help(format!("the branches on lines {li} and {lj} would send it conflicting commands; run them in sequence")),
                     );
                 }

@@ -130,6 +130,21 @@ impl BuildArgs<'_> {
 
 pub type Factory = Arc<dyn Fn(BuildArgs) -> Result<Box<dyn Behavior>, String> + Send + Sync>;
 
+/// A check of a node's literal ports against its child count, run at validation: the
+/// port to point at and the message when they do not fit.
+pub type Check = Arc<
+    dyn Fn(&[(&'static str, Value)], usize) -> Result<(), (&'static str, String)> + Send + Sync,
+>;
+
+/// Another name a port may be given by (BehaviorTree.CPP's names): a literal given as
+/// `alias` sets `port`, multiplied by `scale` (`msec` → `seconds`: 0.001).
+#[derive(Clone, Debug)]
+pub struct PortAlias {
+    pub alias: &'static str,
+    pub port: &'static str,
+    pub scale: f64,
+}
+
 /// A buildable node kind with its declared interface.
 #[derive(Clone)]
 pub struct NodeKind {
@@ -137,8 +152,17 @@ pub struct NodeKind {
     pub category: Category,
     pub children: Children,
     pub ports: Vec<PortSpec>,
+    pub port_aliases: Vec<PortAlias>,
     pub doc: &'static str,
     pub factory: Factory,
+    /// Its children can be active at the same time (Parallel): no two of them may command
+    /// one device.
+    pub concurrent_children: bool,
+    /// It copies the value of one port into the key of another (SetBlackboard): `(key,
+    /// value)`. The key's type is inferred from every copy (see `file::compile`).
+    pub copies: Option<(&'static str, &'static str)>,
+    /// Checks of its literal ports against its child count.
+    pub checks: Vec<Check>,
 }
 
 impl NodeKind {
@@ -154,8 +178,12 @@ impl NodeKind {
             category,
             children,
             ports: Vec::new(),
+            port_aliases: Vec::new(),
             doc,
             factory: Arc::new(factory),
+            concurrent_children: false,
+            copies: None,
+            checks: Vec::new(),
         }
     }
 
@@ -164,8 +192,47 @@ impl NodeKind {
         self
     }
 
+    /// Lets `port` also be given as `alias`, its literal multiplied by `scale`.
+    pub fn port_alias(mut self, alias: &'static str, port: &'static str, scale: f64) -> Self {
+        self.port_aliases.push(PortAlias { alias, port, scale });
+        self
+    }
+
     pub fn port_spec(&self, name: &str) -> Option<&PortSpec> {
         self.ports.iter().find(|p| p.name == name)
+    }
+
+    /// The port `name` stands for, and the scale of its literal: the port itself (scale
+    /// 1), or the port an alias names.
+    pub fn resolve_port(&self, name: &str) -> Option<(&PortSpec, f64)> {
+        if let Some(p) = self.port_spec(name) {
+            return Some((p, 1.0));
+        }
+        let a = self.port_aliases.iter().find(|a| a.alias == name)?;
+        Some((self.port_spec(a.port)?, a.scale))
+    }
+
+    /// SetBlackboard-like kinds: the value of port `value` is copied into the key of port
+    /// `key`.
+    pub fn copying(mut self, key: &'static str, value: &'static str) -> Self {
+        self.copies = Some((key, value));
+        self
+    }
+
+    pub fn with_concurrent_children(mut self) -> Self {
+        self.concurrent_children = true;
+        self
+    }
+
+    pub fn with_check(
+        mut self,
+        check: impl Fn(&[(&'static str, Value)], usize) -> Result<(), (&'static str, String)>
+        + Send
+        + Sync
+        + 'static,
+    ) -> Self {
+        self.checks.push(Arc::new(check));
+        self
     }
 }
 
@@ -176,6 +243,8 @@ pub type DataParser = Arc<dyn Fn(&str) -> Result<Value, String> + Send + Sync>;
 #[derive(Clone)]
 pub struct Registry {
     kinds: BTreeMap<&'static str, NodeKind>,
+    /// Other names of kinds (BehaviorTree.CPP's): alias → kind.
+    aliases: BTreeMap<&'static str, &'static str>,
     data_types: BTreeMap<&'static str, DataParser>,
     pub resources: Resources,
 }
@@ -191,6 +260,7 @@ impl Registry {
     pub fn empty() -> Self {
         Registry {
             kinds: BTreeMap::new(),
+            aliases: BTreeMap::new(),
             data_types: BTreeMap::new(),
             resources: Resources::default(),
         }
@@ -200,8 +270,24 @@ impl Registry {
         self.kinds.insert(kind.name, kind);
     }
 
+    /// The kind called `name`, or the kind `name` is an alias of.
     pub fn get(&self, name: &str) -> Option<&NodeKind> {
-        self.kinds.get(name)
+        self.kinds
+            .get(name)
+            .or_else(|| self.kinds.get(self.aliases.get(name)?))
+    }
+
+    /// Lets `kind` also be written as `alias` in tree files.
+    pub fn alias(&mut self, alias: &'static str, kind: &'static str) {
+        self.aliases.insert(alias, kind);
+    }
+
+    /// The other names of `kind`.
+    pub fn aliases_of<'a>(&'a self, kind: &'a str) -> impl Iterator<Item = &'static str> + 'a {
+        self.aliases
+            .iter()
+            .filter(move |(_, k)| **k == kind)
+            .map(|(a, _)| *a)
     }
 
     pub fn kinds(&self) -> impl Iterator<Item = &NodeKind> {
@@ -258,6 +344,31 @@ impl Behavior for SubTreeNode {
     fn children(&self) -> &[Node] {
         &self.child
     }
+}
+
+const CASE_PORTS: [&str; 6] = ["case_1", "case_2", "case_3", "case_4", "case_5", "case_6"];
+
+/// Parallel's thresholds must be reachable: between 1 and the number of children, counted
+/// from the end when negative (-1 = all).
+fn parallel_thresholds(
+    ports: &[(&'static str, Value)],
+    children: usize,
+) -> Result<(), (&'static str, String)> {
+    for (port, v) in ports {
+        if let Value::Int(k) = v
+            && (*k == 0 || k.unsigned_abs() > children as u64)
+        {
+            let reach = match children {
+                1 => "1 or -1".to_string(),
+                n => format!("1 to {n}, or -1 to -{n} counted from the end"),
+            };
+            return Err((
+                port,
+                format!("`{port}` is {k}, but this Parallel has {children} children: use {reach}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn one(mut children: Vec<Node>) -> Node {
@@ -325,7 +436,9 @@ fn builtins(r: &mut Registry) {
             },
         )
         .port(PortSpec::literal("success_count", Type::Int, "successes needed; negative counts from the number of children (-1 = all)").with_default(-1i64))
-        .port(PortSpec::literal("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64)),
+        .port(PortSpec::literal("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64))
+        .with_concurrent_children()
+        .with_check(parallel_thresholds),
     );
     r.register(NodeKind::new(
         "IfThenElse",
@@ -358,6 +471,35 @@ fn builtins(r: &mut Registry) {
         .port(PortSpec::input("variable", Type::Any, "the value to match"))
         .port(PortSpec::literal("cases", Type::Array(Box::new(Type::Any)), "the values matched by the children, in order")),
     );
+    // BehaviorTree.CPP's SwitchN: cases as ports `case_1` … `case_N`.
+    for (n, name) in ["Switch2", "Switch3", "Switch4", "Switch5", "Switch6"]
+        .into_iter()
+        .enumerate()
+    {
+        let n = n + 2;
+        let mut kind = NodeKind::new(
+            name,
+            Control,
+            C::Between(n + 1, n + 1),
+            "BehaviorTree.CPP's SwitchN: `Switch` with the cases as ports `case_1` … `case_N`, then the default child.",
+            move |a| {
+                let cases = CASE_PORTS[..n]
+                    .iter()
+                    .map(|p| a.literal::<Value>(p))
+                    .collect::<Result<Vec<_>, _>>()?;
+                boxed(Switch::new(a.input("variable")?, cases, a.children))
+            },
+        )
+        .port(PortSpec::input("variable", Type::Any, "the value to match"));
+        for p in &CASE_PORTS[..n] {
+            kind = kind.port(PortSpec::literal(
+                p,
+                Type::Any,
+                "a value matched by the child of the same number",
+            ));
+        }
+        r.register(kind);
+    }
     r.register(
         NodeKind::new(
             "TryCatch",
@@ -401,15 +543,18 @@ fn builtins(r: &mut Registry) {
             "Re-runs its child after a failure (on the next tick), up to `attempts` runs in all; fails when they are used up.",
             |a| Ok(decorator::Kind::Retry { attempts: a.literal("attempts")? }),
         )
-        .port(PortSpec::literal("attempts", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY)),
+        .port(PortSpec::literal("attempts", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY))
+        .port_alias("num_attempts", "attempts", 1.0),
     );
+    r.alias("RetryUntilSuccessful", "Retry");
     r.register(
         deco(
             "Repeat",
             "Re-runs its child after each success (on the next tick), `cycles` runs in all; fails as soon as the child fails.",
             |a| Ok(decorator::Kind::Repeat { cycles: a.literal("cycles")? }),
         )
-        .port(PortSpec::literal("cycles", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY)),
+        .port(PortSpec::literal("cycles", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY))
+        .port_alias("num_cycles", "cycles", 1.0),
     );
     r.register(deco(
         "KeepRunningUntilFailure",
@@ -424,7 +569,8 @@ fn builtins(r: &mut Registry) {
         )
         .port(
             PortSpec::literal("seconds", Type::Float, "time limit").with_range(0.0, f64::INFINITY),
-        ),
+        )
+        .port_alias("msec", "seconds", 1e-3),
     );
     r.register(
         deco(
@@ -435,7 +581,8 @@ fn builtins(r: &mut Registry) {
         .port(
             PortSpec::literal("seconds", Type::Float, "time to wait")
                 .with_range(0.0, f64::INFINITY),
-        ),
+        )
+        .port_alias("delay_msec", "seconds", 1e-3),
     );
     r.register(
         deco(
@@ -484,8 +631,10 @@ fn builtins(r: &mut Registry) {
             "Runs for `seconds` of the tree's clock, then succeeds.",
             |a| boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?))),
         )
-        .port(PortSpec::literal("seconds", Type::Float, "how long").with_range(0.0, f64::INFINITY)),
+        .port(PortSpec::literal("seconds", Type::Float, "how long").with_range(0.0, f64::INFINITY))
+        .port_alias("msec", "seconds", 1e-3),
     );
+    r.alias("Sleep", "Wait");
     r.register(
         NodeKind::new(
             "SetBlackboard",
@@ -495,7 +644,9 @@ fn builtins(r: &mut Registry) {
             |a| boxed(leaf::SetBlackboard { value: a.input("value")?, key: a.output("key")? }),
         )
         .port(PortSpec::output("key", Type::Any, "the key to write, as \"{key}\""))
-        .port(PortSpec::input("value", Type::Any, "the value to write")),
+        .port(PortSpec::input("value", Type::Any, "the value to write"))
+        .port_alias("output_key", "key", 1.0)
+        .copying("key", "value"),
     );
     r.register(
         NodeKind::new(

@@ -221,6 +221,15 @@ impl Value {
         }
     }
 
+    /// The number, for an int or a float.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Value::Int(i) => Some(*i as f64),
+            Value::Float(x) => Some(*x),
+            _ => None,
+        }
+    }
+
     /// Converts the value to `ty` where the conversion is implicit (int to float).
     pub fn coerce(self, ty: &Type) -> Value {
         match (self, ty) {
