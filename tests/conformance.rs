@@ -362,6 +362,28 @@ impl Case {
         )
     }
 
+    /// The XML with tendon's initial blackboard (BT.CPP gets it through the runner).
+    fn xml_with_blackboard(&self) -> String {
+        let entries: String = self
+            .tree
+            .keys()
+            .into_iter()
+            .map(|k| {
+                let v = match k {
+                    "v" => "0",
+                    "ok" => "true",
+                    _ => "false",
+                };
+                format!("<Blackboard key=\"{k}\" value=\"{v}\"/>")
+            })
+            .collect();
+        self.xml().replacen(
+            "<BehaviorTree",
+            &format!("<TendonTask>{entries}</TendonTask><BehaviorTree"),
+            1,
+        )
+    }
+
     fn btcpp_input(&self) -> Json {
         let steps: Vec<Json> = self
             .steps
@@ -395,12 +417,16 @@ struct Observed {
     statuses: Vec<String>,
 }
 
-/// Runs a case in tendon.
-fn run_tendon(case: &Case) -> Result<Vec<Observed>, String> {
+/// Runs a case in tendon, from its RON tree or from the XML BT.CPP runs.
+fn run_tendon(case: &Case, from_xml: bool) -> Result<Vec<Observed>, String> {
     let log = CallLog::default();
     let mut registry = Registry::with_builtins();
     registry.resources.insert(log.clone());
-    let mut task = tendon::file::load_str(Path::new("case.ron"), &case.ron(), &registry, None)
+    let (path, text) = match from_xml {
+        true => ("case.xml", case.xml_with_blackboard()),
+        false => ("case.ron", case.ron()),
+    };
+    let mut task = tendon::file::load_str(Path::new(path), &text, &registry, None)
         .map_err(|e| e.to_string())?;
     let tree = &mut task.tree;
     let mut now = Duration::ZERO;
@@ -903,11 +929,23 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
     let btcpp = run_btcpp(&cases);
     let mut compared_steps = 0;
     let mut unreset = 0;
+    let mut xml_mismatches = Vec::new();
     let mut mismatches = Vec::new();
     let mut kinds = Vec::new();
     for (case, theirs) in cases.iter().zip(btcpp) {
         case.tree.kinds(&mut kinds);
-        let ours = run_tendon(case);
+        let ours = run_tendon(case, false);
+        // The XML BT.CPP ran, read by tendon, runs exactly as the RON tree.
+        let from_xml = run_tendon(case, true);
+        if from_xml.as_ref().map_err(|e| e.clone()) != ours.as_ref().map_err(|e| e.clone()) {
+            xml_mismatches.push(format!(
+                "--- {} read from XML:\n{}\n{:?}\nfrom RON:\n{:?}",
+                case.name,
+                case.xml(),
+                from_xml,
+                ours
+            ));
+        }
         let verdict = match (&ours, &theirs) {
             (Ok(o), Ok(t)) => first_difference(o, t, &case.tree.layout(), &mut unreset),
             (Err(e), _) => Some(format!("tendon refused the tree: {e}")),
@@ -937,6 +975,13 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
         kinds.join(", ")
     );
     println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
+    assert!(
+        xml_mismatches.is_empty(),
+        "{} of {} trees run differently from their XML:\n{}",
+        xml_mismatches.len(),
+        cases.len(),
+        xml_mismatches.join("\n")
+    );
     assert!(
         mismatches.is_empty(),
         "{} of {} trees differ from BT.CPP:\n{}",

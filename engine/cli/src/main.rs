@@ -53,6 +53,20 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Print the node models as the `<TreeNodesModel>` XML Groot2 imports.
+        #[arg(long, conflicts_with = "json")]
+        groot: bool,
+    },
+    /// Convert a tree file between RON and BehaviorTree.CPP v4 XML (to the other format
+    /// unless --to says). The file is validated first; it is written to stdout or -o.
+    Convert {
+        file: PathBuf,
+        /// `ron` or `xml`.
+        #[arg(long)]
+        to: Option<String>,
+        /// Write here instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
     },
     /// Serve a rig's devices on zenoh, for trees run elsewhere (`tendon run --connect`), until
     /// Ctrl-C. Listens on tcp/127.0.0.1:7447 unless told otherwise.
@@ -280,7 +294,12 @@ fn main() -> ExitCode {
         Command::Stop(args) => estop(args),
         Command::Experiment(e) => experiment::run(e),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
-        Command::Nodes { kind, json } => nodes(&registry, kind.as_deref(), json),
+        Command::Nodes { groot: true, .. } => {
+            print!("{}", file::xml::node_models(&registry));
+            ExitCode::SUCCESS
+        }
+        Command::Nodes { kind, json, .. } => nodes(&registry, kind.as_deref(), json),
+        Command::Convert { file, to, output } => convert(&registry, &file, to.as_deref(), output),
     }
 }
 
@@ -300,7 +319,7 @@ fn check(registry: &Registry, trees: &[PathBuf], rig_override: Option<&Path>) ->
     let mut failed = false;
     for path in trees {
         // Without --rig, each file is checked against the rig it names.
-        let (doc, _) = file::document::load(path);
+        let (doc, _) = file::read(path, registry);
         let own_rig = match (&override_rig, &doc.rig) {
             (None, Some((rig, _))) => match load_rig(rig) {
                 Ok(r) => Some(r),
@@ -328,6 +347,56 @@ fn check(registry: &Registry, trees: &[PathBuf], rig_override: Option<&Path>) ->
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS
+    }
+}
+
+/// `tendon convert`: RON ↔ BT.CPP XML, after validation.
+fn convert(
+    registry: &Registry,
+    path: &Path,
+    to: Option<&str>,
+    output: Option<PathBuf>,
+) -> ExitCode {
+    let to_xml = match to {
+        Some("xml") => true,
+        Some("ron") => false,
+        Some(other) => {
+            eprintln!("error: --to takes `ron` or `xml`, not `{other}`");
+            return ExitCode::FAILURE;
+        }
+        None => !file::xml::is_xml(path),
+    };
+    let (doc, errors) = file::read(path, registry);
+    let errors = match errors.is_empty() {
+        true => file::compile::check(&doc, registry, None),
+        false => errors,
+    };
+    if !errors.is_empty() {
+        eprint!("{}", file::source::Diagnostics(errors).render(&doc.sources));
+        return ExitCode::FAILURE;
+    }
+    // Paths are written relative to where the output goes (beside the input for stdout).
+    let dir = output
+        .as_deref()
+        .unwrap_or(path)
+        .parent()
+        .unwrap_or(Path::new(""));
+    let text = match to_xml {
+        true => file::xml::write(&doc, dir),
+        false => file::document::write_ron(&doc, dir),
+    };
+    match output {
+        None => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Some(o) => match std::fs::write(&o, text) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: cannot write {}: {e}", o.display());
+                ExitCode::FAILURE
+            }
+        },
     }
 }
 
@@ -477,7 +546,7 @@ impl RunLink {
 }
 
 fn run_inner(registry: &mut Registry, args: &RunArgs) -> ExitCode {
-    let (doc, _) = file::document::load(&args.tree);
+    let (doc, _) = file::read(&args.tree, registry);
     let rig_path = args
         .rig
         .clone()

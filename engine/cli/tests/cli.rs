@@ -180,3 +180,98 @@ fn a_missing_tree_file_is_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("cannot read trees/no_such.ron"), "{err}");
 }
+
+/// The summary line of a run ("... Success after 141 ticks, 2.800 s on the tree's clock").
+fn outcome(out: &std::process::Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.contains(" after "))
+        .unwrap_or_else(|| panic!("no summary in {text}"));
+    // Drop the wall-clock part, which varies.
+    line.split(", ").take(2).collect::<Vec<_>>().join(", ")
+}
+
+#[test]
+fn every_shipped_tree_converts_to_behaviortree_cpp_xml_and_back_unchanged() {
+    let mut converted = 0;
+    for entry in std::fs::read_dir(common::repo().join("trees")).unwrap() {
+        let ron = entry.unwrap().path();
+        if ron.extension().is_none_or(|e| e != "ron") {
+            continue;
+        }
+        let name = ron.file_stem().unwrap().to_string_lossy().into_owned();
+        let (xml, back, again) = (
+            temp(&format!("{name}.xml")),
+            temp(&format!("{name}.ron")),
+            temp(&format!("{name}.2.xml")),
+        );
+        succeed(tendon().arg("convert").arg(&ron).arg("-o").arg(&xml));
+        succeed(tendon().args(["check"]).arg(&xml));
+        succeed(tendon().arg("convert").arg(&xml).arg("-o").arg(&back));
+        succeed(
+            tendon()
+                .arg("convert")
+                .arg(&back)
+                .args(["--to", "xml", "-o"])
+                .arg(&again),
+        );
+        assert_eq!(
+            std::fs::read_to_string(&xml).unwrap(),
+            std::fs::read_to_string(&again).unwrap(),
+            "{name}: XML → RON → XML changed the tree"
+        );
+        converted += 1;
+    }
+    assert!(converted >= 7, "converted {converted} trees");
+    // The demo runs the same from its XML as from its RON.
+    let xml = temp("demo.xml");
+    succeed(tendon().args(["convert", "trees/demo.ron", "-o"]).arg(&xml));
+    let from_ron = succeed(tendon().args(["run", "trees/demo.ron"]));
+    let from_xml = succeed(tendon().arg("run").arg(&xml));
+    assert_eq!(outcome(&from_ron), outcome(&from_xml));
+}
+
+#[test]
+fn an_xml_tree_with_errors_is_refused_with_xml_locations() {
+    let xml = temp("bad.xml");
+    std::fs::write(
+        &xml,
+        "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"Main\">\n    <Sequence>\n      \
+         <RetryUntilSuccessful num_attempts=\"many\"><AlwaysSuccess/></RetryUntilSuccessful>\n      \
+         <Sequense/>\n    </Sequence>\n  </BehaviorTree>\n</root>\n",
+    )
+    .unwrap();
+    let out = tendon().arg("check").arg(&xml).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.xml:4:43"), "the count is located: {err}");
+    assert!(
+        err.contains("bad.xml:5:8"),
+        "the unknown kind is located: {err}"
+    );
+    assert!(err.contains("did you mean `Sequence`?"), "{err}");
+    std::fs::write(
+        &xml,
+        "<root><BehaviorTree ID=\"Main\"><Sequence></BehaviorTree></root>",
+    )
+    .unwrap();
+    let out = tendon().arg("check").arg(&xml).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("XML syntax error"), "{err}");
+    assert!(err.contains("bad.xml:1:"), "{err}");
+}
+
+#[test]
+fn nodes_groot_exports_the_models_of_tendon_s_own_kinds() {
+    let out = succeed(tendon().args(["nodes", "--groot"]));
+    let xml = String::from_utf8_lossy(&out.stdout);
+    assert!(xml.contains("<TreeNodesModel>"), "{xml}");
+    assert!(xml.contains("<Action ID=\"PreTouchClose\">"), "{xml}");
+    assert!(xml.contains("<input_port name=\"hand\""), "{xml}");
+    assert!(xml.contains("<Control ID=\"TryCatch\">"), "{xml}");
+    assert!(
+        !xml.contains("ID=\"Sequence\""),
+        "BT.CPP's own kinds are left out"
+    );
+}

@@ -96,7 +96,7 @@ impl Document {
 }
 
 /// Without `main`, a file's only tree is its main tree; `main` must name a defined tree.
-fn resolve_main(doc: &mut Document, errors: &mut Vec<Diagnostic>) {
+pub(super) fn resolve_main(doc: &mut Document, errors: &mut Vec<Diagnostic>) {
     if !errors.is_empty() {
         return;
     }
@@ -368,4 +368,39 @@ fn string<'a>(ast: &'a Ast, errors: &mut Vec<Diagnostic>) -> Option<&'a str> {
             None
         }
     }
+}
+
+/// Writes a document as a RON tree file in `dir` (its trees, main, rig, world, rate and
+/// blackboard; includes are written inline; paths relative to `dir`).
+pub fn write_ron(doc: &Document, dir: &Path) -> String {
+    use super::xml::relative_to;
+    let mut out = String::from("Tendon(\n");
+    if let Some((m, _)) = &doc.main {
+        out.push_str(&format!("    main: {m:?},\n"));
+    }
+    if let Some((r, _)) = &doc.rig {
+        out.push_str(&format!("    rig: {:?},\n", relative_to(r, dir)));
+    }
+    if let Some((w, _)) = &doc.world {
+        out.push_str(&format!("    world: {:?},\n", relative_to(w, dir)));
+    }
+    if let Some((r, _)) = &doc.rate_hz {
+        out.push_str(&format!("    rate_hz: {r:?},\n"));
+    }
+    if !doc.blackboard.is_empty() {
+        out.push_str("    blackboard: {\n");
+        for (k, _, v) in &doc.blackboard {
+            out.push_str(&format!("        {k:?}: {},\n", v.to_ron()));
+        }
+        out.push_str("    },\n");
+    }
+    out.push_str("    trees: {\n");
+    for (name, def) in &doc.trees {
+        out.push_str(&format!(
+            "        {name:?}: {},\n",
+            def.root.to_ron_pretty(2)
+        ));
+    }
+    out.push_str("    },\n)\n");
+    out
 }

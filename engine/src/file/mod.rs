@@ -5,7 +5,8 @@
 //! - [`document`]: the file format (named trees, main, rig, world, includes, blackboard);
 //! - [`literal`]: typed literals (numbers, poses, wrenches, vectors, enums, user types);
 //! - [`compile`]: validation and building;
-//! - [`source`]: sources, spans and rendered diagnostics.
+//! - [`source`]: sources, spans and rendered diagnostics;
+//! - [`xml`]: BehaviorTree.CPP v4 XML, read as a document and written from one.
 
 pub mod compile;
 pub mod document;
@@ -13,6 +14,7 @@ pub mod literal;
 mod rig_catalog;
 pub mod source;
 pub mod syntax;
+pub mod xml;
 
 use std::path::{Path, PathBuf};
 
@@ -86,13 +88,22 @@ fn into_task(
     }
 }
 
-/// Reads, validates and builds the tree file at `path`.
+/// Reads a tree file, RON or (by its `.xml` extension) BehaviorTree.CPP XML, without
+/// validating it.
+pub fn read(path: &Path, registry: &Registry) -> (Document, Vec<Diagnostic>) {
+    match xml::is_xml(path) {
+        true => xml::load(path, registry),
+        false => document::load(path),
+    }
+}
+
+/// Reads, validates and builds the tree file at `path` (RON, or BT.CPP XML).
 pub fn load(
     path: &Path,
     registry: &Registry,
     rig: Option<&dyn DeviceCatalog>,
 ) -> Result<Task, LoadError> {
-    let (doc, errors) = document::load(path);
+    let (doc, errors) = read(path, registry);
     if !errors.is_empty() {
         return Err(LoadError {
             sources: doc.sources,
@@ -109,7 +120,10 @@ pub fn load_str(
     registry: &Registry,
     rig: Option<&dyn DeviceCatalog>,
 ) -> Result<Task, LoadError> {
-    let (doc, errors) = Document::from_text(path, text);
+    let (doc, errors) = match xml::is_xml(path) {
+        true => xml::read(path, text, registry),
+        false => Document::from_text(path, text),
+    };
     if !errors.is_empty() {
         return Err(LoadError {
             sources: doc.sources,
@@ -125,7 +139,7 @@ pub fn check(
     registry: &Registry,
     rig: Option<&dyn DeviceCatalog>,
 ) -> Result<Document, LoadError> {
-    let (doc, mut errors) = document::load(path);
+    let (doc, mut errors) = read(path, registry);
     if errors.is_empty() {
         errors = compile::check(&doc, registry, rig);
     }

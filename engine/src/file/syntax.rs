@@ -40,6 +40,101 @@ pub enum AstKind {
     Map(Vec<(Ast, Ast)>),
 }
 
+impl Ast {
+    /// The AST as RON text, on one line (a node, a literal, a list of them).
+    pub fn to_ron(&self) -> String {
+        let mut out = String::new();
+        self.write_ron(&mut out, None);
+        out
+    }
+
+    /// The AST as RON text, one child node per line, indented from `indent` levels.
+    pub fn to_ron_pretty(&self, indent: usize) -> String {
+        let mut out = String::new();
+        self.write_ron(&mut out, Some(indent));
+        out
+    }
+
+    fn write_ron(&self, out: &mut String, indent: Option<usize>) {
+        use std::fmt::Write as _;
+        let list = |out: &mut String, items: &[&Ast], indent: Option<usize>| {
+            out.push('[');
+            match indent {
+                Some(d) if !items.is_empty() => {
+                    for a in items {
+                        out.push('\n');
+                        out.push_str(&"    ".repeat(d + 1));
+                        a.write_ron(out, Some(d + 1));
+                        out.push(',');
+                    }
+                    out.push('\n');
+                    out.push_str(&"    ".repeat(d));
+                }
+                _ => {
+                    for (i, a) in items.iter().enumerate() {
+                        if i > 0 {
+                            out.push_str(", ");
+                        }
+                        a.write_ron(out, None);
+                    }
+                }
+            }
+            out.push(']');
+        };
+        match &self.kind {
+            AstKind::Bool(b) => write!(out, "{b}").unwrap(),
+            AstKind::Int(i) => write!(out, "{i}").unwrap(),
+            AstKind::Float(x) => write!(out, "{x:?}").unwrap(),
+            AstKind::Str(s) => write!(out, "{s:?}").unwrap(),
+            AstKind::Char(c) => write!(out, "{c:?}").unwrap(),
+            AstKind::Ident(i) => out.push_str(i),
+            AstKind::List(items) => list(out, &items.iter().collect::<Vec<_>>(), indent),
+            AstKind::Map(entries) => {
+                out.push('{');
+                for (i, (k, v)) in entries.iter().enumerate() {
+                    if i > 0 {
+                        out.push_str(", ");
+                    }
+                    k.write_ron(out, None);
+                    out.push_str(": ");
+                    v.write_ron(out, indent);
+                }
+                out.push('}');
+            }
+            AstKind::Struct {
+                name: Some((n, _)),
+                fields,
+            } if fields.is_empty() => out.push_str(n),
+            AstKind::Struct { name, fields } => {
+                if let Some((n, _)) = name {
+                    out.push_str(n);
+                }
+                out.push('(');
+                let mut first = true;
+                for f in fields {
+                    if !first {
+                        out.push_str(", ");
+                    }
+                    first = false;
+                    match f {
+                        Field::Named { name, value, .. } => {
+                            write!(out, "{name}: ").unwrap();
+                            value.write_ron(out, indent);
+                        }
+                        Field::Positional(a) => match &a.kind {
+                            AstKind::List(items) => {
+                                list(out, &items.iter().collect::<Vec<_>>(), indent)
+                            }
+                            _ => a.write_ron(out, indent),
+                        },
+                    }
+                }
+                out.push(')');
+            }
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum Field {
     Named {
