@@ -1,8 +1,10 @@
 //! Tick cost of trees of 10, 100 and 1000 trivial leaves under each control node.
 //!
-//! Every tick traverses every leaf: Sequence, ReactiveSequence and Parallel over
-//! AlwaysSuccess leaves, Fallback over AlwaysFailure leaves; each tick ends the root (and
-//! resets its children), so the figure includes the reset. Per-node overhead is the tick
+//! Every tick traverses every leaf: Sequence, ReactiveSequence, Parallel and TryCatch over
+//! AlwaysSuccess leaves, Fallback and ReactiveFallback over AlwaysFailure leaves; each tick
+//! ends the root (and resets its children), so the figure includes the reset.
+//! (SequenceWithMemory, like BT.CPP's, starts one child per tick, so it has no per-tick
+//! traversal to measure.) Per-node overhead is the tick
 //! time divided by the number of nodes (leaves + root). Run with `cargo bench -p tendon-engine`.
 
 use std::hint::black_box;
@@ -31,7 +33,9 @@ fn ticks(c: &mut Criterion) {
         ("Sequence", "AlwaysSuccess"),
         ("ReactiveSequence", "AlwaysSuccess"),
         ("Fallback", "AlwaysFailure"),
+        ("ReactiveFallback", "AlwaysFailure"),
         ("Parallel", "AlwaysSuccess"),
+        ("TryCatch", "AlwaysSuccess"),
     ] {
         for n in [10, 100, 1000] {
             let mut t = tree(control, leaf, n);

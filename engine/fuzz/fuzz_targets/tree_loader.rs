@@ -6,7 +6,7 @@ use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
 use tendon::file::{compile, document::Document, DeviceList};
-use tendon::tree::Registry;
+use tendon::tree::{Halt, Registry};
 
 thread_local! {
     static REGISTRY: Registry = Registry::with_builtins();
@@ -29,11 +29,22 @@ fuzz_target!(|data: &[u8]| {
                 let _ = e.render(&doc.sources);
             }
             if let Ok(mut tree) = compile::compile(&doc, registry, Some(&rig)) {
-                // A few ticks and a halt of whatever was built.
-                for i in 1..5u64 {
-                    tree.tick(std::time::Duration::from_millis(i * 10), None);
+                // Tick whatever was built, halt it mid-run, tick again, then halt it to rest:
+                // a validated tree never panics, and a halt always ends (see
+                // engine/tests/no_panic.rs for the same over generated trees).
+                let mut t = 0u64;
+                let mut now = || {
+                    t += 50;
+                    std::time::Duration::from_millis(t)
+                };
+                for i in 0..20 {
+                    tree.tick(now(), None);
+                    if i == 7 {
+                        tree.halt(now(), None);
+                    }
                 }
-                tree.halt(std::time::Duration::from_millis(60), None);
+                let rested = (0..2000).any(|_| tree.halt(now(), None) == Halt::Done);
+                assert!(rested, "a halt did not end");
             }
         }
     });
