@@ -1279,19 +1279,39 @@ fn check_key_name(k: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// The `{key}` names in a condition's text.
+/// The `{key}` names in a condition's text; inside a quoted string, `{…}` is text.
 fn expr_keys(text: &str) -> Vec<String> {
     let mut out = Vec::new();
-    let mut rest = text;
-    while let Some(start) = rest.find('{') {
-        let Some(end) = rest[start..].find('}') else {
-            break;
-        };
-        let k = rest[start + 1..start + end].trim();
-        if !k.is_empty() {
-            out.push(k.to_string());
+    let mut quote = None;
+    let mut key: Option<String> = None;
+    for c in text.chars() {
+        match (quote, &mut key, c) {
+            (None, None, '\'' | '"') => quote = Some(c),
+            (Some(q), _, c) if c == q => quote = None,
+            (None, None, '{') => key = Some(String::new()),
+            (None, Some(k), '}') => {
+                let k = k.trim().to_string();
+                if !k.is_empty() {
+                    out.push(k);
+                }
+                key = None;
+            }
+            (None, Some(k), c) => k.push(c),
+            _ => {}
         }
-        rest = &rest[start + end + 1..];
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::expr_keys;
+
+    #[test]
+    fn braces_inside_a_quoted_string_are_text_not_a_key() {
+        assert_eq!(
+            expr_keys("{mode} == '{literal}' && {n} > 1 || {s} != \"a{b}\""),
+            ["mode", "n", "s"]
+        );
+    }
 }

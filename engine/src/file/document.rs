@@ -47,8 +47,7 @@ pub struct Document {
     pub path: PathBuf,
 }
 
-/// Tick rates a tree may ask for: from one tick in 1000 s to 100 kHz.
-pub const RATE_RANGE_HZ: std::ops::RangeInclusive<f64> = 0.001..=100_000.0;
+pub use crate::runtime::RATE_RANGE_HZ;
 
 const TOP_FIELDS: [&str; 7] = [
     "main",

@@ -342,6 +342,10 @@ fn is_valid_name(name: &str) -> bool {
 }
 
 /// Checks what serde cannot: names, rates, and limits that make sense for the kind.
+/// The longest watchdog timeout a rig may give (an hour): a longer one is no watchdog, and
+/// the host's durations must hold it.
+const MAX_TIMEOUT_S: f64 = 3600.0;
+
 /// The largest `max_age_s` a rig may give: older data is never fit to act on.
 const MAX_AGE_LIMIT_S: f64 = 60.0;
 
@@ -356,16 +360,24 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
             device.plugin
         ));
     }
-    if !(device.rate_hz.is_finite() && device.rate_hz > 0.0) {
-        return Err(format!("rate_hz must be positive, not {}", device.rate_hz));
+    let rates = crate::runtime::RATE_RANGE_HZ;
+    if !rates.contains(&device.rate_hz) {
+        return Err(format!(
+            "rate_hz must be between {} and {} Hz, not {}",
+            rates.start(),
+            rates.end(),
+            device.rate_hz
+        ));
     }
     let watchdog = &device.watchdog;
     for (field, value) in [
         ("command_timeout_s", watchdog.command_timeout_s),
         ("call_timeout_s", watchdog.call_timeout_s),
     ] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(format!("watchdog {field} must be positive, not {value}"));
+        if !(value > 0.0 && value <= MAX_TIMEOUT_S) {
+            return Err(format!(
+                "watchdog {field} must be more than 0 and at most {MAX_TIMEOUT_S} s, not {value}"
+            ));
         }
     }
     let limits = &device.limits;
@@ -511,6 +523,36 @@ mod tests {
             err.to_string().contains("max_age_s must be more than 0"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn extreme_rates_and_timeouts_are_located_errors_not_panics() {
+        for (from, to, says) in [
+            (
+                "rate_hz: 100.0",
+                "rate_hz: 1e-300",
+                "rate_hz must be between",
+            ),
+            (
+                "rate_hz: 100.0",
+                "rate_hz: 1e300",
+                "rate_hz must be between",
+            ),
+            (
+                "rate_hz: 100.0,",
+                "rate_hz: 100.0, watchdog: (command_timeout_s: 0.5, call_timeout_s: 1e20),",
+                "call_timeout_s must be more than 0 and at most 3600",
+            ),
+            (
+                "rate_hz: 100.0,",
+                "rate_hz: 100.0, watchdog: (command_timeout_s: -1.0, call_timeout_s: 1.0),",
+                "command_timeout_s must be more than 0",
+            ),
+        ] {
+            let err = Rig::parse(&RIG.replace(from, to), "r.ron").unwrap_err();
+            assert!(err.to_string().contains(says), "{to}: {err}");
+            assert!(err.to_string().contains("r.ron:"), "located: {err}");
+        }
     }
 
     #[test]

@@ -42,9 +42,9 @@ pub struct Runner<'a> {
 
 impl<'a> Runner<'a> {
     /// A runner ticking at `rate_hz`, clamped to the rates tree files may ask for
-    /// ([`RATE_RANGE_HZ`](crate::file::document::RATE_RANGE_HZ)).
+    /// ([`RATE_RANGE_HZ`](crate::runtime::RATE_RANGE_HZ)).
     pub fn new(clock: &'a dyn Clock, rate_hz: f64) -> Self {
-        let range = crate::file::document::RATE_RANGE_HZ;
+        let range = crate::runtime::RATE_RANGE_HZ;
         let hz = if rate_hz.is_nan() {
             *range.start()
         } else {
