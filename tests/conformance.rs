@@ -30,6 +30,8 @@ enum Spec {
     /// A control node whose kind has the same name in both engines.
     Control(&'static str, Vec<Spec>),
     Parallel(i64, i64, Vec<Spec>),
+    /// BT.CPP's ParallelAll with `max_failures`.
+    ParallelAll(i64, Vec<Spec>),
     /// Switch on the int key `v`, with cases 1 and 2 and a default.
     Switch(Vec<Spec>),
     /// A decorator whose kind has the same name in both engines and no ports.
@@ -72,6 +74,11 @@ impl Spec {
             }
             Spec::Switch(c) => {
                 out.push_str("Switch(variable: \"{v}\", cases: [1, 2], ");
+                children(out, c);
+                out.push(')');
+            }
+            Spec::ParallelAll(k, c) => {
+                write!(out, "ParallelAll(max_failures: {k}, ").unwrap();
                 children(out, c);
                 out.push(')');
             }
@@ -130,6 +137,12 @@ impl Spec {
                 &format!("Parallel success_count=\"{s}\" failure_count=\"{f}\""),
                 c,
                 "Parallel",
+            ),
+            Spec::ParallelAll(k, c) => tag(
+                out,
+                &format!("ParallelAll max_failures=\"{k}\""),
+                c,
+                "ParallelAll",
             ),
             Spec::Switch(c) => tag(
                 out,
@@ -195,9 +208,10 @@ impl Spec {
     fn visit(&self, f: &mut dyn FnMut(&Spec)) {
         f(self);
         match self {
-            Spec::Control(_, c) | Spec::Parallel(_, _, c) | Spec::Switch(c) => {
-                c.iter().for_each(|c| c.visit(f))
-            }
+            Spec::Control(_, c)
+            | Spec::Parallel(_, _, c)
+            | Spec::ParallelAll(_, c)
+            | Spec::Switch(c) => c.iter().for_each(|c| c.visit(f)),
             Spec::Decorator(_, c)
             | Spec::Retry(_, c)
             | Spec::Repeat(_, c)
@@ -218,9 +232,10 @@ impl Spec {
                 kind: kinds[0],
             });
             let children: Vec<&Spec> = match s {
-                Spec::Control(_, c) | Spec::Parallel(_, _, c) | Spec::Switch(c) => {
-                    c.iter().collect()
-                }
+                Spec::Control(_, c)
+                | Spec::Parallel(_, _, c)
+                | Spec::ParallelAll(_, c)
+                | Spec::Switch(c) => c.iter().collect(),
                 Spec::Decorator(_, c)
                 | Spec::Retry(_, c)
                 | Spec::Repeat(_, c)
@@ -248,6 +263,7 @@ impl Spec {
         let (kind, children): (&'static str, Vec<&Spec>) = match self {
             Spec::Control(k, c) => (k, c.iter().collect()),
             Spec::Parallel(_, _, c) => ("Parallel", c.iter().collect()),
+            Spec::ParallelAll(_, c) => ("ParallelAll", c.iter().collect()),
             Spec::Switch(c) => ("Switch", c.iter().collect()),
             Spec::Decorator(k, c) => (k, vec![&**c]),
             Spec::Retry(_, c) => ("Retry", vec![&**c]),
@@ -614,6 +630,32 @@ fn written_cases() -> Vec<Case> {
             ticks(6),
         ),
         case(
+            "async_sequence",
+            Control(
+                "AsyncSequence",
+                vec![leaf("a", "S"), leaf("b", "RS"), leaf("c", "S")],
+            ),
+            ticks(5),
+        ),
+        case(
+            "async_fallback",
+            Control(
+                "AsyncFallback",
+                vec![leaf("a", "F"), leaf("b", "RF"), leaf("c", "S")],
+            ),
+            ticks(5),
+        ),
+        case(
+            "parallel_all",
+            ParallelAll(1, vec![leaf("a", "RF"), leaf("b", "RRS"), leaf("c", "S")]),
+            ticks(5),
+        ),
+        case(
+            "parallel_all_tolerates_failures_below_the_limit",
+            ParallelAll(2, vec![leaf("a", "F"), leaf("b", "RS")]),
+            ticks(3),
+        ),
+        case(
             "fallback",
             Control(
                 "Fallback",
@@ -880,7 +922,13 @@ fn random_tree(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
     };
     let one =
         |rng: &mut ChaCha8Rng, names: &mut usize| Box::new(random_tree(rng, depth + 1, names));
-    match rng.random_range(0..15) {
+    match rng.random_range(0..18) {
+        15 => Spec::Control("AsyncSequence", kids(rng, n, names)),
+        16 => Spec::Control("AsyncFallback", kids(rng, n, names)),
+        17 => {
+            let k = rng.random_range(1..=n as i64);
+            Spec::ParallelAll(k, kids(rng, n, names))
+        }
         0 => Spec::Control("Sequence", kids(rng, n, names)),
         1 => Spec::Control("SequenceWithMemory", kids(rng, n, names)),
         2 => Spec::Control("Fallback", kids(rng, n, names)),

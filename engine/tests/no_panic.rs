@@ -58,6 +58,7 @@ fn leaf() -> impl Strategy<Value = String> {
             0 => format!("SetBlackboard(key: \"{{n}}\", value: {k})"),
             1 => format!("SetBlackboard(key: \"{{x}}\", value: {k})"),
             2 => format!("SetBlackboard(key: \"{{x}}\", value: {k}.5)"),
+            3 if b => "UnsetBlackboard(key: \"{n}\")".to_string(),
             3 => format!("SetBlackboard(key: \"{{ok}}\", value: {b})"),
             // Copies: int into float is fine; float into int and bool into int are
             // type errors validation must find.
@@ -70,6 +71,11 @@ fn leaf() -> impl Strategy<Value = String> {
     ]
 }
 
+/// A Parallel threshold: usually reachable, sometimes beyond the child count (refused).
+fn threshold() -> impl Strategy<Value = i64> {
+    prop_oneof![Just(-1i64), 1i64..4, Just(-2)]
+}
+
 fn list(children: &[String]) -> String {
     format!("[{}]", children.join(", "))
 }
@@ -78,20 +84,27 @@ fn tree() -> impl Strategy<Value = String> {
     leaf().prop_recursive(4, 48, 4, |inner| {
         let kids = |lo, hi| proptest::collection::vec(inner.clone(), lo..hi);
         prop_oneof![
-            (0..5usize, kids(1, 4)).prop_map(|(k, c)| {
+            (0..7usize, kids(1, 4)).prop_map(|(k, c)| {
                 let kind = [
                     "Sequence",
                     "SequenceWithMemory",
                     "Fallback",
                     "ReactiveSequence",
                     "ReactiveFallback",
+                    "AsyncSequence",
+                    "AsyncFallback",
                 ][k];
                 format!("{kind}({})", list(&c))
             }),
-            (kids(1, 4), -3i64..4, -3i64..4).prop_map(|(c, s, f)| format!(
-                "Parallel(success_count: {s}, failure_count: {f}, {})",
-                list(&c)
-            )),
+            (kids(1, 4), threshold(), threshold(), any::<bool>()).prop_map(|(c, s, f, all)| {
+                match all {
+                    false => format!(
+                        "Parallel(success_count: {s}, failure_count: {f}, {})",
+                        list(&c)
+                    ),
+                    true => format!("ParallelAll(max_failures: {f}, {})", list(&c)),
+                }
+            }),
             (any::<bool>(), kids(2, 4)).prop_map(|(w, c)| format!(
                 "{}({})",
                 if w { "WhileDoElse" } else { "IfThenElse" },

@@ -753,3 +753,59 @@ fn switch_n_takes_its_cases_as_ports() {
     assert_eq!(h.tick(), S);
     assert_eq!(h.ticks(), v(&["D:S"]));
 }
+
+#[test]
+fn async_sequence_gives_the_tick_back_between_children() {
+    let mut h = harness(&format!(
+        "AsyncSequence([{}, {}, {}])",
+        s("a", "S"),
+        s("b", "RS"),
+        s("c", "S")
+    ));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["a:S"]));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.ticks(), v(&["b:R"]));
+    assert_eq!(h.tick(), S, "b began earlier: c follows in the same tick");
+    assert_eq!(h.ticks(), v(&["b:S", "c:S"]));
+    let mut h = harness(&format!(
+        "AsyncFallback([{}, {}])",
+        s("a", "F"),
+        s("b", "S")
+    ));
+    assert_eq!([h.tick(), h.tick()], [R, S]);
+}
+
+#[test]
+fn parallel_all_runs_every_child_to_its_end_then_counts_failures() {
+    let mut h = harness(&format!(
+        "ParallelAll(max_failures: 2, [{}, {}, {}])",
+        s("a", "F"),
+        s("b", "RRS"),
+        s("c", "RF")
+    ));
+    assert_eq!([h.tick(), h.tick()], [R, R]);
+    assert_eq!(
+        h.tick(),
+        F,
+        "two failures of three: Failure, once all have ended"
+    );
+    assert_eq!(h.ticks(), v(&["a:F", "b:R", "c:R", "b:R", "c:F", "b:S"]));
+    let mut h = harness(&format!(
+        "ParallelAll(max_failures: 2, [{}, {}])",
+        s("a", "F"),
+        s("b", "S")
+    ));
+    assert_eq!(h.tick(), S, "one failure is below the limit");
+}
+
+#[test]
+fn unset_blackboard_clears_a_key() {
+    let mut h = harness_with(
+        "Sequence([UnsetBlackboard(key: \"{n}\"), Condition(if: \"{n} > 0\")])",
+        "\"n\": 3",
+        "",
+    );
+    assert_eq!(h.tick(), F, "the condition reads an unset key");
+    assert_eq!(h.get("n"), None);
+}

@@ -20,7 +20,7 @@
 //! hand, since escaping five characters is all a writer needs here.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::document::{Document, TreeDef};
 use super::source::{Diagnostic, FileId, Span};

@@ -115,6 +115,14 @@ impl Blackboard {
         Ok(())
     }
 
+    /// Removes a slot's value (BT.CPP's UnsetBlackboard): reads then find it unset.
+    pub fn unset(&mut self, slot: SlotId) {
+        let s = &mut self.slots[slot.0 as usize];
+        if s.value.take().is_some() {
+            s.version += 1;
+        }
+    }
+
     pub fn name(&self, slot: SlotId) -> &str {
         &self.slots[slot.0 as usize].name
     }

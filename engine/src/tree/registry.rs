@@ -406,6 +406,16 @@ fn builtins(r: &mut Registry) {
         Ordered::sequence_with_memory,
     ));
     r.register(children_list(
+        "AsyncSequence",
+        "BehaviorTree.CPP's AsyncSequence: a Sequence that gives the tick back (Running) after each child that started and succeeded in it.",
+        Ordered::async_sequence,
+    ));
+    r.register(children_list(
+        "AsyncFallback",
+        "BehaviorTree.CPP's AsyncFallback: a Fallback that gives the tick back (Running) after each child that started and failed in it.",
+        Ordered::async_fallback,
+    ));
+    r.register(children_list(
         "Fallback",
         "Ticks children in order until one succeeds; fails if all fail; resumes the running child on the next tick.",
         Ordered::fallback,
@@ -437,6 +447,21 @@ fn builtins(r: &mut Registry) {
         )
         .port(PortSpec::literal("success_count", Type::Int, "successes needed; negative counts from the number of children (-1 = all)").with_default(-1i64))
         .port(PortSpec::literal("failure_count", Type::Int, "failures that end it; negative counts from the number of children").with_default(1i64))
+        .with_concurrent_children()
+        .with_check(parallel_thresholds),
+    );
+    r.register(
+        NodeKind::new(
+            "ParallelAll",
+            Control,
+            C::AtLeast(1),
+            "BehaviorTree.CPP's ParallelAll: ticks every unfinished child each tick until all have finished; then fails if `max_failures` of them failed, else succeeds.",
+            |a| {
+                let max_failures = a.literal("max_failures")?;
+                boxed(Parallel::all(a.children, max_failures))
+            },
+        )
+        .port(PortSpec::literal("max_failures", Type::Int, "failures that make it fail; negative counts from the number of children").with_default(1i64))
         .with_concurrent_children()
         .with_check(parallel_thresholds),
     );
@@ -647,6 +672,24 @@ fn builtins(r: &mut Registry) {
         .port(PortSpec::input("value", Type::Any, "the value to write"))
         .port_alias("output_key", "key", 1.0)
         .copying("key", "value"),
+    );
+    r.register(
+        NodeKind::new(
+            "UnsetBlackboard",
+            Act,
+            C::None,
+            "Removes the value of the blackboard key `key` (later reads find it unset); succeeds.",
+            |a| {
+                boxed(leaf::UnsetBlackboard {
+                    key: a.output("key")?,
+                })
+            },
+        )
+        .port(PortSpec::output(
+            "key",
+            Type::Any,
+            "the key to clear, as \"{key}\"",
+        )),
     );
     r.register(
         NodeKind::new(

@@ -5,6 +5,9 @@
 //! impossible. Thresholds are checked after each child, as in BehaviorTree.CPP. On a
 //! result, the still-running children are halted and the result is reported once they
 //! are all at rest.
+//!
+//! `ParallelAll` (BT.CPP's) runs every child to its end and then fails if `max_failures`
+//! of them failed, else succeeds.
 
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
@@ -12,6 +15,8 @@ pub struct Parallel {
     children: Vec<Node>,
     success_threshold: i64,
     failure_threshold: i64,
+    /// ParallelAll: decide only once every child has finished.
+    wait_for_all: bool,
     /// Which children have finished in this run (allocated once, at build).
     finished: Vec<bool>,
     successes: usize,
@@ -35,10 +40,20 @@ impl Parallel {
             children,
             success_threshold,
             failure_threshold,
+            wait_for_all: false,
             finished: vec![false; n],
             successes: 0,
             failures: 0,
             finishing: Finishing::default(),
+        }
+    }
+
+    /// BT.CPP's `ParallelAll`: every child runs to its end; Failure if `max_failures` of
+    /// them failed (negative counts from the end).
+    pub fn all(children: Vec<Node>, max_failures: i64) -> Self {
+        Parallel {
+            wait_for_all: true,
+            ..Self::new(children, -1, max_failures)
         }
     }
 
@@ -71,7 +86,14 @@ impl Behavior for Parallel {
                     _ => {}
                 }
             }
-            let result = if self.successes >= need_success {
+            let result = if self.wait_for_all {
+                (i + 1 == n && self.successes + self.failures == n).then(|| {
+                    match self.failures >= need_failure.max(1) {
+                        true => Status::Failure,
+                        false => Status::Success,
+                    }
+                })
+            } else if self.successes >= need_success {
                 Some(Status::Success)
             } else if n - self.failures < need_success || self.failures >= need_failure.max(1) {
                 Some(Status::Failure)

@@ -5,7 +5,8 @@
 //! from the first child; `SequenceWithMemory` retries the failed child and skips those that
 //! already succeeded, also after a halt (as BehaviorTree.CPP does). Like BT.CPP's, a
 //! `SequenceWithMemory` gives the tick back after a child that started and succeeded in
-//! the same tick (it returns Running and goes on with the next child on the next tick).
+//! the same tick (it returns Running and goes on with the next child on the next tick);
+//! BT.CPP's `AsyncSequence` and `AsyncFallback` are Sequence and Fallback that do the same.
 
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
 
@@ -20,6 +21,9 @@ pub struct Ordered {
     children: Vec<Node>,
     current: usize,
     mode: Mode,
+    /// Give the tick back after a child that started and finished in it (SequenceWithMemory,
+    /// AsyncSequence, AsyncFallback).
+    yields: bool,
     finishing: Finishing,
 }
 
@@ -28,17 +32,32 @@ impl Ordered {
         Self::new(children, Mode::Sequence { memory: false })
     }
     pub fn sequence_with_memory(children: Vec<Node>) -> Self {
-        Self::new(children, Mode::Sequence { memory: true })
+        Self::yielding(Self::new(children, Mode::Sequence { memory: true }))
     }
     pub fn fallback(children: Vec<Node>) -> Self {
         Self::new(children, Mode::Fallback)
+    }
+    /// BT.CPP's AsyncSequence: a Sequence that gives the tick back between children.
+    pub fn async_sequence(children: Vec<Node>) -> Self {
+        Self::yielding(Self::new(children, Mode::Sequence { memory: false }))
+    }
+    /// BT.CPP's AsyncFallback: a Fallback that gives the tick back between children.
+    pub fn async_fallback(children: Vec<Node>) -> Self {
+        Self::yielding(Self::new(children, Mode::Fallback))
     }
     fn new(children: Vec<Node>, mode: Mode) -> Self {
         Ordered {
             children,
             current: 0,
             mode,
+            yields: false,
             finishing: Finishing::default(),
+        }
+    }
+    fn yielding(self) -> Self {
+        Ordered {
+            yields: true,
+            ..self
         }
     }
 }
@@ -66,10 +85,7 @@ impl Behavior for Ordered {
             }
             debug_assert_eq!(s, advance_on);
             self.current += 1;
-            if self.mode == (Mode::Sequence { memory: true })
-                && started_now
-                && self.current < self.children.len()
-            {
+            if self.yields && started_now && self.current < self.children.len() {
                 return Status::Running;
             }
         }

@@ -86,6 +86,23 @@ impl Behavior for SetBlackboard {
     }
 }
 
+/// Removes a key's value; always succeeds.
+pub struct UnsetBlackboard {
+    pub key: Output<Value>,
+}
+
+impl Behavior for UnsetBlackboard {
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if let Some(s) = self.key.slot() {
+            ctx.bb.unset(s);
+        }
+        Status::Success
+    }
+    fn halt(&mut self, _: &mut Ctx) -> Halt {
+        Halt::Done
+    }
+}
+
 /// Succeeds when its expression over blackboard values is true. An expression that cannot
 /// be evaluated (a key not yet set) fails, with a warning naming the key.
 pub struct CheckExpr(pub Expr);

@@ -9,7 +9,7 @@ mod builtin;
 pub mod scripted;
 pub mod worker;
 
-pub use builtin::{AlwaysFailure, AlwaysSuccess, CheckExpr, SetBlackboard, Wait};
+pub use builtin::{AlwaysFailure, AlwaysSuccess, CheckExpr, SetBlackboard, UnsetBlackboard, Wait};
 
 use crate::tree::node::{Behavior, Ctx, Halt, Status};
 
