@@ -37,7 +37,7 @@ pub fn register(r: &mut Registry) {
             |a| Ok(Box::new(Action::new(device_moves::move_arm_joints(a)?))),
         )
         .port(PortSpec::commanded_device("arm", "arm", "the arm to move"))
-        .port(PortSpec::literal("positions", Type::Vector, "joint targets (rad), one per joint"))
+        .port(PortSpec::literal("positions", Type::Vector, "joint targets (rad), one per joint").one_per_joint_of("arm"))
         .port(PortSpec::literal("speed", Type::Float, "joint speed (rad/s)").with_range(0.0, f64::INFINITY))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
     );
@@ -50,7 +50,7 @@ pub fn register(r: &mut Registry) {
             |a| Ok(Box::new(Action::new(device_moves::move_hand(a)?))),
         )
         .port(PortSpec::commanded_device("hand", "hand", "the hand to move"))
-        .port(PortSpec::literal("positions", Type::Vector, "joint targets (m or rad), one per joint"))
+        .port(PortSpec::literal("positions", Type::Vector, "joint targets (m or rad), one per joint").one_per_joint_of("hand"))
         .port(PortSpec::literal("speed", Type::Float, "joint speed").with_range(0.0, f64::INFINITY))
         .port(PortSpec::literal("force", Type::Float, "the largest effort (N)").with_range(0.0, f64::INFINITY))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),

@@ -32,6 +32,11 @@ pub trait DeviceCatalog {
     /// The kind ("hand", "arm", ...) of the named device.
     fn device_kind(&self, name: &str) -> Option<String>;
     fn device_names(&self) -> Vec<String>;
+    /// The named device's joints with their limits `(name, min, max)`, in the driver's
+    /// order, when the rig gives them.
+    fn joints(&self, _name: &str) -> Option<Vec<(String, f64, f64)>> {
+        None
+    }
     /// How to name the rig in messages ("rig `sim_barrett_wam`").
     fn describe(&self) -> String;
 }
@@ -731,6 +736,7 @@ impl<'a> Compiler<'a> {
                 _ => None,
             })
             .collect();
+        self.check_joint_vectors(kind, &bindings, &ports);
         for check in &kind.checks {
             if let Err((port, message)) = check(&literals, child_count) {
                 self.error(Diagnostic::new(
@@ -906,6 +912,70 @@ impl<'a> Compiler<'a> {
                 d.message = format!("port `{}` of {}: {}", spec.name, kind.name, d.message);
                 self.error(d);
                 None
+            }
+        }
+    }
+
+    /// Joint vectors (`positions` of MoveHand) against the rig: one entry per joint of the
+    /// device, each within its limits, so a wrong command is refused before anything moves.
+    fn check_joint_vectors(
+        &mut self,
+        kind: &NodeKind,
+        bindings: &[(&'static str, PlanBinding)],
+        ports: &[(&str, Span, &Ast)],
+    ) {
+        let Some(rig) = self.rig else { return };
+        let literal = |name: &str| {
+            bindings.iter().find_map(|(n, b)| match b {
+                PlanBinding::Bound(Binding::Literal(v)) if *n == name => Some(v),
+                _ => None,
+            })
+        };
+        for spec in &kind.ports {
+            let Some(device_port) = spec.joints_of else {
+                continue;
+            };
+            let (Some(Value::Vector(values)), Some(Value::Str(device))) =
+                (literal(spec.name), literal(device_port))
+            else {
+                continue;
+            };
+            let Some(joints) = rig.joints(device) else {
+                continue;
+            };
+            let span = ports
+                .iter()
+                .find(|(n, ..)| {
+                    kind.resolve_port(n)
+                        .is_some_and(|(p, _)| p.name == spec.name)
+                })
+                .map(|(_, _, v)| v.span);
+            let Some(span) = span else { continue };
+            let names: Vec<&str> = joints.iter().map(|(n, ..)| n.as_str()).collect();
+            if values.len() != joints.len() {
+                self.error(Diagnostic::new(
+                    span,
+                    format!(
+                        "`{}` has {} entries, but device `{device}` of {} has {} joints ({})",
+                        spec.name,
+                        values.len(),
+                        rig.describe(),
+                        joints.len(),
+                        names.join(", ")
+                    ),
+                ));
+                continue;
+            }
+            for (x, (joint, lo, hi)) in values.iter().zip(&joints) {
+                if !(lo..=hi).contains(&x) {
+                    self.error(Diagnostic::new(
+                        span,
+                        format!(
+                            "`{}`: {x} for joint `{joint}` of device `{device}` is outside its limits {lo} … {hi}",
+                            spec.name
+                        ),
+                    ));
+                }
             }
         }
     }

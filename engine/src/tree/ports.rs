@@ -35,6 +35,9 @@ pub struct PortSpec {
     /// The port takes a literal only (counts, durations, options fixed when the tree is
     /// built), never a blackboard key.
     pub literal_only: bool,
+    /// A vector with one entry per joint of the device bound to this other port, each
+    /// within that joint's limits: checked against the rig when the tree is validated.
+    pub joints_of: Option<&'static str>,
 }
 
 impl PortSpec {
@@ -48,7 +51,14 @@ impl PortSpec {
             commands_device: false,
             range: None,
             literal_only: false,
+            joints_of: None,
         }
+    }
+
+    /// One entry per joint of the device on port `device`, within its limits.
+    pub fn one_per_joint_of(mut self, device: &'static str) -> Self {
+        self.joints_of = Some(device);
+        self
     }
 
     /// An input that takes a literal only.
