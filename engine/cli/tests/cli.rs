@@ -82,7 +82,7 @@ fn run_reports_json_with_the_required_fields() {
 }
 
 #[test]
-fn trials_report_each_run_and_the_totals_and_fail_the_exit_code_when_one_fails() {
+fn trials_report_each_run_and_the_totals_and_failed_trials_fail_the_exit_code() {
     let report = temp("trials.json");
     let out = tendon()
         .args(["run", "trees/demo.ron", "--trials", "3", "--report"])
@@ -95,13 +95,26 @@ fn trials_report_each_run_and_the_totals_and_fail_the_exit_code_when_one_fails()
     assert_eq!(r["trials"].as_array().unwrap().len(), 3);
     assert_eq!(r["trials"][2]["seed"], 2);
     assert_eq!(r["totals"]["success_rate"], 1.0);
-    // A task that times out fails, and so does the process.
+    // Trials that time out fail, and so does the process; the totals count them.
     let out = tendon()
-        .args(["run", "trees/demo.ron", "--time-limit", "1.0"])
+        .args([
+            "run",
+            "trees/demo.ron",
+            "--time-limit",
+            "1.0",
+            "--trials",
+            "2",
+            "--report",
+        ])
+        .arg(&report)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("time limit"));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["trials"].as_array().unwrap().len(), 2);
+    assert_eq!(r["totals"]["success_rate"], 0.0, "{}", r["totals"]);
 }
 
 #[test]
@@ -143,18 +156,11 @@ fn nodes_lists_every_kind_with_ports_also_as_json() {
         .iter()
         .map(|k| k["name"].as_str().unwrap())
         .collect();
-    for k in [
-        "Sequence",
-        "ReactiveSequence",
-        "Parallel",
-        "TryCatch",
-        "Timeout",
-        "Precondition",
-        "SetBlackboard",
-        "Condition",
-    ] {
-        assert!(names.contains(&k), "{k} missing from {names:?}");
-    }
+    // Every kind the product registers, built-ins and leaves.
+    let registry = tendon_behaviors::registry();
+    let expected: Vec<&str> = registry.kinds().map(|k| k.name).collect();
+    assert!(expected.len() >= 40, "{expected:?}");
+    assert_eq!(names, expected);
     let timeout = kinds
         .as_array()
         .unwrap()
