@@ -163,3 +163,13 @@ fn the_readme_example_is_the_shipped_example_tree() {
         "README.md and trees/pick_example.ron differ"
     );
 }
+
+#[test]
+fn a_file_included_through_two_others_is_read_once() {
+    let path = tests_dir().join("includes/diamond.ron");
+    let registry = tendon_behaviors::registry();
+    let task = file::load(&path, &registry, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(task.main, "Main");
+    let kinds: Vec<&str> = task.tree.nodes.iter().map(|n| n.kind.as_str()).collect();
+    assert_eq!(kinds.iter().filter(|k| **k == "Step").count(), 2, "{kinds:?}");
+}

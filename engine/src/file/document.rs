@@ -45,6 +45,8 @@ pub struct Document {
     pub blackboard: Vec<(String, Span, Ast)>,
     /// The file that was loaded (the first source).
     pub path: PathBuf,
+    /// Every file read, canonical: a file included twice (a diamond) is read once.
+    pub files_read: Vec<PathBuf>,
 }
 
 pub use crate::runtime::RATE_RANGE_HZ;
@@ -159,6 +161,9 @@ fn load_file(
         }
         return;
     }
+    if doc.files_read.contains(&canonical) {
+        return; // included again through another file: its trees are there already
+    }
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
@@ -179,6 +184,7 @@ fn load_file(
             return;
         }
     };
+    doc.files_read.push(canonical.clone());
     let id = doc.sources.add(path, text);
     stack.push(canonical);
     read_document(doc, id, top, stack, errors);
