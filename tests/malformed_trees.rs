@@ -171,5 +171,9 @@ fn a_file_included_through_two_others_is_read_once() {
     let task = file::load(&path, &registry, None).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(task.main, "Main");
     let kinds: Vec<&str> = task.tree.nodes.iter().map(|n| n.kind.as_str()).collect();
-    assert_eq!(kinds.iter().filter(|k| **k == "Step").count(), 2, "{kinds:?}");
+    assert_eq!(
+        kinds.iter().filter(|k| **k == "Step").count(),
+        2,
+        "{kinds:?}"
+    );
 }

@@ -92,7 +92,7 @@ fn register_calibration(r: &mut Registry) {
         .port(PortSpec::literal("max_angle", Type::Float, "largest |x_rot|, |z_rot| of the grid (degrees)").with_default(80.0).with_range(0.0, 89.0))
         .port(PortSpec::literal("angles", Type::Int, "values of each rotation in the grid").with_default(17i64).with_range(2.0, 1000.0))
         .port(PortSpec::literal("samples", Type::Int, "readings averaged at each pose").with_default(4i64).with_range(1.0, 1000.0))
-        .port(PortSpec::literal("file", Type::Str, "where to save the set (RON)"))
+        .port(PortSpec::literal("file", Type::Path, "where to save the set (RON), relative to the tree file"))
         .port(PortSpec::literal("description", Type::Str, "what was calibrated, saved in the file").with_default("a BH8 fingertip's proximity sensors 1-3, recorded by CollectCalibration"))
         .port(PortSpec::output("recorded", Type::Int, "poses recorded")),
     );
@@ -105,8 +105,8 @@ fn register_pretouch(r: &mut Registry) {
     let calibration = || {
         PortSpec::literal(
             "calibration",
-            Type::Str,
-            "calibration set of the fingertip proximity sensors (000 §III-A), path relative to the working directory",
+            Type::Path,
+            "calibration set of the fingertip proximity sensors (000 §III-A), path relative to the tree file",
         )
     };
     let reflectivity = || {

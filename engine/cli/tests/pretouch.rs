@@ -117,14 +117,15 @@ fn a_halted_pretouch_close_leaves_the_hand_open() {
         "Halted": Sequence([
             Approach(arm: "arm", target: "{{target}}", support_height: 0.75),
             ForceSuccess(Timeout(seconds: 2.0, Parallel(success_count: 1, [
-                EstimatePose(hand: "hand", arm: "arm", calibration: "trees/calibration/sim_bh8_proximity.ron", reflectivity: 0.61, surfaces: "{{surfaces}}"),
-                PreTouchClose(hand: "hand", arm: "arm", calibration: "trees/calibration/sim_bh8_proximity.ron", reflectivity: 0.61, surfaces: "{{surfaces}}", gap_rate: 0.001),
+                EstimatePose(hand: "hand", arm: "arm", calibration: "{cal}", reflectivity: 0.61, surfaces: "{{surfaces}}"),
+                PreTouchClose(hand: "hand", arm: "arm", calibration: "{cal}", reflectivity: 0.61, surfaces: "{{surfaces}}", gap_rate: 0.001),
             ]))),
             Wait(seconds: 3.0),
         ]),
     }},
 )"#,
-            rig = repo().join("trees/rigs/sim_barrett_wam.ron").display()
+            rig = repo().join("trees/rigs/sim_barrett_wam.ron").display(),
+            cal = repo().join("trees/calibration/sim_bh8_proximity.ron").display()
         ),
     )
     .unwrap();

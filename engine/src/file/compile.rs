@@ -884,6 +884,17 @@ impl<'a> Compiler<'a> {
             return None;
         }
         match to_value(value, &spec.ty, self.registry, &self.doc.sources) {
+            Ok(Value::Str(p)) if spec.ty == Type::Path => {
+                // Relative to the file the path is written in.
+                let dir = self.doc.sources.get(value.span.file).path.parent();
+                let resolved = match (dir, std::path::Path::new(&*p).is_relative()) {
+                    (Some(d), true) => d.join(&*p).to_string_lossy().into_owned(),
+                    _ => p.to_string(),
+                };
+                Some(PlanBinding::Bound(Binding::Literal(Value::Str(
+                    resolved.into(),
+                ))))
+            }
             Ok(v) => {
                 let x = match v {
                     Value::Int(i) => Some(i as f64),

@@ -338,7 +338,7 @@ impl Reader<'_> {
             return ast(AstKind::Str(text.to_string()));
         }
         match ty {
-            Some(Type::Str | Type::Device(_)) => ast(AstKind::Str(text.to_string())),
+            Some(Type::Str | Type::Device(_) | Type::Path) => ast(AstKind::Str(text.to_string())),
             Some(Type::Expr) => ast(AstKind::Str(script_to_condition(text))),
             Some(Type::Bool) => match text {
                 "true" | "True" | "TRUE" | "1" => ast(AstKind::Bool(true)),

@@ -134,6 +134,10 @@ pub enum Type {
     Device(&'static str),
     /// A condition over blackboard keys (see [`crate::tree::expr`]); literal only.
     Expr,
+    /// A file path, held as a string. A relative path written in a tree file is resolved
+    /// against that file's directory when the tree is validated, so a tree runs the same
+    /// from any working directory.
+    Path,
     /// Accepts any value (used by `SetBlackboard`'s `value`).
     Any,
 }
@@ -145,6 +149,7 @@ impl Type {
         match (self, from) {
             (Type::Any, _) | (_, Type::Any) => true,
             (Type::Float, Type::Int) => true,
+            (Type::Path, Type::Str) | (Type::Str, Type::Path) => true,
             (Type::Array(a), Type::Array(b)) => a.accepts(b),
             (a, b) => a == b,
         }
@@ -167,6 +172,7 @@ impl fmt::Display for Type {
             Type::Data(n) => f.write_str(n),
             Type::Device(k) => write!(f, "{k} device"),
             Type::Expr => f.write_str("condition"),
+            Type::Path => f.write_str("path"),
             Type::Any => f.write_str("any"),
         }
     }
@@ -209,7 +215,7 @@ impl Value {
             (Value::Bool(_), Type::Bool)
             | (Value::Int(_), Type::Int | Type::Float)
             | (Value::Float(_), Type::Float)
-            | (Value::Str(_), Type::Str)
+            | (Value::Str(_), Type::Str | Type::Path)
             | (Value::Vector(_), Type::Vector)
             | (Value::Vec3(_), Type::Vec3)
             | (Value::Pose(_), Type::Pose)

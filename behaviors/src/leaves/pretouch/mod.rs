@@ -25,7 +25,8 @@
 //! sensors 1–4 (sensor 4 is not used for pose, as in 000). The arm's tool frame must be the
 //! palm frame (the rig's tool frame set to the palm), since the pad frames are computed from
 //! it. The calibration file is loaded once per process and tabulated for the default belief
-//! grid ([`crate::pretouch::PoseGrid::default_belief`]); its path is relative to the working directory, like
+//! grid ([`crate::pretouch::PoseGrid::default_belief`]); its path (a `path` port) is
+//! relative to the tree file that names it.
 
 mod approach;
 mod estimate_pose;
