@@ -216,7 +216,8 @@ struct RunArgs {
     /// Halt the tree after this many seconds of its clock.
     #[arg(long, default_value_t = 600.0)]
     time_limit: f64,
-    /// Tick on the wall clock even without hardware (default: simulated time, lock-step).
+    /// Tick on the wall clock even without hardware (default: the rig's clock: the wall
+    /// clock for devices that run in real time, else simulated time, in lock-step).
     #[arg(long)]
     wall_clock: bool,
     /// Look for driver plugins here first (repeatable; then $TENDON_PLUGIN_PATH, the rig's
@@ -726,7 +727,17 @@ fn run_trials(
         }
         let sim = SimClock::new();
         let wall = WallClock::new();
-        let clock: &dyn Clock = if args.wall_clock { &wall } else { &sim };
+        // The rig picks the clock: devices that run free in real time need the wall clock
+        // (simulated time would stand still for them).
+        let real_time = transport.is_some_and(|t| t.has_real_time_devices());
+        if real_time && !args.wall_clock && seed == args.seed {
+            tracing::info!("the rig's devices run in real time: ticking on the wall clock");
+        }
+        let clock: &dyn Clock = if args.wall_clock || real_time {
+            &wall
+        } else {
+            &sim
+        };
         let mut runner = Runner::new(clock, rate);
         if !(args.time_limit >= 0.0) {
             eprintln!("error: --time-limit must be a number of seconds, 0 or more");

@@ -281,3 +281,25 @@ fn nodes_groot_exports_the_models_of_tendon_s_own_kinds() {
         "BT.CPP's own kinds are left out"
     );
 }
+
+#[test]
+fn a_rig_whose_devices_run_in_real_time_is_ticked_on_the_wall_clock_without_being_told() {
+    // The example rig's drivers run free in real time; on simulated time the tree would
+    // tick through its time limit with the devices standing still.
+    let report = temp("real_time.json");
+    succeed(
+        tendon()
+            .args([
+                "run",
+                "engine/cli/tests/transport/move.ron",
+                "--time-limit",
+                "20",
+                "--report",
+            ])
+            .arg(&report),
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["status"], "Success", "{r}");
+    assert!(r["wall_time_s"].as_f64().unwrap() > 0.0, "{r}");
+}

@@ -248,6 +248,12 @@ impl TreeTransport {
         lock(&self.0.links).values().any(|l| l.info().simulated)
     }
 
+    /// Whether any device runs free in real time (hardware, or a driver that simulates a
+    /// device on the wall clock): such a rig is ticked on the wall clock.
+    pub fn has_real_time_devices(&self) -> bool {
+        lock(&self.0.links).values().any(|l| !l.info().simulated)
+    }
+
     /// Records and publishes why node `node` failed; logged as an error.
     pub fn report_failure(&self, node: &str, reason: &str) {
         tracing::error!(%node, "{reason}");
