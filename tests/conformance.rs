@@ -37,6 +37,8 @@ enum Spec {
     /// A decorator whose kind has the same name in both engines and no ports.
     Decorator(&'static str, Box<Spec>),
     Retry(i64, Box<Spec>),
+    /// Retry whose attempts come from the int key `n` (2 at the start).
+    RetryFromKey(Box<Spec>),
     Repeat(i64, Box<Spec>),
     /// Runs its child while the bool key holds, else returns Failure.
     Precondition(&'static str, Box<Spec>),
@@ -89,6 +91,11 @@ impl Spec {
             }
             Spec::Retry(n, c) => {
                 write!(out, "Retry(attempts: {n}, child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::RetryFromKey(c) => {
+                out.push_str("Retry(attempts: \"{n}\", child: ");
                 c.ron(out);
                 out.push(')');
             }
@@ -157,6 +164,12 @@ impl Spec {
                 std::slice::from_ref(c),
                 "RetryUntilSuccessful",
             ),
+            Spec::RetryFromKey(c) => tag(
+                out,
+                "RetryUntilSuccessful num_attempts=\"{n}\"",
+                std::slice::from_ref(c),
+                "RetryUntilSuccessful",
+            ),
             Spec::Repeat(n, c) => tag(
                 out,
                 &format!("Repeat num_cycles=\"{n}\""),
@@ -200,6 +213,9 @@ impl Spec {
             Spec::Switch(_) => {
                 out.insert("v");
             }
+            Spec::RetryFromKey(_) => {
+                out.insert("n");
+            }
             _ => {}
         });
         out
@@ -214,6 +230,7 @@ impl Spec {
             | Spec::Switch(c) => c.iter().for_each(|c| c.visit(f)),
             Spec::Decorator(_, c)
             | Spec::Retry(_, c)
+            | Spec::RetryFromKey(c)
             | Spec::Repeat(_, c)
             | Spec::Precondition(_, c)
             | Spec::RunOnce(c) => c.visit(f),
@@ -238,6 +255,7 @@ impl Spec {
                 | Spec::Switch(c) => c.iter().collect(),
                 Spec::Decorator(_, c)
                 | Spec::Retry(_, c)
+                | Spec::RetryFromKey(c)
                 | Spec::Repeat(_, c)
                 | Spec::Precondition(_, c)
                 | Spec::RunOnce(c) => vec![&**c],
@@ -266,7 +284,7 @@ impl Spec {
             Spec::ParallelAll(_, c) => ("ParallelAll", c.iter().collect()),
             Spec::Switch(c) => ("Switch", c.iter().collect()),
             Spec::Decorator(k, c) => (k, vec![&**c]),
-            Spec::Retry(_, c) => ("Retry", vec![&**c]),
+            Spec::Retry(_, c) | Spec::RetryFromKey(c) => ("Retry", vec![&**c]),
             Spec::Repeat(_, c) => ("Repeat", vec![&**c]),
             Spec::Precondition(_, c) => ("Precondition", vec![&**c]),
             Spec::RunOnce(c) => ("RunOnce", vec![&**c]),
@@ -359,6 +377,7 @@ impl Case {
             .into_iter()
             .map(|k| match k {
                 "v" => "\"v\": 0".to_string(),
+                "n" => "\"n\": 2".to_string(),
                 "ok" => "\"ok\": true".to_string(),
                 k => format!("\"{k}\": false"),
             })
@@ -387,6 +406,7 @@ impl Case {
             .map(|k| {
                 let v = match k {
                     "v" => "0",
+                    "n" => "2",
                     "ok" => "true",
                     _ => "false",
                 };
@@ -419,6 +439,7 @@ impl Case {
                 "ok": {"type": "bool", "value": true},
                 "go": {"type": "bool", "value": false},
                 "v": {"type": "string", "value": "0"},
+                "n": {"type": "int", "value": 2},
             },
             "steps": steps,
         })
@@ -766,6 +787,11 @@ fn written_cases() -> Vec<Case> {
             "retry_of_a_failing_leaf",
             Retry(3, b(leaf("a", "F"))),
             ticks(5),
+        ),
+        case(
+            "retry_with_its_attempts_from_a_key",
+            Spec::RetryFromKey(b(leaf("a", "F"))),
+            ticks(4),
         ),
         case(
             "retry_of_a_running_leaf_that_fails",

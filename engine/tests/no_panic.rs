@@ -128,6 +128,7 @@ fn tree() -> impl Strategy<Value = String> {
                     2 => format!("ForceFailure({c})"),
                     3 => format!("KeepRunningUntilFailure({c})"),
                     4 => format!("RunOnce(then_skip: {b}, {c})"),
+                    5 if b => format!("Retry(attempts: \"{{n}}\", {c})"),
                     5 => format!("Retry(attempts: {n}, {c})"),
                     6 => format!("Repeat(cycles: {n}, {c})"),
                     7 => format!("Timeout(seconds: {secs}, {c})"),

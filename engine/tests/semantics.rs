@@ -809,3 +809,33 @@ fn unset_blackboard_clears_a_key() {
     assert_eq!(h.tick(), F, "the condition reads an unset key");
     assert_eq!(h.get("n"), None);
 }
+
+#[test]
+fn counts_and_durations_may_come_from_the_blackboard() {
+    // Read on every check, as BT.CPP does: lowering the count ends the retries.
+    let mut h = harness_with(
+        &format!("Retry(attempts: \"{{n}}\", {})", s("a", "F")),
+        "\"n\": 5",
+        "",
+    );
+    assert_eq!([h.tick(), h.tick()], [R, R]);
+    h.set("n", Value::Int(2));
+    assert_eq!(h.tick(), F, "two runs done, and the count is now 2");
+    // A duration is read when the timer starts (0.1 s per tick).
+    let mut h = harness_with(
+        &format!("Timeout(seconds: \"{{t}}\", {})", s("a", "R")),
+        "\"t\": 0.15",
+        "",
+    );
+    assert_eq!([h.tick(), h.tick(), h.tick()], [R, R, F]);
+    let mut h = harness_with("Wait(seconds: \"{t}\")", "\"t\": 0.25", "");
+    assert_eq!([h.tick(), h.tick(), h.tick(), h.tick()], [R, R, R, S]);
+    // A key that cannot give a count fails the node, with a reason in the log.
+    let mut h = harness_with(
+        &format!("Retry(attempts: \"{{n}}\", {})", s("a", "F")),
+        "\"n\": -3",
+        "",
+    );
+    assert_eq!(h.tick(), F);
+    assert!(h.ticks().is_empty(), "the child is not run");
+}

@@ -14,7 +14,7 @@ use super::control::{
     conditional, parallel::Parallel, reactive::Reactive, sequence::Ordered, switch::Switch,
     try_catch::TryCatch,
 };
-use super::decorator::{self, Decorator, Precondition};
+use super::decorator::{self, Decorator, Param, Precondition};
 use super::expr::Expr;
 use super::leaf::scripted::{CallLog, Scripted};
 use super::leaf::{self, Action, Condition};
@@ -547,6 +547,16 @@ fn builtins(r: &mut Registry) {
             boxed(Decorator::new(k, one(a.children)))
         })
     };
+    // Decorators with a count or a duration: a literal or a blackboard key (as in BT.CPP).
+    let counted = |name, doc, kind: decorator::Kind, port: &'static str| {
+        NodeKind::new(name, Deco, C::One, doc, move |a| {
+            let param = match kind {
+                decorator::Kind::Retry | decorator::Kind::Repeat => Param::Count(a.input(port)?),
+                _ => Param::Seconds(a.input(port)?),
+            };
+            boxed(Decorator::with_param(kind, param, one(a.children)))
+        })
+    };
     r.register(deco(
         "Inverter",
         "Swaps its child's Success and Failure.",
@@ -563,22 +573,24 @@ fn builtins(r: &mut Registry) {
         |_| Ok(decorator::Kind::ForceFailure),
     ));
     r.register(
-        deco(
+        counted(
             "Retry",
-            "Re-runs its child after a failure (on the next tick), up to `attempts` runs in all; fails when they are used up.",
-            |a| Ok(decorator::Kind::Retry { attempts: a.literal("attempts")? }),
+            "Re-runs its child after a failure, up to `attempts` runs in all; fails when they are used up. A run that started and failed in one tick is retried on the next tick, one that began earlier at once.",
+            decorator::Kind::Retry,
+            "attempts",
         )
-        .port(PortSpec::literal("attempts", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY))
+        .port(PortSpec::input("attempts", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
         .port_alias("num_attempts", "attempts", 1.0),
     );
     r.alias("RetryUntilSuccessful", "Retry");
     r.register(
-        deco(
+        counted(
             "Repeat",
-            "Re-runs its child after each success (on the next tick), `cycles` runs in all; fails as soon as the child fails.",
-            |a| Ok(decorator::Kind::Repeat { cycles: a.literal("cycles")? }),
+            "Re-runs its child after each success, `cycles` runs in all; fails as soon as the child fails. When the next run starts as for Retry.",
+            decorator::Kind::Repeat,
+            "cycles",
         )
-        .port(PortSpec::literal("cycles", Type::Int, "runs in all, -1 for no limit").with_range(-1.0, f64::INFINITY))
+        .port(PortSpec::input("cycles", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
         .port_alias("num_cycles", "cycles", 1.0),
     );
     r.register(deco(
@@ -587,25 +599,36 @@ fn builtins(r: &mut Registry) {
         |_| Ok(decorator::Kind::KeepRunningUntilFailure),
     ));
     r.register(
-        deco(
+        counted(
             "Timeout",
             "Fails, halting its child, once the child has run for `seconds` of the tree's clock.",
-            |a| Ok(decorator::Kind::Timeout(a.seconds("seconds")?)),
+            decorator::Kind::Timeout,
+            "seconds",
         )
         .port(
-            PortSpec::literal("seconds", Type::Float, "time limit").with_range(0.0, f64::INFINITY),
+            PortSpec::input(
+                "seconds",
+                Type::Float,
+                "time limit (a literal or a key, read when the timer starts)",
+            )
+            .with_range(0.0, f64::INFINITY),
         )
         .port_alias("msec", "seconds", 1e-3),
     );
     r.register(
-        deco(
+        counted(
             "Delay",
             "Waits `seconds` of the tree's clock (Running), then runs its child.",
-            |a| Ok(decorator::Kind::Delay(a.seconds("seconds")?)),
+            decorator::Kind::Delay,
+            "seconds",
         )
         .port(
-            PortSpec::literal("seconds", Type::Float, "time to wait")
-                .with_range(0.0, f64::INFINITY),
+            PortSpec::input(
+                "seconds",
+                Type::Float,
+                "time to wait (a literal or a key, read when the wait starts)",
+            )
+            .with_range(0.0, f64::INFINITY),
         )
         .port_alias("delay_msec", "seconds", 1e-3),
     );
@@ -654,9 +677,16 @@ fn builtins(r: &mut Registry) {
             Act,
             C::None,
             "Runs for `seconds` of the tree's clock, then succeeds.",
-            |a| boxed(Action::new(leaf::Wait::new(a.seconds("seconds")?))),
+            |a| boxed(Action::new(leaf::Wait::new(a.input("seconds")?))),
         )
-        .port(PortSpec::literal("seconds", Type::Float, "how long").with_range(0.0, f64::INFINITY))
+        .port(
+            PortSpec::input(
+                "seconds",
+                Type::Float,
+                "how long (a literal or a key, read when the wait starts)",
+            )
+            .with_range(0.0, f64::INFINITY),
+        )
         .port_alias("msec", "seconds", 1e-3),
     );
     r.alias("Sleep", "Wait");

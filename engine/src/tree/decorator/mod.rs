@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use crate::tree::expr::Expr;
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
+use crate::tree::ports::Input;
 
 /// What a decorator does with its child's result.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,33 +19,39 @@ pub enum Kind {
     /// Re-run the child after a failure, up to `attempts` runs in all (-1 = forever).
     /// As in BehaviorTree.CPP, a run that started in this tick ends the tick (Running);
     /// after a run that began in an earlier tick, the next one starts in this tick.
-    Retry {
-        attempts: i64,
-    },
+    Retry,
     /// Re-run the child after a success, `cycles` runs in all (-1 = forever); when to
     /// start the next run as for `Retry`.
-    Repeat {
-        cycles: i64,
-    },
+    Repeat,
     /// Re-run the child after every success; fail when it fails.
     KeepRunningUntilFailure,
-    /// Fail (halting the child) when the child has run longer than this.
-    Timeout(Duration),
-    /// Wait this long before starting the child.
-    Delay(Duration),
+    /// Fail (halting the child) when the child has run longer than its `seconds`.
+    Timeout,
+    /// Wait `seconds` before starting the child.
+    Delay,
     /// Run the child once; afterwards return Success (`then_skip`) or its remembered result.
     RunOnce {
         then_skip: bool,
     },
 }
 
+/// The number a decorator reads (Retry's attempts, Timeout's seconds): a literal or a
+/// blackboard key, as in BehaviorTree.CPP. Counts are read on every check, durations when
+/// the timer starts.
+pub enum Param {
+    None,
+    Count(Input<i64>),
+    Seconds(Input<f64>),
+}
+
 pub struct Decorator {
     kind: Kind,
+    param: Param,
     child: [Node; 1],
     /// Runs counted by Retry/Repeat.
     count: i64,
-    /// When Timeout/Delay started.
-    started: Option<Duration>,
+    /// When Timeout/Delay started, and the duration it read then.
+    started: Option<(Duration, Duration)>,
     /// RunOnce's remembered result (survives halts: once means once).
     once: Option<Status>,
     finishing: Finishing,
@@ -52,8 +59,13 @@ pub struct Decorator {
 
 impl Decorator {
     pub fn new(kind: Kind, child: Node) -> Self {
+        Self::with_param(kind, Param::None, child)
+    }
+
+    pub fn with_param(kind: Kind, param: Param, child: Node) -> Self {
         Decorator {
             kind,
+            param,
             child: [child],
             count: 0,
             started: None,
@@ -68,6 +80,33 @@ impl Decorator {
         self.finishing.begin(s, &mut self.child, ctx)
     }
 
+    /// The count (`-1`: no limit), or why it cannot be had.
+    fn count(&self, ctx: &Ctx) -> Result<i64, String> {
+        let Param::Count(c) = &self.param else {
+            return Err("no count".into());
+        };
+        match c.get(ctx.bb) {
+            Ok(n) if n >= -1 => Ok(n),
+            Ok(n) => Err(format!("the count is {n}; -1 (no limit) or more")),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    /// The duration, or why it cannot be had.
+    fn duration(&self, ctx: &Ctx) -> Result<Duration, String> {
+        let Param::Seconds(s) = &self.param else {
+            return Err("no duration".into());
+        };
+        let s = s.get(ctx.bb).map_err(|e| e.to_string())?;
+        Duration::try_from_secs_f64(s).map_err(|_| format!("{s} is not a duration in seconds"))
+    }
+
+    /// Fails the node with a reason (a count or duration its key could not give).
+    fn refuse(&mut self, why: &str, ctx: &mut Ctx) -> Status {
+        tracing::warn!("{:?}: {why}", self.kind);
+        self.finish(Status::Failure, ctx)
+    }
+
     /// Resets the finished child so it starts afresh next tick, and keeps running.
     fn again(&mut self, ctx: &mut Ctx) -> Status {
         self.child[0].halt(ctx);
@@ -77,15 +116,19 @@ impl Decorator {
     /// Retry and Repeat: runs the child until a run ends with `until` or `limit` runs
     /// (-1: no limit) are done. A child that started its run in this tick gets no second
     /// start in it, so a child that finishes at once cannot spin inside one tick.
-    fn repeat(&mut self, until: Status, limit: i64, ctx: &mut Ctx) -> Status {
+    fn repeat(&mut self, until: Status, ctx: &mut Ctx) -> Status {
         let otherwise = match until {
             Status::Success => Status::Failure,
             _ => Status::Success,
         };
-        if limit == 0 {
-            return self.finish(otherwise, ctx);
-        }
         loop {
+            let limit = match self.count(ctx) {
+                Ok(n) => n,
+                Err(e) => return self.refuse(&e, ctx),
+            };
+            if limit >= 0 && self.count >= limit {
+                return self.finish(otherwise, ctx);
+            }
             let started_now = self.child[0].status() == Status::Idle;
             let s = self.child[0].tick(ctx);
             if s == Status::Running {
@@ -95,7 +138,7 @@ impl Decorator {
                 return self.finish(until, ctx);
             }
             self.count += 1;
-            if limit > 0 && self.count >= limit {
+            if limit >= 0 && self.count >= limit {
                 return self.finish(otherwise, ctx);
             }
             if started_now {
@@ -112,16 +155,21 @@ impl Behavior for Decorator {
             return s;
         }
         match self.kind {
-            Kind::Timeout(limit) => {
-                let start = *self.started.get_or_insert(ctx.now);
-                if ctx.now.saturating_sub(start) >= limit {
-                    return self.finish(Status::Failure, ctx);
-                }
-            }
-            Kind::Delay(wait) => {
-                let start = *self.started.get_or_insert(ctx.now);
-                if ctx.now.saturating_sub(start) < wait {
-                    return Status::Running;
+            Kind::Timeout | Kind::Delay => {
+                let (start, limit) = match self.started {
+                    Some(running) => running,
+                    None => match self.duration(ctx) {
+                        Ok(d) => *self.started.insert((ctx.now, d)),
+                        Err(e) => return self.refuse(&e, ctx),
+                    },
+                };
+                let elapsed = ctx.now.saturating_sub(start);
+                match self.kind {
+                    Kind::Timeout if elapsed >= limit => {
+                        return self.finish(Status::Failure, ctx);
+                    }
+                    Kind::Delay if elapsed < limit => return Status::Running,
+                    _ => {}
                 }
             }
             Kind::RunOnce { then_skip } => {
@@ -129,8 +177,8 @@ impl Behavior for Decorator {
                     return if then_skip { Status::Success } else { r };
                 }
             }
-            Kind::Retry { attempts } => return self.repeat(Status::Success, attempts, ctx),
-            Kind::Repeat { cycles } => return self.repeat(Status::Failure, cycles, ctx),
+            Kind::Retry => return self.repeat(Status::Success, ctx),
+            Kind::Repeat => return self.repeat(Status::Failure, ctx),
             _ => {}
         }
         let s = self.child[0].tick(ctx);

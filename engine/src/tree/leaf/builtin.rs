@@ -34,14 +34,17 @@ impl Behavior for AlwaysFailure {
 
 /// Runs for a duration of the tree's clock, then succeeds.
 pub struct Wait {
-    pub duration: Duration,
+    /// Seconds: a literal or a key, read when the wait starts.
+    pub seconds: Input<f64>,
+    duration: Duration,
     started: Duration,
 }
 
 impl Wait {
-    pub fn new(duration: Duration) -> Self {
+    pub fn new(seconds: Input<f64>) -> Self {
         Wait {
-            duration,
+            seconds,
+            duration: Duration::ZERO,
             started: Duration::ZERO,
         }
     }
@@ -49,6 +52,18 @@ impl Wait {
 
 impl StatefulAction for Wait {
     fn on_start(&mut self, ctx: &mut Ctx) -> Status {
+        let seconds = match self.seconds.get(ctx.bb) {
+            Ok(s) => s,
+            Err(e) => {
+                tracing::warn!("Wait: {e}");
+                return Status::Failure;
+            }
+        };
+        let Ok(duration) = Duration::try_from_secs_f64(seconds) else {
+            tracing::warn!("Wait: {seconds} is not a duration in seconds");
+            return Status::Failure;
+        };
+        self.duration = duration;
         self.started = ctx.now;
         self.on_running(ctx)
     }
