@@ -539,13 +539,7 @@ impl<'a> Compiler<'a> {
         let mut child_asts: Vec<&Ast> = Vec::new();
         let mut children_given: Option<Span> = None;
         let mut ports: Vec<(&str, Span, &Ast)> = Vec::new();
-        let positional: Vec<&Ast> = fields
-            .iter()
-            .filter_map(|f| match f {
-                Field::Positional(a) => Some(a),
-                _ => None,
-            })
-            .collect();
+        let positional = super::syntax::positional(fields);
         if let [only] = positional.as_slice() {
             if let AstKind::List(items) = &only.kind {
                 child_asts.extend(items.iter());

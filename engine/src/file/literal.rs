@@ -156,13 +156,7 @@ fn numbers<const N: usize>(ast: &Ast) -> Result<[f64; N], Diagnostic> {
         AstKind::Struct { name: None, fields } | AstKind::Struct { fields, .. }
             if fields.iter().all(|f| matches!(f, Field::Positional(_))) =>
         {
-            fields
-                .iter()
-                .filter_map(|f| match f {
-                    Field::Positional(a) => Some(a),
-                    _ => None,
-                })
-                .collect()
+            super::syntax::positional(fields)
         }
         AstKind::List(items) => items.iter().collect(),
         _ => {

@@ -135,6 +135,17 @@ impl Ast {
     }
 }
 
+/// The positional fields of a struct (a node's children, in a tree file).
+pub fn positional(fields: &[Field]) -> Vec<&Ast> {
+    fields
+        .iter()
+        .filter_map(|f| match f {
+            Field::Positional(a) => Some(a),
+            _ => None,
+        })
+        .collect()
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum Field {
     Named {

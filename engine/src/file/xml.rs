@@ -630,14 +630,7 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
     if is_tree {
         write!(attrs, " ID=\"{}\"", escape(kind)).unwrap();
     }
-    let positional: Vec<&Ast> = fields
-        .iter()
-        .filter_map(|f| match f {
-            Field::Positional(a) => Some(a),
-            _ => None,
-        })
-        .collect();
-    match positional.as_slice() {
+    match syntax::positional(fields).as_slice() {
         [one] => match &one.kind {
             AstKind::List(items) => children.extend(items.iter()),
             _ => children.push(one),

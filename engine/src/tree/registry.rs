@@ -346,6 +346,11 @@ impl Behavior for SubTreeNode {
     }
 }
 
+/// A duration port: seconds of the tree's clock, a literal or a key.
+fn seconds_port(doc: &'static str) -> PortSpec {
+    PortSpec::input("seconds", Type::Float, doc).with_range(0.0, f64::INFINITY)
+}
+
 const CASE_PORTS: [&str; 6] = ["case_1", "case_2", "case_3", "case_4", "case_5", "case_6"];
 
 /// Parallel's thresholds must be reachable: between 1 and the number of children, counted
@@ -605,14 +610,9 @@ fn builtins(r: &mut Registry) {
             decorator::Kind::Timeout,
             "seconds",
         )
-        .port(
-            PortSpec::input(
-                "seconds",
-                Type::Float,
-                "time limit (a literal or a key, read when the timer starts)",
-            )
-            .with_range(0.0, f64::INFINITY),
-        )
+        .port(seconds_port(
+            "time limit (a literal or a key, read when the timer starts)",
+        ))
         .port_alias("msec", "seconds", 1e-3),
     );
     r.register(
@@ -622,14 +622,9 @@ fn builtins(r: &mut Registry) {
             decorator::Kind::Delay,
             "seconds",
         )
-        .port(
-            PortSpec::input(
-                "seconds",
-                Type::Float,
-                "time to wait (a literal or a key, read when the wait starts)",
-            )
-            .with_range(0.0, f64::INFINITY),
-        )
+        .port(seconds_port(
+            "time to wait (a literal or a key, read when the wait starts)",
+        ))
         .port_alias("delay_msec", "seconds", 1e-3),
     );
     r.register(
@@ -679,14 +674,9 @@ fn builtins(r: &mut Registry) {
             "Runs for `seconds` of the tree's clock, then succeeds.",
             |a| boxed(Action::new(leaf::Wait::new(a.input("seconds")?))),
         )
-        .port(
-            PortSpec::input(
-                "seconds",
-                Type::Float,
-                "how long (a literal or a key, read when the wait starts)",
-            )
-            .with_range(0.0, f64::INFINITY),
-        )
+        .port(seconds_port(
+            "how long (a literal or a key, read when the wait starts)",
+        ))
         .port_alias("msec", "seconds", 1e-3),
     );
     r.alias("Sleep", "Wait");
