@@ -999,7 +999,8 @@ fn random_tree(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
 #[test]
 fn tendon_runs_every_case_as_behaviortree_cpp_does() {
     let mut cases = written_cases();
-    cases.extend(generated_cases(120, 1));
+    let written = cases.len();
+    cases.extend(generated_cases(121, 1));
     let btcpp = run_btcpp(&cases);
     let mut compared_steps = 0;
     let mut unreset = 0;
@@ -1008,6 +1009,7 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
     let mut kinds = Vec::new();
     for (case, theirs) in cases.iter().zip(btcpp) {
         case.tree.kinds(&mut kinds);
+        let theirs_ran = theirs.is_ok();
         let ours = run_tendon(case, false);
         // The XML BT.CPP ran, read by tendon, runs exactly as the RON tree.
         let from_xml = run_tendon(case, true);
@@ -1026,8 +1028,15 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
             (_, Err(e)) => Some(format!("BT.CPP refused the tree: {e}")),
         };
         compared_steps += ours.as_ref().map(Vec::len).unwrap_or(0);
+        let ran_in_both = ours.is_ok() && theirs_ran;
         match (verdict, case.differs) {
-            (None, None) | (Some(_), Some(_)) => {}
+            (None, None) => {}
+            // A deliberate difference is a difference in what ran, not a refused tree.
+            (Some(_), Some(_)) if ran_in_both => {}
+            (Some(d), Some(why)) => mismatches.push(format!(
+                "--- {}: should differ ({why}), but did not run in both: {d}",
+                case.name
+            )),
             (Some(d), None) => mismatches.push(format!(
                 "--- {}\n{}\n{}\n{d}",
                 case.name,
@@ -1043,11 +1052,16 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
     kinds.sort();
     kinds.dedup();
     println!(
-        "compared {} trees, {compared_steps} ticks and halts, over {} node kinds: {}",
+        "compared {} trees ({written} written, {} generated), {compared_steps} ticks and halts, \
+         over {} node kinds: {}",
         cases.len(),
+        cases.len() - written,
         kinds.len(),
         kinds.join(", ")
     );
+    // What the README promises the suite covers.
+    assert!(cases.len() >= 145, "{} trees", cases.len());
+    assert!(kinds.len() >= 24, "{} kinds: {kinds:?}", kinds.len());
     println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
     assert!(
         xml_mismatches.is_empty(),

@@ -434,7 +434,11 @@ fn nodes(registry: &Registry, kind: Option<&str>, as_json: bool) -> ExitCode {
         }
         println!("{cat:?}:");
         for k in of_cat {
-            println!("  {} — {}", k.name, k.doc);
+            let also: Vec<&str> = registry.aliases_of(k.name).collect();
+            match also.is_empty() {
+                true => println!("  {} — {}", k.name, k.doc),
+                false => println!("  {} (also {}) — {}", k.name, also.join(", "), k.doc),
+            }
             if !matches!(k.children, Children::None) {
                 println!("      children: {}", k.children.describe());
             }

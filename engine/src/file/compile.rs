@@ -1258,12 +1258,19 @@ impl<'a> Compiler<'a> {
                         len,
                         message,
                     }) => {
-                        let lit = self.doc.sources.text(*span);
-                        let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
-                        self.error(Diagnostic::new(
-                            span.sub(body + offset, len),
-                            format!("in condition: {message}"),
-                        ));
+                        // In a RON string the offset maps into the text; a condition read from
+                        // XML was translated (braces added, entities decoded), so the error
+                        // points at the whole attribute.
+                        let from_xml = super::xml::is_xml(&self.doc.sources.get(span.file).path);
+                        let at = match from_xml {
+                            true => *span,
+                            false => {
+                                let lit = self.doc.sources.text(*span);
+                                let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
+                                span.sub(body + offset, len)
+                            }
+                        };
+                        self.error(Diagnostic::new(at, format!("in condition: {message}")));
                         out.push(None);
                     }
                 }

@@ -164,7 +164,7 @@ pub struct SyntaxError {
 }
 
 /// Nesting deeper than this is refused (keeps the recursive parser off the stack limit).
-const MAX_DEPTH: usize = 128;
+pub const MAX_DEPTH: usize = 128;
 
 pub fn parse(file: FileId, src: &str) -> Result<Ast, SyntaxError> {
     let mut p = Parser {

@@ -64,6 +64,7 @@ pub fn read(path: &Path, text: &str, registry: &Registry) -> (Document, Vec<Diag
         file,
         registry,
         errors: Vec::new(),
+        depth: 0,
     };
     match roxmltree::Document::parse(text) {
         Ok(xml) => r.document(&xml, &mut doc),
@@ -103,6 +104,8 @@ struct Reader<'a> {
     file: FileId,
     registry: &'a Registry,
     errors: Vec<Diagnostic>,
+    /// Nesting of the element being read (deeper than the RON reader's limit is refused).
+    depth: usize,
 }
 
 /// Element names that wrap a kind given by their `ID` (BT.CPP v3 style, still valid in v4).
@@ -210,10 +213,20 @@ impl Reader<'_> {
             match a.name() {
                 "rig" => doc.rig = Some((dir.join(a.value()), span)),
                 "world" => doc.world = Some((dir.join(a.value()), span)),
-                "rate_hz" => match a.value().parse::<f64>() {
-                    Ok(r) => doc.rate_hz = Some((r, span)),
-                    Err(_) => self.error(span, "`rate_hz` is a number"),
-                },
+                "rate_hz" => {
+                    let rates = crate::runtime::RATE_RANGE_HZ;
+                    match a.value().parse::<f64>() {
+                        Ok(r) if rates.contains(&r) => doc.rate_hz = Some((r, span)),
+                        _ => self.error(
+                            span,
+                            format!(
+                                "`rate_hz` is a number of Hz from {} to {}",
+                                rates.start(),
+                                rates.end()
+                            ),
+                        ),
+                    }
+                }
                 other => {
                     let s = self.span(a.range_qname());
                     self.error(s, format!("<TendonTask> has no attribute `{other}`"));
@@ -309,11 +322,20 @@ impl Reader<'_> {
                 value,
             });
         }
+        if self.depth >= syntax::MAX_DEPTH {
+            self.error(
+                kind_span,
+                format!("nodes nest deeper than {}", syntax::MAX_DEPTH),
+            );
+            return None;
+        }
+        self.depth += 1;
         let children: Vec<Ast> = e
             .children()
             .filter(|n| n.is_element())
             .filter_map(|c| self.node(c))
             .collect();
+        self.depth -= 1;
         if !children.is_empty() {
             fields.push(Field::Positional(Ast {
                 kind: AstKind::List(children),
@@ -359,6 +381,8 @@ impl Reader<'_> {
                 }
             },
             Some(Type::Int | Type::Float) | None => ast(scalar(text)),
+            // BT.CPP's ports are strings: RON only where the text is written as RON.
+            Some(Type::Any) if !looks_like_ron(text) => ast(scalar(text)),
             // BT.CPP writes a list as `a;b;c`.
             Some(Type::Array(inner)) if !text.trim_start().starts_with('[') => {
                 let mut items = Vec::new();
@@ -409,11 +433,22 @@ impl Reader<'_> {
     }
 }
 
+/// Whether an attribute holds a RON literal (a list, a tuple, `Pose(...)`), not plain text.
+fn looks_like_ron(text: &str) -> bool {
+    let t = text.trim();
+    t.starts_with(['[', '(', '{'])
+        || (t.ends_with(')')
+            && t.split('(').next().is_some_and(|n| {
+                !n.is_empty() && n.chars().all(|c| c.is_alphanumeric() || c == '_')
+            }))
+}
+
 /// A number or bool written as text, else the text as a string.
 fn scalar(text: &str) -> AstKind {
+    let finite = |x: &f64| x.is_finite();
     if let Ok(i) = text.parse::<i64>() {
         AstKind::Int(i)
-    } else if let Ok(x) = text.parse::<f64>() {
+    } else if let Some(x) = text.parse::<f64>().ok().filter(finite) {
         AstKind::Float(x)
     } else {
         match text {
@@ -472,7 +507,7 @@ fn shift(mut ast: Ast, by: u32) -> Ast {
 /// (`{ok} && {n} > 1`): every identifier but `true`/`false` names a blackboard key.
 pub fn script_to_condition(script: &str) -> String {
     map_identifiers(script, |id| match id {
-        "true" | "false" => id.to_string(),
+        "true" | "false" | "and" | "or" | "not" => id.to_string(),
         _ => format!("{{{id}}}"),
     })
 }
@@ -676,11 +711,17 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
         write!(attrs, " {attr}=\"{}\"", escape(&text)).unwrap();
     }
     let tag = match cases {
-        Some(c) => {
+        // BT.CPP has Switch2 … Switch6.
+        Some(c) if (2..=6).contains(&c.len()) => {
             for (i, case) in c.iter().enumerate() {
                 write!(attrs, " case_{}=\"{}\"", i + 1, escape(&ron_text(case))).unwrap();
             }
             format!("Switch{}", c.len())
+        }
+        Some(c) => {
+            let list: Vec<String> = c.iter().map(Ast::to_ron).collect();
+            write!(attrs, " cases=\"[{}]\"", escape(&list.join(", "))).unwrap();
+            "Switch".to_string()
         }
         None => tag.to_string(),
     };
@@ -706,10 +747,12 @@ pub fn relative_to(path: &Path, dir: &Path) -> String {
     }
 }
 
-/// A number as BT.CPP reads it: an integer when it is one.
+/// A number as BT.CPP reads it: an integer when it is one (to a millionth, so that
+/// 2.01 s is written `msec="2010"`, not 2009.9999999999998).
 fn format_number(x: f64) -> String {
-    if x.fract() == 0.0 && x.abs() < 1e15 {
-        format!("{}", x as i64)
+    let r = x.round();
+    if (x - r).abs() < 1e-6 && r.abs() < 1e15 {
+        format!("{}", r as i64)
     } else {
         format!("{x}")
     }
@@ -724,7 +767,11 @@ fn ron_text(ast: &Ast) -> String {
 }
 
 /// BehaviorTree.CPP's own built-ins: Groot2 knows them, so the node models leave them out.
-const BTCPP_BUILTINS: [&str; 30] = [
+const BTCPP_BUILTINS: [&str; 34] = [
+    "AsyncSequence",
+    "AsyncFallback",
+    "ParallelAll",
+    "UnsetBlackboard",
     "AlwaysFailure",
     "AlwaysSuccess",
     "Delay",
@@ -823,6 +870,50 @@ mod tests {
     use super::*;
 
     #[test]
+    fn plain_text_is_a_string_and_ron_is_ron_where_a_port_takes_any_value() {
+        let registry = Registry::with_builtins();
+        let xml = r#"<root BTCPP_format="4"><BehaviorTree ID="Main"><Sequence>
+            <SetBlackboard output_key="m" value="hello world"/>
+            <SetBlackboard output_key="n" value="3"/>
+            <SetBlackboard output_key="v" value="[1.0, 2.0]"/>
+            <ScriptCondition code="m == 'hello world' and n > 2"/>
+        </Sequence></BehaviorTree></root>"#;
+        let task = crate::file::load_str(Path::new("t.xml"), xml, &registry, None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let bb = &task.tree.blackboard;
+        let get = |k| bb.get(bb.find(k).unwrap()).cloned();
+        assert_eq!(get("n"), None, "nothing ran yet");
+        assert_eq!(bb.ty(bb.find("m").unwrap()), &Type::Str);
+        assert_eq!(bb.ty(bb.find("n").unwrap()), &Type::Int);
+        assert!(
+            matches!(bb.ty(bb.find("v").unwrap()), Type::Vector | Type::Array(_)),
+            "{}",
+            bb.ty(bb.find("v").unwrap())
+        );
+    }
+
+    #[test]
+    fn durations_are_written_in_whole_milliseconds() {
+        assert_eq!(format_number(2.01 * 1e3), "2010");
+        assert_eq!(format_number(0.0005 * 1e3), "0.5");
+    }
+
+    #[test]
+    fn nesting_deeper_than_the_limit_is_an_error_not_a_stack_overflow() {
+        let depth = 10_000;
+        let xml = format!(
+            "<root><BehaviorTree ID=\"Main\">{}<AlwaysSuccess/>{}</BehaviorTree></root>",
+            "<Inverter>".repeat(depth),
+            "</Inverter>".repeat(depth)
+        );
+        let (_, errors) = read(Path::new("deep.xml"), &xml, &Registry::with_builtins());
+        assert!(
+            errors.iter().any(|e| e.message.contains("nest deeper")),
+            "{errors:?}"
+        );
+    }
+
+    #[test]
     fn scripts_and_conditions_translate_both_ways() {
         assert_eq!(script_to_condition("ok && n > 1"), "{ok} && {n} > 1");
         assert_eq!(
@@ -833,6 +924,7 @@ mod tests {
             script_to_condition("x >= 1.5e3 && true"),
             "{x} >= 1.5e3 && true"
         );
+        assert_eq!(script_to_condition("a and not b"), "{a} and not {b}");
         assert_eq!(condition_to_script("{ok} && {n} > 1"), "ok && n > 1");
         assert_eq!(condition_to_script("{mode} == \"fast\""), "mode == 'fast'");
     }

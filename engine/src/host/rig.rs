@@ -341,7 +341,6 @@ fn is_valid_name(name: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
 
-/// Checks what serde cannot: names, rates, and limits that make sense for the kind.
 /// The longest watchdog timeout a rig may give (an hour): a longer one is no watchdog, and
 /// the host's durations must hold it.
 const MAX_TIMEOUT_S: f64 = 3600.0;
@@ -349,6 +348,7 @@ const MAX_TIMEOUT_S: f64 = 3600.0;
 /// The largest `max_age_s` a rig may give: older data is never fit to act on.
 const MAX_AGE_LIMIT_S: f64 = 60.0;
 
+/// Checks what serde cannot: names, rates, and limits that make sense for the kind.
 fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     if !is_valid_name(&device.name) {
         return Err(format!("name {NAME_RULE}"));

@@ -202,17 +202,6 @@ pub fn halt_all(nodes: &mut [Node], ctx: &mut Ctx) -> Halt {
         .fold(Halt::Done, |acc, n| acc.and(n.halt(ctx)))
 }
 
-/// Halts every node in `nodes` except `keep`.
-pub fn halt_others(nodes: &mut [Node], keep: usize, ctx: &mut Ctx) -> Halt {
-    let mut h = Halt::Done;
-    for (i, n) in nodes.iter_mut().enumerate() {
-        if i != keep {
-            h = h.and(n.halt(ctx));
-        }
-    }
-    h
-}
-
 /// The child a control node is switching away from. It is halted, and until it is at rest
 /// the node ticks no other child, so two branches of one node never act together (one
 /// arm is never commanded by the branch that is stopping it and the one taking over).

@@ -369,7 +369,7 @@ fn parallel_thresholds(
             };
             return Err((
                 port,
-                format!("`{port}` is {k}, but this Parallel has {children} children: use {reach}"),
+                format!("`{port}` is {k}, but there are {children} children: use {reach}"),
             ));
         }
     }
@@ -700,9 +700,11 @@ fn builtins(r: &mut Registry) {
             C::None,
             "Removes the value of the blackboard key `key` (later reads find it unset); succeeds.",
             |a| {
-                boxed(leaf::UnsetBlackboard {
-                    key: a.output("key")?,
-                })
+                let key = a.output("key")?;
+                if key.slot().is_none() {
+                    return Err("`key` names the key to clear, as \"{key}\"".into());
+                }
+                boxed(leaf::UnsetBlackboard { key })
             },
         )
         .port(PortSpec::output(

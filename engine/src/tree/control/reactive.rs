@@ -3,9 +3,9 @@
 //! When a child is running, every other child is halted (so at most one child is active);
 //! an earlier child that changes its mind preempts a later running one. A preemption waits
 //! for the halt: the preempting child had its one tick (that tick is how it preempted, as
-//! in BehaviorTree.CPP), then no child is ticked until the preempted one is at rest, so two
-//! children never act together. Results are reported only after the preempted children
-//! have finished halting.
+//! in BehaviorTree.CPP), then no child is ticked until the preempted one is at rest: past
+//! that one tick, the two never act together. Results are reported only after the
+//! preempted children have finished halting.
 
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Leaving, Node, Status};
 

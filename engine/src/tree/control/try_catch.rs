@@ -1,7 +1,7 @@
 //! `TryCatch`: run the try children as a sequence; if one fails, run the last child
 //! (the catch, or cleanup, branch) to its end and then fail.
 //!
-//! With `catch_on_halt` (off by default, as in BehaviorTree.CPP), halting the node while
+//! With `catch_on_halt` (off by default, as in BehaviorTree.CPP 4.9's TryCatch), halting the node while
 //! the try block is running also runs the cleanup branch: the halt completes once the
 //! cleanup has finished. That is what a grasping task needs ("whatever happens, open the
 //! hand and retract"). A halt that arrives while the cleanup is already running lets it
