@@ -367,7 +367,7 @@ fn convert(
         }
         None => !file::xml::is_xml(path),
     };
-    let (doc, errors) = file::read(path, registry);
+    let (mut doc, errors) = file::read(path, registry);
     let errors = match errors.is_empty() {
         true => file::compile::check(&doc, registry, None),
         false => errors,
@@ -382,8 +382,9 @@ fn convert(
         .unwrap_or(path)
         .parent()
         .unwrap_or(Path::new(""));
+    file::xml::rebase_paths(&mut doc, registry, dir);
     let text = match to_xml {
-        true => file::xml::write(&doc, dir),
+        true => file::xml::write(&doc, dir, registry),
         false => file::document::write_ron(&doc, dir),
     };
     match output {

@@ -230,6 +230,19 @@ fn every_shipped_tree_converts_to_behaviortree_cpp_xml_and_back_unchanged() {
         converted += 1;
     }
     assert!(converted >= 7, "converted {converted} trees");
+    // A path a leaf names (relative to its tree file) still names the same file from the
+    // converted file's directory.
+    let xml = std::fs::read_to_string(temp("pretouch_grasp.xml")).unwrap();
+    let calibration = xml
+        .split("calibration=\"")
+        .nth(1)
+        .and_then(|rest| rest.split('"').next())
+        .expect("the pre-touch leaves name their calibration");
+    let resolved = temp("pretouch_grasp.xml")
+        .parent()
+        .unwrap()
+        .join(calibration);
+    assert!(resolved.exists(), "{} does not exist", resolved.display());
     // The demo runs the same from its XML as from its RON.
     let xml = temp("demo.xml");
     succeed(tendon().args(["convert", "trees/demo.ron", "-o"]).arg(&xml));

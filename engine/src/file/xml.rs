@@ -577,29 +577,81 @@ fn map_identifiers(script: &str, f: impl Fn(&str) -> String) -> String {
 
 // ---------------------------------------------------------------- writing
 
-/// How a tendon kind is written in BT.CPP XML: the tag, and its ports' names and scales.
-struct Spelling {
-    tag: &'static str,
-    ports: &'static [(&'static str, &'static str, f64)],
+/// How a tendon kind is written in BT.CPP XML: its tag, and for its ports, the attribute
+/// name and the scale of the value. Read off the registry's BT.CPP aliases (`Retry` is
+/// written `RetryUntilSuccessful`, `seconds` as `msec` × 1000); a Condition is BT.CPP's
+/// ScriptCondition.
+struct Spelling<'a> {
+    tag: &'a str,
+    ports: Vec<(&'a str, &'a str, f64)>,
 }
 
-fn spelling(kind: &str) -> Option<Spelling> {
-    let s = |tag, ports| Some(Spelling { tag, ports });
-    match kind {
-        "Retry" => s("RetryUntilSuccessful", &[("attempts", "num_attempts", 1.0)]),
-        "Repeat" => s("Repeat", &[("cycles", "num_cycles", 1.0)]),
-        "Timeout" => s("Timeout", &[("seconds", "msec", 1e3)]),
-        "Delay" => s("Delay", &[("seconds", "delay_msec", 1e3)]),
-        "Wait" => s("Sleep", &[("seconds", "msec", 1e3)]),
-        "Condition" => s("ScriptCondition", &[("if", "code", 1.0)]),
-        "SetBlackboard" => s("SetBlackboard", &[("key", "output_key", 1.0)]),
-        _ => None,
+fn spelling<'a>(kind: &'a str, registry: &'a Registry) -> Spelling<'a> {
+    if kind == "Condition" {
+        return Spelling {
+            tag: "ScriptCondition",
+            ports: vec![("if", "code", 1.0)],
+        };
     }
+    let Some(k) = registry.get(kind) else {
+        return Spelling {
+            tag: kind,
+            ports: Vec::new(),
+        };
+    };
+    Spelling {
+        tag: registry.aliases_of(k.name).next().unwrap_or(k.name),
+        ports: k
+            .port_aliases
+            .iter()
+            .map(|a| (a.port, a.alias, 1.0 / a.scale))
+            .collect(),
+    }
+}
+
+/// Rewrites the relative paths in `doc`'s path ports (a leaf's calibration file) to be
+/// relative to `dir`, where the document is about to be written: reading resolves them
+/// against the file they are written in.
+pub fn rebase_paths(doc: &mut Document, registry: &Registry, dir: &Path) {
+    fn walk(ast: &mut Ast, doc_sources: &super::source::Sources, registry: &Registry, dir: &Path) {
+        let AstKind::Struct { name, fields } = &mut ast.kind else {
+            if let AstKind::List(items) = &mut ast.kind {
+                items
+                    .iter_mut()
+                    .for_each(|a| walk(a, doc_sources, registry, dir));
+            }
+            return;
+        };
+        let kind = name.as_ref().and_then(|(n, _)| registry.get(n));
+        for f in fields {
+            match f {
+                Field::Named { name, value, .. } => {
+                    let is_path = kind
+                        .and_then(|k| k.resolve_port(name))
+                        .is_some_and(|(p, _)| p.ty == Type::Path);
+                    match (&mut value.kind, is_path) {
+                        (AstKind::Str(p), true) if Path::new(p.as_str()).is_relative() => {
+                            let from = doc_sources.get(value.span.file).path.parent();
+                            let absolute = from.unwrap_or(Path::new("")).join(p.as_str());
+                            *p = relative_to(&absolute, dir);
+                        }
+                        _ => walk(value, doc_sources, registry, dir),
+                    }
+                }
+                Field::Positional(a) => walk(a, doc_sources, registry, dir),
+            }
+        }
+    }
+    let sources = std::mem::take(&mut doc.sources);
+    for def in doc.trees.values_mut() {
+        walk(&mut def.root, &sources, registry, dir);
+    }
+    doc.sources = sources;
 }
 
 /// Writes a document as BT.CPP v4 XML, for a file in `dir` (paths are written relative
 /// to it, as reading resolves them).
-pub fn write(doc: &Document, dir: &Path) -> String {
+pub fn write(doc: &Document, dir: &Path, registry: &Registry) -> String {
     let mut out = String::new();
     let main = doc.main.as_ref().map(|(m, _)| m.as_str());
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<root BTCPP_format=\"4\"");
@@ -636,14 +688,14 @@ pub fn write(doc: &Document, dir: &Path) -> String {
     }
     for (name, def) in &doc.trees {
         writeln!(out, "  <BehaviorTree ID=\"{}\">", escape(name)).unwrap();
-        write_node(&mut out, &def.root, doc, 2);
+        write_node(&mut out, &def.root, doc, registry, 2);
         out.push_str("  </BehaviorTree>\n");
     }
     out.push_str("</root>\n");
     out
 }
 
-fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
+fn write_node(out: &mut String, ast: &Ast, doc: &Document, registry: &Registry, depth: usize) {
     let indent = "  ".repeat(depth);
     let (kind, fields): (&str, &[Field]) = match &ast.kind {
         AstKind::Ident(k) => (k, &[]),
@@ -654,11 +706,10 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
         _ => return,
     };
     let is_tree = doc.trees.contains_key(kind);
-    let spelled = spelling(kind);
-    let tag = match (&spelled, is_tree) {
-        (_, true) => "SubTree",
-        (Some(s), _) => s.tag,
-        (None, _) => kind,
+    let spelled = spelling(kind, registry);
+    let tag = match is_tree {
+        true => "SubTree",
+        false => spelled.tag,
     };
     let mut children: Vec<&Ast> = Vec::new();
     let mut attrs = String::new();
@@ -697,8 +748,9 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
             _ => {}
         }
         let (attr, scale) = spelled
-            .as_ref()
-            .and_then(|s| s.ports.iter().find(|(p, ..)| p == name))
+            .ports
+            .iter()
+            .find(|(p, ..)| p == name)
             .map(|(_, a, k)| (*a, *k))
             .unwrap_or((name.as_str(), 1.0));
         let text = match (&value.kind, attr) {
@@ -730,7 +782,7 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, depth: usize) {
     } else {
         writeln!(out, "{indent}<{tag}{attrs}>").unwrap();
         for c in children {
-            write_node(out, c, doc, depth + 1);
+            write_node(out, c, doc, registry, depth + 1);
         }
         writeln!(out, "{indent}</{tag}>").unwrap();
     }
@@ -813,7 +865,7 @@ pub fn node_models(registry: &Registry) -> String {
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<root BTCPP_format=\"4\">\n  <TreeNodesModel>\n",
     );
     for k in registry.kinds() {
-        if BTCPP_BUILTINS.contains(&k.name) || spelling(k.name).is_some() {
+        if BTCPP_BUILTINS.contains(&spelling(k.name, registry).tag) {
             continue;
         }
         let tag = match k.category {
