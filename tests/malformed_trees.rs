@@ -177,3 +177,35 @@ fn a_file_included_through_two_others_is_read_once() {
         "{kinds:?}"
     );
 }
+
+#[test]
+fn the_readme_error_example_is_what_check_prints() {
+    // README.md shows `tendon check` on trees/pick_example.ron with its `lift` Wait
+    // misspelt: the text must be what the validator prints for exactly that file.
+    let readme = std::fs::read_to_string(tests_dir().join("../README.md")).expect("README.md");
+    let start = readme
+        .find("  ```text\n  error: unknown node kind `Wiat`")
+        .expect("the error example")
+        + "  ```text\n".len();
+    let end = start + readme[start..].find("  ```").expect("closing fence");
+    let shown: String = readme[start..end]
+        .lines()
+        .map(|l| l.strip_prefix("  ").unwrap_or(l))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = tests_dir().join("../trees/pick_example.ron");
+    let tree = std::fs::read_to_string(&path).unwrap();
+    let misspelt = tree.replacen("Wait(name: \"lift\"", "Wiat(name: \"lift\"", 1);
+    let (doc, errors) = file::Document::from_text(&path, &misspelt);
+    assert!(errors.is_empty(), "the file itself reads");
+    let registry = tendon_behaviors::registry();
+    let errors = file::compile::check(&doc, &registry, None);
+    let err = tendon::file::source::Diagnostics(errors)
+        .render(&doc.sources)
+        .replace(&path.display().to_string(), "trees/pick_example.ron");
+    assert_eq!(
+        shown.trim_end(),
+        err.trim_end(),
+        "README.md shows:\n{shown}\ncheck prints:\n{err}"
+    );
+}
