@@ -86,14 +86,11 @@ impl Behavior for Parallel {
                     _ => {}
                 }
             }
-            let result = if self.wait_for_all {
-                (i + 1 == n && self.successes + self.failures == n).then(|| {
-                    match self.failures >= need_failure.max(1) {
-                        true => Status::Failure,
-                        false => Status::Success,
-                    }
-                })
-            } else if self.successes >= need_success {
+            // Parallel decides after each child, as BT.CPP does; ParallelAll once all ended.
+            if self.wait_for_all {
+                continue;
+            }
+            let result = if self.successes >= need_success {
                 Some(Status::Success)
             } else if n - self.failures < need_success || self.failures >= need_failure.max(1) {
                 Some(Status::Failure)
@@ -104,6 +101,14 @@ impl Behavior for Parallel {
                 self.reset_counts();
                 return self.finishing.begin(r, &mut self.children, ctx);
             }
+        }
+        if self.wait_for_all && self.successes + self.failures == n {
+            let r = match self.failures >= need_failure.max(1) {
+                true => Status::Failure,
+                false => Status::Success,
+            };
+            self.reset_counts();
+            return self.finishing.begin(r, &mut self.children, ctx);
         }
         Status::Running
     }
