@@ -302,7 +302,7 @@ pub(crate) fn run_trials(
         // The rig picks the clock: devices that run free in real time need the wall clock
         // (simulated time would stand still for them).
         let real_time = transport.is_some_and(|t| t.has_real_time_devices());
-        if real_time && !args.wall_clock && seed == args.seed {
+        if real_time && !args.wall_clock && trial == 0 {
             tracing::info!("the rig's devices run in real time: ticking on the wall clock");
         }
         let clock: &dyn Clock = if args.wall_clock || real_time {

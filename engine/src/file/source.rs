@@ -24,6 +24,15 @@ impl Span {
         }
     }
 
+    /// The same range `by` bytes further on (a span parsed from text embedded at `by`).
+    pub fn shifted(self, by: u32) -> Span {
+        Span {
+            start: self.start + by,
+            end: self.end + by,
+            ..self
+        }
+    }
+
     /// A sub-range, `offset` bytes in from this span's start.
     pub fn sub(self, offset: usize, len: usize) -> Span {
         let start = (self.start as usize + offset).min(self.end as usize);

@@ -461,16 +461,10 @@ fn scalar(text: &str) -> AstKind {
 
 /// Moves the spans of an AST parsed from an attribute's text to where the text stands.
 fn shift(mut ast: Ast, by: u32) -> Ast {
-    ast.span.start += by;
-    ast.span.end += by;
+    ast.span = ast.span.shifted(by);
     ast.kind = match ast.kind {
         AstKind::Struct { name, fields } => AstKind::Struct {
-            name: name.map(|(n, s)| {
-                (
-                    n,
-                    Span::new(s.file, (s.start + by) as usize, (s.end + by) as usize),
-                )
-            }),
+            name: name.map(|(n, s)| (n, s.shifted(by))),
             fields: fields
                 .into_iter()
                 .map(|f| match f {
@@ -480,11 +474,7 @@ fn shift(mut ast: Ast, by: u32) -> Ast {
                         value,
                     } => Field::Named {
                         name,
-                        name_span: Span::new(
-                            name_span.file,
-                            (name_span.start + by) as usize,
-                            (name_span.end + by) as usize,
-                        ),
+                        name_span: name_span.shifted(by),
                         value: shift(value, by),
                     },
                     Field::Positional(v) => Field::Positional(shift(v, by)),

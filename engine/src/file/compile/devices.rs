@@ -9,16 +9,11 @@ impl Compiler<'_> {
     pub(super) fn check_joint_vectors(
         &mut self,
         kind: &NodeKind,
-        bindings: &[(&'static str, PlanBinding)],
+        literals: &[(&'static str, Value)],
         ports: &[(&str, Span, &Ast)],
     ) {
         let Some(rig) = self.rig else { return };
-        let literal = |name: &str| {
-            bindings.iter().find_map(|(n, b)| match b {
-                PlanBinding::Bound(Binding::Literal(v)) if *n == name => Some(v),
-                _ => None,
-            })
-        };
+        let literal = |name: &str| literals.iter().find(|(n, _)| *n == name).map(|(_, v)| v);
         for spec in &kind.ports {
             let Some(device_port) = spec.joints_of else {
                 continue;

@@ -679,7 +679,7 @@ impl<'a> Compiler<'a> {
                 _ => None,
             })
             .collect();
-        self.check_joint_vectors(kind, &bindings, &ports);
+        self.check_joint_vectors(kind, &literals, &ports);
         for check in &kind.checks {
             if let Err((port, message)) = check(&literals, child_count) {
                 self.error(Diagnostic::new(
@@ -839,12 +839,7 @@ impl<'a> Compiler<'a> {
                 ))))
             }
             Ok(v) => {
-                let x = match v {
-                    Value::Int(i) => Some(i as f64),
-                    Value::Float(x) => Some(x),
-                    _ => None,
-                };
-                if let (Some(x), Some((lo, hi))) = (x, spec.range)
+                if let (Some(x), Some((lo, hi))) = (v.as_f64(), spec.range)
                     && !(lo..=hi).contains(&x)
                 {
                     let range = match hi {
