@@ -27,7 +27,7 @@ pub fn to_value(
         (Type::Int, AstKind::Int(i)) => Value::Int(*i),
         (Type::Float, AstKind::Int(i)) => Value::Float(*i as f64),
         (Type::Float, AstKind::Float(x)) => Value::Float(*x),
-        (Type::Str | Type::Device(_) | Type::Expr | Type::Path, AstKind::Str(s)) => {
+        (Type::Str | Type::Device(_) | Type::Expr | Type::Script | Type::Path, AstKind::Str(s)) => {
             Value::Str(s.as_str().into())
         }
         (Type::Enum(e), AstKind::Ident(v) | AstKind::Str(v)) => match e.index_of(v) {
@@ -99,6 +99,7 @@ pub fn to_value(
             return Err(wrong(&format!("the name of a {kind} device, as a string")));
         }
         (Type::Expr, _) => return Err(wrong(&"a condition, as a string")),
+        (Type::Script, _) => return Err(wrong(&"a script, as a string")),
         (t, _) => return Err(wrong(t)),
     })
 }

@@ -356,12 +356,12 @@ impl Reader<'_> {
         let text = a.value();
         let span = self.span(a.range_value());
         let ast = |kind| Some(Ast { kind, span });
-        if text.starts_with('{') && text.ends_with('}') && !matches!(ty, Some(Type::Expr)) {
+        if text.starts_with('{') && text.ends_with('}') && !matches!(ty, Some(Type::Expr | Type::Script)) {
             return ast(AstKind::Str(text.to_string()));
         }
         match ty {
             Some(Type::Str | Type::Device(_) | Type::Path) => ast(AstKind::Str(text.to_string())),
-            Some(Type::Expr) => ast(AstKind::Str(script_to_condition(text))),
+            Some(Type::Expr | Type::Script) => ast(AstKind::Str(script_to_condition(text))),
             Some(Type::Bool) => match text {
                 "true" | "True" | "TRUE" | "1" => ast(AstKind::Bool(true)),
                 "false" | "False" | "FALSE" | "0" => ast(AstKind::Bool(false)),

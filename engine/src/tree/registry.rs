@@ -721,8 +721,11 @@ fn builtins(r: &mut Registry) {
             "Succeeds when the expression over blackboard values is true, e.g. \"{grip_force} > 2.5 && !{dropped}\".",
             |a| boxed(Condition(leaf::CheckExpr(a.expr("if")?))),
         )
-        .port(PortSpec::input("if", Type::Expr, "the condition")),
+        .port(PortSpec::input("if", Type::Expr, "the condition"))
+        .port_alias("code", "if", 1.0),
     );
+    r.alias("ScriptCondition", "Condition");
+    leaf::script::register(r);
     r.register(
         NodeKind::new(
             "Scripted",

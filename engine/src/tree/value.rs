@@ -134,6 +134,8 @@ pub enum Type {
     Device(&'static str),
     /// A condition over blackboard keys (see [`crate::tree::expr`]); literal only.
     Expr,
+    /// A script: statements that assign blackboard keys (see [`crate::tree::expr`]).
+    Script,
     /// A file path, held as a string. A relative path written in a tree file is resolved
     /// against that file's directory when the tree is validated, so a tree runs the same
     /// from any working directory.
@@ -172,6 +174,7 @@ impl fmt::Display for Type {
             Type::Data(n) => f.write_str(n),
             Type::Device(k) => write!(f, "{k} device"),
             Type::Expr => f.write_str("condition"),
+            Type::Script => f.write_str("script"),
             Type::Path => f.write_str("path"),
             Type::Any => f.write_str("any"),
         }

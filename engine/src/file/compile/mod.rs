@@ -28,7 +28,7 @@ use super::literal::to_value;
 use super::source::{Diagnostic, Span, suggest};
 use super::syntax::{Ast, AstKind, Field};
 use crate::tree::blackboard::{Blackboard, SlotId};
-use crate::tree::expr::{Expr, ExprError};
+use crate::tree::expr::{self, Expr, ExprError};
 use crate::tree::node::{Node, NodeId};
 use crate::tree::ports::{Binding, Direction, PortSpec};
 use crate::tree::registry::{BuildArgs, Children, NodeKind, Registry, SubTreeNode};
@@ -157,6 +157,8 @@ struct Flow {
 enum FlowSource {
     Literal(Type),
     Slot(SlotId),
+    /// The value a script assigns (its text, in a scope): typed once its keys are.
+    Script { value: String, scope: usize },
 }
 
 struct Scope {
@@ -168,8 +170,8 @@ struct Scope {
 
 enum PlanBinding {
     Bound(Binding),
-    /// A condition: its text and the span of the string literal.
-    Expr(String, Span),
+    /// A condition (`true`) or a script: its text and the span of the string literal.
+    Expr(String, Span, bool),
 }
 
 struct Plan {
@@ -360,6 +362,45 @@ impl<'a> Compiler<'a> {
         let slot = self.new_slot(name, standalone);
         self.scopes[scope].keys.insert(key.to_string(), slot);
         slot
+    }
+
+    /// Records what a condition or script reads and writes: its assignments are flows into
+    /// their keys, typed once the values' keys are (see [`Compiler::infer_flows`]). One that
+    /// does not lex is reported when it is compiled.
+    fn plan_script(&mut self, text: &str, span: Span, scope: usize) {
+        let shape = expr::shape(text).unwrap_or_else(|_| expr::Shape {
+            reads: expr_keys(text),
+            assignments: Vec::new(),
+        });
+        for k in &shape.reads {
+            let slot = self.resolve(scope, k);
+            self.slots[slot.0 as usize].read_at.get_or_insert(span);
+        }
+        for a in shape.assignments {
+            let to = self.resolve(scope, &a.key);
+            self.slots[to.0 as usize].written = true;
+            let at = self.expr_span(span, a.key_at.start, a.key_at.len());
+            self.flows.push(Flow {
+                to,
+                from: FlowSource::Script {
+                    value: text[a.value_at].to_string(),
+                    scope,
+                },
+                span: at,
+            });
+        }
+    }
+
+    /// The span of bytes `offset..offset + len` of the expression written at `span`. In a
+    /// RON string they map into the text; an expression read from XML was translated
+    /// (braces added, entities decoded), so it is the whole attribute.
+    fn expr_span(&self, span: Span, offset: usize, len: usize) -> Span {
+        if crate::file::xml::is_xml(&self.doc.sources.get(span.file).path) {
+            return span;
+        }
+        let lit = self.doc.sources.text(span);
+        let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
+        span.sub(body + offset, len)
     }
 
     fn plan_node(
@@ -716,20 +757,18 @@ impl<'a> Compiler<'a> {
             _ => None,
         };
         match &spec.ty {
-            Type::Expr => {
+            Type::Expr | Type::Script => {
+                let condition = spec.ty == Type::Expr;
                 let AstKind::Str(text) = &value.kind else {
+                    let what = if condition { "a condition" } else { "a script" };
                     self.error(Diagnostic::new(
                         value.span,
-                        format!("`{}` is a condition, written as a string", spec.name),
+                        format!("`{}` is {what}, written as a string", spec.name),
                     ));
                     return None;
                 };
-                for k in expr_keys(text) {
-                    let slot = self.resolve(scope, &k);
-                    let s = &mut self.slots[slot.0 as usize];
-                    s.read_at.get_or_insert(value.span);
-                }
-                return Some(PlanBinding::Expr(text.clone(), value.span));
+                self.plan_script(text, value.span, scope);
+                return Some(PlanBinding::Expr(text.clone(), value.span, condition));
             }
             Type::Device(dev_kind) => {
                 let AstKind::Str(dev) = &value.kind else {

@@ -69,15 +69,19 @@ impl Compiler<'_> {
     /// hold what is copied into it is an error, so no write of a built tree can change a
     /// key's type at run time.
     pub(super) fn infer_flows(&mut self) {
-        let source = |slots: &[SlotInfo], f: &Flow| match &f.from {
+        let source = |slots: &[SlotInfo], scopes: &[Scope], f: &Flow| match &f.from {
             FlowSource::Literal(t) => Some(t.clone()),
             FlowSource::Slot(s) => slots[s.0 as usize].ty.clone(),
+            FlowSource::Script { value, scope } => {
+                let mut resolver = key_resolver(slots, scopes, *scope);
+                expr::type_of(value, &mut resolver).ok()
+            }
         };
         let mut changed = true;
         while changed {
             changed = false;
             for f in &self.flows {
-                let Some(from) = source(&self.slots, f) else {
+                let Some(from) = source(&self.slots, &self.scopes, f) else {
                     continue;
                 };
                 let to = &self.slots[f.to.0 as usize];
@@ -87,7 +91,11 @@ impl Compiler<'_> {
                     Some(_) => None,
                 };
                 if let Some(ty) = widened {
-                    let by = format!("the SetBlackboard at {}", self.location(f.span));
+                    let by = match f.from {
+                        FlowSource::Script { .. } => "the script",
+                        _ => "the SetBlackboard",
+                    };
+                    let by = format!("{by} at {}", self.location(f.span));
                     let to = &mut self.slots[f.to.0 as usize];
                     to.ty = Some(ty);
                     to.typed_by = Some((f.span, by));
@@ -98,8 +106,13 @@ impl Compiler<'_> {
         }
         for i in 0..self.flows.len() {
             let f = &self.flows[i];
+            // A script's assignments are checked where it is compiled, at the value.
+            if matches!(f.from, FlowSource::Script { .. }) {
+                continue;
+            }
             let to = &self.slots[f.to.0 as usize];
-            let (Some(have), Some(from)) = (to.ty.clone(), source(&self.slots, f)) else {
+            let (Some(have), Some(from)) = (to.ty.clone(), source(&self.slots, &self.scopes, f))
+            else {
                 continue;
             };
             if to.poisoned || have.accepts(&from) {
@@ -172,29 +185,13 @@ impl Compiler<'_> {
 
     pub(super) fn compile_exprs_in(&mut self, p: &Plan, out: &mut Vec<Option<Expr>>) {
         for (_, b) in &p.bindings {
-            if let PlanBinding::Expr(text, span) = b {
-                let scope = p.scope;
+            if let PlanBinding::Expr(text, span, condition) = b {
                 let result = {
-                    let slots = &self.slots;
-                    let scopes = &self.scopes;
-                    let mut resolver = |key: &str, root: bool| -> Result<(SlotId, Type), String> {
-                        let sc = if root { 0 } else { scope };
-                        let slot = *scopes[sc]
-                            .keys
-                            .get(key)
-                            .ok_or_else(|| format!("unknown key `{key}`"))?;
-                        let s = &slots[slot.0 as usize];
-                        match &s.ty {
-                            Some(t) => Ok((slot, t.clone())),
-                            // Already reported: a malformed initial value, or a key nothing writes.
-                            None if s.poisoned || !s.written => Err(ALREADY_REPORTED.into()),
-                            None => Err(format!(
-                                "blackboard key `{}` has no type: no port or initial value gives it one",
-                                s.name
-                            )),
-                        }
-                    };
-                    Expr::compile(text, &mut resolver)
+                    let mut resolver = key_resolver(&self.slots, &self.scopes, p.scope);
+                    match condition {
+                        true => Expr::compile(text, &mut resolver),
+                        false => Expr::compile_script(text, &mut resolver),
+                    }
                 };
                 match result {
                     Ok(e) => out.push(Some(e)),
@@ -204,20 +201,9 @@ impl Compiler<'_> {
                         len,
                         message,
                     }) => {
-                        // In a RON string the offset maps into the text; a condition read from
-                        // XML was translated (braces added, entities decoded), so the error
-                        // points at the whole attribute.
-                        let from_xml =
-                            crate::file::xml::is_xml(&self.doc.sources.get(span.file).path);
-                        let at = match from_xml {
-                            true => *span,
-                            false => {
-                                let lit = self.doc.sources.text(*span);
-                                let body = lit.find('"').map(|q| q + 1).unwrap_or(0);
-                                span.sub(body + offset, len)
-                            }
-                        };
-                        self.error(Diagnostic::new(at, format!("in condition: {message}")));
+                        let at = self.expr_span(*span, offset, len);
+                        let what = if *condition { "condition" } else { "script" };
+                        self.error(Diagnostic::new(at, format!("in {what}: {message}")));
                         out.push(None);
                     }
                 }
@@ -225,6 +211,32 @@ impl Compiler<'_> {
         }
         for c in &p.children {
             self.compile_exprs_in(c, out);
+        }
+    }
+}
+
+/// Resolves the keys of an expression written in `scope` to their slots and types; a key
+/// without a type yet is an error (during inference: not typed yet).
+fn key_resolver<'a>(
+    slots: &'a [SlotInfo],
+    scopes: &'a [Scope],
+    scope: usize,
+) -> impl FnMut(&str, bool) -> Result<(SlotId, Type), String> + 'a {
+    move |key: &str, root: bool| {
+        let sc = if root { 0 } else { scope };
+        let slot = *scopes[sc]
+            .keys
+            .get(key)
+            .ok_or_else(|| format!("unknown key `{key}`"))?;
+        let s = &slots[slot.0 as usize];
+        match &s.ty {
+            Some(t) => Ok((slot, t.clone())),
+            // Already reported: a malformed initial value, or a key nothing writes.
+            None if s.poisoned || !s.written => Err(ALREADY_REPORTED.into()),
+            None => Err(format!(
+                "blackboard key `{}` has no type: no port or initial value gives it one",
+                s.name
+            )),
         }
     }
 }

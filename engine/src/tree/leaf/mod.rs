@@ -6,6 +6,7 @@
 //! a [`worker::Worker`] thread and the action stays `Running`: a tick must never block.
 
 mod builtin;
+pub mod script;
 pub mod scripted;
 pub mod worker;
 
