@@ -19,6 +19,7 @@
 //! XML is read with `roxmltree` (positions for every node and attribute); it is written by
 //! hand, since escaping five characters is all a writer needs here.
 
+use crate::tree::conditions;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -287,13 +288,13 @@ impl Reader<'_> {
                 );
                 continue;
             }
-            if name.starts_with('_') {
+            if name.starts_with('_') && conditions::port(name).is_none() {
                 self.errors.push(
                     Diagnostic::new(
                         name_span,
-                        format!("BT.CPP's `{name}` attribute is not supported yet"),
+                        format!("unknown attribute `{name}`"),
                     )
-                    .with_help("pre- and post-condition attributes (`_skipIf`, `_onSuccess`, ...) are not read; wrap the node in a Precondition"),
+                    .with_help("the attributes any node takes: _failureIf, _successIf, _skipIf, _while, _onSuccess, _onFailure, _onHalted, _post"),
                 );
                 continue;
             }
@@ -303,7 +304,10 @@ impl Reader<'_> {
             };
             let ty = match (&node_kind, name) {
                 (_, "name") => Some(Type::Str),
-                (Some(k), _) if !subtree => k.resolve_port(port).map(|(p, _)| p.ty.clone()),
+                (Some(k), _) if !subtree => k
+                    .resolve_port(port)
+                    .map(|(p, _)| p.ty.clone())
+                    .or_else(|| conditions::port(port).map(|p| p.ty.clone())),
                 _ => None,
             };
             // BT.CPP names an output's key bare (`output_key="n"`); tendon writes `{n}`.
@@ -744,7 +748,9 @@ fn write_node(out: &mut String, ast: &Ast, doc: &Document, registry: &Registry, 
             .map(|(_, a, k)| (*a, *k))
             .unwrap_or((name.as_str(), 1.0));
         let text = match (&value.kind, attr) {
-            (AstKind::Str(s), "code") | (AstKind::Str(s), "if") => condition_to_script(s),
+            (AstKind::Str(s), a) if a == "code" || a == "if" || conditions::port(a).is_some() => {
+                condition_to_script(s)
+            }
             (AstKind::Int(i), _) if scale != 1.0 => format_number(*i as f64 * scale),
             (AstKind::Float(x), _) if scale != 1.0 => format_number(x * scale),
             (AstKind::Ident(v), "else") => v.to_uppercase(),

@@ -106,6 +106,12 @@ impl<'a> Runner<'a> {
             if s.is_done() {
                 break s;
             }
+            // A skipped root ends the run (BT.CPP's tickWhileRunning stops too); a control
+            // node that skipped may still count as running, so bring it to rest.
+            if s == Status::Skipped {
+                self.halt(tree, &mut next, &mut hook, &mut observer, &mut ticks);
+                break s;
+            }
         };
         RunSummary {
             status,

@@ -4,6 +4,7 @@
 //! See the crate docs for the semantics table of every built-in node.
 
 pub mod blackboard;
+pub mod conditions;
 pub mod control;
 pub mod decorator;
 pub mod expr;

@@ -15,6 +15,7 @@
 use std::time::Duration;
 
 use super::blackboard::Blackboard;
+use super::conditions::{Before, Conditions};
 
 /// The status of a node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -26,6 +27,10 @@ pub enum Status {
     Failure,
     /// Halted and still bringing itself to a safe state.
     Halting,
+    /// Returned by a tick, never held: the node did not run (a `_skipIf`, a
+    /// SkipUnlessUpdated, every child skipped). As in BehaviorTree.CPP, a skipped node keeps
+    /// its status (Idle for a leaf); parents pass it on or move past it.
+    Skipped,
 }
 
 impl Status {
@@ -40,6 +45,7 @@ impl Status {
             Status::Success => "Success",
             Status::Failure => "Failure",
             Status::Halting => "Halting",
+            Status::Skipped => "Skipped",
         }
     }
 }
@@ -97,7 +103,8 @@ impl<'a> Ctx<'a> {
 
 /// The behaviour of one node. Control nodes and decorators own their children as [`Node`]s.
 pub trait Behavior: Send {
-    /// Advances the node by one tick. Returns `Running`, `Success` or `Failure`.
+    /// Advances the node by one tick. Returns `Running`, `Success`, `Failure` or
+    /// `Skipped`.
     fn tick(&mut self, ctx: &mut Ctx) -> Status;
 
     /// Brings the node back to rest. Called once per tick until it returns `Done`; must
@@ -109,6 +116,13 @@ pub trait Behavior: Send {
     fn children(&self) -> &[Node] {
         &[]
     }
+
+    /// Whether the node counts as Running once ticked, even when the tick returns Skipped
+    /// (BT.CPP's control nodes and most decorators set Running before they tick a child; a
+    /// parent then halts them like any running child).
+    fn marks_running(&self) -> bool {
+        false
+    }
 }
 
 /// A node in a tree: a behaviour plus its id and last status.
@@ -116,6 +130,8 @@ pub struct Node {
     id: NodeId,
     status: Status,
     behavior: Box<dyn Behavior>,
+    /// BT.CPP's `_skipIf`, `_onSuccess`, … attributes, if the node has any.
+    conditions: Option<Box<Conditions>>,
 }
 
 impl Node {
@@ -124,7 +140,14 @@ impl Node {
             id,
             status: Status::Idle,
             behavior,
+            conditions: None,
         }
+    }
+
+    /// The node with pre- and post-conditions.
+    pub fn with_conditions(mut self, conditions: Option<Box<Conditions>>) -> Self {
+        self.conditions = conditions;
+        self
     }
 
     pub fn id(&self) -> NodeId {
@@ -146,12 +169,41 @@ impl Node {
             self.halt(ctx);
             return Status::Running;
         }
+        if let Some(c) = self.conditions.as_deref() {
+            match c.before(self.status, ctx.bb) {
+                Before::Tick => {}
+                Before::Result(Status::Skipped) => return Status::Skipped,
+                Before::Result(s) => {
+                    c.after(s, ctx.bb);
+                    self.set_status(ctx, s);
+                    return s;
+                }
+                Before::Halt => {
+                    return match self.halt(ctx) {
+                        Halt::Done => Status::Skipped,
+                        Halt::Pending => Status::Running,
+                    };
+                }
+            }
+        }
         let s = self.behavior.tick(ctx);
         debug_assert!(
-            matches!(s, Status::Running | Status::Success | Status::Failure),
-            "tick must return Running, Success or Failure"
+            !matches!(s, Status::Idle | Status::Halting),
+            "tick must return Running, Success, Failure or Skipped"
         );
-        self.set_status(ctx, s);
+        match s {
+            Status::Skipped => {
+                if self.status == Status::Idle && self.behavior.marks_running() {
+                    self.set_status(ctx, Status::Running);
+                }
+            }
+            s => {
+                if let Some(c) = self.conditions.as_deref() {
+                    c.after(s, ctx.bb);
+                }
+                self.set_status(ctx, s);
+            }
+        }
         s
     }
 
@@ -163,6 +215,11 @@ impl Node {
         }
         match self.behavior.halt(ctx) {
             Halt::Done => {
+                if matches!(self.status, Status::Running | Status::Halting)
+                    && let Some(c) = self.conditions.as_deref()
+                {
+                    c.halted(ctx.bb);
+                }
                 self.set_status(ctx, Status::Idle);
                 Halt::Done
             }

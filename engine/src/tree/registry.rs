@@ -344,6 +344,9 @@ impl Behavior for SubTreeNode {
     fn children(&self) -> &[Node] {
         &self.child
     }
+    fn marks_running(&self) -> bool {
+        true
+    }
 }
 
 /// A duration port: seconds of the tree's clock, a literal or a key.
@@ -388,6 +391,7 @@ fn status_of(v: &Value) -> Status {
     match v {
         Value::Enum(_, 0) => Status::Success,
         Value::Enum(_, 2) => Status::Running,
+        Value::Enum(_, 3) => Status::Skipped,
         _ => Status::Failure,
     }
 }
@@ -630,10 +634,10 @@ fn builtins(r: &mut Registry) {
     r.register(
         deco(
             "RunOnce",
-            "Runs its child to completion once; afterwards returns Success (`then_skip`) or the remembered result without ticking it.",
+            "Runs its child to completion once; afterwards returns Skipped (`then_skip`, as BT.CPP) or the remembered result, without ticking it.",
             |a| Ok(decorator::Kind::RunOnce { then_skip: a.literal("then_skip")? }),
         )
-        .port(PortSpec::literal("then_skip", Type::Bool, "after the first run return Success instead of the remembered result").with_default(true)),
+        .port(PortSpec::literal("then_skip", Type::Bool, "after the first run return Skipped instead of the remembered result").with_default(true)),
     );
     r.register(
         NodeKind::new(
@@ -648,7 +652,7 @@ fn builtins(r: &mut Registry) {
             },
         )
         .port(PortSpec::input("if", Type::Expr, "condition over blackboard keys, e.g. \"{force} < 5.0\""))
-        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success or Running").with_default(Value::Enum(&STATUS_ENUM, 1)))
+        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success, Running or Skipped").with_default(Value::Enum(&STATUS_ENUM, 1)))
         .port(PortSpec::literal("recheck", Type::Bool, "check the condition on every tick, halting the running child when it turns false").with_default(false)),
     );
 

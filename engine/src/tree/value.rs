@@ -113,7 +113,7 @@ impl EnumType {
 /// The result a `Precondition` returns when its condition is false.
 pub static STATUS_ENUM: EnumType = EnumType {
     name: "Status",
-    variants: &["Success", "Failure", "Running"],
+    variants: &["Success", "Failure", "Running", "Skipped"],
 };
 
 /// The type of a port or blackboard key.

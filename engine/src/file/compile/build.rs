@@ -39,6 +39,7 @@ impl Compiler<'_> {
                 .map_err(|m| Diagnostic::new(p.span, format!("cannot build {}: {m}", kind.name)))?
             }
         };
-        Ok(Node::new(p.id, behavior))
+        let conditions = crate::tree::conditions::Conditions::from_exprs(&compiled);
+        Ok(Node::new(p.id, behavior).with_conditions(conditions))
     }
 }

@@ -587,7 +587,8 @@ impl<'a> Compiler<'a> {
         let mut copied: Option<FlowSource> = None;
         let mut given: HashMap<&str, Span> = HashMap::new();
         for (port, port_span, value) in &ports {
-            let Some((spec, scale)) = kind.resolve_port(port) else {
+            let attribute = crate::tree::conditions::port(port).map(|p| (p, 1.0));
+            let Some((spec, scale)) = kind.resolve_port(port).or(attribute) else {
                 let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
                 let mut d =
                     Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));

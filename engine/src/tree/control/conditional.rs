@@ -32,6 +32,12 @@ impl Behavior for IfThenElse {
         if self.branch == 0 {
             match self.children[0].tick(ctx) {
                 Status::Running => return Status::Running,
+                // BT.CPP throws here; tendon skips the whole node.
+                Status::Skipped => {
+                    return self
+                        .finishing
+                        .begin(Status::Skipped, &mut self.children, ctx);
+                }
                 Status::Success => self.branch = 1,
                 _ if self.children.len() == 3 => self.branch = 2,
                 _ => {
@@ -60,6 +66,10 @@ impl Behavior for IfThenElse {
     fn children(&self) -> &[Node] {
         &self.children
     }
+
+    fn marks_running(&self) -> bool {
+        true
+    }
 }
 
 pub struct WhileDoElse {
@@ -86,6 +96,12 @@ impl Behavior for WhileDoElse {
         }
         let (run, other) = match self.children[0].tick(ctx) {
             Status::Running => return Status::Running,
+            // BT.CPP throws here; tendon skips the whole node, halting the branches.
+            Status::Skipped => {
+                return self
+                    .finishing
+                    .begin(Status::Skipped, &mut self.children, ctx);
+            }
             Status::Success => (1, 2),
             _ if self.children.len() == 3 => (2, 1),
             _ => {
@@ -114,5 +130,9 @@ impl Behavior for WhileDoElse {
 
     fn children(&self) -> &[Node] {
         &self.children
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 }

@@ -72,6 +72,8 @@ impl Behavior for Parallel {
         let n = self.children.len();
         let need_success = resolve_threshold(self.success_threshold, n);
         let need_failure = resolve_threshold(self.failure_threshold, n);
+        // Skipped children are not finished: they are ticked again next time (BT.CPP).
+        let mut skipped = 0;
         for i in 0..n {
             if !self.finished[i] {
                 match self.children[i].tick(ctx) {
@@ -83,6 +85,7 @@ impl Behavior for Parallel {
                         self.finished[i] = true;
                         self.failures += 1;
                     }
+                    Status::Skipped => skipped += 1,
                     _ => {}
                 }
             }
@@ -90,7 +93,10 @@ impl Behavior for Parallel {
             if self.wait_for_all {
                 continue;
             }
-            let result = if self.successes >= need_success {
+            // With a count from the end (-1: all), skipped children count as succeeded.
+            let enough = self.successes >= need_success
+                || (self.success_threshold < 0 && self.successes + skipped >= need_success);
+            let result = if enough {
                 Some(Status::Success)
             } else if n - self.failures < need_success || self.failures >= need_failure.max(1) {
                 Some(Status::Failure)
@@ -102,7 +108,10 @@ impl Behavior for Parallel {
                 return self.finishing.begin(r, &mut self.children, ctx);
             }
         }
-        if self.wait_for_all && self.successes + self.failures == n {
+        if skipped == n {
+            return Status::Skipped;
+        }
+        if self.wait_for_all && self.successes + self.failures + skipped >= n {
             let r = match self.failures >= need_failure.max(1) {
                 true => Status::Failure,
                 false => Status::Success,
@@ -123,5 +132,9 @@ impl Behavior for Parallel {
 
     fn children(&self) -> &[Node] {
         &self.children
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 }

@@ -44,20 +44,34 @@ impl Behavior for Reactive {
         if !self.leaving.settled(&mut self.children, ctx) {
             return Status::Running;
         }
+        let mut all_skipped = true;
         for i in 0..self.children.len() {
             let s = self.children[i].tick(ctx);
-            if s == Status::Running {
-                for j in (0..self.children.len()).filter(|j| *j != i) {
-                    self.leaving.leave(j, &mut self.children, ctx);
+            all_skipped &= s == Status::Skipped;
+            match s {
+                Status::Running => {
+                    for j in (0..self.children.len()).filter(|j| *j != i) {
+                        self.leaving.leave(j, &mut self.children, ctx);
+                    }
+                    return Status::Running;
                 }
-                return Status::Running;
-            }
-            if s != self.advance_on {
-                return self.finishing.begin(s, &mut self.children, ctx);
+                // Reset, so that it can be skipped (or run) afresh next tick, as BT.CPP does.
+                Status::Skipped => {
+                    if !self.leaving.leave(i, &mut self.children, ctx) {
+                        return Status::Running;
+                    }
+                }
+                s if s != self.advance_on => {
+                    return self.finishing.begin(s, &mut self.children, ctx);
+                }
+                _ => {}
             }
         }
-        self.finishing
-            .begin(self.advance_on, &mut self.children, ctx)
+        let result = match all_skipped {
+            true => Status::Skipped,
+            false => self.advance_on,
+        };
+        self.finishing.begin(result, &mut self.children, ctx)
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
@@ -70,5 +84,9 @@ impl Behavior for Reactive {
 
     fn children(&self) -> &[Node] {
         &self.children
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 }

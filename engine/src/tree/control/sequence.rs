@@ -24,6 +24,10 @@ pub struct Ordered {
     /// Give the tick back after a child that started and finished in it (SequenceWithMemory,
     /// AsyncSequence, AsyncFallback).
     yields: bool,
+    /// Children skipped in this run; when all were, the node is skipped too (BT.CPP).
+    skipped: usize,
+    /// A run is under way (the count of skipped children belongs to it).
+    active: bool,
     finishing: Finishing,
 }
 
@@ -51,6 +55,8 @@ impl Ordered {
             current: 0,
             mode,
             yields: false,
+            skipped: 0,
+            active: false,
             finishing: Finishing::default(),
         }
     }
@@ -71,6 +77,10 @@ impl Behavior for Ordered {
             Mode::Sequence { .. } => (Status::Success, Status::Failure),
             Mode::Fallback => (Status::Failure, Status::Success),
         };
+        if !self.active {
+            self.skipped = 0;
+        }
+        self.active = true;
         while self.current < self.children.len() {
             let started_now = self.children[self.current].status() == Status::Idle;
             let s = self.children[self.current].tick(ctx);
@@ -81,24 +91,40 @@ impl Behavior for Ordered {
                 if self.mode != (Mode::Sequence { memory: true }) {
                     self.current = 0;
                 }
+                self.active = false;
                 return self.finishing.begin(end_with, &mut self.children, ctx);
             }
-            debug_assert_eq!(s, advance_on);
             self.current += 1;
+            if s == Status::Skipped {
+                self.skipped += 1;
+                continue;
+            }
             if self.yields && started_now && self.current < self.children.len() {
                 return Status::Running;
             }
         }
         self.current = 0;
-        self.finishing.begin(advance_on, &mut self.children, ctx)
+        self.active = false;
+        let result = match self.skipped == self.children.len() {
+            true => Status::Skipped,
+            false => advance_on,
+        };
+        self.finishing.begin(result, &mut self.children, ctx)
     }
 
     fn halt(&mut self, ctx: &mut Ctx) -> Halt {
         let h = self.finishing.halt(&mut self.children, ctx);
-        if h == Halt::Done && self.mode != (Mode::Sequence { memory: true }) {
-            self.current = 0;
+        if h == Halt::Done {
+            self.active = false;
+            if self.mode != (Mode::Sequence { memory: true }) {
+                self.current = 0;
+            }
         }
         h
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 
     fn children(&self) -> &[Node] {

@@ -66,7 +66,7 @@ impl Behavior for TryCatch {
                         self.phase = Phase::Try(i);
                         return Status::Running;
                     }
-                    Status::Success => i += 1,
+                    Status::Success | Status::Skipped => i += 1,
                     _ => break,
                 }
             }
@@ -127,6 +127,10 @@ impl Behavior for TryCatch {
 
     fn children(&self) -> &[Node] {
         &self.children
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 }
 

@@ -134,7 +134,7 @@ impl Decorator {
             if s == Status::Running {
                 return s;
             }
-            if s == until {
+            if s == until || s == Status::Skipped {
                 return self.finish(until, ctx);
             }
             self.count += 1;
@@ -174,7 +174,7 @@ impl Behavior for Decorator {
             }
             Kind::RunOnce { then_skip } => {
                 if let Some(r) = self.once {
-                    return if then_skip { Status::Success } else { r };
+                    return if then_skip { Status::Skipped } else { r };
                 }
             }
             Kind::Retry => return self.repeat(Status::Success, ctx),
@@ -186,6 +186,10 @@ impl Behavior for Decorator {
             return s;
         }
         let result = match (self.kind, s) {
+            // A skipped child: the decorator is skipped too, but KeepRunningUntilFailure
+            // keeps running (BT.CPP); RunOnce has not run yet.
+            (Kind::KeepRunningUntilFailure, Status::Skipped) => return self.again(ctx),
+            (_, Status::Skipped) => Status::Skipped,
             (Kind::Inverter, Status::Success) => Status::Failure,
             (Kind::Inverter, _) => Status::Success,
             (Kind::ForceSuccess, _) => Status::Success,
@@ -211,6 +215,10 @@ impl Behavior for Decorator {
 
     fn children(&self) -> &[Node] {
         &self.child
+    }
+
+    fn marks_running(&self) -> bool {
+        true
     }
 }
 
