@@ -80,8 +80,9 @@ impl Blackboard {
         self.slots.push(Slot {
             name: name.into(),
             ty,
+            // An initial value counts as a write (BT.CPP's entries are set once).
+            version: initial.is_some() as u64,
             value: initial,
-            version: 0,
         });
         SlotId(self.slots.len() as u32 - 1)
     }

@@ -387,7 +387,7 @@ fn boxed<B: Behavior + 'static>(b: B) -> Result<Box<dyn Behavior>, String> {
     Ok(Box::new(b))
 }
 
-fn status_of(v: &Value) -> Status {
+pub(crate) fn status_of(v: &Value) -> Status {
     match v {
         Value::Enum(_, 0) => Status::Success,
         Value::Enum(_, 2) => Status::Running,
@@ -730,6 +730,8 @@ fn builtins(r: &mut Registry) {
     );
     r.alias("ScriptCondition", "Condition");
     leaf::script::register(r);
+    decorator::queue::register(r);
+    decorator::updated::register(r);
     r.register(
         NodeKind::new(
             "Scripted",

@@ -3,6 +3,9 @@
 //! Every decorator reports its result only once its child is back at rest, and when it
 //! stops a running child (Timeout, Precondition) it waits for the child's halt to finish.
 
+pub mod queue;
+pub mod updated;
+
 use std::time::Duration;
 
 use crate::tree::expr::Expr;
