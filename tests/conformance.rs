@@ -45,6 +45,16 @@ enum Spec {
     RunOnce(Box<Spec>),
     Leaf(String, Vec<Status>),
     Condition(&'static str),
+    /// A pre- or post-condition attribute on a node: its name, its text in tendon (RON)
+    /// and in BT.CPP (XML), and the node.
+    Attr(&'static str, &'static str, &'static str, Box<Spec>),
+    /// A Script leaf: its code in tendon and in BT.CPP.
+    Script(&'static str, &'static str),
+    /// LoopInt over a literal queue (`1;2`), writing each element to the int key `i`.
+    Loop(&'static str, Box<Spec>),
+    WasEntryUpdated(&'static str),
+    /// SkipUnlessUpdated or WaitValueUpdate on a key.
+    Updated(&'static str, &'static str, Box<Spec>),
     AlwaysSuccess,
     AlwaysFailure,
 }
@@ -126,6 +136,34 @@ impl Spec {
             Spec::Condition(key) => write!(out, "Condition(if: \"{{{key}}}\")").unwrap(),
             Spec::AlwaysSuccess => out.push_str("AlwaysSuccess"),
             Spec::AlwaysFailure => out.push_str("AlwaysFailure"),
+            Spec::Attr(name, ron, _, c) => {
+                let mut node = String::new();
+                c.ron(&mut node);
+                let field = format!("{name}: \"{ron}\"");
+                match node.find('(') {
+                    Some(i) if node[..i].chars().all(char::is_alphanumeric) => {
+                        let sep = if node[i + 1..].starts_with(')') { "" } else { ", " };
+                        node.insert_str(i + 1, &format!("{field}{sep}"));
+                    }
+                    _ => node.push_str(&format!("({field})")),
+                }
+                out.push_str(&node);
+            }
+            Spec::Script(ron, _) => write!(out, "Script(code: \"{ron}\")").unwrap(),
+            Spec::Loop(items, c) => {
+                let list = items.replace(';', ", ");
+                write!(out, "LoopInt(queue: [{list}], value: \"{{i}}\", child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::WasEntryUpdated(key) => {
+                write!(out, "WasEntryUpdated(entry: \"{{{key}}}\")").unwrap()
+            }
+            Spec::Updated(kind, key, c) => {
+                write!(out, "{kind}(entry: \"{{{key}}}\", child: ").unwrap();
+                c.ron(out);
+                out.push(')');
+            }
         }
     }
 
@@ -200,6 +238,33 @@ impl Spec {
             Spec::Condition(key) => write!(out, "<ScriptCondition code=\"{key}\"/>").unwrap(),
             Spec::AlwaysSuccess => out.push_str("<AlwaysSuccess/>"),
             Spec::AlwaysFailure => out.push_str("<AlwaysFailure/>"),
+            Spec::Attr(name, _, xml, c) => {
+                let mut node = String::new();
+                c.xml(&mut node);
+                let end = node[1..]
+                    .find([' ', '/', '>'])
+                    .map(|i| i + 1)
+                    .unwrap_or(node.len());
+                let escaped = xml.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+                node.insert_str(end, &format!(" {name}=\"{escaped}\""));
+                out.push_str(&node);
+            }
+            Spec::Script(_, xml) => write!(out, "<Script code=\"{xml}\"/>").unwrap(),
+            Spec::Loop(items, c) => tag(
+                out,
+                &format!("LoopInt queue=\"{items}\" value=\"{{i}}\""),
+                std::slice::from_ref(c),
+                "LoopInt",
+            ),
+            Spec::WasEntryUpdated(key) => {
+                write!(out, "<WasEntryUpdated entry=\"{{{key}}}\"/>").unwrap()
+            }
+            Spec::Updated(kind, key, c) => tag(
+                out,
+                &format!("{kind} entry=\"{{{key}}}\""),
+                std::slice::from_ref(c),
+                kind,
+            ),
         }
     }
 
@@ -207,8 +272,18 @@ impl Spec {
     fn keys(&self) -> std::collections::BTreeSet<&'static str> {
         let mut out = std::collections::BTreeSet::new();
         self.visit(&mut |s| match s {
-            Spec::Condition(k) | Spec::Precondition(k, _) => {
+            Spec::Condition(k)
+            | Spec::Precondition(k, _)
+            | Spec::WasEntryUpdated(k)
+            | Spec::Updated(_, k, _) => {
                 out.insert(*k);
+            }
+            Spec::Attr(_, ron, ..) | Spec::Script(ron, _) => {
+                for k in KEYS.iter().chain(&["n"]) {
+                    if ron.contains(&format!("{{{k}}}")) {
+                        out.insert(k);
+                    }
+                }
             }
             Spec::Switch(_) => {
                 out.insert("v");
@@ -233,6 +308,9 @@ impl Spec {
             | Spec::RetryFromKey(c)
             | Spec::Repeat(_, c)
             | Spec::Precondition(_, c)
+            | Spec::Attr(.., c)
+            | Spec::Loop(_, c)
+            | Spec::Updated(_, _, c)
             | Spec::RunOnce(c) => c.visit(f),
             _ => {}
         }
@@ -241,6 +319,10 @@ impl Spec {
     /// Each node's kind and its place under its parent, in pre-order (node ids).
     fn layout(&self) -> Vec<Place> {
         fn go(s: &Spec, parent: Option<usize>, index: usize, out: &mut Vec<Place>) {
+            // An attribute is part of its node, not a node.
+            if let Spec::Attr(.., c) = s {
+                return go(c, parent, index, out);
+            }
             let mut kinds = Vec::new();
             s.kinds(&mut kinds);
             let me = out.len();
@@ -258,6 +340,8 @@ impl Spec {
                 | Spec::RetryFromKey(c)
                 | Spec::Repeat(_, c)
                 | Spec::Precondition(_, c)
+                | Spec::Loop(_, c)
+                | Spec::Updated(_, _, c)
                 | Spec::RunOnce(c) => vec![&**c],
                 _ => vec![],
             };
@@ -292,6 +376,14 @@ impl Spec {
             Spec::Condition(_) => ("Condition", vec![]),
             Spec::AlwaysSuccess => ("AlwaysSuccess", vec![]),
             Spec::AlwaysFailure => ("AlwaysFailure", vec![]),
+            Spec::Attr(name, _, _, c) => {
+                out.push(name);
+                return c.kinds(out);
+            }
+            Spec::Script(..) => ("Script", vec![]),
+            Spec::Loop(_, c) => ("LoopInt", vec![&**c]),
+            Spec::WasEntryUpdated(_) => ("WasEntryUpdated", vec![]),
+            Spec::Updated(kind, _, c) => (kind, vec![&**c]),
         };
         out.push(kind);
         for c in children {
@@ -307,6 +399,7 @@ fn btcpp_status(s: Status) -> &'static str {
         Status::Success => "SUCCESS",
         Status::Failure => "FAILURE",
         Status::Halting => "HALTING",
+        Status::Skipped => "SKIPPED",
     }
 }
 
@@ -886,6 +979,170 @@ fn written_cases() -> Vec<Case> {
             Control("Fallback", vec![AlwaysFailure, AlwaysSuccess]),
             ticks(2),
         ),
+        // Scripts, the Skipped status and the pre/post-condition attributes.
+        case(
+            "script_then_condition",
+            Control(
+                "Sequence",
+                vec![
+                    Script("{go} := !{go}", "go := !go"),
+                    Condition("go"),
+                    Attr("_skipIf", "{go}", "go", b(leaf("a", "S"))),
+                    leaf("b", "S"),
+                ],
+            ),
+            vec![Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "every_child_skipped_skips_the_sequence",
+            Control(
+                "Fallback",
+                vec![
+                    Control(
+                        "Sequence",
+                        vec![
+                            Attr("_skipIf", "{ok}", "ok", b(leaf("a", "S"))),
+                            Attr("_skipIf", "{ok}", "ok", b(leaf("b", "F"))),
+                        ],
+                    ),
+                    leaf("c", "F"),
+                ],
+            ),
+            vec![Tick, Set("ok", false), Tick, Step::Halt],
+        ),
+        case(
+            "while_turning_false_halts_and_skips",
+            Control(
+                "Sequence",
+                vec![
+                    Attr("_while", "{ok}", "ok", b(leaf("a", "RRRS"))),
+                    leaf("b", "RS"),
+                ],
+            ),
+            vec![Tick, Tick, Set("ok", false), Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "success_and_failure_if_do_not_tick_the_node",
+            Control(
+                "ReactiveSequence",
+                vec![
+                    Attr("_successIf", "{go}", "go", b(leaf("a", "F"))),
+                    Attr("_failureIf", "{go}", "go", b(leaf("b", "R"))),
+                ],
+            ),
+            vec![Tick, Set("go", true), Tick, Set("go", false), Tick, Step::Halt],
+        ),
+        case(
+            "post_conditions_run_on_the_result",
+            Control(
+                "Sequence",
+                vec![
+                    Attr("_onSuccess", "{go} := !{go}", "go := !go", b(leaf("a", "RS"))),
+                    Attr("_onFailure", "{ok} := !{ok}", "ok := !ok", b(leaf("b", "F"))),
+                    Condition("go"),
+                ],
+            ),
+            vec![Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "parallel_with_every_child_skipped",
+            Parallel(
+                2,
+                1,
+                vec![
+                    Attr("_skipIf", "{ok}", "ok", b(leaf("a", "S"))),
+                    Attr("_skipIf", "{ok}", "ok", b(leaf("b", "S"))),
+                ],
+            ),
+            vec![Tick, Set("ok", false), Tick, Step::Halt],
+        ),
+        case(
+            "run_once_then_skips",
+            Control("Sequence", vec![Decorator("RunOnce", b(leaf("a", "S"))), leaf("b", "RS")]),
+            vec![Tick, Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "loop_over_a_literal_queue",
+            Loop("1;2;3", b(leaf("a", "RS"))),
+            vec![Tick; 8],
+        ),
+        case(
+            "loop_stops_at_a_failure",
+            Control("Sequence", vec![Loop("1;2", b(leaf("a", "SF"))), leaf("b", "S")]),
+            vec![Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "skip_unless_updated",
+            Control(
+                "Sequence",
+                vec![Updated("SkipUnlessUpdated", "go", b(leaf("a", "S"))), leaf("b", "S")],
+            ),
+            vec![Tick, Tick, Set("go", true), Tick, Tick, Step::Halt],
+        ),
+        case(
+            "wait_value_update",
+            Updated("WaitValueUpdate", "go", b(leaf("a", "RS"))),
+            vec![Tick, Tick, Tick, Set("go", false), Tick, Tick, Tick, Step::Halt],
+        ),
+        Case {
+            differs: Some(
+                "BT.CPP 4.8's SkipUnlessUpdated does not halt its running child when it is \
+                 halted; tendon does",
+            ),
+            ..case(
+                "a_halted_skip_unless_updated_halts_its_child",
+                Control(
+                    "ReactiveFallback",
+                    vec![
+                        Condition("go"),
+                        Updated("SkipUnlessUpdated", "ok", b(leaf("a", "R"))),
+                    ],
+                ),
+                vec![Tick, Set("go", true), Tick, Step::Halt],
+            )
+        },
+        case(
+            "on_halted_runs_when_a_running_node_is_halted",
+            Control(
+                "Fallback",
+                vec![
+                    Control(
+                        "ReactiveSequence",
+                        vec![
+                            Condition("ok"),
+                            Attr("_onHalted", "{go} := !{go}", "go := !go", b(leaf("a", "R"))),
+                        ],
+                    ),
+                    Condition("go"),
+                ],
+            ),
+            vec![Tick, Set("ok", false), Tick, Step::Halt],
+        ),
+        Case {
+            differs: Some(
+                "BT.CPP's haltTree runs `_onHalted` on every node, also on idle ones; tendon \
+                 runs it when a halt of a running node completes",
+            ),
+            ..case(
+                "halting_the_tree_runs_on_halted_of_idle_nodes_in_btcpp",
+                Control(
+                    "Fallback",
+                    vec![
+                        Attr("_onHalted", "{go} := !{go}", "go := !go", b(AlwaysFailure)),
+                        Condition("go"),
+                    ],
+                ),
+                vec![Tick, Step::Halt, Tick, Step::Halt],
+            )
+        },
+        case(
+            "was_entry_updated",
+            Control(
+                "ReactiveFallback",
+                vec![Spec::WasEntryUpdated("ok"), leaf("a", "R")],
+            ),
+            vec![Tick, Tick, Set("ok", true), Tick, Tick, Step::Halt],
+        ),
     ]
 }
 
@@ -925,13 +1182,37 @@ fn generated_cases(n: usize, seed: u64) -> Vec<Case> {
         .collect()
 }
 
+/// Pre- and post-condition attributes the generator puts on nodes: name, RON, XML. Not
+/// `_onHalted`: BT.CPP runs it on every node when the tree is halted, also on idle ones
+/// (the written case `halting_the_tree_runs_on_halted_of_idle_nodes_in_btcpp`).
+const ATTRS: [(&str, &str, &str); 7] = [
+    ("_skipIf", "{go}", "go"),
+    ("_successIf", "{go}", "go"),
+    ("_failureIf", "{go}", "go"),
+    ("_while", "{ok}", "ok"),
+    ("_onSuccess", "{go} := !{go}", "go := !go"),
+    ("_onFailure", "{ok} := !{ok}", "ok := !ok"),
+    ("_post", "{go} := !{go}", "go := !go"),
+];
+
 fn random_tree(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
+    let node = random_node(rng, depth, names);
+    if rng.random_bool(0.15) {
+        let (name, ron, xml) = ATTRS[rng.random_range(0..ATTRS.len())];
+        return Spec::Attr(name, ron, xml, Box::new(node));
+    }
+    node
+}
+
+fn random_node(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
     let leafy = depth >= 3 || rng.random_bool(0.25 + 0.2 * depth as f64);
     if leafy {
-        return match rng.random_range(0..10) {
+        return match rng.random_range(0..12) {
             0 | 1 => Spec::Condition(KEYS[rng.random_range(0..KEYS.len())]),
             2 => Spec::AlwaysSuccess,
             3 => Spec::AlwaysFailure,
+            10 => Spec::Script("{go} := !{go}", "go := !go"),
+            11 => Spec::WasEntryUpdated(KEYS[rng.random_range(0..KEYS.len())]),
             _ => {
                 *names += 1;
                 let len = rng.random_range(1..4);
@@ -948,7 +1229,21 @@ fn random_tree(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
     };
     let one =
         |rng: &mut ChaCha8Rng, names: &mut usize| Box::new(random_tree(rng, depth + 1, names));
-    match rng.random_range(0..18) {
+    match rng.random_range(0..21) {
+        18 => Spec::Loop(["1;2", "1;2;3", ""][rng.random_range(0..3)], one(rng, names)),
+        19 | 20 => {
+            // BT.CPP 4.8 does not halt the child of a halted SkipUnlessUpdated (see the
+            // written case `a_halted_skip_unless_updated_halts_its_child`): a child that
+            // never runs.
+            let kind = ["SkipUnlessUpdated", "WaitValueUpdate"][rng.random_range(0..2)];
+            let child = match rng.random_range(0..4) {
+                0 => Spec::Condition(KEYS[rng.random_range(0..KEYS.len())]),
+                1 => Spec::Script("{ok} := !{ok}", "ok := !ok"),
+                2 => Spec::AlwaysFailure,
+                _ => leaf(&format!("u{depth}"), "S"),
+            };
+            Spec::Updated(kind, KEYS[rng.random_range(0..KEYS.len())], Box::new(child))
+        }
         15 => Spec::Control("AsyncSequence", kids(rng, n, names)),
         16 => Spec::Control("AsyncFallback", kids(rng, n, names)),
         17 => {

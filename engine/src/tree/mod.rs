@@ -45,7 +45,8 @@ pub struct Tree {
 }
 
 impl Tree {
-    /// Ticks the root once at time `now`.
+    /// Ticks the root once at time `now`. A root that finished is reset first (a halt of
+    /// a finished node is immediate), so the tree runs afresh, as BT.CPP's does.
     pub fn tick<'a>(
         &'a mut self,
         now: Duration,
@@ -56,6 +57,9 @@ impl Tree {
             now,
             observer,
         };
+        if self.root.status().is_done() {
+            self.root.halt(&mut ctx);
+        }
         self.root.tick(&mut ctx)
     }
 

@@ -138,7 +138,7 @@ impl Decorator {
                 return s;
             }
             if s == until || s == Status::Skipped {
-                return self.finish(until, ctx);
+                return self.finish(s, ctx);
             }
             self.count += 1;
             if limit >= 0 && self.count >= limit {
@@ -220,8 +220,9 @@ impl Behavior for Decorator {
         &self.child
     }
 
+    /// As BT.CPP's decorators, but a RunOnce that skips a later run stays Idle.
     fn marks_running(&self) -> bool {
-        true
+        !matches!(self.kind, Kind::RunOnce { .. }) || self.once.is_none()
     }
 }
 
