@@ -142,7 +142,11 @@ impl Spec {
                 let field = format!("{name}: \"{ron}\"");
                 match node.find('(') {
                     Some(i) if node[..i].chars().all(char::is_alphanumeric) => {
-                        let sep = if node[i + 1..].starts_with(')') { "" } else { ", " };
+                        let sep = if node[i + 1..].starts_with(')') {
+                            ""
+                        } else {
+                            ", "
+                        };
                         node.insert_str(i + 1, &format!("{field}{sep}"));
                     }
                     _ => node.push_str(&format!("({field})")),
@@ -245,7 +249,10 @@ impl Spec {
                     .find([' ', '/', '>'])
                     .map(|i| i + 1)
                     .unwrap_or(node.len());
-                let escaped = xml.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+                let escaped = xml
+                    .replace('&', "&amp;")
+                    .replace('<', "&lt;")
+                    .replace('>', "&gt;");
                 node.insert_str(end, &format!(" {name}=\"{escaped}\""));
                 out.push_str(&node);
             }
@@ -1030,15 +1037,32 @@ fn written_cases() -> Vec<Case> {
                     Attr("_failureIf", "{go}", "go", b(leaf("b", "R"))),
                 ],
             ),
-            vec![Tick, Set("go", true), Tick, Set("go", false), Tick, Step::Halt],
+            vec![
+                Tick,
+                Set("go", true),
+                Tick,
+                Set("go", false),
+                Tick,
+                Step::Halt,
+            ],
         ),
         case(
             "post_conditions_run_on_the_result",
             Control(
                 "Sequence",
                 vec![
-                    Attr("_onSuccess", "{go} := !{go}", "go := !go", b(leaf("a", "RS"))),
-                    Attr("_onFailure", "{ok} := !{ok}", "ok := !ok", b(leaf("b", "F"))),
+                    Attr(
+                        "_onSuccess",
+                        "{go} := !{go}",
+                        "go := !go",
+                        b(leaf("a", "RS")),
+                    ),
+                    Attr(
+                        "_onFailure",
+                        "{ok} := !{ok}",
+                        "ok := !ok",
+                        b(leaf("b", "F")),
+                    ),
                     Condition("go"),
                 ],
             ),
@@ -1058,7 +1082,10 @@ fn written_cases() -> Vec<Case> {
         ),
         case(
             "run_once_then_skips",
-            Control("Sequence", vec![Decorator("RunOnce", b(leaf("a", "S"))), leaf("b", "RS")]),
+            Control(
+                "Sequence",
+                vec![Decorator("RunOnce", b(leaf("a", "S"))), leaf("b", "RS")],
+            ),
             vec![Tick, Tick, Tick, Tick, Step::Halt],
         ),
         case(
@@ -1068,21 +1095,36 @@ fn written_cases() -> Vec<Case> {
         ),
         case(
             "loop_stops_at_a_failure",
-            Control("Sequence", vec![Loop("1;2", b(leaf("a", "SF"))), leaf("b", "S")]),
+            Control(
+                "Sequence",
+                vec![Loop("1;2", b(leaf("a", "SF"))), leaf("b", "S")],
+            ),
             vec![Tick, Tick, Tick, Step::Halt],
         ),
         case(
             "skip_unless_updated",
             Control(
                 "Sequence",
-                vec![Updated("SkipUnlessUpdated", "go", b(leaf("a", "S"))), leaf("b", "S")],
+                vec![
+                    Updated("SkipUnlessUpdated", "go", b(leaf("a", "S"))),
+                    leaf("b", "S"),
+                ],
             ),
             vec![Tick, Tick, Set("go", true), Tick, Tick, Step::Halt],
         ),
         case(
             "wait_value_update",
             Updated("WaitValueUpdate", "go", b(leaf("a", "RS"))),
-            vec![Tick, Tick, Tick, Set("go", false), Tick, Tick, Tick, Step::Halt],
+            vec![
+                Tick,
+                Tick,
+                Tick,
+                Set("go", false),
+                Tick,
+                Tick,
+                Tick,
+                Step::Halt,
+            ],
         ),
         Case {
             differs: Some(
@@ -1230,7 +1272,10 @@ fn random_node(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
     let one =
         |rng: &mut ChaCha8Rng, names: &mut usize| Box::new(random_tree(rng, depth + 1, names));
     match rng.random_range(0..21) {
-        18 => Spec::Loop(["1;2", "1;2;3", ""][rng.random_range(0..3)], one(rng, names)),
+        18 => Spec::Loop(
+            ["1;2", "1;2;3", ""][rng.random_range(0..3)],
+            one(rng, names),
+        ),
         19 | 20 => {
             // BT.CPP 4.8 does not halt the child of a halted SkipUnlessUpdated (see the
             // written case `a_halted_skip_unless_updated_halts_its_child`): a child that
@@ -1355,8 +1400,8 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
         kinds.join(", ")
     );
     // What the README promises the suite covers.
-    assert!(cases.len() >= 145, "{} trees", cases.len());
-    assert!(kinds.len() >= 24, "{} kinds: {kinds:?}", kinds.len());
+    assert!(cases.len() >= 160, "{} trees", cases.len());
+    assert!(kinds.len() >= 37, "{} kinds: {kinds:?}", kinds.len());
     println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
     assert!(
         xml_mismatches.is_empty(),

@@ -564,7 +564,11 @@ fn run_once_runs_its_child_once_and_remembers_across_halts() {
     let mut h = harness(&format!("RunOnce({})", s("a", "RF")));
     assert_eq!([h.tick(), h.tick()], [R, F]);
     assert_eq!(h.halt(), Halt::Done);
-    assert_eq!(h.tick(), S, "then_skip: later runs succeed without ticking");
+    assert_eq!(
+        h.tick(),
+        Status::Skipped,
+        "then_skip: later runs are skipped, without ticking"
+    );
     assert_eq!(h.ticks(), v(&["a:R", "a:F"]));
     let mut h = harness(&format!("RunOnce(then_skip: false, {})", s("a", "F")));
     assert_eq!([h.tick(), h.tick()], [F, F]);
@@ -838,4 +842,132 @@ fn counts_and_durations_may_come_from_the_blackboard() {
     );
     assert_eq!(h.tick(), F);
     assert!(h.ticks().is_empty(), "the child is not run");
+}
+
+// ---------------------------------------------------------------- Skipped, attributes, scripts
+
+#[test]
+fn while_turning_false_waits_for_a_multi_tick_halt_then_skips() {
+    let mut h = harness_with(
+        &format!(
+            "Sequence([{}, {}])",
+            sh("a", "R", 2).replacen(
+                "Scripted(",
+                "Scripted(_while: \"{ok}\", _onHalted: \"{halts} += 1\", ",
+                1
+            ),
+            s("b", "S")
+        ),
+        "\"ok\": true, \"halts\": 0",
+        "",
+    );
+    assert_eq!(h.tick(), R);
+    h.set("ok", Value::Bool(false));
+    // The halt takes two steps: Running meanwhile, and `_onHalted` once it is done.
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.get("halts"), Some(Value::Int(0)));
+    assert_eq!(h.tick(), R);
+    assert_eq!(h.get("halts"), Some(Value::Int(1)));
+    // At rest now: skipped, so the sequence goes on to `b`.
+    assert_eq!(h.tick(), S);
+    assert_eq!(h.ticks(), v(&["a:R", "b:S"]));
+}
+
+#[test]
+fn a_sequence_of_skipped_children_is_skipped_and_a_tree_can_end_skipped() {
+    let mut h = harness_with(
+        "Sequence([AlwaysFailure(_skipIf: \"{done}\"), AlwaysFailure(_skipIf: \"{done}\")])",
+        "\"done\": true",
+        "",
+    );
+    assert_eq!(h.tick(), Status::Skipped);
+    assert_eq!(
+        h.tree.status(),
+        Status::Running,
+        "a control node that skipped counts as running"
+    );
+    assert_eq!(h.halt(), Halt::Done);
+    h.set("done", Value::Bool(false));
+    assert_eq!(h.tick(), F);
+}
+
+#[test]
+fn post_conditions_see_the_result_and_pre_conditions_do_not_tick_the_node() {
+    let mut h = harness_with(
+        &format!(
+            "Sequence([{}, {}])",
+            s("a", "RS").replacen(
+                "Scripted(",
+                "Scripted(_onSuccess: \"{log} := {log} .. 'a'\", _post: \"{n} += 1\", ",
+                1
+            ),
+            s("b", "F").replacen(
+                "Scripted(",
+                "Scripted(_successIf: \"{n} == 1\", _onSuccess: \"{log} := {log} .. 'b'\", ",
+                1
+            ),
+        ),
+        "\"log\": \"\", \"n\": 0",
+        "",
+    );
+    assert_eq!([h.tick(), h.tick()], [R, S]);
+    assert_eq!(
+        h.ticks(),
+        v(&["a:R", "a:S"]),
+        "b succeeded by `_successIf`, untouched"
+    );
+    assert_eq!(h.get("log"), Some(Value::Str("ab".into())));
+    assert_eq!(h.get("n"), Some(Value::Int(1)));
+}
+
+#[test]
+fn a_loop_over_a_key_consumes_it_one_element_per_tick() {
+    let mut h = harness_with(
+        "LoopDouble(queue: \"{q}\", value: \"{x}\", child: Script(code: \"{sum} += {x}\"))",
+        "\"q\": [1.0, 2.0, 3.0], \"sum\": 0.0",
+        "",
+    );
+    assert_eq!([h.tick(), h.tick()], [R, R]);
+    assert_eq!(h.get("q"), Some(Value::Vector(vec![3.0].into())));
+    assert_eq!(
+        [h.tick(), h.tick()],
+        [R, S],
+        "three elements, then the empty queue: Success"
+    );
+    assert_eq!(h.get("sum"), Some(Value::Float(6.0)));
+    assert_eq!(h.get("q"), Some(Value::Vector(Vec::new().into())));
+    assert_eq!(h.tick(), S, "consumed: the next run finds it empty");
+}
+
+#[test]
+fn skip_unless_updated_runs_its_child_once_per_write() {
+    let mut h = harness_with(
+        &format!(
+            "Sequence([SkipUnlessUpdated(entry: \"{{x}}\", child: {}), {}])",
+            s("a", "S"),
+            s("b", "S")
+        ),
+        "\"x\": 1",
+        "",
+    );
+    assert_eq!(h.tick(), S);
+    assert_eq!(h.tick(), S);
+    h.set("x", Value::Int(1));
+    assert_eq!(h.tick(), S);
+    assert_eq!(
+        h.ticks(),
+        v(&["a:S", "b:S", "b:S", "a:S", "b:S"]),
+        "the same value written again counts"
+    );
+}
+
+#[test]
+fn a_script_that_cannot_run_fails_with_the_statements_before_it_done() {
+    let mut h = harness_with(
+        "Script(code: \"{n} := 5; {n} /= {zero}\")",
+        "\"n\": 0, \"zero\": 0",
+        "",
+    );
+    assert_eq!(h.tick(), F);
+    assert_eq!(h.get("n"), Some(Value::Int(5)));
 }

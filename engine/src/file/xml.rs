@@ -360,7 +360,10 @@ impl Reader<'_> {
         let text = a.value();
         let span = self.span(a.range_value());
         let ast = |kind| Some(Ast { kind, span });
-        if text.starts_with('{') && text.ends_with('}') && !matches!(ty, Some(Type::Expr | Type::Script)) {
+        if text.starts_with('{')
+            && text.ends_with('}')
+            && !matches!(ty, Some(Type::Expr | Type::Script))
+        {
             return ast(AstKind::Str(text.to_string()));
         }
         match ty {
@@ -594,7 +597,11 @@ fn spelling<'a>(kind: &'a str, registry: &'a Registry) -> Spelling<'a> {
         };
     };
     Spelling {
-        tag: registry.aliases_of(k.name).next().unwrap_or(k.name),
+        // BT.CPP's own name for the kind: its name, else the alias BT.CPP uses.
+        tag: match BTCPP_BUILTINS.contains(&k.name) {
+            true => k.name,
+            false => registry.aliases_of(k.name).next().unwrap_or(k.name),
+        },
         ports: k
             .port_aliases
             .iter()
@@ -815,7 +822,15 @@ fn ron_text(ast: &Ast) -> String {
 }
 
 /// BehaviorTree.CPP's own built-ins: Groot2 knows them, so the node models leave them out.
-const BTCPP_BUILTINS: [&str; 34] = [
+const BTCPP_BUILTINS: [&str; 42] = [
+    "LoopInt",
+    "LoopDouble",
+    "LoopBool",
+    "LoopString",
+    "WasEntryUpdated",
+    "SkipUnlessUpdated",
+    "WaitValueUpdate",
+    "SequenceStar",
     "AsyncSequence",
     "AsyncFallback",
     "ParallelAll",

@@ -198,8 +198,13 @@ mod tests {
             "blackboard key `n` is an int, it cannot hold a float"
         );
         assert_eq!(bb.get(n), Some(&Value::Int(1)));
-        assert_eq!(bb.version(n), 0, "a refused write is no write");
+        assert_eq!(
+            bb.version(n),
+            1,
+            "the initial value is one write, the refused one none"
+        );
         let x = bb.add_slot("x", Type::Float, None);
+        assert_eq!(bb.version(x), 0, "no initial value, no write");
         bb.set(x, Value::Int(2)).unwrap();
         assert_eq!(bb.get(x), Some(&Value::Float(2.0)), "ints widen to floats");
     }

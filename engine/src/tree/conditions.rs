@@ -25,14 +25,32 @@ pub static PORTS: LazyLock<[PortSpec; 8]> = LazyLock::new(|| {
     let cond = |name, doc| PortSpec::input(name, Type::Expr, doc);
     let script = |name, doc| PortSpec::input(name, Type::Script, doc);
     [
-        cond("_failureIf", "before the node starts: when true, it fails without running"),
-        cond("_successIf", "before the node starts: when true, it succeeds without running"),
-        cond("_skipIf", "before the node starts: when true, it is skipped"),
-        cond("_while", "checked before the node starts and while it runs: when false it is skipped (halted first if running)"),
+        cond(
+            "_failureIf",
+            "before the node starts: when true, it fails without running",
+        ),
+        cond(
+            "_successIf",
+            "before the node starts: when true, it succeeds without running",
+        ),
+        cond(
+            "_skipIf",
+            "before the node starts: when true, it is skipped",
+        ),
+        cond(
+            "_while",
+            "checked before the node starts and while it runs: when false it is skipped (halted first if running)",
+        ),
         script("_onSuccess", "script run when the node succeeds"),
         script("_onFailure", "script run when the node fails"),
-        script("_onHalted", "script run when a halt of the running node completes"),
-        script("_post", "script run when the node succeeds or fails, after `_onSuccess`/`_onFailure`"),
+        script(
+            "_onHalted",
+            "script run when a halt of the running node completes",
+        ),
+        script(
+            "_post",
+            "script run when the node succeeds or fails, after `_onSuccess`/`_onFailure`",
+        ),
     ]
 });
 
@@ -137,7 +155,8 @@ impl Conditions {
 }
 
 fn holds(c: &Expr, bb: &mut Blackboard) -> Result<bool, ()> {
-    c.eval(bb).map_err(|e| tracing::warn!("pre-condition: {e}; the node fails"))
+    c.eval(bb)
+        .map_err(|e| tracing::warn!("pre-condition: {e}; the node fails"))
 }
 
 fn run(script: &Option<Expr>, bb: &mut Blackboard) {

@@ -592,6 +592,7 @@ fn builtins(r: &mut Registry) {
         .port_alias("num_attempts", "attempts", 1.0),
     );
     r.alias("RetryUntilSuccessful", "Retry");
+    r.alias("SequenceStar", "SequenceWithMemory");
     r.register(
         counted(
             "Repeat",
@@ -722,7 +723,7 @@ fn builtins(r: &mut Registry) {
             "Condition",
             Category::Condition,
             C::None,
-            "Succeeds when the expression over blackboard values is true, e.g. \"{grip_force} > 2.5 && !{dropped}\".",
+            "Succeeds when the condition over blackboard values holds, e.g. \"{grip_force} > 2.5 && !{dropped}\"; it may assign first (\"{n} += 1; {n} > 3\"), as BT.CPP's ScriptCondition.",
             |a| boxed(Condition(leaf::CheckExpr(a.expr("if")?))),
         )
         .port(PortSpec::input("if", Type::Expr, "the condition"))

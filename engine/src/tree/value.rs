@@ -153,6 +153,8 @@ impl Type {
             (Type::Float, Type::Int) => true,
             (Type::Path, Type::Str) | (Type::Str, Type::Path) => true,
             (Type::Array(a), Type::Array(b)) => a.accepts(b),
+            // A list of numbers written in a file is a vector (LoopDouble reads one).
+            (Type::Array(a), Type::Vector) => **a == Type::Float,
             (a, b) => a == b,
         }
     }

@@ -158,7 +158,10 @@ enum FlowSource {
     Literal(Type),
     Slot(SlotId),
     /// The value a script assigns (its text, in a scope): typed once its keys are.
-    Script { value: String, scope: usize },
+    Script {
+        value: String,
+        scope: usize,
+    },
 }
 
 struct Scope {
@@ -589,7 +592,14 @@ impl<'a> Compiler<'a> {
         for (port, port_span, value) in &ports {
             let attribute = crate::tree::conditions::port(port).map(|p| (p, 1.0));
             let Some((spec, scale)) = kind.resolve_port(port).or(attribute) else {
-                let names: Vec<&str> = kind.ports.iter().map(|p| p.name).chain(RESERVED).collect();
+                let attributes = crate::tree::conditions::PORTS.iter().map(|p| p.name);
+                let names: Vec<&str> = kind
+                    .ports
+                    .iter()
+                    .map(|p| p.name)
+                    .chain(RESERVED)
+                    .chain(attributes)
+                    .collect();
                 let mut d =
                     Diagnostic::new(*port_span, format!("{} has no port `{port}`", kind.name));
                 d = d.with_help(suggest(port, names.iter().copied()).unwrap_or_else(|| {

@@ -47,18 +47,21 @@ impl Loop {
         let Some(slot) = self.queue.slot() else {
             return Ok(self.left.pop_front());
         };
-        let items = match ctx.bb.get(slot) {
+        let (first, rest) = match ctx.bb.get(slot) {
             None => return Ok(None), // no queue: as BT.CPP, the loop is empty
-            Some(Value::Array(items)) => items.clone(),
+            Some(Value::Array(items)) => match items.split_first() {
+                None => return Ok(None),
+                Some((first, rest)) => (first.clone(), Value::Array(rest.into())),
+            },
+            // A list of numbers from a file (LoopDouble).
+            Some(Value::Vector(items)) => match items.split_first() {
+                None => return Ok(None),
+                Some((first, rest)) => (Value::Float(*first), Value::Vector(rest.into())),
+            },
             Some(other) => return Err(format!("the queue holds {}", other.ty().with_article())),
         };
-        let Some((first, rest)) = items.split_first() else {
-            return Ok(None);
-        };
-        ctx.bb
-            .set(slot, Value::Array(rest.into()))
-            .map_err(|e| e.to_string())?;
-        Ok(Some(first.clone()))
+        ctx.bb.set(slot, rest).map_err(|e| e.to_string())?;
+        Ok(Some(first))
     }
 
     fn end(&mut self, s: Status, ctx: &mut Ctx) -> Status {
@@ -130,22 +133,57 @@ impl Behavior for Loop {
 
 pub(crate) fn register(r: &mut Registry) {
     let kinds: [(&'static str, Type, &'static str); 4] = [
-        ("LoopInt", Type::Int, "Runs its child once per int of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed."),
-        ("LoopDouble", Type::Float, "Runs its child once per number of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed."),
-        ("LoopBool", Type::Bool, "Runs its child once per bool of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed."),
-        ("LoopString", Type::Str, "Runs its child once per string of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed."),
+        (
+            "LoopInt",
+            Type::Int,
+            "Runs its child once per int of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed.",
+        ),
+        (
+            "LoopDouble",
+            Type::Float,
+            "Runs its child once per number of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed.",
+        ),
+        (
+            "LoopBool",
+            Type::Bool,
+            "Runs its child once per bool of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed.",
+        ),
+        (
+            "LoopString",
+            Type::Str,
+            "Runs its child once per string of `queue`, each written to `value` first; one per tick, then returns `if_empty`. Fails when the child fails. A queue in a key is consumed.",
+        ),
     ];
     for (name, ty, doc) in kinds {
         r.register(
             NodeKind::new(name, Category::Decorator, Children::One, doc, |a| {
                 let if_empty = super::super::registry::status_of(&a.literal::<Value>("if_empty")?);
                 let (queue, value) = (a.input("queue")?, a.output("value")?);
-                let child = a.children.into_iter().next().ok_or("a loop needs a child")?;
+                let child = a
+                    .children
+                    .into_iter()
+                    .next()
+                    .ok_or("a loop needs a child")?;
                 Ok(Box::new(Loop::new(queue, value, if_empty, child)))
             })
-            .port(PortSpec::input("queue", Type::Array(Box::new(ty.clone())), "the elements: a list, or a key holding one (consumed)"))
-            .port(PortSpec::output("value", ty, "where each element is written before the child runs"))
-            .port(PortSpec::literal("if_empty", Type::Enum(&STATUS_ENUM), "the result once the queue is empty: Success, Failure or Skipped").with_default(Value::Enum(&STATUS_ENUM, 0))),
+            .port(PortSpec::input(
+                "queue",
+                Type::Array(Box::new(ty.clone())),
+                "the elements: a list, or a key holding one (consumed)",
+            ))
+            .port(PortSpec::output(
+                "value",
+                ty,
+                "where each element is written before the child runs",
+            ))
+            .port(
+                PortSpec::literal(
+                    "if_empty",
+                    Type::Enum(&STATUS_ENUM),
+                    "the result once the queue is empty: Success, Failure or Skipped",
+                )
+                .with_default(Value::Enum(&STATUS_ENUM, 0)),
+            ),
         );
     }
 }

@@ -79,7 +79,11 @@ impl Behavior for UnlessUpdated {
 }
 
 fn entry_port() -> PortSpec {
-    PortSpec::input("entry", Type::Any, "the blackboard key to watch, as \"{key}\"")
+    PortSpec::input(
+        "entry",
+        Type::Any,
+        "the blackboard key to watch, as \"{key}\"",
+    )
 }
 
 fn watched(a: &crate::tree::registry::BuildArgs) -> Result<Seen, String> {
@@ -101,8 +105,16 @@ pub(crate) fn register(r: &mut Registry) {
         .port(entry_port()),
     );
     let decorators = [
-        ("SkipUnlessUpdated", Status::Skipped, "Runs its child if the key `entry` was written since this node last looked; otherwise returns Skipped. A running child runs to its end."),
-        ("WaitValueUpdate", Status::Running, "Runs its child once the key `entry` is written after this node last looked; until then returns Running. A running child runs to its end."),
+        (
+            "SkipUnlessUpdated",
+            Status::Skipped,
+            "Runs its child if the key `entry` was written since this node last looked; otherwise returns Skipped. A running child runs to its end.",
+        ),
+        (
+            "WaitValueUpdate",
+            Status::Running,
+            "Runs its child once the key `entry` is written after this node last looked; until then returns Running. A running child runs to its end.",
+        ),
     ];
     for (name, otherwise, doc) in decorators {
         r.register(

@@ -125,7 +125,11 @@ pub(super) fn lex(src: &str) -> Result<Vec<(Tok, usize, usize)>, ExprError> {
                         } else {
                             ""
                         };
-                        err(i, ch.len_utf8(), &format!("unexpected character `{ch}`{hint}"))
+                        err(
+                            i,
+                            ch.len_utf8(),
+                            &format!("unexpected character `{ch}`{hint}"),
+                        )
                     })?;
                 out.push((Tok::Op(op), i, op.len()));
                 i += op.len();

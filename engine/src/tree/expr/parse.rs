@@ -97,7 +97,13 @@ impl<R: KeyResolver> Parser<'_, R> {
         self.known(t)
     }
 
-    fn resolve(&mut self, name: &str, root: bool, off: usize, len: usize) -> Result<(super::SlotId, ScalarTy)> {
+    fn resolve(
+        &mut self,
+        name: &str,
+        root: bool,
+        off: usize,
+        len: usize,
+    ) -> Result<(super::SlotId, ScalarTy)> {
         let (slot, ty) = self.resolver.resolve(name, root).map_err(|m| ExprError {
             offset: off,
             len,
@@ -112,7 +118,10 @@ impl<R: KeyResolver> Parser<'_, R> {
             other => {
                 return self.err(
                     (off, len),
-                    format!("`{{{name}}}` is {}; scripts work on bools, numbers, strings and enums", other.with_article()),
+                    format!(
+                        "`{{{name}}}` is {}; scripts work on bools, numbers, strings and enums",
+                        other.with_article()
+                    ),
                 );
             }
         };
@@ -130,7 +139,14 @@ impl<R: KeyResolver> Parser<'_, R> {
         match (ty, want) {
             (a, b) if a == b => Ok(n),
             (ScalarTy::Int, ScalarTy::Float) => Ok(Node::ToFloat(Box::new(n))),
-            (a, b) => self.err(at, format!("cannot assign {} to `{{{key}}}`, which is {}", Type::from(a).with_article(), Type::from(b).with_article())),
+            (a, b) => self.err(
+                at,
+                format!(
+                    "cannot assign {} to `{{{key}}}`, which is {}",
+                    Type::from(a).with_article(),
+                    Type::from(b).with_article()
+                ),
+            ),
         }
     }
 
@@ -207,9 +223,16 @@ impl<R: KeyResolver> Parser<'_, R> {
         // A bare name takes the other branch's enum.
         let ty = match (&then, &otherwise) {
             (Typed::Known(_, a), Typed::Known(_, b)) => match (a, b) {
-                (ScalarTy::Int, ScalarTy::Float) | (ScalarTy::Float, ScalarTy::Int) => ScalarTy::Float,
+                (ScalarTy::Int, ScalarTy::Float) | (ScalarTy::Float, ScalarTy::Int) => {
+                    ScalarTy::Float
+                }
                 (a, b) if a == b => *a,
-                (a, b) => return self.err(else_at, format!("the branches of `? :` have different types: {a} and {b}")),
+                (a, b) => {
+                    return self.err(
+                        else_at,
+                        format!("the branches of `? :` have different types: {a} and {b}"),
+                    );
+                }
             },
             (Typed::Known(_, t), Typed::Ident(..)) | (Typed::Ident(..), Typed::Known(_, t)) => *t,
             // Two bare names: variants of the assigned key's enum, else true/false.
@@ -235,7 +258,10 @@ impl<R: KeyResolver> Parser<'_, R> {
         match (have, ty) {
             (a, b) if a == b => Ok(n),
             (ScalarTy::Int, ScalarTy::Float) => Ok(Node::ToFloat(Box::new(n))),
-            (a, b) => self.err(at, format!("the branches of `? :` have different types: {a} and {b}")),
+            (a, b) => self.err(
+                at,
+                format!("the branches of `? :` have different types: {a} and {b}"),
+            ),
         }
     }
 
@@ -313,12 +339,14 @@ impl<R: KeyResolver> Parser<'_, R> {
     /// side's enum.
     fn pair(&self, l: Typed, r: Typed) -> Result<((Node, ScalarTy), (Node, ScalarTy))> {
         let (l, r) = match (l, r) {
-            (Typed::Ident(n, o, len), Typed::Known(rn, ScalarTy::Enum(e))) => {
-                (self.variant(e, &n, o, len)?, Typed::Known(rn, ScalarTy::Enum(e)))
-            }
-            (Typed::Known(ln, ScalarTy::Enum(e)), Typed::Ident(n, o, len)) => {
-                (Typed::Known(ln, ScalarTy::Enum(e)), self.variant(e, &n, o, len)?)
-            }
+            (Typed::Ident(n, o, len), Typed::Known(rn, ScalarTy::Enum(e))) => (
+                self.variant(e, &n, o, len)?,
+                Typed::Known(rn, ScalarTy::Enum(e)),
+            ),
+            (Typed::Known(ln, ScalarTy::Enum(e)), Typed::Ident(n, o, len)) => (
+                Typed::Known(ln, ScalarTy::Enum(e)),
+                self.variant(e, &n, o, len)?,
+            ),
             other => other,
         };
         Ok((self.known(l)?, self.known(r)?))
@@ -347,7 +375,11 @@ impl<R: KeyResolver> Parser<'_, R> {
             let r = self.bit_and()?;
             let ln = self.int_operand(l, at, op)?;
             let rn = self.int_operand(r, rat, op)?;
-            let bin = if op == "|" { BinOp::BitOr } else { BinOp::BitXor };
+            let bin = if op == "|" {
+                BinOp::BitOr
+            } else {
+                BinOp::BitXor
+            };
             l = Typed::Known(Node::Bin(bin, Box::new(ln), Box::new(rn)), ScalarTy::Int);
         }
         Ok(l)
@@ -362,7 +394,10 @@ impl<R: KeyResolver> Parser<'_, R> {
             let r = self.concat()?;
             let ln = self.int_operand(l, at, "&")?;
             let rn = self.int_operand(r, rat, "&")?;
-            l = Typed::Known(Node::Bin(BinOp::BitAnd, Box::new(ln), Box::new(rn)), ScalarTy::Int);
+            l = Typed::Known(
+                Node::Bin(BinOp::BitAnd, Box::new(ln), Box::new(rn)),
+                ScalarTy::Int,
+            );
         }
         Ok(l)
     }
@@ -378,14 +413,28 @@ impl<R: KeyResolver> Parser<'_, R> {
             let (rn, rt) = self.known(r)?;
             let joinable = |t| !matches!(t, ScalarTy::Enum(_));
             if (lt != ScalarTy::Str && rt != ScalarTy::Str) || !joinable(lt) || !joinable(rt) {
-                return self.err(at, format!("`..` joins a string with a string, number or bool, found {lt} and {rt}"));
+                return self.err(
+                    at,
+                    format!(
+                        "`..` joins a string with a string, number or bool, found {lt} and {rt}"
+                    ),
+                );
             }
-            l = Typed::Known(Node::Bin(BinOp::Concat, Box::new(ln), Box::new(rn)), ScalarTy::Str);
+            l = Typed::Known(
+                Node::Bin(BinOp::Concat, Box::new(ln), Box::new(rn)),
+                ScalarTy::Str,
+            );
         }
         Ok(l)
     }
 
-    pub fn arith(&self, op: BinOp, l: Typed, r: Typed, at: (usize, usize)) -> Result<(Node, ScalarTy)> {
+    pub fn arith(
+        &self,
+        op: BinOp,
+        l: Typed,
+        r: Typed,
+        at: (usize, usize),
+    ) -> Result<(Node, ScalarTy)> {
         let (ln, lt) = self.known(l)?;
         let (rn, rt) = self.known(r)?;
         let bin = |a, b| Node::Bin(op, Box::new(a), Box::new(b));
@@ -395,9 +444,10 @@ impl<R: KeyResolver> Parser<'_, R> {
             (ScalarTy::Float, ScalarTy::Float) => (bin(ln, rn), ScalarTy::Float),
             (ScalarTy::Int, ScalarTy::Float) => (bin(float(ln), rn), ScalarTy::Float),
             (ScalarTy::Float, ScalarTy::Int) => (bin(ln, float(rn)), ScalarTy::Float),
-            (ScalarTy::Str, ScalarTy::Str) if op == BinOp::Add => {
-                (Node::Bin(BinOp::Concat, Box::new(ln), Box::new(rn)), ScalarTy::Str)
-            }
+            (ScalarTy::Str, ScalarTy::Str) if op == BinOp::Add => (
+                Node::Bin(BinOp::Concat, Box::new(ln), Box::new(rn)),
+                ScalarTy::Str,
+            ),
             (a, b) => return self.err(at, format!("arithmetic needs numbers, found {a} and {b}")),
         })
     }

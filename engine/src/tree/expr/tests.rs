@@ -149,7 +149,6 @@ fn a_key_holding_another_type_than_checked_is_an_error_not_a_panic() {
     assert!(e.unwrap_err().to_string().contains("checked for an int"));
 }
 
-
 /// Runs `src` as a script on a fresh board; the board afterwards.
 fn script(src: &str) -> Result<Blackboard, String> {
     let (mut bb, mut r) = board();
@@ -184,7 +183,11 @@ fn a_condition_is_its_last_statement_and_may_assign() {
     assert_eq!(e.eval(&mut bb), Ok(false));
     assert!(!Expr::compile("{attempts} == 3", &mut r).unwrap().assigns());
     let e = Expr::compile("{attempts} := 4", &mut r).unwrap_err();
-    assert!(e.message.contains("must be a bool, this is an int"), "{}", e.message);
+    assert!(
+        e.message.contains("must be a bool, this is an int"),
+        "{}",
+        e.message
+    );
 }
 
 #[test]
@@ -202,7 +205,10 @@ fn ternaries_chained_comparisons_bit_operators_and_hex_follow_btcpp() {
 fn script_type_errors_are_located_and_name_the_key() {
     let err = |src: &str| script(src).unwrap_err();
     let e = err("{attempts} := 2.5");
-    assert!(e.contains("cannot assign a float to `{attempts}`, which is an int"), "{e}");
+    assert!(
+        e.contains("cannot assign a float to `{attempts}`, which is an int"),
+        "{e}"
+    );
     let e = err("{label} := 1");
     assert!(e.contains("cannot assign an int to `{label}`"), "{e}");
     let e = err("{dropped} || {force} > 1 && {attempts} > 1");
@@ -226,7 +232,8 @@ fn script_type_errors_are_located_and_name_the_key() {
 #[test]
 fn run_time_errors_in_scripts_leave_the_earlier_statements_done() {
     let (mut bb, mut r) = board();
-    let e = Expr::compile_script("{force} := 9.0; {attempts} /= 0; {force} := 1.0", &mut r).unwrap();
+    let e =
+        Expr::compile_script("{force} := 9.0; {attempts} /= 0; {force} := 1.0", &mut r).unwrap();
     assert_eq!(e.execute(&mut bb), Err(EvalError::DivisionByZero));
     assert_eq!(value(&bb, "force"), Some(Value::Float(9.0)));
     assert_eq!(value(&bb, "attempts"), Some(Value::Int(2)));
@@ -241,9 +248,21 @@ fn the_shape_of_a_script_names_its_reads_and_assignments_before_any_type_is_know
     let got: Vec<(&str, AssignOp, &str)> = s
         .assignments
         .iter()
-        .map(|a| (a.key.as_str(), a.op, &"{a} := {b} + 1; {c} += {@d} ; {e} > 'x;{f}'"[a.value_at.clone()]))
+        .map(|a| {
+            (
+                a.key.as_str(),
+                a.op,
+                &"{a} := {b} + 1; {c} += {@d} ; {e} > 'x;{f}'"[a.value_at.clone()],
+            )
+        })
         .collect();
-    assert_eq!(got, [("a", AssignOp::Create, "{b} + 1"), ("c", AssignOp::Add, "{@d}")]);
+    assert_eq!(
+        got,
+        [
+            ("a", AssignOp::Create, "{b} + 1"),
+            ("c", AssignOp::Add, "{@d}")
+        ]
+    );
     let (_, mut r) = board();
     assert_eq!(type_of("{attempts} * 2.0", &mut r), Ok(Type::Float));
     assert_eq!(type_of("'a' .. {attempts}", &mut r), Ok(Type::Str));
