@@ -11,6 +11,7 @@
 pub mod file;
 pub mod host;
 pub mod runtime;
+pub mod session;
 pub mod trace;
 pub mod transport;
 pub mod tree;

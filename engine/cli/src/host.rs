@@ -1,13 +1,13 @@
 //! `tendon host`: serve a rig's devices for trees run elsewhere.
 
 use crate::check::load_rig;
-use crate::run::simulation_of;
 use crate::{DEFAULT_ENDPOINT, HostArgs};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tendon::host::{DriverHost, PluginSearch};
+use tendon::session::simulation_of;
 use tendon::transport::{self, BridgeOptions, HostBridge, SessionOptions};
 
 /// `tendon host RIG`: serves the rig's devices until Ctrl-C (or SIGTERM).

@@ -274,7 +274,7 @@ fn main() -> ExitCode {
         Command::Echo(args) => echo(args),
         Command::Devices(args) => devices(args),
         Command::Stop(args) => estop(args),
-        Command::Experiment(e) => experiment::run(e),
+        Command::Experiment(e) => experiment::run(&registry, e),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
         Command::Nodes { groot: true, .. } => {
             print!("{}", file::xml::node_models(&registry));

@@ -77,6 +77,10 @@ pub trait Observer {
     /// Called by the runner after every tick, with the blackboard as the tick left it
     /// (see [`ChangeTracker`](super::blackboard::ChangeTracker) to find what changed).
     fn after_tick(&mut self, _bb: &Blackboard, _now: Duration) {}
+
+    /// Called by a [`Session`](crate::session::Session) before the first tick of a trial,
+    /// with the tree's nodes and the clock's time.
+    fn on_start(&mut self, _nodes: &[super::NodeInfo], _now: Duration) {}
 }
 
 /// Index of a node in its tree (depth-first pre-order).

@@ -4,20 +4,25 @@
 //! on the household objects of `household-000`, one object at a time ([`PLACE`]), with its
 //! placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
 //!
-//! Each trial is a real `tendon run` of the tree in its own process (the same command a user
-//! runs), on a world of the robot and that object, aimed at the object's nominal pose
-//! (`--set target=...`): the grasp pose is the
+//! Each trial is a run of the tree through a [`Session`] (what `tendon run` does), on a world
+//! of the robot and that object, aimed at the object's nominal pose (`target`, set as
+//! `--set` would): the grasp pose is the
 //! palm facing down over the nominal centre, high enough for the fingers' inner links to
 //! clear the object's top ([`super::table1::palm_height`]). The object's reflectivity is measured once per object
 //! as in Table I (the peak reading of a slow close, [`super::table1::measure_reflectivity`])
-//! and given to the tree (`--set reflectivity=...`). A trial succeeds when the tree succeeds,
+//! and given to the tree (`reflectivity`). The trials run in-process, one session per
+//! (object, controller), with a progress bar on a terminal; each trial's report is written
+//! to the work directory. A trial succeeds when the tree succeeds,
 //! the ground truth shows the object lifted in the hand at the end, and the grasp holds it
 //! through the sim's shake test — 000 "picks up the object and moves it to verify that the
 //! grasp is stable" (the report's `outcomes.shake_stable`, run on a copy of the world). The
 //! report also gives how far the grasp pushed the object and whether it was knocked over.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use tendon::session::{Options as RunOptions, Session};
 
 use serde::Serialize;
 use tendon_sim::objects::{ObjectSpec, PlacementNoise};
@@ -122,13 +127,12 @@ impl Options<'_> {
 }
 
 /// Runs every object on every seed with both trees.
-pub fn run(o: &Options) -> Result<Grasping, String> {
+pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, String> {
     let seeds = o.seed_range()?;
     let spec = load_world(o.world).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let mut trials = Vec::new();
+    let mut jobs = Vec::new();
     let mut reflectivity = Vec::new();
     for name in &o.objects {
         let object = spec
@@ -147,47 +151,37 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
         let z = super::table1::palm_height(object, spec.table.height);
         let (x, y) = PLACE;
         let target = format!(
-            "target=Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
+            "Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
         );
-        for seed in seeds.clone() {
-            for (controller, tree) in [
-                (REACTIVE, o.reactive_tree),
-                (FALLBACK, o.fallback_tree),
-                (OPEN_LOOP, o.open_loop_tree),
-            ] {
-                let report = o.work_dir.join(format!("{name}-{seed}-{controller}.json"));
-                let mut cmd = Command::new(&exe);
-                cmd.arg("run")
-                    .arg(tree)
-                    .arg("--world")
-                    .arg(&world_path)
-                    .arg("--seed")
-                    .arg(seed.to_string())
-                    .arg("--set")
-                    .arg(&target)
-                    .arg("--time-limit")
-                    .arg("120")
-                    .arg("--report")
-                    .arg(&report);
-                if controller != OPEN_LOOP {
-                    cmd.arg("--set").arg(format!("reflectivity={rel}"));
-                }
-                let out = cmd
-                    .output()
-                    .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
-                let parsed = std::fs::read_to_string(&report)
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                    .ok_or_else(|| {
-                        format!(
-                            "{controller} trial on {name} (seed {seed}) wrote no report: {}",
-                            String::from_utf8_lossy(&out.stderr)
-                        )
-                    })?;
-                trials.push(trial_of(&parsed, name, seed, controller));
+        for (controller, tree) in [
+            (REACTIVE, o.reactive_tree),
+            (FALLBACK, o.fallback_tree),
+            (OPEN_LOOP, o.open_loop_tree),
+        ] {
+            let mut options = RunOptions::new(tree);
+            options.world = Some(world_path.clone());
+            options.time_limit_s = 120.0;
+            options.sets = vec![("target".into(), target.clone())];
+            if controller != OPEN_LOOP {
+                options.sets.push(("reflectivity".into(), rel.to_string()));
             }
+            jobs.push(Job {
+                object: name.clone(),
+                controller,
+                options,
+            });
         }
     }
+    let mut trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir)?;
+    // In the order the table prints: object, seed, controller.
+    let order = |t: &Trial| {
+        let c = [REACTIVE, FALLBACK, OPEN_LOOP]
+            .iter()
+            .position(|c| *c == t.controller);
+        let obj = o.objects.iter().position(|n| *n == t.object);
+        (obj, t.seed, c)
+    };
+    trials.sort_by_key(order);
     let totals = [REACTIVE, FALLBACK, OPEN_LOOP]
         .iter()
         .map(|c| totals_of(&trials, c))
@@ -204,6 +198,63 @@ pub fn run(o: &Options) -> Result<Grasping, String> {
                 transparent cup with no optical return, a ski boot too heavy to lift)"
             .into(),
     })
+}
+
+/// One tree on one object's world, run on every seed in one session.
+struct Job {
+    object: String,
+    controller: &'static str,
+    options: RunOptions,
+}
+
+/// Runs the jobs one after another, each trial's report written to `work_dir`, with a
+/// progress bar on a terminal (quiet in CI and pipes). Not on several cores yet: the sim
+/// plugin shares one world between every session of a rig in a process (it keys worlds by
+/// the rig's world file and seed), so two sessions of one rig at once would share it; a
+/// world per session needs the device model's shared connections (issue 16).
+fn run_jobs(
+    registry: &tendon::tree::Registry,
+    jobs: &[Job],
+    seeds: std::ops::Range<u64>,
+    work_dir: &Path,
+) -> Result<Vec<Trial>, String> {
+    let total = (jobs.len() * seeds.clone().count()) as u64;
+    let target = match std::io::stderr().is_terminal() && std::env::var_os("CI").is_none() {
+        true => ProgressDrawTarget::stderr(),
+        false => ProgressDrawTarget::hidden(),
+    };
+    let bar = ProgressBar::with_draw_target(Some(total), target);
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials, {elapsed} ({eta} left) {msg}")
+    {
+        bar.set_style(style);
+    }
+    let mut trials = Vec::new();
+    for job in jobs {
+        let describe =
+            |e: &dyn std::fmt::Display| format!("{} trials on {}: {e}", job.controller, job.object);
+        bar.set_message(format!("{} on {}", job.controller, job.object));
+        let mut session =
+            Session::open(registry.clone(), job.options.clone()).map_err(|e| describe(&e))?;
+        for seed in seeds.clone() {
+            let trial = match session.run(seed, None) {
+                Ok(t) => t,
+                Err(e) => {
+                    session.close();
+                    return Err(describe(&e));
+                }
+            };
+            let value = serde_json::to_value(&trial).map_err(|e| e.to_string())?;
+            let report = work_dir.join(format!("{}-{seed}-{}.json", job.object, job.controller));
+            let text = serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?;
+            std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
+            trials.push(trial_of(&value, &job.object, seed, job.controller));
+            bar.inc(1);
+        }
+        session.close();
+    }
+    bar.finish_and_clear();
+    Ok(trials)
 }
 
 /// Where the object of a trial stands (world x, y): in reach of the WAM with the palm

@@ -56,7 +56,7 @@ pub enum Experiment {
         /// Only these objects (repeatable; default: all nine).
         #[arg(long = "object")]
         objects: Vec<String>,
-        /// Where the trials' reports go.
+        /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
         #[arg(long)]
@@ -73,7 +73,7 @@ fn write_json(path: &Option<PathBuf>, value: &impl serde::Serialize) -> Result<(
 }
 
 /// Runs one experiment and prints its table.
-pub fn run(e: Experiment) -> ExitCode {
+pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
     let result = match e {
         Experiment::PretouchTable1 {
             world,
@@ -103,19 +103,22 @@ pub fn run(e: Experiment) -> ExitCode {
             } else {
                 objects
             };
-            grasping::run(&grasping::Options {
-                world: &world,
-                calibration: &calibration,
-                reactive_tree: &reactive,
-                fallback_tree: &fallback,
-                open_loop_tree: &open_loop,
-                seeds: seeds.max(1),
-                first_seed,
-                noise_xy,
-                noise_yaw,
-                objects,
-                work_dir: &work_dir,
-            })
+            grasping::run(
+                registry,
+                &grasping::Options {
+                    world: &world,
+                    calibration: &calibration,
+                    reactive_tree: &reactive,
+                    fallback_tree: &fallback,
+                    open_loop_tree: &open_loop,
+                    seeds: seeds.max(1),
+                    first_seed,
+                    noise_xy,
+                    noise_yaw,
+                    objects,
+                    work_dir: &work_dir,
+                },
+            )
             .and_then(|g| {
                 print_grasping(&g);
                 write_json(&json, &g)
