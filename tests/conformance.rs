@@ -1458,3 +1458,374 @@ fn first_difference(
     }
     None
 }
+
+// ------------------------------------------------------------------ BT.CPP's own trees
+
+/// A tree from BehaviorTree.CPP's own examples and tests that uses only built-ins
+/// (`conformance/btcpp_examples/`, copied from BT.CPP 4.8.2, MIT-licensed; each file names
+/// its source), with the blackboard its test sets from C++, the steps, and the keys whose
+/// final values both engines must agree on.
+struct Example {
+    file: &'static str,
+    blackboard: &'static [(&'static str, bool)],
+    steps: &'static [Example_],
+    read: &'static [(&'static str, &'static str)],
+}
+
+/// A step of an [`Example`].
+#[derive(Clone, Copy)]
+enum Example_ {
+    Tick,
+    Set(&'static str, bool),
+}
+
+const EXAMPLES: &[Example] = {
+    use Example_::{Set, Tick};
+    const ONE: &[Example_] = &[Tick];
+    &[
+        Example {
+            file: "01_observer_subtrees.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "04_subtree_script_remap.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "05_bb_issue605_remap_whitespace.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("my_value", "bool")],
+        },
+        Example {
+            file: "11_factory_reload_success.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "12_factory_reload_failure.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "13_setblackboard_single.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "15_postconditions_basic.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("A", "int"), ("B", "int"), ("C", "int"), ("D", "int")],
+        },
+        Example {
+            file: "16_postconditions_issue539_retry.xml",
+            blackboard: &[],
+            steps: &[Tick, Tick, Tick, Tick, Tick],
+            read: &[("x", "int"), ("y", "int")],
+        },
+        Example {
+            file: "17_preconditions_issue615_no_skip_when_running.xml",
+            blackboard: &[("check", false)],
+            steps: &[Tick, Set("check", true), Tick],
+            read: &[],
+        },
+        Example {
+            file: "18_preconditions_skipped_sequence.xml",
+            blackboard: &[("skip", true)],
+            steps: &[
+                Tick,
+                Set("skip", false),
+                Tick,
+                Set("skip", true),
+                Tick,
+                Set("skip", false),
+                Tick,
+            ],
+            read: &[],
+        },
+        Example {
+            file: "20_skipping_reactive_single_child.xml",
+            blackboard: &[("flag", true)],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "21_script_newline_entity.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("A", "int"), ("B", "int")],
+        },
+        Example {
+            file: "22_include_parent_no_include.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "23_include_child_include_sibling.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "24_include_parent_include_child.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "25_include_parent_include_child_include_sibling.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "26_include_parent_include_child_include_child.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+        Example {
+            file: "27_include_parent_include_child_include_parent.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[],
+        },
+    ]
+};
+
+/// What one engine did with an example: the root after each tick, every node's status
+/// after each tick, and the values read at the end.
+#[derive(Debug, PartialEq)]
+struct ExampleRun {
+    roots: Vec<String>,
+    statuses: Vec<Vec<String>>,
+    values: Vec<Json>,
+}
+
+fn example_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_examples")
+}
+
+/// Runs an example in tendon from its XML, or from the RON `tendon convert` makes of it.
+fn run_example_in_tendon(e: &Example, from_ron: bool) -> Result<ExampleRun, String> {
+    let registry = Registry::with_builtins();
+    let xml = std::fs::read_to_string(example_dir().join(e.file)).map_err(|e| e.to_string())?;
+    // The blackboard BT.CPP's test sets from C++, as tendon's initial values.
+    let entries: String = e
+        .blackboard
+        .iter()
+        .map(|(k, v)| format!("<Blackboard key=\"{k}\" value=\"{v}\"/>"))
+        .collect();
+    let xml = match entries.is_empty() {
+        true => xml,
+        false => xml.replacen(
+            "<BehaviorTree",
+            &format!("<TendonTask>{entries}</TendonTask><BehaviorTree"),
+            1,
+        ),
+    };
+    let (path, text) = match from_ron {
+        false => ("example.xml".to_string(), xml),
+        true => {
+            let (doc, errors) = tendon::file::xml::read(Path::new("example.xml"), &xml, &registry);
+            if !errors.is_empty() {
+                return Err(format!("{} errors reading the XML", errors.len()));
+            }
+            (
+                "example.ron".to_string(),
+                tendon::file::document::write_ron(&doc, Path::new(".")),
+            )
+        }
+    };
+    let mut task = tendon::file::load_str(Path::new(&path), &text, &registry, None)
+        .map_err(|e| e.to_string())?;
+    let tree = &mut task.tree;
+    let mut run = ExampleRun {
+        roots: Vec::new(),
+        statuses: Vec::new(),
+        values: Vec::new(),
+    };
+    let mut now = Duration::ZERO;
+    for step in e.steps {
+        now += Duration::from_millis(10);
+        match step {
+            Example_::Tick => {
+                run.roots
+                    .push(btcpp_status(tree.tick(now, None)).to_string());
+                run.statuses.push(
+                    tree.statuses()
+                        .into_iter()
+                        .map(|s| btcpp_status(s).to_string())
+                        .collect(),
+                );
+            }
+            Example_::Set(k, v) => {
+                let slot = tree.blackboard.find(k).ok_or(format!("no key {k}"))?;
+                tree.blackboard
+                    .set(slot, Value::Bool(*v))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    for (k, _) in e.read {
+        let v = tree
+            .blackboard
+            .find(k)
+            .and_then(|s| tree.blackboard.get(s).cloned());
+        run.values
+            .push(v.map(|v| v.to_json()).unwrap_or(Json::Null));
+    }
+    Ok(run)
+}
+
+/// Runs every example in BT.CPP, in order.
+fn run_examples_in_btcpp() -> Vec<Result<ExampleRun, String>> {
+    let cases: Vec<Json> = EXAMPLES
+        .iter()
+        .map(|e| {
+            let xml = std::fs::read_to_string(example_dir().join(e.file)).unwrap();
+            let mut steps: Vec<Json> = e
+                .steps
+                .iter()
+                .map(|s| match s {
+                    Example_::Tick => json!({"tick": true}),
+                    Example_::Set(k, v) => json!({"set": {*k: {"type": "bool", "value": v}}}),
+                })
+                .collect();
+            let read: serde_json::Map<String, Json> = e
+                .read
+                .iter()
+                .map(|(k, t)| (k.to_string(), json!(t)))
+                .collect();
+            steps.push(json!({"get": read}));
+            let blackboard: serde_json::Map<String, Json> = e
+                .blackboard
+                .iter()
+                .map(|(k, v)| (k.to_string(), json!({"type": "bool", "value": v})))
+                .collect();
+            json!({"name": e.file, "xml": xml, "blackboard": blackboard, "steps": steps})
+        })
+        .collect();
+    let runner = Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_runner.py");
+    let mut child = Command::new(btcpp_python())
+        .arg(&runner)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the BT.CPP runner starts");
+    child
+        .stdin
+        .take()
+        .expect("piped")
+        .write_all(json!({"cases": cases}).to_string().as_bytes())
+        .expect("write the cases");
+    let output = child.wait_with_output().expect("the runner ends");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let result: Json = serde_json::from_slice(&output.stdout).expect("the runner writes JSON");
+    result["cases"]
+        .as_array()
+        .expect("cases")
+        .iter()
+        .map(|c| {
+            if let Some(e) = c["error"].as_str() {
+                return Err(e.to_string());
+            }
+            let mut run = ExampleRun {
+                roots: Vec::new(),
+                statuses: Vec::new(),
+                values: Vec::new(),
+            };
+            for s in c["steps"].as_array().expect("steps") {
+                match s["kind"].as_str() {
+                    Some("tick") => {
+                        run.roots
+                            .push(s["root"].as_str().unwrap_or("?").to_string());
+                        let st = s["statuses"].as_array().cloned().unwrap_or_default();
+                        run.statuses.push(
+                            st.iter()
+                                .map(|x| x.as_str().unwrap_or("?").to_string())
+                                .collect(),
+                        );
+                    }
+                    Some("get") => {
+                        for (k, _) in EXAMPLES
+                            .iter()
+                            .find(|e| e.file == c["name"])
+                            .map(|e| e.read)
+                            .unwrap_or(&[])
+                        {
+                            run.values.push(s["values"][*k].clone());
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Ok(run)
+        })
+        .collect()
+}
+
+#[test]
+fn behaviortree_cpp_s_own_example_trees_run_the_same_in_tendon() {
+    let theirs = run_examples_in_btcpp();
+    let mut compared = (0, 0);
+    let mut problems = Vec::new();
+    for (e, theirs) in EXAMPLES.iter().zip(theirs) {
+        let ours = run_example_in_tendon(e, false);
+        let converted = run_example_in_tendon(e, true);
+        if ours != converted {
+            problems.push(format!(
+                "{}: runs differently after `tendon convert` to RON:\n{ours:?}\n{converted:?}",
+                e.file
+            ));
+        }
+        match (ours, theirs) {
+            (Ok(o), Ok(t)) => {
+                // A finished root is reset by BT.CPP after its tick; tendon shows its result.
+                let same_statuses = o.statuses.iter().zip(&t.statuses).all(|(a, b)| {
+                    a.len() == b.len()
+                        && a.iter().zip(b).enumerate().all(|(i, (x, y))| {
+                            x == y
+                                || (i == 0
+                                    && y == "IDLE"
+                                    && matches!(x.as_str(), "SUCCESS" | "FAILURE"))
+                        })
+                });
+                // BT.CPP reads bools as 0/1 through get_bool.
+                let values_agree = o.values.len() == t.values.len()
+                    && o.values.iter().zip(&t.values).all(|(a, b)| a == b);
+                if o.roots != t.roots || !same_statuses || !values_agree {
+                    problems.push(format!("{}:\n  tendon: {o:?}\n  BT.CPP: {t:?}", e.file));
+                }
+                compared.0 += 1;
+                compared.1 += o.roots.len();
+            }
+            (o, t) => problems.push(format!(
+                "{}: tendon {:?}, BT.CPP {:?}",
+                e.file,
+                o.err(),
+                t.err()
+            )),
+        }
+    }
+    println!(
+        "compared {} of BT.CPP's own trees, {} ticks, with their final blackboard values",
+        compared.0, compared.1
+    );
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    assert_eq!(compared.0, EXAMPLES.len());
+}

@@ -24,6 +24,7 @@ stdin, one JSON document:
        "steps": [{"tick": true},
                  {"set": {"ok": {"type": "bool", "value": false}}},
                  {"unset": ["n"]},                     # extension: Blackboard.unset
+                 {"get": {"n": "int"}},                # extension: read values back
                  {"sleep_ms": 30},                     # extension: let timer threads act
                  {"halt": true}]}]}
 
@@ -438,7 +439,10 @@ class Recorder:
             if i is None:
                 raise CaseError(f"transition of unknown uid {uid}")
             node = self.nodes[i]
-            if node["name"] != name or st != new or self.status[i] != prev:
+            # FileLogger2's header leaves out a SubTree's name attribute (the stdout logger
+            # has it): a SubTree's name is not compared.
+            named = node["id"] == "SubTree" or node["name"] == name
+            if not named or st != new or self.status[i] != prev:
                 raise CaseError(
                     f"loggers disagree: btlog uid {uid} ({node['name']}) {self.status[i]} -> {st}"
                     f" vs stdout {name} {prev} -> {new}")
@@ -524,6 +528,18 @@ def _run_steps(case, tree, rec, scripts, emit, NS_NAME, tap):
                 rbb = tree.root_blackboard()
                 for k in step["unset"]:
                     rbb.unset(k)
+            elif "get" in step:
+                # extension: read root blackboard values, {"get": {"key": "int"}}
+                out["kind"] = "get"
+                rbb = tree.root_blackboard()
+                getters = {"int": rbb.get_int, "double": rbb.get_double,
+                           "bool": rbb.get_bool, "string": rbb.get_string}
+                values = {}
+                for k, t in step["get"].items():
+                    if t not in getters:
+                        raise CaseError(f"step {i}: cannot get type {t!r}")
+                    values[k] = getters[t](k)
+                out["values"] = values
             elif "sleep_ms" in step:
                 out["kind"] = "sleep"
                 time.sleep(float(step["sleep_ms"]) / 1000.0)
@@ -545,7 +561,7 @@ def _run_steps(case, tree, rec, scripts, emit, NS_NAME, tap):
         if not err and NS_NAME.get(root_node.status()) != rec.status[0]:
             raise CaseError(f"step {i}: root is {NS_NAME.get(root_node.status())} but the "
                             f"logged transitions say {rec.status[0]}")
-        if out["kind"] not in ("set", "unset") or trans or len(scripts.calls) > ncalls:
+        if out["kind"] not in ("set", "unset", "get") or trans or len(scripts.calls) > ncalls:
             out["calls"] = scripts.calls[ncalls:]
             out["transitions"] = trans
             out["statuses"] = list(rec.status)

@@ -360,11 +360,13 @@ impl Reader<'_> {
         let text = a.value();
         let span = self.span(a.range_value());
         let ast = |kind| Some(Ast { kind, span });
-        if text.starts_with('{')
-            && text.ends_with('}')
+        // A key, as BT.CPP reads one: spaces around the braces do not count.
+        let key = text.trim();
+        if key.starts_with('{')
+            && key.ends_with('}')
             && !matches!(ty, Some(Type::Expr | Type::Script))
         {
-            return ast(AstKind::Str(text.to_string()));
+            return ast(AstKind::Str(key.to_string()));
         }
         match ty {
             Some(Type::Str | Type::Device(_) | Type::Path) => ast(AstKind::Str(text.to_string())),

@@ -86,7 +86,7 @@ pub enum Before {
 impl Conditions {
     /// The attributes among `exprs` (a node's compiled conditions and scripts, by port);
     /// `None` when it has none.
-    pub fn from_exprs(exprs: &[(&'static str, Expr)]) -> Option<Box<Conditions>> {
+    pub fn from_exprs(exprs: &[(&'static str, Expr)]) -> Option<Conditions> {
         let mut c = Conditions::default();
         let mut any = false;
         for (name, e) in exprs {
@@ -104,7 +104,7 @@ impl Conditions {
             *slot = Some(e.clone());
             any = true;
         }
-        any.then(|| Box::new(c))
+        any.then_some(c)
     }
 
     /// The pre-conditions for a node whose status is `status`.

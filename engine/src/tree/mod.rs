@@ -42,11 +42,13 @@ pub struct Tree {
     pub blackboard: Blackboard,
     /// Indexed by [`NodeId`].
     pub nodes: Vec<NodeInfo>,
+    /// Each node's pre- and post-conditions, indexed by [`NodeId`].
+    pub conditions: Vec<Option<conditions::Conditions>>,
 }
 
 impl Tree {
-    /// Ticks the root once at time `now`. A root that finished is reset first (a halt of
-    /// a finished node is immediate), so the tree runs afresh, as BT.CPP's does.
+    /// Ticks the root once at time `now`. A root that finished counts as Idle again (its
+    /// children were reset when it finished), so the tree runs afresh, as BT.CPP's does.
     pub fn tick<'a>(
         &'a mut self,
         now: Duration,
@@ -56,10 +58,9 @@ impl Tree {
             bb: &mut self.blackboard,
             now,
             observer,
+            conditions: &self.conditions,
         };
-        if self.root.status().is_done() {
-            self.root.halt(&mut ctx);
-        }
+        self.root.rest_if_finished(&mut ctx);
         self.root.tick(&mut ctx)
     }
 
@@ -73,6 +74,7 @@ impl Tree {
             bb: &mut self.blackboard,
             now,
             observer,
+            conditions: &self.conditions,
         };
         self.root.halt(&mut ctx)
     }

@@ -93,6 +93,9 @@ pub struct Ctx<'a> {
     /// The tick's time on the tree's clock (simulated or wall), read once per tick.
     pub now: Duration,
     pub observer: Option<&'a mut dyn Observer>,
+    /// The pre- and post-conditions of the tree's nodes, by [`NodeId`] (kept out of the
+    /// nodes, so a node without any stays small and its tick fast).
+    pub conditions: &'a [Option<Conditions>],
 }
 
 impl<'a> Ctx<'a> {
@@ -101,6 +104,7 @@ impl<'a> Ctx<'a> {
             bb,
             now,
             observer: None,
+            conditions: &[],
         }
     }
 }
@@ -133,9 +137,9 @@ pub trait Behavior: Send {
 pub struct Node {
     id: NodeId,
     status: Status,
+    /// It has BT.CPP's `_skipIf`, `_onSuccess`, … attributes, in [`Ctx::conditions`].
+    has_conditions: bool,
     behavior: Box<dyn Behavior>,
-    /// BT.CPP's `_skipIf`, `_onSuccess`, … attributes, if the node has any.
-    conditions: Option<Box<Conditions>>,
 }
 
 impl Node {
@@ -144,13 +148,13 @@ impl Node {
             id,
             status: Status::Idle,
             behavior,
-            conditions: None,
+            has_conditions: false,
         }
     }
 
-    /// The node with pre- and post-conditions.
-    pub fn with_conditions(mut self, conditions: Option<Box<Conditions>>) -> Self {
-        self.conditions = conditions;
+    /// The node has pre- or post-conditions (in the tree's table, by its id).
+    pub fn with_conditions(mut self, has: bool) -> Self {
+        self.has_conditions = has;
         self
     }
 
@@ -167,48 +171,80 @@ impl Node {
     }
 
     /// Ticks the node. A node that is still halting continues its halt and reports `Running`.
-    #[inline]
+    #[inline(always)]
     pub fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.status == Status::Halting {
-            self.halt(ctx);
-            return Status::Running;
-        }
-        if let Some(c) = self.conditions.as_deref() {
-            match c.before(self.status, ctx.bb) {
-                Before::Tick => {}
-                Before::Result(Status::Skipped) => return Status::Skipped,
-                Before::Result(s) => {
-                    c.after(s, ctx.bb);
-                    self.set_status(ctx, s);
-                    return s;
-                }
-                Before::Halt => {
-                    return match self.halt(ctx) {
-                        Halt::Done => Status::Skipped,
-                        Halt::Pending => Status::Running,
-                    };
-                }
-            }
+        // One test keeps the common path short: a node neither halting nor conditioned.
+        if self.has_conditions | (self.status == Status::Halting) {
+            return self.tick_slow(ctx);
         }
         let s = self.behavior.tick(ctx);
         debug_assert!(
             !matches!(s, Status::Idle | Status::Halting),
             "tick must return Running, Success, Failure or Skipped"
         );
-        match s {
-            Status::Skipped => {
-                if self.status == Status::Idle && self.behavior.marks_running() {
-                    self.set_status(ctx, Status::Running);
-                }
-            }
-            s => {
-                if let Some(c) = self.conditions.as_deref() {
-                    c.after(s, ctx.bb);
-                }
-                self.set_status(ctx, s);
-            }
+        if s == Status::Skipped {
+            self.skipped(ctx);
+        } else {
+            self.set_status(ctx, s);
         }
         s
+    }
+
+    /// A skipped node keeps its status; one that marks itself running counts as Running.
+    #[cold]
+    fn skipped(&mut self, ctx: &mut Ctx) {
+        if self.status == Status::Idle && self.behavior.marks_running() {
+            self.set_status(ctx, Status::Running);
+        }
+    }
+
+    /// [`Node::tick`] of a node that is halting or has pre- or post-conditions.
+    #[cold]
+    #[inline(never)]
+    fn tick_slow(&mut self, ctx: &mut Ctx) -> Status {
+        if self.status == Status::Halting {
+            self.halt(ctx);
+            return Status::Running;
+        }
+        let table = ctx.conditions;
+        let Some(c) = table.get(self.id.0 as usize).and_then(Option::as_ref) else {
+            debug_assert!(false, "a node with conditions outside its tree");
+            return Status::Failure;
+        };
+        match c.before(self.status, ctx.bb) {
+            Before::Tick => {
+                let s = self.behavior.tick(ctx);
+                match s {
+                    Status::Skipped => self.skipped(ctx),
+                    s => {
+                        if s != Status::Running {
+                            c.after(s, ctx.bb);
+                        }
+                        self.set_status(ctx, s);
+                    }
+                }
+                s
+            }
+            Before::Result(Status::Skipped) => Status::Skipped,
+            Before::Result(s) => {
+                c.after(s, ctx.bb);
+                self.set_status(ctx, s);
+                s
+            }
+            Before::Halt => match self.halt(ctx) {
+                Halt::Done => Status::Skipped,
+                Halt::Pending => Status::Running,
+            },
+        }
+    }
+
+    /// A finished node back to Idle without a halt: a node reports its result only once its
+    /// children are at rest, so only its own status is left to reset (the root's, which
+    /// has no parent to reset it).
+    pub fn rest_if_finished(&mut self, ctx: &mut Ctx) {
+        if self.status.is_done() {
+            self.set_status(ctx, Status::Idle);
+        }
     }
 
     /// Halts (or resets) the node; call again each tick while it returns `Pending`.
@@ -219,10 +255,11 @@ impl Node {
         }
         match self.behavior.halt(ctx) {
             Halt::Done => {
-                if matches!(self.status, Status::Running | Status::Halting)
-                    && let Some(c) = self.conditions.as_deref()
-                {
-                    c.halted(ctx.bb);
+                if self.has_conditions && matches!(self.status, Status::Running | Status::Halting) {
+                    let table = ctx.conditions;
+                    if let Some(Some(c)) = table.get(self.id.0 as usize) {
+                        c.halted(ctx.bb);
+                    }
                 }
                 self.set_status(ctx, Status::Idle);
                 Halt::Done

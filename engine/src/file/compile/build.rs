@@ -7,6 +7,7 @@ impl Compiler<'_> {
         &self,
         p: Plan,
         exprs: &mut impl Iterator<Item = Option<Expr>>,
+        conditions: &mut Vec<Option<crate::tree::conditions::Conditions>>,
     ) -> Result<Node, Diagnostic> {
         let mut bindings = Vec::new();
         let mut compiled = Vec::new();
@@ -21,7 +22,7 @@ impl Compiler<'_> {
         }
         let mut children = Vec::with_capacity(p.children.len());
         for c in p.children {
-            children.push(self.build(c, exprs)?);
+            children.push(self.build(c, exprs, conditions)?);
         }
         let behavior = match p.kind {
             None => Box::new(SubTreeNode::new(
@@ -39,7 +40,11 @@ impl Compiler<'_> {
                 .map_err(|m| Diagnostic::new(p.span, format!("cannot build {}: {m}", kind.name)))?
             }
         };
-        let conditions = crate::tree::conditions::Conditions::from_exprs(&compiled);
-        Ok(Node::new(p.id, behavior).with_conditions(conditions))
+        let mine = crate::tree::conditions::Conditions::from_exprs(&compiled);
+        let has = mine.is_some();
+        if let Some(slot) = conditions.get_mut(p.id.0 as usize) {
+            *slot = mine;
+        }
+        Ok(Node::new(p.id, behavior).with_conditions(has))
     }
 }

@@ -92,7 +92,8 @@ pub fn compile(
     c.infos.truncate(c.main_len.1);
     let plan = plan.expect("no errors means a main tree was planned");
     let mut exprs = exprs.into_iter();
-    let root = match c.build(plan, &mut exprs) {
+    let mut conditions = vec![None; c.infos.len()];
+    let root = match c.build(plan, &mut exprs, &mut conditions) {
         Ok(n) => n,
         Err(d) => return Err(vec![d]),
     };
@@ -106,6 +107,7 @@ pub fn compile(
         root,
         blackboard,
         nodes: c.infos,
+        conditions,
     })
 }
 

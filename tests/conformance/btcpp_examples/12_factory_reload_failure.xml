@@ -1,0 +1,6 @@
+<!-- BehaviorTree.CPP 4.8.2 tests/gtest_factory.cpp:377 — final status FAILURE [modified: main_tree_to_execute="MainTree" added] -->
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+  <BehaviorTree ID="MainTree">
+    <AlwaysFailure/>
+  </BehaviorTree>
+</root>

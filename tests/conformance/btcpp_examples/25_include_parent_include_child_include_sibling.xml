@@ -1,0 +1,20 @@
+<!-- BehaviorTree.CPP 4.8.2 tests/trees/parent_include_child_include_sibling.xml:1 — createTreeFromFile + tickWhileRunning() == SUCCESS (includes inlined) [modified: include element(s) replaced by the BehaviorTree(s) of tests/trees/child/child_include_sibling.xml, tests/trees/child/child_no_include.xml] -->
+<root BTCPP_format="4" main_tree_to_execute = "ParentIncludeChildIncludeSibling">
+  <BehaviorTree ID="ChildNoInclude">
+    <AlwaysSuccess />
+  </BehaviorTree>
+
+  <BehaviorTree ID="ChildIncludeSibling">
+    <Sequence>
+      <SubTree ID="ChildNoInclude" />
+      <AlwaysSuccess />
+    </Sequence>
+  </BehaviorTree>
+
+  <BehaviorTree ID="ParentIncludeChildIncludeSibling">
+    <Sequence>
+      <SubTree ID="ChildIncludeSibling" />
+      <AlwaysSuccess />
+    </Sequence>
+  </BehaviorTree>
+</root>
