@@ -10,7 +10,11 @@ use std::time::Duration;
 
 use crate::tree::expr::Expr;
 use crate::tree::node::{Behavior, Ctx, Finishing, Halt, Node, Status};
-use crate::tree::ports::Input;
+use crate::tree::ports::{Input, PortSpec};
+use crate::tree::registry::{
+    BuildArgs, Category, Children, NodeKind, Registry, boxed, one, seconds_port, status_of,
+};
+use crate::tree::value::{STATUS_ENUM, Type, Value};
 
 /// What a decorator does with its child's result.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -281,4 +285,118 @@ impl Behavior for Precondition {
     fn children(&self) -> &[Node] {
         &self.child
     }
+}
+
+/// The decorators.
+pub(crate) fn register(r: &mut Registry) {
+    use Category::Decorator as Deco;
+    use Children as C;
+    let deco = |name, doc, kind: fn(&BuildArgs) -> Result<Kind, String>| {
+        NodeKind::new(name, Deco, C::One, doc, move |a| {
+            let k = kind(&a)?;
+            boxed(Decorator::new(k, one(a.children)))
+        })
+    };
+    // Decorators with a count or a duration: a literal or a blackboard key (as in BT.CPP).
+    let counted = |name, doc, kind: Kind, port: &'static str| {
+        NodeKind::new(name, Deco, C::One, doc, move |a| {
+            let param = match kind {
+                Kind::Retry | Kind::Repeat => Param::Count(a.input(port)?),
+                _ => Param::Seconds(a.input(port)?),
+            };
+            boxed(Decorator::with_param(kind, param, one(a.children)))
+        })
+    };
+    r.register(deco(
+        "Inverter",
+        "Swaps its child's Success and Failure.",
+        |_| Ok(Kind::Inverter),
+    ));
+    r.register(deco(
+        "ForceSuccess",
+        "Succeeds whenever its child finishes.",
+        |_| Ok(Kind::ForceSuccess),
+    ));
+    r.register(deco(
+        "ForceFailure",
+        "Fails whenever its child finishes.",
+        |_| Ok(Kind::ForceFailure),
+    ));
+    r.register(
+        counted(
+            "Retry",
+            "Re-runs its child after a failure, up to `attempts` runs in all; fails when they are used up. A run that started and failed in one tick is retried on the next tick, one that began earlier at once.",
+            Kind::Retry,
+            "attempts",
+        )
+        .port(PortSpec::input("attempts", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
+        .port_alias("num_attempts", "attempts", 1.0),
+    );
+    r.alias("RetryUntilSuccessful", "Retry");
+    r.register(
+        counted(
+            "Repeat",
+            "Re-runs its child after each success, `cycles` runs in all; fails as soon as the child fails. When the next run starts as for Retry.",
+            Kind::Repeat,
+            "cycles",
+        )
+        .port(PortSpec::input("cycles", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
+        .port_alias("num_cycles", "cycles", 1.0),
+    );
+    r.register(deco(
+        "KeepRunningUntilFailure",
+        "Re-runs its child after every success and stays Running; fails when the child fails.",
+        |_| Ok(Kind::KeepRunningUntilFailure),
+    ));
+    r.register(
+        counted(
+            "Timeout",
+            "Fails, halting its child, once the child has run for `seconds` of the tree's clock.",
+            Kind::Timeout,
+            "seconds",
+        )
+        .port(seconds_port(
+            "time limit (a literal or a key, read when the timer starts)",
+        ))
+        .port_alias("msec", "seconds", 1e-3),
+    );
+    r.register(
+        counted(
+            "Delay",
+            "Waits `seconds` of the tree's clock (Running), then runs its child.",
+            Kind::Delay,
+            "seconds",
+        )
+        .port(seconds_port(
+            "time to wait (a literal or a key, read when the wait starts)",
+        ))
+        .port_alias("delay_msec", "seconds", 1e-3),
+    );
+    r.register(
+        deco(
+            "RunOnce",
+            "Runs its child to completion once; afterwards returns Skipped (`then_skip`, as BT.CPP) or the remembered result, without ticking it.",
+            |a| Ok(Kind::RunOnce { then_skip: a.literal("then_skip")? }),
+        )
+        .port(PortSpec::literal("then_skip", Type::Bool, "after the first run return Skipped instead of the remembered result").with_default(true)),
+    );
+    r.register(
+        NodeKind::new(
+            "Precondition",
+            Deco,
+            C::One,
+            "Checks the condition `if` before its child starts (as BehaviorTree.CPP): while it holds the child runs to its end; otherwise returns `else`. With `recheck: true` the condition is checked on every tick and a running child is halted when it turns false.",
+            |a| {
+                let otherwise = status_of(&a.literal::<Value>("else")?);
+                let recheck = a.literal::<bool>("recheck")?;
+                boxed(Precondition::new(a.expr("if")?, otherwise, recheck, one(a.children)))
+            },
+        )
+        .port(PortSpec::input("if", Type::Expr, "condition over blackboard keys, e.g. \"{force} < 5.0\""))
+        .port(PortSpec::literal("else", Type::Enum(&STATUS_ENUM), "result while the condition is false: Failure, Success, Running or Skipped").with_default(Value::Enum(&STATUS_ENUM, 1)))
+        .port(PortSpec::literal("recheck", Type::Bool, "check the condition on every tick, halting the running child when it turns false").with_default(false)),
+    );
+
+    queue::register(r);
+    updated::register(r);
 }
