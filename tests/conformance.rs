@@ -32,7 +32,8 @@ enum Spec {
     Parallel(i64, i64, Vec<Spec>),
     /// BT.CPP's ParallelAll with `max_failures`.
     ParallelAll(i64, Vec<Spec>),
-    /// Switch on the int key `v`, with cases 1 and 2 and a default.
+    /// Switch on the int key `v`, with cases 1 … N for N + 1 children (the last is the
+    /// default): BT.CPP's SwitchN, N from 2 to 6.
     Switch(Vec<Spec>),
     /// A decorator whose kind has the same name in both engines and no ports.
     Decorator(&'static str, Box<Spec>),
@@ -85,7 +86,13 @@ impl Spec {
                 out.push(')');
             }
             Spec::Switch(c) => {
-                out.push_str("Switch(variable: \"{v}\", cases: [1, 2], ");
+                let cases: Vec<String> = (1..c.len()).map(|i| i.to_string()).collect();
+                write!(
+                    out,
+                    "Switch(variable: \"{{v}}\", cases: [{}], ",
+                    cases.join(", ")
+                )
+                .unwrap();
                 children(out, c);
                 out.push(')');
             }
@@ -193,12 +200,16 @@ impl Spec {
                 c,
                 "ParallelAll",
             ),
-            Spec::Switch(c) => tag(
-                out,
-                "Switch2 variable=\"{v}\" case_1=\"1\" case_2=\"2\"",
-                c,
-                "Switch2",
-            ),
+            Spec::Switch(c) => {
+                let n = c.len() - 1;
+                let cases: String = (1..=n).map(|i| format!(" case_{i}=\"{i}\"")).collect();
+                tag(
+                    out,
+                    &format!("Switch{n} variable=\"{{v}}\"{cases}"),
+                    c,
+                    &format!("Switch{n}"),
+                )
+            }
             Spec::Decorator(kind, c) => tag(out, kind, std::slice::from_ref(c), kind),
             Spec::Retry(n, c) => tag(
                 out,
@@ -373,7 +384,13 @@ impl Spec {
             Spec::Control(k, c) => (k, c.iter().collect()),
             Spec::Parallel(_, _, c) => ("Parallel", c.iter().collect()),
             Spec::ParallelAll(_, c) => ("ParallelAll", c.iter().collect()),
-            Spec::Switch(c) => ("Switch", c.iter().collect()),
+            Spec::Switch(c) => {
+                let n = (c.len() - 1).clamp(2, 6);
+                (
+                    ["Switch2", "Switch3", "Switch4", "Switch5", "Switch6"][n - 2],
+                    c.iter().collect(),
+                )
+            }
             Spec::Decorator(k, c) => (k, vec![&**c]),
             Spec::Retry(_, c) | Spec::RetryFromKey(c) => ("Retry", vec![&**c]),
             Spec::Repeat(_, c) => ("Repeat", vec![&**c]),
@@ -986,6 +1003,30 @@ fn written_cases() -> Vec<Case> {
             Control("Fallback", vec![AlwaysFailure, AlwaysSuccess]),
             ticks(2),
         ),
+        case(
+            "switch_of_five_cases",
+            Switch(vec![
+                leaf("a", "S"),
+                leaf("b", "RS"),
+                leaf("c", "F"),
+                leaf("d", "S"),
+                leaf("e", "RR"),
+                leaf("f", "S"),
+            ]),
+            vec![
+                Tick,
+                Step::SetV(2),
+                Tick,
+                Tick,
+                Step::SetV(5),
+                Tick,
+                Step::SetV(4),
+                Tick,
+                Step::SetV(6),
+                Tick,
+                Step::Halt,
+            ],
+        ),
         // Scripts, the Skipped status and the pre/post-condition attributes.
         case(
             "script_then_condition",
@@ -1202,7 +1243,7 @@ fn generated_cases(n: usize, seed: u64) -> Vec<Case> {
                         KEYS[rng.random_range(0..KEYS.len())],
                         rng.random_bool(0.5),
                     )),
-                    2 => steps.push(Step::SetV(rng.random_range(0..3))),
+                    2 => steps.push(Step::SetV(rng.random_range(0..7))),
                     3 => steps.push(Step::Halt),
                     _ => {}
                 }
@@ -1318,7 +1359,10 @@ fn random_node(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
             c.extend(kids(rng, branches, names));
             Spec::Control(kind, c)
         }
-        8 => Spec::Switch(kids(rng, 3, names)),
+        8 => {
+            let cases = rng.random_range(2..=6);
+            Spec::Switch(kids(rng, cases + 1, names))
+        }
         9 => {
             let kind = ["Inverter", "ForceSuccess", "ForceFailure"][rng.random_range(0..3)];
             Spec::Decorator(kind, one(rng, names))
@@ -1400,8 +1444,8 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
         kinds.join(", ")
     );
     // What the README promises the suite covers.
-    assert!(cases.len() >= 160, "{} trees", cases.len());
-    assert!(kinds.len() >= 37, "{} kinds: {kinds:?}", kinds.len());
+    assert!(cases.len() >= 166, "{} trees", cases.len());
+    assert!(kinds.len() >= 41, "{} kinds: {kinds:?}", kinds.len());
     println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
     assert!(
         xml_mismatches.is_empty(),
