@@ -971,3 +971,25 @@ fn a_script_that_cannot_run_fails_with_the_statements_before_it_done() {
     assert_eq!(h.tick(), F);
     assert_eq!(h.get("n"), Some(Value::Int(5)));
 }
+
+#[test]
+fn attributes_on_a_subtree_call_run_in_the_caller_s_scope() {
+    let mut h = harness_with(
+        "Sequence([Sub(_skipIf: \"{skip}\", _onSuccess: \"{calls} += 1\", n: \"{calls}\"), Condition(if: \"{calls} == 11\")])",
+        "\"skip\": false, \"calls\": 0",
+        "\"Sub\": Script(code: \"{n} += 10\")",
+    );
+    assert_eq!(h.tick(), S);
+    assert_eq!(
+        h.get("calls"),
+        Some(Value::Int(11)),
+        "the subtree's += 10, then the call's += 1"
+    );
+    h.set("skip", Value::Bool(true));
+    assert_eq!(
+        h.tick(),
+        S,
+        "skipped: the sequence goes on to the condition"
+    );
+    assert_eq!(h.get("calls"), Some(Value::Int(11)));
+}

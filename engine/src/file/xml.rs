@@ -304,6 +304,9 @@ impl Reader<'_> {
             };
             let ty = match (&node_kind, name) {
                 (_, "name") => Some(Type::Str),
+                (_, n) if conditions::port(n).is_some() => {
+                    conditions::port(n).map(|p| p.ty.clone())
+                }
                 (Some(k), _) if !subtree => k
                     .resolve_port(port)
                     .map(|(p, _)| p.ty.clone())

@@ -1,6 +1,7 @@
 //! Subtree instances: their own blackboard scope, remapped keys aliasing the parent's.
 
 use super::*;
+use crate::tree::conditions;
 
 impl Compiler<'_> {
     pub(super) fn plan_subtree(
@@ -31,9 +32,28 @@ impl Compiler<'_> {
             standalone,
         };
         let mut args = Vec::new();
+        let mut bindings = Vec::new();
         for f in fields {
             match f {
                 Field::Named { name, .. } if name == "name" => {}
+                // BT.CPP's pre- and post-conditions, on the call: they run in the caller's
+                // scope, as BT.CPP runs a SubTree node's with its parent's blackboard.
+                Field::Named { name, value, .. } if conditions::port(name).is_some() => {
+                    let spec = conditions::port(name).expect("checked");
+                    let AstKind::Str(text) = &value.kind else {
+                        self.error(Diagnostic::new(
+                            value.span,
+                            format!("`{name}` is written as a string"),
+                        ));
+                        continue;
+                    };
+                    self.plan_script(text, value.span, scope);
+                    let condition = spec.ty == Type::Expr;
+                    bindings.push((
+                        spec.name,
+                        PlanBinding::Expr(text.clone(), value.span, condition),
+                    ));
+                }
                 Field::Named {
                     name,
                     name_span,
@@ -108,7 +128,7 @@ impl Compiler<'_> {
             kind: None,
             name: tree.to_string(),
             scope,
-            bindings: Vec::new(),
+            bindings,
             devices: child.devices.clone(),
             children: vec![child],
             span,
