@@ -236,7 +236,7 @@ impl Session {
 
     /// Runs one trial on `seed`: builds the tree, resets a simulated world, ticks the tree
     /// to its end (or the time limit, or a stop) and reports. `observer` sees every status
-    /// change (after [`Observer::on_start`]); `trace` names a file for the trace.
+    /// change (after [`Observer::on_start`]).
     pub fn run(&mut self, seed: u64, observer: Option<&mut dyn Observer>) -> Result<Trial, Error> {
         self.run_traced(seed, observer, None)
     }
