@@ -635,30 +635,8 @@ fn run_tendon(case: &Case, from_xml: bool) -> Result<Vec<Observed>, String> {
 
 /// The BT.CPP runs of every case, in order.
 fn run_btcpp(cases: &[Case]) -> Vec<Result<Vec<Observed>, String>> {
-    let python = btcpp_python();
-    let runner = Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_runner.py");
     let input = json!({"cases": cases.iter().map(Case::btcpp_input).collect::<Vec<_>>()});
-    let mut child = Command::new(&python)
-        .arg(&runner)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
-    child
-        .stdin
-        .take()
-        .expect("piped")
-        .write_all(input.to_string().as_bytes())
-        .expect("write the cases");
-    let output = child.wait_with_output().expect("the runner ends");
-    assert!(
-        output.status.success(),
-        "the BT.CPP runner failed: {}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let result: Json = serde_json::from_slice(&output.stdout).expect("the runner writes JSON");
+    let result = btcpp_runner(&input);
     eprintln!(
         "BehaviorTree.CPP {} (behaviortreepy {})",
         result["btcpp_version"], result["behaviortreepy_version"]
@@ -695,6 +673,33 @@ fn run_btcpp(cases: &[Case]) -> Vec<Result<Vec<Observed>, String>> {
                 .collect())
         })
         .collect()
+}
+
+/// Runs `conformance/btcpp_runner.py` on `input` (its JSON protocol); what it printed.
+fn btcpp_runner(input: &Json) -> Json {
+    let python = btcpp_python();
+    let runner = Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_runner.py");
+    let mut child = Command::new(&python)
+        .arg(&runner)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+    child
+        .stdin
+        .take()
+        .expect("piped")
+        .write_all(input.to_string().as_bytes())
+        .expect("write the cases");
+    let output = child.wait_with_output().expect("the runner ends");
+    assert!(
+        output.status.success(),
+        "the BT.CPP runner failed: {}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("the runner writes JSON")
 }
 
 /// The Python with `behaviortreepy`: `TENDON_BTCPP_PYTHON`, else `target/btcpp-venv`,
@@ -1512,20 +1517,20 @@ fn first_difference(
 struct Example {
     file: &'static str,
     blackboard: &'static [(&'static str, bool)],
-    steps: &'static [Example_],
+    steps: &'static [ExampleStep],
     read: &'static [(&'static str, &'static str)],
 }
 
 /// A step of an [`Example`].
 #[derive(Clone, Copy)]
-enum Example_ {
+enum ExampleStep {
     Tick,
     Set(&'static str, bool),
 }
 
 const EXAMPLES: &[Example] = {
-    use Example_::{Set, Tick};
-    const ONE: &[Example_] = &[Tick];
+    use ExampleStep::{Set, Tick};
+    const ONE: &[ExampleStep] = &[Tick];
     &[
         Example {
             file: "01_observer_subtrees.xml",
@@ -1702,7 +1707,7 @@ fn run_example_in_tendon(e: &Example, from_ron: bool) -> Result<ExampleRun, Stri
     for step in e.steps {
         now += Duration::from_millis(10);
         match step {
-            Example_::Tick => {
+            ExampleStep::Tick => {
                 run.roots
                     .push(btcpp_status(tree.tick(now, None)).to_string());
                 run.statuses.push(
@@ -1712,7 +1717,7 @@ fn run_example_in_tendon(e: &Example, from_ron: bool) -> Result<ExampleRun, Stri
                         .collect(),
                 );
             }
-            Example_::Set(k, v) => {
+            ExampleStep::Set(k, v) => {
                 let slot = tree.blackboard.find(k).ok_or(format!("no key {k}"))?;
                 tree.blackboard
                     .set(slot, Value::Bool(*v))
@@ -1741,8 +1746,8 @@ fn run_examples_in_btcpp() -> Vec<Result<ExampleRun, String>> {
                 .steps
                 .iter()
                 .map(|s| match s {
-                    Example_::Tick => json!({"tick": true}),
-                    Example_::Set(k, v) => json!({"set": {*k: {"type": "bool", "value": v}}}),
+                    ExampleStep::Tick => json!({"tick": true}),
+                    ExampleStep::Set(k, v) => json!({"set": {*k: {"type": "bool", "value": v}}}),
                 })
                 .collect();
             let read: serde_json::Map<String, Json> = e
@@ -1759,27 +1764,7 @@ fn run_examples_in_btcpp() -> Vec<Result<ExampleRun, String>> {
             json!({"name": e.file, "xml": xml, "blackboard": blackboard, "steps": steps})
         })
         .collect();
-    let runner = Path::new(env!("CARGO_MANIFEST_DIR")).join("conformance/btcpp_runner.py");
-    let mut child = Command::new(btcpp_python())
-        .arg(&runner)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the BT.CPP runner starts");
-    child
-        .stdin
-        .take()
-        .expect("piped")
-        .write_all(json!({"cases": cases}).to_string().as_bytes())
-        .expect("write the cases");
-    let output = child.wait_with_output().expect("the runner ends");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let result: Json = serde_json::from_slice(&output.stdout).expect("the runner writes JSON");
+    let result = btcpp_runner(&json!({"cases": cases}));
     result["cases"]
         .as_array()
         .expect("cases")

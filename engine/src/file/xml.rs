@@ -589,12 +589,6 @@ struct Spelling<'a> {
 }
 
 fn spelling<'a>(kind: &'a str, registry: &'a Registry) -> Spelling<'a> {
-    if kind == "Condition" {
-        return Spelling {
-            tag: "ScriptCondition",
-            ports: vec![("if", "code", 1.0)],
-        };
-    }
     let Some(k) = registry.get(kind) else {
         return Spelling {
             tag: kind,

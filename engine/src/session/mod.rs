@@ -114,10 +114,10 @@ fn setup(e: impl std::fmt::Display) -> Error {
 static IN_USE: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
 
 /// The plugins a session holds; released when dropped.
-struct RigClaim(Vec<String>);
+struct PluginClaim(Vec<String>);
 
-impl RigClaim {
-    fn take(rig: &Rig) -> Result<RigClaim, Error> {
+impl PluginClaim {
+    fn take(rig: &Rig) -> Result<PluginClaim, Error> {
         let mut in_use = IN_USE.lock().unwrap_or_else(|p| p.into_inner());
         let mut plugins: Vec<String> = rig.devices().iter().map(|d| d.plugin.clone()).collect();
         plugins.sort();
@@ -128,11 +128,11 @@ impl RigClaim {
             )));
         }
         in_use.extend(plugins.iter().map(|p| (p.clone(), rig.name.clone())));
-        Ok(RigClaim(plugins))
+        Ok(PluginClaim(plugins))
     }
 }
 
-impl Drop for RigClaim {
+impl Drop for PluginClaim {
     fn drop(&mut self) {
         let mut in_use = IN_USE.lock().unwrap_or_else(|p| p.into_inner());
         in_use.retain(|(p, _)| !self.0.contains(p));
@@ -150,7 +150,7 @@ pub struct Session {
     world_link: Option<SimLink>,
     trials_run: u64,
     /// Released after the link has closed (fields drop in order).
-    _claim: Option<RigClaim>,
+    _claim: Option<PluginClaim>,
 }
 
 /// The zenoh side: the session, the in-process host (unless remote) and the tree's
@@ -195,7 +195,7 @@ impl Session {
                     .map(|s| s.to_string_lossy().into_owned())
             })
             .unwrap_or_else(|| "tree".to_string());
-        let claim = rig.as_ref().map(RigClaim::take).transpose()?;
+        let claim = rig.as_ref().map(PluginClaim::take).transpose()?;
         let link = match &rig {
             Some(r) => {
                 let l = Link::start(r, &options, &tree_name)?;

@@ -244,11 +244,10 @@ fn run_jobs(
                     return Err(describe(&e));
                 }
             };
-            let value = serde_json::to_value(&trial).map_err(|e| e.to_string())?;
             let report = work_dir.join(format!("{}-{seed}-{}.json", job.object, job.controller));
-            let text = serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?;
+            let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
             std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
-            trials.push(trial_of(&value, &job.object, seed, job.controller));
+            trials.push(trial_of(&trial, &job.object, seed, job.controller));
             bar.inc(1);
         }
         session.close();
@@ -276,13 +275,13 @@ fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<Str
         .map_err(|e| e.to_string())
 }
 
-fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> Trial {
-    let status = r["status"].as_str().unwrap_or("?").to_string();
-    let object = r["truth"]["objects"]
+fn trial_of(r: &tendon::session::Trial, name: &str, seed: u64, controller: &str) -> Trial {
+    let status = r.status.as_str().to_string();
+    let object = r.truth["objects"]
         .as_array()
         .and_then(|a| a.iter().find(|o| o["name"] == name));
     let lifted = object.is_some_and(|o| o["lifted"].as_bool() == Some(true));
-    let shake = r["truth"]["outcomes"]["objects"]
+    let shake = r.truth["outcomes"]["objects"]
         .as_array()
         .and_then(|a| a.iter().find(|o| o["name"] == name))
         .filter(|_| lifted)
@@ -297,27 +296,18 @@ fn trial_of(r: &serde_json::Value, name: &str, seed: u64, controller: &str) -> T
         object: name.to_string(),
         seed,
         controller: controller.to_string(),
-        success: status == "Success" && lifted && stable,
+        success: r.status == tendon::tree::Status::Success && lifted && stable,
         tree_status: status,
         lifted,
         shake,
-        failures: r["failures"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .map(|f| {
-                        format!(
-                            "{}: {}",
-                            f["node"].as_str().unwrap_or("?"),
-                            f["reason"].as_str().unwrap_or("?")
-                        )
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
+        failures: r
+            .failures
+            .iter()
+            .map(|f| format!("{}: {}", f.node, f.reason))
+            .collect(),
         displacement_m: displacement,
         knocked_over: object.is_some_and(|o| o["knocked_over"].as_bool() == Some(true)),
-        sim_time_s: r["sim_time_s"].as_f64().unwrap_or(0.0),
+        sim_time_s: r.sim_time_s,
     }
 }
 

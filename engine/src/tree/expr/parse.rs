@@ -82,11 +82,11 @@ impl<R: KeyResolver> Parser<'_, R> {
         let value = self.ternary();
         self.hint = None;
         let value = match op {
-            AssignOp::Create | AssignOp::Set => self.coerce(value?, ty, at, &name)?,
+            AssignOp::Create | AssignOp::Set => self.coerce(value?, ty, at, assign_to(&name))?,
             _ => {
                 let target = Typed::Known(Node::Slot(slot, ty), ty);
                 let (n, t) = self.arith(op.binop(), target, value?, at)?;
-                self.coerce(Typed::Known(n, t), ty, at, &name)?
+                self.coerce(Typed::Known(n, t), ty, at, assign_to(&name))?
             }
         };
         Ok(Stmt::Assign { slot, ty, value })
@@ -128,9 +128,15 @@ impl<R: KeyResolver> Parser<'_, R> {
         Ok((slot, sty))
     }
 
-    /// `value` as a value of type `want` (an int widens to a float, a bare name is a
-    /// variant of `want`'s enum), for an assignment to `key` or a ternary branch.
-    fn coerce(&self, value: Typed, want: ScalarTy, at: (usize, usize), key: &str) -> Result<Node> {
+    /// `value` as a value of type `want`: an int widens to a float, a bare name is a variant
+    /// of `want`'s enum; anything else is the error `mismatch(found, want)` at `at`.
+    fn coerce(
+        &self,
+        value: Typed,
+        want: ScalarTy,
+        at: (usize, usize),
+        mismatch: impl FnOnce(ScalarTy, ScalarTy) -> String,
+    ) -> Result<Node> {
         let value = match (value, want) {
             (Typed::Ident(n, o, l), ScalarTy::Enum(e)) => self.variant(e, &n, o, l)?,
             (v, _) => v,
@@ -139,14 +145,7 @@ impl<R: KeyResolver> Parser<'_, R> {
         match (ty, want) {
             (a, b) if a == b => Ok(n),
             (ScalarTy::Int, ScalarTy::Float) => Ok(Node::ToFloat(Box::new(n))),
-            (a, b) => self.err(
-                at,
-                format!(
-                    "cannot assign {} to `{{{key}}}`, which is {}",
-                    Type::from(a).with_article(),
-                    Type::from(b).with_article()
-                ),
-            ),
+            (a, b) => self.err(at, mismatch(a, b)),
         }
     }
 
@@ -227,12 +226,7 @@ impl<R: KeyResolver> Parser<'_, R> {
                     ScalarTy::Float
                 }
                 (a, b) if a == b => *a,
-                (a, b) => {
-                    return self.err(
-                        else_at,
-                        format!("the branches of `? :` have different types: {a} and {b}"),
-                    );
-                }
+                (a, b) => return self.err(else_at, branches_differ(*a, *b)),
             },
             (Typed::Known(_, t), Typed::Ident(..)) | (Typed::Ident(..), Typed::Known(_, t)) => *t,
             // Two bare names: variants of the assigned key's enum, else true/false.
@@ -241,28 +235,12 @@ impl<R: KeyResolver> Parser<'_, R> {
                 _ => ScalarTy::Bool,
             },
         };
-        let then = self.coerce_branch(then, ty, then_at)?;
-        let otherwise = self.coerce_branch(otherwise, ty, else_at)?;
+        let then = self.coerce(then, ty, then_at, branches_differ)?;
+        let otherwise = self.coerce(otherwise, ty, else_at, branches_differ)?;
         Ok(Typed::Known(
             Node::Ternary(Box::new(cond), Box::new(then), Box::new(otherwise)),
             ty,
         ))
-    }
-
-    fn coerce_branch(&self, t: Typed, ty: ScalarTy, at: (usize, usize)) -> Result<Node> {
-        let t = match (t, ty) {
-            (Typed::Ident(n, o, l), ScalarTy::Enum(e)) => self.variant(e, &n, o, l)?,
-            (t, _) => t,
-        };
-        let (n, have) = self.known(t)?;
-        match (have, ty) {
-            (a, b) if a == b => Ok(n),
-            (ScalarTy::Int, ScalarTy::Float) => Ok(Node::ToFloat(Box::new(n))),
-            (a, b) => self.err(
-                at,
-                format!("the branches of `? :` have different types: {a} and {b}"),
-            ),
-        }
     }
 
     /// `&&` and `||`; a chain must use one of them, or parentheses.
@@ -551,4 +529,20 @@ impl<R: KeyResolver> Parser<'_, R> {
             Tok::RParen | Tok::Op(_) => return self.err((off, len), "expected a value".into()),
         })
     }
+}
+
+/// The error of an assignment to `key` of a value of another type.
+fn assign_to(key: &str) -> impl FnOnce(ScalarTy, ScalarTy) -> String + '_ {
+    move |found, want| {
+        format!(
+            "cannot assign {} to `{{{key}}}`, which is {}",
+            Type::from(found).with_article(),
+            Type::from(want).with_article()
+        )
+    }
+}
+
+/// The error of a ternary whose branches have different types.
+fn branches_differ(a: ScalarTy, b: ScalarTy) -> String {
+    format!("the branches of `? :` have different types: {a} and {b}")
 }
