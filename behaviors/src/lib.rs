@@ -23,3 +23,8 @@ pub fn registry() -> Registry {
     register(&mut r);
     r
 }
+
+/// README.md's Rust example, compiled with the doctests so that it cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+pub struct ReadmeExamples;

@@ -29,6 +29,21 @@ pub fn bh8_open_hand_spheres() -> Vec<crate::pretouch::approach::HandSphere> {
     s
 }
 
+/// Another hand, open, as the palm sphere and a fingertip sphere `reach` out of the palm on
+/// its axis: all the check needs of it when the hand comes down palm first onto a flat
+/// support, where every open fingertip is as low as the lowest.
+pub fn open_hand_spheres(reach: f64) -> Vec<crate::pretouch::approach::HandSphere> {
+    use crate::pretouch::approach::HandSphere;
+    let tip_radius = 0.012_f64.min(reach / 2.0);
+    let mut s = bh8_open_hand_spheres();
+    s.truncate(1);
+    s.push(HandSphere {
+        centre: Point3::new(0.0, 0.0, reach - tip_radius),
+        radius: tip_radius,
+    });
+    s
+}
+
 /// Builds an `Approach` leaf: the palm to the pre-grasp pose `standoff` back from `target`
 /// along `approach_axis`, then straight in to the target, refusing a final segment that
 /// would bring the open hand below `support_height` (the table top).
@@ -42,7 +57,12 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
     let speed: f64 = a.literal("speed")?;
     let final_speed: f64 = a.literal("final_speed")?;
     let support: f64 = a.literal("support_height")?;
-    let spheres = bh8_open_hand_spheres();
+    let reach: f64 = a.literal("hand_reach")?;
+    let spheres = if reach > 0.0 {
+        open_hand_spheres(reach)
+    } else {
+        bh8_open_hand_spheres()
+    };
     // Checked now, so a bad spec is a build error, not a failure at run time.
     plan_approach(&Isometry3::identity(), &spec).map_err(|e| e.to_string())?;
     device_moves::tool_move(
@@ -56,4 +76,32 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
             Ok(vec![(segment.start, speed), (segment.end, final_speed)])
         }),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    /// Whether a palm-down approach ending with the palm at height `z` keeps the open hand
+    /// (`spheres`) above a table top at 0.75.
+    fn clears_table(spheres: &[crate::pretouch::approach::HandSphere], z: f64) -> bool {
+        let target = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, z),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let segment = plan_approach(&target, &ApproachSpec::default()).unwrap();
+        segment.check_clear(spheres, 0.002, |p| p.z - 0.75).is_ok()
+    }
+
+    #[test]
+    fn long_open_fingers_are_kept_off_the_table_when_their_reach_is_given() {
+        // A Robotiq 3F's open fingers reach 0.127 m out of the palm: a palm stopping 10 cm
+        // over the table would put them 2.7 cm into it, which the BH8's shape cannot see.
+        let long = open_hand_spheres(0.127);
+        assert!(clears_table(&bh8_open_hand_spheres(), 0.85));
+        assert!(!clears_table(&long, 0.85));
+        assert!(!clears_table(&long, 0.876));
+        assert!(clears_table(&long, 0.885));
+    }
 }
