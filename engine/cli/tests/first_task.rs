@@ -66,3 +66,15 @@ fn readme_shows_the_ur5_pick_as_shipped() {
         .unwrap();
     assert_eq!(shown, tree, "README.md and {} differ", PICKS[0].0);
 }
+
+#[test]
+fn a_pick_runs_from_any_working_directory() {
+    // The tree names its rig relative to itself and the rig its world relative to itself
+    // (a `Path` field of the sim driver's config), so no path depends on where tendon runs.
+    let elsewhere = temp("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let tree = repo().join(PICKS[2].0).canonicalize().unwrap();
+    let out = succeed(tendon().current_dir(&elsewhere).arg("run").arg(&tree));
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("Pick [seed 0]: Success"), "{summary}");
+}

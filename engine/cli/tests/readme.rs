@@ -307,3 +307,28 @@ fn readme_setup_commands_are_what_ci_runs() {
         );
     }
 }
+
+#[test]
+fn readme_counts_the_malformed_cases_shipped() {
+    let text = readme().split_whitespace().collect::<Vec<_>>().join(" ");
+    let said: usize = text
+        .split("`tests/malformed/` holds ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect("README says how many malformed files tests/malformed/ holds");
+    let shipped = std::fs::read_dir(repo().join("tests/malformed"))
+        .unwrap()
+        .filter(|e| {
+            let path = e.as_ref().unwrap().path();
+            matches!(
+                path.extension().and_then(|x| x.to_str()),
+                Some("ron" | "xml")
+            )
+        })
+        .count();
+    assert_eq!(
+        said, shipped,
+        "README.md says {said} malformed files, tests/malformed/ has {shipped}"
+    );
+}

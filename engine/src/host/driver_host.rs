@@ -11,7 +11,7 @@
 
 use std::{
     fmt,
-    path::PathBuf,
+    path::{Path, PathBuf},
     sync::Arc,
     thread::JoinHandle,
     time::{Duration, Instant},
@@ -21,6 +21,7 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind};
 
 use super::{
+    config_paths,
     device::{DeviceShared, DeviceStatus, StateSample, run_device},
     driver::check_config,
     envelope::Violation,
@@ -251,7 +252,15 @@ impl DriverHost {
                     schema: info.config_schema.clone(),
                 }
             })?;
-            resolved.push((Arc::new(DeviceShared::new(device.clone())), info));
+            // Checked as written (its errors point into the rig file), opened with its
+            // path fields resolved against the rig file.
+            let mut opened = device.clone();
+            opened.config.text = config_paths::resolve(
+                &device.config.text,
+                &config_paths::path_fields(&info.config_schema),
+                rig.path.parent().unwrap_or(Path::new("")),
+            );
+            resolved.push((Arc::new(DeviceShared::new(opened)), info));
             device_plugins.push((device.name.clone(), plugin));
         }
 

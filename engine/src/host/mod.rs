@@ -13,6 +13,7 @@
 //!
 //! The ABI itself is documented in the `tendon-plugin-api` crate.
 
+pub mod config_paths;
 pub mod device;
 pub mod driver;
 pub mod driver_host;

@@ -33,7 +33,8 @@
 //! files use ron's `implicit_some`. `config` is the driver's own: the rig loader keeps it as
 //! raw RON text together with where it starts in the file, and the driver's plugin checks it
 //! against the driver's config type; an error in it is reported at its rig-file line and
-//! column (see [`DriverConfig::rig_position`]).
+//! column (see [`DriverConfig::rig_position`]). The fields its schema types `Path` are
+//! relative to the rig file (see [`super::config_paths`]).
 //!
 //! A hand's `limits.joints` has one entry per driver joint, in the driver's order; commands are
 //! checked against them by [`super::envelope`]. Cartesian arm commands are accepted only when

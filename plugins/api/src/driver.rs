@@ -25,7 +25,10 @@ pub trait Driver: Send + Sized + 'static {
     /// The kind of device it drives.
     const KIND: DeviceKind;
     /// A human-readable description of the config, in RON shape, shown to users when their
-    /// config does not fit, e.g. `c"(fingers: u32, max_aperture_m: f64)"`.
+    /// config does not fit, e.g. `c"(fingers: u32, max_aperture_m: f64)"`. A top-level
+    /// field typed `Path` (`c"(calibration: Path, rate: f64)"`) is a file path: the host
+    /// joins a relative one to the rig file's directory before `open`, so a rig works from
+    /// any working directory.
     const CONFIG_SCHEMA: &'static CStr;
     /// The driver's configuration, deserialised from the rig file's `config: (...)` with ron.
     /// Its serde shape is the config schema that the host checks before opening anything.

@@ -3,7 +3,7 @@
 //! The simulated world of `tendon-sim` as a tendon driver plugin, loaded like any vendor's:
 //! a rig names `plugin: "tendon-sim-plugin"` (the library `libtendon_sim_plugin.so`) and one
 //! of its drivers — `sim-arm`, `sim-hand`, `sim-ft`, `sim-mouse` — with config
-//! `(world: "trees/worlds/x.ron", seed: 1, device: "hand")`.
+//! `(world: "../worlds/x.ron", seed: 1, device: "hand")`, the world relative to the rig file.
 //!
 //! It also exports the optional simulation interface of the plugin ABI
 //! (`tendon_plugin_simulation_v1`), so the host can step the world the rig's devices share in

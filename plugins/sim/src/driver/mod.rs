@@ -5,8 +5,9 @@
 //! file, seed), kept in a process-wide session table while any device uses it — and maps its
 //! device messages onto the world's methods. Devices: [`SimArm`] (`sim-arm`), [`SimHand`]
 //! (`sim-hand`: actuator positions, tactile and proximity arrays), [`SimWrench`] (`sim-ft`),
-//! [`SimMotion`] (`sim-mouse`). The rig's `config: (world: "trees/worlds/x.ron", seed: 1,
-//! device: "hand")` names the world file, the seed and the device's name in that world.
+//! [`SimMotion`] (`sim-mouse`). The rig's `config: (world: "../worlds/x.ron", seed: 1,
+//! device: "hand")` names the world file (its schema types it `Path`, so the host resolves it
+//! against the rig file), the seed and the device's name in that world.
 //!
 //! ## The lock-step rule
 //!
@@ -64,7 +65,7 @@ pub struct SimDeviceConfig {
 }
 
 /// The config schema every simulated driver declares.
-pub const CONFIG_SCHEMA: &std::ffi::CStr = c"(world: String, seed: u64, device: String)";
+pub const CONFIG_SCHEMA: &std::ffi::CStr = c"(world: Path, seed: u64, device: String)";
 
 /// What kind of device of the world a driver instance is; also the order in which pending
 /// commands are applied at a step.
