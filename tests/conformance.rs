@@ -51,11 +51,22 @@ enum Spec {
     Attr(&'static str, &'static str, &'static str, Box<Spec>),
     /// A Script leaf: its code in tendon and in BT.CPP.
     Script(&'static str, &'static str),
-    /// LoopInt over a literal queue (`1;2`), writing each element to the int key `i`.
-    Loop(&'static str, Box<Spec>),
+    /// LoopInt, LoopDouble, LoopBool or LoopString over a literal queue (BT.CPP's `1;2`),
+    /// writing each element to a key of the kind's type (see [`loop_value_key`]).
+    Loop(&'static str, &'static str, Box<Spec>),
     WasEntryUpdated(&'static str),
     /// SkipUnlessUpdated or WaitValueUpdate on a key.
     Updated(&'static str, &'static str, Box<Spec>),
+    /// Timeout or Delay, in ms, over a child. BT.CPP's timers run on the wall clock, so a
+    /// case lets them act with a `Sleep` step far longer than the time (and never lets a
+    /// Timeout expire over a Python leaf: see the runner's docstring).
+    Timed(&'static str, u64, Box<Spec>),
+    /// Wait (BT.CPP's Sleep), in ms.
+    Wait(u64),
+    /// UnsetBlackboard of a bool key.
+    Unset(&'static str),
+    /// SetBlackboard of a bool key to a literal.
+    SetBool(&'static str, bool),
     AlwaysSuccess,
     AlwaysFailure,
 }
@@ -143,6 +154,16 @@ impl Spec {
             Spec::Condition(key) => write!(out, "Condition(if: \"{{{key}}}\")").unwrap(),
             Spec::AlwaysSuccess => out.push_str("AlwaysSuccess"),
             Spec::AlwaysFailure => out.push_str("AlwaysFailure"),
+            Spec::Timed(kind, ms, c) => {
+                write!(out, "{kind}(seconds: {}, child: ", *ms as f64 / 1000.0).unwrap();
+                c.ron(out);
+                out.push(')');
+            }
+            Spec::Wait(ms) => write!(out, "Wait(seconds: {})", *ms as f64 / 1000.0).unwrap(),
+            Spec::Unset(key) => write!(out, "UnsetBlackboard(key: \"{{{key}}}\")").unwrap(),
+            Spec::SetBool(key, b) => {
+                write!(out, "SetBlackboard(key: \"{{{key}}}\", value: {b})").unwrap()
+            }
             Spec::Attr(name, ron, _, c) => {
                 let mut node = String::new();
                 c.ron(&mut node);
@@ -161,9 +182,23 @@ impl Spec {
                 out.push_str(&node);
             }
             Spec::Script(ron, _) => write!(out, "Script(code: \"{ron}\")").unwrap(),
-            Spec::Loop(items, c) => {
-                let list = items.replace(';', ", ");
-                write!(out, "LoopInt(queue: [{list}], value: \"{{i}}\", child: ").unwrap();
+            Spec::Loop(kind, items, c) => {
+                let quote = |x: &str| match *kind {
+                    "LoopString" => format!("\"{x}\""),
+                    _ => x.to_string(),
+                };
+                let list: Vec<String> = items
+                    .split(';')
+                    .filter(|x| !x.is_empty())
+                    .map(quote)
+                    .collect();
+                let key = loop_value_key(kind);
+                write!(
+                    out,
+                    "{kind}(queue: [{}], value: \"{{{key}}}\", child: ",
+                    list.join(", ")
+                )
+                .unwrap();
                 c.ron(out);
                 out.push(')');
             }
@@ -253,6 +288,26 @@ impl Spec {
             Spec::Condition(key) => write!(out, "<ScriptCondition code=\"{key}\"/>").unwrap(),
             Spec::AlwaysSuccess => out.push_str("<AlwaysSuccess/>"),
             Spec::AlwaysFailure => out.push_str("<AlwaysFailure/>"),
+            Spec::Timed(kind, ms, c) => {
+                let port = if *kind == "Delay" {
+                    "delay_msec"
+                } else {
+                    "msec"
+                };
+                tag(
+                    out,
+                    &format!("{kind} {port}=\"{ms}\""),
+                    std::slice::from_ref(c),
+                    kind,
+                )
+            }
+            Spec::Wait(ms) => write!(out, "<Sleep msec=\"{ms}\"/>").unwrap(),
+            Spec::Unset(key) => write!(out, "<UnsetBlackboard key=\"{key}\"/>").unwrap(),
+            Spec::SetBool(key, b) => write!(
+                out,
+                "<SetBlackboard output_key=\"{{{key}}}\" value=\"{b}\"/>"
+            )
+            .unwrap(),
             Spec::Attr(name, _, xml, c) => {
                 let mut node = String::new();
                 c.xml(&mut node);
@@ -268,11 +323,14 @@ impl Spec {
                 out.push_str(&node);
             }
             Spec::Script(_, xml) => write!(out, "<Script code=\"{xml}\"/>").unwrap(),
-            Spec::Loop(items, c) => tag(
+            Spec::Loop(kind, items, c) => tag(
                 out,
-                &format!("LoopInt queue=\"{items}\" value=\"{{i}}\""),
+                &format!(
+                    "{kind} queue=\"{items}\" value=\"{{{}}}\"",
+                    loop_value_key(kind)
+                ),
                 std::slice::from_ref(c),
-                "LoopInt",
+                kind,
             ),
             Spec::WasEntryUpdated(key) => {
                 write!(out, "<WasEntryUpdated entry=\"{{{key}}}\"/>").unwrap()
@@ -293,6 +351,8 @@ impl Spec {
             Spec::Condition(k)
             | Spec::Precondition(k, _)
             | Spec::WasEntryUpdated(k)
+            | Spec::Unset(k)
+            | Spec::SetBool(k, _)
             | Spec::Updated(_, k, _) => {
                 out.insert(*k);
             }
@@ -327,8 +387,9 @@ impl Spec {
             | Spec::Repeat(_, c)
             | Spec::Precondition(_, c)
             | Spec::Attr(.., c)
-            | Spec::Loop(_, c)
+            | Spec::Loop(_, _, c)
             | Spec::Updated(_, _, c)
+            | Spec::Timed(_, _, c)
             | Spec::RunOnce(c) => c.visit(f),
             _ => {}
         }
@@ -358,8 +419,9 @@ impl Spec {
                 | Spec::RetryFromKey(c)
                 | Spec::Repeat(_, c)
                 | Spec::Precondition(_, c)
-                | Spec::Loop(_, c)
+                | Spec::Loop(_, _, c)
                 | Spec::Updated(_, _, c)
+                | Spec::Timed(_, _, c)
                 | Spec::RunOnce(c) => vec![&**c],
                 _ => vec![],
             };
@@ -405,9 +467,13 @@ impl Spec {
                 return c.kinds(out);
             }
             Spec::Script(..) => ("Script", vec![]),
-            Spec::Loop(_, c) => ("LoopInt", vec![&**c]),
+            Spec::Loop(kind, _, c) => (kind, vec![&**c]),
             Spec::WasEntryUpdated(_) => ("WasEntryUpdated", vec![]),
             Spec::Updated(kind, _, c) => (kind, vec![&**c]),
+            Spec::Timed(kind, _, c) => (kind, vec![&**c]),
+            Spec::Wait(_) => ("Wait", vec![]),
+            Spec::Unset(_) => ("UnsetBlackboard", vec![]),
+            Spec::SetBool(..) => ("SetBlackboard", vec![]),
         };
         out.push(kind);
         for c in children {
@@ -453,6 +519,8 @@ enum Step {
     Set(&'static str, bool),
     SetV(i64),
     Halt,
+    /// Let `ms` pass: the tree's clock in tendon, the wall clock in BT.CPP.
+    Sleep(u64),
 }
 
 struct Case {
@@ -547,6 +615,7 @@ impl Case {
                 Step::Set(k, b) => json!({"set": {*k: {"type": "bool", "value": b}}}),
                 // BT.CPP's Switch reads its variable as a string.
                 Step::SetV(v) => json!({"set": {"v": {"type": "string", "value": v.to_string()}}}),
+                Step::Sleep(ms) => json!({"sleep_ms": ms}),
             })
             .collect();
         json!({
@@ -605,6 +674,10 @@ fn run_tendon(case: &Case, from_xml: bool) -> Result<Vec<Observed>, String> {
                 tree.blackboard
                     .set(slot, Value::Int(*v))
                     .map_err(|e| e.to_string())?;
+                continue;
+            }
+            Step::Sleep(ms) => {
+                now += Duration::from_millis(*ms);
                 continue;
             }
         };
@@ -741,6 +814,16 @@ fn leaf(name: &str, script: &str) -> Spec {
             })
             .collect(),
     )
+}
+
+/// The key a Loop kind writes its elements to: one per element type.
+fn loop_value_key(kind: &str) -> &'static str {
+    match kind {
+        "LoopDouble" => "d",
+        "LoopBool" => "t",
+        "LoopString" => "s",
+        _ => "i",
+    }
 }
 
 fn ticks(n: usize) -> Vec<Step> {
@@ -1136,14 +1219,26 @@ fn written_cases() -> Vec<Case> {
         ),
         case(
             "loop_over_a_literal_queue",
-            Loop("1;2;3", b(leaf("a", "RS"))),
+            Loop("LoopInt", "1;2;3", b(leaf("a", "RS"))),
             vec![Tick; 8],
+        ),
+        case(
+            "loop_double_bool_and_string",
+            Control(
+                "Sequence",
+                vec![
+                    Loop("LoopDouble", "0.5;1.5", b(leaf("d", "RS"))),
+                    Loop("LoopBool", "true;false;true", b(leaf("t", "S"))),
+                    Loop("LoopString", "open;close", b(leaf("s", "SRS"))),
+                ],
+            ),
+            vec![Tick; 12],
         ),
         case(
             "loop_stops_at_a_failure",
             Control(
                 "Sequence",
-                vec![Loop("1;2", b(leaf("a", "SF"))), leaf("b", "S")],
+                vec![Loop("LoopInt", "1;2", b(leaf("a", "SF"))), leaf("b", "S")],
             ),
             vec![Tick, Tick, Tick, Step::Halt],
         ),
@@ -1230,6 +1325,86 @@ fn written_cases() -> Vec<Case> {
                 vec![Spec::WasEntryUpdated("ok"), leaf("a", "R")],
             ),
             vec![Tick, Tick, Set("ok", true), Tick, Tick, Step::Halt],
+        ),
+        // Clock-driven nodes. BT.CPP's timers run on the wall clock, tendon's on the tree's:
+        // each `Sleep` step is far longer than the time it lets pass, and no tick comes
+        // near one. A Timeout never expires over a Python leaf (the binding can deadlock).
+        case(
+            "timeout_passes_its_childs_results_through",
+            Control(
+                "Sequence",
+                vec![
+                    Timed("Timeout", 60_000, b(leaf("a", "RS"))),
+                    Timed("Timeout", 60_000, b(leaf("b", "RRF"))),
+                ],
+            ),
+            vec![Tick, Tick, Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "timeout_halted_halts_its_child",
+            Timed("Timeout", 60_000, b(leaf("a", "R"))),
+            vec![Tick, Tick, Step::Halt, Tick, Step::Halt],
+        ),
+        case(
+            "timeout_expires_and_halts_a_wait",
+            Control(
+                "Fallback",
+                vec![Timed("Timeout", 200, b(Wait(60_000))), leaf("after", "S")],
+            ),
+            vec![Tick, Tick, Step::Sleep(900), Tick, Tick, Step::Halt],
+        ),
+        case(
+            "delay_then_its_child",
+            Timed("Delay", 200, b(leaf("a", "RS"))),
+            vec![Tick, Tick, Step::Sleep(900), Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "delay_halted_while_it_waits",
+            Control(
+                "Sequence",
+                vec![Timed("Delay", 200, b(leaf("a", "S"))), leaf("b", "S")],
+            ),
+            vec![Tick, Step::Halt, Tick, Step::Sleep(900), Tick, Step::Halt],
+        ),
+        case(
+            "wait_then_the_next",
+            Control(
+                "Sequence",
+                vec![Wait(200), leaf("a", "S"), Wait(0), leaf("b", "RS")],
+            ),
+            vec![Tick, Tick, Step::Sleep(900), Tick, Tick, Tick, Step::Halt],
+        ),
+        case(
+            "wait_halted",
+            Control("ReactiveFallback", vec![Condition("go"), Wait(200)]),
+            vec![
+                Tick,
+                Set("go", true),
+                Tick,
+                Set("go", false),
+                Tick,
+                Step::Sleep(900),
+                Tick,
+                Step::Halt,
+            ],
+        ),
+        case(
+            "set_blackboard_then_a_condition_on_it",
+            Control(
+                "Sequence",
+                vec![
+                    SetBool("go", true),
+                    Condition("go"),
+                    SetBool("go", false),
+                    Condition("go"),
+                ],
+            ),
+            ticks(2),
+        ),
+        case(
+            "unset_blackboard_succeeds",
+            Control("Sequence", vec![Unset("go"), leaf("a", "S"), Unset("go")]),
+            ticks(2),
         ),
     ]
 }
@@ -1319,6 +1494,7 @@ fn random_node(rng: &mut ChaCha8Rng, depth: usize, names: &mut usize) -> Spec {
         |rng: &mut ChaCha8Rng, names: &mut usize| Box::new(random_tree(rng, depth + 1, names));
     match rng.random_range(0..21) {
         18 => Spec::Loop(
+            "LoopInt",
             ["1;2", "1;2;3", ""][rng.random_range(0..3)],
             one(rng, names),
         ),
@@ -1449,8 +1625,8 @@ fn tendon_runs_every_case_as_behaviortree_cpp_does() {
         kinds.join(", ")
     );
     // What the README promises the suite covers.
-    assert!(cases.len() >= 166, "{} trees", cases.len());
-    assert!(kinds.len() >= 41, "{} kinds: {kinds:?}", kinds.len());
+    assert!(cases.len() >= 176, "{} trees", cases.len());
+    assert!(kinds.len() >= 49, "{} kinds: {kinds:?}", kinds.len());
     println!("{unreset} node statuses differ only because BT.CPP leaves a finished child un-reset");
     assert!(
         xml_mismatches.is_empty(),
