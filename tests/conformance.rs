@@ -1824,6 +1824,24 @@ const EXAMPLES: &[Example] = {
             steps: ONE,
             read: &[],
         },
+        Example {
+            file: "28_subtree_models.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("output", "int"), ("my_state", "string")],
+        },
+        Example {
+            file: "29_t14_subtree_model.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("out_result", "int"), ("out_state", "string")],
+        },
+        Example {
+            file: "30_subtree_autoremap_nav2_issue563.xml",
+            blackboard: &[],
+            steps: ONE,
+            read: &[("reply", "string")],
+        },
     ]
 };
 

@@ -23,6 +23,7 @@ use crate::tree::conditions;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::compile::AUTOREMAP;
 use super::document::{Document, TreeDef};
 use super::source::{Diagnostic, FileId, Span};
 use super::syntax::{self, Ast, AstKind, Field};
@@ -66,6 +67,7 @@ pub fn read(path: &Path, text: &str, registry: &Registry) -> (Document, Vec<Diag
         registry,
         errors: Vec::new(),
         depth: 0,
+        subtree_models: Default::default(),
     };
     match roxmltree::Document::parse(text) {
         Ok(xml) => r.document(&xml, &mut doc),
@@ -107,6 +109,15 @@ struct Reader<'a> {
     errors: Vec<Diagnostic>,
     /// Nesting of the element being read (deeper than the RON reader's limit is refused).
     depth: usize,
+    /// The ports `<TreeNodesModel>` declares for each subtree: what a call that does not
+    /// give one gets (BT.CPP's subtree models).
+    subtree_models: std::collections::HashMap<String, Vec<ModelPort>>,
+}
+
+/// A subtree port of a `<TreeNodesModel>`: its name and default (a literal or `{key}`).
+struct ModelPort {
+    name: String,
+    default: Option<(String, Span)>,
 }
 
 /// Element names that wrap a kind given by their `ID` (BT.CPP v3 style, still valid in v4).
@@ -151,6 +162,10 @@ impl Reader<'_> {
         }
         if let Some(a) = root.attribute_node("main_tree_to_execute") {
             doc.main = Some((a.value().to_string(), self.span(a.range_value())));
+        }
+        // The models first: a call may come before the model of the tree it calls.
+        for e in root.children().filter(|n| n.has_tag_name("TreeNodesModel")) {
+            self.tree_nodes_model(e);
         }
         for e in root.children().filter(|n| n.is_element()) {
             match e.tag_name().name() {
@@ -203,6 +218,40 @@ impl Reader<'_> {
                     root: ast,
                 },
             );
+        }
+    }
+
+    /// The subtree models of a `<TreeNodesModel>` (the models of other kinds are for
+    /// Groot2; tendon's registry has its own).
+    fn tree_nodes_model(&mut self, e: roxmltree::Node) {
+        for sub in e.children().filter(|n| n.has_tag_name("SubTree")) {
+            let Some(id) = sub.attribute("ID") else {
+                let s = self.tag_span(sub);
+                self.error(s, "a subtree model is <SubTree ID=\"Tree\">");
+                continue;
+            };
+            let mut ports = Vec::new();
+            for port in sub.children().filter(|n| n.is_element()) {
+                let tag = port.tag_name().name();
+                if !matches!(tag, "input_port" | "output_port" | "inout_port") {
+                    let s = self.tag_span(port);
+                    self.error(s, format!("unexpected <{tag}> in a subtree model"));
+                    continue;
+                }
+                let Some(name) = port.attribute("name") else {
+                    let s = self.tag_span(port);
+                    self.error(s, format!("<{tag}> needs a name"));
+                    continue;
+                };
+                let default = port
+                    .attribute_node("default")
+                    .map(|d| (d.value().to_string(), self.span(d.range_value())));
+                ports.push(ModelPort {
+                    name: name.to_string(),
+                    default,
+                });
+            }
+            self.subtree_models.insert(id.to_string(), ports);
         }
     }
 
@@ -272,6 +321,7 @@ impl Reader<'_> {
         };
         let node_kind = self.registry.get(renamed.unwrap_or(&kind)).cloned();
         let mut fields = Vec::new();
+        let mut autoremap = false;
         for a in e.attributes() {
             let name = a.name();
             let name_span = self.span(a.range_qname());
@@ -281,11 +331,44 @@ impl Reader<'_> {
             if matches!(name, "_uid" | "_fullpath") {
                 continue; // written by BT.CPP's loggers and Groot2, not part of the tree
             }
-            if name == "_autoremap" {
-                self.errors.push(
-                    Diagnostic::new(name_span, "BT.CPP's `_autoremap` is not supported yet")
-                        .with_help("remap each key the subtree uses by name: key=\"{key}\""),
-                );
+            if name == AUTOREMAP {
+                let span = self.span(a.range_value());
+                let on = match a.value() {
+                    "true" | "True" | "TRUE" | "1" => true,
+                    "false" | "False" | "FALSE" | "0" => false,
+                    other => {
+                        self.error(
+                            span,
+                            format!("`{AUTOREMAP}` is true or false, found `{other}`"),
+                        );
+                        continue;
+                    }
+                };
+                if !subtree {
+                    self.error(name_span, format!("only a <SubTree> takes `{AUTOREMAP}`"));
+                    continue;
+                }
+                autoremap = on;
+                fields.push(Field::Named {
+                    name: AUTOREMAP.to_string(),
+                    name_span,
+                    value: Ast {
+                        kind: AstKind::Bool(on),
+                        span,
+                    },
+                });
+                continue;
+            }
+            // BT.CPP's `port="{=}"`: the caller's key of the port's name.
+            if subtree && a.value() == "{=}" {
+                fields.push(Field::Named {
+                    name: name.to_string(),
+                    name_span,
+                    value: Ast {
+                        kind: AstKind::Str(format!("{{{name}}}")),
+                        span: self.span(a.range_value()),
+                    },
+                });
                 continue;
             }
             if name.starts_with('_') && conditions::port(name).is_none() {
@@ -329,6 +412,9 @@ impl Reader<'_> {
                 value,
             });
         }
+        if subtree && !autoremap {
+            self.model_defaults(&kind, kind_span, &mut fields);
+        }
         if self.depth >= syntax::MAX_DEPTH {
             self.error(
                 kind_span,
@@ -356,6 +442,55 @@ impl Reader<'_> {
             },
             span: self.span(e.range()),
         })
+    }
+
+    /// What the `<TreeNodesModel>` of subtree `tree` gives a call that leaves ports out: each
+    /// port's default (a literal, or `{key}` of the caller); a port without one must be given,
+    /// as BT.CPP requires. A call with `_autoremap` takes none (BT.CPP's rule).
+    fn model_defaults(&mut self, tree: &str, call: Span, fields: &mut Vec<Field>) {
+        let Some(ports) = self.subtree_models.get(tree) else {
+            return;
+        };
+        let given = |name: &str, fields: &[Field]| {
+            fields
+                .iter()
+                .any(|f| matches!(f, Field::Named { name: n, .. } if n == name))
+        };
+        let mut missing = Vec::new();
+        let mut added = Vec::new();
+        for port in ports {
+            if given(&port.name, fields) {
+                continue;
+            }
+            match &port.default {
+                Some((text, span)) => {
+                    let key = text.trim();
+                    let kind = match key.starts_with('{') && key.ends_with('}') {
+                        true => AstKind::Str(key.to_string()),
+                        false => scalar(text),
+                    };
+                    added.push(Field::Named {
+                        name: port.name.clone(),
+                        name_span: *span,
+                        value: Ast { kind, span: *span },
+                    });
+                }
+                None => missing.push(port.name.clone()),
+            }
+        }
+        fields.extend(added);
+        if !missing.is_empty() {
+            self.errors.push(
+                Diagnostic::new(
+                    call,
+                    format!(
+                        "subtree `{tree}` is called without {}, which its <TreeNodesModel> declares without a default",
+                        missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
+                    ),
+                )
+                .with_help(format!("give it: {}=\"{{key}}\"", missing[0])),
+            );
+        }
     }
 
     /// An attribute's text as a literal of the port's type.
@@ -930,6 +1065,8 @@ fn escape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tree::Status;
+    use crate::tree::value::Value;
 
     #[test]
     fn plain_text_is_a_string_and_ron_is_ron_where_a_port_takes_any_value() {
@@ -989,5 +1126,85 @@ mod tests {
         assert_eq!(script_to_condition("a and not b"), "{a} and not {b}");
         assert_eq!(condition_to_script("{ok} && {n} > 1"), "ok && n > 1");
         assert_eq!(condition_to_script("{mode} == \"fast\""), "mode == 'fast'");
+    }
+
+    /// Loads `xml`, ticks it once, and gives the root's status and the named keys' values.
+    fn run_once(xml: &str, keys: &[&str]) -> Result<(Status, Vec<Option<Value>>), String> {
+        let registry = Registry::with_builtins();
+        let mut task = crate::file::load_str(Path::new("t.xml"), xml, &registry, None)
+            .map_err(|e| e.to_string())?;
+        let status = task.tree.tick(std::time::Duration::ZERO, None);
+        let bb = &task.tree.blackboard;
+        let values = keys
+            .iter()
+            .map(|k| bb.find(k).and_then(|s| bb.get(s).cloned()))
+            .collect();
+        Ok((status, values))
+    }
+
+    const MODEL: &str = r#"<TreeNodesModel><SubTree ID="Sub">
+            <input_port name="gain" default="42"/>
+            <output_port name="result" default="{out}"/>
+            <input_port name="who"/>
+        </SubTree></TreeNodesModel>
+        <BehaviorTree ID="Sub"><Script code="result := gain + 1; seen := who"/></BehaviorTree>"#;
+
+    #[test]
+    fn a_subtree_model_gives_the_ports_a_call_leaves_out_and_requires_the_rest() {
+        let call = |attrs: &str| {
+            format!(
+                r#"<root BTCPP_format="4" main_tree_to_execute="Main"><BehaviorTree ID="Main"><Sequence>
+                <Script code="name := 'ann'"/><SubTree ID="Sub" {attrs}/></Sequence></BehaviorTree>{MODEL}</root>"#
+            )
+        };
+        // The defaults: gain is 42, result goes to the caller's {out}.
+        let (status, values) = run_once(&call(r#"who="{name}""#), &["out"]).unwrap();
+        assert_eq!(
+            (status, values),
+            (Status::Success, vec![Some(Value::Int(43))])
+        );
+        // A port the call gives wins over its default.
+        let (_, values) = run_once(
+            &call(r#"who="{name}" gain="1" result="{mine}""#),
+            &["mine", "out"],
+        )
+        .unwrap();
+        assert_eq!(values, vec![Some(Value::Int(2)), None]);
+        // `who` has no default: a call without it is refused, at the call.
+        let err = run_once(&call(""), &[]).unwrap_err();
+        assert!(err.contains("called without `who`"), "{err}");
+        assert!(err.contains("t.xml:2:"), "{err}");
+    }
+
+    #[test]
+    fn autoremap_shares_every_key_but_private_ones_with_the_caller() {
+        let xml = r#"<root BTCPP_format="4" main_tree_to_execute="Main">
+            <BehaviorTree ID="Main"><Sequence>
+                <Script code="msg := 'hi'; _own := 1"/>
+                <SubTree ID="Sub" _autoremap="true" kept="{=}" fixed="7"/>
+            </Sequence></BehaviorTree>
+            <BehaviorTree ID="Sub"><Script code="reply := msg .. '!'; _own := 2; kept := fixed"/></BehaviorTree>
+        </root>"#;
+        let (status, values) = run_once(xml, &["reply", "_own", "kept"]).unwrap();
+        assert_eq!(status, Status::Success);
+        // `reply` and `msg` are the caller's; `_own` stays the subtree's; `kept="{=}"` is
+        // the caller's `kept`; `fixed="7"` a literal of the call's own.
+        assert_eq!(
+            values,
+            vec![
+                Some(Value::Str("hi!".into())),
+                Some(Value::Int(1)),
+                Some(Value::Int(7))
+            ]
+        );
+        // With autoremap off the subtree's keys are its own: `msg` is read but never written.
+        let off = xml.replace(r#"_autoremap="true""#, r#"_autoremap="0""#);
+        assert!(run_once(&off, &[]).unwrap_err().contains("msg"));
+        let bad = xml.replace(r#"_autoremap="true""#, r#"_autoremap="yes""#);
+        assert!(
+            run_once(&bad, &[])
+                .unwrap_err()
+                .contains("true or false, found `yes`")
+        );
     }
 }

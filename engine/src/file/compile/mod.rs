@@ -19,6 +19,7 @@
 mod build;
 mod devices;
 mod subtrees;
+pub(crate) use subtrees::AUTOREMAP;
 mod types;
 
 use std::collections::{BTreeSet, HashMap};
@@ -171,6 +172,10 @@ struct Scope {
     keys: HashMap<String, SlotId>,
     used: BTreeSet<String>,
     standalone: bool,
+    /// A subtree called with `_autoremap: true`: its keys not remapped by name are the
+    /// caller's (this scope) keys of the same name, except private ones (`_key`), as in
+    /// BT.CPP.
+    autoremap: Option<usize>,
 }
 
 enum PlanBinding {
@@ -264,6 +269,7 @@ impl<'a> Compiler<'a> {
             keys: HashMap::new(),
             used: BTreeSet::new(),
             standalone: false,
+            autoremap: None,
         });
         self.initial_blackboard();
         let main = self
@@ -304,6 +310,7 @@ impl<'a> Compiler<'a> {
                 keys: HashMap::new(),
                 used: BTreeSet::new(),
                 standalone: true,
+                autoremap: None,
             });
             let scope = self.scopes.len() - 1;
             self.stack.push(tree.clone());
@@ -361,6 +368,13 @@ impl<'a> Compiler<'a> {
         self.scopes[scope].used.insert(key.to_string());
         if let Some(s) = self.scopes[scope].keys.get(key) {
             return *s;
+        }
+        if let Some(caller) = self.scopes[scope].autoremap
+            && !key.starts_with('_')
+        {
+            let slot = self.resolve(caller, key);
+            self.scopes[scope].keys.insert(key.to_string(), slot);
+            return slot;
         }
         let name = format!("{}{key}", self.scopes[scope].prefix);
         let standalone = self.scopes[scope].standalone;

@@ -3,6 +3,10 @@
 use super::*;
 use crate::tree::conditions;
 
+/// The subtree-call field that remaps every key of the subtree to the caller's key of the
+/// same name (BT.CPP's `_autoremap`).
+pub(crate) const AUTOREMAP: &str = "_autoremap";
+
 impl Compiler<'_> {
     pub(super) fn plan_subtree(
         &mut self,
@@ -30,12 +34,20 @@ impl Compiler<'_> {
             keys: HashMap::new(),
             used: BTreeSet::new(),
             standalone,
+            autoremap: None,
         };
         let mut args = Vec::new();
         let mut bindings = Vec::new();
         for f in fields {
             match f {
                 Field::Named { name, .. } if name == "name" => {}
+                Field::Named { name, value, .. } if name == AUTOREMAP => match value.kind {
+                    AstKind::Bool(on) => sub.autoremap = on.then_some(scope),
+                    _ => self.error(Diagnostic::new(
+                        value.span,
+                        format!("`{AUTOREMAP}` is true or false"),
+                    )),
+                },
                 // BT.CPP's pre- and post-conditions, on the call: they run in the caller's
                 // scope, as BT.CPP runs a SubTree node's with its parent's blackboard.
                 Field::Named { name, value, .. } if conditions::port(name).is_some() => {
