@@ -69,6 +69,14 @@ fn blocks(text: &str) -> Vec<Block> {
     out
 }
 
+/// The first fenced block after `heading`.
+fn first_block_under(text: &str, heading: &str) -> Block {
+    text.split(heading)
+        .nth(1)
+        .and_then(|s| blocks(s).into_iter().next())
+        .unwrap_or_else(|| panic!("README.md has no block under {heading}"))
+}
+
 /// The `tendon` arguments of a command line as README writes it, if it is one.
 fn tendon_args(line: &str) -> Option<Vec<String>> {
     let line = line.split(" #").next().unwrap().trim();
@@ -267,11 +275,7 @@ fn readme_commands_name_real_subcommands_flags_and_files() {
 #[test]
 fn readme_synopsis_lists_every_subcommand() {
     let text = readme();
-    let synopsis = text
-        .split("## The `tendon` command")
-        .nth(1)
-        .and_then(|s| blocks(s).into_iter().next())
-        .expect("the synopsis block");
+    let synopsis = first_block_under(&text, "## The `tendon` command");
     let listed: Vec<String> = synopsis
         .lines
         .iter()
@@ -288,11 +292,7 @@ fn readme_synopsis_lists_every_subcommand() {
 #[test]
 fn readme_setup_commands_are_what_ci_runs() {
     let text = readme();
-    let setup = text
-        .split("## Set up and run")
-        .nth(1)
-        .and_then(|s| blocks(s).into_iter().next())
-        .expect("the set-up block");
+    let setup = first_block_under(&text, "## Set up and run");
     let ci = std::fs::read_to_string(repo().join(".ci/run")).expect(".ci/run");
     let commands: Vec<&str> = setup
         .lines

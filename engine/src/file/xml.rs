@@ -120,6 +120,15 @@ struct ModelPort {
     default: Option<(String, Span)>,
 }
 
+/// A bool as BT.CPP's `convertFromString<bool>` reads one.
+fn btcpp_bool(text: &str) -> Option<bool> {
+    match text {
+        "true" | "True" | "TRUE" | "1" => Some(true),
+        "false" | "False" | "FALSE" | "0" => Some(false),
+        _ => None,
+    }
+}
+
 /// Element names that wrap a kind given by their `ID` (BT.CPP v3 style, still valid in v4).
 const GENERIC: [&str; 4] = ["Action", "Condition", "Control", "Decorator"];
 
@@ -333,10 +342,10 @@ impl Reader<'_> {
             }
             if name == AUTOREMAP {
                 let span = self.span(a.range_value());
-                let on = match a.value() {
-                    "true" | "True" | "TRUE" | "1" => true,
-                    "false" | "False" | "FALSE" | "0" => false,
-                    other => {
+                let on = match btcpp_bool(a.value()) {
+                    Some(on) => on,
+                    None => {
+                        let other = a.value();
                         self.error(
                             span,
                             format!("`{AUTOREMAP}` is true or false, found `{other}`"),
@@ -509,10 +518,9 @@ impl Reader<'_> {
         match ty {
             Some(Type::Str | Type::Device(_) | Type::Path) => ast(AstKind::Str(text.to_string())),
             Some(Type::Expr | Type::Script) => ast(AstKind::Str(script_to_condition(text))),
-            Some(Type::Bool) => match text {
-                "true" | "True" | "TRUE" | "1" => ast(AstKind::Bool(true)),
-                "false" | "False" | "FALSE" | "0" => ast(AstKind::Bool(false)),
-                _ => {
+            Some(Type::Bool) => match btcpp_bool(text) {
+                Some(b) => ast(AstKind::Bool(b)),
+                None => {
                     self.error(span, format!("`{}` is a bool, found `{text}`", a.name()));
                     None
                 }
