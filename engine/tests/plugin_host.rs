@@ -808,6 +808,46 @@ fn the_watchdog_stops_a_moving_device_within_its_configured_time_when_commands_s
 }
 
 #[test]
+fn a_hand_at_rest_on_contact_holds_its_grasp_but_moving_after_a_stop_is_stopped() {
+    let dir = scratch("watchdog-hold");
+    // At 200 Hz after each command: moves 0.05 s, rests on contact 0.2 s, then its finger
+    // moves on by itself for 1 s (the object slipped), past the 0.3 s timeout.
+    let slipping = faulty(
+        "hand",
+        "slipping-hand",
+        "(move_reads: 10, rest_reads: 40, slip_reads: 200)",
+        "watchdog: (command_timeout_s: 0.3),",
+    );
+    let rig = rig(&dir, &slipping);
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    host.send("hand", grip(1.0, 1.0, 1.0)).unwrap();
+    assert!(eventually(PATIENCE, || hand_state(&host, "hand").moving));
+    assert!(eventually(PATIENCE, || !hand_state(&host, "hand").moving));
+    assert!(
+        eventually(PATIENCE, || hand_state(&host, "hand").moving),
+        "the slip"
+    );
+    // The command came to rest, so the slip is the grasp holding: left alone.
+    std::thread::sleep(Duration::from_millis(600));
+    assert!(hand_state(&host, "hand").moving, "still slipping");
+    assert_eq!(host.status("hand"), Some(DeviceStatus::Running));
+    assert!(host.watchdog_stops("hand").is_empty());
+    // After a stop nothing is held: the same motion is one nobody commanded.
+    host.send("hand", DeviceCommand::Hand(HandCommand::Stop))
+        .unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("hand"),
+        Some(DeviceStatus::SafeStopped(_))
+    )));
+    let stops = host.watchdog_stops("hand");
+    assert_eq!(stops.len(), 1, "{stops:?}");
+    assert!(
+        stops[0].starts_with("watchdog: no command for"),
+        "{stops:?}"
+    );
+}
+
+#[test]
 fn the_watchdog_leaves_a_device_alone_while_commands_keep_coming() {
     let dir = scratch("watchdog-fed");
     let rig = rig(

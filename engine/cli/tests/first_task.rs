@@ -25,6 +25,8 @@ fn each_first_task_pick_lifts_its_object_and_only_it() {
             let report: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
             assert_eq!(report["status"], "Success", "{tree} seed {seed}");
+            let stops = report["watchdog_stops"].as_array().expect("watchdog_stops");
+            assert!(stops.is_empty(), "{tree} seed {seed}: {stops:?}");
             let objects = report["truth"]["objects"]
                 .as_array()
                 .expect("the world's truth");

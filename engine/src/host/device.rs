@@ -19,7 +19,7 @@ use std::{
 };
 
 use crossbeam_channel::{Receiver, Sender};
-use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceState};
+use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
 
 use super::{
     driver::{CallFailure, DriverInstance},
@@ -124,6 +124,8 @@ pub(crate) struct DeviceShared {
     call: Mutex<Option<(DriverCall, Instant)>>,
     /// Set by the supervisor when a call overran: the thread is given up on.
     abandoned: AtomicBool,
+    /// The reason of every stop the watchdog made, oldest first.
+    watchdog_stops: Mutex<Vec<String>>,
     /// Requests (commands and halts) accepted so far; incremented after the request is in
     /// place, so a cycle that sees the count also sees the request.
     requests: AtomicU64,
@@ -160,6 +162,7 @@ impl DeviceShared {
             description: Mutex::new(None),
             call: Mutex::new(None),
             abandoned: AtomicBool::new(false),
+            watchdog_stops: Mutex::new(Vec::new()),
             requests: AtomicU64::new(0),
             served: AtomicU64::new(0),
             cycles_begun: AtomicU64::new(0),
@@ -177,6 +180,11 @@ impl DeviceShared {
 
     pub fn description(&self) -> Option<DeviceDescription> {
         lock(&self.description).clone()
+    }
+
+    /// The reasons of the watchdog's stops so far, oldest first.
+    pub fn watchdog_stops(&self) -> Vec<String> {
+        lock(&self.watchdog_stops).clone()
     }
 
     /// Queues a command that has passed the envelope, and feeds the watchdog.
@@ -352,6 +360,15 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     let mut sequence = 0;
     // Whether the watchdog has already stopped the current motion.
     let mut tripped = false;
+    // Whether the device has been at rest since its last command reached the driver, in a
+    // reading of a later cycle (the command has had a period to take effect). A hand that
+    // has come to rest on its goal or on contact holds its grasp from then on: its fingers
+    // moving on after that (the object slipped, or was taken) are the grasp holding, not an
+    // uncommanded motion, and the watchdog lets them be. See the keep-alive contract in
+    // `transport/README.md`.
+    let mut rested_since_command = false;
+    let mut delivered_in_cycle = 0;
+    let holds_at_rest = shared.spec.kind == DeviceKind::Hand;
     loop {
         let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
         let requests = shared.requests.load(Ordering::SeqCst);
@@ -363,6 +380,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 return io.fail_safe(driver);
             }
             tripped = true;
+            rested_since_command = false;
+            delivered_in_cycle = u64::MAX;
             shared.set_status(DeviceStatus::SafeStopped(reason));
         } else if let Some(command) = pending {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.
@@ -375,6 +394,9 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 return io.fail_safe(driver);
             }
             tripped = false;
+            // After a stop the device must stay still: no grasp is held by a stop.
+            rested_since_command = false;
+            delivered_in_cycle = if command.is_stop() { u64::MAX } else { cycle };
             let mut status = lock(&shared.status);
             if matches!(*status, DeviceStatus::SafeStopped(_)) {
                 *status = DeviceStatus::Running;
@@ -401,7 +423,11 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         });
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
-        if moving && !tripped {
+        if !moving && cycle > delivered_in_cycle {
+            rested_since_command = true;
+        }
+        let holding = holds_at_rest && rested_since_command;
+        if moving && !tripped && !holding {
             let quiet = shared.quiet_for(started);
             if quiet > timeout {
                 if io.call(DriverCall::Stop, || driver.stop()).is_none() {
@@ -415,6 +441,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                     shared.spec.watchdog.command_timeout_s
                 );
                 tracing::warn!(device = %shared.spec.name, %reason);
+                lock(&shared.watchdog_stops).push(reason.clone());
                 shared.set_status(DeviceStatus::SafeStopped(reason));
             }
         }

@@ -419,6 +419,13 @@ impl DriverHost {
         Some(self.slot(device)?.shared.status())
     }
 
+    /// The reasons of the watchdog's stops of the device so far, oldest first.
+    pub fn watchdog_stops(&self, device: &str) -> Vec<String> {
+        self.slot(device)
+            .map(|d| d.shared.watchdog_stops())
+            .unwrap_or_default()
+    }
+
     /// The device's description, as its driver gave it when opened.
     pub fn description(&self, device: &str) -> Option<DeviceDescription> {
         self.slot(device)?.shared.description()

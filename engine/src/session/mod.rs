@@ -22,8 +22,9 @@
 
 mod report;
 
-pub use report::{Failure, Report, Totals, Trial};
+pub use report::{Failure, Report, Totals, Trial, WatchdogStop};
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -249,6 +250,7 @@ impl Session {
         trace: Option<&Path>,
     ) -> Result<Trial, Error> {
         let o = &self.options;
+        let stops_before = watchdog_stops(self.host());
         let catalog = self.rig.as_ref().map(|r| r as &dyn DeviceCatalog);
         let mut task = file::load(&o.tree, &self.registry, catalog)?;
         apply_sets(&mut task, &o.sets, &self.registry).map_err(Error::Setup)?;
@@ -375,6 +377,7 @@ impl Session {
             stopped: summary.stopped,
             blackboard: task.tree.blackboard.to_json(),
             devices: device_statuses(self.host()),
+            watchdog_stops: stops_since(watchdog_stops(self.host()), &stops_before),
             failures,
             estop,
             simulation_error,
@@ -493,6 +496,40 @@ pub fn apply_sets(
             .map_err(|e| format!("--set {key}: {e}"))?;
     }
     Ok(())
+}
+
+/// The watchdog's stops of every device since the session began, by device then time.
+fn watchdog_stops(host: Option<&DriverHost>) -> Vec<WatchdogStop> {
+    let Some(h) = host else {
+        return Vec::new();
+    };
+    h.devices()
+        .flat_map(|(device, _)| {
+            h.watchdog_stops(device)
+                .into_iter()
+                .map(move |reason| WatchdogStop {
+                    device: device.to_string(),
+                    reason,
+                })
+        })
+        .collect()
+}
+
+/// The stops in `now` that are not in `before` (each device's list only grows).
+fn stops_since(now: Vec<WatchdogStop>, before: &[WatchdogStop]) -> Vec<WatchdogStop> {
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for s in before {
+        *seen.entry(s.device.as_str()).or_default() += 1;
+    }
+    now.into_iter()
+        .filter(|s| match seen.get_mut(s.device.as_str()) {
+            Some(n) if *n > 0 => {
+                *n -= 1;
+                false
+            }
+            _ => true,
+        })
+        .collect()
 }
 
 /// Each device's status at the end of a trial ("Running", or why it stopped or faulted).

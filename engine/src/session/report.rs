@@ -25,6 +25,9 @@ pub struct Trial {
     pub blackboard: serde_json::Value,
     /// Each device's status at the end.
     pub devices: serde_json::Value,
+    /// Each stop the devices' watchdogs made during the trial (none in a sound run: see the
+    /// keep-alive contract in `transport/README.md`).
+    pub watchdog_stops: Vec<WatchdogStop>,
     /// Each failing leaf's reason, and each Timeout whose time ran out.
     pub failures: Vec<Failure>,
     /// Who stopped the devices, if an e-stop did.
@@ -33,6 +36,13 @@ pub struct Trial {
     pub simulation_error: Option<String>,
     /// A simulated world's ground truth at the end (null without one).
     pub truth: serde_json::Value,
+}
+
+/// A device the watchdog stopped, and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WatchdogStop {
+    pub device: String,
+    pub reason: String,
 }
 
 /// A node that failed, and why.

@@ -9,6 +9,12 @@
 //! - `hanging-hand` never returns (the host must notice and abandon the thread);
 //! - `faulting-hand` returns a driver error, as a real driver does on a hardware fault.
 //!
+//! And `slipping-hand` (config `(move_reads, rest_reads, slip_reads)`), healthy but moving on
+//! its own: after each command it moves for `move_reads` reads, rests for `rest_reads` (its
+//! finger stopped on contact), then moves again for `slip_reads` (the object slipped) with
+//! nobody commanding it, and it does so after a stop too (as a driver that ignores its stop
+//! would), so the watchdog's tests can tell a held grasp from a motion after a stop.
+//!
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
 
@@ -115,23 +121,28 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
     }
 
     fn describe(&self) -> DeviceDescription {
-        DeviceDescription {
-            kind: DeviceKind::Hand,
-            model: M::NAME.to_string_lossy().into_owned(),
-            joints: vec![JointDescription {
-                name: "finger".to_string(),
-                min_position: 0.0,
-                max_position: 1.0,
-                max_velocity: 1.0,
-                max_effort: 1.0,
-            }],
-            fingers: Vec::new(),
-            sensors: Vec::new(),
-            rates: Rates {
-                default_hz: 100.0,
-                max_hz: 1000.0,
-            },
-        }
+        one_joint_hand(M::NAME)
+    }
+}
+
+/// What every driver of this plugin is: a one-joint hand.
+fn one_joint_hand(model: &CStr) -> DeviceDescription {
+    DeviceDescription {
+        kind: DeviceKind::Hand,
+        model: model.to_string_lossy().into_owned(),
+        joints: vec![JointDescription {
+            name: "finger".to_string(),
+            min_position: 0.0,
+            max_position: 1.0,
+            max_velocity: 1.0,
+            max_effort: 1.0,
+        }],
+        fingers: Vec::new(),
+        sensors: Vec::new(),
+        rates: Rates {
+            default_hz: 100.0,
+            max_hz: 1000.0,
+        },
     }
 }
 
@@ -161,7 +172,73 @@ impl Misbehaviour for Faults {
     }
 }
 
+/// Config of `slipping-hand`: how many reads each phase after a command lasts.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlipConfig {
+    pub move_reads: u32,
+    pub rest_reads: u32,
+    pub slip_reads: u32,
+}
+
+/// A hand that moves, rests on contact, then moves on by itself (see the crate docs).
+pub struct SlippingHand {
+    config: SlipConfig,
+    /// Reads since the last command or stop; `None` before the first.
+    reads: Option<u32>,
+}
+
+impl Driver for SlippingHand {
+    const NAME: &'static CStr = c"slipping-hand";
+    const KIND: DeviceKind = DeviceKind::Hand;
+    const CONFIG_SCHEMA: &'static CStr = c"(move_reads: u32, rest_reads: u32, slip_reads: u32)";
+    type Config = SlipConfig;
+
+    fn open(config: SlipConfig) -> Result<Self, DriverError> {
+        Ok(SlippingHand {
+            config,
+            reads: None,
+        })
+    }
+
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        let c = &self.config;
+        let moving = match self.reads {
+            None => false,
+            Some(n) => {
+                n < c.move_reads
+                    || (c.move_reads + c.rest_reads..c.move_reads + c.rest_reads + c.slip_reads)
+                        .contains(&n)
+            }
+        };
+        self.reads = self.reads.map(|n| n.saturating_add(1));
+        let DeviceState::Hand(mut state) = healthy_state() else {
+            unreachable!("healthy_state is a hand's")
+        };
+        state.moving = moving;
+        Ok(DeviceState::Hand(state))
+    }
+
+    fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {
+        self.reads = Some(0);
+        Ok(())
+    }
+
+    fn stop(&mut self) -> Result<(), DriverError> {
+        self.reads = Some(0);
+        Ok(())
+    }
+
+    fn describe(&self) -> DeviceDescription {
+        one_joint_hand(Self::NAME)
+    }
+}
+
 tendon_plugin_api::export_plugin! {
     name: "tendon-plugin-faulty-test",
-    drivers: [FaultyHand<Panics>, FaultyHand<Hangs>, FaultyHand<Faults>],
+    drivers: [FaultyHand<Panics>, FaultyHand<Hangs>, FaultyHand<Faults>, SlippingHand],
 }

@@ -24,6 +24,8 @@ pub(super) struct Snapshot {
     pub(super) raw: [Readings; FINGERS],
     /// Sensor 4 of each fingertip (tilted towards the tip), if the hand has it.
     pub(super) tip: [Option<f64>; FINGERS],
+    /// Whether any joint of the hand is moving.
+    pub(super) moving: bool,
 }
 
 /// The hand and arm a pre-touch leaf reads.
@@ -107,6 +109,7 @@ impl HandView {
         let effort = |f: usize| s.value.joints.efforts.get(f).copied().unwrap_or(0.0);
         Ok(Snapshot {
             hand_sequence: s.sequence,
+            moving: s.value.moving,
             actuators,
             spread,
             efforts: [effort(0), effort(1), effort(2)],

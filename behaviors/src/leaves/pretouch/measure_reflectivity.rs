@@ -57,6 +57,9 @@ enum Phase {
         start: Isometry3<f64>,
         reflectivity: f64,
     },
+    /// Opening the hand before the leaf ends, so no motion outlives its command (the
+    /// keep-alive contract): the next leaf finds the hand open and still.
+    Opening { reflectivity: f64 },
 }
 
 /// `MeasureReflectivity` (see the module docs).
@@ -153,8 +156,9 @@ impl StatefulAction for MeasureReflectivity {
         let travelled = |start: &Isometry3<f64>| {
             (snap.palm.translation.vector - start.translation.vector).norm()
         };
-        // Re-sent every tick, in every phase: the hand's watchdog wants a live command.
-        if !matches!(self.phase, Phase::Retreat { .. })
+        // Re-sent every tick until the hand opens (the keep-alive contract): the finger
+        // pressed on the object's side moves back to its posture while the palm retreats.
+        if !matches!(self.phase, Phase::Opening { .. })
             && let Err(e) = self.hold_posture()
         {
             return self.failed(&e);
@@ -262,27 +266,45 @@ impl StatefulAction for MeasureReflectivity {
                 if travelled(&start) < ARRIVED {
                     let _ = self.view.arm.stop();
                     self.open_hand();
-                    if let Err(e) = self.reflectivity.set(ctx.bb, reflectivity) {
-                        return fail(&self.transport, &self.name, &e.to_string());
-                    }
-                    if self.peak <= self.detection_floor {
-                        return fail(
-                            &self.transport,
-                            &self.name,
-                            &format!(
-                                "finger F{} touched the object without an optical return \
-                                 (reflectivity {reflectivity:.3}): a transparent or mirror-like \
-                                 surface, which pre-touch sensing cannot grasp",
-                                f + 1
-                            ),
-                        );
-                    }
-                    return Status::Success;
+                    self.phase = Phase::Opening { reflectivity };
+                    self.since = ctx.now;
+                    return Status::Running;
                 }
                 match self.move_palm(&start, RETREAT_SPEED) {
                     Ok(()) => Status::Running,
                     Err(e) => self.failed(&e),
                 }
+            }
+            Phase::Opening { reflectivity } => {
+                let reflectivity = *reflectivity;
+                let open = snap.actuators.iter().all(|a| a.abs() < POSTURE_TOLERANCE);
+                if !open || snap.moving {
+                    if elapsed > POSTURE_TIME {
+                        return self.failed(&format!(
+                            "the fingers did not open in {} s (at {:.2?})",
+                            POSTURE_TIME.as_secs_f64(),
+                            snap.actuators
+                        ));
+                    }
+                    self.open_hand();
+                    return Status::Running;
+                }
+                if let Err(e) = self.reflectivity.set(ctx.bb, reflectivity) {
+                    return fail(&self.transport, &self.name, &e.to_string());
+                }
+                if self.peak <= self.detection_floor {
+                    return fail(
+                        &self.transport,
+                        &self.name,
+                        &format!(
+                            "finger F{} touched the object without an optical return \
+                             (reflectivity {reflectivity:.3}): a transparent or mirror-like \
+                             surface, which pre-touch sensing cannot grasp",
+                            f + 1
+                        ),
+                    );
+                }
+                Status::Success
             }
         }
     }
