@@ -764,6 +764,54 @@ fn cartesian_commands_outside_the_workspace_box_are_rejected() {
     assert_eq!(host.send("arm", to([0.3, 0.0, 0.5], 0.2)), Ok(()));
 }
 
+#[test]
+fn the_envelope_is_the_rigs_limits_within_the_drivers_own() {
+    let dir = scratch("envelope-within");
+    // The rig allows 0.2 m of aperture and 60 N; the gripper itself opens 0.08 m (its
+    // config) and describes its own force limit.
+    let wide = gripper("gripper", "").replace(
+        "joints: [(name: \"aperture\", min: 0.0, max: 0.08, max_speed: 0.2)],\n                max_grip_force_n: 40.0,",
+        "joints: [(name: \"aperture\", min: 0.0, max: 0.2, max_speed: 0.2)],\n                max_grip_force_n: 60.0,",
+    );
+    assert!(
+        wide.contains("max: 0.2"),
+        "the helper's limits changed: {wide}"
+    );
+    let host = start(&rig(&dir, &wide), &search_in(&artifacts().plugins));
+    assert!(eventually(PATIENCE, || host.status("gripper")
+        == Some(DeviceStatus::Running)));
+    match host.send("gripper", grip(0.15, 0.1, 10.0)) {
+        Err(Rejected::Envelope { violation, .. }) => {
+            assert!(
+                violation.0.contains("outside its range [0, 0.08]"),
+                "{violation}"
+            )
+        }
+        other => panic!("a target beyond the gripper's own travel was not refused: {other:?}"),
+    }
+    assert_eq!(host.send("gripper", grip(0.06, 0.1, 10.0)), Ok(()));
+}
+
+#[test]
+fn a_rig_naming_joints_its_driver_does_not_have_faults_the_device() {
+    let dir = scratch("envelope-names");
+    let misnamed = gripper("gripper", "").replace("(name: \"aperture\"", "(name: \"width\"");
+    let host = start(&rig(&dir, &misnamed), &search_in(&artifacts().plugins));
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("gripper"),
+        Some(DeviceStatus::Faulted(_))
+    )));
+    let Some(DeviceStatus::Faulted(message)) = host.status("gripper") else {
+        unreachable!()
+    };
+    assert!(
+        message.contains(
+            r#"the rig's limits name the joints ["width"], the driver describes ["aperture"]"#
+        ),
+        "{message}"
+    );
+}
+
 // ---- Watchdog ---------------------------------------------------------------------------
 
 #[test]

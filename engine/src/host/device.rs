@@ -103,7 +103,8 @@ fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
 /// What the device thread, the supervisor and the host's callers share about one device.
 pub(crate) struct DeviceShared {
     pub spec: DeviceSpec,
-    pub envelope: SafetyEnvelope,
+    /// The rig's limits, narrowed to the driver's own once it has described the device.
+    envelope: Mutex<SafetyEnvelope>,
     status: Mutex<DeviceStatus>,
     latest: Mutex<Option<StateSample>>,
     /// The newest accepted command not yet written: commands are setpoints, a newer one
@@ -150,7 +151,7 @@ impl DeviceShared {
         DeviceShared {
             wake_tx,
             wake_rx,
-            envelope: SafetyEnvelope::new(spec.limits.clone()),
+            envelope: Mutex::new(SafetyEnvelope::new(spec.limits.clone())),
             spec,
             status: Mutex::new(DeviceStatus::Starting),
             latest: Mutex::new(None),
@@ -185,6 +186,14 @@ impl DeviceShared {
     /// The reasons of the watchdog's stops so far, oldest first.
     pub fn watchdog_stops(&self) -> Vec<String> {
         lock(&self.watchdog_stops).clone()
+    }
+
+    /// Whether `command` is within the device's safety envelope.
+    pub fn check_envelope(
+        &self,
+        command: &DeviceCommand,
+    ) -> Result<(), super::envelope::Violation> {
+        lock(&self.envelope).check(command)
     }
 
     /// Queues a command that has passed the envelope, and feeds the watchdog.
@@ -326,19 +335,14 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
         return io.fail_safe(driver);
     };
-    let joints = shared.spec.limits.joints.len();
-    if shared.spec.kind.takes_commands() && description.joints.len() != joints {
-        shared.fault(format!(
-            "the rig's limits list {joints} joints, but driver `{}` describes {}: {:?}",
-            info.name,
-            description.joints.len(),
-            description
-                .joints
-                .iter()
-                .map(|j| &j.name)
-                .collect::<Vec<_>>()
-        ));
-        return io.fail_safe(driver);
+    if shared.spec.kind.takes_commands() {
+        match SafetyEnvelope::within(&shared.spec.limits, &description) {
+            Ok(envelope) => *lock(&shared.envelope) = envelope,
+            Err(message) => {
+                shared.fault(format!("driver `{}`: {message}", info.name));
+                return io.fail_safe(driver);
+            }
+        }
     }
     if shared.spec.rate_hz > description.rates.max_hz {
         shared.fault(format!(

@@ -388,8 +388,7 @@ impl DriverHost {
             });
         }
         shared
-            .envelope
-            .check(&command)
+            .check_envelope(&command)
             .map_err(|violation| Rejected::Envelope {
                 device: device.to_string(),
                 violation,

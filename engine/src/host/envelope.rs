@@ -6,10 +6,16 @@
 //! inside the workspace box at no more than the tool-speed limit. Anything the envelope cannot
 //! check is refused rather than passed through: a Cartesian command on an arm whose rig gives
 //! no workspace box is rejected. `Stop` is always accepted.
+//!
+//! Once the driver has described its device, the envelope is the rig's limits within the
+//! driver's own ([`SafetyEnvelope::within`]): the rig names the driver's joints in the
+//! driver's order (a rig naming other joints, or the same in another order, is refused), each
+//! range is the overlap of the two, each speed and effort the smaller. A rig can narrow what
+//! the hardware allows, never widen it.
 
 use std::fmt;
 
-use tendon_plugin_api::{ArmCommand, DeviceCommand, HandCommand, JointTargets};
+use tendon_plugin_api::{ArmCommand, DeviceCommand, DeviceDescription, HandCommand, JointTargets};
 
 use super::rig::Limits;
 
@@ -27,6 +33,9 @@ impl fmt::Display for Violation {
 #[derive(Debug, Clone)]
 pub struct SafetyEnvelope {
     limits: Limits,
+    /// The driver's largest effort per joint (N, or N·m for a revolute finger), where it
+    /// gives one.
+    max_efforts: Vec<Option<f64>>,
 }
 
 fn violation(message: String) -> Result<(), Violation> {
@@ -35,7 +44,52 @@ fn violation(message: String) -> Result<(), Violation> {
 
 impl SafetyEnvelope {
     pub fn new(limits: Limits) -> SafetyEnvelope {
-        SafetyEnvelope { limits }
+        SafetyEnvelope {
+            limits,
+            max_efforts: Vec::new(),
+        }
+    }
+
+    /// The rig's `limits` within what the driver describes (see the module docs), or why the
+    /// two cannot be matched.
+    pub fn within(
+        limits: &Limits,
+        description: &DeviceDescription,
+    ) -> Result<SafetyEnvelope, String> {
+        let rig: Vec<&str> = limits.joints.iter().map(|j| j.name.as_str()).collect();
+        let driver: Vec<&str> = description.joints.iter().map(|j| j.name.as_str()).collect();
+        if rig != driver {
+            return Err(format!(
+                "the rig's limits name the joints {rig:?}, the driver describes {driver:?}: \
+                 limits are matched by name, in the driver's order"
+            ));
+        }
+        let mut narrowed = limits.clone();
+        let mut max_efforts = Vec::with_capacity(driver.len());
+        for (joint, own) in narrowed.joints.iter_mut().zip(&description.joints) {
+            let (min, max) = (
+                joint.min.max(own.min_position),
+                joint.max.min(own.max_position),
+            );
+            if !(min <= max) {
+                return Err(format!(
+                    "joint `{}`: the rig's range [{}, {}] and the driver's [{}, {}] do not overlap",
+                    joint.name, joint.min, joint.max, own.min_position, own.max_position
+                ));
+            }
+            joint.min = min;
+            joint.max = max;
+            if own.max_velocity.is_finite() && own.max_velocity > 0.0 {
+                joint.max_speed = joint.max_speed.min(own.max_velocity);
+            }
+            max_efforts.push(
+                (own.max_effort.is_finite() && own.max_effort > 0.0).then_some(own.max_effort),
+            );
+        }
+        Ok(SafetyEnvelope {
+            limits: narrowed,
+            max_efforts,
+        })
     }
 
     pub fn limits(&self) -> &Limits {
@@ -63,7 +117,7 @@ impl SafetyEnvelope {
         let Some(max_force) = self.limits.max_grip_force_n else {
             return violation("the rig gives this hand no max_grip_force_n".to_string());
         };
-        for (joint, &effort) in self.limits.joints.iter().zip(&targets.efforts) {
+        for (i, (joint, &effort)) in self.limits.joints.iter().zip(&targets.efforts).enumerate() {
             if !(effort.is_finite() && effort >= 0.0) {
                 return violation(format!(
                     "joint `{}` effort {effort} must be a finite force ≥ 0",
@@ -73,6 +127,14 @@ impl SafetyEnvelope {
             if effort > max_force {
                 return violation(format!(
                     "joint `{}` grip force {effort} N exceeds the limit {max_force} N",
+                    joint.name
+                ));
+            }
+            if let Some(Some(own)) = self.max_efforts.get(i)
+                && effort > *own
+            {
+                return violation(format!(
+                    "joint `{}` effort {effort} exceeds the {own} its driver allows",
                     joint.name
                 ));
             }
@@ -293,5 +355,79 @@ mod tests {
             reason(hand().check(&grip(0.0, 0.05, 55.0))),
             "joint `aperture` grip force 55 N exceeds the limit 40 N"
         );
+    }
+
+    fn described(joints: &[(&str, f64, f64, f64, f64)]) -> DeviceDescription {
+        DeviceDescription {
+            kind: tendon_plugin_api::DeviceKind::Hand,
+            model: "test".into(),
+            joints: joints
+                .iter()
+                .map(
+                    |&(name, min, max, speed, effort)| tendon_plugin_api::JointDescription {
+                        name: name.into(),
+                        min_position: min,
+                        max_position: max,
+                        max_velocity: speed,
+                        max_effort: effort,
+                    },
+                )
+                .collect(),
+            fingers: Vec::new(),
+            sensors: Vec::new(),
+            rates: tendon_plugin_api::Rates {
+                default_hz: 100.0,
+                max_hz: 1000.0,
+            },
+        }
+    }
+
+    fn grip_at(position: f64, speed: f64, force: f64) -> DeviceCommand {
+        DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![position],
+            velocities: vec![speed],
+            efforts: vec![force],
+        }))
+    }
+
+    #[test]
+    fn within_the_driver_the_rig_narrows_its_limits_and_never_widens_them() {
+        let rig = hand().limits().clone();
+        // The driver allows less travel at one end, more speed, and 30 N of effort.
+        let env = SafetyEnvelope::within(&rig, &described(&[("aperture", 0.01, 0.2, 1.0, 30.0)]))
+            .unwrap();
+        let j = &env.limits().joints[0];
+        assert_eq!((j.min, j.max, j.max_speed), (0.01, 0.08, 0.1));
+        assert!(env.check(&grip_at(0.05, 0.1, 30.0)).is_ok());
+        assert!(
+            reason(env.check(&grip_at(0.005, 0.1, 1.0))).contains("outside its range [0.01, 0.08]")
+        );
+        assert!(reason(env.check(&grip_at(0.05, 0.1, 35.0))).contains("the 30 its driver allows"));
+        // Under the rig's 40 N and the driver's limit both, a driver giving no effort (0)
+        // leaves the rig's.
+        let loose =
+            SafetyEnvelope::within(&rig, &described(&[("aperture", 0.0, 0.2, 0.0, 0.0)])).unwrap();
+        assert!(loose.check(&grip_at(0.05, 0.1, 40.0)).is_ok());
+        assert_eq!(loose.limits().joints[0].max_speed, 0.1);
+    }
+
+    #[test]
+    fn a_rig_naming_other_joints_or_disjoint_ranges_is_refused() {
+        let rig = arm().limits().clone();
+        let d = |a: &str, b: &str| described(&[(a, -1.0, 1.0, 1.0, 0.0), (b, -1.0, 1.0, 1.0, 0.0)]);
+        assert!(SafetyEnvelope::within(&rig, &d("shoulder", "elbow")).is_ok());
+        let swapped = SafetyEnvelope::within(&rig, &d("elbow", "shoulder")).unwrap_err();
+        assert!(
+            swapped.contains("matched by name, in the driver's order"),
+            "{swapped}"
+        );
+        let renamed = SafetyEnvelope::within(&rig, &d("shoulder", "wrist")).unwrap_err();
+        assert!(renamed.contains("\"wrist\""), "{renamed}");
+        let apart = described(&[
+            ("shoulder", 2.0, 3.0, 1.0, 0.0),
+            ("elbow", -1.0, 1.0, 1.0, 0.0),
+        ]);
+        let disjoint = SafetyEnvelope::within(&rig, &apart).unwrap_err();
+        assert!(disjoint.contains("do not overlap"), "{disjoint}");
     }
 }

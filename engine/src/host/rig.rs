@@ -36,8 +36,10 @@
 //! column (see [`DriverConfig::rig_position`]). The fields its schema types `Path` are
 //! relative to the rig file (see [`super::config_paths`]).
 //!
-//! A hand's `limits.joints` has one entry per driver joint, in the driver's order; commands are
-//! checked against them by [`super::envelope`]. Cartesian arm commands are accepted only when
+//! A hand's `limits.joints` has one entry per driver joint, named as the driver names it, in
+//! the driver's order; commands are checked against them, narrowed to the driver's own
+//! limits, by [`super::envelope`]. A rig naming other joints is refused when the driver
+//! describes its device. Cartesian arm commands are accepted only when
 //! `workspace` and `max_tool_speed_m_s` are both given.
 
 use std::{
