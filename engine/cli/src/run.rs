@@ -200,6 +200,21 @@ pub(crate) fn trial_path(p: &Path, seed: u64) -> PathBuf {
 pub(crate) fn install_ctrlc(stop: Arc<AtomicBool>) {
     let result = ctrlc::set_handler(move || {
         if stop.swap(true, Ordering::AcqRel) {
+            // Not waiting for the tree's halt, but every driver still runs its stop().
+            eprintln!("\nstopping every device, then exiting");
+            let (stopped, late): (Vec<_>, Vec<_>) =
+                tendon::host::emergency::halt_all("a second Ctrl-C")
+                    .into_iter()
+                    .partition(|(_, took)| *took);
+            let names = |v: Vec<(String, bool)>| {
+                v.into_iter().map(|(d, _)| d).collect::<Vec<_>>().join(", ")
+            };
+            if !stopped.is_empty() {
+                eprintln!("stopped: {}", names(stopped));
+            }
+            if !late.is_empty() {
+                eprintln!("did not take the stop in time: {}", names(late));
+            }
             std::process::exit(130);
         }
         eprintln!("\nhalting the tree (Ctrl-C again to exit at once)");

@@ -316,3 +316,59 @@ fn a_rig_whose_devices_run_in_real_time_is_ticked_on_the_wall_clock_without_bein
     assert_eq!(r["status"], "Success", "{r}");
     assert!(r["wall_time_s"].as_f64().unwrap() > 0.0, "{r}");
 }
+
+#[test]
+fn a_second_ctrl_c_still_stops_every_device_before_the_process_exits() {
+    // A tree whose halt takes 5 s (its cleanup waits), on the example rig's two real-time
+    // devices: the second Ctrl-C comes while the first is still halting the tree.
+    let tree = temp("slow_halt.ron");
+    std::fs::write(
+        &tree,
+        format!(
+            "Tendon(rig: {:?}, trees: {{\"Main\": TryCatch(catch_on_halt: true, \
+             [Wait(seconds: 30.0), Wait(seconds: 5.0)])}})",
+            common::repo().join("trees/rigs/example_gripper.ron")
+        ),
+    )
+    .unwrap();
+    let mut run = tendon()
+        .args(["run", "--wall-clock"])
+        .arg(&tree)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let interrupt = || {
+        let sent = std::process::Command::new("kill")
+            .args(["-INT", &run.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+    };
+    // Up once its device threads run (the handler is installed before the rig starts).
+    let threads = || {
+        std::fs::read_dir(format!("/proc/{}/task", run.id()))
+            .map(|d| d.count())
+            .unwrap_or(0)
+    };
+    let up = std::time::Instant::now();
+    while threads() < 6 && up.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    interrupt();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    interrupt();
+    let out = run.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("halting the tree"), "{stderr}");
+    let stopped = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("stopped: "))
+        .unwrap_or_else(|| panic!("no device was stopped:\n{stderr}"));
+    let mut names: Vec<&str> = stopped.split(", ").collect();
+    names.sort();
+    assert_eq!(names, ["arm", "gripper"], "{stderr}");
+    assert!(!stderr.contains("did not take the stop"), "{stderr}");
+}

@@ -267,6 +267,7 @@ impl DriverHost {
         let (stop_devices, stop_signal) = crossbeam_channel::bounded::<()>(0);
         let (stop_supervisor, supervisor_signal) = crossbeam_channel::bounded::<()>(0);
         let shared: Vec<Arc<DeviceShared>> = resolved.iter().map(|(s, _)| s.clone()).collect();
+        super::emergency::register(&shared);
         let supervisor = std::thread::Builder::new()
             .name("tendon-host-supervisor".to_string())
             .spawn(move || supervise(shared, supervisor_signal))

@@ -17,6 +17,7 @@ pub mod config_paths;
 pub mod device;
 pub mod driver;
 pub mod driver_host;
+pub mod emergency;
 pub mod envelope;
 pub mod loader;
 pub mod rig;

@@ -68,9 +68,10 @@ impl Simulation for LockStep {
     }
 
     fn truth() -> Result<String, String> {
-        locked(|session| {
-            serde_json::to_string(&session.truth())
-                .map_err(|e| format!("the ground truth is not JSON-encodable: {e}"))
-        })
+        // The verdicts (the lift-and-shake) take a while: judged on a copy, so the devices'
+        // reads never wait for them (a busy simulator must not look like a hung driver).
+        let world = locked(|session| Ok(World::clone(session)))?;
+        serde_json::to_string(&world.truth())
+            .map_err(|e| format!("the ground truth is not JSON-encodable: {e}"))
     }
 }

@@ -345,7 +345,9 @@ pub fn step(world: &str, seed: u64, dt: f64) -> Result<f64, DriverError> {
 /// `sim/truth`: the ground truth of (file, seed) now.
 pub fn truth(world: &str, seed: u64) -> Result<Truth, DriverError> {
     let w = session(world, seed)?;
-    Ok(lock(&w)?.truth())
+    // Judged on a copy, as `LockStep::truth` does: the devices' reads never wait for it.
+    let copy = World::clone(&**lock(&w)?);
+    Ok(copy.truth())
 }
 
 /// Simulated time in microseconds (the state timestamps).
