@@ -20,9 +20,9 @@ use tendon::transport::{
         HandState, JointTargets, Rates, TactileFrame, Wrench,
     },
     messages::{
-        AckMsg, BlackboardMsg, CommandMsg, EstopMsg, FailureMsg, Health, InfoMsg, SimMsg,
-        SimReplyMsg, SimResetMsg, SimStepMsg, SimTruthMsg, StateMsg, TreeStatusMsg, describe,
-        encode,
+        AckMsg, BlackboardMsg, CommandMsg, EstopMsg, FailureMsg, Health, InfoMsg, ResetAckMsg,
+        ResetMsg, SimMsg, SimReplyMsg, SimResetMsg, SimStepMsg, SimTruthMsg, StateMsg,
+        TreeStatusMsg, decode, describe, encode,
     },
 };
 use zenoh::{Session, Wait};
@@ -557,6 +557,57 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
         Box::new(|| arm.state().map(|s| !s.value.moving).unwrap_or(false)),
     );
     assert!(matches!(arm.link().health(), Health::SafeStopped(r) if r.contains("e-stop")));
+    // The e-stop latches: every command is refused, also from a run that starts after it.
+    let later = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Later",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let later_hand = later.hand("gripper").unwrap();
+    let open = || JointTargets {
+        positions: vec![0.06],
+        velocities: vec![0.1],
+        efforts: vec![20.0],
+    };
+    let id = later_hand.move_to(open()).unwrap();
+    let refused = later_hand.link().ack(id).unwrap().unwrap_err().to_string();
+    assert!(
+        refused.contains("e-stop from the test: test")
+            && refused.contains("e-stopped until `tendon reset example_gripper`"),
+        "{refused}"
+    );
+    // `tendon reset`'s query releases it, and says what it released.
+    let replies = session
+        .get(RigKeys::new(&rig.name).unwrap().reset())
+        .payload(encode(&ResetMsg {
+            origin: "the test".into(),
+        }))
+        .wait()
+        .unwrap();
+    let ack: ResetAckMsg = decode(
+        &replies
+            .recv()
+            .unwrap()
+            .result()
+            .unwrap()
+            .payload()
+            .to_bytes(),
+    )
+    .unwrap();
+    assert!(
+        ack.released.is_some_and(|r| r.contains("test")),
+        "{:?}",
+        ack.host
+    );
+    let id = later_hand.move_to(open()).unwrap();
+    assert!(
+        matches!(later_hand.link().ack(id), Some(Ok(_))),
+        "accepted after the reset"
+    );
+    drop((later_hand, later));
     drop((hand, arm, h));
     // The tree's liveliness ends: the host halts its devices (already halted here), and
     // closing the bridge drops the device tokens.

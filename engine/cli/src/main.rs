@@ -80,8 +80,11 @@ enum Command {
     Echo(EchoArgs),
     /// List the live devices with their info.
     Devices(DevicesArgs),
-    /// Emergency stop: halt every device of a rig (of every rig found, without --rig).
+    /// Emergency stop: halt every device of a rig (of every rig found, without --rig), and
+    /// latch: every command is refused until `tendon reset`.
     Stop(StopArgs),
+    /// Release a rig's e-stop latch, so that runs may command it again.
+    Reset(ResetArgs),
     /// Rerun a source document's experiment in the simulated world.
     #[command(subcommand)]
     Experiment(experiment::Experiment),
@@ -194,6 +197,17 @@ struct StopArgs {
 }
 
 #[derive(clap::Args)]
+struct ResetArgs {
+    /// The rig to release.
+    rig: String,
+    #[command(flatten)]
+    net: NetArgs,
+    /// How long to wait for the rig's host (s).
+    #[arg(long, default_value_t = 2.0)]
+    timeout: f64,
+}
+
+#[derive(clap::Args)]
 struct RunArgs {
     tree: PathBuf,
     /// Rig file (default: the tree file's `rig`).
@@ -274,6 +288,7 @@ fn main() -> ExitCode {
         Command::Echo(args) => echo(args),
         Command::Devices(args) => devices(args),
         Command::Stop(args) => estop(args),
+        Command::Reset(args) => stop::reset(args),
         Command::Experiment(e) => experiment::run(&registry, e),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
         Command::Nodes { groot: true, .. } => {

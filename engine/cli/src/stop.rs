@@ -21,7 +21,6 @@ pub(crate) fn estop(args: StopArgs) -> ExitCode {
 }
 
 pub(crate) fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
-    use zenoh::Wait;
     let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
     let rigs: Vec<String> = match &args.rig {
         Some(r) => vec![r.clone()],
@@ -41,10 +40,9 @@ pub(crate) fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
         eprintln!("error: no rig with live devices found: nothing to stop");
         return ExitCode::FAILURE;
     }
-    let origin = format!("`tendon stop` (pid {})", std::process::id());
     let msg = transport::messages::EstopMsg {
         reason: args.reason.clone(),
-        origin,
+        origin: format!("`tendon stop` (pid {})", std::process::id()),
     };
     let mut failed = false;
     for rig in rigs {
@@ -56,46 +54,29 @@ pub(crate) fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
                 continue;
             }
         };
-        let publisher = match session
-            .declare_publisher(keys.estop())
-            .priority(zenoh::qos::Priority::RealTime)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .express(true)
-            .wait()
-        {
-            Ok(p) => p,
-            Err(e) => {
-                eprintln!("error: rig `{rig}`: {e}");
-                failed = true;
-                continue;
-            }
-        };
-        // Discovery is asynchronous: wait until the host's e-stop subscriber is known.
-        let deadline = Instant::now() + timeout;
-        let mut matched = false;
-        while Instant::now() < deadline {
-            if publisher
-                .matching_status()
-                .wait()
-                .map(|m| m.matching())
-                .unwrap_or(false)
-            {
-                matched = true;
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        if !matched {
-            eprintln!("error: rig `{rig}`: no host listens for its e-stop");
+        let acks: Vec<transport::messages::EstopAckMsg> =
+            match ask(session, &keys.estop(), &msg, timeout) {
+                Ok(acks) => acks,
+                Err(e) => {
+                    eprintln!("error: rig `{rig}`: {e}");
+                    failed = true;
+                    continue;
+                }
+            };
+        if acks.is_empty() {
+            eprintln!(
+                "error: rig `{rig}`: no host acknowledged the e-stop within {:.1} s",
+                timeout.as_secs_f64()
+            );
             failed = true;
-            continue;
         }
-        match publisher.put(transport::messages::encode(&msg)).wait() {
-            Ok(()) => println!("e-stop sent to rig `{rig}`"),
-            Err(e) => {
-                eprintln!("error: rig `{rig}`: {e}");
-                failed = true;
-            }
+        for ack in acks {
+            println!(
+                "e-stop of rig `{rig}` acknowledged by {}: halted {}; latched until `tendon reset {rig}` ({})",
+                ack.host,
+                ack.halted.join(", "),
+                ack.latched
+            );
         }
     }
     if failed {
@@ -103,4 +84,94 @@ pub(crate) fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// Sends `request` as a query on `key` until some host answers or `timeout` passes (a
+/// host's queryable may not be discovered yet right after connecting); every answer.
+pub(crate) fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
+    session: &zenoh::Session,
+    key: &str,
+    request: &Q,
+    timeout: Duration,
+) -> Result<Vec<A>, String> {
+    use zenoh::Wait;
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let replies = session
+            .get(key)
+            .payload(transport::messages::encode(request))
+            .timeout(
+                left.min(Duration::from_millis(500))
+                    .max(Duration::from_millis(50)),
+            )
+            .wait()
+            .map_err(|e| e.to_string())?;
+        let mut answers = Vec::new();
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                Ok(sample) => match transport::messages::decode(&sample.payload().to_bytes()) {
+                    Ok(a) => answers.push(a),
+                    Err(e) => return Err(format!("an answer that does not decode: {e}")),
+                },
+                Err(e) => return Err(format!("a host refused: {:?}", e.payload().to_bytes())),
+            }
+        }
+        if !answers.is_empty() || Instant::now() >= deadline {
+            return Ok(answers);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `tendon reset RIG`: releases the rig's e-stop latch.
+pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
+    let session = match transport::session::open(&args.net.or_default_connect()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
+    let code = match transport::RigKeys::new(&args.rig) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+        Ok(keys) => {
+            let msg = transport::messages::ResetMsg {
+                origin: format!("`tendon reset` (pid {})", std::process::id()),
+            };
+            match ask::<_, transport::messages::ResetAckMsg>(&session, &keys.reset(), &msg, timeout)
+            {
+                Err(e) => {
+                    eprintln!("error: rig `{}`: {e}", args.rig);
+                    ExitCode::FAILURE
+                }
+                Ok(acks) if acks.is_empty() => {
+                    eprintln!(
+                        "error: rig `{}`: no host answered within {:.1} s",
+                        args.rig,
+                        timeout.as_secs_f64()
+                    );
+                    ExitCode::FAILURE
+                }
+                Ok(acks) => {
+                    for ack in acks {
+                        match ack.released {
+                            Some(latch) => println!(
+                                "rig `{}` released by {} (it was: {latch})",
+                                args.rig, ack.host
+                            ),
+                            None => println!("rig `{}` was not e-stopped ({})", args.rig, ack.host),
+                        }
+                    }
+                    ExitCode::SUCCESS
+                }
+            }
+        }
+    };
+    transport::session::close(&session);
+    code
 }

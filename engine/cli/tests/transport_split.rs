@@ -342,7 +342,13 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("e-stop sent to rig `example_gripper`"));
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains("e-stop of rig `example_gripper` acknowledged by tendon (pid ")
+            && said.contains("halted gripper, arm")
+            && said.contains("latched until `tendon reset example_gripper`"),
+        "{said}"
+    );
     let status = tree.0.wait().unwrap();
     assert!(!status.success(), "an e-stopped run does not succeed");
     let r = report(&path);
@@ -360,6 +366,45 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
             arm_line(&listing).contains("safe-stopped")
         }),
         "{listing}"
+    );
+    // Latched: a new run may not command the rig either, until `tendon reset`.
+    let refused = tendon()
+        .args(["run", MOVE, "--wall-clock", "--connect", &ep])
+        .output()
+        .unwrap();
+    let why = String::from_utf8_lossy(&refused.stdout);
+    assert!(!refused.status.success(), "{why}");
+    assert!(
+        why.contains("e-stopped until `tendon reset example_gripper`"),
+        "{why}"
+    );
+    let reset = tendon()
+        .args(["reset", "example_gripper", "--connect", &ep])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&reset.stdout);
+    assert!(reset.status.success(), "{said}");
+    assert!(
+        said.contains("rig `example_gripper` released by tendon (pid ")
+            && said.contains("operator test"),
+        "{said}"
+    );
+    let again = tendon()
+        .args([
+            "run",
+            MOVE,
+            "--wall-clock",
+            "--connect",
+            &ep,
+            "--max-age",
+            "0.2",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "a run after the reset: {}",
+        String::from_utf8_lossy(&again.stdout)
     );
 }
 

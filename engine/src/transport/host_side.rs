@@ -10,14 +10,16 @@
 //!   safety envelope and device status checks — and answers with an [`AckMsg`] on `.../ack`;
 //! - a queryable `.../info` answering [`InfoMsg`].
 //!
-//! For the rig it subscribes to `tendon/<rig>/estop` ([`EstopMsg`]: halts every device at
-//! once) and to the liveliness of trees (`tendon/<rig>/tree/*`): when a tree's token goes —
+//! For the rig it takes the e-stop on `tendon/<rig>/estop` ([`EstopMsg`], as a put or as a
+//! query it answers with an [`EstopAckMsg`]): every device is halted at once, and the latch
+//! refuses every command until the `tendon/<rig>/reset` queryable releases it; the latch is
+//! published on `tendon/<rig>/estop/state` when it changes. It also follows the liveliness
+//! of trees (`tendon/<rig>/tree/*`): when a tree's token goes —
 //! its process ended or died, or its link was cut — every device is halted. The device
 //! watchdog (no command while moving for `command_timeout_s`) stays underneath as the last
 //! line. A simulated rig also serves `sim/reset` and `sim/step` through a [`SimControl`].
 
 use std::{
-    collections::{HashMap, HashSet},
     sync::{
         Arc, Mutex,
         atomic::{AtomicBool, Ordering},
@@ -38,8 +40,8 @@ use zenoh::{
 use super::{
     keys::{RigKeys, check_name},
     messages::{
-        AckMsg, CommandMsg, EstopMsg, Health, InfoMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg,
-        decode, encode, unix_ns,
+        AckMsg, CommandMsg, EstopAckMsg, EstopMsg, EstopStateMsg, Health, InfoMsg, ResetAckMsg,
+        ResetMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode, encode, unix_ns,
     },
 };
 use crate::host::{DeviceSpec, DriverHost, Rig};
@@ -77,31 +79,100 @@ pub trait SimControl: Send + Sync {
     }
 }
 
-/// The e-stop latch: a client that commanded the rig before an e-stop may not command it
-/// again (its leaves would otherwise resume the motion with their next command); a new run,
-/// a new client, may.
+/// The e-stop latch: once pressed, every command is refused, whoever sends it and whenever
+/// its sender started, until `tendon reset <rig>` releases it. (A run's leaves would
+/// otherwise resume the motion with their next command, and a new run would start one.)
 #[derive(Default)]
 struct EstopLatch {
-    commanded: HashSet<u64>,
-    stopped: HashMap<u64, String>,
+    latched: Option<String>,
 }
 
 impl EstopLatch {
-    fn admit(&mut self, origin: u64) -> Result<(), String> {
-        if let Some(reason) = self.stopped.get(&origin) {
-            return Err(format!(
-                "{reason}; this run may not command the rig again (start a new run)"
-            ));
+    fn admit(&self, rig: &str) -> Result<(), String> {
+        match &self.latched {
+            Some(reason) => Err(format!(
+                "{reason}; the rig is e-stopped until `tendon reset {rig}`"
+            )),
+            None => Ok(()),
         }
-        self.commanded.insert(origin);
-        Ok(())
+    }
+}
+
+/// What pressing and releasing the e-stop do, shared by the put, the query and the reset.
+struct Estop {
+    rig: String,
+    host: Arc<DriverHost>,
+    latch: Mutex<EstopLatch>,
+    state: Publisher<'static>,
+    /// Who answers for this host in acks: program, pid, zenoh id.
+    identity: String,
+}
+
+impl Estop {
+    fn latch(&self) -> std::sync::MutexGuard<'_, EstopLatch> {
+        self.latch.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn trip(&mut self, reason: &str) {
-        for origin in self.commanded.drain() {
-            self.stopped.insert(origin, reason.to_string());
+    /// Latches (the first press's reason stays), halts every device, publishes the latch.
+    fn press(&self, reason: String) -> EstopAckMsg {
+        tracing::warn!("{reason}");
+        let latched = self.latch().latched.get_or_insert(reason).clone();
+        self.host.halt_all(&latched);
+        self.publish(Some(latched.clone()));
+        EstopAckMsg {
+            host: self.identity.clone(),
+            halted: self.host.devices().map(|(d, _)| d.to_string()).collect(),
+            latched,
         }
     }
+
+    fn release(&self, origin: &str) -> ResetAckMsg {
+        let released = self.latch().latched.take();
+        if let Some(r) = &released {
+            tracing::warn!("e-stop released by {origin} (it was: {r})");
+            self.publish(None);
+        }
+        ResetAckMsg {
+            host: self.identity.clone(),
+            released,
+        }
+    }
+
+    fn publish(&self, latched: Option<String>) {
+        let msg = EstopStateMsg {
+            host: self.identity.clone(),
+            latched,
+        };
+        if let Err(e) = self.state.put(encode(&msg)).wait() {
+            tracing::warn!(rig = %self.rig, "cannot publish the e-stop latch: {e}");
+        }
+    }
+}
+
+/// The e-stop as a put or a query carries it.
+fn estop_reason(payload: Option<&zenoh::bytes::ZBytes>) -> String {
+    match payload.map(|p| decode::<EstopMsg>(&p.to_bytes())) {
+        Some(Ok(m)) => format!("e-stop from {}: {}", m.origin, m.reason),
+        Some(Err(e)) => format!("e-stop (undecodable message: {e})"),
+        None => "e-stop (no message)".to_string(),
+    }
+}
+
+/// This process, as acks name it.
+fn identity(session: &Session) -> String {
+    let program = std::env::args()
+        .next()
+        .and_then(|p| {
+            std::path::Path::new(&p)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+        })
+        .unwrap_or_else(|| "tendon".to_string());
+    format!(
+        "{program} (pid {}, zenoh {})",
+        std::process::id(),
+        session.zid()
+    )
 }
 
 /// Options of a [`HostBridge`].
@@ -163,7 +234,18 @@ impl HostBridge {
         let mut subscribers = Vec::new();
         let mut queryables = Vec::new();
         let mut state_publishers = Vec::new();
-        let latch = Arc::new(Mutex::new(EstopLatch::default()));
+        let estop = Arc::new(Estop {
+            rig: rig.name.clone(),
+            host: host.clone(),
+            latch: Mutex::new(EstopLatch::default()),
+            state: session
+                .declare_publisher(keys.estop_state())
+                .priority(Priority::RealTime)
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(z)?,
+            identity: identity(session),
+        });
         for spec in rig.devices() {
             let device = check_name(&spec.name)?.to_string();
             // --max-age over the rig's `max_age_s` over the default for the rate.
@@ -188,7 +270,7 @@ impl HostBridge {
                 .map_err(z)?;
             let h = host.clone();
             let name = device.clone();
-            let l = latch.clone();
+            let e = estop.clone();
             subscribers.push(
                 session
                     .declare_subscriber(keys.cmd(&device))
@@ -201,11 +283,8 @@ impl HostBridge {
                                 return;
                             }
                         };
-                        let result = match l
-                            .lock()
-                            .unwrap_or_else(|p| p.into_inner())
-                            .admit(msg.origin)
-                        {
+                        let admitted = e.latch().admit(&e.rig);
+                        let result = match admitted {
                             Err(refusal) => Err(refusal),
                             Ok(()) => h
                                 .send(&name, msg.command)
@@ -261,19 +340,43 @@ impl HostBridge {
             last: Mutex::new(vec![(0, None); state_publishers.len()]),
             list: state_publishers,
         });
-        let h = host.clone();
-        let l = latch.clone();
+        // The e-stop: a put (anyone may publish one) or a query, answered with the ack.
+        let e = estop.clone();
         subscribers.push(
             session
                 .declare_subscriber(keys.estop())
                 .callback(move |sample| {
-                    let reason = match decode::<EstopMsg>(&sample.payload().to_bytes()) {
-                        Ok(m) => format!("e-stop from {}: {}", m.origin, m.reason),
-                        Err(e) => format!("e-stop (undecodable message: {e})"),
+                    e.press(estop_reason(Some(sample.payload())));
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        let e = estop.clone();
+        queryables.push(
+            session
+                .declare_queryable(keys.estop())
+                .callback(move |query| {
+                    let ack = e.press(estop_reason(query.payload()));
+                    if let Err(err) = query.reply(query.key_expr().clone(), encode(&ack)).wait() {
+                        tracing::warn!("cannot acknowledge the e-stop: {err}");
+                    }
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        let e = estop.clone();
+        queryables.push(
+            session
+                .declare_queryable(keys.reset())
+                .callback(move |query| {
+                    let origin = match query.payload().map(|p| decode::<ResetMsg>(&p.to_bytes())) {
+                        Some(Ok(m)) => m.origin,
+                        _ => "an unnamed client".to_string(),
                     };
-                    tracing::warn!("{reason}");
-                    l.lock().unwrap_or_else(|p| p.into_inner()).trip(&reason);
-                    h.halt_all(&reason);
+                    let ack = e.release(&origin);
+                    if let Err(err) = query.reply(query.key_expr().clone(), encode(&ack)).wait() {
+                        tracing::warn!("cannot acknowledge the reset: {err}");
+                    }
                 })
                 .wait()
                 .map_err(z)?,

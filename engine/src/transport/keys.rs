@@ -14,7 +14,10 @@
 //! tendon/<rig>/sim/reset               queryable: SimResetMsg -> SimReplyMsg
 //! tendon/<rig>/sim/step                queryable: SimStepMsg -> SimReplyMsg
 //! tendon/<rig>/sim/truth               SimTruthMsg
-//! tendon/<rig>/estop                   EstopMsg: halts every device of the rig
+//! tendon/<rig>/estop                   EstopMsg (a put, or a query answered EstopAckMsg):
+//!                                      halts every device of the rig and latches
+//! tendon/<rig>/estop/state             EstopStateMsg: the host's latch, on each change
+//! tendon/<rig>/reset                   queryable: ResetMsg -> ResetAckMsg, releases the latch
 //! ```
 //!
 //! Names (rig, device, tree) are one key chunk each: letters, digits, `-` and `_` (rig and
@@ -125,6 +128,12 @@ impl RigKeys {
     pub fn estop(&self) -> String {
         format!("{ROOT}/{}/estop", self.rig)
     }
+    pub fn estop_state(&self) -> String {
+        format!("{ROOT}/{}/estop/state", self.rig)
+    }
+    pub fn reset(&self) -> String {
+        format!("{ROOT}/{}/reset", self.rig)
+    }
 }
 
 /// What a concrete key names, and so which message type its payload holds.
@@ -179,6 +188,9 @@ pub enum Topic {
     Estop {
         rig: String,
     },
+    EstopState {
+        rig: String,
+    },
 }
 
 impl Topic {
@@ -222,6 +234,7 @@ impl Topic {
             [ROOT, _, "sim", "step"] => Some(Topic::SimStep { rig: s(1) }),
             [ROOT, _, "sim", "truth"] => Some(Topic::SimTruth { rig: s(1) }),
             [ROOT, _, "estop"] => Some(Topic::Estop { rig: s(1) }),
+            [ROOT, _, "estop", "state"] => Some(Topic::EstopState { rig: s(1) }),
             _ => None,
         }
     }
@@ -243,6 +256,7 @@ impl fmt::Display for Topic {
             Topic::SimStep { .. } => "sim step",
             Topic::SimTruth { .. } => "sim truth",
             Topic::Estop { .. } => "e-stop",
+            Topic::EstopState { .. } => "e-stop latch",
         };
         f.write_str(name)
     }
@@ -294,6 +308,10 @@ mod tests {
         assert!(matches!(
             Topic::parse(&k.estop()),
             Some(Topic::Estop { .. })
+        ));
+        assert!(matches!(
+            Topic::parse(&k.estop_state()),
+            Some(Topic::EstopState { .. })
         ));
         assert!(matches!(
             Topic::parse(&k.sim_step()),

@@ -140,6 +140,41 @@ pub struct EstopMsg {
     pub origin: String,
 }
 
+/// The reply of the `tendon/<rig>/estop` queryable: a host halted the rig and latched the
+/// e-stop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstopAckMsg {
+    /// The host that acknowledged (program, pid, zenoh id).
+    pub host: String,
+    /// The devices it halted.
+    pub halted: Vec<String>,
+    /// The latch as it now stands: who pressed, and why.
+    pub latched: String,
+}
+
+/// `tendon/<rig>/estop/state`: the host's e-stop latch, published when it changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstopStateMsg {
+    pub host: String,
+    /// `Some(who and why)` while latched; `None` once released.
+    pub latched: Option<String>,
+}
+
+/// The request of the `tendon/<rig>/reset` queryable: release the e-stop latch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResetMsg {
+    /// Who releases it (e.g. `tendon reset`, pid y).
+    pub origin: String,
+}
+
+/// The reply of the `tendon/<rig>/reset` queryable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResetAckMsg {
+    pub host: String,
+    /// The latch it released, or `None`: the rig was not e-stopped.
+    pub released: Option<String>,
+}
+
 /// The request of the `tendon/<rig>/sim/reset` queryable: start a new trial.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimResetMsg {
@@ -217,6 +252,7 @@ pub fn describe(key: &str, bytes: &[u8]) -> Result<String, String> {
         Topic::SimReset { .. } | Topic::SimStep { .. } => show::<SimMsg>(&topic, bytes),
         Topic::SimTruth { .. } => show::<SimTruthMsg>(&topic, bytes),
         Topic::Estop { .. } => show::<EstopMsg>(&topic, bytes),
+        Topic::EstopState { .. } => show::<EstopStateMsg>(&topic, bytes),
     }
 }
 

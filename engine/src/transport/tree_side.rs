@@ -30,8 +30,8 @@ use super::{
     },
     keys::{BadName, RigKeys},
     messages::{
-        BlackboardMsg, EstopMsg, FailureMsg, SimMsg, SimResetMsg, SimStepMsg, TreeStatusMsg,
-        decode, encode,
+        BlackboardMsg, EstopMsg, EstopStateMsg, FailureMsg, SimMsg, SimResetMsg, SimStepMsg,
+        TreeStatusMsg, decode, encode,
     },
 };
 use crate::{
@@ -86,6 +86,7 @@ struct Inner {
     estop: Arc<Mutex<Option<String>>>,
     token: Mutex<Option<LivelinessToken>>,
     _estop_sub: Subscriber<()>,
+    _latch_sub: Subscriber<()>,
 }
 
 /// The tree's side of the transport (cheap to clone).
@@ -113,6 +114,7 @@ impl TreeTransport {
         let keys = RigKeys::new(rig)?;
         let estop = Arc::new(Mutex::new(None));
         let e = estop.clone();
+        let s = stop.clone();
         let estop_sub = session
             .declare_subscriber(keys.estop())
             .callback(move |sample| {
@@ -121,8 +123,24 @@ impl TreeTransport {
                     Err(err) => format!("e-stop (undecodable: {err})"),
                 };
                 tracing::warn!("{reason}");
-                *lock(&e) = Some(reason);
-                stop.store(true, Ordering::Release);
+                lock(&e).get_or_insert(reason);
+                s.store(true, Ordering::Release);
+            })
+            .wait()
+            .map_err(z)?;
+        // An e-stop pressed as a query reaches the host only; its latch reaches the tree.
+        let e = estop.clone();
+        let latch_sub = session
+            .declare_subscriber(keys.estop_state())
+            .callback(move |sample| {
+                if let Ok(EstopStateMsg {
+                    latched: Some(reason),
+                    ..
+                }) = decode::<EstopStateMsg>(&sample.payload().to_bytes())
+                {
+                    lock(&e).get_or_insert(reason);
+                    stop.store(true, Ordering::Release);
+                }
             })
             .wait()
             .map_err(z)?;
@@ -147,6 +165,7 @@ impl TreeTransport {
             estop,
             token: Mutex::new(Some(token)),
             _estop_sub: estop_sub,
+            _latch_sub: latch_sub,
         })))
     }
 
