@@ -568,16 +568,17 @@ fn a_driver_that_panics_while_opening_faults_its_device_and_the_rig_still_starts
 }
 
 #[test]
-fn a_driver_that_hangs_while_starting_faults_its_device_and_the_rig_still_starts() {
+fn a_driver_that_hangs_while_starting_faults_its_device_after_its_start_timeout() {
+    // `start` has its own, longer timeout (homing): the read timeout does not apply to it.
     let message = fault_leaves_the_host_running(
         "hangs-start",
         "hanging-hand",
         "(healthy_reads: 0, misbehave_in: start)",
-        "watchdog: (call_timeout_s: 0.5),",
+        "watchdog: (call_timeout_s: 0.2, start_timeout_s: 0.8),",
         nothing,
     );
     assert!(
-        message.contains("did not return from start within 0.5 s"),
+        message.contains("did not return from start within 0.8 s (start_timeout_s)"),
         "{message}"
     );
 }

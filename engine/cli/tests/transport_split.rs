@@ -68,8 +68,15 @@ impl Drop for Proc {
 /// tests are about the transport across processes; the staleness rule itself is tested in
 /// `engine/tests/transport.rs`.
 fn host(endpoint: &str) -> Proc {
+    host_of(Path::new(RIG), endpoint)
+}
+
+/// [`host`] of another rig file.
+fn host_of(rig: &Path, endpoint: &str) -> Proc {
     let mut child = tendon()
-        .args(["host", RIG, "--listen", endpoint, "--max-age", "0.2"])
+        .arg("host")
+        .arg(rig)
+        .args(["--listen", endpoint, "--max-age", "0.2"])
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
@@ -250,7 +257,18 @@ fn arm_state(ep: &str) -> String {
 fn killing_the_tree_mid_motion_makes_the_host_stop_the_motion() {
     let _serial = serial();
     let ep = free_endpoint();
-    let _host = host(&ep);
+    // The example rig with a 30 s watchdog: only the tree's lost liveliness can stop the arm
+    // within this test's 3 s.
+    let rig = temp("patient_rig.ron");
+    let text = std::fs::read_to_string(common::repo().join(RIG)).unwrap();
+    let arm_limits_end = "                max_tool_speed_m_s: 0.25,\n            ),\n";
+    assert!(text.contains(arm_limits_end), "the example rig changed");
+    let patient = text.replace(
+        arm_limits_end,
+        &format!("{arm_limits_end}            watchdog: (command_timeout_s: 30.0),\n"),
+    );
+    std::fs::write(&rig, patient).unwrap();
+    let _host = host_of(&rig, &ep);
     let mut tree = Proc(
         tendon()
             .args(["run", SLOW, "--wall-clock", "--connect", &ep])
@@ -276,10 +294,7 @@ fn killing_the_tree_mid_motion_makes_the_host_stop_the_motion() {
         "the arm should be safe-stopped: {listing}"
     );
     let line = arm_line(&listing);
-    assert!(
-        line.contains("tree `SlowMove` is gone") || line.contains("watchdog"),
-        "{line}"
-    );
+    assert!(line.contains("tree `SlowMove` is gone"), "{line}");
     assert!(
         eventually(Duration::from_secs(2), || arm_state(&ep)
             .contains("\"moving\":false")),

@@ -485,14 +485,15 @@ fn supervise(devices: Vec<Arc<DeviceShared>>, stop: Receiver<()>) {
             if device.is_abandoned() {
                 continue;
             }
-            let timeout = Duration::from_secs_f64(device.spec.watchdog.call_timeout_s);
-            if let Some((call, running)) = device.call_in_progress()
-                && running > timeout
-            {
+            let Some((call, running)) = device.call_in_progress() else {
+                continue;
+            };
+            let (limit_s, setting) = device.spec.watchdog.timeout_of(call);
+            if running > Duration::from_secs_f64(limit_s) {
                 device.abandon(format!(
-                    "driver `{}` did not return from {call} within {} s (call_timeout_s); its \
+                    "driver `{}` did not return from {call} within {limit_s} s ({setting}); its \
                      I/O thread is abandoned",
-                    device.spec.driver, device.spec.watchdog.call_timeout_s
+                    device.spec.driver
                 ));
             }
         }

@@ -22,7 +22,8 @@
 //!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // arms, m
 //!                 max_tool_speed_m_s: 0.25,  // arms: Cartesian speed
 //!             ),
-//!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0), // optional; defaults
+//!             // optional, the defaults: also open_timeout_s: 10.0 and start_timeout_s: 30.0
+//!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0),
 //!             max_age_s: 0.05,               // optional: readings older than this are never used
 //!         ),
 //!     ],
@@ -157,8 +158,13 @@ pub struct WatchdogSettings {
     /// While the device moves, a gap of this long between commands brings it to its safe
     /// state (s).
     pub command_timeout_s: f64,
-    /// A driver call that has not returned after this long faults the device (s).
+    /// A `read`, `write`, `stop` or `describe` call that has not returned after this long
+    /// faults the device (s).
     pub call_timeout_s: f64,
+    /// The same for `open`, which may connect to the device (s).
+    pub open_timeout_s: f64,
+    /// The same for `start`, which may home the device (s).
+    pub start_timeout_s: f64,
 }
 
 impl Default for WatchdogSettings {
@@ -166,6 +172,20 @@ impl Default for WatchdogSettings {
         WatchdogSettings {
             command_timeout_s: 0.5,
             call_timeout_s: 1.0,
+            open_timeout_s: 10.0,
+            start_timeout_s: 30.0,
+        }
+    }
+}
+
+impl WatchdogSettings {
+    /// How long `call` may take, and the setting that says so.
+    pub fn timeout_of(&self, call: super::device::DriverCall) -> (f64, &'static str) {
+        use super::device::DriverCall;
+        match call {
+            DriverCall::Open => (self.open_timeout_s, "open_timeout_s"),
+            DriverCall::Start => (self.start_timeout_s, "start_timeout_s"),
+            _ => (self.call_timeout_s, "call_timeout_s"),
         }
     }
 }
@@ -376,6 +396,8 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     for (field, value) in [
         ("command_timeout_s", watchdog.command_timeout_s),
         ("call_timeout_s", watchdog.call_timeout_s),
+        ("open_timeout_s", watchdog.open_timeout_s),
+        ("start_timeout_s", watchdog.start_timeout_s),
     ] {
         if !(value > 0.0 && value <= MAX_TIMEOUT_S) {
             return Err(format!(
@@ -550,6 +572,11 @@ mod tests {
                 "rate_hz: 100.0,",
                 "rate_hz: 100.0, watchdog: (command_timeout_s: -1.0, call_timeout_s: 1.0),",
                 "command_timeout_s must be more than 0",
+            ),
+            (
+                "rate_hz: 100.0,",
+                "rate_hz: 100.0, watchdog: (start_timeout_s: 1e20),",
+                "start_timeout_s must be more than 0 and at most 3600",
             ),
         ] {
             let err = Rig::parse(&RIG.replace(from, to), "r.ron").unwrap_err();
