@@ -309,7 +309,7 @@ fn refuses_a_shared_library_without_the_entry_point() {
     assert!(
         message.contains(
             "is a shared library but not a tendon plugin: it has no entry point \
-             `tendon_plugin_declaration_v1`"
+             `tendon_plugin_declaration_v2`"
         ),
         "{message}"
     );
@@ -322,7 +322,47 @@ fn refuses_a_plugin_of_another_abi_version() {
     let message = start_err(&rig, &search_in(&artifacts().broken)).to_string();
     assert!(
         message.contains("uses plugin ABI version 99")
-            && message.contains("this tendon speaks ABI version 1"),
+            && message.contains("this tendon speaks ABI version 2"),
+        "{message}"
+    );
+}
+
+/// Loads the broken fixture `name` and returns the loader's refusal.
+fn refusal_of(name: &str) -> String {
+    let path = artifacts()
+        .broken
+        .join(tendon::host::search::library_file_name(name));
+    load_plugin(&path).unwrap_err().to_string()
+}
+
+#[test]
+fn refuses_a_plugin_of_an_older_abi_saying_which() {
+    let message = refusal_of("old_abi");
+    assert!(
+        message.contains("uses plugin ABI version 1")
+            && message.contains("rebuild the plugin against tendon-plugin-api"),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_plugin_built_from_another_source_of_the_same_api_version() {
+    let message = refusal_of("wrong_fingerprint");
+    assert!(
+        message.contains("was built from another source of tendon-plugin-api")
+            && message.contains(&format!(
+                "this tendon's {:016x}",
+                tendon_plugin_api::abi::API_FINGERPRINT
+            )),
+        "{message}"
+    );
+}
+
+#[test]
+fn refuses_a_plugin_built_with_panic_abort() {
+    let message = refusal_of("panic_abort");
+    assert!(
+        message.contains("it was built with `panic = \"abort\"`"),
         "{message}"
     );
 }

@@ -9,9 +9,12 @@
 //! 3. `dlopen` succeeds (all symbols resolved now, not lazily mid-run);
 //! 4. it exports [`ENTRY_POINT`];
 //! 5. its ABI version and declaration size match this host's (read before any other field);
-//! 6. its api-crate version is semver-compatible with this host's;
-//! 7. its declaration is well formed (C strings, known device kinds);
-//! 8. if it exports the optional [`SIMULATION_ENTRY_POINT`], its simulation declaration's ABI
+//! 6. its api-crate version is semver-compatible with this host's, and it was built from the
+//!    same api-crate source ([`API_FINGERPRINT`]): a changed signature or field order
+//!    without a version bump still fails;
+//! 7. it unwinds on panic (a `panic = "abort"` plugin would abort the host on a driver's bug);
+//! 8. its declaration is well formed (C strings, known device kinds);
+//! 9. if it exports the optional [`SIMULATION_ENTRY_POINT`], its simulation declaration's ABI
 //!    version and size match this host's (a plugin without it simply has no simulation).
 //!
 //! Libraries are never unloaded: a loaded plugin is leaked for the life of the process, because
@@ -27,10 +30,10 @@ use std::{
 use tendon_plugin_api::{
     DeviceKind,
     abi::{
-        ABI_VERSION, API_VERSION, DriverDeclaration, ENTRY_POINT, ENTRY_POINT_SYMBOL, EntryPoint,
-        PluginDeclaration, SIMULATION_ABI_VERSION, SIMULATION_ENTRY_POINT,
-        SIMULATION_ENTRY_POINT_SYMBOL, SimulationDeclaration, SimulationEntryPoint,
-        api_versions_compatible,
+        ABI_VERSION, API_FINGERPRINT, API_VERSION, DriverDeclaration, ENTRY_POINT,
+        ENTRY_POINT_SYMBOL, EntryPoint, OLDER_ENTRY_POINT_SYMBOLS, PluginDeclaration,
+        SIMULATION_ABI_VERSION, SIMULATION_ENTRY_POINT, SIMULATION_ENTRY_POINT_SYMBOL,
+        SimulationDeclaration, SimulationEntryPoint, api_versions_compatible,
     },
 };
 
@@ -130,6 +133,18 @@ pub enum LoadError {
          this tendon's {API_VERSION}: rebuild the plugin against tendon-plugin-api {API_VERSION}"
     )]
     ApiMismatch { path: PathBuf, found: String },
+    #[error(
+        "plugin {path} was built from another source of tendon-plugin-api {API_VERSION} (its \
+         fingerprint {found:016x}, this tendon's {API_FINGERPRINT:016x}): the types crossing \
+         the boundary may differ; rebuild the plugin against this tendon's tendon-plugin-api"
+    )]
+    FingerprintMismatch { path: PathBuf, found: u64 },
+    #[error(
+        "refusing plugin {path}: it was built with `panic = \"abort\"`, so a bug in one of its \
+         drivers would abort tendon instead of faulting that device; build it with the default \
+         `panic = \"unwind\"`"
+    )]
+    PanicAbort { path: PathBuf },
     #[error("plugin {path} has a malformed declaration: {reason}")]
     BadDeclaration { path: PathBuf, reason: String },
 }
@@ -159,7 +174,20 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
     let entry: EntryPoint = unsafe {
         match library.get::<EntryPoint>(ENTRY_POINT_SYMBOL) {
             Ok(symbol) => *symbol,
-            Err(_) => return Err(LoadError::NoEntryPoint { path }),
+            Err(_) => {
+                // An older plugin: say which ABI it speaks rather than "not a plugin".
+                let older = OLDER_ENTRY_POINT_SYMBOLS
+                    .iter()
+                    .find(|(_, symbol)| library.get::<*const ()>(symbol).is_ok());
+                return Err(match older {
+                    Some(&(found, _)) => LoadError::AbiMismatch {
+                        path,
+                        found,
+                        size: 0,
+                    },
+                    None => LoadError::NoEntryPoint { path },
+                });
+            }
         }
     };
     // Safety: as for the entry point; this one is optional.
@@ -328,6 +356,15 @@ unsafe fn read_declaration(
             path: path_buf,
             found: api_version,
         });
+    }
+    if declaration.api_fingerprint != API_FINGERPRINT {
+        return Err(LoadError::FingerprintMismatch {
+            path: path_buf,
+            found: declaration.api_fingerprint,
+        });
+    }
+    if !declaration.panic_unwind {
+        return Err(LoadError::PanicAbort { path: path_buf });
     }
     let name = unsafe { c_string(path, declaration.plugin_name, "plugin_name") }?;
     let table: &'static [DriverDeclaration] = if declaration.driver_count == 0 {

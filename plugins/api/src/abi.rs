@@ -13,15 +13,24 @@ use std::ffi::{CStr, c_char, c_void};
 
 /// Version of the layout of [`PluginDeclaration`] and [`DriverDeclaration`] and of the calling
 /// conventions of their functions. Bump on any change to them. (The optional
-/// [`SimulationDeclaration`] has its own entry point and version, so adding it left this at 1.)
-pub const ABI_VERSION: u32 = 1;
+/// [`SimulationDeclaration`] has its own entry point and version.) 2: the declaration carries
+/// [`API_FINGERPRINT`] and the plugin's panic strategy.
+pub const ABI_VERSION: u32 = 2;
 
 /// The exported symbol a plugin must provide: `extern "C" fn() -> *const PluginDeclaration`.
 /// The ABI version is in the name too, so an old host finds no symbol in a newer plugin.
-pub const ENTRY_POINT: &str = "tendon_plugin_declaration_v1";
+pub const ENTRY_POINT: &str = "tendon_plugin_declaration_v2";
 
 /// [`ENTRY_POINT`] nul-terminated, as `dlsym` wants it.
-pub const ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_declaration_v1\0";
+pub const ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_declaration_v2\0";
+
+/// The entry points of earlier ABI versions: the loader looks for them only to tell a user
+/// which ABI an old plugin speaks.
+pub const OLDER_ENTRY_POINT_SYMBOLS: &[(u32, &[u8])] = &[(1, b"tendon_plugin_declaration_v1\0")];
+
+/// A fingerprint of this crate's source, computed by its build script: host and plugin must
+/// have been built from the same source of the ABI and of every type crossing it.
+pub const API_FINGERPRINT: u64 = include!(concat!(env!("OUT_DIR"), "/fingerprint.rs"));
 
 /// The optional second symbol a plugin with a simulated world exports:
 /// `extern "C" fn() -> *const SimulationDeclaration`. A plugin without it has no simulation.
@@ -77,6 +86,12 @@ pub struct PluginDeclaration {
     pub declaration_size: u32,
     /// The tendon-plugin-api version the plugin was built against (C string).
     pub api_version: *const c_char,
+    /// [`API_FINGERPRINT`] of the tendon-plugin-api source the plugin was built from.
+    pub api_fingerprint: u64,
+    /// Whether the plugin unwinds on panic (`panic = "unwind"`): the glue catches a driver's
+    /// panic at the boundary only then; a plugin built with `panic = "abort"` would take
+    /// the whole host down with it, and is refused.
+    pub panic_unwind: bool,
     /// The plugin's name (C string), for messages.
     pub plugin_name: *const c_char,
     /// `driver_count` driver declarations.

@@ -12,7 +12,9 @@
 //! - **One entry point.** The plugin exports one C function, [`abi::ENTRY_POINT`], that returns
 //!   a pointer to a `'static` [`abi::PluginDeclaration`]: ABI version and declaration size
 //!   (checked first, before any other field is read), the api-crate version it was built
-//!   against (checked by Cargo's semver rule), and its drivers — each with its name, device
+//!   against (checked by Cargo's semver rule), the fingerprint of this crate's source it was
+//!   built from ([`abi::API_FINGERPRINT`], which must match the host's exactly), whether it
+//!   unwinds on panic (a `panic = "abort"` plugin is refused), and its drivers — each with its name, device
 //!   kind, config schema and a table of `extern "C"` functions.
 //! - **Only C strings and codec bytes cross.** Names and schemas are C strings; commands,
 //!   states, descriptions and errors cross as [`codec`] bytes (postcard behind a version byte)
