@@ -448,7 +448,55 @@ fn refuses_a_plugin_file_writable_by_other_users() {
     let message = start_err(&rig, &search_in(&dir)).to_string();
     assert!(
         message.contains("it is writable by other users (mode 757)")
-            && message.contains("chmod o-w"),
+            && message.contains("chmod go-w"),
+        "{message}"
+    );
+    // Group-writable is as bad (ssh's rule).
+    std::fs::set_permissions(&copy, std::fs::Permissions::from_mode(0o775)).unwrap();
+    let message = start_err(&rig, &search_in(&dir)).to_string();
+    assert!(message.contains("(mode 775)"), "{message}");
+}
+
+#[cfg(unix)]
+#[test]
+fn refuses_a_plugin_owned_by_another_user() {
+    let dir = scratch("owned");
+    let name = tendon::host::search::library_file_name("tendon-plugin-example");
+    let copy = dir.join(&name);
+    std::fs::copy(artifacts().plugins.join(&name), &copy).unwrap();
+    // Only root can give a file away; as anyone else there is nothing to set up.
+    if let Err(e) = std::os::unix::fs::chown(&copy, Some(12345), None) {
+        eprintln!("cannot give the copy to uid 12345 ({e}): not checked as this user");
+        return;
+    }
+    let message = load_plugin(&copy).unwrap_err().to_string();
+    assert!(
+        message.contains("is owned by uid 12345, neither root nor you"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_plugin_changed_on_disk_after_loading_is_refused_not_served_from_the_cache() {
+    let dir = scratch("changed");
+    let name = tendon::host::search::library_file_name("tendon-plugin-example");
+    let copy = dir.join(&name);
+    std::fs::copy(artifacts().plugins.join(&name), &copy).unwrap();
+    let first = load_plugin(&copy).unwrap_or_else(|e| panic!("{e}"));
+    // Loading it again, unchanged, gives the same plugin.
+    assert!(std::ptr::eq(first, load_plugin(&copy).unwrap()));
+    // A rebuild writes the file anew: here, a new modification time is enough.
+    let later = std::time::SystemTime::now() + Duration::from_secs(60);
+    std::fs::File::options()
+        .write(true)
+        .open(&copy)
+        .unwrap()
+        .set_modified(later)
+        .unwrap();
+    let message = load_plugin(&copy).unwrap_err().to_string();
+    assert!(
+        message.contains("has changed on disk since this process loaded it")
+            && message.contains("restart tendon"),
         "{message}"
     );
 }

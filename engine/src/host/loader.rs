@@ -3,9 +3,14 @@
 //!
 //! Checks, in order — the file checks come before `dlopen`, because opening a library runs its
 //! initialisers, i.e. its code:
-//! 1. the file, and its directory unless sticky, are not writable by other users (anyone
-//!    could swap the code tendon runs);
-//! 2. the file starts like a shared library (ELF, Mach-O or PE);
+//! 1. as ssh checks a key: the file and every directory above it are owned by root or by the
+//!    user running tendon, and none is writable by group or others (anyone who could write
+//!    one could swap the code tendon runs). A sticky directory owned by root (as `/tmp`) is
+//!    the one exception: there only an entry's owner may rename or delete it;
+//! 2. the file is opened once, and everything after reads that open file: it starts like a
+//!    shared library (ELF, Mach-O or PE), it is the file the checks above saw (same device
+//!    and inode), and `dlopen` opens it through `/proc/self/fd/N` on Linux, so no one can
+//!    swap the file between the checks and the load;
 //! 3. `dlopen` succeeds (all symbols resolved now, not lazily mid-run);
 //! 4. it exports [`ENTRY_POINT`];
 //! 5. its ABI version and declaration size match this host's (read before any other field);
@@ -19,7 +24,9 @@
 //!
 //! Libraries are never unloaded: a loaded plugin is leaked for the life of the process, because
 //! a plugin's thread-local destructors, and driver threads the host had to abandon, may still
-//! run its code. Loading the same file again returns the same [`Plugin`].
+//! run its code. Loading the same file again returns the same [`Plugin`]; a file that has
+//! changed since (another inode, size or modification time) is refused, since a library
+//! cannot be replaced in a running process.
 
 use std::{
     ffi::{CStr, c_char},
@@ -43,6 +50,8 @@ pub struct Plugin {
     /// The name the plugin declares.
     pub name: String,
     pub path: PathBuf,
+    /// The file as it was loaded, to tell a changed file from the loaded one.
+    identity: FileIdentity,
     /// The tendon-plugin-api version it was built against.
     pub api_version: String,
     pub drivers: Vec<DriverInfo>,
@@ -97,18 +106,38 @@ pub enum LoadError {
     Unreadable { path: PathBuf, message: String },
     #[error(
         "refusing plugin {path}: it is writable by other users (mode {mode:o}), so anyone could \
-         replace the code tendon runs; fix with `chmod o-w {path}`"
+         replace the code tendon runs; fix with `chmod go-w {path}`"
     )]
     WritableByOthers { path: PathBuf, mode: u32 },
     #[error(
         "refusing plugin {path}: its directory {dir} is writable by other users (mode \
-         {mode:o}), so anyone could replace the plugin; fix with `chmod o-w {dir}`"
+         {mode:o}), so anyone could replace the plugin; fix with `chmod go-w {dir}`"
     )]
     DirectoryWritableByOthers {
         path: PathBuf,
         dir: PathBuf,
         mode: u32,
     },
+    #[error(
+        "refusing plugin {path}: {owned} is owned by uid {owner}, neither root nor you (uid \
+         {uid}), so its owner could replace the code tendon runs"
+    )]
+    NotOwned {
+        path: PathBuf,
+        owned: PathBuf,
+        owner: u32,
+        uid: u32,
+    },
+    #[error(
+        "refusing plugin {path}: the file changed while it was being checked (another file is \
+         there now); try again"
+    )]
+    Swapped { path: PathBuf },
+    #[error(
+        "plugin {path} has changed on disk since this process loaded it, and a loaded library \
+         cannot be replaced: restart tendon to use the new build"
+    )]
+    Changed { path: PathBuf },
     #[error("{path} is not a shared library ({reason}); a plugin is a cdylib built by cargo")]
     NotSharedLibrary { path: PathBuf, reason: String },
     #[error("cannot load plugin {path}: {message}")]
@@ -160,14 +189,32 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
     })?;
     // The file checks run every time: the file may have changed since it was loaded.
     check_permissions(&path)?;
-    check_magic(&path)?;
+    let unreadable = |e: std::io::Error| LoadError::Unreadable {
+        path: path.clone(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::open(&path).map_err(unreadable)?;
+    let identity = FileIdentity::of(&file.metadata().map_err(unreadable)?);
+    if !identity.same_file(&FileIdentity::of(
+        &std::fs::metadata(&path).map_err(unreadable)?,
+    )) {
+        return Err(LoadError::Swapped { path });
+    }
+    check_magic(&path, &file)?;
     let mut loaded = LOADED
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
     if let Some(plugin) = loaded.iter().find(|plugin| plugin.path == path) {
+        if plugin.identity != identity {
+            return Err(LoadError::Changed { path });
+        }
         return Ok(plugin);
     }
-    let library = open_library(&path)?;
+    let library = open_library(&path, &file)?;
+    // Kept open for the life of the process, as the library is: its descriptor's number names
+    // the library to the dynamic loader (`/proc/self/fd/N`), and a reused number would make
+    // the next `dlopen` of that name return this library instead of the new file.
+    std::mem::forget(file);
     // Safety: the entry point's type is fixed by the ABI; a library that exports the symbol
     // with another type is not a tendon plugin, which the version checks below catch as far
     // as any loader can.
@@ -202,7 +249,7 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
     // Safety: calling the plugin's entry point, which returns a pointer to static data.
     let declaration = unsafe { entry() };
     // Safety: checked non-null; the plugin promises a 'static declaration.
-    let mut plugin = unsafe { read_declaration(&path, declaration) }?;
+    let mut plugin = unsafe { read_declaration(&path, declaration, identity) }?;
     if let Some(simulation_entry) = simulation_entry {
         // Safety: as for the entry point: a pointer to the plugin's static declaration.
         let declaration = unsafe { simulation_entry() };
@@ -216,25 +263,50 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
 
 #[cfg(unix)]
 fn check_permissions(path: &Path) -> Result<(), LoadError> {
-    use std::os::unix::fs::PermissionsExt;
-    let metadata = std::fs::metadata(path).map_err(|e| LoadError::Unreadable {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    // Safety: geteuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::geteuid() };
+    let stat = |p: &Path| {
+        std::fs::metadata(p).map_err(|e| LoadError::Unreadable {
+            path: p.to_path_buf(),
+            message: e.to_string(),
+        })
+    };
+    let owned = |p: &Path, m: &std::fs::Metadata| {
+        if m.uid() == 0 || m.uid() == uid {
+            Ok(())
+        } else {
+            Err(LoadError::NotOwned {
+                path: path.to_path_buf(),
+                owned: p.to_path_buf(),
+                owner: m.uid(),
+                uid,
+            })
+        }
+    };
+    let metadata = stat(path)?;
+    owned(path, &metadata)?;
     let mode = metadata.permissions().mode() & 0o7777;
-    if mode & 0o002 != 0 {
+    if mode & 0o022 != 0 {
         return Err(LoadError::WritableByOthers {
             path: path.to_path_buf(),
             mode,
         });
     }
-    // A directory others can write to lets them swap the file, unless it is sticky (as /tmp
-    // is), which limits renames and deletions to the file's owner.
-    if let Some(dir) = path.parent()
-        && let Ok(dir_metadata) = std::fs::metadata(dir)
+    for dir in path
+        .ancestors()
+        .skip(1)
+        .filter(|d| !d.as_os_str().is_empty())
     {
+        let dir_metadata = stat(dir)?;
         let dir_mode = dir_metadata.permissions().mode() & 0o7777;
-        if dir_mode & 0o002 != 0 && dir_mode & 0o1000 == 0 {
+        // Sticky and root's (as /tmp): only an entry's owner may rename or delete it.
+        let sticky_root = dir_mode & 0o1000 != 0 && dir_metadata.uid() == 0;
+        if sticky_root {
+            continue;
+        }
+        owned(dir, &dir_metadata)?;
+        if dir_mode & 0o022 != 0 {
             return Err(LoadError::DirectoryWritableByOthers {
                 path: path.to_path_buf(),
                 dir: dir.to_path_buf(),
@@ -245,6 +317,48 @@ fn check_permissions(path: &Path) -> Result<(), LoadError> {
     Ok(())
 }
 
+/// What tells one file, and one version of it, from another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FileIdentity {
+    device: u64,
+    inode: u64,
+    size: u64,
+    modified_ns: i128,
+}
+
+impl FileIdentity {
+    #[cfg(unix)]
+    fn of(m: &std::fs::Metadata) -> FileIdentity {
+        use std::os::unix::fs::MetadataExt;
+        FileIdentity {
+            device: m.dev(),
+            inode: m.ino(),
+            size: m.size(),
+            modified_ns: i128::from(m.mtime()) * 1_000_000_000 + i128::from(m.mtime_nsec()),
+        }
+    }
+
+    #[cfg(not(unix))]
+    fn of(m: &std::fs::Metadata) -> FileIdentity {
+        let modified_ns = m
+            .modified()
+            .ok()
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0, |d| d.as_nanos() as i128);
+        FileIdentity {
+            device: 0,
+            inode: 0,
+            size: m.len(),
+            modified_ns,
+        }
+    }
+
+    /// The same file (not necessarily the same version of it).
+    fn same_file(&self, other: &FileIdentity) -> bool {
+        (self.device, self.inode) == (other.device, other.inode)
+    }
+}
+
 #[cfg(not(unix))]
 fn check_permissions(_path: &Path) -> Result<(), LoadError> {
     Ok(())
@@ -252,11 +366,11 @@ fn check_permissions(_path: &Path) -> Result<(), LoadError> {
 
 /// Shared libraries start with one of these: ELF, Mach-O (32/64-bit, either byte order, fat),
 /// PE ("MZ").
-fn check_magic(path: &Path) -> Result<(), LoadError> {
+fn check_magic(path: &Path, file: &std::fs::File) -> Result<(), LoadError> {
     use std::io::Read;
     let mut head = [0u8; 4];
-    let read = std::fs::File::open(path)
-        .and_then(|mut file| file.read(&mut head))
+    let read = (&*file)
+        .read(&mut head)
         .map_err(|e| LoadError::Unreadable {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -281,7 +395,7 @@ fn check_magic(path: &Path) -> Result<(), LoadError> {
     }
 }
 
-fn open_library(path: &Path) -> Result<libloading::Library, LoadError> {
+fn open_library(path: &Path, file: &std::fs::File) -> Result<libloading::Library, LoadError> {
     let error = |e: libloading::Error| LoadError::Open {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -289,9 +403,20 @@ fn open_library(path: &Path) -> Result<libloading::Library, LoadError> {
     #[cfg(unix)]
     {
         use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+        // The file already open and checked, not whatever the path names by now.
+        #[cfg(target_os = "linux")]
+        let opened = {
+            use std::os::fd::AsRawFd;
+            PathBuf::from(format!("/proc/self/fd/{}", file.as_raw_fd()))
+        };
+        #[cfg(not(target_os = "linux"))]
+        let opened = {
+            let _ = file;
+            path.to_path_buf()
+        };
         // Safety: loading a library runs its initialisers; the file checks above are what we
         // can do before that. RTLD_NOW: unresolved symbols fail here, not in the middle of a run.
-        unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
+        unsafe { Library::open(Some(&opened), RTLD_NOW | RTLD_LOCAL) }
             .map(libloading::Library::from)
             .map_err(error)
     }
@@ -328,6 +453,7 @@ unsafe fn c_string(path: &Path, ptr: *const c_char, what: &str) -> Result<String
 unsafe fn read_declaration(
     path: &Path,
     declaration: *const PluginDeclaration,
+    identity: FileIdentity,
 ) -> Result<Plugin, LoadError> {
     let path_buf = path.to_path_buf();
     if declaration.is_null() {
@@ -400,6 +526,7 @@ unsafe fn read_declaration(
     Ok(Plugin {
         name,
         path: path_buf,
+        identity,
         api_version,
         drivers,
         simulation: None,
