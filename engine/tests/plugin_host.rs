@@ -284,6 +284,42 @@ fn one_device_rig(dir: &Path, plugin: &str, driver: &str) -> Rig {
 }
 
 #[test]
+fn a_rig_cannot_point_the_loader_outside_its_trusted_roots() {
+    let dir = scratch("untrusted");
+    let outside = dir.join("outside");
+    std::fs::create_dir(&outside).unwrap();
+    std::fs::copy(
+        artifacts()
+            .plugins
+            .join(tendon::host::search::library_file_name(
+                "tendon-plugin-example",
+            )),
+        outside.join(tendon::host::search::library_file_name("acme-gripper")),
+    )
+    .unwrap();
+    let rig_file = dir.join("rig.ron");
+    let one = one_device_rig(&dir, "acme-gripper", "sim-gripper");
+    let text = std::fs::read_to_string(one.path.clone()).unwrap().replacen(
+        "devices: [",
+        "plugin_dirs: [\"outside\"],\n    devices: [",
+        1,
+    );
+    std::fs::write(&rig_file, text).unwrap();
+    let rig = Rig::load(&rig_file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(rig.plugin_dirs, [dir.join("outside")]);
+    // The standard search, as `tendon run` makes it: the workspace is trusted, /tmp is not.
+    let message = start_err(&rig, &PluginSearch::for_rig(&rig, &[])).to_string();
+    assert!(
+        message.contains("plugin `acme-gripper` not found")
+            && message.contains("rig file plugin_dirs, refused: not under the workspace"),
+        "{message}"
+    );
+    // Trusted on the command line, it is searched.
+    let search = PluginSearch::for_rig(&rig, &[dir.to_path_buf()]);
+    assert!(search.dirs().iter().any(|(d, _)| d == &dir.join("outside")));
+}
+
+#[test]
 fn refuses_a_file_that_is_not_a_shared_library() {
     let dir = scratch("not-a-library");
     let file = dir.join(tendon::host::search::library_file_name("notes"));

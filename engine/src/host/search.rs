@@ -3,7 +3,11 @@
 //!
 //! 1. `--plugin-dir DIR` (repeatable) — the user's explicit choice;
 //! 2. the `TENDON_PLUGIN_PATH` environment variable (directories separated like `PATH`);
-//! 3. the rig file's `plugin_dirs`, relative to the rig file;
+//! 3. the rig file's `plugin_dirs`, relative to the rig file, and only those under a trusted
+//!    root: the workspace tendon was built from, tendon's install prefix (the directory above
+//!    its executable's), or a directory of 1 or 2. A rig file is data, often shared: it must
+//!    not be able to make tendon `dlopen` an arbitrary path. A refused directory is listed,
+//!    with why, when a plugin is not found;
 //! 4. the directory of the running `tendon` executable — where cargo puts the workspace's own
 //!    plugins, and where an installation puts plugins shipped with tendon.
 //!
@@ -46,6 +50,8 @@ impl fmt::Display for SearchOrigin {
 #[derive(Debug, Clone, Default)]
 pub struct PluginSearch {
     dirs: Vec<(PathBuf, SearchOrigin)>,
+    /// Rig-file directories outside every trusted root: never searched.
+    refused: Vec<PathBuf>,
     workspace: Option<WorkspaceBuild>,
 }
 
@@ -68,9 +74,6 @@ impl PluginSearch {
                 search = search.with_dir(dir, SearchOrigin::Environment);
             }
         }
-        for dir in &rig.plugin_dirs {
-            search = search.with_dir(dir, SearchOrigin::RigFile);
-        }
         let workspace = WorkspaceBuild::detect();
         let exe_dir = match &workspace {
             Some(workspace) => Some(workspace.output_dir()),
@@ -78,6 +81,24 @@ impl PluginSearch {
                 .ok()
                 .and_then(|exe| exe.parent().map(Path::to_path_buf)),
         };
+        let mut roots: Vec<PathBuf> = search.dirs.iter().map(|(d, _)| d.clone()).collect();
+        roots.extend(
+            workspace
+                .as_ref()
+                .and_then(|w| w.manifest.parent().map(Path::to_path_buf)),
+        );
+        roots.extend(
+            std::env::current_exe()
+                .ok()
+                .and_then(|exe| exe.parent()?.parent().map(Path::to_path_buf)),
+        );
+        for dir in &rig.plugin_dirs {
+            if under_any(dir, &roots) {
+                search = search.with_dir(dir, SearchOrigin::RigFile);
+            } else {
+                search.refused.push(dir.clone());
+            }
+        }
         if let Some(dir) = exe_dir {
             search = search.with_dir(dir, SearchOrigin::Executable);
         }
@@ -117,15 +138,31 @@ impl PluginSearch {
 
     /// The directories, for a "not found" message.
     pub fn describe(&self) -> String {
-        if self.dirs.is_empty() {
-            return "no plugin directories are configured".to_string();
-        }
-        self.dirs
+        let mut parts: Vec<String> = self
+            .dirs
             .iter()
             .map(|(dir, origin)| format!("{} ({origin})", dir.display()))
-            .collect::<Vec<_>>()
-            .join(", ")
+            .collect();
+        parts.extend(self.refused.iter().map(|dir| {
+            format!(
+                "not {} (rig file plugin_dirs, refused: not under the workspace, tendon's install \
+                 prefix or a --plugin-dir; pass it with --plugin-dir to trust it)",
+                dir.display()
+            )
+        }));
+        if parts.is_empty() {
+            return "no plugin directories are configured".to_string();
+        }
+        parts.join(", ")
     }
+}
+
+/// Whether `dir` is one of `roots` or inside one, comparing real paths (`..` and symbolic
+/// links resolved); a directory that does not exist is trusted only if its path is.
+fn under_any(dir: &Path, roots: &[PathBuf]) -> bool {
+    let real = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let dir = real(dir);
+    roots.iter().any(|root| dir.starts_with(real(root)))
 }
 
 /// The platform's file name for plugin `plugin`'s library.
@@ -160,6 +197,20 @@ mod tests {
         );
         assert_eq!(search.find("other"), None);
         assert!(search.describe().contains("(--plugin-dir)"));
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn a_rig_names_plugin_dirs_only_under_a_trusted_root() {
+        let root = std::env::temp_dir().join(format!("tendon-trust-{}", std::process::id()));
+        let (trusted, elsewhere) = (root.join("trusted"), root.join("elsewhere"));
+        std::fs::create_dir_all(trusted.join("plugins")).unwrap();
+        std::fs::create_dir_all(&elsewhere).unwrap();
+        let roots = vec![trusted.clone()];
+        assert!(under_any(&trusted.join("plugins"), &roots));
+        assert!(!under_any(&elsewhere, &roots));
+        // `..` does not climb out of a root.
+        assert!(!under_any(&trusted.join("plugins/../../elsewhere"), &roots));
         std::fs::remove_dir_all(root).unwrap();
     }
 }
