@@ -1,8 +1,10 @@
 //! Lock-step simulation control over the plugin ABI: [`PluginSimulation`] wraps the optional
 //! simulation interface a plugin exports (`tendon_plugin_simulation_v1`, see the
-//! `tendon_plugin_api::simulation` docs) behind safe methods — `reset`, `step`, `truth` — and
-//! is the host's [`SimControl`](crate::transport::host_side::SimControl) for a rig of
-//! simulated devices.
+//! `tendon_plugin_api::simulation` docs) behind safe methods — `reset`, `step`, `truth`. The
+//! transport serves it as the rig's `SimControl` (`transport::host_side::HostSimulation`, which
+//! adds the freshness barrier: after each step, every device has read the new world). The host
+//! does not depend on the transport: the chain runs plugin api ← loader ← devices ← driver
+//! host ← transport.
 //!
 //! A rig's simulated devices come from one plugin and share its world, so
 //! [`DriverHost::simulation`](super::DriverHost::simulation) hands out one `PluginSimulation`
@@ -241,21 +243,5 @@ impl PluginSimulation {
             plugin: self.plugin.name.clone(),
             message: format!("the truth is not UTF-8: {e}"),
         })
-    }
-}
-
-impl crate::transport::host_side::SimControl for PluginSimulation {
-    fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, String> {
-        PluginSimulation::reset(self, world, seed).map_err(|e| e.to_string())
-    }
-
-    fn step(&self, dt: Duration) -> Result<u64, String> {
-        PluginSimulation::step(self, dt).map_err(|e| e.to_string())
-    }
-
-    fn truth(&self) -> Option<String> {
-        PluginSimulation::truth(self)
-            .inspect_err(|error| tracing::warn!(%error, "no ground truth"))
-            .ok()
     }
 }
