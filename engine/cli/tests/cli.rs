@@ -372,3 +372,32 @@ fn a_second_ctrl_c_still_stops_every_device_before_the_process_exits() {
     assert_eq!(names, ["arm", "gripper"], "{stderr}");
     assert!(!stderr.contains("did not take the stop"), "{stderr}");
 }
+
+#[test]
+fn run_refuses_a_file_that_is_not_a_plugin_naming_it_and_the_rig_line() {
+    let dir = temp("not-a-plugin");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("libacme_gripper.so"), "not code\n").unwrap();
+    let rig = dir.join("rig.ron");
+    std::fs::write(
+        &rig,
+        "(\n    name: \"acme\",\n    devices: [\n        (\n            name: \"gripper\",\n            \
+         kind: wrench,\n            plugin: \"acme-gripper\",\n            driver: \"parallel\",\n            \
+         rate_hz: 100.0,\n            config: (),\n        ),\n    ],\n)\n",
+    )
+    .unwrap();
+    let out = tendon()
+        .args(["run", "trees/demo.ron", "--rig"])
+        .arg(&rig)
+        .arg("--plugin-dir")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{said}");
+    assert!(
+        said.contains("libacme_gripper.so is not a shared library (no ELF, Mach-O or PE header)")
+            && said.contains("rig.ron:5:19: device `gripper`"),
+        "{said}"
+    );
+}

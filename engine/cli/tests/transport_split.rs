@@ -17,6 +17,7 @@ use common::{temp, tendon};
 const RIG: &str = "trees/rigs/example_gripper.ron";
 const MOVE: &str = "engine/cli/tests/transport/move.ron";
 const SLOW: &str = "engine/cli/tests/transport/slow_move.ron";
+const OUT_OF_BOX: &str = "engine/cli/tests/transport/out_of_box.ron";
 
 /// The tests of this file run one at a time: each starts a host and a tree at device rates,
 /// and on a 2-core machine several at once starve the device loops into stale readings
@@ -650,4 +651,38 @@ fn a_simulated_rig_runs_the_same_in_lock_step_in_one_process_and_split_run_after
         );
         assert_eq!(sim_outcome(&report(&split)), expected, "split run {run}");
     }
+}
+
+#[test]
+fn the_host_refuses_a_command_outside_the_envelope_across_processes_and_the_arm_stays_put() {
+    let _serial = serial();
+    let ep = free_endpoint();
+    let _host = host(&ep);
+    let before = arm_state(&ep);
+    let out = tendon()
+        .args([
+            "run",
+            OUT_OF_BOX,
+            "--wall-clock",
+            "--connect",
+            &ep,
+            "--max-age",
+            "0.2",
+        ])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "{said}");
+    assert!(
+        said.contains("command outside the safety envelope: tool target [0.4, 0.0, 1.3] is outside the workspace box"),
+        "{said}"
+    );
+    // Refused before the driver saw it: the arm never moved.
+    let position = |state: &str| {
+        state
+            .split("\"positions\":")
+            .nth(1)
+            .map(|p| p.split(']').next().unwrap_or("").to_string())
+    };
+    assert_eq!(position(&arm_state(&ep)), position(&before), "{before}");
 }
