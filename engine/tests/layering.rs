@@ -1,7 +1,9 @@
 //! The engine's modules form a chain, and the chain is kept: the tree (nodes, blackboard) and
 //! the runtime know nothing of files, hosts or transport; the host (plugins, devices, driver
 //! host) knows nothing of the transport or of sessions, which build on it. A `use` of a later
-//! module from an earlier one fails here, naming the file and line.
+//! module from an earlier one fails here, naming the file and line. (It reads `crate::` paths,
+//! also grouped on one line; a `use crate::{...}` spread over several lines, or a path through
+//! `super::super`, escapes it.)
 
 use std::path::Path;
 
@@ -39,7 +41,12 @@ fn earlier_modules_never_use_later_ones() {
                     continue;
                 }
                 for l in later {
-                    if line.contains(&format!("crate::{l}")) {
+                    // `crate::x`, and `x` inside a grouped `use crate::{...}` on this line.
+                    let grouped = line
+                        .split("crate::{")
+                        .skip(1)
+                        .any(|g| g.split([',', '}', ' ', ':']).any(|name| name == *l));
+                    if line.contains(&format!("crate::{l}")) || grouped {
                         found.push(format!(
                             "{file}:{}: {module} uses {l}: {}",
                             n + 1,

@@ -387,7 +387,7 @@ fn refuses_a_plugin_built_from_another_source_of_the_same_api_version() {
     assert!(
         message.contains("was built from another source of tendon-plugin-api")
             && message.contains(&format!(
-                "this tendon's {:016x}",
+                "{:016x}): the types crossing",
                 tendon_plugin_api::abi::API_FINGERPRINT
             )),
         "{message}"
@@ -487,10 +487,15 @@ fn refuses_a_plugin_file_writable_by_other_users() {
             && message.contains("chmod go-w"),
         "{message}"
     );
-    // Group-writable is as bad (ssh's rule).
+    // Group-writable is as bad (ssh's rule), unless the group is the user's private one.
     std::fs::set_permissions(&copy, std::fs::Permissions::from_mode(0o775)).unwrap();
-    let message = start_err(&rig, &search_in(&dir)).to_string();
-    assert!(message.contains("(mode 775)"), "{message}");
+    match std::os::unix::fs::chown(&copy, None, Some(12345)) {
+        Ok(()) => {
+            let message = start_err(&rig, &search_in(&dir)).to_string();
+            assert!(message.contains("(mode 775)"), "{message}");
+        }
+        Err(e) => eprintln!("cannot give the copy to gid 12345 ({e}): group rule not checked"),
+    }
 }
 
 #[cfg(unix)]
@@ -1018,6 +1023,44 @@ fn a_hand_at_rest_on_contact_holds_its_grasp_but_moving_after_a_stop_is_stopped(
         stops[0].starts_with("watchdog: no command for"),
         "{stops:?}"
     );
+}
+
+#[test]
+fn a_hand_reporting_its_motion_late_is_still_watched_while_its_command_moves_it() {
+    let dir = scratch("watchdog-late");
+    // The first three readings after the command still show rest; then the finger moves for
+    // 1 s with nobody commanding it again.
+    let late = faulty(
+        "hand",
+        "slipping-hand",
+        "(late_reads: 3, move_reads: 200, rest_reads: 0, slip_reads: 0)",
+        "watchdog: (command_timeout_s: 0.3),",
+    );
+    let host = start(&rig(&dir, &late), &search_in(&artifacts().plugins));
+    host.send("hand", grip(1.0, 1.0, 1.0)).unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("hand"),
+        Some(DeviceStatus::SafeStopped(_))
+    )));
+    assert_eq!(host.watchdog_stops("hand").len(), 1);
+}
+
+#[test]
+fn a_hand_that_moves_with_no_command_in_force_is_stopped() {
+    let dir = scratch("watchdog-uncommanded");
+    let hand = faulty(
+        "hand",
+        "slipping-hand",
+        "(move_reads: 200, rest_reads: 0, slip_reads: 0)",
+        "watchdog: (command_timeout_s: 0.3),",
+    );
+    let host = start(&rig(&dir, &hand), &search_in(&artifacts().plugins));
+    // A stop starts the fixture's script (it ignores its stop): motion nobody commanded.
+    host.send("hand", DeviceCommand::Hand(HandCommand::Stop))
+        .unwrap();
+    assert!(eventually(PATIENCE, || !host
+        .watchdog_stops("hand")
+        .is_empty()));
 }
 
 #[test]

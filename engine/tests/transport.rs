@@ -607,6 +607,11 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
         matches!(later_hand.link().ack(id), Some(Ok(_))),
         "accepted after the reset"
     );
+    // The run that was moving the rig when it was e-stopped stays refused: only new runs
+    // move it again.
+    let id = hand.move_to(open()).unwrap();
+    let refused = hand.link().ack(id).unwrap().unwrap_err().to_string();
+    assert!(refused.contains("this run was e-stopped"), "{refused}");
     drop((later_hand, later));
     drop((hand, arm, h));
     // The tree's liveliness ends: the host halts its devices (already halted here), and

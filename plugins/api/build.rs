@@ -1,7 +1,9 @@
 //! Fingerprints this crate's source (`API_FINGERPRINT`): the ABI, the codec and every type
 //! that crosses the plugin boundary are defined here, so a host and a plugin built from
 //! different sources of it (a changed field order, a changed signature) get different
-//! fingerprints, and the loader refuses the pair even where nobody bumped a version. Hand
+//! fingerprints, and the loader refuses the pair even where nobody bumped a version. Comment
+//! lines and line endings are left out; any other change to the code counts, so host and
+//! plugin must be built from the same code of this crate, not only the same version. Hand
 //! written FNV-1a: a build script should not need dependencies for a 64-bit hash.
 
 use std::path::{Path, PathBuf};
@@ -33,7 +35,14 @@ fn main() {
             .unwrap_or(path)
             .to_string_lossy()
             .into_owned();
-        let text = std::fs::read(path).unwrap_or_default();
+        // Code only: comment lines and line endings do not change what crosses the boundary.
+        let text: Vec<u8> = std::fs::read_to_string(path)
+            .unwrap_or_default()
+            .lines()
+            .map(str::trim_end)
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .flat_map(|l| l.bytes().chain([b'\n']))
+            .collect();
         for byte in name.bytes().chain([0]).chain(text).chain([0]) {
             hash ^= u64::from(byte);
             hash = hash.wrapping_mul(0x0000_0100_0000_01b3);

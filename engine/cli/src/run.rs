@@ -202,18 +202,23 @@ pub(crate) fn install_ctrlc(stop: Arc<AtomicBool>) {
         if stop.swap(true, Ordering::AcqRel) {
             // Not waiting for the tree's halt, but every driver still runs its stop().
             eprintln!("\nstopping every device, then exiting");
-            let (stopped, late): (Vec<_>, Vec<_>) =
-                tendon::host::emergency::halt_all("a second Ctrl-C")
-                    .into_iter()
-                    .partition(|(_, took)| *took);
-            let names = |v: Vec<(String, bool)>| {
-                v.into_iter().map(|(d, _)| d).collect::<Vec<_>>().join(", ")
-            };
-            if !stopped.is_empty() {
-                eprintln!("stopped: {}", names(stopped));
+            use tendon::host::emergency::{HaltOutcome, halt_all};
+            let mut stopped = Vec::new();
+            for (device, outcome) in halt_all("a second Ctrl-C") {
+                match outcome {
+                    HaltOutcome::Stopped => stopped.push(device),
+                    HaltOutcome::NotReached(status) => {
+                        eprintln!(
+                            "not stopped: `{device}` ({status}: its driver could not be reached)"
+                        )
+                    }
+                    HaltOutcome::Late => {
+                        eprintln!("not stopped: `{device}` did not take the stop in time")
+                    }
+                }
             }
-            if !late.is_empty() {
-                eprintln!("did not take the stop in time: {}", names(late));
+            if !stopped.is_empty() {
+                eprintln!("stopped: {}", stopped.join(", "));
             }
             std::process::exit(130);
         }

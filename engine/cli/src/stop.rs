@@ -98,13 +98,12 @@ pub(crate) fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
     let deadline = Instant::now() + timeout;
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
+        // Every host's answer (they all answer on the same key: no consolidation).
         let replies = session
             .get(key)
             .payload(transport::messages::encode(request))
-            .timeout(
-                left.min(Duration::from_millis(500))
-                    .max(Duration::from_millis(50)),
-            )
+            .consolidation(zenoh::query::ConsolidationMode::None)
+            .timeout(left.clamp(Duration::from_millis(50), Duration::from_millis(500)))
             .wait()
             .map_err(|e| e.to_string())?;
         let mut answers = Vec::new();
@@ -112,9 +111,14 @@ pub(crate) fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
             match reply.result() {
                 Ok(sample) => match transport::messages::decode(&sample.payload().to_bytes()) {
                     Ok(a) => answers.push(a),
-                    Err(e) => return Err(format!("an answer that does not decode: {e}")),
+                    Err(e) => eprintln!("warning: an answer on {key} does not decode: {e}"),
                 },
-                Err(e) => return Err(format!("a host refused: {:?}", e.payload().to_bytes())),
+                Err(e) => match e.payload().try_to_string() {
+                    // The query's time is up: what arrived is all there is.
+                    Ok(t) if t.contains("Timeout") => break,
+                    Ok(t) => eprintln!("warning: a host answered {key} with an error: {t}"),
+                    Err(_) => eprintln!("warning: a host answered {key} with an error"),
+                },
             }
         }
         if !answers.is_empty() || Instant::now() >= deadline {

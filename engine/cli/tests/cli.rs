@@ -370,7 +370,7 @@ fn a_second_ctrl_c_still_stops_every_device_before_the_process_exits() {
     let mut names: Vec<&str> = stopped.split(", ").collect();
     names.sort();
     assert_eq!(names, ["arm", "gripper"], "{stderr}");
-    assert!(!stderr.contains("did not take the stop"), "{stderr}");
+    assert!(!stderr.contains("not stopped"), "{stderr}");
 }
 
 #[test]

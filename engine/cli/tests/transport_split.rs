@@ -684,5 +684,6 @@ fn the_host_refuses_a_command_outside_the_envelope_across_processes_and_the_arm_
             .nth(1)
             .map(|p| p.split(']').next().unwrap_or("").to_string())
     };
+    assert!(position(&before).is_some(), "no arm state: {before}");
     assert_eq!(position(&arm_state(&ep)), position(&before), "{before}");
 }

@@ -54,13 +54,13 @@ pub fn resolve(config: &str, fields: &[String], base: &Path) -> String {
     let mut depth = 0usize;
     let mut rest = config;
     while let Some(c) = rest.chars().next() {
+        // Text that is not code is copied as it is: strings, raw strings, chars, comments.
+        if let Some(skipped) = skip_literal_or_comment(rest) {
+            out.push_str(&rest[..skipped]);
+            rest = &rest[skipped..];
+            continue;
+        }
         match c {
-            '"' => {
-                let (literal, after) = split_string(rest);
-                out.push_str(literal);
-                rest = after;
-                continue;
-            }
             '(' | '[' | '{' => depth += 1,
             ')' | ']' | '}' => depth = depth.saturating_sub(1),
             c if depth == 1 && (c.is_alphabetic() || c == '_') => {
@@ -90,11 +90,16 @@ fn resolve_value<'a>(rest: &'a str, base: &Path, out: &mut String) -> &'a str {
     let Some(value) = after_colon.map(str::trim_start) else {
         return rest;
     };
+    // `Some("...")`, for an optional path written with its `Some`.
+    let (value, close) = match value.strip_prefix("Some(") {
+        Some(inner) => (inner.trim_start(), ")"),
+        None => (value, ""),
+    };
     let Some(unquoted) = value.strip_prefix('"') else {
         return rest;
     };
     let (literal, after) = split_string(value);
-    if literal.len() < 2 || !literal.ends_with('"') {
+    if literal.len() < 2 || !literal.ends_with('"') || !after.trim_start().starts_with(close) {
         return rest;
     }
     // Plain strings only: a path with escapes is left for the driver as written.
@@ -110,7 +115,51 @@ fn resolve_value<'a>(rest: &'a str, base: &Path, out: &mut String) -> &'a str {
     } else {
         out.push_str(literal);
     }
-    after
+    // Past `Some(...)`'s parenthesis too: its opening one was copied with the prefix, so the
+    // scanner's depth must not see the closing one alone.
+    match after.find(close) {
+        Some(at) if !close.is_empty() => {
+            let end = at + close.len();
+            out.push_str(&after[..end]);
+            &after[end..]
+        }
+        _ => after,
+    }
+}
+
+/// The length of the string, raw string, char literal or comment `text` starts with.
+fn skip_literal_or_comment(text: &str) -> Option<usize> {
+    if text.starts_with('"') {
+        return Some(split_string(text).0.len());
+    }
+    if let Some(rest) = text.strip_prefix("//") {
+        return Some(2 + rest.find('\n').unwrap_or(rest.len()));
+    }
+    if let Some(rest) = text.strip_prefix("/*") {
+        return Some(rest.find("*/").map_or(text.len(), |end| 2 + end + 2));
+    }
+    if let Some(rest) = text.strip_prefix('r') {
+        let hashes = rest.len() - rest.trim_start_matches('#').len();
+        if rest[hashes..].starts_with('"') {
+            let close = format!("\"{}", "#".repeat(hashes));
+            let body = &rest[hashes + 1..];
+            return Some(
+                body.find(&close)
+                    .map_or(text.len(), |end| 1 + hashes + 1 + end + close.len()),
+            );
+        }
+    }
+    if let Some(rest) = text.strip_prefix('\'') {
+        // 'c' or '\c' (the escape's second char may be multi-byte).
+        let mut chars = rest.char_indices();
+        let end = match chars.next() {
+            Some((_, '\\')) => chars.nth(1).filter(|(_, c)| *c == '\''),
+            Some(_) => chars.next().filter(|(_, c)| *c == '\''),
+            None => None,
+        };
+        return end.map(|(i, _)| 1 + i + 1);
+    }
+    None
 }
 
 /// Splits a string literal (from its opening quote to its closing one, escapes honoured) off
@@ -164,7 +213,33 @@ mod tests {
         ] {
             assert_eq!(resolve(same, &fields, base), same);
         }
+        // Comments, raw strings and chars neither hide a field nor are rewritten.
+        let tricky = "(// see \"x\n seed: 1, /* world: \"no\" */ note: r#\"a \"b\", world: \"c\"#, q: '\"', world: \"w.ron\")";
+        assert_eq!(
+            resolve(tricky, &fields, base),
+            tricky.replace("world: \"w.ron\"", "world: \"/lab/trees/rigs/w.ron\"")
+        );
+        // An optional path written with its Some.
+        assert_eq!(
+            resolve("(world: Some(\"x.ron\"), world: \"y\")", &fields, base),
+            "(world: Some(\"/lab/trees/rigs/x.ron\"), world: \"/lab/trees/rigs/y\")"
+        );
         // No base (a rig given as a bare file name): the working directory, as before.
         assert_eq!(resolve(config, &fields, Path::new("")), config);
+    }
+
+    #[test]
+    fn no_config_text_makes_it_panic() {
+        let fields = vec!["world".to_string()];
+        let texts = [
+            "(world: r##\"é\"##, q: 'ü', w: '\\'', /* ö */ world: Some( \"ä\" ), // ß\n n: (world: \"x\"))",
+            "(world: Some(\"unterminated, r#\"x, 'é, /* x, world: \"\\u{e9}\")",
+        ];
+        for text in texts {
+            for (i, _) in text.char_indices() {
+                let _ = resolve(&text[..i], &fields, Path::new("/base"));
+                let _ = resolve(&text[i..], &fields, Path::new("/base"));
+            }
+        }
     }
 }

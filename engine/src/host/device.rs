@@ -188,6 +188,12 @@ impl DeviceShared {
         lock(&self.watchdog_stops).clone()
     }
 
+    /// The limits the envelope enforces now: the rig's, narrowed to the driver's own once it
+    /// has described the device.
+    pub fn enforced_limits(&self) -> super::rig::Limits {
+        lock(&self.envelope).limits().clone()
+    }
+
     /// Whether `command` is within the device's safety envelope.
     pub fn check_envelope(
         &self,
@@ -215,6 +221,10 @@ impl DeviceShared {
     }
 
     /// Whether the device loop is still cycling (not faulted, stopped or abandoned).
+    pub(crate) fn is_cycling(&self) -> bool {
+        self.cycling()
+    }
+
     fn cycling(&self) -> bool {
         !self.is_abandoned()
             && matches!(
@@ -270,6 +280,16 @@ impl DeviceShared {
         let _ = self.sim_clock.set(clock);
     }
 
+    /// Counts the watchdog's quiet time from now, as if a command had just come (after a halt:
+    /// the device gets a whole timeout to come to rest).
+    fn restart_quiet_clock(&self) {
+        *lock(&self.last_command) = Some(Instant::now());
+        if let Some(clock) = self.sim_clock.get() {
+            self.last_command_sim
+                .store(clock.load(Ordering::SeqCst), Ordering::SeqCst);
+        }
+    }
+
     /// How long the device has gone without a command: simulated time for a simulated
     /// device, wall time since `started` (or the last command) otherwise.
     fn quiet_for(&self, started: Instant) -> Duration {
@@ -321,6 +341,29 @@ impl DeviceShared {
     }
 }
 
+/// How far the last command has come, for the watchdog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum CommandPhase {
+    /// None in force: none yet, or the last was a stop or a halt.
+    None,
+    /// Sent; whether a reading has shown the device moving since.
+    Sent { moved: bool },
+    /// It came to rest: after its motion was seen, or after a whole `command_timeout_s` at
+    /// rest (a command that found the device already where it stops). A reading taken before
+    /// the command took effect is not rest.
+    Rested,
+}
+
+impl CommandPhase {
+    fn after_reading(self, moving: bool, quiet_for_the_timeout: bool) -> CommandPhase {
+        match self {
+            CommandPhase::Sent { .. } if moving => CommandPhase::Sent { moved: true },
+            CommandPhase::Sent { moved } if moved || quiet_for_the_timeout => CommandPhase::Rested,
+            other => other,
+        }
+    }
+}
+
 /// The device's I/O loop; returns when told to stop or when the device faults.
 pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
     let io = DeviceIo {
@@ -364,14 +407,10 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     let mut sequence = 0;
     // Whether the watchdog has already stopped the current motion.
     let mut tripped = false;
-    // Whether the device has been at rest since its last command reached the driver, in a
-    // reading of a later cycle (the command has had a period to take effect). A hand that
-    // has come to rest on its goal or on contact holds its grasp from then on: its fingers
-    // moving on after that (the object slipped, or was taken) are the grasp holding, not an
-    // uncommanded motion, and the watchdog lets them be. See the keep-alive contract in
-    // `transport/README.md`.
-    let mut rested_since_command = false;
-    let mut delivered_in_cycle = 0;
+    // Where the last command is (the keep-alive contract in `transport/README.md`): a hand
+    // whose command has come to rest holds its grasp, and its fingers moving on after that
+    // (the object slipped, or was taken) are left alone.
+    let mut command = CommandPhase::None;
     let holds_at_rest = shared.spec.kind == DeviceKind::Hand;
     loop {
         let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
@@ -383,24 +422,28 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             if io.call(DriverCall::Stop, || driver.stop()).is_none() {
                 return io.fail_safe(driver);
             }
-            tripped = true;
-            rested_since_command = false;
-            delivered_in_cycle = u64::MAX;
+            // Still watched: a device that keeps moving after its stop is stopped again, and
+            // the stop is recorded.
+            tripped = false;
+            command = CommandPhase::None;
+            shared.restart_quiet_clock();
             shared.set_status(DeviceStatus::SafeStopped(reason));
-        } else if let Some(command) = pending {
+        } else if let Some(sent) = pending {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.
-            let done = if command.is_stop() {
+            let done = if sent.is_stop() {
                 io.call(DriverCall::Stop, || driver.stop())
             } else {
-                io.call(DriverCall::Write, || driver.write(&command))
+                io.call(DriverCall::Write, || driver.write(&sent))
             };
             if done.is_none() {
                 return io.fail_safe(driver);
             }
             tripped = false;
             // After a stop the device must stay still: no grasp is held by a stop.
-            rested_since_command = false;
-            delivered_in_cycle = if command.is_stop() { u64::MAX } else { cycle };
+            command = match sent.is_stop() {
+                true => CommandPhase::None,
+                false => CommandPhase::Sent { moved: false },
+            };
             let mut status = lock(&shared.status);
             if matches!(*status, DeviceStatus::SafeStopped(_)) {
                 *status = DeviceStatus::Running;
@@ -427,12 +470,10 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         });
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
-        if !moving && cycle > delivered_in_cycle {
-            rested_since_command = true;
-        }
-        let holding = holds_at_rest && rested_since_command;
+        let quiet = shared.quiet_for(started);
+        command = command.after_reading(moving, quiet >= timeout);
+        let holding = holds_at_rest && command == CommandPhase::Rested;
         if moving && !tripped && !holding {
-            let quiet = shared.quiet_for(started);
             if quiet > timeout {
                 if io.call(DriverCall::Stop, || driver.stop()).is_none() {
                     return io.fail_safe(driver);

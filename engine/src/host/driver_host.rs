@@ -426,6 +426,11 @@ impl DriverHost {
             .unwrap_or_default()
     }
 
+    /// The limits the device's envelope enforces (see [`DeviceShared::enforced_limits`]).
+    pub fn enforced_limits(&self, device: &str) -> Option<super::rig::Limits> {
+        Some(self.slot(device)?.shared.enforced_limits())
+    }
+
     /// The device's description, as its driver gave it when opened.
     pub fn description(&self, device: &str) -> Option<DeviceDescription> {
         self.slot(device)?.shared.description()

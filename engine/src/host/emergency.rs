@@ -19,18 +19,48 @@ pub(crate) fn register(devices: &[Arc<DeviceShared>]) {
     live.extend(devices.iter().map(Arc::downgrade));
 }
 
-/// Brings every live device of the process to its safe state, with `reason`; returns each
-/// device's name and whether its loop took the halt (within its own patience).
-pub fn halt_all(reason: &str) -> Vec<(String, bool)> {
+/// What became of one device's emergency halt.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum HaltOutcome {
+    /// Its loop took the halt: the driver's `stop()` ran.
+    Stopped,
+    /// Its loop was not cycling (starting, faulted, stopped, or stuck in a driver call): the
+    /// halt could not reach its driver. The status says which.
+    NotReached(String),
+    /// Its loop did not take the halt within its patience.
+    Late,
+}
+
+/// Brings every live device of the process that takes commands to its safe state, with
+/// `reason`; says, per device, whether its driver's `stop()` ran.
+pub fn halt_all(reason: &str) -> Vec<(String, HaltOutcome)> {
     let devices: Vec<Arc<DeviceShared>> = {
         let live = LIVE.lock().unwrap_or_else(|p| p.into_inner());
-        live.iter().filter_map(Weak::upgrade).collect()
+        live.iter()
+            .filter_map(Weak::upgrade)
+            .filter(|d| d.spec.kind.takes_commands())
+            .collect()
     };
-    for d in &devices {
-        d.request_halt(reason.to_string());
+    let reachable: Vec<bool> = devices.iter().map(|d| d.is_cycling()).collect();
+    for (d, reachable) in devices.iter().zip(&reachable) {
+        if *reachable {
+            d.request_halt(reason.to_string());
+        }
     }
     devices
         .iter()
-        .map(|d| (d.spec.name.clone(), d.await_delivery().is_ok()))
+        .zip(reachable)
+        .map(|(d, reachable)| {
+            let outcome = if !reachable {
+                HaltOutcome::NotReached(format!("{:?}", d.status()))
+            } else if d.await_delivery().is_ok() && d.is_cycling() {
+                HaltOutcome::Stopped
+            } else if d.is_cycling() {
+                HaltOutcome::Late
+            } else {
+                HaltOutcome::NotReached(format!("{:?}", d.status()))
+            };
+            (d.spec.name.clone(), outcome)
+        })
         .collect()
 }

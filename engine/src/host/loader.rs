@@ -158,16 +158,26 @@ pub enum LoadError {
         size: u32,
     },
     #[error(
+        "plugin {path} uses plugin ABI version {found}, but this tendon speaks ABI version \
+         {ABI_VERSION}: rebuild the plugin against tendon-plugin-api {API_VERSION}"
+    )]
+    OlderAbi { path: PathBuf, found: u32 },
+    #[error(
         "plugin {path} was built against tendon-plugin-api {found}, which is incompatible with \
          this tendon's {API_VERSION}: rebuild the plugin against tendon-plugin-api {API_VERSION}"
     )]
     ApiMismatch { path: PathBuf, found: String },
     #[error(
-        "plugin {path} was built from another source of tendon-plugin-api {API_VERSION} (its \
-         fingerprint {found:016x}, this tendon's {API_FINGERPRINT:016x}): the types crossing \
-         the boundary may differ; rebuild the plugin against this tendon's tendon-plugin-api"
+        "plugin {path} was built from another source of tendon-plugin-api (its {version}, \
+         fingerprint {found:016x}; this tendon's {API_VERSION}, {API_FINGERPRINT:016x}): the \
+         types crossing the boundary may differ; rebuild the plugin against this tendon's \
+         tendon-plugin-api source"
     )]
-    FingerprintMismatch { path: PathBuf, found: u64 },
+    FingerprintMismatch {
+        path: PathBuf,
+        version: String,
+        found: u64,
+    },
     #[error(
         "refusing plugin {path}: it was built with `panic = \"abort\"`, so a bug in one of its \
          drivers would abort tendon instead of faulting that device; build it with the default \
@@ -188,18 +198,19 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
         message: e.to_string(),
     })?;
     // The file checks run every time: the file may have changed since it was loaded.
-    check_permissions(&path)?;
+    let checked = check_permissions(&path)?;
     let unreadable = |e: std::io::Error| LoadError::Unreadable {
         path: path.clone(),
         message: e.to_string(),
     };
     let file = std::fs::File::open(&path).map_err(unreadable)?;
-    let identity = FileIdentity::of(&file.metadata().map_err(unreadable)?);
-    if !identity.same_file(&FileIdentity::of(
-        &std::fs::metadata(&path).map_err(unreadable)?,
-    )) {
+    let opened = file.metadata().map_err(unreadable)?;
+    // The open file is the one the path checks judged, and passes the file checks itself.
+    let identity = FileIdentity::of(&opened);
+    if !identity.same_file(&FileIdentity::of(&checked)) {
         return Err(LoadError::Swapped { path });
     }
+    check_file(&path, &opened)?;
     check_magic(&path, &file)?;
     let mut loaded = LOADED
         .lock()
@@ -211,9 +222,11 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
         return Ok(plugin);
     }
     let library = open_library(&path, &file)?;
-    // Kept open for the life of the process, as the library is: its descriptor's number names
-    // the library to the dynamic loader (`/proc/self/fd/N`), and a reused number would make
-    // the next `dlopen` of that name return this library instead of the new file.
+    // Kept for the life of the process, whatever the checks below find: its initialisers
+    // have run, so it is never unloaded (see the module docs), and the descriptor's number
+    // names it to the dynamic loader (`/proc/self/fd/N`), so a reused number would make the
+    // next `dlopen` of that name return this library instead of the new file.
+    let library: &'static libloading::Library = Box::leak(Box::new(library));
     std::mem::forget(file);
     // Safety: the entry point's type is fixed by the ABI; a library that exports the symbol
     // with another type is not a tendon plugin, which the version checks below catch as far
@@ -227,11 +240,7 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
                     .iter()
                     .find(|(_, symbol)| library.get::<*const ()>(symbol).is_ok());
                 return Err(match older {
-                    Some(&(found, _)) => LoadError::AbiMismatch {
-                        path,
-                        found,
-                        size: 0,
-                    },
+                    Some(&(found, _)) => LoadError::OlderAbi { path, found },
                     None => LoadError::NoEntryPoint { path },
                 });
             }
@@ -244,8 +253,6 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
             .ok()
             .map(|symbol| *symbol)
     };
-    // Never unload (see the module docs).
-    std::mem::forget(library);
     // Safety: calling the plugin's entry point, which returns a pointer to static data.
     let declaration = unsafe { entry() };
     // Safety: checked non-null; the plugin promises a 'static declaration.
@@ -261,38 +268,19 @@ pub fn load_plugin(path: &Path) -> Result<&'static Plugin, LoadError> {
     Ok(plugin)
 }
 
+/// The path checks (see the module docs): every directory above the file, and the file as
+/// the path names it; returns the file's metadata, which the open file must match.
 #[cfg(unix)]
-fn check_permissions(path: &Path) -> Result<(), LoadError> {
+fn check_permissions(path: &Path) -> Result<std::fs::Metadata, LoadError> {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    // Safety: geteuid has no preconditions and cannot fail.
-    let uid = unsafe { libc::geteuid() };
     let stat = |p: &Path| {
         std::fs::metadata(p).map_err(|e| LoadError::Unreadable {
             path: p.to_path_buf(),
             message: e.to_string(),
         })
     };
-    let owned = |p: &Path, m: &std::fs::Metadata| {
-        if m.uid() == 0 || m.uid() == uid {
-            Ok(())
-        } else {
-            Err(LoadError::NotOwned {
-                path: path.to_path_buf(),
-                owned: p.to_path_buf(),
-                owner: m.uid(),
-                uid,
-            })
-        }
-    };
     let metadata = stat(path)?;
-    owned(path, &metadata)?;
-    let mode = metadata.permissions().mode() & 0o7777;
-    if mode & 0o022 != 0 {
-        return Err(LoadError::WritableByOthers {
-            path: path.to_path_buf(),
-            mode,
-        });
-    }
+    check_file(path, &metadata)?;
     for dir in path
         .ancestors()
         .skip(1)
@@ -301,12 +289,11 @@ fn check_permissions(path: &Path) -> Result<(), LoadError> {
         let dir_metadata = stat(dir)?;
         let dir_mode = dir_metadata.permissions().mode() & 0o7777;
         // Sticky and root's (as /tmp): only an entry's owner may rename or delete it.
-        let sticky_root = dir_mode & 0o1000 != 0 && dir_metadata.uid() == 0;
-        if sticky_root {
+        if dir_mode & 0o1000 != 0 && dir_metadata.uid() == 0 {
             continue;
         }
-        owned(dir, &dir_metadata)?;
-        if dir_mode & 0o022 != 0 {
+        owned_by_root_or_us(path, dir, &dir_metadata)?;
+        if writable_by_others(&dir_metadata) {
             return Err(LoadError::DirectoryWritableByOthers {
                 path: path.to_path_buf(),
                 dir: dir.to_path_buf(),
@@ -314,7 +301,77 @@ fn check_permissions(path: &Path) -> Result<(), LoadError> {
             });
         }
     }
+    Ok(metadata)
+}
+
+/// The file's own owner and mode.
+#[cfg(unix)]
+fn check_file(path: &Path, metadata: &std::fs::Metadata) -> Result<(), LoadError> {
+    use std::os::unix::fs::PermissionsExt;
+    owned_by_root_or_us(path, path, metadata)?;
+    if writable_by_others(metadata) {
+        return Err(LoadError::WritableByOthers {
+            path: path.to_path_buf(),
+            mode: metadata.permissions().mode() & 0o7777,
+        });
+    }
     Ok(())
+}
+
+#[cfg(not(unix))]
+fn check_file(_path: &Path, _metadata: &std::fs::Metadata) -> Result<(), LoadError> {
+    Ok(())
+}
+
+#[cfg(unix)]
+fn owned_by_root_or_us(path: &Path, owned: &Path, m: &std::fs::Metadata) -> Result<(), LoadError> {
+    use std::os::unix::fs::MetadataExt;
+    // Safety: geteuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::geteuid() };
+    if m.uid() == 0 || m.uid() == uid {
+        return Ok(());
+    }
+    Err(LoadError::NotOwned {
+        path: path.to_path_buf(),
+        owned: owned.to_path_buf(),
+        owner: m.uid(),
+        uid,
+    })
+}
+
+/// Writable by others, or by a group other than the user's own private group (the group
+/// named as the user, with no other members: what a umask of 002 leaves on every file).
+#[cfg(unix)]
+fn writable_by_others(m: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let mode = m.permissions().mode();
+    mode & 0o002 != 0 || (mode & 0o020 != 0 && !private_group_of_user(m.gid()))
+}
+
+/// Whether `gid` is the running user's private group.
+#[cfg(unix)]
+fn private_group_of_user(gid: u32) -> bool {
+    // Safety: getpwuid and getgrgid return null or pointers to static records, read at once
+    // (the loader runs under its lock, so no call of ours overwrites them meanwhile).
+    unsafe {
+        let user = libc::getpwuid(libc::geteuid());
+        let group = libc::getgrgid(gid);
+        if user.is_null() || group.is_null() {
+            return false;
+        }
+        let user_name = CStr::from_ptr((*user).pw_name);
+        if CStr::from_ptr((*group).gr_name) != user_name {
+            return false;
+        }
+        let mut member = (*group).gr_mem;
+        while !member.is_null() && !(*member).is_null() {
+            if CStr::from_ptr(*member) != user_name {
+                return false;
+            }
+            member = member.add(1);
+        }
+        true
+    }
 }
 
 /// What tells one file, and one version of it, from another.
@@ -360,8 +417,11 @@ impl FileIdentity {
 }
 
 #[cfg(not(unix))]
-fn check_permissions(_path: &Path) -> Result<(), LoadError> {
-    Ok(())
+fn check_permissions(path: &Path) -> Result<std::fs::Metadata, LoadError> {
+    std::fs::metadata(path).map_err(|e| LoadError::Unreadable {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 /// Shared libraries start with one of these: ELF, Mach-O (32/64-bit, either byte order, fat),
@@ -486,11 +546,19 @@ unsafe fn read_declaration(
     if declaration.api_fingerprint != API_FINGERPRINT {
         return Err(LoadError::FingerprintMismatch {
             path: path_buf,
+            version: api_version,
             found: declaration.api_fingerprint,
         });
     }
-    if !declaration.panic_unwind {
-        return Err(LoadError::PanicAbort { path: path_buf });
+    match declaration.panic_unwind {
+        1 => {}
+        0 => return Err(LoadError::PanicAbort { path: path_buf }),
+        other => {
+            return Err(LoadError::BadDeclaration {
+                path: path_buf,
+                reason: format!("panic_unwind is {other}, not 0 or 1"),
+            });
+        }
     }
     let name = unsafe { c_string(path, declaration.plugin_name, "plugin_name") }?;
     let table: &'static [DriverDeclaration] = if declaration.driver_count == 0 {

@@ -92,6 +92,8 @@ impl PluginSearch {
                 .ok()
                 .and_then(|exe| exe.parent()?.parent().map(Path::to_path_buf)),
         );
+        // Never the whole file system, nor a root anyone may write to.
+        roots.retain(|r| r.parent().is_some() && !writable_by_anyone(r));
         for dir in &rig.plugin_dirs {
             if under_any(dir, &roots) {
                 search = search.with_dir(dir, SearchOrigin::RigFile);
@@ -146,7 +148,8 @@ impl PluginSearch {
         parts.extend(self.refused.iter().map(|dir| {
             format!(
                 "not {} (rig file plugin_dirs, refused: not under the workspace, tendon's install \
-                 prefix or a --plugin-dir; pass it with --plugin-dir to trust it)",
+                 prefix, a --plugin-dir or a {PLUGIN_PATH_ENV} directory; pass it with \
+                 --plugin-dir to trust it)",
                 dir.display()
             )
         }));
@@ -154,6 +157,20 @@ impl PluginSearch {
             return "no plugin directories are configured".to_string();
         }
         parts.join(", ")
+    }
+}
+
+/// Whether others may write to `dir` (a missing directory is not).
+fn writable_by_anyone(dir: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::metadata(dir).is_ok_and(|m| m.permissions().mode() & 0o002 != 0)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        false
     }
 }
 

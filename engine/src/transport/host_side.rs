@@ -20,6 +20,7 @@
 //! line. A simulated rig also serves `sim/reset` and `sim/step` through a [`SimControl`].
 
 use std::{
+    collections::{HashMap, HashSet},
     sync::{
         Arc, Mutex,
         atomic::{AtomicBool, Ordering},
@@ -44,7 +45,7 @@ use super::{
         ResetMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode, encode, unix_ns,
     },
 };
-use crate::host::{DeviceSpec, DriverHost, Rig};
+use crate::host::{DeviceSpec, DeviceStatus, DriverHost, Rig};
 
 /// Why the bridge could not start.
 #[derive(Debug, thiserror::Error)]
@@ -81,20 +82,42 @@ pub trait SimControl: Send + Sync {
 
 /// The e-stop latch: once pressed, every command is refused, whoever sends it and whenever
 /// its sender started, until `tendon reset <rig>` releases it. (A run's leaves would
-/// otherwise resume the motion with their next command, and a new run would start one.)
+/// otherwise resume the motion with their next command, and a new run would start one.) A
+/// run that had commanded the rig before the press stays refused after the reset too: only a
+/// new run moves the rig again. The latch lives in the host process: a host that restarts
+/// starts released.
 #[derive(Default)]
 struct EstopLatch {
     latched: Option<String>,
+    /// Clients (by the origin their messages carry) that commanded since the last press.
+    commanded: HashSet<u64>,
+    /// Clients that had commanded before a press, with its reason.
+    stopped: HashMap<u64, String>,
 }
 
 impl EstopLatch {
-    fn admit(&self, rig: &str) -> Result<(), String> {
-        match &self.latched {
-            Some(reason) => Err(format!(
+    fn admit(&mut self, rig: &str, origin: u64) -> Result<(), String> {
+        if let Some(reason) = &self.latched {
+            return Err(format!(
                 "{reason}; the rig is e-stopped until `tendon reset {rig}`"
-            )),
-            None => Ok(()),
+            ));
         }
+        if let Some(reason) = self.stopped.get(&origin) {
+            return Err(format!(
+                "{reason}; this run was e-stopped and may not command the rig again (start a new run)"
+            ));
+        }
+        self.commanded.insert(origin);
+        Ok(())
+    }
+
+    /// Latches (the first press's reason stays); returns the latch.
+    fn press(&mut self, reason: String) -> String {
+        let latched = self.latched.get_or_insert(reason).clone();
+        for origin in self.commanded.drain() {
+            self.stopped.insert(origin, latched.clone());
+        }
+        latched
     }
 }
 
@@ -114,14 +137,31 @@ impl Estop {
     }
 
     /// Latches (the first press's reason stays), halts every device, publishes the latch.
+    /// The latch is held while the devices are halted, so no command admitted before the
+    /// press can reach a device after its halt.
     fn press(&self, reason: String) -> EstopAckMsg {
         tracing::warn!("{reason}");
-        let latched = self.latch().latched.get_or_insert(reason).clone();
-        self.host.halt_all(&latched);
+        let latched = {
+            let mut latch = self.latch();
+            let latched = latch.press(reason);
+            self.host.halt_all(&latched);
+            latched
+        };
         self.publish(Some(latched.clone()));
         EstopAckMsg {
             host: self.identity.clone(),
-            halted: self.host.devices().map(|(d, _)| d.to_string()).collect(),
+            halted: self
+                .host
+                .devices()
+                .filter(|(d, kind)| {
+                    kind.takes_commands()
+                        && !matches!(
+                            self.host.status(d),
+                            Some(DeviceStatus::Faulted(_) | DeviceStatus::Stopped) | None
+                        )
+                })
+                .map(|(d, _)| d.to_string())
+                .collect(),
             latched,
         }
     }
@@ -216,7 +256,11 @@ fn info_of(
             .map(|s| Health::from(&s))
             .unwrap_or(Health::Stopped),
         simulated,
-        limits: format!("{:?}", spec.limits),
+        limits: format!(
+            "{:?}",
+            host.enforced_limits(&spec.name)
+                .unwrap_or_else(|| spec.limits.clone())
+        ),
         description: host.description(&spec.name),
     }
 }
@@ -283,17 +327,21 @@ impl HostBridge {
                                 return;
                             }
                         };
-                        let admitted = e.latch().admit(&e.rig);
-                        let result = match admitted {
-                            Err(refusal) => Err(refusal),
-                            Ok(()) => h
-                                .send(&name, msg.command)
-                                .map(|()| {
-                                    // The device loop may be between taking its mailbox and
-                                    // storing reading L+1: only L+2 on surely saw the command.
-                                    h.latest_state(&name).map_or(0, |s| s.sequence) + 2
-                                })
-                                .map_err(|r| r.to_string()),
+                        // The latch is held from admitting to posting: a press waits for it,
+                        // so its halt comes after any command it let through.
+                        let result = {
+                            let mut latch = e.latch();
+                            match latch.admit(&e.rig, msg.origin) {
+                                Err(refusal) => Err(refusal),
+                                Ok(()) => h
+                                    .send(&name, msg.command)
+                                    .map(|()| {
+                                        // The device loop may be between taking its mailbox and
+                                        // storing reading L+1: only L+2 on surely saw the command.
+                                        h.latest_state(&name).map_or(0, |s| s.sequence) + 2
+                                    })
+                                    .map_err(|r| r.to_string()),
+                            }
                         };
                         let reply = AckMsg {
                             origin: msg.origin,

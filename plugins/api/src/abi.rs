@@ -91,7 +91,8 @@ pub struct PluginDeclaration {
     /// Whether the plugin unwinds on panic (`panic = "unwind"`): the glue catches a driver's
     /// panic at the boundary only then; a plugin built with `panic = "abort"` would take
     /// the whole host down with it, and is refused.
-    pub panic_unwind: bool,
+    /// 1 or 0 (a byte, not a `bool`: a host must not trust a plugin's bit pattern).
+    pub panic_unwind: u8,
     /// The plugin's name (C string), for messages.
     pub plugin_name: *const c_char,
     /// `driver_count` driver declarations.

@@ -56,7 +56,7 @@ impl PluginDeclaration {
             declaration_size: size_of::<PluginDeclaration>() as u32,
             api_version: crate::abi::API_VERSION_C.as_ptr(),
             api_fingerprint: crate::abi::API_FINGERPRINT,
-            panic_unwind: cfg!(panic = "unwind"),
+            panic_unwind: cfg!(panic = "unwind") as u8,
             plugin_name: bytes.as_ptr().cast(),
             drivers: drivers.as_ptr(),
             driver_count: drivers.len(),

@@ -6,6 +6,6 @@ include!("common/broken_declaration.rs");
 broken_declaration! {
     api_version: c"99.0.0",
     fingerprint: tendon_plugin_api::abi::API_FINGERPRINT,
-    panic_unwind: true,
+    panic_unwind: 1,
     name: c"wrong-api-version",
 }

@@ -9,9 +9,10 @@
 //! - `hanging-hand` never returns (the host must notice and abandon the thread);
 //! - `faulting-hand` returns a driver error, as a real driver does on a hardware fault.
 //!
-//! And `slipping-hand` (config `(move_reads, rest_reads, slip_reads)`), healthy but moving on
-//! its own: after each command it moves for `move_reads` reads, rests for `rest_reads` (its
-//! finger stopped on contact), then moves again for `slip_reads` (the object slipped) with
+//! And `slipping-hand` (config `(late_reads, move_reads, rest_reads, slip_reads)`), healthy but
+//! moving on its own: after each command it still reports rest for `late_reads` reads (as real
+//! hardware reports the last goal's state for a while), moves for `move_reads` reads, rests for
+//! `rest_reads` (its finger stopped on contact), then moves again for `slip_reads` (the object slipped) with
 //! nobody commanding it, and it does so after a stop too (as a driver that ignores its stop
 //! would), so the watchdog's tests can tell a held grasp from a motion after a stop.
 //!
@@ -176,6 +177,8 @@ impl Misbehaviour for Faults {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SlipConfig {
+    #[serde(default)]
+    pub late_reads: u32,
     pub move_reads: u32,
     pub rest_reads: u32,
     pub slip_reads: u32,
@@ -191,7 +194,8 @@ pub struct SlippingHand {
 impl Driver for SlippingHand {
     const NAME: &'static CStr = c"slipping-hand";
     const KIND: DeviceKind = DeviceKind::Hand;
-    const CONFIG_SCHEMA: &'static CStr = c"(move_reads: u32, rest_reads: u32, slip_reads: u32)";
+    const CONFIG_SCHEMA: &'static CStr =
+        c"(late_reads: u32, move_reads: u32, rest_reads: u32, slip_reads: u32)";
     type Config = SlipConfig;
 
     fn open(config: SlipConfig) -> Result<Self, DriverError> {
@@ -209,11 +213,11 @@ impl Driver for SlippingHand {
         let c = &self.config;
         let moving = match self.reads {
             None => false,
-            Some(n) => {
+            Some(n) => n.checked_sub(c.late_reads).is_some_and(|n| {
                 n < c.move_reads
                     || (c.move_reads + c.rest_reads..c.move_reads + c.rest_reads + c.slip_reads)
                         .contains(&n)
-            }
+            }),
         };
         self.reads = self.reads.map(|n| n.saturating_add(1));
         let DeviceState::Hand(mut state) = healthy_state() else {
