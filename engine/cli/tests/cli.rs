@@ -331,7 +331,7 @@ fn a_second_ctrl_c_still_stops_every_device_before_the_process_exits() {
         ),
     )
     .unwrap();
-    let mut run = tendon()
+    let run = tendon()
         .args(["run", "--wall-clock"])
         .arg(&tree)
         .stdout(std::process::Stdio::null())
