@@ -32,6 +32,9 @@ fn earlier_modules_never_use_later_ones() {
         ("runtime", &["file", "host", "transport", "session"]),
         ("host", &["transport", "session", "file"]),
     ];
+    // The RON reader (with spans) lives among the tree files but depends on nothing: the host
+    // reads driver configs with it.
+    let shared = ["crate::file::syntax", "crate::file::source"];
     let mut found = Vec::new();
     for (module, later) in rules {
         for (file, text) in sources(&src.join(module)) {
@@ -46,7 +49,9 @@ fn earlier_modules_never_use_later_ones() {
                         .split("crate::{")
                         .skip(1)
                         .any(|g| g.split([',', '}', ' ', ':']).any(|name| name == *l));
-                    if line.contains(&format!("crate::{l}")) || grouped {
+                    let direct = line.contains(&format!("crate::{l}"))
+                        && !shared.iter().any(|s| line.contains(s));
+                    if direct || grouped {
                         found.push(format!(
                             "{file}:{}: {module} uses {l}: {}",
                             n + 1,

@@ -92,26 +92,9 @@ fn tendon_args(line: &str) -> Option<Vec<String>> {
                     .strip_prefix("-- ")?,
             )
         })?;
-    // Shell quoting as README uses it: '...' and "..." hold spaces.
-    let mut args = Vec::new();
-    let mut word = String::new();
-    let mut quote = None;
-    for c in rest.chars() {
-        match (quote, c) {
-            (None, '\'' | '"') => quote = Some(c),
-            (Some(q), c) if c == q => quote = None,
-            (None, ' ') => {
-                if !word.is_empty() {
-                    args.push(std::mem::take(&mut word));
-                }
-            }
-            _ => word.push(c),
-        }
-    }
-    if !word.is_empty() {
-        args.push(word);
-    }
-    Some(args)
+    // Split as a shell would (trycmd does the same); prose around a command may hold an
+    // unbalanced quote, and is then split on spaces.
+    Some(shlex::split(rest).unwrap_or_else(|| rest.split_whitespace().map(String::from).collect()))
 }
 
 /// Every command line README shows: block lines (a synopsis line's indented continuation

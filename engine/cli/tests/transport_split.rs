@@ -89,6 +89,22 @@ fn host_of(rig: &Path, endpoint: &str) -> Proc {
     Proc(child)
 }
 
+/// `tendon run TREE` against the host at `ep`, to its end (`--max-age 0.2`: see [`host`]).
+fn run_against(tree: &str, ep: &str) -> std::process::Output {
+    tendon()
+        .args([
+            "run",
+            tree,
+            "--wall-clock",
+            "--connect",
+            ep,
+            "--max-age",
+            "0.2",
+        ])
+        .output()
+        .unwrap()
+}
+
 fn report(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -384,10 +400,7 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
         "{listing}"
     );
     // Latched: a new run may not command the rig either, until `tendon reset`.
-    let refused = tendon()
-        .args(["run", MOVE, "--wall-clock", "--connect", &ep])
-        .output()
-        .unwrap();
+    let refused = run_against(MOVE, &ep);
     let why = String::from_utf8_lossy(&refused.stdout);
     assert!(!refused.status.success(), "{why}");
     assert!(
@@ -405,18 +418,7 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
             && said.contains("operator test"),
         "{said}"
     );
-    let again = tendon()
-        .args([
-            "run",
-            MOVE,
-            "--wall-clock",
-            "--connect",
-            &ep,
-            "--max-age",
-            "0.2",
-        ])
-        .output()
-        .unwrap();
+    let again = run_against(MOVE, &ep);
     assert!(
         again.status.success(),
         "a run after the reset: {}",
@@ -659,18 +661,7 @@ fn the_host_refuses_a_command_outside_the_envelope_across_processes_and_the_arm_
     let ep = free_endpoint();
     let _host = host(&ep);
     let before = arm_state(&ep);
-    let out = tendon()
-        .args([
-            "run",
-            OUT_OF_BOX,
-            "--wall-clock",
-            "--connect",
-            &ep,
-            "--max-age",
-            "0.2",
-        ])
-        .output()
-        .unwrap();
+    let out = run_against(OUT_OF_BOX, &ep);
     let said = String::from_utf8_lossy(&out.stdout);
     assert!(!out.status.success(), "{said}");
     assert!(

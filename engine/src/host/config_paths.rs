@@ -7,12 +7,15 @@
 //! rewrites those fields' relative strings to paths joined to the rig file's directory before
 //! the driver opens; the driver still receives a plain string and checks its config as before.
 //!
-//! Why by hand: the config is raw RON text checked by the plugin, and parsing it into a
-//! `ron::Value` and printing it again would lose struct syntax and the positions that config
-//! errors are reported at. This scans the config's outermost struct for the named fields and
-//! replaces their string literals, touching nothing else.
+//! The config is raw RON text checked by the plugin; printing a parsed `ron::Value` again
+//! would lose struct syntax and the positions config errors are reported at. So the config
+//! is read with the tree files' own RON parser ([`crate::file::syntax`], which keeps spans),
+//! and only the string literals of the named fields are replaced in the text.
 
 use std::path::Path;
+
+use crate::file::source::FileId;
+use crate::file::syntax::{self, Ast, AstKind, Field};
 
 /// The top-level fields of `schema` whose type is `Path`.
 pub fn path_fields(schema: &str) -> Vec<String> {
@@ -43,137 +46,52 @@ pub fn path_fields(schema: &str) -> Vec<String> {
     fields
 }
 
-/// `config` with the string value of each of `fields` in its outermost struct joined to
-/// `base` when it is a relative path. Anything else (absolute paths, other fields, nested
-/// structs, text that is not RON) is returned as it was: the driver's own check reports it.
+/// `config` with the string value of each of `fields` in its outermost struct (a string, or
+/// `Some` of one) joined to `base` when it is a relative path. Anything else (absolute paths,
+/// other fields, nested structs, strings with escapes, text that is not RON) is returned as
+/// it was: the driver's own check reports it.
 pub fn resolve(config: &str, fields: &[String], base: &Path) -> String {
-    if fields.is_empty() {
+    if fields.is_empty() || base.as_os_str().is_empty() {
         return config.to_string();
     }
-    let mut out = String::with_capacity(config.len());
-    let mut depth = 0usize;
-    let mut rest = config;
-    while let Some(c) = rest.chars().next() {
-        // Text that is not code is copied as it is: strings, raw strings, chars, comments.
-        if let Some(skipped) = skip_literal_or_comment(rest) {
-            out.push_str(&rest[..skipped]);
-            rest = &rest[skipped..];
-            continue;
-        }
-        match c {
-            '(' | '[' | '{' => depth += 1,
-            ')' | ']' | '}' => depth = depth.saturating_sub(1),
-            c if depth == 1 && (c.is_alphabetic() || c == '_') => {
-                let end = rest
-                    .find(|c: char| !(c.is_alphanumeric() || c == '_'))
-                    .unwrap_or(rest.len());
-                let (name, after) = rest.split_at(end);
-                out.push_str(name);
-                rest = after;
-                if fields.iter().any(|f| f == name) {
-                    rest = resolve_value(rest, base, &mut out);
-                }
-                continue;
-            }
-            _ => {}
-        }
-        out.push(c);
-        rest = &rest[c.len_utf8()..];
+    let Ok(Ast {
+        kind: AstKind::Struct { fields: top, .. },
+        ..
+    }) = syntax::parse(FileId(0), config)
+    else {
+        return config.to_string();
+    };
+    let mut edits: Vec<(std::ops::Range<usize>, String)> = top
+        .iter()
+        .filter_map(|f| match f {
+            Field::Named { name, value, .. } if fields.contains(name) => path_literal(value),
+            _ => None,
+        })
+        // Plain strings only: a path written with escapes is left for the driver as written.
+        .filter(|(at, text)| Path::new(text).is_relative() && !config[at.clone()].contains('\\'))
+        .map(|(at, text)| (at, format!("{:?}", base.join(text).to_string_lossy())))
+        .collect();
+    edits.sort_by_key(|(at, _)| std::cmp::Reverse(at.start));
+    let mut out = config.to_string();
+    for (at, literal) in edits {
+        out.replace_range(at, &literal);
     }
     out
 }
 
-/// After a field's name: copies `: "value"` to `out` with the value resolved, and returns
-/// the text after it (or after whatever was there instead, copied as it was).
-fn resolve_value<'a>(rest: &'a str, base: &Path, out: &mut String) -> &'a str {
-    let after_colon = rest.trim_start().strip_prefix(':');
-    let Some(value) = after_colon.map(str::trim_start) else {
-        return rest;
-    };
-    // `Some("...")`, for an optional path written with its `Some`.
-    let (value, close) = match value.strip_prefix("Some(") {
-        Some(inner) => (inner.trim_start(), ")"),
-        None => (value, ""),
-    };
-    let Some(unquoted) = value.strip_prefix('"') else {
-        return rest;
-    };
-    let (literal, after) = split_string(value);
-    if literal.len() < 2 || !literal.ends_with('"') || !after.trim_start().starts_with(close) {
-        return rest;
+/// Where a path's string literal is in the text, and its value: `"..."` or `Some("...")`.
+fn path_literal(value: &Ast) -> Option<(std::ops::Range<usize>, &str)> {
+    match &value.kind {
+        AstKind::Str(text) => Some((value.span.start as usize..value.span.end as usize, text)),
+        AstKind::Struct {
+            name: Some((name, _)),
+            fields,
+        } if name == "Some" => match fields.as_slice() {
+            [Field::Positional(inner)] => path_literal(inner),
+            _ => None,
+        },
+        _ => None,
     }
-    // Plain strings only: a path with escapes is left for the driver as written.
-    let text = &unquoted[..literal.len() - 2];
-    if text.contains('\\') {
-        return rest;
-    }
-    out.push_str(&rest[..rest.len() - value.len()]);
-    let path = Path::new(text);
-    if path.is_relative() && !base.as_os_str().is_empty() {
-        let joined = base.join(path);
-        out.push_str(&format!("{:?}", joined.to_string_lossy()));
-    } else {
-        out.push_str(literal);
-    }
-    // Past `Some(...)`'s parenthesis too: its opening one was copied with the prefix, so the
-    // scanner's depth must not see the closing one alone.
-    match after.find(close) {
-        Some(at) if !close.is_empty() => {
-            let end = at + close.len();
-            out.push_str(&after[..end]);
-            &after[end..]
-        }
-        _ => after,
-    }
-}
-
-/// The length of the string, raw string, char literal or comment `text` starts with.
-fn skip_literal_or_comment(text: &str) -> Option<usize> {
-    if text.starts_with('"') {
-        return Some(split_string(text).0.len());
-    }
-    if let Some(rest) = text.strip_prefix("//") {
-        return Some(2 + rest.find('\n').unwrap_or(rest.len()));
-    }
-    if let Some(rest) = text.strip_prefix("/*") {
-        return Some(rest.find("*/").map_or(text.len(), |end| 2 + end + 2));
-    }
-    if let Some(rest) = text.strip_prefix('r') {
-        let hashes = rest.len() - rest.trim_start_matches('#').len();
-        if rest[hashes..].starts_with('"') {
-            let close = format!("\"{}", "#".repeat(hashes));
-            let body = &rest[hashes + 1..];
-            return Some(
-                body.find(&close)
-                    .map_or(text.len(), |end| 1 + hashes + 1 + end + close.len()),
-            );
-        }
-    }
-    if let Some(rest) = text.strip_prefix('\'') {
-        // 'c' or '\c' (the escape's second char may be multi-byte).
-        let mut chars = rest.char_indices();
-        let end = match chars.next() {
-            Some((_, '\\')) => chars.nth(1).filter(|(_, c)| *c == '\''),
-            Some(_) => chars.next().filter(|(_, c)| *c == '\''),
-            None => None,
-        };
-        return end.map(|(i, _)| 1 + i + 1);
-    }
-    None
-}
-
-/// Splits a string literal (from its opening quote to its closing one, escapes honoured) off
-/// the front of `text`; an unterminated literal is the whole text.
-fn split_string(text: &str) -> (&str, &str) {
-    let mut escaped = false;
-    for (i, c) in text.char_indices().skip(1) {
-        match c {
-            '\\' if !escaped => escaped = true,
-            '"' if !escaped => return text.split_at(i + 1),
-            _ => escaped = false,
-        }
-    }
-    (text, "")
 }
 
 #[cfg(test)]

@@ -297,6 +297,15 @@ pub(crate) fn register(r: &mut Registry) {
             boxed(Decorator::new(k, one(a.children)))
         })
     };
+    // A count of runs, as Retry and Repeat take it.
+    let runs_port = |name| {
+        PortSpec::input(
+            name,
+            Type::Int,
+            "runs in all, -1 for no limit (a literal or a key)",
+        )
+        .with_range(-1.0, f64::INFINITY)
+    };
     // Decorators with a count or a duration: a literal or a blackboard key (as in BT.CPP).
     let counted = |name, doc, kind: Kind, port: &'static str| {
         NodeKind::new(name, Deco, C::One, doc, move |a| {
@@ -329,7 +338,7 @@ pub(crate) fn register(r: &mut Registry) {
             Kind::Retry,
             "attempts",
         )
-        .port(PortSpec::input("attempts", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
+        .port(runs_port("attempts"))
         .port_alias("num_attempts", "attempts", 1.0),
     );
     r.alias("RetryUntilSuccessful", "Retry");
@@ -340,7 +349,7 @@ pub(crate) fn register(r: &mut Registry) {
             Kind::Repeat,
             "cycles",
         )
-        .port(PortSpec::input("cycles", Type::Int, "runs in all, -1 for no limit (a literal or a key)").with_range(-1.0, f64::INFINITY))
+        .port(runs_port("cycles"))
         .port_alias("num_cycles", "cycles", 1.0),
     );
     r.register(deco(
