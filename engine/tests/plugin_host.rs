@@ -345,7 +345,7 @@ fn refuses_a_shared_library_without_the_entry_point() {
     assert!(
         message.contains(
             "is a shared library but not a tendon plugin: it has no entry point \
-             `tendon_plugin_declaration_v2`"
+             `tendon_plugin_declaration_v3`"
         ),
         "{message}"
     );
@@ -358,7 +358,7 @@ fn refuses_a_plugin_of_another_abi_version() {
     let message = start_err(&rig, &search_in(&artifacts().broken)).to_string();
     assert!(
         message.contains("uses plugin ABI version 99")
-            && message.contains("this tendon speaks ABI version 2"),
+            && message.contains("this tendon speaks ABI version 3"),
         "{message}"
     );
 }
@@ -674,11 +674,179 @@ fn a_driver_that_blocks_forever_faults_its_device_and_the_host_keeps_running() {
         "watchdog: (call_timeout_s: 0.5),",
         nothing,
     );
-    assert_eq!(
-        message,
-        "driver `hanging-hand` did not return from read within 0.5 s (call_timeout_s); its I/O \
-         thread is abandoned"
+    assert!(
+        message.starts_with(
+            "driver `hanging-hand` did not return from read within 0.5 s (call_timeout_s); its \
+             I/O thread is abandoned"
+        ),
+        "{message}"
     );
+}
+
+// ---- Hung drivers: the emergency stop ----------------------------------------------------
+
+/// Hangs `hanging-hand` in read with emergency stop `emergency` and returns its fault message
+/// once the host has added what became of the emergency stop.
+fn hung_with_emergency(test: &str, emergency: &str, watchdog: &str) -> String {
+    let dir = scratch(test);
+    let config = format!("(healthy_reads: 3, emergency: {emergency})");
+    let rig = rig(&dir, &faulty("faulty", "hanging-hand", &config, watchdog));
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let outcome = || match host.status("faulty") {
+        Some(DeviceStatus::Faulted(message)) if message.contains("abandoned; ") => Some(message),
+        _ => None,
+    };
+    assert!(
+        eventually(PATIENCE, || outcome().is_some()),
+        "no emergency-stop outcome: {:?}",
+        host.status("faulty")
+    );
+    outcome().unwrap()
+}
+
+#[test]
+fn a_hung_driver_is_halted_through_its_emergency_stop_and_its_rest_confirmed() {
+    let message = hung_with_emergency("estop-stops", "stops", "watchdog: (call_timeout_s: 0.3),");
+    let (_, after) = message
+        .split_once("emergency stop: halted, and at rest ")
+        .unwrap_or_else(|| panic!("{message}"));
+    // The driver reports rest 50 ms after its halt: the host waited for that, not less.
+    let seconds: f64 = after.split(' ').next().unwrap().parse().unwrap();
+    assert!(seconds >= 0.05, "at rest after {seconds} s: {message}");
+}
+
+#[test]
+fn a_hung_driver_whose_device_keeps_moving_is_reported_after_the_rest_timeout() {
+    let message = hung_with_emergency(
+        "estop-moving",
+        "keeps_moving",
+        "watchdog: (call_timeout_s: 0.3, rest_timeout_s: 0.2),",
+    );
+    assert!(
+        message.contains("emergency stop: halted, but the device was still moving")
+            && message.contains("(rest_timeout_s 0.2); use the hardware e-stop"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_hung_driver_without_an_emergency_stop_or_whose_stop_hangs_too_says_so() {
+    let none = hung_with_emergency("estop-none", "none", "watchdog: (call_timeout_s: 0.3),");
+    assert!(
+        none.ends_with(
+            "the driver has no emergency stop: motion may continue until the device's own \
+             protections stop it; use the hardware e-stop"
+        ),
+        "{none}"
+    );
+    let hangs = hung_with_emergency("estop-hangs", "hangs", "watchdog: (call_timeout_s: 0.3),");
+    assert!(
+        hangs.contains("its emergency stop did not return within 0.3 s (call_timeout_s) either"),
+        "{hangs}"
+    );
+    let blind = hung_with_emergency(
+        "estop-blind",
+        "cannot_tell",
+        "watchdog: (call_timeout_s: 0.3),",
+    );
+    assert!(
+        blind.contains("the driver cannot tell whether the device came to rest"),
+        "{blind}"
+    );
+}
+
+// ---- Transient refusals -------------------------------------------------------------------
+
+#[test]
+fn a_command_the_driver_refuses_fails_alone_and_the_device_stays_healthy() {
+    let dir = scratch("rejects");
+    let rig = rig(
+        &dir,
+        &faulty(
+            "faulty",
+            "rejecting-hand",
+            "(healthy_reads: 0, misbehave_in: write)",
+            "",
+        ),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    let (tx, rx) = std::sync::mpsc::channel();
+    host.send_then(
+        "faulty",
+        grip(0.5, 0.5, 0.5),
+        Some(Box::new(move |reason| {
+            let _ = tx.send(reason);
+        })),
+    )
+    .unwrap();
+    let reason = rx.recv_timeout(PATIENCE).expect("the refusal is reported");
+    assert_eq!(
+        reason,
+        "driver `rejecting-hand` refused the command: the hand is not activated (simulated): \
+         send activation first"
+    );
+    // Not a fault: the device keeps reading and still takes commands.
+    assert_eq!(host.status("faulty"), Some(DeviceStatus::Running));
+    let seen = host.latest_state("faulty").unwrap().sequence;
+    assert!(eventually(PATIENCE, || {
+        host.latest_state("faulty").unwrap().sequence > seen + 3
+    }));
+    host.send("faulty", DeviceCommand::Hand(HandCommand::Stop))
+        .unwrap();
+    assert_eq!(host.status("faulty"), Some(DeviceStatus::Running));
+}
+
+#[test]
+fn a_refusal_by_the_driver_reaches_the_tree_as_a_rejection_of_that_command() {
+    use std::sync::{Arc, atomic::AtomicBool};
+    use tendon::transport::{self, BridgeOptions, HostBridge, TreeOptions, TreeTransport};
+    let dir = scratch("rejects-transport");
+    let rig = rig(
+        &dir,
+        &faulty(
+            "faulty",
+            "rejecting-hand",
+            "(healthy_reads: 0, misbehave_in: write)",
+            "",
+        ),
+    );
+    let session = transport::session::open(&transport::session::SessionOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
+    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Test",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let hand = tree.hand("faulty").unwrap();
+    let id = hand
+        .move_to(JointTargets {
+            positions: vec![0.5],
+            velocities: vec![0.5],
+            efforts: vec![0.5],
+        })
+        .unwrap();
+    assert!(
+        eventually(PATIENCE, || matches!(hand.link().ack(id), Some(Err(_)))),
+        "the refusal supersedes the acceptance: {:?}",
+        hand.link().ack(id)
+    );
+    let err = hand.link().ack(id).unwrap().unwrap_err().to_string();
+    assert!(
+        err.contains("refused the command: the hand is not activated"),
+        "{err}"
+    );
+    assert!(hand.link().check().is_ok(), "the device is not faulted");
+    drop(hand);
+    tree.finish();
+    drop(tree);
+    drop(bridge.close());
+    transport::session::close(&session);
 }
 
 #[test]

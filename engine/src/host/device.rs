@@ -22,7 +22,7 @@ use crossbeam_channel::{Receiver, Sender};
 use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
 
 use super::{
-    driver::{CallFailure, DriverInstance},
+    driver::{CallFailure, DriverInstance, EmergencyLine},
     envelope::SafetyEnvelope,
     loader::DriverInfo,
     rig::DeviceSpec,
@@ -36,6 +36,15 @@ pub struct StateSample {
     /// Counts readings from 1, so a consumer can tell a new one from the one it saw.
     pub sequence: u64,
     pub state: DeviceState,
+}
+
+/// Told why the driver refused a command it was given (see [`DeviceShared::post`]).
+pub type RefusalReply = Box<dyn FnOnce(String) + Send>;
+
+/// An accepted command waiting for the device's next cycle.
+struct Posted {
+    command: DeviceCommand,
+    on_refusal: Option<RefusalReply>,
 }
 
 /// Where a device is in its life.
@@ -109,7 +118,7 @@ pub(crate) struct DeviceShared {
     latest: Mutex<Option<StateSample>>,
     /// The newest accepted command not yet written: commands are setpoints, a newer one
     /// supersedes a pending one.
-    mailbox: Mutex<Option<DeviceCommand>>,
+    mailbox: Mutex<Option<Posted>>,
     last_command: Mutex<Option<Instant>>,
     /// For a device of a lock-step simulation: the simulated time its host has stepped
     /// (µs), shared by the simulation's devices; the watchdog then counts simulated time,
@@ -125,6 +134,9 @@ pub(crate) struct DeviceShared {
     call: Mutex<Option<(DriverCall, Instant)>>,
     /// Set by the supervisor when a call overran: the thread is given up on.
     abandoned: AtomicBool,
+    /// The driver's emergency stop, once it is open: what halts the device when its thread
+    /// is given up on (see [`super::hung_driver`]).
+    emergency: OnceLock<EmergencyLine>,
     /// The reason of every stop the watchdog made, oldest first.
     watchdog_stops: Mutex<Vec<String>>,
     /// Requests (commands and halts) accepted so far; incremented after the request is in
@@ -163,6 +175,7 @@ impl DeviceShared {
             description: Mutex::new(None),
             call: Mutex::new(None),
             abandoned: AtomicBool::new(false),
+            emergency: OnceLock::new(),
             watchdog_stops: Mutex::new(Vec::new()),
             requests: AtomicU64::new(0),
             served: AtomicU64::new(0),
@@ -202,9 +215,15 @@ impl DeviceShared {
         lock(&self.envelope).check(command)
     }
 
-    /// Queues a command that has passed the envelope, and feeds the watchdog.
-    pub fn post(&self, command: DeviceCommand) {
-        *lock(&self.mailbox) = Some(command);
+    /// Queues a command that has passed the envelope, and feeds the watchdog. If the driver
+    /// refuses it ([`CallFailure::Rejected`]), `on_refusal` gets the reason, on the device's
+    /// thread, before the cycle's reading is published. A command superseded before it
+    /// reaches the driver gets no answer.
+    pub fn post(&self, command: DeviceCommand, on_refusal: Option<RefusalReply>) {
+        *lock(&self.mailbox) = Some(Posted {
+            command,
+            on_refusal,
+        });
         *lock(&self.last_command) = Some(Instant::now());
         if let Some(clock) = self.sim_clock.get() {
             self.last_command_sim
@@ -309,6 +328,19 @@ impl DeviceShared {
         let _ = self.wake_tx.try_send(());
     }
 
+    /// Adds `note` to a faulted device's message (what became of its emergency stop).
+    pub fn amend_fault(&self, note: &str) {
+        if let DeviceStatus::Faulted(message) = &mut *lock(&self.status) {
+            message.push_str("; ");
+            message.push_str(note);
+        }
+    }
+
+    /// The driver's emergency stop, once the driver is open.
+    pub(crate) fn emergency_line(&self) -> Option<EmergencyLine> {
+        self.emergency.get().copied()
+    }
+
     /// Faults the device; the first fault's message is kept.
     pub fn fault(&self, message: String) {
         let mut status = lock(&self.status);
@@ -375,6 +407,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     }) else {
         return;
     };
+    let _ = shared.emergency.set(driver.emergency_line());
     let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
         return io.fail_safe(driver);
     };
@@ -428,25 +461,38 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             command = CommandPhase::None;
             shared.restart_quiet_clock();
             shared.set_status(DeviceStatus::SafeStopped(reason));
-        } else if let Some(sent) = pending {
+        } else if let Some(Posted {
+            command: sent,
+            on_refusal,
+        }) = pending
+        {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.
             let done = if sent.is_stop() {
-                io.call(DriverCall::Stop, || driver.stop())
+                io.call(DriverCall::Stop, || driver.stop()).map(Ok)
             } else {
-                io.call(DriverCall::Write, || driver.write(&sent))
+                io.write(|| driver.write(&sent))
             };
-            if done.is_none() {
-                return io.fail_safe(driver);
-            }
-            tripped = false;
-            // After a stop the device must stay still: no grasp is held by a stop.
-            command = match sent.is_stop() {
-                true => CommandPhase::None,
-                false => CommandPhase::Sent { moved: false },
-            };
-            let mut status = lock(&shared.status);
-            if matches!(*status, DeviceStatus::SafeStopped(_)) {
-                *status = DeviceStatus::Running;
+            match done {
+                None => return io.fail_safe(driver),
+                // The device did not take the command: nothing about its motion changed.
+                Some(Err(reason)) => {
+                    tracing::warn!(device = %shared.spec.name, %reason, "command refused by the driver");
+                    if let Some(reply) = on_refusal {
+                        reply(reason);
+                    }
+                }
+                Some(Ok(())) => {
+                    tripped = false;
+                    // After a stop the device must stay still: no grasp is held by a stop.
+                    command = match sent.is_stop() {
+                        true => CommandPhase::None,
+                        false => CommandPhase::Sent { moved: false },
+                    };
+                    let mut status = lock(&shared.status);
+                    if matches!(*status, DeviceStatus::SafeStopped(_)) {
+                        *status = DeviceStatus::Running;
+                    }
+                }
             }
         }
         let Some(state) = io.call(DriverCall::Read, || driver.read()) else {
@@ -519,13 +565,25 @@ struct DeviceIo<'a> {
 }
 
 impl DeviceIo<'_> {
-    /// Runs `call`, turning a failure into a fault with the driver's message. `None` means
-    /// the loop must end: the call failed, or the supervisor gave up on this thread meanwhile.
-    fn call<T>(
+    /// Runs `write`: `Some(Err(reason))` when the driver refused the command (the device is
+    /// fine), otherwise as [`DeviceIo::call`].
+    fn write(&self, write: impl FnOnce() -> Result<(), CallFailure>) -> Option<Result<(), String>> {
+        match self.run(DriverCall::Write, write)? {
+            Err(CallFailure::Rejected(message)) => Some(Err(format!(
+                "driver `{}` refused the command: {message}",
+                self.driver_name
+            ))),
+            result => self.faulting(DriverCall::Write, result).map(Ok),
+        }
+    }
+
+    /// Runs `call`, recorded for the supervisor; `None` if the supervisor gave up on this
+    /// thread meanwhile.
+    fn run<T>(
         &self,
         which: DriverCall,
         call: impl FnOnce() -> Result<T, CallFailure>,
-    ) -> Option<T> {
+    ) -> Option<Result<T, CallFailure>> {
         *lock(&self.shared.call) = Some((which, Instant::now()));
         let result = call();
         *lock(&self.shared.call) = None;
@@ -535,6 +593,22 @@ impl DeviceIo<'_> {
             std::mem::forget(result);
             return None;
         }
+        Some(result)
+    }
+
+    /// Runs `call`, turning a failure into a fault with the driver's message. `None` means
+    /// the loop must end: the call failed, or the supervisor gave up on this thread meanwhile.
+    fn call<T>(
+        &self,
+        which: DriverCall,
+        call: impl FnOnce() -> Result<T, CallFailure>,
+    ) -> Option<T> {
+        let result = self.run(which, call)?;
+        self.faulting(which, result)
+    }
+
+    /// A call's result, its failure turned into a fault.
+    fn faulting<T>(&self, which: DriverCall, result: Result<T, CallFailure>) -> Option<T> {
         match result {
             Ok(value) => Some(value),
             Err(failure) => {
@@ -548,6 +622,9 @@ impl DeviceIo<'_> {
                     }
                     CallFailure::Protocol(message) => {
                         format!("driver `{name}` broke the plugin ABI in {which}: {message}")
+                    }
+                    CallFailure::Rejected(message) => {
+                        format!("driver `{name}` refused {which}: {message}")
                     }
                 });
                 None

@@ -19,6 +19,8 @@ pub enum CallFailure {
     Error(String),
     /// The driver panicked; the plugin's glue caught it.
     Panic(String),
+    /// `write` only: the driver refused this command; the device is otherwise healthy.
+    Rejected(String),
     /// The plugin broke the ABI contract (undecodable bytes, unknown status).
     Protocol(String),
 }
@@ -26,7 +28,9 @@ pub enum CallFailure {
 impl fmt::Display for CallFailure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CallFailure::Error(message) | CallFailure::Panic(message) => f.write_str(message),
+            CallFailure::Error(message)
+            | CallFailure::Panic(message)
+            | CallFailure::Rejected(message) => f.write_str(message),
             CallFailure::Protocol(message) => write!(f, "plugin broke the ABI: {message}"),
         }
     }
@@ -50,6 +54,7 @@ fn outcome(status: CallStatus, bytes: Vec<u8>) -> Result<Vec<u8>, CallFailure> {
         CallStatus::OK => Ok(bytes),
         CallStatus::ERROR => Err(CallFailure::Error(error())),
         CallStatus::PANIC => Err(CallFailure::Panic(error())),
+        CallStatus::REJECTED => Err(CallFailure::Rejected(error())),
         CallStatus(other) => Err(CallFailure::Protocol(format!(
             "unknown call status {other}"
         ))),
@@ -134,14 +139,16 @@ impl DriverInstance {
     }
 
     pub fn start(&mut self) -> Result<(), CallFailure> {
-        self.call(self.info.declaration.start).map(drop)
+        self.call_no_reject(self.info.declaration.start).map(drop)
     }
 
     pub fn read(&mut self) -> Result<DeviceState, CallFailure> {
-        let bytes = self.call(self.info.declaration.read)?;
+        let bytes = self.call_no_reject(self.info.declaration.read)?;
         codec::decode(&bytes).map_err(|e| CallFailure::Protocol(format!("undecodable state: {e}")))
     }
 
+    /// Writes a command; [`CallFailure::Rejected`] is the one failure that leaves the device
+    /// healthy.
     pub fn write(&mut self, command: &DeviceCommand) -> Result<(), CallFailure> {
         let bytes = codec::encode(command)
             .map_err(|e| CallFailure::Protocol(format!("unencodable command: {e}")))?;
@@ -152,12 +159,33 @@ impl DriverInstance {
         outcome(status, take(self.info, out)).map(drop)
     }
 
+    /// Every call but `write` may only succeed or fault: a rejection from one is a fault.
+    fn call_no_reject(
+        &mut self,
+        function: unsafe extern "C" fn(DriverHandle, *mut ByteBuffer) -> CallStatus,
+    ) -> Result<Vec<u8>, CallFailure> {
+        self.call(function).map_err(|failure| match failure {
+            CallFailure::Rejected(message) => CallFailure::Protocol(format!(
+                "a call other than write returned a rejection: {message}"
+            )),
+            other => other,
+        })
+    }
+
     pub fn stop(&mut self) -> Result<(), CallFailure> {
-        self.call(self.info.declaration.stop).map(drop)
+        self.call_no_reject(self.info.declaration.stop).map(drop)
+    }
+
+    /// The driver's emergency stop, for the host's other threads (see [`EmergencyLine`]).
+    pub fn emergency_line(&self) -> EmergencyLine {
+        EmergencyLine {
+            info: self.info,
+            handle: self.handle,
+        }
     }
 
     pub fn describe(&mut self) -> Result<DeviceDescription, CallFailure> {
-        let bytes = self.call(self.info.declaration.describe)?;
+        let bytes = self.call_no_reject(self.info.declaration.describe)?;
         codec::decode(&bytes)
             .map_err(|e| CallFailure::Protocol(format!("undecodable description: {e}")))
     }
@@ -171,5 +199,70 @@ impl Drop for DriverInstance {
         if let Err(failure) = outcome(status, take(self.info, out)) {
             tracing::warn!(driver = %self.info.name, %failure, "driver failed to close");
         }
+    }
+}
+
+/// A driver instance's emergency stop, usable from any thread while the instance's own thread
+/// is blocked in a call. It does not own the instance: the host uses it only for a device
+/// whose I/O thread it has given up on, and such an instance is never closed.
+#[derive(Clone, Copy)]
+pub struct EmergencyLine {
+    info: &'static DriverInfo,
+    handle: DriverHandle,
+}
+
+// Safety: the ABI allows `emergency_stop` and `at_rest` from any thread, concurrently with
+// the instance's other calls; the glue touches only the `Send + Sync` emergency stop.
+unsafe impl Send for EmergencyLine {}
+unsafe impl Sync for EmergencyLine {}
+
+/// How an emergency-stop call failed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EmergencyFailure {
+    /// The driver has no emergency stop.
+    Unsupported,
+    Failed(CallFailure),
+}
+
+impl EmergencyLine {
+    /// Calls one of the two emergency functions.
+    ///
+    /// # Safety
+    /// The instance must still be open (the host's contract: see the type's docs).
+    unsafe fn call(
+        &self,
+        function: unsafe extern "C" fn(DriverHandle, *mut ByteBuffer) -> CallStatus,
+    ) -> Result<Vec<u8>, EmergencyFailure> {
+        let mut out = ByteBuffer::EMPTY;
+        // Safety: a live handle (the caller's promise) and a valid output slot.
+        let status = unsafe { function(self.handle, &mut out) };
+        let bytes = take(self.info, out);
+        if status == CallStatus::UNSUPPORTED {
+            return Err(EmergencyFailure::Unsupported);
+        }
+        outcome(status, bytes).map_err(EmergencyFailure::Failed)
+    }
+
+    /// Halts the device without its I/O thread.
+    ///
+    /// # Safety
+    /// The instance must still be open.
+    pub unsafe fn halt(&self) -> Result<(), EmergencyFailure> {
+        // Safety: passed on from the caller.
+        unsafe { self.call(self.info.declaration.emergency_stop) }.map(drop)
+    }
+
+    /// Whether the device is at rest, as its emergency stop measures it.
+    ///
+    /// # Safety
+    /// The instance must still be open.
+    pub unsafe fn at_rest(&self) -> Result<Option<bool>, EmergencyFailure> {
+        // Safety: passed on from the caller.
+        let bytes = unsafe { self.call(self.info.declaration.at_rest) }?;
+        codec::decode(&bytes).map_err(|e| {
+            EmergencyFailure::Failed(CallFailure::Protocol(format!(
+                "undecodable at-rest answer: {e}"
+            )))
+        })
     }
 }

@@ -7,7 +7,8 @@
 //! [`super::device`]). A driver call that does not return within the device's
 //! `call_timeout_s` is found by the host's supervisor thread, which faults the device and gives
 //! up on its I/O thread: a thread cannot be killed, so it is left blocked in the plugin (the
-//! plugin stays loaded, so that is safe) and the host carries on without it.
+//! plugin stays loaded, so that is safe) and the host carries on without it; the device's
+//! motion is then stopped through the driver's emergency stop (see [`super::hung_driver`]).
 
 use std::{
     fmt,
@@ -22,9 +23,10 @@ use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind};
 
 use super::{
     config_paths,
-    device::{DeviceShared, DeviceStatus, StateSample, run_device},
+    device::{DeviceShared, DeviceStatus, RefusalReply, StateSample, run_device},
     driver::check_config,
     envelope::Violation,
+    hung_driver,
     loader::{DriverInfo, LoadError, Plugin, load_plugin},
     rig::Rig,
     search::{PluginSearch, library_file_name},
@@ -356,6 +358,17 @@ impl DriverHost {
     /// Checks `command` against the device's kind, status and safety envelope, then queues it
     /// for the device's next cycle (superseding a command still pending). Never blocks.
     pub fn send(&self, device: &str, command: DeviceCommand) -> Result<(), Rejected> {
+        self.send_then(device, command, None)
+    }
+
+    /// [`DriverHost::send`], and if the driver then refuses the command (a transient refusal,
+    /// not a fault), `on_refusal` gets its reason on the device's thread.
+    pub fn send_then(
+        &self,
+        device: &str,
+        command: DeviceCommand,
+        on_refusal: Option<RefusalReply>,
+    ) -> Result<(), Rejected> {
         let slot = self.slot(device).ok_or_else(|| Rejected::UnknownDevice {
             rig: self.rig.clone(),
             device: device.to_string(),
@@ -394,7 +407,7 @@ impl DriverHost {
                 device: device.to_string(),
                 violation,
             })?;
-        shared.post(command);
+        shared.post(command, on_refusal);
         Ok(())
     }
 
@@ -500,6 +513,17 @@ fn supervise(devices: Vec<Arc<DeviceShared>>, stop: Receiver<()>) {
                      I/O thread is abandoned",
                     device.spec.driver
                 ));
+                // The motion it was making must still end, without blocking this watch.
+                let hung = device.clone();
+                let spawned = std::thread::Builder::new()
+                    .name(format!("tendon-hung-{}", device.spec.name))
+                    .spawn(move || hung_driver::stop_hung_device(&hung));
+                if let Err(e) = spawned {
+                    device.amend_fault(&format!(
+                        "no thread could be started for its emergency stop ({e}): motion may \
+                         continue; use the hardware e-stop"
+                    ));
+                }
             }
         }
     }

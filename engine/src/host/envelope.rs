@@ -2,7 +2,7 @@
 //!
 //! A command is accepted only if every value in it is finite and within the device's limits:
 //! joint positions within their ranges, joint speeds within their maxima (speeds are
-//! magnitudes, ≥ 0), hand efforts within the grip-force limit, and Cartesian tool targets
+//! magnitudes, ≥ 0), hand efforts within the grip-force limit (see below), and Cartesian tool targets
 //! inside the workspace box at no more than the tool-speed limit. Anything the envelope cannot
 //! check is refused rather than passed through: a Cartesian command on an arm whose rig gives
 //! no workspace box is rejected. `Stop` is always accepted.
@@ -12,10 +12,20 @@
 //! driver's order (a rig naming other joints, or the same in another order, is refused), each
 //! range is the overlap of the two, each speed and effort the smaller. A rig can narrow what
 //! the hardware allows, never widen it.
+//!
+//! **Grip force.** The rig limits a hand by `max_grip_force_n`: the force (N) any finger may
+//! press with at its fingertip. Each joint's effort is in the unit its driver describes
+//! ([`EffortUnit`]): a force in N is compared as it is; a torque in N·m of a finger joint is
+//! first referred to the fingertip, over the finger's links from that joint outward, so
+//! 1.2 N·m on a BH8 finger joint with 0.07 m and 0.05 m links presses 10 N. A torque on a
+//! joint of no finger (a spread) grips nothing and is held to its driver's maximum only.
+//! Before the driver has described the hand, efforts are taken as newtons at the fingertip.
 
 use std::fmt;
 
-use tendon_plugin_api::{ArmCommand, DeviceCommand, DeviceDescription, HandCommand, JointTargets};
+use tendon_plugin_api::{
+    ArmCommand, DeviceCommand, DeviceDescription, EffortUnit, HandCommand, JointTargets,
+};
 
 use super::rig::Limits;
 
@@ -33,9 +43,34 @@ impl fmt::Display for Violation {
 #[derive(Debug, Clone)]
 pub struct SafetyEnvelope {
     limits: Limits,
-    /// The driver's largest effort per joint (N, or N·m for a revolute finger), where it
-    /// gives one.
-    max_efforts: Vec<Option<f64>>,
+    /// What each joint's effort is, from the driver's description (empty before it).
+    efforts: Vec<JointEffort>,
+}
+
+/// How the envelope reads one joint's effort.
+#[derive(Debug, Clone, PartialEq)]
+struct JointEffort {
+    unit: EffortUnit,
+    /// The driver's largest effort, in `unit`, where it gives one.
+    driver_max: Option<f64>,
+    /// For a torque: the lever (m) from the joint to its finger's tip; `None` for a joint of
+    /// no finger. For a force: unused.
+    lever_m: Option<f64>,
+    /// Whether the joint moves a finger (its effort grips).
+    grips: bool,
+}
+
+/// The lever from joint `joint` to the tip of each finger it moves: the finger's links from
+/// that joint outward (the shortest, over the fingers it drives); `None` if no finger lists it.
+fn lever_of(description: &DeviceDescription, joint: usize) -> Option<f64> {
+    description
+        .fingers
+        .iter()
+        .filter_map(|finger| {
+            let at = finger.joints.iter().position(|&j| j == joint)?;
+            Some(finger.link_lengths_m.iter().skip(at).sum::<f64>())
+        })
+        .min_by(f64::total_cmp)
 }
 
 fn violation(message: String) -> Result<(), Violation> {
@@ -46,7 +81,7 @@ impl SafetyEnvelope {
     pub fn new(limits: Limits) -> SafetyEnvelope {
         SafetyEnvelope {
             limits,
-            max_efforts: Vec::new(),
+            efforts: Vec::new(),
         }
     }
 
@@ -65,8 +100,13 @@ impl SafetyEnvelope {
             ));
         }
         let mut narrowed = limits.clone();
-        let mut max_efforts = Vec::with_capacity(driver.len());
-        for (joint, own) in narrowed.joints.iter_mut().zip(&description.joints) {
+        let mut efforts = Vec::with_capacity(driver.len());
+        for (i, (joint, own)) in narrowed
+            .joints
+            .iter_mut()
+            .zip(&description.joints)
+            .enumerate()
+        {
             let (min, max) = (
                 joint.min.max(own.min_position),
                 joint.max.min(own.max_position),
@@ -82,13 +122,20 @@ impl SafetyEnvelope {
             if own.max_velocity.is_finite() && own.max_velocity > 0.0 {
                 joint.max_speed = joint.max_speed.min(own.max_velocity);
             }
-            max_efforts.push(
-                (own.max_effort.is_finite() && own.max_effort > 0.0).then_some(own.max_effort),
-            );
+            let in_finger = description.fingers.iter().any(|f| f.joints.contains(&i));
+            efforts.push(JointEffort {
+                unit: own.effort_unit,
+                driver_max: (own.max_effort.is_finite() && own.max_effort > 0.0)
+                    .then_some(own.max_effort),
+                lever_m: lever_of(description, i),
+                // A force on a joint of no finger is a jaw's (a parallel gripper described
+                // without fingers): it grips.
+                grips: in_finger || own.effort_unit == EffortUnit::Newton,
+            });
         }
         Ok(SafetyEnvelope {
             limits: narrowed,
-            max_efforts,
+            efforts,
         })
     }
 
@@ -117,26 +164,56 @@ impl SafetyEnvelope {
         let Some(max_force) = self.limits.max_grip_force_n else {
             return violation("the rig gives this hand no max_grip_force_n".to_string());
         };
+        const UNDESCRIBED: JointEffort = JointEffort {
+            unit: EffortUnit::Newton,
+            driver_max: None,
+            lever_m: None,
+            grips: true,
+        };
         for (i, (joint, &effort)) in self.limits.joints.iter().zip(&targets.efforts).enumerate() {
+            let how = self.efforts.get(i).unwrap_or(&UNDESCRIBED);
+            let unit = how.unit.symbol();
             if !(effort.is_finite() && effort >= 0.0) {
                 return violation(format!(
-                    "joint `{}` effort {effort} must be a finite force ≥ 0",
+                    "joint `{}` effort {effort} must be finite and ≥ 0 ({unit})",
                     joint.name
                 ));
             }
-            if effort > max_force {
-                return violation(format!(
-                    "joint `{}` grip force {effort} N exceeds the limit {max_force} N",
-                    joint.name
-                ));
-            }
-            if let Some(Some(own)) = self.max_efforts.get(i)
-                && effort > *own
+            if let Some(own) = how.driver_max
+                && effort > own
             {
                 return violation(format!(
-                    "joint `{}` effort {effort} exceeds the {own} its driver allows",
+                    "joint `{}` effort {effort} {unit} exceeds the {own} {unit} its driver allows",
                     joint.name
                 ));
+            }
+            if !how.grips || effort == 0.0 {
+                continue;
+            }
+            let at_tip = match (how.unit, how.lever_m) {
+                (EffortUnit::Newton, _) => effort,
+                (EffortUnit::NewtonMetre, Some(lever)) if lever > 0.0 => effort / lever,
+                (EffortUnit::NewtonMetre, _) => {
+                    return violation(format!(
+                        "joint `{}` effort {effort} N·m cannot be referred to a fingertip: its \
+                         driver gives no finger links beyond the joint",
+                        joint.name
+                    ));
+                }
+            };
+            if at_tip > max_force {
+                return violation(match how.unit {
+                    EffortUnit::Newton => format!(
+                        "joint `{}` grip force {effort} N exceeds the limit {max_force} N",
+                        joint.name
+                    ),
+                    EffortUnit::NewtonMetre => format!(
+                        "joint `{}` effort {effort} N·m presses {at_tip:.1} N at the fingertip \
+                         ({:.3} m of finger beyond it), more than the limit {max_force} N",
+                        joint.name,
+                        how.lever_m.unwrap_or(0.0)
+                    ),
+                });
             }
         }
         Ok(())
@@ -370,6 +447,7 @@ mod tests {
                         max_position: max,
                         max_velocity: speed,
                         max_effort: effort,
+                        effort_unit: EffortUnit::Newton,
                     },
                 )
                 .collect(),
@@ -402,7 +480,9 @@ mod tests {
         assert!(
             reason(env.check(&grip_at(0.005, 0.1, 1.0))).contains("outside its range [0.01, 0.08]")
         );
-        assert!(reason(env.check(&grip_at(0.05, 0.1, 35.0))).contains("the 30 its driver allows"));
+        assert!(
+            reason(env.check(&grip_at(0.05, 0.1, 35.0))).contains("the 30 N its driver allows")
+        );
         // Under the rig's 40 N and the driver's limit both, a driver giving no effort (0)
         // leaves the rig's.
         let loose =
@@ -429,5 +509,70 @@ mod tests {
         ]);
         let disjoint = SafetyEnvelope::within(&rig, &apart).unwrap_err();
         assert!(disjoint.contains("do not overlap"), "{disjoint}");
+    }
+
+    /// A BH8-like finger: a revolute drive, torque in N·m, links of 0.07 m and 0.05 m, and a
+    /// spread joint that moves no finger.
+    fn torque_hand() -> DeviceDescription {
+        let mut d = described(&[("f1", 0.0, 2.4, 1.0, 5.0), ("spread", 0.0, 3.1, 1.0, 5.0)]);
+        for joint in &mut d.joints {
+            joint.effort_unit = EffortUnit::NewtonMetre;
+        }
+        d.fingers = vec![tendon_plugin_api::FingerGeometry {
+            name: "finger_1".into(),
+            joints: vec![0],
+            link_lengths_m: vec![0.07, 0.05],
+        }];
+        d
+    }
+
+    fn torque_grip(f1: f64, spread: f64) -> DeviceCommand {
+        DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![1.0, 0.5],
+            velocities: vec![0.5, 0.5],
+            efforts: vec![f1, spread],
+        }))
+    }
+
+    #[test]
+    fn a_finger_torque_is_limited_by_the_force_it_presses_at_the_fingertip() {
+        let mut rig = Limits {
+            joints: ["f1", "spread"]
+                .map(|name| JointLimit {
+                    name: name.into(),
+                    min: 0.0,
+                    max: 3.0,
+                    max_speed: 1.0,
+                })
+                .to_vec(),
+            workspace: None,
+            max_grip_force_n: Some(15.0),
+            max_tool_speed_m_s: None,
+        };
+        let env = SafetyEnvelope::within(&rig, &torque_hand()).unwrap();
+        // 1.2 N·m over 0.12 m of finger is 10 N at the tip: within 15 N, though 1.2 > 15 is
+        // not the comparison, and 1.9 N·m (15.8 N) is over it.
+        assert_eq!(env.check(&torque_grip(1.2, 0.0)), Ok(()));
+        assert_eq!(
+            reason(env.check(&torque_grip(1.9, 0.0))),
+            "joint `f1` effort 1.9 N·m presses 15.8 N at the fingertip (0.120 m of finger beyond \
+             it), more than the limit 15 N"
+        );
+        // The spread's torque grips nothing: only its driver's 5 N·m holds it.
+        assert_eq!(env.check(&torque_grip(1.0, 4.0)), Ok(()));
+        assert!(reason(env.check(&torque_grip(1.0, 6.0))).contains("the 5 N·m its driver allows"));
+        // A torque on a finger joint with no links beyond it cannot be checked: refused.
+        let mut stub = torque_hand();
+        stub.fingers[0].link_lengths_m.clear();
+        let err = reason(
+            SafetyEnvelope::within(&rig, &stub)
+                .unwrap()
+                .check(&torque_grip(1.0, 0.0)),
+        );
+        assert!(err.contains("cannot be referred to a fingertip"), "{err}");
+        // A zero grip needs no lever.
+        rig.max_grip_force_n = Some(1.0);
+        let env = SafetyEnvelope::within(&rig, &stub).unwrap();
+        assert_eq!(env.check(&torque_grip(0.0, 0.0)), Ok(()));
     }
 }

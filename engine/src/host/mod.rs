@@ -7,6 +7,7 @@
 //! - [`driver`]: a driver instance behind safe methods over the C ABI.
 //! - [`envelope`]: the safety envelope every command passes before a driver sees it.
 //! - [`device`]: one device's I/O loop and watchdog on its own thread.
+//! - [`hung_driver`]: halting a device whose driver call hangs, through its emergency stop.
 //! - [`driver_host`]: [`DriverHost`], the API the engine (and later the transport) uses.
 //! - [`sim_control`]: [`PluginSimulation`], a plugin's lock-step simulation control (`sim/reset`,
 //!   `sim/step`, `sim/truth`) for a rig of simulated devices.
@@ -19,6 +20,7 @@ pub mod driver;
 pub mod driver_host;
 pub mod emergency;
 pub mod envelope;
+pub(crate) mod hung_driver;
 pub mod loader;
 pub mod rig;
 pub mod search;

@@ -22,7 +22,8 @@
 //!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // arms, m
 //!                 max_tool_speed_m_s: 0.25,  // arms: Cartesian speed
 //!             ),
-//!             // optional, the defaults: also open_timeout_s: 10.0 and start_timeout_s: 30.0
+//!             // optional, the defaults: also open_timeout_s: 10.0, start_timeout_s: 30.0
+//!             // and rest_timeout_s: 2.0
 //!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0),
 //!             max_age_s: 0.05,               // optional: readings older than this are never used
 //!         ),
@@ -119,7 +120,8 @@ pub struct Limits {
     /// The box (m, arm base frame) the tool must stay in for Cartesian commands.
     #[serde(default)]
     pub workspace: Option<WorkspaceBox>,
-    /// Largest effort a hand command may ask of any joint (N).
+    /// Largest force (N) a hand command may ask any finger to press with at its fingertip;
+    /// a joint torque is referred to the fingertip first (see [`super::envelope`]).
     #[serde(default)]
     pub max_grip_force_n: Option<f64>,
     /// Fastest Cartesian tool speed (m/s).
@@ -165,6 +167,8 @@ pub struct WatchdogSettings {
     pub open_timeout_s: f64,
     /// The same for `start`, which may home the device (s).
     pub start_timeout_s: f64,
+    /// After a hung call, how long the device's emergency stop has to bring it to rest (s).
+    pub rest_timeout_s: f64,
 }
 
 impl Default for WatchdogSettings {
@@ -174,6 +178,7 @@ impl Default for WatchdogSettings {
             call_timeout_s: 1.0,
             open_timeout_s: 10.0,
             start_timeout_s: 30.0,
+            rest_timeout_s: 2.0,
         }
     }
 }
@@ -398,6 +403,7 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
         ("call_timeout_s", watchdog.call_timeout_s),
         ("open_timeout_s", watchdog.open_timeout_s),
         ("start_timeout_s", watchdog.start_timeout_s),
+        ("rest_timeout_s", watchdog.rest_timeout_s),
     ] {
         if !(value > 0.0 && value <= MAX_TIMEOUT_S) {
             return Err(format!(

@@ -45,7 +45,7 @@ use super::{
         ResetMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode, encode, unix_ns,
     },
 };
-use crate::host::{DeviceSpec, DeviceStatus, DriverHost, Rig};
+use crate::host::{DeviceSpec, DeviceStatus, DriverHost, Rig, device::RefusalReply};
 
 /// Why the bridge could not start.
 #[derive(Debug, thiserror::Error)]
@@ -305,13 +305,15 @@ impl HostBridge {
                 .map_err(z)?;
             state_publishers.push((device.clone(), state));
 
-            let ack: Publisher<'static> = session
-                .declare_publisher(keys.ack(&device))
-                .express(true)
-                .priority(Priority::InteractiveHigh)
-                .congestion_control(CongestionControl::Block)
-                .wait()
-                .map_err(z)?;
+            let ack: Arc<Publisher<'static>> = Arc::new(
+                session
+                    .declare_publisher(keys.ack(&device))
+                    .express(true)
+                    .priority(Priority::InteractiveHigh)
+                    .congestion_control(CongestionControl::Block)
+                    .wait()
+                    .map_err(z)?,
+            );
             let h = host.clone();
             let name = device.clone();
             let e = estop.clone();
@@ -329,12 +331,28 @@ impl HostBridge {
                         };
                         // The latch is held from admitting to posting: a press waits for it,
                         // so its halt comes after any command it let through.
+                        // A driver that refuses the command later, in the device's cycle,
+                        // gets a second ack for it: the rejection supersedes the acceptance.
+                        // It is put before that cycle's reading is published.
+                        let (origin, sequence) = (msg.origin, msg.sequence);
+                        let later = ack.clone();
+                        let device = name.clone();
+                        let on_refusal: RefusalReply = Box::new(move |reason| {
+                            let reply = AckMsg {
+                                origin,
+                                sequence,
+                                result: Err(reason),
+                            };
+                            if let Err(e) = later.put(encode(&reply)).wait() {
+                                tracing::warn!(%device, "cannot report a refused command: {e}");
+                            }
+                        });
                         let result = {
                             let mut latch = e.latch();
                             match latch.admit(&e.rig, msg.origin) {
                                 Err(refusal) => Err(refusal),
                                 Ok(()) => h
-                                    .send(&name, msg.command)
+                                    .send_then(&name, msg.command, Some(on_refusal))
                                     .map(|()| {
                                         // The device loop may be between taking its mailbox and
                                         // storing reading L+1: only L+2 on surely saw the command.

@@ -14,19 +14,23 @@ use std::ffi::{CStr, c_char, c_void};
 /// Version of the layout of [`PluginDeclaration`] and [`DriverDeclaration`] and of the calling
 /// conventions of their functions. Bump on any change to them. (The optional
 /// [`SimulationDeclaration`] has its own entry point and version.) 2: the declaration carries
-/// [`API_FINGERPRINT`] and the plugin's panic strategy.
-pub const ABI_VERSION: u32 = 2;
+/// [`API_FINGERPRINT`] and the plugin's panic strategy. 3: drivers have an emergency stop
+/// callable from any thread, and `write` may reject a command ([`CallStatus::REJECTED`]).
+pub const ABI_VERSION: u32 = 3;
 
 /// The exported symbol a plugin must provide: `extern "C" fn() -> *const PluginDeclaration`.
 /// The ABI version is in the name too, so an old host finds no symbol in a newer plugin.
-pub const ENTRY_POINT: &str = "tendon_plugin_declaration_v2";
+pub const ENTRY_POINT: &str = "tendon_plugin_declaration_v3";
 
 /// [`ENTRY_POINT`] nul-terminated, as `dlsym` wants it.
-pub const ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_declaration_v2\0";
+pub const ENTRY_POINT_SYMBOL: &[u8] = b"tendon_plugin_declaration_v3\0";
 
 /// The entry points of earlier ABI versions: the loader looks for them only to tell a user
 /// which ABI an old plugin speaks.
-pub const OLDER_ENTRY_POINT_SYMBOLS: &[(u32, &[u8])] = &[(1, b"tendon_plugin_declaration_v1\0")];
+pub const OLDER_ENTRY_POINT_SYMBOLS: &[(u32, &[u8])] = &[
+    (2, b"tendon_plugin_declaration_v2\0"),
+    (1, b"tendon_plugin_declaration_v1\0"),
+];
 
 /// A fingerprint of this crate's source, computed by its build script: host and plugin must
 /// have been built from the same source of the ABI and of every type crossing it.
@@ -149,6 +153,16 @@ pub struct DriverDeclaration {
     pub describe: unsafe extern "C" fn(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus,
     /// Destroys the instance; the handle is invalid afterwards.
     pub close: unsafe extern "C" fn(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus,
+    /// Halts the device without the driver's I/O thread
+    /// ([`EmergencyStop::halt`](crate::EmergencyStop::halt)). Unlike every function above, it
+    /// may be called from any thread while another call on the same instance is in progress
+    /// (never concurrently with `close`). [`CallStatus::UNSUPPORTED`] if the driver has none.
+    pub emergency_stop:
+        unsafe extern "C" fn(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus,
+    /// Whether the device is at rest, measured without the I/O thread
+    /// ([`EmergencyStop::at_rest`](crate::EmergencyStop::at_rest)); result: an
+    /// `Option<bool>`. Called as `emergency_stop` is.
+    pub at_rest: unsafe extern "C" fn(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus,
 }
 
 // Safety: as for `PluginDeclaration`: immutable pointers to static data and functions.
@@ -204,6 +218,11 @@ impl CallStatus {
     pub const ERROR: CallStatus = CallStatus(1);
     /// The driver panicked; the glue caught it and `out` holds the panic message.
     pub const PANIC: CallStatus = CallStatus(2);
+    /// `write` only: the driver refused this command and the device is otherwise healthy;
+    /// `out` holds the reason.
+    pub const REJECTED: CallStatus = CallStatus(3);
+    /// The driver has no such function (an emergency stop it does not provide).
+    pub const UNSUPPORTED: CallStatus = CallStatus(4);
 }
 
 /// Borrowed bytes passed from the host to the plugin for the duration of one call.

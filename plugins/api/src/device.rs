@@ -108,14 +108,42 @@ pub struct DeviceDescription {
     pub rates: Rates,
 }
 
-/// One joint and the hardware's own limits on it (SI units: rad or m, rad/s or m/s, N·m or N).
+/// One joint and the hardware's own limits on it (SI units: rad or m, rad/s or m/s; efforts in
+/// [`JointDescription::effort_unit`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointDescription {
     pub name: String,
     pub min_position: f64,
     pub max_position: f64,
     pub max_velocity: f64,
+    /// The largest effort the joint takes, in its `effort_unit`.
     pub max_effort: f64,
+    /// What the joint's efforts (commanded and measured) are.
+    pub effort_unit: EffortUnit,
+}
+
+/// The unit of a joint's efforts. A hand's grip-force limit is in newtons at the fingertip;
+/// the host refers a torque to the fingertip to check it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EffortUnit {
+    /// A force (N): a prismatic joint's, or a finger drive commanded by the force it presses
+    /// at its fingertip (Robotiq's force setting, a tendon's pull referred to the tip).
+    Newton,
+    /// A torque (N·m): a revolute joint's. For a finger joint, the force it presses at the
+    /// fingertip is the torque over the finger's links from that joint outward (the extended
+    /// finger's tip; a contact nearer the joint presses harder, as on every hand whose grip
+    /// is specified at the fingertip).
+    NewtonMetre,
+}
+
+impl EffortUnit {
+    /// The unit's symbol, for messages.
+    pub const fn symbol(self) -> &'static str {
+        match self {
+            EffortUnit::Newton => "N",
+            EffortUnit::NewtonMetre => "N·m",
+        }
+    }
 }
 
 /// A finger's kinematic chain: which joints move it and its link lengths (m), base first.

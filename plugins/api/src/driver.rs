@@ -1,7 +1,7 @@
 //! The driver trait a plugin author implements: safe Rust, no FFI in sight. The
 //! [`export_plugin!`](crate::export_plugin) macro turns implementations into the C ABI.
 
-use std::ffi::CStr;
+use std::{ffi::CStr, sync::Arc};
 
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 
@@ -16,9 +16,13 @@ use crate::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
 /// receives has already passed the rig's safety envelope.
 ///
 /// Any `Err` from `start`, `read` or `write` marks the device faulted with the error's message
-/// (a driver that reports a fault); a panic does the same. A call that does not return within
-/// the rig's call timeout marks the device faulted and its thread is abandoned — so return
-/// promptly, and do blocking I/O with timeouts.
+/// (a driver that reports a fault); a panic does the same. The one exception is a
+/// [`DriverError::rejected`] from `write`: the device refused that one command (a goal the
+/// controller cannot reach, a mode it is not in) and stays healthy; the leaf that sent it
+/// fails with the driver's reason. A call that does not return within the rig's call timeout
+/// marks the device faulted and its thread is abandoned; the host then halts the device
+/// through its [`EmergencyStop`], if it has one — so return promptly, and do blocking I/O with
+/// timeouts.
 pub trait Driver: Send + Sized + 'static {
     /// The name rigs use for this driver, e.g. `c"sim-gripper"`.
     const NAME: &'static CStr;
@@ -48,26 +52,68 @@ pub trait Driver: Send + Sized + 'static {
     fn stop(&mut self) -> Result<(), DriverError>;
     /// Describes the device: joints and their limits, geometry, sensor layouts, rates.
     fn describe(&self) -> DeviceDescription;
+    /// A way to halt the device from another thread while one of this driver's calls is
+    /// blocked (see [`EmergencyStop`]). Asked once, right after `open`. `None`, the default,
+    /// means there is none: a hung call then leaves the motion to the hardware's own
+    /// protections, and the host says so when it faults the device.
+    fn emergency_stop(&self) -> Option<Arc<dyn EmergencyStop>> {
+        None
+    }
 }
 
-/// An error a driver reports; its message is what the user sees on the faulted device.
+/// Halting a device without its driver's I/O thread, which may be blocked in a call: over a
+/// second connection (the UR dashboard's `stop`, a CAN broadcast to the pucks, a Modbus
+/// write on a fresh socket), or by cutting the command stream the controller times out on.
+/// The host calls these from its own threads, concurrently with whatever call is blocked, and
+/// only while the driver is open.
+pub trait EmergencyStop: Send + Sync + 'static {
+    /// Halts the device's motion. Returns promptly; idempotent.
+    fn halt(&self) -> Result<(), DriverError>;
+    /// Whether the device is at rest now, measured without the blocked call (e.g. the
+    /// controller's own joint speeds over the second connection); `None` if it cannot tell.
+    fn at_rest(&self) -> Result<Option<bool>, DriverError>;
+}
+
+/// An error a driver reports; its message is what the user sees on the faulted device, or,
+/// for a rejection, what the leaf that sent the command fails with.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, thiserror::Error)]
 #[error("{message}")]
 pub struct DriverError {
     pub message: String,
+    pub kind: ErrorKind,
+}
+
+/// What a driver's error means for its device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ErrorKind {
+    /// The device is faulted: it takes no more commands.
+    Fault,
+    /// `write` only: the device refused this one command and is otherwise fine. From any
+    /// other call it counts as a fault.
+    Rejected,
 }
 
 impl DriverError {
+    /// A fault: the device takes no more commands.
     pub fn new(message: impl Into<String>) -> Self {
         DriverError {
             message: message.into(),
+            kind: ErrorKind::Fault,
+        }
+    }
+
+    /// A refusal of the one command `write` was given; the device stays healthy.
+    pub fn rejected(message: impl Into<String>) -> Self {
+        DriverError {
+            message: message.into(),
+            kind: ErrorKind::Rejected,
         }
     }
 }
 
 impl From<String> for DriverError {
     fn from(message: String) -> Self {
-        DriverError { message }
+        DriverError::new(message)
     }
 }
 

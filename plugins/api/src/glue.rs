@@ -11,12 +11,13 @@ use std::{
     any::Any,
     ffi::{CStr, c_char},
     panic::{AssertUnwindSafe, catch_unwind},
+    sync::Arc,
 };
 
 use serde::Serialize;
 
 use crate::{
-    ConfigError, DeviceCommand, Driver, DriverError, Simulation,
+    ConfigError, DeviceCommand, Driver, DriverError, EmergencyStop, ErrorKind, Simulation,
     abi::{
         ByteBuffer, ByteSlice, CallStatus, DriverDeclaration, DriverHandle, PluginDeclaration,
         SIMULATION_ABI_VERSION, SimulationDeclaration,
@@ -39,6 +40,8 @@ impl DriverDeclaration {
             stop: stop::<D>,
             describe: describe::<D>,
             close: close::<D>,
+            emergency_stop: emergency_stop::<D>,
+            at_rest: at_rest::<D>,
         }
     }
 }
@@ -97,9 +100,17 @@ fn panic_message(payload: &(dyn Any + Send)) -> String {
 
 /// Runs `body` with every panic caught, and writes its outcome to `out`.
 fn guarded(out: *mut ByteBuffer, body: impl FnOnce() -> Outcome) -> CallStatus {
+    guarded_status(out, || body().map_err(|error| (CallStatus::ERROR, error)))
+}
+
+/// [`guarded`] for a body that picks its own failure status.
+fn guarded_status(
+    out: *mut ByteBuffer,
+    body: impl FnOnce() -> Result<Vec<u8>, (CallStatus, Vec<u8>)>,
+) -> CallStatus {
     let (status, bytes) = match catch_unwind(AssertUnwindSafe(body)) {
         Ok(Ok(result)) => (CallStatus::OK, result),
-        Ok(Err(error)) => (CallStatus::ERROR, error),
+        Ok(Err((status, error))) => (status, error),
         Err(payload) => {
             let message = panic_message(payload.as_ref());
             // The payload's own destructor could panic; do not let that escape either.
@@ -156,12 +167,25 @@ pub unsafe extern "C" fn open<D: Driver>(
     guarded(out, || {
         let config = parse::<D>(config)
             .map_err(|e| driver_error(DriverError::new(format!("config {e}"))))?;
-        let instance = D::open(config).map_err(driver_error)?;
+        let opened = D::open(config).map_err(driver_error)?;
+        let emergency = opened.emergency_stop();
+        let instance = Instance {
+            driver: opened,
+            emergency,
+        };
         let handle: DriverHandle = Box::into_raw(Box::new(instance)).cast();
         // Safety: the host passes a valid slot.
         unsafe { driver.write(handle) };
         Ok(Vec::new())
     })
+}
+
+/// What a driver handle points at: the driver and its emergency stop, asked for once at
+/// `open` and never changed. They are separate fields so that the emergency functions, which
+/// may run on another thread during a driver call, never touch the driver.
+struct Instance<D> {
+    driver: D,
+    emergency: Option<Arc<dyn EmergencyStop>>,
 }
 
 /// Runs `call` on the driver behind `handle`.
@@ -174,9 +198,35 @@ fn with_driver<D: Driver>(
         if handle.is_null() {
             return Err(driver_error(DriverError::new("null driver handle")));
         }
-        // Safety: the handle came from `open::<D>` and the host calls one function at a time.
-        let driver = unsafe { &mut *handle.cast::<D>() };
+        // Safety: the handle came from `open::<D>`, and the host makes the driver calls one
+        // at a time; the borrow covers the `driver` field only, never the `emergency` field
+        // another thread may be reading.
+        let driver = unsafe { &mut (*handle.cast::<Instance<D>>()).driver };
         call(driver)
+    })
+}
+
+/// Runs `call` on the emergency stop behind `handle`; `UNSUPPORTED` if there is none.
+fn with_emergency<D: Driver>(
+    handle: DriverHandle,
+    out: *mut ByteBuffer,
+    call: impl FnOnce(&dyn EmergencyStop) -> Outcome,
+) -> CallStatus {
+    guarded_status(out, || {
+        if handle.is_null() {
+            return Err((
+                CallStatus::ERROR,
+                driver_error(DriverError::new("null driver handle")),
+            ));
+        }
+        // Safety: the handle came from `open::<D>` and is not closed (the host's contract);
+        // `emergency` is never written after `open`, so a shared borrow of it is sound while
+        // another thread holds the `driver` field.
+        let emergency = unsafe { &(*handle.cast::<Instance<D>>()).emergency };
+        match emergency {
+            None => Err((CallStatus::UNSUPPORTED, Vec::new())),
+            Some(stop) => call(stop.as_ref()).map_err(|e| (CallStatus::ERROR, e)),
+        }
     })
 }
 
@@ -206,13 +256,21 @@ pub unsafe extern "C" fn write<D: Driver>(
     command: ByteSlice,
     out: *mut ByteBuffer,
 ) -> CallStatus {
-    with_driver::<D>(driver, out, |d| {
+    let mut rejected = false;
+    let status = with_driver::<D>(driver, out, |d| {
         // Safety: the host passes a slice valid for the call.
         let bytes = unsafe { command.as_bytes() };
         let command: DeviceCommand = codec::decode(bytes)
             .map_err(|e| driver_error(DriverError::new(format!("undecodable command: {e}"))))?;
-        d.write(&command).map(|()| Vec::new()).map_err(driver_error)
-    })
+        d.write(&command).map(|()| Vec::new()).map_err(|error| {
+            rejected = error.kind == ErrorKind::Rejected;
+            driver_error(error)
+        })
+    });
+    match status {
+        CallStatus::ERROR if rejected => CallStatus::REJECTED,
+        status => status,
+    }
 }
 
 /// # Safety
@@ -241,9 +299,34 @@ pub unsafe extern "C" fn close<D: Driver>(
     guarded(out, || {
         if !driver.is_null() {
             // Safety: the handle came from `Box::into_raw` in `open::<D>`.
-            drop(unsafe { Box::from_raw(driver.cast::<D>()) });
+            drop(unsafe { Box::from_raw(driver.cast::<Instance<D>>()) });
         }
         Ok(Vec::new())
+    })
+}
+
+/// # Safety
+/// `driver` must come from `open::<D>` and not be closed, now or during the call; `out` must
+/// be a valid slot. May run concurrently with any other call but `close`.
+pub unsafe extern "C" fn emergency_stop<D: Driver>(
+    driver: DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    with_emergency::<D>(driver, out, |stop| {
+        stop.halt().map(|()| Vec::new()).map_err(driver_error)
+    })
+}
+
+/// # Safety
+/// As [`emergency_stop`].
+pub unsafe extern "C" fn at_rest<D: Driver>(
+    driver: DriverHandle,
+    out: *mut ByteBuffer,
+) -> CallStatus {
+    with_emergency::<D>(driver, out, |stop| {
+        stop.at_rest()
+            .map(|rest| encoded(&rest))
+            .map_err(driver_error)
     })
 }
 
@@ -413,7 +496,7 @@ macro_rules! export_plugin {
     (name: $name:literal, drivers: [$($driver:ty),+ $(,)?] $(,)?) => {
         /// The tendon plugin entry point, generated by `tendon_plugin_api::export_plugin!`.
         #[unsafe(no_mangle)]
-        pub extern "C" fn tendon_plugin_declaration_v2() -> *const $crate::abi::PluginDeclaration {
+        pub extern "C" fn tendon_plugin_declaration_v3() -> *const $crate::abi::PluginDeclaration {
             static DRIVERS: &[$crate::abi::DriverDeclaration] =
                 &[$($crate::abi::DriverDeclaration::of::<$driver>()),+];
             static DECLARATION: $crate::abi::PluginDeclaration =

@@ -50,10 +50,10 @@ pub mod simulation;
 
 pub use config::{ConfigError, parse_config, ron_options};
 pub use device::{
-    CellLayout, DeviceDescription, DeviceKind, FingerGeometry, JointDescription, Rates,
+    CellLayout, DeviceDescription, DeviceKind, EffortUnit, FingerGeometry, JointDescription, Rates,
     SensorLayout, UnknownDeviceKind,
 };
-pub use driver::{Driver, DriverError};
+pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, HandCommand, HandState,
     JointStates, JointTargets, MotionCounts, ProximityReading, SensorArray, TactileFrame, Wrench,

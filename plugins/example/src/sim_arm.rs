@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde::Deserialize;
 use tendon_plugin_api::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DeviceState,
-    Driver, DriverError, JointDescription, JointStates, Rates,
+    Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates,
 };
 
 use crate::{ARRIVED, step_toward};
@@ -160,6 +160,7 @@ impl Driver for SimArm {
                     max_position: JOINT_RANGE,
                     max_velocity: JOINT_SPEED,
                     max_effort: 150.0,
+                    effort_unit: EffortUnit::NewtonMetre,
                 })
                 .collect(),
             fingers: Vec::new(),

@@ -5,8 +5,8 @@ use std::time::Instant;
 use serde::Deserialize;
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates, SensorArray,
-    SensorLayout,
+    EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
+    SensorArray, SensorLayout,
 };
 
 use crate::{ARRIVED, step_toward};
@@ -166,6 +166,7 @@ impl Driver for SimGripper {
                 max_position: self.config.max_aperture_m,
                 max_velocity: self.config.max_speed_m_s,
                 max_effort: self.config.max_force_n,
+                effort_unit: EffortUnit::Newton,
             }],
             fingers: vec![
                 FingerGeometry {

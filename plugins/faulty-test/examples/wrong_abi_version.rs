@@ -16,6 +16,6 @@ static DECLARATION: FutureDeclaration = FutureDeclaration {
 };
 
 #[unsafe(no_mangle)]
-pub extern "C" fn tendon_plugin_declaration_v2() -> *const FutureDeclaration {
+pub extern "C" fn tendon_plugin_declaration_v3() -> *const FutureDeclaration {
     &DECLARATION
 }

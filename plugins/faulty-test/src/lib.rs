@@ -7,7 +7,14 @@
 //!
 //! - `panicking-hand` panics (the glue must catch it on the plugin side);
 //! - `hanging-hand` never returns (the host must notice and abandon the thread);
-//! - `faulting-hand` returns a driver error, as a real driver does on a hardware fault.
+//! - `faulting-hand` returns a driver error, as a real driver does on a hardware fault;
+//! - `rejecting-hand` refuses the command (a transient [`DriverError::rejected`]) and stays
+//!   healthy.
+//!
+//! Each may have an emergency stop (config `emergency`, for the hanging hand's tests): `none`
+//! (the default), `stops` (halts, and reports rest 50 ms later), `keeps_moving` (halts, but
+//! reports motion for ever), `cannot_tell` (halts, and cannot measure rest) or `hangs` (the
+//! halt never returns either).
 //!
 //! And `slipping-hand` (config `(late_reads, move_reads, rest_reads, slip_reads)`), healthy but
 //! moving on its own: after each command it still reports rest for `late_reads` reads (as real
@@ -19,12 +26,16 @@
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
 
-use std::{ffi::CStr, time::Duration};
+use std::{
+    ffi::CStr,
+    sync::{Arc, Mutex},
+    time::{Duration, Instant},
+};
 
 use serde::Deserialize;
 use tendon_plugin_api::{
-    DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError, HandState,
-    JointDescription, JointStates, Rates,
+    DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError, EffortUnit,
+    EmergencyStop, HandState, JointDescription, JointStates, Rates,
 };
 
 /// Config of every faulty driver.
@@ -36,6 +47,52 @@ pub struct FaultyConfig {
     /// Which call misbehaves; `read` unless the config says otherwise.
     #[serde(default)]
     pub misbehave_in: Call,
+    /// What its emergency stop does; it has none unless the config says otherwise.
+    #[serde(default)]
+    pub emergency: Emergency,
+}
+
+/// The emergency stops a faulty driver can have (see the crate docs).
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Emergency {
+    #[default]
+    None,
+    Stops,
+    KeepsMoving,
+    CannotTell,
+    Hangs,
+}
+
+/// How long a `stops` emergency stop takes to bring the finger to rest.
+const COMES_TO_REST: Duration = Duration::from_millis(50);
+
+/// A faulty driver's emergency stop: when it halted, and what it then reports.
+struct FaultyStop {
+    mode: Emergency,
+    halted: Mutex<Option<Instant>>,
+}
+
+impl EmergencyStop for FaultyStop {
+    fn halt(&self) -> Result<(), DriverError> {
+        if self.mode == Emergency::Hangs {
+            loop {
+                std::thread::sleep(Duration::from_secs(3600));
+            }
+        }
+        let mut halted = self.halted.lock().unwrap_or_else(|p| p.into_inner());
+        halted.get_or_insert_with(Instant::now);
+        Ok(())
+    }
+
+    fn at_rest(&self) -> Result<Option<bool>, DriverError> {
+        let halted = *self.halted.lock().unwrap_or_else(|p| p.into_inner());
+        Ok(match self.mode {
+            Emergency::CannotTell => None,
+            Emergency::Stops => Some(halted.is_some_and(|at| at.elapsed() >= COMES_TO_REST)),
+            _ => Some(false),
+        })
+    }
 }
 
 /// The driver calls a faulty driver can misbehave in.
@@ -60,6 +117,7 @@ pub trait Misbehaviour {
 pub struct FaultyHand<M> {
     reads_left: u32,
     misbehave_in: Call,
+    emergency: Emergency,
     misbehaviour: std::marker::PhantomData<fn() -> M>,
 }
 
@@ -87,14 +145,14 @@ fn healthy_state() -> DeviceState {
 impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
     const NAME: &'static CStr = M::NAME;
     const KIND: DeviceKind = DeviceKind::Hand;
-    const CONFIG_SCHEMA: &'static CStr =
-        c"(healthy_reads: u32, misbehave_in: open | start | read | write)";
+    const CONFIG_SCHEMA: &'static CStr = c"(healthy_reads: u32, misbehave_in: open | start | read | write, emergency: none | stops | keeps_moving | cannot_tell | hangs)";
     type Config = FaultyConfig;
 
     fn open(config: FaultyConfig) -> Result<Self, DriverError> {
         let hand = FaultyHand {
             reads_left: config.healthy_reads,
             misbehave_in: config.misbehave_in,
+            emergency: config.emergency,
             misbehaviour: std::marker::PhantomData,
         };
         hand.check(Call::Open)?;
@@ -124,6 +182,15 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
     fn describe(&self) -> DeviceDescription {
         one_joint_hand(M::NAME)
     }
+
+    fn emergency_stop(&self) -> Option<Arc<dyn EmergencyStop>> {
+        (self.emergency != Emergency::None).then(|| {
+            Arc::new(FaultyStop {
+                mode: self.emergency,
+                halted: Mutex::new(None),
+            }) as Arc<dyn EmergencyStop>
+        })
+    }
 }
 
 /// What every driver of this plugin is: a one-joint hand.
@@ -137,6 +204,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
             max_position: 1.0,
             max_velocity: 1.0,
             max_effort: 1.0,
+            effort_unit: EffortUnit::Newton,
         }],
         fingers: Vec::new(),
         sensors: Vec::new(),
@@ -170,6 +238,14 @@ impl Misbehaviour for Faults {
     const NAME: &'static CStr = c"faulting-hand";
     fn misbehave() -> DriverError {
         DriverError::new("encoder fault on finger 2 (simulated)")
+    }
+}
+
+pub struct Rejects;
+impl Misbehaviour for Rejects {
+    const NAME: &'static CStr = c"rejecting-hand";
+    fn misbehave() -> DriverError {
+        DriverError::rejected("the hand is not activated (simulated): send activation first")
     }
 }
 
@@ -244,5 +320,11 @@ impl Driver for SlippingHand {
 
 tendon_plugin_api::export_plugin! {
     name: "tendon-plugin-faulty-test",
-    drivers: [FaultyHand<Panics>, FaultyHand<Hangs>, FaultyHand<Faults>, SlippingHand],
+    drivers: [
+        FaultyHand<Panics>,
+        FaultyHand<Hangs>,
+        FaultyHand<Faults>,
+        FaultyHand<Rejects>,
+        SlippingHand,
+    ],
 }

@@ -20,7 +20,7 @@ macro_rules! broken_declaration {
         });
 
         #[unsafe(no_mangle)]
-        pub extern "C" fn tendon_plugin_declaration_v2() -> *const tendon_plugin_api::abi::PluginDeclaration {
+        pub extern "C" fn tendon_plugin_declaration_v3() -> *const tendon_plugin_api::abi::PluginDeclaration {
             &DECLARATION.0
         }
     };

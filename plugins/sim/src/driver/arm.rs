@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use tendon_plugin_api::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DeviceState,
-    Driver, DriverError, JointDescription, JointStates, Rates,
+    Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -141,6 +141,7 @@ impl Driver for SimArm {
                             max_position: l.upper,
                             max_velocity: l.max_speed,
                             max_effort: 0.0,
+                            effort_unit: EffortUnit::NewtonMetre,
                         })
                         .collect()
                 })

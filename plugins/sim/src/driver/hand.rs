@@ -5,8 +5,8 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates, SensorArray,
-    SensorLayout,
+    EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
+    SensorArray, SensorLayout,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -139,6 +139,8 @@ impl Driver for SimHand {
                 max_position: f.actuator.range.1,
                 max_velocity: f.actuator.speed,
                 max_effort: f.actuator.max_force,
+                // The model drives each finger by the force it presses at the tip.
+                effort_unit: EffortUnit::Newton,
             });
             d.fingers.push(FingerGeometry {
                 name: f.name.to_string(),
@@ -153,6 +155,7 @@ impl Driver for SimHand {
                 max_position: hand.model.spread_range.1,
                 max_velocity: hand.model.spread_speed,
                 max_effort: 0.0,
+                effort_unit: EffortUnit::NewtonMetre,
             });
         }
         for f in hand.model.fingers.iter().filter(|f| !f.tactile.is_empty()) {
