@@ -125,6 +125,31 @@ impl NetArgs {
         }
     }
 
+    /// For `stop` and `reset`: the sessions to send through. What the flags say, or by
+    /// default the host endpoint and the local socket of each one-process run (of `rig`
+    /// only, if given; see `tendon::transport::stop_socket`), each as a client.
+    fn tool_targets(&self, rig: Option<&str>) -> Vec<SessionOptions> {
+        if !self.is_empty() {
+            return vec![self.options()];
+        }
+        let mut endpoints = vec![DEFAULT_ENDPOINT.to_string()];
+        endpoints.extend(
+            tendon::transport::stop_socket::live(rig)
+                .iter()
+                .map(|path| tendon::transport::stop_socket::endpoint(path)),
+        );
+        endpoints
+            .into_iter()
+            .map(|endpoint| {
+                NetArgs {
+                    connect: vec![endpoint],
+                    ..NetArgs::default()
+                }
+                .options()
+            })
+            .collect()
+    }
+
     /// For the tools (echo, devices, stop): connect to the default host endpoint when nothing
     /// is given.
     fn or_default_connect(&self) -> SessionOptions {

@@ -83,6 +83,7 @@ pub(crate) fn run(registry: Registry, args: RunArgs) -> ExitCode {
         remote: args.remote,
         max_age_s: args.max_age_s,
         stop: stop.clone(),
+        stop_socket: args.net.is_empty() && !args.remote,
     };
     let mut session = match Session::open(registry, options) {
         Ok(s) => s,

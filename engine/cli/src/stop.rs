@@ -4,86 +4,103 @@ use crate::StopArgs;
 use crate::devices::live_devices;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tendon::transport::{self};
+use tendon::transport::{self, SessionOptions};
 
-/// `tendon stop`: the e-stop.
+/// `tendon stop`: the e-stop, sent through every target at once (see
+/// [`crate::NetArgs::tool_targets`]). It succeeds when every rig it found (or the rig it was
+/// given) was acknowledged by some host.
 pub(crate) fn estop(args: StopArgs) -> ExitCode {
-    let session = match transport::session::open(&args.net.or_default_connect()) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
+    let targets = args.net.tool_targets(args.rig.as_deref());
+    let results: Vec<Result<Reached, String>> = std::thread::scope(|scope| {
+        let asks: Vec<_> = targets
+            .iter()
+            .map(|options| scope.spawn(|| estop_through(options, &args)))
+            .collect();
+        asks.into_iter()
+            .map(|ask| {
+                ask.join()
+                    .unwrap_or_else(|_| Err("the e-stop thread panicked".into()))
+            })
+            .collect()
+    });
+    let mut found = std::collections::BTreeSet::new();
+    let mut acked = std::collections::BTreeSet::new();
+    let mut errors = Vec::new();
+    for result in results {
+        match result {
+            Ok(reached) => {
+                found.extend(reached.found);
+                for (rig, ack) in reached.acks {
+                    println!(
+                        "e-stop of rig `{rig}` acknowledged by {}: halted {}; latched until \
+                         `tendon reset {rig}` ({})",
+                        ack.host,
+                        ack.halted.join(", "),
+                        ack.latched
+                    );
+                    acked.insert(rig);
+                }
+            }
+            Err(e) => errors.push(e),
         }
-    };
-    let code = estop_on(&session, &args);
-    transport::session::close(&session);
-    code
-}
-
-pub(crate) fn estop_on(session: &zenoh::Session, args: &StopArgs) -> ExitCode {
-    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
-    let rigs: Vec<String> = match &args.rig {
-        Some(r) => vec![r.clone()],
-        None => match live_devices(session, None, timeout) {
-            Ok(found) => {
-                let mut rigs: Vec<String> = found.into_iter().map(|(r, _)| r).collect();
-                rigs.dedup();
-                rigs
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-        },
-    };
-    if rigs.is_empty() {
-        eprintln!("error: no rig with live devices found: nothing to stop");
+    }
+    if found.is_empty() {
+        match errors.is_empty() {
+            true => eprintln!("error: no rig with live devices found: nothing to stop"),
+            false => eprintln!("error: no host reached: {}", errors.join("; ")),
+        }
         return ExitCode::FAILURE;
     }
+    let unacked: Vec<&String> = found.difference(&acked).collect();
+    for rig in &unacked {
+        eprintln!(
+            "error: rig `{rig}`: no host acknowledged the e-stop within {:.1} s",
+            args.timeout
+        );
+    }
+    match unacked.is_empty() {
+        true => ExitCode::SUCCESS,
+        false => ExitCode::FAILURE,
+    }
+}
+
+/// What one target's hosts said: the rigs found there, and the acks.
+struct Reached {
+    found: Vec<String>,
+    acks: Vec<(String, transport::messages::EstopAckMsg)>,
+}
+
+/// Sends the e-stop to every rig (or the one given) served through `options`.
+fn estop_through(options: &SessionOptions, args: &StopArgs) -> Result<Reached, String> {
+    let session = transport::session::open(options).map_err(|e| e.to_string())?;
+    let reached = estop_on(&session, args);
+    transport::session::close(&session);
+    reached
+}
+
+fn estop_on(session: &zenoh::Session, args: &StopArgs) -> Result<Reached, String> {
+    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
+    let mut rigs: Vec<String> = match &args.rig {
+        Some(r) => vec![r.clone()],
+        None => live_devices(session, None, timeout)?
+            .into_iter()
+            .map(|(r, _)| r)
+            .collect(),
+    };
+    rigs.dedup();
     let msg = transport::messages::EstopMsg {
         reason: args.reason.clone(),
         origin: format!("`tendon stop` (pid {})", std::process::id()),
     };
-    let mut failed = false;
-    for rig in rigs {
-        let keys = match transport::RigKeys::new(&rig) {
-            Ok(k) => k,
-            Err(e) => {
-                eprintln!("error: {e}");
-                failed = true;
-                continue;
-            }
-        };
-        let acks: Vec<transport::messages::EstopAckMsg> =
-            match ask(session, &keys.estop(), &msg, timeout) {
-                Ok(acks) => acks,
-                Err(e) => {
-                    eprintln!("error: rig `{rig}`: {e}");
-                    failed = true;
-                    continue;
-                }
-            };
-        if acks.is_empty() {
-            eprintln!(
-                "error: rig `{rig}`: no host acknowledged the e-stop within {:.1} s",
-                timeout.as_secs_f64()
-            );
-            failed = true;
-        }
-        for ack in acks {
-            println!(
-                "e-stop of rig `{rig}` acknowledged by {}: halted {}; latched until `tendon reset {rig}` ({})",
-                ack.host,
-                ack.halted.join(", "),
-                ack.latched
-            );
-        }
+    let mut acks = Vec::new();
+    for rig in &rigs {
+        let keys = transport::RigKeys::new(rig).map_err(|e| e.to_string())?;
+        let answers: Vec<transport::messages::EstopAckMsg> =
+            ask(session, &keys.estop(), &msg, timeout).map_err(|e| format!("rig `{rig}`: {e}"))?;
+        acks.extend(answers.into_iter().map(|ack| (rig.clone(), ack)));
     }
-    if failed {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
-    }
+    // A rig named on the command line counts as found: it must be acknowledged somewhere.
+    Ok(Reached { found: rigs, acks })
 }
 
 /// Sends `request` as a query on `key` until some host answers or `timeout` passes (a
@@ -128,54 +145,60 @@ pub(crate) fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
     }
 }
 
-/// `tendon reset RIG`: releases the rig's e-stop latch.
+/// `tendon reset RIG`: releases the rig's e-stop latch, through every target (see
+/// [`crate::NetArgs::tool_targets`]).
 pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
-    let session = match transport::session::open(&args.net.or_default_connect()) {
-        Ok(s) => s,
+    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
+    let keys = match transport::RigKeys::new(&args.rig) {
+        Ok(keys) => keys,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::FAILURE;
         }
     };
-    let timeout = Duration::from_secs_f64(args.timeout.clamp(0.01, 60.0));
-    let code = match transport::RigKeys::new(&args.rig) {
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-        Ok(keys) => {
-            let msg = transport::messages::ResetMsg {
-                origin: format!("`tendon reset` (pid {})", std::process::id()),
-            };
-            match ask::<_, transport::messages::ResetAckMsg>(&session, &keys.reset(), &msg, timeout)
-            {
-                Err(e) => {
-                    eprintln!("error: rig `{}`: {e}", args.rig);
-                    ExitCode::FAILURE
-                }
-                Ok(acks) if acks.is_empty() => {
-                    eprintln!(
-                        "error: rig `{}`: no host answered within {:.1} s",
-                        args.rig,
-                        timeout.as_secs_f64()
-                    );
-                    ExitCode::FAILURE
-                }
-                Ok(acks) => {
-                    for ack in acks {
-                        match ack.released {
-                            Some(latch) => println!(
-                                "rig `{}` released by {} (it was: {latch})",
-                                args.rig, ack.host
-                            ),
-                            None => println!("rig `{}` was not e-stopped ({})", args.rig, ack.host),
-                        }
-                    }
-                    ExitCode::SUCCESS
-                }
-            }
-        }
+    let msg = transport::messages::ResetMsg {
+        origin: format!("`tendon reset` (pid {})", std::process::id()),
     };
-    transport::session::close(&session);
-    code
+    let targets = args.net.tool_targets(Some(&args.rig));
+    let results: Vec<Result<Vec<transport::messages::ResetAckMsg>, String>> =
+        std::thread::scope(|scope| {
+            let asks: Vec<_> = targets
+                .iter()
+                .map(|options| {
+                    scope.spawn(|| {
+                        let session =
+                            transport::session::open(options).map_err(|e| e.to_string())?;
+                        let acks = ask(&session, &keys.reset(), &msg, timeout);
+                        transport::session::close(&session);
+                        acks
+                    })
+                })
+                .collect();
+            asks.into_iter()
+                .map(|ask| {
+                    ask.join()
+                        .unwrap_or_else(|_| Err("the reset thread panicked".into()))
+                })
+                .collect()
+        });
+    let mut answered = false;
+    for ack in results.into_iter().flatten().flatten() {
+        answered = true;
+        match ack.released {
+            Some(latch) => println!(
+                "rig `{}` released by {} (it was: {latch})",
+                args.rig, ack.host
+            ),
+            None => println!("rig `{}` was not e-stopped ({})", args.rig, ack.host),
+        }
+    }
+    if !answered {
+        eprintln!(
+            "error: rig `{}`: no host answered within {:.1} s",
+            args.rig,
+            timeout.as_secs_f64()
+        );
+        return ExitCode::FAILURE;
+    }
+    ExitCode::SUCCESS
 }

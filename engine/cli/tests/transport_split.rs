@@ -535,63 +535,119 @@ fn sockets_and_threads(pid: u32) -> (usize, usize) {
     (sockets, threads)
 }
 
+/// The inodes of the sockets in /proc's table `table` (`net/unix`, `net/tcp`, ...) as seen by
+/// process `pid`.
+#[cfg(target_os = "linux")]
+fn socket_inodes(pid: u32, table: &str, column: usize) -> Vec<String> {
+    std::fs::read_to_string(format!("/proc/{pid}/{table}"))
+        .unwrap_or_default()
+        .lines()
+        .skip(1)
+        .filter_map(|line| line.split_whitespace().nth(column).map(str::to_string))
+        .collect()
+}
+
+/// The inodes of the process's open sockets.
+#[cfg(target_os = "linux")]
+fn open_socket_inodes(pid: u32) -> Vec<String> {
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter_map(|e| {
+                    let target = std::fs::read_link(e.path()).ok()?;
+                    let target = target.to_string_lossy();
+                    Some(
+                        target
+                            .strip_prefix("socket:[")?
+                            .strip_suffix(']')?
+                            .to_string(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A default one-process run opens no network socket at all: only a Unix-domain socket, in a
+/// directory only its user may enter, and `tendon stop` from another process stops it
+/// through that socket.
 #[cfg(target_os = "linux")]
 #[test]
-fn a_default_run_opens_no_socket() {
+fn a_default_run_listens_only_on_a_private_local_socket_and_tendon_stop_reaches_it() {
+    use std::os::unix::fs::PermissionsExt;
     let _serial = serial();
+    // A runtime directory of this test's own: a stop without --rig must not reach the runs of
+    // other tests.
+    let runtime = std::env::temp_dir().join(format!("tendon-xdg-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&runtime);
+    std::fs::create_dir_all(&runtime).unwrap();
+    let path = temp("local-stop.json");
     let mut run = Proc(
         tendon()
-            .args(["run", SLOW, "--wall-clock", "--max-age", "0.2"])
+            .args(["run", SLOW, "--wall-clock", "--max-age", "0.2", "--report"])
+            .arg(&path)
+            .env("XDG_RUNTIME_DIR", &runtime)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
     );
     let pid = run.0.id();
-    // Running: the main thread, the supervisor, two device threads, the state publisher
-    // and zenoh's runtime threads exist.
+    let dir = runtime.join("tendon");
+    let socket = dir.join(format!("example_gripper.{pid}.0.sock"));
     assert!(
-        eventually(Duration::from_secs(10), || sockets_and_threads(pid).1 >= 6),
-        "the run should be up: {:?} (sockets, threads)",
-        sockets_and_threads(pid)
+        eventually(Duration::from_secs(10), || socket.exists()
+            && sockets_and_threads(pid).1 >= 6),
+        "the run should be up and listening at {}",
+        socket.display()
     );
-    std::thread::sleep(Duration::from_millis(500));
-    let (sockets, threads) = sockets_and_threads(pid);
+    let mode = std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o700, "the socket directory is private");
+    std::thread::sleep(Duration::from_millis(300));
     assert!(run.0.try_wait().unwrap().is_none(), "still running");
-    eprintln!("one-process run: {sockets} sockets, {threads} threads");
-    assert_eq!(
-        sockets, 0,
-        "a one-process run has {sockets} sockets ({threads} threads)"
-    );
-    let interrupted = Command::new("kill")
-        .args(["-INT", &pid.to_string()])
-        .status()
+    let open = open_socket_inodes(pid);
+    let unix = socket_inodes(pid, "net/unix", 6);
+    let network: Vec<String> = ["net/tcp", "net/tcp6", "net/udp", "net/udp6"]
+        .iter()
+        .flat_map(|t| socket_inodes(pid, t, 9))
+        .collect();
+    eprintln!("one-process run: {} sockets, all Unix-domain", open.len());
+    assert!(!open.is_empty(), "the run listens on its local socket");
+    for inode in &open {
+        assert!(
+            unix.contains(inode) && !network.contains(inode),
+            "socket {inode} of a one-process run is not a Unix-domain socket"
+        );
+    }
+    let out = tendon()
+        .args(["stop", "--reason", "from another shell", "--timeout", "5"])
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
         .unwrap();
-    assert!(interrupted.success());
-    let _ = run.0.wait();
-    // The count does see sockets: the same run with a listener has at least one.
-    let ep = free_endpoint();
-    let run = Proc(
-        tendon()
-            .args([
-                "run",
-                SLOW,
-                "--wall-clock",
-                "--max-age",
-                "0.2",
-                "--listen",
-                &ep,
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let pid = run.0.id();
+    let said = String::from_utf8_lossy(&out.stdout);
     assert!(
-        eventually(Duration::from_secs(10), || sockets_and_threads(pid).0 >= 1),
-        "a run with --listen should show its listening socket"
+        out.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
     );
+    assert!(
+        said.contains(&format!(
+            "e-stop of rig `example_gripper` acknowledged by tendon (pid {pid}"
+        )) && said.contains("halted gripper, arm"),
+        "{said}"
+    );
+    let status = run.0.wait().unwrap();
+    assert!(!status.success(), "an e-stopped run does not succeed");
+    let r = report(&path);
+    assert!(
+        r["estop"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("from another shell"),
+        "{r}"
+    );
+    assert!(!socket.exists(), "the socket is removed when the run ends");
+    let _ = std::fs::remove_dir_all(&runtime);
 }
 
 const SIM_MOVE: &str = "engine/cli/tests/transport/sim_move.ron";

@@ -3,7 +3,8 @@
 //!
 //! A [`Session`] validates the tree against its rig before anything moves, starts the rig's
 //! devices (plugins loaded and every driver opened) and links them to the tree over zenoh:
-//! an in-process session with no sockets, unless the options connect elsewhere. Each
+//! an in-process session with no network socket (with [`Options::stop_socket`], one local
+//! Unix-domain listener for `tendon stop`), unless the options connect elsewhere. Each
 //! [`Session::run`] then builds the tree afresh, resets a simulated world to the trial's
 //! seed, ticks the tree to its end on the rig's clock and reports what happened. The CLI
 //! (`tendon run`), the experiments and the tests all run trees through it. Sessions may run
@@ -67,6 +68,9 @@ pub struct Options {
     pub max_age_s: Option<f64>,
     /// Set to halt the running tree to a safe state (Ctrl-C).
     pub stop: Arc<AtomicBool>,
+    /// For an in-process run: listen on a local socket (never the network), so that
+    /// `tendon stop` from another shell reaches it (see [`transport::stop_socket`]).
+    pub stop_socket: bool,
 }
 
 impl Options {
@@ -84,6 +88,7 @@ impl Options {
             remote: false,
             max_age_s: None,
             stop: Arc::new(AtomicBool::new(false)),
+            stop_socket: false,
         }
     }
 }
@@ -409,7 +414,22 @@ impl Link {
         };
         let split = o.remote
             || matches!(o.network.mode, transport::session::Mode::Network { ref connect, .. } if !connect.is_empty());
-        let session = transport::session::open(&o.network).map_err(setup)?;
+        let mut network = o.network.clone();
+        if o.stop_socket && !split && network.mode == transport::session::Mode::InProcess {
+            match transport::stop_socket::path_for(&rig.name) {
+                Ok(path) => {
+                    tracing::info!("`tendon stop` reaches this run at {}", path.display());
+                    network.mode = transport::session::Mode::Network {
+                        listen: vec![transport::stop_socket::endpoint(&path)],
+                        connect: Vec::new(),
+                    };
+                }
+                Err(e) => tracing::warn!(
+                    "no local socket for `tendon stop` ({e}): stop this run with Ctrl-C"
+                ),
+            }
+        }
+        let session = transport::session::open(&network).map_err(setup)?;
         let bridge = if split {
             None
         } else {

@@ -9,6 +9,7 @@ pub mod host_side;
 pub mod keys;
 pub mod messages;
 pub mod session;
+pub mod stop_socket;
 pub mod tree_side;
 
 pub use clients::{
