@@ -515,6 +515,23 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
                 .unwrap_or(false)
         }),
     );
+    // A client that picks its own origin, instead of asking the host for one, is refused.
+    let forged = DeviceLink::connect(
+        &session,
+        &RigKeys::new(&rig.name).unwrap(),
+        "gripper",
+        0x3039,
+        Duration::from_secs(3),
+        None,
+    )
+    .unwrap();
+    let id = forged.send(DeviceCommand::Hand(HandCommand::Stop)).unwrap();
+    let err = forged.ack(id).unwrap().unwrap_err().to_string();
+    assert!(
+        err.contains("this host did not issue origin 0x3039"),
+        "{err}"
+    );
+    drop(forged);
     // A command outside the envelope is rejected with the host's reason.
     let id = hand
         .move_to(JointTargets {

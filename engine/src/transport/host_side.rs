@@ -42,7 +42,8 @@ use super::{
     keys::{RigKeys, check_name},
     messages::{
         AckMsg, CommandMsg, EstopAckMsg, EstopMsg, EstopStateMsg, Health, InfoMsg, ResetAckMsg,
-        ResetMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode, encode, unix_ns,
+        ResetMsg, SessionGrantMsg, SessionMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode,
+        encode, unix_ns,
     },
 };
 use crate::host::{DeviceSpec, DeviceStatus, DriverHost, Rig, device::RefusalReply};
@@ -89,6 +90,9 @@ pub trait SimControl: Send + Sync {
 #[derive(Default)]
 struct EstopLatch {
     latched: Option<String>,
+    /// The origins this host issued (`tendon/<rig>/session`): a command carrying any other is
+    /// refused, so no client can pick its own, or another run's.
+    issued: HashSet<u64>,
     /// Clients (by the origin their messages carry) that commanded since the last press.
     commanded: HashSet<u64>,
     /// Clients that had commanded before a press, with its reason.
@@ -96,7 +100,31 @@ struct EstopLatch {
 }
 
 impl EstopLatch {
+    /// A fresh origin for a new run: unpredictable, never 0, never issued before.
+    fn issue(&mut self) -> u64 {
+        use std::hash::{BuildHasher, RandomState};
+        // RandomState's keys are random per process; hashing a counter through them gives
+        // values another process cannot guess.
+        static KEYS: std::sync::OnceLock<RandomState> = std::sync::OnceLock::new();
+        let keys = KEYS.get_or_init(RandomState::new);
+        let mut n = self.issued.len() as u64;
+        loop {
+            let origin = keys.hash_one((n, super::messages::unix_ns()));
+            if origin != 0 && self.issued.insert(origin) {
+                return origin;
+            }
+            n += 1;
+        }
+    }
+
     fn admit(&mut self, rig: &str, origin: u64) -> Result<(), String> {
+        if !self.issued.contains(&origin) {
+            return Err(format!(
+                "this host did not issue origin {origin:#x}: a run asks for its origin on \
+                 `tendon/{rig}/session` before it commands (the host may have restarted: start \
+                 the run again)"
+            ));
+        }
         if let Some(reason) = &self.latched {
             return Err(format!(
                 "{reason}; the rig is e-stopped until `tendon reset {rig}`"
@@ -425,6 +453,29 @@ impl HostBridge {
                     let ack = e.press(estop_reason(query.payload()));
                     if let Err(err) = query.reply(query.key_expr().clone(), encode(&ack)).wait() {
                         tracing::warn!("cannot acknowledge the e-stop: {err}");
+                    }
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        // Every run asks here for the origin its commands carry.
+        let e = estop.clone();
+        queryables.push(
+            session
+                .declare_queryable(keys.session())
+                .callback(move |query| {
+                    let tree = match query.payload().map(|p| decode::<SessionMsg>(&p.to_bytes())) {
+                        Some(Ok(m)) => m.tree,
+                        _ => "an unnamed tree".to_string(),
+                    };
+                    let origin = e.latch().issue();
+                    tracing::info!(%tree, "issued origin {origin:#x}");
+                    let grant = SessionGrantMsg {
+                        origin,
+                        host: e.identity.clone(),
+                    };
+                    if let Err(err) = query.reply(query.key_expr().clone(), encode(&grant)).wait() {
+                        tracing::warn!("cannot answer a session request: {err}");
                     }
                 })
                 .wait()

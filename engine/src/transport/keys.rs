@@ -134,6 +134,10 @@ impl RigKeys {
     pub fn reset(&self) -> String {
         format!("{ROOT}/{}/reset", self.rig)
     }
+    /// The queryable that issues a run the origin its commands carry.
+    pub fn session(&self) -> String {
+        format!("{ROOT}/{}/session", self.rig)
+    }
 }
 
 /// What a concrete key names, and so which message type its payload holds.

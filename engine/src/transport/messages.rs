@@ -61,10 +61,28 @@ pub struct StateMsg {
     pub state: Option<DeviceState>,
 }
 
+/// The request of the `tendon/<rig>/session` queryable: a run asks the rig's host for the
+/// origin its commands will carry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionMsg {
+    /// The tree that will command, for the host's log.
+    pub tree: String,
+}
+
+/// The reply of `tendon/<rig>/session`: the origin the host issued. It refuses a command whose
+/// origin it did not issue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionGrantMsg {
+    pub origin: u64,
+    /// Who issued it: program, pid, zenoh id.
+    pub host: String,
+}
+
 /// `tendon/<rig>/dev/<device>/cmd`: a command from a tree's device client.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CommandMsg {
-    /// Identifies the sending client, so that acks reach their sender.
+    /// The origin the rig's host issued the sending run (`tendon/<rig>/session`): acks reach
+    /// their sender by it, and the e-stop latch remembers runs by it.
     pub origin: u64,
     /// The client's command counter (from 1).
     pub sequence: u64,

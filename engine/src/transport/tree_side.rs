@@ -30,8 +30,8 @@ use super::{
     },
     keys::{BadName, RigKeys},
     messages::{
-        BlackboardMsg, EstopMsg, EstopStateMsg, FailureMsg, SimMsg, SimResetMsg, SimStepMsg,
-        TreeStatusMsg, decode, encode,
+        BlackboardMsg, EstopMsg, EstopStateMsg, FailureMsg, SessionGrantMsg, SessionMsg, SimMsg,
+        SimResetMsg, SimStepMsg, TreeStatusMsg, decode, encode,
     },
 };
 use crate::{
@@ -78,7 +78,8 @@ struct Inner {
     session: Session,
     keys: RigKeys,
     tree: String,
-    origin: u64,
+    /// The origin the rig's host issued this run, asked for with the first device link.
+    origin: Mutex<Option<u64>>,
     options: TreeOptions,
     links: Mutex<HashMap<String, Arc<DeviceLink>>>,
     failures: Mutex<Vec<FailureMsg>>,
@@ -92,14 +93,6 @@ struct Inner {
 /// The tree's side of the transport (cheap to clone).
 #[derive(Clone)]
 pub struct TreeTransport(Arc<Inner>);
-
-fn origin_id() -> u64 {
-    // Unique per client in practice: pid, start time and a per-process counter.
-    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let t = super::messages::unix_ns();
-    let n = COUNT.fetch_add(1, Ordering::Relaxed);
-    (u64::from(std::process::id()) << 40) ^ t.rotate_left(17) ^ n
-}
 
 impl TreeTransport {
     /// The tree side for tree `tree` on rig `rig`. `stop` is set on an e-stop (give it to the
@@ -157,7 +150,7 @@ impl TreeTransport {
             session: session.clone(),
             keys,
             tree: tree.to_string(),
-            origin: origin_id(),
+            origin: Mutex::new(None),
             options,
             links: Mutex::new(HashMap::new()),
             failures: Mutex::new(Vec::new()),
@@ -187,16 +180,66 @@ impl TreeTransport {
         if let Some(link) = lock(&self.0.links).get(device) {
             return Ok(link.clone());
         }
+        let origin = self.origin(device)?;
         let link = Arc::new(DeviceLink::connect(
             &self.0.session,
             &self.0.keys,
             device,
-            self.0.origin,
+            origin,
             self.0.options.connect_timeout,
             self.0.options.max_age,
         )?);
         lock(&self.0.links).insert(device.to_string(), link.clone());
         Ok(link)
+    }
+
+    /// The origin the rig's host issued this run: asked for once (blocking up to the connect
+    /// timeout; `device` names the link that needs it, for the error).
+    fn origin(&self, device: &str) -> Result<u64, DeviceError> {
+        let mut origin = lock(&self.0.origin);
+        if let Some(o) = *origin {
+            return Ok(o);
+        }
+        let unreachable = |message: String| DeviceError::Unreachable {
+            rig: self.0.keys.rig().to_string(),
+            device: device.to_string(),
+            message,
+        };
+        let timeout = self.0.options.connect_timeout;
+        let deadline = std::time::Instant::now() + timeout;
+        let request = encode(&SessionMsg {
+            tree: self.0.tree.clone(),
+        });
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let replies = self
+                .0
+                .session
+                .get(self.0.keys.session())
+                .payload(request.clone())
+                .timeout(left.max(Duration::from_millis(10)))
+                .wait()
+                .map_err(|e| unreachable(e.to_string()))?;
+            if let Ok(reply) = replies.recv()
+                && let Ok(sample) = reply.result()
+            {
+                let grant: SessionGrantMsg = decode(&sample.payload().to_bytes())
+                    .map_err(|e| unreachable(format!("its host's session grant: {e}")))?;
+                tracing::debug!("origin {:#x} issued by {}", grant.origin, grant.host);
+                *origin = Some(grant.origin);
+                return Ok(grant.origin);
+            }
+            if std::time::Instant::now() >= deadline {
+                return Err(unreachable(format!(
+                    "no host issued this run an origin on `{}` within {:.1} s (is its host \
+                     running, and reachable from here?)",
+                    self.0.keys.session(),
+                    timeout.as_secs_f64()
+                )));
+            }
+            // Right after connecting, the host's queryable may not be known yet.
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
 
     pub fn hand(&self, device: &str) -> Result<HandClient, DeviceError> {
