@@ -427,7 +427,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         ));
         return io.fail_safe(driver);
     }
-    *lock(&shared.description) = Some(description);
+    *lock(&shared.description) = Some(description.clone());
     if io.call(DriverCall::Start, || driver.start()).is_none() {
         return io.fail_safe(driver);
     }
@@ -504,6 +504,13 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 info.name,
                 state.kind(),
                 shared.spec.kind
+            ));
+            return io.fail_safe(driver);
+        }
+        if let Some(problem) = super::reading::problem(&state, &description) {
+            shared.fault(format!(
+                "driver `{}` returned a reading its description rules out: {problem}",
+                info.name
             ));
             return io.fail_safe(driver);
         }

@@ -6,6 +6,7 @@
 //! - [`loader`]: loading a plugin library and checking its declaration (refusals with reasons).
 //! - [`driver`]: a driver instance behind safe methods over the C ABI.
 //! - [`envelope`]: the safety envelope every command passes before a driver sees it.
+//! - [`reading`]: the shape and finiteness every reading must have before anyone uses it.
 //! - [`device`]: one device's I/O loop and watchdog on its own thread.
 //! - [`hung_driver`]: halting a device whose driver call hangs, through its emergency stop.
 //! - [`driver_host`]: [`DriverHost`], the API the engine (and later the transport) uses.
@@ -22,6 +23,7 @@ pub mod emergency;
 pub mod envelope;
 pub(crate) mod hung_driver;
 pub mod loader;
+pub mod reading;
 pub mod rig;
 pub mod search;
 pub mod sim_control;

@@ -486,9 +486,23 @@ impl HostBridge {
             session
                 .declare_queryable(keys.reset())
                 .callback(move |query| {
+                    // Releasing the latch takes a well-formed request: garbage on this key
+                    // (unlike on the e-stop's, where anything halts) does nothing.
                     let origin = match query.payload().map(|p| decode::<ResetMsg>(&p.to_bytes())) {
                         Some(Ok(m)) => m.origin,
-                        _ => "an unnamed client".to_string(),
+                        Some(Err(err)) => {
+                            tracing::warn!("ignoring an undecodable reset: {err}");
+                            let why =
+                                format!("the reset does not decode ({err}): nothing released");
+                            let _ = query.reply_err(why).wait();
+                            return;
+                        }
+                        None => {
+                            let _ = query
+                                .reply_err("a reset needs a ResetMsg: nothing released")
+                                .wait();
+                            return;
+                        }
                     };
                     let ack = e.release(&origin);
                     if let Err(err) = query.reply(query.key_expr().clone(), encode(&ack)).wait() {

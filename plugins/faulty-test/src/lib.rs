@@ -23,6 +23,10 @@
 //! nobody commanding it, and it does so after a stop too (as a driver that ignores its stop
 //! would), so the watchdog's tests can tell a held grasp from a motion after a stop.
 //!
+//! And `lying-hand` (config `(lie: wrong_kind | wrong_joint_count | not_finite)`), healthy
+//! until its first command, then reporting readings its description rules out: an arm's
+//! state, two joints for its one, or a NaN position.
+//!
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
 
@@ -318,6 +322,83 @@ impl Driver for SlippingHand {
     }
 }
 
+/// Config of `lying-hand`: how its readings lie once it has been commanded.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LieConfig {
+    pub lie: Lie,
+}
+
+/// The lies a `lying-hand` tells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lie {
+    WrongKind,
+    WrongJointCount,
+    NotFinite,
+}
+
+/// A hand whose readings lie after its first command (see the crate docs).
+pub struct LyingHand {
+    lie: Lie,
+    commanded: bool,
+}
+
+impl Driver for LyingHand {
+    const NAME: &'static CStr = c"lying-hand";
+    const KIND: DeviceKind = DeviceKind::Hand;
+    const CONFIG_SCHEMA: &'static CStr = c"(lie: wrong_kind | wrong_joint_count | not_finite)";
+    type Config = LieConfig;
+
+    fn open(config: LieConfig) -> Result<Self, DriverError> {
+        Ok(LyingHand {
+            lie: config.lie,
+            commanded: false,
+        })
+    }
+
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<DeviceState, DriverError> {
+        let DeviceState::Hand(mut hand) = healthy_state() else {
+            unreachable!("healthy_state is a hand's")
+        };
+        if !self.commanded {
+            return Ok(DeviceState::Hand(hand));
+        }
+        Ok(match self.lie {
+            Lie::WrongKind => DeviceState::Arm(tendon_plugin_api::ArmState {
+                joints: hand.joints,
+                tool: None,
+                moving: false,
+            }),
+            Lie::WrongJointCount => {
+                hand.joints.positions.push(0.0);
+                DeviceState::Hand(hand)
+            }
+            Lie::NotFinite => {
+                hand.joints.positions[0] = f64::NAN;
+                DeviceState::Hand(hand)
+            }
+        })
+    }
+
+    fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {
+        self.commanded = true;
+        Ok(())
+    }
+
+    fn stop(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn describe(&self) -> DeviceDescription {
+        one_joint_hand(Self::NAME)
+    }
+}
+
 tendon_plugin_api::export_plugin! {
     name: "tendon-plugin-faulty-test",
     drivers: [
@@ -326,5 +407,6 @@ tendon_plugin_api::export_plugin! {
         FaultyHand<Faults>,
         FaultyHand<Rejects>,
         SlippingHand,
+        LyingHand,
     ],
 }

@@ -41,8 +41,12 @@ impl Driver for SimHand {
             .map_err(|e| DriverError::new(e.to_string()))?;
         let r = &hand.readings;
         let mut positions = r.actuator_positions.clone();
+        let mut efforts: Vec<f64> = hand.fingers.iter().map(|f| f.drive_force).collect();
         if hand.model.spread_range.1 > hand.model.spread_range.0 {
             positions.push(r.spread);
+            // One effort per joint, as the reading's contract says: the model's spread moves
+            // under no load, so its torque is zero.
+            efforts.push(0.0);
         }
         let mut sensors = Vec::new();
         let mut id = 0u32;
@@ -64,7 +68,7 @@ impl Driver for SimHand {
             joints: JointStates {
                 positions,
                 velocities: Vec::new(),
-                efforts: hand.fingers.iter().map(|f| f.drive_force).collect(),
+                efforts,
             },
             sensors,
             moving: !r.finger_done.iter().all(|d| *d),

@@ -1,0 +1,69 @@
+//! What a driver's reading must be before anyone uses it: the shape its description promises
+//! and finite numbers. A driver that reports otherwise is lying about its device (a wrong
+//! joint count, a NaN from a failed conversion), and its device is faulted rather than let a
+//! leaf act on the numbers.
+
+use tendon_plugin_api::{DeviceDescription, DeviceState, JointStates};
+
+/// Why `state` cannot be used for a device `description` describes, if it cannot.
+pub fn problem(state: &DeviceState, description: &DeviceDescription) -> Option<String> {
+    match state {
+        DeviceState::Hand(hand) => joints_problem(&hand.joints, description),
+        DeviceState::Arm(arm) => joints_problem(&arm.joints, description).or_else(|| {
+            let tool = arm.tool?;
+            let finite = tool
+                .position
+                .iter()
+                .chain(&tool.orientation)
+                .all(|x| x.is_finite());
+            (!finite).then(|| format!("its tool pose {tool:?} is not finite"))
+        }),
+        DeviceState::Wrench(wrench) => {
+            let finite = wrench
+                .force
+                .iter()
+                .chain(&wrench.torque)
+                .all(|x| x.is_finite());
+            (!finite).then(|| format!("its wrench {wrench:?} is not finite"))
+        }
+        DeviceState::Motion(_) | DeviceState::Proximity(_) | DeviceState::Tactile(_) => None,
+    }
+}
+
+fn joints_problem(joints: &JointStates, description: &DeviceDescription) -> Option<String> {
+    let n = description.joints.len();
+    if joints.positions.len() != n {
+        return Some(format!(
+            "it reports {} joint positions for the {n} joints it describes",
+            joints.positions.len()
+        ));
+    }
+    // Velocities and efforts may be left out (not measured), never half given.
+    for (what, values) in [
+        ("velocities", &joints.velocities),
+        ("efforts", &joints.efforts),
+    ] {
+        if !values.is_empty() && values.len() != n {
+            return Some(format!(
+                "it reports {} joint {what} for the {n} joints it describes",
+                values.len()
+            ));
+        }
+    }
+    let all = [
+        ("position", &joints.positions),
+        ("velocity", &joints.velocities),
+        ("effort", &joints.efforts),
+    ];
+    for (what, values) in all {
+        for (joint, value) in description.joints.iter().zip(values.iter()) {
+            if !value.is_finite() {
+                return Some(format!(
+                    "joint `{}` {what} {value} is not finite",
+                    joint.name
+                ));
+            }
+        }
+    }
+    None
+}
