@@ -228,6 +228,7 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
                 ],
                 workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
                 max_tool_speed_m_s: 1.0,
+                without_kinematics: true,
             ),
         ),"#,
     );
@@ -1030,6 +1031,7 @@ fn cartesian_commands_outside_the_workspace_box_are_rejected() {
                 joints: [(name: "joint_1", min: -1.0, max: 1.0, max_speed: 1.0)],
                 workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
                 max_tool_speed_m_s: 0.25,
+                without_kinematics: true,
             ),
         ),"#,
     );

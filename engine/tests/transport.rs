@@ -358,6 +358,7 @@ fn echo_decodes_every_message_type_by_its_key() {
                         default_hz: 100.0,
                         max_hz: 500.0,
                     },
+                    kinematics: None,
                 }),
                 ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
             }),

@@ -105,6 +105,11 @@ pub struct CollectCalibration {
     taken: u32,
     last_sequence: u64,
     goal: Isometry3<f64>,
+    /// The grid pose's goal, while the arm goes to the square waypoint before it.
+    after_waypoint: Option<Isometry3<f64>>,
+    /// The grid pose recorded last, and the grid's rotation step (rad).
+    last_pose: Option<SurfacePose>,
+    rot_step: f64,
     /// When the hand's posture was last sent.
     hand_sent: Duration,
 }
@@ -161,6 +166,9 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
         taken: 0,
         last_sequence: 0,
         goal: Isometry3::identity(),
+        after_waypoint: None,
+        last_pose: None,
+        rot_step: 2.0 * rot / (count(a_count, "angles")? - 1) as f64,
         hand_sent: Duration::ZERO,
     })
 }
@@ -181,11 +189,21 @@ impl CollectCalibration {
         }
     }
 
-    /// The palm pose from which the surface is seen at the next grid pose.
-    fn next_goal(&self, surface: &Isometry3<f64>) -> Option<Isometry3<f64>> {
-        let s = self.recorder.as_ref()?.next_pose()?;
+    /// The palm pose from which the surface is seen at `s`.
+    fn goal_for(&self, surface: &Isometry3<f64>, s: &SurfacePose) -> Isometry3<f64> {
         let pad_in_palm = self.kin.pad_in_palm(self.finger, self.posture, 0.0);
-        Some(pad_pose_seeing(surface, &s) * pad_in_palm.inverse())
+        pad_pose_seeing(surface, s) * pad_in_palm.inverse()
+    }
+
+    /// Whether the arm should reach grid pose `s` through the square pose at its distance: for
+    /// the first pose, and wherever a rotation jumps by more than one grid step (a row's
+    /// wrap). A straight line across such a jump can sweep the wrist past its range, and the
+    /// host's envelope refuses it; from the square pose each line is one tilt.
+    fn needs_waypoint(&self, s: &SurfacePose) -> bool {
+        let jump = 1.5 * self.rot_step;
+        self.last_pose.is_none_or(|last| {
+            (s.x_rot - last.x_rot).abs() > jump || (s.z_rot - last.z_rot).abs() > jump
+        })
     }
 
     fn send_goal(&self) -> Result<CommandId, String> {
@@ -294,6 +312,17 @@ impl StatefulAction for CollectCalibration {
                     }
                     Ok(true) => {}
                 }
+                if let Some(goal) = self.after_waypoint.take() {
+                    // At the square waypoint: on to the grid pose itself.
+                    self.goal = goal;
+                    self.applied_from = None;
+                    self.since = ctx.now;
+                    match self.send_goal() {
+                        Ok(id) => self.command = Some((id, ctx.now)),
+                        Err(e) => return self.fail(&e),
+                    }
+                    return Status::Running;
+                }
                 self.phase = Phase::Sampling;
                 self.since = ctx.now;
                 self.sum = [0.0; CONSTELLATION_SENSORS];
@@ -347,9 +376,22 @@ impl StatefulAction for CollectCalibration {
 impl CollectCalibration {
     /// Moves on to the next grid pose, or saves the set when every pose is recorded.
     fn start_next(&mut self, ctx: &mut Ctx, surface: &Isometry3<f64>) -> Status {
-        match self.next_goal(surface) {
-            Some(goal) => {
-                self.goal = goal;
+        let next = self.recorder.as_ref().and_then(|r| r.next_pose());
+        match next {
+            Some(s) => {
+                let goal = self.goal_for(surface, &s);
+                if self.needs_waypoint(&s) {
+                    let square = SurfacePose {
+                        d: s.d,
+                        x_rot: 0.0,
+                        z_rot: 0.0,
+                    };
+                    self.goal = self.goal_for(surface, &square);
+                    self.after_waypoint = Some(goal);
+                } else {
+                    self.goal = goal;
+                }
+                self.last_pose = Some(s);
                 self.phase = Phase::Moving;
                 self.applied_from = None;
                 self.since = ctx.now;

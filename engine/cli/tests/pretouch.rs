@@ -115,6 +115,9 @@ fn a_halted_pretouch_close_leaves_the_hand_open() {
     }},
     trees: {{
         "Halted": Sequence([
+            // The shipped tree's ready pose: a straight line from the upright home would
+            // turn j5 past its range (the host's envelope refuses it).
+            MoveArmJoints(name: "ready", arm: "arm", positions: [0.0, 0.2, 0.0, 2.1, -3.14, -0.8, 0.0], speed: 1.0),
             Approach(arm: "arm", target: "{{target}}", support_height: 0.75),
             ForceSuccess(Timeout(seconds: 2.0, Parallel(success_count: 1, [
                 EstimatePose(hand: "hand", arm: "arm", calibration: "{cal}", reflectivity: 0.61, surfaces: "{{surfaces}}"),

@@ -207,12 +207,18 @@ impl DeviceShared {
         lock(&self.envelope).limits().clone()
     }
 
-    /// Whether `command` is within the device's safety envelope.
+    /// Whether `command` is within the device's safety envelope, from where the device's
+    /// latest reading has its joints.
     pub fn check_envelope(
         &self,
         command: &DeviceCommand,
     ) -> Result<(), super::envelope::Violation> {
-        lock(&self.envelope).check(command)
+        let joints = lock(&self.latest).as_ref().and_then(|s| match &s.state {
+            DeviceState::Arm(arm) => Some(arm.joints.positions.clone()),
+            DeviceState::Hand(hand) => Some(hand.joints.positions.clone()),
+            _ => None,
+        });
+        lock(&self.envelope).check_from(command, joints.as_deref())
     }
 
     /// Queues a command that has passed the envelope, and feeds the watchdog. If the driver

@@ -20,14 +20,42 @@
 //! 1.2 N·m on a BH8 finger joint with 0.07 m and 0.05 m links presses 10 N. A torque on a
 //! joint of no finger (a spread) grips nothing and is held to its driver's maximum only.
 //! Before the driver has described the hand, efforts are taken as newtons at the fingertip.
+//!
+//! **Arm paths.** With the kinematics the driver describes ([`super::kinematics`]), the
+//! envelope checks what a command does between here and its goal, from the arm's latest
+//! joints:
+//! - a joint command moves the joints along a straight line in joint space (as synchronised
+//!   joint moves do); the tool's position along it, sampled every 0.02 rad of the largest
+//!   joint change, must stay inside the workspace box from the first sample inside it on (an
+//!   arm outside the box may move back in), and end inside;
+//! - a Cartesian command moves the tool along a straight line; its joint path is solved
+//!   every centimetre and 2° from the current joints (the solution continuous with them),
+//!   and must exist, stay within every joint's range, and turn no joint faster than its
+//!   limit at the commanded tool speed (the cruise, ramps left out); the refusal says the
+//!   fastest tool speed that would fit.
+//! A rig that gives an arm a workspace box needs its driver's kinematics for both; for a
+//! driver that describes none, the rig must say `without_kinematics: true`, and the box then
+//! holds Cartesian targets only. Only the tool point is checked, not the links.
 
 use std::fmt;
 
 use tendon_plugin_api::{
-    ArmCommand, DeviceCommand, DeviceDescription, EffortUnit, HandCommand, JointTargets,
+    ArmCommand, CartesianPose, DeviceCommand, DeviceDescription, EffortUnit, HandCommand,
+    JointTargets,
 };
 
-use super::rig::Limits;
+use super::{
+    kinematics::{Chain, isometry},
+    rig::{Limits, WorkspaceBox},
+};
+
+/// Joint-path samples are this far apart in the largest joint's change (rad).
+const JOINT_PATH_STEP_RAD: f64 = 0.02;
+/// Cartesian-path samples are this far apart (m, rad).
+const TOOL_PATH_STEP_M: f64 = 0.01;
+const TOOL_PATH_STEP_RAD: f64 = 0.035;
+/// No path is cut into more samples than this.
+const MAX_PATH_SAMPLES: usize = 400;
 
 /// Why a command was refused, in the user's terms.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -45,6 +73,8 @@ pub struct SafetyEnvelope {
     limits: Limits,
     /// What each joint's effort is, from the driver's description (empty before it).
     efforts: Vec<JointEffort>,
+    /// An arm's kinematics, from the driver's description.
+    chain: Option<Chain>,
 }
 
 /// How the envelope reads one joint's effort.
@@ -77,11 +107,16 @@ fn violation(message: String) -> Result<(), Violation> {
     Err(Violation(message))
 }
 
+fn describe_box(b: &WorkspaceBox) -> String {
+    format!("(min {:?}, max {:?})", b.min, b.max)
+}
+
 impl SafetyEnvelope {
     pub fn new(limits: Limits) -> SafetyEnvelope {
         SafetyEnvelope {
             limits,
             efforts: Vec::new(),
+            chain: None,
         }
     }
 
@@ -133,9 +168,24 @@ impl SafetyEnvelope {
                 grips: in_finger || own.effort_unit == EffortUnit::Newton,
             });
         }
+        let chain = match &description.kinematics {
+            None => None,
+            Some(k) => {
+                let chain = Chain::from_description(k)?;
+                if chain.dof() != driver.len() {
+                    return Err(format!(
+                        "its kinematics have {} links for its {} joints",
+                        chain.dof(),
+                        driver.len()
+                    ));
+                }
+                Some(chain)
+            }
+        };
         Ok(SafetyEnvelope {
             limits: narrowed,
             efforts,
+            chain,
         })
     }
 
@@ -143,19 +193,176 @@ impl SafetyEnvelope {
         &self.limits
     }
 
-    /// Accepts `command` or says which limit it breaks.
+    /// Accepts `command` or says which limit it breaks, for a device whose joints are
+    /// unknown (see [`SafetyEnvelope::check_from`]).
     pub fn check(&self, command: &DeviceCommand) -> Result<(), Violation> {
+        self.check_from(command, None)
+    }
+
+    /// Accepts `command` or says which limit it breaks; `joints` are the device's latest
+    /// joint positions, where an arm's path starts.
+    pub fn check_from(
+        &self,
+        command: &DeviceCommand,
+        joints: Option<&[f64]>,
+    ) -> Result<(), Violation> {
         match command {
             DeviceCommand::Hand(HandCommand::Stop) | DeviceCommand::Arm(ArmCommand::Stop) => Ok(()),
             DeviceCommand::Hand(HandCommand::Move(targets)) => self.check_hand(targets),
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,
                 velocities,
-            }) => self.check_joints(positions, velocities),
+            }) => {
+                self.check_joints(positions, velocities)?;
+                self.check_joint_path(positions, joints)
+            }
             DeviceCommand::Arm(ArmCommand::Cartesian { pose, speed_m_s }) => {
-                self.check_cartesian(pose.position, pose.orientation, *speed_m_s)
+                self.check_cartesian(pose.position, pose.orientation, *speed_m_s)?;
+                self.check_tool_path(pose, *speed_m_s, joints)
             }
         }
+    }
+
+    /// Refuses an arm command whose path needs kinematics the driver did not describe
+    /// (unless the rig accepts that); `Ok(None)` when the path goes unchecked.
+    fn chain_for(&self, what: &str) -> Result<Option<&Chain>, Violation> {
+        match &self.chain {
+            Some(chain) => Ok(Some(chain)),
+            None if self.limits.without_kinematics => Ok(None),
+            None => Err(Violation(format!(
+                "the driver describes no kinematics, so the {what} of this command cannot be \
+                 checked; a rig that accepts that says `without_kinematics: true` in the arm's \
+                 limits"
+            ))),
+        }
+    }
+
+    /// A joint command's tool path within the workspace box (see the module docs).
+    fn check_joint_path(&self, goal: &[f64], joints: Option<&[f64]>) -> Result<(), Violation> {
+        let Some(workspace) = self.limits.workspace else {
+            return Ok(());
+        };
+        let Some(chain) = self.chain_for("tool path")? else {
+            return Ok(());
+        };
+        let start = joints.filter(|j| j.len() == goal.len()).unwrap_or(goal);
+        let largest = start
+            .iter()
+            .zip(goal)
+            .map(|(a, b)| (b - a).abs())
+            .fold(0.0, f64::max);
+        let n = ((largest / JOINT_PATH_STEP_RAD).ceil() as usize).clamp(1, MAX_PATH_SAMPLES);
+        let mut entered = false;
+        for k in 0..=n {
+            let s = k as f64 / n as f64;
+            let q: Vec<f64> = start
+                .iter()
+                .zip(goal)
+                .map(|(a, b)| a + s * (b - a))
+                .collect();
+            let p = chain.tool_pose(&q).translation.vector;
+            let inside = workspace.contains([p.x, p.y, p.z]);
+            entered |= inside;
+            if !inside && (entered || k == n) {
+                return violation(format!(
+                    "the tool would leave the workspace box {}: {:.0}% of the way to the joint \
+                     goal it is at [{:.3}, {:.3}, {:.3}]",
+                    describe_box(&workspace),
+                    s * 100.0,
+                    p.x,
+                    p.y,
+                    p.z
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A Cartesian command's joint path: reachable, within range, within speed (see the
+    /// module docs).
+    fn check_tool_path(
+        &self,
+        pose: &CartesianPose,
+        speed: f64,
+        joints: Option<&[f64]>,
+    ) -> Result<(), Violation> {
+        let Some(chain) = self.chain_for("joint path")? else {
+            return Ok(());
+        };
+        let Some(q0) = joints.filter(|j| j.len() == chain.dof()) else {
+            return violation(
+                "no reading of the arm's joints yet: a Cartesian command's joint path starts \
+                 from them"
+                    .to_string(),
+            );
+        };
+        let Some(goal) = isometry(pose) else {
+            return violation(format!("tool target {pose:?} is not a pose"));
+        };
+        let start = chain.tool_pose(q0);
+        let length = (goal.translation.vector - start.translation.vector).norm();
+        let angle = start.rotation.angle_to(&goal.rotation);
+        let n = ((length / TOOL_PATH_STEP_M).ceil() as usize)
+            .max((angle / TOOL_PATH_STEP_RAD).ceil() as usize)
+            .clamp(1, MAX_PATH_SAMPLES);
+        let segment_time = length / n as f64 / speed;
+        let mut q = q0.to_vec();
+        // The joint turning fastest relative to its limit: (ratio, joint, rate, fraction).
+        let mut worst: Option<(f64, usize, f64, f64)> = None;
+        for k in 1..=n {
+            let s = k as f64 / n as f64;
+            let at = nalgebra::Isometry3::from_parts(
+                start
+                    .translation
+                    .vector
+                    .lerp(&goal.translation.vector, s)
+                    .into(),
+                start.rotation.slerp(&goal.rotation, s),
+            );
+            let Some(next) = chain.solve(&at, &q) else {
+                return violation(format!(
+                    "the tool target is out of the arm's reach along a straight line from where \
+                     it is: no joint solution {:.0}% of the way",
+                    s * 100.0
+                ));
+            };
+            for (joint, &value) in self.limits.joints.iter().zip(&next) {
+                if value < joint.min || value > joint.max {
+                    return violation(format!(
+                        "along the straight line joint `{}` would reach {value:.3} ({:.0}% of \
+                         the way), outside its range [{}, {}]",
+                        joint.name,
+                        s * 100.0,
+                        joint.min,
+                        joint.max
+                    ));
+                }
+            }
+            if segment_time.is_finite() && segment_time > 0.0 {
+                for (i, joint) in self.limits.joints.iter().enumerate() {
+                    let rate = (next[i] - q[i]).abs() / segment_time;
+                    let ratio = rate / joint.max_speed;
+                    if worst.is_none_or(|(r, ..)| ratio > r) {
+                        worst = Some((ratio, i, rate, s));
+                    }
+                }
+            }
+            q = next;
+        }
+        if let Some((ratio, i, rate, s)) = worst
+            && ratio > 1.0
+        {
+            let joint = &self.limits.joints[i];
+            return violation(format!(
+                "at {speed} m/s the straight line turns joint `{}` at {rate:.2} rad/s ({:.0}% of \
+                 the way), over its {} rad/s limit: at most {:.3} m/s here",
+                joint.name,
+                s * 100.0,
+                joint.max_speed,
+                speed / ratio
+            ));
+        }
+        Ok(())
     }
 
     fn check_hand(&self, targets: &JointTargets) -> Result<(), Violation> {
@@ -323,6 +530,8 @@ mod tests {
             }),
             max_grip_force_n: None,
             max_tool_speed_m_s: Some(0.25),
+            // These tests are about the box and the speeds alone.
+            without_kinematics: true,
         })
     }
 
@@ -337,6 +546,7 @@ mod tests {
             workspace: None,
             max_grip_force_n: Some(40.0),
             max_tool_speed_m_s: None,
+            without_kinematics: false,
         })
     }
 
@@ -446,6 +656,7 @@ mod tests {
                         min_position: min,
                         max_position: max,
                         max_velocity: speed,
+                        max_acceleration: 0.0,
                         max_effort: effort,
                         effort_unit: EffortUnit::Newton,
                     },
@@ -457,6 +668,7 @@ mod tests {
                 default_hz: 100.0,
                 max_hz: 1000.0,
             },
+            kinematics: None,
         }
     }
 
@@ -548,6 +760,7 @@ mod tests {
             workspace: None,
             max_grip_force_n: Some(15.0),
             max_tool_speed_m_s: None,
+            without_kinematics: false,
         };
         let env = SafetyEnvelope::within(&rig, &torque_hand()).unwrap();
         // 1.2 N·m over 0.12 m of finger is 10 N at the tip: within 15 N, though 1.2 > 15 is
@@ -574,5 +787,193 @@ mod tests {
         rig.max_grip_force_n = Some(1.0);
         let env = SafetyEnvelope::within(&rig, &stub).unwrap();
         assert_eq!(env.check(&torque_grip(0.0, 0.0)), Ok(()));
+    }
+
+    /// A UR5 (its nominal DH table) in its own base frame, with a box in front of it.
+    fn ur5_envelope() -> SafetyEnvelope {
+        use std::f64::consts::FRAC_PI_2;
+        let link = |a_m, alpha_rad, d_m| tendon_plugin_api::DhLink {
+            a_m,
+            alpha_rad,
+            d_m,
+            theta_offset_rad: 0.0,
+        };
+        let names = [
+            "shoulder_pan",
+            "shoulder_lift",
+            "elbow",
+            "wrist_1",
+            "wrist_2",
+            "wrist_3",
+        ];
+        let limits = Limits {
+            joints: names
+                .map(|name| JointLimit {
+                    name: name.into(),
+                    min: -6.2,
+                    max: 6.2,
+                    max_speed: 1.0,
+                })
+                .to_vec(),
+            workspace: Some(WorkspaceBox {
+                min: [-0.8, -0.8, 0.0],
+                max: [0.8, 0.8, 0.6],
+            }),
+            max_grip_force_n: None,
+            max_tool_speed_m_s: Some(1.0),
+            without_kinematics: false,
+        };
+        let identity = CartesianPose {
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+        };
+        let mut d = described(&names.map(|n| (n, -6.3, 6.3, 3.0, 0.0)));
+        d.kind = tendon_plugin_api::DeviceKind::Arm;
+        d.kinematics = Some(tendon_plugin_api::ArmKinematics {
+            links: vec![
+                link(0.0, FRAC_PI_2, 0.089159),
+                link(-0.425, 0.0, 0.0),
+                link(-0.39225, 0.0, 0.0),
+                link(0.0, FRAC_PI_2, 0.10915),
+                link(0.0, -FRAC_PI_2, 0.09465),
+                link(0.0, 0.0, 0.0823),
+            ],
+            base: identity,
+            tool: identity,
+        });
+        let mut env = SafetyEnvelope::within(&limits, &d).unwrap();
+        // The box: wide around READY's tool, and 5 cm above it at most.
+        let here = env
+            .chain
+            .as_ref()
+            .unwrap()
+            .tool_pose(&READY)
+            .translation
+            .vector;
+        env.limits.workspace = Some(WorkspaceBox {
+            min: [-0.9, -0.9, here.z - 0.3],
+            max: [0.9, 0.9, here.z + 0.05],
+        });
+        env
+    }
+
+    /// A UR5 posture with the tool out in front, palm down.
+    const READY: [f64; 6] = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+
+    fn joints6(q: [f64; 6]) -> DeviceCommand {
+        joint(&q, &[0.5; 6])
+    }
+
+    fn tool_pose_at(env: &SafetyEnvelope, q: &[f64]) -> CartesianPose {
+        let t = env.chain.as_ref().unwrap().tool_pose(q);
+        let c = t.rotation.coords;
+        CartesianPose {
+            position: [t.translation.x, t.translation.y, t.translation.z],
+            orientation: [c.x, c.y, c.z, c.w],
+        }
+    }
+
+    #[test]
+    fn a_joint_move_whose_tool_path_leaves_the_box_is_refused() {
+        let env = ur5_envelope();
+        let top = env.limits.workspace.unwrap().max[2];
+        // A small move stays inside.
+        let mut near = READY;
+        near[0] = 0.3;
+        assert_eq!(env.check_from(&joints6(near), Some(&READY)), Ok(()));
+        // Lifting the shoulder raises the tool through the top of the box.
+        let mut up = READY;
+        up[1] = -2.2;
+        let err = reason(env.check_from(&joints6(up), Some(&READY)));
+        assert!(
+            err.starts_with("the tool would leave the workspace box"),
+            "{err}"
+        );
+        // The way back in is allowed: from `up`, which is outside, to READY.
+        let up_tool = env
+            .chain
+            .as_ref()
+            .unwrap()
+            .tool_pose(&up)
+            .translation
+            .vector;
+        assert!(up_tool.z > top, "{up_tool}");
+        assert_eq!(env.check_from(&joints6(READY), Some(&up)), Ok(()));
+    }
+
+    #[test]
+    fn a_cartesian_move_is_refused_when_its_joint_path_breaks_a_limit_and_says_what_would_fit() {
+        let env = ur5_envelope();
+        let mut q = READY;
+        q[0] = 0.6;
+        let goal = tool_pose_at(&env, &q);
+        let line = |speed_m_s| {
+            DeviceCommand::Arm(ArmCommand::Cartesian {
+                pose: goal,
+                speed_m_s,
+            })
+        };
+        // Slowly, the line from READY to there is fine.
+        assert_eq!(env.check_from(&line(0.05), Some(&READY)), Ok(()));
+        // Fast, some joint turns faster than its 1 rad/s; the refusal names the fastest tool
+        // speed that fits, and that speed is accepted.
+        let err = reason(env.check_from(&line(1.0), Some(&READY)));
+        assert!(err.contains("over its 1 rad/s limit: at most"), "{err}");
+        let fits: f64 = err
+            .rsplit("at most ")
+            .next()
+            .and_then(|t| t.split(' ').next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("{err}"));
+        assert!(fits < 1.0, "{err}");
+        assert_eq!(env.check_from(&line(fits * 0.99), Some(&READY)), Ok(()));
+        // Without the arm's joints there is no path to check: refused.
+        let err = reason(env.check_from(&line(0.05), None));
+        assert!(err.contains("no reading of the arm's joints yet"), "{err}");
+        // A target out of reach, though inside the box, has no joint path.
+        let low = env.limits.workspace.unwrap().min[2];
+        let far = DeviceCommand::Arm(ArmCommand::Cartesian {
+            pose: CartesianPose {
+                position: [0.89, 0.89, low + 0.01],
+                orientation: goal.orientation,
+            },
+            speed_m_s: 0.05,
+        });
+        let err = reason(env.check_from(&far, Some(&READY)));
+        assert!(err.contains("out of the arm's reach"), "{err}");
+    }
+
+    #[test]
+    fn a_cartesian_path_that_takes_a_joint_out_of_its_range_is_refused() {
+        let mut env = ur5_envelope();
+        // Narrow the base joint to ±0.3 rad: the line to a tool pose 0.6 rad round needs more.
+        env.limits.joints[0].min = -0.3;
+        env.limits.joints[0].max = 0.3;
+        let mut q = READY;
+        q[0] = 0.6;
+        let goal = tool_pose_at(&env, &q);
+        let err = reason(env.check_from(
+            &DeviceCommand::Arm(ArmCommand::Cartesian {
+                pose: goal,
+                speed_m_s: 0.05,
+            }),
+            Some(&READY),
+        ));
+        assert!(err.contains("joint `shoulder_pan` would reach"), "{err}");
+    }
+
+    #[test]
+    fn an_arm_with_a_box_but_no_kinematics_takes_no_unchecked_path_unless_the_rig_says_so() {
+        let mut limits = arm().limits().clone();
+        limits.without_kinematics = false;
+        let env = SafetyEnvelope::new(limits.clone());
+        let err = reason(env.check(&joint(&[0.1, 0.1], &[0.1, 0.1])));
+        assert!(err.contains("describes no kinematics"), "{err}");
+        let err = reason(env.check(&cartesian([0.1, 0.2, 0.3], 0.1)));
+        assert!(err.contains("without_kinematics: true"), "{err}");
+        limits.without_kinematics = true;
+        let env = SafetyEnvelope::new(limits);
+        assert_eq!(env.check(&joint(&[0.1, 0.1], &[0.1, 0.1])), Ok(()));
+        assert_eq!(env.check(&cartesian([0.1, 0.2, 0.3], 0.1)), Ok(()));
     }
 }

@@ -6,6 +6,8 @@
 //! - [`loader`]: loading a plugin library and checking its declaration (refusals with reasons).
 //! - [`driver`]: a driver instance behind safe methods over the C ABI.
 //! - [`envelope`]: the safety envelope every command passes before a driver sees it.
+//! - [`kinematics`]: an arm's forward and inverse kinematics from its description, for the
+//!   envelope's path checks.
 //! - [`reading`]: the shape and finiteness every reading must have before anyone uses it.
 //! - [`device`]: one device's I/O loop and watchdog on its own thread.
 //! - [`hung_driver`]: halting a device whose driver call hangs, through its emergency stop.
@@ -22,6 +24,7 @@ pub mod driver_host;
 pub mod emergency;
 pub mod envelope;
 pub(crate) mod hung_driver;
+pub mod kinematics;
 pub mod loader;
 pub mod reading;
 pub mod rig;

@@ -127,6 +127,11 @@ pub struct Limits {
     /// Fastest Cartesian tool speed (m/s).
     #[serde(default)]
     pub max_tool_speed_m_s: Option<f64>,
+    /// For an arm whose driver describes no kinematics: accept joint commands without holding
+    /// their tool path to the workspace box, and Cartesian commands without checking their
+    /// joint path. Without it, such an arm takes neither (see [`super::envelope`]).
+    #[serde(default)]
+    pub without_kinematics: bool,
 }
 
 /// The range and speed allowed for one joint (rad or m, rad/s or m/s).

@@ -106,6 +106,34 @@ pub struct DeviceDescription {
     pub sensors: Vec<SensorLayout>,
     /// The rates the device supports, in Hz.
     pub rates: Rates,
+    /// An arm's kinematics, when the driver knows them: the host checks the tool path of a
+    /// joint command against the rig's workspace box, and the joint path of a Cartesian
+    /// command against the joint limits, with them.
+    pub kinematics: Option<ArmKinematics>,
+}
+
+/// A serial arm of revolute joints in standard (distal) Denavit–Hartenberg form: joint `i`
+/// moves link `i` by `Rz(q_i + theta_offset) Tz(d) Tx(a) Rx(alpha)`. The tool pose is
+/// `base · T_1(q_1) ⋯ T_n(q_n) · tool`, in the frame the arm's tool poses are reported and
+/// commanded in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmKinematics {
+    /// One per joint, in the joint order.
+    pub links: Vec<DhLink>,
+    /// The chain's base in the tool poses' frame (the mount; identity for a real arm's base
+    /// frame).
+    pub base: crate::CartesianPose,
+    /// The tool frame in the last link's frame (the flange to the tool centre point).
+    pub tool: crate::CartesianPose,
+}
+
+/// One standard DH link (m, rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DhLink {
+    pub a_m: f64,
+    pub alpha_rad: f64,
+    pub d_m: f64,
+    pub theta_offset_rad: f64,
 }
 
 /// One joint and the hardware's own limits on it (SI units: rad or m, rad/s or m/s; efforts in
@@ -116,6 +144,8 @@ pub struct JointDescription {
     pub min_position: f64,
     pub max_position: f64,
     pub max_velocity: f64,
+    /// The fastest acceleration the hardware allows (rad/s² or m/s²); 0 if it gives none.
+    pub max_acceleration: f64,
     /// The largest effort the joint takes, in its `effort_unit`.
     pub max_effort: f64,
     /// What the joint's efforts (commanded and measured) are.

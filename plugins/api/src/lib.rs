@@ -50,8 +50,8 @@ pub mod simulation;
 
 pub use config::{ConfigError, parse_config, ron_options};
 pub use device::{
-    CellLayout, DeviceDescription, DeviceKind, EffortUnit, FingerGeometry, JointDescription, Rates,
-    SensorLayout, UnknownDeviceKind,
+    ArmKinematics, CellLayout, DeviceDescription, DeviceKind, DhLink, EffortUnit, FingerGeometry,
+    JointDescription, Rates, SensorLayout, UnknownDeviceKind,
 };
 pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{

@@ -159,6 +159,7 @@ impl Driver for SimArm {
                     min_position: -JOINT_RANGE,
                     max_position: JOINT_RANGE,
                     max_velocity: JOINT_SPEED,
+                    max_acceleration: 0.0,
                     max_effort: 150.0,
                     effort_unit: EffortUnit::NewtonMetre,
                 })
@@ -169,6 +170,7 @@ impl Driver for SimArm {
                 default_hz: 125.0,
                 max_hz: 500.0,
             },
+            kinematics: None,
         }
     }
 }

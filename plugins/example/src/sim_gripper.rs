@@ -165,6 +165,7 @@ impl Driver for SimGripper {
                 min_position: 0.0,
                 max_position: self.config.max_aperture_m,
                 max_velocity: self.config.max_speed_m_s,
+                max_acceleration: 0.0,
                 max_effort: self.config.max_force_n,
                 effort_unit: EffortUnit::Newton,
             }],
@@ -188,6 +189,7 @@ impl Driver for SimGripper {
                 default_hz: 100.0,
                 max_hz: 1000.0,
             },
+            kinematics: None,
         }
     }
 }

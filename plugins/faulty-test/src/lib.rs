@@ -207,6 +207,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
             min_position: 0.0,
             max_position: 1.0,
             max_velocity: 1.0,
+            max_acceleration: 0.0,
             max_effort: 1.0,
             effort_unit: EffortUnit::Newton,
         }],
@@ -216,6 +217,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
             default_hz: 100.0,
             max_hz: 1000.0,
         },
+        kinematics: None,
     }
 }
 

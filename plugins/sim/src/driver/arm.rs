@@ -2,8 +2,9 @@
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use tendon_plugin_api::{
-    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DeviceState,
-    Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates,
+    ArmCommand, ArmKinematics, ArmState, CartesianPose, DeviceCommand, DeviceDescription,
+    DeviceKind, DeviceState, DhLink, Driver, DriverError, EffortUnit, JointDescription,
+    JointStates, Rates,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -127,26 +128,38 @@ impl Driver for SimArm {
     }
 
     fn describe(&self) -> DeviceDescription {
-        let joints = lock(&self.device.world)
+        let model = lock(&self.device.world)
             .ok()
-            .and_then(|w| {
-                w.arm(&self.device.name).ok().map(|a| {
-                    a.model
-                        .joint_names
-                        .iter()
-                        .zip(&a.model.limits)
-                        .map(|(n, l)| JointDescription {
-                            name: (*n).to_string(),
-                            min_position: l.lower,
-                            max_position: l.upper,
-                            max_velocity: l.max_speed,
-                            max_effort: 0.0,
-                            effort_unit: EffortUnit::NewtonMetre,
-                        })
-                        .collect()
-                })
+            .and_then(|w| w.arm(&self.device.name).ok().map(|a| a.model.clone()));
+        let joints = model
+            .iter()
+            .flat_map(|m| m.joint_names.iter().zip(&m.limits))
+            .map(|(n, l)| JointDescription {
+                name: (*n).to_string(),
+                min_position: l.lower,
+                max_position: l.upper,
+                max_velocity: l.max_speed,
+                max_acceleration: l.max_accel,
+                max_effort: 0.0,
+                effort_unit: EffortUnit::NewtonMetre,
             })
-            .unwrap_or_default();
+            .collect();
+        // The arm's own chain, as a real driver reads it from the controller's calibration.
+        let kinematics = model.map(|m| ArmKinematics {
+            links: m
+                .chain
+                .links
+                .iter()
+                .map(|l| DhLink {
+                    a_m: l.a,
+                    alpha_rad: l.alpha,
+                    d_m: l.d,
+                    theta_offset_rad: l.theta_offset,
+                })
+                .collect(),
+            base: pose_to_api(&m.chain.base),
+            tool: pose_to_api(&m.chain.tool),
+        });
         DeviceDescription {
             kind: DeviceKind::Arm,
             model: format!("sim-arm:{}", self.device.name),
@@ -157,6 +170,7 @@ impl Driver for SimArm {
                 default_hz: 500.0,
                 max_hz: 1000.0,
             },
+            kinematics,
         }
     }
 }

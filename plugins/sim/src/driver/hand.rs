@@ -128,6 +128,7 @@ impl Driver for SimHand {
                 default_hz: 100.0,
                 max_hz: 1000.0,
             },
+            kinematics: None,
         };
         let Ok(w) = lock(&self.device.world) else {
             return d;
@@ -142,6 +143,7 @@ impl Driver for SimHand {
                 min_position: f.actuator.range.0,
                 max_position: f.actuator.range.1,
                 max_velocity: f.actuator.speed,
+                max_acceleration: 0.0,
                 max_effort: f.actuator.max_force,
                 // The model drives each finger by the force it presses at the tip.
                 effort_unit: EffortUnit::Newton,
@@ -158,6 +160,7 @@ impl Driver for SimHand {
                 min_position: hand.model.spread_range.0,
                 max_position: hand.model.spread_range.1,
                 max_velocity: hand.model.spread_speed,
+                max_acceleration: 0.0,
                 max_effort: 0.0,
                 effort_unit: EffortUnit::NewtonMetre,
             });

@@ -40,6 +40,7 @@ fn single(name: &str, kind: DeviceKind, hz: f64) -> DeviceDescription {
             default_hz: hz,
             max_hz: hz.max(1000.0),
         },
+        kinematics: None,
     }
 }
 
