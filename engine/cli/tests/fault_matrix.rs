@@ -39,15 +39,9 @@ struct Row {
 /// Generous bound for things that should happen within a few device cycles.
 const PATIENCE: Duration = Duration::from_secs(10);
 
-fn eventually(limit: Duration, mut condition: impl FnMut() -> bool) -> bool {
-    let deadline = Instant::now() + limit;
-    while Instant::now() < deadline {
-        if condition() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    condition()
+/// Polls until `f` holds, for at most `limit`.
+fn eventually(limit: Duration, f: impl FnMut() -> bool) -> bool {
+    common::eventually(limit, Duration::from_millis(1), f)
 }
 
 /// The plugins these rows load, built once: the example and faulty-test plugins, and the

@@ -241,15 +241,8 @@ fn arm_line(listing: &str) -> String {
 }
 
 /// Polls until `f` holds, for at most `limit`.
-fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
-    let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if f() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    f()
+fn eventually(limit: Duration, f: impl FnMut() -> bool) -> bool {
+    common::eventually(limit, Duration::from_millis(50), f)
 }
 
 /// One `state` message of the arm, as `tendon echo` prints it.

@@ -193,6 +193,17 @@ impl SafetyEnvelope {
         &self.limits
     }
 
+    /// The tool pose at joints `q` by the driver's kinematics, if it described them.
+    pub fn tool_pose(&self, q: &[f64]) -> Option<CartesianPose> {
+        let chain = self.chain.as_ref().filter(|c| c.dof() == q.len())?;
+        let t = chain.tool_pose(q);
+        let c = t.rotation.coords;
+        Some(CartesianPose {
+            position: [t.translation.x, t.translation.y, t.translation.z],
+            orientation: [c.x, c.y, c.z, c.w],
+        })
+    }
+
     /// Accepts `command` or says which limit it breaks, for a device whose joints are
     /// unknown (see [`SafetyEnvelope::check_from`]).
     pub fn check(&self, command: &DeviceCommand) -> Result<(), Violation> {
@@ -791,13 +802,6 @@ mod tests {
 
     /// A UR5 (its nominal DH table) in its own base frame, with a box in front of it.
     fn ur5_envelope() -> SafetyEnvelope {
-        use std::f64::consts::FRAC_PI_2;
-        let link = |a_m, alpha_rad, d_m| tendon_plugin_api::DhLink {
-            a_m,
-            alpha_rad,
-            d_m,
-            theta_offset_rad: 0.0,
-        };
         let names = [
             "shoulder_pan",
             "shoulder_lift",
@@ -823,24 +827,9 @@ mod tests {
             max_tool_speed_m_s: Some(1.0),
             without_kinematics: false,
         };
-        let identity = CartesianPose {
-            position: [0.0; 3],
-            orientation: [0.0, 0.0, 0.0, 1.0],
-        };
         let mut d = described(&names.map(|n| (n, -6.3, 6.3, 3.0, 0.0)));
         d.kind = tendon_plugin_api::DeviceKind::Arm;
-        d.kinematics = Some(tendon_plugin_api::ArmKinematics {
-            links: vec![
-                link(0.0, FRAC_PI_2, 0.089159),
-                link(-0.425, 0.0, 0.0),
-                link(-0.39225, 0.0, 0.0),
-                link(0.0, FRAC_PI_2, 0.10915),
-                link(0.0, -FRAC_PI_2, 0.09465),
-                link(0.0, 0.0, 0.0823),
-            ],
-            base: identity,
-            tool: identity,
-        });
+        d.kinematics = Some(crate::host::kinematics::ur5_kinematics());
         let mut env = SafetyEnvelope::within(&limits, &d).unwrap();
         // The box: wide around READY's tool, and 5 cm above it at most.
         let here = env
@@ -865,12 +854,7 @@ mod tests {
     }
 
     fn tool_pose_at(env: &SafetyEnvelope, q: &[f64]) -> CartesianPose {
-        let t = env.chain.as_ref().unwrap().tool_pose(q);
-        let c = t.rotation.coords;
-        CartesianPose {
-            position: [t.translation.x, t.translation.y, t.translation.z],
-            orientation: [c.x, c.y, c.z, c.w],
-        }
+        env.tool_pose(q).unwrap()
     }
 
     #[test]

@@ -141,36 +141,40 @@ impl Chain {
     }
 }
 
+/// UR5's nominal DH table (hardware-protocols.md §10.1) in its own base frame, for tests.
+#[cfg(test)]
+pub(crate) fn ur5_kinematics() -> ArmKinematics {
+    use std::f64::consts::FRAC_PI_2;
+    let link = |a_m, alpha_rad, d_m| DhLink {
+        a_m,
+        alpha_rad,
+        d_m,
+        theta_offset_rad: 0.0,
+    };
+    let identity = CartesianPose {
+        position: [0.0; 3],
+        orientation: [0.0, 0.0, 0.0, 1.0],
+    };
+    ArmKinematics {
+        links: vec![
+            link(0.0, FRAC_PI_2, 0.089159),
+            link(-0.425, 0.0, 0.0),
+            link(-0.39225, 0.0, 0.0),
+            link(0.0, FRAC_PI_2, 0.10915),
+            link(0.0, -FRAC_PI_2, 0.09465),
+            link(0.0, 0.0, 0.0823),
+        ],
+        base: identity,
+        tool: identity,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::FRAC_PI_2;
 
-    /// UR5's nominal DH table (hardware-protocols.md §10.1).
     fn ur5() -> Chain {
-        let link = |a_m, alpha_rad, d_m| DhLink {
-            a_m,
-            alpha_rad,
-            d_m,
-            theta_offset_rad: 0.0,
-        };
-        let identity = CartesianPose {
-            position: [0.0; 3],
-            orientation: [0.0, 0.0, 0.0, 1.0],
-        };
-        Chain::from_description(&ArmKinematics {
-            links: vec![
-                link(0.0, FRAC_PI_2, 0.089159),
-                link(-0.425, 0.0, 0.0),
-                link(-0.39225, 0.0, 0.0),
-                link(0.0, FRAC_PI_2, 0.10915),
-                link(0.0, -FRAC_PI_2, 0.09465),
-                link(0.0, 0.0, 0.0823),
-            ],
-            base: identity,
-            tool: identity,
-        })
-        .unwrap()
+        Chain::from_description(&ur5_kinematics()).unwrap()
     }
 
     #[test]

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::{Duration, Instant};
 
 /// The `tendon` binary under test, run from the repository root.
 pub fn tendon() -> Command {
@@ -38,4 +39,16 @@ pub fn succeed(cmd: &mut Command) -> Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// Polls `condition` every `poll` until it holds or `limit` passes; whether it held.
+pub fn eventually(limit: Duration, poll: Duration, mut condition: impl FnMut() -> bool) -> bool {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if condition() {
+            return true;
+        }
+        std::thread::sleep(poll);
+    }
+    condition()
 }

@@ -1,0 +1,157 @@
+//! The safety envelope's check of one command, on the host's command path (every command a
+//! leaf sends passes it before the device's mailbox): a hand grip, and a UR5's joint and
+//! Cartesian moves, whose paths the check follows with the arm's kinematics (forward
+//! kinematics every 0.02 rad of a joint move, a damped-least-squares solve every centimetre of
+//! a Cartesian line). Run with `cargo bench -p tendon-engine --bench envelope`.
+
+use std::f64::consts::FRAC_PI_2;
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use tendon::host::{
+    SafetyEnvelope,
+    rig::{JointLimit, Limits, WorkspaceBox},
+};
+use tendon_plugin_api::{
+    ArmCommand, ArmKinematics, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DhLink,
+    EffortUnit, HandCommand, JointDescription, JointTargets, Rates,
+};
+
+const NAMES: [&str; 6] = ["pan", "lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
+const READY: [f64; 6] = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+
+fn joint(name: &str) -> JointDescription {
+    JointDescription {
+        name: name.into(),
+        min_position: -6.3,
+        max_position: 6.3,
+        max_velocity: 3.0,
+        max_acceleration: 0.0,
+        max_effort: 0.0,
+        effort_unit: EffortUnit::NewtonMetre,
+    }
+}
+
+fn ur5() -> SafetyEnvelope {
+    let link = |a_m, alpha_rad, d_m| DhLink {
+        a_m,
+        alpha_rad,
+        d_m,
+        theta_offset_rad: 0.0,
+    };
+    let identity = CartesianPose {
+        position: [0.0; 3],
+        orientation: [0.0, 0.0, 0.0, 1.0],
+    };
+    let description = DeviceDescription {
+        kind: DeviceKind::Arm,
+        model: "UR5".into(),
+        joints: NAMES.map(joint).to_vec(),
+        fingers: Vec::new(),
+        sensors: Vec::new(),
+        rates: Rates {
+            default_hz: 125.0,
+            max_hz: 500.0,
+        },
+        kinematics: Some(ArmKinematics {
+            links: vec![
+                link(0.0, FRAC_PI_2, 0.089159),
+                link(-0.425, 0.0, 0.0),
+                link(-0.39225, 0.0, 0.0),
+                link(0.0, FRAC_PI_2, 0.10915),
+                link(0.0, -FRAC_PI_2, 0.09465),
+                link(0.0, 0.0, 0.0823),
+            ],
+            base: identity,
+            tool: identity,
+        }),
+    };
+    let limits = Limits {
+        joints: NAMES
+            .map(|name| JointLimit {
+                name: name.into(),
+                min: -6.2,
+                max: 6.2,
+                max_speed: 3.0,
+            })
+            .to_vec(),
+        workspace: Some(WorkspaceBox {
+            min: [-1.0, -1.0, -0.5],
+            max: [1.0, 1.0, 1.0],
+        }),
+        max_grip_force_n: None,
+        max_tool_speed_m_s: Some(1.0),
+        without_kinematics: false,
+    };
+    SafetyEnvelope::within(&limits, &description).expect("the UR5 envelope")
+}
+
+fn checks(c: &mut Criterion) {
+    let env = ur5();
+    let mut group = c.benchmark_group("envelope");
+    for (name, change) in [("joint move 0.1 rad", 0.1), ("joint move 1 rad", 1.0)] {
+        let mut goal = READY;
+        goal[0] += change;
+        let command = DeviceCommand::Arm(ArmCommand::Joint {
+            positions: goal.to_vec(),
+            velocities: vec![0.5; 6],
+        });
+        assert!(env.check_from(&command, Some(&READY)).is_ok());
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(env.check_from(black_box(&command), Some(&READY))))
+        });
+    }
+    // Cartesian lines from READY's tool pose, 2 cm (a streamed setpoint) and 30 cm long.
+    let start = READY;
+    for (name, dx) in [
+        ("cartesian line 2 cm", 0.02),
+        ("cartesian line 30 cm", 0.30),
+    ] {
+        // READY's tool pose, moved along the base x axis, its orientation kept.
+        let pose = tool_pose(&env, &start);
+        let command = DeviceCommand::Arm(ArmCommand::Cartesian {
+            pose: CartesianPose {
+                position: [pose.position[0] + dx, pose.position[1], pose.position[2]],
+                orientation: pose.orientation,
+            },
+            speed_m_s: 0.1,
+        });
+        assert!(
+            env.check_from(&command, Some(&start)).is_ok(),
+            "{:?}",
+            env.check_from(&command, Some(&start))
+        );
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(env.check_from(black_box(&command), Some(&start))))
+        });
+    }
+    let hand = SafetyEnvelope::new(Limits {
+        joints: vec![JointLimit {
+            name: "aperture".into(),
+            min: 0.0,
+            max: 0.08,
+            max_speed: 0.2,
+        }],
+        workspace: None,
+        max_grip_force_n: Some(40.0),
+        max_tool_speed_m_s: None,
+        without_kinematics: false,
+    });
+    let grip = DeviceCommand::Hand(HandCommand::Move(JointTargets {
+        positions: vec![0.02],
+        velocities: vec![0.1],
+        efforts: vec![20.0],
+    }));
+    group.bench_function("hand grip", |b| {
+        b.iter(|| black_box(hand.check(black_box(&grip))))
+    });
+    group.finish();
+}
+
+/// The tool pose at `q`, as the envelope's kinematics see it.
+fn tool_pose(env: &SafetyEnvelope, q: &[f64]) -> CartesianPose {
+    env.tool_pose(q).expect("the envelope has kinematics")
+}
+
+criterion_group!(benches, checks);
+criterion_main!(benches);
