@@ -772,14 +772,16 @@ fn a_command_the_driver_refuses_fails_alone_and_the_device_stays_healthy() {
     );
     let host = start(&rig, &search_in(&artifacts().plugins));
     let (tx, rx) = std::sync::mpsc::channel();
-    host.send_then(
-        "faulty",
-        grip(0.5, 0.5, 0.5),
-        Some(Box::new(move |reason| {
-            let _ = tx.send(reason);
-        })),
-    )
-    .unwrap();
+    let send = |tx: std::sync::mpsc::Sender<String>| {
+        host.send_then(
+            "faulty",
+            grip(0.5, 0.5, 0.5),
+            Some(Box::new(move |reason| {
+                let _ = tx.send(reason);
+            })),
+        )
+    };
+    send(tx.clone()).unwrap();
     let reason = rx.recv_timeout(PATIENCE).expect("the refusal is reported");
     assert_eq!(
         reason,
@@ -792,8 +794,12 @@ fn a_command_the_driver_refuses_fails_alone_and_the_device_stays_healthy() {
     assert!(eventually(PATIENCE, || {
         host.latest_state("faulty").unwrap().sequence > seen + 3
     }));
-    host.send("faulty", DeviceCommand::Hand(HandCommand::Stop))
-        .unwrap();
+    // The next command reaches the driver's write too (and is refused again).
+    send(tx).unwrap();
+    let again = rx
+        .recv_timeout(PATIENCE)
+        .expect("the second refusal is reported");
+    assert_eq!(again, reason);
     assert_eq!(host.status("faulty"), Some(DeviceStatus::Running));
 }
 

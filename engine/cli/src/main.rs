@@ -125,29 +125,40 @@ impl NetArgs {
         }
     }
 
-    /// For `stop` and `reset`: the sessions to send through. What the flags say, or by
-    /// default the host endpoint and the local socket of each one-process run (of `rig`
-    /// only, if given; see `tendon::transport::stop_socket`), each as a client.
-    fn tool_targets(&self, rig: Option<&str>) -> Vec<SessionOptions> {
+    /// For `stop` and `reset`: the sessions to send through, each with whether it must be
+    /// reached. What the flags say (required), or by default the host endpoint (reached if a
+    /// host listens there) and the local socket of each live one-process run, of `rig` only
+    /// if given (required: the run is there; see `tendon::transport::stop_socket`), each as
+    /// a client.
+    fn tool_targets(&self, rig: Option<&str>) -> Vec<Target> {
         if !self.is_empty() {
-            return vec![self.options()];
+            return vec![Target {
+                options: self.options(),
+                name: "the given endpoints".to_string(),
+                required: true,
+            }];
         }
-        let mut endpoints = vec![DEFAULT_ENDPOINT.to_string()];
-        endpoints.extend(
-            tendon::transport::stop_socket::live(rig)
-                .iter()
-                .map(|path| tendon::transport::stop_socket::endpoint(path)),
-        );
-        endpoints
-            .into_iter()
-            .map(|endpoint| {
-                NetArgs {
-                    connect: vec![endpoint],
-                    ..NetArgs::default()
-                }
-                .options()
-            })
-            .collect()
+        let client = |endpoint: String| {
+            NetArgs {
+                connect: vec![endpoint],
+                ..NetArgs::default()
+            }
+            .options()
+        };
+        let mut targets = vec![Target {
+            options: client(DEFAULT_ENDPOINT.to_string()),
+            name: DEFAULT_ENDPOINT.to_string(),
+            required: false,
+        }];
+        for path in tendon::transport::stop_socket::live(rig) {
+            let endpoint = tendon::transport::stop_socket::endpoint(&path);
+            targets.push(Target {
+                options: client(endpoint.clone()),
+                name: endpoint,
+                required: true,
+            });
+        }
+        targets
     }
 
     /// For the tools (echo, devices, stop): connect to the default host endpoint when nothing
@@ -159,6 +170,16 @@ impl NetArgs {
         }
         net.options()
     }
+}
+
+/// One session `stop` or `reset` sends through.
+struct Target {
+    options: SessionOptions,
+    /// For messages.
+    name: String,
+    /// A one-process run is known to listen there (or the user named it): not reaching it
+    /// is a failure.
+    required: bool,
 }
 
 /// Where `tendon host` listens, and the tools connect, by default.

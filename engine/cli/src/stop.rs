@@ -4,7 +4,7 @@ use crate::StopArgs;
 use crate::devices::live_devices;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tendon::transport::{self, SessionOptions};
+use tendon::transport;
 
 /// `tendon stop`: the e-stop, sent through every target at once (see
 /// [`crate::NetArgs::tool_targets`]). It succeeds when every rig it found (or the rig it was
@@ -14,7 +14,7 @@ pub(crate) fn estop(args: StopArgs) -> ExitCode {
     let results: Vec<Result<Reached, String>> = std::thread::scope(|scope| {
         let asks: Vec<_> = targets
             .iter()
-            .map(|options| scope.spawn(|| estop_through(options, &args)))
+            .map(|target| scope.spawn(|| estop_through(target, &args)))
             .collect();
         asks.into_iter()
             .map(|ask| {
@@ -26,8 +26,20 @@ pub(crate) fn estop(args: StopArgs) -> ExitCode {
     let mut found = std::collections::BTreeSet::new();
     let mut acked = std::collections::BTreeSet::new();
     let mut errors = Vec::new();
-    for result in results {
+    let mut missed = false;
+    for (target, result) in targets.iter().zip(results) {
         match result {
+            Err(e) if target.required => {
+                eprintln!("error: {}: {e}", target.name);
+                missed = true;
+            }
+            Ok(reached) if target.required && reached.found.is_empty() => {
+                eprintln!(
+                    "error: {}: no live devices there within {:.1} s: nothing stopped",
+                    target.name, args.timeout
+                );
+                missed = true;
+            }
             Ok(reached) => {
                 found.extend(reached.found);
                 for (rig, ack) in reached.acks {
@@ -58,7 +70,7 @@ pub(crate) fn estop(args: StopArgs) -> ExitCode {
             args.timeout
         );
     }
-    match unacked.is_empty() {
+    match unacked.is_empty() && !missed {
         true => ExitCode::SUCCESS,
         false => ExitCode::FAILURE,
     }
@@ -70,9 +82,9 @@ struct Reached {
     acks: Vec<(String, transport::messages::EstopAckMsg)>,
 }
 
-/// Sends the e-stop to every rig (or the one given) served through `options`.
-fn estop_through(options: &SessionOptions, args: &StopArgs) -> Result<Reached, String> {
-    let session = transport::session::open(options).map_err(|e| e.to_string())?;
+/// Sends the e-stop to every rig (or the one given) served through `target`.
+fn estop_through(target: &crate::Target, args: &StopArgs) -> Result<Reached, String> {
+    let session = transport::session::open(&target.options).map_err(|e| e.to_string())?;
     let reached = estop_on(&session, args);
     transport::session::close(&session);
     reached
@@ -164,10 +176,10 @@ pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
         std::thread::scope(|scope| {
             let asks: Vec<_> = targets
                 .iter()
-                .map(|options| {
+                .map(|target| {
                     scope.spawn(|| {
                         let session =
-                            transport::session::open(options).map_err(|e| e.to_string())?;
+                            transport::session::open(&target.options).map_err(|e| e.to_string())?;
                         let acks = ask(&session, &keys.reset(), &msg, timeout);
                         transport::session::close(&session);
                         acks
@@ -182,15 +194,30 @@ pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
                 .collect()
         });
     let mut answered = false;
-    for ack in results.into_iter().flatten().flatten() {
-        answered = true;
-        match ack.released {
-            Some(latch) => println!(
-                "rig `{}` released by {} (it was: {latch})",
-                args.rig, ack.host
-            ),
-            None => println!("rig `{}` was not e-stopped ({})", args.rig, ack.host),
+    let mut missed = false;
+    for (target, result) in targets.iter().zip(results) {
+        let acks = match result {
+            Ok(acks) => acks,
+            Err(e) if target.required => {
+                eprintln!("error: {}: {e}", target.name);
+                missed = true;
+                continue;
+            }
+            Err(_) => continue,
+        };
+        for ack in acks {
+            answered = true;
+            match ack.released {
+                Some(latch) => println!(
+                    "rig `{}` released by {} (it was: {latch})",
+                    args.rig, ack.host
+                ),
+                None => println!("rig `{}` was not e-stopped ({})", args.rig, ack.host),
+            }
         }
+    }
+    if missed {
+        return ExitCode::FAILURE;
     }
     if !answered {
         eprintln!(

@@ -239,8 +239,9 @@ impl Drop for InProcess {
 }
 
 fn stale_data() -> Row {
-    // The driver blocks in write for longer than a reading may age (50 ms) but less than its
-    // call timeout: readings stop, and the tree must refuse the last one.
+    // The driver blocks in write (for good): readings stop, and the tree must refuse the last
+    // one once it is older than 50 ms, long before the 1 s call timeout gives up on the
+    // driver.
     let rig = rig(
         "stale",
         &faulty(
@@ -268,7 +269,7 @@ fn stale_data() -> Row {
     // Let the host give up on the hung thread before the rig is dropped.
     assert!(eventually(PATIENCE, || faulted(link.host(), "hand").is_some()));
     Row {
-        fault: "stale data (driver blocked 1 s)".into(),
+        fault: "stale data (driver blocked in write)".into(),
         safe_state: "the reading is refused; the leaf fails".into(),
         message: refusal.unwrap().to_string(),
         time: Some(time),
@@ -658,7 +659,7 @@ fn every_fault_class_reaches_its_safe_state() {
         "(healthy_reads: 0, misbehave_in: write, emergency: stops)",
         "call_timeout_s: 0.3",
         "abandoned; halted by its emergency stop, rest confirmed",
-        |m| m.contains("at rest"),
+        |m| m.contains("emergency stop: halted, and at rest"),
     ));
     for (lie, what) in [
         ("not_finite", "NaN position"),

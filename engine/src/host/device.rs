@@ -364,14 +364,28 @@ impl DeviceShared {
         }
     }
 
-    /// The call in progress, if any, and how long it has run.
-    pub fn call_in_progress(&self) -> Option<(DriverCall, Duration)> {
-        lock(&self.call).map(|(call, since)| (call, since.elapsed()))
-    }
-
-    pub fn abandon(&self, message: String) {
+    /// Gives up on the device's thread if `call` is still the call in progress and has run
+    /// longer than `limit`: decided under the lock the thread takes to end a call, so a call
+    /// that returns meanwhile is either seen as returned or as abandoned by both sides.
+    /// Returns the call abandoned.
+    pub fn abandon_if_overrunning(
+        &self,
+        limit: impl Fn(DriverCall) -> (f64, &'static str),
+    ) -> Option<DriverCall> {
+        let slot = lock(&self.call);
+        let (call, since) = (*slot)?;
+        let (limit_s, setting) = limit(call);
+        if since.elapsed() <= Duration::from_secs_f64(limit_s) {
+            return None;
+        }
         self.abandoned.store(true, Ordering::SeqCst);
-        self.fault(message);
+        drop(slot);
+        self.fault(format!(
+            "driver `{}` did not return from {call} within {limit_s} s ({setting}); its I/O \
+             thread is abandoned",
+            self.spec.driver
+        ));
+        Some(call)
     }
 
     pub fn is_abandoned(&self) -> bool {
@@ -563,7 +577,13 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             default(next_cycle - now) => {}
         }
     }
-    io.call(DriverCall::Stop, || driver.stop());
+    let Some(stopped) = io.run(DriverCall::Stop, || driver.stop()) else {
+        // Given up on during the stop: the driver is left alone, never closed (its emergency
+        // stop may be in use).
+        std::mem::forget(driver);
+        return;
+    };
+    io.faulting(DriverCall::Stop, stopped);
     shared.set_status(DeviceStatus::Stopped);
     io.call(DriverCall::Close, || {
         drop(driver);
@@ -599,8 +619,14 @@ impl DeviceIo<'_> {
     ) -> Option<Result<T, CallFailure>> {
         *lock(&self.shared.call) = Some((which, Instant::now()));
         let result = call();
-        *lock(&self.shared.call) = None;
-        if self.shared.is_abandoned() {
+        // Ending the call and reading `abandoned` under one lock: the supervisor decides under
+        // it too (`abandon_if_overrunning`).
+        let abandoned = {
+            let mut slot = lock(&self.shared.call);
+            *slot = None;
+            self.shared.is_abandoned()
+        };
+        if abandoned {
             // The supervisor gave up on this thread: whatever the call produced (even a new
             // driver) is left alone.
             std::mem::forget(result);

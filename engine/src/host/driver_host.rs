@@ -13,7 +13,7 @@
 use std::{
     fmt,
     path::{Path, PathBuf},
-    sync::Arc,
+    sync::{Arc, Mutex},
     thread::JoinHandle,
     time::{Duration, Instant},
 };
@@ -23,7 +23,7 @@ use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind};
 
 use super::{
     config_paths,
-    device::{DeviceShared, DeviceStatus, RefusalReply, StateSample, run_device},
+    device::{DeviceShared, DeviceStatus, DriverCall, RefusalReply, StateSample, run_device},
     driver::check_config,
     envelope::Violation,
     hung_driver,
@@ -146,6 +146,9 @@ pub struct DriverHost {
     stop_devices: Option<Sender<()>>,
     /// Dropping it stops the supervisor.
     stop_supervisor: Option<Sender<()>>,
+    /// The threads halting abandoned devices through their emergency stops: waited for when
+    /// the host stops, so the process does not exit before the halt.
+    emergencies: Arc<Mutex<Vec<JoinHandle<()>>>>,
     supervisor: Option<JoinHandle<()>>,
     /// The rig's lock-step simulation, decided once at start.
     simulation: Result<Option<Arc<PluginSimulation>>, SimulationMix>,
@@ -267,12 +270,16 @@ impl DriverHost {
         }
 
         let (stop_devices, stop_signal) = crossbeam_channel::bounded::<()>(0);
+        let emergencies = Arc::new(Mutex::new(Vec::new()));
         let (stop_supervisor, supervisor_signal) = crossbeam_channel::bounded::<()>(0);
         let shared: Vec<Arc<DeviceShared>> = resolved.iter().map(|(s, _)| s.clone()).collect();
         super::emergency::register(&shared);
         let supervisor = std::thread::Builder::new()
             .name("tendon-host-supervisor".to_string())
-            .spawn(move || supervise(shared, supervisor_signal))
+            .spawn({
+                let emergencies = emergencies.clone();
+                move || supervise(shared, supervisor_signal, emergencies)
+            })
             .map_err(|e| HostError::Spawn {
                 device: "(supervisor)".to_string(),
                 message: e.to_string(),
@@ -282,6 +289,7 @@ impl DriverHost {
             devices: Vec::new(),
             stop_devices: Some(stop_devices),
             stop_supervisor: Some(stop_supervisor),
+            emergencies,
             supervisor: Some(supervisor),
             simulation: rig_simulation(&rig.name, &device_plugins).map(|simulation| {
                 let devices = resolved.iter().map(|(shared, _)| shared.clone()).collect();
@@ -476,7 +484,34 @@ impl DriverHost {
         if let Some(supervisor) = self.supervisor.take() {
             let _ = supervisor.join();
         }
+        // A device abandoned on the way (its final stop hung) is being halted through its
+        // emergency stop: wait for that, within the emergency calls' own timeouts.
+        let patience = self
+            .devices
+            .iter()
+            .map(|slot| {
+                let w = slot.shared.spec.watchdog;
+                2.0 * w.call_timeout_s + w.rest_timeout_s + 1.0
+            })
+            .fold(0.0, f64::max);
+        let deadline = Instant::now() + Duration::from_secs_f64(patience);
+        let halting: Vec<JoinHandle<()>> =
+            lock_ignoring_poison(&self.emergencies).drain(..).collect();
+        for thread in halting {
+            while !thread.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            if thread.is_finished() {
+                let _ = thread.join();
+            } else {
+                tracing::error!("an emergency stop did not finish before the host stopped");
+            }
+        }
     }
+}
+
+fn lock_ignoring_poison<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 impl Drop for DriverHost {
@@ -487,7 +522,11 @@ impl Drop for DriverHost {
 
 /// Watches every device's driver call in progress; one that overruns its call timeout faults
 /// the device and abandons its thread.
-fn supervise(devices: Vec<Arc<DeviceShared>>, stop: Receiver<()>) {
+fn supervise(
+    devices: Vec<Arc<DeviceShared>>,
+    stop: Receiver<()>,
+    emergencies: Arc<Mutex<Vec<JoinHandle<()>>>>,
+) {
     let shortest = devices
         .iter()
         .map(|d| d.spec.watchdog.call_timeout_s)
@@ -503,27 +542,25 @@ fn supervise(devices: Vec<Arc<DeviceShared>>, stop: Receiver<()>) {
             if device.is_abandoned() {
                 continue;
             }
-            let Some((call, running)) = device.call_in_progress() else {
+            let watchdog = device.spec.watchdog;
+            let Some(call) = device.abandon_if_overrunning(|call| watchdog.timeout_of(call)) else {
                 continue;
             };
-            let (limit_s, setting) = device.spec.watchdog.timeout_of(call);
-            if running > Duration::from_secs_f64(limit_s) {
-                device.abandon(format!(
-                    "driver `{}` did not return from {call} within {limit_s} s ({setting}); its \
-                     I/O thread is abandoned",
-                    device.spec.driver
-                ));
-                // The motion it was making must still end, without blocking this watch.
-                let hung = device.clone();
-                let spawned = std::thread::Builder::new()
-                    .name(format!("tendon-hung-{}", device.spec.name))
-                    .spawn(move || hung_driver::stop_hung_device(&hung));
-                if let Err(e) = spawned {
-                    device.amend_fault(&format!(
-                        "no thread could be started for its emergency stop ({e}): motion may \
-                         continue; use the hardware e-stop"
-                    ));
-                }
+            // Nothing moves before `open` returns, and `close` may not run beside the
+            // emergency stop; every other call may have left a motion going, which must end.
+            if matches!(call, DriverCall::Open | DriverCall::Close) {
+                continue;
+            }
+            let hung = device.clone();
+            let spawned = std::thread::Builder::new()
+                .name(format!("tendon-hung-{}", device.spec.name))
+                .spawn(move || hung_driver::stop_hung_device(&hung));
+            match spawned {
+                Ok(thread) => lock_ignoring_poison(&emergencies).push(thread),
+                Err(e) => device.amend_fault(&format!(
+                    "no thread could be started for its emergency stop ({e}): motion may \
+                     continue; use the hardware e-stop"
+                )),
             }
         }
     }

@@ -26,13 +26,14 @@
 //! joints:
 //! - a joint command moves the joints along a straight line in joint space (as synchronised
 //!   joint moves do); the tool's position along it, sampled every 0.02 rad of the largest
-//!   joint change, must stay inside the workspace box from the first sample inside it on (an
-//!   arm outside the box may move back in), and end inside;
+//!   joint change (at most 1000 samples), must stay inside the workspace box from the first
+//!   sample inside it on (an arm outside the box may move back in), and end inside;
 //! - a Cartesian command moves the tool along a straight line; its joint path is solved
 //!   every centimetre and 2° from the current joints (the solution continuous with them),
 //!   and must exist, stay within every joint's range, and turn no joint faster than its
 //!   limit at the commanded tool speed (the cruise, ramps left out); the refusal says the
-//!   fastest tool speed that would fit.
+//!   fastest tool speed that would fit. The command carries no rotation speed, so the
+//!   speed of a pure reorientation (a line of no length) is the controller's, unchecked.
 //! A rig that gives an arm a workspace box needs its driver's kinematics for both; for a
 //! driver that describes none, the rig must say `without_kinematics: true`, and the box then
 //! holds Cartesian targets only. Only the tool point is checked, not the links.
@@ -55,7 +56,7 @@ const JOINT_PATH_STEP_RAD: f64 = 0.02;
 const TOOL_PATH_STEP_M: f64 = 0.01;
 const TOOL_PATH_STEP_RAD: f64 = 0.035;
 /// No path is cut into more samples than this.
-const MAX_PATH_SAMPLES: usize = 400;
+const MAX_PATH_SAMPLES: usize = 1000;
 
 /// Why a command was refused, in the user's terms.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -256,7 +257,13 @@ impl SafetyEnvelope {
         let Some(chain) = self.chain_for("tool path")? else {
             return Ok(());
         };
-        let start = joints.filter(|j| j.len() == goal.len()).unwrap_or(goal);
+        let Some(start) = joints.filter(|j| j.len() == goal.len()) else {
+            return violation(
+                "no reading of the arm's joints yet: a joint command's tool path starts from \
+                 them"
+                    .to_string(),
+            );
+        };
         let largest = start
             .iter()
             .zip(goal)
@@ -501,8 +508,8 @@ impl SafetyEnvelope {
                 "tool orientation {orientation:?} is not a unit quaternion (norm {norm})"
             ));
         }
-        if !(speed.is_finite() && speed >= 0.0) {
-            return violation(format!("tool speed {speed} must be a finite speed ≥ 0"));
+        if !(speed.is_finite() && speed > 0.0) {
+            return violation(format!("tool speed {speed} must be a finite speed > 0"));
         }
         if speed > max_speed {
             return violation(format!(

@@ -123,6 +123,9 @@ fn within<T: Send + 'static>(
         .spawn(move || {
             let _ = tx.send(call());
         });
-    spawned.ok()?;
+    if let Err(e) = spawned {
+        tracing::error!("no thread for an emergency call: {e}");
+        return None;
+    }
     rx.recv_timeout(timeout).ok()
 }

@@ -399,10 +399,12 @@ impl DeviceLink {
     /// [`DeviceError::Rejected`] with the host's reason.
     pub fn ack(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
         let st = lock(&self.shared);
-        st.acks
-            .iter()
-            .rev()
-            .find(|(s, _)| *s == id.0)
+        // A refusal wins over an acceptance of the same command, whichever came last: the
+        // driver's refusal (a second ack) may overtake the host's acceptance.
+        let mine = || st.acks.iter().rev().filter(|(s, _)| *s == id.0);
+        mine()
+            .find(|(_, r)| r.is_err())
+            .or_else(|| mine().next())
             .map(|(_, r)| {
                 r.clone().map_err(|reason| DeviceError::Rejected {
                     device: self.device.clone(),

@@ -91,7 +91,9 @@ pub trait SimControl: Send + Sync {
 struct EstopLatch {
     latched: Option<String>,
     /// The origins this host issued (`tendon/<rig>/session`): a command carrying any other is
-    /// refused, so no client can pick its own, or another run's.
+    /// refused, so a client cannot make up a number. (Origins travel in the clear: a client
+    /// that reads the traffic can copy one. Who may reach the host at all is zenoh's access
+    /// control's to decide.)
     issued: HashSet<u64>,
     /// Clients (by the origin their messages carry) that commanded since the last press.
     commanded: HashSet<u64>,
@@ -466,7 +468,10 @@ impl HostBridge {
                 .callback(move |query| {
                     let tree = match query.payload().map(|p| decode::<SessionMsg>(&p.to_bytes())) {
                         Some(Ok(m)) => m.tree,
-                        _ => "an unnamed tree".to_string(),
+                        _ => {
+                            let _ = query.reply_err("a session needs a SessionMsg").wait();
+                            return;
+                        }
                     };
                     let origin = e.latch().issue();
                     tracing::info!(%tree, "issued origin {origin:#x}");
