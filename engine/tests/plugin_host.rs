@@ -1161,19 +1161,28 @@ fn the_watchdog_stops_a_moving_device_within_its_configured_time_when_commands_s
         == Some(DeviceStatus::Running)));
 }
 
-#[test]
-fn a_hand_at_rest_on_contact_holds_its_grasp_but_moving_after_a_stop_is_stopped() {
-    let dir = scratch("watchdog-hold");
-    // At 200 Hz after each command: moves 0.05 s, rests on contact 0.2 s, then its finger
-    // moves on by itself for 1 s (the object slipped), past the 0.3 s timeout.
-    let slipping = faulty(
+/// A rig of one `slipping-hand` (its `config`) with a 0.3 s command timeout, started; the
+/// scratch directory lives as long as the host is used.
+fn slipping_hand(test: &str, config: &str) -> (DriverHost, Scratch) {
+    let dir = scratch(test);
+    let hand = faulty(
         "hand",
         "slipping-hand",
-        "(move_reads: 10, rest_reads: 40, slip_reads: 200)",
+        config,
         "watchdog: (command_timeout_s: 0.3),",
     );
-    let rig = rig(&dir, &slipping);
-    let host = start(&rig, &search_in(&artifacts().plugins));
+    let host = start(&rig(&dir, &hand), &search_in(&artifacts().plugins));
+    (host, dir)
+}
+
+#[test]
+fn a_hand_at_rest_on_contact_holds_its_grasp_but_moving_after_a_stop_is_stopped() {
+    // At 200 Hz after each command: moves 0.05 s, rests on contact 0.2 s, then its finger
+    // moves on by itself for 1 s (the object slipped), past the 0.3 s timeout.
+    let (host, _dir) = slipping_hand(
+        "watchdog-hold",
+        "(move_reads: 10, rest_reads: 40, slip_reads: 200)",
+    );
     host.send("hand", grip(1.0, 1.0, 1.0)).unwrap();
     assert!(eventually(PATIENCE, || hand_state(&host, "hand").moving));
     assert!(eventually(PATIENCE, || !hand_state(&host, "hand").moving));
@@ -1203,16 +1212,12 @@ fn a_hand_at_rest_on_contact_holds_its_grasp_but_moving_after_a_stop_is_stopped(
 
 #[test]
 fn a_hand_reporting_its_motion_late_is_still_watched_while_its_command_moves_it() {
-    let dir = scratch("watchdog-late");
     // The first three readings after the command still show rest; then the finger moves for
     // 1 s with nobody commanding it again.
-    let late = faulty(
-        "hand",
-        "slipping-hand",
+    let (host, _dir) = slipping_hand(
+        "watchdog-late",
         "(late_reads: 3, move_reads: 200, rest_reads: 0, slip_reads: 0)",
-        "watchdog: (command_timeout_s: 0.3),",
     );
-    let host = start(&rig(&dir, &late), &search_in(&artifacts().plugins));
     host.send("hand", grip(1.0, 1.0, 1.0)).unwrap();
     assert!(eventually(PATIENCE, || matches!(
         host.status("hand"),
@@ -1223,14 +1228,10 @@ fn a_hand_reporting_its_motion_late_is_still_watched_while_its_command_moves_it(
 
 #[test]
 fn a_hand_that_moves_with_no_command_in_force_is_stopped() {
-    let dir = scratch("watchdog-uncommanded");
-    let hand = faulty(
-        "hand",
-        "slipping-hand",
+    let (host, _dir) = slipping_hand(
+        "watchdog-uncommanded",
         "(move_reads: 200, rest_reads: 0, slip_reads: 0)",
-        "watchdog: (command_timeout_s: 0.3),",
     );
-    let host = start(&rig(&dir, &hand), &search_in(&artifacts().plugins));
     // A stop starts the fixture's script (it ignores its stop): motion nobody commanded.
     host.send("hand", DeviceCommand::Hand(HandCommand::Stop))
         .unwrap();

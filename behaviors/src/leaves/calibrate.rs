@@ -107,9 +107,8 @@ pub struct CollectCalibration {
     goal: Isometry3<f64>,
     /// The grid pose's goal, while the arm goes to the square waypoint before it.
     after_waypoint: Option<Isometry3<f64>>,
-    /// The grid pose recorded last, and the grid's rotation step (rad).
+    /// The grid pose recorded last.
     last_pose: Option<SurfacePose>,
-    rot_step: f64,
     /// When the hand's posture was last sent.
     hand_sent: Duration,
 }
@@ -168,7 +167,6 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
         goal: Isometry3::identity(),
         after_waypoint: None,
         last_pose: None,
-        rot_step: 2.0 * rot / (count(a_count, "angles")? - 1) as f64,
         hand_sent: Duration::ZERO,
     })
 }
@@ -200,9 +198,9 @@ impl CollectCalibration {
     /// wrap). A straight line across such a jump can sweep the wrist past its range, and the
     /// host's envelope refuses it; from the square pose each line is one tilt.
     fn needs_waypoint(&self, s: &SurfacePose) -> bool {
-        let jump = 1.5 * self.rot_step;
+        let (x_jump, z_jump) = (1.5 * self.grid.x_rot.step(), 1.5 * self.grid.z_rot.step());
         self.last_pose.is_none_or(|last| {
-            (s.x_rot - last.x_rot).abs() > jump || (s.z_rot - last.z_rot).abs() > jump
+            (s.x_rot - last.x_rot).abs() > x_jump || (s.z_rot - last.z_rot).abs() > z_jump
         })
     }
 

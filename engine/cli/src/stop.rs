@@ -3,7 +3,7 @@
 use crate::StopArgs;
 use crate::devices::live_devices;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tendon::transport;
 
 /// `tendon stop`: the e-stop, sent through every target at once (see
@@ -11,18 +11,7 @@ use tendon::transport;
 /// given) was acknowledged by some host.
 pub(crate) fn estop(args: StopArgs) -> ExitCode {
     let targets = args.net.tool_targets(args.rig.as_deref());
-    let results: Vec<Result<Reached, String>> = std::thread::scope(|scope| {
-        let asks: Vec<_> = targets
-            .iter()
-            .map(|target| scope.spawn(|| estop_through(target, &args)))
-            .collect();
-        asks.into_iter()
-            .map(|ask| {
-                ask.join()
-                    .unwrap_or_else(|_| Err("the e-stop thread panicked".into()))
-            })
-            .collect()
-    });
+    let results = on_each(&targets, |session| estop_on(session, &args));
     let mut found = std::collections::BTreeSet::new();
     let mut acked = std::collections::BTreeSet::new();
     let mut errors = Vec::new();
@@ -82,12 +71,34 @@ struct Reached {
     acks: Vec<(String, transport::messages::EstopAckMsg)>,
 }
 
-/// Sends the e-stop to every rig (or the one given) served through `target`.
-fn estop_through(target: &crate::Target, args: &StopArgs) -> Result<Reached, String> {
-    let session = transport::session::open(&target.options).map_err(|e| e.to_string())?;
-    let reached = estop_on(&session, args);
-    transport::session::close(&session);
-    reached
+/// Runs `work` on a session of each target, all at once; the results in target order.
+fn on_each<T: Send>(
+    targets: &[crate::Target],
+    work: impl Fn(&zenoh::Session) -> Result<T, String> + Sync,
+) -> Vec<Result<T, String>> {
+    std::thread::scope(|scope| {
+        let running: Vec<_> = targets
+            .iter()
+            .map(|target| {
+                let work = &work;
+                scope.spawn(move || {
+                    let session =
+                        transport::session::open(&target.options).map_err(|e| e.to_string())?;
+                    let result = work(&session);
+                    transport::session::close(&session);
+                    result
+                })
+            })
+            .collect();
+        running
+            .into_iter()
+            .map(|thread| {
+                thread
+                    .join()
+                    .unwrap_or_else(|_| Err("its thread panicked".into()))
+            })
+            .collect()
+    })
 }
 
 fn estop_on(session: &zenoh::Session, args: &StopArgs) -> Result<Reached, String> {
@@ -115,46 +126,18 @@ fn estop_on(session: &zenoh::Session, args: &StopArgs) -> Result<Reached, String
     Ok(Reached { found: rigs, acks })
 }
 
-/// Sends `request` as a query on `key` until some host answers or `timeout` passes (a
-/// host's queryable may not be discovered yet right after connecting); every answer.
-pub(crate) fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
+/// [`transport::query::ask`], its problems printed as warnings.
+fn ask<Q: serde::Serialize, A: serde::de::DeserializeOwned>(
     session: &zenoh::Session,
     key: &str,
     request: &Q,
     timeout: Duration,
 ) -> Result<Vec<A>, String> {
-    use zenoh::Wait;
-    let deadline = Instant::now() + timeout;
-    loop {
-        let left = deadline.saturating_duration_since(Instant::now());
-        // Every host's answer (they all answer on the same key: no consolidation).
-        let replies = session
-            .get(key)
-            .payload(transport::messages::encode(request))
-            .consolidation(zenoh::query::ConsolidationMode::None)
-            .timeout(left.clamp(Duration::from_millis(50), Duration::from_millis(500)))
-            .wait()
-            .map_err(|e| e.to_string())?;
-        let mut answers = Vec::new();
-        while let Ok(reply) = replies.recv() {
-            match reply.result() {
-                Ok(sample) => match transport::messages::decode(&sample.payload().to_bytes()) {
-                    Ok(a) => answers.push(a),
-                    Err(e) => eprintln!("warning: an answer on {key} does not decode: {e}"),
-                },
-                Err(e) => match e.payload().try_to_string() {
-                    // The query's time is up: what arrived is all there is.
-                    Ok(t) if t.contains("Timeout") => break,
-                    Ok(t) => eprintln!("warning: a host answered {key} with an error: {t}"),
-                    Err(_) => eprintln!("warning: a host answered {key} with an error"),
-                },
-            }
-        }
-        if !answers.is_empty() || Instant::now() >= deadline {
-            return Ok(answers);
-        }
-        std::thread::sleep(Duration::from_millis(50));
+    let asked = transport::query::ask(session, key, request, timeout)?;
+    for problem in asked.problems {
+        eprintln!("warning: {problem}");
     }
+    Ok(asked.answers)
 }
 
 /// `tendon reset RIG`: releases the rig's e-stop latch, through every target (see
@@ -173,25 +156,8 @@ pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
     };
     let targets = args.net.tool_targets(Some(&args.rig));
     let results: Vec<Result<Vec<transport::messages::ResetAckMsg>, String>> =
-        std::thread::scope(|scope| {
-            let asks: Vec<_> = targets
-                .iter()
-                .map(|target| {
-                    scope.spawn(|| {
-                        let session =
-                            transport::session::open(&target.options).map_err(|e| e.to_string())?;
-                        let acks = ask(&session, &keys.reset(), &msg, timeout);
-                        transport::session::close(&session);
-                        acks
-                    })
-                })
-                .collect();
-            asks.into_iter()
-                .map(|ask| {
-                    ask.join()
-                        .unwrap_or_else(|_| Err("the reset thread panicked".into()))
-                })
-                .collect()
+        on_each(&targets, |session| {
+            ask(session, &keys.reset(), &msg, timeout)
         });
     let mut answered = false;
     let mut missed = false;

@@ -8,7 +8,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
+use std::process::Stdio;
 use std::sync::{Arc, Mutex, atomic::AtomicBool};
 use std::time::{Duration, Instant};
 
@@ -25,7 +25,7 @@ use tendon::transport::{
 use zenoh::Wait;
 
 mod common;
-use common::{repo, temp, tendon};
+use common::{Proc, free_endpoint, host_of, repo, report, temp, tendon};
 
 /// One row of the matrix.
 struct Row {
@@ -385,39 +385,6 @@ fn garbage_on_every_key() -> Vec<Row> {
 const SLOW: &str = "engine/cli/tests/transport/slow_move.ron";
 const MOVE: &str = "engine/cli/tests/transport/move.ron";
 
-/// A child process killed when the row ends, however it ends.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn free_endpoint() -> String {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
-}
-
-/// `tendon host RIG --listen EP`, once it serves (`--max-age 0.2`: see transport_split.rs).
-fn host_process(rig: &Path, endpoint: &str) -> Proc {
-    let mut child = tendon()
-        .arg("host")
-        .arg(rig)
-        .args(["--listen", endpoint, "--max-age", "0.2"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert!(line.starts_with("serving rig"), "host said: {line:?}");
-    Proc(child)
-}
-
 /// `tendon run TREE --connect EP` in the background.
 fn tree_process(tree: &str, endpoint: &str, report: Option<&Path>) -> Proc {
     let mut run = tendon();
@@ -514,20 +481,41 @@ impl Drop for ArmWatch {
     }
 }
 
-fn report(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+/// A `tendon host` of `rig` and a `tendon run` of the slow arm move against it, once the
+/// arm moves.
+struct Moving {
+    ep: String,
+    host: Proc,
+    tree: Proc,
+    watch: ArmWatch,
 }
 
-fn lost_host() -> Row {
+fn slow_move(rig: &Path, report: Option<&Path>) -> Moving {
     let ep = free_endpoint();
-    let mut host = host_process(&repo().join("trees/rigs/example_gripper.ron"), &ep);
-    let path = temp("lost_host.json");
-    let mut tree = tree_process(SLOW, &ep, Some(&path));
+    let host = host_of(rig, &ep);
+    let tree = tree_process(SLOW, &ep, report);
     let watch = ArmWatch::new(&ep);
     assert!(
         eventually(PATIENCE, || watch.moving()),
         "the arm should move"
     );
+    Moving {
+        ep,
+        host,
+        tree,
+        watch,
+    }
+}
+
+fn lost_host() -> Row {
+    let path = temp("lost_host.json");
+    let rig = repo().join("trees/rigs/example_gripper.ron");
+    let Moving {
+        ep: _,
+        mut host,
+        mut tree,
+        watch,
+    } = slow_move(&rig, Some(&path));
     drop(watch);
     host.0.kill().unwrap(); // SIGKILL: the socket just closes
     let status = tree.0.wait().unwrap();
@@ -552,14 +540,13 @@ fn lost_host() -> Row {
 }
 
 fn lost_tree() -> Row {
-    let ep = free_endpoint();
-    let _host = host_process(&patient_rig(), &ep);
-    let mut tree = tree_process(SLOW, &ep, None);
-    let watch = ArmWatch::new(&ep);
-    assert!(
-        eventually(PATIENCE, || watch.moving()),
-        "the arm should move"
-    );
+    // Every field bound: what is left out of a pattern is dropped (killed) at once.
+    let Moving {
+        ep: _,
+        host: _host,
+        mut tree,
+        watch,
+    } = slow_move(&patient_rig(), None);
     tree.0.kill().unwrap();
     let killed = Instant::now();
     let _ = tree.0.wait();
@@ -580,14 +567,12 @@ fn lost_tree() -> Row {
 }
 
 fn estop_from_another_process() -> Vec<Row> {
-    let ep = free_endpoint();
-    let _host = host_process(&patient_rig(), &ep);
-    let _tree = tree_process(SLOW, &ep, None);
-    let watch = ArmWatch::new(&ep);
-    assert!(
-        eventually(PATIENCE, || watch.moving()),
-        "the arm should move"
-    );
+    let Moving {
+        ep,
+        host: _host,
+        tree: _tree,
+        watch,
+    } = slow_move(&patient_rig(), None);
     let pressed = Instant::now();
     let mut stop = tendon()
         .args(["stop", "--connect", &ep, "--reason", "fault matrix"])

@@ -8,11 +8,11 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{temp, tendon};
+use common::{Proc, free_endpoint, host_of, report, temp, tendon};
 
 const RIG: &str = "trees/rigs/example_gripper.ron";
 const MOVE: &str = "engine/cli/tests/transport/move.ron";
@@ -45,51 +45,12 @@ fn build_plugins_once() {
     });
 }
 
-/// A free TCP port on 127.0.0.1 (bound, read, released).
-fn free_endpoint() -> String {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
-}
-
-/// A child process killed when the test ends, however it ends.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `tendon host RIG --listen EP` and waits for it to serve.
-///
-/// With `--max-age 0.2`: on this shared 2-core test machine, with other builds running, the
-/// device threads of a host at 100–125 Hz are sometimes not scheduled for more than the
-/// default 50 ms, and clients then (rightly) refuse the stale reading and fail the run. These
-/// tests are about the transport across processes; the staleness rule itself is tested in
-/// `engine/tests/transport.rs`.
+/// `tendon host` of the example rig on `endpoint` (see [`common::host_of`]).
 fn host(endpoint: &str) -> Proc {
     host_of(Path::new(RIG), endpoint)
 }
 
-/// [`host`] of another rig file.
-fn host_of(rig: &Path, endpoint: &str) -> Proc {
-    let mut child = tendon()
-        .arg("host")
-        .arg(rig)
-        .args(["--listen", endpoint, "--max-age", "0.2"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
-    assert!(line.starts_with("serving rig"), "host said: {line:?}");
-    Proc(child)
-}
-
-/// `tendon run TREE` against the host at `ep`, to its end (`--max-age 0.2`: see [`host`]).
+/// `tendon run TREE` against the host at `ep`, to its end (`--max-age 0.2`: see [`common::host_of`]).
 fn run_against(tree: &str, ep: &str) -> std::process::Output {
     tendon()
         .args([
@@ -103,10 +64,6 @@ fn run_against(tree: &str, ep: &str) -> std::process::Output {
         ])
         .output()
         .unwrap()
-}
-
-fn report(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// What must be identical between runs: status, blackboard (rounded to 1 µm / 1 µrad), and

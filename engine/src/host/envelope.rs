@@ -46,7 +46,7 @@ use tendon_plugin_api::{
 };
 
 use super::{
-    kinematics::{Chain, isometry},
+    kinematics::{Chain, isometry, pose},
     rig::{Limits, WorkspaceBox},
 };
 
@@ -197,12 +197,7 @@ impl SafetyEnvelope {
     /// The tool pose at joints `q` by the driver's kinematics, if it described them.
     pub fn tool_pose(&self, q: &[f64]) -> Option<CartesianPose> {
         let chain = self.chain.as_ref().filter(|c| c.dof() == q.len())?;
-        let t = chain.tool_pose(q);
-        let c = t.rotation.coords;
-        Some(CartesianPose {
-            position: [t.translation.x, t.translation.y, t.translation.z],
-            orientation: [c.x, c.y, c.z, c.w],
-        })
+        Some(pose(&chain.tool_pose(q)))
     }
 
     /// Accepts `command` or says which limit it breaks, for a device whose joints are

@@ -28,6 +28,15 @@ pub fn isometry(pose: &CartesianPose) -> Option<Isometry3<f64>> {
     ))
 }
 
+/// An isometry as the API's pose (the inverse of [`isometry`]).
+pub fn pose(iso: &Isometry3<f64>) -> CartesianPose {
+    let c = iso.rotation.coords;
+    CartesianPose {
+        position: [iso.translation.x, iso.translation.y, iso.translation.z],
+        orientation: [c.x, c.y, c.z, c.w],
+    }
+}
+
 /// A serial chain of revolute standard-DH joints between a base and a tool frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chain {

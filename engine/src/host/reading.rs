@@ -11,20 +11,14 @@ pub fn problem(state: &DeviceState, description: &DeviceDescription) -> Option<S
         DeviceState::Hand(hand) => joints_problem(&hand.joints, description),
         DeviceState::Arm(arm) => joints_problem(&arm.joints, description).or_else(|| {
             let tool = arm.tool?;
-            let finite = tool
-                .position
-                .iter()
-                .chain(&tool.orientation)
-                .all(|x| x.is_finite());
-            (!finite).then(|| format!("its tool pose {tool:?} is not finite"))
+            not_finite(
+                "tool pose",
+                &tool,
+                tool.position.iter().chain(&tool.orientation),
+            )
         }),
         DeviceState::Wrench(wrench) => {
-            let finite = wrench
-                .force
-                .iter()
-                .chain(&wrench.torque)
-                .all(|x| x.is_finite());
-            (!finite).then(|| format!("its wrench {wrench:?} is not finite"))
+            not_finite("wrench", wrench, wrench.force.iter().chain(&wrench.torque))
         }
         DeviceState::Motion(_) | DeviceState::Proximity(_) | DeviceState::Tactile(_) => None,
     }
@@ -66,4 +60,13 @@ fn joints_problem(joints: &JointStates, description: &DeviceDescription) -> Opti
         }
     }
     None
+}
+
+/// "its `what` … is not finite" if any of `values` is not.
+fn not_finite<'a>(
+    what: &str,
+    shown: &impl std::fmt::Debug,
+    mut values: impl Iterator<Item = &'a f64>,
+) -> Option<String> {
+    (!values.all(|x| x.is_finite())).then(|| format!("its {what} {shown:?} is not finite"))
 }

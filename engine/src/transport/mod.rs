@@ -8,6 +8,7 @@ pub mod clients;
 pub mod host_side;
 pub mod keys;
 pub mod messages;
+pub mod query;
 pub mod session;
 pub mod stop_socket;
 pub mod tree_side;

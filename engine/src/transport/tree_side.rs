@@ -206,40 +206,32 @@ impl TreeTransport {
             message,
         };
         let timeout = self.0.options.connect_timeout;
-        let deadline = std::time::Instant::now() + timeout;
-        let request = encode(&SessionMsg {
+        let request = SessionMsg {
             tree: self.0.tree.clone(),
-        });
-        loop {
-            let left = deadline.saturating_duration_since(std::time::Instant::now());
-            let replies = self
-                .0
-                .session
-                .get(self.0.keys.session())
-                .payload(request.clone())
-                .timeout(left.max(Duration::from_millis(10)))
-                .wait()
-                .map_err(|e| unreachable(e.to_string()))?;
-            if let Ok(reply) = replies.recv()
-                && let Ok(sample) = reply.result()
-            {
-                let grant: SessionGrantMsg = decode(&sample.payload().to_bytes())
-                    .map_err(|e| unreachable(format!("its host's session grant: {e}")))?;
-                tracing::debug!("origin {:#x} issued by {}", grant.origin, grant.host);
-                *origin = Some(grant.origin);
-                return Ok(grant.origin);
+        };
+        let asked = super::query::ask::<_, SessionGrantMsg>(
+            &self.0.session,
+            &self.0.keys.session(),
+            &request,
+            timeout,
+        )
+        .map_err(unreachable)?;
+        let Some(grant) = asked.answers.into_iter().next() else {
+            let mut message = format!(
+                "no host issued this run an origin on `{}` within {:.1} s (is its host running, \
+                 and reachable from here?)",
+                self.0.keys.session(),
+                timeout.as_secs_f64()
+            );
+            for problem in asked.problems {
+                message.push_str("; ");
+                message.push_str(&problem);
             }
-            if std::time::Instant::now() >= deadline {
-                return Err(unreachable(format!(
-                    "no host issued this run an origin on `{}` within {:.1} s (is its host \
-                     running, and reachable from here?)",
-                    self.0.keys.session(),
-                    timeout.as_secs_f64()
-                )));
-            }
-            // Right after connecting, the host's queryable may not be known yet.
-            std::thread::sleep(Duration::from_millis(20));
-        }
+            return Err(unreachable(message));
+        };
+        tracing::debug!("origin {:#x} issued by {}", grant.origin, grant.host);
+        *origin = Some(grant.origin);
+        Ok(grant.origin)
     }
 
     pub fn hand(&self, device: &str) -> Result<HandClient, DeviceError> {

@@ -3,8 +3,9 @@
 
 #![allow(dead_code)] // each test binary uses part of it
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// The `tendon` binary under test, run from the repository root.
@@ -51,4 +52,48 @@ pub fn eventually(limit: Duration, poll: Duration, mut condition: impl FnMut() -
         std::thread::sleep(poll);
     }
     condition()
+}
+
+/// A child process killed when the test ends, however it ends.
+pub struct Proc(pub Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A free TCP port on 127.0.0.1 (bound, read, released).
+pub fn free_endpoint() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+/// Starts `tendon host RIG --listen EP --max-age 0.2` and waits for it to serve.
+///
+/// With `--max-age 0.2`: on this shared 2-core test machine, with other builds running, the
+/// device threads of a host at 100–125 Hz are sometimes not scheduled for more than the
+/// default 50 ms, and clients then (rightly) refuse the stale reading and fail the run. The
+/// process tests are about the transport across processes; the staleness rule itself is
+/// tested in `engine/tests/transport.rs`.
+pub fn host_of(rig: &Path, endpoint: &str) -> Proc {
+    let mut child = tendon()
+        .arg("host")
+        .arg(rig)
+        .args(["--listen", endpoint, "--max-age", "0.2"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    assert!(line.starts_with("serving rig"), "host said: {line:?}");
+    Proc(child)
+}
+
+/// A run's JSON report.
+pub fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
