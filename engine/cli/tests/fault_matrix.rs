@@ -309,6 +309,15 @@ fn garbage_on_every_key() -> Vec<Row> {
             .unwrap();
         while replies.recv().is_ok() {}
     };
+    // A command the envelope accepts: the gripper opens to 6 cm.
+    let open_a_little = || {
+        hand.move_to(JointTargets {
+            positions: vec![0.06],
+            velocities: vec![0.1],
+            efforts: vec![20.0],
+        })
+        .unwrap()
+    };
     let before = hand.state().unwrap().sequence;
     for key in &put_on {
         link.session.put(key, garbage).wait().unwrap();
@@ -321,13 +330,7 @@ fn garbage_on_every_key() -> Vec<Row> {
     assert!(eventually(PATIENCE, || hand
         .state()
         .is_ok_and(|s| s.sequence > seen)));
-    let id = hand
-        .move_to(JointTargets {
-            positions: vec![0.06],
-            velocities: vec![0.1],
-            efforts: vec![20.0],
-        })
-        .unwrap();
+    let id = open_a_little();
     assert!(eventually(PATIENCE, || matches!(
         hand.link().ack(id),
         Some(Ok(_))
@@ -361,13 +364,7 @@ fn garbage_on_every_key() -> Vec<Row> {
     assert!(reason.contains("undecodable"), "{reason}");
     // Releasing takes a well-formed request: garbage on the reset key releases nothing.
     ask_garbage(&keys.reset());
-    let id = hand
-        .move_to(JointTargets {
-            positions: vec![0.06],
-            velocities: vec![0.1],
-            efforts: vec![20.0],
-        })
-        .unwrap();
+    let id = open_a_little();
     assert!(eventually(PATIENCE, || hand.link().ack(id).is_some()));
     let refused = hand.link().ack(id).unwrap().unwrap_err().to_string();
     assert!(refused.contains("e-stopped until"), "{refused}");
