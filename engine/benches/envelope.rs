@@ -2,7 +2,9 @@
 //! leaf sends passes it before the device's mailbox): a hand grip, and a UR5's joint and
 //! Cartesian moves, whose paths the check follows with the arm's kinematics (forward
 //! kinematics every 0.02 rad of a joint move, a damped-least-squares solve every centimetre of
-//! a Cartesian line). Run with `cargo bench -p tendon-engine --bench envelope`.
+//! a Cartesian line), and one setpoint of a 500 Hz servo stream (the stream's implied speed
+//! and acceleration, and the step's tool path). Run with
+//! `cargo bench -p tendon-engine --bench envelope`.
 
 use std::f64::consts::FRAC_PI_2;
 use std::hint::black_box;
@@ -14,7 +16,7 @@ use tendon::host::{
 };
 use tendon_plugin_api::{
     ArmCommand, ArmKinematics, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DhLink,
-    EffortUnit, HandCommand, JointDescription, JointTargets, Rates,
+    EffortUnit, HandCommand, JointDescription, JointStates, JointTargets, Rates,
 };
 
 const NAMES: [&str; 6] = ["pan", "lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
@@ -73,6 +75,7 @@ fn ur5() -> SafetyEnvelope {
                 min: -6.2,
                 max: 6.2,
                 max_speed: 3.0,
+                max_acceleration: Some(6.0),
             })
             .to_vec(),
         workspace: Some(WorkspaceBox {
@@ -81,6 +84,7 @@ fn ur5() -> SafetyEnvelope {
         }),
         max_grip_force_n: None,
         max_tool_speed_m_s: Some(1.0),
+        max_tool_acceleration_m_s2: Some(2.0),
         without_kinematics: false,
     };
     SafetyEnvelope::within(&limits, &description).expect("the UR5 envelope")
@@ -95,6 +99,7 @@ fn checks(c: &mut Criterion) {
         let command = DeviceCommand::Arm(ArmCommand::Joint {
             positions: goal.to_vec(),
             velocities: vec![0.5; 6],
+            accelerations: vec![1.0; 6],
         });
         assert!(env.check_from(&command, Some(&READY)).is_ok());
         group.bench_function(name, |b| {
@@ -115,6 +120,7 @@ fn checks(c: &mut Criterion) {
                 orientation: pose.orientation,
             },
             speed_m_s: 0.1,
+            acceleration_m_s2: 0.4,
         });
         assert!(
             env.check_from(&command, Some(&start)).is_ok(),
@@ -131,10 +137,12 @@ fn checks(c: &mut Criterion) {
             min: 0.0,
             max: 0.08,
             max_speed: 0.2,
+            max_acceleration: None,
         }],
         workspace: None,
         max_grip_force_n: Some(40.0),
         max_tool_speed_m_s: None,
+        max_tool_acceleration_m_s2: None,
         without_kinematics: false,
     });
     let grip = DeviceCommand::Hand(HandCommand::Move(JointTargets {
@@ -142,6 +150,33 @@ fn checks(c: &mut Criterion) {
         velocities: vec![0.1],
         efforts: vec![20.0],
     }));
+    // A servo stream at 500 Hz cruising the base at 0.5 rad/s: each setpoint continues it.
+    let mut stream = env.clone();
+    let period = 0.002;
+    let step = |k: usize| {
+        let mut q = READY;
+        q[0] += 0.5 * period * k as f64;
+        DeviceCommand::Arm(ArmCommand::Servo {
+            positions: q.to_vec(),
+            period_s: period,
+            lookahead_s: 0.1,
+            gain: 300.0,
+        })
+    };
+    let cruising = JointStates {
+        positions: READY.to_vec(),
+        velocities: vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        efforts: Vec::new(),
+    };
+    assert!(stream.admit(&step(1), Some(&cruising), 0.0).is_ok());
+    let mut k = 1;
+    group.bench_function("servo setpoint", |b| {
+        b.iter(|| {
+            k += 1;
+            let result = stream.admit(black_box(&step(k)), Some(&cruising), k as f64 * period);
+            assert!(result.is_ok(), "{result:?}");
+        })
+    });
     group.bench_function("hand grip", |b| {
         b.iter(|| black_box(hand.check(black_box(&grip))))
     });

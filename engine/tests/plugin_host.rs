@@ -223,11 +223,12 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
             config: (joints: 2, tool_start_m: (0.3, 0.0, 0.4)),
             limits: (
                 joints: [
-                    (name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0),
-                    (name: "joint_2", min: -1.0, max: 1.0, max_speed: 2.0),
+                    (name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
+                    (name: "joint_2", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
                 ],
                 workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
                 max_tool_speed_m_s: 1.0,
+                max_tool_acceleration_m_s2: 4.0,
                 without_kinematics: true,
             ),
         ),"#,
@@ -242,6 +243,7 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
         DeviceCommand::Arm(ArmCommand::Joint {
             positions: vec![0.5, -0.25],
             velocities: vec![2.0, 2.0],
+            accelerations: vec![4.0, 4.0],
         }),
     )
     .unwrap();
@@ -255,6 +257,7 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
                 orientation: [0.0, 0.0, 0.0, 1.0],
             },
             speed_m_s: 1.0,
+            acceleration_m_s2: 4.0,
         }),
     )
     .unwrap();
@@ -578,7 +581,10 @@ fn refuses_a_plugin_it_cannot_find_and_says_where_it_looked() {
 #[test]
 fn refuses_a_device_whose_kind_differs_from_its_driver() {
     let dir = scratch("kind");
-    let devices = gripper("gripper", "").replace("kind: hand", "kind: arm");
+    // An arm's joints need accelerations, so the rig itself is valid for an arm.
+    let devices = gripper("gripper", "")
+        .replace("kind: hand", "kind: arm")
+        .replace("max_speed: 0.2)", "max_speed: 0.2, max_acceleration: 1.0)");
     let rig = rig(&dir, &devices);
     let message = start_err(&rig, &search_in(&artifacts().plugins)).to_string();
     assert!(
@@ -1034,9 +1040,10 @@ fn cartesian_commands_outside_the_workspace_box_are_rejected() {
             rate_hz: 100.0,
             config: (joints: 1, tool_start_m: (0.3, 0.0, 0.4)),
             limits: (
-                joints: [(name: "joint_1", min: -1.0, max: 1.0, max_speed: 1.0)],
+                joints: [(name: "joint_1", min: -1.0, max: 1.0, max_speed: 1.0, max_acceleration: 2.0)],
                 workspace: (min: (0.0, -0.5, 0.1), max: (0.6, 0.5, 0.8)),
                 max_tool_speed_m_s: 0.25,
+                max_tool_acceleration_m_s2: 1.0,
                 without_kinematics: true,
             ),
         ),"#,
@@ -1049,6 +1056,7 @@ fn cartesian_commands_outside_the_workspace_box_are_rejected() {
                 orientation: [0.0, 0.0, 0.0, 1.0],
             },
             speed_m_s,
+            acceleration_m_s2: 0.5,
         })
     };
     let message = host

@@ -544,7 +544,8 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
     let err = hand.link().ack(id).unwrap().unwrap_err();
     assert!(err.to_string().contains("safety envelope"), "{err}");
     // A slow arm move, then the e-stop: every commanding device is halted, the tree is told.
-    arm.move_joints(vec![1.0; 6], vec![0.05; 6]).unwrap();
+    arm.move_joints(vec![1.0; 6], vec![0.05; 6], vec![0.5; 6])
+        .unwrap();
     wait(
         "the arm to move",
         Box::new(|| arm.state().map(|s| s.value.moving).unwrap_or(false)),

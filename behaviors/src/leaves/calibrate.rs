@@ -25,7 +25,7 @@ use tendon::tree::ports::{Input, Output};
 use tendon::tree::registry::BuildArgs;
 use tendon::tree::value::Pose;
 
-use super::device_moves::{halted, pose_to_api, transport};
+use super::device_moves::{TOOL_RAMP_S, halted, pose_to_api, ramp, transport};
 use crate::hands::Bh8;
 use crate::hands::bh8::FINGERS;
 use crate::pretouch::SurfacePose;
@@ -70,6 +70,8 @@ fn settled(
 const PATIENCE: Duration = Duration::from_secs(10);
 /// How often a move is re-sent while the arm moves (the host's watchdog).
 const RESEND_EVERY: Duration = Duration::from_millis(100);
+/// Tool speed between calibration poses (m/s).
+const SPEED: f64 = 0.1;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -206,7 +208,7 @@ impl CollectCalibration {
 
     fn send_goal(&self) -> Result<CommandId, String> {
         self.arm
-            .move_tool(pose_to_api(&self.goal), 0.1)
+            .move_tool(pose_to_api(&self.goal), SPEED, ramp(SPEED, TOOL_RAMP_S))
             .map_err(|e| e.to_string())
     }
 }

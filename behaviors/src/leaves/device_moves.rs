@@ -79,10 +79,21 @@ fn arm_reading(client: &ArmClient) -> Result<Reading, DeviceError> {
     })
 }
 
+/// How long the algorithm leaves' tool moves take to reach their speed from rest (s): they
+/// ramp at `speed / TOOL_RAMP_S`, as `MoveTool` does unless its `ramp_s` says otherwise.
+pub const TOOL_RAMP_S: f64 = 0.25;
+
+/// The acceleration that reaches `speed` from rest in `ramp_s`: every arm command states
+/// its acceleration, and the host's envelope holds it to the rig's limit.
+pub fn ramp(speed: f64, ramp_s: f64) -> f64 {
+    speed / ramp_s
+}
+
 struct ArmJoints {
     client: ArmClient,
     positions: Vec<f64>,
     speed: f64,
+    ramp_s: f64,
 }
 
 impl Mover for ArmJoints {
@@ -90,9 +101,11 @@ impl Mover for ArmJoints {
         self.client.link()
     }
     fn send(&self) -> Result<CommandId, DeviceError> {
+        let n = self.positions.len();
         self.client.move_joints(
             self.positions.clone(),
-            vec![self.speed; self.positions.len()],
+            vec![self.speed; n],
+            vec![ramp(self.speed, self.ramp_s); n],
         )
     }
     fn read(&self) -> Result<Reading, DeviceError> {
@@ -285,6 +298,7 @@ pub fn move_arm_joints(a: BuildArgs) -> Result<DeviceMove, String> {
         client,
         positions: positions(&a)?,
         speed: a.literal("speed")?,
+        ramp_s: a.literal("ramp_s")?,
     };
     DeviceMove::new(&a, t, Box::new(mover))
 }
@@ -346,6 +360,8 @@ struct ArmTool {
     plan: ToolPlan,
     goals: Vec<(Isometry3<f64>, f64)>,
     index: usize,
+    /// Each segment reaches its speed in this long (s).
+    ramp_s: f64,
 }
 
 impl Mover for ArmTool {
@@ -367,7 +383,8 @@ impl Mover for ArmTool {
     }
     fn send(&self) -> Result<CommandId, DeviceError> {
         let (goal, speed) = self.goals[self.index.min(self.goals.len() - 1)];
-        self.client.move_tool(pose_to_api(&goal), speed)
+        self.client
+            .move_tool(pose_to_api(&goal), speed, ramp(speed, self.ramp_s))
     }
     fn read(&self) -> Result<Reading, DeviceError> {
         arm_reading(&self.client)
@@ -378,8 +395,8 @@ impl Mover for ArmTool {
 }
 
 /// A leaf that moves the arm's tool in straight lines through the goals `plan` gives when
-/// it starts (device port `arm`, output `reached`).
-pub fn tool_move(a: BuildArgs, plan: ToolPlan) -> Result<DeviceMove, String> {
+/// it starts, each reaching its speed in `ramp_s` (device port `arm`, output `reached`).
+pub fn tool_move(a: BuildArgs, plan: ToolPlan, ramp_s: f64) -> Result<DeviceMove, String> {
     let t = transport(&a)?;
     let device: Arc<str> = a.literal("arm")?;
     let client = t.arm(&device).map_err(|e| e.to_string())?;
@@ -388,6 +405,7 @@ pub fn tool_move(a: BuildArgs, plan: ToolPlan) -> Result<DeviceMove, String> {
         plan,
         goals: Vec::new(),
         index: 0,
+        ramp_s,
     };
     DeviceMove::new(&a, t, Box::new(mover))
 }
@@ -396,6 +414,7 @@ pub fn tool_move(a: BuildArgs, plan: ToolPlan) -> Result<DeviceMove, String> {
 pub fn move_tool(a: BuildArgs) -> Result<DeviceMove, String> {
     let offset: Vector3<f64> = a.literal("offset")?;
     let speed: f64 = a.literal("speed")?;
+    let ramp_s: f64 = a.literal("ramp_s")?;
     if !offset.iter().all(|v| v.is_finite()) {
         return Err("`offset` must be finite".into());
     }
@@ -410,5 +429,6 @@ pub fn move_tool(a: BuildArgs) -> Result<DeviceMove, String> {
                 speed,
             )])
         }),
+        ramp_s,
     )
 }

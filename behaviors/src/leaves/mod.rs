@@ -39,6 +39,7 @@ pub fn register(r: &mut Registry) {
         .port(PortSpec::commanded_device("arm", "arm", "the arm to move"))
         .port(PortSpec::literal("positions", Type::Vector, "joint targets (rad), one per joint").one_per_joint_of("arm"))
         .port(PortSpec::literal("speed", Type::Float, "joint speed (rad/s)").with_range(0.0, f64::INFINITY))
+        .port(PortSpec::literal("ramp_s", Type::Float, "time to reach `speed` from rest (s): each joint accelerates at speed / ramp_s, which the rig's max_acceleration limits").with_default(0.5).with_range(1e-3, 60.0))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
     );
     r.register(
@@ -66,6 +67,7 @@ pub fn register(r: &mut Registry) {
         .port(PortSpec::commanded_device("arm", "arm", "the arm to move"))
         .port(PortSpec::literal("offset", Type::Vec3, "displacement of the tool (m), world frame"))
         .port(PortSpec::literal("speed", Type::Float, "tool speed (m/s)").with_range(0.0, f64::INFINITY))
+        .port(PortSpec::literal("ramp_s", Type::Float, "time to reach `speed` from rest (s): the tool accelerates at speed / ramp_s, which the rig's max_tool_acceleration_m_s2 limits").with_default(0.25).with_range(1e-3, 60.0))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
     );
     register_pretouch(r);

@@ -125,6 +125,8 @@ pub(crate) struct DeviceShared {
     /// since a simulated device moves only in a step (a slow machine between steps is no
     /// reason to stop it).
     sim_clock: OnceLock<Arc<AtomicU64>>,
+    /// When the device was set up: the origin of its wall clock.
+    born: Instant,
     /// `sim_clock` when the last command was accepted (µs).
     last_command_sim: AtomicU64,
     /// A requested halt and its reason, handled before any pending command.
@@ -169,6 +171,7 @@ impl DeviceShared {
             latest: Mutex::new(None),
             mailbox: Mutex::new(None),
             last_command: Mutex::new(None),
+            born: Instant::now(),
             sim_clock: OnceLock::new(),
             last_command_sim: AtomicU64::new(0),
             halt: Mutex::new(None),
@@ -208,17 +211,34 @@ impl DeviceShared {
     }
 
     /// Whether `command` is within the device's safety envelope, from where the device's
-    /// latest reading has its joints.
+    /// latest reading has its joints (and, for a servo setpoint, from the stream before it,
+    /// timed by the device's clock).
     pub fn check_envelope(
         &self,
         command: &DeviceCommand,
     ) -> Result<(), super::envelope::Violation> {
         let joints = lock(&self.latest).as_ref().and_then(|s| match &s.state {
-            DeviceState::Arm(arm) => Some(arm.joints.positions.clone()),
-            DeviceState::Hand(hand) => Some(hand.joints.positions.clone()),
+            DeviceState::Arm(arm) => Some(arm.joints.clone()),
+            DeviceState::Hand(hand) => Some(hand.joints.clone()),
             _ => None,
         });
-        lock(&self.envelope).check_from(command, joints.as_deref())
+        let now_s = self.clock_s();
+        lock(&self.envelope).admit(command, joints.as_ref(), now_s)
+    }
+
+    /// The device's clock (s): simulated time for a simulated device, wall time since the
+    /// device was set up otherwise.
+    fn clock_s(&self) -> f64 {
+        match self.sim_clock.get() {
+            Some(clock) => clock.load(Ordering::SeqCst) as f64 * 1e-6,
+            None => self.born.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Ends any servo stream: after a halt, a stop or a refused setpoint the arm is not
+    /// where the stream left it, so the next setpoint is checked from the arm.
+    fn end_stream(&self) {
+        lock(&self.envelope).end_stream();
     }
 
     /// Queues a command that has passed the envelope, and feeds the watchdog. If the driver
@@ -241,6 +261,7 @@ impl DeviceShared {
     /// Asks the device loop to bring the device to its safe state at its next cycle,
     /// discarding any pending command.
     pub fn request_halt(&self, reason: String) {
+        self.end_stream();
         *lock(&self.halt) = Some(reason);
         self.requests.fetch_add(1, Ordering::SeqCst);
     }
@@ -497,6 +518,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 // The device did not take the command: nothing about its motion changed.
                 Some(Err(reason)) => {
                     tracing::warn!(device = %shared.spec.name, %reason, "command refused by the driver");
+                    shared.end_stream();
                     if let Some(reply) = on_refusal {
                         reply(reason);
                     }
@@ -552,6 +574,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                     return io.fail_safe(driver);
                 }
                 tripped = true;
+                shared.end_stream();
                 let reason = format!(
                     "watchdog: no command for {:.3} s while moving (command_timeout_s {}); \
                      brought to its safe state",

@@ -19,8 +19,10 @@
 //!             limits: (                      // the safety envelope; required for hands and arms
 //!                 joints: [(name: "aperture", min: 0.0, max: 0.085, max_speed: 0.1)],
 //!                 max_grip_force_n: 40.0,    // hands: the largest effort a command may ask
-//!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // arms, m
-//!                 max_tool_speed_m_s: 0.25,  // arms: Cartesian speed
+//!                 // arms: every joint also has max_acceleration (rad/s²), and
+//!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // m
+//!                 max_tool_speed_m_s: 0.25,  // Cartesian speed
+//!                 max_tool_acceleration_m_s2: 1.0, // Cartesian acceleration
 //!             ),
 //!             // optional, the defaults: also open_timeout_s: 10.0, start_timeout_s: 30.0
 //!             // and rest_timeout_s: 2.0
@@ -41,8 +43,9 @@
 //! A hand's `limits.joints` has one entry per driver joint, named as the driver names it, in
 //! the driver's order; commands are checked against them, narrowed to the driver's own
 //! limits, by [`super::envelope`]. A rig naming other joints is refused when the driver
-//! describes its device. Cartesian arm commands are accepted only when
-//! `workspace` and `max_tool_speed_m_s` are both given.
+//! describes its device. An arm's joints each need a `max_acceleration`; Cartesian arm commands
+//! are accepted only when `workspace`, `max_tool_speed_m_s` and `max_tool_acceleration_m_s2`
+//! are all given.
 
 use std::{
     collections::HashSet,
@@ -127,6 +130,9 @@ pub struct Limits {
     /// Fastest Cartesian tool speed (m/s).
     #[serde(default)]
     pub max_tool_speed_m_s: Option<f64>,
+    /// Largest Cartesian tool acceleration (m/s²) a command may ramp at.
+    #[serde(default)]
+    pub max_tool_acceleration_m_s2: Option<f64>,
     /// For an arm whose driver describes no kinematics: accept joint commands without holding
     /// their tool path to the workspace box, and Cartesian commands without checking their
     /// joint path. Without it, such an arm takes neither (see [`super::envelope`]).
@@ -134,7 +140,8 @@ pub struct Limits {
     pub without_kinematics: bool,
 }
 
-/// The range and speed allowed for one joint (rad or m, rad/s or m/s).
+/// The range, speed and acceleration allowed for one joint (rad or m, rad/s or m/s, rad/s²
+/// or m/s²).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLimit {
@@ -142,6 +149,10 @@ pub struct JointLimit {
     pub min: f64,
     pub max: f64,
     pub max_speed: f64,
+    /// Required for an arm's joints (arm commands carry accelerations); a hand's commands
+    /// carry none, so a hand needs none.
+    #[serde(default)]
+    pub max_acceleration: Option<f64>,
 }
 
 /// An axis-aligned box in the arm's base frame (m).
@@ -426,6 +437,21 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
                 joint.name, joint.min, joint.max, joint.max_speed
             ));
         }
+        match joint.max_acceleration {
+            Some(a) if !(a.is_finite() && a > 0.0) => {
+                return Err(format!(
+                    "joint limit `{}` max_acceleration must be finite and positive, not {a}",
+                    joint.name
+                ));
+            }
+            None if device.kind == DeviceKind::Arm => {
+                return Err(format!(
+                    "joint limit `{}` needs a max_acceleration (rad/s²): an arm's commands carry                      accelerations, and the envelope holds them to it",
+                    joint.name
+                ));
+            }
+            _ => {}
+        }
     }
     if let Some(workspace) = &limits.workspace {
         let ordered = (0..3).all(|i| {
@@ -443,6 +469,7 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     for (field, value) in [
         ("max_grip_force_n", limits.max_grip_force_n),
         ("max_tool_speed_m_s", limits.max_tool_speed_m_s),
+        ("max_tool_acceleration_m_s2", limits.max_tool_acceleration_m_s2),
     ] {
         if let Some(value) = value
             && !(value.is_finite() && value >= 0.0)

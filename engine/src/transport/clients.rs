@@ -532,22 +532,48 @@ impl ArmClient {
     pub fn state(&self) -> Result<Sample<ArmState>, DeviceError> {
         typed_read!(self.link, Arm)
     }
-    /// Moves the joints to `positions` at most at `velocities`.
+    /// Moves the joints to `positions` at most at `velocities` (rad/s) and `accelerations`
+    /// (rad/s²).
     pub fn move_joints(
         &self,
         positions: Vec<f64>,
         velocities: Vec<f64>,
+        accelerations: Vec<f64>,
     ) -> Result<CommandId, DeviceError> {
         self.link.send(DeviceCommand::Arm(ArmCommand::Joint {
             positions,
             velocities,
+            accelerations,
         }))
     }
-    /// Moves the tool to `pose` in a straight line at `speed_m_s`.
-    pub fn move_tool(&self, pose: CartesianPose, speed_m_s: f64) -> Result<CommandId, DeviceError> {
+    /// Moves the tool to `pose` in a straight line at `speed_m_s`, ramping at
+    /// `acceleration_m_s2`.
+    pub fn move_tool(
+        &self,
+        pose: CartesianPose,
+        speed_m_s: f64,
+        acceleration_m_s2: f64,
+    ) -> Result<CommandId, DeviceError> {
         self.link.send(DeviceCommand::Arm(ArmCommand::Cartesian {
             pose,
             speed_m_s,
+            acceleration_m_s2,
+        }))
+    }
+    /// Sends one setpoint of a servo stream: reach `positions` in `period_s` (see
+    /// [`ArmCommand::Servo`]); the host checks the speed and acceleration the stream implies.
+    pub fn servo(
+        &self,
+        positions: Vec<f64>,
+        period_s: f64,
+        lookahead_s: f64,
+        gain: f64,
+    ) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::Servo {
+            positions,
+            period_s,
+            lookahead_s,
+            gain,
         }))
     }
     pub fn stop(&self) -> Result<CommandId, DeviceError> {

@@ -114,9 +114,12 @@ impl Driver for SimArm {
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
         match command {
+            // This example moves at constant speed: it starts and stops at once, whatever
+            // acceleration a command states (the host has held that to the rig's limit).
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,
                 velocities,
+                ..
             }) => {
                 if positions.len() != self.positions.len() || velocities.len() != positions.len() {
                     return Err(DriverError::new(format!(
@@ -128,7 +131,29 @@ impl Driver for SimArm {
                 self.speeds.clone_from(velocities);
                 Ok(())
             }
-            DeviceCommand::Arm(ArmCommand::Cartesian { pose, speed_m_s }) => {
+            DeviceCommand::Arm(ArmCommand::Servo {
+                positions,
+                period_s,
+                ..
+            }) => {
+                if positions.len() != self.positions.len() {
+                    return Err(DriverError::new(format!(
+                        "sim-arm has {} joints",
+                        self.positions.len()
+                    )));
+                }
+                // Each joint at the speed that reaches the setpoint in one period.
+                self.speeds = positions
+                    .iter()
+                    .zip(&self.positions)
+                    .map(|(goal, at)| (goal - at).abs() / period_s)
+                    .collect();
+                self.targets.clone_from(positions);
+                Ok(())
+            }
+            DeviceCommand::Arm(ArmCommand::Cartesian {
+                pose, speed_m_s, ..
+            }) => {
                 self.tool_target = pose.position;
                 self.tool.orientation = pose.orientation;
                 self.tool_speed = *speed_m_s;

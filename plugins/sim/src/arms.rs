@@ -216,6 +216,8 @@ pub struct Arm {
     t_motion: f64,
     /// The speed the Cartesian motion under way was commanded at [m/s].
     cartesian_speed: f64,
+    /// The acceleration it was commanded at [m/s²].
+    cartesian_accel: f64,
     fault: Option<String>,
     ik: IkOptions,
 }
@@ -232,6 +234,7 @@ impl Arm {
             motion: ArmMotion::Idle,
             t_motion: 0.0,
             cartesian_speed: 0.0,
+            cartesian_accel: 0.0,
             fault: None,
             // Per servo step the target moves little: a few iterations from the last joints.
             ik: IkOptions {
@@ -270,27 +273,41 @@ impl Arm {
         self.fault.as_deref()
     }
 
-    /// Start a joint-space move to `goal` at `speed_scale` of the joint speed limits.
+    /// Start a joint-space move to `goal` at `speed_scale` of the joint speed and
+    /// acceleration limits.
     pub fn command_joints(
         &mut self,
         goal: &[f64],
         speed_scale: f64,
+    ) -> Result<(), KinematicsError> {
+        self.command_joints_paced(goal, speed_scale, speed_scale)
+    }
+
+    /// Start a joint-space move to `goal` at `speed_scale` of the joint speed limits and
+    /// `accel_scale` of their acceleration limits.
+    pub fn command_joints_paced(
+        &mut self,
+        goal: &[f64],
+        speed_scale: f64,
+        accel_scale: f64,
     ) -> Result<(), KinematicsError> {
         self.model.check_joints(goal)?;
         // The same goal again (a controller re-sending its setpoint to keep the watchdog
         // fed) continues the motion under way instead of restarting it from rest.
         if let ArmMotion::Joint(m) = &self.motion
             && m.speed_scale == speed_scale.clamp(1e-3, 1.0)
+            && m.accel_scale == accel_scale.clamp(1e-3, 1.0)
             && m.goal.len() == goal.len()
             && m.goal.iter().zip(goal).all(|(a, b)| (a - b).abs() < 1e-9)
         {
             return Ok(());
         }
-        self.motion = ArmMotion::Joint(JointMotion::plan(
+        self.motion = ArmMotion::Joint(JointMotion::plan_paced(
             &self.q,
             goal,
             &self.model.limits,
             speed_scale,
+            accel_scale,
         ));
         self.t_motion = 0.0;
         self.fault = None;
@@ -298,17 +315,34 @@ impl Arm {
     }
 
     /// Start a straight-line move of the tool frame to `goal` at `speed` [m/s] (capped by
-    /// the arm's limit). The goal is checked for reachability by IK before the move starts.
+    /// the arm's limit), reaching it in a quarter of a second.
     pub fn command_pose(
         &mut self,
         goal: Isometry3<f64>,
         speed: f64,
     ) -> Result<(), KinematicsError> {
+        self.command_pose_paced(goal, speed, 4.0 * speed)
+    }
+
+    /// Start a straight-line move of the tool frame to `goal` at `speed` [m/s], ramping at
+    /// `accel` [m/s²]. The goal is checked for reachability by IK before the move starts.
+    pub fn command_pose_paced(
+        &mut self,
+        goal: Isometry3<f64>,
+        speed: f64,
+        accel: f64,
+    ) -> Result<(), KinematicsError> {
         let v = speed.clamp(1e-4, self.model.max_linear_speed);
+        let accel = if accel.is_finite() && accel > 0.0 {
+            accel
+        } else {
+            4.0 * v
+        };
         // The same goal again (a controller re-sending its setpoint to keep the watchdog
         // fed) continues the line under way instead of restarting it from rest.
         if let ArmMotion::Cartesian(m) = &self.motion
             && self.cartesian_speed == v
+            && self.cartesian_accel == accel
             && (m.goal.translation.vector - goal.translation.vector).norm() < 1e-9
             && m.goal.rotation.angle_to(&goal.rotation) < 1e-9
         {
@@ -333,12 +367,13 @@ impl Arm {
             _ => 0.0,
         };
         self.cartesian_speed = v;
+        self.cartesian_accel = accel;
         self.motion = ArmMotion::Cartesian(CartesianMotion::plan_from_speed(
             start,
             goal,
             v,
             1.0,
-            4.0 * v,
+            accel,
             4.0,
             start_speed,
         ));
@@ -361,6 +396,21 @@ impl Arm {
         };
         let sol = solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
         self.command_joints(&sol.q, speed_scale)
+    }
+
+    /// One setpoint of a servo stream: be at `goal` `period` [s] from now (see
+    /// [`JointMotion::servo`]).
+    pub fn command_servo(&mut self, goal: &[f64], period: f64) -> Result<(), KinematicsError> {
+        self.model.check_joints(goal)?;
+        self.motion = ArmMotion::Joint(JointMotion::servo(
+            &self.q,
+            goal,
+            &self.model.limits,
+            period,
+        ));
+        self.t_motion = 0.0;
+        self.fault = None;
+        Ok(())
     }
 
     /// Stop where it is.

@@ -325,24 +325,39 @@ impl World {
         Ok(&mut self.robots[i].arm)
     }
 
-    /// Start a joint-space move.
+    /// Start a joint-space move at fractions of the joints' speed and acceleration limits.
     pub fn command_arm_joints(
         &mut self,
         arm: &str,
         goal: &[f64],
         speed_scale: f64,
+        accel_scale: f64,
     ) -> Result<(), WorldError> {
-        Ok(self.arm_mut(arm)?.command_joints(goal, speed_scale)?)
+        Ok(self
+            .arm_mut(arm)?
+            .command_joints_paced(goal, speed_scale, accel_scale)?)
     }
 
-    /// Start a straight-line move of the arm's tool (flange) frame.
+    /// Start a straight-line move of the arm's tool (flange) frame at `speed` [m/s],
+    /// ramping at `accel` [m/s²].
     pub fn command_arm_pose(
         &mut self,
         arm: &str,
         goal: Isometry3<f64>,
         speed: f64,
+        accel: f64,
     ) -> Result<(), WorldError> {
-        Ok(self.arm_mut(arm)?.command_pose(goal, speed)?)
+        Ok(self.arm_mut(arm)?.command_pose_paced(goal, speed, accel)?)
+    }
+
+    /// One setpoint of a servo stream: be at `goal` `period` [s] from now.
+    pub fn command_arm_servo(
+        &mut self,
+        arm: &str,
+        goal: &[f64],
+        period: f64,
+    ) -> Result<(), WorldError> {
+        Ok(self.arm_mut(arm)?.command_servo(goal, period)?)
     }
 
     /// Start a straight-line move that brings the palm of `arm`'s hand to `palm_goal`.

@@ -34,6 +34,7 @@ fn devices_share_one_world_and_only_step_moves_it() {
     arm.write(&DeviceCommand::Arm(ArmCommand::Joint {
         positions: goal.clone(),
         velocities: vec![],
+        accelerations: vec![],
     }))
     .unwrap();
     // Reading does not advance time, and a command takes effect at the next step only.
@@ -122,6 +123,7 @@ fn bad_configs_and_commands_are_errors_not_panics() {
         .write(&DeviceCommand::Arm(ArmCommand::Joint {
             positions: out_of_range,
             velocities: vec![],
+            accelerations: vec![],
         }))
         .unwrap_err();
     assert!(e.message.contains("outside its range"), "{e}");
@@ -142,6 +144,7 @@ fn scripted_run(seed: u64, arm_first: bool) -> tendon_sim::truth::Truth {
     let arm_cmd = DeviceCommand::Arm(ArmCommand::Joint {
         positions: goal,
         velocities: vec![],
+        accelerations: vec![],
     });
     let hand_cmd = DeviceCommand::Hand(HandCommand::Move(JointTargets {
         positions: vec![0.8, 0.8, 0.8, 0.3],

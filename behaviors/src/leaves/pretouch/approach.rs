@@ -75,6 +75,7 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
                 .map_err(|e| format!("{e} (support surface at z = {support} m)"))?;
             Ok(vec![(segment.start, speed), (segment.end, final_speed)])
         }),
+        device_moves::TOOL_RAMP_S,
     )
 }
 

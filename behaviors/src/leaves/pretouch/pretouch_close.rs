@@ -14,7 +14,7 @@ use tendon::tree::value::{Pose, Value};
 
 use crate::hands::Bh8;
 use crate::hands::bh8::{FINGERS, INNER_MAX};
-use crate::leaves::device_moves::{pose_to_api, transport};
+use crate::leaves::device_moves::{TOOL_RAMP_S, pose_to_api, ramp, transport};
 use crate::pretouch::SurfacePose;
 use crate::pretouch::blind_finger::{
     BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, arrived, blind_action, seek_budget,
@@ -533,7 +533,11 @@ impl StatefulAction for PreTouchClose {
             && let Err(e) = self
                 .view
                 .arm
-                .move_tool(pose_to_api(&goal), RECONFIGURE_SPEED)
+                .move_tool(
+                    pose_to_api(&goal),
+                    RECONFIGURE_SPEED,
+                    ramp(RECONFIGURE_SPEED, TOOL_RAMP_S),
+                )
         {
             return fail(&self.transport, &self.name, &e.to_string());
         }

@@ -22,16 +22,36 @@ pub struct ArmState {
     pub moving: bool,
 }
 
-/// What an arm can be told to do.
+/// What an arm can be told to do. Every motion names its speed and its acceleration: the
+/// host's safety envelope can only hold a command to limits it states, so nothing is left to
+/// a controller default (a UR's `movej` would otherwise take 1.4 rad/s²).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ArmCommand {
-    /// Move the joints to `positions` at most at `velocities` (one entry per joint).
+    /// Move the joints to `positions` at most at `velocities` (rad/s) and `accelerations`
+    /// (rad/s²), one entry of each per joint: a synchronised move (UR `movej`), every joint
+    /// within its own speed and acceleration.
     Joint {
         positions: Vec<f64>,
         velocities: Vec<f64>,
+        accelerations: Vec<f64>,
     },
-    /// Move the tool to `pose` in a straight line at `speed_m_s`.
-    Cartesian { pose: CartesianPose, speed_m_s: f64 },
+    /// Move the tool to `pose` in a straight line at `speed_m_s`, ramping at
+    /// `acceleration_m_s2` (UR `movel`).
+    Cartesian {
+        pose: CartesianPose,
+        speed_m_s: f64,
+        acceleration_m_s2: f64,
+    },
+    /// One setpoint of a stream (UR `servoj`): reach `positions` `period_s` from now, the
+    /// controller smoothing the stream over `lookahead_s` with proportional `gain`. The
+    /// client sends the next setpoint every `period_s`; a stream that stops leaves the arm at
+    /// its last setpoint. The envelope checks the speed and acceleration the stream implies.
+    Servo {
+        positions: Vec<f64>,
+        period_s: f64,
+        lookahead_s: f64,
+        gain: f64,
+    },
     /// Stop where you are (always allowed).
     Stop,
 }

@@ -1,4 +1,4 @@
-//! `sim-arm`: joint states and tool pose out, joint / Cartesian / stop commands in.
+//! `sim-arm`: joint states and tool pose out, joint / Cartesian / servo / stop commands in.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use tendon_plugin_api::{
@@ -8,6 +8,7 @@ use tendon_plugin_api::{
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
+use crate::kinematics::JointLimit;
 
 /// A simulated arm of the world. Its commands take effect at the next step (see the
 /// lock-step rule in [`super`]).
@@ -83,30 +84,55 @@ impl Driver for SimArm {
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,
                 velocities,
+                accelerations,
             }) => {
-                // Speed: the fastest requested joint speed as a fraction of its limit.
-                let scale = velocities
-                    .iter()
-                    .zip(&trial.model.limits)
-                    .map(|(v, l)| v.abs() / l.max_speed)
-                    .fold(0.0, f64::max);
-                let scale = if scale > 0.0 { scale.min(1.0) } else { 1.0 };
+                // Speed and acceleration: the largest requested as a fraction of its limit
+                // (the synchronised move keeps every joint within its own).
+                let fraction = |values: &[f64], limit: fn(&JointLimit) -> f64| {
+                    let scale = values
+                        .iter()
+                        .zip(&trial.model.limits)
+                        .map(|(v, l)| v.abs() / limit(l))
+                        .fold(0.0, f64::max);
+                    if scale > 0.0 { scale.min(1.0) } else { 1.0 }
+                };
+                let speed_scale = fraction(velocities, |l| l.max_speed);
+                let accel_scale = fraction(accelerations, |l| l.max_accel);
                 trial
-                    .command_joints(positions, scale)
+                    .command_joints_paced(positions, speed_scale, accel_scale)
                     .map_err(|e| err(e.into()))?;
                 Pending::ArmJoints {
                     goal: positions.clone(),
-                    speed_scale: scale,
+                    speed_scale,
+                    accel_scale,
                 }
             }
-            DeviceCommand::Arm(ArmCommand::Cartesian { pose, speed_m_s }) => {
+            DeviceCommand::Arm(ArmCommand::Cartesian {
+                pose,
+                speed_m_s,
+                acceleration_m_s2,
+            }) => {
                 let goal = pose_from_api(pose)?;
                 trial
-                    .command_pose(goal, *speed_m_s)
+                    .command_pose_paced(goal, *speed_m_s, *acceleration_m_s2)
                     .map_err(|e| err(e.into()))?;
                 Pending::ArmPose {
                     goal,
                     speed: *speed_m_s,
+                    accel: *acceleration_m_s2,
+                }
+            }
+            DeviceCommand::Arm(ArmCommand::Servo {
+                positions,
+                period_s,
+                ..
+            }) => {
+                trial
+                    .command_servo(positions, *period_s)
+                    .map_err(|e| err(e.into()))?;
+                Pending::ArmServo {
+                    goal: positions.clone(),
+                    period: *period_s,
                 }
             }
             DeviceCommand::Arm(ArmCommand::Stop) => Pending::ArmStop,

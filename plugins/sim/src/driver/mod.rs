@@ -83,10 +83,16 @@ pub(crate) enum Pending {
     ArmJoints {
         goal: Vec<f64>,
         speed_scale: f64,
+        accel_scale: f64,
     },
     ArmPose {
         goal: Isometry3<f64>,
         speed: f64,
+        accel: f64,
+    },
+    ArmServo {
+        goal: Vec<f64>,
+        period: f64,
     },
     ArmStop,
     HandMove {
@@ -180,10 +186,15 @@ impl Session {
 
 fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldError> {
     match command {
-        Pending::ArmJoints { goal, speed_scale } => {
-            world.command_arm_joints(name, &goal, speed_scale)
+        Pending::ArmJoints {
+            goal,
+            speed_scale,
+            accel_scale,
+        } => world.command_arm_joints(name, &goal, speed_scale, accel_scale),
+        Pending::ArmPose { goal, speed, accel } => {
+            world.command_arm_pose(name, goal, speed, accel)
         }
-        Pending::ArmPose { goal, speed } => world.command_arm_pose(name, goal, speed),
+        Pending::ArmServo { goal, period } => world.command_arm_servo(name, &goal, period),
         Pending::ArmStop => {
             world.arm_mut(name)?.stop();
             Ok(())

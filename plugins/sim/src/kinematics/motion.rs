@@ -122,21 +122,37 @@ pub struct JointMotion {
     pub goal: Vec<f64>,
     /// Profile of the path parameter.
     pub profile: TrapezoidProfile,
-    /// The fraction of the joints' limits it was planned at.
+    /// The fraction of the joints' speed limits it was planned at.
     pub speed_scale: f64,
+    /// The fraction of the joints' acceleration limits it was planned at.
+    pub accel_scale: f64,
 }
 
 impl JointMotion {
-    /// Plan from `start` to `goal` at `speed_scale` (0, 1] of each joint's limits.
+    /// Plan from `start` to `goal` at `speed_scale` (0, 1] of each joint's speed and
+    /// acceleration limits.
     pub fn plan(start: &[f64], goal: &[f64], limits: &[JointLimit], speed_scale: f64) -> Self {
+        Self::plan_paced(start, goal, limits, speed_scale, speed_scale)
+    }
+
+    /// Plan at `speed_scale` of each joint's speed limit and `accel_scale` (0, 1] of its
+    /// acceleration limit.
+    pub fn plan_paced(
+        start: &[f64],
+        goal: &[f64],
+        limits: &[JointLimit],
+        speed_scale: f64,
+        accel_scale: f64,
+    ) -> Self {
         let scale = speed_scale.clamp(1e-3, 1.0);
+        let accel_scale = accel_scale.clamp(1e-3, 1.0);
         let mut v: f64 = f64::INFINITY;
         let mut a: f64 = f64::INFINITY;
         for ((s, g), l) in start.iter().zip(goal).zip(limits) {
             let dq = (g - s).abs();
             if dq > 1e-12 {
                 v = v.min(l.max_speed * scale / dq);
-                a = a.min(l.max_accel * scale / dq);
+                a = a.min(l.max_accel * accel_scale / dq);
             }
         }
         Self {
@@ -144,6 +160,27 @@ impl JointMotion {
             goal: goal.to_vec(),
             profile: TrapezoidProfile::new(v, a),
             speed_scale: scale,
+            accel_scale,
+        }
+    }
+
+    /// One servo step (UR `servoj`): from `start` to `goal` at the constant speed that takes
+    /// `period` (s), or slower where a joint's speed limit says so; a servo controller
+    /// follows its setpoints without ramps of its own.
+    pub fn servo(start: &[f64], goal: &[f64], limits: &[JointLimit], period: f64) -> Self {
+        let mut v = 1.0 / period.max(1e-6);
+        for ((s, g), l) in start.iter().zip(goal).zip(limits) {
+            let dq = (g - s).abs();
+            if dq > 1e-12 {
+                v = v.min(l.max_speed / dq);
+            }
+        }
+        Self {
+            start: start.to_vec(),
+            goal: goal.to_vec(),
+            profile: TrapezoidProfile::with_start_speed(v, 1e9, v),
+            speed_scale: 1.0,
+            accel_scale: 1.0,
         }
     }
 

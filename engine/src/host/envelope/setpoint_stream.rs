@@ -1,0 +1,130 @@
+//! Servo streams: the speed and acceleration a stream of setpoints implies.
+//!
+//! A servo setpoint (UR `servoj`) asks the arm to be at its positions `period_s` from now,
+//! so each one implies a joint speed, `(q − q_prev) / period_s`, and two in a row imply an
+//! acceleration, `(v − v_prev) / period_s`. A stream whose every setpoint is in range can
+//! still whip a joint: the envelope holds the implied speed to `max_speed` and the implied
+//! acceleration to `max_acceleration`, and the step's tool path to the workspace box.
+//!
+//! `q_prev` is the stream's previous setpoint while the stream runs: the next one comes within
+//! [`STREAM_GAP_PERIODS`] of its period (in the device's clock: simulated time for a
+//! simulated device). Otherwise — the first setpoint, one after a pause, after any other
+//! command or a halt — the step starts from the arm's latest reading, at the speed that
+//! reading shows. The controller's smoothing (lookahead, gain) only softens a step, so the
+//! raw step is what is checked.
+
+use tendon_plugin_api::JointStates;
+
+use super::{SafetyEnvelope, Violation, violation};
+
+/// A setpoint continues the stream when it comes within this many of the previous one's
+/// periods; later, the arm is taken to have stopped at the previous setpoint.
+pub const STREAM_GAP_PERIODS: f64 = 2.0;
+/// No servo period, lookahead or smoothing time is longer than this (s): a longer "step" is a
+/// joint move and should say so.
+const MAX_SERVO_TIME_S: f64 = 1.0;
+
+/// A setpoint the envelope let through: where the next step starts.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Setpoint {
+    positions: Vec<f64>,
+    /// The speed of the step that ended here (rad/s).
+    velocities: Vec<f64>,
+    /// When it was let through, in the device's clock (s).
+    at_s: f64,
+    period_s: f64,
+}
+
+/// One servo command's values.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ServoStep<'a> {
+    pub positions: &'a [f64],
+    pub period_s: f64,
+    pub lookahead_s: f64,
+    pub gain: f64,
+}
+
+impl SafetyEnvelope {
+    /// Checks one setpoint of a stream whose last accepted setpoint is `previous` (see the
+    /// module docs), from `joints` (the latest reading) when the stream does not continue;
+    /// returns the setpoint the next step starts from.
+    pub(super) fn check_servo(
+        &self,
+        step: ServoStep<'_>,
+        previous: Option<&Setpoint>,
+        joints: Option<&JointStates>,
+        now_s: f64,
+    ) -> Result<Setpoint, Violation> {
+        let ServoStep {
+            positions: goal,
+            period_s,
+            lookahead_s,
+            gain,
+        } = step;
+        for (what, value) in [("period_s", period_s), ("lookahead_s", lookahead_s)] {
+            if !(value > 0.0 && value <= MAX_SERVO_TIME_S) {
+                return violation(format!(
+                    "servo {what} {value} must be more than 0 and at most {MAX_SERVO_TIME_S} s"
+                ));
+            }
+        }
+        if !(gain.is_finite() && gain > 0.0) {
+            return violation(format!("servo gain {gain} must be finite and > 0"));
+        }
+        self.check_positions(goal)?;
+        let continues = previous.filter(|p| {
+            p.positions.len() == goal.len()
+                && now_s >= p.at_s
+                && now_s - p.at_s <= STREAM_GAP_PERIODS * p.period_s
+        });
+        let (start, start_speed, from): (&[f64], Vec<f64>, &str) = match (continues, joints) {
+            (Some(p), _) => (&p.positions, p.velocities.clone(), "the previous setpoint"),
+            (None, Some(j)) if j.positions.len() == goal.len() => {
+                let speed = if j.velocities.len() == goal.len() {
+                    j.velocities.clone()
+                } else {
+                    vec![0.0; goal.len()]
+                };
+                (&j.positions, speed, "where the arm is")
+            }
+            (None, _) => {
+                return violation(
+                    "no reading of the arm's joints yet: a servo stream starts from them"
+                        .to_string(),
+                );
+            }
+        };
+        let mut velocities = Vec::with_capacity(goal.len());
+        for (i, joint) in self.limits.joints.iter().enumerate() {
+            let change = goal[i] - start[i];
+            let speed = change / period_s;
+            if speed.abs() > joint.max_speed {
+                return violation(format!(
+                    "the servo setpoint moves joint `{}` {:.4} rad from {from} in {period_s} s: \
+                     {:.3} rad/s, over its {} rad/s limit",
+                    joint.name,
+                    change.abs(),
+                    speed.abs(),
+                    joint.max_speed
+                ));
+            }
+            let limit = self.max_acceleration(i)?;
+            let acceleration = (speed - start_speed[i]).abs() / period_s;
+            if acceleration > limit {
+                return violation(format!(
+                    "the servo setpoint takes joint `{}` from {:.3} to {:.3} rad/s in {period_s} \
+                     s: {acceleration:.2} rad/s², over its {limit} rad/s² limit",
+                    joint.name, start_speed[i], speed
+                ));
+            }
+            velocities.push(speed);
+        }
+        self.check_joint_path(goal, Some(start))?;
+        Ok(Setpoint {
+            positions: goal.to_vec(),
+            velocities,
+            at_s: now_s,
+            period_s,
+        })
+    }
+}
