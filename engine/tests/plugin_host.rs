@@ -267,6 +267,73 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
     }));
 }
 
+#[test]
+fn a_servo_stream_through_the_host_is_held_to_its_implied_speed_and_acceleration() {
+    let dir = scratch("servo");
+    let rig = rig(
+        &dir,
+        r#"        (
+            name: "arm",
+            kind: arm,
+            plugin: "tendon-plugin-example",
+            driver: "sim-arm",
+            rate_hz: 250.0,
+            config: (joints: 2, tool_start_m: (0.3, 0.0, 0.4)),
+            limits: (
+                joints: [
+                    (name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
+                    (name: "joint_2", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
+                ],
+                without_kinematics: true,
+            ),
+        ),"#,
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    assert!(eventually(PATIENCE, || host.latest_state("arm").is_some()));
+    let joints = |host: &DriverHost| match host.latest_state("arm").map(|s| s.state) {
+        Some(DeviceState::Arm(arm)) => arm.joints.positions,
+        other => panic!("no arm state: {other:?}"),
+    };
+    // 0.15 rad/s at a 50 ms period: 3 rad/s² even from rest, so every setpoint passes whether
+    // the host sees it continue the stream or start one (this test's timing is the machine's).
+    const PERIOD: f64 = 0.05;
+    let setpoint = |q: f64| {
+        DeviceCommand::Arm(ArmCommand::Servo {
+            positions: vec![q, 0.0],
+            period_s: PERIOD,
+            lookahead_s: 0.1,
+            gain: 300.0,
+        })
+    };
+    let mut q = 0.0;
+    for _ in 0..20 {
+        q += 0.15 * PERIOD;
+        host.send("arm", setpoint(q)).unwrap();
+        std::thread::sleep(Duration::from_secs_f64(PERIOD));
+    }
+    assert!(
+        eventually(PATIENCE, || (joints(&host)[0] - q).abs() < 1e-9),
+        "the arm follows the stream to {q}: {:?}",
+        joints(&host)
+    );
+    // A setpoint 0.5 rad on is 10 rad/s at this period: refused, and the arm stays.
+    let err = host.send("arm", setpoint(q + 0.5)).unwrap_err().to_string();
+    assert!(
+        err.contains("the servo setpoint moves joint `joint_1`")
+            && err.contains("over its 2 rad/s limit"),
+        "{err}"
+    );
+    // 0.09 rad on is 1.8 rad/s, within the speed limit, but reaching it within one period
+    // from 0.15 rad/s (or from rest) is over 30 rad/s²: refused by the acceleration limit.
+    let err = host
+        .send("arm", setpoint(q + 0.09))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("rad/s², over its 4 rad/s² limit"), "{err}");
+    std::thread::sleep(Duration::from_millis(200));
+    assert!((joints(&host)[0] - q).abs() < 1e-9, "{:?}", joints(&host));
+}
+
 // ---- Refusals ---------------------------------------------------------------------------
 
 /// A rig with one device using `plugin`'s `driver`.

@@ -72,6 +72,10 @@ const PATIENCE: Duration = Duration::from_secs(10);
 const RESEND_EVERY: Duration = Duration::from_millis(100);
 /// Tool speed between calibration poses (m/s).
 const SPEED: f64 = 0.1;
+/// Time to reach it (s): twice the other tool moves' ramp, because these moves turn the
+/// fingertip by tens of degrees over a few centimetres, and the wrist's acceleration grows
+/// with that turn per metre.
+const RAMP_S: f64 = 2.0 * TOOL_RAMP_S;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -208,7 +212,7 @@ impl CollectCalibration {
 
     fn send_goal(&self) -> Result<CommandId, String> {
         self.arm
-            .move_tool(pose_to_api(&self.goal), SPEED, ramp(SPEED, TOOL_RAMP_S))
+            .move_tool(pose_to_api(&self.goal), SPEED, ramp(SPEED, RAMP_S))
             .map_err(|e| e.to_string())
     }
 }

@@ -407,16 +407,7 @@ fn tree_process(tree: &str, endpoint: &str, report: Option<&Path>) -> Proc {
 
 /// The example rig, with a 30 s watchdog on the arm: only what a row provokes stops it.
 fn patient_rig() -> PathBuf {
-    let path = temp("patient_rig.ron");
-    let text = std::fs::read_to_string(repo().join("trees/rigs/example_gripper.ron")).unwrap();
-    let arm_limits_end = "                max_tool_speed_m_s: 0.25,\n            ),\n";
-    assert!(text.contains(arm_limits_end), "the example rig changed");
-    let patient = text.replace(
-        arm_limits_end,
-        &format!("{arm_limits_end}            watchdog: (command_timeout_s: 30.0),\n"),
-    );
-    std::fs::write(&path, patient).unwrap();
-    path
+    common::patient_example_rig("patient_rig.ron")
 }
 
 /// The arm's latest published health and motion, watched over a client session.

@@ -226,15 +226,7 @@ fn killing_the_tree_mid_motion_makes_the_host_stop_the_motion() {
     let ep = free_endpoint();
     // The example rig with a 30 s watchdog: only the tree's lost liveliness can stop the arm
     // within this test's 3 s.
-    let rig = temp("patient_rig.ron");
-    let text = std::fs::read_to_string(common::repo().join(RIG)).unwrap();
-    let arm_limits_end = "                max_tool_speed_m_s: 0.25,\n            ),\n";
-    assert!(text.contains(arm_limits_end), "the example rig changed");
-    let patient = text.replace(
-        arm_limits_end,
-        &format!("{arm_limits_end}            watchdog: (command_timeout_s: 30.0),\n"),
-    );
-    std::fs::write(&rig, patient).unwrap();
+    let rig = common::patient_example_rig("patient_rig.ron");
     let _host = host_of(&rig, &ep);
     let mut tree = Proc(
         tendon()

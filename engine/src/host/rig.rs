@@ -469,7 +469,10 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     for (field, value) in [
         ("max_grip_force_n", limits.max_grip_force_n),
         ("max_tool_speed_m_s", limits.max_tool_speed_m_s),
-        ("max_tool_acceleration_m_s2", limits.max_tool_acceleration_m_s2),
+        (
+            "max_tool_acceleration_m_s2",
+            limits.max_tool_acceleration_m_s2,
+        ),
     ] {
         if let Some(value) = value
             && !(value.is_finite() && value >= 0.0)
@@ -674,6 +677,34 @@ mod tests {
         let broken = RIG.replace("\"tendon-plugin-example\"", "\"/tmp/evil.so\"");
         let err = Rig::parse(&broken, "bench.ron").unwrap_err();
         assert!(err.message.contains("name a plugin, not a path"), "{err}");
+    }
+
+    #[test]
+    fn an_arms_joints_need_an_acceleration_limit_and_a_hands_do_not() {
+        // The same joint list on an arm: arm commands carry accelerations.
+        let arm = RIG.replace("kind: hand", "kind: arm");
+        let err = Rig::parse(&arm, "bench.ron").unwrap_err();
+        assert!(
+            err.to_string().starts_with(
+                "bench.ron:6:19: device `gripper`: joint limit `aperture` needs a max_acceleration"
+            ),
+            "{err}"
+        );
+        let limited = arm.replace("max_speed: 0.1)", "max_speed: 0.1, max_acceleration: 0.5)");
+        let rig = Rig::parse(&limited, "bench.ron").unwrap();
+        assert_eq!(rig.devices[0].limits.joints[0].max_acceleration, Some(0.5));
+        for bad in ["0.0", "-1.0", "inf"] {
+            let broken = arm.replace(
+                "max_speed: 0.1)",
+                &format!("max_speed: 0.1, max_acceleration: {bad})"),
+            );
+            let err = Rig::parse(&broken, "bench.ron").unwrap_err();
+            assert!(
+                err.message.contains("must be finite and positive"),
+                "{bad}: {err}"
+            );
+        }
+        assert!(Rig::parse(RIG, "bench.ron").is_ok());
     }
 
     #[test]

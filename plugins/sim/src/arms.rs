@@ -534,6 +534,54 @@ mod tests {
     }
 
     #[test]
+    fn a_joint_move_takes_longer_at_a_lower_acceleration() {
+        let goal = [0.8, -1.2, 1.0, -1.0, -1.2, 0.3];
+        let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+        let timed = |accel_scale| {
+            let mut arm = Arm::new(ArmModel::ur5(), &start).unwrap();
+            arm.command_joints_paced(&goal, 0.5, accel_scale).unwrap();
+            time_to_arrive(&mut arm, |_| {})
+        };
+        let (brisk, gentle) = (timed(0.5), timed(0.05));
+        assert!(gentle > brisk + 0.5, "{gentle} s vs {brisk} s");
+    }
+
+    #[test]
+    fn a_servo_stream_is_followed_setpoint_by_setpoint_within_the_joints_speeds() {
+        let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+        let mut arm = Arm::new(ArmModel::ur5(), &start).unwrap();
+        // 0.5 rad/s on the base, a setpoint every 8 ms (4 steps of 2 ms).
+        let mut goal = start;
+        for _ in 0..50 {
+            goal[0] += 0.5 * 0.008;
+            arm.command_servo(&goal, 0.008).unwrap();
+            for _ in 0..4 {
+                arm.step(0.002);
+            }
+            assert!(
+                (arm.joints()[0] - goal[0]).abs() < 1e-6,
+                "{:?}",
+                arm.joints()
+            );
+        }
+        // A stream that stops leaves the arm at its last setpoint, at rest.
+        arm.step(0.002);
+        assert!(!arm.is_moving());
+        assert!((arm.joints()[0] - goal[0]).abs() < 1e-12);
+        // A setpoint the base cannot reach in one period at its π rad/s is followed at that
+        // speed: 8 ms later it is 8 ms × π on, still moving.
+        let mut far = goal;
+        far[0] += 0.5;
+        arm.command_servo(&far, 0.008).unwrap();
+        for _ in 0..4 {
+            arm.step(0.002);
+        }
+        let moved = arm.joints()[0] - goal[0];
+        assert!((moved - PI * 0.008).abs() < 1e-6, "{moved}");
+        assert!(arm.is_moving());
+    }
+
+    #[test]
     fn ur5_flange_at_zero_joints_matches_the_dh_table() {
         // By hand from §10.1: x = a2 + a3, y = −(d4 + d6), z = d1 − d5.
         let p = ArmModel::ur5()

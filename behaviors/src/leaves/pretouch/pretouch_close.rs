@@ -530,14 +530,11 @@ impl StatefulAction for PreTouchClose {
             (None, None) => None,
         };
         if let Some(goal) = goal
-            && let Err(e) = self
-                .view
-                .arm
-                .move_tool(
-                    pose_to_api(&goal),
-                    RECONFIGURE_SPEED,
-                    ramp(RECONFIGURE_SPEED, TOOL_RAMP_S),
-                )
+            && let Err(e) = self.view.arm.move_tool(
+                pose_to_api(&goal),
+                RECONFIGURE_SPEED,
+                ramp(RECONFIGURE_SPEED, TOOL_RAMP_S),
+            )
         {
             return fail(&self.transport, &self.name, &e.to_string());
         }

@@ -32,6 +32,22 @@ pub fn temp(name: &str) -> PathBuf {
 }
 
 /// Runs `cmd` and asserts that it exited successfully, showing its stderr if not.
+/// The example rig with a 30 s watchdog on the arm, written to the scratch file `name`: only
+/// what a test provokes stops the arm.
+#[allow(dead_code)]
+pub fn patient_example_rig(name: &str) -> PathBuf {
+    let path = temp(name);
+    let text = std::fs::read_to_string(repo().join("trees/rigs/example_gripper.ron")).unwrap();
+    let arm_limits_end = "                max_tool_acceleration_m_s2: 1.0,\n            ),\n";
+    assert!(text.contains(arm_limits_end), "the example rig changed");
+    let patient = text.replace(
+        arm_limits_end,
+        &format!("{arm_limits_end}            watchdog: (command_timeout_s: 30.0),\n"),
+    );
+    std::fs::write(&path, patient).unwrap();
+    path
+}
+
 pub fn succeed(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();
     assert!(

@@ -189,8 +189,10 @@ impl SafetyEnvelope {
 
     /// Each joint's acceleration along the line: q̈ = q′·a + q″·v², where q′ and q″ are the
     /// joint's first and second derivatives along the path (per metre, from the samples
-    /// `step` apart), `a` the tool's ramp and `v` its speed. Both terms are taken at their
-    /// largest (the ramp at cruise speed), which bounds what the line asks of the joint.
+    /// `step` apart), `a` the tool's ramp and `v` its speed. The curve's term holds all along
+    /// the line; the ramp's only where the tool speeds up or slows down, within v²/2a (and a
+    /// sample) of either end. Both are taken at their largest (the ramp at cruise speed),
+    /// which bounds what the line asks of the joint.
     fn check_path_acceleration(
         &self,
         path: &[Vec<f64>],
@@ -199,14 +201,22 @@ impl SafetyEnvelope {
         acceleration: f64,
     ) -> Result<(), Violation> {
         let n = path.len() - 1;
+        let ramp_zone = speed * speed / (2.0 * acceleration) + step;
+        let length = n as f64 * step;
         // (ratio, joint, at, the ramp term's share q′, the curve term's q″).
         let mut worst: Option<(Worst, f64, f64)> = None;
         for k in 0..=n {
+            let along = k as f64 * step;
+            let ramping = along <= ramp_zone || length - along <= ramp_zone;
             let (before, after) = (k.saturating_sub(1), (k + 1).min(n));
             let span = (after - before) as f64 * step;
+            #[allow(clippy::needless_range_loop)] // `i` indexes three samples of the path
             for i in 0..self.limits.joints.len() {
                 let limit = self.max_acceleration(i)?;
-                let first = ((path[after][i] - path[before][i]) / span).abs();
+                let first = match ramping {
+                    true => ((path[after][i] - path[before][i]) / span).abs(),
+                    false => 0.0,
+                };
                 let second = if k > 0 && k < n {
                     ((path[k + 1][i] - 2.0 * path[k][i] + path[k - 1][i]) / (step * step)).abs()
                 } else {
@@ -230,10 +240,7 @@ impl SafetyEnvelope {
         let limit = self.max_acceleration(w.joint)?;
         let curve = second * speed * speed;
         let fits = if curve < limit && first > 0.0 {
-            format!(
-                "at most {:.3} m/s² at this speed",
-                (limit - curve) / first
-            )
+            format!("at most {:.3} m/s² at this speed", (limit - curve) / first)
         } else {
             format!(
                 "the line's curve alone needs {curve:.2} rad/s² at {speed} m/s; at most {:.3} m/s",

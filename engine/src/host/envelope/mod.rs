@@ -41,6 +41,7 @@
 //!   within every joint's speed and acceleration at the stream's period, and its tool path in
 //!   the box ([`setpoint_stream`]); this is the one stateful check, made by
 //!   [`SafetyEnvelope::admit`].
+//!
 //! A rig that gives an arm a workspace box needs its driver's kinematics for both; for a
 //! driver that describes none, the rig must say `without_kinematics: true`, and the box then
 //! holds Cartesian targets only. Only the tool point is checked, not the links.
@@ -86,7 +87,6 @@ pub struct SafetyEnvelope {
     /// The servo stream under way: its last setpoint let through.
     stream: Option<Setpoint>,
 }
-
 
 fn violation<T>(message: String) -> Result<T, Violation> {
     Err(Violation(message))
@@ -300,7 +300,6 @@ impl SafetyEnvelope {
         }
     }
 
-
     fn check_lengths(&self, what: &str, len: usize) -> Result<(), Violation> {
         let joints = self.limits.joints.len();
         if len != joints {
@@ -427,5 +426,3 @@ impl SafetyEnvelope {
         Ok(())
     }
 }
-
-

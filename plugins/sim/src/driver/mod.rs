@@ -191,9 +191,7 @@ fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldErr
             speed_scale,
             accel_scale,
         } => world.command_arm_joints(name, &goal, speed_scale, accel_scale),
-        Pending::ArmPose { goal, speed, accel } => {
-            world.command_arm_pose(name, goal, speed, accel)
-        }
+        Pending::ArmPose { goal, speed, accel } => world.command_arm_pose(name, goal, speed, accel),
         Pending::ArmServo { goal, period } => world.command_arm_servo(name, &goal, period),
         Pending::ArmStop => {
             world.arm_mut(name)?.stop();
