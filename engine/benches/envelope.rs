@@ -150,30 +150,33 @@ fn checks(c: &mut Criterion) {
         velocities: vec![0.1],
         efforts: vec![20.0],
     }));
-    // A servo stream at 500 Hz cruising the base at 0.5 rad/s: each setpoint continues it.
+    // A servo stream at 500 Hz swinging the base out 0.2 rad and back from rest every 2 s
+    // (at most 0.31 rad/s and 1 rad/s²): each setpoint continues the stream.
     let mut stream = env.clone();
     let period = 0.002;
-    let step = |k: usize| {
-        let mut q = READY;
-        q[0] += 0.5 * period * k as f64;
-        DeviceCommand::Arm(ArmCommand::Servo {
-            positions: q.to_vec(),
-            period_s: period,
-            lookahead_s: 0.1,
-            gain: 300.0,
+    let cycle: Vec<DeviceCommand> = (0..1000)
+        .map(|k| {
+            let mut q = READY;
+            q[0] += 0.1 * (1.0 - (std::f64::consts::PI * k as f64 * period).cos());
+            DeviceCommand::Arm(ArmCommand::Servo {
+                positions: q.to_vec(),
+                period_s: period,
+                lookahead_s: 0.1,
+                gain: 300.0,
+            })
         })
-    };
-    let cruising = JointStates {
+        .collect();
+    let at_rest = JointStates {
         positions: READY.to_vec(),
-        velocities: vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        velocities: vec![0.0; 6],
         efforts: Vec::new(),
     };
-    assert!(stream.admit(&step(1), Some(&cruising), 0.0).is_ok());
-    let mut k = 1;
+    let mut k = 0usize;
     group.bench_function("servo setpoint", |b| {
         b.iter(|| {
             k += 1;
-            let result = stream.admit(black_box(&step(k)), Some(&cruising), k as f64 * period);
+            let command = &cycle[k % cycle.len()];
+            let result = stream.admit(black_box(command), Some(&at_rest), k as f64 * period);
             assert!(result.is_ok(), "{result:?}");
         })
     });

@@ -45,7 +45,10 @@ pub trait Driver: Send + Sized + 'static {
     /// Returns the device's current state. Called once per cycle at the rig's rate.
     fn read(&mut self) -> Result<DeviceState, DriverError>;
     /// Executes a command that has passed the safety envelope. `Stop` commands do not come
-    /// here: the host calls [`Driver::stop`] for them.
+    /// here: the host calls [`Driver::stop`] for them. An arm driver passes on the speed and
+    /// acceleration each command states (the envelope checked those, not the controller's
+    /// defaults), and refuses with [`DriverError::rejected`] a mode its device does not
+    /// have (a servo stream on a controller without one).
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError>;
     /// Brings the device to its safe state: motion halted. Idempotent. The host calls it for a
     /// `Stop` command, a halt, a watchdog trip, after a fault, and at shutdown.
