@@ -176,8 +176,12 @@ fn checks(c: &mut Criterion) {
         b.iter(|| {
             k += 1;
             let command = &cycle[k % cycle.len()];
-            let result = stream.admit(black_box(command), Some(&at_rest), k as f64 * period);
-            assert!(result.is_ok(), "{result:?}");
+            // Checked, then taken by the device loop (where the next step starts).
+            let now = k as f64 * period;
+            match stream.admit(black_box(command), Some(&at_rest), now) {
+                Ok(admitted) => stream.taken(admitted, now),
+                Err(e) => panic!("{e}"),
+            }
         })
     });
     group.bench_function("hand grip", |b| {

@@ -44,6 +44,7 @@ fn info(device: &str, kind: DeviceKind, rate_hz: f64) -> InfoMsg {
     InfoMsg {
         rig: RIG.into(),
         device: device.into(),
+        host: "a test host".into(),
         kind,
         plugin: "bench".into(),
         driver: "bench".into(),

@@ -332,6 +332,23 @@ fn a_servo_stream_through_the_host_is_held_to_its_implied_speed_and_acceleration
     assert!(err.contains("rad/s², over its 4 rad/s² limit"), "{err}");
     std::thread::sleep(Duration::from_millis(200));
     assert!((joints(&host)[0] - q).abs() < 1e-9, "{:?}", joints(&host));
+    // After a halt the stream starts again from the arm, at rest: a step of 0.3 rad/s is
+    // 6 rad/s² from rest, over 4, though only 3 rad/s² from a stream cruising at 0.15.
+    for _ in 0..3 {
+        q += 0.15 * PERIOD;
+        host.send("arm", setpoint(q)).unwrap();
+        std::thread::sleep(Duration::from_secs_f64(PERIOD));
+    }
+    host.halt_all("a test");
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("arm"),
+        Some(DeviceStatus::SafeStopped(_))
+    )));
+    let err = host
+        .send("arm", setpoint(q + 0.3 * PERIOD))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("from 0.000 to 0.300 rad/s"), "{err}");
 }
 
 // ---- Refusals ---------------------------------------------------------------------------

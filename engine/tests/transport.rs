@@ -40,6 +40,7 @@ fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
     InfoMsg {
         rig: "bench".into(),
         device: device.into(),
+        host: "a test host".into(),
         kind,
         plugin: "fake".into(),
         driver: "fake".into(),
@@ -120,6 +121,41 @@ impl FakeDevice {
         };
         self.state.put(encode(&msg)).wait().unwrap();
     }
+}
+
+#[test]
+fn a_device_two_hosts_answer_for_is_refused_naming_both() {
+    let session = in_process();
+    let keys = RigKeys::new("bench").unwrap();
+    // Two hosts answer for one device (a second host that did not see the first's claim).
+    let answering = |host: &'static str| {
+        let i = InfoMsg {
+            host: host.into(),
+            ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
+        };
+        session
+            .declare_queryable(keys.info("gripper"))
+            .callback(move |q| {
+                q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
+            })
+            .wait()
+            .unwrap()
+    };
+    let first = answering("tendon (pid 1, zenoh a)");
+    let _second = answering("tendon (pid 2, zenoh b)");
+    let link = DeviceLink::connect(&session, &keys, "gripper", 1, Duration::from_secs(3), None);
+    let err = link.map(|_| ()).unwrap_err().to_string();
+    assert!(
+        err.contains(
+            "served by more than one host (tendon (pid 1, zenoh a); tendon (pid 2, zenoh b))"
+        ),
+        "{err}"
+    );
+    // With one host left, the link is made.
+    drop(first);
+    assert!(
+        DeviceLink::connect(&session, &keys, "gripper", 1, Duration::from_secs(3), None).is_ok()
+    );
 }
 
 fn hand_state(aperture: f64) -> DeviceState {
@@ -711,6 +747,48 @@ impl transport::SimControl for CountingWorld {
         let s = self.state.lock().unwrap();
         Some(format!("{{\"seed\":{},\"steps\":{}}}", s.0, s.1))
     }
+}
+
+#[test]
+fn a_host_saying_it_is_simulated_does_not_turn_off_the_staleness_check() {
+    let session = in_process();
+    let keys = RigKeys::new("bench").unwrap();
+    let max_age = Duration::from_millis(30);
+    let i = InfoMsg {
+        simulated: true,
+        ..info("gripper", DeviceKind::Hand, max_age)
+    };
+    let _info = session
+        .declare_queryable(keys.info("gripper"))
+        .callback(move |q| {
+            q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
+        })
+        .wait()
+        .unwrap();
+    let state = session
+        .declare_publisher(keys.state("gripper"))
+        .wait()
+        .unwrap();
+    let stepping = Arc::new(AtomicBool::new(false));
+    let link = DeviceLink::connect(&session, &keys, "gripper", 1, Duration::from_secs(3), None)
+        .unwrap()
+        .stepped_by(stepping.clone());
+    let hand = HandClient::new(Arc::new(link)).unwrap();
+    let old = StateMsg {
+        sequence: 1,
+        age_ns: Duration::from_millis(200).as_nanos() as u64,
+        stamp_unix_ns: 0,
+        health: Health::Running,
+        state: Some(hand_state(0.03)),
+    };
+    state.put(encode(&old)).wait().unwrap();
+    // Nobody steps its world: a 200 ms old reading is stale, whatever the host says.
+    assert!(matches!(hand.state(), Err(DeviceError::Stale { .. })));
+    // While this run steps it in lock-step, readings are fresh by step.
+    stepping.store(true, std::sync::atomic::Ordering::Release);
+    assert!(hand.state().is_ok());
+    drop(hand);
+    transport::session::close(&session);
 }
 
 #[test]

@@ -38,7 +38,7 @@ pub fn register(r: &mut Registry) {
         )
         .port(PortSpec::commanded_device("arm", "arm", "the arm to move"))
         .port(PortSpec::literal("positions", Type::Vector, "joint targets (rad), one per joint").one_per_joint_of("arm"))
-        .port(PortSpec::literal("speed", Type::Float, "joint speed (rad/s)").with_range(0.0, f64::INFINITY))
+        .port(PortSpec::literal("speed", Type::Float, "joint speed (rad/s)").with_range(1e-6, f64::INFINITY))
         .port(PortSpec::literal("ramp_s", Type::Float, "time to reach `speed` from rest (s): each joint accelerates at speed / ramp_s, which the rig's max_acceleration limits").with_default(0.5).with_range(1e-3, 60.0))
         .port(PortSpec::output("reached", Type::Vector, "joint positions at rest")),
     );

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tendon::host::{DriverHost, PluginSearch};
 use tendon::session::simulation_of;
-use tendon::transport::{self, BridgeOptions, HostBridge, SessionOptions};
+use tendon::transport::{self, BridgeOptions, HostBridge, RigKeys, SessionOptions, rig_claim};
 
 /// `tendon host RIG`: serves the rig's devices until Ctrl-C (or SIGTERM).
 pub(crate) fn host(args: HostArgs) -> ExitCode {
@@ -45,6 +45,18 @@ pub(crate) fn host(args: HostArgs) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
+    // Claimed before any driver opens: a second host of the rig must not touch its hardware.
+    let claim = match RigKeys::new(&rig.name)
+        .map_err(|e| e.to_string())
+        .and_then(|keys| rig_claim::claim(&session, &keys))
+    {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            transport::session::close(&session);
+            return ExitCode::FAILURE;
+        }
+    };
     let started = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &args.plugin_dirs))
         .map_err(|e| e.to_string())
         .and_then(|h| {
@@ -56,6 +68,7 @@ pub(crate) fn host(args: HostArgs) -> ExitCode {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: {e}");
+            drop(claim);
             transport::session::close(&session);
             return ExitCode::FAILURE;
         }
@@ -84,6 +97,7 @@ pub(crate) fn host(args: HostArgs) -> ExitCode {
     }
     eprintln!("stopping every device");
     drop(bridge.close());
+    drop(claim);
     transport::session::close(&session);
     ExitCode::SUCCESS
 }

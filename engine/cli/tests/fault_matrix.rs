@@ -527,6 +527,47 @@ fn lost_host() -> Row {
     }
 }
 
+fn duplicate_host() -> Row {
+    let rig = repo().join("trees/rigs/example_gripper.ron");
+    let ep = free_endpoint();
+    let first = host_of(&rig, &ep);
+    let pid = first.0.id();
+    let started = Instant::now();
+    let out = tendon()
+        .arg("host")
+        .arg(&rig)
+        .args(["--listen", &free_endpoint(), "--connect", &ep])
+        .output()
+        .unwrap();
+    let time = started.elapsed();
+    assert!(!out.status.success(), "the second host started");
+    let message = String::from_utf8_lossy(&out.stderr).trim().to_string();
+    assert!(
+        message.contains(&format!("is already served by tendon (pid {pid},"))
+            && message.contains("opened no driver"),
+        "{message}"
+    );
+    // The first keeps serving: its arm still publishes its state.
+    let echo = tendon()
+        .args([
+            "echo",
+            "tendon/example_gripper/dev/arm/state",
+            "--connect",
+            &ep,
+        ])
+        .args(["--count", "1", "--timeout", "3"])
+        .output()
+        .unwrap();
+    let state = String::from_utf8_lossy(&echo.stdout);
+    assert!(state.contains("Arm"), "the first host's arm: {state:?}");
+    Row {
+        fault: "a second host for the same rig".into(),
+        safe_state: "refused before any driver opens; the first keeps serving".into(),
+        message,
+        time: Some(time),
+    }
+}
+
 fn lost_tree() -> Row {
     // Every field bound: what is left out of a pattern is dropped (killed) at once.
     let Moving {
@@ -659,6 +700,7 @@ fn every_fault_class_reaches_its_safe_state() {
     ));
     rows.push(lost_host());
     rows.push(lost_tree());
+    rows.push(duplicate_host());
     rows.extend(estop_from_another_process());
     rows.extend(garbage_on_every_key());
 

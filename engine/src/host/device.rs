@@ -23,7 +23,7 @@ use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind, DeviceStat
 
 use super::{
     driver::{CallFailure, DriverInstance, EmergencyLine},
-    envelope::SafetyEnvelope,
+    envelope::{Admitted, SafetyEnvelope},
     loader::DriverInfo,
     rig::DeviceSpec,
 };
@@ -45,6 +45,8 @@ pub type RefusalReply = Box<dyn FnOnce(String) + Send>;
 struct Posted {
     command: DeviceCommand,
     on_refusal: Option<RefusalReply>,
+    /// What the envelope let through (a servo setpoint's step), for when it is taken.
+    admitted: Admitted,
 }
 
 /// Where a device is in its life.
@@ -162,10 +164,12 @@ pub(crate) struct DeviceShared {
 impl DeviceShared {
     pub fn new(spec: DeviceSpec) -> DeviceShared {
         let (wake_tx, wake_rx) = crossbeam_channel::bounded(1);
+        let mut envelope = SafetyEnvelope::new(spec.limits.clone());
+        envelope.set_device_period(1.0 / spec.rate_hz);
         DeviceShared {
             wake_tx,
             wake_rx,
-            envelope: Mutex::new(SafetyEnvelope::new(spec.limits.clone())),
+            envelope: Mutex::new(envelope),
             spec,
             status: Mutex::new(DeviceStatus::Starting),
             latest: Mutex::new(None),
@@ -210,20 +214,33 @@ impl DeviceShared {
         lock(&self.envelope).limits().clone()
     }
 
-    /// Whether `command` is within the device's safety envelope, from where the device's
-    /// latest reading has its joints (and, for a servo setpoint, from the stream before it,
-    /// timed by the device's clock).
-    pub fn check_envelope(
+    /// Queues `command` if it is within the device's safety envelope, from where the
+    /// device's latest reading has its joints (and, for a servo setpoint, from the stream's
+    /// last setpoint taken, timed by the device's clock), and feeds the watchdog. Checked and
+    /// queued under the envelope's lock, which the device loop also takes to take a command,
+    /// so a setpoint's step always starts where the driver's last one ended. If the driver
+    /// refuses the command ([`CallFailure::Rejected`]), `on_refusal` gets the reason, on the
+    /// device's thread, before the cycle's reading is published. A command superseded before
+    /// it reaches the driver gets no answer.
+    pub fn admit(
         &self,
-        command: &DeviceCommand,
+        command: DeviceCommand,
+        on_refusal: Option<RefusalReply>,
     ) -> Result<(), super::envelope::Violation> {
         let joints = lock(&self.latest).as_ref().and_then(|s| match &s.state {
             DeviceState::Arm(arm) => Some(arm.joints.clone()),
             DeviceState::Hand(hand) => Some(hand.joints.clone()),
             _ => None,
         });
-        let now_s = self.clock_s();
-        lock(&self.envelope).admit(command, joints.as_ref(), now_s)
+        let envelope = lock(&self.envelope);
+        let admitted = envelope.admit(&command, joints.as_ref(), self.clock_s())?;
+        self.post(Posted {
+            command,
+            on_refusal,
+            admitted,
+        });
+        drop(envelope);
+        Ok(())
     }
 
     /// The device's clock (s): simulated time for a simulated device, wall time since the
@@ -235,21 +252,35 @@ impl DeviceShared {
         }
     }
 
-    /// Ends any servo stream: after a halt, a stop or a refused setpoint the arm is not
-    /// where the stream left it, so the next setpoint is checked from the arm.
+    /// Ends any servo stream: after a watchdog stop or a refused setpoint the arm is not where
+    /// the stream left it, so the next setpoint is checked from the arm.
     fn end_stream(&self) {
         lock(&self.envelope).end_stream();
     }
 
-    /// Queues a command that has passed the envelope, and feeds the watchdog. If the driver
-    /// refuses it ([`CallFailure::Rejected`]), `on_refusal` gets the reason, on the device's
-    /// thread, before the cycle's reading is published. A command superseded before it
-    /// reaches the driver gets no answer.
-    pub fn post(&self, command: DeviceCommand, on_refusal: Option<RefusalReply>) {
-        *lock(&self.mailbox) = Some(Posted {
-            command,
-            on_refusal,
-        });
+    /// Takes the pending halt and command for this cycle, under the envelope's lock (see
+    /// [`DeviceShared::admit`]): a halt drops the command and ends any servo stream; a command
+    /// taken becomes where the stream's next step starts, or ends it.
+    fn take_pending(&self) -> (Option<String>, Option<Posted>) {
+        let mut envelope = lock(&self.envelope);
+        let halt = lock(&self.halt).take();
+        let pending = lock(&self.mailbox).take();
+        match (&halt, pending) {
+            (Some(_), _) => {
+                envelope.end_stream();
+                (halt, None)
+            }
+            (None, Some(posted)) => {
+                envelope.taken(posted.admitted.clone(), self.clock_s());
+                (None, Some(posted))
+            }
+            (None, None) => (None, None),
+        }
+    }
+
+    /// Queues a command that has passed the envelope, and feeds the watchdog.
+    fn post(&self, posted: Posted) {
+        *lock(&self.mailbox) = Some(posted);
         *lock(&self.last_command) = Some(Instant::now());
         if let Some(clock) = self.sim_clock.get() {
             self.last_command_sim
@@ -261,7 +292,6 @@ impl DeviceShared {
     /// Asks the device loop to bring the device to its safe state at its next cycle,
     /// discarding any pending command.
     pub fn request_halt(&self, reason: String) {
-        self.end_stream();
         *lock(&self.halt) = Some(reason);
         self.requests.fetch_add(1, Ordering::SeqCst);
     }
@@ -454,7 +484,10 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     };
     if shared.spec.kind.takes_commands() {
         match SafetyEnvelope::within(&shared.spec.limits, &description) {
-            Ok(envelope) => *lock(&shared.envelope) = envelope,
+            Ok(mut envelope) => {
+                envelope.set_device_period(1.0 / shared.spec.rate_hz);
+                *lock(&shared.envelope) = envelope;
+            }
             Err(message) => {
                 shared.fault(format!("driver `{}`: {message}", info.name));
                 return io.fail_safe(driver);
@@ -489,8 +522,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     loop {
         let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
         let requests = shared.requests.load(Ordering::SeqCst);
-        let halt = lock(&shared.halt).take();
-        let pending = lock(&shared.mailbox).take();
+        let (halt, pending) = shared.take_pending();
         if let Some(reason) = halt {
             // A halt overrides any pending command.
             if io.call(DriverCall::Stop, || driver.stop()).is_none() {
@@ -505,6 +537,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         } else if let Some(Posted {
             command: sent,
             on_refusal,
+            ..
         }) = pending
         {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.

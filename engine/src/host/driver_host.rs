@@ -410,13 +410,11 @@ impl DriverHost {
             });
         }
         shared
-            .check_envelope(&command)
+            .admit(command, on_refusal)
             .map_err(|violation| Rejected::Envelope {
                 device: device.to_string(),
                 violation,
-            })?;
-        shared.post(command, on_refusal);
-        Ok(())
+            })
     }
 
     /// Brings every device that takes commands to its safe state at its next cycle, whatever

@@ -446,7 +446,8 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
             }
             None if device.kind == DeviceKind::Arm => {
                 return Err(format!(
-                    "joint limit `{}` needs a max_acceleration (rad/s²): an arm's commands carry                      accelerations, and the envelope holds them to it",
+                    "joint limit `{}` needs a max_acceleration (rad/s²): an arm's commands carry \
+                     accelerations, and the envelope holds them to it",
                     joint.name
                 ));
             }
@@ -469,16 +470,19 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     for (field, value) in [
         ("max_grip_force_n", limits.max_grip_force_n),
         ("max_tool_speed_m_s", limits.max_tool_speed_m_s),
-        (
-            "max_tool_acceleration_m_s2",
-            limits.max_tool_acceleration_m_s2,
-        ),
     ] {
         if let Some(value) = value
             && !(value.is_finite() && value >= 0.0)
         {
             return Err(format!("{field} must be non-negative, not {value}"));
         }
+    }
+    if let Some(value) = limits.max_tool_acceleration_m_s2
+        && !(value.is_finite() && value > 0.0)
+    {
+        return Err(format!(
+            "max_tool_acceleration_m_s2 must be finite and positive, not {value}"
+        ));
     }
     match device.kind {
         DeviceKind::Hand | DeviceKind::Arm if limits.joints.is_empty() => Err(format!(
@@ -684,11 +688,10 @@ mod tests {
         // The same joint list on an arm: arm commands carry accelerations.
         let arm = RIG.replace("kind: hand", "kind: arm");
         let err = Rig::parse(&arm, "bench.ron").unwrap_err();
-        assert!(
-            err.to_string().starts_with(
-                "bench.ron:6:19: device `gripper`: joint limit `aperture` needs a max_acceleration"
-            ),
-            "{err}"
+        assert_eq!(
+            err.to_string(),
+            "bench.ron:6:19: device `gripper`: joint limit `aperture` needs a max_acceleration \
+             (rad/s²): an arm's commands carry accelerations, and the envelope holds them to it"
         );
         let limited = arm.replace("max_speed: 0.1)", "max_speed: 0.1, max_acceleration: 0.5)");
         let rig = Rig::parse(&limited, "bench.ron").unwrap();

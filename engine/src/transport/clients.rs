@@ -24,7 +24,7 @@ use std::{
     collections::VecDeque,
     sync::{
         Arc, Mutex, MutexGuard,
-        atomic::{AtomicU64, Ordering},
+        atomic::{AtomicBool, AtomicU64, Ordering},
     },
     time::{Duration, Instant},
 };
@@ -85,6 +85,16 @@ pub enum DeviceError {
     },
     #[error("device `{device}`: zenoh: {message}")]
     Transport { device: String, message: String },
+    #[error(
+        "device `{device}` of rig `{rig}` is served by more than one host ({}): a rig has one \
+         host, so none is used; stop all but one",
+        hosts.join("; ")
+    )]
+    TwoHosts {
+        rig: String,
+        device: String,
+        hosts: Vec<String>,
+    },
 }
 
 /// A checked reading.
@@ -134,6 +144,9 @@ pub struct DeviceLink {
     next: AtomicU64,
     shared: Arc<Mutex<LinkState>>,
     cmd: Publisher<'static>,
+    /// Set while this run steps the rig's simulated world in lock-step (see
+    /// [`DeviceLink::with_latest`]).
+    lock_step: Arc<AtomicBool>,
     _subscribers: Vec<Subscriber<()>>,
 }
 
@@ -160,14 +173,18 @@ impl DeviceLink {
         };
         let replies = session
             .get(keys.info(device))
+            // Every answer, not the latest per key: two hosts answer on the same key.
+            .consolidation(zenoh::query::ConsolidationMode::None)
             .timeout(timeout)
             .wait()
             .map_err(zerr)?;
-        // The first answer decides (one host serves a device).
-        let info = match replies.recv() {
-            Ok(reply) => match reply.result() {
+        // Every host that serves the device answers; the query ends when all have (or at the
+        // timeout). One host serves a rig, so two answers mean neither can be trusted.
+        let mut answers: Vec<InfoMsg> = Vec::new();
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
                 Ok(sample) => match decode::<InfoMsg>(&sample.payload().to_bytes()) {
-                    Ok(i) => Some(i),
+                    Ok(i) => answers.push(i),
                     Err(e) => return Err(unreachable(format!("its info does not decode: {e}"))),
                 },
                 Err(e) => {
@@ -176,10 +193,19 @@ impl DeviceLink {
                         e.payload().try_to_string().unwrap_or_default()
                     )));
                 }
-            },
-            Err(_) => None,
-        };
-        let info = info.ok_or_else(|| {
+            }
+        }
+        let mut hosts: Vec<String> = answers.iter().map(|i| i.host.clone()).collect();
+        hosts.sort();
+        hosts.dedup();
+        if hosts.len() > 1 {
+            return Err(DeviceError::TwoHosts {
+                rig: keys.rig().to_string(),
+                device: device.to_string(),
+                hosts,
+            });
+        }
+        let info = answers.into_iter().next().ok_or_else(|| {
             unreachable(format!(
                 "no answer to `{}` within {:.1} s (is its host running, and reachable from \
                  here?)",
@@ -280,8 +306,15 @@ impl DeviceLink {
             next: AtomicU64::new(1),
             shared,
             cmd,
+            lock_step: Arc::new(AtomicBool::new(false)),
             _subscribers: subscribers,
         })
+    }
+
+    /// Shares `flag`, set while the run that owns this link steps the world in lock-step.
+    pub fn stepped_by(mut self, flag: Arc<AtomicBool>) -> DeviceLink {
+        self.lock_step = flag;
+        self
     }
 
     pub fn device(&self) -> &str {
@@ -355,8 +388,11 @@ impl DeviceLink {
         let age = latest.read_at.elapsed();
         // A simulated device in lock-step is fresh by step, not by wall time: before each
         // tick the tree waits for the readings of that tick's step (see `SimLink`), and
-        // between steps the world does not move, however long a step takes to compute.
-        if age > self.max_age && !self.info.simulated {
+        // between steps the world does not move, however long a step takes to compute. Only
+        // while this run itself steps the world: a host's word that it is simulated does
+        // not turn the check off.
+        let by_step = self.info.simulated && self.lock_step.load(Ordering::Acquire);
+        if age > self.max_age && !by_step {
             return Err(DeviceError::Stale {
                 device: self.device.clone(),
                 age,

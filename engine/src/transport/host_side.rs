@@ -228,8 +228,8 @@ fn estop_reason(payload: Option<&zenoh::bytes::ZBytes>) -> String {
     }
 }
 
-/// This process, as acks name it.
-fn identity(session: &Session) -> String {
+/// Who this process is, as hosts name themselves to clients: program, pid, zenoh id.
+pub(super) fn identity(session: &Session) -> String {
     let program = std::env::args()
         .next()
         .and_then(|p| {
@@ -267,6 +267,7 @@ pub struct HostBridge {
 
 fn info_of(
     rig: &str,
+    identity: &str,
     spec: &DeviceSpec,
     host: &DriverHost,
     max_age: Duration,
@@ -275,6 +276,7 @@ fn info_of(
     InfoMsg {
         rig: rig.to_string(),
         device: spec.name.clone(),
+        host: identity.to_string(),
         kind: spec.kind,
         plugin: spec.plugin.clone(),
         driver: spec.driver.clone(),
@@ -408,11 +410,12 @@ impl HostBridge {
             let spec_c = spec.clone();
             let rig_name = rig.name.clone();
             let simulated = options.sim.is_some();
+            let identity = estop.identity.clone();
             queryables.push(
                 session
                     .declare_queryable(keys.info(&device))
                     .callback(move |query| {
-                        let info = info_of(&rig_name, &spec_c, &h, max_age, simulated);
+                        let info = info_of(&rig_name, &identity, &spec_c, &h, max_age, simulated);
                         if let Err(e) = query.reply(query.key_expr().clone(), encode(&info)).wait()
                         {
                             tracing::warn!(device = %spec_c.name, "cannot answer info: {e}");

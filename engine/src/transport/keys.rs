@@ -138,6 +138,18 @@ impl RigKeys {
     pub fn session(&self) -> String {
         format!("{ROOT}/{}/session", self.rig)
     }
+    /// The liveliness token of the host serving the rig, by its zenoh id.
+    pub fn host(&self, zid: &str) -> String {
+        format!("{ROOT}/{}/host/{}", self.rig, chunk(zid))
+    }
+    /// Every host token of the rig.
+    pub fn all_hosts(&self) -> String {
+        format!("{ROOT}/{}/host/*", self.rig)
+    }
+    /// The queryable where the host with token `token` says who it is.
+    pub fn host_claim(token: &str) -> String {
+        format!("{token}/claim")
+    }
 }
 
 /// What a concrete key names, and so which message type its payload holds.
@@ -195,6 +207,14 @@ pub enum Topic {
     EstopState {
         rig: String,
     },
+    HostToken {
+        rig: String,
+        zid: String,
+    },
+    HostClaim {
+        rig: String,
+        zid: String,
+    },
 }
 
 impl Topic {
@@ -239,6 +259,14 @@ impl Topic {
             [ROOT, _, "sim", "truth"] => Some(Topic::SimTruth { rig: s(1) }),
             [ROOT, _, "estop"] => Some(Topic::Estop { rig: s(1) }),
             [ROOT, _, "estop", "state"] => Some(Topic::EstopState { rig: s(1) }),
+            [ROOT, _, "host", _] => Some(Topic::HostToken {
+                rig: s(1),
+                zid: s(3),
+            }),
+            [ROOT, _, "host", _, "claim"] => Some(Topic::HostClaim {
+                rig: s(1),
+                zid: s(3),
+            }),
             _ => None,
         }
     }
@@ -261,6 +289,8 @@ impl fmt::Display for Topic {
             Topic::SimTruth { .. } => "sim truth",
             Topic::Estop { .. } => "e-stop",
             Topic::EstopState { .. } => "e-stop latch",
+            Topic::HostToken { .. } => "host token",
+            Topic::HostClaim { .. } => "host claim",
         };
         f.write_str(name)
     }

@@ -100,11 +100,23 @@ pub struct AckMsg {
     pub result: Result<u64, String>,
 }
 
+/// The reply of a host's `tendon/<rig>/host/<zid>/claim` queryable: who serves the rig
+/// (see [`super::rig_claim`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HostClaimMsg {
+    /// The program, its pid and its zenoh id.
+    pub identity: String,
+    /// When it claimed the rig (ns since the Unix epoch): the earlier claim keeps the rig.
+    pub claimed_unix_ns: u64,
+}
+
 /// The reply of the `tendon/<rig>/dev/<device>/info` queryable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InfoMsg {
     pub rig: String,
     pub device: String,
+    /// Who serves it: the host's program, pid and zenoh id.
+    pub host: String,
     pub kind: DeviceKind,
     pub plugin: String,
     pub driver: String,
@@ -259,7 +271,10 @@ pub fn describe(key: &str, bytes: &[u8]) -> Result<String, String> {
         serde_json::to_string(&msg).map_err(|e| format!("cannot render a {topic}: {e}"))
     }
     match &topic {
-        Topic::DeviceToken { .. } | Topic::TreeToken { .. } => Ok("alive".to_string()),
+        Topic::DeviceToken { .. } | Topic::TreeToken { .. } | Topic::HostToken { .. } => {
+            Ok("alive".to_string())
+        }
+        Topic::HostClaim { .. } => show::<HostClaimMsg>(&topic, bytes),
         Topic::State { .. } => show::<StateMsg>(&topic, bytes),
         Topic::Command { .. } => show::<CommandMsg>(&topic, bytes),
         Topic::Ack { .. } => show::<AckMsg>(&topic, bytes),

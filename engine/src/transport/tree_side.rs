@@ -82,6 +82,9 @@ struct Inner {
     origin: Mutex<Option<u64>>,
     options: TreeOptions,
     links: Mutex<HashMap<String, Arc<DeviceLink>>>,
+    /// Set while a [`SimLink`] of this run steps the world: only then are a simulated rig's
+    /// readings fresh by step rather than by wall time.
+    lock_step: Arc<AtomicBool>,
     failures: Mutex<Vec<FailureMsg>>,
     failure_pub: Publisher<'static>,
     estop: Arc<Mutex<Option<String>>>,
@@ -153,6 +156,7 @@ impl TreeTransport {
             origin: Mutex::new(None),
             options,
             links: Mutex::new(HashMap::new()),
+            lock_step: Arc::new(AtomicBool::new(false)),
             failures: Mutex::new(Vec::new()),
             failure_pub,
             estop,
@@ -181,14 +185,17 @@ impl TreeTransport {
             return Ok(link.clone());
         }
         let origin = self.origin(device)?;
-        let link = Arc::new(DeviceLink::connect(
-            &self.0.session,
-            &self.0.keys,
-            device,
-            origin,
-            self.0.options.connect_timeout,
-            self.0.options.max_age,
-        )?);
+        let link = Arc::new(
+            DeviceLink::connect(
+                &self.0.session,
+                &self.0.keys,
+                device,
+                origin,
+                self.0.options.connect_timeout,
+                self.0.options.max_age,
+            )?
+            .stepped_by(self.0.lock_step.clone()),
+        );
         lock(&self.0.links).insert(device.to_string(), link.clone());
         Ok(link)
     }
@@ -476,6 +483,7 @@ impl SimLink {
         self.transport
             .wait_for_sequences(&reply.readings, self.timeout)
             .map_err(|e| format!("{key}: {e}"))?;
+        self.transport.0.lock_step.store(true, Ordering::Release);
         Ok(steps)
     }
 
@@ -520,6 +528,8 @@ impl TickHook for SimLink {
         };
         if let Err(e) = self.ask(self.transport.0.keys.sim_step(), encode(&SimMsg::Step(msg))) {
             tracing::error!("{e}");
+            // The world is no longer stepped: its readings age by the wall clock again.
+            self.transport.0.lock_step.store(false, Ordering::Release);
             self.error = Some(e);
         }
     }

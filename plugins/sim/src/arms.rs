@@ -9,7 +9,7 @@ use nalgebra::Isometry3;
 
 use crate::kinematics::{
     CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError,
-    centring_step, solve_ik, solve_ik_best,
+    centring_step, resolve_caps, solve_ik, solve_ik_best,
 };
 
 /// Which arm a model is.
@@ -280,34 +280,38 @@ impl Arm {
         goal: &[f64],
         speed_scale: f64,
     ) -> Result<(), KinematicsError> {
-        self.command_joints_paced(goal, speed_scale, speed_scale)
+        let s = speed_scale.clamp(1e-3, 1.0);
+        let caps: Vec<(f64, f64)> = self
+            .model
+            .limits
+            .iter()
+            .map(|l| (l.max_speed * s, l.max_accel * s))
+            .collect();
+        self.command_joints_capped(goal, &caps)
     }
 
-    /// Start a joint-space move to `goal` at `speed_scale` of the joint speed limits and
-    /// `accel_scale` of their acceleration limits.
-    pub fn command_joints_paced(
+    /// Start a joint-space move to `goal` with each joint within its (speed, acceleration)
+    /// cap (see [`resolve_caps`]), as a controller given per-joint speeds and accelerations.
+    pub fn command_joints_capped(
         &mut self,
         goal: &[f64],
-        speed_scale: f64,
-        accel_scale: f64,
+        caps: &[(f64, f64)],
     ) -> Result<(), KinematicsError> {
         self.model.check_joints(goal)?;
         // The same goal again (a controller re-sending its setpoint to keep the watchdog
         // fed) continues the motion under way instead of restarting it from rest.
         if let ArmMotion::Joint(m) = &self.motion
-            && m.speed_scale == speed_scale.clamp(1e-3, 1.0)
-            && m.accel_scale == accel_scale.clamp(1e-3, 1.0)
+            && m.caps == resolve_caps(&self.model.limits, caps)
             && m.goal.len() == goal.len()
             && m.goal.iter().zip(goal).all(|(a, b)| (a - b).abs() < 1e-9)
         {
             return Ok(());
         }
-        self.motion = ArmMotion::Joint(JointMotion::plan_paced(
+        self.motion = ArmMotion::Joint(JointMotion::plan_capped(
             &self.q,
             goal,
             &self.model.limits,
-            speed_scale,
-            accel_scale,
+            caps,
         ));
         self.t_motion = 0.0;
         self.fault = None;
@@ -539,7 +543,13 @@ mod tests {
         let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
         let timed = |accel_scale| {
             let mut arm = Arm::new(ArmModel::ur5(), &start).unwrap();
-            arm.command_joints_paced(&goal, 0.5, accel_scale).unwrap();
+            let caps: Vec<(f64, f64)> = arm
+                .model
+                .limits
+                .iter()
+                .map(|l| (0.5 * l.max_speed, accel_scale * l.max_accel))
+                .collect();
+            arm.command_joints_capped(&goal, &caps).unwrap();
             time_to_arrive(&mut arm, |_| {})
         };
         let (brisk, gentle) = (timed(0.5), timed(0.05));

@@ -325,17 +325,14 @@ impl World {
         Ok(&mut self.robots[i].arm)
     }
 
-    /// Start a joint-space move at fractions of the joints' speed and acceleration limits.
+    /// Start a joint-space move with each joint within its (speed, acceleration) cap.
     pub fn command_arm_joints(
         &mut self,
         arm: &str,
         goal: &[f64],
-        speed_scale: f64,
-        accel_scale: f64,
+        caps: &[(f64, f64)],
     ) -> Result<(), WorldError> {
-        Ok(self
-            .arm_mut(arm)?
-            .command_joints_paced(goal, speed_scale, accel_scale)?)
+        Ok(self.arm_mut(arm)?.command_joints_capped(goal, caps)?)
     }
 
     /// Start a straight-line move of the arm's tool (flange) frame at `speed` [m/s],

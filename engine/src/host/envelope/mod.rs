@@ -11,7 +11,7 @@
 //! Once the driver has described its device, the envelope is the rig's limits within the
 //! driver's own ([`SafetyEnvelope::within`]): the rig names the driver's joints in the
 //! driver's order (a rig naming other joints, or the same in another order, is refused), each
-//! range is the overlap of the two, each speed and effort the smaller. A rig can narrow what
+//! range is the overlap of the two, each speed, acceleration and effort the smaller. A rig can narrow what
 //! the hardware allows, never widen it.
 //!
 //! **Grip force.** The rig limits a hand by `max_grip_force_n`: the force (N) any finger may
@@ -64,6 +64,7 @@ use super::{
     rig::{Limits, WorkspaceBox},
 };
 use grip::{JointEffort, lever_of};
+pub use setpoint_stream::Admitted;
 use setpoint_stream::{ServoStep, Setpoint};
 
 /// Why a command was refused, in the user's terms.
@@ -84,8 +85,10 @@ pub struct SafetyEnvelope {
     efforts: Vec<JointEffort>,
     /// An arm's kinematics, from the driver's description.
     chain: Option<Chain>,
-    /// The servo stream under way: its last setpoint let through.
+    /// The servo stream under way: its last setpoint taken for the driver.
     stream: Option<Setpoint>,
+    /// The device's I/O period (s): a servo stream faster than it would lose setpoints.
+    device_period_s: f64,
 }
 
 fn violation<T>(message: String) -> Result<T, Violation> {
@@ -103,6 +106,7 @@ impl SafetyEnvelope {
             efforts: Vec::new(),
             chain: None,
             stream: None,
+            device_period_s: 0.0,
         }
     }
 
@@ -178,6 +182,7 @@ impl SafetyEnvelope {
             efforts,
             chain,
             stream: None,
+            device_period_s: 0.0,
         })
     }
 
@@ -205,6 +210,16 @@ impl SafetyEnvelope {
         command: &DeviceCommand,
         joints: Option<&[f64]>,
     ) -> Result<(), Violation> {
+        if let Some(step) = ServoStep::of(command) {
+            let at_rest = joints.map(|positions| JointStates {
+                positions: positions.to_vec(),
+                velocities: vec![0.0; positions.len()],
+                efforts: Vec::new(),
+            });
+            return self
+                .check_servo(step, None, at_rest.as_ref(), 0.0)
+                .map(|_| ());
+        }
         match command {
             DeviceCommand::Hand(HandCommand::Stop) | DeviceCommand::Arm(ArmCommand::Stop) => Ok(()),
             DeviceCommand::Hand(HandCommand::Move(targets)) => self.check_hand(targets),
@@ -214,6 +229,13 @@ impl SafetyEnvelope {
                 accelerations,
             }) => {
                 self.check_joints(positions, velocities)?;
+                if let Some((i, speed)) = velocities.iter().enumerate().find(|(_, v)| **v <= 0.0) {
+                    return violation(format!(
+                        "joint `{}` speed {speed} must be > 0: an arm's joint move states the \
+                         speed each joint may reach",
+                        self.limits.joints[i].name
+                    ));
+                }
                 self.check_accelerations(accelerations)?;
                 self.check_joint_path(positions, joints)
             }
@@ -225,63 +247,48 @@ impl SafetyEnvelope {
                 self.check_cartesian(pose, *speed_m_s, *acceleration_m_s2)?;
                 self.check_tool_path(pose, *speed_m_s, *acceleration_m_s2, joints)
             }
-            DeviceCommand::Arm(ArmCommand::Servo {
-                positions,
-                period_s,
-                lookahead_s,
-                gain,
-            }) => {
-                let at_rest = joints.map(|positions| JointStates {
-                    positions: positions.to_vec(),
-                    velocities: vec![0.0; positions.len()],
-                    efforts: Vec::new(),
-                });
-                let step = ServoStep {
-                    positions,
-                    period_s: *period_s,
-                    lookahead_s: *lookahead_s,
-                    gain: *gain,
-                };
-                self.check_servo(step, None, at_rest.as_ref(), 0.0)
-                    .map(|_| ())
-            }
+            DeviceCommand::Arm(ArmCommand::Servo { .. }) => unreachable!("checked above"),
         }
+    }
+
+    /// Sets the device's I/O period (s): it takes one command per cycle, so a servo stream
+    /// with a shorter period would have setpoints replaced before they reach the driver.
+    pub fn set_device_period(&mut self, period_s: f64) {
+        self.device_period_s = period_s;
     }
 
     /// Accepts `command` or says which limit it breaks, as the device's command path does:
     /// `joints` is the device's latest reading and `now_s` the device's clock (s). A servo
-    /// setpoint continues the stream of those accepted before it; any other accepted command
-    /// ends the stream.
+    /// setpoint's step starts from the stream's last setpoint taken for the driver
+    /// ([`SafetyEnvelope::taken`]); what is returned goes with the command to the device loop.
     pub fn admit(
-        &mut self,
+        &self,
         command: &DeviceCommand,
         joints: Option<&JointStates>,
         now_s: f64,
-    ) -> Result<(), Violation> {
-        if let DeviceCommand::Arm(ArmCommand::Servo {
-            positions,
-            period_s,
-            lookahead_s,
-            gain,
-        }) = command
-        {
-            let step = ServoStep {
-                positions,
-                period_s: *period_s,
-                lookahead_s: *lookahead_s,
-                gain: *gain,
-            };
-            let next = self.check_servo(step, self.stream.as_ref(), joints, now_s)?;
-            self.stream = Some(next);
-            return Ok(());
+    ) -> Result<Admitted, Violation> {
+        match ServoStep::of(command) {
+            Some(step) => {
+                let next = self.check_servo(step, self.stream.as_ref(), joints, now_s)?;
+                Ok(Admitted::servo(next))
+            }
+            None => {
+                self.check_from(command, joints.map(|j| j.positions.as_slice()))?;
+                Ok(Admitted::other())
+            }
         }
-        self.check_from(command, joints.map(|j| j.positions.as_slice()))?;
-        self.stream = None;
-        Ok(())
     }
 
-    /// Ends the servo stream under way (the device was halted): the next setpoint starts from
-    /// the arm.
+    /// The device loop took an admitted command for its driver at `now_s`: a servo setpoint
+    /// becomes where the stream's next step starts; any other command ends the stream. Only
+    /// what is taken counts, so a setpoint replaced in the mailbox before the driver saw it
+    /// is never a step's start.
+    pub fn taken(&mut self, admitted: Admitted, now_s: f64) {
+        self.stream = admitted.into_setpoint(now_s);
+    }
+
+    /// Ends the servo stream under way (the device was halted or stopped, or its driver
+    /// refused a setpoint): the next setpoint starts from the arm.
     pub fn end_stream(&mut self) {
         self.stream = None;
     }

@@ -6,25 +6,27 @@
 //! still whip a joint: the envelope holds the implied speed to `max_speed` and the implied
 //! acceleration to `max_acceleration`, and the step's tool path to the workspace box.
 //!
-//! `q_prev` is the stream's previous setpoint while the stream runs: the next one comes within
-//! [`STREAM_GAP_PERIODS`] of its period (in the device's clock: simulated time for a
-//! simulated device). Otherwise — the first setpoint, one after a pause, after any other
-//! command or a halt — the step starts from the arm's latest reading, at the speed that
-//! reading shows. The controller's smoothing (lookahead, gain) only softens a step, so the
-//! raw step is what is checked.
+//! `q_prev` is the stream's last setpoint *taken for the driver* (a device takes one command
+//! per cycle, so a setpoint replaced in its mailbox never moved the arm), while the stream
+//! runs: the next setpoint comes within [`STREAM_GAP_PERIODS`] of that one's period (in the
+//! device's clock: simulated time for a simulated device). Otherwise — the first setpoint,
+//! one after a pause, after any other command, a halt, a stop or a refused setpoint — the step
+//! starts from the arm's latest reading, at the speed that reading shows. A period shorter
+//! than the device's own is refused: setpoints would be lost between its cycles. The
+//! controller's smoothing (lookahead, gain) only softens a step, so the raw step is checked.
 
-use tendon_plugin_api::JointStates;
+use tendon_plugin_api::{ArmCommand, DeviceCommand, JointStates};
 
 use super::{SafetyEnvelope, Violation, violation};
 
 /// A setpoint continues the stream when it comes within this many of the previous one's
-/// periods; later, the arm is taken to have stopped at the previous setpoint.
+/// periods; later, the step is taken from the arm's reading.
 pub const STREAM_GAP_PERIODS: f64 = 2.0;
 /// No servo period, lookahead or smoothing time is longer than this (s): a longer "step" is a
 /// joint move and should say so.
 const MAX_SERVO_TIME_S: f64 = 1.0;
 
-/// A setpoint the envelope let through: where the next step starts.
+/// A setpoint taken for the driver: where the next step starts.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Setpoint {
     positions: Vec<f64>,
@@ -35,6 +37,24 @@ pub(super) struct Setpoint {
     period_s: f64,
 }
 
+/// What the envelope let through, to go with the command to the device loop: for a servo
+/// setpoint, the step it makes (see [`SafetyEnvelope::taken`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Admitted(Option<Setpoint>);
+
+impl Admitted {
+    pub(super) fn servo(setpoint: Setpoint) -> Admitted {
+        Admitted(Some(setpoint))
+    }
+    pub(super) fn other() -> Admitted {
+        Admitted(None)
+    }
+    /// The stream's new start, if this was a setpoint, as taken at `now_s`.
+    pub(super) fn into_setpoint(self, now_s: f64) -> Option<Setpoint> {
+        self.0.map(|s| Setpoint { at_s: now_s, ..s })
+    }
+}
+
 /// One servo command's values.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct ServoStep<'a> {
@@ -42,6 +62,26 @@ pub(super) struct ServoStep<'a> {
     pub period_s: f64,
     pub lookahead_s: f64,
     pub gain: f64,
+}
+
+impl<'a> ServoStep<'a> {
+    /// A servo command's values, if `command` is one.
+    pub(super) fn of(command: &'a DeviceCommand) -> Option<ServoStep<'a>> {
+        match command {
+            DeviceCommand::Arm(ArmCommand::Servo {
+                positions,
+                period_s,
+                lookahead_s,
+                gain,
+            }) => Some(ServoStep {
+                positions,
+                period_s: *period_s,
+                lookahead_s: *lookahead_s,
+                gain: *gain,
+            }),
+            _ => None,
+        }
+    }
 }
 
 impl SafetyEnvelope {
@@ -70,6 +110,13 @@ impl SafetyEnvelope {
         }
         if !(gain.is_finite() && gain > 0.0) {
             return violation(format!("servo gain {gain} must be finite and > 0"));
+        }
+        if period_s < self.device_period_s {
+            return violation(format!(
+                "servo period_s {period_s} is shorter than the device's period ({} s at its \
+                 rate_hz): it takes one command per cycle, so setpoints would be lost",
+                self.device_period_s
+            ));
         }
         self.check_positions(goal)?;
         let continues = previous.filter(|p| {

@@ -561,6 +561,19 @@ fn a_cartesian_ramp_that_whips_a_joint_is_refused_and_the_refusal_says_what_fits
     assert!(env.check_from(&line(fits * 1.05), Some(&READY)).is_err());
 }
 
+/// Admits `command` and, if it passes, has the device loop take it at once (at `now_s`), as
+/// a device that takes every setpoint does.
+fn take(
+    env: &mut SafetyEnvelope,
+    command: &DeviceCommand,
+    joints: Option<&JointStates>,
+    now_s: f64,
+) -> Result<(), Violation> {
+    let admitted = env.admit(command, joints, now_s)?;
+    env.taken(admitted, now_s);
+    Ok(())
+}
+
 fn servo(positions: &[f64], period_s: f64) -> DeviceCommand {
     DeviceCommand::Arm(ArmCommand::Servo {
         positions: positions.to_vec(),
@@ -595,7 +608,7 @@ fn stream(
         let mut next = q;
         next[joint] += speed * period;
         t += period;
-        if let Err(v) = env.admit(&servo(&next, period), Some(&at_rest(&from)), t) {
+        if let Err(v) = take(env, &servo(&next, period), Some(&at_rest(&from)), t) {
             return (Some(v.0), q, t);
         }
         q = next;
@@ -619,18 +632,18 @@ fn a_smooth_servo_stream_passes_and_one_that_whips_a_joint_is_refused() {
     // Each setpoint is in range, but jumping 0.02 rad in one period is 2.5 rad/s.
     let mut jump = cruising;
     jump[0] += 0.02;
-    let err = reason(env.admit(&servo(&jump, T), None, t + T));
+    let err = reason(take(&mut env, &servo(&jump, T), None, t + T));
     assert!(err.contains("2.500 rad/s, over its 1 rad/s limit"), "{err}");
     // Reversing from 0.9 rad/s to −0.9 within one period is 225 rad/s².
     let mut back = cruising;
     back[0] -= 0.9 * T;
-    let err = reason(env.admit(&servo(&back, T), None, t + T));
+    let err = reason(take(&mut env, &servo(&back, T), None, t + T));
     assert!(err.contains("from 0.900 to -0.900 rad/s"), "{err}");
     assert!(err.contains("over its 2 rad/s² limit"), "{err}");
     // Holding the cruise continues the stream.
     let mut on = cruising;
     on[0] += 0.9 * T;
-    assert_eq!(env.admit(&servo(&on, T), None, t + T), Ok(()));
+    assert_eq!(take(&mut env, &servo(&on, T), None, t + T), Ok(()));
 }
 
 #[test]
@@ -645,7 +658,8 @@ fn a_servo_stream_that_pauses_or_is_halted_starts_again_from_the_arm() {
     let (_, cruising, t) = stream(&mut env, 0, T, 0.0, READY, ramp(1.8, 0.9, T, 100));
     // After more than two periods of silence the arm has stopped at the last setpoint: a
     // setpoint at cruise speed from there is a jump from rest.
-    let err = reason(env.admit(
+    let err = reason(take(
+        &mut env,
         &servo(&cruise_step(cruising), T),
         Some(&at_rest(&cruising)),
         t + 3.0 * T,
@@ -656,22 +670,30 @@ fn a_servo_stream_that_pauses_or_is_halted_starts_again_from_the_arm() {
     let (_, cruising, t) = stream(&mut env, 0, T, 0.0, READY, ramp(1.8, 0.9, T, 100));
     let next = cruise_step(cruising);
     assert_eq!(
-        env.admit(&servo(&next, T), Some(&at_rest(&cruising)), t + 1.9 * T),
+        take(
+            &mut env,
+            &servo(&next, T),
+            Some(&at_rest(&cruising)),
+            t + 1.9 * T
+        ),
         Ok(())
     );
-    // A halt ends the stream, and so does any other command.
+    // A halt ends the stream (the device loop calls this when it takes a halt), and so does
+    // any other command: the next setpoint, one period on, starts from the arm at rest.
     env.end_stream();
-    let err = reason(env.admit(
+    let err = reason(take(
+        &mut env,
         &servo(&cruise_step(next), T),
         Some(&at_rest(&next)),
-        t + 3.0 * T,
+        t + 2.9 * T,
     ));
     assert!(err.contains("from 0.000 to 0.900 rad/s"), "{err}");
     let mut env = ur5_envelope();
     let (_, cruising, t) = stream(&mut env, 0, T, 0.0, READY, ramp(1.8, 0.9, T, 100));
     let stop = DeviceCommand::Arm(ArmCommand::Stop);
-    assert_eq!(env.admit(&stop, Some(&at_rest(&cruising)), t), Ok(()));
-    let err = reason(env.admit(
+    assert_eq!(take(&mut env, &stop, Some(&at_rest(&cruising)), t), Ok(()));
+    let err = reason(take(
+        &mut env,
         &servo(&cruise_step(cruising), T),
         Some(&at_rest(&cruising)),
         t + T,
@@ -712,4 +734,55 @@ fn a_servo_stream_stays_in_the_box_and_its_settings_are_checked() {
     // Without a reading there is nothing for a stream to start from.
     let err = reason(env.check_from(&servo(&READY, T), None));
     assert!(err.contains("servo stream starts from them"), "{err}");
+}
+
+#[test]
+fn a_setpoint_replaced_before_the_driver_took_it_is_not_where_the_next_step_starts() {
+    const T: f64 = 0.008;
+    let mut env = ur5_envelope();
+    let (_, cruising, t) = stream(&mut env, 0, T, 0.0, READY, ramp(1.8, 0.9, T, 100));
+    let ahead = |steps: f64| {
+        let mut q = cruising;
+        q[0] += steps * 0.9 * T;
+        q
+    };
+    // The next setpoint passes, but the device has not taken it yet...
+    let reading = at_rest(&cruising);
+    assert!(
+        env.admit(&servo(&ahead(1.0), T), Some(&reading), t + T)
+            .is_ok()
+    );
+    // ...so the one after it, which replaces it in the mailbox, is a step of two cruise steps
+    // from the last setpoint the driver got: 1.8 rad/s, over the 1 rad/s limit.
+    let err = reason(
+        env.admit(&servo(&ahead(2.0), T), Some(&reading), t + T)
+            .map(|_| ()),
+    );
+    assert!(err.contains("1.800 rad/s, over its 1 rad/s limit"), "{err}");
+    // Once the device takes the first, the second is one cruise step on: it passes.
+    let first = env
+        .admit(&servo(&ahead(1.0), T), Some(&reading), t + T)
+        .unwrap();
+    env.taken(first, t + T);
+    assert_eq!(
+        take(
+            &mut env,
+            &servo(&ahead(2.0), T),
+            Some(&reading),
+            t + 2.0 * T
+        ),
+        Ok(())
+    );
+}
+
+#[test]
+fn a_servo_period_shorter_than_the_devices_is_refused() {
+    let mut env = ur5_envelope();
+    env.set_device_period(0.008);
+    assert_eq!(env.check_from(&servo(&READY, 0.008), Some(&READY)), Ok(()));
+    let err = reason(env.check_from(&servo(&READY, 0.002), Some(&READY)));
+    assert!(
+        err.contains("shorter than the device's period (0.008 s"),
+        "{err}"
+    );
 }

@@ -8,7 +8,6 @@ use tendon_plugin_api::{
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
-use crate::kinematics::JointLimit;
 
 /// A simulated arm of the world. Its commands take effect at the next step (see the
 /// lock-step rule in [`super`]).
@@ -86,25 +85,20 @@ impl Driver for SimArm {
                 velocities,
                 accelerations,
             }) => {
-                // Speed and acceleration: the largest requested as a fraction of its limit
-                // (the synchronised move keeps every joint within its own).
-                let fraction = |values: &[f64], limit: fn(&JointLimit) -> f64| {
-                    let scale = values
-                        .iter()
-                        .zip(&trial.model.limits)
-                        .map(|(v, l)| v.abs() / limit(l))
-                        .fold(0.0, f64::max);
-                    if scale > 0.0 { scale.min(1.0) } else { 1.0 }
-                };
-                let speed_scale = fraction(velocities, |l| l.max_speed);
-                let accel_scale = fraction(accelerations, |l| l.max_accel);
+                // Each joint within its own commanded speed and acceleration (a value not
+                // given is the joint's limit, as a controller's default is its maximum).
+                let caps: Vec<(f64, f64)> = (0..positions.len())
+                    .map(|i| {
+                        let given = |values: &[f64]| values.get(i).map_or(0.0, |v| v.abs());
+                        (given(velocities), given(accelerations))
+                    })
+                    .collect();
                 trial
-                    .command_joints_paced(positions, speed_scale, accel_scale)
+                    .command_joints_capped(positions, &caps)
                     .map_err(|e| err(e.into()))?;
                 Pending::ArmJoints {
                     goal: positions.clone(),
-                    speed_scale,
-                    accel_scale,
+                    caps,
                 }
             }
             DeviceCommand::Arm(ArmCommand::Cartesian {

@@ -82,8 +82,8 @@ pub(crate) enum Role {
 pub(crate) enum Pending {
     ArmJoints {
         goal: Vec<f64>,
-        speed_scale: f64,
-        accel_scale: f64,
+        /// Each joint's (speed, acceleration) cap.
+        caps: Vec<(f64, f64)>,
     },
     ArmPose {
         goal: Isometry3<f64>,
@@ -186,11 +186,7 @@ impl Session {
 
 fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldError> {
     match command {
-        Pending::ArmJoints {
-            goal,
-            speed_scale,
-            accel_scale,
-        } => world.command_arm_joints(name, &goal, speed_scale, accel_scale),
+        Pending::ArmJoints { goal, caps } => world.command_arm_joints(name, &goal, &caps),
         Pending::ArmPose { goal, speed, accel } => world.command_arm_pose(name, goal, speed, accel),
         Pending::ArmServo { goal, period } => world.command_arm_servo(name, &goal, period),
         Pending::ArmStop => {

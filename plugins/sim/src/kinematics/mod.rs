@@ -8,7 +8,7 @@ pub mod motion;
 
 pub use dh::{DhChain, DhLink};
 pub use ik::{IkOptions, IkSolution, centring_step, solve_ik, solve_ik_best};
-pub use motion::{CartesianMotion, JointMotion, TrapezoidProfile};
+pub use motion::{CartesianMotion, JointMotion, TrapezoidProfile, resolve_caps};
 
 /// Joint range and speed of one revolute joint.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

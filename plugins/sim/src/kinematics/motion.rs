@@ -122,45 +122,66 @@ pub struct JointMotion {
     pub goal: Vec<f64>,
     /// Profile of the path parameter.
     pub profile: TrapezoidProfile,
-    /// The fraction of the joints' speed limits it was planned at.
-    pub speed_scale: f64,
-    /// The fraction of the joints' acceleration limits it was planned at.
-    pub accel_scale: f64,
+    /// Each joint's speed and acceleration caps it was planned at (within its limits).
+    pub caps: Vec<(f64, f64)>,
+}
+
+/// Each joint's (speed, acceleration) cap within its limits: a cap that is missing, not
+/// positive or not finite is the joint's limit.
+pub fn resolve_caps(limits: &[JointLimit], caps: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let within = |cap: f64, limit: f64| {
+        if cap.is_finite() && cap > 0.0 {
+            cap.min(limit)
+        } else {
+            limit
+        }
+    };
+    limits
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let (v, a) = caps.get(i).copied().unwrap_or((0.0, 0.0));
+            (within(v, l.max_speed), within(a, l.max_accel))
+        })
+        .collect()
 }
 
 impl JointMotion {
     /// Plan from `start` to `goal` at `speed_scale` (0, 1] of each joint's speed and
     /// acceleration limits.
     pub fn plan(start: &[f64], goal: &[f64], limits: &[JointLimit], speed_scale: f64) -> Self {
-        Self::plan_paced(start, goal, limits, speed_scale, speed_scale)
+        let s = speed_scale.clamp(1e-3, 1.0);
+        let caps: Vec<(f64, f64)> = limits
+            .iter()
+            .map(|l| (l.max_speed * s, l.max_accel * s))
+            .collect();
+        Self::plan_capped(start, goal, limits, &caps)
     }
 
-    /// Plan at `speed_scale` of each joint's speed limit and `accel_scale` (0, 1] of its
-    /// acceleration limit.
-    pub fn plan_paced(
+    /// Plan with each joint within its own speed and acceleration cap (see
+    /// [`resolve_caps`]): the path parameter takes the rate of the joint that needs the most
+    /// time, as a synchronised move's leading axis does, so no joint exceeds its caps.
+    pub fn plan_capped(
         start: &[f64],
         goal: &[f64],
         limits: &[JointLimit],
-        speed_scale: f64,
-        accel_scale: f64,
+        caps: &[(f64, f64)],
     ) -> Self {
-        let scale = speed_scale.clamp(1e-3, 1.0);
-        let accel_scale = accel_scale.clamp(1e-3, 1.0);
+        let caps = resolve_caps(limits, caps);
         let mut v: f64 = f64::INFINITY;
         let mut a: f64 = f64::INFINITY;
-        for ((s, g), l) in start.iter().zip(goal).zip(limits) {
+        for ((s, g), &(speed, accel)) in start.iter().zip(goal).zip(&caps) {
             let dq = (g - s).abs();
             if dq > 1e-12 {
-                v = v.min(l.max_speed * scale / dq);
-                a = a.min(l.max_accel * accel_scale / dq);
+                v = v.min(speed / dq);
+                a = a.min(accel / dq);
             }
         }
         Self {
             start: start.to_vec(),
             goal: goal.to_vec(),
             profile: TrapezoidProfile::new(v, a),
-            speed_scale: scale,
-            accel_scale,
+            caps,
         }
     }
 
@@ -179,8 +200,7 @@ impl JointMotion {
             start: start.to_vec(),
             goal: goal.to_vec(),
             profile: TrapezoidProfile::with_start_speed(v, 1e9, v),
-            speed_scale: 1.0,
-            accel_scale: 1.0,
+            caps: resolve_caps(limits, &[]),
         }
     }
 
