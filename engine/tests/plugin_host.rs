@@ -18,8 +18,8 @@ use tendon::host::{
     load_plugin,
 };
 use tendon_plugin_api::{
-    ArmCommand, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand, HandState,
-    JointTargets,
+    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand,
+    HandState, JointTargets,
 };
 
 /// Where the workspace's plugin artifacts are, after building them once.
@@ -209,11 +209,18 @@ fn the_example_rig_loads_with_the_standard_search_and_its_gripper_closes_on_the_
     ));
 }
 
-#[test]
-fn drives_the_example_arm_in_joint_and_cartesian_space() {
-    let dir = scratch("arm");
-    let rig = rig(
-        &dir,
+/// The arm's latest reading.
+fn arm_state(host: &DriverHost) -> ArmState {
+    match host.latest_state("arm").map(|s| s.state) {
+        Some(DeviceState::Arm(arm)) => arm,
+        other => panic!("no arm state: {other:?}"),
+    }
+}
+
+/// The example plugin's two-joint arm, at 250 Hz, in a box, without kinematics.
+fn two_joint_arm(dir: &Path) -> Rig {
+    rig(
+        dir,
         r#"        (
             name: "arm",
             kind: arm,
@@ -232,12 +239,15 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
                 without_kinematics: true,
             ),
         ),"#,
-    );
+    )
+}
+
+#[test]
+fn drives_the_example_arm_in_joint_and_cartesian_space() {
+    let dir = scratch("arm");
+    let rig = two_joint_arm(&dir);
     let host = start(&rig, &search_in(&artifacts().plugins));
-    let arm = |host: &DriverHost| match host.latest_state("arm").map(|s| s.state) {
-        Some(DeviceState::Arm(arm)) => arm,
-        other => panic!("no arm state: {other:?}"),
-    };
+    let arm = arm_state;
     host.send(
         "arm",
         DeviceCommand::Arm(ArmCommand::Joint {
@@ -270,30 +280,10 @@ fn drives_the_example_arm_in_joint_and_cartesian_space() {
 #[test]
 fn a_servo_stream_through_the_host_is_held_to_its_implied_speed_and_acceleration() {
     let dir = scratch("servo");
-    let rig = rig(
-        &dir,
-        r#"        (
-            name: "arm",
-            kind: arm,
-            plugin: "tendon-plugin-example",
-            driver: "sim-arm",
-            rate_hz: 250.0,
-            config: (joints: 2, tool_start_m: (0.3, 0.0, 0.4)),
-            limits: (
-                joints: [
-                    (name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
-                    (name: "joint_2", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0),
-                ],
-                without_kinematics: true,
-            ),
-        ),"#,
-    );
+    let rig = two_joint_arm(&dir);
     let host = start(&rig, &search_in(&artifacts().plugins));
     assert!(eventually(PATIENCE, || host.latest_state("arm").is_some()));
-    let joints = |host: &DriverHost| match host.latest_state("arm").map(|s| s.state) {
-        Some(DeviceState::Arm(arm)) => arm.joints.positions,
-        other => panic!("no arm state: {other:?}"),
-    };
+    let joints = |host: &DriverHost| arm_state(host).joints.positions;
     // 0.15 rad/s at a 50 ms period: 3 rad/s² even from rest, so every setpoint passes whether
     // the host sees it continue the stream or start one (this test's timing is the machine's).
     const PERIOD: f64 = 0.05;
