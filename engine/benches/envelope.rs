@@ -179,7 +179,7 @@ fn checks(c: &mut Criterion) {
             // Checked, then taken by the device loop (where the next step starts).
             let now = k as f64 * period;
             match stream.admit(black_box(command), Some(&at_rest), now) {
-                Ok(admitted) => stream.taken(admitted, now),
+                Ok(admitted) => stream.taken(admitted, now).expect("the stream runs on"),
                 Err(e) => panic!("{e}"),
             }
         })

@@ -8,6 +8,11 @@
 //!    from 20 000 round trips; criterion measures the mean.
 //! 2. Command-to-ack round trip through the real host path (HostBridge → DriverHost::send:
 //!    kind, status and safety-envelope checks) with the example rig's plugin, in one process.
+//! 2b. End to end through the real host: a command from a leaf's client through HostBridge,
+//!    DriverHost, the envelope and the device thread to the driver, and the first reading
+//!    that reflects it back to the client (the ack says from which reading on). The example
+//!    gripper at 1000 Hz, in one process and across two (this binary re-executed as the
+//!    `tendon host` side); p50/p99 from 5000 commands. One device period (1 ms) is part of it.
 //! 3. Sustained sensor streams: 1 kHz F/T + 500 Hz arm + 100 Hz tactile (16×16 cells)
 //!    published from another process while a 1 kHz tick loop reads all three each tick:
 //!    rates received, reads refused as stale, ticks late.
@@ -39,6 +44,75 @@ use zenoh::{Session, Wait, qos::CongestionControl};
 const RIG: &str = "bench";
 const RESPONDER_ENV: &str = "TENDON_BENCH_RESPONDER";
 const STREAMS_ENV: &str = "TENDON_BENCH_STREAMS";
+const HOST_ENV: &str = "TENDON_BENCH_HOST";
+
+/// The example rig with its gripper at 1000 Hz (the example driver's maximum).
+fn fast_example_rig() -> tendon::host::Rig {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../trees/rigs/example_gripper.ron");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let fast = text.replacen("rate_hz: 100.0", "rate_hz: 1000.0", 1);
+    assert_ne!(fast, text, "the example rig's gripper runs at 100 Hz");
+    tendon::host::Rig::parse(&fast, &path).unwrap()
+}
+
+/// The real host of [`fast_example_rig`] on `session`: what must be kept alive.
+fn real_host(session: &Session) -> transport::HostBridge {
+    use tendon::host::{DriverHost, PluginSearch};
+    let rig = fast_example_rig();
+    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[])).unwrap();
+    transport::HostBridge::start(
+        session,
+        Arc::new(host),
+        &rig,
+        transport::BridgeOptions::default(),
+    )
+    .unwrap()
+}
+
+/// The example rig's gripper, as a tree links it.
+fn real_gripper(session: &Session) -> HandClient {
+    let link = DeviceLink::connect(
+        session,
+        &RigKeys::new("example_gripper").unwrap(),
+        "gripper",
+        3,
+        Duration::from_secs(5),
+        Some(Duration::from_secs(10)),
+    )
+    .unwrap();
+    HandClient::new(Arc::new(link)).unwrap()
+}
+
+/// One command end to end: send a new aperture, wait for the host's ack (from which reading
+/// on the command counts), then for that reading to reach the client.
+fn end_to_end(hand: &HandClient, k: usize) -> Duration {
+    let aperture = if k % 2 == 0 { 0.050 } else { 0.051 };
+    let start = Instant::now();
+    let id = hand
+        .move_to(JointTargets {
+            positions: vec![aperture],
+            velocities: vec![0.05],
+            efforts: vec![10.0],
+        })
+        .unwrap();
+    let from = loop {
+        match hand.link().ack(id) {
+            Some(Ok(from)) => break from,
+            Some(Err(e)) => panic!("{e}"),
+            None => std::thread::yield_now(),
+        }
+        assert!(start.elapsed() < Duration::from_secs(2), "no ack");
+    };
+    loop {
+        match hand.state() {
+            Ok(s) if s.sequence >= from => return start.elapsed(),
+            Ok(_) | Err(DeviceError::NoData { .. }) => std::thread::yield_now(),
+            Err(e) => panic!("{e}"),
+        }
+        assert!(start.elapsed() < Duration::from_secs(2), "no reading");
+    }
+}
 
 fn info(device: &str, kind: DeviceKind, rate_hz: f64) -> InfoMsg {
     InfoMsg {
@@ -253,8 +327,10 @@ fn remote_main(role: &str, endpoint: &str) {
     })
     .unwrap();
     let stop = Arc::new(AtomicBool::new(false));
-    let keep = if role == RESPONDER_ENV {
+    let keep: Box<dyn std::any::Any> = if role == RESPONDER_ENV {
         responder(&session)
+    } else if role == HOST_ENV {
+        Box::new(real_host(&session))
     } else {
         streams(&session, stop.clone())
     };
@@ -417,7 +493,7 @@ fn sustained(session: &Session, secs: f64) {
 }
 
 fn main() {
-    for role in [RESPONDER_ENV, STREAMS_ENV] {
+    for role in [RESPONDER_ENV, STREAMS_ENV, HOST_ENV] {
         if let Ok(endpoint) = std::env::var(role) {
             remote_main(role, &endpoint);
             return;
@@ -508,6 +584,37 @@ fn main() {
         drop(hand);
         drop(bridge.close());
         transport::session::close(&session);
+    }
+    // 2b. end to end through the real host, in one process and across two
+    {
+        let session = in_process();
+        let bridge = real_host(&session);
+        let hand = real_gripper(&session);
+        for k in 0..500 {
+            end_to_end(&hand, k);
+        }
+        percentiles(
+            "command->driver->first reading end to end, real host, 1000 Hz gripper, one process",
+            (0..5000).map(|k| end_to_end(&hand, k)).collect(),
+        );
+        drop(hand);
+        drop(bridge.close());
+        transport::session::close(&session);
+    }
+    {
+        let remote = Remote::start(HOST_ENV);
+        let session = client_of(&remote.endpoint);
+        let hand = real_gripper(&session);
+        for k in 0..500 {
+            end_to_end(&hand, k);
+        }
+        percentiles(
+            "command->driver->first reading end to end, real host, 1000 Hz gripper, two processes over tcp/127.0.0.1",
+            (0..5000).map(|k| end_to_end(&hand, k)).collect(),
+        );
+        drop(hand);
+        transport::session::close(&session);
+        drop(remote);
     }
     // 3. sustained streams, across processes
     {

@@ -338,7 +338,11 @@ fn a_servo_stream_through_the_host_is_held_to_its_implied_speed_and_acceleration
         .send("arm", setpoint(q + 0.3 * PERIOD))
         .unwrap_err()
         .to_string();
-    assert!(err.contains("from 0.000 to 0.300 rad/s"), "{err}");
+    // From rest, and from where the halt left the arm (a little short of the last setpoint).
+    assert!(
+        err.contains("from 0.000 to 0.3") && err.contains("over its 4 rad/s² limit"),
+        "{err}"
+    );
 }
 
 // ---- Refusals ---------------------------------------------------------------------------

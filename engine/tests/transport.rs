@@ -750,6 +750,63 @@ impl transport::SimControl for CountingWorld {
 }
 
 #[test]
+fn a_command_nobody_takes_is_known_to_be_lost() {
+    let session = in_process();
+    let keys = RigKeys::new("bench").unwrap();
+    let patience = Duration::from_millis(100);
+    let connect = || {
+        DeviceLink::connect(&session, &keys, "gripper", 7, Duration::from_secs(3), None)
+            .unwrap()
+            .with_ack_patience(patience)
+    };
+    let grip = || {
+        DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![0.03],
+            velocities: vec![0.1],
+            efforts: vec![10.0],
+        }))
+    };
+    // A device that answers `info` and acks every command: never lost, however long ago.
+    let acking = FakeDevice::new(
+        &session,
+        "gripper",
+        DeviceKind::Hand,
+        Duration::from_millis(50),
+    );
+    let link = connect();
+    let id = link.send(grip()).unwrap();
+    std::thread::sleep(patience * 2);
+    assert!(matches!(link.ack(id), Some(Ok(_))));
+    assert!(link.rejection_since(id).is_none());
+    drop((link, acking));
+    // One that answers `info` but takes no command (its command subscriber is gone).
+    let i = info("gripper", DeviceKind::Hand, Duration::from_millis(50));
+    let _info = session
+        .declare_queryable(keys.info("gripper"))
+        .callback(move |q| {
+            q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
+        })
+        .wait()
+        .unwrap();
+    let link = connect();
+    let id = link.send(grip()).unwrap();
+    assert!(link.ack(id).is_none(), "waiting, within the patience");
+    assert!(link.rejection_since(id).is_none());
+    std::thread::sleep(patience * 2);
+    let err = link.ack(id).unwrap().unwrap_err().to_string();
+    assert!(
+        err.contains("did not acknowledge command 1 within 100ms") && err.contains("lost"),
+        "{err}"
+    );
+    assert!(matches!(
+        link.rejection_since(id),
+        Some(DeviceError::Unacknowledged { sequence: 1, .. })
+    ));
+    drop(link);
+    transport::session::close(&session);
+}
+
+#[test]
 fn a_host_saying_it_is_simulated_does_not_turn_off_the_staleness_check() {
     let session = in_process();
     let keys = RigKeys::new("bench").unwrap();

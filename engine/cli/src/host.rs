@@ -92,12 +92,18 @@ pub(crate) fn host(args: HostArgs) -> ExitCode {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let mut outcome = ExitCode::SUCCESS;
     while !stop.load(Ordering::Acquire) {
+        if let Some(why) = claim.conflict() {
+            eprintln!("error: {why}");
+            outcome = ExitCode::FAILURE;
+            break;
+        }
         std::thread::sleep(Duration::from_millis(50));
     }
     eprintln!("stopping every device");
     drop(bridge.close());
     drop(claim);
     transport::session::close(&session);
-    ExitCode::SUCCESS
+    outcome
 }

@@ -676,3 +676,62 @@ fn the_host_refuses_a_command_outside_the_envelope_across_processes_and_the_arm_
     assert!(position(&before).is_some(), "no arm state: {before}");
     assert_eq!(position(&arm_state(&ep)), position(&before), "{before}");
 }
+
+#[test]
+fn two_hosts_of_one_rig_that_meet_after_starting_leave_one_serving() {
+    let _serial = serial();
+    let rig = common::repo().join(RIG);
+    let (ep_late, ep_early) = (free_endpoint(), free_endpoint());
+    // The early host connects to an endpoint nobody listens on yet: it sees no other host,
+    // claims the rig and serves (its router keeps trying the connection).
+    let early = host_connecting(&rig, &ep_early, &ep_late);
+    // The late host listens there: the two meet, and the late one's claim is the later.
+    let started = Instant::now();
+    let mut late = Proc(
+        tendon()
+            .arg("host")
+            .arg(&rig)
+            .args(["--listen", &ep_late])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let status = loop {
+        if let Some(status) = late.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "both hosts still serve the rig"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(!status.success());
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut late.0.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(
+        stderr.contains(&format!("served by tendon (pid {},", early.0.id())),
+        "{stderr}"
+    );
+    // The early host serves on.
+    assert!(arm_state(&ep_early).contains("Arm"), "the early host's arm");
+}
+
+/// `tendon host RIG --listen EP --connect OTHER`, once it says it serves.
+fn host_connecting(rig: &Path, listen: &str, connect: &str) -> Proc {
+    let mut child = tendon()
+        .arg("host")
+        .arg(rig)
+        .args(["--listen", listen, "--connect", connect])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(line.starts_with("serving rig"), "host said: {line:?}");
+    Proc(child)
+}

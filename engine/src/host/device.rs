@@ -270,10 +270,17 @@ impl DeviceShared {
                 envelope.end_stream();
                 (halt, None)
             }
-            (None, Some(posted)) => {
-                envelope.taken(posted.admitted.clone(), self.clock_s());
-                (None, Some(posted))
-            }
+            (None, Some(posted)) => match envelope.taken(posted.admitted.clone(), self.clock_s()) {
+                Ok(()) => (None, Some(posted)),
+                // Checked against a stream that ended since: not sent, and its sender told.
+                Err(why) => {
+                    drop(envelope);
+                    if let Some(reply) = posted.on_refusal {
+                        reply(why.0);
+                    }
+                    (None, None)
+                }
+            },
             (None, None) => (None, None),
         }
     }

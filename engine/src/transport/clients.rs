@@ -86,6 +86,15 @@ pub enum DeviceError {
     #[error("device `{device}`: zenoh: {message}")]
     Transport { device: String, message: String },
     #[error(
+        "device `{device}` did not acknowledge command {sequence} within {after:?}: nobody took \
+         it, so it is known to be lost"
+    )]
+    Unacknowledged {
+        device: String,
+        sequence: u64,
+        after: Duration,
+    },
+    #[error(
         "device `{device}` of rig `{rig}` is served by more than one host ({}): a rig has one \
          host, so none is used; stop all but one",
         hosts.join("; ")
@@ -126,9 +135,17 @@ struct LinkState {
     lost_at: Option<Instant>,
     /// Recent acks: (sequence, result).
     acks: VecDeque<(u64, Result<u64, String>)>,
+    /// Commands sent and not yet acknowledged: (sequence, when sent).
+    unacked: VecDeque<(u64, Instant)>,
 }
 
 const ACKS_KEPT: usize = 64;
+
+/// A command the host has not acknowledged this long after it was sent is taken as lost:
+/// nobody took it. Generous, because the host acks as it takes a command (before the
+/// driver, and in a simulated rig before any step), so only a path that drops commands, or a
+/// host that stopped taking them, comes near it.
+pub const DEFAULT_ACK_PATIENCE: Duration = Duration::from_secs(2);
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
@@ -147,6 +164,8 @@ pub struct DeviceLink {
     /// Set while this run steps the rig's simulated world in lock-step (see
     /// [`DeviceLink::with_latest`]).
     lock_step: Arc<AtomicBool>,
+    /// How long a command may go unacknowledged before it is known to be lost.
+    ack_patience: Duration,
     _subscribers: Vec<Subscriber<()>>,
 }
 
@@ -219,6 +238,7 @@ impl DeviceLink {
             health: info.health.clone(),
             lost_at: None,
             acks: VecDeque::with_capacity(ACKS_KEPT),
+            unacked: VecDeque::with_capacity(ACKS_KEPT),
         }));
         let mut subscribers = Vec::new();
         let s = shared.clone();
@@ -262,6 +282,7 @@ impl DeviceLink {
                             st.acks.pop_front();
                         }
                         st.acks.push_back((ack.sequence, ack.result));
+                        st.unacked.retain(|(s, _)| *s != ack.sequence);
                     }
                 })
                 .wait()
@@ -307,8 +328,16 @@ impl DeviceLink {
             shared,
             cmd,
             lock_step: Arc::new(AtomicBool::new(false)),
+            ack_patience: DEFAULT_ACK_PATIENCE,
             _subscribers: subscribers,
         })
+    }
+
+    /// Takes a command unacknowledged for `patience` as lost (default
+    /// [`DEFAULT_ACK_PATIENCE`]).
+    pub fn with_ack_patience(mut self, patience: Duration) -> DeviceLink {
+        self.ack_patience = patience;
+        self
     }
 
     /// Shares `flag`, set while the run that owns this link steps the world in lock-step.
@@ -413,6 +442,13 @@ impl DeviceLink {
             });
         }
         let sequence = self.next.fetch_add(1, Ordering::Relaxed);
+        {
+            let mut st = lock(&self.shared);
+            if st.unacked.len() == ACKS_KEPT {
+                st.unacked.pop_front();
+            }
+            st.unacked.push_back((sequence, Instant::now()));
+        }
         let msg = CommandMsg {
             origin: self.origin,
             sequence,
@@ -432,9 +468,13 @@ impl DeviceLink {
 
     /// The host's verdict on command `id`: `None` until it arrives (or when it is too old to
     /// be remembered), then `Ok(n)` — readings from sequence `n` on reflect the command — or
-    /// [`DeviceError::Rejected`] with the host's reason.
+    /// [`DeviceError::Rejected`] with the host's reason, or [`DeviceError::Unacknowledged`]
+    /// once it has waited longer than the link's patience.
     pub fn ack(&self, id: CommandId) -> Option<Result<u64, DeviceError>> {
         let st = lock(&self.shared);
+        if let Some(lost) = self.overdue(&st, |s| s == id.0) {
+            return Some(Err(lost));
+        }
         // A refusal wins over an acceptance of the same command, whichever came last: the
         // driver's refusal (a second ack) may overtake the host's acceptance.
         let mine = || st.acks.iter().rev().filter(|(s, _)| *s == id.0);
@@ -449,9 +489,23 @@ impl DeviceLink {
             })
     }
 
-    /// Fails if any command up to `id` was rejected: the reason of the newest rejection.
+    /// A command `pick` selects that waited for its ack longer than the patience, as lost.
+    fn overdue(&self, st: &LinkState, pick: impl Fn(u64) -> bool) -> Option<DeviceError> {
+        let (sequence, sent) = st.unacked.iter().find(|(s, _)| pick(*s))?;
+        (sent.elapsed() > self.ack_patience).then(|| DeviceError::Unacknowledged {
+            device: self.device.clone(),
+            sequence: *sequence,
+            after: self.ack_patience,
+        })
+    }
+
+    /// Fails if any command from `id` on was rejected (the reason of the newest rejection),
+    /// or has gone unacknowledged past the patience (lost).
     pub fn rejection_since(&self, id: CommandId) -> Option<DeviceError> {
         let st = lock(&self.shared);
+        if let Some(lost) = self.overdue(&st, |s| s >= id.0) {
+            return Some(lost);
+        }
         st.acks
             .iter()
             .rev()

@@ -106,8 +106,11 @@ pub struct AckMsg {
 pub struct HostClaimMsg {
     /// The program, its pid and its zenoh id.
     pub identity: String,
-    /// When it claimed the rig (ns since the Unix epoch): the earlier claim keeps the rig.
+    /// When it claimed the rig (ns since the Unix epoch): of two hosts still starting, the
+    /// earlier claim keeps the rig.
     pub claimed_unix_ns: u64,
+    /// Whether it has finished its check and serves the rig: one that serves keeps it.
+    pub serving: bool,
 }
 
 /// The reply of the `tendon/<rig>/dev/<device>/info` queryable.

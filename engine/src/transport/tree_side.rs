@@ -491,10 +491,15 @@ impl SimLink {
     pub fn reset(&mut self, world: Option<String>, seed: u64) -> Result<u64, String> {
         self.step = 0;
         self.error = None;
-        self.ask(
+        let reset = self.ask(
             self.transport.0.keys.sim_reset(),
             encode(&SimMsg::Reset(SimResetMsg { world, seed })),
-        )
+        );
+        if reset.is_err() {
+            // Not stepped by this run: its readings age by the wall clock.
+            self.transport.0.lock_step.store(false, Ordering::Release);
+        }
+        reset
     }
 
     /// The world's ground truth now (JSON text), asked of the host's `sim/truth`.

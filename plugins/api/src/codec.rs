@@ -9,7 +9,8 @@
 use serde::{Serialize, de::DeserializeOwned};
 
 /// Version of the byte layout written by [`encode`]; the first byte of every encoded value.
-pub const CODEC_VERSION: u8 = 1;
+/// 2: arm commands state accelerations and servo setpoints; `InfoMsg` names its host.
+pub const CODEC_VERSION: u8 = 2;
 
 /// Why bytes could not be encoded or decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -89,6 +89,8 @@ pub struct SafetyEnvelope {
     stream: Option<Setpoint>,
     /// The device's I/O period (s): a servo stream faster than it would lose setpoints.
     device_period_s: f64,
+    /// Counts the ends of servo streams (see [`Admitted`]).
+    stream_epoch: u64,
 }
 
 fn violation<T>(message: String) -> Result<T, Violation> {
@@ -107,6 +109,7 @@ impl SafetyEnvelope {
             chain: None,
             stream: None,
             device_period_s: 0.0,
+            stream_epoch: 0,
         }
     }
 
@@ -183,6 +186,7 @@ impl SafetyEnvelope {
             chain,
             stream: None,
             device_period_s: 0.0,
+            stream_epoch: 0,
         })
     }
 
@@ -270,27 +274,40 @@ impl SafetyEnvelope {
         match ServoStep::of(command) {
             Some(step) => {
                 let next = self.check_servo(step, self.stream.as_ref(), joints, now_s)?;
-                Ok(Admitted::servo(next))
+                Ok(Admitted::servo(next, self.stream_epoch))
             }
             None => {
                 self.check_from(command, joints.map(|j| j.positions.as_slice()))?;
-                Ok(Admitted::other())
+                Ok(Admitted::other(self.stream_epoch))
             }
         }
     }
 
-    /// The device loop took an admitted command for its driver at `now_s`: a servo setpoint
+    /// The device loop takes an admitted command for its driver at `now_s`: a servo setpoint
     /// becomes where the stream's next step starts; any other command ends the stream. Only
     /// what is taken counts, so a setpoint replaced in the mailbox before the driver saw it
-    /// is never a step's start.
-    pub fn taken(&mut self, admitted: Admitted, now_s: f64) {
+    /// is never a step's start. A setpoint checked against a stream that has ended since
+    /// (its step starts where the arm is not) must not be written: `Err` says why.
+    pub fn taken(&mut self, admitted: Admitted, now_s: f64) -> Result<(), Violation> {
+        if admitted.is_stale_setpoint(self.stream_epoch) {
+            self.end_stream();
+            return violation(
+                "the servo stream ended (a halt, a stop or a refused setpoint) after this \
+                 setpoint was checked, so its step started where the arm is not; it was not \
+                 sent: start the stream again from the arm"
+                    .to_string(),
+            );
+        }
         self.stream = admitted.into_setpoint(now_s);
+        Ok(())
     }
 
     /// Ends the servo stream under way (the device was halted or stopped, or its driver
-    /// refused a setpoint): the next setpoint starts from the arm.
+    /// refused a setpoint): the next setpoint starts from the arm, and one already checked
+    /// against the stream is not sent ([`SafetyEnvelope::taken`]).
     pub fn end_stream(&mut self) {
         self.stream = None;
+        self.stream_epoch += 1;
     }
 
     /// Refuses an arm command whose path needs kinematics the driver did not describe

@@ -38,20 +38,36 @@ pub(super) struct Setpoint {
 }
 
 /// What the envelope let through, to go with the command to the device loop: for a servo
-/// setpoint, the step it makes (see [`SafetyEnvelope::taken`]).
+/// setpoint, the step it makes and the stream it was checked against (see
+/// [`SafetyEnvelope::taken`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Admitted(Option<Setpoint>);
+pub struct Admitted {
+    setpoint: Option<Setpoint>,
+    /// The envelope's stream epoch when it was checked: a stream ended since (a halt, a
+    /// refused setpoint, a watchdog stop) makes the step's start wrong.
+    epoch: u64,
+}
 
 impl Admitted {
-    pub(super) fn servo(setpoint: Setpoint) -> Admitted {
-        Admitted(Some(setpoint))
+    pub(super) fn servo(setpoint: Setpoint, epoch: u64) -> Admitted {
+        Admitted {
+            setpoint: Some(setpoint),
+            epoch,
+        }
     }
-    pub(super) fn other() -> Admitted {
-        Admitted(None)
+    pub(super) fn other(epoch: u64) -> Admitted {
+        Admitted {
+            setpoint: None,
+            epoch,
+        }
+    }
+    /// A servo setpoint checked against a stream that has ended since.
+    pub(super) fn is_stale_setpoint(&self, epoch: u64) -> bool {
+        self.setpoint.is_some() && self.epoch != epoch
     }
     /// The stream's new start, if this was a setpoint, as taken at `now_s`.
     pub(super) fn into_setpoint(self, now_s: f64) -> Option<Setpoint> {
-        self.0.map(|s| Setpoint { at_s: now_s, ..s })
+        self.setpoint.map(|s| Setpoint { at_s: now_s, ..s })
     }
 }
 
@@ -111,7 +127,8 @@ impl SafetyEnvelope {
         if !(gain.is_finite() && gain > 0.0) {
             return violation(format!("servo gain {gain} must be finite and > 0"));
         }
-        if period_s < self.device_period_s {
+        // A period from a Duration (33 333 333 ns at 30 Hz) may fall a rounding short.
+        if period_s < self.device_period_s * (1.0 - 1e-9) {
             return violation(format!(
                 "servo period_s {period_s} is shorter than the device's period ({} s at its \
                  rate_hz): it takes one command per cycle, so setpoints would be lost",

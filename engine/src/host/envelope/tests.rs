@@ -570,8 +570,7 @@ fn take(
     now_s: f64,
 ) -> Result<(), Violation> {
     let admitted = env.admit(command, joints, now_s)?;
-    env.taken(admitted, now_s);
-    Ok(())
+    env.taken(admitted, now_s)
 }
 
 fn servo(positions: &[f64], period_s: f64) -> DeviceCommand {
@@ -763,7 +762,7 @@ fn a_setpoint_replaced_before_the_driver_took_it_is_not_where_the_next_step_star
     let first = env
         .admit(&servo(&ahead(1.0), T), Some(&reading), t + T)
         .unwrap();
-    env.taken(first, t + T);
+    env.taken(first, t + T).unwrap();
     assert_eq!(
         take(
             &mut env,
@@ -785,4 +784,26 @@ fn a_servo_period_shorter_than_the_devices_is_refused() {
         err.contains("shorter than the device's period (0.008 s"),
         "{err}"
     );
+}
+
+#[test]
+fn a_setpoint_checked_before_its_stream_ended_is_not_taken() {
+    const T: f64 = 0.008;
+    let mut env = ur5_envelope();
+    let (_, cruising, t) = stream(&mut env, 0, T, 0.0, READY, ramp(1.8, 0.9, T, 100));
+    let mut next = cruising;
+    next[0] += 0.9 * T;
+    // Checked against the running stream, then the stream ends (the driver refused the last
+    // setpoint, say) before the device takes this one: its step starts where the arm is not.
+    let admitted = env
+        .admit(&servo(&next, T), Some(&at_rest(&cruising)), t + T)
+        .unwrap();
+    env.end_stream();
+    let err = reason(env.taken(admitted, t + T));
+    assert!(err.contains("the servo stream ended"), "{err}");
+    // Other commands are not stale: they never start from the stream.
+    let stop = DeviceCommand::Arm(ArmCommand::Stop);
+    let admitted = env.admit(&stop, Some(&at_rest(&cruising)), t + T).unwrap();
+    env.end_stream();
+    assert_eq!(env.taken(admitted, t + T), Ok(()));
 }
