@@ -70,18 +70,23 @@ fn real_host(session: &Session) -> transport::HostBridge {
     .unwrap()
 }
 
-/// The example rig's gripper, as a tree links it.
-fn real_gripper(session: &Session) -> HandClient {
-    let link = DeviceLink::connect(
+/// The example rig's gripper, as a tree links it (with an origin its host issued); the
+/// tree side must be kept alive with the client.
+fn real_gripper(session: &Session) -> (transport::TreeTransport, HandClient) {
+    let tree = transport::TreeTransport::new(
         session,
-        &RigKeys::new("example_gripper").unwrap(),
-        "gripper",
-        3,
-        Duration::from_secs(5),
-        Some(Duration::from_secs(10)),
+        "example_gripper",
+        "Bench",
+        Arc::new(AtomicBool::new(false)),
+        transport::TreeOptions {
+            connect_timeout: Duration::from_secs(5),
+            // Latency is measured here, not staleness (see `latency_link`).
+            max_age: Some(Duration::from_secs(10)),
+        },
     )
     .unwrap();
-    HandClient::new(Arc::new(link)).unwrap()
+    let hand = tree.hand("gripper").unwrap();
+    (tree, hand)
 }
 
 /// One command end to end: send a new aperture, wait for the host's ack (from which reading
@@ -556,22 +561,12 @@ fn main() {
             transport::BridgeOptions::default(),
         )
         .unwrap();
-        let l = Arc::new(
-            DeviceLink::connect(
-                &session,
-                &RigKeys::new(&rig.name).unwrap(),
-                "gripper",
-                2,
-                Duration::from_secs(5),
-                None,
-            )
-            .unwrap(),
-        );
-        let hand = HandClient::new(l).unwrap();
+        let (_tree, hand) = real_gripper(&session);
         let ack = |hand: &HandClient| {
             let start = Instant::now();
             let id = hand.move_to(targets()).unwrap();
-            assert!(matches!(hand.link().ack(id), Some(Ok(_))));
+            let verdict = hand.link().ack(id);
+            assert!(matches!(verdict, Some(Ok(_))), "{verdict:?}");
             start.elapsed()
         };
         percentiles(
@@ -589,7 +584,7 @@ fn main() {
     {
         let session = in_process();
         let bridge = real_host(&session);
-        let hand = real_gripper(&session);
+        let (_tree, hand) = real_gripper(&session);
         for k in 0..500 {
             end_to_end(&hand, k);
         }
@@ -604,7 +599,7 @@ fn main() {
     {
         let remote = Remote::start(HOST_ENV);
         let session = client_of(&remote.endpoint);
-        let hand = real_gripper(&session);
+        let (_tree, hand) = real_gripper(&session);
         for k in 0..500 {
             end_to_end(&hand, k);
         }
