@@ -54,6 +54,17 @@ fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
     }
 }
 
+/// Answers the `info` query of `info`'s device with it, as a host would.
+fn answer_info(session: &Session, info: InfoMsg) -> zenoh::query::Queryable<()> {
+    session
+        .declare_queryable(RigKeys::new(&info.rig).unwrap().info(&info.device))
+        .callback(move |q| {
+            q.reply(q.key_expr().clone(), encode(&info)).wait().unwrap();
+        })
+        .wait()
+        .unwrap()
+}
+
 /// A device served by hand, without a driver host: token, info, state publisher, and a
 /// command subscriber that rejects every command whose aperture is above 0.05.
 struct FakeDevice {
@@ -66,14 +77,7 @@ struct FakeDevice {
 impl FakeDevice {
     fn new(session: &Session, device: &str, kind: DeviceKind, max_age: Duration) -> FakeDevice {
         let keys = RigKeys::new("bench").unwrap();
-        let i = info(device, kind, max_age);
-        let info_q = session
-            .declare_queryable(keys.info(device))
-            .callback(move |q| {
-                q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
-            })
-            .wait()
-            .unwrap();
+        let info_q = answer_info(session, info(device, kind, max_age));
         let ack = session.declare_publisher(keys.ack(device)).wait().unwrap();
         let cmd = session
             .declare_subscriber(keys.cmd(device))
@@ -133,13 +137,7 @@ fn a_device_two_hosts_answer_for_is_refused_naming_both() {
             host: host.into(),
             ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
         };
-        session
-            .declare_queryable(keys.info("gripper"))
-            .callback(move |q| {
-                q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
-            })
-            .wait()
-            .unwrap()
+        answer_info(&session, i)
     };
     let first = answering("tendon (pid 1, zenoh a)");
     let _second = answering("tendon (pid 2, zenoh b)");
@@ -781,13 +779,7 @@ fn a_command_nobody_takes_is_known_to_be_lost() {
     drop((link, acking));
     // One that answers `info` but takes no command (its command subscriber is gone).
     let i = info("gripper", DeviceKind::Hand, Duration::from_millis(50));
-    let _info = session
-        .declare_queryable(keys.info("gripper"))
-        .callback(move |q| {
-            q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
-        })
-        .wait()
-        .unwrap();
+    let _info = answer_info(&session, i);
     let link = connect();
     let id = link.send(grip()).unwrap();
     assert!(link.ack(id).is_none(), "waiting, within the patience");
@@ -815,13 +807,7 @@ fn a_host_saying_it_is_simulated_does_not_turn_off_the_staleness_check() {
         simulated: true,
         ..info("gripper", DeviceKind::Hand, max_age)
     };
-    let _info = session
-        .declare_queryable(keys.info("gripper"))
-        .callback(move |q| {
-            q.reply(q.key_expr().clone(), encode(&i)).wait().unwrap();
-        })
-        .wait()
-        .unwrap();
+    let _info = answer_info(&session, i);
     let state = session
         .declare_publisher(keys.state("gripper"))
         .wait()

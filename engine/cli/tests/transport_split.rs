@@ -684,7 +684,7 @@ fn two_hosts_of_one_rig_that_meet_after_starting_leave_one_serving() {
     let (ep_late, ep_early) = (free_endpoint(), free_endpoint());
     // The early host connects to an endpoint nobody listens on yet: it sees no other host,
     // claims the rig and serves (its router keeps trying the connection).
-    let early = host_connecting(&rig, &ep_early, &ep_late);
+    let early = common::host_with(&rig, &["--listen", &ep_early, "--connect", &ep_late]);
     // The late host listens there: the two meet, and the late one's claim is the later.
     let started = Instant::now();
     let mut late = Proc(
@@ -716,22 +716,4 @@ fn two_hosts_of_one_rig_that_meet_after_starting_leave_one_serving() {
     );
     // The early host serves on.
     assert!(arm_state(&ep_early).contains("Arm"), "the early host's arm");
-}
-
-/// `tendon host RIG --listen EP --connect OTHER`, once it says it serves.
-fn host_connecting(rig: &Path, listen: &str, connect: &str) -> Proc {
-    let mut child = tendon()
-        .arg("host")
-        .arg(rig)
-        .args(["--listen", listen, "--connect", connect])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert!(line.starts_with("serving rig"), "host said: {line:?}");
-    Proc(child)
 }

@@ -94,10 +94,16 @@ pub fn free_endpoint() -> String {
 /// process tests are about the transport across processes; the staleness rule itself is
 /// tested in `engine/tests/transport.rs`.
 pub fn host_of(rig: &Path, endpoint: &str) -> Proc {
+    host_with(rig, &["--listen", endpoint, "--max-age", "0.2"])
+}
+
+/// `tendon host RIG ARGS...`, once it says it serves.
+#[allow(dead_code)]
+pub fn host_with(rig: &Path, args: &[&str]) -> Proc {
     let mut child = tendon()
         .arg("host")
         .arg(rig)
-        .args(["--listen", endpoint, "--max-age", "0.2"])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
