@@ -129,6 +129,11 @@ pub(crate) struct DeviceShared {
     sim_clock: OnceLock<Arc<AtomicU64>>,
     /// When the device was set up: the origin of its wall clock.
     born: Instant,
+    /// The sequence of the reading of the next cycle that takes the mailbox: the first
+    /// reading that reflects a command admitted now. Changed only under the envelope's lock.
+    next_take_reading: AtomicU64,
+    /// Told of every new reading (the transport's state publisher waits on it).
+    reading_signal: OnceLock<Sender<()>>,
     /// `sim_clock` when the last command was accepted (µs).
     last_command_sim: AtomicU64,
     /// A requested halt and its reason, handled before any pending command.
@@ -176,6 +181,8 @@ impl DeviceShared {
             mailbox: Mutex::new(None),
             last_command: Mutex::new(None),
             born: Instant::now(),
+            next_take_reading: AtomicU64::new(1),
+            reading_signal: OnceLock::new(),
             sim_clock: OnceLock::new(),
             last_command_sim: AtomicU64::new(0),
             halt: Mutex::new(None),
@@ -222,11 +229,12 @@ impl DeviceShared {
     /// refuses the command ([`CallFailure::Rejected`]), `on_refusal` gets the reason, on the
     /// device's thread, before the cycle's reading is published. A command superseded before
     /// it reaches the driver gets no answer.
+    /// Returns the sequence of the reading of the cycle that will take the command.
     pub fn admit(
         &self,
         command: DeviceCommand,
         on_refusal: Option<RefusalReply>,
-    ) -> Result<(), super::envelope::Violation> {
+    ) -> Result<u64, super::envelope::Violation> {
         let joints = lock(&self.latest).as_ref().and_then(|s| match &s.state {
             DeviceState::Arm(arm) => Some(arm.joints.clone()),
             DeviceState::Hand(hand) => Some(hand.joints.clone()),
@@ -239,8 +247,10 @@ impl DeviceShared {
             on_refusal,
             admitted,
         });
+        // Read under the envelope's lock, which the loop holds to take a command and set it.
+        let taken_in = self.next_take_reading.load(Ordering::SeqCst);
         drop(envelope);
-        Ok(())
+        Ok(taken_in)
     }
 
     /// The device's clock (s): simulated time for a simulated device, wall time since the
@@ -261,10 +271,13 @@ impl DeviceShared {
     /// Takes the pending halt and command for this cycle, under the envelope's lock (see
     /// [`DeviceShared::admit`]): a halt drops the command and ends any servo stream; a command
     /// taken becomes where the stream's next step starts, or ends it.
-    fn take_pending(&self) -> (Option<String>, Option<Posted>) {
+    /// `reading` is the sequence of the reading this cycle will publish: a command admitted
+    /// after this take is the next cycle's, reflected from `reading + 1` on.
+    fn take_pending(&self, reading: u64) -> (Option<String>, Option<Posted>) {
         let mut envelope = lock(&self.envelope);
         let halt = lock(&self.halt).take();
         let pending = lock(&self.mailbox).take();
+        self.next_take_reading.store(reading + 1, Ordering::SeqCst);
         match (&halt, pending) {
             (Some(_), _) => {
                 envelope.end_stream();
@@ -353,6 +366,11 @@ impl DeviceShared {
         self.wait_for("read a fresh state", || {
             self.cycles_completed.load(Ordering::SeqCst) > mark
         })
+    }
+
+    /// Sends `signal` a message after every new reading (once; later calls are ignored).
+    pub fn signal_readings(&self, signal: Sender<()>) {
+        let _ = self.reading_signal.set(signal);
     }
 
     /// Makes the watchdog count `clock`'s simulated time (µs) instead of wall time: the
@@ -529,7 +547,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     loop {
         let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
         let requests = shared.requests.load(Ordering::SeqCst);
-        let (halt, pending) = shared.take_pending();
+        let (halt, pending) = shared.take_pending(sequence + 1);
         if let Some(reason) = halt {
             // A halt overrides any pending command.
             if io.call(DriverCall::Stop, || driver.stop()).is_none() {
@@ -605,6 +623,10 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         });
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
+        if let Some(signal) = shared.reading_signal.get() {
+            // Full means a wake is already pending: one is enough.
+            let _ = signal.try_send(());
+        }
         let quiet = shared.quiet_for(started);
         command = command.after_reading(moving, quiet >= timeout);
         let holding = holds_at_rest && command == CommandPhase::Rested;

@@ -366,17 +366,19 @@ impl DriverHost {
     /// Checks `command` against the device's kind, status and safety envelope, then queues it
     /// for the device's next cycle (superseding a command still pending). Never blocks.
     pub fn send(&self, device: &str, command: DeviceCommand) -> Result<(), Rejected> {
-        self.send_then(device, command, None)
+        self.send_then(device, command, None).map(|_| ())
     }
 
     /// [`DriverHost::send`], and if the driver then refuses the command (a transient refusal,
-    /// not a fault), `on_refusal` gets its reason on the device's thread.
+    /// not a fault), `on_refusal` gets its reason on the device's thread. Returns the sequence
+    /// of the device's first reading taken after the driver got the command (unless a newer
+    /// command or a halt supersedes it first).
     pub fn send_then(
         &self,
         device: &str,
         command: DeviceCommand,
         on_refusal: Option<RefusalReply>,
-    ) -> Result<(), Rejected> {
+    ) -> Result<u64, Rejected> {
         let slot = self.slot(device).ok_or_else(|| Rejected::UnknownDevice {
             rig: self.rig.clone(),
             device: device.to_string(),
@@ -425,6 +427,14 @@ impl DriverHost {
             if slot.shared.spec.kind.takes_commands() {
                 slot.shared.request_halt(format!("halted: {reason}"));
             }
+        }
+    }
+
+    /// Sends `signal` a message after every new reading of any device, so a publisher can
+    /// wait for readings instead of polling for them.
+    pub fn signal_readings(&self, signal: crossbeam_channel::Sender<()>) {
+        for slot in &self.devices {
+            slot.shared.signal_readings(signal.clone());
         }
     }
 

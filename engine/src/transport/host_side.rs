@@ -3,9 +3,9 @@
 //! For each device of the rig, [`HostBridge`] declares
 //! - a liveliness token `tendon/<rig>/dev/<device>` (dropped when the bridge closes or the
 //!   process dies, which tells every client at once);
-//! - a publisher of [`StateMsg`] on `.../state`, fed by one thread that polls the host for
-//!   new readings (at a quarter of the fastest device period) and publishes each new reading
-//!   once, and any status change (fault, safe stop) at once;
+//! - a publisher of [`StateMsg`] on `.../state`, fed by one thread that the device loops wake
+//!   with each new reading (and that looks at least every quarter of the fastest device
+//!   period for status changes: fault, safe stop) and publishes each new reading once;
 //! - a subscriber on `.../cmd` that passes each [`CommandMsg`] to [`DriverHost::send`] — the
 //!   safety envelope and device status checks — and answers with an [`AckMsg`] on `.../ack`;
 //! - a queryable `.../info` answering [`InfoMsg`].
@@ -384,12 +384,10 @@ impl HostBridge {
                             match latch.admit(&e.rig, msg.origin) {
                                 Err(refusal) => Err(refusal),
                                 Ok(()) => h
+                                    // The reading of the cycle that takes the command: exact,
+                                    // since the device takes it under the lock it was checked
+                                    // under.
                                     .send_then(&name, msg.command, Some(on_refusal))
-                                    .map(|()| {
-                                        // The device loop may be between taking its mailbox and
-                                        // storing reading L+1: only L+2 on surely saw the command.
-                                        h.latest_state(&name).map_or(0, |s| s.sequence) + 2
-                                    })
                                     .map_err(|r| r.to_string()),
                             }
                         };
@@ -624,11 +622,13 @@ impl HostBridge {
             .map(|d| d.rate_hz)
             .fold(1.0f64, f64::max);
         let poll = Duration::from_secs_f64((0.25 / fastest).clamp(100e-6, 5e-3));
+        let (signal, readings) = crossbeam_channel::bounded(1);
+        host.signal_readings(signal);
         let s = stop.clone();
         let p = publishers.clone();
         let publisher = std::thread::Builder::new()
             .name("tendon-state-publisher".to_string())
-            .spawn(move || publish_states(p, poll, s))
+            .spawn(move || publish_states(p, poll, readings, s))
             .map_err(z)?;
         Ok(HostBridge {
             host,
@@ -751,11 +751,17 @@ impl StatePublishers {
     }
 }
 
-/// Publishes each device's new readings and status changes until `stop`.
-fn publish_states(publishers: Arc<StatePublishers>, poll: Duration, stop: Arc<AtomicBool>) {
+/// Publishes each device's new readings and status changes until `stop`: woken by every new
+/// reading, and at least every `poll` for status changes that come without one.
+fn publish_states(
+    publishers: Arc<StatePublishers>,
+    poll: Duration,
+    readings: crossbeam_channel::Receiver<()>,
+    stop: Arc<AtomicBool>,
+) {
     while !stop.load(Ordering::Acquire) {
         publishers.publish_changed();
-        std::thread::sleep(poll);
+        let _ = readings.recv_timeout(poll);
     }
 }
 
