@@ -17,8 +17,8 @@ use tendon::tree::node::{Ctx, Halt, Status};
 use tendon::tree::ports::Output;
 use tendon::tree::registry::BuildArgs;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use tendon::transport::api::{CartesianPose, JointTargets};
+use nalgebra::{Isometry3, Translation3, Vector3};
+use tendon::transport::api::JointTargets;
 use tendon::transport::{DeviceLink, messages::Health};
 
 /// Why the host brought the device to its safe state, if it did.
@@ -317,27 +317,9 @@ pub fn move_hand(a: BuildArgs) -> Result<DeviceMove, String> {
     DeviceMove::new(&a, t, Box::new(mover))
 }
 
-/// A tool pose from the arm's report: position and unit quaternion `[x, y, z, w]`.
-pub fn pose_from_api(p: &CartesianPose) -> Option<Isometry3<f64>> {
-    let [x, y, z, w] = p.orientation;
-    let q = Quaternion::new(w, x, y, z);
-    let ok = q.norm().is_finite() && q.norm() > 1e-9 && p.position.iter().all(|v| v.is_finite());
-    ok.then(|| {
-        Isometry3::from_parts(
-            Translation3::new(p.position[0], p.position[1], p.position[2]),
-            UnitQuaternion::from_quaternion(q),
-        )
-    })
-}
-
-/// A tool pose as the arm takes it.
-pub fn pose_to_api(p: &Isometry3<f64>) -> CartesianPose {
-    let q = p.rotation.coords;
-    CartesianPose {
-        position: [p.translation.x, p.translation.y, p.translation.z],
-        orientation: [q.x, q.y, q.z, q.w],
-    }
-}
+/// Tool poses between the arm's report (position and unit quaternion `[x, y, z, w]`) and
+/// nalgebra: the host's own conversions, so leaf and envelope read a pose alike.
+pub use tendon::host::kinematics::{isometry as pose_from_api, pose as pose_to_api};
 
 /// The arm's current tool pose, from its latest checked reading.
 pub fn tool_pose(client: &ArmClient) -> Result<Isometry3<f64>, String> {

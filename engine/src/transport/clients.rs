@@ -190,30 +190,17 @@ impl DeviceLink {
             device: device.to_string(),
             message: e.to_string(),
         };
-        let replies = session
-            .get(keys.info(device))
-            // Every answer, not the latest per key: two hosts answer on the same key.
-            .consolidation(zenoh::query::ConsolidationMode::None)
-            .timeout(timeout)
-            .wait()
-            .map_err(zerr)?;
-        // Every host that serves the device answers; the query ends when all have (or at the
-        // timeout). One host serves a rig, so two answers mean neither can be trusted.
-        let mut answers: Vec<InfoMsg> = Vec::new();
-        while let Ok(reply) = replies.recv() {
-            match reply.result() {
-                Ok(sample) => match decode::<InfoMsg>(&sample.payload().to_bytes()) {
-                    Ok(i) => answers.push(i),
-                    Err(e) => return Err(unreachable(format!("its info does not decode: {e}"))),
-                },
-                Err(e) => {
-                    return Err(unreachable(format!(
-                        "its info query failed: {}",
-                        e.payload().try_to_string().unwrap_or_default()
-                    )));
-                }
-            }
+        // Every host that serves the device answers, one answer each. One host serves a rig,
+        // so two answers mean neither can be trusted.
+        let asked = super::query::ask::<(), InfoMsg>(session, &keys.info(device), &(), timeout)
+            .map_err(|message| DeviceError::Transport {
+                device: device.to_string(),
+                message,
+            })?;
+        if let Some(problem) = asked.problems.first() {
+            return Err(unreachable(problem.clone()));
         }
+        let answers = asked.answers;
         let mut hosts: Vec<String> = answers.iter().map(|i| i.host.clone()).collect();
         hosts.sort();
         hosts.dedup();

@@ -31,7 +31,7 @@ use zenoh::{Session, Wait, liveliness::LivelinessToken, query::Queryable, sample
 use super::{
     host_side::identity,
     keys::RigKeys,
-    messages::{HostClaimMsg, decode, encode, unix_ns},
+    messages::{HostClaimMsg, encode, unix_ns},
 };
 
 /// How long a claiming host waits for the tokens of hosts already serving the rig.
@@ -187,11 +187,9 @@ fn host_tokens(session: &Session, keys: &RigKeys) -> Result<Vec<String>, String>
 
 /// What the host with liveliness token `token` says of its claim.
 fn ask_claim(session: &Session, token: &str) -> Option<HostClaimMsg> {
-    let replies = session
-        .get(RigKeys::host_claim(token))
-        .timeout(ANSWER)
-        .wait()
-        .ok()?;
-    let reply = replies.recv().ok()?;
-    decode(&reply.result().ok()?.payload().to_bytes()).ok()
+    super::query::ask::<(), HostClaimMsg>(session, &RigKeys::host_claim(token), &(), ANSWER)
+        .ok()?
+        .answers
+        .into_iter()
+        .next()
 }

@@ -307,14 +307,12 @@ impl Arm {
         {
             return Ok(());
         }
-        self.motion = ArmMotion::Joint(JointMotion::plan_capped(
+        self.begin(ArmMotion::Joint(JointMotion::plan_capped(
             &self.q,
             goal,
             &self.model.limits,
             caps,
-        ));
-        self.t_motion = 0.0;
-        self.fault = None;
+        )));
         Ok(())
     }
 
@@ -372,7 +370,7 @@ impl Arm {
         };
         self.cartesian_speed = v;
         self.cartesian_accel = accel;
-        self.motion = ArmMotion::Cartesian(CartesianMotion::plan_from_speed(
+        self.begin(ArmMotion::Cartesian(CartesianMotion::plan_from_speed(
             start,
             goal,
             v,
@@ -380,9 +378,7 @@ impl Arm {
             accel,
             4.0,
             start_speed,
-        ));
-        self.t_motion = 0.0;
-        self.fault = None;
+        )));
         Ok(())
     }
 
@@ -406,15 +402,20 @@ impl Arm {
     /// [`JointMotion::servo`]).
     pub fn command_servo(&mut self, goal: &[f64], period: f64) -> Result<(), KinematicsError> {
         self.model.check_joints(goal)?;
-        self.motion = ArmMotion::Joint(JointMotion::servo(
+        self.begin(ArmMotion::Joint(JointMotion::servo(
             &self.q,
             goal,
             &self.model.limits,
             period,
-        ));
+        )));
+        Ok(())
+    }
+
+    /// Starts `motion` from now, clearing the last motion's fault.
+    fn begin(&mut self, motion: ArmMotion) {
+        self.motion = motion;
         self.t_motion = 0.0;
         self.fault = None;
-        Ok(())
     }
 
     /// Stop where it is.

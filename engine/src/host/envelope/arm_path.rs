@@ -4,7 +4,7 @@
 use nalgebra::Isometry3;
 use tendon_plugin_api::CartesianPose;
 
-use super::{SafetyEnvelope, Violation, describe_box, violation};
+use super::{SafetyEnvelope, Violation, describe_box, no_reading, violation};
 use crate::host::kinematics::isometry;
 
 /// Joint-path samples are this far apart in the largest joint's change (rad).
@@ -48,11 +48,7 @@ impl SafetyEnvelope {
             return Ok(());
         };
         let Some(start) = joints.filter(|j| j.len() == goal.len()) else {
-            return violation(
-                "no reading of the arm's joints yet: a joint command's tool path starts from \
-                 them"
-                    .to_string(),
-            );
+            return no_reading("a joint command's tool path");
         };
         let largest = start
             .iter()
@@ -99,11 +95,7 @@ impl SafetyEnvelope {
             return Ok(());
         };
         let Some(q0) = joints.filter(|j| j.len() == chain.dof()) else {
-            return violation(
-                "no reading of the arm's joints yet: a Cartesian command's joint path starts \
-                 from them"
-                    .to_string(),
-            );
+            return no_reading("a Cartesian command's joint path");
         };
         let Some(goal) = isometry(pose) else {
             return violation(format!("tool target {pose:?} is not a pose"));

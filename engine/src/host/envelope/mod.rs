@@ -97,6 +97,14 @@ fn violation<T>(message: String) -> Result<T, Violation> {
     Err(Violation(message))
 }
 
+/// The refusal of a command whose `what` (its path, its step) starts from joints the device
+/// has not reported yet.
+fn no_reading<T>(what: &str) -> Result<T, Violation> {
+    violation(format!(
+        "no reading of the arm's joints yet: {what} starts from them"
+    ))
+}
+
 fn describe_box(b: &WorkspaceBox) -> String {
     format!("(min {:?}, max {:?})", b.min, b.max)
 }

@@ -17,7 +17,7 @@
 
 use tendon_plugin_api::{ArmCommand, DeviceCommand, JointStates};
 
-use super::{SafetyEnvelope, Violation, violation};
+use super::{SafetyEnvelope, Violation, no_reading, violation};
 
 /// A setpoint continues the stream when it comes within this many of the previous one's
 /// periods; later, the step is taken from the arm's reading.
@@ -152,10 +152,7 @@ impl SafetyEnvelope {
                 (&j.positions, speed, "where the arm is")
             }
             (None, _) => {
-                return violation(
-                    "no reading of the arm's joints yet: a servo stream starts from them"
-                        .to_string(),
-                );
+                return no_reading("a servo stream");
             }
         };
         let mut velocities = Vec::with_capacity(goal.len());
