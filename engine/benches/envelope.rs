@@ -54,6 +54,7 @@ fn ur5() -> SafetyEnvelope {
         rates: Rates {
             default_hz: 125.0,
             max_hz: 500.0,
+            sample_hz: None,
         },
         kinematics: Some(ArmKinematics {
             links: vec![

@@ -129,6 +129,8 @@ fn info(device: &str, kind: DeviceKind, rate_hz: f64) -> InfoMsg {
         driver: "bench".into(),
         rate_hz,
         max_age_ns: transport::default_max_age(rate_hz).as_nanos() as u64,
+        queue_depth: 1024,
+        device_lost: 0,
         command_timeout_s: 0.5,
         health: Health::Running,
         simulated: false,
@@ -165,12 +167,11 @@ fn serve_device(
 }
 
 fn hand_state(sequence: u64) -> StateMsg {
-    StateMsg {
+    StateMsg::one(
+        Health::Running,
         sequence,
-        age_ns: 0,
-        stamp_unix_ns: 0,
-        health: Health::Running,
-        state: Some(DeviceState::Hand(HandState {
+        0,
+        DeviceState::Hand(HandState {
             joints: JointStates {
                 positions: vec![0.04],
                 velocities: vec![0.0],
@@ -178,8 +179,8 @@ fn hand_state(sequence: u64) -> StateMsg {
             },
             sensors: vec![],
             moving: false,
-        })),
-    }
+        }),
+    )
 }
 
 /// The responder: on every command, publish a state carrying its sequence.
@@ -388,16 +389,9 @@ fn streams(session: &Session, stop: Arc<AtomicBool>) -> Box<dyn std::any::Any> {
                     _ => DeviceState::Tactile(TactileFrame {
                         sensor: 0,
                         cells: vec![0.25; 256],
-                        timestamp_us: sequence,
                     }),
                 };
-                let msg = StateMsg {
-                    sequence,
-                    age_ns: 0,
-                    stamp_unix_ns: 0,
-                    health: Health::Running,
-                    state: Some(state),
-                };
+                let msg = StateMsg::one(Health::Running, sequence, 0, state);
                 let _ = publisher.put(encode(&msg)).wait();
                 next += period;
                 let now = Instant::now();

@@ -14,8 +14,8 @@ use std::{
 };
 
 use tendon::host::{
-    DeviceStatus, DriverHost, HostError, PluginSearch, Rejected, Rig, SearchOrigin, WorkspaceBuild,
-    load_plugin,
+    DeviceStatus, DriverHost, HostError, PluginSearch, Rejected, Rig, SearchOrigin, StateSample,
+    WorkspaceBuild, load_plugin,
 };
 use tendon_plugin_api::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand,
@@ -506,7 +506,7 @@ fn refuses_a_driver_name_the_plugin_does_not_provide() {
     assert!(
         message.ends_with(
             "rig.ron:5:19: device `gripper`: plugin `tendon-plugin-example` has no driver \
-             `sim-grabber`; it provides: sim-gripper, sim-arm"
+             `sim-grabber`; it provides: sim-gripper, sim-arm, streaming-ft"
         ),
         "{message}"
     );
@@ -1341,4 +1341,120 @@ fn the_watchdog_leaves_a_device_alone_while_commands_keep_coming() {
     }
     assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
     assert!(hand_state(&host, "gripper").moving);
+}
+
+// ---- Samples, not latest values ---------------------------------------------------------
+
+/// A streaming-ft device entry (the example plugin's simulated 7 kHz F/T).
+fn streaming_ft(config: &str, extra: &str) -> String {
+    format!(
+        r#"        (
+            name: "ft",
+            kind: wrench,
+            plugin: "tendon-plugin-example",
+            driver: "streaming-ft",
+            rate_hz: 1000.0,
+            config: {config},
+            {extra}
+        ),"#
+    )
+}
+
+/// Takes the device's samples as a consumer does, every `every`, until `enough` have come.
+fn consume(
+    host: &DriverHost,
+    device: &str,
+    every: Duration,
+    enough: usize,
+) -> (Vec<StateSample>, u64) {
+    let (mut samples, mut missed) = (Vec::new(), 0);
+    let deadline = Instant::now() + PATIENCE;
+    while samples.len() < enough && Instant::now() < deadline {
+        std::thread::sleep(every);
+        let after = samples.last().map_or(0, |s: &StateSample| s.sequence);
+        let taken = host.samples_since(device, after).unwrap();
+        missed += taken.missed;
+        samples.extend(taken.samples);
+    }
+    (samples, missed)
+}
+
+#[test]
+fn every_sample_of_a_7_khz_sensor_read_at_1_khz_reaches_the_host_in_order() {
+    let dir = scratch("stream-7khz");
+    // A receive buffer of 10 s: this test is about the host, not about the simulated link.
+    let rig = rig(
+        &dir,
+        &streaming_ft("(sample_hz: 7000.0, buffer: 70000)", ""),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    assert_eq!(
+        host.queue_depth("ft"),
+        Some(7000),
+        "one second of the device's samples"
+    );
+    let (samples, missed) = consume(&host, "ft", Duration::from_millis(20), 3500);
+    assert_eq!(missed, 0);
+    assert!(samples.len() >= 3500, "only {} samples", samples.len());
+    let mut batches = 0;
+    for (i, sample) in samples.iter().enumerate() {
+        let n = i as u64 + 1;
+        assert_eq!((sample.sequence, sample.device_sequence), (n, n));
+        let DeviceState::Wrench(w) = &sample.state else {
+            panic!("a wrench sample")
+        };
+        assert_eq!(
+            w.force[0],
+            n as f64 * 1e-3,
+            "sample {n} is the device's sample {n}"
+        );
+        // Dated by the device's clock, one sample period apart (as the driver computes it).
+        assert_eq!(
+            sample.device_time_ns,
+            (n as f64 * (1.0 / 7000.0) * 1e9) as u64
+        );
+        if i > 0 && samples[i - 1].received != sample.received {
+            batches += 1;
+        }
+    }
+    // Read at 1 kHz, sampled at 7 kHz: the samples came in batches, several per read.
+    assert!(
+        batches < samples.len() / 2,
+        "{batches} reads for {} samples",
+        samples.len()
+    );
+    assert_eq!(host.device_lost("ft"), Some(0));
+}
+
+#[test]
+fn samples_lost_before_the_host_and_those_a_slow_consumer_misses_are_counted() {
+    let dir = scratch("stream-lossy");
+    let mut host = start(
+        &rig(
+            &dir,
+            &streaming_ft(
+                "(sample_hz: 7000.0, lose_every: 10, buffer: 70000)",
+                "queue_depth: 50,",
+            ),
+        ),
+        &search_in(&artifacts().plugins),
+    );
+    assert_eq!(host.queue_depth("ft"), Some(50), "the rig's depth");
+    assert!(eventually(PATIENCE, || {
+        host.latest_state("ft").is_some_and(|s| s.sequence > 500)
+    }));
+    host.stop_all();
+    let newest = host.latest_state("ft").unwrap();
+    // A consumer that comes back only now gets the 50 newest and is told of the rest.
+    let taken = host.samples_since("ft", 0).unwrap();
+    assert_eq!(taken.samples.len(), 50);
+    assert_eq!(taken.missed, newest.sequence - 50);
+    assert_eq!(taken.samples.last().unwrap().sequence, newest.sequence);
+    // Every tenth sample never reached the driver: the host counted each jump.
+    assert_eq!(host.device_lost("ft"), Some(newest.device_sequence / 10));
+    assert_eq!(
+        newest.sequence,
+        newest.device_sequence - newest.device_sequence / 10,
+        "the host numbers what it received, without gaps"
+    );
 }

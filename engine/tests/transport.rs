@@ -46,6 +46,8 @@ fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
         driver: "fake".into(),
         rate_hz: 100.0,
         max_age_ns: max_age.as_nanos() as u64,
+        queue_depth: 1024,
+        device_lost: 0,
         command_timeout_s: 0.5,
         health: Health::Running,
         simulated: false,
@@ -116,13 +118,7 @@ impl FakeDevice {
     }
 
     fn publish(&self, sequence: u64, age: Duration, state: DeviceState) {
-        let msg = StateMsg {
-            sequence,
-            age_ns: age.as_nanos() as u64,
-            stamp_unix_ns: 0,
-            health: Health::Running,
-            state: Some(state),
-        };
+        let msg = StateMsg::one(Health::Running, sequence, age.as_nanos() as u64, state);
         self.state.put(encode(&msg)).wait().unwrap();
     }
 }
@@ -323,42 +319,38 @@ fn echo_decodes_every_message_type_by_its_key() {
     let cases: Vec<(String, Vec<u8>, &str)> = vec![
         (
             k.state("ft"),
-            encode(&StateMsg {
-                sequence: 3,
-                age_ns: 10,
-                stamp_unix_ns: 1,
-                health: Health::Running,
-                state: Some(DeviceState::Wrench(Wrench {
+            encode(&StateMsg::one(
+                Health::Running,
+                3,
+                10,
+                DeviceState::Wrench(Wrench {
                     force: [0.0, 0.0, -9.8],
                     torque: [0.0; 3],
-                })),
-            }),
+                }),
+            )),
             "-9.8",
         ),
         (
             k.state("arm"),
-            encode(&StateMsg {
-                sequence: 1,
-                age_ns: 0,
-                stamp_unix_ns: 0,
-                health: Health::SafeStopped("watchdog".into()),
-                state: Some(DeviceState::Arm(ArmState::default())),
-            }),
+            encode(&StateMsg::one(
+                Health::SafeStopped("watchdog".into()),
+                1,
+                0,
+                DeviceState::Arm(ArmState::default()),
+            )),
             "watchdog",
         ),
         (
             k.state("skin"),
-            encode(&StateMsg {
-                sequence: 1,
-                age_ns: 0,
-                stamp_unix_ns: 0,
-                health: Health::Running,
-                state: Some(DeviceState::Tactile(TactileFrame {
+            encode(&StateMsg::one(
+                Health::Running,
+                1,
+                0,
+                DeviceState::Tactile(TactileFrame {
                     sensor: 2,
                     cells: vec![0.5],
-                    timestamp_us: 9,
-                })),
-            }),
+                }),
+            )),
             "Tactile",
         ),
         (
@@ -391,6 +383,7 @@ fn echo_decodes_every_message_type_by_its_key() {
                     rates: Rates {
                         default_hz: 100.0,
                         max_hz: 500.0,
+                        sample_hz: None,
                     },
                     kinematics: None,
                 }),
@@ -817,13 +810,12 @@ fn a_host_saying_it_is_simulated_does_not_turn_off_the_staleness_check() {
         .unwrap()
         .stepped_by(stepping.clone());
     let hand = HandClient::new(Arc::new(link)).unwrap();
-    let old = StateMsg {
-        sequence: 1,
-        age_ns: Duration::from_millis(200).as_nanos() as u64,
-        stamp_unix_ns: 0,
-        health: Health::Running,
-        state: Some(hand_state(0.03)),
-    };
+    let old = StateMsg::one(
+        Health::Running,
+        1,
+        Duration::from_millis(200).as_nanos() as u64,
+        hand_state(0.03),
+    );
     state.put(encode(&old)).wait().unwrap();
     // Nobody steps its world: a 200 ms old reading is stale, whatever the host says.
     assert!(matches!(hand.state(), Err(DeviceError::Stale { .. })));

@@ -433,8 +433,13 @@ impl ArmWatch {
             .declare_subscriber(RigKeys::new("example_gripper").unwrap().state("arm"))
             .callback(move |sample| {
                 if let Ok(msg) = decode::<StateMsg>(&sample.payload().to_bytes()) {
-                    let moving = msg.state.as_ref().is_some_and(|s| s.is_moving());
-                    *l.lock().unwrap() = Some((msg.health, moving));
+                    let mut latest = l.lock().unwrap();
+                    // A status change alone carries no sample: the arm moves as it last did.
+                    let moving = match msg.samples.last() {
+                        Some(sample) => sample.state.is_moving(),
+                        None => latest.as_ref().is_some_and(|(_, moving)| *moving),
+                    };
+                    *latest = Some((msg.health, moving));
                 }
             })
             .wait()
@@ -675,10 +680,25 @@ fn every_fault_class_reaches_its_safe_state() {
         "abandoned; halted by its emergency stop, rest confirmed",
         |m| m.contains("emergency stop: halted, and at rest"),
     ));
-    for (lie, what) in [
-        ("not_finite", "NaN position"),
-        ("wrong_joint_count", "two joints for one"),
-        ("wrong_kind", "an arm's state"),
+    for (lie, what, says) in [
+        ("not_finite", "NaN position", "rules out"),
+        ("wrong_joint_count", "two joints for one", "rules out"),
+        ("wrong_kind", "an arm's state", "of kind arm"),
+        (
+            "repeated_sequence",
+            "a sample numbered twice",
+            "once, oldest first",
+        ),
+        (
+            "time_goes_back",
+            "a sample older than the last",
+            "never goes back",
+        ),
+        (
+            "no_reading",
+            "no sample from a hand",
+            "reports its state every cycle",
+        ),
     ] {
         rows.push(driver_row(
             &format!("lying driver ({what})"),
@@ -686,7 +706,7 @@ fn every_fault_class_reaches_its_safe_state() {
             &format!("(lie: {lie})"),
             "",
             "device faulted before the reading is used",
-            |m| m.contains("returned a"),
+            move |m| m.contains(says),
         ));
     }
     rows.push(stale_data());

@@ -288,7 +288,7 @@ fn stop_halts_every_device_and_the_tree_and_echo_and_devices_show_the_rig() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("/state {\"sequence\":"), "{text}");
+    assert!(text.contains("/state {\"health\":"), "{text}");
     assert!(!text.contains("cannot decode"), "{text}");
 
     let path = temp("estop.json");

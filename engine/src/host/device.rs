@@ -1,8 +1,10 @@
-//! One device: its shared state (status, latest reading, pending command, the driver call in
-//! progress) and its I/O loop, which runs on the device's own thread.
+//! One device: its shared state (status, queue of samples, pending command, the driver call
+//! in progress) and its I/O loop, which runs on the device's own thread.
 //!
 //! The I/O loop, once per period at the rig's `rate_hz`: handle a requested halt or write the
-//! pending command (if any), read the state, run the watchdog. Halts, `Stop` commands and
+//! pending command (if any), read the samples the device took since the last cycle, run the
+//! watchdog. Every sample is checked and queued, numbered by the host without gaps (see
+//! [`super::sample_queue`]); consumers take all of them, or learn how many they missed. Halts, `Stop` commands and
 //! watchdog trips all call the driver's `stop`, its one safe-state routine. Every driver call
 //! is recorded in the shared state while it runs, so the host's supervisor can see a call that
 //! does not return (see [`super::driver_host`]). Any failure — an error the driver reports, a panic its glue caught,
@@ -26,16 +28,42 @@ use super::{
     envelope::{Admitted, SafetyEnvelope},
     loader::DriverInfo,
     rig::DeviceSpec,
+    sample_queue::{Numbered, SampleQueue, Taken},
 };
 
-/// A device's reading, as the host received it.
+/// One sample of a device, as the host received it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateSample {
     /// When the host read it from the driver.
     pub received: Instant,
-    /// Counts readings from 1, so a consumer can tell a new one from the one it saw.
+    /// The host's count of the device's samples, from 1 and without gaps: a consumer tells a
+    /// new sample from one it saw, and counts the ones it missed.
     pub sequence: u64,
+    /// When the device took it, by its own clock (ns; see `Reading::device_time_ns`).
+    pub device_time_ns: u64,
+    /// Its number in the device's own stream (see `Reading::device_sequence`).
+    pub device_sequence: u64,
+    /// The device's status word with it (0: nothing to report).
+    pub status: u32,
     pub state: DeviceState,
+}
+
+impl Numbered for StateSample {
+    fn sequence(&self) -> u64 {
+        self.sequence
+    }
+}
+
+/// How many seconds of a device's samples its queue holds unless the rig says otherwise:
+/// enough to ride out a stalled publisher or client, and little memory even for a 7 kHz F/T
+/// (7000 samples of 64 bytes).
+pub const DEFAULT_QUEUE_SPAN_S: f64 = 1.0;
+
+/// The queue depth for a device read at `rate_hz` that samples at `sample_hz` (if faster):
+/// [`DEFAULT_QUEUE_SPAN_S`] of its samples, between 64 and 65 536.
+pub fn default_queue_depth(rate_hz: f64, sample_hz: Option<f64>) -> usize {
+    let hz = sample_hz.unwrap_or(rate_hz).max(rate_hz);
+    ((hz * DEFAULT_QUEUE_SPAN_S).ceil() as usize).clamp(64, 1 << 16)
 }
 
 /// Told why the driver refused a command it was given (see [`DeviceShared::post`]).
@@ -117,7 +145,11 @@ pub(crate) struct DeviceShared {
     /// The rig's limits, narrowed to the driver's own once it has described the device.
     envelope: Mutex<SafetyEnvelope>,
     status: Mutex<DeviceStatus>,
-    latest: Mutex<Option<StateSample>>,
+    /// The newest samples, numbered by the host (see [`super::sample_queue`]).
+    samples: Mutex<SampleQueue<StateSample>>,
+    /// Samples the device numbered but its driver never delivered (jumps in the device's
+    /// sequence): lost between the device and the host.
+    device_lost: AtomicU64,
     /// The newest accepted command not yet written: commands are setpoints, a newer one
     /// supersedes a pending one.
     mailbox: Mutex<Option<Posted>>,
@@ -171,13 +203,17 @@ impl DeviceShared {
         let (wake_tx, wake_rx) = crossbeam_channel::bounded(1);
         let mut envelope = SafetyEnvelope::new(spec.limits.clone());
         envelope.set_device_period(1.0 / spec.rate_hz);
+        let depth = spec
+            .queue_depth
+            .unwrap_or_else(|| default_queue_depth(spec.rate_hz, None));
         DeviceShared {
             wake_tx,
             wake_rx,
             envelope: Mutex::new(envelope),
             spec,
             status: Mutex::new(DeviceStatus::Starting),
-            latest: Mutex::new(None),
+            samples: Mutex::new(SampleQueue::new(depth)),
+            device_lost: AtomicU64::new(0),
             mailbox: Mutex::new(None),
             last_command: Mutex::new(None),
             born: Instant::now(),
@@ -203,7 +239,22 @@ impl DeviceShared {
     }
 
     pub fn latest(&self) -> Option<StateSample> {
-        lock(&self.latest).clone()
+        lock(&self.samples).newest().cloned()
+    }
+
+    /// Every sample numbered after `after`, and how many after it the queue no longer holds.
+    pub fn samples_since(&self, after: u64) -> Taken<StateSample> {
+        lock(&self.samples).since(after)
+    }
+
+    /// How many samples the queue holds at most.
+    pub fn queue_depth(&self) -> usize {
+        lock(&self.samples).depth()
+    }
+
+    /// Samples the device numbered that never reached the host.
+    pub fn device_lost(&self) -> u64 {
+        self.device_lost.load(Ordering::SeqCst)
     }
 
     pub fn description(&self) -> Option<DeviceDescription> {
@@ -235,7 +286,7 @@ impl DeviceShared {
         command: DeviceCommand,
         on_refusal: Option<RefusalReply>,
     ) -> Result<u64, super::envelope::Violation> {
-        let joints = lock(&self.latest).as_ref().and_then(|s| match &s.state {
+        let joints = lock(&self.samples).newest().and_then(|s| match &s.state {
             DeviceState::Arm(arm) => Some(arm.joints.clone()),
             DeviceState::Hand(hand) => Some(hand.joints.clone()),
             _ => None,
@@ -526,6 +577,12 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         ));
         return io.fail_safe(driver);
     }
+    if shared.spec.queue_depth.is_none() {
+        lock(&shared.samples).set_depth(default_queue_depth(
+            shared.spec.rate_hz,
+            description.rates.sample_hz,
+        ));
+    }
     *lock(&shared.description) = Some(description.clone());
     if io.call(DriverCall::Start, || driver.start()).is_none() {
         return io.fail_safe(driver);
@@ -537,6 +594,9 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     let started = Instant::now();
     let mut next_cycle = started;
     let mut sequence = 0;
+    // The last sample's device number and time: the next must come after both.
+    let mut last_from_device: Option<(u64, u64)> = None;
+    let mut readings = Vec::new();
     // Whether the watchdog has already stopped the current motion.
     let mut tripped = false;
     // Where the last command is (the keep-alive contract in `transport/README.md`): a hand
@@ -595,32 +655,46 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 }
             }
         }
-        let Some(state) = io.call(DriverCall::Read, || driver.read()) else {
+        readings.clear();
+        if io
+            .call(DriverCall::Read, || driver.read(&mut readings))
+            .is_none()
+        {
             return io.fail_safe(driver);
+        }
+        let checked = check_readings(
+            &readings,
+            &description,
+            shared.spec.kind,
+            &mut last_from_device,
+        );
+        let lost = match checked {
+            Ok(lost) => lost,
+            Err(problem) => {
+                shared.fault(format!("driver `{}` {problem}", info.name));
+                return io.fail_safe(driver);
+            }
         };
-        if state.kind() != shared.spec.kind {
-            shared.fault(format!(
-                "driver `{}` returned a state of kind {} for a device of kind {}",
-                info.name,
-                state.kind(),
-                shared.spec.kind
-            ));
-            return io.fail_safe(driver);
+        if lost > 0 {
+            shared.device_lost.fetch_add(lost, Ordering::SeqCst);
         }
-        if let Some(problem) = super::reading::problem(&state, &description) {
-            shared.fault(format!(
-                "driver `{}` returned a reading its description rules out: {problem}",
-                info.name
-            ));
-            return io.fail_safe(driver);
+        // The newest sample says whether the device moves now (a sensor never does).
+        let moving = readings.last().is_some_and(|r| r.state.is_moving());
+        {
+            let received = Instant::now();
+            let mut queue = lock(&shared.samples);
+            for reading in readings.drain(..) {
+                sequence += 1;
+                queue.push(StateSample {
+                    received,
+                    sequence,
+                    device_time_ns: reading.device_time_ns,
+                    device_sequence: reading.device_sequence,
+                    status: reading.status,
+                    state: reading.state,
+                });
+            }
         }
-        let moving = state.is_moving();
-        sequence += 1;
-        *lock(&shared.latest) = Some(StateSample {
-            received: Instant::now(),
-            sequence,
-            state,
-        });
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
         if let Some(signal) = shared.reading_signal.get() {
@@ -674,6 +748,57 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         drop(driver);
         Ok(())
     });
+}
+
+/// Checks one cycle's `readings` against the device's description and the reading contract
+/// (see `Driver::read`): the device's kind and shape, at least one sample from a device that
+/// takes commands, device numbers that increase and device times that never go back.
+/// `last` is the previous sample's (device sequence, device time), updated. Returns how many
+/// samples the device numbered but never delivered; the error completes "driver `x` …".
+fn check_readings(
+    readings: &[tendon_plugin_api::Reading],
+    description: &DeviceDescription,
+    kind: DeviceKind,
+    last: &mut Option<(u64, u64)>,
+) -> Result<u64, String> {
+    if readings.is_empty() && kind.takes_commands() {
+        return Err(format!(
+            "returned no reading: a {kind} reports its state every cycle (the watchdog and the \
+             envelope work from it)"
+        ));
+    }
+    let mut lost = 0;
+    for reading in readings {
+        if reading.state.kind() != kind {
+            return Err(format!(
+                "returned a state of kind {} for a device of kind {kind}",
+                reading.state.kind()
+            ));
+        }
+        if let Some(problem) = super::reading::problem(&reading.state, description) {
+            return Err(format!(
+                "returned a reading its description rules out: {problem}"
+            ));
+        }
+        let (sequence, time) = (reading.device_sequence, reading.device_time_ns);
+        if let Some((last_sequence, last_time)) = *last {
+            if sequence <= last_sequence {
+                return Err(format!(
+                    "returned a sample numbered {sequence} after one numbered {last_sequence}: \
+                     a driver delivers each sample once, oldest first"
+                ));
+            }
+            if time < last_time {
+                return Err(format!(
+                    "returned a sample taken at {time} ns after one taken at {last_time} ns: a \
+                     device's clock never goes back"
+                ));
+            }
+            lost += sequence - last_sequence - 1;
+        }
+        *last = Some((sequence, time));
+    }
+    Ok(lost)
 }
 
 /// Runs driver calls on the device thread, recording them for the supervisor.

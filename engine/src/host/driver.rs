@@ -5,7 +5,7 @@
 use std::{ffi::CString, fmt};
 
 use tendon_plugin_api::{
-    ConfigError, DeviceCommand, DeviceDescription, DeviceState, DriverError,
+    ConfigError, DeviceCommand, DeviceDescription, DriverError, Reading,
     abi::{ByteBuffer, ByteSlice, CallStatus, DriverHandle},
     codec,
 };
@@ -142,9 +142,13 @@ impl DriverInstance {
         self.call_no_reject(self.info.declaration.start).map(drop)
     }
 
-    pub fn read(&mut self) -> Result<DeviceState, CallFailure> {
+    /// Appends the samples the device took since the last read to `readings`.
+    pub fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), CallFailure> {
         let bytes = self.call_no_reject(self.info.declaration.read)?;
-        codec::decode(&bytes).map_err(|e| CallFailure::Protocol(format!("undecodable state: {e}")))
+        let batch: Vec<Reading> = codec::decode(&bytes)
+            .map_err(|e| CallFailure::Protocol(format!("undecodable readings: {e}")))?;
+        readings.extend(batch);
+        Ok(())
     }
 
     /// Writes a command; [`CallFailure::Rejected`] is the one failure that leaves the device

@@ -29,6 +29,7 @@ use super::{
     hung_driver,
     loader::{DriverInfo, LoadError, Plugin, load_plugin},
     rig::Rig,
+    sample_queue::Taken,
     search::{PluginSearch, library_file_name},
     sim_control::{PluginSimulation, SimulationMix},
     workspace_build::BuildError,
@@ -441,6 +442,22 @@ impl DriverHost {
     /// The device's latest reading.
     pub fn latest_state(&self, device: &str) -> Option<StateSample> {
         self.slot(device)?.shared.latest()
+    }
+
+    /// Every sample of the device numbered after `after` (oldest first), and how many after
+    /// it its queue no longer holds (see [`super::sample_queue`]).
+    pub fn samples_since(&self, device: &str, after: u64) -> Option<Taken<StateSample>> {
+        Some(self.slot(device)?.shared.samples_since(after))
+    }
+
+    /// How many samples the device's queue holds for a consumer that has not read them.
+    pub fn queue_depth(&self, device: &str) -> Option<usize> {
+        Some(self.slot(device)?.shared.queue_depth())
+    }
+
+    /// Samples the device numbered that never reached the host (see `Reading::device_sequence`).
+    pub fn device_lost(&self, device: &str) -> Option<u64> {
+        Some(self.slot(device)?.shared.device_lost())
     }
 
     /// The device's status.

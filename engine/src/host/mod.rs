@@ -10,6 +10,7 @@
 //!   envelope's path checks.
 //! - [`reading`]: the shape and finiteness every reading must have before anyone uses it.
 //! - [`device`]: one device's I/O loop and watchdog on its own thread.
+//! - [`sample_queue`]: every sample kept for every consumer, or counted as missed.
 //! - [`hung_driver`]: halting a device whose driver call hangs, through its emergency stop.
 //! - [`driver_host`]: [`DriverHost`], the API the engine (and later the transport) uses.
 //! - [`sim_control`]: [`PluginSimulation`], a plugin's lock-step simulation control (`sim/reset`,
@@ -28,6 +29,7 @@ pub mod kinematics;
 pub mod loader;
 pub mod reading;
 pub mod rig;
+pub mod sample_queue;
 pub mod search;
 pub mod sim_control;
 pub mod workspace_build;

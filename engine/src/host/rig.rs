@@ -28,6 +28,7 @@
 //!             // and rest_timeout_s: 2.0
 //!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0),
 //!             max_age_s: 0.05,               // optional: readings older than this are never used
+//!             queue_depth: 2048,             // optional: samples held for each consumer (default 1 s of them)
 //!         ),
 //!     ],
 //! )
@@ -85,6 +86,9 @@ pub struct DeviceSpec {
     pub watchdog: WatchdogSettings,
     /// The oldest reading a leaf may use; `None`: the transport's default for the rate.
     pub max_age: Option<std::time::Duration>,
+    /// How many samples the host and each client hold for a consumer that has not read them
+    /// yet; `None`: [`DEFAULT_QUEUE_SPAN_S`](super::device::DEFAULT_QUEUE_SPAN_S) of them.
+    pub queue_depth: Option<usize>,
     /// Where the device's entry (its `name`) is in the rig file: 1-based line and column.
     pub position: (usize, usize),
 }
@@ -258,6 +262,8 @@ struct DeviceFile<'a> {
     watchdog: WatchdogSettings,
     #[serde(default)]
     max_age_s: Option<f64>,
+    #[serde(default)]
+    queue_depth: Option<usize>,
 }
 
 impl Rig {
@@ -318,6 +324,17 @@ impl Rig {
                     ));
                 }
             };
+            if let Some(depth) = device.queue_depth
+                && !(1..=MAX_QUEUE_DEPTH).contains(&depth)
+            {
+                return Err(error(
+                    Some(position),
+                    format!(
+                        "device `{}`: queue_depth must be at least 1 and at most {MAX_QUEUE_DEPTH} samples, not {depth}",
+                        device.name
+                    ),
+                ));
+            }
             let spec = DeviceSpec {
                 name: device.name,
                 kind: device.kind,
@@ -332,6 +349,7 @@ impl Rig {
                 limits: device.limits,
                 watchdog: device.watchdog,
                 max_age,
+                queue_depth: device.queue_depth,
                 position,
             };
             if !names.insert(spec.name.clone()) {
@@ -388,6 +406,10 @@ fn is_valid_name(name: &str) -> bool {
 /// The longest watchdog timeout a rig may give (an hour): a longer one is no watchdog, and
 /// the host's durations must hold it.
 const MAX_TIMEOUT_S: f64 = 3600.0;
+
+/// The largest `queue_depth` a rig may give: 16 s of a 7 kHz F/T, and at most a few hundred
+/// MB even for large tactile frames.
+pub const MAX_QUEUE_DEPTH: usize = 1 << 17;
 
 /// The largest `max_age_s` a rig may give: older data is never fit to act on.
 const MAX_AGE_LIMIT_S: f64 = 60.0;
@@ -591,6 +613,36 @@ mod tests {
         .unwrap_err();
         assert!(
             err.to_string().contains("max_age_s must be more than 0"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_device_may_set_its_queue_depth_within_bounds() {
+        let with = |depth: &str| {
+            Rig::parse(
+                &RIG.replace(
+                    "rate_hz: 100.0,",
+                    &format!("rate_hz: 100.0, queue_depth: {depth},"),
+                ),
+                "r.ron",
+            )
+        };
+        assert_eq!(with("4096").unwrap().devices()[0].queue_depth, Some(4096));
+        assert_eq!(
+            Rig::parse(RIG, "r.ron").unwrap().devices()[0].queue_depth,
+            None
+        );
+        for bad in ["0", "1000000"] {
+            let err = with(bad).unwrap_err().to_string();
+            assert!(
+                err.starts_with("r.ron:") && err.contains("queue_depth must be at least 1"),
+                "{err}"
+            );
+        }
+        let err = with("-3").unwrap_err().to_string();
+        assert!(
+            err.starts_with("r.ron:") && err.contains("queue_depth"),
             "{err}"
         );
     }

@@ -1,8 +1,11 @@
 //! Tree side: typed device clients, the only way leaves reach devices.
 //!
-//! A client keeps the device's latest reading as zenoh delivers it (a subscriber callback
-//! that decodes and stores it under a mutex), so a leaf's read never waits for the network:
-//! it locks, checks and copies. Every read is checked, in this order:
+//! A client keeps the device's recent samples as zenoh delivers them (a subscriber callback
+//! that decodes and queues them under a mutex), so a leaf's read never waits for the network:
+//! it locks, checks and copies. A leaf reads the latest sample (`state`, `reading`), or
+//! every sample since its last read from a [`Stream`] of its own: a 7 kHz F/T stream, each
+//! mouse count, each tactile pad's frame, with a count of any it missed (see
+//! [`crate::host::sample_queue`]). Every read is checked, in this order:
 //!
 //! 1. **Liveliness.** The host holds a liveliness token per device. When it goes — the host
 //!    closed, crashed or became unreachable — the client is marked lost at once (from the
@@ -44,6 +47,7 @@ use super::{
     keys::RigKeys,
     messages::{AckMsg, CommandMsg, Health, InfoMsg, StateMsg, decode, encode},
 };
+use crate::host::sample_queue::{Numbered, SampleQueue};
 
 /// Why a device read or command failed. The text is the reason its leaf fails with.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -95,6 +99,11 @@ pub enum DeviceError {
         after: Duration,
     },
     #[error(
+        "device `{device}`: its host restarted, and numbers its samples afresh; the samples in \
+         between are unknown"
+    )]
+    Restarted { device: String },
+    #[error(
         "device `{device}` of rig `{rig}` is served by more than one host ({}): a rig has one \
          host, so none is used; stop all but one",
         hosts.join("; ")
@@ -113,23 +122,101 @@ pub struct Sample<T> {
     pub read_at: Instant,
     /// Its age at the moment it was checked.
     pub age: Duration,
-    /// The host's reading counter: a leaf can tell a new reading from one it has seen.
+    /// The host's count of the device's samples: a leaf can tell a new reading from one it
+    /// has seen.
     pub sequence: u64,
+    /// When the device took it, by the device's own clock (ns, arbitrary origin): the time to
+    /// differentiate by.
+    pub device_time_ns: u64,
+    /// Its number in the device's own stream.
+    pub device_sequence: u64,
+    /// The device's status word with it (0: nothing to report; the bits are its driver's).
+    pub status: u32,
     pub value: T,
 }
+
+/// Every sample a [`Stream`] read since its last read, and how many it missed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Batch<T> {
+    /// Oldest first.
+    pub samples: Vec<Sample<T>>,
+    /// Samples numbered since the last read that are not in `samples`: dropped by a queue
+    /// that the reader fell more than its depth behind, or lost in transport.
+    pub missed: u64,
+}
+
+/// A sample as a link holds it.
+#[derive(Debug, Clone)]
+struct Received {
+    read_at: Instant,
+    sequence: u64,
+    device_time_ns: u64,
+    device_sequence: u64,
+    status: u32,
+    state: DeviceState,
+}
+
+impl Numbered for Received {
+    fn sequence(&self) -> u64 {
+        self.sequence
+    }
+}
+
+impl Received {
+    /// As a checked sample of `value`, aged now.
+    fn sample<T>(&self, value: T) -> Sample<T> {
+        Sample {
+            read_at: self.read_at,
+            age: self.read_at.elapsed(),
+            sequence: self.sequence,
+            device_time_ns: self.device_time_ns,
+            device_sequence: self.device_sequence,
+            status: self.status,
+            value,
+        }
+    }
+}
+
+/// The state type of one device kind, to read typed samples.
+pub trait StateOf: Clone {
+    const KIND: DeviceKind;
+    /// `state`'s value, if it is of this kind.
+    fn of(state: &DeviceState) -> Option<&Self>;
+}
+
+macro_rules! state_of {
+    ($($ty:ty => $variant:ident),* $(,)?) => {$(
+        impl StateOf for $ty {
+            const KIND: DeviceKind = DeviceKind::$variant;
+            fn of(state: &DeviceState) -> Option<&Self> {
+                match state {
+                    DeviceState::$variant(v) => Some(v),
+                    _ => None,
+                }
+            }
+        }
+    )*};
+}
+
+state_of!(
+    HandState => Hand,
+    ArmState => Arm,
+    Wrench => Wrench,
+    MotionCounts => Motion,
+    ProximityReading => Proximity,
+    TactileFrame => Tactile,
+);
 
 /// A command's number, to ask for its ack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct CommandId(pub u64);
 
-struct Latest {
-    read_at: Instant,
-    sequence: u64,
-    state: DeviceState,
-}
-
 struct LinkState {
-    latest: Option<Latest>,
+    /// The newest samples, by the host's numbers.
+    samples: SampleQueue<Received>,
+    /// Counts the host's restarts seen (its numbers start again): a stream of an earlier
+    /// epoch cannot know what it missed.
+    epoch: u64,
     health: Health,
     /// When the device's liveliness token went.
     lost_at: Option<Instant>,
@@ -162,7 +249,7 @@ pub struct DeviceLink {
     shared: Arc<Mutex<LinkState>>,
     cmd: Publisher<'static>,
     /// Set while this run steps the rig's simulated world in lock-step (see
-    /// [`DeviceLink::with_latest`]).
+    /// `DeviceLink::fresh_newest`).
     lock_step: Arc<AtomicBool>,
     /// How long a command may go unacknowledged before it is known to be lost.
     ack_patience: Duration,
@@ -220,8 +307,13 @@ impl DeviceLink {
             ))
         })?;
         let max_age = max_age.unwrap_or(Duration::from_nanos(info.max_age_ns));
+        let depth = match info.queue_depth {
+            0 => crate::host::device::default_queue_depth(info.rate_hz, None),
+            depth => depth as usize,
+        };
         let shared = Arc::new(Mutex::new(LinkState {
-            latest: None,
+            samples: SampleQueue::new(depth),
+            epoch: 0,
             health: info.health.clone(),
             lost_at: None,
             acks: VecDeque::with_capacity(ACKS_KEPT),
@@ -239,14 +331,25 @@ impl DeviceLink {
                         Ok(msg) => {
                             let mut st = lock(&s);
                             st.health = msg.health;
-                            if let Some(state) = msg.state {
+                            // A host numbers from 1 once in its life: a 1 after later numbers
+                            // is a restarted host, whose liveliness came back unseen.
+                            if msg.samples.first().is_some_and(|f| f.sequence == 1)
+                                && st.samples.newest_sequence() > 0
+                            {
+                                st.samples.clear();
+                                st.epoch += 1;
+                            }
+                            for sample in msg.samples {
                                 let read_at = arrived
-                                    .checked_sub(Duration::from_nanos(msg.age_ns))
+                                    .checked_sub(Duration::from_nanos(sample.age_ns))
                                     .unwrap_or(arrived);
-                                st.latest = Some(Latest {
+                                st.samples.push(Received {
                                     read_at,
-                                    sequence: msg.sequence,
-                                    state,
+                                    sequence: sample.sequence,
+                                    device_time_ns: sample.device_time_ns,
+                                    device_sequence: sample.device_sequence,
+                                    status: sample.status,
+                                    state: sample.state,
                                 });
                             }
                         }
@@ -291,7 +394,8 @@ impl DeviceLink {
                         // arrive before one is used again.
                         SampleKind::Put => {
                             if st.lost_at.take().is_some() {
-                                st.latest = None;
+                                st.samples.clear();
+                                st.epoch += 1;
                             }
                         }
                     }
@@ -377,12 +481,17 @@ impl DeviceLink {
 
     /// The latest reading's sequence (0 before the first).
     pub fn sequence(&self) -> u64 {
-        lock(&self.shared).latest.as_ref().map_or(0, |l| l.sequence)
+        lock(&self.shared).samples.newest_sequence()
     }
 
     /// True once a reading has arrived (fresh or not).
     pub fn has_reading(&self) -> bool {
-        lock(&self.shared).latest.is_some()
+        lock(&self.shared).samples.newest().is_some()
+    }
+
+    /// How many samples the link holds for a stream that has not read them.
+    pub fn queue_depth(&self) -> usize {
+        lock(&self.shared).samples.depth()
     }
 
     /// The device's status as last published.
@@ -392,13 +501,16 @@ impl DeviceLink {
 
     /// Calls `f` on the latest reading if it passes every check; never blocks on the network
     /// and allocates nothing itself.
-    pub fn with_latest<R>(
-        &self,
-        f: impl FnOnce(&DeviceState, Instant, Duration, u64) -> R,
-    ) -> Result<R, DeviceError> {
+    fn with_latest<R>(&self, f: impl FnOnce(&Received) -> R) -> Result<R, DeviceError> {
         let st = lock(&self.shared);
         self.check_health(&st)?;
-        let latest = st.latest.as_ref().ok_or_else(|| DeviceError::NoData {
+        let latest = self.fresh_newest(&st)?;
+        Ok(f(latest))
+    }
+
+    /// The newest sample, if there is one and it is not stale.
+    fn fresh_newest<'a>(&self, st: &'a LinkState) -> Result<&'a Received, DeviceError> {
+        let latest = st.samples.newest().ok_or_else(|| DeviceError::NoData {
             device: self.device.clone(),
         })?;
         let age = latest.read_at.elapsed();
@@ -415,7 +527,34 @@ impl DeviceLink {
                 max_age: self.max_age,
             });
         }
-        Ok(f(&latest.state, latest.read_at, age, latest.sequence))
+        Ok(latest)
+    }
+
+    /// The latest reading, checked, as a `T`.
+    fn typed<T: StateOf>(&self) -> Result<Sample<T>, DeviceError> {
+        self.with_latest(|received| {
+            let value = self.value_of::<T>(&received.state)?;
+            Ok(received.sample(value.clone()))
+        })?
+    }
+
+    fn value_of<'a, T: StateOf>(&self, state: &'a DeviceState) -> Result<&'a T, DeviceError> {
+        T::of(state).ok_or_else(|| DeviceError::WrongKind {
+            device: self.device.clone(),
+            expected: T::KIND,
+            found: state.kind(),
+        })
+    }
+
+    /// A stream of this device's samples from the next one on.
+    pub fn stream<T: StateOf>(self: &Arc<Self>) -> Stream<T> {
+        let st = lock(&self.shared);
+        Stream {
+            link: self.clone(),
+            after: st.samples.newest_sequence(),
+            epoch: st.epoch,
+            kind: std::marker::PhantomData,
+        }
     }
 
     /// Publishes a command; the host's verdict arrives later ([`DeviceLink::ack`]).
@@ -505,28 +644,53 @@ impl DeviceLink {
     }
 }
 
-macro_rules! typed_read {
-    ($link:expr, $variant:ident) => {
-        $link
-            .with_latest(|state, read_at, age, sequence| match state {
-                DeviceState::$variant(v) => Ok(Sample {
-                    read_at,
-                    age,
-                    sequence,
-                    value: v.clone(),
-                }),
-                other => Err(DeviceError::WrongKind {
-                    device: $link.device.clone(),
-                    expected: DeviceKind::$variant,
-                    found: other.kind(),
-                }),
-            })
-            .and_then(|r| r)
-    };
+/// Every sample of one device from when the stream was made, for a reader that must not miss
+/// one: each read returns every sample since the previous read, and counts the ones it
+/// missed. Each reader holds its own stream, so readers of one device do not take each
+/// other's samples.
+pub struct Stream<T> {
+    link: Arc<DeviceLink>,
+    /// The number of the last sample read.
+    after: u64,
+    /// The link's epoch when it was read (see `LinkState::epoch`).
+    epoch: u64,
+    kind: std::marker::PhantomData<fn() -> T>,
+}
+
+impl<T: StateOf> Stream<T> {
+    /// Every sample since the last read (none is an answer too), checked like a read: the
+    /// device is live and healthy, and its newest sample is fresh, or the read fails. After
+    /// the host restarted, one read fails with [`DeviceError::Restarted`] and the stream
+    /// goes on from the new host's first sample.
+    pub fn next_batch(&mut self) -> Result<Batch<T>, DeviceError> {
+        let link = &self.link;
+        let st = lock(&link.shared);
+        link.check_health(&st)?;
+        if st.epoch != self.epoch {
+            self.epoch = st.epoch;
+            self.after = 0;
+            return Err(DeviceError::Restarted {
+                device: link.device.clone(),
+            });
+        }
+        link.fresh_newest(&st)?;
+        let taken = st.samples.since(self.after);
+        let newest = st.samples.newest_sequence();
+        drop(st);
+        let mut samples = Vec::with_capacity(taken.samples.len());
+        for received in &taken.samples {
+            samples.push(received.sample(link.value_of::<T>(&received.state)?.clone()));
+        }
+        self.after = newest;
+        Ok(Batch {
+            samples,
+            missed: taken.missed,
+        })
+    }
 }
 
 macro_rules! client {
-    ($(#[$doc:meta])* $name:ident, $kind:ident) => {
+    ($(#[$doc:meta])* $name:ident, $kind:ident, $state:ty) => {
         $(#[$doc])*
         #[derive(Clone)]
         pub struct $name {
@@ -554,6 +718,11 @@ macro_rules! client {
             pub fn device(&self) -> &str {
                 &self.link.device
             }
+
+            /// A stream of every sample from the next one on (see [`Stream`]).
+            pub fn stream(&self) -> Stream<$state> {
+                self.link.stream()
+            }
         }
     };
 }
@@ -561,38 +730,45 @@ macro_rules! client {
 client!(
     /// A hand (gripper): joint state and sensors; joint-target and stop commands.
     HandClient,
-    Hand
+    Hand,
+    HandState
 );
 client!(
     /// An arm: joint and tool state; joint, Cartesian and stop commands.
     ArmClient,
-    Arm
+    Arm,
+    ArmState
 );
 client!(
     /// A force/torque sensor.
     WrenchClient,
+    Wrench,
     Wrench
 );
 client!(
     /// A motion (optical mouse) sensor.
     MotionClient,
-    Motion
+    Motion,
+    MotionCounts
 );
 client!(
     /// Proximity sensors.
     ProximityClient,
-    Proximity
+    Proximity,
+    ProximityReading
 );
 client!(
-    /// A tactile array (the latest frame, of whichever sensor sent it last).
+    /// A tactile array: the latest frame (of whichever pad sent it last), or, from a
+    /// [`Stream`], every pad's frames.
     TactileClient,
-    Tactile
+    Tactile,
+    TactileFrame
 );
 
 impl HandClient {
     /// The latest checked reading.
     pub fn state(&self) -> Result<Sample<HandState>, DeviceError> {
-        typed_read!(self.link, Hand)
+        self.link.typed()
     }
     /// Moves the joints to `targets` (checked by the host's safety envelope).
     pub fn move_to(&self, targets: JointTargets) -> Result<CommandId, DeviceError> {
@@ -607,7 +783,7 @@ impl HandClient {
 
 impl ArmClient {
     pub fn state(&self) -> Result<Sample<ArmState>, DeviceError> {
-        typed_read!(self.link, Arm)
+        self.link.typed()
     }
     /// Moves the joints to `positions` at most at `velocities` (rad/s) and `accelerations`
     /// (rad/s²).
@@ -660,24 +836,24 @@ impl ArmClient {
 
 impl WrenchClient {
     pub fn reading(&self) -> Result<Sample<Wrench>, DeviceError> {
-        typed_read!(self.link, Wrench)
+        self.link.typed()
     }
 }
 
 impl MotionClient {
     pub fn reading(&self) -> Result<Sample<MotionCounts>, DeviceError> {
-        typed_read!(self.link, Motion)
+        self.link.typed()
     }
 }
 
 impl ProximityClient {
     pub fn reading(&self) -> Result<Sample<ProximityReading>, DeviceError> {
-        typed_read!(self.link, Proximity)
+        self.link.typed()
     }
 }
 
 impl TactileClient {
     pub fn reading(&self) -> Result<Sample<TactileFrame>, DeviceError> {
-        typed_read!(self.link, Tactile)
+        self.link.typed()
     }
 }

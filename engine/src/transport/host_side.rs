@@ -5,7 +5,9 @@
 //!   process dies, which tells every client at once);
 //! - a publisher of [`StateMsg`] on `.../state`, fed by one thread that the device loops wake
 //!   with each new reading (and that looks at least every quarter of the fastest device
-//!   period for status changes: fault, safe stop) and publishes each new reading once;
+//!   period for status changes: fault, safe stop). Each message carries every sample since
+//!   the previous one, from the device's queue, so every sample is published once; one that
+//!   the queue dropped first leaves a gap in the numbers, which clients count;
 //! - a subscriber on `.../cmd` that passes each [`CommandMsg`] to [`DriverHost::send`] — the
 //!   safety envelope and device status checks — and answers with an [`AckMsg`] on `.../ack`;
 //! - a queryable `.../info` answering [`InfoMsg`].
@@ -42,11 +44,13 @@ use super::{
     keys::{RigKeys, check_name},
     messages::{
         AckMsg, CommandMsg, EstopAckMsg, EstopMsg, EstopStateMsg, Health, InfoMsg, ResetAckMsg,
-        ResetMsg, SessionGrantMsg, SessionMsg, SimMsg, SimReplyMsg, SimTruthMsg, StateMsg, decode,
-        encode, unix_ns,
+        ResetMsg, SampleMsg, SessionGrantMsg, SessionMsg, SimMsg, SimReplyMsg, SimTruthMsg,
+        StateMsg, decode, encode, unix_ns,
     },
 };
-use crate::host::{DeviceSpec, DeviceStatus, DriverHost, Rig, device::RefusalReply};
+use crate::host::{
+    DeviceSpec, DeviceStatus, DriverHost, Rig, device::RefusalReply, sample_queue::Taken,
+};
 
 /// Why the bridge could not start.
 #[derive(Debug, thiserror::Error)]
@@ -282,6 +286,8 @@ fn info_of(
         driver: spec.driver.clone(),
         rate_hz: spec.rate_hz,
         max_age_ns: max_age.as_nanos() as u64,
+        queue_depth: host.queue_depth(&spec.name).unwrap_or(0) as u64,
+        device_lost: host.device_lost(&spec.name).unwrap_or(0),
         command_timeout_s: spec.watchdog.command_timeout_s,
         health: host
             .status(&spec.name)
@@ -332,7 +338,10 @@ impl HostBridge {
             let state = session
                 .declare_publisher(keys.state(&device))
                 .express(true)
-                .congestion_control(CongestionControl::Drop)
+                // Blocks rather than drops when a subscriber's link is congested: the device's
+                // queue holds its samples meanwhile (its stated depth), so none is lost up to
+                // it, and a client counts any beyond it as missed.
+                .congestion_control(CongestionControl::Block)
                 .wait()
                 .map_err(z)?;
             state_publishers.push((device.clone(), state));
@@ -434,7 +443,11 @@ impl HostBridge {
 
         let publishers = Arc::new(StatePublishers {
             host: host.clone(),
-            last: Mutex::new(vec![(0, None); state_publishers.len()]),
+            last: Mutex::new(
+                (0..state_publishers.len())
+                    .map(|_| Published::default())
+                    .collect(),
+            ),
             list: state_publishers,
         });
         // The e-stop: a put (anyone may publish one) or a query, answered with the ack.
@@ -708,44 +721,82 @@ fn serve_sim_request(
 struct StatePublishers {
     host: Arc<DriverHost>,
     list: Vec<(String, Publisher<'static>)>,
-    last: Mutex<Vec<(u64, Option<Health>)>>,
+    last: Mutex<Vec<Published>>,
+}
+
+/// What a device's publisher last published.
+#[derive(Default)]
+struct Published {
+    /// The newest sample's number (0: none yet).
+    sequence: u64,
+    health: Option<Health>,
+    /// Samples the host's queue dropped before they were published, so far.
+    dropped: u64,
 }
 
 impl StatePublishers {
-    /// Publishes each device whose reading or status changed; returns every device's reading
-    /// sequence as published.
+    /// Publishes, for each device, the samples since its last message and its status, if
+    /// either is new; returns every device's newest sample number as published.
     fn publish_changed(&self) -> Vec<(String, u64)> {
         let mut last = self.last.lock().unwrap_or_else(|p| p.into_inner());
         let mut sequences = Vec::with_capacity(self.list.len());
         for ((device, publisher), last) in self.list.iter().zip(last.iter_mut()) {
-            // The reading first, then the status: a status read after a reading is at least as
+            // The samples first, then the status: a status read after a sample is at least as
             // new as it (a reading taken after a command's write never shows the safe stop the
             // command ended).
-            let sample = self.host.latest_state(device);
+            let taken = self
+                .host
+                .samples_since(device, last.sequence)
+                .unwrap_or(Taken {
+                    samples: Vec::new(),
+                    missed: 0,
+                });
             let health = self
                 .host
                 .status(device)
                 .map(|s| Health::from(&s))
                 .unwrap_or(Health::Stopped);
-            let sequence = sample.as_ref().map_or(0, |s| s.sequence);
+            let sequence = taken.samples.last().map_or(last.sequence, |s| s.sequence);
             sequences.push((device.clone(), sequence));
-            if sequence == last.0 && last.1.as_ref() == Some(&health) {
+            if taken.samples.is_empty() && last.health.as_ref() == Some(&health) {
                 continue;
             }
-            let age = sample
-                .as_ref()
-                .map_or(Duration::ZERO, |s| s.received.elapsed());
+            if taken.missed > 0 {
+                last.dropped += taken.missed;
+                tracing::warn!(
+                    %device,
+                    missed = taken.missed,
+                    dropped = last.dropped,
+                    "the state publisher fell more than the queue depth behind; clients count \
+                     the gap"
+                );
+            }
+            let now_unix = unix_ns();
+            let samples = taken
+                .samples
+                .into_iter()
+                .map(|s| {
+                    let age = s.received.elapsed().as_nanos() as u64;
+                    SampleMsg {
+                        sequence: s.sequence,
+                        age_ns: age,
+                        stamp_unix_ns: now_unix.saturating_sub(age),
+                        device_time_ns: s.device_time_ns,
+                        device_sequence: s.device_sequence,
+                        status: s.status,
+                        state: s.state,
+                    }
+                })
+                .collect();
             let msg = StateMsg {
-                sequence,
-                age_ns: age.as_nanos() as u64,
-                stamp_unix_ns: unix_ns().saturating_sub(age.as_nanos() as u64),
                 health: health.clone(),
-                state: sample.map(|s| s.state),
+                samples,
             };
             if let Err(e) = publisher.put(encode(&msg)).wait() {
                 tracing::warn!(%device, "cannot publish the state: {e}");
             }
-            *last = (sequence, Some(health));
+            last.sequence = sequence;
+            last.health = Some(health);
         }
         sequences
     }

@@ -45,20 +45,60 @@ impl std::fmt::Display for Health {
     }
 }
 
-/// `tendon/<rig>/dev/<device>/state`: the device's latest reading and status. Published by
-/// the host when the device produces a new reading or its status changes.
+/// `tendon/<rig>/dev/<device>/state`: the device's samples since the previous message, and
+/// its status. Published by the host when the device produces new samples or its status
+/// changes (a status change alone comes with no samples).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StateMsg {
-    /// The host's reading counter (from 1); 0 before the first reading.
-    pub sequence: u64,
-    /// How old the reading was when the host published it (ns). A receiver dates the
-    /// reading as `arrival - age_ns`: no clock synchronisation is needed across machines,
-    /// and the time in flight is not counted (µs on one machine).
-    pub age_ns: u64,
-    /// Wall-clock time of the reading (ns since the Unix epoch), for people and logs only.
-    pub stamp_unix_ns: u64,
     pub health: Health,
-    pub state: Option<DeviceState>,
+    /// Oldest first, numbered by the host without gaps: a gap between two messages is
+    /// samples the host's queue dropped before it could publish them, or messages the
+    /// transport lost, and clients count it.
+    pub samples: Vec<SampleMsg>,
+}
+
+impl StateMsg {
+    /// A message of one sample, `sequence` both by the host and by the device, `age_ns` old,
+    /// taken at device time 0 (for tests and tools that publish like a host).
+    pub fn one(health: Health, sequence: u64, age_ns: u64, state: DeviceState) -> StateMsg {
+        StateMsg {
+            health,
+            samples: vec![SampleMsg {
+                sequence,
+                age_ns,
+                stamp_unix_ns: 0,
+                device_time_ns: 0,
+                device_sequence: sequence,
+                status: 0,
+                state,
+            }],
+        }
+    }
+
+    /// The newest sample's number, if the message carries any.
+    pub fn newest_sequence(&self) -> Option<u64> {
+        self.samples.last().map(|s| s.sequence)
+    }
+}
+
+/// One sample of a device as it travels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleMsg {
+    /// The host's count of the device's samples (from 1).
+    pub sequence: u64,
+    /// How old the sample was when the host published it (ns). A receiver dates it as
+    /// `arrival - age_ns`: no clock synchronisation is needed across machines, and the time
+    /// in flight is not counted (µs on one machine).
+    pub age_ns: u64,
+    /// Wall-clock time the host received it (ns since the Unix epoch), for people and logs.
+    pub stamp_unix_ns: u64,
+    /// When the device took it, by the device's own clock (ns, arbitrary origin).
+    pub device_time_ns: u64,
+    /// Its number in the device's own stream.
+    pub device_sequence: u64,
+    /// The device's status word with it (0: nothing to report).
+    pub status: u32,
+    pub state: DeviceState,
 }
 
 /// The request of the `tendon/<rig>/session` queryable: a run asks the rig's host for the
@@ -126,6 +166,11 @@ pub struct InfoMsg {
     pub rate_hz: f64,
     /// A reading older than this is refused by every client (ns).
     pub max_age_ns: u64,
+    /// How many samples the host holds for its publisher, and each client for its readers:
+    /// a reader that falls further behind is told how many it missed.
+    pub queue_depth: u64,
+    /// Samples the device numbered that never reached the host, so far.
+    pub device_lost: u64,
     /// The host's watchdog: a moving device with no command for this long is stopped (s).
     pub command_timeout_s: f64,
     pub health: Health,

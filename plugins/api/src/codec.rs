@@ -10,7 +10,9 @@ use serde::{Serialize, de::DeserializeOwned};
 
 /// Version of the byte layout written by [`encode`]; the first byte of every encoded value.
 /// 2: arm commands state accelerations and servo setpoints; `InfoMsg` names its host.
-pub const CODEC_VERSION: u8 = 2;
+/// 3: drivers deliver every sample as a `Reading` (device time, sequence, status), and state
+/// messages carry batches of them.
+pub const CODEC_VERSION: u8 = 3;
 
 /// Why bytes could not be encoded or decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

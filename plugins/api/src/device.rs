@@ -228,6 +228,10 @@ pub struct Rates {
     pub default_hz: f64,
     /// The fastest rate the device supports (Hz).
     pub max_hz: f64,
+    /// How often the device itself takes samples when it streams faster than it is read (a
+    /// Net F/T's RDT at up to 7 kHz, read at 1 kHz in batches); `None`: one sample per read.
+    /// The host sizes its sample queue from it.
+    pub sample_hz: Option<f64>,
 }
 
 #[cfg(test)]

@@ -5,12 +5,12 @@ use std::{ffi::CStr, sync::Arc};
 
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 
-use crate::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
+use crate::{DeviceCommand, DeviceDescription, DeviceKind, Reading};
 
 /// A device driver.
 ///
 /// Lifecycle, as the tendon driver host runs it, all calls on the device's own I/O thread:
-/// `open(config)` → `start()` → (`write(cmd)`* `read()`)* at the rig's rate → `stop()` →
+/// `open(config)` → `start()` → (`write(cmd)`* `read(readings)`)* at the rig's rate → `stop()` →
 /// drop. `stop()` is also how the host brings the device to its safe state (watchdog, fault,
 /// halt): it must be idempotent, and reads and writes may follow it. Every command a driver
 /// receives has already passed the rig's safety envelope.
@@ -42,8 +42,14 @@ pub trait Driver: Send + Sized + 'static {
     fn open(config: Self::Config) -> Result<Self, DriverError>;
     /// Starts I/O: enables the device so that reads return fresh data.
     fn start(&mut self) -> Result<(), DriverError>;
-    /// Returns the device's current state. Called once per cycle at the rig's rate.
-    fn read(&mut self) -> Result<DeviceState, DriverError>;
+    /// Appends to `readings` (empty on entry) every sample the device took since the
+    /// previous call, oldest first, each exactly once. Called once per cycle at the rig's
+    /// rate. A hand or an arm delivers at least one, its state now: the host's watchdog and
+    /// envelope work from it. A sensor that streams faster than it is read delivers the whole
+    /// batch (a 7 kHz F/T read at 1 kHz: about seven), and none when nothing new came (never
+    /// repeat a sample to fill a cycle). The host refuses, by faulting the device, a reading
+    /// whose device sequence does not increase or whose device time goes back.
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError>;
     /// Executes a command that has passed the safety envelope. `Stop` commands do not come
     /// here: the host calls [`Driver::stop`] for them. An arm driver passes on the speed and
     /// acceleration each command states (the envelope checked those, not the controller's

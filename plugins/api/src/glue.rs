@@ -245,7 +245,10 @@ pub unsafe extern "C" fn start<D: Driver>(
 /// As [`start`].
 pub unsafe extern "C" fn read<D: Driver>(driver: DriverHandle, out: *mut ByteBuffer) -> CallStatus {
     with_driver::<D>(driver, out, |d| {
-        d.read().map(|state| encoded(&state)).map_err(driver_error)
+        let mut readings = Vec::new();
+        d.read(&mut readings)
+            .map(|()| encoded(&readings))
+            .map_err(driver_error)
     })
 }
 

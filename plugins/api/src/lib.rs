@@ -56,6 +56,7 @@ pub use device::{
 pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, HandCommand, HandState,
-    JointStates, JointTargets, MotionCounts, ProximityReading, SensorArray, TactileFrame, Wrench,
+    JointStates, JointTargets, MotionCounts, ProximityReading, Reading, ReadingCounter,
+    SensorArray, TactileFrame, Wrench,
 };
 pub use simulation::Simulation;

@@ -1,6 +1,6 @@
 //! # tendon-plugin-example
 //!
-//! A complete tendon driver plugin for a vendor to copy: two simulated devices behind the
+//! A complete tendon driver plugin for a vendor to copy: three simulated devices behind the
 //! [`Driver`](tendon_plugin_api::Driver) trait, exported with one
 //! [`export_plugin!`](tendon_plugin_api::export_plugin) call.
 //!
@@ -8,20 +8,25 @@
 //!   and a force sensor per finger pad, optionally closing on a simulated object.
 //! - [`SimArm`] (`"sim-arm"`, an arm): joints that move toward their targets and a tool point
 //!   that moves in straight lines — a toy without kinematics, enough to exercise the host.
+//! - [`StreamingFt`] (`"streaming-ft"`, a wrench sensor): samples at its own rate (7 kHz, like
+//!   a Net F/T's RDT stream), faster than the host reads it, so each read delivers a batch;
+//!   optionally lossy, to show how lost samples are counted.
 //!
 //! A real driver replaces the simulated motion with its device's wire protocol, keeping the
-//! same shape: parse the config, connect in `open`, enable in `start`, exchange one frame per
-//! `read`/`write`, halt in `stop`.
+//! same shape: parse the config, connect in `open`, enable in `start`, exchange frames in
+//! `read`/`write` (every sample since the last read, each numbered and dated), halt in `stop`.
 
 mod sim_arm;
 mod sim_gripper;
+mod streaming_ft;
 
 pub use sim_arm::{SimArm, SimArmConfig};
 pub use sim_gripper::{SimGripper, SimGripperConfig};
+pub use streaming_ft::{StreamingFt, StreamingFtConfig, streamed_wrench};
 
 tendon_plugin_api::export_plugin! {
     name: "tendon-plugin-example",
-    drivers: [SimGripper, SimArm],
+    drivers: [SimGripper, SimArm, StreamingFt],
 }
 
 /// Moves `position` toward `target` by at most `speed * dt`; returns the new position.

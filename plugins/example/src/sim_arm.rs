@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde::Deserialize;
 use tendon_plugin_api::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DeviceState,
-    Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates,
+    Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates, Reading, ReadingCounter,
 };
 
 use crate::{ARRIVED, step_toward};
@@ -30,6 +30,9 @@ pub struct SimArm {
     tool_target: [f64; 3],
     tool_speed: f64,
     last_read: Instant,
+    /// This device has no sample counter or clock of its own: the driver numbers and dates
+    /// its samples.
+    samples: ReadingCounter,
 }
 
 /// Joint range of the simulated arm (rad).
@@ -59,6 +62,7 @@ impl Driver for SimArm {
             tool_target: config.tool_start_m,
             tool_speed: 0.0,
             last_read: Instant::now(),
+            samples: ReadingCounter::default(),
         })
     }
 
@@ -67,7 +71,7 @@ impl Driver for SimArm {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         let now = Instant::now();
         let dt = now.duration_since(self.last_read).as_secs_f64();
         self.last_read = now;
@@ -101,7 +105,7 @@ impl Driver for SimArm {
             .iter()
             .zip(&self.targets)
             .any(|(p, t)| (p - t).abs() > ARRIVED);
-        Ok(DeviceState::Arm(ArmState {
+        let state = DeviceState::Arm(ArmState {
             joints: JointStates {
                 positions: self.positions.clone(),
                 velocities,
@@ -109,7 +113,9 @@ impl Driver for SimArm {
             },
             tool: Some(self.tool),
             moving: joints_moving || distance - step > ARRIVED,
-        }))
+        });
+        readings.push(self.samples.now(state));
+        Ok(())
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
@@ -194,6 +200,7 @@ impl Driver for SimArm {
             rates: Rates {
                 default_hz: 125.0,
                 max_hz: 500.0,
+                sample_hz: None,
             },
             kinematics: None,
         }

@@ -6,7 +6,7 @@ use serde::Deserialize;
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
     EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
-    SensorArray, SensorLayout,
+    Reading, ReadingCounter, SensorArray, SensorLayout,
 };
 
 use crate::{ARRIVED, step_toward};
@@ -34,6 +34,9 @@ pub struct SimGripper {
     speed: f64,
     grip_force: f64,
     last_read: Instant,
+    /// This device has no sample counter or clock of its own: the driver numbers and dates
+    /// its samples.
+    samples: ReadingCounter,
     started: bool,
 }
 
@@ -68,6 +71,7 @@ impl Driver for SimGripper {
             speed: 0.0,
             grip_force: 0.0,
             last_read: Instant::now(),
+            samples: ReadingCounter::default(),
             started: false,
             config,
         })
@@ -79,7 +83,7 @@ impl Driver for SimGripper {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         if !self.started {
             return Err(DriverError::new("read before start"));
         }
@@ -98,7 +102,7 @@ impl Driver for SimGripper {
         };
         let moving = (self.aperture - target).abs() > ARRIVED;
         let force = self.pad_force();
-        Ok(DeviceState::Hand(HandState {
+        let state = DeviceState::Hand(HandState {
             joints: JointStates {
                 positions: vec![self.aperture],
                 velocities: vec![velocity],
@@ -115,7 +119,9 @@ impl Driver for SimGripper {
                 },
             ],
             moving,
-        }))
+        });
+        readings.push(self.samples.now(state));
+        Ok(())
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
@@ -188,6 +194,7 @@ impl Driver for SimGripper {
             rates: Rates {
                 default_hz: 100.0,
                 max_hz: 1000.0,
+                sample_hz: None,
             },
             kinematics: None,
         }
@@ -220,8 +227,12 @@ mod tests {
         gripper.write(&command).unwrap();
     }
 
-    fn hand(state: DeviceState) -> HandState {
-        match state {
+    /// The one sample a read delivers, as a hand's state.
+    fn read_hand(gripper: &mut SimGripper) -> HandState {
+        let mut readings = Vec::new();
+        gripper.read(&mut readings).unwrap();
+        assert_eq!(readings.len(), 1, "one sample per read");
+        match readings.pop().unwrap().state {
             DeviceState::Hand(hand) => hand,
             other => panic!("not a hand state: {other:?}"),
         }
@@ -232,7 +243,7 @@ mod tests {
         let mut gripper = gripper(Some(0.03));
         close(&mut gripper, 25.0);
         std::thread::sleep(std::time::Duration::from_millis(5));
-        let state = hand(gripper.read().unwrap());
+        let state = read_hand(&mut gripper);
         assert!((state.joints.positions[0] - 0.03).abs() < 1e-9);
         assert_eq!(state.joints.efforts[0], 25.0);
         assert!(!state.moving);
@@ -243,7 +254,7 @@ mod tests {
         let mut gripper = gripper(None);
         close(&mut gripper, 10.0);
         gripper.stop().unwrap();
-        let state = hand(gripper.read().unwrap());
+        let state = read_hand(&mut gripper);
         assert!(!state.moving);
         assert_eq!(state.joints.positions[0], 0.08);
     }

@@ -23,9 +23,11 @@
 //! nobody commanding it, and it does so after a stop too (as a driver that ignores its stop
 //! would), so the watchdog's tests can tell a held grasp from a motion after a stop.
 //!
-//! And `lying-hand` (config `(lie: wrong_kind | wrong_joint_count | not_finite)`), healthy
-//! until its first command, then reporting readings its description rules out: an arm's
-//! state, two joints for its one, or a NaN position.
+//! And `lying-hand` (config `(lie: wrong_kind | wrong_joint_count | not_finite |
+//! repeated_sequence | time_goes_back | no_reading)`), healthy until its first command, then
+//! reporting readings its description or the reading contract rules out: an arm's state, two
+//! joints for its one, a NaN position, a sample numbered like the one before, a sample older
+//! than the one before, or no sample at all (a hand reports its state every cycle).
 //!
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
@@ -39,7 +41,7 @@ use std::{
 use serde::Deserialize;
 use tendon_plugin_api::{
     DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError, EffortUnit,
-    EmergencyStop, HandState, JointDescription, JointStates, Rates,
+    EmergencyStop, HandState, JointDescription, JointStates, Rates, Reading, ReadingCounter,
 };
 
 /// Config of every faulty driver.
@@ -119,6 +121,7 @@ pub trait Misbehaviour {
 
 /// A one-joint hand that misbehaves as `M` says, in the call its config names.
 pub struct FaultyHand<M> {
+    stamps: ReadingCounter,
     reads_left: u32,
     misbehave_in: Call,
     emergency: Emergency,
@@ -154,6 +157,7 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
 
     fn open(config: FaultyConfig) -> Result<Self, DriverError> {
         let hand = FaultyHand {
+            stamps: ReadingCounter::default(),
             reads_left: config.healthy_reads,
             misbehave_in: config.misbehave_in,
             emergency: config.emergency,
@@ -167,12 +171,13 @@ impl<M: Misbehaviour + 'static> Driver for FaultyHand<M> {
         self.check(Call::Start)
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         if self.reads_left == 0 {
             self.check(Call::Read)?;
         }
         self.reads_left = self.reads_left.saturating_sub(1);
-        Ok(healthy_state())
+        readings.push(self.stamps.now(healthy_state()));
+        Ok(())
     }
 
     fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {
@@ -216,6 +221,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
         rates: Rates {
             default_hz: 100.0,
             max_hz: 1000.0,
+            sample_hz: None,
         },
         kinematics: None,
     }
@@ -271,6 +277,7 @@ pub struct SlippingHand {
     config: SlipConfig,
     /// Reads since the last command or stop; `None` before the first.
     reads: Option<u32>,
+    stamps: ReadingCounter,
 }
 
 impl Driver for SlippingHand {
@@ -284,6 +291,7 @@ impl Driver for SlippingHand {
         Ok(SlippingHand {
             config,
             reads: None,
+            stamps: ReadingCounter::default(),
         })
     }
 
@@ -291,7 +299,7 @@ impl Driver for SlippingHand {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         let c = &self.config;
         let moving = match self.reads {
             None => false,
@@ -306,7 +314,8 @@ impl Driver for SlippingHand {
             unreachable!("healthy_state is a hand's")
         };
         state.moving = moving;
-        Ok(DeviceState::Hand(state))
+        readings.push(self.stamps.now(DeviceState::Hand(state)));
+        Ok(())
     }
 
     fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {
@@ -338,24 +347,29 @@ pub enum Lie {
     WrongKind,
     WrongJointCount,
     NotFinite,
+    RepeatedSequence,
+    TimeGoesBack,
+    NoReading,
 }
 
 /// A hand whose readings lie after its first command (see the crate docs).
 pub struct LyingHand {
     lie: Lie,
     commanded: bool,
+    stamps: ReadingCounter,
 }
 
 impl Driver for LyingHand {
     const NAME: &'static CStr = c"lying-hand";
     const KIND: DeviceKind = DeviceKind::Hand;
-    const CONFIG_SCHEMA: &'static CStr = c"(lie: wrong_kind | wrong_joint_count | not_finite)";
+    const CONFIG_SCHEMA: &'static CStr = c"(lie: wrong_kind | wrong_joint_count | not_finite | repeated_sequence | time_goes_back | no_reading)";
     type Config = LieConfig;
 
     fn open(config: LieConfig) -> Result<Self, DriverError> {
         Ok(LyingHand {
             lie: config.lie,
             commanded: false,
+            stamps: ReadingCounter::default(),
         })
     }
 
@@ -363,28 +377,50 @@ impl Driver for LyingHand {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         let DeviceState::Hand(mut hand) = healthy_state() else {
             unreachable!("healthy_state is a hand's")
         };
+        let honest = self.stamps.now(DeviceState::Hand(hand.clone()));
         if !self.commanded {
-            return Ok(DeviceState::Hand(hand));
+            readings.push(honest);
+            return Ok(());
         }
-        Ok(match self.lie {
-            Lie::WrongKind => DeviceState::Arm(tendon_plugin_api::ArmState {
-                joints: hand.joints,
-                tool: None,
-                moving: false,
-            }),
+        let lie = match self.lie {
+            Lie::WrongKind => Reading {
+                state: DeviceState::Arm(tendon_plugin_api::ArmState {
+                    joints: hand.joints,
+                    tool: None,
+                    moving: false,
+                }),
+                ..honest
+            },
             Lie::WrongJointCount => {
                 hand.joints.positions.push(0.0);
-                DeviceState::Hand(hand)
+                Reading {
+                    state: DeviceState::Hand(hand),
+                    ..honest
+                }
             }
             Lie::NotFinite => {
                 hand.joints.positions[0] = f64::NAN;
-                DeviceState::Hand(hand)
+                Reading {
+                    state: DeviceState::Hand(hand),
+                    ..honest
+                }
             }
-        })
+            Lie::RepeatedSequence => Reading {
+                device_sequence: honest.device_sequence - 1,
+                ..honest
+            },
+            Lie::TimeGoesBack => Reading {
+                device_time_ns: 0,
+                ..honest
+            },
+            Lie::NoReading => return Ok(()),
+        };
+        readings.push(lie);
+        Ok(())
     }
 
     fn write(&mut self, _command: &DeviceCommand) -> Result<(), DriverError> {

@@ -1,7 +1,7 @@
 //! The simulated devices behind the plugin API's Driver trait, sharing one world.
 
 use tendon_plugin_api::{
-    ArmCommand, DeviceCommand, DeviceKind, DeviceState, Driver, HandCommand, JointTargets,
+    ArmCommand, DeviceCommand, DeviceKind, DeviceState, Driver, HandCommand, JointTargets, Reading,
 };
 use tendon_sim::driver::{self, SimArm, SimDeviceConfig, SimHand, SimMotion, SimWrench};
 
@@ -20,6 +20,18 @@ fn config(seed: u64, device: &str) -> SimDeviceConfig {
     }
 }
 
+/// The one sample a simulated device delivers per read.
+fn read_one<D: Driver>(device: &mut D) -> Reading {
+    let mut readings = Vec::new();
+    device.read(&mut readings).unwrap();
+    assert_eq!(
+        readings.len(),
+        1,
+        "a simulated device is sampled once per read"
+    );
+    readings.pop().unwrap()
+}
+
 #[test]
 fn devices_share_one_world_and_only_step_moves_it() {
     let seed = 1001;
@@ -27,7 +39,7 @@ fn devices_share_one_world_and_only_step_moves_it() {
     let mut hand = SimHand::open(config(seed, "hand")).unwrap();
     let mut ft = SimWrench::open(config(seed, "ft")).unwrap();
     let mut mouse = SimMotion::open(config(seed, "mouse")).unwrap();
-    let DeviceState::Arm(a0) = arm.read().unwrap() else {
+    let DeviceState::Arm(a0) = read_one(&mut arm).state else {
         panic!("arm state")
     };
     let goal: Vec<f64> = a0.joints.positions.iter().map(|q| q + 0.1).collect();
@@ -38,12 +50,12 @@ fn devices_share_one_world_and_only_step_moves_it() {
     }))
     .unwrap();
     // Reading does not advance time, and a command takes effect at the next step only.
-    let DeviceState::Arm(a1) = arm.read().unwrap() else {
+    let DeviceState::Arm(a1) = read_one(&mut arm).state else {
         panic!()
     };
     assert_eq!(a1, a0);
     let mut t = driver::step(&world_path(), seed, 0.002).unwrap();
-    let DeviceState::Arm(a1) = arm.read().unwrap() else {
+    let DeviceState::Arm(a1) = read_one(&mut arm).state else {
         panic!()
     };
     assert!(a1.moving);
@@ -51,13 +63,17 @@ fn devices_share_one_world_and_only_step_moves_it() {
         t = driver::step(&world_path(), seed, 0.002).unwrap();
     }
     assert!((t - 2.0).abs() < 1e-9);
-    let DeviceState::Arm(a2) = arm.read().unwrap() else {
+    let DeviceState::Arm(a2) = read_one(&mut arm).state else {
         panic!()
     };
     for (q, g) in a2.joints.positions.iter().zip(&goal) {
         assert!((q - g).abs() < 1e-9, "{q} vs {g}");
     }
     assert!(!a2.moving);
+    // Each read is a sample numbered one past the last, dated by the world's clock.
+    let sample = read_one(&mut arm);
+    assert_eq!(sample.device_sequence, 5);
+    assert_eq!(sample.device_time_ns, 2_000_000_000);
     // Hand: ReFlex SF has 3 actuators + the pre-shape.
     let n = hand.describe().joints.len();
     assert_eq!(n, 4);
@@ -70,7 +86,7 @@ fn devices_share_one_world_and_only_step_moves_it() {
     for _ in 0..500 {
         driver::step(&world_path(), seed, 0.002).unwrap();
     }
-    let DeviceState::Hand(h) = hand.read().unwrap() else {
+    let DeviceState::Hand(h) = read_one(&mut hand).state else {
         panic!()
     };
     assert_eq!(h.joints.positions.len(), 4);
@@ -81,12 +97,12 @@ fn devices_share_one_world_and_only_step_moves_it() {
         driver::truth(&world_path(), seed).unwrap().contacts
     );
     // The F/T reads the hand's weight (ReFlex 0.65 kg) in some direction.
-    let DeviceState::Wrench(w) = ft.read().unwrap() else {
+    let DeviceState::Wrench(w) = read_one(&mut ft).state else {
         panic!()
     };
     let f = (w.force[0].powi(2) + w.force[1].powi(2) + w.force[2].powi(2)).sqrt();
     assert!((f - 0.65 * 9.81).abs() < 0.2, "{f}");
-    assert!(matches!(mouse.read().unwrap(), DeviceState::Motion(_)));
+    assert!(matches!(read_one(&mut mouse).state, DeviceState::Motion(_)));
     let truth = driver::truth(&world_path(), seed).unwrap();
     assert!((truth.time - 3.0).abs() < 1e-9);
     driver::end_session(&world_path(), seed).unwrap();
@@ -137,7 +153,7 @@ fn bad_configs_and_commands_are_errors_not_panics() {
 fn scripted_run(seed: u64, arm_first: bool) -> tendon_sim::truth::Truth {
     let mut arm = SimArm::open(config(seed, "arm")).unwrap();
     let mut hand = SimHand::open(config(seed, "hand")).unwrap();
-    let DeviceState::Arm(a0) = arm.read().unwrap() else {
+    let DeviceState::Arm(a0) = read_one(&mut arm).state else {
         panic!("arm state")
     };
     let goal: Vec<f64> = a0.joints.positions.iter().map(|q| q + 0.05).collect();
@@ -155,15 +171,15 @@ fn scripted_run(seed: u64, arm_first: bool) -> tendon_sim::truth::Truth {
         if i == 10 {
             if arm_first {
                 arm.write(&arm_cmd).unwrap();
-                let _ = hand.read().unwrap();
+                let _ = read_one(&mut hand).state;
                 hand.write(&hand_cmd).unwrap();
             } else {
                 hand.write(&hand_cmd).unwrap();
-                let _ = arm.read().unwrap();
+                let _ = read_one(&mut arm).state;
                 arm.write(&arm_cmd).unwrap();
             }
         }
-        let _ = (arm.read().unwrap(), hand.read().unwrap());
+        let _ = (read_one(&mut arm).state, read_one(&mut hand).state);
         driver::step(&world_path(), seed, 0.002).unwrap();
     }
     let truth = driver::truth(&world_path(), seed).unwrap();
@@ -187,7 +203,7 @@ fn reads_between_steps_see_the_world_as_of_the_last_step() {
     let mut arm = SimArm::open(config(seed, "arm")).unwrap();
     let mut hand = SimHand::open(config(seed, "hand")).unwrap();
     driver::step(&world_path(), seed, 0.002).unwrap();
-    let before = (arm.read().unwrap(), hand.read().unwrap());
+    let before = (read_one(&mut arm).state, read_one(&mut hand).state);
     arm.write(&DeviceCommand::Arm(ArmCommand::Stop)).unwrap();
     hand.write(&DeviceCommand::Hand(HandCommand::Move(JointTargets {
         positions: vec![1.0, 1.0, 1.0, 0.5],
@@ -195,9 +211,12 @@ fn reads_between_steps_see_the_world_as_of_the_last_step() {
         efforts: vec![],
     })))
     .unwrap();
-    assert_eq!((arm.read().unwrap(), hand.read().unwrap()), before);
+    assert_eq!(
+        (read_one(&mut arm).state, read_one(&mut hand).state),
+        before
+    );
     driver::step(&world_path(), seed, 0.002).unwrap();
-    let DeviceState::Hand(h) = hand.read().unwrap() else {
+    let DeviceState::Hand(h) = read_one(&mut hand).state else {
         panic!()
     };
     assert!(h.moving, "the hand's move started at the step");

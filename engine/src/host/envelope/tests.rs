@@ -168,6 +168,7 @@ fn described(joints: &[(&str, f64, f64, f64, f64)]) -> DeviceDescription {
         rates: tendon_plugin_api::Rates {
             default_hz: 100.0,
             max_hz: 1000.0,
+            sample_hz: None,
         },
         kinematics: None,
     }

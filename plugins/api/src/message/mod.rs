@@ -7,17 +7,19 @@
 
 mod arm;
 mod hand;
+mod reading;
 mod sensor;
 
 pub use arm::{ArmCommand, ArmState, CartesianPose};
 pub use hand::{HandCommand, HandState, JointStates, JointTargets, SensorArray};
+pub use reading::{Reading, ReadingCounter};
 pub use sensor::{MotionCounts, ProximityReading, TactileFrame, Wrench};
 
 use serde::{Deserialize, Serialize};
 
 use crate::DeviceKind;
 
-/// The latest reading of one device.
+/// What one device measured in one sample (its [`Reading`] says when and which).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum DeviceState {
     Hand(HandState),

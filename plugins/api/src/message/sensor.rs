@@ -9,14 +9,13 @@ pub struct Wrench {
     pub torque: [f64; 3],
 }
 
-/// Motion-sensor displacement counts since the previous reading, with the device's own
-/// timestamp, so that velocities and accelerations can be computed from true sample times.
+/// Motion-sensor displacement counts since the previous sample. Velocities and
+/// accelerations come from the sample's device time ([`Reading`](crate::Reading)), not from
+/// when the host read it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct MotionCounts {
     pub dx: i32,
     pub dy: i32,
-    /// Device timestamp of the reading (µs, monotonic, arbitrary origin).
-    pub timestamp_us: u64,
     /// Surface quality if the sensor reports one (low means lifted or out of range).
     pub surface_quality: Option<u8>,
 }
@@ -26,7 +25,6 @@ pub struct MotionCounts {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ProximityReading {
     pub values: Vec<f64>,
-    pub timestamp_us: u64,
 }
 
 /// One frame of a tactile array: cell values laid out as the description's
@@ -36,5 +34,4 @@ pub struct TactileFrame {
     /// Index into the description's sensors.
     pub sensor: u32,
     pub cells: Vec<f64>,
-    pub timestamp_us: u64,
 }

@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use tendon_plugin_api::{
     ArmCommand, ArmKinematics, ArmState, CartesianPose, DeviceCommand, DeviceDescription,
     DeviceKind, DeviceState, DhLink, Driver, DriverError, EffortUnit, JointDescription,
-    JointStates, Rates,
+    JointStates, Rates, Reading,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -54,21 +54,26 @@ impl Driver for SimArm {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let mut w = lock(&self.device.world)?;
-        w.take_fault(Role::Arm, &self.device.name)?;
-        let arm = w
-            .arm(&self.device.name)
-            .map_err(|e| DriverError::new(e.to_string()))?;
-        Ok(DeviceState::Arm(ArmState {
-            joints: JointStates {
-                positions: arm.joints().to_vec(),
-                velocities: arm.joint_velocities().to_vec(),
-                efforts: Vec::new(),
-            },
-            tool: Some(pose_to_api(&arm.tool_pose())),
-            moving: arm.is_moving(),
-        }))
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        let (state, time) = {
+            let mut w = lock(&self.device.world)?;
+            w.take_fault(Role::Arm, &self.device.name)?;
+            let arm = w
+                .arm(&self.device.name)
+                .map_err(|e| DriverError::new(e.to_string()))?;
+            let state = DeviceState::Arm(ArmState {
+                joints: JointStates {
+                    positions: arm.joints().to_vec(),
+                    velocities: arm.joint_velocities().to_vec(),
+                    efforts: Vec::new(),
+                },
+                tool: Some(pose_to_api(&arm.tool_pose())),
+                moving: arm.is_moving(),
+            });
+            (state, w.time())
+        };
+        readings.push(self.device.reading(state, time));
+        Ok(())
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
@@ -189,6 +194,7 @@ impl Driver for SimArm {
             rates: Rates {
                 default_hz: 500.0,
                 max_hz: 1000.0,
+                sample_hz: None,
             },
             kinematics,
         }

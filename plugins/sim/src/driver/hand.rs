@@ -6,7 +6,7 @@
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
     EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
-    SensorArray, SensorLayout,
+    Reading, SensorArray, SensorLayout,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -33,46 +33,10 @@ impl Driver for SimHand {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let mut w = lock(&self.device.world)?;
-        w.take_fault(Role::Hand, &self.device.name)?;
-        let hand = w
-            .hand(&self.device.name)
-            .map_err(|e| DriverError::new(e.to_string()))?;
-        let r = &hand.readings;
-        let mut positions = r.actuator_positions.clone();
-        let mut efforts: Vec<f64> = hand.fingers.iter().map(|f| f.drive_force).collect();
-        if hand.model.spread_range.1 > hand.model.spread_range.0 {
-            positions.push(r.spread);
-            // One effort per joint, as the reading's contract says: the model's spread moves
-            // under no load, so its torque is zero.
-            efforts.push(0.0);
-        }
-        let mut sensors = Vec::new();
-        let mut id = 0u32;
-        for cells in &r.tactile {
-            sensors.push(SensorArray {
-                sensor: id,
-                values: cells.clone(),
-            });
-            id += 1;
-        }
-        for prox in &r.proximity {
-            sensors.push(SensorArray {
-                sensor: id,
-                values: prox.iter().map(|v| f64::from(*v)).collect(),
-            });
-            id += 1;
-        }
-        Ok(DeviceState::Hand(HandState {
-            joints: JointStates {
-                positions,
-                velocities: Vec::new(),
-                efforts,
-            },
-            sensors,
-            moving: !r.finger_done.iter().all(|d| *d),
-        }))
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        let (state, time) = self.state()?;
+        readings.push(self.device.reading(state, time));
+        Ok(())
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
@@ -127,6 +91,7 @@ impl Driver for SimHand {
             rates: Rates {
                 default_hz: 100.0,
                 max_hz: 1000.0,
+                sample_hz: None,
             },
             kinematics: None,
         };
@@ -195,5 +160,51 @@ impl Driver for SimHand {
             });
         }
         d
+    }
+}
+
+impl SimHand {
+    /// The hand's state as of the world's last step, and that step's time.
+    fn state(&self) -> Result<(DeviceState, f64), DriverError> {
+        let mut w = lock(&self.device.world)?;
+        w.take_fault(Role::Hand, &self.device.name)?;
+        let hand = w
+            .hand(&self.device.name)
+            .map_err(|e| DriverError::new(e.to_string()))?;
+        let r = &hand.readings;
+        let mut positions = r.actuator_positions.clone();
+        let mut efforts: Vec<f64> = hand.fingers.iter().map(|f| f.drive_force).collect();
+        if hand.model.spread_range.1 > hand.model.spread_range.0 {
+            positions.push(r.spread);
+            // One effort per joint, as the reading's contract says: the model's spread moves
+            // under no load, so its torque is zero.
+            efforts.push(0.0);
+        }
+        let mut sensors = Vec::new();
+        let mut id = 0u32;
+        for cells in &r.tactile {
+            sensors.push(SensorArray {
+                sensor: id,
+                values: cells.clone(),
+            });
+            id += 1;
+        }
+        for prox in &r.proximity {
+            sensors.push(SensorArray {
+                sensor: id,
+                values: prox.iter().map(|v| f64::from(*v)).collect(),
+            });
+            id += 1;
+        }
+        let state = DeviceState::Hand(HandState {
+            joints: JointStates {
+                positions,
+                velocities: Vec::new(),
+                efforts,
+            },
+            sensors,
+            moving: !r.finger_done.iter().all(|d| *d),
+        });
+        Ok((state, w.time()))
     }
 }

@@ -42,7 +42,7 @@ use std::{
 
 use nalgebra::Isometry3;
 use serde::Deserialize;
-use tendon_plugin_api::DriverError;
+use tendon_plugin_api::{DeviceState, DriverError, Reading, ReadingCounter};
 
 pub use arm::SimArm;
 pub use hand::SimHand;
@@ -278,6 +278,28 @@ pub(crate) struct Attachment {
     pub world: SharedWorld,
     pub role: Role,
     pub name: String,
+    clock: DeviceClock,
+}
+
+/// A simulated device's own clock and sample counter: the world's time, carried on across
+/// resets (a reset starts the world at 0, but a device clock never goes back).
+#[derive(Default)]
+struct DeviceClock {
+    counter: ReadingCounter,
+    /// Device time at the world's last reset (s).
+    base_s: f64,
+    /// The world time of the last sample (s).
+    last_s: f64,
+}
+
+impl DeviceClock {
+    fn stamp(&mut self, state: DeviceState, world_time_s: f64) -> Reading {
+        if world_time_s < self.last_s {
+            self.base_s += self.last_s;
+        }
+        self.last_s = world_time_s;
+        self.counter.next(state, nanos(self.base_s + world_time_s))
+    }
 }
 
 impl Attachment {
@@ -311,7 +333,13 @@ impl Attachment {
             world,
             role,
             name: config.device.clone(),
+            clock: DeviceClock::default(),
         })
+    }
+
+    /// One sample of this device: `state`, taken at the world's time `world_time_s`.
+    pub fn reading(&mut self, state: DeviceState, world_time_s: f64) -> Reading {
+        self.clock.stamp(state, world_time_s)
     }
 }
 
@@ -355,7 +383,7 @@ pub fn truth(world: &str, seed: u64) -> Result<Truth, DriverError> {
     Ok(copy.truth())
 }
 
-/// Simulated time in microseconds (the state timestamps).
-pub(crate) fn micros(t: f64) -> u64 {
-    (t * 1e6).round().max(0.0) as u64
+/// Simulated time in nanoseconds (the samples' device time).
+fn nanos(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
 }

@@ -3,10 +3,10 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    MotionCounts, Rates, SensorLayout, Wrench,
+    MotionCounts, Rates, Reading, SensorLayout, Wrench,
 };
 
-use super::{Attachment, CONFIG_SCHEMA, Role, SimDeviceConfig, lock, micros};
+use super::{Attachment, CONFIG_SCHEMA, Role, SimDeviceConfig, lock};
 
 /// A simulated wrist F/T sensor.
 pub struct SimWrench {
@@ -39,6 +39,7 @@ fn single(name: &str, kind: DeviceKind, hz: f64) -> DeviceDescription {
         rates: Rates {
             default_hz: hz,
             max_hz: hz.max(1000.0),
+            sample_hz: None,
         },
         kinematics: None,
     }
@@ -58,14 +59,20 @@ impl Driver for SimWrench {
     fn start(&mut self) -> Result<(), DriverError> {
         Ok(())
     }
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let w = lock(&self.device.world)?
-            .ft_reading(&self.device.name)
-            .map_err(|e| DriverError::new(e.to_string()))?;
-        Ok(DeviceState::Wrench(Wrench {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        let (w, time) = {
+            let world = lock(&self.device.world)?;
+            let w = world
+                .ft_reading(&self.device.name)
+                .map_err(|e| DriverError::new(e.to_string()))?;
+            (w, world.time())
+        };
+        let state = DeviceState::Wrench(Wrench {
             force: [w.force.x, w.force.y, w.force.z],
             torque: [w.torque.x, w.torque.y, w.torque.z],
-        }))
+        });
+        readings.push(self.device.reading(state, time));
+        Ok(())
     }
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
         no_commands("sim-ft", command)
@@ -92,18 +99,22 @@ impl Driver for SimMotion {
     fn start(&mut self) -> Result<(), DriverError> {
         Ok(())
     }
-    fn read(&mut self) -> Result<DeviceState, DriverError> {
-        let mut w = lock(&self.device.world)?;
-        let (dx, dy) = w
-            .world_mut()
-            .mouse_read(&self.device.name)
-            .map_err(|e| DriverError::new(e.to_string()))?;
-        Ok(DeviceState::Motion(MotionCounts {
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        let (dx, dy, time) = {
+            let mut w = lock(&self.device.world)?;
+            let (dx, dy) = w
+                .world_mut()
+                .mouse_read(&self.device.name)
+                .map_err(|e| DriverError::new(e.to_string()))?;
+            (dx, dy, w.time())
+        };
+        let state = DeviceState::Motion(MotionCounts {
             dx,
             dy,
-            timestamp_us: micros(w.time()),
             surface_quality: None,
-        }))
+        });
+        readings.push(self.device.reading(state, time));
+        Ok(())
     }
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
         no_commands("sim-mouse", command)
