@@ -1458,3 +1458,78 @@ fn samples_lost_before_the_host_and_those_a_slow_consumer_misses_are_counted() {
         "the host numbers what it received, without gaps"
     );
 }
+
+#[test]
+fn a_leafs_stream_sees_every_sample_of_a_7_khz_sensor_through_the_transport() {
+    use std::sync::{Arc, atomic::AtomicBool};
+    use tendon::transport::{
+        self, BridgeOptions, DeviceError, HostBridge, TreeOptions, TreeTransport,
+    };
+    let dir = scratch("stream-transport");
+    let rig = rig(
+        &dir,
+        &streaming_ft("(sample_hz: 7000.0, buffer: 70000)", ""),
+    );
+    let session = transport::session::open(&transport::session::SessionOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
+    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Test",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let ft = tree.wrench("ft").unwrap();
+    assert_eq!(
+        ft.link().queue_depth(),
+        7000,
+        "the host's depth, stated in its info"
+    );
+    // Two readers of one device, each with its own stream: neither takes the other's samples.
+    let (mut first, mut second) = (ft.stream(), ft.stream());
+    let (mut got, mut other, mut missed, mut stale) = (Vec::new(), 0, 0, 0);
+    let deadline = Instant::now() + PATIENCE;
+    while got.len() < 3500 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+        match first.next_batch() {
+            Ok(batch) => {
+                missed += batch.missed;
+                got.extend(batch.samples);
+            }
+            // A stalled machine: the newest sample is too old to use; nothing is lost.
+            Err(DeviceError::Stale { .. } | DeviceError::NoData { .. }) => stale += 1,
+            Err(e) => panic!("{e}"),
+        }
+        if let Ok(batch) = second.next_batch() {
+            other += batch.samples.len() as u64 + batch.missed;
+        }
+    }
+    assert_eq!(missed, 0, "{stale} reads were refused as stale");
+    assert!(got.len() >= 3500, "only {} samples", got.len());
+    let start = got[0].device_sequence;
+    for (i, sample) in got.iter().enumerate() {
+        assert_eq!(
+            sample.device_sequence,
+            start + i as u64,
+            "every sample, in order"
+        );
+        assert_eq!(
+            sample.sequence, sample.device_sequence,
+            "none lost before the host"
+        );
+        assert_eq!(sample.value.force[0], sample.device_sequence as f64 * 1e-3);
+    }
+    assert!(
+        other >= got.len() as u64 - 7 * 20,
+        "the second reader saw them too: {other}"
+    );
+    drop(ft);
+    tree.finish();
+    drop(tree);
+    drop(bridge.close());
+    transport::session::close(&session);
+}

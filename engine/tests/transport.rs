@@ -14,7 +14,7 @@ use std::{
 use tendon::host::{DeviceStatus, DriverHost, PluginSearch, Rig};
 use tendon::transport::{
     self, BridgeOptions, DeviceError, DeviceLink, HandClient, HostBridge, Mode, RigKeys,
-    SessionOptions, TreeOptions, TreeTransport,
+    SessionOptions, TreeOptions, TreeTransport, WrenchClient,
     api::{
         ArmState, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, HandCommand,
         HandState, JointTargets, Rates, TactileFrame, Wrench,
@@ -887,4 +887,55 @@ fn the_tree_side_resets_and_steps_a_simulated_world_in_lock_step() {
     drop(tree);
     drop(bridge.close());
     transport::session::close(&session);
+}
+
+/// A wrench whose force x is `n` (to tell samples apart).
+fn numbered_wrench(n: u64) -> DeviceState {
+    DeviceState::Wrench(Wrench {
+        force: [n as f64, 0.0, 0.0],
+        torque: [0.0; 3],
+    })
+}
+
+#[test]
+fn a_stream_counts_the_samples_that_never_arrived_and_a_restarted_host_once() {
+    let session = in_process();
+    let dev = FakeDevice::new(&session, "ft", DeviceKind::Wrench, Duration::from_secs(1));
+    let ft = WrenchClient::new(link(&session, "ft")).unwrap();
+    // Made before any sample came: it begins with the first one that comes.
+    let mut stream = ft.stream();
+    let fresh = Duration::ZERO;
+    for n in [4, 5, 6] {
+        dev.publish(n, fresh, numbered_wrench(n));
+    }
+    let wait_for = |n: u64| {
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while ft.link().sequence() < n && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    };
+    wait_for(6);
+    let batch = stream.next_batch().unwrap();
+    let forces: Vec<f64> = batch.samples.iter().map(|s| s.value.force[0]).collect();
+    assert_eq!((forces, batch.missed), (vec![4.0, 5.0, 6.0], 0));
+    // 7 and 8 never arrive.
+    dev.publish(9, fresh, numbered_wrench(9));
+    wait_for(9);
+    let batch = stream.next_batch().unwrap();
+    assert_eq!((batch.samples.len(), batch.missed), (1, 2));
+    // A host that numbers from 1 again restarted: one read says so, then the stream goes on.
+    dev.publish(1, fresh, numbered_wrench(1));
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while ft.link().sequence() != 1 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(matches!(
+        stream.next_batch(),
+        Err(DeviceError::Restarted { .. })
+    ));
+    dev.publish(2, fresh, numbered_wrench(2));
+    wait_for(2);
+    let batch = stream.next_batch().unwrap();
+    let forces: Vec<f64> = batch.samples.iter().map(|s| s.value.force[0]).collect();
+    assert_eq!((forces, batch.missed), (vec![1.0, 2.0], 0));
 }

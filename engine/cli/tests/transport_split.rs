@@ -717,3 +717,60 @@ fn two_hosts_of_one_rig_that_meet_after_starting_leave_one_serving() {
     // The early host serves on.
     assert!(arm_state(&ep_early).contains("Arm"), "the early host's arm");
 }
+
+#[test]
+fn every_sample_of_a_7_khz_sensor_reaches_a_client_in_another_process() {
+    use std::sync::Arc;
+    use tendon::transport::{
+        self, DeviceError, DeviceLink, RigKeys, WrenchClient,
+        session::{SessionOptions, open},
+    };
+    let _serial = serial();
+    let ep = free_endpoint();
+    let _host = host_of(Path::new("trees/rigs/example_ft.ron"), &ep);
+    let session = open(&SessionOptions {
+        mode: transport::Mode::Network {
+            listen: Vec::new(),
+            connect: vec![ep.clone()],
+        },
+        ..SessionOptions::default()
+    })
+    .unwrap();
+    let keys = RigKeys::new("example_ft").unwrap();
+    let link = DeviceLink::connect(&session, &keys, "ft", 0, Duration::from_secs(5), None).unwrap();
+    assert_eq!(
+        link.queue_depth(),
+        14000,
+        "the rig's queue_depth, stated by the host"
+    );
+    let ft = WrenchClient::new(Arc::new(link)).unwrap();
+    let mut stream = ft.stream();
+    let (mut got, mut missed, mut refused) = (Vec::new(), 0, 0);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    // Two seconds of the stream: 14 000 samples.
+    while got.len() < 14_000 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+        match stream.next_batch() {
+            Ok(batch) => {
+                missed += batch.missed;
+                got.extend(batch.samples);
+            }
+            // A stalled machine (the host's --max-age is 0.2 s): nothing is lost meanwhile.
+            Err(DeviceError::Stale { .. } | DeviceError::NoData { .. }) => refused += 1,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert_eq!(missed, 0, "{refused} reads were refused as stale");
+    assert!(got.len() >= 14_000, "only {} samples", got.len());
+    let start = got[0].device_sequence;
+    for (i, sample) in got.iter().enumerate() {
+        assert_eq!(
+            sample.device_sequence,
+            start + i as u64,
+            "every sample, in order"
+        );
+        assert_eq!(sample.value.force[0], sample.device_sequence as f64 * 1e-3);
+    }
+    drop(ft);
+    transport::session::close(&session);
+}

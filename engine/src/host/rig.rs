@@ -640,9 +640,10 @@ mod tests {
                 "{err}"
             );
         }
+        // A negative depth is ron's error, located at the value.
         let err = with("-3").unwrap_err().to_string();
         assert!(
-            err.starts_with("r.ron:") && err.contains("queue_depth"),
+            err.starts_with("r.ron:10:") && err.contains("out of bounds"),
             "{err}"
         );
     }

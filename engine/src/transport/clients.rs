@@ -217,6 +217,10 @@ struct LinkState {
     /// Counts the host's restarts seen (its numbers start again): a stream of an earlier
     /// epoch cannot know what it missed.
     epoch: u64,
+    /// The number of the first sample received in this epoch: where a stream made before
+    /// any sample arrived begins (the samples before it are not missed, only never sent
+    /// here).
+    first: Option<u64>,
     health: Health,
     /// When the device's liveliness token went.
     lost_at: Option<Instant>,
@@ -314,6 +318,7 @@ impl DeviceLink {
         let shared = Arc::new(Mutex::new(LinkState {
             samples: SampleQueue::new(depth),
             epoch: 0,
+            first: None,
             health: info.health.clone(),
             lost_at: None,
             acks: VecDeque::with_capacity(ACKS_KEPT),
@@ -337,7 +342,11 @@ impl DeviceLink {
                                 && st.samples.newest_sequence() > 0
                             {
                                 st.samples.clear();
+                                st.first = None;
                                 st.epoch += 1;
+                            }
+                            if let Some(sample) = msg.samples.first() {
+                                st.first.get_or_insert(sample.sequence);
                             }
                             for sample in msg.samples {
                                 let read_at = arrived
@@ -395,6 +404,7 @@ impl DeviceLink {
                         SampleKind::Put => {
                             if st.lost_at.take().is_some() {
                                 st.samples.clear();
+                                st.first = None;
                                 st.epoch += 1;
                             }
                         }
@@ -546,12 +556,13 @@ impl DeviceLink {
         })
     }
 
-    /// A stream of this device's samples from the next one on.
+    /// A stream of this device's samples from the next one on (from the first one the link
+    /// receives, if none has come yet).
     pub fn stream<T: StateOf>(self: &Arc<Self>) -> Stream<T> {
         let st = lock(&self.shared);
         Stream {
             link: self.clone(),
-            after: st.samples.newest_sequence(),
+            after: st.first.map(|_| st.samples.newest_sequence()),
             epoch: st.epoch,
             kind: std::marker::PhantomData,
         }
@@ -650,8 +661,8 @@ impl DeviceLink {
 /// other's samples.
 pub struct Stream<T> {
     link: Arc<DeviceLink>,
-    /// The number of the last sample read.
-    after: u64,
+    /// The number of the last sample read; `None`: from the first the link receives.
+    after: Option<u64>,
     /// The link's epoch when it was read (see `LinkState::epoch`).
     epoch: u64,
     kind: std::marker::PhantomData<fn() -> T>,
@@ -668,20 +679,24 @@ impl<T: StateOf> Stream<T> {
         link.check_health(&st)?;
         if st.epoch != self.epoch {
             self.epoch = st.epoch;
-            self.after = 0;
+            self.after = None;
             return Err(DeviceError::Restarted {
                 device: link.device.clone(),
             });
         }
         link.fresh_newest(&st)?;
-        let taken = st.samples.since(self.after);
+        // Fresh: a sample has come, so `first` is set.
+        let after = self
+            .after
+            .unwrap_or_else(|| st.first.map_or(0, |first| first - 1));
+        let taken = st.samples.since(after);
         let newest = st.samples.newest_sequence();
         drop(st);
         let mut samples = Vec::with_capacity(taken.samples.len());
         for received in &taken.samples {
             samples.push(received.sample(link.value_of::<T>(&received.state)?.clone()));
         }
-        self.after = newest;
+        self.after = Some(newest);
         Ok(Batch {
             samples,
             missed: taken.missed,

@@ -15,8 +15,8 @@ pub mod stop_socket;
 pub mod tree_side;
 
 pub use clients::{
-    ArmClient, CommandId, DeviceError, DeviceLink, HandClient, MotionClient, ProximityClient,
-    Sample, TactileClient, WrenchClient,
+    ArmClient, Batch, CommandId, DeviceError, DeviceLink, HandClient, MotionClient,
+    ProximityClient, Sample, StateOf, Stream, TactileClient, WrenchClient,
 };
 pub use host_side::{BridgeError, BridgeOptions, HostBridge, SimControl, default_max_age};
 pub use keys::{RigKeys, Topic};
