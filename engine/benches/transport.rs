@@ -16,6 +16,12 @@
 //! 3. Sustained sensor streams: 1 kHz F/T + 500 Hz arm + 100 Hz tactile (16×16 cells)
 //!    published from another process while a 1 kHz tick loop reads all three each tick:
 //!    rates received, reads refused as stale, ticks late.
+//! 4. Every sample through the real host: the example plugin's 7 kHz streaming F/T
+//!    (`trees/rigs/example_ft.ron`, read by its host at 1 kHz) served by this binary
+//!    re-executed as the host, and a client's stream reading it every millisecond for 5 s:
+//!    samples per second received, samples missed, batch size, age of the newest at read.
+//!    Criterion also times the host queue's hot path: a cycle's 7 samples in, a reader's
+//!    batch out.
 //!
 //! Run: `cargo bench -p tendon-engine --bench transport`.
 
@@ -45,6 +51,74 @@ const RIG: &str = "bench";
 const RESPONDER_ENV: &str = "TENDON_BENCH_RESPONDER";
 const STREAMS_ENV: &str = "TENDON_BENCH_STREAMS";
 const HOST_ENV: &str = "TENDON_BENCH_HOST";
+const FT_HOST_ENV: &str = "TENDON_BENCH_FT_HOST";
+
+/// The real host of `trees/rigs/example_ft.ron` on `session`.
+fn real_ft_host(session: &Session) -> transport::HostBridge {
+    use tendon::host::{DriverHost, PluginSearch, Rig};
+    let rig = Rig::load(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../trees/rigs/example_ft.ron"),
+    )
+    .unwrap();
+    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[])).unwrap();
+    transport::HostBridge::start(
+        session,
+        Arc::new(host),
+        &rig,
+        transport::BridgeOptions::default(),
+    )
+    .unwrap()
+}
+
+/// Section 4: a stream of the 7 kHz F/T read every millisecond for `secs`.
+fn every_sample(session: &Session, secs: f64) {
+    let link = DeviceLink::connect(
+        session,
+        &RigKeys::new("example_ft").unwrap(),
+        "ft",
+        0,
+        Duration::from_secs(5),
+        None,
+    )
+    .unwrap();
+    let ft = WrenchClient::new(Arc::new(link)).unwrap();
+    let mut stream = ft.stream();
+    let (mut received, mut missed, mut refused, mut batches) = (0u64, 0u64, 0u64, 0u64);
+    let mut worst_age = Duration::ZERO;
+    let mut last_device: Option<u64> = None;
+    let mut out_of_order = 0u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < secs {
+        std::thread::sleep(Duration::from_millis(1));
+        match stream.next_batch() {
+            Ok(batch) => {
+                missed += batch.missed;
+                if let Some(newest) = batch.samples.last() {
+                    worst_age = worst_age.max(newest.age);
+                    batches += 1;
+                }
+                for sample in &batch.samples {
+                    if last_device.is_some_and(|d| sample.device_sequence != d + 1) {
+                        out_of_order += 1;
+                    }
+                    last_device = Some(sample.device_sequence);
+                }
+                received += batch.samples.len() as u64;
+            }
+            Err(_) => refused += 1,
+        }
+    }
+    let t = start.elapsed().as_secs_f64();
+    println!(
+        "every sample, 7 kHz F/T through the real host, two processes over tcp/127.0.0.1, for \
+         {t:.1} s: {:.0} samples/s received, {missed} missed, {out_of_order} device-number \
+         jumps, {:.1} samples per non-empty read, {refused} reads refused (stale/no data), \
+         worst age of the newest sample at read {:.2} ms",
+        received as f64 / t,
+        received as f64 / batches.max(1) as f64,
+        worst_age.as_secs_f64() * 1e3
+    );
+}
 
 /// The example rig with its gripper at 1000 Hz (the example driver's maximum).
 fn fast_example_rig() -> tendon::host::Rig {
@@ -337,6 +411,8 @@ fn remote_main(role: &str, endpoint: &str) {
         responder(&session)
     } else if role == HOST_ENV {
         Box::new(real_host(&session))
+    } else if role == FT_HOST_ENV {
+        Box::new(real_ft_host(&session))
     } else {
         streams(&session, stop.clone())
     };
@@ -492,7 +568,7 @@ fn sustained(session: &Session, secs: f64) {
 }
 
 fn main() {
-    for role in [RESPONDER_ENV, STREAMS_ENV, HOST_ENV] {
+    for role in [RESPONDER_ENV, STREAMS_ENV, HOST_ENV, FT_HOST_ENV] {
         if let Ok(endpoint) = std::env::var(role) {
             remote_main(role, &endpoint);
             return;
@@ -612,6 +688,40 @@ fn main() {
         sustained(&session, 5.0);
         transport::session::close(&session);
         drop(remote);
+    }
+    // 4. every sample of a 7 kHz stream through the real host, across processes
+    {
+        let remote = Remote::start(FT_HOST_ENV);
+        let session = client_of(&remote.endpoint);
+        every_sample(&session, 5.0);
+        transport::session::close(&session);
+        drop(remote);
+    }
+    {
+        use tendon::host::{StateSample, sample_queue::SampleQueue};
+        let mut queue = SampleQueue::new(7000);
+        let mut sequence = 0u64;
+        let received = Instant::now();
+        c.bench_function("host/sample_queue/7_samples_in_one_batch_out", |b| {
+            b.iter(|| {
+                let after = sequence;
+                for _ in 0..7 {
+                    sequence += 1;
+                    queue.push(StateSample {
+                        received,
+                        sequence,
+                        device_time_ns: sequence * 142_857,
+                        device_sequence: sequence,
+                        status: 0,
+                        state: DeviceState::Wrench(Wrench {
+                            force: [0.1, 0.2, -9.8],
+                            torque: [0.0; 3],
+                        }),
+                    });
+                }
+                queue.since(after)
+            })
+        });
     }
     c.final_summary();
 }

@@ -101,7 +101,8 @@ pub(crate) fn devices_on(session: &zenoh::Session, args: &DevicesArgs) -> ExitCo
     for (rig, device, info) in &list {
         match info {
             Some(i) => println!(
-                "{rig}/{device}: {} {} (plugin {}, driver {}), {} Hz, max age {:.0} ms, {}",
+                "{rig}/{device}: {} {} (plugin {}, driver {}), {} Hz, max age {:.0} ms, queue {} \
+                 samples, {} lost before the host, {}",
                 i.kind,
                 i.description
                     .as_ref()
@@ -111,6 +112,8 @@ pub(crate) fn devices_on(session: &zenoh::Session, args: &DevicesArgs) -> ExitCo
                 i.driver,
                 i.rate_hz,
                 i.max_age_ns as f64 / 1e6,
+                i.queue_depth,
+                i.device_lost,
                 i.health
             ),
             None => println!("{rig}/{device}: live, but its info did not answer"),

@@ -33,10 +33,52 @@
 //!   [`export_plugin!`]; see the [`simulation`] module docs for the lock-step rule. A plugin
 //!   without it has no simulation; nothing else about it changes.
 //!
+//! ## Samples, not latest values
+//!
+//! [`Driver::read`] delivers every sample the device took since the last call, each a
+//! [`Reading`]: the [`DeviceState`], the device's own time and sample number, and its status
+//! word. The host numbers what it receives without gaps and queues it (a rig's
+//! `queue_depth`, by default one second of the device's samples, sized from
+//! [`Rates::sample_hz`]); every client keeps the same depth, and each reader's stream gets
+//! every sample, or a count of those it missed. So a mouse's counts add up, a 7 kHz F/T
+//! stream read at 1 kHz arrives whole (about seven samples a read), and tactile pads that
+//! report in turn do not overwrite each other. A jump in the device's own numbers is counted
+//! as samples lost before the host (`tendon devices` shows it).
+//!
 //! ## Writing a plugin
 //!
 //! Implement [`Driver`] for each device type, then call [`export_plugin!`] once. See the
-//! `plugins/example` crate for a complete, copyable plugin.
+//! `plugins/example` crate for a complete, copyable plugin: a gripper and an arm read once
+//! per cycle, and a 7 kHz F/T that delivers batches.
+//!
+//! ## A vendor's checklist
+//!
+//! - **`open` moves nothing**, and fails with a message naming what is wrong (the port, the
+//!   reply, the config field). The config is checked against `CONFIG_SCHEMA` before `open`.
+//! - **`describe` tells the truth**: joint names, ranges, speeds, accelerations and efforts as
+//!   the device has them (the host narrows the rig's limits to them), the sensor layouts,
+//!   `rates` (and `sample_hz` for a device that streams faster than it is read), and an
+//!   arm's kinematics where the host is to check Cartesian paths.
+//! - **`read` delivers each sample once, oldest first**, with the device's own timestamp and
+//!   counter where it has them ([`ReadingCounter`] where it has not). Extend a counter that
+//!   wraps (RDT's 32 bits) to 64. A hand or an arm delivers at least one sample each call,
+//!   and after a `write` only samples taken after the write took effect. A sensor with
+//!   nothing new delivers none; never repeat one. Every number finite, every vector the
+//!   length the description gives.
+//! - **`write` passes on what the command states** (speeds, accelerations, servo period) and
+//!   refuses with [`DriverError::rejected`] what the device cannot do now; any other error
+//!   faults the device.
+//! - **`stop` reaches the safe state and is idempotent**; it is called for every stop, halt,
+//!   watchdog trip and fault, and at shutdown.
+//! - **Every call returns promptly**: blocking I/O with timeouts; a call that overruns the
+//!   rig's call timeout faults the device and its thread is abandoned. Give the device an
+//!   [`EmergencyStop`] (a second connection) if it can be halted without the driver's thread.
+//! - **No panic is a protocol**: the glue catches panics, but a panic faults the device.
+//!
+//! Still to come in the device model (the device-model issue): actuator space apart from
+//! joint space, tare and calibration commands, fault codes and reset, speed and timed
+//! trajectory modes, payload and TCP, `mounted_on` frames with transforms, hand grasp modes,
+//! several devices on one connection, and channels named by role.
 
 pub mod abi;
 pub mod codec;
