@@ -328,6 +328,7 @@ fn client_of(endpoint: &str) -> Session {
         },
         config_file: None,
         router: false,
+        secure: false,
     })
     .unwrap()
 }
@@ -404,6 +405,7 @@ fn remote_main(role: &str, endpoint: &str) {
         },
         config_file: None,
         router: true,
+        secure: false,
     })
     .unwrap();
     let stop = Arc::new(AtomicBool::new(false));

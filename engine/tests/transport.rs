@@ -32,6 +32,7 @@ fn in_process() -> Session {
         mode: Mode::InProcess,
         config_file: None,
         router: false,
+        secure: false,
     })
     .expect("an in-process session opens")
 }

@@ -78,11 +78,11 @@ pub(crate) fn host(args: HostArgs) -> ExitCode {
     if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::Release)) {
         tracing::warn!("cannot install the Ctrl-C handler: {e}");
     }
-    let endpoints = if net.listen.is_empty() {
-        net.connect.join(", ")
-    } else {
-        net.listen.join(", ")
-    };
+    // What it listens on, as its config says (a --secure or --zenoh-config file may name it).
+    let endpoints = transport::session::config(&options)
+        .ok()
+        .and_then(|c| c.get_json("listen/endpoints").ok())
+        .unwrap_or_else(|| net.listen.join(", "));
     println!(
         "serving rig `{}` ({}) on {endpoints}; Ctrl-C to stop",
         rig.name,

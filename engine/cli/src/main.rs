@@ -8,6 +8,7 @@ mod experiment;
 mod host;
 mod nodes;
 mod run;
+mod secure;
 mod stop;
 
 use check::check;
@@ -88,6 +89,10 @@ enum Command {
     /// Rerun a source document's experiment in the simulated world.
     #[command(subcommand)]
     Experiment(experiment::Experiment),
+    /// Certificates, users and configs for serving a rig over TLS with authentication and
+    /// access control (`--secure`).
+    #[command(subcommand)]
+    Secure(secure::Secure),
 }
 
 /// Where this process's zenoh session goes.
@@ -101,13 +106,21 @@ struct NetArgs {
     listen: Vec<String>,
     /// A zenoh JSON5 config file (a router, TLS, access control); --connect and --listen add
     /// to it.
-    #[arg(long = "zenoh-config")]
+    #[arg(long = "zenoh-config", conflicts_with = "secure")]
     zenoh_config: Option<PathBuf>,
+    /// A secure zenoh config, as `tendon secure init` writes them: TLS links only, users
+    /// authenticated by password, and on a host access control that denies by default.
+    /// Refused, naming what is missing, unless it is all of that.
+    #[arg(long)]
+    secure: Option<PathBuf>,
 }
 
 impl NetArgs {
     fn is_empty(&self) -> bool {
-        self.connect.is_empty() && self.listen.is_empty() && self.zenoh_config.is_none()
+        self.connect.is_empty()
+            && self.listen.is_empty()
+            && self.zenoh_config.is_none()
+            && self.secure.is_none()
     }
 
     fn options(&self) -> SessionOptions {
@@ -120,8 +133,9 @@ impl NetArgs {
                     connect: self.connect.clone(),
                 }
             },
-            config_file: self.zenoh_config.clone(),
+            config_file: self.secure.clone().or_else(|| self.zenoh_config.clone()),
             router: false,
+            secure: self.secure.is_some(),
         }
     }
 
@@ -336,6 +350,7 @@ fn main() -> ExitCode {
         Command::Stop(args) => estop(args),
         Command::Reset(args) => stop::reset(args),
         Command::Experiment(e) => experiment::run(&registry, e),
+        Command::Secure(command) => secure::run(command),
         Command::Check { trees, rig } => check(&registry, &trees, rig.as_deref()),
         Command::Nodes { groot: true, .. } => {
             print!("{}", file::xml::node_models(&registry));

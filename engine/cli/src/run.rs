@@ -80,7 +80,8 @@ pub(crate) fn run(registry: Registry, args: RunArgs) -> ExitCode {
         sets: args.sets.clone(),
         plugin_dirs: args.plugin_dirs.clone(),
         network: args.net.options(),
-        remote: args.remote,
+        // A secure config always leads to a host: it may only connect.
+        remote: args.remote || args.net.secure.is_some(),
         max_age_s: args.max_age_s,
         stop: stop.clone(),
         stop_socket: args.net.is_empty() && !args.remote,

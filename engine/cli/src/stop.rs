@@ -187,7 +187,8 @@ pub(crate) fn reset(args: crate::ResetArgs) -> ExitCode {
     }
     if !answered {
         eprintln!(
-            "error: rig `{}`: no host answered within {:.1} s",
+            "error: rig `{}`: no host answered within {:.1} s (on a secure host: may this user \
+             release the e-stop?)",
             args.rig,
             timeout.as_secs_f64()
         );

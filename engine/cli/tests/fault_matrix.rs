@@ -573,6 +573,114 @@ fn duplicate_host() -> Row {
     }
 }
 
+/// A secure host of the example rig (`tendon secure init`, then `tendon host --secure`): the
+/// host, and the directory of its configs.
+fn secure_host() -> (Proc, PathBuf) {
+    let dir = temp("secure");
+    let _ = std::fs::remove_dir_all(&dir);
+    let port = free_endpoint().rsplit(':').next().unwrap().to_string();
+    let init = tendon()
+        .args(["secure", "init"])
+        .arg(&dir)
+        .args(["--port", &port])
+        .output()
+        .unwrap();
+    assert!(
+        init.status.success(),
+        "{}",
+        String::from_utf8_lossy(&init.stderr)
+    );
+    let host = common::host_with(
+        &repo().join("trees/rigs/example_gripper.ron"),
+        &["--secure", &dir.join("host.json5").display().to_string()],
+    );
+    (host, dir)
+}
+
+/// Commands from peers a secure host does not let command: one without the password never
+/// connects; an observer (authenticated, without the command rule) reaches the host, but its
+/// command is dropped by the host's access control, unacknowledged, so it is known to be lost.
+fn unauthenticated_commands() -> Vec<Row> {
+    let (_host, dir) = secure_host();
+    let session_of = |config: &Path| {
+        transport::session::open(&SessionOptions {
+            mode: transport::Mode::Network {
+                listen: Vec::new(),
+                connect: Vec::new(),
+            },
+            config_file: Some(config.to_path_buf()),
+            router: false,
+            secure: true,
+        })
+    };
+    let observer = dir.join("observer.json5");
+    let text = std::fs::read_to_string(&observer).unwrap();
+    let password = text
+        .split("password: \"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
+    let stranger = dir.join("stranger.json5");
+    std::fs::write(&stranger, text.replace(password, "guessed")).unwrap();
+    let started = Instant::now();
+    let refused = session_of(&stranger).map(|_| ()).unwrap_err().to_string();
+    let stranger_row = Row {
+        fault: "a command from a peer without the password (secure host)".into(),
+        safe_state: "its link is refused; nothing reaches a device".into(),
+        message: refused,
+        time: Some(started.elapsed()),
+    };
+    let session = session_of(&observer).unwrap();
+    let link = transport::DeviceLink::connect(
+        &session,
+        &RigKeys::new("example_gripper").unwrap(),
+        "arm",
+        0,
+        PATIENCE,
+        Some(Duration::from_millis(200)),
+    )
+    .unwrap()
+    .with_ack_patience(Duration::from_millis(500));
+    let arm = transport::ArmClient::new(Arc::new(link)).unwrap();
+    assert!(
+        eventually(PATIENCE, || arm.state().is_ok()),
+        "{:?}",
+        arm.state()
+    );
+    let before = arm.state().unwrap().value.joints.positions;
+    let goal: Vec<f64> = before.iter().map(|q| q + 0.2).collect();
+    let n = goal.len();
+    let sent = Instant::now();
+    let id = arm.move_joints(goal, vec![0.5; n], vec![1.0; n]).unwrap();
+    assert!(eventually(PATIENCE, || arm.link().ack(id).is_some()));
+    let time = sent.elapsed();
+    let verdict = arm.link().ack(id).unwrap().unwrap_err();
+    assert!(
+        matches!(verdict, DeviceError::Unacknowledged { .. }),
+        "{verdict}"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(
+        arm.state().unwrap().value.joints.positions,
+        before,
+        "the arm did not move"
+    );
+    drop(arm);
+    transport::session::close(&session);
+    vec![
+        stranger_row,
+        Row {
+            fault: "a command from an observer without the command right (secure host)".into(),
+            safe_state: "dropped by the host's access control, known lost; the arm stays put"
+                .into(),
+            message: verdict.to_string(),
+            time: Some(time),
+        },
+    ]
+}
+
 fn lost_tree() -> Row {
     // Every field bound: what is left out of a pattern is dropped (killed) at once.
     let Moving {
@@ -721,6 +829,7 @@ fn every_fault_class_reaches_its_safe_state() {
     rows.push(lost_host());
     rows.push(lost_tree());
     rows.push(duplicate_host());
+    rows.extend(unauthenticated_commands());
     rows.extend(estop_from_another_process());
     rows.extend(garbage_on_every_key());
 

@@ -10,6 +10,7 @@ pub mod keys;
 pub mod messages;
 pub mod query;
 pub mod rig_claim;
+pub mod secure;
 pub mod session;
 pub mod stop_socket;
 pub mod tree_side;

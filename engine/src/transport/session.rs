@@ -10,7 +10,8 @@
 //!
 //! A zenoh JSON5 config file (`--zenoh-config FILE`: a router to connect to, TLS, access
 //! control) is the base; tendon then turns multicast scouting off unless the file sets it,
-//! and adds the endpoints given on the command line.
+//! and adds the endpoints given on the command line. With `--secure FILE` the result must
+//! also pass [`super::secure`]'s check, or no session opens.
 
 use std::path::Path;
 
@@ -25,6 +26,8 @@ pub enum SessionError {
     Endpoint { endpoint: String, message: String },
     #[error("cannot open the zenoh session: {0}")]
     Open(String),
+    #[error("zenoh config {path} is not secure: {}", problems.join("; "))]
+    Insecure { path: String, problems: Vec<String> },
 }
 
 /// Where a session's links go.
@@ -50,6 +53,9 @@ pub struct SessionOptions {
     /// (trees, `echo`, `stop`) reaches every other through it. zenoh peers do not forward
     /// traffic between two other peers.
     pub router: bool,
+    /// The config file must be secure for this end (see [`super::secure`]): TLS only, users
+    /// authenticated, and on a host, access control that denies by default.
+    pub secure: bool,
 }
 
 fn endpoints_json(endpoints: &[String]) -> Result<String, SessionError> {
@@ -117,6 +123,23 @@ pub fn config(options: &SessionOptions) -> Result<Config, SessionError> {
             if !connect.is_empty() {
                 set(&mut c, "connect/endpoints", &endpoints_json(connect)?)?;
             }
+        }
+    }
+    if options.secure {
+        let path = options
+            .config_file
+            .as_ref()
+            .map_or_else(|| "(none)".to_string(), |p| p.display().to_string());
+        let role = match options.router {
+            true => super::secure::Role::Host,
+            false => super::secure::Role::Client,
+        };
+        let mut problems = super::secure::problems(&c, role);
+        if options.mode == Mode::InProcess && !options.router {
+            problems = vec!["a secure session connects to a host; this one goes nowhere".into()];
+        }
+        if !problems.is_empty() {
+            return Err(SessionError::Insecure { path, problems });
         }
     }
     Ok(c)

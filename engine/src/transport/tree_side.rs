@@ -226,7 +226,7 @@ impl TreeTransport {
         let Some(grant) = asked.answers.into_iter().next() else {
             let mut message = format!(
                 "no host issued this run an origin on `{}` within {:.1} s (is its host running, \
-                 and reachable from here?)",
+                 and reachable from here? On a secure host: may this user run trees?)",
                 self.0.keys.session(),
                 timeout.as_secs_f64()
             );
