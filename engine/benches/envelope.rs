@@ -68,6 +68,7 @@ fn ur5() -> SafetyEnvelope {
             base: identity,
             tool: identity,
         }),
+        open_envelope: Vec::new(),
     };
     let limits = Limits {
         joints: NAMES

@@ -387,6 +387,7 @@ fn echo_decodes_every_message_type_by_its_key() {
                         sample_hz: None,
                     },
                     kinematics: None,
+                    open_envelope: Vec::new(),
                 }),
                 ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
             }),

@@ -128,7 +128,7 @@ fn register_pretouch(r: &mut Registry) {
             "Approach",
             Category::Action,
             Children::None,
-            "Moves the palm (the arm's tool frame) to the pre-grasp pose `standoff` back from `target` along `approach_axis` (in the target's frame), then straight in to `target` at `final_speed` (000 §V-C, 003's two-step approach). Fails with the reason if the straight final segment would bring the open hand (a BH8, or fingers `hand_reach` long) below `support_height`, on a rejected command, a lost device or stale data; halting stops the arm.",
+            "Moves the palm (the arm's tool frame) to the pre-grasp pose `standoff` back from `target` along `approach_axis` (in the target's frame), then straight in to `target` at `final_speed` (000 §V-C, 003's two-step approach). Fails with the reason if the straight final segment would bring the open hand (as `hand`'s driver describes it, or fingers `hand_reach` long) below `support_height`, on a rejected command, a lost device or stale data; halting stops the arm.",
             |a| Ok(Box::new(Action::new(pretouch::approach(a)?))),
         )
         .port(PortSpec::commanded_device("arm", "arm", "the arm carrying the hand"))
@@ -138,7 +138,8 @@ fn register_pretouch(r: &mut Registry) {
         .port(PortSpec::literal("speed", Type::Float, "tool speed to the pre-grasp pose (m/s)").with_default(0.15).with_range(0.0, 2.0))
         .port(PortSpec::literal("final_speed", Type::Float, "tool speed over the final segment (m/s)").with_default(0.05).with_range(0.0, 2.0))
         .port(PortSpec::literal("support_height", Type::Float, "height of the support surface the open hand must stay above (m, world z)").with_default(-1e9))
-        .port(PortSpec::literal("hand_reach", Type::Float, "how far the open fingers reach out of the palm (m, palm z); 0: the open BH8's own shape").with_default(0.0).with_range(0.0, 0.5))
+        .port(PortSpec::read_device("hand", "hand", "the hand on the arm, whose described open shape must stay above the support").with_default(Value::Str("hand".into())))
+        .port(PortSpec::literal("hand_reach", Type::Float, "how far the open fingers reach out of the palm (m, palm z), for a hand that does not describe its open shape; 0: as its driver describes it").with_default(0.0).with_range(0.0, 0.5))
         .port(PortSpec::output("reached", Type::Vector, "arm joint positions at the target")),
     );
     r.register(

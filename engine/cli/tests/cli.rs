@@ -401,3 +401,26 @@ fn run_refuses_a_file_that_is_not_a_plugin_naming_it_and_the_rig_line() {
         "{said}"
     );
 }
+
+#[test]
+fn approach_checks_the_hand_its_driver_describes_and_asks_for_the_reach_of_one_that_does_not() {
+    // The example gripper describes no open shape: without `hand_reach`, Approach cannot
+    // check its clearance, and says so at build time, before anything moves.
+    let tree = temp("approach_gripper.ron");
+    std::fs::write(
+        &tree,
+        format!(
+            "Tendon(rig: {:?}, blackboard: {{ \"target\": Pose(frame: \"world\", xyz: (0.3, 0.0, 0.3)) }},\n  \
+             trees: {{ \"Main\": Approach(arm: \"arm\", hand: \"gripper\", target: \"{{target}}\", support_height: 0.0) }})\n",
+            common::repo().join("trees/rigs/example_gripper.ron").display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = tendon().arg("run").arg(&tree).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("hand `gripper` (sim-gripper) does not describe its open shape; give the fingers' reach out of the palm as `hand_reach`"),
+        "{err}"
+    );
+}

@@ -161,13 +161,20 @@ mod tests {
             "names no private key",
             "names no user dictionary",
             "access control is off",
-            "does not deny by default",
         ] {
             assert!(
                 host.iter().any(|p| p.contains(expected)),
                 "{expected}: {host:?}"
             );
         }
+        // zenoh denies by default unless told otherwise; a config that allows is refused.
+        let allowing =
+            config(r#"{ access_control: { enabled: true, default_permission: "allow" } }"#);
+        let host = problems(&allowing, Role::Host);
+        assert!(
+            host.iter().any(|p| p.contains("does not deny by default")),
+            "{host:?}"
+        );
         let client = problems(&plain, Role::Client);
         for expected in [
             "connects on no endpoint",

@@ -110,6 +110,19 @@ pub struct DeviceDescription {
     /// joint command against the rig's workspace box, and the joint path of a Cartesian
     /// command against the joint limits, with them.
     pub kinematics: Option<ArmKinematics>,
+    /// A hand's open shape, as spheres in its palm (tool) frame, z out of the palm, that
+    /// together hold the palm and every finger at every spread while the hand is open: what a
+    /// leaf checks its approach's clearance with, whatever hand the rig has. Empty for arms and
+    /// sensors (and for a hand whose driver does not know it: leaves then ask for its reach).
+    pub open_envelope: Vec<EnvelopeSphere>,
+}
+
+/// One sphere of a hand's open envelope (see [`DeviceDescription::open_envelope`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EnvelopeSphere {
+    /// Centre in the palm frame (m).
+    pub centre: [f64; 3],
+    pub radius_m: f64,
 }
 
 /// A serial arm of revolute joints in standard (distal) Denavit–Hartenberg form: joint `i`

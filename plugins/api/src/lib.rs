@@ -75,6 +75,9 @@
 //!   [`EmergencyStop`] (a second connection) if it can be halted without the driver's thread.
 //! - **No panic is a protocol**: the glue catches panics, but a panic faults the device.
 //!
+//! - **A hand describes its open envelope** (`open_envelope`): spheres in the palm frame that
+//!   hold the open hand, so leaves keep it clear of the table whatever hand it is.
+//!
 //! Still to come in the device model (the device-model issue): actuator space apart from
 //! joint space, tare and calibration commands, fault codes and reset, speed and timed
 //! trajectory modes, payload and TCP, `mounted_on` frames with transforms, hand grasp modes,
@@ -92,8 +95,8 @@ pub mod simulation;
 
 pub use config::{ConfigError, parse_config, ron_options};
 pub use device::{
-    ArmKinematics, CellLayout, DeviceDescription, DeviceKind, DhLink, EffortUnit, FingerGeometry,
-    JointDescription, Rates, SensorLayout, UnknownDeviceKind,
+    ArmKinematics, CellLayout, DeviceDescription, DeviceKind, DhLink, EffortUnit, EnvelopeSphere,
+    FingerGeometry, JointDescription, Rates, SensorLayout, UnknownDeviceKind,
 };
 pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{

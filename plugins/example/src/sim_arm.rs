@@ -203,6 +203,7 @@ impl Driver for SimArm {
                 sample_hz: None,
             },
             kinematics: None,
+            open_envelope: Vec::new(),
         }
     }
 }

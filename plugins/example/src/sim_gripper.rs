@@ -197,6 +197,7 @@ impl Driver for SimGripper {
                 sample_hz: None,
             },
             kinematics: None,
+            open_envelope: Vec::new(),
         }
     }
 }

@@ -133,6 +133,7 @@ impl Driver for StreamingFt {
                 sample_hz: Some(self.config.sample_hz),
             },
             kinematics: None,
+            open_envelope: Vec::new(),
         }
     }
 }

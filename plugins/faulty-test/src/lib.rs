@@ -224,6 +224,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
             sample_hz: None,
         },
         kinematics: None,
+        open_envelope: Vec::new(),
     }
 }
 

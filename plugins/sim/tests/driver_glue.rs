@@ -222,3 +222,41 @@ fn reads_between_steps_see_the_world_as_of_the_last_step() {
     assert!(h.moving, "the hand's move started at the step");
     driver::end_session(&world_path(), seed).unwrap();
 }
+
+/// How far the open hand `device` of `world` reaches out of its palm (palm z), by its
+/// described open envelope.
+fn described_reach(world: &str, seed: u64, device: &str) -> f64 {
+    let path = format!("{}/../../trees/worlds/{world}", env!("CARGO_MANIFEST_DIR"));
+    let hand = SimHand::open(SimDeviceConfig {
+        world: path.clone(),
+        seed,
+        device: device.into(),
+    })
+    .unwrap();
+    let envelope = hand.describe().open_envelope;
+    drop(hand);
+    driver::end_session(&path, seed).ok();
+    assert!(
+        !envelope.is_empty(),
+        "{world}: the hand describes its open shape"
+    );
+    envelope
+        .iter()
+        .map(|s| s.centre[2] + s.radius_m)
+        .fold(f64::MIN, f64::max)
+}
+
+#[test]
+fn every_hand_describes_its_open_shape_and_long_fingers_reach_further() {
+    let robotiq = described_reach("ycb-varied-004.ron", 1003, "hand");
+    let bh8 = described_reach("household-000.ron", 1004, "hand");
+    let reflex = described_reach("household-003.ron", 1005, "hand");
+    // A Robotiq 3F's open fingers reach well past the 10 cm standoff a BH8 tree uses over a
+    // table; the open BH8's fingertips reach less far out of its palm.
+    assert!(robotiq > 0.11, "Robotiq 3F reach {robotiq}");
+    assert!(bh8 < robotiq, "BH8 reach {bh8} vs Robotiq {robotiq}");
+    assert!(reflex > 0.05, "ReFlex SF reach {reflex}");
+    eprintln!(
+        "open reach out of the palm: Robotiq 3F {robotiq:.3} m, BH8 {bh8:.3} m, ReFlex SF {reflex:.3} m"
+    );
+}

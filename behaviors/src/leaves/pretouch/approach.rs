@@ -44,9 +44,39 @@ pub fn open_hand_spheres(reach: f64) -> Vec<crate::pretouch::approach::HandSpher
     s
 }
 
+/// The open hand `hand` as its driver describes it (`DeviceDescription::open_envelope`).
+fn described_open_hand(
+    a: &BuildArgs,
+    hand: &str,
+) -> Result<Vec<crate::pretouch::approach::HandSphere>, String> {
+    use crate::pretouch::approach::HandSphere;
+    let link = device_moves::transport(a)?
+        .link(hand)
+        .map_err(|e| e.to_string())?;
+    let description = link.info().description.as_ref();
+    let envelope = description
+        .map(|d| d.open_envelope.as_slice())
+        .unwrap_or(&[]);
+    if envelope.is_empty() {
+        return Err(format!(
+            "hand `{hand}` ({}) does not describe its open shape; give the fingers' reach out \
+             of the palm as `hand_reach`",
+            description.map_or("no description", |d| d.model.as_str())
+        ));
+    }
+    Ok(envelope
+        .iter()
+        .map(|s| HandSphere {
+            centre: Point3::from(s.centre),
+            radius: s.radius_m,
+        })
+        .collect())
+}
+
 /// Builds an `Approach` leaf: the palm to the pre-grasp pose `standoff` back from `target`
 /// along `approach_axis`, then straight in to the target, refusing a final segment that
-/// would bring the open hand below `support_height` (the table top).
+/// would bring the open hand below `support_height` (the table top). The open hand is the
+/// one `hand`'s driver describes, unless `hand_reach` gives the fingers' reach.
 pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
     let target: Input<Pose> = a.input("target")?;
     let axis: Vector3<f64> = a.literal("approach_axis")?;
@@ -61,7 +91,8 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
     let spheres = if reach > 0.0 {
         open_hand_spheres(reach)
     } else {
-        bh8_open_hand_spheres()
+        let hand: std::sync::Arc<str> = a.literal("hand")?;
+        described_open_hand(&a, &hand)?
     };
     // Checked now, so a bad spec is a build error, not a failure at run time.
     plan_approach(&Isometry3::identity(), &spec).map_err(|e| e.to_string())?;

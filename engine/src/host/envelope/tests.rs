@@ -171,6 +171,7 @@ fn described(joints: &[(&str, f64, f64, f64, f64)]) -> DeviceDescription {
             sample_hz: None,
         },
         kinematics: None,
+        open_envelope: Vec::new(),
     }
 }
 

@@ -197,6 +197,7 @@ impl Driver for SimArm {
                 sample_hz: None,
             },
             kinematics,
+            open_envelope: Vec::new(),
         }
     }
 }

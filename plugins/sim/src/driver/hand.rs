@@ -5,8 +5,8 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
-    Reading, SensorArray, SensorLayout,
+    EffortUnit, EnvelopeSphere, FingerGeometry, HandCommand, HandState, JointDescription,
+    JointStates, Rates, Reading, SensorArray, SensorLayout,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
@@ -94,6 +94,7 @@ impl Driver for SimHand {
                 sample_hz: None,
             },
             kinematics: None,
+            open_envelope: Vec::new(),
         };
         let Ok(w) = lock(&self.device.world) else {
             return d;
@@ -102,6 +103,7 @@ impl Driver for SimHand {
             return d;
         };
         d.model = format!("sim-hand:{:?}", hand.model.kind);
+        d.open_envelope = open_envelope(&hand.model);
         for (i, f) in hand.model.fingers.iter().enumerate() {
             d.joints.push(JointDescription {
                 name: format!("{}_actuator", f.name),
@@ -207,4 +209,38 @@ impl SimHand {
         });
         Ok((state, w.time()))
     }
+}
+
+/// The open hand as spheres in the palm frame: the palm box's bounding sphere, and each
+/// finger's links at the open actuator position, at both ends of the spread range, as
+/// spheres of the link's radius no more than a radius apart along it.
+fn open_envelope(model: &crate::hands::HandModel) -> Vec<EnvelopeSphere> {
+    let half = model.palm_half;
+    let mut spheres = vec![EnvelopeSphere {
+        centre: [0.0, 0.0, -half.z],
+        radius_m: half.norm(),
+    }];
+    let (low, high) = model.spread_range;
+    let spreads: &[f64] = if high > low { &[low, high] } else { &[low] };
+    for finger in &model.fingers {
+        let joints = finger.free_joints(finger.actuator.range.0);
+        for &spread in spreads {
+            for (frame, link) in finger
+                .link_frames(spread, &joints)
+                .iter()
+                .zip(&finger.links)
+            {
+                let steps = (link.length / link.radius.max(1e-3)).ceil().max(1.0) as usize;
+                for k in 0..=steps {
+                    let along = link.length * k as f64 / steps as f64;
+                    let p = frame * nalgebra::Point3::new(0.0, 0.0, along);
+                    spheres.push(EnvelopeSphere {
+                        centre: [p.x, p.y, p.z],
+                        radius_m: link.radius,
+                    });
+                }
+            }
+        }
+    }
+    spheres
 }

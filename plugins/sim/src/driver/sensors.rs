@@ -42,6 +42,7 @@ fn single(name: &str, kind: DeviceKind, hz: f64) -> DeviceDescription {
             sample_hz: None,
         },
         kinematics: None,
+        open_envelope: Vec::new(),
     }
 }
 
