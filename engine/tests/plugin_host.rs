@@ -1533,3 +1533,89 @@ fn a_leafs_stream_sees_every_sample_of_a_7_khz_sensor_through_the_transport() {
     drop(bridge.close());
     transport::session::close(&session);
 }
+
+#[test]
+fn a_tare_zeroes_the_sensor_from_the_reading_its_ack_names_and_a_calibration_it_lacks_is_refused() {
+    use std::sync::{Arc, atomic::AtomicBool};
+    use tendon::transport::{
+        self, BridgeOptions, DeviceError, HostBridge, TreeOptions, TreeTransport,
+    };
+    let dir = scratch("tare");
+    let rig = rig(
+        &dir,
+        &streaming_ft("(sample_hz: 2000.0, buffer: 20000)", ""),
+    );
+    let session = transport::session::open(&transport::session::SessionOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
+    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Test",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let ft = tree.wrench("ft").unwrap();
+    assert!(eventually(PATIENCE, || ft
+        .reading()
+        .is_ok_and(|s| s.device_sequence > 100)));
+    let mut stream = ft.stream();
+    let id = ft.tare().unwrap();
+    assert!(eventually(PATIENCE, || ft.link().ack(id).is_some()));
+    let from = ft.link().ack(id).unwrap().unwrap();
+    let mut samples = Vec::new();
+    assert!(eventually(PATIENCE, || {
+        if let Ok(batch) = stream.next_batch() {
+            samples.extend(batch.samples);
+        }
+        samples.last().is_some_and(|s| s.sequence > from + 50)
+    }));
+    // Before the ack's reading: absolute. From it on: relative to one zero, an earlier sample.
+    let mut zero = None;
+    for s in &samples {
+        let mn = (s.value.force[0] * 1e3).round() as i64;
+        if s.sequence < from {
+            assert_eq!(
+                mn, s.device_sequence as i64,
+                "untared before the ack's reading"
+            );
+        } else {
+            let bias = s.device_sequence as i64 - mn;
+            assert_eq!(
+                *zero.get_or_insert(bias),
+                bias,
+                "one zero for every later sample"
+            );
+            assert!(bias > 100 && bias < s.device_sequence as i64, "{bias}");
+        }
+    }
+    assert!(
+        zero.is_some(),
+        "samples from the ack's reading on were seen"
+    );
+    // A calibration the device lacks: refused by the driver, and the device stays healthy.
+    let id = ft.select_calibration(3).unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        ft.link().ack(id),
+        Some(Err(_))
+    )));
+    let err = ft.link().ack(id).unwrap().unwrap_err().to_string();
+    assert!(
+        err.contains("streaming-ft has one calibration (0), not 3"),
+        "{err}"
+    );
+    assert!(ft.link().check().is_ok());
+    // A sensor takes no arm command: refused before it leaves the tree.
+    assert!(matches!(
+        ft.link().send(DeviceCommand::Arm(ArmCommand::Stop)),
+        Err(DeviceError::WrongCommand { .. })
+    ));
+    drop(ft);
+    tree.finish();
+    drop(tree);
+    drop(bridge.close());
+    transport::session::close(&session);
+}

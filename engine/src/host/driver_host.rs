@@ -117,11 +117,11 @@ pub enum Rejected {
         device: String,
         known: String,
     },
-    #[error("device `{device}` is of kind {kind} and cannot take a command for kind {command}")]
+    #[error("device `{device}` is of kind {kind} and cannot take a {command} command")]
     WrongKind {
         device: String,
         kind: DeviceKind,
-        command: DeviceKind,
+        command: &'static str,
     },
     #[error("device `{device}`: command outside the safety envelope: {violation}")]
     Envelope {
@@ -405,11 +405,11 @@ impl DriverHost {
             }
             DeviceStatus::Starting | DeviceStatus::Running | DeviceStatus::SafeStopped(_) => {}
         }
-        if command.kind() != shared.spec.kind {
+        if !command.fits(shared.spec.kind) {
             return Err(Rejected::WrongKind {
                 device: device.to_string(),
                 kind: shared.spec.kind,
-                command: command.kind(),
+                command: command.kind_name(),
             });
         }
         shared

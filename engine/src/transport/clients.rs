@@ -34,7 +34,7 @@ use std::{
 
 use tendon_plugin_api::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand,
-    HandState, JointTargets, MotionCounts, ProximityReading, TactileFrame, Wrench,
+    HandState, JointTargets, MotionCounts, ProximityReading, SensorCommand, TactileFrame, Wrench,
 };
 use zenoh::{
     Session, Wait,
@@ -80,6 +80,12 @@ pub enum DeviceError {
         device: String,
         expected: DeviceKind,
         found: DeviceKind,
+    },
+    #[error("device `{device}` is a {kind} device and takes no {command} command")]
+    WrongCommand {
+        device: String,
+        command: &'static str,
+        kind: DeviceKind,
     },
     #[error("device `{device}` of rig `{rig}` is not reachable: {message}")]
     Unreachable {
@@ -571,11 +577,11 @@ impl DeviceLink {
     /// Publishes a command; the host's verdict arrives later ([`DeviceLink::ack`]).
     pub fn send(&self, command: DeviceCommand) -> Result<CommandId, DeviceError> {
         self.check()?;
-        if command.kind() != self.info.kind {
-            return Err(DeviceError::WrongKind {
+        if !command.fits(self.info.kind) {
+            return Err(DeviceError::WrongCommand {
                 device: self.device.clone(),
-                expected: command.kind(),
-                found: self.info.kind,
+                command: command.kind_name(),
+                kind: self.info.kind,
             });
         }
         let sequence = self.next.fetch_add(1, Ordering::Relaxed);
@@ -853,6 +859,21 @@ impl WrenchClient {
     pub fn reading(&self) -> Result<Sample<Wrench>, DeviceError> {
         self.link.typed()
     }
+    /// Zeroes the sensor at its present reading (an F/T's bias): readings from the ack's
+    /// sequence on are relative to it.
+    pub fn tare(&self) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Sensor(SensorCommand::Tare))
+    }
+    /// Drops the tare: readings are absolute again.
+    pub fn clear_tare(&self) -> Result<CommandId, DeviceError> {
+        self.link
+            .send(DeviceCommand::Sensor(SensorCommand::ClearTare))
+    }
+    /// Uses the device's calibration number `n`.
+    pub fn select_calibration(&self, n: u32) -> Result<CommandId, DeviceError> {
+        self.link
+            .send(DeviceCommand::Sensor(SensorCommand::SelectCalibration(n)))
+    }
 }
 
 impl MotionClient {
@@ -870,5 +891,9 @@ impl ProximityClient {
 impl TactileClient {
     pub fn reading(&self) -> Result<Sample<TactileFrame>, DeviceError> {
         self.link.typed()
+    }
+    /// Takes the array's present frame as its baseline.
+    pub fn tare(&self) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Sensor(SensorCommand::Tare))
     }
 }

@@ -78,8 +78,11 @@
 //! - **A hand describes its open envelope** (`open_envelope`): spheres in the palm frame that
 //!   hold the open hand, so leaves keep it clear of the table whatever hand it is.
 //!
+//! - **Sensor commands** ([`SensorCommand`]: tare, clear the tare, select a calibration) come
+//!   through `write` like any other; refuse those the device cannot do.
+//!
 //! Still to come in the device model (the device-model issue): actuator space apart from
-//! joint space, tare and calibration commands, fault codes and reset, speed and timed
+//! joint space, fault codes and reset, speed and timed
 //! trajectory modes, payload and TCP, `mounted_on` frames with transforms, hand grasp modes,
 //! several devices on one connection, and channels named by role.
 
@@ -102,6 +105,6 @@ pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{
     ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, HandCommand, HandState,
     JointStates, JointTargets, MotionCounts, ProximityReading, Reading, ReadingCounter,
-    SensorArray, TactileFrame, Wrench,
+    SensorArray, SensorCommand, TactileFrame, Wrench,
 };
 pub use simulation::Simulation;

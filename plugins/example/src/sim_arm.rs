@@ -168,7 +168,7 @@ impl Driver for SimArm {
             DeviceCommand::Arm(ArmCommand::Stop) => self.stop(),
             other => Err(DriverError::new(format!(
                 "sim-arm takes arm commands, not {:?}",
-                other.kind()
+                other.kind_name()
             ))),
         }
     }

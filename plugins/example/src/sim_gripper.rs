@@ -142,9 +142,12 @@ impl Driver for SimGripper {
                 Ok(())
             }
             DeviceCommand::Hand(HandCommand::Stop) => self.stop(),
+            DeviceCommand::Sensor(c) => Err(DriverError::rejected(format!(
+                "sim-gripper cannot {c:?} its pad sensors"
+            ))),
             other => Err(DriverError::new(format!(
                 "sim-gripper takes hand commands, not {:?}",
-                other.kind()
+                other.kind_name()
             ))),
         }
     }

@@ -10,7 +10,7 @@ use std::time::Instant;
 use serde::Deserialize;
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    Rates, Reading, SensorLayout, Wrench,
+    Rates, Reading, SensorCommand, SensorLayout, Wrench,
 };
 
 /// The rig file's `config: (...)` for `streaming-ft`.
@@ -30,12 +30,16 @@ pub struct StreamingFtConfig {
 
 /// A simulated streaming F/T sensor. Its wrench is a function of the sample's number, so a
 /// reader can check that each sample is the one its number says: force x is the number in
-/// mN, force z a 50 Hz sine of the device time.
+/// mN, force z a 50 Hz sine of the device time. A tare (`SensorCommand::Tare`) subtracts the
+/// last sample the driver delivered before it from every later one, as a Net F/T's bias
+/// does.
 pub struct StreamingFt {
     config: StreamingFtConfig,
     started: Option<Instant>,
     /// The number of the next sample the device will send.
     next: u64,
+    /// The wrench taken as zero, if tared.
+    bias: Option<Wrench>,
 }
 
 /// The wrench of sample `number`, taken at `time_s` (see [`StreamingFt`]).
@@ -71,6 +75,7 @@ impl Driver for StreamingFt {
             config,
             started: None,
             next: 1,
+            bias: None,
         })
     }
 
@@ -95,8 +100,15 @@ impl Driver for StreamingFt {
                 continue;
             }
             let time_s = number as f64 * period_s;
+            let mut wrench = streamed_wrench(number, time_s);
+            if let Some(bias) = self.bias {
+                for i in 0..3 {
+                    wrench.force[i] -= bias.force[i];
+                    wrench.torque[i] -= bias.torque[i];
+                }
+            }
             readings.push(Reading::new(
-                DeviceState::Wrench(streamed_wrench(number, time_s)),
+                DeviceState::Wrench(wrench),
                 (time_s * 1e9) as u64,
                 number,
             ));
@@ -106,10 +118,26 @@ impl Driver for StreamingFt {
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
-        Err(DriverError::new(format!(
-            "streaming-ft takes no commands (got a {} command)",
-            command.kind()
-        )))
+        match command {
+            DeviceCommand::Sensor(SensorCommand::Tare) => {
+                // The last sample delivered is the zero.
+                let last = self.next.saturating_sub(1);
+                let period_s = 1.0 / self.config.sample_hz;
+                self.bias = Some(streamed_wrench(last, last as f64 * period_s));
+                Ok(())
+            }
+            DeviceCommand::Sensor(SensorCommand::ClearTare) => {
+                self.bias = None;
+                Ok(())
+            }
+            DeviceCommand::Sensor(SensorCommand::SelectCalibration(n)) => Err(
+                DriverError::rejected(format!("streaming-ft has one calibration (0), not {n}")),
+            ),
+            other => Err(DriverError::new(format!(
+                "streaming-ft takes sensor commands only (got a {} command)",
+                other.kind_name()
+            ))),
+        }
     }
 
     fn stop(&mut self) -> Result<(), DriverError> {

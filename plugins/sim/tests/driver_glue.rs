@@ -260,3 +260,37 @@ fn every_hand_describes_its_open_shape_and_long_fingers_reach_further() {
         "open reach out of the palm: Robotiq 3F {robotiq:.3} m, BH8 {bh8:.3} m, ReFlex SF {reflex:.3} m"
     );
 }
+
+#[test]
+fn the_simulated_ft_tares_at_its_last_reading_and_clears_the_tare() {
+    use tendon_plugin_api::SensorCommand;
+    let seed = 1006;
+    let mut ft = SimWrench::open(config(seed, "ft")).unwrap();
+    let weight = |r: Reading| match r.state {
+        DeviceState::Wrench(w) => w.force,
+        other => panic!("{other:?}"),
+    };
+    // Nothing is measured before the first step.
+    driver::step(&world_path(), seed, 0.002).unwrap();
+    let raw = weight(read_one(&mut ft));
+    assert!(
+        raw.iter().map(|f| f * f).sum::<f64>().sqrt() > 5.0,
+        "the hand's weight: {raw:?}"
+    );
+    ft.write(&DeviceCommand::Sensor(SensorCommand::Tare))
+        .unwrap();
+    let tared = weight(read_one(&mut ft));
+    assert!(
+        tared.iter().all(|f| f.abs() < 1e-9),
+        "zero at the tare: {tared:?}"
+    );
+    ft.write(&DeviceCommand::Sensor(SensorCommand::ClearTare))
+        .unwrap();
+    assert_eq!(weight(read_one(&mut ft)), raw);
+    let refused = ft
+        .write(&DeviceCommand::Sensor(SensorCommand::SelectCalibration(2)))
+        .unwrap_err();
+    assert_eq!(refused.kind, tendon_plugin_api::ErrorKind::Rejected);
+    drop(ft);
+    driver::end_session(&world_path(), seed).ok();
+}

@@ -233,7 +233,10 @@ impl SafetyEnvelope {
                 .map(|_| ());
         }
         match command {
-            DeviceCommand::Hand(HandCommand::Stop) | DeviceCommand::Arm(ArmCommand::Stop) => Ok(()),
+            // A sensor command moves nothing.
+            DeviceCommand::Hand(HandCommand::Stop)
+            | DeviceCommand::Arm(ArmCommand::Stop)
+            | DeviceCommand::Sensor(_) => Ok(()),
             DeviceCommand::Hand(HandCommand::Move(targets)) => self.check_hand(targets),
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,

@@ -13,7 +13,7 @@ mod sensor;
 pub use arm::{ArmCommand, ArmState, CartesianPose};
 pub use hand::{HandCommand, HandState, JointStates, JointTargets, SensorArray};
 pub use reading::{Reading, ReadingCounter};
-pub use sensor::{MotionCounts, ProximityReading, TactileFrame, Wrench};
+pub use sensor::{MotionCounts, ProximityReading, SensorCommand, TactileFrame, Wrench};
 
 use serde::{Deserialize, Serialize};
 
@@ -54,19 +54,33 @@ impl DeviceState {
     }
 }
 
-/// A command for one device. Only actuated kinds take commands.
+/// A command for one device: hands and arms move; sensors (and a hand's own sensor arrays)
+/// take sensor commands.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum DeviceCommand {
     Hand(HandCommand),
     Arm(ArmCommand),
+    Sensor(SensorCommand),
 }
 
 impl DeviceCommand {
-    /// The kind of device this command is for.
-    pub fn kind(&self) -> DeviceKind {
+    /// What the command is for, in messages: "hand", "arm" or "sensor".
+    pub fn kind_name(&self) -> &'static str {
         match self {
-            DeviceCommand::Hand(_) => DeviceKind::Hand,
-            DeviceCommand::Arm(_) => DeviceKind::Arm,
+            DeviceCommand::Hand(_) => "hand",
+            DeviceCommand::Arm(_) => "arm",
+            DeviceCommand::Sensor(_) => "sensor",
+        }
+    }
+
+    /// Whether a device of `kind` can take the command: a hand's or an arm's for that kind;
+    /// a sensor command for any device with sensors to tare (every kind but an arm and a
+    /// motion sensor, whose counts are relative already).
+    pub fn fits(&self, kind: DeviceKind) -> bool {
+        match self {
+            DeviceCommand::Hand(_) => kind == DeviceKind::Hand,
+            DeviceCommand::Arm(_) => kind == DeviceKind::Arm,
+            DeviceCommand::Sensor(_) => !matches!(kind, DeviceKind::Arm | DeviceKind::Motion),
         }
     }
 

@@ -35,3 +35,17 @@ pub struct TactileFrame {
     pub sensor: u32,
     pub cells: Vec<f64>,
 }
+
+/// A command for a device's sensors. None moves anything, so the safety envelope has nothing
+/// to check in one; a driver whose device cannot do it refuses it
+/// ([`DriverError::rejected`](crate::DriverError::rejected)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SensorCommand {
+    /// Zero the sensor at its present reading (an F/T's bias, a tactile array's baseline):
+    /// readings from the next one on are relative to it.
+    Tare,
+    /// Drop the tare: readings are absolute again.
+    ClearTare,
+    /// Use the device's calibration number `n` (a Net F/T holds up to 16).
+    SelectCalibration(u32),
+}

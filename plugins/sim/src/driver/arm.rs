@@ -138,7 +138,7 @@ impl Driver for SimArm {
             other => {
                 return Err(DriverError::new(format!(
                     "sim-arm takes arm commands, not {}",
-                    other.kind()
+                    other.kind_name()
                 )));
             }
         };

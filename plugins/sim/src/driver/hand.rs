@@ -66,10 +66,16 @@ impl Driver for SimHand {
                 }
             }
             DeviceCommand::Hand(HandCommand::Stop) => Pending::HandStop,
+            // Its sensor arrays report raw values; refused, the hand stays healthy.
+            DeviceCommand::Sensor(c) => {
+                return Err(DriverError::rejected(format!(
+                    "sim-hand cannot {c:?} its sensor arrays: they report raw values"
+                )));
+            }
             other => {
                 return Err(DriverError::new(format!(
                     "sim-hand takes hand commands, not {}",
-                    other.kind()
+                    other.kind_name()
                 )));
             }
         };

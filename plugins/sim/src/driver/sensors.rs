@@ -3,14 +3,18 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    MotionCounts, Rates, Reading, SensorLayout, Wrench,
+    MotionCounts, Rates, Reading, SensorCommand, SensorLayout, Wrench,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Role, SimDeviceConfig, lock};
 
-/// A simulated wrist F/T sensor.
+/// A simulated wrist F/T sensor. Its tare is the driver's: the bias the driver subtracts
+/// from every later reading (as the Net F/T's own bias does).
 pub struct SimWrench {
     device: Attachment,
+    /// The reading taken as zero, if tared; and the last reading, to tare at.
+    bias: Option<Wrench>,
+    last: Wrench,
 }
 
 /// A simulated palm mouse sensor.
@@ -18,10 +22,19 @@ pub struct SimMotion {
     device: Attachment,
 }
 
+/// `raw` less `bias`, component by component.
+fn minus(raw: Wrench, bias: Option<Wrench>) -> Wrench {
+    let Some(b) = bias else { return raw };
+    Wrench {
+        force: std::array::from_fn(|i| raw.force[i] - b.force[i]),
+        torque: std::array::from_fn(|i| raw.torque[i] - b.torque[i]),
+    }
+}
+
 fn no_commands(kind: &str, c: &DeviceCommand) -> Result<(), DriverError> {
     Err(DriverError::new(format!(
         "{kind} takes no commands (got a {} command)",
-        c.kind()
+        c.kind_name()
     )))
 }
 
@@ -55,6 +68,8 @@ impl Driver for SimWrench {
     fn open(config: SimDeviceConfig) -> Result<Self, DriverError> {
         Ok(Self {
             device: Attachment::open(&config, Role::Wrench)?,
+            bias: None,
+            last: Wrench::default(),
         })
     }
     fn start(&mut self) -> Result<(), DriverError> {
@@ -68,15 +83,27 @@ impl Driver for SimWrench {
                 .map_err(|e| DriverError::new(e.to_string()))?;
             (w, world.time())
         };
-        let state = DeviceState::Wrench(Wrench {
+        let raw = Wrench {
             force: [w.force.x, w.force.y, w.force.z],
             torque: [w.torque.x, w.torque.y, w.torque.z],
-        });
+        };
+        self.last = raw;
+        let state = DeviceState::Wrench(minus(raw, self.bias));
         readings.push(self.device.reading(state, time));
         Ok(())
     }
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
-        no_commands("sim-ft", command)
+        match command {
+            DeviceCommand::Sensor(SensorCommand::Tare) => self.bias = Some(self.last),
+            DeviceCommand::Sensor(SensorCommand::ClearTare) => self.bias = None,
+            DeviceCommand::Sensor(SensorCommand::SelectCalibration(n)) => {
+                return Err(DriverError::rejected(format!(
+                    "sim-ft has one calibration (0), not {n}"
+                )));
+            }
+            other => return no_commands("sim-ft", other),
+        }
+        Ok(())
     }
     fn stop(&mut self) -> Result<(), DriverError> {
         Ok(())
