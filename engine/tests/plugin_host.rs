@@ -1619,3 +1619,55 @@ fn a_tare_zeroes_the_sensor_from_the_reading_its_ack_names_and_a_calibration_it_
     drop(bridge.close());
     transport::session::close(&session);
 }
+
+// ---- Faults a device can be reset from ---------------------------------------------------
+
+#[test]
+fn a_device_fault_holds_the_device_taking_only_stop_and_reset_until_a_reset_clears_it() {
+    let dir = scratch("device-fault");
+    let rig = rig(
+        &dir,
+        &faulty("hand", "tripping-hand", "(trip_after: 3, code: 7)", ""),
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    assert!(eventually(PATIENCE, || host.status("hand")
+        == Some(DeviceStatus::Running)));
+    let close = || {
+        DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![0.5],
+            velocities: vec![0.5],
+            efforts: vec![0.5],
+        }))
+    };
+    host.send("hand", close()).unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("hand"),
+        Some(DeviceStatus::DeviceFault { code: Some(7), .. })
+    )));
+    // Held: a move is refused with the device's code and what it takes...
+    let refused = host.send("hand", close()).unwrap_err().to_string();
+    assert!(
+        refused.contains("reports a fault (code 7): protective stop")
+            && refused.contains("takes only Stop and ResetFault"),
+        "{refused}"
+    );
+    // ...a stop is taken, and the device is still read (it is not the driver that failed).
+    host.send("hand", DeviceCommand::Hand(HandCommand::Stop))
+        .unwrap();
+    // A reset clears it, and the device takes moves again.
+    host.send("hand", DeviceCommand::ResetFault).unwrap();
+    assert!(eventually(PATIENCE, || host.status("hand")
+        == Some(DeviceStatus::Running)));
+    let seen = host.latest_state("hand").unwrap().sequence;
+    assert!(eventually(PATIENCE, || host
+        .latest_state("hand")
+        .unwrap()
+        .sequence
+        > seen + 1));
+    host.send("hand", close()).unwrap();
+    // It trips again on the next command: the fault is the device's, each time.
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("hand"),
+        Some(DeviceStatus::DeviceFault { .. })
+    )));
+}

@@ -177,6 +177,43 @@ fn driver_row(
     }
 }
 
+/// A device that reports a fault it can be reset from (a protective stop): held in its safe
+/// state, taking only Stop and ResetFault, until a reset; its neighbour runs on.
+fn device_fault() -> Row {
+    let rig = rig(
+        "tripping_hand",
+        &format!(
+            "{}\n{BYSTANDER}",
+            faulty("tripping-hand", "(trip_after: 2, code: 3)", "")
+        ),
+    );
+    let host = start(&rig);
+    assert!(eventually(PATIENCE, || host.status("hand")
+        == Some(DeviceStatus::Running)));
+    let sent = Instant::now();
+    host.send("hand", move_finger()).unwrap();
+    assert!(eventually(PATIENCE, || matches!(
+        host.status("hand"),
+        Some(DeviceStatus::DeviceFault { .. })
+    )));
+    let time = sent.elapsed();
+    let message = host.status("hand").unwrap().to_string();
+    assert!(host.send("hand", move_finger()).is_err(), "held: no move");
+    assert_eq!(host.status("bystander"), Some(DeviceStatus::Running));
+    host.send("hand", DeviceCommand::ResetFault).unwrap();
+    assert!(
+        eventually(PATIENCE, || host.status("hand")
+            == Some(DeviceStatus::Running)),
+        "a reset clears it"
+    );
+    Row {
+        fault: "device fault it can be reset from (protective stop)".into(),
+        safe_state: "stopped and held: only Stop and ResetFault; a reset resumes it".into(),
+        message,
+        time: Some(time),
+    }
+}
+
 fn bad_plugin() -> Row {
     let path = plugins()
         .join("examples")
@@ -817,6 +854,7 @@ fn every_fault_class_reaches_its_safe_state() {
             move |m| m.contains(says),
         ));
     }
+    rows.push(device_fault());
     rows.push(stale_data());
     rows.push(driver_row(
         "device fault",

@@ -87,6 +87,10 @@ pub enum DeviceStatus {
     /// The watchdog brought it to its safe state (the reason says why); the next accepted
     /// command resumes it.
     SafeStopped(String),
+    /// The device reported a fault it can be reset from (a protective stop, an overload),
+    /// with its code if it gave one: brought to its safe state, it still reads, and takes
+    /// only `Stop` and `ResetFault` until a `ResetFault` its driver accepts.
+    DeviceFault { code: Option<u32>, message: String },
     /// Its driver failed (the message says how); it takes no more commands.
     Faulted(String),
     /// Shut down by the host.
@@ -99,6 +103,16 @@ impl fmt::Display for DeviceStatus {
             DeviceStatus::Starting => f.write_str("starting"),
             DeviceStatus::Running => f.write_str("running"),
             DeviceStatus::SafeStopped(reason) => write!(f, "safe-stopped: {reason}"),
+            DeviceStatus::DeviceFault { code, message } => {
+                write!(f, "device fault")?;
+                if let Some(code) = code {
+                    write!(f, " (code {code})")?;
+                }
+                write!(
+                    f,
+                    ": {message}; reset it (ResetFault) once its cause is cleared"
+                )
+            }
             DeviceStatus::Faulted(message) => write!(f, "faulted: {message}"),
             DeviceStatus::Stopped => f.write_str("stopped"),
         }
@@ -376,7 +390,9 @@ impl DeviceShared {
         !self.is_abandoned()
             && matches!(
                 self.status(),
-                DeviceStatus::Running | DeviceStatus::SafeStopped(_)
+                DeviceStatus::Running
+                    | DeviceStatus::SafeStopped(_)
+                    | DeviceStatus::DeviceFault { .. }
             )
     }
 
@@ -480,6 +496,19 @@ impl DeviceShared {
         if !matches!(*status, DeviceStatus::Faulted(_)) {
             tracing::error!(device = %self.spec.name, %message, "device faulted");
             *status = DeviceStatus::Faulted(message);
+        }
+    }
+
+    /// Holds the device in a recoverable fault the driver reported (the first report's code
+    /// and message are kept until a reset).
+    fn device_fault(&self, code: Option<u32>, message: String) {
+        let mut status = lock(&self.status);
+        match *status {
+            DeviceStatus::Faulted(_) | DeviceStatus::DeviceFault { .. } => {}
+            _ => {
+                tracing::warn!(device = %self.spec.name, ?code, %message, "device fault");
+                *status = DeviceStatus::DeviceFault { code, message };
+            }
         }
     }
 
@@ -627,45 +656,74 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.
             let done = if sent.is_stop() {
-                io.call(DriverCall::Stop, || driver.stop()).map(Ok)
+                io.call(DriverCall::Stop, || driver.stop())
+                    .map(|()| Written::Taken)
             } else {
                 io.write(|| driver.write(&sent))
             };
             match done {
                 None => return io.fail_safe(driver),
                 // The device did not take the command: nothing about its motion changed.
-                Some(Err(reason)) => {
+                Some(Written::Refused(reason)) => {
                     tracing::warn!(device = %shared.spec.name, %reason, "command refused by the driver");
                     shared.end_stream();
                     if let Some(reply) = on_refusal {
                         reply(reason);
                     }
                 }
-                Some(Ok(())) => {
+                Some(Written::DeviceFault { code, message }) => {
+                    if let Some(reply) = on_refusal {
+                        reply(format!("the device reported a fault: {message}"));
+                    }
+                    command = CommandPhase::None;
+                    if !io.hold_in_fault(&mut driver, code, message) {
+                        return io.fail_safe(driver);
+                    }
+                }
+                Some(Written::Taken) => {
                     tripped = false;
                     // After a stop the device must stay still: no grasp is held by a stop.
-                    command = match sent.is_stop() {
+                    command = match sent.is_stop() || sent == DeviceCommand::ResetFault {
                         true => CommandPhase::None,
                         false => CommandPhase::Sent { moved: false },
                     };
                     let mut status = lock(&shared.status);
-                    if matches!(*status, DeviceStatus::SafeStopped(_)) {
+                    let reset = sent == DeviceCommand::ResetFault;
+                    if matches!(*status, DeviceStatus::SafeStopped(_))
+                        || (reset && matches!(*status, DeviceStatus::DeviceFault { .. }))
+                    {
                         *status = DeviceStatus::Running;
                     }
                 }
             }
         }
         readings.clear();
-        if io
-            .call(DriverCall::Read, || driver.read(&mut readings))
-            .is_none()
-        {
-            return io.fail_safe(driver);
+        let read = match io.run(DriverCall::Read, || driver.read(&mut readings)) {
+            None => return io.fail_safe(driver),
+            Some(read) => read,
+        };
+        match read {
+            Ok(()) => {}
+            // The device still answers, and reports a fault it can be reset from: held in
+            // its safe state, this cycle without a reading.
+            Err(CallFailure::Recoverable { code, message }) => {
+                readings.clear();
+                command = CommandPhase::None;
+                if !io.hold_in_fault(&mut driver, code, message) {
+                    return io.fail_safe(driver);
+                }
+            }
+            Err(failure) => {
+                io.faulting::<()>(DriverCall::Read, Err(failure));
+                return io.fail_safe(driver);
+            }
         }
+        let in_fault = matches!(shared.status(), DeviceStatus::DeviceFault { .. });
         let checked = check_readings(
             &readings,
             &description,
             shared.spec.kind,
+            in_fault,
             &mut last_from_device,
         );
         let lost = match checked {
@@ -752,16 +810,18 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
 
 /// Checks one cycle's `readings` against the device's description and the reading contract
 /// (see `Driver::read`): the device's kind and shape, at least one sample from a device that
-/// takes commands, device numbers that increase and device times that never go back.
+/// takes commands (unless it is held in a device fault), device numbers that increase and
+/// device times that never go back.
 /// `last` is the previous sample's (device sequence, device time), updated. Returns how many
 /// samples the device numbered but never delivered; the error completes "driver `x` …".
 fn check_readings(
     readings: &[tendon_plugin_api::Reading],
     description: &DeviceDescription,
     kind: DeviceKind,
+    in_fault: bool,
     last: &mut Option<(u64, u64)>,
 ) -> Result<u64, String> {
-    if readings.is_empty() && kind.takes_commands() {
+    if readings.is_empty() && kind.takes_commands() && !in_fault {
         return Err(format!(
             "returned no reading: a {kind} reports its state every cycle (the watchdog and the \
              envelope work from it)"
@@ -801,6 +861,18 @@ fn check_readings(
     Ok(lost)
 }
 
+/// How a `write` ended, when the device loop goes on.
+enum Written {
+    Taken,
+    /// The driver refused this one command (the reason, for its sender).
+    Refused(String),
+    /// The device reported a fault it can be reset from.
+    DeviceFault {
+        code: Option<u32>,
+        message: String,
+    },
+}
+
 /// Runs driver calls on the device thread, recording them for the supervisor.
 struct DeviceIo<'a> {
     shared: &'a DeviceShared,
@@ -808,16 +880,34 @@ struct DeviceIo<'a> {
 }
 
 impl DeviceIo<'_> {
-    /// Runs `write`: `Some(Err(reason))` when the driver refused the command (the device is
-    /// fine), otherwise as [`DeviceIo::call`].
-    fn write(&self, write: impl FnOnce() -> Result<(), CallFailure>) -> Option<Result<(), String>> {
+    /// Runs `write`: how it ended, or `None` as [`DeviceIo::call`] (a fault: the loop ends).
+    fn write(&self, write: impl FnOnce() -> Result<(), CallFailure>) -> Option<Written> {
         match self.run(DriverCall::Write, write)? {
-            Err(CallFailure::Rejected(message)) => Some(Err(format!(
+            Err(CallFailure::Rejected(message)) => Some(Written::Refused(format!(
                 "driver `{}` refused the command: {message}",
                 self.driver_name
             ))),
-            result => self.faulting(DriverCall::Write, result).map(Ok),
+            Err(CallFailure::Recoverable { code, message }) => {
+                Some(Written::DeviceFault { code, message })
+            }
+            result => self
+                .faulting(DriverCall::Write, result)
+                .map(|()| Written::Taken),
         }
+    }
+
+    /// Holds the device in the recoverable fault it reported: its status says so, any servo
+    /// stream ends, and the driver's stop brings it to its safe state. False if the loop must
+    /// end (the stop failed).
+    fn hold_in_fault(
+        &self,
+        driver: &mut DriverInstance,
+        code: Option<u32>,
+        message: String,
+    ) -> bool {
+        self.shared.device_fault(code, message);
+        self.shared.end_stream();
+        self.call(DriverCall::Stop, || driver.stop()).is_some()
     }
 
     /// Runs `call`, recorded for the supervisor; `None` if the supervisor gave up on this
@@ -875,6 +965,11 @@ impl DeviceIo<'_> {
                     CallFailure::Rejected(message) => {
                         format!("driver `{name}` refused {which}: {message}")
                     }
+                    CallFailure::Recoverable { code, message } => format!(
+                        "driver `{name}` reported a device fault{} in {which}, where none can \
+                         be reset from: {message}",
+                        code.map(|c| format!(" (code {c})")).unwrap_or_default()
+                    ),
                 });
                 None
             }

@@ -5,7 +5,7 @@
 use std::{ffi::CString, fmt};
 
 use tendon_plugin_api::{
-    ConfigError, DeviceCommand, DeviceDescription, DriverError, Reading,
+    ConfigError, DeviceCommand, DeviceDescription, DriverError, ErrorKind, Reading,
     abi::{ByteBuffer, ByteSlice, CallStatus, DriverHandle},
     codec,
 };
@@ -21,6 +21,9 @@ pub enum CallFailure {
     Panic(String),
     /// `write` only: the driver refused this command; the device is otherwise healthy.
     Rejected(String),
+    /// `read` or `write` only: the device reports a fault it can be reset from, with its
+    /// fault code if it gives one.
+    Recoverable { code: Option<u32>, message: String },
     /// The plugin broke the ABI contract (undecodable bytes, unknown status).
     Protocol(String),
 }
@@ -30,7 +33,8 @@ impl fmt::Display for CallFailure {
         match self {
             CallFailure::Error(message)
             | CallFailure::Panic(message)
-            | CallFailure::Rejected(message) => f.write_str(message),
+            | CallFailure::Rejected(message)
+            | CallFailure::Recoverable { message, .. } => f.write_str(message),
             CallFailure::Protocol(message) => write!(f, "plugin broke the ABI: {message}"),
         }
     }
@@ -46,13 +50,21 @@ fn take(info: &DriverInfo, buffer: ByteBuffer) -> Vec<u8> {
 
 /// Turns a call's status and output into its result bytes or failure.
 fn outcome(status: CallStatus, bytes: Vec<u8>) -> Result<Vec<u8>, CallFailure> {
-    let error = || match codec::decode::<DriverError>(&bytes) {
+    let decoded = || codec::decode::<DriverError>(&bytes);
+    let error = || match decoded() {
         Ok(error) => error.message,
         Err(e) => format!("(undecodable error message: {e})"),
     };
     match status {
         CallStatus::OK => Ok(bytes),
-        CallStatus::ERROR => Err(CallFailure::Error(error())),
+        CallStatus::ERROR => Err(match decoded() {
+            Ok(DriverError {
+                kind: ErrorKind::Recoverable,
+                code,
+                message,
+            }) => CallFailure::Recoverable { code, message },
+            _ => CallFailure::Error(error()),
+        }),
         CallStatus::PANIC => Err(CallFailure::Panic(error())),
         CallStatus::REJECTED => Err(CallFailure::Rejected(error())),
         CallStatus(other) => Err(CallFailure::Protocol(format!(

@@ -117,7 +117,7 @@ pub enum Rejected {
         device: String,
         known: String,
     },
-    #[error("device `{device}` is of kind {kind} and cannot take a {command} command")]
+    #[error("device `{device}` is of kind {kind} and cannot take a command for kind {command}")]
     WrongKind {
         device: String,
         kind: DeviceKind,
@@ -130,6 +130,16 @@ pub enum Rejected {
     },
     #[error("device `{device}` is faulted: {message}")]
     Faulted { device: String, message: String },
+    #[error(
+        "device `{device}` reports a fault{}: {message}; it takes only Stop and ResetFault until \
+         a reset clears it",
+        code.map(|c| format!(" (code {c})")).unwrap_or_default()
+    )]
+    DeviceFault {
+        device: String,
+        code: Option<u32>,
+        message: String,
+    },
     #[error("device `{device}` is stopped")]
     Stopped { device: String },
 }
@@ -403,7 +413,20 @@ impl DriverHost {
                     device: device.to_string(),
                 });
             }
-            DeviceStatus::Starting | DeviceStatus::Running | DeviceStatus::SafeStopped(_) => {}
+            // Held in its safe state: only a stop, or the reset that ends it.
+            DeviceStatus::DeviceFault { code, message }
+                if !command.is_stop() && command != DeviceCommand::ResetFault =>
+            {
+                return Err(Rejected::DeviceFault {
+                    device: device.to_string(),
+                    code,
+                    message,
+                });
+            }
+            DeviceStatus::Starting
+            | DeviceStatus::Running
+            | DeviceStatus::SafeStopped(_)
+            | DeviceStatus::DeviceFault { .. } => {}
         }
         if !command.fits(shared.spec.kind) {
             return Err(Rejected::WrongKind {

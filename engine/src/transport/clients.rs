@@ -71,6 +71,16 @@ pub enum DeviceError {
     },
     #[error("device `{device}` is faulted: {message}")]
     Faulted { device: String, message: String },
+    #[error(
+        "device `{device}` reports a fault{}: {message}; reset it (ResetFault) once its cause is \
+         cleared",
+        code.map(|c| format!(" (code {c})")).unwrap_or_default()
+    )]
+    DeviceFault {
+        device: String,
+        code: Option<u32>,
+        message: String,
+    },
     #[error("device `{device}` is stopped")]
     Stopped { device: String },
     #[error("device `{device}` rejected the command: {reason}")]
@@ -486,6 +496,11 @@ impl DeviceLink {
             Health::Stopped => Err(DeviceError::Stopped {
                 device: self.device.clone(),
             }),
+            Health::DeviceFault { code, message } => Err(DeviceError::DeviceFault {
+                device: self.device.clone(),
+                code: *code,
+                message: message.clone(),
+            }),
             _ => Ok(()),
         }
     }
@@ -576,7 +591,12 @@ impl DeviceLink {
 
     /// Publishes a command; the host's verdict arrives later ([`DeviceLink::ack`]).
     pub fn send(&self, command: DeviceCommand) -> Result<CommandId, DeviceError> {
-        self.check()?;
+        // A device held in a fault takes a stop, and the reset that ends the fault.
+        match self.check() {
+            Err(DeviceError::DeviceFault { .. })
+                if command.is_stop() || command == DeviceCommand::ResetFault => {}
+            checked => checked?,
+        }
         if !command.fits(self.info.kind) {
             return Err(DeviceError::WrongCommand {
                 device: self.device.clone(),
@@ -607,6 +627,12 @@ impl DeviceLink {
                 message: e.to_string(),
             })?;
         Ok(CommandId(sequence))
+    }
+
+    /// Asks the device to clear the fault it reported (see `DeviceCommand::ResetFault`);
+    /// the ack says whether its driver did.
+    pub fn reset_fault(&self) -> Result<CommandId, DeviceError> {
+        self.send(DeviceCommand::ResetFault)
     }
 
     /// The host's verdict on command `id`: `None` until it arrives (or when it is too old to

@@ -17,6 +17,11 @@ pub enum Health {
     Starting,
     Running,
     SafeStopped(String),
+    /// A fault the device can be reset from (see [`DeviceStatus::DeviceFault`]).
+    DeviceFault {
+        code: Option<u32>,
+        message: String,
+    },
     Faulted(String),
     Stopped,
 }
@@ -27,6 +32,10 @@ impl From<&DeviceStatus> for Health {
             DeviceStatus::Starting => Health::Starting,
             DeviceStatus::Running => Health::Running,
             DeviceStatus::SafeStopped(r) => Health::SafeStopped(r.clone()),
+            DeviceStatus::DeviceFault { code, message } => Health::DeviceFault {
+                code: *code,
+                message: message.clone(),
+            },
             DeviceStatus::Faulted(m) => Health::Faulted(m.clone()),
             DeviceStatus::Stopped => Health::Stopped,
         }
@@ -39,6 +48,13 @@ impl std::fmt::Display for Health {
             Health::Starting => f.write_str("starting"),
             Health::Running => f.write_str("running"),
             Health::SafeStopped(r) => write!(f, "safe-stopped: {r}"),
+            Health::DeviceFault { code, message } => {
+                write!(f, "device fault")?;
+                if let Some(code) = code {
+                    write!(f, " (code {code})")?;
+                }
+                write!(f, ": {message}")
+            }
             Health::Faulted(m) => write!(f, "faulted: {m}"),
             Health::Stopped => f.write_str("stopped"),
         }

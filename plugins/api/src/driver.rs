@@ -16,10 +16,12 @@ use crate::{DeviceCommand, DeviceDescription, DeviceKind, Reading};
 /// receives has already passed the rig's safety envelope.
 ///
 /// Any `Err` from `start`, `read` or `write` marks the device faulted with the error's message
-/// (a driver that reports a fault); a panic does the same. The one exception is a
+/// (a driver that reports a fault); a panic does the same. Two exceptions: a
 /// [`DriverError::rejected`] from `write`: the device refused that one command (a goal the
 /// controller cannot reach, a mode it is not in) and stays healthy; the leaf that sent it
-/// fails with the driver's reason. A call that does not return within the rig's call timeout
+/// fails with the driver's reason. And a [`DriverError::recoverable`] from `read` or `write`:
+/// the device reports a fault it can be reset from, with its code; the host stops it and
+/// holds it, still reading, until a [`DeviceCommand::ResetFault`] that `write` accepts. A call that does not return within the rig's call timeout
 /// marks the device faulted and its thread is abandoned; the host then halts the device
 /// through its [`EmergencyStop`], if it has one — so return promptly, and do blocking I/O with
 /// timeouts.
@@ -90,6 +92,9 @@ pub trait EmergencyStop: Send + Sync + 'static {
 pub struct DriverError {
     pub message: String,
     pub kind: ErrorKind,
+    /// The device's own fault code, where it gives one (a Robotiq's gFLT, a UR's safety
+    /// mode, a Dynamixel's error byte).
+    pub code: Option<u32>,
 }
 
 /// What a driver's error means for its device.
@@ -100,6 +105,11 @@ pub enum ErrorKind {
     /// `write` only: the device refused this one command and is otherwise fine. From any
     /// other call it counts as a fault.
     Rejected,
+    /// `read` or `write` only: the device reports a fault it can be reset from (a protective
+    /// stop, an overload, a lost activation). The host brings it to its safe state and holds
+    /// it there, taking only `Stop` and `ResetFault`, until a `ResetFault` the driver accepts.
+    /// From any other call it counts as a fault.
+    Recoverable,
 }
 
 impl DriverError {
@@ -108,6 +118,16 @@ impl DriverError {
         DriverError {
             message: message.into(),
             kind: ErrorKind::Fault,
+            code: None,
+        }
+    }
+
+    /// A fault the device can be reset from, with its fault `code` if it gives one.
+    pub fn recoverable(code: Option<u32>, message: impl Into<String>) -> Self {
+        DriverError {
+            message: message.into(),
+            kind: ErrorKind::Recoverable,
+            code,
         }
     }
 
@@ -116,6 +136,7 @@ impl DriverError {
         DriverError {
             message: message.into(),
             kind: ErrorKind::Rejected,
+            code: None,
         }
     }
 }

@@ -81,10 +81,16 @@
 //! - **Sensor commands** ([`SensorCommand`]: tare, clear the tare, select a calibration) come
 //!   through `write` like any other; refuse those the device cannot do.
 //!
+//! - **Faults the device can be reset from** (a protective stop, an overload, a lost
+//!   activation) are [`DriverError::recoverable`] with the device's code, from `read` or
+//!   `write`: the host stops the device and holds it (status `DeviceFault`), taking only
+//!   `Stop` and [`DeviceCommand::ResetFault`], which `write` gets and clears the fault with
+//!   (or refuses, or reports the fault again). Any other error is final.
+//!
 //! Still to come in the device model (the device-model issue): actuator space apart from
-//! joint space, fault codes and reset, speed and timed
-//! trajectory modes, payload and TCP, `mounted_on` frames with transforms, hand grasp modes,
-//! several devices on one connection, and channels named by role.
+//! joint space, speed and timed trajectory modes, payload and TCP, `mounted_on` frames with
+//! transforms, hand grasp modes and activation, several devices on one connection, and
+//! channels named by role.
 
 pub mod abi;
 pub mod codec;

@@ -29,6 +29,11 @@
 //! joints for its one, a NaN position, a sample numbered like the one before, a sample older
 //! than the one before, or no sample at all (a hand reports its state every cycle).
 //!
+//! And `tripping-hand` (config `(trip_after: u32, code: u32)`), healthy until `trip_after`
+//! reads after its first command, then reporting a fault it can be reset from (a protective
+//! stop, code `code`) from every read until a `ResetFault`, which clears it; it then trips
+//! again `trip_after` reads after its next command.
+//!
 //! The crate's examples are broken plugins the loader must refuse (no entry point, wrong ABI
 //! version, wrong api version). Never put any of this in a real rig.
 
@@ -438,6 +443,78 @@ impl Driver for LyingHand {
     }
 }
 
+/// Config of `tripping-hand`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TripConfig {
+    pub trip_after: u32,
+    pub code: u32,
+}
+
+/// A hand that reports a recoverable fault after its commands (see the crate docs).
+pub struct TrippingHand {
+    config: TripConfig,
+    /// Reads since the last command, while one is pending a trip.
+    reads: Option<u32>,
+    tripped: bool,
+    stamps: ReadingCounter,
+}
+
+impl Driver for TrippingHand {
+    const NAME: &'static CStr = c"tripping-hand";
+    const KIND: DeviceKind = DeviceKind::Hand;
+    const CONFIG_SCHEMA: &'static CStr = c"(trip_after: u32, code: u32)";
+    type Config = TripConfig;
+
+    fn open(config: TripConfig) -> Result<Self, DriverError> {
+        Ok(TrippingHand {
+            config,
+            reads: None,
+            tripped: false,
+            stamps: ReadingCounter::default(),
+        })
+    }
+
+    fn start(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        if let Some(n) = self.reads {
+            if n >= self.config.trip_after {
+                self.tripped = true;
+                self.reads = None;
+            } else {
+                self.reads = Some(n + 1);
+            }
+        }
+        if self.tripped {
+            return Err(DriverError::recoverable(
+                Some(self.config.code),
+                "protective stop: the finger met more than its force limit",
+            ));
+        }
+        readings.push(self.stamps.now(healthy_state()));
+        Ok(())
+    }
+
+    fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        match command {
+            DeviceCommand::ResetFault => self.tripped = false,
+            _ => self.reads = Some(0),
+        }
+        Ok(())
+    }
+
+    fn stop(&mut self) -> Result<(), DriverError> {
+        Ok(())
+    }
+
+    fn describe(&self) -> DeviceDescription {
+        one_joint_hand(Self::NAME)
+    }
+}
+
 tendon_plugin_api::export_plugin! {
     name: "tendon-plugin-faulty-test",
     drivers: [
@@ -447,5 +524,6 @@ tendon_plugin_api::export_plugin! {
         FaultyHand<Rejects>,
         SlippingHand,
         LyingHand,
+        TrippingHand,
     ],
 }

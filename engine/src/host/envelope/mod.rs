@@ -236,7 +236,8 @@ impl SafetyEnvelope {
             // A sensor command moves nothing.
             DeviceCommand::Hand(HandCommand::Stop)
             | DeviceCommand::Arm(ArmCommand::Stop)
-            | DeviceCommand::Sensor(_) => Ok(()),
+            | DeviceCommand::Sensor(_)
+            | DeviceCommand::ResetFault => Ok(()),
             DeviceCommand::Hand(HandCommand::Move(targets)) => self.check_hand(targets),
             DeviceCommand::Arm(ArmCommand::Joint {
                 positions,

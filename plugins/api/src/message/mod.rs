@@ -61,6 +61,10 @@ pub enum DeviceCommand {
     Hand(HandCommand),
     Arm(ArmCommand),
     Sensor(SensorCommand),
+    /// Clears a fault the device reported as recoverable
+    /// ([`ErrorKind::Recoverable`](crate::ErrorKind)), once its cause is gone: a UR's
+    /// unlock of a protective stop, a Robotiq's re-activation. Moves nothing.
+    ResetFault,
 }
 
 impl DeviceCommand {
@@ -70,6 +74,7 @@ impl DeviceCommand {
             DeviceCommand::Hand(_) => "hand",
             DeviceCommand::Arm(_) => "arm",
             DeviceCommand::Sensor(_) => "sensor",
+            DeviceCommand::ResetFault => "fault reset",
         }
     }
 
@@ -81,6 +86,7 @@ impl DeviceCommand {
             DeviceCommand::Hand(_) => kind == DeviceKind::Hand,
             DeviceCommand::Arm(_) => kind == DeviceKind::Arm,
             DeviceCommand::Sensor(_) => !matches!(kind, DeviceKind::Arm | DeviceKind::Motion),
+            DeviceCommand::ResetFault => true,
         }
     }
 
