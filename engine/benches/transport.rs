@@ -55,19 +55,11 @@ const FT_HOST_ENV: &str = "TENDON_BENCH_FT_HOST";
 
 /// The real host of `trees/rigs/example_ft.ron` on `session`.
 fn real_ft_host(session: &Session) -> transport::HostBridge {
-    use tendon::host::{DriverHost, PluginSearch, Rig};
-    let rig = Rig::load(
+    let rig = tendon::host::Rig::load(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../trees/rigs/example_ft.ron"),
     )
     .unwrap();
-    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[])).unwrap();
-    transport::HostBridge::start(
-        session,
-        Arc::new(host),
-        &rig,
-        transport::BridgeOptions::default(),
-    )
-    .unwrap()
+    serve(session, &rig)
 }
 
 /// Section 4: a stream of the 7 kHz F/T read every millisecond for `secs`.
@@ -132,13 +124,17 @@ fn fast_example_rig() -> tendon::host::Rig {
 
 /// The real host of [`fast_example_rig`] on `session`: what must be kept alive.
 fn real_host(session: &Session) -> transport::HostBridge {
+    serve(session, &fast_example_rig())
+}
+
+/// `rig`'s devices, served on `session` by a real host.
+fn serve(session: &Session, rig: &tendon::host::Rig) -> transport::HostBridge {
     use tendon::host::{DriverHost, PluginSearch};
-    let rig = fast_example_rig();
-    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[])).unwrap();
+    let host = DriverHost::start(rig, &PluginSearch::for_rig(rig, &[])).unwrap();
     transport::HostBridge::start(
         session,
         Arc::new(host),
-        &rig,
+        rig,
         transport::BridgeOptions::default(),
     )
     .unwrap()

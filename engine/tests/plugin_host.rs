@@ -887,10 +887,51 @@ fn a_command_the_driver_refuses_fails_alone_and_the_device_stays_healthy() {
     assert_eq!(host.status("faulty"), Some(DeviceStatus::Running));
 }
 
+/// A rig served in this process over zenoh as a run sees it: the host and its bridge on an
+/// in-process session, and a tree's side of the transport. Closed in order when dropped.
+struct Served {
+    session: zenoh::Session,
+    bridge: Option<tendon::transport::HostBridge>,
+    tree: tendon::transport::TreeTransport,
+}
+
+impl Served {
+    fn new(rig: &Rig) -> Served {
+        use std::sync::{Arc, atomic::AtomicBool};
+        use tendon::transport::{self, BridgeOptions, HostBridge, TreeOptions, TreeTransport};
+        let session = transport::session::open(&transport::session::SessionOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let host = Arc::new(start(rig, &search_in(&artifacts().plugins)));
+        let bridge = HostBridge::start(&session, host, rig, BridgeOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let tree = TreeTransport::new(
+            &session,
+            &rig.name,
+            "Test",
+            Arc::new(AtomicBool::new(false)),
+            TreeOptions::default(),
+        )
+        .unwrap();
+        Served {
+            session,
+            bridge: Some(bridge),
+            tree,
+        }
+    }
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        self.tree.finish();
+        if let Some(bridge) = self.bridge.take() {
+            drop(bridge.close());
+        }
+        tendon::transport::session::close(&self.session);
+    }
+}
+
 #[test]
 fn a_refusal_by_the_driver_reaches_the_tree_as_a_rejection_of_that_command() {
-    use std::sync::{Arc, atomic::AtomicBool};
-    use tendon::transport::{self, BridgeOptions, HostBridge, TreeOptions, TreeTransport};
     let dir = scratch("rejects-transport");
     let rig = rig(
         &dir,
@@ -901,19 +942,8 @@ fn a_refusal_by_the_driver_reaches_the_tree_as_a_rejection_of_that_command() {
             "",
         ),
     );
-    let session = transport::session::open(&transport::session::SessionOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
-    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let tree = TreeTransport::new(
-        &session,
-        &rig.name,
-        "Test",
-        Arc::new(AtomicBool::new(false)),
-        TreeOptions::default(),
-    )
-    .unwrap();
+    let served = Served::new(&rig);
+    let tree = &served.tree;
     let hand = tree.hand("faulty").unwrap();
     let id = hand
         .move_to(JointTargets {
@@ -934,10 +964,6 @@ fn a_refusal_by_the_driver_reaches_the_tree_as_a_rejection_of_that_command() {
     );
     assert!(hand.link().check().is_ok(), "the device is not faulted");
     drop(hand);
-    tree.finish();
-    drop(tree);
-    drop(bridge.close());
-    transport::session::close(&session);
 }
 
 #[test]
@@ -1461,28 +1487,14 @@ fn samples_lost_before_the_host_and_those_a_slow_consumer_misses_are_counted() {
 
 #[test]
 fn a_leafs_stream_sees_every_sample_of_a_7_khz_sensor_through_the_transport() {
-    use std::sync::{Arc, atomic::AtomicBool};
-    use tendon::transport::{
-        self, BridgeOptions, DeviceError, HostBridge, TreeOptions, TreeTransport,
-    };
+    use tendon::transport::DeviceError;
     let dir = scratch("stream-transport");
     let rig = rig(
         &dir,
         &streaming_ft("(sample_hz: 7000.0, buffer: 70000)", ""),
     );
-    let session = transport::session::open(&transport::session::SessionOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
-    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let tree = TreeTransport::new(
-        &session,
-        &rig.name,
-        "Test",
-        Arc::new(AtomicBool::new(false)),
-        TreeOptions::default(),
-    )
-    .unwrap();
+    let served = Served::new(&rig);
+    let tree = &served.tree;
     let ft = tree.wrench("ft").unwrap();
     assert_eq!(
         ft.link().queue_depth(),
@@ -1528,36 +1540,18 @@ fn a_leafs_stream_sees_every_sample_of_a_7_khz_sensor_through_the_transport() {
         "the second reader saw them too: {other}"
     );
     drop(ft);
-    tree.finish();
-    drop(tree);
-    drop(bridge.close());
-    transport::session::close(&session);
 }
 
 #[test]
 fn a_tare_zeroes_the_sensor_from_the_reading_its_ack_names_and_a_calibration_it_lacks_is_refused() {
-    use std::sync::{Arc, atomic::AtomicBool};
-    use tendon::transport::{
-        self, BridgeOptions, DeviceError, HostBridge, TreeOptions, TreeTransport,
-    };
+    use tendon::transport::DeviceError;
     let dir = scratch("tare");
     let rig = rig(
         &dir,
         &streaming_ft("(sample_hz: 2000.0, buffer: 20000)", ""),
     );
-    let session = transport::session::open(&transport::session::SessionOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let host = Arc::new(start(&rig, &search_in(&artifacts().plugins)));
-    let bridge = HostBridge::start(&session, host, &rig, BridgeOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let tree = TreeTransport::new(
-        &session,
-        &rig.name,
-        "Test",
-        Arc::new(AtomicBool::new(false)),
-        TreeOptions::default(),
-    )
-    .unwrap();
+    let served = Served::new(&rig);
+    let tree = &served.tree;
     let ft = tree.wrench("ft").unwrap();
     assert!(eventually(PATIENCE, || ft
         .reading()
@@ -1614,10 +1608,6 @@ fn a_tare_zeroes_the_sensor_from_the_reading_its_ack_names_and_a_calibration_it_
         Err(DeviceError::WrongCommand { .. })
     ));
     drop(ft);
-    tree.finish();
-    drop(tree);
-    drop(bridge.close());
-    transport::session::close(&session);
 }
 
 // ---- Faults a device can be reset from ---------------------------------------------------

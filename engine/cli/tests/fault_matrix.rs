@@ -613,20 +613,7 @@ fn duplicate_host() -> Row {
 /// A secure host of the example rig (`tendon secure init`, then `tendon host --secure`): the
 /// host, and the directory of its configs.
 fn secure_host() -> (Proc, PathBuf) {
-    let dir = temp("secure");
-    let _ = std::fs::remove_dir_all(&dir);
-    let port = free_endpoint().rsplit(':').next().unwrap().to_string();
-    let init = tendon()
-        .args(["secure", "init"])
-        .arg(&dir)
-        .args(["--port", &port])
-        .output()
-        .unwrap();
-    assert!(
-        init.status.success(),
-        "{}",
-        String::from_utf8_lossy(&init.stderr)
-    );
+    let (dir, _) = common::secure_init("secure");
     let host = common::host_with(
         &repo().join("trees/rigs/example_gripper.ron"),
         &["--secure", &dir.join("host.json5").display().to_string()],
@@ -651,16 +638,7 @@ fn unauthenticated_commands() -> Vec<Row> {
         })
     };
     let observer = dir.join("observer.json5");
-    let text = std::fs::read_to_string(&observer).unwrap();
-    let password = text
-        .split("password: \"")
-        .nth(1)
-        .unwrap()
-        .split('"')
-        .next()
-        .unwrap();
-    let stranger = dir.join("stranger.json5");
-    std::fs::write(&stranger, text.replace(password, "guessed")).unwrap();
+    let stranger = common::stranger_config(&dir);
     let started = Instant::now();
     let refused = session_of(&stranger).map(|_| ()).unwrap_err().to_string();
     let stranger_row = Row {

@@ -8,12 +8,12 @@
 //! - a peer with a wrong password, or without TLS, does not get in;
 //! - a config that is not secure is refused before any session opens.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
 mod common;
-use common::{free_endpoint, host_with, report, temp, tendon};
+use common::{host_with, report, temp, tendon};
 use tendon::transport::{
     self, DeviceError, DeviceLink, HandClient, RigKeys, SessionOptions,
     api::JointTargets,
@@ -22,26 +22,6 @@ use tendon::transport::{
 
 const RIG: &str = "trees/rigs/example_gripper.ron";
 const MOVE: &str = "engine/cli/tests/transport/move.ron";
-
-/// `tendon secure init` into a fresh directory, for a host on a free port: the directory
-/// and the host's TLS endpoint.
-fn secure_set(name: &str) -> (PathBuf, String) {
-    let dir = temp(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    let port = free_endpoint().rsplit(':').next().unwrap().to_string();
-    let out = tendon()
-        .args(["secure", "init"])
-        .arg(&dir)
-        .args(["--port", &port])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (dir, format!("tls/127.0.0.1:{port}"))
-}
 
 fn file(dir: &Path, name: &str) -> String {
     dir.join(name).display().to_string()
@@ -66,7 +46,7 @@ fn aperture(hand: &HandClient) -> f64 {
 
 #[test]
 fn a_secure_host_serves_an_operator_lets_an_observer_watch_but_not_move_and_keeps_strangers_out() {
-    let (dir, endpoint) = secure_set("lab");
+    let (dir, endpoint) = common::secure_init("lab");
     // Its files: private keys and passwords readable by their owner only.
     use std::os::unix::fs::PermissionsExt;
     for (name, mode) in [
@@ -198,20 +178,7 @@ fn a_secure_host_serves_an_operator_lets_an_observer_watch_but_not_move_and_keep
     transport::session::close(&session);
 
     // A wrong password does not get in, nor does a plain TCP client.
-    let stranger = std::fs::read_to_string(dir.join("observer.json5")).unwrap();
-    let password = stranger
-        .split("password: \"")
-        .nth(1)
-        .unwrap()
-        .split('"')
-        .next()
-        .unwrap();
-    let stranger_path = dir.join("stranger.json5");
-    std::fs::write(
-        &stranger_path,
-        stranger.replace(password, "not-the-password"),
-    )
-    .unwrap();
+    let stranger_path = common::stranger_config(&dir);
     let out = tendon()
         .args(["devices", "--secure"])
         .arg(&stranger_path)
@@ -233,7 +200,7 @@ fn a_secure_host_serves_an_operator_lets_an_observer_watch_but_not_move_and_keep
 
 #[test]
 fn a_config_that_is_not_secure_is_refused_naming_what_it_lacks() {
-    let (dir, _) = secure_set("refused");
+    let (dir, _) = common::secure_init("refused");
     // A client's config is no host's: it listens nowhere, checks no user, controls no access.
     let out = tendon()
         .args(["host", RIG, "--secure", &file(&dir, "operator.json5")])

@@ -119,3 +119,36 @@ pub fn host_with(rig: &Path, args: &[&str]) -> Proc {
 pub fn report(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
+
+/// `tendon secure init` into the fresh scratch directory `name`, for a host on a free port:
+/// the directory and the host's TLS endpoint.
+pub fn secure_init(name: &str) -> (PathBuf, String) {
+    let dir = temp(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let port = free_endpoint().rsplit(':').next().unwrap().to_string();
+    let out = tendon()
+        .args(["secure", "init"])
+        .arg(&dir)
+        .args(["--port", &port])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (dir, format!("tls/127.0.0.1:{port}"))
+}
+
+/// A stranger's config in `dir` (from `secure_init`): the observer's, with a wrong password.
+pub fn stranger_config(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(dir.join("observer.json5")).unwrap();
+    let password = text
+        .split("password: \"")
+        .nth(1)
+        .and_then(|rest| rest.split('"').next())
+        .expect("the observer's config has a password");
+    let stranger = dir.join("stranger.json5");
+    std::fs::write(&stranger, text.replace(password, "not-the-password")).unwrap();
+    stranger
+}
