@@ -1622,6 +1622,12 @@ fn a_device_fault_holds_the_device_taking_only_stop_and_reset_until_a_reset_clea
     let host = start(&rig, &search_in(&artifacts().plugins));
     assert!(eventually(PATIENCE, || host.status("hand")
         == Some(DeviceStatus::Running)));
+    // A healthy device has nothing to reset: refused before its driver sees it.
+    let nothing = host.send("hand", DeviceCommand::ResetFault).unwrap_err();
+    assert_eq!(
+        nothing.to_string(),
+        "device `hand` reports no fault to reset"
+    );
     let close = || {
         DeviceCommand::Hand(HandCommand::Move(JointTargets {
             positions: vec![0.5],

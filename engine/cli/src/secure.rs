@@ -152,10 +152,14 @@ fn write_new(path: &Path, text: &str, private: bool) -> Result<(), String> {
 /// What an observer may do: everything but commanding. Rules name zenoh message types; a
 /// client's declarations and queries come in (ingress), the host's data goes out (egress).
 const OBSERVER_RULES: &str = r#"
-      // Declarations both ways, so that each side knows who listens and answers.
+      // Declarations both ways, so that each side knows who listens; the host's queryables
+      // go out, but nobody else's come in (a queryable of an observer's could capture the
+      // e-stop, session and sim queries meant for the host).
       { id: "declare", permission: "allow", flows: ["ingress", "egress"],
-        messages: ["declare_subscriber", "declare_queryable", "declare_liveliness_subscriber",
-                   "liveliness_query"],
+        messages: ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"],
+        key_exprs: ["tendon/**"] },
+      { id: "answers", permission: "allow", flows: ["egress"],
+        messages: ["declare_queryable"],
         key_exprs: ["tendon/**"] },
       // What the host sends: states, acks, statuses, liveliness, query answers.
       { id: "receive", permission: "allow", flows: ["egress"],
@@ -174,7 +178,7 @@ const OBSERVER_RULES: &str = r#"
 /// tokens and statuses), step and reset simulations, release the e-stop.
 const OPERATOR_RULES: &str = r#"
       { id: "command", permission: "allow", flows: ["ingress"],
-        messages: ["put", "delete", "query", "reply", "declare_queryable", "liveliness_token"],
+        messages: ["put", "delete", "query", "reply", "liveliness_token"],
         key_exprs: ["tendon/**"] },"#;
 
 fn host_config(endpoint: &str, path: &dyn Fn(&str) -> String) -> String {
@@ -206,8 +210,8 @@ fn host_config(endpoint: &str, path: &dyn Fn(&str) -> String) -> String {
       {{ id: "observers", usernames: ["observer"] }},
     ],
     policies: [
-      {{ rules: ["declare", "receive", "ask", "estop", "command"], subjects: ["operators"] }},
-      {{ rules: ["declare", "receive", "ask", "estop"], subjects: ["observers"] }},
+      {{ rules: ["declare", "answers", "receive", "ask", "estop", "command"], subjects: ["operators"] }},
+      {{ rules: ["declare", "answers", "receive", "ask", "estop"], subjects: ["observers"] }},
     ],
   }},
 }}

@@ -167,6 +167,13 @@ pub(crate) struct DeviceShared {
     /// The newest accepted command not yet written: commands are setpoints, a newer one
     /// supersedes a pending one.
     mailbox: Mutex<Option<Posted>>,
+    /// Sensor commands and fault resets not yet written, oldest first: they are not
+    /// setpoints, so none supersedes another or a setpoint, and none feeds the watchdog or
+    /// resumes a stopped device.
+    side: Mutex<std::collections::VecDeque<Posted>>,
+    /// Set from a cycle's take of its commands to the end of its readings: a command admitted
+    /// meanwhile is the next cycle's, whose first reading is known only then.
+    reading_window: AtomicBool,
     last_command: Mutex<Option<Instant>>,
     /// For a device of a lock-step simulation: the simulated time its host has stepped
     /// (µs), shared by the simulation's devices; the watchdog then counts simulated time,
@@ -229,6 +236,8 @@ impl DeviceShared {
             samples: Mutex::new(SampleQueue::new(depth)),
             device_lost: AtomicU64::new(0),
             mailbox: Mutex::new(None),
+            side: Mutex::new(std::collections::VecDeque::new()),
+            reading_window: AtomicBool::new(false),
             last_command: Mutex::new(None),
             born: Instant::now(),
             next_take_reading: AtomicU64::new(1),
@@ -307,14 +316,38 @@ impl DeviceShared {
         });
         let envelope = lock(&self.envelope);
         let admitted = envelope.admit(&command, joints.as_ref(), self.clock_s())?;
-        self.post(Posted {
+        let posted = Posted {
             command,
             on_refusal,
             admitted,
-        });
-        // Read under the envelope's lock, which the loop holds to take a command and set it.
-        let taken_in = self.next_take_reading.load(Ordering::SeqCst);
+        };
+        if is_side_command(&posted.command) {
+            let mut side = lock(&self.side);
+            if side.len() >= SIDE_COMMANDS_PENDING {
+                return Err(super::envelope::Violation(format!(
+                    "{SIDE_COMMANDS_PENDING} sensor commands and resets wait for the device \
+                     already; it writes those waiting once a cycle"
+                )));
+            }
+            side.push_back(posted);
+            self.requests.fetch_add(1, Ordering::SeqCst);
+        } else {
+            self.post(posted);
+        }
+        // Read under the envelope's lock, which the loop holds to take a command and to set
+        // it once a cycle's readings are in.
+        let mut taken_in = self.next_take_reading.load(Ordering::SeqCst);
+        let in_window = self.reading_window.load(Ordering::SeqCst);
         drop(envelope);
+        if in_window {
+            // Taken by the next cycle, whose first reading comes after this cycle's batch:
+            // known when that batch is in (one driver read; the wait ends if the device
+            // stops cycling, and any later number is only more cautious).
+            while self.reading_window.load(Ordering::SeqCst) && self.cycling() {
+                std::thread::sleep(Duration::from_micros(20));
+            }
+            taken_in = taken_in.max(self.next_take_reading.load(Ordering::SeqCst));
+        }
         Ok(taken_in)
     }
 
@@ -336,14 +369,31 @@ impl DeviceShared {
     /// Takes the pending halt and command for this cycle, under the envelope's lock (see
     /// [`DeviceShared::admit`]): a halt drops the command and ends any servo stream; a command
     /// taken becomes where the stream's next step starts, or ends it.
-    /// `reading` is the sequence of the reading this cycle will publish: a command admitted
-    /// after this take is the next cycle's, reflected from `reading + 1` on.
-    fn take_pending(&self, reading: u64) -> (Option<String>, Option<Posted>) {
+    /// A command admitted after this take is the next cycle's: until this cycle's readings
+    /// are in ([`DeviceShared::readings_in`]) its first reflecting reading is not known.
+    /// A device held in a device fault takes no setpoint but a stop: one pending is refused.
+    /// Returns the halt, the side commands (oldest first) and the setpoint.
+    fn take_pending(&self) -> (Option<String>, Vec<Posted>, Option<Posted>) {
         let mut envelope = lock(&self.envelope);
         let halt = lock(&self.halt).take();
         let pending = lock(&self.mailbox).take();
-        self.next_take_reading.store(reading + 1, Ordering::SeqCst);
-        match (&halt, pending) {
+        let side: Vec<Posted> = lock(&self.side).drain(..).collect();
+        self.reading_window.store(true, Ordering::SeqCst);
+        let in_fault = matches!(self.status(), DeviceStatus::DeviceFault { .. });
+        let pending = match pending {
+            Some(posted) if in_fault && !posted.command.is_stop() => {
+                drop(envelope);
+                if let Some(reply) = posted.on_refusal {
+                    reply(format!(
+                        "{}: it takes only Stop and ResetFault",
+                        self.status()
+                    ));
+                }
+                return (halt, side, None);
+            }
+            other => other,
+        };
+        let (halt, pending) = match (&halt, pending) {
             (Some(_), _) => {
                 envelope.end_stream();
                 (halt, None)
@@ -360,7 +410,16 @@ impl DeviceShared {
                 }
             },
             (None, None) => (None, None),
-        }
+        };
+        (halt, side, pending)
+    }
+
+    /// This cycle's readings are in, the newest numbered `sequence`: a command admitted from
+    /// now on is reflected from `sequence + 1`.
+    fn readings_in(&self, sequence: u64) {
+        let _envelope = lock(&self.envelope);
+        self.next_take_reading.store(sequence + 1, Ordering::SeqCst);
+        self.reading_window.store(false, Ordering::SeqCst);
     }
 
     /// Queues a command that has passed the envelope, and feeds the watchdog.
@@ -512,10 +571,16 @@ impl DeviceShared {
         }
     }
 
-    /// Moves to `next` unless the device is faulted (a fault is final).
+    /// Moves to `next` unless the device is faulted (a fault is final), or held in a device
+    /// fault, which only a reset (or the host's shutdown) ends.
     fn set_status(&self, next: DeviceStatus) {
         let mut status = lock(&self.status);
-        if !matches!(*status, DeviceStatus::Faulted(_)) {
+        let keep = match *status {
+            DeviceStatus::Faulted(_) => true,
+            DeviceStatus::DeviceFault { .. } => next != DeviceStatus::Stopped,
+            _ => false,
+        };
+        if !keep {
             *status = next;
         }
     }
@@ -636,7 +701,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     loop {
         let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
         let requests = shared.requests.load(Ordering::SeqCst);
-        let (halt, pending) = shared.take_pending(sequence + 1);
+        let (halt, side, pending) = shared.take_pending();
         if let Some(reason) = halt {
             // A halt overrides any pending command.
             if io.call(DriverCall::Stop, || driver.stop()).is_none() {
@@ -672,27 +737,59 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                     }
                 }
                 Some(Written::DeviceFault { code, message }) => {
+                    // Stopped first: the reply may wait on the network.
+                    command = CommandPhase::None;
+                    let held = io.hold_in_fault(&mut driver, code, message.clone());
                     if let Some(reply) = on_refusal {
                         reply(format!("the device reported a fault: {message}"));
                     }
-                    command = CommandPhase::None;
-                    if !io.hold_in_fault(&mut driver, code, message) {
+                    if !held {
                         return io.fail_safe(driver);
                     }
                 }
                 Some(Written::Taken) => {
                     tripped = false;
                     // After a stop the device must stay still: no grasp is held by a stop.
-                    command = match sent.is_stop() || sent == DeviceCommand::ResetFault {
+                    command = match sent.is_stop() {
                         true => CommandPhase::None,
                         false => CommandPhase::Sent { moved: false },
                     };
                     let mut status = lock(&shared.status);
-                    let reset = sent == DeviceCommand::ResetFault;
-                    if matches!(*status, DeviceStatus::SafeStopped(_))
-                        || (reset && matches!(*status, DeviceStatus::DeviceFault { .. }))
+                    if matches!(*status, DeviceStatus::SafeStopped(_)) {
+                        *status = DeviceStatus::Running;
+                    }
+                }
+            }
+        }
+        for Posted {
+            command: sent,
+            on_refusal,
+            ..
+        } in side
+        {
+            match io.write(|| driver.write(&sent)) {
+                None => return io.fail_safe(driver),
+                Some(Written::Taken) => {
+                    let mut status = lock(&shared.status);
+                    if sent == DeviceCommand::ResetFault
+                        && matches!(*status, DeviceStatus::DeviceFault { .. })
                     {
                         *status = DeviceStatus::Running;
+                    }
+                }
+                Some(Written::Refused(reason)) => {
+                    if let Some(reply) = on_refusal {
+                        reply(reason);
+                    }
+                }
+                Some(Written::DeviceFault { code, message }) => {
+                    command = CommandPhase::None;
+                    let held = io.hold_in_fault(&mut driver, code, message.clone());
+                    if let Some(reply) = on_refusal {
+                        reply(format!("the device reported a fault: {message}"));
+                    }
+                    if !held {
+                        return io.fail_safe(driver);
                     }
                 }
             }
@@ -753,6 +850,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 });
             }
         }
+        shared.readings_in(sequence);
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
         if let Some(signal) = shared.reading_signal.get() {
@@ -859,6 +957,18 @@ fn check_readings(
         *last = Some((sequence, time));
     }
     Ok(lost)
+}
+
+/// At most this many sensor commands and resets wait for a device; each cycle writes all
+/// that wait, in order.
+const SIDE_COMMANDS_PENDING: usize = 32;
+
+/// Sensor commands and fault resets: not setpoints (see `DeviceShared::side`).
+fn is_side_command(command: &DeviceCommand) -> bool {
+    matches!(
+        command,
+        DeviceCommand::Sensor(_) | DeviceCommand::ResetFault
+    )
 }
 
 /// How a `write` ended, when the device loop goes on.

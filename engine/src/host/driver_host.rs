@@ -142,6 +142,8 @@ pub enum Rejected {
     },
     #[error("device `{device}` is stopped")]
     Stopped { device: String },
+    #[error("device `{device}` reports no fault to reset")]
+    NoFault { device: String },
 }
 
 struct DeviceSlot {
@@ -421,6 +423,14 @@ impl DriverHost {
                     device: device.to_string(),
                     code,
                     message,
+                });
+            }
+            // Only a device fault is reset: a driver need not know the command otherwise.
+            _ if command == DeviceCommand::ResetFault
+                && !matches!(shared.status(), DeviceStatus::DeviceFault { .. }) =>
+            {
+                return Err(Rejected::NoFault {
+                    device: device.to_string(),
                 });
             }
             DeviceStatus::Starting

@@ -352,19 +352,20 @@ impl DeviceLink {
                         Ok(msg) => {
                             let mut st = lock(&s);
                             st.health = msg.health;
-                            // A host numbers from 1 once in its life: a 1 after later numbers
-                            // is a restarted host, whose liveliness came back unseen.
-                            if msg.samples.first().is_some_and(|f| f.sequence == 1)
-                                && st.samples.newest_sequence() > 0
+                            // A host numbers its samples once, upwards: a number at or below
+                            // the newest is another host's, restarted since (its liveliness
+                            // may have come back unseen), numbering afresh.
+                            if msg
+                                .samples
+                                .first()
+                                .is_some_and(|f| f.sequence <= st.samples.newest_sequence())
                             {
                                 st.samples.clear();
                                 st.first = None;
                                 st.epoch += 1;
                             }
-                            if let Some(sample) = msg.samples.first() {
-                                st.first.get_or_insert(sample.sequence);
-                            }
                             for sample in msg.samples {
+                                st.first.get_or_insert(sample.sequence);
                                 let read_at = arrived
                                     .checked_sub(Duration::from_nanos(sample.age_ns))
                                     .unwrap_or(arrived);
@@ -416,7 +417,8 @@ impl DeviceLink {
                             st.lost_at.get_or_insert_with(Instant::now);
                         }
                         // The host came back (a restarted `tendon host`): a new reading must
-                        // arrive before one is used again.
+                        // arrive before one is used again (a lock-step run waives the age
+                        // check, so an old one would pass).
                         SampleKind::Put => {
                             if st.lost_at.take().is_some() {
                                 st.samples.clear();
@@ -720,7 +722,7 @@ impl<T: StateOf> Stream<T> {
         // Fresh: a sample has come, so `first` is set.
         let after = self
             .after
-            .unwrap_or_else(|| st.first.map_or(0, |first| first - 1));
+            .unwrap_or_else(|| st.first.map_or(0, |first| first.saturating_sub(1)));
         let taken = st.samples.since(after);
         let newest = st.samples.newest_sequence();
         drop(st);

@@ -338,10 +338,11 @@ impl HostBridge {
             let state = session
                 .declare_publisher(keys.state(&device))
                 .express(true)
-                // Blocks rather than drops when a subscriber's link is congested: the device's
-                // queue holds its samples meanwhile (its stated depth), so none is lost up to
-                // it, and a client counts any beyond it as missed.
-                .congestion_control(CongestionControl::Block)
+                // Drops rather than blocks on a congested link: one slow subscriber (an
+                // `echo` far away) must not stall every device's publication, nor the sim
+                // step answers that publish under the same lock. The samples are numbered,
+                // so a client counts a dropped message as missed.
+                .congestion_control(CongestionControl::Drop)
                 .wait()
                 .map_err(z)?;
             state_publishers.push((device.clone(), state));

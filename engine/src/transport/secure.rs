@@ -17,8 +17,8 @@
 //!   `default_permission: "deny"`);
 //! - multicast scouting stays off.
 //!
-//! A client's (a run, `echo`, `devices`, `stop`, `reset`) is secure when it connects only to
-//! `tls/` endpoints, verifies the host against a root certificate
+//! A client's (a run, `echo`, `devices`, `stop`, `reset`) is secure when it is a zenoh client
+//! (a peer would also listen, by default on plain TCP), connects only to `tls/` endpoints, verifies the host against a root certificate
 //! (`transport/link/tls/root_ca_certificate`, names verified), and presents a user and a
 //! password.
 
@@ -93,6 +93,13 @@ pub fn problems(config: &Config, role: Role) -> Vec<String> {
             }
         }
         Role::Client => {
+            // A peer would listen too (zenoh's default: plain TCP on every interface).
+            if text("mode").as_deref() != Some("client") {
+                problems.push(
+                    "it is not a zenoh client (`mode: \"client\"`): a peer listens as well"
+                        .to_string(),
+                );
+            }
             tls_only(&get("connect/endpoints"), "connects", &mut problems);
             need_file(
                 "transport/link/tls/root_ca_certificate",
@@ -177,6 +184,7 @@ mod tests {
         );
         let client = problems(&plain, Role::Client);
         for expected in [
+            "is not a zenoh client",
             "connects on no endpoint",
             "names no root certificate",
             "presents no user",
