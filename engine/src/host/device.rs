@@ -737,13 +737,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                     }
                 }
                 Some(Written::DeviceFault { code, message }) => {
-                    // Stopped first: the reply may wait on the network.
                     command = CommandPhase::None;
-                    let held = io.hold_in_fault(&mut driver, code, message.clone());
-                    if let Some(reply) = on_refusal {
-                        reply(format!("the device reported a fault: {message}"));
-                    }
-                    if !held {
+                    if !io.hold_in_fault(&mut driver, code, message, on_refusal) {
                         return io.fail_safe(driver);
                     }
                 }
@@ -784,11 +779,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 }
                 Some(Written::DeviceFault { code, message }) => {
                     command = CommandPhase::None;
-                    let held = io.hold_in_fault(&mut driver, code, message.clone());
-                    if let Some(reply) = on_refusal {
-                        reply(format!("the device reported a fault: {message}"));
-                    }
-                    if !held {
+                    if !io.hold_in_fault(&mut driver, code, message, on_refusal) {
                         return io.fail_safe(driver);
                     }
                 }
@@ -806,7 +797,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             Err(CallFailure::Recoverable { code, message }) => {
                 readings.clear();
                 command = CommandPhase::None;
-                if !io.hold_in_fault(&mut driver, code, message) {
+                if !io.hold_in_fault(&mut driver, code, message, None) {
                     return io.fail_safe(driver);
                 }
             }
@@ -1007,17 +998,23 @@ impl DeviceIo<'_> {
     }
 
     /// Holds the device in the recoverable fault it reported: its status says so, any servo
-    /// stream ends, and the driver's stop brings it to its safe state. False if the loop must
-    /// end (the stop failed).
+    /// stream ends, and the driver's stop brings it to its safe state; then the sender of the
+    /// command that met the fault, if any, is told (after the stop: the reply may wait on the
+    /// network). False if the loop must end (the stop failed).
     fn hold_in_fault(
         &self,
         driver: &mut DriverInstance,
         code: Option<u32>,
         message: String,
+        sender: Option<RefusalReply>,
     ) -> bool {
-        self.shared.device_fault(code, message);
+        self.shared.device_fault(code, message.clone());
         self.shared.end_stream();
-        self.call(DriverCall::Stop, || driver.stop()).is_some()
+        let stopped = self.call(DriverCall::Stop, || driver.stop()).is_some();
+        if let Some(reply) = sender {
+            reply(format!("the device reported a fault: {message}"));
+        }
+        stopped
     }
 
     /// Runs `call`, recorded for the supervisor; `None` if the supervisor gave up on this
