@@ -164,23 +164,29 @@ pub struct Batch<T> {
 /// A sample as a link holds it.
 #[derive(Debug, Clone)]
 struct Received {
+    stamp: Stamp,
+    state: DeviceState,
+}
+
+/// When and which a received sample is.
+#[derive(Debug, Clone, Copy)]
+struct Stamp {
     read_at: Instant,
     sequence: u64,
     device_time_ns: u64,
     device_sequence: u64,
     status: u32,
-    state: DeviceState,
 }
 
 impl Numbered for Received {
     fn sequence(&self) -> u64 {
-        self.sequence
+        self.stamp.sequence
     }
 }
 
-impl Received {
+impl Stamp {
     /// As a checked sample of `value`, aged now.
-    fn sample<T>(&self, value: T) -> Sample<T> {
+    fn sample<T>(self, value: T) -> Sample<T> {
         Sample {
             read_at: self.read_at,
             age: self.read_at.elapsed(),
@@ -198,6 +204,8 @@ pub trait StateOf: Clone {
     const KIND: DeviceKind;
     /// `state`'s value, if it is of this kind.
     fn of(state: &DeviceState) -> Option<&Self>;
+    /// `state`'s value, moved out, if it is of this kind (else `state` back).
+    fn take(state: DeviceState) -> Result<Self, DeviceState>;
 }
 
 macro_rules! state_of {
@@ -208,6 +216,12 @@ macro_rules! state_of {
                 match state {
                     DeviceState::$variant(v) => Some(v),
                     _ => None,
+                }
+            }
+            fn take(state: DeviceState) -> Result<Self, DeviceState> {
+                match state {
+                    DeviceState::$variant(v) => Ok(v),
+                    other => Err(other),
                 }
             }
         }
@@ -370,11 +384,13 @@ impl DeviceLink {
                                     .checked_sub(Duration::from_nanos(sample.age_ns))
                                     .unwrap_or(arrived);
                                 st.samples.push(Received {
-                                    read_at,
-                                    sequence: sample.sequence,
-                                    device_time_ns: sample.device_time_ns,
-                                    device_sequence: sample.device_sequence,
-                                    status: sample.status,
+                                    stamp: Stamp {
+                                        read_at,
+                                        sequence: sample.sequence,
+                                        device_time_ns: sample.device_time_ns,
+                                        device_sequence: sample.device_sequence,
+                                        status: sample.status,
+                                    },
                                     state: sample.state,
                                 });
                             }
@@ -546,7 +562,7 @@ impl DeviceLink {
         let latest = st.samples.newest().ok_or_else(|| DeviceError::NoData {
             device: self.device.clone(),
         })?;
-        let age = latest.read_at.elapsed();
+        let age = latest.stamp.read_at.elapsed();
         // A simulated device in lock-step is fresh by step, not by wall time: before each
         // tick the tree waits for the readings of that tick's step (see `SimLink`), and
         // between steps the world does not move, however long a step takes to compute. Only
@@ -567,16 +583,20 @@ impl DeviceLink {
     fn typed<T: StateOf>(&self) -> Result<Sample<T>, DeviceError> {
         self.with_latest(|received| {
             let value = self.value_of::<T>(&received.state)?;
-            Ok(received.sample(value.clone()))
+            Ok(received.stamp.sample(value.clone()))
         })?
     }
 
     fn value_of<'a, T: StateOf>(&self, state: &'a DeviceState) -> Result<&'a T, DeviceError> {
-        T::of(state).ok_or_else(|| DeviceError::WrongKind {
+        T::of(state).ok_or_else(|| self.wrong_kind::<T>(state))
+    }
+
+    fn wrong_kind<T: StateOf>(&self, found: &DeviceState) -> DeviceError {
+        DeviceError::WrongKind {
             device: self.device.clone(),
             expected: T::KIND,
-            found: state.kind(),
-        })
+            found: found.kind(),
+        }
     }
 
     /// A stream of this device's samples from the next one on (from the first one the link
@@ -726,9 +746,11 @@ impl<T: StateOf> Stream<T> {
         let taken = st.samples.since(after);
         let newest = st.samples.newest_sequence();
         drop(st);
+        // The queue's copies are this read's own: their values move into the batch.
         let mut samples = Vec::with_capacity(taken.samples.len());
-        for received in &taken.samples {
-            samples.push(received.sample(link.value_of::<T>(&received.state)?.clone()));
+        for Received { stamp, state } in taken.samples {
+            let value = T::take(state).map_err(|other| link.wrong_kind::<T>(&other))?;
+            samples.push(stamp.sample(value));
         }
         self.after = Some(newest);
         Ok(Batch {

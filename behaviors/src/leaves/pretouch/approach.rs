@@ -5,29 +5,8 @@ use tendon::tree::ports::Input;
 use tendon::tree::registry::BuildArgs;
 use tendon::tree::value::Pose;
 
-use crate::hands::Bh8;
-use crate::hands::bh8::{self, FINGERS};
 use crate::leaves::device_moves::{self, DeviceMove};
 use crate::pretouch::approach::{ApproachSpec, plan_approach};
-
-/// The open BH8 as spheres in the palm frame, for checking the final segment: the palm and
-/// each open fingertip.
-pub fn bh8_open_hand_spheres() -> Vec<crate::pretouch::approach::HandSphere> {
-    use crate::pretouch::approach::HandSphere;
-    let kin = Bh8;
-    let mut s = vec![HandSphere {
-        centre: Point3::new(0.0, 0.0, -0.02),
-        radius: 0.045,
-    }];
-    for f in 0..FINGERS {
-        let tip = kin.outer_link(f, 0.0, 0.0) * Point3::new(0.0, 0.0, 0.04);
-        s.push(HandSphere {
-            centre: tip,
-            radius: bh8::FINGER_RADIUS + 0.005,
-        });
-    }
-    s
-}
 
 /// Another hand, open, as the palm sphere and a fingertip sphere `reach` out of the palm on
 /// its axis: all the check needs of it when the hand comes down palm first onto a flat
@@ -35,13 +14,16 @@ pub fn bh8_open_hand_spheres() -> Vec<crate::pretouch::approach::HandSphere> {
 pub fn open_hand_spheres(reach: f64) -> Vec<crate::pretouch::approach::HandSphere> {
     use crate::pretouch::approach::HandSphere;
     let tip_radius = 0.012_f64.min(reach / 2.0);
-    let mut s = bh8_open_hand_spheres();
-    s.truncate(1);
-    s.push(HandSphere {
-        centre: Point3::new(0.0, 0.0, reach - tip_radius),
-        radius: tip_radius,
-    });
-    s
+    vec![
+        HandSphere {
+            centre: Point3::new(0.0, 0.0, -0.02),
+            radius: 0.045,
+        },
+        HandSphere {
+            centre: Point3::new(0.0, 0.0, reach - tip_radius),
+            radius: tip_radius,
+        },
+    ]
 }
 
 /// The open hand `hand` as its driver describes it (`DeviceDescription::open_envelope`).
@@ -113,6 +95,28 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hands::Bh8;
+    use crate::hands::bh8::{self, FINGERS};
+
+    /// The open BH8 as spheres in the palm frame (the palm and each open fingertip), as the
+    /// leaf checked it before hands described their open shape.
+    fn bh8_open_hand_spheres() -> Vec<crate::pretouch::approach::HandSphere> {
+        use crate::pretouch::approach::HandSphere;
+        let kin = Bh8;
+        let mut s = vec![HandSphere {
+            centre: Point3::new(0.0, 0.0, -0.02),
+            radius: 0.045,
+        }];
+        for f in 0..FINGERS {
+            let tip = kin.outer_link(f, 0.0, 0.0) * Point3::new(0.0, 0.0, 0.04);
+            s.push(HandSphere {
+                centre: tip,
+                radius: bh8::FINGER_RADIUS + 0.005,
+            });
+        }
+        s
+    }
+
     use nalgebra::{Translation3, UnitQuaternion};
 
     /// Whether a palm-down approach ending with the palm at height `z` keeps the open hand

@@ -36,7 +36,7 @@ mod model;
 mod pretouch_close;
 mod surfaces;
 
-pub use approach::{approach, bh8_open_hand_spheres};
+pub use approach::approach;
 pub use estimate_pose::{EstimatePose, estimate_pose};
 pub use measure_reflectivity::{MeasureReflectivity, measure_reflectivity};
 pub use model::{ProximityModel, StartGate};
