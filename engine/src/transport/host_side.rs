@@ -338,11 +338,12 @@ impl HostBridge {
             let state = session
                 .declare_publisher(keys.state(&device))
                 .express(true)
-                // Drops rather than blocks on a congested link: one slow subscriber (an
-                // `echo` far away) must not stall every device's publication, nor the sim
-                // step answers that publish under the same lock. The samples are numbered,
-                // so a client counts a dropped message as missed.
-                .congestion_control(CongestionControl::Drop)
+                // Blocks rather than drops on a congested link: the device's queue holds its
+                // samples meanwhile, so none is lost up to its depth (with `Drop`, a loaded
+                // machine lost whole messages on loopback). The price: one congested
+                // subscriber slows every device's publication, and the sim step answers
+                // that publish under the same lock.
+                .congestion_control(CongestionControl::Block)
                 .wait()
                 .map_err(z)?;
             state_publishers.push((device.clone(), state));
