@@ -31,6 +31,7 @@ fn joint(name: &str) -> JointDescription {
         max_acceleration: 0.0,
         max_effort: 0.0,
         effort_unit: EffortUnit::NewtonMetre,
+        role: tendon_plugin_api::JointRole::Arm,
     }
 }
 
@@ -69,6 +70,9 @@ fn ur5() -> SafetyEnvelope {
             tool: identity,
         }),
         open_envelope: Vec::new(),
+        linkage: Vec::new(),
+        grasp_modes: Vec::new(),
+        needs_activation: false,
     };
     let limits = Limits {
         joints: NAMES
@@ -88,6 +92,7 @@ fn ur5() -> SafetyEnvelope {
         max_tool_speed_m_s: Some(1.0),
         max_tool_acceleration_m_s2: Some(2.0),
         without_kinematics: false,
+        max_payload_kg: None,
     };
     SafetyEnvelope::within(&limits, &description).expect("the UR5 envelope")
 }
@@ -146,6 +151,7 @@ fn checks(c: &mut Criterion) {
         max_tool_speed_m_s: None,
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
+        max_payload_kg: None,
     });
     let grip = DeviceCommand::Hand(HandCommand::Move(JointTargets {
         positions: vec![0.02],

@@ -249,6 +249,7 @@ fn hand_state(sequence: u64) -> StateMsg {
             },
             sensors: vec![],
             moving: false,
+            ..HandState::default()
         }),
     )
 }

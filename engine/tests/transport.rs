@@ -162,6 +162,7 @@ fn hand_state(aperture: f64) -> DeviceState {
         },
         sensors: vec![],
         moving: false,
+        ..HandState::default()
     })
 }
 
@@ -388,6 +389,9 @@ fn echo_decodes_every_message_type_by_its_key() {
                     },
                     kinematics: None,
                     open_envelope: Vec::new(),
+                    linkage: Vec::new(),
+                    grasp_modes: Vec::new(),
+                    needs_activation: false,
                 }),
                 ..info("gripper", DeviceKind::Hand, Duration::from_millis(50))
             }),

@@ -652,6 +652,13 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
         return io.fail_safe(driver);
     };
+    if let Some(problem) = description.problem() {
+        shared.fault(format!(
+            "driver `{}` describes its device inconsistently: {problem}",
+            info.name
+        ));
+        return io.fail_safe(driver);
+    }
     if shared.spec.kind.takes_commands() {
         match SafetyEnvelope::within(&shared.spec.limits, &description) {
             Ok(mut envelope) => {

@@ -3,12 +3,14 @@
 //! joint count, a NaN from a failed conversion), and its device is faulted rather than let a
 //! leaf act on the numbers.
 
-use tendon_plugin_api::{DeviceDescription, DeviceState, JointStates};
+use tendon_plugin_api::{DeviceDescription, DeviceState, HandState, JointStates};
 
 /// Why `state` cannot be used for a device `description` describes, if it cannot.
 pub fn problem(state: &DeviceState, description: &DeviceDescription) -> Option<String> {
     match state {
-        DeviceState::Hand(hand) => joints_problem(&hand.joints, description),
+        DeviceState::Hand(hand) => {
+            joints_problem(&hand.joints, description).or_else(|| hand_problem(hand, description))
+        }
         DeviceState::Arm(arm) => joints_problem(&arm.joints, description).or_else(|| {
             let tool = arm.tool?;
             not_finite(
@@ -58,6 +60,40 @@ fn joints_problem(joints: &JointStates, description: &DeviceDescription) -> Opti
                 ));
             }
         }
+    }
+    None
+}
+
+/// What a hand's state says that its description rules out: linkage positions for joints it
+/// does not measure, a mode it does not have, contact for fingers it does not have.
+fn hand_problem(hand: &HandState, description: &DeviceDescription) -> Option<String> {
+    let measured = description.measured_linkage();
+    if hand.linkage.len() != measured {
+        return Some(format!(
+            "it reports {} linkage positions for the {measured} linkage joints it measures",
+            hand.linkage.len()
+        ));
+    }
+    if let Some(problem) = not_finite("linkage positions", &hand.linkage, hand.linkage.iter()) {
+        return Some(problem);
+    }
+    if let Some(mode) = hand.mode
+        && !description.grasp_modes.contains(&mode)
+    {
+        return Some(format!(
+            "it reports grasp mode {mode:?}, not one of its {:?}",
+            description.grasp_modes
+        ));
+    }
+    let fingers = description.fingers.len();
+    if !hand.contact.is_empty() && hand.contact.len() != fingers {
+        return Some(format!(
+            "it reports contact for {} fingers of its {fingers}",
+            hand.contact.len()
+        ));
+    }
+    if !description.needs_activation && !hand.activated {
+        return Some("it reports itself not activated, and it describes no activation".into());
     }
     None
 }

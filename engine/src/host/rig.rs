@@ -142,6 +142,11 @@ pub struct Limits {
     /// joint path. Without it, such an arm takes neither (see [`super::envelope`]).
     #[serde(default)]
     pub without_kinematics: bool,
+    /// The heaviest payload (kg) an arm may be told it carries
+    /// ([`ArmCommand::SetPayload`](tendon_plugin_api::ArmCommand)): what its rating and the
+    /// lab's tooling allow. Without it, an arm takes no payload command.
+    #[serde(default)]
+    pub max_payload_kg: Option<f64>,
 }
 
 /// The range, speed and acceleration allowed for one joint (rad or m, rad/s or m/s, rad/s²
@@ -492,6 +497,7 @@ fn validate_device(device: &DeviceSpec) -> Result<(), String> {
     for (field, value) in [
         ("max_grip_force_n", limits.max_grip_force_n),
         ("max_tool_speed_m_s", limits.max_tool_speed_m_s),
+        ("max_payload_kg", limits.max_payload_kg),
     ] {
         if let Some(value) = value
             && !(value.is_finite() && value >= 0.0)

@@ -115,6 +115,169 @@ pub struct DeviceDescription {
     /// leaf checks its approach's clearance with, whatever hand the rig has. Empty for arms and
     /// sensors (and for a hand whose driver does not know it: leaves then ask for its reach).
     pub open_envelope: Vec<EnvelopeSphere>,
+    /// A hand's mechanism joints where they are not its actuators: `joints` are what is
+    /// commanded and reported (the actuator space); an underactuated or coupled hand moves
+    /// more joints than it has actuators (a BH8's three flexion motors and its spread move
+    /// eight joints), and `linkage` names each of those joints, the actuator that drives it
+    /// and how. Empty when every joint is an actuator (an arm, a parallel gripper).
+    pub linkage: Vec<LinkageJoint>,
+    /// The grasp modes a hand can be put in ([`HandCommand::SetMode`](crate::HandCommand));
+    /// empty for a hand of one fixed mode.
+    pub grasp_modes: Vec<GraspMode>,
+    /// Whether the hand must be activated ([`HandCommand::Activate`](crate::HandCommand))
+    /// before it moves (a Robotiq after power-up or a fault); its state says when it is.
+    pub needs_activation: bool,
+}
+
+impl DeviceDescription {
+    /// A description of a `kind` device with nothing in it yet, for drivers to fill in.
+    pub fn new(kind: DeviceKind, model: impl Into<String>, rates: Rates) -> DeviceDescription {
+        DeviceDescription {
+            kind,
+            model: model.into(),
+            joints: Vec::new(),
+            fingers: Vec::new(),
+            sensors: Vec::new(),
+            rates,
+            kinematics: None,
+            open_envelope: Vec::new(),
+            linkage: Vec::new(),
+            grasp_modes: Vec::new(),
+            needs_activation: false,
+        }
+    }
+
+    /// The first joint that plays `role`, by index: how a leaf finds a hand's spread or a
+    /// gripper's aperture without knowing the hand.
+    pub fn joint_with_role(&self, role: JointRole) -> Option<usize> {
+        self.joints.iter().position(|j| j.role == role)
+    }
+
+    /// The actuator that closes finger `finger`: its first joint of role
+    /// [`JointRole::Flexion`].
+    pub fn flexion_of(&self, finger: usize) -> Option<usize> {
+        self.fingers.get(finger)?.joints.iter().copied().find(|&j| {
+            self.joints
+                .get(j)
+                .is_some_and(|j| j.role == JointRole::Flexion)
+        })
+    }
+
+    /// The sensor (index into `sensors`) of `role` on finger `finger`.
+    pub fn sensor_on(&self, finger: usize, role: SensorRole) -> Option<usize> {
+        self.sensors
+            .iter()
+            .position(|s| s.role == role && s.finger == Some(finger as u32))
+    }
+
+    /// How many linkage joints the device measures: the length of every
+    /// [`HandState::linkage`](crate::HandState).
+    pub fn measured_linkage(&self) -> usize {
+        self.linkage.iter().filter(|j| j.measured).count()
+    }
+
+    /// What makes the description inconsistent, if anything: an index that points nowhere,
+    /// a range the wrong way round, an envelope sphere of no size. The host refuses to run
+    /// a device whose driver describes it so.
+    pub fn problem(&self) -> Option<String> {
+        let joints = self.joints.len();
+        for j in &self.joints {
+            if !(j.min_position <= j.max_position) {
+                return Some(format!(
+                    "joint `{}` has the range [{}, {}]",
+                    j.name, j.min_position, j.max_position
+                ));
+            }
+        }
+        for f in &self.fingers {
+            if let Some(j) = f.joints.iter().find(|&&j| j >= joints) {
+                return Some(format!("finger `{}` names joint {j} of {joints}", f.name));
+            }
+        }
+        let fingers = self.fingers.len();
+        for s in &self.sensors {
+            if let Some(f) = s.finger.filter(|&f| f as usize >= fingers) {
+                return Some(format!("sensor `{}` is on finger {f} of {fingers}", s.name));
+            }
+        }
+        for l in &self.linkage {
+            if l.actuator as usize >= joints {
+                return Some(format!(
+                    "linkage joint `{}` is driven by joint {} of {joints}",
+                    l.name, l.actuator
+                ));
+            }
+            if let Some(f) = l.finger.filter(|&f| f as usize >= fingers) {
+                return Some(format!(
+                    "linkage joint `{}` is on finger {f} of {fingers}",
+                    l.name
+                ));
+            }
+            if !(l.min_position <= l.max_position) || !l.free_ratio.is_finite() {
+                return Some(format!(
+                    "linkage joint `{}` has the range [{}, {}] and ratio {}",
+                    l.name, l.min_position, l.max_position, l.free_ratio
+                ));
+            }
+        }
+        if let Some(s) = self.open_envelope.iter().find(|s| {
+            !(s.radius_m.is_finite() && s.radius_m > 0.0) || !s.centre.iter().all(|c| c.is_finite())
+        }) {
+            return Some(format!(
+                "an open-envelope sphere {s:?} is not a finite sphere"
+            ));
+        }
+        None
+    }
+}
+
+/// What a joint does, so that leaves find a hand's channels by role rather than by position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum JointRole {
+    /// Closes a finger: its actuator (the finger whose [`FingerGeometry::joints`] name it),
+    /// or a joint of its chain (in [`DeviceDescription::linkage`]).
+    Flexion,
+    /// Turns fingers about the palm normal (a BH8's spread, a Robotiq's scissor axis).
+    Spread,
+    /// Opens and closes a parallel gripper's jaws.
+    Aperture,
+    /// A joint of an arm's serial chain.
+    Arm,
+}
+
+/// One joint of a hand's mechanism that is not an actuator (see
+/// [`DeviceDescription::linkage`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkageJoint {
+    pub name: String,
+    pub role: JointRole,
+    /// The finger it belongs to (index into `fingers`), if any.
+    pub finger: Option<u32>,
+    /// The actuator (index into `joints`) that drives it.
+    pub actuator: u32,
+    /// How far it turns per unit of its actuator while the finger moves freely (a BH8's
+    /// outer link: 1/3); once a link is stopped the mechanism decides (a TorqueSwitch, an
+    /// underactuated finger's wrap), which is why a measured joint is worth reporting.
+    pub free_ratio: f64,
+    pub min_position: f64,
+    pub max_position: f64,
+    /// Whether the device measures it (an encoder on the joint): the measured joints'
+    /// positions come in [`HandState::linkage`](crate::HandState), in linkage order.
+    pub measured: bool,
+}
+
+/// A hand's grasp mode: how its fingers are set out before it closes (a Robotiq 3-finger's
+/// scissor configuration).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum GraspMode {
+    /// The fingers B and C side by side, facing A (power and fingertip grasps).
+    Basic,
+    /// B and C close together, for small objects between the fingertips.
+    Pinch,
+    /// B and C spread wide, for long or wide objects.
+    Wide,
+    /// B and C close on each other, A still: a scissor grasp of thin objects.
+    Scissor,
 }
 
 /// One sphere of a hand's open envelope (see [`DeviceDescription::open_envelope`]).
@@ -163,6 +326,8 @@ pub struct JointDescription {
     pub max_effort: f64,
     /// What the joint's efforts (commanded and measured) are.
     pub effort_unit: EffortUnit,
+    /// What the joint does (see [`JointRole`]).
+    pub role: JointRole,
 }
 
 /// The unit of a joint's efforts. A hand's grip-force limit is in newtons at the fingertip;
@@ -204,7 +369,26 @@ pub struct SensorLayout {
     pub name: String,
     /// The link or frame the sensor is mounted on, e.g. "finger_1_distal" or "palm".
     pub mounted_on: String,
+    /// What it senses, so leaves find it by role rather than by position.
+    pub role: SensorRole,
+    /// The finger it is on (index into `fingers`), if any.
+    pub finger: Option<u32>,
     pub cells: CellLayout,
+}
+
+/// What a sensor senses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SensorRole {
+    /// Optical proximity (pre-touch): distance to a surface before contact.
+    Proximity,
+    /// Tactile cells: pressure at contact.
+    Tactile,
+    /// Strain gauges of a finger drive: the torque it bears.
+    Strain,
+    /// A six-axis force/torque sensor.
+    Wrench,
+    /// Optical motion counts.
+    Motion,
 }
 
 /// The arrangement of a sensor's values.
@@ -259,6 +443,101 @@ mod tests {
         }
         let err = "gripper".parse::<DeviceKind>().unwrap_err();
         assert!(err.to_string().contains("unknown device kind `gripper`"));
+    }
+
+    /// A two-finger hand: each finger's actuator, then a spread; a proximity array on the
+    /// second finger; each finger's outer joint coupled to its actuator.
+    fn two_finger_hand() -> DeviceDescription {
+        let joint = |name: &str, role| JointDescription {
+            name: name.into(),
+            min_position: 0.0,
+            max_position: 2.0,
+            max_velocity: 1.0,
+            max_acceleration: 0.0,
+            max_effort: 10.0,
+            effort_unit: EffortUnit::Newton,
+            role,
+        };
+        let rates = Rates {
+            default_hz: 100.0,
+            max_hz: 100.0,
+            sample_hz: None,
+        };
+        let mut d = DeviceDescription::new(DeviceKind::Hand, "two", rates);
+        d.joints = vec![
+            joint("spread", JointRole::Spread),
+            joint("a", JointRole::Flexion),
+            joint("b", JointRole::Flexion),
+        ];
+        d.fingers = ["A", "B"]
+            .iter()
+            .enumerate()
+            .map(|(i, name)| FingerGeometry {
+                name: (*name).into(),
+                joints: vec![i + 1],
+                link_lengths_m: vec![0.05, 0.04],
+            })
+            .collect();
+        d.sensors = vec![SensorLayout {
+            name: "B_proximity".into(),
+            mounted_on: "B".into(),
+            role: SensorRole::Proximity,
+            finger: Some(1),
+            cells: CellLayout::Single,
+        }];
+        d.linkage = (0..2)
+            .map(|f| LinkageJoint {
+                name: format!("outer_{f}"),
+                role: JointRole::Flexion,
+                finger: Some(f),
+                actuator: f + 1,
+                free_ratio: 1.0 / 3.0,
+                min_position: 0.0,
+                max_position: 0.8,
+                measured: f == 0,
+            })
+            .collect();
+        d
+    }
+
+    #[test]
+    fn channels_are_found_by_role_wherever_they_are() {
+        let d = two_finger_hand();
+        assert_eq!(d.problem(), None);
+        assert_eq!(d.joint_with_role(JointRole::Spread), Some(0));
+        assert_eq!(d.flexion_of(0), Some(1));
+        assert_eq!(d.flexion_of(1), Some(2));
+        assert_eq!(d.flexion_of(2), None);
+        assert_eq!(d.sensor_on(1, SensorRole::Proximity), Some(0));
+        assert_eq!(d.sensor_on(0, SensorRole::Proximity), None);
+        assert_eq!(d.sensor_on(1, SensorRole::Tactile), None);
+        assert_eq!(d.measured_linkage(), 1);
+    }
+
+    #[test]
+    fn an_inconsistent_description_says_what_points_nowhere() {
+        let mut d = two_finger_hand();
+        d.fingers[1].joints = vec![3];
+        assert_eq!(d.problem().unwrap(), "finger `B` names joint 3 of 3");
+        let mut d = two_finger_hand();
+        d.sensors[0].finger = Some(2);
+        assert!(d.problem().unwrap().contains("on finger 2 of 2"));
+        let mut d = two_finger_hand();
+        d.linkage[1].actuator = 7;
+        assert!(d.problem().unwrap().contains("driven by joint 7 of 3"));
+        let mut d = two_finger_hand();
+        d.joints[2].max_position = -1.0;
+        assert!(
+            d.problem()
+                .unwrap()
+                .contains("joint `b` has the range [0, -1]")
+        );
+        let mut d = two_finger_hand();
+        d.open_envelope = vec![EnvelopeSphere {
+            centre: [0.0, 0.0, f64::NAN],
+            radius_m: 0.05,
+        }];
+        assert!(d.problem().unwrap().contains("not a finite sphere"));
     }
 
     #[test]

@@ -105,12 +105,13 @@ pub mod simulation;
 pub use config::{ConfigError, parse_config, ron_options};
 pub use device::{
     ArmKinematics, CellLayout, DeviceDescription, DeviceKind, DhLink, EffortUnit, EnvelopeSphere,
-    FingerGeometry, JointDescription, Rates, SensorLayout, UnknownDeviceKind,
+    FingerGeometry, GraspMode, JointDescription, JointRole, LinkageJoint, Rates, SensorLayout,
+    SensorRole, UnknownDeviceKind,
 };
 pub use driver::{Driver, DriverError, EmergencyStop, ErrorKind};
 pub use message::{
-    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, HandCommand, HandState,
-    JointStates, JointTargets, MotionCounts, ProximityReading, Reading, ReadingCounter,
-    SensorArray, SensorCommand, TactileFrame, Wrench,
+    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceState, FingerContact, HandCommand,
+    HandState, JointStates, JointTargets, MotionCounts, ProximityReading, Reading, ReadingCounter,
+    SensorArray, SensorCommand, TactileFrame, TrajectoryPoint, Wrench,
 };
 pub use simulation::Simulation;

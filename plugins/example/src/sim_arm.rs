@@ -193,6 +193,7 @@ impl Driver for SimArm {
                     max_acceleration: 0.0,
                     max_effort: 150.0,
                     effort_unit: EffortUnit::NewtonMetre,
+                    role: tendon_plugin_api::JointRole::Arm,
                 })
                 .collect(),
             fingers: Vec::new(),
@@ -204,6 +205,9 @@ impl Driver for SimArm {
             },
             kinematics: None,
             open_envelope: Vec::new(),
+            linkage: Vec::new(),
+            grasp_modes: Vec::new(),
+            needs_activation: false,
         }
     }
 }

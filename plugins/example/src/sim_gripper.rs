@@ -119,6 +119,7 @@ impl Driver for SimGripper {
                 },
             ],
             moving,
+            ..HandState::default()
         });
         readings.push(self.samples.now(state));
         Ok(())
@@ -164,6 +165,8 @@ impl Driver for SimGripper {
         let pad = |name: &str, mounted_on: &str| SensorLayout {
             name: name.to_string(),
             mounted_on: mounted_on.to_string(),
+            role: tendon_plugin_api::SensorRole::Tactile,
+            finger: None,
             cells: CellLayout::Single,
         };
         DeviceDescription {
@@ -177,6 +180,7 @@ impl Driver for SimGripper {
                 max_acceleration: 0.0,
                 max_effort: self.config.max_force_n,
                 effort_unit: EffortUnit::Newton,
+                role: tendon_plugin_api::JointRole::Aperture,
             }],
             fingers: vec![
                 FingerGeometry {
@@ -201,6 +205,9 @@ impl Driver for SimGripper {
             },
             kinematics: None,
             open_envelope: Vec::new(),
+            linkage: Vec::new(),
+            grasp_modes: Vec::new(),
+            needs_activation: false,
         }
     }
 }

@@ -153,6 +153,8 @@ impl Driver for StreamingFt {
             sensors: vec![SensorLayout {
                 name: "ft".into(),
                 mounted_on: "wrist".into(),
+                role: tendon_plugin_api::SensorRole::Wrench,
+                finger: None,
                 cells: CellLayout::Single,
             }],
             rates: Rates {
@@ -162,6 +164,9 @@ impl Driver for StreamingFt {
             },
             kinematics: None,
             open_envelope: Vec::new(),
+            linkage: Vec::new(),
+            grasp_modes: Vec::new(),
+            needs_activation: false,
         }
     }
 }

@@ -151,6 +151,7 @@ fn healthy_state() -> DeviceState {
         },
         sensors: Vec::new(),
         moving: false,
+        ..HandState::default()
     })
 }
 
@@ -220,6 +221,7 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
             max_acceleration: 0.0,
             max_effort: 1.0,
             effort_unit: EffortUnit::Newton,
+            role: tendon_plugin_api::JointRole::Flexion,
         }],
         fingers: Vec::new(),
         sensors: Vec::new(),
@@ -230,6 +232,9 @@ fn one_joint_hand(model: &CStr) -> DeviceDescription {
         },
         kinematics: None,
         open_envelope: Vec::new(),
+        linkage: Vec::new(),
+        grasp_modes: Vec::new(),
+        needs_activation: false,
     }
 }
 

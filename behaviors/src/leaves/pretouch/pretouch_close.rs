@@ -5,7 +5,6 @@ use std::time::Duration;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use tendon::transport::TreeTransport;
-use tendon::transport::api::JointTargets;
 use tendon::tree::leaf::StatefulAction;
 use tendon::tree::node::{Ctx, Halt, Status};
 use tendon::tree::ports::{Input, Output};
@@ -456,24 +455,23 @@ impl StatefulAction for PreTouchClose {
         }
         // Finger distance controller: each finger's closing speed as an actuator target a
         // short horizon ahead.
-        let mut positions = Vec::with_capacity(FINGERS + 1);
-        let mut velocities = Vec::with_capacity(FINGERS + 1);
+        let mut positions = [0.0; FINGERS];
+        let mut velocities = [0.0; FINGERS];
         for f in 0..FINGERS {
             let a = snap.actuators[f];
             let pad_speed = self.view.kin.pad_normal_speed(f, a, snap.spread);
             let rate = joint_rate(speeds[f], pad_speed)
                 .unwrap_or(0.0)
                 .clamp(-MAX_ACTUATOR_RATE, MAX_ACTUATOR_RATE);
-            positions.push((a + rate * COMMAND_HORIZON_S).clamp(0.0, INNER_MAX));
-            velocities.push(rate.abs().max(1e-3));
+            positions[f] = (a + rate * COMMAND_HORIZON_S).clamp(0.0, INNER_MAX);
+            velocities[f] = rate.abs().max(1e-3);
         }
-        positions.push(snap.spread);
-        velocities.push(MAX_ACTUATOR_RATE);
-        let command = JointTargets {
+        let command = self.view.targets(
             positions,
             velocities,
-            efforts: vec![self.force; FINGERS + 1],
-        };
+            (snap.spread, MAX_ACTUATOR_RATE),
+            self.force,
+        );
         if let Err(e) = self.view.hand.move_to(command) {
             return fail(&self.transport, &self.name, &e.to_string());
         }

@@ -5,15 +5,16 @@ use nalgebra::Isometry3;
 use tendon_plugin_api::CartesianPose;
 
 use super::{SafetyEnvelope, Violation, describe_box, no_reading, violation};
-use crate::host::kinematics::isometry;
+use crate::host::kinematics::{Chain, isometry};
+use crate::host::rig::WorkspaceBox;
 
 /// Joint-path samples are this far apart in the largest joint's change (rad).
-const JOINT_PATH_STEP_RAD: f64 = 0.02;
+pub(super) const JOINT_PATH_STEP_RAD: f64 = 0.02;
 /// Cartesian-path samples are this far apart (m, rad).
 const TOOL_PATH_STEP_M: f64 = 0.01;
 const TOOL_PATH_STEP_RAD: f64 = 0.035;
 /// No path is cut into more samples than this.
-const MAX_PATH_SAMPLES: usize = 1000;
+pub(super) const MAX_PATH_SAMPLES: usize = 1000;
 
 /// The joint that comes closest to (or furthest past) its limit along a path.
 #[derive(Debug, Clone, Copy)]
@@ -56,23 +57,38 @@ impl SafetyEnvelope {
             .map(|(a, b)| (b - a).abs())
             .fold(0.0, f64::max);
         let n = ((largest / JOINT_PATH_STEP_RAD).ceil() as usize).clamp(1, MAX_PATH_SAMPLES);
-        let mut entered = false;
-        for k in 0..=n {
+        let samples = (0..=n).map(|k| {
             let s = k as f64 / n as f64;
             let q: Vec<f64> = start
                 .iter()
                 .zip(goal)
                 .map(|(a, b)| a + s * (b - a))
                 .collect();
+            (format!("{:.0}% of the way to the joint goal", s * 100.0), q)
+        });
+        self.check_tool_in_box(chain, &workspace, samples)
+    }
+
+    /// The tool at each of a path's `samples` (a description of where along it, the joints)
+    /// inside the workspace box from the first sample inside it on (an arm outside may move
+    /// back in), and at the last.
+    pub(super) fn check_tool_in_box(
+        &self,
+        chain: &Chain,
+        workspace: &WorkspaceBox,
+        samples: impl Iterator<Item = (String, Vec<f64>)>,
+    ) -> Result<(), Violation> {
+        let mut entered = false;
+        let mut samples = samples.peekable();
+        while let Some((at, q)) = samples.next() {
             let p = chain.tool_pose(&q).translation.vector;
             let inside = workspace.contains([p.x, p.y, p.z]);
             entered |= inside;
-            if !inside && (entered || k == n) {
+            if !inside && (entered || samples.peek().is_none()) {
                 return violation(format!(
-                    "the tool would leave the workspace box {}: {:.0}% of the way to the joint \
-                     goal it is at [{:.3}, {:.3}, {:.3}]",
-                    describe_box(&workspace),
-                    s * 100.0,
+                    "the tool would leave the workspace box {}: {at} it is at [{:.3}, {:.3}, \
+                     {:.3}]",
+                    describe_box(workspace),
                     p.x,
                     p.y,
                     p.z

@@ -51,12 +51,13 @@ mod grip;
 pub mod setpoint_stream;
 #[cfg(test)]
 mod tests;
+mod timed_path;
 
 use std::fmt;
 
 use tendon_plugin_api::{
-    ArmCommand, CartesianPose, DeviceCommand, DeviceDescription, EffortUnit, HandCommand,
-    JointStates,
+    ArmCommand, CartesianPose, DeviceCommand, DeviceDescription, EffortUnit, GraspMode,
+    HandCommand, JointStates,
 };
 
 use super::{
@@ -91,7 +92,12 @@ pub struct SafetyEnvelope {
     device_period_s: f64,
     /// Counts the ends of servo streams (see [`Admitted`]).
     stream_epoch: u64,
+    /// The grasp modes the driver describes (`None` before it has).
+    grasp_modes: Option<Vec<GraspMode>>,
 }
+
+/// A payload's centre of mass further than this from the flange (m) is a unit mistake.
+const MAX_CENTRE_OF_MASS_M: f64 = 1.0;
 
 fn violation<T>(message: String) -> Result<T, Violation> {
     Err(Violation(message))
@@ -118,6 +124,7 @@ impl SafetyEnvelope {
             stream: None,
             device_period_s: 0.0,
             stream_epoch: 0,
+            grasp_modes: None,
         }
     }
 
@@ -195,6 +202,7 @@ impl SafetyEnvelope {
             stream: None,
             device_period_s: 0.0,
             stream_epoch: 0,
+            grasp_modes: Some(description.grasp_modes.clone()),
         })
     }
 
@@ -215,36 +223,51 @@ impl SafetyEnvelope {
     }
 
     /// Accepts `command` or says which limit it breaks; `joints` are the device's latest
-    /// joint positions, where an arm's path starts. A servo setpoint is checked as a stream's
-    /// first, from an arm at rest at `joints`.
+    /// joint positions, where an arm's path starts, the arm taken to be at rest there. A servo
+    /// setpoint is checked as a stream's first.
     pub fn check_from(
         &self,
         command: &DeviceCommand,
         joints: Option<&[f64]>,
     ) -> Result<(), Violation> {
+        let at_rest = joints.map(|positions| JointStates {
+            positions: positions.to_vec(),
+            velocities: vec![0.0; positions.len()],
+            efforts: Vec::new(),
+        });
+        self.check_moving(command, at_rest.as_ref())
+    }
+
+    /// [`SafetyEnvelope::check_from`] from the device's latest `joints`, moving as they say.
+    fn check_moving(
+        &self,
+        command: &DeviceCommand,
+        joints: Option<&JointStates>,
+    ) -> Result<(), Violation> {
         if let Some(step) = ServoStep::of(command) {
-            let at_rest = joints.map(|positions| JointStates {
-                positions: positions.to_vec(),
-                velocities: vec![0.0; positions.len()],
-                efforts: Vec::new(),
-            });
-            return self
-                .check_servo(step, None, at_rest.as_ref(), 0.0)
-                .map(|_| ());
+            return self.check_servo(step, None, joints, 0.0).map(|_| ());
         }
+        let positions = joints.map(|j| j.positions.as_slice());
         match command {
-            // A sensor command moves nothing.
-            DeviceCommand::Hand(HandCommand::Stop)
+            // A sensor command moves nothing; an activation moves the fingers the hand's own
+            // way, which the watchdog watches.
+            DeviceCommand::Hand(HandCommand::Stop | HandCommand::Activate)
             | DeviceCommand::Arm(ArmCommand::Stop)
             | DeviceCommand::Sensor(_)
             | DeviceCommand::ResetFault => Ok(()),
             DeviceCommand::Hand(HandCommand::Move(targets)) => self.check_hand(targets),
+            DeviceCommand::Hand(HandCommand::SetMode(mode)) => match &self.grasp_modes {
+                Some(modes) if !modes.contains(mode) => violation(format!(
+                    "grasp mode {mode:?} is not one the hand describes ({modes:?})"
+                )),
+                _ => Ok(()),
+            },
             DeviceCommand::Arm(ArmCommand::Joint {
-                positions,
+                positions: goal,
                 velocities,
                 accelerations,
             }) => {
-                self.check_joints(positions, velocities)?;
+                self.check_joints(goal, velocities)?;
                 if let Some((i, speed)) = velocities.iter().enumerate().find(|(_, v)| **v <= 0.0) {
                     return violation(format!(
                         "joint `{}` speed {speed} must be > 0: an arm's joint move states the \
@@ -253,7 +276,7 @@ impl SafetyEnvelope {
                     ));
                 }
                 self.check_accelerations(accelerations)?;
-                self.check_joint_path(positions, joints)
+                self.check_joint_path(goal, positions)
             }
             DeviceCommand::Arm(ArmCommand::Cartesian {
                 pose,
@@ -261,10 +284,45 @@ impl SafetyEnvelope {
                 acceleration_m_s2,
             }) => {
                 self.check_cartesian(pose, *speed_m_s, *acceleration_m_s2)?;
-                self.check_tool_path(pose, *speed_m_s, *acceleration_m_s2, joints)
+                self.check_tool_path(pose, *speed_m_s, *acceleration_m_s2, positions)
             }
+            DeviceCommand::Arm(ArmCommand::Speed {
+                velocities,
+                accelerations,
+                duration_s,
+            }) => self.check_speed(velocities, accelerations, *duration_s, joints),
+            DeviceCommand::Arm(ArmCommand::Trajectory { points }) => {
+                self.check_trajectory(points, joints)
+            }
+            DeviceCommand::Arm(ArmCommand::SetPayload {
+                mass_kg,
+                centre_of_mass_m,
+            }) => self.check_payload(*mass_kg, centre_of_mass_m),
             DeviceCommand::Arm(ArmCommand::Servo { .. }) => unreachable!("checked above"),
         }
+    }
+
+    /// A payload within the rig's `max_payload_kg`, its centre of mass near the flange.
+    fn check_payload(&self, mass_kg: f64, centre: &[f64; 3]) -> Result<(), Violation> {
+        let Some(max) = self.limits.max_payload_kg else {
+            return violation(
+                "the rig gives the arm no max_payload_kg, so a payload cannot be checked"
+                    .to_string(),
+            );
+        };
+        if !(mass_kg.is_finite() && mass_kg >= 0.0) || mass_kg > max {
+            return violation(format!(
+                "payload {mass_kg} kg is outside [0, {max}] kg (the rig's max_payload_kg)"
+            ));
+        }
+        let distance = centre.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(distance <= MAX_CENTRE_OF_MASS_M) {
+            return violation(format!(
+                "the payload's centre of mass {centre:?} is {distance} m from the flange; more \
+                 than {MAX_CENTRE_OF_MASS_M} m is taken for a unit mistake"
+            ));
+        }
+        Ok(())
     }
 
     /// Sets the device's I/O period (s): it takes one command per cycle, so a servo stream
@@ -289,7 +347,7 @@ impl SafetyEnvelope {
                 Ok(Admitted::servo(next, self.stream_epoch))
             }
             None => {
-                self.check_from(command, joints.map(|j| j.positions.as_slice()))?;
+                self.check_moving(command, joints)?;
                 Ok(Admitted::other(self.stream_epoch))
             }
         }

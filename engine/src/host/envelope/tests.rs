@@ -1,6 +1,6 @@
 use super::*;
 use crate::host::rig::{JointLimit, WorkspaceBox};
-use tendon_plugin_api::{CartesianPose, JointTargets};
+use tendon_plugin_api::{CartesianPose, JointTargets, TrajectoryPoint};
 
 fn arm() -> SafetyEnvelope {
     SafetyEnvelope::new(Limits {
@@ -29,6 +29,7 @@ fn arm() -> SafetyEnvelope {
         max_tool_acceleration_m_s2: Some(1.0),
         // These tests are about the box and the speeds alone.
         without_kinematics: true,
+        max_payload_kg: None,
     })
 }
 
@@ -46,6 +47,7 @@ fn hand() -> SafetyEnvelope {
         max_tool_speed_m_s: None,
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
+        max_payload_kg: None,
     })
 }
 
@@ -146,33 +148,28 @@ fn rejects_grip_forces_above_the_limit() {
 }
 
 fn described(joints: &[(&str, f64, f64, f64, f64)]) -> DeviceDescription {
-    DeviceDescription {
-        kind: tendon_plugin_api::DeviceKind::Hand,
-        model: "test".into(),
-        joints: joints
-            .iter()
-            .map(
-                |&(name, min, max, speed, effort)| tendon_plugin_api::JointDescription {
-                    name: name.into(),
-                    min_position: min,
-                    max_position: max,
-                    max_velocity: speed,
-                    max_acceleration: 0.0,
-                    max_effort: effort,
-                    effort_unit: EffortUnit::Newton,
-                },
-            )
-            .collect(),
-        fingers: Vec::new(),
-        sensors: Vec::new(),
-        rates: tendon_plugin_api::Rates {
-            default_hz: 100.0,
-            max_hz: 1000.0,
-            sample_hz: None,
-        },
-        kinematics: None,
-        open_envelope: Vec::new(),
-    }
+    let rates = tendon_plugin_api::Rates {
+        default_hz: 100.0,
+        max_hz: 1000.0,
+        sample_hz: None,
+    };
+    let mut d = DeviceDescription::new(tendon_plugin_api::DeviceKind::Hand, "test", rates);
+    d.joints = joints
+        .iter()
+        .map(
+            |&(name, min, max, speed, effort)| tendon_plugin_api::JointDescription {
+                name: name.into(),
+                min_position: min,
+                max_position: max,
+                max_velocity: speed,
+                max_acceleration: 0.0,
+                max_effort: effort,
+                effort_unit: EffortUnit::Newton,
+                role: tendon_plugin_api::JointRole::Flexion,
+            },
+        )
+        .collect();
+    d
 }
 
 fn grip_at(position: f64, speed: f64, force: f64) -> DeviceCommand {
@@ -264,6 +261,7 @@ fn a_finger_torque_is_limited_by_the_force_it_presses_at_the_fingertip() {
         max_tool_speed_m_s: None,
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
+        max_payload_kg: None,
     };
     let env = SafetyEnvelope::within(&rig, &torque_hand()).unwrap();
     // 1.2 N·m over 0.12 m of finger is 10 N at the tip: within 15 N, though 1.2 > 15 is
@@ -320,6 +318,7 @@ fn ur5_envelope() -> SafetyEnvelope {
         max_tool_speed_m_s: Some(1.0),
         max_tool_acceleration_m_s2: Some(2.0),
         without_kinematics: false,
+        max_payload_kg: None,
     };
     let mut d = described(&names.map(|n| (n, -6.3, 6.3, 3.0, 0.0)));
     d.kind = tendon_plugin_api::DeviceKind::Arm;
@@ -808,4 +807,187 @@ fn a_setpoint_checked_before_its_stream_ended_is_not_taken() {
     let admitted = env.admit(&stop, Some(&at_rest(&cruising)), t + T).unwrap();
     env.end_stream();
     assert_eq!(env.taken(admitted, t + T), Ok(()));
+}
+
+fn speed(velocities: [f64; 6], duration_s: f64) -> DeviceCommand {
+    DeviceCommand::Arm(ArmCommand::Speed {
+        velocities: velocities.to_vec(),
+        accelerations: vec![2.0; 6],
+        duration_s,
+    })
+}
+
+fn admit_from(env: &SafetyEnvelope, command: &DeviceCommand, joints: &JointStates) -> String {
+    match env.admit(command, Some(joints), 0.0) {
+        Ok(_) => String::new(),
+        Err(v) => v.0,
+    }
+}
+
+#[test]
+fn a_speed_command_is_held_to_where_the_joints_get_before_they_stop() {
+    let env = ur5_envelope();
+    let rest = at_rest(&READY);
+    // Turning the base for half a second stays in the box and the ranges.
+    assert_eq!(
+        admit_from(&env, &speed([0.2, 0.0, 0.0, 0.0, 0.0, 0.0], 0.5), &rest),
+        ""
+    );
+    // Too fast either way.
+    let err = admit_from(&env, &speed([0.0, 0.0, -1.5, 0.0, 0.0, 0.0], 0.5), &rest);
+    assert!(err.contains("velocity -1.5 exceeds its limit ±1"), "{err}");
+    // Near the end of its range, the base would run past it: 6.0 + 0.5 · 1 s + the ramp down.
+    let mut near_end = READY;
+    near_end[0] = 6.0;
+    let err = admit_from(
+        &env,
+        &speed([0.5, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0),
+        &at_rest(&near_end),
+    );
+    assert!(
+        err.contains("joint `shoulder_pan` would reach 6.5"),
+        "{err}"
+    );
+    // A short burst stops in time.
+    assert_eq!(
+        admit_from(
+            &env,
+            &speed([0.5, 0.0, 0.0, 0.0, 0.0, 0.0], 0.2),
+            &at_rest(&near_end)
+        ),
+        ""
+    );
+    // Lifting the shoulder raises the tool out through the top of the box.
+    let err = admit_from(&env, &speed([0.0, -0.8, 0.0, 0.0, 0.0, 0.0], 1.0), &rest);
+    assert!(
+        err.starts_with("the tool would leave the workspace box"),
+        "{err}"
+    );
+    // The joints' own velocities count: a base already turning fast towards its end
+    // overruns it even if told to slow down.
+    let mut turning = at_rest(&near_end);
+    turning.velocities[0] = 1.0;
+    let err = admit_from(&env, &speed([0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.1), &turning);
+    assert!(err.contains("would reach"), "{err}");
+    // Without the joints' velocities a speed command has no start.
+    let blind = JointStates {
+        velocities: Vec::new(),
+        ..at_rest(&READY)
+    };
+    let err = admit_from(&env, &speed([0.1, 0.0, 0.0, 0.0, 0.0, 0.0], 0.5), &blind);
+    assert!(err.contains("reports none"), "{err}");
+    let err = admit_from(&env, &speed([0.1; 6], f64::INFINITY), &rest);
+    assert!(err.contains("must be finite and > 0"), "{err}");
+}
+
+fn point(positions: [f64; 6], velocities: [f64; 6], time_s: f64) -> TrajectoryPoint {
+    TrajectoryPoint {
+        positions: positions.to_vec(),
+        velocities: velocities.to_vec(),
+        time_s,
+    }
+}
+
+fn trajectory(points: Vec<TrajectoryPoint>) -> DeviceCommand {
+    DeviceCommand::Arm(ArmCommand::Trajectory { points })
+}
+
+#[test]
+fn a_timed_trajectory_is_checked_along_its_cubics() {
+    let env = ur5_envelope();
+    let rest = at_rest(&READY);
+    let mut mid = READY;
+    mid[0] = 0.3;
+    let mut end = READY;
+    end[0] = 0.6;
+    let through = [0.4, 0.0, 0.0, 0.0, 0.0, 0.0];
+    // 0.6 rad in 2 s through a mid point at 0.4 rad/s: well within 1 rad/s and 2 rad/s².
+    let good = trajectory(vec![point(mid, through, 1.0), point(end, [0.0; 6], 2.0)]);
+    assert_eq!(admit_from(&env, &good, &rest), "");
+    // The same path in a fifth of the time: rest to rest over 0.3 rad in 0.2 s peaks at
+    // 1.5 × 1.5 rad/s.
+    let fast = trajectory(vec![point(mid, [0.0; 6], 0.2), point(end, [0.0; 6], 0.4)]);
+    let err = admit_from(&env, &fast, &rest);
+    assert!(
+        err.contains("turns joint `shoulder_pan` at 2.250 rad/s"),
+        "{err}"
+    );
+    // Slow enough for speed, but the start whips it: 0.3 rad in 0.6 s from rest needs
+    // 6 · 0.3 / 0.36 = 5 rad/s² at the start.
+    let whip = trajectory(vec![point(mid, [0.0; 6], 0.6), point(end, [0.0; 6], 1.2)]);
+    let err = admit_from(&env, &whip, &rest);
+    assert!(
+        err.contains("accelerates joint `shoulder_pan` at 5.000 rad/s²"),
+        "{err}"
+    );
+    // Passing a point fast towards the end of the range overshoots it between points.
+    let mut high = READY;
+    high[0] = 6.0;
+    let mut top = READY;
+    top[0] = 6.1;
+    let overshoot = trajectory(vec![
+        point(high, [0.0; 6], 10.0),
+        point(top, [0.9, 0.0, 0.0, 0.0, 0.0, 0.0], 12.0),
+        point(top, [0.0; 6], 14.0),
+    ]);
+    let err = admit_from(&env, &overshoot, &rest);
+    assert!(err.contains("outside its range [-6.2, 6.2]"), "{err}");
+    // Times must rise, the end must be at rest, the arm must start at rest.
+    let backwards = trajectory(vec![point(mid, [0.0; 6], 2.0), point(end, [0.0; 6], 1.0)]);
+    assert!(admit_from(&env, &backwards, &rest).contains("does not come after 2 s"));
+    let running = trajectory(vec![point(end, through, 2.0)]);
+    assert!(admit_from(&env, &running, &rest).contains("ends at rest"));
+    let mut moving = rest.clone();
+    moving.velocities[3] = 0.2;
+    assert!(admit_from(&env, &good, &moving).contains("the arm is moving"));
+    // Up through the top of the box, even if every point is in range.
+    let mut up = READY;
+    up[1] = -2.2;
+    let err = admit_from(&env, &trajectory(vec![point(up, [0.0; 6], 3.0)]), &rest);
+    assert!(
+        err.starts_with("the tool would leave the workspace box"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_payload_is_held_to_the_rigs_limit() {
+    let payload = |mass_kg, centre_of_mass_m| {
+        DeviceCommand::Arm(ArmCommand::SetPayload {
+            mass_kg,
+            centre_of_mass_m,
+        })
+    };
+    let mut env = ur5_envelope();
+    let err = reason(env.check(&payload(1.0, [0.0, 0.0, 0.05])));
+    assert!(err.contains("no max_payload_kg"), "{err}");
+    env.limits.max_payload_kg = Some(5.0);
+    assert_eq!(env.check(&payload(1.0, [0.0, 0.0, 0.05])), Ok(()));
+    let err = reason(env.check(&payload(5.5, [0.0, 0.0, 0.05])));
+    assert!(err.contains("outside [0, 5] kg"), "{err}");
+    assert!(reason(env.check(&payload(f64::NAN, [0.0; 3]))).contains("outside"));
+    // A centre of mass in millimetres is not one in metres.
+    let err = reason(env.check(&payload(1.0, [0.0, 0.0, 50.0])));
+    assert!(err.contains("unit mistake"), "{err}");
+}
+
+#[test]
+fn a_grasp_mode_must_be_one_the_hand_describes() {
+    let mut d = described(&[("a", 0.0, 2.6, 2.0, 40.0)]);
+    let limits = hand().limits.clone();
+    let mut limits = limits;
+    limits.joints[0].name = "a".into();
+    d.grasp_modes = vec![GraspMode::Basic, GraspMode::Pinch];
+    let env = SafetyEnvelope::within(&limits, &d).unwrap();
+    let mode = |m| DeviceCommand::Hand(HandCommand::SetMode(m));
+    assert_eq!(env.check(&mode(GraspMode::Pinch)), Ok(()));
+    let err = reason(env.check(&mode(GraspMode::Scissor)));
+    assert!(
+        err.contains("Scissor is not one the hand describes"),
+        "{err}"
+    );
+    assert_eq!(
+        env.check(&DeviceCommand::Hand(HandCommand::Activate)),
+        Ok(())
+    );
 }

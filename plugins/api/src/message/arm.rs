@@ -52,6 +52,37 @@ pub enum ArmCommand {
         lookahead_s: f64,
         gain: f64,
     },
+    /// Turn the joints at `velocities` (rad/s, signed, one per joint), reaching them at
+    /// `accelerations` (rad/s², > 0), for `duration_s`, then ramp down to rest (UR `speedj`).
+    /// Each speed command replaces the last; a stream that stops ends at rest within
+    /// `duration_s`. The envelope checks where the joints can get to before they stop.
+    Speed {
+        velocities: Vec<f64>,
+        accelerations: Vec<f64>,
+        duration_s: f64,
+    },
+    /// Follow `points` from the arm at rest where it is (ROS `FollowJointTrajectory`, a UR's
+    /// `movej` blends): through each point's positions at its time, the joints cubic in time
+    /// between points (with the point's velocities), at rest at the last point.
+    Trajectory { points: Vec<TrajectoryPoint> },
+    /// The payload the arm now carries (its tool plus what it holds): mass (kg) and centre of
+    /// mass (m) in the tool-flange frame (UR `set_payload`). Moves nothing; the controller's
+    /// dynamics and collision detection depend on it, so it is set after a grasp or a release.
+    SetPayload {
+        mass_kg: f64,
+        centre_of_mass_m: [f64; 3],
+    },
     /// Stop where you are (always allowed).
     Stop,
+}
+
+/// One point of a [`ArmCommand::Trajectory`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryPoint {
+    /// The joints at this point (rad).
+    pub positions: Vec<f64>,
+    /// The joints' velocities through it (rad/s, signed); zeros at the last point.
+    pub velocities: Vec<f64>,
+    /// When the arm is there, from the start of the trajectory (s), increasing along it.
+    pub time_s: f64,
 }

@@ -10,8 +10,8 @@ mod hand;
 mod reading;
 mod sensor;
 
-pub use arm::{ArmCommand, ArmState, CartesianPose};
-pub use hand::{HandCommand, HandState, JointStates, JointTargets, SensorArray};
+pub use arm::{ArmCommand, ArmState, CartesianPose, TrajectoryPoint};
+pub use hand::{FingerContact, HandCommand, HandState, JointStates, JointTargets, SensorArray};
 pub use reading::{Reading, ReadingCounter};
 pub use sensor::{MotionCounts, ProximityReading, SensorCommand, TactileFrame, Wrench};
 

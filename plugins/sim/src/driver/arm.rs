@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use tendon_plugin_api::{
     ArmCommand, ArmKinematics, ArmState, CartesianPose, DeviceCommand, DeviceDescription,
-    DeviceKind, DeviceState, DhLink, Driver, DriverError, EffortUnit, JointDescription,
+    DeviceKind, DeviceState, DhLink, Driver, DriverError, EffortUnit, JointDescription, JointRole,
     JointStates, Rates, Reading,
 };
 
@@ -167,6 +167,7 @@ impl Driver for SimArm {
                 max_acceleration: l.max_accel,
                 max_effort: 0.0,
                 effort_unit: EffortUnit::NewtonMetre,
+                role: JointRole::Arm,
             })
             .collect();
         // The arm's own chain, as a real driver reads it from the controller's calibration.
@@ -185,19 +186,18 @@ impl Driver for SimArm {
             base: pose_to_api(&m.chain.base),
             tool: pose_to_api(&m.chain.tool),
         });
-        DeviceDescription {
-            kind: DeviceKind::Arm,
-            model: format!("sim-arm:{}", self.device.name),
-            joints,
-            fingers: Vec::new(),
-            sensors: Vec::new(),
-            rates: Rates {
-                default_hz: 500.0,
-                max_hz: 1000.0,
-                sample_hz: None,
-            },
-            kinematics,
-            open_envelope: Vec::new(),
-        }
+        let rates = Rates {
+            default_hz: 500.0,
+            max_hz: 1000.0,
+            sample_hz: None,
+        };
+        let mut d = DeviceDescription::new(
+            DeviceKind::Arm,
+            format!("sim-arm:{}", self.device.name),
+            rates,
+        );
+        d.joints = joints;
+        d.kinematics = kinematics;
+        d
     }
 }

@@ -5,9 +5,12 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    EffortUnit, EnvelopeSphere, FingerGeometry, HandCommand, HandState, JointDescription,
-    JointStates, Rates, Reading, SensorArray, SensorLayout,
+    EffortUnit, EnvelopeSphere, FingerContact, FingerGeometry, GraspMode, HandCommand, HandState,
+    JointDescription, JointRole, JointStates, LinkageJoint, Rates, Reading, SensorArray,
+    SensorLayout, SensorRole,
 };
+
+use crate::hands::{HandKind, HandReadings};
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
 
@@ -66,6 +69,19 @@ impl Driver for SimHand {
                 }
             }
             DeviceCommand::Hand(HandCommand::Stop) => Pending::HandStop,
+            // The simulated hands are active from the start, and the Robotiq stays in the
+            // basic mode 004 used throughout: refused, the hand stays healthy.
+            DeviceCommand::Hand(HandCommand::Activate) => {
+                return Err(DriverError::rejected(format!("{name} needs no activation")));
+            }
+            DeviceCommand::Hand(HandCommand::SetMode(mode)) => {
+                if hand.model.kind == HandKind::Robotiq3f && *mode == GraspMode::Basic {
+                    return Ok(());
+                }
+                return Err(DriverError::rejected(format!(
+                    "{name} has no grasp mode {mode:?}"
+                )));
+            }
             // Its sensor arrays report raw values; refused, the hand stays healthy.
             DeviceCommand::Sensor(c) => {
                 return Err(DriverError::rejected(format!(
@@ -88,87 +104,153 @@ impl Driver for SimHand {
     }
 
     fn describe(&self) -> DeviceDescription {
-        let mut d = DeviceDescription {
-            kind: DeviceKind::Hand,
-            model: format!("sim-hand:{}", self.device.name),
-            joints: Vec::new(),
-            fingers: Vec::new(),
-            sensors: Vec::new(),
-            rates: Rates {
-                default_hz: 100.0,
-                max_hz: 1000.0,
-                sample_hz: None,
-            },
-            kinematics: None,
-            open_envelope: Vec::new(),
+        let rates = Rates {
+            default_hz: 100.0,
+            max_hz: 1000.0,
+            sample_hz: None,
         };
+        let mut d = DeviceDescription::new(
+            DeviceKind::Hand,
+            format!("sim-hand:{}", self.device.name),
+            rates,
+        );
         let Ok(w) = lock(&self.device.world) else {
             return d;
         };
         let Ok(hand) = w.hand(&self.device.name) else {
             return d;
         };
-        d.model = format!("sim-hand:{:?}", hand.model.kind);
-        d.open_envelope = open_envelope(&hand.model);
-        for (i, f) in hand.model.fingers.iter().enumerate() {
-            d.joints.push(JointDescription {
-                name: format!("{}_actuator", f.name),
-                min_position: f.actuator.range.0,
-                max_position: f.actuator.range.1,
-                max_velocity: f.actuator.speed,
-                max_acceleration: 0.0,
-                max_effort: f.actuator.max_force,
-                // The model drives each finger by the force it presses at the tip.
-                effort_unit: EffortUnit::Newton,
-            });
-            d.fingers.push(FingerGeometry {
-                name: f.name.to_string(),
-                joints: vec![i],
-                link_lengths_m: f.links.iter().map(|l| l.length).collect(),
-            });
-        }
-        if hand.model.spread_range.1 > hand.model.spread_range.0 {
-            d.joints.push(JointDescription {
-                name: "spread".into(),
-                min_position: hand.model.spread_range.0,
-                max_position: hand.model.spread_range.1,
-                max_velocity: hand.model.spread_speed,
-                max_acceleration: 0.0,
-                max_effort: 0.0,
-                effort_unit: EffortUnit::NewtonMetre,
-            });
-        }
-        for f in hand.model.fingers.iter().filter(|f| !f.tactile.is_empty()) {
-            d.sensors.push(SensorLayout {
-                name: format!("{}_tactile", f.name),
-                mounted_on: f.name.to_string(),
-                cells: CellLayout::Points(
-                    f.tactile
-                        .iter()
-                        .map(|c| [c.link as f64, c.along, c.across])
-                        .collect(),
-                ),
-            });
-        }
-        for f in hand
-            .model
-            .fingers
-            .iter()
-            .filter(|f| !f.proximity.is_empty())
-        {
-            d.sensors.push(SensorLayout {
-                name: format!("{}_proximity", f.name),
-                mounted_on: f.name.to_string(),
-                cells: CellLayout::Points(
-                    f.proximity
-                        .iter()
-                        .map(|p| [p.position.x, p.position.y, p.position.z])
-                        .collect(),
-                ),
-            });
-        }
+        describe_model(&mut d, &hand.model);
         d
     }
+}
+
+/// What a driver of `model` says about it: one flexion actuator per finger, then the spread;
+/// each link's joint and each spreading finger's base as linkage joints, none measured (the
+/// four hands have motor encoders only; 003 and 004 say so of theirs); sensor arrays by
+/// role on their fingers; the Robotiq's one grasp mode (004 never changed its scissor axis).
+fn describe_model(d: &mut DeviceDescription, model: &crate::hands::HandModel) {
+    d.model = format!("sim-hand:{:?}", model.kind);
+    d.open_envelope = open_envelope(model);
+    let spreads = model.spread_range.1 > model.spread_range.0;
+    let spread_joint = model.fingers.len() as u32;
+    for (i, f) in model.fingers.iter().enumerate() {
+        d.joints.push(JointDescription {
+            name: format!("{}_actuator", f.name),
+            min_position: f.actuator.range.0,
+            max_position: f.actuator.range.1,
+            max_velocity: f.actuator.speed,
+            max_acceleration: 0.0,
+            max_effort: f.actuator.max_force,
+            // The model drives each finger by the force it presses at the tip.
+            effort_unit: EffortUnit::Newton,
+            role: JointRole::Flexion,
+        });
+        d.fingers.push(FingerGeometry {
+            name: f.name.to_string(),
+            joints: vec![i],
+            link_lengths_m: f.links.iter().map(|l| l.length).collect(),
+        });
+        let finger = Some(i as u32);
+        if let (Some(coupling), true) = (f.spread, spreads) {
+            let (low, high) = (
+                model.spread_range.0 * coupling.ratio,
+                model.spread_range.1 * coupling.ratio,
+            );
+            d.linkage.push(LinkageJoint {
+                name: format!("{}_spread", f.name),
+                role: JointRole::Spread,
+                finger,
+                actuator: spread_joint,
+                free_ratio: coupling.sign * coupling.ratio,
+                min_position: low.min(high),
+                max_position: low.max(high),
+                measured: false,
+            });
+        }
+        for (k, link) in f.links.iter().enumerate() {
+            d.linkage.push(LinkageJoint {
+                name: format!("{}_joint_{}", f.name, k + 1),
+                role: JointRole::Flexion,
+                finger,
+                actuator: i as u32,
+                free_ratio: link.free_rate,
+                min_position: link.limit.0,
+                max_position: link.limit.1,
+                measured: false,
+            });
+        }
+    }
+    if spreads {
+        d.joints.push(JointDescription {
+            name: "spread".into(),
+            min_position: model.spread_range.0,
+            max_position: model.spread_range.1,
+            max_velocity: model.spread_speed,
+            max_acceleration: 0.0,
+            max_effort: 0.0,
+            effort_unit: EffortUnit::NewtonMetre,
+            role: JointRole::Spread,
+        });
+    }
+    let fingers = || model.fingers.iter().enumerate();
+    for (i, f) in fingers().filter(|(_, f)| !f.tactile.is_empty()) {
+        d.sensors.push(SensorLayout {
+            name: format!("{}_tactile", f.name),
+            mounted_on: f.name.to_string(),
+            role: SensorRole::Tactile,
+            finger: Some(i as u32),
+            cells: CellLayout::Points(
+                f.tactile
+                    .iter()
+                    .map(|c| [c.link as f64, c.along, c.across])
+                    .collect(),
+            ),
+        });
+    }
+    for (i, f) in fingers().filter(|(_, f)| !f.proximity.is_empty()) {
+        d.sensors.push(SensorLayout {
+            name: format!("{}_proximity", f.name),
+            mounted_on: f.name.to_string(),
+            role: SensorRole::Proximity,
+            finger: Some(i as u32),
+            cells: CellLayout::Points(
+                f.proximity
+                    .iter()
+                    .map(|p| [p.position.x, p.position.y, p.position.z])
+                    .collect(),
+            ),
+        });
+    }
+    if model.kind == HandKind::Robotiq3f {
+        d.grasp_modes = vec![GraspMode::Basic];
+    }
+}
+
+/// How far short of its target (actuator rad) a stopped finger is taken to have been
+/// stopped by an object, as a Robotiq's firmware decides from its encoder.
+const CONTACT_SHORTFALL: f64 = 0.02;
+
+/// What each finger found, as a Robotiq reports it (`gDTA`..`gDTC`): from its actuator's
+/// position, target and whether it stopped; nothing the hand could not measure.
+fn finger_contacts(readings: &HandReadings) -> Vec<FingerContact> {
+    readings
+        .actuator_positions
+        .iter()
+        .zip(&readings.actuator_targets)
+        .zip(&readings.finger_done)
+        .map(|((&at, &target), &done)| {
+            if !done {
+                FingerContact::Moving
+            } else if (target - at).abs() <= CONTACT_SHORTFALL {
+                FingerContact::AtTarget
+            } else if target > at {
+                FingerContact::StoppedClosing
+            } else {
+                FingerContact::StoppedOpening
+            }
+        })
+        .collect()
 }
 
 impl SimHand {
@@ -212,6 +294,14 @@ impl SimHand {
             },
             sensors,
             moving: !r.finger_done.iter().all(|d| *d),
+            linkage: Vec::new(),
+            activated: true,
+            mode: (hand.model.kind == HandKind::Robotiq3f).then_some(GraspMode::Basic),
+            contact: if hand.model.kind == HandKind::Robotiq3f {
+                finger_contacts(r)
+            } else {
+                Vec::new()
+            },
         });
         Ok((state, w.time()))
     }
@@ -249,4 +339,72 @@ fn open_envelope(model: &crate::hands::HandModel) -> Vec<EnvelopeSphere> {
         }
     }
     spheres
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hands::{bh8, robotiq3f};
+    use crate::world_file::RobotiqPadsSpec;
+
+    fn described(model: &crate::hands::HandModel) -> DeviceDescription {
+        let rates = Rates {
+            default_hz: 100.0,
+            max_hz: 1000.0,
+            sample_hz: None,
+        };
+        let mut d = DeviceDescription::new(DeviceKind::Hand, "", rates);
+        describe_model(&mut d, model);
+        d
+    }
+
+    #[test]
+    fn a_bh8_has_four_actuators_and_eight_joints_found_by_role() {
+        let d = described(&bh8::model());
+        assert_eq!(d.problem(), None);
+        assert_eq!(d.joints.len(), 4);
+        assert_eq!(d.linkage.len(), 8, "{:#?}", d.linkage);
+        assert_eq!(d.measured_linkage(), 0);
+        assert_eq!(d.joint_with_role(JointRole::Spread), Some(3));
+        for f in 0..3 {
+            assert_eq!(d.flexion_of(f), Some(f));
+            let prox = d.sensor_on(f, SensorRole::Proximity).unwrap();
+            assert_eq!(d.sensors[prox].mounted_on, d.fingers[f].name);
+        }
+        // The outer link follows its actuator at a third of its rate while free, and only
+        // fingers 1 and 2 spread.
+        let outer = d.linkage.iter().find(|j| j.name == "F1_joint_2").unwrap();
+        assert_eq!((outer.actuator, outer.free_ratio), (0, bh8::OUTER_COUPLING));
+        let spreading: Vec<_> = d
+            .linkage
+            .iter()
+            .filter(|j| j.role == JointRole::Spread)
+            .map(|j| (j.finger, j.actuator))
+            .collect();
+        assert_eq!(spreading, [(Some(0), 3), (Some(1), 3)]);
+    }
+
+    #[test]
+    fn the_robotiq_reports_its_mode_and_what_each_finger_found() {
+        let d = described(&robotiq3f::model(RobotiqPadsSpec::RobotiqPads));
+        assert_eq!(d.problem(), None);
+        assert_eq!(d.grasp_modes, [GraspMode::Basic]);
+        assert_eq!(d.joint_with_role(JointRole::Spread), None);
+        assert_eq!(d.sensor_on(2, SensorRole::Tactile), Some(2));
+        let readings = HandReadings {
+            actuator_positions: vec![0.5, 1.2, 0.3, 0.0],
+            actuator_targets: vec![1.5, 1.2, 0.0, 0.0],
+            finger_done: vec![true, true, true, false],
+            ..HandReadings::default()
+        };
+        assert_eq!(
+            finger_contacts(&readings),
+            [
+                FingerContact::StoppedClosing,
+                FingerContact::AtTarget,
+                FingerContact::StoppedOpening,
+                FingerContact::Moving,
+            ]
+        );
+    }
 }

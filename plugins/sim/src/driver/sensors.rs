@@ -3,7 +3,7 @@
 
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    MotionCounts, Rates, Reading, SensorCommand, SensorLayout, Wrench,
+    MotionCounts, Rates, Reading, SensorCommand, SensorLayout, SensorRole, Wrench,
 };
 
 use super::{Attachment, CONFIG_SCHEMA, Role, SimDeviceConfig, lock};
@@ -38,25 +38,21 @@ fn no_commands(kind: &str, c: &DeviceCommand) -> Result<(), DriverError> {
     )))
 }
 
-fn single(name: &str, kind: DeviceKind, hz: f64) -> DeviceDescription {
-    DeviceDescription {
-        kind,
-        model: name.to_string(),
-        joints: Vec::new(),
-        fingers: Vec::new(),
-        sensors: vec![SensorLayout {
-            name: name.to_string(),
-            mounted_on: "wrist".into(),
-            cells: CellLayout::Single,
-        }],
-        rates: Rates {
-            default_hz: hz,
-            max_hz: hz.max(1000.0),
-            sample_hz: None,
-        },
-        kinematics: None,
-        open_envelope: Vec::new(),
-    }
+fn single(name: &str, kind: DeviceKind, role: SensorRole, hz: f64) -> DeviceDescription {
+    let rates = Rates {
+        default_hz: hz,
+        max_hz: hz.max(1000.0),
+        sample_hz: None,
+    };
+    let mut d = DeviceDescription::new(kind, name, rates);
+    d.sensors.push(SensorLayout {
+        name: name.to_string(),
+        mounted_on: "wrist".into(),
+        role,
+        finger: None,
+        cells: CellLayout::Single,
+    });
+    d
 }
 
 impl Driver for SimWrench {
@@ -109,7 +105,7 @@ impl Driver for SimWrench {
         Ok(())
     }
     fn describe(&self) -> DeviceDescription {
-        single("sim-ft", DeviceKind::Wrench, 1000.0)
+        single("sim-ft", DeviceKind::Wrench, SensorRole::Wrench, 1000.0)
     }
 }
 
@@ -151,6 +147,11 @@ impl Driver for SimMotion {
         Ok(())
     }
     fn describe(&self) -> DeviceDescription {
-        single("sim-mouse (ADNS-2051)", DeviceKind::Motion, 100.0)
+        single(
+            "sim-mouse (ADNS-2051)",
+            DeviceKind::Motion,
+            SensorRole::Motion,
+            100.0,
+        )
     }
 }
