@@ -18,7 +18,9 @@ use tendon::host::{
     DeviceStatus, DriverHost, PluginSearch, PluginSimulation, Rig, SimulationError, SimulationMix,
     WorkspaceBuild, load_plugin,
 };
-use tendon_plugin_api::{DeviceCommand, DeviceState, HandCommand, JointTargets};
+use tendon_plugin_api::{
+    ArmCommand, DeviceCommand, DeviceState, HandCommand, JointTargets, TrajectoryPoint,
+};
 
 const DT: Duration = Duration::from_millis(2);
 
@@ -361,4 +363,96 @@ fn a_simulated_devices_watchdog_counts_simulated_time_not_wall_time() {
         }
         other => panic!("expected the watchdog to stop the hand, got {other:?}"),
     }
+}
+
+fn ur5_rig() -> Rig {
+    load_rig(&shipped_rig("sim_ur5_robotiq.ron"))
+}
+
+fn arm_joints(host: &DriverHost) -> (Vec<f64>, bool) {
+    let Some(DeviceState::Arm(arm)) = host.latest_state("arm").map(|s| s.state) else {
+        panic!("no arm state")
+    };
+    (arm.joints.positions, arm.moving)
+}
+
+/// Steps the world `steps` × 2 ms and waits for the readings of the last step.
+fn run(sim: &PluginSimulation, steps: usize) {
+    for _ in 0..steps {
+        sim.step(DT).unwrap();
+    }
+    sim.await_fresh_readings().unwrap();
+}
+
+#[test]
+fn a_speed_command_and_a_timed_trajectory_move_the_simulated_ur5_as_timed() {
+    let _serial = serial();
+    let rig = ur5_rig();
+    let host = start(&rig);
+    let sim = simulation(&host);
+    sim.reset(None, 7).unwrap();
+    run(&sim, 5);
+    let (start, _) = arm_joints(&host);
+    // The wrist turns at 0.5 rad/s for 0.4 s (6 rad/s² ramps): 0.2 rad in all, the ramp
+    // down making up what the ramp up lost. It runs past the rig's 0.5 s watchdog, which
+    // waits out what the command says it lasts.
+    let speed = DeviceCommand::Arm(ArmCommand::Speed {
+        velocities: vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.5],
+        accelerations: vec![6.0; 6],
+        duration_s: 0.4,
+    });
+    host.send("arm", speed).unwrap_or_else(|e| panic!("{e}"));
+    run(&sim, 400);
+    let (after, moving) = arm_joints(&host);
+    assert!(!moving);
+    assert!(
+        (after[5] - start[5] - 0.2).abs() < 1e-6,
+        "{start:?} → {after:?}"
+    );
+    assert!(
+        after[..5]
+            .iter()
+            .zip(&start)
+            .all(|(a, b)| (a - b).abs() < 1e-12)
+    );
+    // Back through a mid point, in 1.2 s: longer than the watchdog's timeout, one command.
+    let mut mid = after.clone();
+    mid[5] = start[5] + 0.1;
+    let mut through = vec![0.0; 6];
+    through[5] = -0.1;
+    let back = DeviceCommand::Arm(ArmCommand::Trajectory {
+        points: vec![
+            TrajectoryPoint {
+                positions: mid,
+                velocities: through,
+                time_s: 0.6,
+            },
+            TrajectoryPoint {
+                positions: start.clone(),
+                velocities: vec![0.0; 6],
+                time_s: 1.2,
+            },
+        ],
+    });
+    host.send("arm", back).unwrap_or_else(|e| panic!("{e}"));
+    run(&sim, 300);
+    let (half_way, moving) = arm_joints(&host);
+    assert!(moving, "the trajectory is under way at 0.6 s");
+    assert!((half_way[5] - start[5] - 0.1).abs() < 0.01, "{half_way:?}");
+    run(&sim, 400);
+    let (end, moving) = arm_joints(&host);
+    assert!(!moving);
+    assert!((end[5] - start[5]).abs() < 1e-9, "{start:?} → {end:?}");
+    assert!(host.watchdog_stops("arm").is_empty());
+    // A payload within the UR5's rating is taken; one over it never reaches the driver.
+    let payload = |mass_kg| {
+        DeviceCommand::Arm(ArmCommand::SetPayload {
+            mass_kg,
+            centre_of_mass_m: [0.0, 0.0, 0.08],
+        })
+    };
+    host.send("arm", payload(3.1))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let err = host.send("arm", payload(6.0)).unwrap_err().to_string();
+    assert!(err.contains("outside [0, 5] kg"), "{err}");
 }

@@ -21,7 +21,7 @@ use std::{
 };
 
 use crossbeam_channel::{Receiver, Sender};
-use tendon_plugin_api::{DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
+use tendon_plugin_api::{ArmCommand, DeviceCommand, DeviceDescription, DeviceKind, DeviceState};
 
 use super::{
     driver::{CallFailure, DriverInstance, EmergencyLine},
@@ -189,6 +189,8 @@ pub(crate) struct DeviceShared {
     reading_signal: OnceLock<Sender<()>>,
     /// `sim_clock` when the last command was accepted (µs).
     last_command_sim: AtomicU64,
+    /// How long the last command says it runs (µs): the watchdog's quiet time starts after.
+    runs_for_us: AtomicU64,
     /// A requested halt and its reason, handled before any pending command.
     halt: Mutex<Option<String>>,
     description: Mutex<Option<DeviceDescription>>,
@@ -244,6 +246,7 @@ impl DeviceShared {
             reading_signal: OnceLock::new(),
             sim_clock: OnceLock::new(),
             last_command_sim: AtomicU64::new(0),
+            runs_for_us: AtomicU64::new(0),
             halt: Mutex::new(None),
             description: Mutex::new(None),
             call: Mutex::new(None),
@@ -424,6 +427,8 @@ impl DeviceShared {
 
     /// Queues a command that has passed the envelope, and feeds the watchdog.
     fn post(&self, posted: Posted) {
+        let runs_for = stated_duration(&posted.command).as_micros() as u64;
+        self.runs_for_us.store(runs_for, Ordering::SeqCst);
         *lock(&self.mailbox) = Some(posted);
         *lock(&self.last_command) = Some(Instant::now());
         if let Some(clock) = self.sim_clock.get() {
@@ -510,6 +515,7 @@ impl DeviceShared {
     /// Counts the watchdog's quiet time from now, as if a command had just come (after a halt:
     /// the device gets a whole timeout to come to rest).
     fn restart_quiet_clock(&self) {
+        self.runs_for_us.store(0, Ordering::SeqCst);
         *lock(&self.last_command) = Some(Instant::now());
         if let Some(clock) = self.sim_clock.get() {
             self.last_command_sim
@@ -517,9 +523,15 @@ impl DeviceShared {
         }
     }
 
-    /// How long the device has gone without a command: simulated time for a simulated
+    /// How long the device has gone without a command, beyond the time the last command
+    /// states it runs for (a trajectory's, a speed command's): simulated time for a simulated
     /// device, wall time since `started` (or the last command) otherwise.
     fn quiet_for(&self, started: Instant) -> Duration {
+        let runs_for = Duration::from_micros(self.runs_for_us.load(Ordering::SeqCst));
+        self.quiet_since_command(started).saturating_sub(runs_for)
+    }
+
+    fn quiet_since_command(&self, started: Instant) -> Duration {
         match self.sim_clock.get() {
             Some(clock) => Duration::from_micros(
                 clock
@@ -902,6 +914,32 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         drop(driver);
         Ok(())
     });
+}
+
+/// How long `command` itself says the device will move: a trajectory until its last point,
+/// a speed command until its duration and the ramp down after it; nothing for a command
+/// whose motion the client keeps alive by sending it again. The envelope has checked the
+/// numbers are finite and positive.
+fn stated_duration(command: &DeviceCommand) -> Duration {
+    let seconds = match command {
+        DeviceCommand::Arm(ArmCommand::Trajectory { points }) => {
+            points.last().map_or(0.0, |p| p.time_s)
+        }
+        DeviceCommand::Arm(ArmCommand::Speed {
+            velocities,
+            accelerations,
+            duration_s,
+        }) => {
+            let ramp_down = velocities
+                .iter()
+                .zip(accelerations)
+                .map(|(v, a)| v.abs() / a)
+                .fold(0.0, f64::max);
+            duration_s + ramp_down
+        }
+        _ => 0.0,
+    };
+    Duration::try_from_secs_f64(seconds).unwrap_or(Duration::ZERO)
 }
 
 /// Checks one cycle's `readings` against the device's description and the reading contract

@@ -9,7 +9,7 @@ use nalgebra::Isometry3;
 
 use crate::kinematics::{
     CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError,
-    centring_step, resolve_caps, solve_ik, solve_ik_best,
+    TimedMotion, centring_step, resolve_caps, solve_ik, solve_ik_best,
 };
 
 /// Which arm a model is.
@@ -203,6 +203,8 @@ pub enum ArmMotion {
     Joint(JointMotion),
     /// Following a Cartesian line of the tool frame.
     Cartesian(CartesianMotion),
+    /// Following a speed command or a timed trajectory.
+    Timed(TimedMotion),
 }
 
 /// A simulated arm: model, joint state and the active motion.
@@ -411,6 +413,67 @@ impl Arm {
         Ok(())
     }
 
+    /// Turns the joints at `velocities` (rad/s), ramping at `accelerations` (rad/s²), for
+    /// `duration` (s), then ramps them to rest (UR `speedj`); from the joints' present
+    /// velocities. Refused if a speed is over its joint's limit or the joints would leave
+    /// their ranges before they stop, as a controller's protective checks refuse it.
+    pub fn command_speed(
+        &mut self,
+        velocities: &[f64],
+        accelerations: &[f64],
+        duration: f64,
+    ) -> Result<(), KinematicsError> {
+        let n = self.model.dof();
+        let caps = resolve_caps(
+            &self.model.limits,
+            &accelerations.iter().map(|a| (0.0, *a)).collect::<Vec<_>>(),
+        );
+        let bad = velocities.len() != n
+            || velocities
+                .iter()
+                .zip(&self.model.limits)
+                .any(|(v, l)| !(v.abs() <= l.max_speed));
+        if bad || !(duration.is_finite() && duration > 0.0) {
+            return Err(KinematicsError::Refused(format!(
+                "speed command {velocities:?} for {duration} s is outside the joints' speeds"
+            )));
+        }
+        let motion = TimedMotion::Speed {
+            start: self.q.clone(),
+            v0: self.qd.clone(),
+            v: velocities.to_vec(),
+            a: caps.iter().map(|c| c.1).collect(),
+            hold_until: duration,
+        };
+        let mut end = vec![0.0; n];
+        motion.sample(motion.duration(), &mut end);
+        self.model.check_joints(&end)?;
+        self.begin(ArmMotion::Timed(motion));
+        Ok(())
+    }
+
+    /// Follows `knots` (time, positions, velocities) from the joints where they are, cubic
+    /// between knots (a timed trajectory). Every knot must be in range.
+    pub fn command_trajectory(
+        &mut self,
+        knots: &[(f64, Vec<f64>, Vec<f64>)],
+    ) -> Result<(), KinematicsError> {
+        let n = self.model.dof();
+        let mut all = vec![(0.0, self.q.clone(), vec![0.0; n])];
+        for (t, q, v) in knots {
+            self.model.check_joints(q)?;
+            if v.len() != n || !(*t > all[all.len() - 1].0) {
+                return Err(KinematicsError::Refused(format!(
+                    "trajectory knot at {t} s is out of order or has {} velocities",
+                    v.len()
+                )));
+            }
+            all.push((*t, q.clone(), v.clone()));
+        }
+        self.begin(ArmMotion::Timed(TimedMotion::Cubic { knots: all }));
+        Ok(())
+    }
+
     /// Starts `motion` from now, clearing the last motion's fault.
     fn begin(&mut self, motion: ArmMotion) {
         self.motion = motion;
@@ -435,6 +498,10 @@ impl Arm {
         match &self.motion {
             ArmMotion::Idle => {}
             ArmMotion::Joint(m) => {
+                m.sample(self.t_motion, &mut self.q);
+                done = self.t_motion >= m.duration();
+            }
+            ArmMotion::Timed(m) => {
                 m.sample(self.t_motion, &mut self.q);
                 done = self.t_motion >= m.duration();
             }

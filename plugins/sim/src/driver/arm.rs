@@ -134,6 +134,32 @@ impl Driver for SimArm {
                     period: *period_s,
                 }
             }
+            DeviceCommand::Arm(ArmCommand::Speed {
+                velocities,
+                accelerations,
+                duration_s,
+            }) => {
+                trial
+                    .command_speed(velocities, accelerations, *duration_s)
+                    .map_err(|e| err(e.into()))?;
+                Pending::ArmSpeed {
+                    velocities: velocities.clone(),
+                    accelerations: accelerations.clone(),
+                    duration: *duration_s,
+                }
+            }
+            DeviceCommand::Arm(ArmCommand::Trajectory { points }) => {
+                let knots: Vec<_> = points
+                    .iter()
+                    .map(|p| (p.time_s, p.positions.clone(), p.velocities.clone()))
+                    .collect();
+                trial
+                    .command_trajectory(&knots)
+                    .map_err(|e| err(e.into()))?;
+                Pending::ArmTrajectory(knots)
+            }
+            // The simulated arm is kinematic: its motion does not depend on what it carries.
+            DeviceCommand::Arm(ArmCommand::SetPayload { .. }) => return Ok(()),
             DeviceCommand::Arm(ArmCommand::Stop) => Pending::ArmStop,
             other => {
                 return Err(DriverError::new(format!(

@@ -94,6 +94,13 @@ pub(crate) enum Pending {
         goal: Vec<f64>,
         period: f64,
     },
+    ArmSpeed {
+        velocities: Vec<f64>,
+        accelerations: Vec<f64>,
+        duration: f64,
+    },
+    /// Knots: time, positions, velocities.
+    ArmTrajectory(Vec<(f64, Vec<f64>, Vec<f64>)>),
     ArmStop,
     HandMove {
         actuators: Vec<f64>,
@@ -189,6 +196,14 @@ fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldErr
         Pending::ArmJoints { goal, caps } => world.command_arm_joints(name, &goal, &caps),
         Pending::ArmPose { goal, speed, accel } => world.command_arm_pose(name, goal, speed, accel),
         Pending::ArmServo { goal, period } => world.command_arm_servo(name, &goal, period),
+        Pending::ArmSpeed {
+            velocities,
+            accelerations,
+            duration,
+        } => Ok(world
+            .arm_mut(name)?
+            .command_speed(&velocities, &accelerations, duration)?),
+        Pending::ArmTrajectory(knots) => Ok(world.arm_mut(name)?.command_trajectory(&knots)?),
         Pending::ArmStop => {
             world.arm_mut(name)?.stop();
             Ok(())

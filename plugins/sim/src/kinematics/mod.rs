@@ -8,7 +8,7 @@ pub mod motion;
 
 pub use dh::{DhChain, DhLink};
 pub use ik::{IkOptions, IkSolution, centring_step, solve_ik, solve_ik_best};
-pub use motion::{CartesianMotion, JointMotion, TrapezoidProfile, resolve_caps};
+pub use motion::{CartesianMotion, JointMotion, TimedMotion, TrapezoidProfile, resolve_caps};
 
 /// Joint range and speed of one revolute joint.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -55,11 +55,15 @@ pub enum KinematicsError {
         orientation_error: f64,
         iterations: usize,
     },
+    /// A timed command the controller refuses (a speed over a joint's limit, knots out of
+    /// order).
+    Refused(String),
 }
 
 impl std::fmt::Display for KinematicsError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            Self::Refused(why) => f.write_str(why),
             Self::WrongJointCount { expected, got } => {
                 write!(f, "expected {expected} joint values, got {got}")
             }

@@ -341,3 +341,146 @@ mod tests {
         );
     }
 }
+
+/// Joints each following their own function of time: a speed command (UR `speedj`) or a
+/// timed trajectory, as a controller executes them.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TimedMotion {
+    /// Each joint from `start` at `v0` ramps to `v` at `a`, holds it until `hold_until`,
+    /// then ramps down to rest at `a`.
+    Speed {
+        start: Vec<f64>,
+        v0: Vec<f64>,
+        v: Vec<f64>,
+        a: Vec<f64>,
+        hold_until: f64,
+    },
+    /// Cubic (Hermite) between `knots`: each knot's time, positions and velocities, the first
+    /// the arm at rest where it was.
+    Cubic {
+        knots: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    },
+}
+
+/// One joint under a speed command at time `t`: position and velocity.
+fn speed_joint(q0: f64, v0: f64, v: f64, a: f64, hold_until: f64, t: f64) -> (f64, f64) {
+    let ramp = ((v - v0).abs() / a).min(hold_until);
+    let sign = (v - v0).signum();
+    let tr = t.min(ramp);
+    let mut q = q0 + v0 * tr + 0.5 * sign * a * tr * tr;
+    let v1 = v0 + sign * a * ramp;
+    let mut speed = v0 + sign * a * tr;
+    if t > ramp {
+        let th = t.min(hold_until) - ramp;
+        q += v1 * th;
+        speed = v1;
+    }
+    if t > hold_until {
+        let down = v1.abs() / a;
+        let td = (t - hold_until).min(down);
+        q += v1 * td - 0.5 * v1.signum() * a * td * td;
+        speed = v1 - v1.signum() * a * td;
+    }
+    (q, speed)
+}
+
+impl TimedMotion {
+    /// Duration [s]: until every joint is at rest.
+    pub fn duration(&self) -> f64 {
+        match self {
+            TimedMotion::Speed {
+                v0,
+                v,
+                a,
+                hold_until,
+                ..
+            } => v0
+                .iter()
+                .zip(v)
+                .zip(a)
+                .map(|((v0, v), a)| {
+                    let ramp = ((v - v0).abs() / a).min(*hold_until);
+                    let v1 = v0 + (v - v0).signum() * a * ramp;
+                    hold_until + v1.abs() / a
+                })
+                .fold(*hold_until, f64::max),
+            TimedMotion::Cubic { knots } => knots.last().map_or(0.0, |k| k.0),
+        }
+    }
+
+    /// Joint values at time `t` since the start.
+    pub fn sample(&self, t: f64, out: &mut [f64]) {
+        match self {
+            TimedMotion::Speed {
+                start,
+                v0,
+                v,
+                a,
+                hold_until,
+            } => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = speed_joint(start[i], v0[i], v[i], a[i], *hold_until, t).0;
+                }
+            }
+            TimedMotion::Cubic { knots } => {
+                let t = t.clamp(0.0, self.duration());
+                let k = knots
+                    .partition_point(|knot| knot.0 <= t)
+                    .clamp(1, knots.len() - 1);
+                let ((t0, p0, v0), (t1, p1, v1)) = (&knots[k - 1], &knots[k]);
+                let h = t1 - t0;
+                let s = (t - t0) / h;
+                let (h00, h10, h01, h11) = (
+                    2.0 * s.powi(3) - 3.0 * s * s + 1.0,
+                    s.powi(3) - 2.0 * s * s + s,
+                    -2.0 * s.powi(3) + 3.0 * s * s,
+                    s.powi(3) - s * s,
+                );
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = h00 * p0[i] + h10 * h * v0[i] + h01 * p1[i] + h11 * h * v1[i];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod timed_tests {
+    use super::*;
+
+    #[test]
+    fn a_speed_command_ramps_holds_and_stops() {
+        let m = TimedMotion::Speed {
+            start: vec![0.0],
+            v0: vec![0.0],
+            v: vec![1.0],
+            a: vec![2.0],
+            hold_until: 1.0,
+        };
+        // 0.5 s ramp (0.25 rad), 0.5 s hold (0.5 rad), 0.5 s down (0.25 rad).
+        assert!((m.duration() - 1.5).abs() < 1e-12);
+        let mut q = [0.0];
+        m.sample(0.5, &mut q);
+        assert!((q[0] - 0.25).abs() < 1e-12, "{q:?}");
+        m.sample(1.0, &mut q);
+        assert!((q[0] - 0.75).abs() < 1e-12, "{q:?}");
+        m.sample(5.0, &mut q);
+        assert!((q[0] - 1.0).abs() < 1e-12, "{q:?}");
+    }
+
+    #[test]
+    fn a_cubic_passes_its_knots() {
+        let m = TimedMotion::Cubic {
+            knots: vec![
+                (0.0, vec![0.0], vec![0.0]),
+                (1.0, vec![0.5], vec![0.4]),
+                (2.0, vec![1.0], vec![0.0]),
+            ],
+        };
+        let mut q = [0.0];
+        for (t, want) in [(0.0, 0.0), (1.0, 0.5), (2.0, 1.0), (9.0, 1.0)] {
+            m.sample(t, &mut q);
+            assert!((q[0] - want).abs() < 1e-12, "{t}: {q:?}");
+        }
+    }
+}
