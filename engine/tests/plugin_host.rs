@@ -1667,3 +1667,56 @@ fn a_device_fault_holds_the_device_taking_only_stop_and_reset_until_a_reset_clea
         Some(DeviceStatus::DeviceFault { .. })
     )));
 }
+
+#[test]
+fn a_gripper_that_needs_activation_moves_only_once_activated_and_reports_what_it_holds() {
+    let dir = scratch("activation");
+    let entry = gripper("gripper", "").replace(
+        "object_width_m: 0.03)",
+        "object_width_m: 0.03, needs_activation: true)",
+    );
+    let rig = rig(&dir, &entry);
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    assert!(host.description("gripper").unwrap().needs_activation);
+    assert!(eventually(PATIENCE, || host
+        .latest_state("gripper")
+        .is_some()));
+    assert!(!hand_state(&host, "gripper").activated);
+    let (tx, rx) = std::sync::mpsc::channel();
+    host.send_then(
+        "gripper",
+        grip(0.0, 0.1, 30.0),
+        Some(Box::new(move |reason| {
+            let _ = tx.send(reason);
+        })),
+    )
+    .unwrap();
+    let reason = rx.recv_timeout(PATIENCE).expect("the refusal is reported");
+    assert!(reason.contains("not activated"), "{reason}");
+    assert_eq!(host.status("gripper"), Some(DeviceStatus::Running));
+    // A grasp mode the hand does not describe never reaches the driver.
+    let err = host
+        .send(
+            "gripper",
+            DeviceCommand::Hand(HandCommand::SetMode(tendon_plugin_api::GraspMode::Pinch)),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("Pinch is not one the hand describes"), "{err}");
+    host.send("gripper", DeviceCommand::Hand(HandCommand::Activate))
+        .unwrap();
+    assert!(
+        eventually(PATIENCE, || hand_state(&host, "gripper").activated),
+        "{:?}",
+        hand_state(&host, "gripper")
+    );
+    host.send("gripper", grip(0.0, 0.1, 30.0)).unwrap();
+    assert!(
+        eventually(PATIENCE, || {
+            hand_state(&host, "gripper").contact
+                == [tendon_plugin_api::FingerContact::StoppedClosing; 2]
+        }),
+        "{:?}",
+        hand_state(&host, "gripper")
+    );
+}

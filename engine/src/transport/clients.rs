@@ -33,8 +33,9 @@ use std::{
 };
 
 use tendon_plugin_api::{
-    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, HandCommand,
-    HandState, JointTargets, MotionCounts, ProximityReading, SensorCommand, TactileFrame, Wrench,
+    ArmCommand, ArmState, CartesianPose, DeviceCommand, DeviceKind, DeviceState, GraspMode,
+    HandCommand, HandState, JointTargets, MotionCounts, ProximityReading, SensorCommand,
+    TactileFrame, TrajectoryPoint, Wrench,
 };
 use zenoh::{
     Session, Wait,
@@ -846,6 +847,16 @@ impl HandClient {
         self.link
             .send(DeviceCommand::Hand(HandCommand::Move(targets)))
     }
+    /// Activates a hand that needs it (its description says `needs_activation`); its state
+    /// says `activated` once done.
+    pub fn activate(&self) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Hand(HandCommand::Activate))
+    }
+    /// Sets the fingers out for `mode`, one the hand's description lists.
+    pub fn set_mode(&self, mode: GraspMode) -> Result<CommandId, DeviceError> {
+        self.link
+            .send(DeviceCommand::Hand(HandCommand::SetMode(mode)))
+    }
     /// Stops where it is.
     pub fn stop(&self) -> Result<CommandId, DeviceError> {
         self.link.send(DeviceCommand::Hand(HandCommand::Stop))
@@ -898,6 +909,38 @@ impl ArmClient {
             period_s,
             lookahead_s,
             gain,
+        }))
+    }
+    /// Turns the joints at `velocities` (rad/s, signed) for `duration_s`, ramping at
+    /// `accelerations`, then to rest (see [`ArmCommand::Speed`]).
+    pub fn speed(
+        &self,
+        velocities: Vec<f64>,
+        accelerations: Vec<f64>,
+        duration_s: f64,
+    ) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::Speed {
+            velocities,
+            accelerations,
+            duration_s,
+        }))
+    }
+    /// Follows a timed trajectory from the arm at rest (see [`ArmCommand::Trajectory`]); the
+    /// host checks every joint's range, speed and acceleration along its cubics.
+    pub fn follow(&self, points: Vec<TrajectoryPoint>) -> Result<CommandId, DeviceError> {
+        self.link
+            .send(DeviceCommand::Arm(ArmCommand::Trajectory { points }))
+    }
+    /// Tells the arm what it now carries (after a grasp or a release), within the rig's
+    /// `max_payload_kg`.
+    pub fn set_payload(
+        &self,
+        mass_kg: f64,
+        centre_of_mass_m: [f64; 3],
+    ) -> Result<CommandId, DeviceError> {
+        self.link.send(DeviceCommand::Arm(ArmCommand::SetPayload {
+            mass_kg,
+            centre_of_mass_m,
         }))
     }
     pub fn stop(&self) -> Result<CommandId, DeviceError> {

@@ -1,12 +1,15 @@
-//! A simulated parallel-jaw gripper.
+//! A simulated parallel-jaw gripper. With `needs_activation` it behaves as a Robotiq 2F does
+//! after power-up: it refuses to move until activated, and its activation opens the jaws
+//! fully to find their range. It reports what its jaws found (contact) from its own
+//! position and target, as the 2F's object detection does.
 
 use std::time::Instant;
 
 use serde::Deserialize;
 use tendon_plugin_api::{
     CellLayout, DeviceCommand, DeviceDescription, DeviceKind, DeviceState, Driver, DriverError,
-    EffortUnit, FingerGeometry, HandCommand, HandState, JointDescription, JointStates, Rates,
-    Reading, ReadingCounter, SensorArray, SensorLayout,
+    EffortUnit, FingerContact, FingerGeometry, HandCommand, HandState, JointDescription,
+    JointStates, Rates, Reading, ReadingCounter, SensorArray, SensorLayout,
 };
 
 use crate::{ARRIVED, step_toward};
@@ -24,6 +27,9 @@ pub struct SimGripperConfig {
     /// Width of a simulated object between the jaws (m); closing stops on it.
     #[serde(default)]
     pub object_width_m: Option<f64>,
+    /// Whether it must be activated before it moves (default: no).
+    #[serde(default)]
+    pub needs_activation: Option<bool>,
 }
 
 /// A simulated parallel gripper: one joint, the aperture (m), and one force sensor per pad.
@@ -38,6 +44,10 @@ pub struct SimGripper {
     /// its samples.
     samples: ReadingCounter,
     started: bool,
+    /// Whether it may move; false until an activation completes, if it needs one.
+    activated: bool,
+    /// An activation stroke is under way.
+    activating: bool,
 }
 
 impl SimGripper {
@@ -50,13 +60,27 @@ impl SimGripper {
             _ => 0.0,
         }
     }
+
+    /// What the jaws found, as the gripper's firmware decides it: stopped short of a closing
+    /// target (by the object), at the target, or on the way.
+    fn contact(&self, moving: bool) -> FingerContact {
+        if moving {
+            FingerContact::Moving
+        } else if self.aperture > self.target + ARRIVED {
+            FingerContact::StoppedClosing
+        } else if self.aperture < self.target - ARRIVED {
+            FingerContact::StoppedOpening
+        } else {
+            FingerContact::AtTarget
+        }
+    }
 }
 
 impl Driver for SimGripper {
     const NAME: &'static std::ffi::CStr = c"sim-gripper";
     const KIND: DeviceKind = DeviceKind::Hand;
     const CONFIG_SCHEMA: &'static std::ffi::CStr =
-        c"(max_aperture_m: f64, max_speed_m_s: f64, max_force_n: f64, object_width_m: Option<f64>)";
+        c"(max_aperture_m: f64, max_speed_m_s: f64, max_force_n: f64, object_width_m: Option<f64>, needs_activation: Option<bool>)";
     type Config = SimGripperConfig;
 
     fn open(config: SimGripperConfig) -> Result<Self, DriverError> {
@@ -73,6 +97,8 @@ impl Driver for SimGripper {
             last_read: Instant::now(),
             samples: ReadingCounter::default(),
             started: false,
+            activated: !config.needs_activation.unwrap_or(false),
+            activating: false,
             config,
         })
     }
@@ -101,7 +127,12 @@ impl Driver for SimGripper {
             0.0
         };
         let moving = (self.aperture - target).abs() > ARRIVED;
+        if self.activating && !moving {
+            self.activating = false;
+            self.activated = true;
+        }
         let force = self.pad_force();
+        let contact = self.contact(moving);
         let state = DeviceState::Hand(HandState {
             joints: JointStates {
                 positions: vec![self.aperture],
@@ -119,6 +150,8 @@ impl Driver for SimGripper {
                 },
             ],
             moving,
+            activated: self.activated,
+            contact: vec![contact, contact],
             ..HandState::default()
         });
         readings.push(self.samples.now(state));
@@ -127,6 +160,24 @@ impl Driver for SimGripper {
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
         match command {
+            DeviceCommand::Hand(HandCommand::Move(_)) if !self.activated => Err(
+                DriverError::rejected("the gripper is not activated: send Activate first"),
+            ),
+            DeviceCommand::Hand(HandCommand::Activate) => {
+                if self.config.needs_activation != Some(true) {
+                    return Err(DriverError::rejected("this gripper needs no activation"));
+                }
+                // The activation stroke: fully open, at full speed, with no grip.
+                self.activated = false;
+                self.activating = true;
+                self.target = self.config.max_aperture_m;
+                self.speed = self.config.max_speed_m_s;
+                self.grip_force = 0.0;
+                Ok(())
+            }
+            DeviceCommand::Hand(HandCommand::SetMode(mode)) => Err(DriverError::rejected(format!(
+                "a parallel gripper has one grasp mode, not {mode:?}"
+            ))),
             DeviceCommand::Hand(HandCommand::Move(targets)) => {
                 let (Some(&position), Some(&speed), Some(&force)) = (
                     targets.positions.first(),
@@ -207,7 +258,7 @@ impl Driver for SimGripper {
             open_envelope: Vec::new(),
             linkage: Vec::new(),
             grasp_modes: Vec::new(),
-            needs_activation: false,
+            needs_activation: self.config.needs_activation.unwrap_or(false),
         }
     }
 }
@@ -223,6 +274,7 @@ mod tests {
             max_speed_m_s: 1000.0,
             max_force_n: 40.0,
             object_width_m,
+            needs_activation: None,
         })
         .unwrap();
         gripper.start().unwrap();
@@ -258,6 +310,20 @@ mod tests {
         assert!((state.joints.positions[0] - 0.03).abs() < 1e-9);
         assert_eq!(state.joints.efforts[0], 25.0);
         assert!(!state.moving);
+    }
+
+    #[test]
+    fn its_jaws_report_the_object_they_stopped_on() {
+        let mut gripper = gripper(Some(0.03));
+        assert_eq!(
+            read_hand(&mut gripper).contact,
+            [FingerContact::AtTarget; 2]
+        );
+        close(&mut gripper, 25.0);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        let state = read_hand(&mut gripper);
+        assert_eq!(state.contact, [FingerContact::StoppedClosing; 2]);
+        assert!(state.activated);
     }
 
     #[test]
