@@ -1720,3 +1720,95 @@ fn a_gripper_that_needs_activation_moves_only_once_activated_and_reports_what_it
         hand_state(&host, "gripper")
     );
 }
+
+/// An arm and the gripper on its tool port, both on the connection `connection`.
+fn arm_and_tool_port_gripper(dir: &Path, arm_link: &str, gripper_link: &str) -> Rig {
+    let arm = format!(
+        r#"        (
+            name: "arm",
+            kind: arm,
+            plugin: "tendon-plugin-example",
+            driver: "sim-arm",
+            rate_hz: 250.0,
+            config: (joints: 1, tool_start_m: (0.3, 0.0, 0.4), connection: {arm_link}),
+            limits: (
+                joints: [(name: "joint_1", min: -1.0, max: 1.0, max_speed: 2.0, max_acceleration: 4.0)],
+                without_kinematics: true,
+            ),
+        ),"#
+    );
+    let gripper = gripper("gripper", "").replace(
+        "object_width_m: 0.03)",
+        &format!("object_width_m: 0.03, connection: {gripper_link})"),
+    );
+    rig(dir, &format!("{arm}\n{gripper}"))
+}
+
+fn faulted(host: &DriverHost, device: &str) -> Option<String> {
+    match host.status(device) {
+        Some(DeviceStatus::Faulted(message)) => Some(message),
+        _ => None,
+    }
+}
+
+#[test]
+fn devices_on_one_connection_share_it_and_all_fault_when_it_is_lost() {
+    let dir = scratch("shared-connection");
+    let link = r#"(name: "ur-1", lost_after_transfers: Some(400))"#;
+    let rig = arm_and_tool_port_gripper(&dir, link, link);
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    // Both run over the one connection, and each takes its commands.
+    assert!(eventually(PATIENCE, || {
+        host.latest_state("arm").is_some() && host.latest_state("gripper").is_some()
+    }));
+    host.send("gripper", grip(0.0, 0.1, 20.0)).unwrap();
+    // Together they use up its 400 transfers (about 0.9 s at 250 + 200 Hz), then both
+    // lose it: the same connection, not one each.
+    assert!(
+        eventually(PATIENCE, || faulted(&host, "arm").is_some()
+            && faulted(&host, "gripper").is_some()),
+        "{:?} / {:?}",
+        host.status("arm"),
+        host.status("gripper")
+    );
+    for device in ["arm", "gripper"] {
+        let message = faulted(&host, device).unwrap();
+        assert!(
+            message.contains("connection `ur-1` lost (after 400 transfers)"),
+            "{device}: {message}"
+        );
+    }
+    let cycles = |d: &str| host.latest_state(d).map_or(0, |s| s.sequence);
+    // Had each device its own connection, each would have read 400 times before losing it.
+    assert!(
+        cycles("arm") + cycles("gripper") <= 400,
+        "arm {} + gripper {} reads",
+        cycles("arm"),
+        cycles("gripper")
+    );
+}
+
+#[test]
+fn devices_that_describe_one_connection_differently_are_refused_by_name() {
+    let dir = scratch("shared-connection-mismatch");
+    let rig = arm_and_tool_port_gripper(
+        &dir,
+        r#"(name: "ur-1")"#,
+        r#"(name: "ur-1", lost_after_transfers: Some(5))"#,
+    );
+    let host = start(&rig, &search_in(&artifacts().plugins));
+    assert!(eventually(PATIENCE, || {
+        faulted(&host, "arm").is_some() || faulted(&host, "gripper").is_some()
+    }));
+    // Whichever opened second is refused, and says why; the other runs.
+    let (refused, other) = match faulted(&host, "arm") {
+        Some(message) => (message, "gripper"),
+        None => (faulted(&host, "gripper").unwrap(), "arm"),
+    };
+    assert!(
+        refused.contains("connection `ur-1` is open with")
+            && refused.contains("every device on one connection must describe it alike"),
+        "{refused}"
+    );
+    assert_eq!(host.status(other), Some(DeviceStatus::Running));
+}

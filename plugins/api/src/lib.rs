@@ -100,6 +100,7 @@ mod driver;
 #[doc(hidden)]
 pub mod glue;
 mod message;
+pub mod shared;
 pub mod simulation;
 
 pub use config::{ConfigError, parse_config, ron_options};
@@ -114,4 +115,5 @@ pub use message::{
     HandState, JointStates, JointTargets, MotionCounts, ProximityReading, Reading, ReadingCounter,
     SensorArray, SensorCommand, TactileFrame, TrajectoryPoint, Wrench,
 };
+pub use shared::SharedConnections;
 pub use simulation::Simulation;

@@ -12,14 +12,20 @@
 //!   a Net F/T's RDT stream), faster than the host reads it, so each read delivers a batch;
 //!   optionally lossy, to show how lost samples are counted.
 //!
+//! The arm and the gripper can share one simulated connection (`connection: (name: ...)`
+//! in both configs), as a UR controller's socket serves its arm and the gripper on its tool
+//! port: see [`SimConnection`] and [`tendon_plugin_api::shared`].
+//!
 //! A real driver replaces the simulated motion with its device's wire protocol, keeping the
 //! same shape: parse the config, connect in `open`, enable in `start`, exchange frames in
 //! `read`/`write` (every sample since the last read, each numbered and dated), halt in `stop`.
 
+mod connection;
 mod sim_arm;
 mod sim_gripper;
 mod streaming_ft;
 
+pub use connection::{ConnectionConfig, SimConnection, open_connections};
 pub use sim_arm::{SimArm, SimArmConfig};
 pub use sim_gripper::{SimGripper, SimGripperConfig};
 pub use streaming_ft::{StreamingFt, StreamingFtConfig, streamed_wrench};

@@ -1,7 +1,7 @@
 //! A simulated arm: a toy without kinematics. Joints move toward their joint targets; the
 //! tool point moves in a straight line toward its Cartesian target.
 
-use std::time::Instant;
+use std::{sync::Arc, time::Instant};
 
 use serde::Deserialize;
 use tendon_plugin_api::{
@@ -9,6 +9,7 @@ use tendon_plugin_api::{
     Driver, DriverError, EffortUnit, JointDescription, JointStates, Rates, Reading, ReadingCounter,
 };
 
+use crate::connection::{ConnectionConfig, SimConnection};
 use crate::{ARRIVED, step_toward};
 
 /// The rig file's `config: (...)` for `sim-arm`.
@@ -19,6 +20,9 @@ pub struct SimArmConfig {
     pub joints: usize,
     /// Where the tool starts, in the base frame (m).
     pub tool_start_m: [f64; 3],
+    /// The connection it shares with other devices (its controller's), if any.
+    #[serde(default)]
+    pub connection: Option<ConnectionConfig>,
 }
 
 /// A simulated arm.
@@ -33,6 +37,7 @@ pub struct SimArm {
     /// This device has no sample counter or clock of its own: the driver numbers and dates
     /// its samples.
     samples: ReadingCounter,
+    link: Option<Arc<SimConnection>>,
 }
 
 /// Joint range of the simulated arm (rad).
@@ -44,7 +49,7 @@ impl Driver for SimArm {
     const NAME: &'static std::ffi::CStr = c"sim-arm";
     const KIND: DeviceKind = DeviceKind::Arm;
     const CONFIG_SCHEMA: &'static std::ffi::CStr =
-        c"(joints: usize, tool_start_m: (f64, f64, f64))";
+        c"(joints: usize, tool_start_m: (f64, f64, f64), connection: Option<(name: String, lost_after_transfers: Option<u64>)>)";
     type Config = SimArmConfig;
 
     fn open(config: SimArmConfig) -> Result<Self, DriverError> {
@@ -63,6 +68,11 @@ impl Driver for SimArm {
             tool_speed: 0.0,
             last_read: Instant::now(),
             samples: ReadingCounter::default(),
+            link: config
+                .connection
+                .as_ref()
+                .map(SimConnection::open)
+                .transpose()?,
         })
     }
 
@@ -72,6 +82,9 @@ impl Driver for SimArm {
     }
 
     fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
+        if let Some(link) = &self.link {
+            link.transfer()?;
+        }
         let now = Instant::now();
         let dt = now.duration_since(self.last_read).as_secs_f64();
         self.last_read = now;
@@ -119,6 +132,9 @@ impl Driver for SimArm {
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        if let Some(link) = &self.link {
+            link.transfer()?;
+        }
         match command {
             // This example moves at constant speed: it starts and stops at once, whatever
             // acceleration a command states (the host has held that to the rig's limit).
@@ -166,6 +182,14 @@ impl Driver for SimArm {
                 Ok(())
             }
             DeviceCommand::Arm(ArmCommand::Stop) => self.stop(),
+            // What the device cannot do is refused, and the device stays healthy.
+            DeviceCommand::Arm(
+                ArmCommand::Speed { .. }
+                | ArmCommand::Trajectory { .. }
+                | ArmCommand::SetPayload { .. },
+            ) => Err(DriverError::rejected(
+                "this example arm takes joint, Cartesian and servo moves only",
+            )),
             other => Err(DriverError::new(format!(
                 "sim-arm takes arm commands, not {:?}",
                 other.kind_name()

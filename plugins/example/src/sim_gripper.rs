@@ -3,7 +3,7 @@
 //! fully to find their range. It reports what its jaws found (contact) from its own
 //! position and target, as the 2F's object detection does.
 
-use std::time::Instant;
+use std::{sync::Arc, time::Instant};
 
 use serde::Deserialize;
 use tendon_plugin_api::{
@@ -12,6 +12,7 @@ use tendon_plugin_api::{
     JointStates, Rates, Reading, ReadingCounter, SensorArray, SensorLayout,
 };
 
+use crate::connection::{ConnectionConfig, SimConnection};
 use crate::{ARRIVED, step_toward};
 
 /// The rig file's `config: (...)` for `sim-gripper`.
@@ -30,6 +31,9 @@ pub struct SimGripperConfig {
     /// Whether it must be activated before it moves (default: no).
     #[serde(default)]
     pub needs_activation: Option<bool>,
+    /// The connection it shares with other devices (a robot's tool port), if any.
+    #[serde(default)]
+    pub connection: Option<ConnectionConfig>,
 }
 
 /// A simulated parallel gripper: one joint, the aperture (m), and one force sensor per pad.
@@ -48,6 +52,7 @@ pub struct SimGripper {
     activated: bool,
     /// An activation stroke is under way.
     activating: bool,
+    link: Option<Arc<SimConnection>>,
 }
 
 impl SimGripper {
@@ -80,7 +85,7 @@ impl Driver for SimGripper {
     const NAME: &'static std::ffi::CStr = c"sim-gripper";
     const KIND: DeviceKind = DeviceKind::Hand;
     const CONFIG_SCHEMA: &'static std::ffi::CStr =
-        c"(max_aperture_m: f64, max_speed_m_s: f64, max_force_n: f64, object_width_m: Option<f64>, needs_activation: Option<bool>)";
+        c"(max_aperture_m: f64, max_speed_m_s: f64, max_force_n: f64, object_width_m: Option<f64>, needs_activation: Option<bool>, connection: Option<(name: String, lost_after_transfers: Option<u64>)>)";
     type Config = SimGripperConfig;
 
     fn open(config: SimGripperConfig) -> Result<Self, DriverError> {
@@ -99,6 +104,11 @@ impl Driver for SimGripper {
             started: false,
             activated: !config.needs_activation.unwrap_or(false),
             activating: false,
+            link: config
+                .connection
+                .as_ref()
+                .map(SimConnection::open)
+                .transpose()?,
             config,
         })
     }
@@ -112,6 +122,9 @@ impl Driver for SimGripper {
     fn read(&mut self, readings: &mut Vec<Reading>) -> Result<(), DriverError> {
         if !self.started {
             return Err(DriverError::new("read before start"));
+        }
+        if let Some(link) = &self.link {
+            link.transfer()?;
         }
         let now = Instant::now();
         let dt = now.duration_since(self.last_read).as_secs_f64();
@@ -159,6 +172,9 @@ impl Driver for SimGripper {
     }
 
     fn write(&mut self, command: &DeviceCommand) -> Result<(), DriverError> {
+        if let Some(link) = &self.link {
+            link.transfer()?;
+        }
         match command {
             DeviceCommand::Hand(HandCommand::Move(_)) if !self.activated => Err(
                 DriverError::rejected("the gripper is not activated: send Activate first"),
@@ -275,6 +291,7 @@ mod tests {
             max_force_n: 40.0,
             object_width_m,
             needs_activation: None,
+            connection: None,
         })
         .unwrap();
         gripper.start().unwrap();
