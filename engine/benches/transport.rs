@@ -201,6 +201,7 @@ fn info(device: &str, kind: DeviceKind, rate_hz: f64) -> InfoMsg {
         max_age_ns: transport::default_max_age(rate_hz).as_nanos() as u64,
         queue_depth: 1024,
         device_lost: 0,
+        mounted_on: None,
         command_timeout_s: 0.5,
         health: Health::Running,
         simulated: false,

@@ -49,6 +49,7 @@ fn info(device: &str, kind: DeviceKind, max_age: Duration) -> InfoMsg {
         max_age_ns: max_age.as_nanos() as u64,
         queue_depth: 1024,
         device_lost: 0,
+        mounted_on: None,
         command_timeout_s: 0.5,
         health: Health::Running,
         simulated: false,

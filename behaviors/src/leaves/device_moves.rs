@@ -18,6 +18,7 @@ use tendon::tree::ports::Output;
 use tendon::tree::registry::BuildArgs;
 
 use nalgebra::{Isometry3, Translation3, Vector3};
+use tendon::host::Mount;
 use tendon::transport::api::JointTargets;
 use tendon::transport::{DeviceLink, messages::Health};
 
@@ -331,6 +332,26 @@ pub fn tool_pose(client: &ArmClient) -> Result<Isometry3<f64>, String> {
         .ok_or_else(|| format!("arm `{}` reports no usable tool pose", client.device()))
 }
 
+/// Where `hand`'s palm is in `arm`'s tool frame, as the rig mounts it (`mounted_on`): the
+/// identity for a hand the rig mounts nowhere, whose palm is the arm's tool frame.
+pub fn palm_in_tool(hand: &DeviceLink, arm: &str) -> Result<Isometry3<f64>, String> {
+    mount_in(hand.info().mounted_on.as_ref(), hand.device(), arm)
+}
+
+/// `hand`'s frame in `arm`'s from its `mount` (see [`palm_in_tool`]).
+fn mount_in(mount: Option<&Mount>, hand: &str, arm: &str) -> Result<Isometry3<f64>, String> {
+    let Some(mount) = mount else {
+        return Ok(Isometry3::identity());
+    };
+    if mount.device != arm {
+        return Err(format!(
+            "hand `{hand}` is mounted on `{}`, not on the arm `{arm}` that moves it",
+            mount.device
+        ));
+    }
+    pose_from_api(&mount.transform).ok_or_else(|| format!("hand `{hand}` has no usable mount"))
+}
+
 /// Plans a tool move when it starts: from the blackboard and the tool's pose then, the
 /// straight-line segments (goal, speed) to follow.
 pub type ToolPlan =
@@ -413,4 +434,37 @@ pub fn move_tool(a: BuildArgs) -> Result<DeviceMove, String> {
         }),
         ramp_s,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tendon::transport::api::CartesianPose;
+
+    #[test]
+    fn a_hands_mount_puts_its_palm_in_its_arms_tool_frame() {
+        assert_eq!(mount_in(None, "hand", "arm"), Ok(Isometry3::identity()));
+        // A palm 12 cm out along the tool's z, turned a quarter about it.
+        let (s, c) = std::f64::consts::FRAC_PI_4.sin_cos();
+        let mount = Mount {
+            device: "arm".into(),
+            transform: CartesianPose {
+                position: [0.0, 0.0, 0.12],
+                orientation: [0.0, 0.0, s, c],
+            },
+        };
+        let palm = mount_in(Some(&mount), "hand", "arm").unwrap();
+        let tool = Isometry3::translation(0.5, 0.0, 1.0);
+        let at = (tool * palm).translation.vector;
+        assert!((at - Vector3::new(0.5, 0.0, 1.12)).norm() < 1e-12, "{at}");
+        // A goal for the palm sends the tool where the mount brings the palm to it.
+        let goal = Isometry3::translation(0.3, 0.2, 0.9);
+        let tool_goal = goal * palm.inverse();
+        assert!(((tool_goal * palm).translation.vector - goal.translation.vector).norm() < 1e-12);
+        let err = mount_in(Some(&mount), "hand", "other_arm").unwrap_err();
+        assert_eq!(
+            err,
+            "hand `hand` is mounted on `arm`, not on the arm `other_arm` that moves it"
+        );
+    }
 }

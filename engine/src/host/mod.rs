@@ -38,7 +38,7 @@ pub use device::{DeviceStatus, StateSample};
 pub use driver_host::{DriverHost, HostError, Location, Rejected};
 pub use envelope::{SafetyEnvelope, Violation};
 pub use loader::{LoadError, Plugin, load_plugin};
-pub use rig::{DeviceSpec, Limits, Rig, RigError};
+pub use rig::{DeviceSpec, Limits, Mount, Rig, RigError};
 pub use search::{PLUGIN_PATH_ENV, PluginSearch, SearchOrigin};
 pub use sim_control::{PluginSimulation, SimulationError, SimulationMix};
 pub use workspace_build::WorkspaceBuild;

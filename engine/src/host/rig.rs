@@ -55,7 +55,7 @@ use std::{
 };
 
 use ron::value::RawValue;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use tendon_plugin_api::DeviceKind;
 
 /// A rig: a named set of devices.
@@ -89,6 +89,8 @@ pub struct DeviceSpec {
     /// How many samples the host and each client hold for a consumer that has not read them
     /// yet; `None`: [`DEFAULT_QUEUE_SPAN_S`](super::device::DEFAULT_QUEUE_SPAN_S) of them.
     pub queue_depth: Option<usize>,
+    /// Where it is fixed to another device, if the rig says.
+    pub mounted_on: Option<Mount>,
     /// Where the device's entry (its `name`) is in the rig file: 1-based line and column.
     pub position: (usize, usize),
 }
@@ -269,6 +271,21 @@ struct DeviceFile<'a> {
     max_age_s: Option<f64>,
     #[serde(default)]
     queue_depth: Option<usize>,
+    #[serde(default)]
+    mounted_on: Option<Mount>,
+}
+
+/// Where a device is fixed to another: its frame (a hand's palm frame, z out of the palm; a
+/// sensor's measuring frame) in the other device's frame (an arm's tool frame, the one its
+/// tool poses report; a hand's palm frame). Leaves that move a hand with its arm go through
+/// it: the palm is the arm's tool pose times the mount.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mount {
+    /// The device it is fixed to.
+    pub device: String,
+    /// Its frame in that device's frame: position (m) and unit quaternion `[x, y, z, w]`.
+    pub transform: tendon_plugin_api::CartesianPose,
 }
 
 impl Rig {
@@ -355,6 +372,7 @@ impl Rig {
                 watchdog: device.watchdog,
                 max_age,
                 queue_depth: device.queue_depth,
+                mounted_on: device.mounted_on,
                 position,
             };
             if !names.insert(spec.name.clone()) {
@@ -367,6 +385,14 @@ impl Rig {
                 error(Some(position), format!("device `{}`: {message}", spec.name))
             })?;
             devices.push(spec);
+        }
+        for device in &devices {
+            check_mount(device, &devices).map_err(|message| {
+                error(
+                    Some(device.position),
+                    format!("device `{}`: mounted_on: {message}", device.name),
+                )
+            })?;
         }
         Ok(Rig {
             name: file.name,
@@ -418,6 +444,37 @@ pub const MAX_QUEUE_DEPTH: usize = 1 << 17;
 
 /// The largest `max_age_s` a rig may give: older data is never fit to act on.
 const MAX_AGE_LIMIT_S: f64 = 60.0;
+
+/// A device's mount names another device of the rig, does not lead back to itself through
+/// the devices it is mounted on, and is a pose (finite, its quaternion of unit length).
+fn check_mount(device: &DeviceSpec, devices: &[DeviceSpec]) -> Result<(), String> {
+    let Some(mount) = &device.mounted_on else {
+        return Ok(());
+    };
+    let t = &mount.transform;
+    let norm = t.orientation.iter().map(|q| q * q).sum::<f64>().sqrt();
+    if !t.position.iter().all(|x| x.is_finite()) || !((norm - 1.0).abs() < 1e-6) {
+        return Err(format!(
+            "transform {t:?} is not a pose (a finite position and a unit quaternion [x, y, z, w])"
+        ));
+    }
+    let mut chain = vec![device.name.as_str()];
+    let mut at = mount;
+    loop {
+        let Some(parent) = devices.iter().find(|d| d.name == at.device) else {
+            return Err(format!("no device `{}` in the rig", at.device));
+        };
+        if chain.contains(&parent.name.as_str()) {
+            chain.push(&parent.name);
+            return Err(format!("the mounts go round: {}", chain.join(" → ")));
+        }
+        chain.push(&parent.name);
+        match &parent.mounted_on {
+            Some(next) => at = next,
+            None => return Ok(()),
+        }
+    }
+}
 
 /// Checks what serde cannot: names, rates, and limits that make sense for the kind.
 fn validate_device(device: &DeviceSpec) -> Result<(), String> {
@@ -599,6 +656,54 @@ mod tests {
         ),
     ],
 )"#;
+
+    /// The bench rig with a second device, `ft`, and each device's `mounted_on` as given.
+    fn mounted(gripper_on: &str, ft_on: &str) -> Result<Rig, RigError> {
+        let ft = r#"
+        (
+            name: "ft",
+            kind: wrench,
+            plugin: "tendon-plugin-example",
+            driver: "streaming-ft",
+            rate_hz: 100.0,
+            config: (),
+            MOUNT
+        ),
+    ],"#;
+        let text = RIG
+            .replace(
+                "rate_hz: 100.0,\n            config: (max_aperture_m",
+                &format!("rate_hz: 100.0, {gripper_on}\n            config: (max_aperture_m"),
+            )
+            .replacen("\n    ],", &ft.replace("MOUNT", ft_on), 1);
+        Rig::parse(&text, "r.ron")
+    }
+
+    #[test]
+    fn a_device_is_mounted_on_another_by_a_pose_and_mounts_are_checked() {
+        const ON_FT: &str = r#"mounted_on: (device: "ft", transform: (position: (0, 0, 0.04), orientation: (0, 0, 0, 1))),"#;
+        let rig = mounted(ON_FT, "").unwrap();
+        let mount = rig.devices()[0].mounted_on.as_ref().unwrap();
+        assert_eq!(mount.device, "ft");
+        assert_eq!(mount.transform.position, [0.0, 0.0, 0.04]);
+        assert_eq!(rig.devices()[1].mounted_on, None);
+        let err = |gripper: &str, ft: &str| mounted(gripper, ft).unwrap_err().to_string();
+        let e = err(&ON_FT.replace("\"ft\"", "\"arm\""), "");
+        assert!(e.starts_with("r.ron:6:19: "), "{e}");
+        assert!(
+            e.contains("device `gripper`: mounted_on: no device `arm` in the rig"),
+            "{e}"
+        );
+        let e = err(ON_FT, &ON_FT.replace("\"ft\"", "\"gripper\""));
+        assert!(
+            e.contains("the mounts go round: gripper → ft → gripper"),
+            "{e}"
+        );
+        let e = err(&ON_FT.replace("(0, 0, 0, 1)", "(0, 0, 0, 2)"), "");
+        assert!(e.contains("is not a pose"), "{e}");
+        let e = err(&ON_FT.replace("\"ft\"", "\"gripper\""), "");
+        assert!(e.contains("the mounts go round: gripper → gripper"), "{e}");
+    }
 
     #[test]
     fn a_device_may_set_its_maximum_data_age_within_bounds() {

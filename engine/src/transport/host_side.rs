@@ -288,6 +288,7 @@ fn info_of(
         max_age_ns: max_age.as_nanos() as u64,
         queue_depth: host.queue_depth(&spec.name).unwrap_or(0) as u64,
         device_lost: host.device_lost(&spec.name).unwrap_or(0),
+        mounted_on: spec.mounted_on.clone(),
         command_timeout_s: spec.watchdog.command_timeout_s,
         health: host
             .status(&spec.name)

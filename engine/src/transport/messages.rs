@@ -195,6 +195,8 @@ pub struct InfoMsg {
     /// The safety envelope, as text.
     pub limits: String,
     pub description: Option<DeviceDescription>,
+    /// Where the rig fixes the device to another (a hand to its arm's tool frame).
+    pub mounted_on: Option<crate::host::Mount>,
 }
 
 /// `tendon/<rig>/tree/<tree>/status`: one node's status transition.

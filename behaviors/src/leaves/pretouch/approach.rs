@@ -70,12 +70,21 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
     let final_speed: f64 = a.literal("final_speed")?;
     let support: f64 = a.literal("support_height")?;
     let reach: f64 = a.literal("hand_reach")?;
+    let hand: std::sync::Arc<str> = a.literal("hand")?;
     let spheres = if reach > 0.0 {
         open_hand_spheres(reach)
     } else {
-        let hand: std::sync::Arc<str> = a.literal("hand")?;
         described_open_hand(&a, &hand)?
     };
+    // The plan is the palm's; the arm's tool goes where the hand's mount puts it. A hand
+    // given by its reach alone may be no device of the rig: its palm is then the tool.
+    let arm: std::sync::Arc<str> = a.literal("arm")?;
+    let mount = match device_moves::transport(&a)?.link(&hand) {
+        Ok(link) => device_moves::palm_in_tool(&link, &arm)?,
+        Err(_) if reach > 0.0 => Isometry3::identity(),
+        Err(e) => return Err(e.to_string()),
+    };
+    let tool_of = mount.inverse();
     // Checked now, so a bad spec is a build error, not a failure at run time.
     plan_approach(&Isometry3::identity(), &spec).map_err(|e| e.to_string())?;
     device_moves::tool_move(
@@ -86,7 +95,10 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
             segment
                 .check_clear(&spheres, 0.002, |p| p.z - support)
                 .map_err(|e| format!("{e} (support surface at z = {support} m)"))?;
-            Ok(vec![(segment.start, speed), (segment.end, final_speed)])
+            Ok(vec![
+                (segment.start * tool_of, speed),
+                (segment.end * tool_of, final_speed),
+            ])
         }),
         device_moves::TOOL_RAMP_S,
     )

@@ -12,7 +12,7 @@ use tendon::tree::registry::BuildArgs;
 
 use crate::hands::Bh8;
 use crate::hands::bh8::FINGERS;
-use crate::leaves::device_moves::tool_pose;
+use crate::leaves::device_moves::{palm_in_tool, pose_to_api, ramp, tool_pose};
 use crate::pretouch::calibration::Readings;
 
 /// One consistent view of the hand and the arm.
@@ -92,6 +92,8 @@ pub(super) struct HandView {
     pub(super) arm: ArmClient,
     pub(super) kin: Bh8,
     channels: Channels,
+    /// The palm in the arm's tool frame (the rig's mount).
+    mount: Isometry3<f64>,
 }
 
 impl HandView {
@@ -108,12 +110,29 @@ impl HandView {
                 ));
             }
         };
+        let mount = palm_in_tool(hand.link(), &arm)?;
         Ok(Self {
             hand,
             arm: t.arm(&arm).map_err(|e| e.to_string())?,
             kin: Bh8,
             channels,
+            mount,
         })
+    }
+
+    /// Moves the palm to `goal` in a straight line at `speed`, reaching it in `ramp_s`: the
+    /// arm's tool goes where the palm's mount puts it.
+    pub(super) fn move_palm(
+        &self,
+        goal: &Isometry3<f64>,
+        speed: f64,
+        ramp_s: f64,
+    ) -> Result<(), String> {
+        let tool = goal * self.mount.inverse();
+        self.arm
+            .move_tool(pose_to_api(&tool), speed, ramp(speed, ramp_s))
+            .map(|_| ())
+            .map_err(|e| e.to_string())
     }
 
     /// Targets for the hand: each finger's flexion at `flexion` at `rates`, the spread at
@@ -174,7 +193,7 @@ impl HandView {
 
     pub(super) fn read(&self) -> Result<Snapshot, String> {
         let s = self.hand.state().map_err(|e| e.to_string())?;
-        let palm = tool_pose(&self.arm)?;
+        let palm = tool_pose(&self.arm)? * self.mount;
         let device = self.hand.device();
         let c = &self.channels;
         let j = &s.value.joints.positions;

@@ -24,7 +24,7 @@ use tendon::tree::ports::Output;
 use tendon::tree::registry::BuildArgs;
 
 use crate::hands::bh8::FINGERS;
-use crate::leaves::device_moves::{TOOL_RAMP_S, pose_to_api, ramp, transport};
+use crate::leaves::device_moves::{TOOL_RAMP_S, transport};
 
 use super::hand_view::HandView;
 use super::model::ProximityModel;
@@ -113,11 +113,7 @@ impl MeasureReflectivity {
     }
 
     fn move_palm(&self, goal: &Isometry3<f64>, speed: f64) -> Result<(), String> {
-        self.view
-            .arm
-            .move_tool(pose_to_api(goal), speed, ramp(speed, TOOL_RAMP_S))
-            .map(|_| ())
-            .map_err(|e| e.to_string())
+        self.view.move_palm(goal, speed, TOOL_RAMP_S)
     }
 
     fn open_hand(&self) {

@@ -13,7 +13,7 @@ use tendon::tree::value::{Pose, Value};
 
 use crate::hands::Bh8;
 use crate::hands::bh8::{FINGERS, INNER_MAX};
-use crate::leaves::device_moves::{TOOL_RAMP_S, pose_to_api, ramp, transport};
+use crate::leaves::device_moves::{TOOL_RAMP_S, transport};
 use crate::pretouch::SurfacePose;
 use crate::pretouch::blind_finger::{
     BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, arrived, blind_action, seek_budget,
@@ -528,13 +528,9 @@ impl StatefulAction for PreTouchClose {
             (None, None) => None,
         };
         if let Some(goal) = goal
-            && let Err(e) = self.view.arm.move_tool(
-                pose_to_api(&goal),
-                RECONFIGURE_SPEED,
-                ramp(RECONFIGURE_SPEED, TOOL_RAMP_S),
-            )
+            && let Err(e) = self.view.move_palm(&goal, RECONFIGURE_SPEED, TOOL_RAMP_S)
         {
-            return fail(&self.transport, &self.name, &e.to_string());
+            return fail(&self.transport, &self.name, &e);
         }
         Status::Running
     }
