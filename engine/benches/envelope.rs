@@ -93,6 +93,7 @@ fn ur5() -> SafetyEnvelope {
         max_tool_acceleration_m_s2: Some(2.0),
         without_kinematics: false,
         max_payload_kg: None,
+        tool_centre_point: None,
     };
     SafetyEnvelope::within(&limits, &description).expect("the UR5 envelope")
 }
@@ -152,6 +153,7 @@ fn checks(c: &mut Criterion) {
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
         max_payload_kg: None,
+        tool_centre_point: None,
     });
     let grip = DeviceCommand::Hand(HandCommand::Move(JointTargets {
         positions: vec![0.02],

@@ -149,6 +149,12 @@ pub struct Limits {
     /// lab's tooling allow. Without it, an arm takes no payload command.
     #[serde(default)]
     pub max_payload_kg: Option<f64>,
+    /// The tool centre point the lab has fitted (in the flange frame): the arm's driver must
+    /// describe this tool in its kinematics (within 1 mm and 0.01 rad), since the workspace
+    /// box and every path check hold that point. A driver that sets another TCP on its
+    /// controller does not start.
+    #[serde(default)]
+    pub tool_centre_point: Option<tendon_plugin_api::CartesianPose>,
 }
 
 /// The range, speed and acceleration allowed for one joint (rad or m, rad/s or m/s, rad/s²

@@ -96,6 +96,34 @@ pub struct SafetyEnvelope {
     grasp_modes: Option<Vec<GraspMode>>,
 }
 
+/// The driver's tool (flange to TCP) is the rig's `tool_centre_point` within 1 mm and
+/// 0.01 rad, or why not.
+fn check_tool_centre_point(
+    expected: &CartesianPose,
+    described: &CartesianPose,
+) -> Result<(), String> {
+    let (Some(want), Some(got)) = (
+        super::kinematics::isometry(expected),
+        super::kinematics::isometry(described),
+    ) else {
+        return Err(format!(
+            "the rig's tool_centre_point {expected:?} or the driver's tool {described:?} is not \
+             a pose"
+        ));
+    };
+    let offset = (want.translation.vector - got.translation.vector).norm();
+    let angle = want.rotation.angle_to(&got.rotation);
+    if offset > 1e-3 || angle > 0.01 {
+        return Err(format!(
+            "the driver's tool centre point {described:?} is {:.1} mm and {angle:.3} rad from the \
+             rig's tool_centre_point {expected:?}: set the TCP the lab fitted on the controller \
+             (or in the driver's config)",
+            offset * 1e3
+        ));
+    }
+    Ok(())
+}
+
 /// A payload's centre of mass further than this from the flange (m) is a unit mistake.
 const MAX_CENTRE_OF_MASS_M: f64 = 1.0;
 
@@ -180,6 +208,16 @@ impl SafetyEnvelope {
                 // without fingers): it grips.
                 grips: in_finger || own.effort_unit == EffortUnit::Newton,
             });
+        }
+        if let Some(expected) = &limits.tool_centre_point {
+            let Some(k) = &description.kinematics else {
+                return Err(
+                    "the rig names a tool_centre_point, and the driver describes no kinematics \
+                     to say which tool it uses"
+                        .to_string(),
+                );
+            };
+            check_tool_centre_point(expected, &k.tool)?;
         }
         let chain = match &description.kinematics {
             None => None,

@@ -30,6 +30,7 @@ fn arm() -> SafetyEnvelope {
         // These tests are about the box and the speeds alone.
         without_kinematics: true,
         max_payload_kg: None,
+        tool_centre_point: None,
     })
 }
 
@@ -48,6 +49,7 @@ fn hand() -> SafetyEnvelope {
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
         max_payload_kg: None,
+        tool_centre_point: None,
     })
 }
 
@@ -262,6 +264,7 @@ fn a_finger_torque_is_limited_by_the_force_it_presses_at_the_fingertip() {
         max_tool_acceleration_m_s2: None,
         without_kinematics: false,
         max_payload_kg: None,
+        tool_centre_point: None,
     };
     let env = SafetyEnvelope::within(&rig, &torque_hand()).unwrap();
     // 1.2 N·m over 0.12 m of finger is 10 N at the tip: within 15 N, though 1.2 > 15 is
@@ -319,6 +322,7 @@ fn ur5_envelope() -> SafetyEnvelope {
         max_tool_acceleration_m_s2: Some(2.0),
         without_kinematics: false,
         max_payload_kg: None,
+        tool_centre_point: None,
     };
     let mut d = described(&names.map(|n| (n, -6.3, 6.3, 3.0, 0.0)));
     d.kind = tendon_plugin_api::DeviceKind::Arm;
@@ -990,4 +994,35 @@ fn a_grasp_mode_must_be_one_the_hand_describes() {
         env.check(&DeviceCommand::Hand(HandCommand::Activate)),
         Ok(())
     );
+}
+
+#[test]
+fn the_drivers_tool_must_be_the_tool_centre_point_the_rig_names() {
+    let mut limits = ur5_envelope().limits.clone();
+    let mut d = described(
+        &limits
+            .joints
+            .iter()
+            .map(|j| (j.name.as_str(), -6.3, 6.3, 3.0, 0.0))
+            .collect::<Vec<_>>(),
+    );
+    d.kind = tendon_plugin_api::DeviceKind::Arm;
+    let mut kinematics = crate::host::kinematics::ur5_kinematics();
+    kinematics.tool.position = [0.0, 0.0, 0.15];
+    d.kinematics = Some(kinematics);
+    let fitted = |z: f64| CartesianPose {
+        position: [0.0, 0.0, z],
+        orientation: [0.0, 0.0, 0.0, 1.0],
+    };
+    limits.tool_centre_point = Some(fitted(0.1505));
+    assert!(SafetyEnvelope::within(&limits, &d).is_ok());
+    limits.tool_centre_point = Some(fitted(0.20));
+    let err = SafetyEnvelope::within(&limits, &d).unwrap_err();
+    assert!(
+        err.contains("is 50.0 mm and 0.000 rad from the rig's tool_centre_point"),
+        "{err}"
+    );
+    d.kinematics = None;
+    let err = SafetyEnvelope::within(&limits, &d).unwrap_err();
+    assert!(err.contains("describes no kinematics"), "{err}");
 }
