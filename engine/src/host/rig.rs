@@ -23,7 +23,13 @@
 //!                 workspace: (min: (-0.5, -0.5, 0.0), max: (0.5, 0.5, 0.8)), // m
 //!                 max_tool_speed_m_s: 0.25,  // Cartesian speed
 //!                 max_tool_acceleration_m_s2: 1.0, // Cartesian acceleration
+//!                 // arms, optional: the payload a command may set (kg), and the TCP the
+//!                 // driver must describe (flange frame)
+//!                 // max_payload_kg: 5.0,
+//!                 // tool_centre_point: (position: (0, 0, 0.15), orientation: (0, 0, 0, 1)),
 //!             ),
+//!             // optional: the device's frame in another's (a hand's palm in its arm's tool frame)
+//!             // mounted_on: (device: "arm", transform: (position: (0, 0, 0.02), orientation: (0, 0, 0, 1))),
 //!             // optional, the defaults: also open_timeout_s: 10.0, start_timeout_s: 30.0
 //!             // and rest_timeout_s: 2.0
 //!             watchdog: (command_timeout_s: 0.5, call_timeout_s: 1.0),

@@ -87,10 +87,29 @@
 //!   `Stop` and [`DeviceCommand::ResetFault`], which `write` gets and clears the fault with
 //!   (or refuses, or reports the fault again). Any other error is final.
 //!
-//! Still to come in the device model (the device-model issue): actuator space apart from
-//! joint space, speed and timed trajectory modes, payload and TCP, `mounted_on` frames with
-//! transforms, hand grasp modes and activation, several devices on one connection, and
-//! channels named by role.
+//! - **Name channels by role**: each joint's [`JointRole`] (flexion, spread, aperture, arm),
+//!   each sensor's [`SensorRole`] and the finger it is on, so a leaf finds a hand's channels
+//!   whatever their order ([`DeviceDescription::flexion_of`], `sensor_on`, `joint_with_role`).
+//!
+//! - **Actuators are the joints**; an underactuated or coupled hand describes its mechanism's
+//!   other joints as `linkage` (a BH8: 4 actuators, 8 joints), each with the actuator that
+//!   drives it and whether the device measures it (then its position comes in
+//!   [`HandState::linkage`]).
+//!
+//! - **Hands** say which grasp modes they have, whether they need activation, and what each
+//!   finger found ([`FingerContact`], from the hand's own encoder and target, never a model).
+//!
+//! - **Arms** take joint and Cartesian moves, servo streams, speed commands and timed
+//!   trajectories (the host checks each; refuse with `rejected` the modes the device lacks),
+//!   and the payload; their tool centre point is the `tool` of their kinematics.
+//!
+//! - **Several devices on one connection** (a UR's arm, its tool-port gripper and its wrist
+//!   F/T): each is its own driver, and they share the connection through a
+//!   [`SharedConnections`] registry; a connection lost is an error of each device's `read`.
+//!
+//! The host checks a description before it runs the device
+//! ([`DeviceDescription::problem`]): indices that point nowhere, ranges the wrong way
+//! round, envelope spheres of no size.
 
 pub mod abi;
 pub mod codec;
