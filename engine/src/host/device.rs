@@ -651,6 +651,7 @@ impl CommandPhase {
 
 /// The device's I/O loop; returns when told to stop or when the device faults.
 pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
+    crate::runtime::clock::wake_on_time();
     let io = DeviceIo {
         shared: &shared,
         driver_name: &info.name,
