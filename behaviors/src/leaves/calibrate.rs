@@ -8,7 +8,7 @@
 //! (`posture`) with the other fingers open, and the arm moves the palm so that the
 //! surface appears from the finger's pad at each grid pose in turn, d fastest
 //! ([`CalibrationRecorder`]); at each the leaf averages `samples` fresh readings of sensors
-//! 1–3. The arm's tool frame must be the palm. A pose the arm refuses (out of reach, the
+//! 1–3. The palm is the arm's tool frame through the hand's mount (`mounted_on`). A pose the arm refuses (out of reach, the
 //! safety envelope) fails the leaf with the pose named: choose a reachable surface pose or a
 //! smaller grid.
 
@@ -25,8 +25,8 @@ use tendon::tree::ports::{Input, Output};
 use tendon::tree::registry::BuildArgs;
 use tendon::tree::value::Pose;
 
-use super::device_moves::{TOOL_RAMP_S, halted, pose_to_api, ramp, transport};
-use crate::hands::Bh8;
+use super::device_moves::{TOOL_RAMP_S, halted, transport};
+use super::pretouch::hand_view::HandView;
 use crate::hands::bh8::FINGERS;
 use crate::pretouch::SurfacePose;
 use crate::pretouch::calibration::{CONSTELLATION_SENSORS, CalibrationRecorder, Readings};
@@ -91,9 +91,8 @@ enum Phase {
 pub struct CollectCalibration {
     name: String,
     transport: TreeTransport,
-    hand: tendon::transport::HandClient,
-    arm: tendon::transport::ArmClient,
-    kin: Bh8,
+    /// The hand, its arm, and the hand's channels and mount.
+    view: HandView,
     finger: usize,
     posture: f64,
     grid: PoseGrid,
@@ -122,8 +121,6 @@ pub struct CollectCalibration {
 /// Builds a `CollectCalibration` leaf.
 pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
     let t = transport(&a)?;
-    let hand: Arc<str> = a.literal("hand")?;
-    let arm: Arc<str> = a.literal("arm")?;
     let finger: i64 = a.literal("finger")?;
     let finger = usize::try_from(finger - 1)
         .ok()
@@ -150,10 +147,8 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
     let description: Arc<str> = a.literal("description")?;
     Ok(CollectCalibration {
         name: a.name.to_string(),
-        hand: t.hand(&hand).map_err(|e| e.to_string())?,
-        arm: t.arm(&arm).map_err(|e| e.to_string())?,
+        view: HandView::new(&a, &t)?,
         transport: t,
-        kin: Bh8,
         finger,
         posture: a.literal("posture")?,
         grid,
@@ -183,19 +178,16 @@ impl CollectCalibration {
         Status::Failure
     }
 
+    /// The finger at its posture, the others open and the spread at 0.
     fn posture_command(&self) -> JointTargets {
-        let mut positions = vec![0.0; FINGERS + 1];
-        positions[self.finger] = self.posture;
-        JointTargets {
-            positions,
-            velocities: vec![1.0; FINGERS + 1],
-            efforts: vec![5.0; FINGERS + 1],
-        }
+        let mut flexion = [0.0; FINGERS];
+        flexion[self.finger] = self.posture;
+        self.view.targets(flexion, [1.0; FINGERS], (0.0, 1.0), 5.0)
     }
 
     /// The palm pose from which the surface is seen at `s`.
     fn goal_for(&self, surface: &Isometry3<f64>, s: &SurfacePose) -> Isometry3<f64> {
-        let pad_in_palm = self.kin.pad_in_palm(self.finger, self.posture, 0.0);
+        let pad_in_palm = self.view.kin.pad_in_palm(self.finger, self.posture, 0.0);
         pad_pose_seeing(surface, s) * pad_in_palm.inverse()
     }
 
@@ -211,9 +203,7 @@ impl CollectCalibration {
     }
 
     fn send_goal(&self) -> Result<CommandId, String> {
-        self.arm
-            .move_tool(pose_to_api(&self.goal), SPEED, ramp(SPEED, RAMP_S))
-            .map_err(|e| e.to_string())
+        self.view.move_palm(&self.goal, SPEED, RAMP_S)
     }
 }
 
@@ -226,7 +216,7 @@ impl StatefulAction for CollectCalibration {
         self.phase = Phase::Posture;
         self.applied_from = None;
         self.since = ctx.now;
-        match self.hand.move_to(self.posture_command()) {
+        match self.view.hand.move_to(self.posture_command()) {
             Ok(id) => self.command = Some((id, ctx.now)),
             Err(e) => return self.fail(&e.to_string()),
         }
@@ -250,7 +240,10 @@ impl StatefulAction for CollectCalibration {
             Ok(p) => p.iso,
             Err(e) => return self.fail(&e.to_string()),
         };
-        for (device, link) in [("hand", self.hand.link()), ("arm", self.arm.link())] {
+        for (device, link) in [
+            ("hand", self.view.hand.link()),
+            ("arm", self.view.arm.link()),
+        ] {
             if let Some(reason) = halted(link) {
                 return self.fail(&format!("the {device} was halted by its host: {reason}"));
             }
@@ -258,7 +251,7 @@ impl StatefulAction for CollectCalibration {
         // The posture is held all along: re-sent as the host's watchdog expects of a
         // commanded device (a finger touching the card counts as moving).
         if ctx.now.saturating_sub(self.hand_sent) >= RESEND_EVERY {
-            if let Err(e) = self.hand.move_to(self.posture_command()) {
+            if let Err(e) = self.view.hand.move_to(self.posture_command()) {
                 return self.fail(&e.to_string());
             }
             self.hand_sent = ctx.now;
@@ -268,12 +261,12 @@ impl StatefulAction for CollectCalibration {
                 let Some((id, _)) = self.command else {
                     return Status::Failure;
                 };
-                let state = match self.hand.state() {
+                let state = match self.view.hand.state() {
                     Ok(s) => s,
                     Err(e) => return self.fail(&e.to_string()),
                 };
                 match settled(
-                    self.hand.link(),
+                    self.view.hand.link(),
                     id,
                     &mut self.applied_from,
                     state.sequence,
@@ -289,12 +282,12 @@ impl StatefulAction for CollectCalibration {
                 let Some((id, sent)) = self.command else {
                     return Status::Failure;
                 };
-                let state = match self.arm.state() {
+                let state = match self.view.arm.state() {
                     Ok(s) => s,
                     Err(e) => return self.fail(&e.to_string()),
                 };
                 match settled(
-                    self.arm.link(),
+                    self.view.arm.link(),
                     id,
                     &mut self.applied_from,
                     state.sequence,
@@ -335,7 +328,7 @@ impl StatefulAction for CollectCalibration {
                 Status::Running
             }
             Phase::Sampling => {
-                let state = match self.hand.state() {
+                let state = match self.view.hand.state() {
                     Ok(s) => s,
                     Err(e) => return self.fail(&e.to_string()),
                 };
@@ -343,12 +336,9 @@ impl StatefulAction for CollectCalibration {
                     return Status::Running;
                 }
                 self.last_sequence = state.sequence;
-                let arrays = &state.value.sensors;
-                let Some(values) = arrays
-                    .len()
-                    .checked_sub(FINGERS - self.finger)
-                    .and_then(|i| arrays.get(i))
-                    .map(|a| &a.values)
+                let Some(values) = self
+                    .view
+                    .proximity(&state.value, self.finger)
                     .filter(|v| v.len() >= CONSTELLATION_SENSORS)
                 else {
                     return self.fail("the hand reports no proximity sensors for the finger");
@@ -372,7 +362,7 @@ impl StatefulAction for CollectCalibration {
     }
 
     fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
-        let _ = self.arm.stop();
+        let _ = self.view.arm.stop();
         Halt::Done
     }
 }

@@ -332,24 +332,55 @@ pub fn tool_pose(client: &ArmClient) -> Result<Isometry3<f64>, String> {
         .ok_or_else(|| format!("arm `{}` reports no usable tool pose", client.device()))
 }
 
-/// Where `hand`'s palm is in `arm`'s tool frame, as the rig mounts it (`mounted_on`): the
-/// identity for a hand the rig mounts nowhere, whose palm is the arm's tool frame.
-pub fn palm_in_tool(hand: &DeviceLink, arm: &str) -> Result<Isometry3<f64>, String> {
-    mount_in(hand.info().mounted_on.as_ref(), hand.device(), arm)
+/// Where `hand`'s palm is in `arm`'s tool frame, as the rig mounts it (`mounted_on`, through
+/// any devices between, such as a wrist F/T): the identity for a hand the rig mounts
+/// nowhere, whose palm is the arm's tool frame.
+pub fn palm_in_tool(
+    t: &TreeTransport,
+    hand: &DeviceLink,
+    arm: &str,
+) -> Result<Isometry3<f64>, String> {
+    let own = hand.info().mounted_on.clone();
+    mount_in(hand.device(), own, arm, |device| {
+        t.link(device)
+            .map(|link| link.info().mounted_on.clone())
+            .map_err(|e| e.to_string())
+    })
 }
 
-/// `hand`'s frame in `arm`'s from its `mount` (see [`palm_in_tool`]).
-fn mount_in(mount: Option<&Mount>, hand: &str, arm: &str) -> Result<Isometry3<f64>, String> {
-    let Some(mount) = mount else {
+/// Devices mounted on devices mounted on … this many at most.
+const MAX_MOUNT_CHAIN: usize = 8;
+
+/// `hand`'s frame in `arm`'s, from its own `mount` and `mount_of` each device it is mounted
+/// on (see [`palm_in_tool`]).
+fn mount_in(
+    hand: &str,
+    mount: Option<Mount>,
+    arm: &str,
+    mut mount_of: impl FnMut(&str) -> Result<Option<Mount>, String>,
+) -> Result<Isometry3<f64>, String> {
+    let Some(mut mount) = mount else {
         return Ok(Isometry3::identity());
     };
-    if mount.device != arm {
-        return Err(format!(
-            "hand `{hand}` is mounted on `{}`, not on the arm `{arm}` that moves it",
-            mount.device
-        ));
+    let mut in_arm = Isometry3::identity();
+    let mut chain = vec![hand.to_string()];
+    for _ in 0..MAX_MOUNT_CHAIN {
+        let step = pose_from_api(&mount.transform)
+            .ok_or_else(|| format!("`{}` has no usable mount", chain[chain.len() - 1]))?;
+        in_arm = step * in_arm;
+        chain.push(mount.device.clone());
+        if mount.device == arm {
+            return Ok(in_arm);
+        }
+        match mount_of(&mount.device)? {
+            Some(next) => mount = next,
+            None => break,
+        }
     }
-    pose_from_api(&mount.transform).ok_or_else(|| format!("hand `{hand}` has no usable mount"))
+    Err(format!(
+        "hand `{hand}` is mounted on {}, not on the arm `{arm}` that moves it",
+        chain[1..].join(" on ")
+    ))
 }
 
 /// Plans a tool move when it starts: from the blackboard and the tool's pose then, the
@@ -441,19 +472,29 @@ mod tests {
     use super::*;
     use tendon::transport::api::CartesianPose;
 
+    fn mount(on: &str, position: [f64; 3], orientation: [f64; 4]) -> Mount {
+        Mount {
+            device: on.into(),
+            transform: CartesianPose {
+                position,
+                orientation,
+            },
+        }
+    }
+
+    const IDENTITY: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+
     #[test]
     fn a_hands_mount_puts_its_palm_in_its_arms_tool_frame() {
-        assert_eq!(mount_in(None, "hand", "arm"), Ok(Isometry3::identity()));
+        let nothing = |_: &str| -> Result<Option<Mount>, String> { Ok(None) };
+        assert_eq!(
+            mount_in("hand", None, "arm", nothing),
+            Ok(Isometry3::identity())
+        );
         // A palm 12 cm out along the tool's z, turned a quarter about it.
         let (s, c) = std::f64::consts::FRAC_PI_4.sin_cos();
-        let mount = Mount {
-            device: "arm".into(),
-            transform: CartesianPose {
-                position: [0.0, 0.0, 0.12],
-                orientation: [0.0, 0.0, s, c],
-            },
-        };
-        let palm = mount_in(Some(&mount), "hand", "arm").unwrap();
+        let on_arm = mount("arm", [0.0, 0.0, 0.12], [0.0, 0.0, s, c]);
+        let palm = mount_in("hand", Some(on_arm.clone()), "arm", nothing).unwrap();
         let tool = Isometry3::translation(0.5, 0.0, 1.0);
         let at = (tool * palm).translation.vector;
         assert!((at - Vector3::new(0.5, 0.0, 1.12)).norm() < 1e-12, "{at}");
@@ -461,10 +502,27 @@ mod tests {
         let goal = Isometry3::translation(0.3, 0.2, 0.9);
         let tool_goal = goal * palm.inverse();
         assert!(((tool_goal * palm).translation.vector - goal.translation.vector).norm() < 1e-12);
-        let err = mount_in(Some(&mount), "hand", "other_arm").unwrap_err();
+        let err = mount_in("hand", Some(on_arm), "other_arm", nothing).unwrap_err();
         assert_eq!(
             err,
-            "hand `hand` is mounted on `arm`, not on the arm `other_arm` that moves it"
+            "hand `hand` is mounted on arm, not on the arm `other_arm` that moves it"
         );
+    }
+
+    #[test]
+    fn a_hand_on_a_wrist_sensor_on_the_arm_is_placed_through_both() {
+        // The F/T 4 cm out of the flange, turned half about z; the palm 6 cm out of the F/T.
+        let ft_on_arm = mount("arm", [0.0, 0.0, 0.04], [0.0, 0.0, 1.0, 0.0]);
+        let hand_on_ft = mount("ft", [0.01, 0.0, 0.06], IDENTITY);
+        let lookup = |device: &str| -> Result<Option<Mount>, String> {
+            Ok((device == "ft").then(|| ft_on_arm.clone()))
+        };
+        let palm = mount_in("hand", Some(hand_on_ft.clone()), "arm", lookup).unwrap();
+        // The F/T's half turn sends the palm's 1 cm x offset to −x.
+        let at = palm.translation.vector;
+        assert!((at - Vector3::new(-0.01, 0.0, 0.10)).norm() < 1e-12, "{at}");
+        let unmounted = |_: &str| -> Result<Option<Mount>, String> { Ok(None) };
+        let err = mount_in("hand", Some(hand_on_ft), "arm", unmounted).unwrap_err();
+        assert!(err.contains("mounted on ft, not on the arm `arm`"), "{err}");
     }
 }

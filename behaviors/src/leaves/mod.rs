@@ -128,7 +128,7 @@ fn register_pretouch(r: &mut Registry) {
             "Approach",
             Category::Action,
             Children::None,
-            "Moves the palm (the arm's tool frame) to the pre-grasp pose `standoff` back from `target` along `approach_axis` (in the target's frame), then straight in to `target` at `final_speed` (000 §V-C, 003's two-step approach). Fails with the reason if the straight final segment would bring the open hand (as `hand`'s driver describes it, or fingers `hand_reach` long) below `support_height`, on a rejected command, a lost device or stale data; halting stops the arm.",
+            "Moves the palm (the arm's tool frame, through the hand's `mounted_on`) to the pre-grasp pose `standoff` back from `target` along `approach_axis` (in the target's frame), then straight in to `target` at `final_speed` (000 §V-C, 003's two-step approach). Fails with the reason if the straight final segment would bring the open hand (as `hand`'s driver describes it, or fingers `hand_reach` long) below `support_height`, on a rejected command, a lost device or stale data; halting stops the arm.",
             |a| Ok(Box::new(Action::new(pretouch::approach(a)?))),
         )
         .port(PortSpec::commanded_device("arm", "arm", "the arm carrying the hand"))

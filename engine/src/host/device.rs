@@ -328,8 +328,9 @@ impl DeviceShared {
             let mut side = lock(&self.side);
             if side.len() >= SIDE_COMMANDS_PENDING {
                 return Err(super::envelope::Violation(format!(
-                    "{SIDE_COMMANDS_PENDING} sensor commands and resets wait for the device \
-                     already; it writes those waiting once a cycle"
+                    "{SIDE_COMMANDS_PENDING} commands that move nothing (sensor commands, \
+                     payloads, resets) wait for the device already; it writes those waiting \
+                     once a cycle"
                 )));
             }
             side.push_back(posted);
@@ -427,10 +428,15 @@ impl DeviceShared {
 
     /// Queues a command that has passed the envelope, and feeds the watchdog.
     fn post(&self, posted: Posted) {
-        let runs_for = stated_duration(&posted.command).as_micros() as u64;
-        self.runs_for_us.store(runs_for, Ordering::SeqCst);
+        let runs_for = posted.admitted.runs_for().as_micros();
         *lock(&self.mailbox) = Some(posted);
         *lock(&self.last_command) = Some(Instant::now());
+        // After the command's time: a watchdog reading in between pairs the new time with
+        // the old length, and waits a little longer, never shorter.
+        self.runs_for_us.store(
+            u64::try_from(runs_for).unwrap_or(u64::MAX),
+            Ordering::SeqCst,
+        );
         if let Some(clock) = self.sim_clock.get() {
             self.last_command_sim
                 .store(clock.load(Ordering::SeqCst), Ordering::SeqCst);
@@ -752,6 +758,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 Some(Written::Refused(reason)) => {
                     tracing::warn!(device = %shared.spec.name, %reason, "command refused by the driver");
                     shared.end_stream();
+                    // Its motion never started: the watchdog waits for nothing.
+                    shared.runs_for_us.store(0, Ordering::SeqCst);
                     if let Some(reply) = on_refusal {
                         reply(reason);
                     }
@@ -917,32 +925,6 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
     });
 }
 
-/// How long `command` itself says the device will move: a trajectory until its last point,
-/// a speed command until its duration and the ramp down after it; nothing for a command
-/// whose motion the client keeps alive by sending it again. The envelope has checked the
-/// numbers are finite and positive.
-fn stated_duration(command: &DeviceCommand) -> Duration {
-    let seconds = match command {
-        DeviceCommand::Arm(ArmCommand::Trajectory { points }) => {
-            points.last().map_or(0.0, |p| p.time_s)
-        }
-        DeviceCommand::Arm(ArmCommand::Speed {
-            velocities,
-            accelerations,
-            duration_s,
-        }) => {
-            let ramp_down = velocities
-                .iter()
-                .zip(accelerations)
-                .map(|(v, a)| v.abs() / a)
-                .fold(0.0, f64::max);
-            duration_s + ramp_down
-        }
-        _ => 0.0,
-    };
-    Duration::try_from_secs_f64(seconds).unwrap_or(Duration::ZERO)
-}
-
 /// Checks one cycle's `readings` against the device's description and the reading contract
 /// (see `Driver::read`): the device's kind and shape, at least one sample from a device that
 /// takes commands (unless it is held in a device fault), device numbers that increase and
@@ -1000,11 +982,14 @@ fn check_readings(
 /// that wait, in order.
 const SIDE_COMMANDS_PENDING: usize = 32;
 
-/// Sensor commands and fault resets: not setpoints (see `DeviceShared::side`).
+/// Commands that move nothing — sensor commands, an arm's payload, fault resets: not
+/// setpoints, so they neither replace one nor feed the watchdog (see `DeviceShared::side`).
 fn is_side_command(command: &DeviceCommand) -> bool {
     matches!(
         command,
-        DeviceCommand::Sensor(_) | DeviceCommand::ResetFault
+        DeviceCommand::Sensor(_)
+            | DeviceCommand::Arm(ArmCommand::SetPayload { .. })
+            | DeviceCommand::ResetFault
     )
 }
 
@@ -1056,6 +1041,7 @@ impl DeviceIo<'_> {
     ) -> bool {
         self.shared.device_fault(code, message.clone());
         self.shared.end_stream();
+        self.shared.runs_for_us.store(0, Ordering::SeqCst);
         let stopped = self.call(DriverCall::Stop, || driver.stop()).is_some();
         if let Some(reply) = sender {
             reply(format!("the device reported a fault: {message}"));

@@ -222,18 +222,19 @@ impl Driver for SimGripper {
 
     fn stop(&mut self) -> Result<(), DriverError> {
         // Safe state of a gripper: stop the jaws where they are and keep the grip (opening
-        // would drop what it holds).
+        // would drop what it holds). An activation stopped part way has not activated it.
         self.target = self.aperture;
         self.speed = 0.0;
+        self.activating = false;
         Ok(())
     }
 
     fn describe(&self) -> DeviceDescription {
-        let pad = |name: &str, mounted_on: &str| SensorLayout {
+        let pad = |name: &str, mounted_on: &str, finger: u32| SensorLayout {
             name: name.to_string(),
             mounted_on: mounted_on.to_string(),
             role: tendon_plugin_api::SensorRole::Tactile,
-            finger: None,
+            finger: Some(finger),
             cells: CellLayout::Single,
         };
         DeviceDescription {
@@ -262,8 +263,8 @@ impl Driver for SimGripper {
                 },
             ],
             sensors: vec![
-                pad("left_pad_force", "left"),
-                pad("right_pad_force", "right"),
+                pad("left_pad_force", "left", 0),
+                pad("right_pad_force", "right", 1),
             ],
             rates: Rates {
                 default_hz: 100.0,
@@ -341,6 +342,28 @@ mod tests {
         let state = read_hand(&mut gripper);
         assert_eq!(state.contact, [FingerContact::StoppedClosing; 2]);
         assert!(state.activated);
+    }
+
+    #[test]
+    fn an_activation_stopped_part_way_leaves_it_not_activated() {
+        let mut gripper = SimGripper::open(SimGripperConfig {
+            max_aperture_m: 0.08,
+            max_speed_m_s: 0.01,
+            max_force_n: 40.0,
+            object_width_m: None,
+            needs_activation: Some(true),
+            connection: None,
+        })
+        .unwrap();
+        gripper.start().unwrap();
+        gripper.aperture = 0.0;
+        gripper
+            .write(&DeviceCommand::Hand(HandCommand::Activate))
+            .unwrap();
+        assert!(read_hand(&mut gripper).moving);
+        gripper.stop().unwrap();
+        let state = read_hand(&mut gripper);
+        assert!(!state.moving && !state.activated, "{state:?}");
     }
 
     #[test]

@@ -445,9 +445,14 @@ impl Arm {
             a: caps.iter().map(|c| c.1).collect(),
             hold_until: duration,
         };
-        let mut end = vec![0.0; n];
-        motion.sample(motion.duration(), &mut end);
-        self.model.check_joints(&end)?;
+        // Every 10 ms until rest, and at rest: the joints may pass a limit on the way.
+        let duration = motion.duration();
+        let mut q = vec![0.0; n];
+        let steps = (duration / 0.01).ceil().clamp(1.0, 1e6) as usize;
+        for k in 0..=steps {
+            motion.sample(duration * k as f64 / steps as f64, &mut q);
+            self.model.check_joints(&q)?;
+        }
         self.begin(ArmMotion::Timed(motion));
         Ok(())
     }
@@ -459,6 +464,11 @@ impl Arm {
         knots: &[(f64, Vec<f64>, Vec<f64>)],
     ) -> Result<(), KinematicsError> {
         let n = self.model.dof();
+        if knots.is_empty() {
+            return Err(KinematicsError::Refused(
+                "a trajectory needs at least one point".into(),
+            ));
+        }
         let mut all = vec![(0.0, self.q.clone(), vec![0.0; n])];
         for (t, q, v) in knots {
             self.model.check_joints(q)?;

@@ -79,8 +79,9 @@ pub fn approach(a: BuildArgs) -> Result<DeviceMove, String> {
     // The plan is the palm's; the arm's tool goes where the hand's mount puts it. A hand
     // given by its reach alone may be no device of the rig: its palm is then the tool.
     let arm: std::sync::Arc<str> = a.literal("arm")?;
-    let mount = match device_moves::transport(&a)?.link(&hand) {
-        Ok(link) => device_moves::palm_in_tool(&link, &arm)?,
+    let transport = device_moves::transport(&a)?;
+    let mount = match transport.link(&hand) {
+        Ok(link) => device_moves::palm_in_tool(&transport, &link, &arm)?,
         Err(_) if reach > 0.0 => Isometry3::identity(),
         Err(e) => return Err(e.to_string()),
     };

@@ -6,8 +6,8 @@
 use std::sync::Arc;
 
 use nalgebra::Isometry3;
-use tendon::transport::api::{DeviceDescription, JointRole, JointTargets, SensorRole};
-use tendon::transport::{ArmClient, HandClient, TreeTransport};
+use tendon::transport::api::{DeviceDescription, HandState, JointRole, JointTargets, SensorRole};
+use tendon::transport::{ArmClient, CommandId, HandClient, TreeTransport};
 use tendon::tree::registry::BuildArgs;
 
 use crate::hands::Bh8;
@@ -16,18 +16,18 @@ use crate::leaves::device_moves::{palm_in_tool, pose_to_api, ramp, tool_pose};
 use crate::pretouch::calibration::Readings;
 
 /// One consistent view of the hand and the arm.
-pub(super) struct Snapshot {
-    pub(super) hand_sequence: u64,
-    pub(super) actuators: [f64; FINGERS],
-    pub(super) spread: f64,
-    pub(super) efforts: [f64; FINGERS],
-    pub(super) palm: Isometry3<f64>,
-    pub(super) pads: [Isometry3<f64>; FINGERS],
-    pub(super) raw: [Readings; FINGERS],
+pub(crate) struct Snapshot {
+    pub(crate) hand_sequence: u64,
+    pub(crate) actuators: [f64; FINGERS],
+    pub(crate) spread: f64,
+    pub(crate) efforts: [f64; FINGERS],
+    pub(crate) palm: Isometry3<f64>,
+    pub(crate) pads: [Isometry3<f64>; FINGERS],
+    pub(crate) raw: [Readings; FINGERS],
     /// Sensor 4 of each fingertip (tilted towards the tip), if the hand has it.
-    pub(super) tip: [Option<f64>; FINGERS],
+    pub(crate) tip: [Option<f64>; FINGERS],
     /// Whether any joint of the hand is moving.
-    pub(super) moving: bool,
+    pub(crate) moving: bool,
 }
 
 /// Where a BH8's channels are in its vectors, by the roles its driver describes.
@@ -87,17 +87,17 @@ impl Channels {
 }
 
 /// The hand and arm a pre-touch leaf reads.
-pub(super) struct HandView {
-    pub(super) hand: HandClient,
-    pub(super) arm: ArmClient,
-    pub(super) kin: Bh8,
+pub(crate) struct HandView {
+    pub(crate) hand: HandClient,
+    pub(crate) arm: ArmClient,
+    pub(crate) kin: Bh8,
     channels: Channels,
     /// The palm in the arm's tool frame (the rig's mount).
     mount: Isometry3<f64>,
 }
 
 impl HandView {
-    pub(super) fn new(a: &BuildArgs, t: &TreeTransport) -> Result<Self, String> {
+    pub(crate) fn new(a: &BuildArgs, t: &TreeTransport) -> Result<Self, String> {
         let hand: Arc<str> = a.literal("hand")?;
         let arm: Arc<str> = a.literal("arm")?;
         let hand = t.hand(&hand).map_err(|e| e.to_string())?;
@@ -110,7 +110,7 @@ impl HandView {
                 ));
             }
         };
-        let mount = palm_in_tool(hand.link(), &arm)?;
+        let mount = palm_in_tool(t, hand.link(), &arm)?;
         Ok(Self {
             hand,
             arm: t.arm(&arm).map_err(|e| e.to_string())?,
@@ -122,22 +122,30 @@ impl HandView {
 
     /// Moves the palm to `goal` in a straight line at `speed`, reaching it in `ramp_s`: the
     /// arm's tool goes where the palm's mount puts it.
-    pub(super) fn move_palm(
+    pub(crate) fn move_palm(
         &self,
         goal: &Isometry3<f64>,
         speed: f64,
         ramp_s: f64,
-    ) -> Result<(), String> {
+    ) -> Result<CommandId, String> {
         let tool = goal * self.mount.inverse();
         self.arm
             .move_tool(pose_to_api(&tool), speed, ramp(speed, ramp_s))
-            .map(|_| ())
             .map_err(|e| e.to_string())
+    }
+
+    /// Finger `finger`'s proximity array in `state`, if it reports it.
+    pub(crate) fn proximity<'a>(&self, state: &'a HandState, finger: usize) -> Option<&'a [f64]> {
+        state
+            .sensors
+            .iter()
+            .find(|a| a.sensor == self.channels.proximity[finger])
+            .map(|a| a.values.as_slice())
     }
 
     /// Targets for the hand: each finger's flexion at `flexion` at `rates`, the spread at
     /// `spread` at `spread_rate`, with at most `force`; in the hand's own joint order.
-    pub(super) fn targets(
+    pub(crate) fn targets(
         &self,
         flexion: [f64; FINGERS],
         rates: [f64; FINGERS],
@@ -162,7 +170,7 @@ impl HandView {
 
     /// Commands the three flexion actuators and then the spread to `positions` at `rate`
     /// with at most `force`.
-    pub(super) fn command(
+    pub(crate) fn command(
         &self,
         positions: [f64; FINGERS + 1],
         rate: f64,
@@ -179,7 +187,7 @@ impl HandView {
     /// Opens the fingers and keeps the spread where it is: the safe state the pre-touch
     /// leaves leave the hand in when they fail or are halted. Best effort: a hand that cannot
     /// be reached is being brought to its safe state by the host anyway.
-    pub(super) fn open(&self, rate: f64, force: f64) {
+    pub(crate) fn open(&self, rate: f64, force: f64) {
         let spread = self
             .hand
             .state()
@@ -191,25 +199,24 @@ impl HandView {
         let _ = self.command(open, rate, force);
     }
 
-    pub(super) fn read(&self) -> Result<Snapshot, String> {
+    pub(crate) fn read(&self) -> Result<Snapshot, String> {
         let s = self.hand.state().map_err(|e| e.to_string())?;
         let palm = tool_pose(&self.arm)? * self.mount;
         let device = self.hand.device();
         let c = &self.channels;
         let j = &s.value.joints.positions;
-        if j.len() != c.joints || j.iter().any(|v| !v.is_finite()) {
+        if j.len() != c.joints {
             return Err(format!(
                 "hand `{device}` reports {} joint positions for the {} it describes",
                 j.len(),
                 c.joints
             ));
         }
+        if let Some(bad) = j.iter().find(|v| !v.is_finite()) {
+            return Err(format!("hand `{device}` reports a joint position of {bad}"));
+        }
         let array = |f: usize| {
-            s.value
-                .sensors
-                .iter()
-                .find(|a| a.sensor == c.proximity[f])
-                .map(|a| a.values.as_slice())
+            self.proximity(&s.value, f)
                 .filter(|v| v.len() >= 3)
                 .ok_or_else(|| {
                     format!(

@@ -113,7 +113,7 @@ impl MeasureReflectivity {
     }
 
     fn move_palm(&self, goal: &Isometry3<f64>, speed: f64) -> Result<(), String> {
-        self.view.move_palm(goal, speed, TOOL_RAMP_S)
+        self.view.move_palm(goal, speed, TOOL_RAMP_S).map(|_| ())
     }
 
     fn open_hand(&self) {

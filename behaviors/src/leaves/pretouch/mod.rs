@@ -30,7 +30,7 @@
 
 mod approach;
 mod estimate_pose;
-mod hand_view;
+pub(crate) mod hand_view;
 mod measure_reflectivity;
 mod model;
 mod pretouch_close;

@@ -14,7 +14,7 @@ pub(super) const JOINT_PATH_STEP_RAD: f64 = 0.02;
 const TOOL_PATH_STEP_M: f64 = 0.01;
 const TOOL_PATH_STEP_RAD: f64 = 0.035;
 /// No path is cut into more samples than this.
-pub(super) const MAX_PATH_SAMPLES: usize = 1000;
+const MAX_PATH_SAMPLES: usize = 1000;
 
 /// The joint that comes closest to (or furthest past) its limit along a path.
 #[derive(Debug, Clone, Copy)]

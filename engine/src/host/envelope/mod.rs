@@ -6,7 +6,12 @@
 //! grip-force limit (see below), and Cartesian tool targets inside the workspace box at no
 //! more than the tool-speed and tool-acceleration limits. Anything the envelope cannot
 //! check is refused rather than passed through: a Cartesian command on an arm whose rig gives
-//! no workspace box is rejected. `Stop` is always accepted.
+//! no workspace box is rejected. `Stop` is always accepted. Two hand commands move the
+//! fingers the hand's own way, which no command states: an activation (its stroke through
+//! the fingers' range) and a grasp mode (a preshape of the spread or scissor axis, one of the
+//! modes the hand describes); the envelope lets them through, and the watchdog watches the
+//! motion. A rig whose hand must not make them can leave out `Activate` and `SetMode` from
+//! its trees; the host does not yet refuse them per rig (noted in the device-model issue).
 //!
 //! Once the driver has described its device, the envelope is the rig's limits within the
 //! driver's own ([`SafetyEnvelope::within`]): the rig names the driver's joints in the
@@ -37,6 +42,9 @@
 //!   ([`arm_path`]); each refusal says the fastest tool speed or acceleration that would
 //!   fit. The command carries no rotation speed, so the speed of a pure reorientation (a
 //!   line of no length) is the controller's, unchecked;
+//! - a speed command and a timed trajectory are checked in time ([`timed_path`]): where
+//!   each joint gets before it comes to rest, and a trajectory's cubics at their exact
+//!   extremes of position, speed and acceleration, with the tool in the box along both;
 //! - a servo setpoint's step from the stream's previous setpoint (or from the arm) must stay
 //!   within every joint's speed and acceleration at the stream's period, and its tool path in
 //!   the box ([`setpoint_stream`]); this is the one stateful check, made by
@@ -273,20 +281,22 @@ impl SafetyEnvelope {
             velocities: vec![0.0; positions.len()],
             efforts: Vec::new(),
         });
-        self.check_moving(command, at_rest.as_ref())
+        self.check_moving(command, at_rest.as_ref()).map(|_| ())
     }
 
-    /// [`SafetyEnvelope::check_from`] from the device's latest `joints`, moving as they say.
+    /// [`SafetyEnvelope::check_from`] from the device's latest `joints`, moving as they say;
+    /// how long the command's own motion lasts (s) if it is accepted (0 but for a speed
+    /// command or a trajectory).
     fn check_moving(
         &self,
         command: &DeviceCommand,
         joints: Option<&JointStates>,
-    ) -> Result<(), Violation> {
+    ) -> Result<f64, Violation> {
         if let Some(step) = ServoStep::of(command) {
-            return self.check_servo(step, None, joints, 0.0).map(|_| ());
+            return self.check_servo(step, None, joints, 0.0).map(|_| 0.0);
         }
         let positions = joints.map(|j| j.positions.as_slice());
-        match command {
+        let checked = match command {
             // A sensor command moves nothing; an activation moves the fingers the hand's own
             // way, which the watchdog watches.
             DeviceCommand::Hand(HandCommand::Stop | HandCommand::Activate)
@@ -328,16 +338,17 @@ impl SafetyEnvelope {
                 velocities,
                 accelerations,
                 duration_s,
-            }) => self.check_speed(velocities, accelerations, *duration_s, joints),
+            }) => return self.check_speed(velocities, accelerations, *duration_s, joints),
             DeviceCommand::Arm(ArmCommand::Trajectory { points }) => {
-                self.check_trajectory(points, joints)
+                return self.check_trajectory(points, joints);
             }
             DeviceCommand::Arm(ArmCommand::SetPayload {
                 mass_kg,
                 centre_of_mass_m,
             }) => self.check_payload(*mass_kg, centre_of_mass_m),
             DeviceCommand::Arm(ArmCommand::Servo { .. }) => unreachable!("checked above"),
-        }
+        };
+        checked.map(|()| 0.0)
     }
 
     /// A payload within the rig's `max_payload_kg`, its centre of mass near the flange.
@@ -385,8 +396,8 @@ impl SafetyEnvelope {
                 Ok(Admitted::servo(next, self.stream_epoch))
             }
             None => {
-                self.check_moving(command, joints)?;
-                Ok(Admitted::other(self.stream_epoch))
+                let runs_for_s = self.check_moving(command, joints)?;
+                Ok(Admitted::other(self.stream_epoch, runs_for_s))
             }
         }
     }

@@ -46,6 +46,9 @@ pub struct Admitted {
     /// The envelope's stream epoch when it was checked: a stream ended since (a halt, a
     /// refused setpoint, a watchdog stop) makes the step's start wrong.
     epoch: u64,
+    /// How long the command's own motion lasts (s), from where the arm was when it was
+    /// checked: a trajectory's, a speed command's until rest; 0 for the others.
+    runs_for_s: f64,
 }
 
 impl Admitted {
@@ -53,13 +56,19 @@ impl Admitted {
         Admitted {
             setpoint: Some(setpoint),
             epoch,
+            runs_for_s: 0.0,
         }
     }
-    pub(super) fn other(epoch: u64) -> Admitted {
+    pub(super) fn other(epoch: u64, runs_for_s: f64) -> Admitted {
         Admitted {
             setpoint: None,
             epoch,
+            runs_for_s,
         }
+    }
+    /// How long the command's own motion lasts, as checked (the watchdog waits it out).
+    pub fn runs_for(&self) -> std::time::Duration {
+        std::time::Duration::try_from_secs_f64(self.runs_for_s).unwrap_or_default()
     }
     /// A servo setpoint checked against a stream that has ended since.
     pub(super) fn is_stale_setpoint(&self, epoch: u64) -> bool {

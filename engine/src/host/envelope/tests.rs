@@ -832,11 +832,11 @@ fn admit_from(env: &SafetyEnvelope, command: &DeviceCommand, joints: &JointState
 fn a_speed_command_is_held_to_where_the_joints_get_before_they_stop() {
     let env = ur5_envelope();
     let rest = at_rest(&READY);
-    // Turning the base for half a second stays in the box and the ranges.
-    assert_eq!(
-        admit_from(&env, &speed([0.2, 0.0, 0.0, 0.0, 0.0, 0.0], 0.5), &rest),
-        ""
-    );
+    // Turning the base for half a second stays in the box and the ranges, and the motion
+    // lasts until the ramp down ends: 0.5 s + 0.2 / 2 s.
+    let base = speed([0.2, 0.0, 0.0, 0.0, 0.0, 0.0], 0.5);
+    let runs_for = env.admit(&base, Some(&rest), 0.0).unwrap().runs_for();
+    assert!((runs_for.as_secs_f64() - 0.6).abs() < 1e-9, "{runs_for:?}");
     // Too fast either way.
     let err = admit_from(&env, &speed([0.0, 0.0, -1.5, 0.0, 0.0, 0.0], 0.5), &rest);
     assert!(err.contains("velocity -1.5 exceeds its limit ±1"), "{err}");
@@ -881,7 +881,7 @@ fn a_speed_command_is_held_to_where_the_joints_get_before_they_stop() {
     let err = admit_from(&env, &speed([0.1, 0.0, 0.0, 0.0, 0.0, 0.0], 0.5), &blind);
     assert!(err.contains("reports none"), "{err}");
     let err = admit_from(&env, &speed([0.1; 6], f64::INFINITY), &rest);
-    assert!(err.contains("must be finite and > 0"), "{err}");
+    assert!(err.contains("must be > 0 and at most 600 s"), "{err}");
 }
 
 fn point(positions: [f64; 6], velocities: [f64; 6], time_s: f64) -> TrajectoryPoint {
@@ -908,6 +908,8 @@ fn a_timed_trajectory_is_checked_along_its_cubics() {
     // 0.6 rad in 2 s through a mid point at 0.4 rad/s: well within 1 rad/s and 2 rad/s².
     let good = trajectory(vec![point(mid, through, 1.0), point(end, [0.0; 6], 2.0)]);
     assert_eq!(admit_from(&env, &good, &rest), "");
+    let runs_for = env.admit(&good, Some(&rest), 0.0).unwrap().runs_for();
+    assert_eq!(runs_for, std::time::Duration::from_secs(2));
     // The same path in a fifth of the time: rest to rest over 0.3 rad in 0.2 s peaks at
     // 1.5 × 1.5 rad/s.
     let fast = trajectory(vec![point(mid, [0.0; 6], 0.2), point(end, [0.0; 6], 0.4)]);
@@ -938,7 +940,7 @@ fn a_timed_trajectory_is_checked_along_its_cubics() {
     assert!(err.contains("outside its range [-6.2, 6.2]"), "{err}");
     // Times must rise, the end must be at rest, the arm must start at rest.
     let backwards = trajectory(vec![point(mid, [0.0; 6], 2.0), point(end, [0.0; 6], 1.0)]);
-    assert!(admit_from(&env, &backwards, &rest).contains("does not come after 2 s"));
+    assert!(admit_from(&env, &backwards, &rest).contains("s after 2 s"));
     let running = trajectory(vec![point(end, through, 2.0)]);
     assert!(admit_from(&env, &running, &rest).contains("ends at rest"));
     let mut moving = rest.clone();
@@ -1025,4 +1027,49 @@ fn the_drivers_tool_must_be_the_tool_centre_point_the_rig_names() {
     d.kinematics = None;
     let err = SafetyEnvelope::within(&limits, &d).unwrap_err();
     assert!(err.contains("describes no kinematics"), "{err}");
+}
+
+#[test]
+fn a_trajectory_of_extreme_numbers_or_spans_is_refused_not_waved_through() {
+    let env = ur5_envelope();
+    let rest = at_rest(&READY);
+    let mut huge = [0.0; 6];
+    huge[0] = 1e308;
+    // A jump through a point at 1e308 rad/s: its cubics overflow.
+    let overflow = trajectory(vec![
+        point(READY, [0.0; 6], 1.0),
+        point(READY, huge, 1.0 + 1e-10),
+        point(READY, [0.0; 6], 1.0 + 2e-10),
+        point(READY, [0.0; 6], 2.0),
+    ]);
+    let err = admit_from(&env, &overflow, &rest);
+    assert!(
+        err.starts_with("trajectory point 1: joint `shoulder_pan` velocity 1000"),
+        "{err}"
+    );
+    assert!(err.ends_with("exceeds its limit ±1"), "{err}");
+    // Points closer in time than a millisecond.
+    let close = trajectory(vec![
+        point(READY, [0.0; 6], 1.0),
+        point(READY, [0.0; 6], 1.0005),
+    ]);
+    assert!(admit_from(&env, &close, &rest).contains("at least 0.001 s after 1 s"));
+    // A trajectory longer than the watchdog may wait out.
+    let long = trajectory(vec![point(READY, [0.0; 6], 601.0)]);
+    assert!(admit_from(&env, &long, &rest).contains("more than 600 s"));
+    // An arm that does not say it is at rest.
+    let blind = JointStates {
+        velocities: Vec::new(),
+        ..rest.clone()
+    };
+    let err = admit_from(&env, &trajectory(vec![point(READY, [0.0; 6], 2.0)]), &blind);
+    assert!(err.contains("reports no velocities"), "{err}");
+    // A speed command whose ramp down would outlast what the watchdog may wait out.
+    let crawl = DeviceCommand::Arm(ArmCommand::Speed {
+        velocities: vec![1e-6, 0.0, 0.0, 0.0, 0.0, 0.0],
+        accelerations: vec![1e-9; 6],
+        duration_s: 600.0,
+    });
+    let err = admit_from(&env, &crawl, &rest);
+    assert!(err.contains("more than 600 s"), "{err}");
 }

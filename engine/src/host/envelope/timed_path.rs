@@ -6,11 +6,20 @@
 
 use tendon_plugin_api::{JointStates, TrajectoryPoint};
 
-use super::arm_path::{JOINT_PATH_STEP_RAD, MAX_PATH_SAMPLES};
+use super::arm_path::JOINT_PATH_STEP_RAD;
 use super::{SafetyEnvelope, Violation, no_reading, violation};
 
 /// A trajectory has at most this many points.
 pub const MAX_TRAJECTORY_POINTS: usize = 10_000;
+/// A timed command runs at most this long (s): the watchdog waits out what it states, so a
+/// longer one would leave the device unwatched.
+pub const MAX_TIMED_S: f64 = 600.0;
+/// A trajectory's points are at least this far apart in time (s): closer, a cubic's
+/// coefficients lose their meaning in rounding.
+const MIN_PIECE_S: f64 = 1e-3;
+/// The tool is checked at no more samples than this along a timed motion; one that needs
+/// more is refused, to be sent in parts.
+const MAX_TIMED_SAMPLES: usize = 20_000;
 /// A joint turning slower than this (rad/s) is at rest, for a trajectory's start and end.
 const AT_REST_RAD_S: f64 = 1e-3;
 /// Limits are met within this much (relative), for rounding in a client's own planner.
@@ -57,22 +66,28 @@ impl Piece {
         2.0 * self.c[2] + 6.0 * self.c[3] * t
     }
 
-    /// The times in the piece where `f` (a quadratic `a τ² + b τ + c`) is zero, with its ends.
+    /// Whether every coefficient is a number: a piece from extreme points may overflow.
+    fn is_finite(&self) -> bool {
+        self.duration.is_finite() && self.c.iter().all(|c| c.is_finite())
+    }
+
+    /// The times in the piece where `f` (a quadratic `a τ² + b τ + c`) is zero, with its ends;
+    /// the roots by the stable form (no cancellation when `a` is small).
     fn critical_times(&self, a: f64, b: f64, c: f64) -> Vec<f64> {
         let mut times = vec![0.0, self.duration];
-        let roots: Vec<f64> = if a.abs() < 1e-15 {
-            if b.abs() < 1e-15 {
-                Vec::new()
-            } else {
-                vec![-c / b]
-            }
+        let roots: Vec<f64> = if a == 0.0 {
+            if b == 0.0 { Vec::new() } else { vec![-c / b] }
         } else {
             let d = b * b - 4.0 * a * c;
             if d < 0.0 {
                 Vec::new()
             } else {
-                let r = d.sqrt();
-                vec![(-b - r) / (2.0 * a), (-b + r) / (2.0 * a)]
+                let q = -0.5 * (b + b.signum() * d.sqrt());
+                if q == 0.0 {
+                    vec![0.0]
+                } else {
+                    vec![q / a, c / q]
+                }
             }
         };
         times.extend(roots.into_iter().filter(|t| *t > 0.0 && *t < self.duration));
@@ -121,10 +136,6 @@ struct Motion {
 }
 
 impl Motion {
-    fn duration(&self) -> f64 {
-        self.joints[0].iter().map(|p| p.duration).sum()
-    }
-
     /// Every joint's position at time `t` of the motion.
     fn at(&self, t: f64) -> Vec<f64> {
         let k = self.starts.partition_point(|&s| s <= t).saturating_sub(1);
@@ -137,22 +148,27 @@ impl Motion {
             .collect()
     }
 
-    /// Samples close enough that no joint moves more than the joint-path step between two:
-    /// each labelled with its time.
-    fn samples(&self) -> impl Iterator<Item = (String, Vec<f64>)> + '_ {
-        let top_speed = self
-            .joints
-            .iter()
-            .flatten()
-            .map(|p| p.top_speed().0)
-            .fold(0.0, f64::max);
-        let duration = self.duration();
-        let n = ((top_speed * duration / JOINT_PATH_STEP_RAD).ceil() as usize)
-            .clamp(1, MAX_PATH_SAMPLES);
-        (0..=n).map(move |k| {
-            let t = duration * k as f64 / n as f64;
-            (format!("{t:.3} s into the motion"), self.at(t))
-        })
+    /// Samples close enough that no joint moves more than the joint-path step between two,
+    /// piece by piece, each labelled with its time; `None` if that takes more than
+    /// [`MAX_TIMED_SAMPLES`].
+    fn samples(&self) -> Option<Vec<(String, Vec<f64>)>> {
+        let mut times = vec![0.0];
+        for (k, &start) in self.starts.iter().enumerate() {
+            let pieces = self.joints.iter().map(|pieces| pieces[k]);
+            let duration = self.joints[0][k].duration;
+            let top = pieces.map(|p| p.top_speed().0).fold(0.0, f64::max);
+            let n = ((top * duration / JOINT_PATH_STEP_RAD).ceil() as usize).max(1);
+            if times.len() + n > MAX_TIMED_SAMPLES {
+                return None;
+            }
+            times.extend((1..=n).map(|i| start + duration * i as f64 / n as f64));
+        }
+        Some(
+            times
+                .into_iter()
+                .map(|t| (format!("{t:.3} s into the motion"), self.at(t)))
+                .collect(),
+        )
     }
 }
 
@@ -167,7 +183,7 @@ impl SafetyEnvelope {
         accelerations: &[f64],
         duration_s: f64,
         joints: Option<&JointStates>,
-    ) -> Result<(), Violation> {
+    ) -> Result<f64, Violation> {
         self.check_lengths("velocities", velocities.len())?;
         for (joint, &v) in self.limits.joints.iter().zip(velocities) {
             if !v.is_finite() || v.abs() > joint.max_speed {
@@ -178,9 +194,9 @@ impl SafetyEnvelope {
             }
         }
         self.check_accelerations(accelerations)?;
-        if !(duration_s.is_finite() && duration_s > 0.0) {
+        if !(duration_s > 0.0 && duration_s <= MAX_TIMED_S) {
             return violation(format!(
-                "speed duration {duration_s} s must be finite and > 0"
+                "speed duration {duration_s} s must be > 0 and at most {MAX_TIMED_S} s"
             ));
         }
         let Some(now) = joints.filter(|j| j.positions.len() == velocities.len()) else {
@@ -211,6 +227,15 @@ impl SafetyEnvelope {
                 [ramp, hold, down]
             })
             .collect();
+        let end = profiles
+            .iter()
+            .map(|p| p.iter().map(|x| x.duration).sum::<f64>())
+            .fold(0.0, f64::max);
+        if !(end <= MAX_TIMED_S) || profiles.iter().flatten().any(|p| !p.is_finite()) {
+            return violation(format!(
+                "the speed command would take {end} s to come to rest, more than {MAX_TIMED_S} s"
+            ));
+        }
         for (i, pieces) in profiles.iter().enumerate() {
             let joint = &self.limits.joints[i];
             let (lo, hi) = pieces
@@ -219,7 +244,7 @@ impl SafetyEnvelope {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
                     (lo.min(a), hi.max(b))
                 });
-            if lo < joint.min || hi > joint.max {
+            if !(lo >= joint.min && hi <= joint.max) {
                 return violation(format!(
                     "joint `{}` would reach {:.4} before the speed command brings it to rest, \
                      outside its range [{}, {}]",
@@ -231,22 +256,21 @@ impl SafetyEnvelope {
             }
         }
         let Some(workspace) = self.limits.workspace else {
-            return Ok(());
+            return Ok(end);
         };
         let Some(chain) = self.chain_for("tool path")? else {
-            return Ok(());
+            return Ok(end);
         };
         // Sampled on one clock: each joint's own pieces, evaluated at common times.
-        let end = profiles
-            .iter()
-            .map(|p| p.iter().map(|x| x.duration).sum::<f64>())
-            .fold(0.0, f64::max);
         let top = velocities
             .iter()
             .zip(&now.velocities)
             .map(|(a, b)| a.abs().max(b.abs()))
             .fold(0.0, f64::max);
-        let n = ((top * end / JOINT_PATH_STEP_RAD).ceil() as usize).clamp(1, MAX_PATH_SAMPLES);
+        let n = ((top * end / JOINT_PATH_STEP_RAD).ceil() as usize).max(1);
+        if n > MAX_TIMED_SAMPLES {
+            return too_long_to_check();
+        }
         let samples = (0..=n).map(|k| {
             let t = end * k as f64 / n as f64;
             let q = profiles
@@ -265,7 +289,8 @@ impl SafetyEnvelope {
                 .collect();
             (format!("{t:.3} s into the speed command"), q)
         });
-        self.check_tool_in_box(chain, &workspace, samples)
+        self.check_tool_in_box(chain, &workspace, samples)?;
+        Ok(end)
     }
 
     /// A timed trajectory: from the arm at rest at its present joints, through each point at
@@ -276,7 +301,7 @@ impl SafetyEnvelope {
         &self,
         points: &[TrajectoryPoint],
         joints: Option<&JointStates>,
-    ) -> Result<(), Violation> {
+    ) -> Result<f64, Violation> {
         if points.is_empty() || points.len() > MAX_TRAJECTORY_POINTS {
             return violation(format!(
                 "a trajectory has 1 to {MAX_TRAJECTORY_POINTS} points, not {}",
@@ -288,18 +313,30 @@ impl SafetyEnvelope {
         for (k, point) in points.iter().enumerate() {
             self.check_positions(&point.positions)
                 .map_err(|v| Violation(format!("trajectory point {k}: {v}")))?;
-            if point.velocities.len() != dof || !point.velocities.iter().all(|v| v.is_finite()) {
-                return violation(format!(
-                    "trajectory point {k} needs {dof} finite velocities"
-                ));
+            if point.velocities.len() != dof {
+                return violation(format!("trajectory point {k} needs {dof} velocities"));
             }
-            if !(point.time_s.is_finite() && point.time_s > last_time) {
+            for (joint, v) in self.limits.joints.iter().zip(&point.velocities) {
+                if !(v.abs() <= joint.max_speed) {
+                    return violation(format!(
+                        "trajectory point {k}: joint `{}` velocity {v} exceeds its limit ±{}",
+                        joint.name, joint.max_speed
+                    ));
+                }
+            }
+            if !(point.time_s >= last_time + MIN_PIECE_S) {
                 return violation(format!(
-                    "trajectory point {k} at {} s does not come after {last_time} s",
+                    "trajectory point {k} at {} s does not come at least {MIN_PIECE_S} s after \
+                     {last_time} s",
                     point.time_s
                 ));
             }
             last_time = point.time_s;
+        }
+        if !(last_time <= MAX_TIMED_S) {
+            return violation(format!(
+                "the trajectory lasts {last_time} s, more than {MAX_TIMED_S} s: send it in parts"
+            ));
         }
         let end = &points[points.len() - 1];
         if end.velocities.iter().any(|v| v.abs() > AT_REST_RAD_S) {
@@ -311,7 +348,13 @@ impl SafetyEnvelope {
         let Some(now) = joints.filter(|j| j.positions.len() == dof) else {
             return no_reading("a trajectory");
         };
-        if now.velocities.iter().any(|v| v.abs() > AT_REST_RAD_S) {
+        if now.velocities.len() != dof {
+            return violation(
+                "a trajectory starts from the arm at rest, and the arm reports no velocities"
+                    .to_string(),
+            );
+        }
+        if now.velocities.iter().any(|v| !(v.abs() <= AT_REST_RAD_S)) {
             return violation(
                 "a trajectory starts from the arm at rest, and the arm is moving".to_string(),
             );
@@ -322,8 +365,16 @@ impl SafetyEnvelope {
             let limit = self.max_acceleration(i)?;
             for (k, piece) in pieces.iter().enumerate() {
                 let start = motion.starts[k];
+                if !piece.is_finite() {
+                    return violation(format!(
+                        "between {start:.3} s and {:.3} s joint `{}`'s motion is out of range of \
+                         numbers",
+                        start + piece.duration,
+                        joint.name
+                    ));
+                }
                 let (lo, hi) = piece.position_range();
-                if lo < joint.min || hi > joint.max {
+                if !(lo >= joint.min && hi <= joint.max) {
                     return violation(format!(
                         "between {start:.3} s and {:.3} s joint `{}` reaches {:.4}, outside \
                          its range [{}, {}]",
@@ -335,7 +386,7 @@ impl SafetyEnvelope {
                     ));
                 }
                 let (speed, at) = piece.top_speed();
-                if speed > joint.max_speed * (1.0 + SLACK) {
+                if !(speed <= joint.max_speed * (1.0 + SLACK)) {
                     return violation(format!(
                         "at {:.3} s the trajectory turns joint `{}` at {speed:.3} rad/s, over its \
                          {} rad/s limit",
@@ -345,7 +396,7 @@ impl SafetyEnvelope {
                     ));
                 }
                 let (acceleration, at) = piece.top_acceleration();
-                if acceleration > limit * (1.0 + SLACK) {
+                if !(acceleration <= limit * (1.0 + SLACK)) {
                     return violation(format!(
                         "at {:.3} s the trajectory accelerates joint `{}` at {acceleration:.3} \
                          rad/s², over its {limit} rad/s² limit",
@@ -356,13 +407,24 @@ impl SafetyEnvelope {
             }
         }
         let Some(workspace) = self.limits.workspace else {
-            return Ok(());
+            return Ok(last_time);
         };
         let Some(chain) = self.chain_for("tool path")? else {
-            return Ok(());
+            return Ok(last_time);
         };
-        self.check_tool_in_box(chain, &workspace, motion.samples())
+        let Some(samples) = motion.samples() else {
+            return too_long_to_check();
+        };
+        self.check_tool_in_box(chain, &workspace, samples.into_iter())?;
+        Ok(last_time)
     }
+}
+
+fn too_long_to_check<T>() -> Result<T, Violation> {
+    violation(format!(
+        "the motion covers too much ground to check its tool path in {MAX_TIMED_SAMPLES} \
+         samples; send it in parts"
+    ))
 }
 
 /// The cubic motion from `start` at rest through `points`.

@@ -54,8 +54,9 @@ pub enum ArmCommand {
     },
     /// Turn the joints at `velocities` (rad/s, signed, one per joint), reaching them at
     /// `accelerations` (rad/s², > 0), for `duration_s`, then ramp down to rest (UR `speedj`).
-    /// Each speed command replaces the last; a stream that stops ends at rest within
-    /// `duration_s`. The envelope checks where the joints can get to before they stop.
+    /// Each speed command replaces the last; a stream that stops ends at rest `duration_s`
+    /// after its last command and the ramp down after it. The envelope checks where the
+    /// joints can get to before they stop, and the watchdog waits that long.
     Speed {
         velocities: Vec<f64>,
         accelerations: Vec<f64>,

@@ -139,9 +139,10 @@ impl Driver for SimArm {
                 accelerations,
                 duration_s,
             }) => {
+                // The controller refuses a timed motion it cannot make; the arm stays healthy.
                 trial
                     .command_speed(velocities, accelerations, *duration_s)
-                    .map_err(|e| err(e.into()))?;
+                    .map_err(|e| DriverError::rejected(e.to_string()))?;
                 Pending::ArmSpeed {
                     velocities: velocities.clone(),
                     accelerations: accelerations.clone(),
@@ -155,7 +156,7 @@ impl Driver for SimArm {
                     .collect();
                 trial
                     .command_trajectory(&knots)
-                    .map_err(|e| err(e.into()))?;
+                    .map_err(|e| DriverError::rejected(e.to_string()))?;
                 Pending::ArmTrajectory(knots)
             }
             // The simulated arm is kinematic: its motion does not depend on what it carries.
