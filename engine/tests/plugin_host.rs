@@ -137,6 +137,14 @@ fn gripper(name: &str, extra: &str) -> String {
     )
 }
 
+/// A sim-gripper device entry with `config` added to its config.
+fn gripper_with(name: &str, config: &str) -> String {
+    gripper(name, "").replace(
+        "object_width_m: 0.03)",
+        &format!("object_width_m: 0.03, {config})"),
+    )
+}
+
 /// A faulty-test device entry; `config` is the RON config.
 fn faulty(name: &str, driver: &str, config: &str, extra: &str) -> String {
     format!(
@@ -1671,11 +1679,7 @@ fn a_device_fault_holds_the_device_taking_only_stop_and_reset_until_a_reset_clea
 #[test]
 fn a_gripper_that_needs_activation_moves_only_once_activated_and_reports_what_it_holds() {
     let dir = scratch("activation");
-    let entry = gripper("gripper", "").replace(
-        "object_width_m: 0.03)",
-        "object_width_m: 0.03, needs_activation: true)",
-    );
-    let rig = rig(&dir, &entry);
+    let rig = rig(&dir, &gripper_with("gripper", "needs_activation: true"));
     let host = start(&rig, &search_in(&artifacts().plugins));
     assert!(host.description("gripper").unwrap().needs_activation);
     assert!(eventually(PATIENCE, || host
@@ -1737,10 +1741,7 @@ fn arm_and_tool_port_gripper(dir: &Path, arm_link: &str, gripper_link: &str) -> 
             ),
         ),"#
     );
-    let gripper = gripper("gripper", "").replace(
-        "object_width_m: 0.03)",
-        &format!("object_width_m: 0.03, connection: {gripper_link})"),
-    );
+    let gripper = gripper_with("gripper", &format!("connection: {gripper_link}"));
     rig(dir, &format!("{arm}\n{gripper}"))
 }
 

@@ -10,7 +10,7 @@ use tendon_plugin_api::{
     SensorLayout, SensorRole,
 };
 
-use crate::hands::{HandKind, HandReadings};
+use crate::hands::{FingerModel, HandKind, HandReadings};
 
 use super::{Attachment, CONFIG_SCHEMA, Pending, Role, SimDeviceConfig, lock};
 
@@ -193,35 +193,33 @@ fn describe_model(d: &mut DeviceDescription, model: &crate::hands::HandModel) {
             role: JointRole::Spread,
         });
     }
-    let fingers = || model.fingers.iter().enumerate();
-    for (i, f) in fingers().filter(|(_, f)| !f.tactile.is_empty()) {
-        d.sensors.push(SensorLayout {
-            name: format!("{}_tactile", f.name),
-            mounted_on: f.name.to_string(),
-            role: SensorRole::Tactile,
-            finger: Some(i as u32),
-            cells: CellLayout::Points(
-                f.tactile
-                    .iter()
-                    .map(|c| [c.link as f64, c.along, c.across])
-                    .collect(),
-            ),
-        });
-    }
-    for (i, f) in fingers().filter(|(_, f)| !f.proximity.is_empty()) {
-        d.sensors.push(SensorLayout {
-            name: format!("{}_proximity", f.name),
-            mounted_on: f.name.to_string(),
-            role: SensorRole::Proximity,
-            finger: Some(i as u32),
-            cells: CellLayout::Points(
-                f.proximity
-                    .iter()
-                    .map(|p| [p.position.x, p.position.y, p.position.z])
-                    .collect(),
-            ),
-        });
-    }
+    // One array per finger that has cells: the tactile arrays, then the proximity arrays.
+    let mut arrays = |role, suffix: &str, cells: &dyn Fn(&FingerModel) -> Vec<[f64; 3]>| {
+        for (i, f) in model.fingers.iter().enumerate() {
+            let points = cells(f);
+            if !points.is_empty() {
+                d.sensors.push(SensorLayout {
+                    name: format!("{}_{suffix}", f.name),
+                    mounted_on: f.name.to_string(),
+                    role,
+                    finger: Some(i as u32),
+                    cells: CellLayout::Points(points),
+                });
+            }
+        }
+    };
+    arrays(SensorRole::Tactile, "tactile", &|f| {
+        f.tactile
+            .iter()
+            .map(|c| [c.link as f64, c.along, c.across])
+            .collect()
+    });
+    arrays(SensorRole::Proximity, "proximity", &|f| {
+        f.proximity
+            .iter()
+            .map(|p| [p.position.x, p.position.y, p.position.z])
+            .collect()
+    });
     if model.kind == HandKind::Robotiq3f {
         d.grasp_modes = vec![GraspMode::Basic];
     }
