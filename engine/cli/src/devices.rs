@@ -99,10 +99,17 @@ pub(crate) fn devices_on(session: &zenoh::Session, args: &DevicesArgs) -> ExitCo
         return ExitCode::SUCCESS;
     }
     for (rig, device, info) in &list {
+        let mount = |i: &transport::messages::InfoMsg| match &i.mounted_on {
+            Some(m) => format!(
+                ", mounted on `{}` at {:?} {:?}",
+                m.device, m.transform.position, m.transform.orientation
+            ),
+            None => String::new(),
+        };
         match info {
             Some(i) => println!(
                 "{rig}/{device}: {} {} (plugin {}, driver {}), {} Hz, max age {:.0} ms, queue {} \
-                 samples, {} lost before the host, {}",
+                 samples, {} lost before the host, {}{}",
                 i.kind,
                 i.description
                     .as_ref()
@@ -114,7 +121,8 @@ pub(crate) fn devices_on(session: &zenoh::Session, args: &DevicesArgs) -> ExitCo
                 i.max_age_ns as f64 / 1e6,
                 i.queue_depth,
                 i.device_lost,
-                i.health
+                i.health,
+                mount(i)
             ),
             None => println!("{rig}/{device}: live, but its info did not answer"),
         }

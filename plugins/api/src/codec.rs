@@ -12,7 +12,10 @@ use serde::{Serialize, de::DeserializeOwned};
 /// 2: arm commands state accelerations and servo setpoints; `InfoMsg` names its host.
 /// 3: drivers deliver every sample as a `Reading` (device time, sequence, status), and state
 /// messages carry batches of them.
-pub const CODEC_VERSION: u8 = 3;
+/// 4: descriptions name channels by role and carry a hand's linkage, grasp modes and
+/// activation; hand states report linkage, activation, mode and contact; arms take speed,
+/// trajectory and payload commands; `InfoMsg` carries the device's mount.
+pub const CODEC_VERSION: u8 = 4;
 
 /// Why bytes could not be encoded or decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
