@@ -3,7 +3,8 @@
 //! Cartesian moves, whose paths the check follows with the arm's kinematics (forward
 //! kinematics every 0.02 rad of a joint move, a damped-least-squares solve every centimetre of
 //! a Cartesian line), and one setpoint of a 500 Hz servo stream (the stream's implied speed
-//! and acceleration, and the step's tool path). Run with
+//! and acceleration, and the step's tool path), a speed command and a timed trajectory
+//! (their motion in time, exactly per cubic, and the tool sampled along it). Run with
 //! `cargo bench -p tendon-engine --bench envelope`.
 
 use std::f64::consts::FRAC_PI_2;
@@ -16,7 +17,7 @@ use tendon::host::{
 };
 use tendon_plugin_api::{
     ArmCommand, ArmKinematics, CartesianPose, DeviceCommand, DeviceDescription, DeviceKind, DhLink,
-    EffortUnit, HandCommand, JointDescription, JointStates, JointTargets, Rates,
+    EffortUnit, HandCommand, JointDescription, JointStates, JointTargets, Rates, TrajectoryPoint,
 };
 
 const NAMES: [&str; 6] = ["pan", "lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
@@ -139,6 +140,45 @@ fn checks(c: &mut Criterion) {
             b.iter(|| black_box(env.check_from(black_box(&command), Some(&start))))
         });
     }
+    // Timed motions from READY at rest: the base turning at 0.3 rad/s for 1 s (UR `speedj`),
+    // and a 100-point trajectory swinging it out 0.3 rad and back in 5 s.
+    let speed = DeviceCommand::Arm(ArmCommand::Speed {
+        velocities: vec![0.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+        accelerations: vec![1.0; 6],
+        duration_s: 1.0,
+    });
+    assert!(env.check_from(&speed, Some(&READY)).is_ok());
+    group.bench_function("speed command 1 s", |b| {
+        b.iter(|| black_box(env.check_from(black_box(&speed), Some(&READY))))
+    });
+    let points = (1..=100)
+        .map(|k| {
+            let t = 0.05 * k as f64;
+            let w = 2.0 * std::f64::consts::PI / 5.0;
+            let mut q = READY;
+            q[0] += 0.15 * (1.0 - (w * t).cos());
+            let mut v = [0.0; 6];
+            v[0] = if k == 100 {
+                0.0
+            } else {
+                0.15 * w * (w * t).sin()
+            };
+            TrajectoryPoint {
+                positions: q.to_vec(),
+                velocities: v.to_vec(),
+                time_s: t,
+            }
+        })
+        .collect();
+    let trajectory = DeviceCommand::Arm(ArmCommand::Trajectory { points });
+    assert!(
+        env.check_from(&trajectory, Some(&READY)).is_ok(),
+        "{:?}",
+        env.check_from(&trajectory, Some(&READY))
+    );
+    group.bench_function("trajectory 100 points 5 s", |b| {
+        b.iter(|| black_box(env.check_from(black_box(&trajectory), Some(&READY))))
+    });
     let hand = SafetyEnvelope::new(Limits {
         joints: vec![JointLimit {
             name: "aperture".into(),

@@ -64,31 +64,35 @@ impl SafetyEnvelope {
                 .zip(goal)
                 .map(|(a, b)| a + s * (b - a))
                 .collect();
-            (format!("{:.0}% of the way to the joint goal", s * 100.0), q)
+            (s, q)
         });
-        self.check_tool_in_box(chain, &workspace, samples)
+        self.check_tool_in_box(chain, &workspace, samples, |s| {
+            format!("{:.0}% of the way to the joint goal", s * 100.0)
+        })
     }
 
-    /// The tool at each of a path's `samples` (a description of where along it, the joints)
-    /// inside the workspace box from the first sample inside it on (an arm outside may move
-    /// back in), and at the last.
+    /// The tool at each of a path's `samples` (where along it, the joints) inside the
+    /// workspace box from the first sample inside it on (an arm outside may move back in),
+    /// and at the last; `at` says where a sample is, for the refusal.
     pub(super) fn check_tool_in_box(
         &self,
         chain: &Chain,
         workspace: &WorkspaceBox,
-        samples: impl Iterator<Item = (String, Vec<f64>)>,
+        samples: impl Iterator<Item = (f64, Vec<f64>)>,
+        at: impl Fn(f64) -> String,
     ) -> Result<(), Violation> {
         let mut entered = false;
         let mut samples = samples.peekable();
-        while let Some((at, q)) = samples.next() {
+        while let Some((along, q)) = samples.next() {
             let p = chain.tool_pose(&q).translation.vector;
             let inside = workspace.contains([p.x, p.y, p.z]);
             entered |= inside;
             if !inside && (entered || samples.peek().is_none()) {
                 return violation(format!(
-                    "the tool would leave the workspace box {}: {at} it is at [{:.3}, {:.3}, \
+                    "the tool would leave the workspace box {}: {} it is at [{:.3}, {:.3}, \
                      {:.3}]",
                     describe_box(workspace),
+                    at(along),
                     p.x,
                     p.y,
                     p.z

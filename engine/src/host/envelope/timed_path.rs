@@ -71,27 +71,23 @@ impl Piece {
         self.duration.is_finite() && self.c.iter().all(|c| c.is_finite())
     }
 
-    /// The times in the piece where `f` (a quadratic `a τ² + b τ + c`) is zero, with its ends;
-    /// the roots by the stable form (no cancellation when `a` is small).
-    fn critical_times(&self, a: f64, b: f64, c: f64) -> Vec<f64> {
-        let mut times = vec![0.0, self.duration];
-        let roots: Vec<f64> = if a == 0.0 {
-            if b == 0.0 { Vec::new() } else { vec![-c / b] }
+    /// The times in the piece where `f` (a quadratic `a τ² + b τ + c`) is zero, with its ends
+    /// (a root outside the piece is replaced by its start); the roots by the stable form (no
+    /// cancellation when `a` is small).
+    fn critical_times(&self, a: f64, b: f64, c: f64) -> [f64; 4] {
+        let (r1, r2) = if a == 0.0 {
+            if b == 0.0 { (0.0, 0.0) } else { (-c / b, 0.0) }
         } else {
             let d = b * b - 4.0 * a * c;
             if d < 0.0 {
-                Vec::new()
+                (0.0, 0.0)
             } else {
                 let q = -0.5 * (b + b.signum() * d.sqrt());
-                if q == 0.0 {
-                    vec![0.0]
-                } else {
-                    vec![q / a, c / q]
-                }
+                if q == 0.0 { (0.0, 0.0) } else { (q / a, c / q) }
             }
         };
-        times.extend(roots.into_iter().filter(|t| *t > 0.0 && *t < self.duration));
-        times
+        let inside = |t: f64| if t > 0.0 && t < self.duration { t } else { 0.0 };
+        [0.0, self.duration, inside(r1), inside(r2)]
     }
 
     /// The lowest and highest position: at an end or where the velocity is zero.
@@ -149,9 +145,9 @@ impl Motion {
     }
 
     /// Samples close enough that no joint moves more than the joint-path step between two,
-    /// piece by piece, each labelled with its time; `None` if that takes more than
+    /// piece by piece, each with its time; `None` if that takes more than
     /// [`MAX_TIMED_SAMPLES`].
-    fn samples(&self) -> Option<Vec<(String, Vec<f64>)>> {
+    fn samples(&self) -> Option<Vec<(f64, Vec<f64>)>> {
         let mut times = vec![0.0];
         for (k, &start) in self.starts.iter().enumerate() {
             let pieces = self.joints.iter().map(|pieces| pieces[k]);
@@ -163,12 +159,7 @@ impl Motion {
             }
             times.extend((1..=n).map(|i| start + duration * i as f64 / n as f64));
         }
-        Some(
-            times
-                .into_iter()
-                .map(|t| (format!("{t:.3} s into the motion"), self.at(t)))
-                .collect(),
-        )
+        Some(times.into_iter().map(|t| (t, self.at(t))).collect())
     }
 }
 
@@ -287,9 +278,11 @@ impl SafetyEnvelope {
                     last.position(last.duration)
                 })
                 .collect();
-            (format!("{t:.3} s into the speed command"), q)
+            (t, q)
         });
-        self.check_tool_in_box(chain, &workspace, samples)?;
+        self.check_tool_in_box(chain, &workspace, samples, |t| {
+            format!("{t:.3} s into the speed command")
+        })?;
         Ok(end)
     }
 
@@ -415,7 +408,9 @@ impl SafetyEnvelope {
         let Some(samples) = motion.samples() else {
             return too_long_to_check();
         };
-        self.check_tool_in_box(chain, &workspace, samples.into_iter())?;
+        self.check_tool_in_box(chain, &workspace, samples.into_iter(), |t| {
+            format!("{t:.3} s into the motion")
+        })?;
         Ok(last_time)
     }
 }
