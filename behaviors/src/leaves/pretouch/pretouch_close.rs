@@ -188,6 +188,15 @@ impl PreTouchClose {
     fn open_hand(&self) {
         self.view.open(MAX_ACTUATOR_RATE, self.force);
     }
+
+    /// Fails the close with `reason`, leaving its safe state: the arm still and the hand
+    /// opening, rather than closing on until the host's watchdog stops it (best effort: a
+    /// device that cannot be reached is brought to its safe state by the host).
+    fn abort(&self, reason: &str) -> Status {
+        let _ = self.view.arm.stop();
+        self.open_hand();
+        fail(&self.transport, &self.name, reason)
+    }
 }
 
 impl StatefulAction for PreTouchClose {
@@ -206,7 +215,7 @@ impl StatefulAction for PreTouchClose {
     fn on_running(&mut self, ctx: &mut Ctx) -> Status {
         let snap = match self.view.read() {
             Ok(s) => s,
-            Err(e) => return fail(&self.transport, &self.name, &e),
+            Err(e) => return self.abort(&e),
         };
         let dt = match self.last {
             Some((seq, _)) if seq == snap.hand_sequence => return Status::Running,
@@ -216,7 +225,7 @@ impl StatefulAction for PreTouchClose {
         self.last = Some((snap.hand_sequence, ctx.now));
         let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
             Ok(r) => r,
-            Err(e) => return fail(&self.transport, &self.name, &e),
+            Err(e) => return self.abort(&e),
         };
         // Each finger's estimate, copied out of the blackboard.
         let estimate: [Option<FingerSurface>; FINGERS] = {
@@ -389,8 +398,7 @@ impl StatefulAction for PreTouchClose {
                     };
                     // The close fails either way; a refused write only loses the palm pose.
                     let _ = self.palm.set(ctx.bb, world_pose(&snap.palm));
-                    self.open_hand();
-                    return fail(&self.transport, &self.name, &reason);
+                    return self.abort(&reason);
                 }
             }
         }
@@ -415,8 +423,7 @@ impl StatefulAction for PreTouchClose {
             let _ = self.view.hand.stop();
             let _ = self.view.arm.stop();
             if let Err(e) = self.palm.set(ctx.bb, world_pose(&snap.palm)) {
-                self.open_hand();
-                return fail(&self.transport, &self.name, &e.to_string());
+                return self.abort(&e.to_string());
             }
             // Blind fingers count as arrived, so the close can end with the object beside
             // the hand rather than in it: a grasp needs two fingers that face each other,
@@ -441,15 +448,13 @@ impl StatefulAction for PreTouchClose {
                         seeing.join(", ")
                     }
                 );
-                self.open_hand();
-                return fail(&self.transport, &self.name, &reason);
+                return self.abort(&reason);
             }
             if let Err(e) = self
                 .observed_peak
                 .set(ctx.bb, self.peak / self.model.reference.peak)
             {
-                self.open_hand();
-                return fail(&self.transport, &self.name, &e.to_string());
+                return self.abort(&e.to_string());
             }
             return Status::Success;
         }
@@ -473,7 +478,7 @@ impl StatefulAction for PreTouchClose {
             self.force,
         );
         if let Err(e) = self.view.hand.move_to(command) {
-            return fail(&self.transport, &self.name, &e.to_string());
+            return self.abort(&e.to_string());
         }
         // Kinematic configuration controller, on every finger that sees a surface; a
         // blind finger holding at its sideways posture moves the palm towards its side
@@ -530,7 +535,7 @@ impl StatefulAction for PreTouchClose {
         if let Some(goal) = goal
             && let Err(e) = self.view.move_palm(&goal, RECONFIGURE_SPEED, TOOL_RAMP_S)
         {
-            return fail(&self.transport, &self.name, &e);
+            return self.abort(&e);
         }
         Status::Running
     }
