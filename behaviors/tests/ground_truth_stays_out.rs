@@ -1,0 +1,77 @@
+//! The leaves act on what the rig measures, never on the simulated world's ground truth: no
+//! source file of the behaviours names the simulation's truth, its controls or the raw zenoh
+//! session (through which `sim/truth` could be queried), and the crate does not depend on
+//! the simulator outside its tests.
+
+use std::path::{Path, PathBuf};
+
+/// What a leaf must not name: the truth API on either side of the transport, the lock-step
+/// controls that carry it, the simulator crate, and the raw session under the clients.
+const FORBIDDEN: [&str; 8] = [
+    ".truth(",
+    "sim_truth",
+    "state_truth",
+    "SimLink",
+    "PluginSimulation",
+    "SimControl",
+    "tendon_sim",
+    ".session()",
+];
+
+fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+#[test]
+fn no_behaviour_names_the_simulated_worlds_truth() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    assert!(
+        files.len() > 10,
+        "only {} files under {}",
+        files.len(),
+        src.display()
+    );
+    let mut found = Vec::new();
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            for name in FORBIDDEN {
+                if line.contains(name) {
+                    found.push(format!("{}:{}: {name}", file.display(), n + 1));
+                }
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "behaviours that name ground truth:\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_behaviours_depend_on_the_simulator_only_in_their_tests() {
+    let manifest =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml")).unwrap();
+    let mut section = "";
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            section = line;
+        } else if line.starts_with("tendon-sim") {
+            assert_eq!(
+                section, "[dev-dependencies]",
+                "tendon-sim is a dependency of the behaviours in {section}"
+            );
+        }
+    }
+}
