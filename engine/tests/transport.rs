@@ -946,3 +946,72 @@ fn a_stream_counts_the_samples_that_never_arrived_and_a_restarted_host_once() {
     let forces: Vec<f64> = batch.samples.iter().map(|s| s.value.force[0]).collect();
     assert_eq!((forces, batch.missed), (vec![1.0, 2.0], 0));
 }
+
+/// The device model's newer commands, sent by the typed clients over zenoh to the example
+/// rig's real host: each comes back with the envelope's or the driver's answer.
+#[test]
+fn the_clients_newer_commands_reach_the_host_and_come_back_with_its_answer() {
+    let session = in_process();
+    let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[]))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let bridge = HostBridge::start(&session, Arc::new(host), &rig, BridgeOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let tree = TreeTransport::new(
+        &session,
+        &rig.name,
+        "Test",
+        Arc::new(AtomicBool::new(false)),
+        TreeOptions::default(),
+    )
+    .unwrap();
+    let (hand, arm) = (tree.hand("gripper").unwrap(), tree.arm("arm").unwrap());
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while hand.state().is_err() || arm.state().is_err() {
+        assert!(Instant::now() < deadline, "no readings");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // The host's answer to a command, once it has one: the ack, then any later refusal.
+    let answer = |link: &DeviceLink, id| {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            match link.ack(id) {
+                Some(Err(e)) => return Err(e.to_string()),
+                Some(Ok(_)) => {
+                    if let Some(e) = link.rejection_since(id) {
+                        return Err(e.to_string());
+                    }
+                    if Instant::now() > deadline {
+                        return Ok(());
+                    }
+                }
+                None => assert!(Instant::now() < deadline, "no ack"),
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    // The example rig gives the arm no payload limit: refused by the envelope.
+    let id = arm.set_payload(1.0, [0.0, 0.0, 0.05]).unwrap();
+    let err = answer(arm.link(), id).unwrap_err();
+    assert!(err.contains("no max_payload_kg"), "{err}");
+    // The example arm cannot run speed commands or trajectories: refused by its driver.
+    let id = arm
+        .speed(vec![0.1, 0.0, 0.0, 0.0, 0.0, 0.0], vec![1.0; 6], 0.2)
+        .unwrap();
+    let err = answer(arm.link(), id).unwrap_err();
+    assert!(
+        err.contains("joint, Cartesian and servo moves only"),
+        "{err}"
+    );
+    // The example gripper needs no activation and has one mode.
+    let err = answer(hand.link(), hand.activate().unwrap()).unwrap_err();
+    assert!(err.contains("needs no activation"), "{err}");
+    let mode = hand.set_mode(transport::api::GraspMode::Wide).unwrap();
+    let err = answer(hand.link(), mode).unwrap_err();
+    assert!(err.contains("Wide is not one the hand describes"), "{err}");
+    assert_eq!(hand.state().unwrap().value.contact.len(), 2);
+    drop((hand, arm, tree));
+    drop(bridge.close());
+    transport::session::close(&session);
+}

@@ -166,10 +166,6 @@ impl TreeTransport {
         })))
     }
 
-    pub fn session(&self) -> &Session {
-        &self.0.session
-    }
-
     pub fn keys(&self) -> &RigKeys {
         &self.0.keys
     }
