@@ -493,25 +493,35 @@ fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The example rig's real plugin, served in process: the path `tendon run` takes by default.
-#[test]
-fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
-    let session = in_process();
+/// The example rig's real plugin served on `session` by a host bridge, and a tree side of
+/// it whose e-stop flag is `stop`.
+fn serve_example_rig(session: &Session, stop: Arc<AtomicBool>) -> (Rig, HostBridge, TreeTransport) {
     let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
         .unwrap_or_else(|e| panic!("{e}"));
     let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[]))
         .unwrap_or_else(|e| panic!("{e}"));
-    let bridge = HostBridge::start(&session, Arc::new(host), &rig, BridgeOptions::default())
+    let bridge = HostBridge::start(session, Arc::new(host), &rig, BridgeOptions::default())
         .unwrap_or_else(|e| panic!("{e}"));
+    let tree =
+        TreeTransport::new(session, &rig.name, "Test", stop, TreeOptions::default()).unwrap();
+    (rig, bridge, tree)
+}
+
+/// Polls `f` every 2 ms until it holds; fails naming `what` after 5 s.
+fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !f() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// The example rig's real plugin, served in process: the path `tendon run` takes by default.
+#[test]
+fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
+    let session = in_process();
     let stop = Arc::new(AtomicBool::new(false));
-    let tree = TreeTransport::new(
-        &session,
-        &rig.name,
-        "Test",
-        stop.clone(),
-        TreeOptions::default(),
-    )
-    .unwrap();
+    let (rig, bridge, tree) = serve_example_rig(&session, stop.clone());
     let hand = tree.hand("gripper").unwrap();
     assert_eq!(hand.link().info().driver, "sim-gripper");
     assert_eq!(
@@ -525,14 +535,7 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
         Duration::from_millis(80),
         "the rig's max_age_s for the arm"
     );
-    let wait = |what: &str, mut f: Box<dyn FnMut() -> bool + '_>| {
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while !f() {
-            assert!(Instant::now() < deadline, "timed out waiting for {what}");
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    };
-    wait("a gripper reading", Box::new(|| hand.state().is_ok()));
+    wait_until("a gripper reading", || hand.state().is_ok());
     // Close on the 4 cm object.
     let id = hand
         .move_to(JointTargets {
@@ -542,14 +545,11 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
         })
         .unwrap();
     assert!(matches!(hand.link().ack(id), Some(Ok(_))));
-    wait(
-        "the gripper to close on the object",
-        Box::new(|| {
-            hand.state()
-                .map(|s| !s.value.moving && (s.value.joints.positions[0] - 0.04).abs() < 1e-6)
-                .unwrap_or(false)
-        }),
-    );
+    wait_until("the gripper to close on the object", || {
+        hand.state()
+            .map(|s| !s.value.moving && (s.value.joints.positions[0] - 0.04).abs() < 1e-6)
+            .unwrap_or(false)
+    });
     // A client that picks its own origin, instead of asking the host for one, is refused.
     let forged = DeviceLink::connect(
         &session,
@@ -580,10 +580,9 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
     // A slow arm move, then the e-stop: every commanding device is halted, the tree is told.
     arm.move_joints(vec![1.0; 6], vec![0.05; 6], vec![0.5; 6])
         .unwrap();
-    wait(
-        "the arm to move",
-        Box::new(|| arm.state().map(|s| s.value.moving).unwrap_or(false)),
-    );
+    wait_until("the arm to move", || {
+        arm.state().map(|s| s.value.moving).unwrap_or(false)
+    });
     let estop = session
         .declare_publisher(RigKeys::new(&rig.name).unwrap().estop())
         .wait()
@@ -601,14 +600,12 @@ fn the_host_bridge_serves_the_example_rig_in_process_and_the_estop_halts_it() {
     );
     assert!(tree.estop().unwrap().contains("test"));
     let h = bridge.host().clone();
-    wait(
-        "the arm to be halted",
-        Box::new(|| matches!(h.status("arm"), Some(DeviceStatus::SafeStopped(_)))),
-    );
-    wait(
-        "the arm to rest",
-        Box::new(|| arm.state().map(|s| !s.value.moving).unwrap_or(false)),
-    );
+    wait_until("the arm to be halted", || {
+        matches!(h.status("arm"), Some(DeviceStatus::SafeStopped(_)))
+    });
+    wait_until("the arm to rest", || {
+        arm.state().map(|s| !s.value.moving).unwrap_or(false)
+    });
     assert!(matches!(arm.link().health(), Health::SafeStopped(r) if r.contains("e-stop")));
     // The e-stop latches: every command is refused, also from a run that starts after it.
     let later = TreeTransport::new(
@@ -952,26 +949,9 @@ fn a_stream_counts_the_samples_that_never_arrived_and_a_restarted_host_once() {
 #[test]
 fn the_clients_newer_commands_reach_the_host_and_come_back_with_its_answer() {
     let session = in_process();
-    let rig = Rig::load(repo_root().join("trees/rigs/example_gripper.ron"))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let host = DriverHost::start(&rig, &PluginSearch::for_rig(&rig, &[]))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let bridge = HostBridge::start(&session, Arc::new(host), &rig, BridgeOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let tree = TreeTransport::new(
-        &session,
-        &rig.name,
-        "Test",
-        Arc::new(AtomicBool::new(false)),
-        TreeOptions::default(),
-    )
-    .unwrap();
+    let (_rig, bridge, tree) = serve_example_rig(&session, Arc::new(AtomicBool::new(false)));
     let (hand, arm) = (tree.hand("gripper").unwrap(), tree.arm("arm").unwrap());
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while hand.state().is_err() || arm.state().is_err() {
-        assert!(Instant::now() < deadline, "no readings");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    wait_until("readings", || hand.state().is_ok() && arm.state().is_ok());
     // The host's answer to a command, once it has one: the ack, then any later refusal.
     let answer = |link: &DeviceLink, id| {
         let deadline = Instant::now() + Duration::from_secs(5);

@@ -61,8 +61,3 @@ impl SimConnection {
         }
     }
 }
-
-/// How many simulated connections are open in this plugin.
-pub fn open_connections() -> usize {
-    CONNECTIONS.open_count()
-}

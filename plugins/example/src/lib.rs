@@ -25,7 +25,7 @@ mod sim_arm;
 mod sim_gripper;
 mod streaming_ft;
 
-pub use connection::{ConnectionConfig, SimConnection, open_connections};
+pub use connection::{ConnectionConfig, SimConnection};
 pub use sim_arm::{SimArm, SimArmConfig};
 pub use sim_gripper::{SimGripper, SimGripperConfig};
 pub use streaming_ft::{StreamingFt, StreamingFtConfig, streamed_wrench};
