@@ -15,11 +15,13 @@ fn bench(c: &mut Criterion) {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../trees/worlds/ycb-varied-004.ron");
     let spec = load_world(&path).expect("world file");
-    let run = || {
+    let run_counted = || {
         let mut w = World::new(spec.clone(), 7).expect("world");
         let plan = TrialPlan::over(&w, "tomato_soup_can", 0.75 + 0.135).expect("can");
-        grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &plan).expect("trial")
+        let out = grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &plan).expect("trial");
+        (out, w.grasp_solves())
     };
+    let run = || run_counted().0;
     // Real-time factor from the median of five warm runs (criterion's distribution follows).
     let mut walls = Vec::new();
     let mut out = run();
@@ -31,6 +33,11 @@ fn bench(c: &mut Criterion) {
     walls.sort_by(f64::total_cmp);
     let wall = walls[2];
     assert!(out.lifted, "the benchmark trial must succeed: {out:?}");
+    println!(
+        "grasp model: {} conic programs solved in {} steps",
+        run_counted().1,
+        out.steps
+    );
     println!(
         "grasp trial: {:.2} s simulated in {} steps of 2 ms, median {:.3} s wall: {:.0}x real time",
         out.sim_time,

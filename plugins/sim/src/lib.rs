@@ -23,7 +23,7 @@
 //! - [`hands`]: the generic underactuated finger model and one file per hand;
 //!   [`hands::push`]: fingers and palm pushing free objects on the table.
 //! - [`sensors`]: proximity (000), tactile (002/004), F/T (003), mouse (003), noise.
-//! - [`grasp`]: the quasi-static grasp (hold / slip) model.
+//! - [`grasp`]: the grasp (hold / slide / turn) model, a conic program over friction cones.
 //! - [`agents`]: receiver, push, drop scripts.
 //! - [`world`]: stepping; [`truth`]: ground truth, with the `outcomes` section reports
 //!   embed; [`outcomes`]: lift-and-shake (run on a clone of the world), handover, fall
@@ -104,17 +104,23 @@
 //! files may not name a fixed object in a `Receiver` or `Drop` agent. *Simplification:* a
 //! falling or held object passes through it, as through any other object.
 //!
-//! **Grasp** ([`grasp`]): quasi-static. The hand must supply `F_req = m (a_palm − g) −
-//! F_receiver`; the grip's net push is subtracted, the remainder is taken first by extra
-//! normal force (palm: unbounded; fingers: up to their drive limit), then by pooled Coulomb
-//! friction `μ Σ N` (μ = √(μ_object μ_pad)). If that is not enough the object slips relative
-//! to the hand (kinetic friction 0.8 μ) and falls once no contact presses. A resting or
-//! falling object becomes held when a hand's contacts support it. In-hand rotation: a pinch
-//! (all contacts near one line) resists torque about that grasp axis only by torsional
-//! friction μ Σ N a over the contact patches; a larger load torque turns the object about the
-//! axis until gravity's lever shrinks (an off-centre pinch swings the object down). A contact
-//! off the axis blocks the rotation. *Simplifications:* friction cones are pooled, not per
-//! contact; torques about axes other than a pinch's are assumed resisted; objects move on the
+//! **Grasp** ([`grasp`]): a wrench problem per object and hand, solved as a conic program
+//! with `clarabel`. The hand must supply `F_req = m (a_palm − g) − F_receiver` through the
+//! centre of mass. Each finger contact presses with its drive's squeeze N, may take up to its
+//! drive limit more along its normal or unload, keeps its friction in its own cone
+//! `‖f_t‖ ≤ μ (N − unloading)` (μ = √(μ_object μ_pad)) and resists torsion up to
+//! `(3π/16) μ a N` over its Hertzian patch; the palm only pushes. Friction is bounded by the
+//! commanded squeeze, not by the drive limit. The grasp holds when the whole 6-D wrench is
+//! balanced; otherwise the least-squares residual (Gauss's constraint, at kinetic friction
+//! 0.8 μ) gives the object's slide and its turn in the hand about the contacts' centroid, and
+//! it falls once no finger presses. A resting or falling object becomes held when a hand's
+//! contacts carry its force (it may still turn in the hand: an off-centre pinch swings the
+//! object down until the torsion holds it). The last solution that held, corrected to the new
+//! load and checked against every constraint, certifies the next step without a solve.
+//! *Simplifications:* quasi-static (no contact dynamics; the palm's angular acceleration is
+//! neglected); load-induced normal force buys no friction (conservative on slanted faces);
+//! the palm has no friction; the object's inertia is that of a sphere of radius of gyration
+//! half its bounding radius; objects move on the
 //! table only when pushed (above) and do not bounce; a falling object lands with its
 //! orientation unchanged on the table or the floor; only a pushed object collides with
 //! others (world files must place them apart; a falling or held object passes through

@@ -331,8 +331,8 @@ pub struct Object {
     pub motion: ObjectMotion,
     /// Pose relative to the holding hand's palm while held.
     pub in_hand: Option<Isometry3<f64>>,
-    /// Angular velocity of in-hand rotation (about the grasp axis) [rad/s].
-    pub in_hand_spin: f64,
+    /// Angular velocity of in-hand rotation relative to the palm, world frame [rad/s].
+    pub in_hand_spin: Vector3<f64>,
     /// Resting height of the object frame when first placed (lift detection; after being
     /// knocked over, its height lying down).
     pub rest_z: f64,
@@ -361,7 +361,7 @@ impl Object {
             acceleration: Vector3::zeros(),
             motion,
             in_hand: None,
-            in_hand_spin: 0.0,
+            in_hand_spin: Vector3::zeros(),
             rest_z: pose.translation.z,
             initial_pose: pose,
         }

@@ -135,6 +135,12 @@ pub struct World {
     objects: Vec<Object>,
     prev_poses: Vec<Isometry3<f64>>,
     flags: Vec<ObjectFlags>,
+    /// Per object, the contact forces that last held it (the grasp model's fast path).
+    certificates: Vec<Option<grasp::Certificate>>,
+    /// Grasp evaluations the solver could not answer (expected: none).
+    grasp_solver_failures: u64,
+    /// Grasp conic programs solved (the rest were certified by the last solution).
+    grasp_solves: u64,
     robots: Vec<Robot>,
     receivers: Vec<(usize, ReceiverState)>,
     sensor_rng: ChaCha8Rng,
@@ -259,6 +265,7 @@ impl World {
             .collect();
         let prev_poses = objects.iter().map(|o| o.pose).collect();
         let flags = vec![ObjectFlags::default(); objects.len()];
+        let certificates = vec![None; objects.len()];
         let mut world = Self {
             gravity: Vector3::new(0.0, 0.0, -spec.gravity),
             table: spec.table,
@@ -271,6 +278,9 @@ impl World {
             objects,
             prev_poses,
             flags,
+            certificates,
+            grasp_solver_failures: 0,
+            grasp_solves: 0,
             robots,
             receivers,
             sensor_rng,
@@ -554,6 +564,18 @@ impl World {
         }
     }
 
+    /// Grasp evaluations whose conic program the solver could not answer since the start
+    /// (each counted as a slip without acceleration). Expected to stay 0.
+    pub fn grasp_solver_failures(&self) -> u64 {
+        self.grasp_solver_failures
+    }
+
+    /// Grasp conic programs solved since the start (a grasp the last solution still
+    /// certifies costs none).
+    pub fn grasp_solves(&self) -> u64 {
+        self.grasp_solves
+    }
+
     /// Advance the world by `dt` seconds.
     pub fn step(&mut self, dt: f64) -> Result<(), WorldError> {
         if !(dt.is_finite() && dt > 0.0) {
@@ -701,6 +723,9 @@ impl World {
         let receiver_holds = receivers.iter().any(|r| r.2 == i && r.1);
         let mass = self.objects[i].spec.mass;
         let mu = self.objects[i].spec.friction;
+        let stiffness = self.objects[i].spec.stiffness;
+        let com = self.objects[i].com_world();
+        let gyration = self.objects[i].bounding_radius / 2.0;
         let v_before = self.objects[i].velocity;
         // Contacts of each hand with this object; the holding hand first.
         let mut best: Option<(usize, grasp::GraspEvaluation)> = None;
@@ -725,59 +750,58 @@ impl World {
                     } else {
                         hand.model.fingers[c.finger].actuator.max_force
                     };
-                    GraspContact::from_link(c, max)
+                    let patch = crate::sensors::tactile::patch_radius(c.force, stiffness);
+                    GraspContact::from_link(c, max, patch)
                 })
                 .collect();
             if contacts.is_empty() {
                 continue;
             }
             let mu_eff = (mu * hand.model.pad_friction).sqrt();
-            let required = (r.palm_acceleration - self.gravity) * mass - agent_force;
-            let e = grasp::evaluate(&contacts, mu_eff, required, mass);
+            let load = grasp::Load {
+                force: (r.palm_acceleration - self.gravity) * mass - agent_force,
+                com,
+                mass,
+                gyration,
+            };
+            let e = grasp::evaluate(&contacts, mu_eff, &load, &mut self.certificates[i]);
+            self.grasp_solver_failures += u64::from(e.solver_failed);
+            self.grasp_solves += u64::from(e.solves);
             if e.pressed {
                 best = Some((h, e));
                 break;
             }
         }
-        // In-hand rotation of a pinch about its grasp axis (see grasp::rotation_slip).
-        let rotation = match (self.objects[i].motion, best) {
-            (ObjectMotion::Held { hand }, Some((h, _))) if h == hand => {
-                self.rotation_slip(i, h, agent_force)
-            }
-            _ => None,
-        };
         let o = &mut self.objects[i];
         let f = &mut self.flags[i];
         f.slipping = false;
-        match (rotation, o.motion) {
-            (Some(rot), ObjectMotion::Held { hand }) => {
-                o.in_hand_spin += rot.net_torque / rot.inertia.max(1e-9) * dt;
-                let turn = UnitQuaternion::from_axis_angle(
-                    &nalgebra::Unit::new_normalize(rot.axis),
-                    o.in_hand_spin * dt,
-                );
-                let about = rot.axis_point.coords;
-                o.pose = Translation3::from(about) * turn * Translation3::from(-about) * o.pose;
-                o.in_hand = Some(self.robots[hand].palm_pose().inverse() * o.pose);
-                f.slipping = true;
-            }
-            _ => o.in_hand_spin = 0.0,
-        }
         f.hand_force = Vector3::zeros();
         match (o.motion, best) {
             (ObjectMotion::Held { hand }, Some((h, e))) if h == hand => {
                 f.hand_force = e.applied;
                 if e.holds {
                     f.slip_velocity = Vector3::zeros();
+                    o.in_hand_spin = Vector3::zeros();
                 } else {
                     f.slipping = true;
                     f.slip_velocity += e.slip_acceleration * dt;
+                    // Turn in the hand about the contacts' centroid.
+                    o.in_hand_spin += e.spin_acceleration * dt;
+                    let angle = o.in_hand_spin * dt;
+                    if angle.norm() > 0.0 {
+                        let turn = UnitQuaternion::from_scaled_axis(angle);
+                        let about = e.pivot.coords;
+                        o.pose =
+                            Translation3::from(about) * turn * Translation3::from(-about) * o.pose;
+                        o.in_hand = Some(self.robots[hand].palm_pose().inverse() * o.pose);
+                    }
                 }
                 o.velocity = self.robots[hand].palm_velocity + f.slip_velocity;
             }
             (ObjectMotion::Held { hand }, _) => {
                 // The hand no longer presses on it: released (or pulled out).
                 o.in_hand = None;
+                o.in_hand_spin = Vector3::zeros();
                 f.slip_velocity = Vector3::zeros();
                 if receiver_holds {
                     o.motion = ObjectMotion::WithReceiver;
@@ -791,7 +815,7 @@ impl World {
                     }
                 }
             }
-            (ObjectMotion::Resting | ObjectMotion::Falling, Some((h, e))) if e.holds => {
+            (ObjectMotion::Resting | ObjectMotion::Falling, Some((h, e))) if e.carries => {
                 let palm = self.robots[h].palm_pose();
                 o.in_hand = Some(palm.inverse() * o.pose);
                 o.motion = ObjectMotion::Held { hand: h };
@@ -831,40 +855,6 @@ impl World {
             o.velocity = v_now;
         }
         o.acceleration = (v_now - v_before) / dt;
-    }
-
-    fn rotation_slip(
-        &self,
-        i: usize,
-        h: usize,
-        agent_force: Vector3<f64>,
-    ) -> Option<grasp::RotationSlip> {
-        let o = &self.objects[i];
-        let r = &self.robots[h];
-        let (_, hand) = r.hand.as_ref()?;
-        let k = o.spec.stiffness;
-        let contacts: Vec<grasp::PatchContact> = hand
-            .contacts
-            .iter()
-            .filter(|c| c.obstacle == ObstacleId::Object(i))
-            .map(|c| grasp::PatchContact {
-                point: c.point,
-                normal: c.normal,
-                force: c.force,
-                patch_radius: crate::sensors::tactile::patch_radius(c.force, k),
-            })
-            .collect();
-        let mass = o.spec.mass;
-        let load = self.gravity * mass + agent_force - r.palm_acceleration * mass;
-        let mu = (o.spec.friction * hand.model.pad_friction).sqrt();
-        grasp::rotation_slip(
-            &contacts,
-            mu,
-            &o.com_world(),
-            &load,
-            mass,
-            o.bounding_radius / 2.0,
-        )
     }
 
     fn update_wrist_sensors(&mut self, dt: f64) {

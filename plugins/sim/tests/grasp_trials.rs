@@ -41,10 +41,8 @@ fn pinch_bar_turn(offset: f64) -> f64 {
         ..Default::default()
     };
     let out = grasp_trial(&mut w, "arm", "hand", "bar", &plan).unwrap();
-    assert!(
-        out.height > 0.05,
-        "bar not lifted at offset {offset}: {out:?}"
-    );
+    // Lifted, though an off-centre bar may hang below the pinch once it has turned.
+    assert!(out.lifted, "bar not lifted at offset {offset}: {out:?}");
     let end = w.truth().object("bar").unwrap().pose;
     start.rotation.angle_to(&end.rotation)
 }

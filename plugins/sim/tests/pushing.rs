@@ -312,8 +312,12 @@ fn a_box_released_tipped_falls_flat_and_the_fingers_that_held_it_close_on() {
     run_for(&mut w, 0.002, 0.5).unwrap();
     let after = w.hand("hand").unwrap().fingers[0].actuator;
     assert!(after > before + 0.01, "F1 stuck at {before} (now {after})");
+    assert!(!o.knocked_over, "standing when released: {o:?}");
+    // It reaches the box: it touches it, or (unopposed now, on a 100 g box 20 cm tall) has
+    // pushed it over.
+    let t = w.truth();
     assert!(
-        w.truth().contacts.iter().any(|c| c.finger == "F1"),
+        t.contacts.iter().any(|c| c.finger == "F1") || t.object("tall").unwrap().knocked_over,
         "F1 closed on to the box"
     );
 }
