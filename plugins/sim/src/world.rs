@@ -748,7 +748,7 @@ impl World {
                     let max = if c.finger == PALM {
                         0.0
                     } else {
-                        hand.model.fingers[c.finger].actuator.max_force
+                        hand.fingers[c.finger].force_limit
                     };
                     let patch = crate::sensors::tactile::patch_radius(c.force, stiffness);
                     GraspContact::from_link(c, max, patch)

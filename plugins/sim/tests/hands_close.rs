@@ -380,3 +380,52 @@ fn reflex_preshape_turns_fingers_one_and_two_to_face_each_other() {
     );
     assert!(a.x.abs() < 0.1, "perpendicular to finger 3");
 }
+
+#[test]
+fn each_finger_presses_with_its_commanded_effort_and_moves_at_its_own_speed() {
+    let cylinder = Geometry::single(Primitive::Cylinder {
+        radius: 0.03,
+        half_height: 0.08,
+    });
+    let pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, 0.07),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let obstacles = [Obstacle {
+        id: ObstacleId::Object(0),
+        geometry: &cylinder,
+        pose,
+        stiffness: 20_000.0,
+        reflectivity: 0.5,
+    }];
+    let palm = Isometry3::identity();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut hand = Hand::new(hands::bh8::model());
+    hand.command_spread(0.0);
+    let limit = hand.model.fingers[0].actuator.max_force;
+    // Finger 1 at a quarter of its speed; finger 3 may press only 4 N.
+    hand.set_finger_speed_scales(&[0.25, 1.0, 1.0]);
+    hand.set_force_limits(&[f64::INFINITY, f64::INFINITY, 4.0]);
+    hand.command_closure(1.0);
+    hand.step(0.1, &palm, &obstacles, &mut rng);
+    let travelled: Vec<f64> = hand.fingers.iter().map(|f| f.actuator).collect();
+    assert!(
+        (travelled[0] - 0.25 * travelled[1]).abs() < 1e-9,
+        "finger 1 at a quarter speed: {travelled:?}"
+    );
+    for _ in 0..3000 {
+        hand.step(0.002, &palm, &obstacles, &mut rng);
+    }
+    let forces: Vec<f64> = hand.fingers.iter().map(|f| f.drive_force).collect();
+    assert!(
+        (forces[2] - 4.0).abs() < 0.5 && forces[2] <= 4.0 + 1e-9,
+        "finger 3 held to 4 N: {forces:?}"
+    );
+    assert!(
+        forces[0] > 4.0 + 0.5 && forces[0] <= limit + 1e-9,
+        "finger 1 presses beyond finger 3's limit, within its drive's: {forces:?}"
+    );
+    // A new limit above the drive's is held to the drive's.
+    hand.set_force_limits(&[100.0]);
+    assert_eq!(hand.fingers[0].force_limit, limit);
+}

@@ -56,16 +56,33 @@ impl Driver for SimHand {
                         "{name} needs {n} finite actuator targets"
                     )));
                 }
-                let scale = t
-                    .velocities
+                // Each finger (and the spread) at its own commanded speed; 0 or left out is
+                // the drive's full speed. Each finger presses with at most its commanded
+                // effort; left out, its drive's limit.
+                let speeds = hand
+                    .model
+                    .fingers
                     .iter()
-                    .zip(&hand.model.fingers)
-                    .map(|(v, f)| v.abs() / f.actuator.speed)
-                    .fold(0.0, f64::max);
+                    .map(|f| f.actuator.speed)
+                    .chain(std::iter::once(hand.model.spread_speed));
+                let speed_scales = speeds
+                    .enumerate()
+                    .map(|(j, top)| match t.velocities.get(j) {
+                        Some(v) if v.is_finite() && *v > 0.0 => (v / top).clamp(1e-3, 1.0),
+                        _ => 1.0,
+                    })
+                    .collect();
+                let force_limits = (0..n)
+                    .map(|j| match t.efforts.get(j) {
+                        Some(e) if e.is_finite() => e.max(0.0),
+                        _ => f64::INFINITY,
+                    })
+                    .collect();
                 Pending::HandMove {
                     actuators: t.positions[..n].to_vec(),
                     spread: t.positions.get(n).copied(),
-                    speed_scale: if scale > 0.0 { scale } else { 1.0 },
+                    speed_scales,
+                    force_limits,
                 }
             }
             DeviceCommand::Hand(HandCommand::Stop) => Pending::HandStop,

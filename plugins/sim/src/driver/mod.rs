@@ -105,7 +105,10 @@ pub(crate) enum Pending {
     HandMove {
         actuators: Vec<f64>,
         spread: Option<f64>,
-        speed_scale: f64,
+        /// Per finger, then the spread: fraction of the drive's speed.
+        speed_scales: Vec<f64>,
+        /// Per finger: the grip force it may exert [N].
+        force_limits: Vec<f64>,
     },
     HandStop,
 }
@@ -211,14 +214,20 @@ fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldErr
         Pending::HandMove {
             actuators,
             spread,
-            speed_scale,
+            speed_scales,
+            force_limits,
         } => {
             let hand = world.hand_mut(name)?;
             hand.command_actuators(&actuators);
             if let Some(spread) = spread {
                 hand.command_spread(spread);
             }
-            hand.set_speed_scale(speed_scale);
+            let n = hand.fingers.len();
+            if let Some(&s) = speed_scales.get(n) {
+                hand.speed_scale = s;
+            }
+            hand.set_finger_speed_scales(&speed_scales[..n.min(speed_scales.len())]);
+            hand.set_force_limits(&force_limits);
             Ok(())
         }
         Pending::HandStop => {

@@ -257,6 +257,10 @@ pub struct FingerState {
     pub drive_force: f64,
     /// Whether the actuator is stalled at its force limit.
     pub force_limited: bool,
+    /// The grip force this finger may exert, as commanded (≤ the drive's limit) [N].
+    pub force_limit: f64,
+    /// The finger's own speed as a fraction of its actuator's (0, 1].
+    pub speed_scale: f64,
 }
 
 /// Readings a hand's own sensors produce each step.
@@ -345,6 +349,8 @@ impl Hand {
                 excess: 0.0,
                 drive_force: 0.0,
                 force_limited: false,
+                force_limit: f.actuator.max_force,
+                speed_scale: 1.0,
             })
             .collect();
         let link_geoms: Vec<Vec<Geometry>> = model
@@ -419,10 +425,34 @@ impl Hand {
         }
     }
 
-    /// Actuator speed scale (0, 1].
+    /// Speed scale (0, 1] of every actuator and the spread.
     pub fn set_speed_scale(&mut self, scale: f64) {
         if scale.is_finite() {
             self.speed_scale = scale.clamp(1e-3, 1.0);
+            for f in &mut self.fingers {
+                f.speed_scale = self.speed_scale;
+            }
+        }
+    }
+
+    /// Each finger's own speed scale (0, 1], one per finger (missing or non-finite values
+    /// leave a finger unchanged).
+    pub fn set_finger_speed_scales(&mut self, scales: &[f64]) {
+        for (f, s) in self.fingers.iter_mut().zip(scales) {
+            if s.is_finite() {
+                f.speed_scale = s.clamp(1e-3, 1.0);
+            }
+        }
+    }
+
+    /// The grip force each finger may exert [N], one per finger, held to its drive's limit
+    /// (+∞ is the limit itself; missing or NaN values leave a finger unchanged; negative
+    /// ones are 0).
+    pub fn set_force_limits(&mut self, limits: &[f64]) {
+        for ((f, m), l) in self.fingers.iter_mut().zip(&self.model.fingers).zip(limits) {
+            if !l.is_nan() {
+                f.force_limit = l.clamp(0.0, m.actuator.max_force);
+            }
         }
     }
 
@@ -531,8 +561,8 @@ impl Hand {
         mut push: Option<&mut PushCtx<'_, '_>>,
     ) {
         let m = &self.model.fingers[i];
-        let max_move = m.actuator.speed * self.speed_scale * dt;
         let st = &self.fingers[i];
+        let max_move = m.actuator.speed * st.speed_scale * dt;
         let delta = (st.target - st.actuator).clamp(-max_move, max_move);
         if delta < 0.0 {
             // Opening: first the elastic stretch unloads, then the springs open the joints.
@@ -587,7 +617,7 @@ impl Hand {
                 let m = &self.model.fingers[i];
                 let st = &mut self.fingers[i];
                 let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
-                if force >= m.actuator.max_force {
+                if force >= st.force_limit {
                     st.force_limited = true;
                     break;
                 }
@@ -666,7 +696,7 @@ impl Hand {
             };
             let pusher = Pusher {
                 finger: i,
-                force_limit: m.actuator.max_force,
+                force_limit: self.fingers[i].force_limit,
                 point: c.point2,
                 normal: c.normal1,
                 distance: c.distance,
@@ -831,7 +861,7 @@ impl Hand {
                 m.actuator.stiffness
             };
             let drive = if stalled {
-                (m.actuator.preload + k * m.actuator.lever * st.excess).min(m.actuator.max_force)
+                (m.actuator.preload + k * m.actuator.lever * st.excess).min(st.force_limit)
             } else if st.stopped_upto.is_some() {
                 m.actuator.preload
             } else {
