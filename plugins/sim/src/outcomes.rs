@@ -12,16 +12,24 @@ use crate::trial::run_until_still;
 use crate::truth::{ObjectOutcome, Outcomes, Truth};
 use crate::world::{World, WorldError};
 
-/// Parameters of the lift-and-shake stability test (004 labels a grasp stable if the object
-/// stays in the hand when lifted and shaken; 003 moves the arm fast and turns the wrist).
+/// Parameters of the lift-and-shake stability test, taken from the papers' test motions.
+/// 004 labels a grasp stable if the object stays in the hand when lifted and "slightly
+/// pushed by hand"; 003 drives the arm by hand "to obtain a fast motion and stress the grasp
+/// with relatively high inertial forces". The default is such a motion: strokes of 5 cm
+/// along x, y and z in turn (there and back), each a trapezoid at 0.5 m/s, ramping at
+/// 12 m/s² (1.2 g) — the palm's peak acceleration, at least 1 g, reported in
+/// [`ShakeResult::peak_acceleration`]. A stroke up loads the grasp with 2.2 g, one down
+/// with 0.2 g, sideways with 1.6 g at 45° off gravity.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShakeTest {
-    /// Shake amplitude along each horizontal axis [m].
+    /// Stroke length along each axis [m].
     pub amplitude: f64,
-    /// Number of back-and-forth strokes.
+    /// Number of strokes (x out, x back, y out, y back, z up, z down, then again).
     pub strokes: usize,
     /// Stroke speed [m/s].
     pub speed: f64,
+    /// Stroke acceleration and deceleration [m/s²].
+    pub acceleration: f64,
     /// Step size [s].
     pub dt: f64,
 }
@@ -30,8 +38,9 @@ impl Default for ShakeTest {
     fn default() -> Self {
         Self {
             amplitude: 0.05,
-            strokes: 4,
+            strokes: 6,
             speed: 0.5,
+            acceleration: 12.0,
             dt: 0.002,
         }
     }
@@ -46,6 +55,8 @@ pub struct ShakeResult {
     pub held_after: bool,
     /// Largest slip seen during the test: the object moved in the hand.
     pub slipped: bool,
+    /// Largest acceleration of the palm during the strokes [m/s²].
+    pub peak_acceleration: f64,
 }
 
 impl ShakeResult {
@@ -55,7 +66,7 @@ impl ShakeResult {
     }
 }
 
-/// Shake the lifted object with `arm` along x and y and report whether it stayed. Steps
+/// Shake the lifted object with `arm` along x, y and z and report whether it stayed. Steps
 /// `world` (use a clone to judge a grasp without disturbing a run); reads only
 /// [`World::state_truth`].
 pub fn lift_and_shake(
@@ -68,18 +79,22 @@ pub fn lift_and_shake(
     let lifted_before = world.state_truth().object(object).is_some_and(|o| o.lifted);
     let start = world.palm_pose(hand)?;
     let mut slipped = false;
+    let mut peak: f64 = 0.0;
     for k in 0..test.strokes {
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        let d = if k % 4 < 2 {
-            Vector3::new(sign, 0.0, 0.0)
+        let out = k % 2 == 0;
+        let axis = [Vector3::x(), Vector3::y(), Vector3::z()][(k / 2) % 3];
+        let goal = if out {
+            Translation3::from(axis * test.amplitude) * start
         } else {
-            Vector3::new(0.0, sign, 0.0)
+            start
         };
-        let goal = Translation3::from(d * test.amplitude) * start;
-        world.command_palm_pose(arm, goal, test.speed)?;
+        world.command_palm_pose_paced(arm, goal, test.speed, test.acceleration)?;
         let end = world.time() + 5.0;
         while world.time() < end {
             world.step(test.dt)?;
+            if let Some(r) = world.robots().iter().find(|r| r.name == arm) {
+                peak = peak.max(r.palm_acceleration().norm());
+            }
             slipped |= world
                 .state_truth()
                 .object(object)
@@ -96,6 +111,7 @@ pub fn lift_and_shake(
         lifted_before,
         held_after,
         slipped,
+        peak_acceleration: peak,
     })
 }
 

@@ -11,7 +11,7 @@
 //!
 //! ```json
 //! "outcomes": {
-//!   "shake_test": {"amplitude": 0.05, "strokes": 4, "speed": 0.5, "dt": 0.002},
+//!   "shake_test": {"amplitude": 0.05, "strokes": 6, "speed": 0.5, "acceleration": 12.0, "dt": 0.002},
 //!   "objects": [
 //!     {"name": "tomato_soup_can", "handed_over": false, "fall_caught": false,
 //!      "shake_stable": true, "shake_slipped": false, "shake_error": null}

@@ -379,6 +379,22 @@ impl World {
         Ok(self.robots[i].arm.command_pose(flange_goal, speed)?)
     }
 
+    /// A straight-line move of the palm of `arm`'s hand to `palm_goal` at `speed` [m/s],
+    /// ramping at `accel` [m/s²].
+    pub fn command_palm_pose_paced(
+        &mut self,
+        arm: &str,
+        palm_goal: Isometry3<f64>,
+        speed: f64,
+        accel: f64,
+    ) -> Result<(), WorldError> {
+        let i = self.robot_index(arm)?;
+        let flange_goal = palm_goal * self.robots[i].mount.inverse();
+        Ok(self.robots[i]
+            .arm
+            .command_pose_paced(flange_goal, speed, accel)?)
+    }
+
     /// Bring the palm of `arm`'s hand to `palm_goal` by a joint-space move.
     pub fn command_palm_pose_via_joints(
         &mut self,

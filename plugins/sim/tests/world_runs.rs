@@ -183,6 +183,10 @@ fn lift_and_shake_keeps_a_firm_grasp() {
     };
     let firm = run(1.0);
     assert!(firm.stable(), "{firm:?}");
+    assert!(
+        firm.peak_acceleration >= 9.81,
+        "the shake reaches 1 g at the palm: {firm:?}"
+    );
 }
 
 #[test]
@@ -494,7 +498,8 @@ fn truth_outcomes_judge_a_firm_grasp_shake_stable() {
     for key in ["handed_over", "fall_caught", "shake_slipped", "shake_error"] {
         assert!(o.get(key).is_some(), "{key} missing: {o}");
     }
-    assert_eq!(json["outcomes"]["shake_test"]["strokes"], 4);
+    assert_eq!(json["outcomes"]["shake_test"]["strokes"], 6);
+    assert_eq!(json["outcomes"]["shake_test"]["acceleration"], 12.0);
 }
 
 #[test]
