@@ -401,3 +401,30 @@ fn a_close_on_nothing_fails_the_task_with_the_reason_instead_of_succeeding() {
     let reason = r["failures"][0]["reason"].as_str().unwrap();
     assert!(reason.contains("holds nothing"), "{reason}");
 }
+
+#[test]
+fn the_grasping_experiment_spread_over_processes_gives_the_trials_of_one_process() {
+    // Two objects, one seed: in two child processes, then all in this one.
+    let run = |workers: &str, name: &str| {
+        let out_json = temp(&format!("{name}.json"));
+        succeed(
+            tendon()
+                .args(["experiment", "pretouch-grasping"])
+                .args(["--object", "yellow_box", "--object", "blue_plastic_box"])
+                .args(["--first-seed", "1001", "--seeds", "1", "--workers", workers])
+                .arg("--work-dir")
+                .arg(temp(&format!("{name}-work")))
+                .arg("--json")
+                .arg(&out_json),
+        );
+        json(&out_json)
+    };
+    let split = run("2", "split");
+    let single = run("1", "single");
+    let trials = split["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 6, "two objects × three controllers: {split}");
+    assert_eq!(trials[0]["object"], "yellow_box", "in the order asked for");
+    assert_eq!(split["trials"], single["trials"]);
+    assert_eq!(split["totals"], single["totals"]);
+    assert_eq!(split["reflectivity"], single["reflectivity"]);
+}

@@ -390,6 +390,12 @@ impl Session {
         })
     }
 
+    /// Replaces the `key = literal` overrides (`--set`) the next runs apply: a harness that
+    /// gives each trial its own target sets them between runs.
+    pub fn set_overrides(&mut self, sets: Vec<(String, String)>) {
+        self.options.sets = sets;
+    }
+
     /// Stops the rig's devices and closes the transport.
     pub fn close(mut self) {
         self.world_link = None;

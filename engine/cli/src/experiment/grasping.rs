@@ -5,14 +5,19 @@
 //! placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
 //!
 //! Each trial is a run of the tree through a [`Session`] (what `tendon run` does), on a world
-//! of the robot and that object, aimed at the object's nominal pose (`target`, set as
-//! `--set` would): the grasp pose is the
-//! palm facing down over the nominal centre, high enough for the fingers' inner links to
-//! clear the object's top ([`super::table1::palm_height`]). The object's reflectivity is measured once per object
-//! as in Table I (the peak reading of a slow close, [`super::table1::measure_reflectivity`])
-//! and given to the tree (`reflectivity`). The trials run in-process, one session per
-//! (object, controller), with a progress bar on a terminal; each trial's report is written
-//! to the work directory. A trial succeeds when the tree succeeds,
+//! of the robot and that object, aimed at what a user would pass for the object's pose
+//! (`target`, set as `--set` would): the palm facing down over the object's nominal centre
+//! (the world draws the true one with the placement noise), high enough for the fingers'
+//! inner links to clear the object's top as the user estimates it — its height plus a
+//! Gaussian error of [`HEIGHT_NOISE`], drawn per trial from the seed, the same for every
+//! controller ([`super::table1::palm_height`]). The object's reflectivity is measured once
+//! per object as in Table I (the peak reading of a slow close,
+//! [`super::table1::measure_reflectivity`]) and given to the reactive trees
+//! (`reflectivity`). Every tree has the same budget: two attempts. With `--workers N` (default
+//! 2, one per core) the objects are spread over N child `tendon` processes, each running its
+//! objects' trials in-process, one session per (object, controller); `--workers 1` runs them
+//! all in this process. A progress bar shows on a terminal; each trial's report is written to
+//! the work directory. A trial succeeds when the tree succeeds,
 //! the ground truth shows the object lifted in the hand at the end, and the grasp holds it
 //! through the sim's shake test — 000 "picks up the object and moves it to verify that the
 //! grasp is stable" (the report's `outcomes.shake_stable`, run on a copy of the world). The
@@ -24,7 +29,7 @@ use std::path::{Path, PathBuf};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tendon::session::{Options as RunOptions, Session};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tendon_sim::objects::{ObjectSpec, PlacementNoise};
 use tendon_sim::world_file::{WorldSpec, load_world};
 
@@ -49,7 +54,7 @@ pub const FALLBACK: &str = "reactive+fallback";
 pub const OPEN_LOOP: &str = "open-loop";
 
 /// One trial.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Trial {
     pub object: String,
     pub seed: u64,
@@ -69,8 +74,12 @@ pub struct Trial {
     pub sim_time_s: f64,
 }
 
+/// How far off a user's estimate of an object's height is (σ, m): a depth camera's at a
+/// metre, as 000's set-up would have measured it.
+pub const HEIGHT_NOISE: f64 = 0.01;
+
 /// Totals per controller.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Totals {
     pub controller: String,
     pub trials: usize,
@@ -78,17 +87,25 @@ pub struct Totals {
     pub lifted: usize,
     pub successes: usize,
     pub success_rate: f64,
+    /// The success rate's 95% Wilson interval.
+    pub success_interval: (f64, f64),
+    /// Successes and trials on Table I's six objects (those that return light and can be
+    /// lifted).
+    pub table1_successes: usize,
+    pub table1_trials: usize,
     pub knocked_over: usize,
     /// Mean displacement of the objects that were lifted (m).
     pub mean_displacement_m: f64,
 }
 
 /// The whole experiment.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Grasping {
     pub world: PathBuf,
     pub noise_xy_m: f64,
     pub noise_yaw_rad: f64,
+    /// σ of the error in the object heights the trees are given (m).
+    pub height_noise_m: f64,
     pub seeds: Vec<u64>,
     pub reflectivity: Vec<(String, f64)>,
     pub trials: Vec<Trial>,
@@ -111,6 +128,8 @@ pub struct Options<'a> {
     pub noise_yaw: f64,
     pub objects: Vec<String>,
     pub work_dir: &'a Path,
+    /// Processes to spread the objects over (1: all in this one).
+    pub workers: usize,
 }
 
 impl Options<'_> {
@@ -129,6 +148,9 @@ impl Options<'_> {
 /// Runs every object on every seed with both trees.
 pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, String> {
     let seeds = o.seed_range()?;
+    if o.workers > 1 && o.objects.len() > 1 {
+        return run_in_children(o, seeds);
+    }
     let spec = load_world(o.world).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
@@ -149,10 +171,6 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         let rel = if measured > 0.0 { measured } else { 1.0 };
         reflectivity.push((name.clone(), measured));
         let z = super::table1::palm_height(object, spec.table.height);
-        let (x, y) = PLACE;
-        let target = format!(
-            "Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))"
-        );
         for (controller, tree) in [
             (REACTIVE, o.reactive_tree),
             (FALLBACK, o.fallback_tree),
@@ -161,19 +179,31 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             let mut options = RunOptions::new(tree);
             options.world = Some(world_path.clone());
             options.time_limit_s = 120.0;
-            options.sets = vec![("target".into(), target.clone())];
+            let mut sets = Vec::new();
             if controller != OPEN_LOOP {
-                options.sets.push(("reflectivity".into(), rel.to_string()));
+                sets.push(("reflectivity".into(), rel.to_string()));
             }
             jobs.push(Job {
                 object: name.clone(),
                 controller,
                 options,
+                sets,
+                palm_height: z,
             });
         }
     }
-    let mut trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir)?;
-    // In the order the table prints: object, seed, controller.
+    let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir)?;
+    Ok(assemble(o, seeds, reflectivity, trials))
+}
+
+/// The experiment's result from its trials: ordered as the table prints them (object, seed,
+/// controller), with the totals.
+fn assemble(
+    o: &Options,
+    seeds: std::ops::Range<u64>,
+    reflectivity: Vec<(String, f64)>,
+    mut trials: Vec<Trial>,
+) -> Grasping {
     let order = |t: &Trial| {
         let c = [REACTIVE, FALLBACK, OPEN_LOOP]
             .iter()
@@ -186,10 +216,11 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         .iter()
         .map(|c| totals_of(&trials, c))
         .collect();
-    Ok(Grasping {
+    Grasping {
         world: o.world.to_path_buf(),
         noise_xy_m: o.noise_xy,
         noise_yaw_rad: o.noise_yaw,
+        height_noise_m: HEIGHT_NOISE,
         seeds: seeds.collect(),
         reflectivity,
         trials,
@@ -197,7 +228,91 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         paper: "000 §V-C: 26 grasps of 21 objects, 23 succeeded (failures: a shiny can and a \
                 transparent cup with no optical return, a ski boot too heavy to lift)"
             .into(),
-    })
+    }
+}
+
+/// Runs each object's trials in a child `tendon experiment pretouch-grasping --workers 1
+/// --object O` process, `o.workers` at a time, and merges what they write: one process per
+/// object because a plugin's simulated world is one per process.
+fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping, String> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find tendon itself: {e}"))?;
+    let bar = progress_bar(o.objects.len() as u64);
+    bar.set_message("objects");
+    let next = AtomicUsize::new(0);
+    let child = |name: &str| -> Result<Grasping, String> {
+        let json = o.work_dir.join(format!("{name}.json"));
+        let out = std::process::Command::new(&exe)
+            .args([
+                "experiment",
+                "pretouch-grasping",
+                "--workers",
+                "1",
+                "--object",
+                name,
+            ])
+            .arg("--world")
+            .arg(o.world)
+            .arg("--calibration")
+            .arg(o.calibration)
+            .arg("--reactive")
+            .arg(o.reactive_tree)
+            .arg("--fallback")
+            .arg(o.fallback_tree)
+            .arg("--open-loop")
+            .arg(o.open_loop_tree)
+            .args(["--first-seed", &seeds.start.to_string()])
+            .args(["--seeds", &(seeds.end - seeds.start).to_string()])
+            .args(["--noise-xy", &o.noise_xy.to_string()])
+            .args(["--noise-yaw", &o.noise_yaw.to_string()])
+            .arg("--work-dir")
+            .arg(o.work_dir)
+            .arg("--json")
+            .arg(&json)
+            .env("CI", "1")
+            .stdout(std::process::Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot start the trials on {name}: {e}"))?;
+        if !out.status.success() {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            return Err(stderr.trim().trim_start_matches("error: ").to_string());
+        }
+        let text =
+            std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", json.display()))
+    };
+    let results: Vec<Result<Vec<Grasping>, String>> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..o.workers.min(o.objects.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    while let Some(name) = o.objects.get(next.fetch_add(1, Ordering::Relaxed)) {
+                        done.push(child(name)?);
+                        bar.inc(1);
+                    }
+                    Ok(done)
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .map(|w| {
+                w.join()
+                    .unwrap_or_else(|_| Err("a trial worker panicked".into()))
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let (mut reflectivity, mut trials) = (Vec::new(), Vec::new());
+    for r in results {
+        for g in r? {
+            reflectivity.extend(g.reflectivity);
+            trials.extend(g.trials);
+        }
+    }
+    reflectivity.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
+    Ok(assemble(o, seeds, reflectivity, trials))
 }
 
 /// One tree on one object's world, run on every seed in one session.
@@ -205,54 +320,92 @@ struct Job {
     object: String,
     controller: &'static str,
     options: RunOptions,
+    /// `--set`s of every trial but the target.
+    sets: Vec<(String, String)>,
+    /// The palm height over the object's true top [m]; each trial's target misses it by the
+    /// user's height error.
+    palm_height: f64,
 }
 
-/// Runs the jobs one after another, each trial's report written to `work_dir`, with a
-/// progress bar on a terminal (quiet in CI and pipes). Not on several cores yet: the sim
-/// plugin shares one world between every session of a rig in a process (it keys worlds by
-/// the rig's world file and seed), so two sessions of one rig at once would share it; a
-/// world per session needs the device model's shared connections (issue 16).
+impl Job {
+    /// The target a user would pass on `seed`: the palm over the nominal centre, at the
+    /// height of the object's top as estimated with [`HEIGHT_NOISE`] (the same draw for every
+    /// controller of an object and seed).
+    fn target(&self, seed: u64) -> String {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let z = self.palm_height + tendon_sim::sensors::noise::gaussian(&mut rng, HEIGHT_NOISE);
+        let (x, y) = PLACE;
+        format!("Pose(frame: \"world\", xyz: ({x}, {y}, {z}), rpy: (3.141592653589793, 0.0, 0.0))")
+    }
+}
+
+/// Runs the jobs one after another in this process, each trial's report written to
+/// `work_dir`, with a progress bar on a terminal (quiet in CI and pipes). (A plugin's state,
+/// the simulated world, is one per process, so one session at a time: [`run`] spreads
+/// objects over processes instead.)
 fn run_jobs(
     registry: &tendon::tree::Registry,
     jobs: &[Job],
     seeds: std::ops::Range<u64>,
     work_dir: &Path,
 ) -> Result<Vec<Trial>, String> {
-    let total = (jobs.len() * seeds.clone().count()) as u64;
+    let bar = progress_bar((jobs.len() * seeds.clone().count()) as u64);
+    let mut trials = Vec::new();
+    for job in jobs {
+        bar.set_message(format!("{} on {}", job.controller, job.object));
+        trials.extend(run_job(registry, job, seeds.clone(), work_dir, &bar)?);
+    }
+    bar.finish_and_clear();
+    Ok(trials)
+}
+
+/// A progress bar of `total` steps on a terminal; hidden in CI and pipes.
+fn progress_bar(total: u64) -> ProgressBar {
     let target = match std::io::stderr().is_terminal() && std::env::var_os("CI").is_none() {
         true => ProgressDrawTarget::stderr(),
         false => ProgressDrawTarget::hidden(),
     };
     let bar = ProgressBar::with_draw_target(Some(total), target);
     if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} trials, {elapsed} ({eta} left) {msg}")
+        ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} ({eta} left) {msg}")
     {
         bar.set_style(style);
     }
+    bar
+}
+
+/// One job's trials, one session for every seed.
+fn run_job(
+    registry: &tendon::tree::Registry,
+    job: &Job,
+    seeds: std::ops::Range<u64>,
+    work_dir: &Path,
+    bar: &ProgressBar,
+) -> Result<Vec<Trial>, String> {
+    let describe =
+        |e: &dyn std::fmt::Display| format!("{} trials on {}: {e}", job.controller, job.object);
+    let mut session =
+        Session::open(registry.clone(), job.options.clone()).map_err(|e| describe(&e))?;
     let mut trials = Vec::new();
-    for job in jobs {
-        let describe =
-            |e: &dyn std::fmt::Display| format!("{} trials on {}: {e}", job.controller, job.object);
-        bar.set_message(format!("{} on {}", job.controller, job.object));
-        let mut session =
-            Session::open(registry.clone(), job.options.clone()).map_err(|e| describe(&e))?;
-        for seed in seeds.clone() {
-            let trial = match session.run(seed, None) {
-                Ok(t) => t,
-                Err(e) => {
-                    session.close();
-                    return Err(describe(&e));
-                }
-            };
-            let report = work_dir.join(format!("{}-{seed}-{}.json", job.object, job.controller));
-            let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
-            std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
-            trials.push(trial_of(&trial, &job.object, seed, job.controller));
-            bar.inc(1);
-        }
-        session.close();
+    for seed in seeds {
+        let mut sets = job.sets.clone();
+        sets.push(("target".into(), job.target(seed)));
+        session.set_overrides(sets);
+        let trial = match session.run(seed, None) {
+            Ok(t) => t,
+            Err(e) => {
+                session.close();
+                return Err(describe(&e));
+            }
+        };
+        let report = work_dir.join(format!("{}-{seed}-{}.json", job.object, job.controller));
+        let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
+        std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
+        trials.push(trial_of(&trial, &job.object, seed, job.controller));
+        bar.inc(1);
     }
-    bar.finish_and_clear();
+    session.close();
     Ok(trials)
 }
 
@@ -330,6 +483,10 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         .filter(|t| t.controller == controller)
         .collect();
     let successes = mine.iter().filter(|t| t.success).count();
+    let table1: Vec<&&Trial> = mine
+        .iter()
+        .filter(|t| OBJECTS[..6].contains(&t.object.as_str()))
+        .collect();
     let lifted: Vec<f64> = mine
         .iter()
         .filter(|t| t.success)
@@ -341,6 +498,9 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         lifted: mine.iter().filter(|t| t.lifted).count(),
         successes,
         success_rate: successes as f64 / mine.len().max(1) as f64,
+        success_interval: super::wilson(successes, mine.len()),
+        table1_successes: table1.iter().filter(|t| t.success).count(),
+        table1_trials: table1.len(),
         knocked_over: mine.iter().filter(|t| t.knocked_over).count(),
         mean_displacement_m: lifted.iter().sum::<f64>() / lifted.len().max(1) as f64,
     }

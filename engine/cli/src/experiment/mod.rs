@@ -40,12 +40,13 @@ pub enum Experiment {
         fallback: PathBuf,
         #[arg(long, default_value = "trees/pretouch_open_loop.ron")]
         open_loop: PathBuf,
-        /// How many seeds per object and controller (1..=N, or from --first-seed).
-        #[arg(long, default_value_t = 3)]
+        /// How many seeds (placements) per object and controller, from --first-seed.
+        #[arg(long, default_value_t = 30)]
         seeds: u64,
-        /// Start the seeds here instead of at 1 (`--first-seed 8 --seeds 1 --object O` reruns one
-        /// object's trials on seed 8).
-        #[arg(long, default_value_t = 1)]
+        /// The first seed. The default runs held-out seeds (1000 up: no constant was tuned on
+        /// them; tuning uses 1–100). `--first-seed 8 --seeds 1 --object O` reruns one object's
+        /// trials on seed 8.
+        #[arg(long, default_value_t = 1000)]
         first_seed: u64,
         /// Standard deviation of each object's position on the table (m).
         #[arg(long, default_value_t = 0.02)]
@@ -59,9 +60,26 @@ pub enum Experiment {
         /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
+        /// Child processes to spread the objects over (one per core; 1 runs every trial in
+        /// this process).
+        #[arg(long, default_value_t = 2)]
+        workers: usize,
         #[arg(long)]
         json: Option<PathBuf>,
     },
+}
+
+/// The 95% Wilson score interval of `successes` out of `n` trials (0..1); (0, 1) for none.
+pub fn wilson(successes: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (k, n) = (successes as f64, n as f64);
+    let z: f64 = 1.959_963_984_540_054;
+    let p = k / n;
+    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z / (1.0 + z * z / n) * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
 fn write_json(path: &Option<PathBuf>, value: &impl serde::Serialize) -> Result<(), String> {
@@ -96,6 +114,7 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             noise_yaw,
             objects,
             work_dir,
+            workers,
             json,
         } => {
             let objects = if objects.is_empty() {
@@ -117,6 +136,7 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                     noise_yaw,
                     objects,
                     work_dir: &work_dir,
+                    workers: workers.max(1),
                 },
             )
             .and_then(|g| {
@@ -200,18 +220,60 @@ fn print_grasping(g: &grasping::Grasping) {
             t.failures.first().map(String::as_str).unwrap_or("")
         );
     }
+    let percent = |(lo, hi): (f64, f64)| format!("{:.0}–{:.0}%", 100.0 * lo, 100.0 * hi);
     for s in &g.totals {
         println!(
-            "{:<17} {}/{} held through the shake ({:.0}%), {} lifted, {} knocked over, \
-             mean push of held objects {:.1} cm",
+            "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}); on Table I's six objects \
+             {}/{} ({}); {} lifted, {} knocked over, mean push of held objects {:.1} cm",
             s.controller,
             s.successes,
             s.trials,
             100.0 * s.success_rate,
+            percent(s.success_interval),
+            s.table1_successes,
+            s.table1_trials,
+            percent(wilson(s.table1_successes, s.table1_trials)),
             s.lifted,
             s.knocked_over,
             100.0 * s.mean_displacement_m
         );
     }
-    println!("paper: {}", g.paper);
+    println!(
+        "paper: {} — 23/26 ({}); it reports no baseline",
+        g.paper,
+        percent(wilson(23, 26))
+    );
+    println!(
+        "where ours differ: the paper's 26 grasps were one placement each of 21 objects; ours \
+         are {} placements of each of {} simulated objects (σ {} m, {} rad, heights known to σ \
+         {} m), its sensors met real surfaces where ours meet the simulator's model, and a \
+         grasp here must also survive a 1.2 g shake",
+        g.seeds.len(),
+        g.reflectivity.len(),
+        g.noise_xy_m,
+        g.noise_yaw_rad,
+        g.height_noise_m
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wilson;
+
+    #[test]
+    fn wilson_intervals_match_the_published_values() {
+        // Wilson (1927) score intervals at 95%: 5/10 → 23.7–76.3%, 0/10 → 0–27.8%,
+        // 10/10 → 72.2–100%.
+        let close = |(lo, hi): (f64, f64), (a, b): (f64, f64)| {
+            (lo - a).abs() < 5e-4 && (hi - b).abs() < 5e-4
+        };
+        assert!(
+            close(wilson(5, 10), (0.2366, 0.7634)),
+            "{:?}",
+            wilson(5, 10)
+        );
+        assert!(close(wilson(0, 10), (0.0, 0.2775)), "{:?}", wilson(0, 10));
+        assert!(close(wilson(10, 10), (0.7225, 1.0)), "{:?}", wilson(10, 10));
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
 }
