@@ -1,7 +1,7 @@
 //! The leaves act on what the rig measures, never on the simulated world's ground truth: no
 //! source file of the behaviours names the simulation's truth, its controls or the raw zenoh
 //! session (through which `sim/truth` could be queried), and the crate does not depend on
-//! the simulator outside its tests.
+//! the simulator, nor enable the engine's `ground-truth` feature, outside its tests.
 
 use std::path::{Path, PathBuf};
 
@@ -71,6 +71,13 @@ fn the_behaviours_depend_on_the_simulator_only_in_their_tests() {
             assert_eq!(
                 section, "[dev-dependencies]",
                 "tendon-sim is a dependency of the behaviours in {section}"
+            );
+        }
+        // The engine's `ground-truth` feature makes the lock-step link (and its truth) public.
+        if line.contains("ground-truth") {
+            assert_eq!(
+                section, "[dev-dependencies]",
+                "the behaviours enable the engine's ground-truth feature in {section}"
             );
         }
     }

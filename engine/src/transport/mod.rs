@@ -23,4 +23,8 @@ pub use host_side::{BridgeError, BridgeOptions, HostBridge, SimControl, default_
 pub use keys::{RigKeys, Topic};
 pub use messages::describe;
 pub use session::{Mode, SessionError, SessionOptions};
-pub use tree_side::{SimLink, StatusPublisher, TreeOptions, TreeTransport, TreeTransportError};
+#[cfg(feature = "ground-truth")]
+pub use tree_side::SimLink;
+#[cfg(not(feature = "ground-truth"))]
+pub(crate) use tree_side::SimLink;
+pub use tree_side::{StatusPublisher, TreeOptions, TreeTransport, TreeTransportError};

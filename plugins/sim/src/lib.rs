@@ -52,8 +52,11 @@
 //! TorqueSwitch (000) share one rule: a link that touches stops itself and every joint
 //! proximal to it; distal joints continue at their wrap rates; when nothing can move, further
 //! actuator travel stretches the series spring of drive and object (`k_series = k_drive ·
-//! k_obj / (k_drive + k_obj)`) into grip force, up to the actuator's force limit, where the
+//! k_obj / (k_drive + k_obj)`) into grip force, up to the finger's force limit, where the
 //! actuator stalls (so soft objects let the actuator travel further — 002's stiffness cue).
+//! The force limit is the commanded effort of that finger (`JointTargets::efforts`), held to
+//! its drive's limit; each finger moves at its own commanded speed (`velocities`, 0 or left
+//! out: the drive's full speed), the spread at its own.
 //! Contact stops are found by bisecting the joint increment (≤ 0.1 mm overshoot). The drive
 //! force is shared among the touching links by fixed gains. *Simplifications:* no finger
 //! dynamics; a distal-only contact stops the whole finger; spread/pre-shape motion ignores

@@ -763,8 +763,10 @@ impl World {
                 .map(|c| {
                     let max = if c.finger == PALM {
                         0.0
-                    } else {
+                    } else if hand.model.fingers[c.finger].actuator.backdrivable {
                         hand.fingers[c.finger].force_limit
+                    } else {
+                        f64::INFINITY
                     };
                     let patch = crate::sensors::tactile::patch_radius(c.force, stiffness);
                     GraspContact::from_link(c, max, patch)

@@ -77,6 +77,8 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             stiffness: 5000.0,
             lever: 0.10,
             preload: 2.0,
+            // Worm drives: a load on a finger cannot turn it back.
+            backdrivable: false,
         },
         proximity: vec![
             mount(-0.006, 0.022, Vector3::x()),

@@ -86,6 +86,11 @@ pub struct ActuatorModel {
     pub lever: f64,
     /// Drive force while wrapping (springs of the free joints) [N].
     pub preload: f64,
+    /// Whether a load on the finger can drive the actuator back. A backdrivable finger
+    /// gives way once the load along its contact normal exceeds its force limit; one that is
+    /// not (the BH8's worm drives) holds its position against any load the grasp model puts
+    /// on it — which adds no friction: that still comes from the squeeze alone.
+    pub backdrivable: bool,
 }
 
 /// Spread / pre-shape: the finger base turns about the palm normal through `pivot`.

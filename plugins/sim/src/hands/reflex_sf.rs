@@ -51,6 +51,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             stiffness: 3000.0,
             lever: 0.03,
             preload: 1.0,
+            backdrivable: true,
         },
         proximity: Vec::new(),
         tactile: Vec::new(),

@@ -83,6 +83,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, pads: RobotiqPadsSpec) -> Fi
             stiffness: 8000.0,
             lever: 0.05,
             preload: 3.0,
+            backdrivable: true,
         },
         proximity: Vec::new(),
         tactile,

@@ -73,6 +73,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> F
             stiffness: 2000.0,
             lever: 0.03,
             preload: 0.8,
+            backdrivable: true,
         },
         proximity: Vec::new(),
         tactile: cells,
