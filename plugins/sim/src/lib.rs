@@ -37,7 +37,8 @@
 //! ## Physical model and its simplifications
 //!
 //! **Determinism.** `World::new(spec, seed)` seeds ChaCha8 streams (stream 0: placement
-//! noise, once; stream 1: sensor noise, drawn in a fixed order every step). No hash-map
+//! noise, once; stream 1: sensor noise, drawn in a fixed order every step; stream 2: the
+//! F/T's zero drift). No hash-map
 //! iteration, no wall clock, no threads: the same world, seed and command sequence give a
 //! bit-identical run (tested).
 //!

@@ -80,6 +80,8 @@ pub struct Robot {
     palm_velocity: Vector3<f64>,
     palm_acceleration: Vector3<f64>,
     push: Vector3<f64>,
+    /// The F/T's force zero, drifted so far [N] (sensor frame).
+    ft_drift: Vector3<f64>,
 }
 
 impl Robot {
@@ -144,6 +146,7 @@ pub struct World {
     robots: Vec<Robot>,
     receivers: Vec<(usize, ReceiverState)>,
     sensor_rng: ChaCha8Rng,
+    drift_rng: ChaCha8Rng,
 }
 
 impl World {
@@ -174,6 +177,10 @@ impl World {
         let mut place_rng = ChaCha8Rng::seed_from_u64(seed);
         let mut sensor_rng = ChaCha8Rng::seed_from_u64(seed);
         sensor_rng.set_stream(1);
+        // Drifts have a stream of their own, so that adding one leaves the noise draws of
+        // every other sensor as they were.
+        let mut drift_rng = ChaCha8Rng::seed_from_u64(seed);
+        drift_rng.set_stream(2);
         let (table_geom, table_pose) = spec.table.body();
         let mut objects = Vec::with_capacity(spec.objects.len());
         for o in &spec.objects {
@@ -238,6 +245,7 @@ impl World {
                     (m, s)
                 }),
                 palm_prev: None,
+                ft_drift: Vector3::zeros(),
                 palm_velocity: Vector3::zeros(),
                 palm_acceleration: Vector3::zeros(),
                 push: Vector3::zeros(),
@@ -284,6 +292,7 @@ impl World {
             robots,
             receivers,
             sensor_rng,
+            drift_rng,
         };
         // Initial sensing without motion, so readings exist before the first step.
         world.sense_hands(0.0);
@@ -904,7 +913,12 @@ impl World {
                     sensor_frame.translation,
                     palm.rotation,
                 ));
-                let bias = Vector3::new(spec.force_bias.0, spec.force_bias.1, spec.force_bias.2);
+                let drift = &mut self.robots[ri].ft_drift;
+                ft::drift_step(drift, spec.force_drift, dt, &mut self.drift_rng);
+                let (b, o) = (spec.force_bias, spec.thermal_offset);
+                let bias = Vector3::new(b.0, b.1, b.2)
+                    + ft::warm_up_offset(&Vector3::new(o.0, o.1, o.2), spec.warm_up_s, self.time)
+                    + *drift;
                 let w = ft::measure(
                     &truth,
                     &bias,

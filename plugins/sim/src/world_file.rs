@@ -150,6 +150,27 @@ pub struct FtSpec {
     /// Constant bias (fx, fy, fz) [N] that a leaf must tare away.
     #[serde(default)]
     pub force_bias: (f64, f64, f64),
+    /// Random-walk drift of the force zero, σ [N/√s] on each axis (strain-gauge creep); 0:
+    /// none, and no draws.
+    #[serde(default = "default_ft_drift")]
+    pub force_drift: f64,
+    /// Offset of the force zero (fx, fy, fz) [N] once the sensor has warmed up; it grows as
+    /// `1 − e^(−t / warm_up_s)` from the world's start (power-on).
+    #[serde(default = "default_ft_thermal_offset")]
+    pub thermal_offset: (f64, f64, f64),
+    /// Time constant of the warm-up [s].
+    #[serde(default = "default_ft_warm_up")]
+    pub warm_up_s: f64,
+}
+
+fn default_ft_drift() -> f64 {
+    crate::sensors::ft::DEFAULT_FORCE_DRIFT
+}
+fn default_ft_thermal_offset() -> (f64, f64, f64) {
+    crate::sensors::ft::DEFAULT_THERMAL_OFFSET
+}
+fn default_ft_warm_up() -> f64 {
+    crate::sensors::ft::DEFAULT_WARM_UP_S
 }
 
 fn default_ft_force_noise() -> f64 {
@@ -178,12 +199,15 @@ pub struct MouseSpec {
     pub position: (f64, f64),
     /// Count noise: standard deviation [counts] per 10 ms of tracking a moving surface (one
     /// 100 Hz read of 003), on each axis; drawn from the sensor-noise stream only while it
-    /// counts (see [`crate::sensors::mouse`]). Default 0: exact counts, and no draws, so
-    /// worlds that do not set it run bit-identical to before it existed.
-    #[serde(default)]
+    /// counts (see [`crate::sensors::mouse`]). Default
+    /// [`crate::sensors::mouse::DEFAULT_NOISE_COUNTS`]; 0: exact counts, and no draws.
+    #[serde(default = "default_mouse_noise")]
     pub noise_counts: f64,
 }
 
+fn default_mouse_noise() -> f64 {
+    crate::sensors::mouse::DEFAULT_NOISE_COUNTS
+}
 fn default_cpi() -> f64 {
     crate::sensors::mouse::ADNS2051_CPI
 }

@@ -31,6 +31,9 @@ pub const MIN_TEXTURE: f64 = 0.2;
 pub const DELTA_LIMIT: i32 = 127;
 /// Metres per inch.
 pub const METRES_PER_INCH: f64 = 0.0254;
+/// Default count noise: σ [counts] per [`NOISE_PERIOD`] of tracking [assumption: half a
+/// count per read — at 400 cpi, 32 µm — for a chip that correlates 15 frames per read].
+pub const DEFAULT_NOISE_COUNTS: f64 = 0.5;
 /// Tracking time over which the count noise has its configured σ [s] (one read at 003's
 /// 100 Hz).
 pub const NOISE_PERIOD: f64 = 0.01;
