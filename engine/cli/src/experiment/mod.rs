@@ -19,9 +19,13 @@ pub enum Experiment {
         /// Calibration set of the fingertip sensors.
         #[arg(long, default_value = "trees/calibration/sim_bh8_proximity.ron")]
         calibration: PathBuf,
-        /// Trials per object and orientation (seeds 1..=N).
-        #[arg(long, default_value_t = 3)]
+        /// Trials per object and orientation (one per seed, from --first-seed).
+        #[arg(long, default_value_t = 30)]
         seeds: u64,
+        /// The first seed. The default runs held-out seeds (1000 up: the filter was tuned on
+        /// 1–100).
+        #[arg(long, default_value_t = 1000)]
+        first_seed: u64,
         /// Write the results as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -97,11 +101,18 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             world,
             calibration,
             seeds,
+            first_seed,
             json,
-        } => table1::run(&world, &calibration, seeds.max(1)).and_then(|t| {
-            print_table1(&t);
-            write_json(&json, &t)
-        }),
+        } => first_seed
+            .checked_add(seeds.max(1))
+            .ok_or_else(|| {
+                format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
+            })
+            .and_then(|end| table1::run(&world, &calibration, first_seed..end))
+            .and_then(|t| {
+                print_table1(&t);
+                write_json(&json, &t)
+            }),
         Experiment::PretouchGrasping {
             world,
             calibration,
@@ -155,7 +166,10 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
 }
 
 fn print_table1(t: &table1::Table1) {
-    println!("000 Table I, simulated ({})", t.protocol);
+    println!(
+        "000 Table I, simulated ({}; seeds {:?})",
+        t.protocol, t.seeds
+    );
     println!(
         "{:<20} {:>5} {:>6}  {:>8} {:>8} {:>8}",
         "object", "deg", "refl", "|d| cm", "|x| deg", "|z| deg"
@@ -174,6 +188,14 @@ fn print_table1(t: &table1::Table1) {
     println!(
         "{:<33}  {:>8.2} {:>8.1} {:>8.1}",
         "mean |error|, tendon", t.mean_abs_error[0], t.mean_abs_error[1], t.mean_abs_error[2]
+    );
+    let [d, x, z] = t.mean_abs_error_interval;
+    println!(
+        "{:<33}  {:>8} {:>8} {:>8}",
+        "  its 95% interval",
+        format!("{:.2}–{:.2}", d.0, d.1),
+        format!("{:.1}–{:.1}", x.0, x.1),
+        format!("{:.1}–{:.1}", z.0, z.1)
     );
     println!(
         "{:<33}  {:>8.2} {:>8.1} {:>8.1}",

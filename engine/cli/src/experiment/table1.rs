@@ -80,17 +80,21 @@ pub struct Trial {
 #[derive(Debug, Clone, Serialize)]
 pub struct Table1 {
     pub trials: Vec<Trial>,
+    /// The seeds the trials ran (each object and orientation once per seed).
+    pub seeds: Vec<u64>,
     /// Mean |error| over all trials: d (cm), x_rot (°), z_rot (°).
     pub mean_abs_error: [f64; 3],
+    /// Its 95% interval (normal approximation: mean ± 1.96 s/√n).
+    pub mean_abs_error_interval: [(f64, f64); 3],
     pub paper_mean_abs_error: [f64; 3],
     pub protocol: String,
 }
 
-/// Runs the table: every object at every orientation, `seeds` times each.
+/// Runs the table: every object at every orientation, once on each of `seeds`.
 pub fn run(
     world_path: &std::path::Path,
     calibration: &std::path::Path,
-    seeds: u64,
+    seeds: std::ops::Range<u64>,
 ) -> Result<Table1, String> {
     let spec = load_world(world_path).map_err(|e| e.to_string())?;
     let model = ProximityModel::load(calibration)?;
@@ -102,7 +106,7 @@ pub fn run(
             .find(|o| o.name == name)
             .ok_or_else(|| format!("{} has no object `{name}`", world_path.display()))?
             .clone();
-        for seed in 1..=seeds {
+        for seed in seeds.clone() {
             let reflectivity = measure_reflectivity(&object, &model)?;
             for deg in ORIENTATIONS_DEG {
                 let r = close(&spec, &object, deg, seed, &model, reflectivity)?;
@@ -132,8 +136,20 @@ pub fn run(
     }
     let n = trials.len().max(1) as f64;
     let mean = |c: usize| trials.iter().map(|t| t.abs_error[c]).sum::<f64>() / n;
+    let interval = |c: usize| {
+        let m = mean(c);
+        let var = trials
+            .iter()
+            .map(|t| (t.abs_error[c] - m).powi(2))
+            .sum::<f64>()
+            / (n - 1.0).max(1.0);
+        let half = 1.96 * (var / n).sqrt();
+        ((m - half).max(0.0), m + half)
+    };
     Ok(Table1 {
+        seeds: seeds.collect(),
         mean_abs_error: [mean(0), mean(1), mean(2)],
+        mean_abs_error_interval: [interval(0), interval(1), interval(2)],
         paper_mean_abs_error: PAPER,
         protocol: format!(
             "household-000 objects, F3 of a still BH8 closing at {SLOW} of its speed, object \
