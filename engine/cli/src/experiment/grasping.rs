@@ -96,6 +96,8 @@ pub struct Totals {
     pub knocked_over: usize,
     /// Mean displacement of the objects that were lifted (m).
     pub mean_displacement_m: f64,
+    /// Its 95% interval (m).
+    pub mean_displacement_interval_m: (f64, f64),
 }
 
 /// The whole experiment.
@@ -487,11 +489,12 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         .iter()
         .filter(|t| OBJECTS[..6].contains(&t.object.as_str()))
         .collect();
-    let lifted: Vec<f64> = mine
+    let held: Vec<f64> = mine
         .iter()
         .filter(|t| t.success)
         .filter_map(|t| t.displacement_m)
         .collect();
+    let pushed = super::mean_interval(&held);
     Totals {
         controller: controller.to_string(),
         trials: mine.len(),
@@ -502,6 +505,7 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         table1_successes: table1.iter().filter(|t| t.success).count(),
         table1_trials: table1.len(),
         knocked_over: mine.iter().filter(|t| t.knocked_over).count(),
-        mean_displacement_m: lifted.iter().sum::<f64>() / lifted.len().max(1) as f64,
+        mean_displacement_m: pushed.0,
+        mean_displacement_interval_m: pushed.1,
     }
 }

@@ -86,6 +86,19 @@ pub fn wilson(successes: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// The mean of `values` and its 95% interval (normal approximation: mean ± 1.96 s/√n, held
+/// at 0 below: the values are magnitudes); (0, (0, 0)) for none.
+pub fn mean_interval(values: &[f64]) -> (f64, (f64, f64)) {
+    if values.is_empty() {
+        return (0.0, (0.0, 0.0));
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    let half = 1.96 * (var / n).sqrt();
+    (mean, ((mean - half).max(0.0), mean + half))
+}
+
 fn write_json(path: &Option<PathBuf>, value: &impl serde::Serialize) -> Result<(), String> {
     if let Some(p) = path {
         let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
@@ -246,7 +259,8 @@ fn print_grasping(g: &grasping::Grasping) {
     for s in &g.totals {
         println!(
             "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}); on Table I's six objects \
-             {}/{} ({}); {} lifted, {} knocked over, mean push of held objects {:.1} cm",
+             {}/{} ({}); {} lifted, {} knocked over, mean push of held objects {:.1} cm \
+             ({:.1}–{:.1})",
             s.controller,
             s.successes,
             s.trials,
@@ -257,7 +271,9 @@ fn print_grasping(g: &grasping::Grasping) {
             percent(wilson(s.table1_successes, s.table1_trials)),
             s.lifted,
             s.knocked_over,
-            100.0 * s.mean_displacement_m
+            100.0 * s.mean_displacement_m,
+            100.0 * s.mean_displacement_interval_m.0,
+            100.0 * s.mean_displacement_interval_m.1
         );
     }
     println!(

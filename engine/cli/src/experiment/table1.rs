@@ -134,22 +134,15 @@ pub fn run(
             }
         }
     }
-    let n = trials.len().max(1) as f64;
-    let mean = |c: usize| trials.iter().map(|t| t.abs_error[c]).sum::<f64>() / n;
-    let interval = |c: usize| {
-        let m = mean(c);
-        let var = trials
-            .iter()
-            .map(|t| (t.abs_error[c] - m).powi(2))
-            .sum::<f64>()
-            / (n - 1.0).max(1.0);
-        let half = 1.96 * (var / n).sqrt();
-        ((m - half).max(0.0), m + half)
+    let stats = |c: usize| {
+        let errors: Vec<f64> = trials.iter().map(|t| t.abs_error[c]).collect();
+        super::mean_interval(&errors)
     };
+    let (d, x, z) = (stats(0), stats(1), stats(2));
     Ok(Table1 {
         seeds: seeds.collect(),
-        mean_abs_error: [mean(0), mean(1), mean(2)],
-        mean_abs_error_interval: [interval(0), interval(1), interval(2)],
+        mean_abs_error: [d.0, x.0, z.0],
+        mean_abs_error_interval: [d.1, x.1, z.1],
         paper_mean_abs_error: PAPER,
         protocol: format!(
             "household-000 objects, F3 of a still BH8 closing at {SLOW} of its speed, object \
