@@ -12,6 +12,7 @@
 //! safety envelope) fails the leaf with the pose named: choose a reachable surface pose or a
 //! smaller grid.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
@@ -25,7 +26,7 @@ use tendon::tree::ports::{Input, Output};
 use tendon::tree::registry::BuildArgs;
 use tendon::tree::value::Pose;
 
-use super::device_moves::{TOOL_RAMP_S, halted, transport};
+use super::device_moves::{TOOL_RAMP_S, halted, ramp, transport};
 use super::pretouch::hand_view::HandView;
 use crate::hands::bh8::FINGERS;
 use crate::pretouch::SurfacePose;
@@ -70,12 +71,25 @@ fn settled(
 const PATIENCE: Duration = Duration::from_secs(10);
 /// How often a move is re-sent while the arm moves (the host's watchdog).
 const RESEND_EVERY: Duration = Duration::from_millis(100);
-/// Tool speed between calibration poses (m/s).
-const SPEED: f64 = 0.1;
 /// Time to reach it (s): twice the other tool moves' ramp, because these moves turn the
 /// fingertip by tens of degrees over a few centimetres, and the wrist's acceleration grows
 /// with that turn per metre.
 const RAMP_S: f64 = 2.0 * TOOL_RAMP_S;
+
+/// One move of the arm on the way to a grid pose.
+#[derive(Debug, Clone, PartialEq)]
+enum Leg {
+    /// Back to the joints the leaf started from, in joint space. A 7-joint arm reaching
+    /// thousands of tool poses in straight lines drifts in its redundant joint: each line's
+    /// inverse kinematics starts where the last one ended. Returning home at every row's
+    /// wrap starts each row from the same joints, so no row ends at a joint limit.
+    Home,
+    /// The palm to this pose (world), in a straight line.
+    Palm(Isometry3<f64>),
+}
+
+/// Joint speed of the return home (rad/s).
+const HOME_SPEED: f64 = 0.5;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -97,6 +111,8 @@ pub struct CollectCalibration {
     posture: f64,
     grid: PoseGrid,
     samples: u32,
+    /// Tool speed between poses (m/s).
+    speed: f64,
     file: PathBuf,
     description: String,
     surface: Input<Pose>,
@@ -109,9 +125,12 @@ pub struct CollectCalibration {
     sum: Readings,
     taken: u32,
     last_sequence: u64,
-    goal: Isometry3<f64>,
-    /// The grid pose's goal, while the arm goes to the square waypoint before it.
-    after_waypoint: Option<Isometry3<f64>>,
+    /// The move under way.
+    goal: Leg,
+    /// The moves still to make before the grid pose's goal is reached.
+    route: VecDeque<Leg>,
+    /// The arm's joints when the leaf started, which every row's wrap returns to.
+    home: Vec<f64>,
     /// The grid pose recorded last.
     last_pose: Option<SurfacePose>,
     /// When the hand's posture was last sent.
@@ -128,19 +147,30 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
         .ok_or_else(|| format!("`finger` must be 1, 2 or 3 (the BH8's F1–F3), not {finger}"))?;
     let d_max: f64 = a.literal("max_distance")?;
     let d_count: i64 = a.literal("distances")?;
-    let angle: f64 = a.literal("max_angle")?;
-    let a_count: i64 = a.literal("angles")?;
-    let count = |n: i64, what: &str| {
-        usize::try_from(n)
-            .ok()
-            .filter(|n| *n >= 2)
-            .ok_or_else(|| format!("`{what}` must be at least 2, not {n}"))
+    let distances = usize::try_from(d_count)
+        .ok()
+        .filter(|n| *n >= 2)
+        .ok_or_else(|| format!("`distances` must be at least 2, not {d_count}"))?;
+    let step: f64 = a.literal("angle_step")?;
+    let rotation = |port: &str| -> Result<Axis, String> {
+        let range: Arc<[f64]> = a.literal(port)?;
+        let &[lo, hi] = &*range else {
+            return Err(format!(
+                "`{port}` must be [least, largest] in degrees, not {range:?}"
+            ));
+        };
+        let steps = (hi - lo) / step;
+        if !(lo > -90.0 && hi < 90.0 && steps >= 1.0 && (steps - steps.round()).abs() < 1e-6) {
+            return Err(format!(
+                "`{port}` [{lo}, {hi}] must lie within (-90, 90) degrees and span a whole number of `angle_step`s ({step})"
+            ));
+        }
+        Axis::new(lo.to_radians(), hi.to_radians(), steps.round() as usize + 1)
     };
-    let rot = angle.to_radians();
     let grid = PoseGrid::new(
-        Axis::new(0.0, d_max, count(d_count, "distances")?)?,
-        Axis::new(-rot, rot, count(a_count, "angles")?)?,
-        Axis::new(-rot, rot, count(a_count, "angles")?)?,
+        Axis::new(0.0, d_max, distances)?,
+        rotation("x_rot")?,
+        rotation("z_rot")?,
     )?;
     let samples: i64 = a.literal("samples")?;
     let file: Arc<str> = a.literal("file")?;
@@ -153,6 +183,7 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
         posture: a.literal("posture")?,
         grid,
         samples: u32::try_from(samples.max(1)).unwrap_or(1),
+        speed: a.literal("speed")?,
         file: PathBuf::from(&*file),
         description: description.to_string(),
         surface: a.input("surface")?,
@@ -165,8 +196,9 @@ pub fn collect_calibration(a: BuildArgs) -> Result<CollectCalibration, String> {
         sum: [0.0; CONSTELLATION_SENSORS],
         taken: 0,
         last_sequence: 0,
-        goal: Isometry3::identity(),
-        after_waypoint: None,
+        goal: Leg::Palm(Isometry3::identity()),
+        route: VecDeque::new(),
+        home: Vec::new(),
         last_pose: None,
         hand_sent: Duration::ZERO,
     })
@@ -191,10 +223,11 @@ impl CollectCalibration {
         pad_pose_seeing(surface, s) * pad_in_palm.inverse()
     }
 
-    /// Whether the arm should reach grid pose `s` through the square pose at its distance: for
-    /// the first pose, and wherever a rotation jumps by more than one grid step (a row's
-    /// wrap). A straight line across such a jump can sweep the wrist past its range, and the
-    /// host's envelope refuses it; from the square pose each line is one tilt.
+    /// Whether the arm should reach grid pose `s` by way of its starting joints ([`Leg::Home`])
+    /// and the square pose at its distance: for the first pose, and wherever a rotation jumps
+    /// by more than one grid step (a row's wrap). A straight line across such a jump can sweep
+    /// the wrist past its range, and the host's envelope refuses it; from the square pose each
+    /// line is one tilt.
     fn needs_waypoint(&self, s: &SurfacePose) -> bool {
         let (x_jump, z_jump) = (1.5 * self.grid.x_rot.step(), 1.5 * self.grid.z_rot.step());
         self.last_pose.is_none_or(|last| {
@@ -203,7 +236,20 @@ impl CollectCalibration {
     }
 
     fn send_goal(&self) -> Result<CommandId, String> {
-        self.view.move_palm(&self.goal, SPEED, RAMP_S)
+        match &self.goal {
+            Leg::Palm(goal) => self.view.move_palm(goal, self.speed, RAMP_S),
+            Leg::Home => {
+                let n = self.home.len();
+                self.view
+                    .arm
+                    .move_joints(
+                        self.home.clone(),
+                        vec![HOME_SPEED; n],
+                        vec![ramp(HOME_SPEED, RAMP_S); n],
+                    )
+                    .map_err(|e| e.to_string())
+            }
+        }
     }
 }
 
@@ -212,6 +258,10 @@ impl StatefulAction for CollectCalibration {
         self.recorder = match CalibrationRecorder::new(self.description.clone(), self.grid) {
             Ok(r) => Some(r),
             Err(e) => return self.fail(&e.to_string()),
+        };
+        self.home = match self.view.arm.state() {
+            Ok(s) => s.value.joints.positions,
+            Err(e) => return self.fail(&format!("no reading of the arm's joints: {e}")),
         };
         self.phase = Phase::Posture;
         self.applied_from = None;
@@ -228,10 +278,12 @@ impl StatefulAction for CollectCalibration {
         if ctx.now.saturating_sub(self.since) > PATIENCE {
             let what = match self.phase {
                 Phase::Posture => "the hand to reach its posture".to_string(),
-                Phase::Moving => format!(
-                    "the arm to reach {:?}",
-                    self.goal.translation.vector.as_slice()
-                ),
+                Phase::Moving => match &self.goal {
+                    Leg::Palm(goal) => {
+                        format!("the arm to reach {:?}", goal.translation.vector.as_slice())
+                    }
+                    Leg::Home => "the arm to return to its starting joints".to_string(),
+                },
                 Phase::Sampling => "fresh readings".to_string(),
             };
             return self.fail(&format!("waited {} s for {what}", PATIENCE.as_secs()));
@@ -309,8 +361,8 @@ impl StatefulAction for CollectCalibration {
                     }
                     Ok(true) => {}
                 }
-                if let Some(goal) = self.after_waypoint.take() {
-                    // At the square waypoint: on to the grid pose itself.
+                if let Some(goal) = self.route.pop_front() {
+                    // At a waypoint: on to the next leg.
                     self.goal = goal;
                     self.applied_from = None;
                     self.since = ctx.now;
@@ -373,15 +425,18 @@ impl CollectCalibration {
         let next = self.recorder.as_ref().and_then(|r| r.next_pose());
         match next {
             Some(s) => {
-                let goal = self.goal_for(surface, &s);
+                let goal = Leg::Palm(self.goal_for(surface, &s));
+                self.route.clear();
                 if self.needs_waypoint(&s) {
                     let square = SurfacePose {
                         d: s.d,
                         x_rot: 0.0,
                         z_rot: 0.0,
                     };
-                    self.goal = self.goal_for(surface, &square);
-                    self.after_waypoint = Some(goal);
+                    self.goal = Leg::Home;
+                    self.route
+                        .push_back(Leg::Palm(self.goal_for(surface, &square)));
+                    self.route.push_back(goal);
                 } else {
                     self.goal = goal;
                 }

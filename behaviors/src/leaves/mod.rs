@@ -81,7 +81,7 @@ fn register_calibration(r: &mut Registry) {
             "CollectCalibration",
             Category::Action,
             Children::None,
-            "Records a calibration set of one BH8 finger's proximity sensors 1-3 (000 §III-A): holds the finger at `posture`, moves the palm so that the reference surface (`surface`: its frame, +z out of it) appears from the pad at every pose of a grid over distance and the two rotations, averages `samples` readings at each, and saves the set to `file`. Fails with the reason (the pose the arm refused, a device lost) and writes nothing then; halting stops the arm.",
+            "Records a calibration set of one BH8 finger's proximity sensors 1-3 (000 §III-A): holds the finger at `posture`, moves the palm so that the reference surface (`surface`: its frame, +z out of it) appears from the pad at every pose of a grid over distance and the two rotations (each row starting from the arm's starting joints), averages `samples` readings at each, and saves the set to `file`. Fails with the reason (the pose the arm refused, a device lost) and writes nothing then; halting stops the arm.",
             |a| Ok(Box::new(Action::new(calibrate::collect_calibration(a)?))),
         )
         .port(PortSpec::commanded_device("hand", "hand", "the hand with fingertip proximity sensors"))
@@ -91,9 +91,11 @@ fn register_calibration(r: &mut Registry) {
         .port(PortSpec::literal("posture", Type::Float, "the finger's actuator position while recording (rad)").with_default(0.6).with_range(0.0, 2.5))
         .port(PortSpec::literal("max_distance", Type::Float, "largest distance of the grid (m); the grid starts at 0").with_default(0.04).with_range(0.005, 0.2))
         .port(PortSpec::literal("distances", Type::Int, "distances of the grid").with_default(21i64).with_range(2.0, 1000.0))
-        .port(PortSpec::literal("max_angle", Type::Float, "largest |x_rot|, |z_rot| of the grid (degrees)").with_default(80.0).with_range(0.0, 89.0))
-        .port(PortSpec::literal("angles", Type::Int, "values of each rotation in the grid").with_default(17i64).with_range(2.0, 1000.0))
+        .port(PortSpec::literal("x_rot", Type::Vector, "[least, largest] x_rot of the grid (degrees): what the arm reaches around the surface").with_default(Value::Vector(vec![-80.0, 80.0].into())))
+        .port(PortSpec::literal("z_rot", Type::Vector, "[least, largest] z_rot of the grid (degrees)").with_default(Value::Vector(vec![-80.0, 80.0].into())))
+        .port(PortSpec::literal("angle_step", Type::Float, "step of both rotations (degrees); it must divide each range").with_default(10.0).with_range(0.1, 90.0))
         .port(PortSpec::literal("samples", Type::Int, "readings averaged at each pose").with_default(4i64).with_range(1.0, 1000.0))
+        .port(PortSpec::literal("speed", Type::Float, "tool speed between poses (m/s); lower it where the envelope refuses a tilting line's joint accelerations").with_default(0.1).with_range(0.005, 0.25))
         .port(PortSpec::literal("file", Type::Path, "where to save the set (RON), relative to the tree file"))
         .port(PortSpec::literal("description", Type::Str, "what was calibrated, saved in the file").with_default("a BH8 fingertip's proximity sensors 1-3, recorded by CollectCalibration"))
         .port(PortSpec::output("recorded", Type::Int, "poses recorded")),

@@ -4,6 +4,8 @@
 
 mod common;
 
+use std::path::PathBuf;
+
 use common::{succeed, temp, tendon};
 
 #[test]
@@ -13,8 +15,16 @@ fn no_shipped_tree_trips_a_watchdog() {
         "trees/pretouch_grasp_fallback.ron",
         "trees/pretouch_grasp_new_object.ron",
         "trees/pretouch_open_loop.ron",
-        "trees/calibrate_bh8.ron",
-    ] {
+    ]
+    .map(PathBuf::from)
+    .into_iter()
+    // The calibration run on part of its grid (the whole takes minutes).
+    .chain([common::coarse_calibration_tree(
+        "calibrate_coarse.ron",
+        &temp("bh8_f3_coarse.ron"),
+    )]) {
+        let tree = tree.display().to_string();
+        let tree = tree.as_str();
         let report = temp("report.json");
         succeed(tendon().args(["run", tree, "--report"]).arg(&report));
         let report: serde_json::Value =

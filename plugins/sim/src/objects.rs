@@ -193,6 +193,13 @@ pub struct ObjectSpec {
     /// surface of 000; 0 = no optical return: shiny can, transparent cup).
     #[serde(default = "default_reflectivity")]
     pub reflectivity: f64,
+    /// Specular albedo at the sensors' 950 nm (0 matte, the default; ≈ 0.04 plastic; ≈ 0.9
+    /// polished metal): glossy surfaces read brighter face-on and fall off faster with tilt.
+    #[serde(default)]
+    pub gloss: f64,
+    /// Roughness of the specular lobe (Beckmann rms slope).
+    #[serde(default = "default_roughness")]
+    pub roughness: f64,
     /// Surface texture for the optical mouse sensor, 0 (glossy, untrackable) to 1.
     #[serde(default = "default_texture")]
     pub texture: f64,
@@ -216,8 +223,36 @@ fn default_reflectivity() -> f64 {
 fn default_texture() -> f64 {
     0.7
 }
+fn default_roughness() -> f64 {
+    crate::sensors::proximity::DEFAULT_ROUGHNESS
+}
+
+/// Check a surface's optics (reflectivity, gloss, roughness).
+fn validate_optics(reflectivity: f64, gloss: f64, roughness: f64) -> Result<(), String> {
+    if !(reflectivity.is_finite() && (0.0..=2.0).contains(&reflectivity)) {
+        return Err(format!(
+            "reflectivity must be in [0, 2], got {reflectivity}"
+        ));
+    }
+    if !(gloss.is_finite() && (0.0..=1.0).contains(&gloss)) {
+        return Err(format!("gloss must be in [0, 1], got {gloss}"));
+    }
+    if !(roughness.is_finite() && roughness > 0.0 && roughness <= 1.0) {
+        return Err(format!("roughness must be in (0, 1], got {roughness}"));
+    }
+    Ok(())
+}
 
 impl ObjectSpec {
+    /// What the proximity sensors' light does at the object's surface.
+    pub fn optics(&self) -> crate::sensors::proximity::Surface {
+        crate::sensors::proximity::Surface {
+            reflectivity: self.reflectivity,
+            gloss: self.gloss,
+            roughness: self.roughness,
+        }
+    }
+
     /// Check the physical properties.
     pub fn validate(&self) -> Result<(), String> {
         self.shape.validate(false)?;
@@ -233,13 +268,9 @@ impl ObjectSpec {
         if !(self.friction.is_finite() && self.friction >= 0.0) {
             return Err(format!("friction must be ≥ 0, got {}", self.friction));
         }
-        for (v, what) in [
-            (self.reflectivity, "reflectivity"),
-            (self.texture, "texture"),
-        ] {
-            if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
-                return Err(format!("{what} must be in [0, 2], got {v}"));
-            }
+        validate_optics(self.reflectivity, self.gloss, self.roughness)?;
+        if !(self.texture.is_finite() && (0.0..=2.0).contains(&self.texture)) {
+            return Err(format!("texture must be in [0, 2], got {}", self.texture));
         }
         if !self.pose.is_finite()
             || ![self.com.0, self.com.1, self.com.2]
@@ -271,6 +302,12 @@ pub struct TableSpec {
     /// IR reflectivity (the proximity sensors see the table too).
     #[serde(default = "default_reflectivity")]
     pub reflectivity: f64,
+    /// Specular albedo of the top (0 matte).
+    #[serde(default)]
+    pub gloss: f64,
+    /// Roughness of its specular lobe.
+    #[serde(default = "default_roughness")]
+    pub roughness: f64,
     /// Texture for the mouse sensor.
     #[serde(default = "default_texture")]
     pub texture: f64,
@@ -281,6 +318,20 @@ fn default_table_friction() -> f64 {
 }
 
 impl TableSpec {
+    /// Check the top's optics.
+    pub fn validate_optics(&self) -> Result<(), String> {
+        validate_optics(self.reflectivity, self.gloss, self.roughness)
+    }
+
+    /// What the proximity sensors' light does at the top.
+    pub fn optics(&self) -> crate::sensors::proximity::Surface {
+        crate::sensors::proximity::Surface {
+            reflectivity: self.reflectivity,
+            gloss: self.gloss,
+            roughness: self.roughness,
+        }
+    }
+
     /// The slab's geometry (5 cm thick) and pose.
     pub fn body(&self) -> (Geometry, Isometry3<f64>) {
         let t = 0.05;

@@ -23,6 +23,7 @@ use crate::objects::{Object, ObjectMotion, TableSpec};
 use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
 use crate::sensors::mouse::MouseSensor;
 use crate::sensors::noise::gaussian;
+use crate::sensors::proximity::SensorInstance;
 use crate::truth::{ContactTruth, LIFT_HEIGHT, ObjectTruth, Truth};
 use crate::world_file::{FtSpec, MouseSpec, WorldFileError, WorldSpec};
 
@@ -226,6 +227,9 @@ impl World {
             let hand = r.hand.as_ref().map(|h| {
                 let mut hand = Hand::new(hands::model_for(h.model));
                 hand.proximity_noise = h.proximity_noise;
+                let pairs = hand.proximity_sensors.gain.len();
+                hand.proximity_sensors = SensorInstance::draw(h.serial, pairs);
+                hand.ambient_ir = spec.ambient_ir;
                 hand.tactile_noise = h.tactile_noise;
                 (h.name.clone(), hand)
             });
@@ -480,7 +484,7 @@ impl World {
             geometry: &self.table_geom,
             pose: self.table_pose,
             stiffness: TABLE_STIFFNESS,
-            reflectivity: self.table.reflectivity,
+            optics: self.table.optics(),
         };
         let gravity = self.gravity.norm();
         let mut near: Vec<Obstacle<'_>> = Vec::with_capacity(self.objects.len() + 1);
@@ -496,7 +500,7 @@ impl World {
                 geometry: &o.geometry,
                 pose: o.pose,
                 stiffness: o.spec.stiffness,
-                reflectivity: o.spec.reflectivity,
+                optics: o.spec.optics(),
             })
             .collect();
         let mut moved: Vec<(usize, Isometry3<f64>, bool, Option<Tilt>)> = Vec::new();
@@ -522,7 +526,7 @@ impl World {
                         geometry: &o.geometry,
                         pose: o.pose,
                         stiffness: o.spec.stiffness,
-                        reflectivity: o.spec.reflectivity,
+                        optics: o.spec.optics(),
                     });
                     pushable.push(pushable_on(o, &self.table, gravity, self.flags[i].tilt));
                 }

@@ -47,6 +47,10 @@ pub struct WorldSpec {
     /// Gravity [m/s²].
     #[serde(default = "default_gravity")]
     pub gravity: f64,
+    /// Ambient IR at the proximity detectors [10-bit counts]: removed by the sensors'
+    /// background subtraction, but it adds noise and brings saturation closer.
+    #[serde(default = "default_ambient_ir")]
+    pub ambient_ir: f64,
     /// The table.
     pub table: TableSpec,
     /// The objects.
@@ -62,6 +66,12 @@ pub struct WorldSpec {
 
 fn default_gravity() -> f64 {
     9.81
+}
+fn default_ambient_ir() -> f64 {
+    crate::sensors::proximity::DEFAULT_AMBIENT_COUNTS
+}
+fn default_serial() -> u64 {
+    1
 }
 
 /// An arm with its end effector and wrist sensors.
@@ -127,6 +137,11 @@ pub struct HandSpec {
     /// Tactile noise, standard deviation [N].
     #[serde(default = "default_tactile_noise")]
     pub tactile_noise: f64,
+    /// The hand's serial number: its proximity sensors' gains, offsets and crosstalk are
+    /// drawn from it, so the same serial is the same physical hand in every world and trial
+    /// (a calibration recorded on serial 1 belongs to serial 1).
+    #[serde(default = "default_serial")]
+    pub serial: u64,
 }
 
 fn default_proximity_noise() -> f64 {
@@ -309,6 +324,18 @@ impl WorldSpec {
             return Err((
                 self.name.clone(),
                 "table height must be finite and its size positive".into(),
+            ));
+        }
+        if let Err(m) = t.validate_optics() {
+            return Err((self.name.clone(), format!("table: {m}")));
+        }
+        if !(self.ambient_ir.is_finite() && (0.0..=1023.0).contains(&self.ambient_ir)) {
+            return Err((
+                self.name.clone(),
+                format!(
+                    "ambient_ir must be in [0, 1023] counts, got {}",
+                    self.ambient_ir
+                ),
             ));
         }
         let mut names: Vec<&str> = Vec::new();

@@ -60,7 +60,7 @@ fn close(model: HandModel, geometry: &Geometry, offset: f64) -> Hand {
         geometry,
         pose,
         stiffness: 20_000.0,
-        reflectivity: 0.5,
+        optics: tendon_sim::sensors::proximity::Surface::matte(0.5),
     }];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     hand.command_closure(1.0);
@@ -162,7 +162,7 @@ fn a_softer_object_lets_the_actuator_travel_further_before_stalling() {
             geometry: &g,
             pose,
             stiffness: k,
-            reflectivity: 0.5,
+            optics: tendon_sim::sensors::proximity::Surface::matte(0.5),
         }];
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         hand.command_closure(1.0);
@@ -212,7 +212,7 @@ fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
         geometry: &g,
         pose,
         stiffness: 20_000.0,
-        reflectivity: 1.0,
+        optics: tendon_sim::sensors::proximity::Surface::matte(1.0),
     }];
     let mut hand = Hand::new(hands::bh8::model());
     hand.proximity_noise = 0.0;
@@ -248,8 +248,10 @@ fn bh8_fingertip_proximity_rises_as_the_fingers_approach() {
     );
 }
 
-/// Place a wide plate facing BH8 finger 3's sensor 1 at `gap` from the pad, tilted by `tilt`.
-fn sensor_reading(gap: f64, reflectivity: f64, tilt: f64) -> u16 {
+/// Place a wide plate facing BH8 finger 3's sensor 1 at `gap` from the pad, tilted by `tilt`:
+/// the hand's reading (a bare `Hand::new`: ideal sensors, noise-free) and the ideal pair's
+/// counts for the same plate.
+fn sensor_reading(gap: f64, reflectivity: f64, tilt: f64) -> (u16, f64) {
     use nalgebra::{Point3, Translation3};
     let mut hand = Hand::new(hands::bh8::model());
     hand.proximity_noise = 0.0;
@@ -274,38 +276,39 @@ fn sensor_reading(gap: f64, reflectivity: f64, tilt: f64) -> u16 {
         geometry: &g,
         pose,
         stiffness: 1e5,
-        reflectivity,
+        optics: tendon_sim::sensors::proximity::Surface::matte(reflectivity),
     }];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     hand.step(0.0, &Isometry3::identity(), &obstacles, &mut rng);
-    hand.readings.proximity[2][0]
+    let ideal = hands::proximity_reading(&m.pair_in(&frame), &obstacles);
+    (hand.readings.proximity[2][0], ideal)
 }
 
 #[test]
-fn proximity_reading_follows_the_far_field_curve_reflectivity_and_incidence() {
-    use tendon_sim::sensors::proximity::expected_counts;
+fn proximity_reading_falls_with_distance_and_scales_with_reflectivity_and_incidence() {
     let mut prev = u16::MAX;
     for gap_mm in [2.0, 5.0, 10.0, 20.0, 30.0, 40.0] {
         let gap = gap_mm / 1000.0;
-        let r = sensor_reading(gap, 1.0, 0.0);
-        let e = expected_counts(gap, 1.0, 0.0);
-        // The cone rays see the plate slightly further and obliquely: within 10 %.
+        let (r, ideal) = sensor_reading(gap, 1.0, 0.0);
+        // An ideal, noise-free hand reads its pair's optics, quantised (the other pairs of
+        // the finger add no crosstalk on an ideal hand).
         assert!(
-            (r as f64 - e).abs() <= 0.1 * e + 1.0,
-            "gap {gap_mm} mm: {r} vs {e:.1}"
+            (f64::from(r) - ideal).abs() <= 0.5 + 1e-9,
+            "gap {gap_mm} mm: {r} vs {ideal:.1}"
         );
+        // The sensors are inset: beyond the pad the reading falls all the way.
         assert!(r < prev, "not falling with distance at {gap_mm} mm");
         prev = r;
     }
-    let full = sensor_reading(0.01, 1.0, 0.0) as f64;
-    let half = sensor_reading(0.01, 0.5, 0.0) as f64;
+    let full = f64::from(sensor_reading(0.01, 1.0, 0.0).0);
+    let half = f64::from(sensor_reading(0.01, 0.5, 0.0).0);
     assert!((half / full - 0.5).abs() < 0.02, "{half} / {full}");
     assert!(
-        sensor_reading(0.01, 1.0, 0.6) < sensor_reading(0.01, 1.0, 0.0),
+        sensor_reading(0.01, 1.0, 0.6).0 < sensor_reading(0.01, 1.0, 0.0).0,
         "oblique surfaces return less"
     );
     assert_eq!(
-        sensor_reading(0.01, 0.0, 0.0),
+        sensor_reading(0.01, 0.0, 0.0).0,
         0,
         "no optical return from a transparent/shiny surface"
     );
@@ -328,7 +331,7 @@ fn t42_open_loop_ramp_stalls_only_after_contact() {
         geometry: &g,
         pose,
         stiffness: 49_400.0,
-        reflectivity: 0.5,
+        optics: tendon_sim::sensors::proximity::Surface::matte(0.5),
     }];
     let mut hand = Hand::new(hands::t42::model());
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -396,7 +399,7 @@ fn each_finger_presses_with_its_commanded_effort_and_moves_at_its_own_speed() {
         geometry: &cylinder,
         pose,
         stiffness: 20_000.0,
-        reflectivity: 0.5,
+        optics: tendon_sim::sensors::proximity::Surface::matte(0.5),
     }];
     let palm = Isometry3::identity();
     let mut rng = ChaCha8Rng::seed_from_u64(3);

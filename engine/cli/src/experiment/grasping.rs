@@ -167,7 +167,9 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         let world_path = o.work_dir.join(format!("{name}-world.ron"));
         let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
-        let measured = super::table1::measure_reflectivity(object, &model)?;
+        // Measured on the rig by the same simulated hand; nothing returned is 0.
+        let measured = super::table1::measure_reflectivity(&spec, object, seeds.start)
+            .map_or(0.0, |r| r.relative_to(&model.reference));
         // No return at all (the shiny can, the cup): the tree gets the calibration surface's
         // brightness, and must fail on its own evidence.
         let rel = if measured > 0.0 { measured } else { 1.0 };

@@ -26,6 +26,11 @@ pub enum Experiment {
         /// 1–100).
         #[arg(long, default_value_t = 1000)]
         first_seed: u64,
+        /// Serial number of the simulated hand that closes (its sensors' gains, offsets and
+        /// crosstalk). The shipped calibration was recorded on serial 1; another serial is
+        /// the sensor-mismatch experiment: one hand's calibration used on another hand.
+        #[arg(long)]
+        hand_serial: Option<u64>,
         /// Write the results as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -115,13 +120,14 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             calibration,
             seeds,
             first_seed,
+            hand_serial,
             json,
         } => first_seed
             .checked_add(seeds.max(1))
             .ok_or_else(|| {
                 format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
             })
-            .and_then(|end| table1::run(&world, &calibration, first_seed..end))
+            .and_then(|end| table1::run(&world, &calibration, first_seed..end, hand_serial))
             .and_then(|t| {
                 print_table1(&t);
                 write_json(&json, &t)

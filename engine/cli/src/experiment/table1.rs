@@ -9,8 +9,8 @@
 //! - the object stands where F3's pad is parallel to it at the end of the close, turned
 //!   about the vertical by the orientation (a roll of the surface about the finger, z_rot,
 //!   the angle 000's spread explores least) — so x_rot varies as the finger curls;
-//! - the object's reflectivity is measured first, as 000 does: the peak reading of the
-//!   finger held parallel against it ([`measure_reflectivity`]);
+//! - the object's reflectivity is measured first, on the rig, as 000 does: the peak reading
+//!   of a slow close of the finger against its side ([`measure_reflectivity`]);
 //! - the filter (default grid, the shipped calibration, σ = 25) combines every hand reading
 //!   once the surface is within the grid (`StartGate`, as EstimatePose does), with the pad poses from the BH8 kinematics the leaf
 //!   uses ([`tendon_behaviors::hands::Bh8`]);
@@ -26,9 +26,8 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use tendon_behaviors::hands::Bh8;
 use tendon_behaviors::leaves::pretouch::{ProximityModel, StartGate};
-use tendon_behaviors::pretouch::calibration::Readings;
+use tendon_behaviors::pretouch::calibration::{PeakEstimator, Readings};
 use tendon_behaviors::pretouch::{BeliefFilter, BeliefParams, Reflectivity, SurfacePose};
-use tendon_sim::hands::{Obstacle, ObstacleId, proximity_reading};
 use tendon_sim::objects::{ObjectSpec, PlacementNoise};
 use tendon_sim::world::World;
 use tendon_sim::world_file::{WorldSpec, load_world};
@@ -82,6 +81,8 @@ pub struct Table1 {
     pub trials: Vec<Trial>,
     /// The seeds the trials ran (each object and orientation once per seed).
     pub seeds: Vec<u64>,
+    /// Serial number of the hand that closed (the calibration's own hand is serial 1).
+    pub hand_serial: u64,
     /// Mean |error| over all trials: d (cm), x_rot (°), z_rot (°).
     pub mean_abs_error: [f64; 3],
     /// Its 95% interval (normal approximation: mean ± 1.96 s/√n).
@@ -95,8 +96,18 @@ pub fn run(
     world_path: &std::path::Path,
     calibration: &std::path::Path,
     seeds: std::ops::Range<u64>,
+    hand_serial: Option<u64>,
 ) -> Result<Table1, String> {
-    let spec = load_world(world_path).map_err(|e| e.to_string())?;
+    let mut spec = load_world(world_path).map_err(|e| e.to_string())?;
+    let hand = spec
+        .robots
+        .first_mut()
+        .and_then(|r| r.hand.as_mut())
+        .ok_or_else(|| format!("{} has no robot with a hand", world_path.display()))?;
+    if let Some(serial) = hand_serial {
+        hand.serial = serial;
+    }
+    let serial = hand.serial;
     let model = ProximityModel::load(calibration)?;
     let mut trials = Vec::new();
     for name in OBJECTS {
@@ -107,9 +118,10 @@ pub fn run(
             .ok_or_else(|| format!("{} has no object `{name}`", world_path.display()))?
             .clone();
         for seed in seeds.clone() {
-            let reflectivity = measure_reflectivity(&object, &model)?;
+            let refl = measure_reflectivity(&spec, &object, seed)?;
+            let reflectivity = refl.relative_to(&model.reference);
             for deg in ORIENTATIONS_DEG {
-                let r = close(&spec, &object, deg, seed, &model, reflectivity)?;
+                let r = close(&spec, &object, deg, seed, &model, &refl)?;
                 let (est, truth) = r.scored.ok_or_else(|| {
                     format!("{name} at {deg}°: the finger never came within range of it")
                 })?;
@@ -141,12 +153,13 @@ pub fn run(
     let (d, x, z) = (stats(0), stats(1), stats(2));
     Ok(Table1 {
         seeds: seeds.collect(),
+        hand_serial: serial,
         mean_abs_error: [d.0, x.0, z.0],
         mean_abs_error_interval: [d.1, x.1, z.1],
         paper_mean_abs_error: PAPER,
         protocol: format!(
             "household-000 objects, F3 of a still BH8 closing at {SLOW} of its speed, object \
-             turned 0/10/20° about the vertical; reflectivity from the finger held parallel \
+             turned 0/10/20° about the vertical (hand serial {serial}); reflectivity the peak of a slow close \
              against it; estimate scored at the last reading before the true gap < {} mm or \
              the first touch",
             EVALUATE_AT_GAP * 1000.0
@@ -155,45 +168,36 @@ pub fn run(
     })
 }
 
-/// An object's reflectivity relative to the calibration surface, measured as 000 §III-A
-/// does: the peak reading of a finger held parallel to the object's side, touching it, over
-/// the calibration's peak. Read noise-free from the simulated sensor (a measurement averages
-/// many readings), with F3 of the simulated BH8 at its parallel posture.
-pub fn measure_reflectivity(object: &ObjectSpec, model: &ProximityModel) -> Result<f64, String> {
-    // On a table at z = 0.
-    let palm = palm_down(0.0, 0.0, palm_height(object, 0.0));
-    let hand = tendon_sim::hands::bh8::model();
-    let finger = &hand.fingers[FINGER];
-    let frames: Vec<Isometry3<f64>> = finger
-        .link_frames(0.0, &finger.free_joints(PARALLEL_AT))
-        .into_iter()
-        .map(|t| palm * t)
-        .collect();
-    let pad = palm * Bh8.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
-    let placed = placed_against(object, &pad, 0.0, 0.0)?;
-    let geometry = placed.shape.geometry();
-    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.0);
-    let local = Isometry3::from_parts(Translation3::identity(), yaw);
-    let (x, y, _) = placed.pose.xyz;
-    let pose = Isometry3::from_parts(Translation3::new(x, y, -geometry.min_z(&local)), yaw);
-    let obstacles = [Obstacle {
-        id: ObstacleId::Object(0),
-        geometry: &geometry,
-        pose,
-        stiffness: placed.stiffness,
-        reflectivity: placed.reflectivity,
-    }];
-    let peak = finger.proximity[..3]
-        .iter()
-        .map(|m| {
-            let link = &frames[m.link.min(frames.len() - 1)];
-            let origin = link * Point3::from(m.position);
-            let axis = (link.rotation * m.direction).normalize();
-            proximity_reading(&origin, &axis, &obstacles)
-        })
-        .fold(0.0, f64::max);
-    Ok(peak / model.reference.peak)
+/// An object's reflectivity, measured on the rig as 000 §III-A does: the peak reading of
+/// sensors 1–3 over a slow close of F3 against the object's side, unturned, by the same
+/// simulated hand that will close on it ([`PeakEstimator`], the leaves' own estimator). The
+/// close stops at the touch, where the calibration's peak is taken.
+pub fn measure_reflectivity(
+    base: &WorldSpec,
+    object: &ObjectSpec,
+    seed: u64,
+) -> Result<Reflectivity, String> {
+    let (mut world, hand_name) = world_against(base, object, 0.0, seed)?;
+    let mut peak = PeakEstimator::new(DETECTION_FLOOR);
+    let steps = ((PARALLEL_AT + 0.3) / (2.4 * SLOW) / STEP) as usize + 500;
+    for n in 0..steps {
+        world.step(STEP).map_err(|e| e.to_string())?;
+        if n % READ_EVERY != 0 {
+            continue;
+        }
+        let r = world.hand_state(&hand_name).map_err(|e| e.to_string())?;
+        peak.observe(&std::array::from_fn(|s| f64::from(r.proximity[FINGER][s])));
+        if r.finger_done[FINGER] {
+            break;
+        }
+    }
+    peak.estimate()
+        .map_err(|e| format!("`{}`: {e}", object.name))
 }
+
+/// Raw readings at or below this are no return (counts): well above a pair's offset and
+/// noise.
+const DETECTION_FLOOR: f64 = 15.0;
 
 /// How far above the object's top a palm facing down must be for the closing fingers'
 /// inner links (9.5 mm thick, sweeping down to 42 mm below the palm by the time the pads
@@ -231,38 +235,12 @@ fn close(
     deg: f64,
     seed: u64,
     model: &ProximityModel,
-    reflectivity: f64,
+    refl: &Reflectivity,
 ) -> Result<CloseResult, String> {
     let kin = Bh8;
-    let object_name = object.name.clone();
-    let mut spec = base.clone();
-    spec.objects.clear();
-    spec.agents.clear();
-    let pad_in_palm = kin.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
-    let palm_goal = palm_down(PALM_XY.0, PALM_XY.1, palm_height(object, spec.table.height));
-    let (joints, palm) = joints_for_palm(&spec, seed, &palm_goal)?;
-    spec.robots[0].joints = joints;
-    let pad = palm * pad_in_palm;
-    spec.objects = vec![placed_against(object, &pad, deg, spec.table.height)?];
-    let mut world = World::new(spec, seed).map_err(|e| e.to_string())?;
-    let hand_name = world.robots()[0]
-        .hand
-        .as_ref()
-        .map(|(n, _)| n.clone())
-        .ok_or("the world's robot has no hand")?;
-    {
-        let hand = world.hand_mut(&hand_name).map_err(|e| e.to_string())?;
-        hand.set_speed_scale(SLOW);
-        hand.command_actuators(&[0.0, 0.0, PARALLEL_AT + 0.3]);
-    }
+    let (mut world, hand_name) = world_against(base, object, deg, seed)?;
     let mut filter = BeliefFilter::new(model.grid, BeliefParams::default(), &model.table)
         .map_err(|e| e.to_string())?;
-    let refl = Reflectivity::from_peak(reflectivity * model.reference.peak).ok_or_else(|| {
-        format!(
-            "`{}` returns no light: no reflectivity to scale by",
-            object_name
-        )
-    })?;
     let mut gate = StartGate::default();
     let mut scored = None;
     let steps = ((PARALLEL_AT + 0.3) / (2.4 * SLOW) / STEP) as usize + 500;
@@ -285,7 +263,7 @@ fn close(
         if touched || truth.is_some_and(|t| t.d < EVALUATE_AT_GAP) {
             break;
         }
-        if !gate.admit(model, &refl, &raw) {
+        if !gate.admit(model, refl, &raw) {
             continue;
         }
         filter
@@ -300,6 +278,36 @@ fn close(
         updates: filter.updates(),
         scored,
     })
+}
+
+/// The world of a trial: the palm held facing down at [`PALM_XY`], the object alone on the
+/// table with its side against F3's pad at the parallel posture, turned `deg`; F3 commanded
+/// to close slowly past it, the others open. Returns the world and the hand's name.
+fn world_against(
+    base: &WorldSpec,
+    object: &ObjectSpec,
+    deg: f64,
+    seed: u64,
+) -> Result<(World, String), String> {
+    let mut spec = base.clone();
+    spec.objects.clear();
+    spec.agents.clear();
+    let pad_in_palm = Bh8.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
+    let palm_goal = palm_down(PALM_XY.0, PALM_XY.1, palm_height(object, spec.table.height));
+    let (joints, palm) = joints_for_palm(&spec, seed, &palm_goal)?;
+    spec.robots[0].joints = joints;
+    let pad = palm * pad_in_palm;
+    spec.objects = vec![placed_against(object, &pad, deg, spec.table.height)?];
+    let mut world = World::new(spec, seed).map_err(|e| e.to_string())?;
+    let hand_name = world.robots()[0]
+        .hand
+        .as_ref()
+        .map(|(n, _)| n.clone())
+        .ok_or("the world's robot has no hand")?;
+    let hand = world.hand_mut(&hand_name).map_err(|e| e.to_string())?;
+    hand.set_speed_scale(SLOW);
+    hand.command_actuators(&[0.0, 0.0, PARALLEL_AT + 0.3]);
+    Ok((world, hand_name))
 }
 
 /// Arm joints that put the palm at `goal`, found by the simulated arm's own IK (a joint

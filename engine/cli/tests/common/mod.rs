@@ -152,3 +152,40 @@ pub fn stranger_config(dir: &Path) -> PathBuf {
     std::fs::write(&stranger, text.replace(password, "not-the-password")).unwrap();
     stranger
 }
+
+/// `trees/calibrate_bh8.ron` on a coarse part of its grid (d every 4 mm, both rotations
+/// −30..30° in 10° steps: 539 of the 4095 poses, on the same nodes), saving to `file`,
+/// written to the scratch file `name` with its rig and world paths made absolute: the
+/// recording the shipped calibration came from, in a test's time, without overwriting it.
+pub fn coarse_calibration_tree(name: &str, file: &Path) -> PathBuf {
+    let trees = repo().join("trees");
+    let mut text = std::fs::read_to_string(trees.join("calibrate_bh8.ron")).unwrap();
+    for (from, to) in [
+        (
+            "\"rigs/".to_string(),
+            format!("\"{}/rigs/", trees.display()),
+        ),
+        (
+            "\"worlds/".to_string(),
+            format!("\"{}/worlds/", trees.display()),
+        ),
+        ("distances: 21,".to_string(), "distances: 11,".to_string()),
+        (
+            "x_rot: [-70.0, 50.0], z_rot: [-70.0, 70.0]".to_string(),
+            "x_rot: [-30.0, 30.0], z_rot: [-30.0, 30.0]".to_string(),
+        ),
+        (
+            "file: \"calibration/sim_bh8_proximity.ron\"".to_string(),
+            format!("file: \"{}\"", file.display()),
+        ),
+    ] {
+        assert!(
+            text.contains(&from),
+            "trees/calibrate_bh8.ron has no `{from}`"
+        );
+        text = text.replace(&from, &to);
+    }
+    let path = temp(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}

@@ -209,8 +209,8 @@ pub struct Obstacle<'a> {
     pub pose: Isometry3<f64>,
     /// Contact stiffness [N/m].
     pub stiffness: f64,
-    /// IR reflectivity.
-    pub reflectivity: f64,
+    /// What the proximity sensors' light does at its surface.
+    pub optics: proximity::Surface,
 }
 
 /// A link (or palm) contact.
@@ -323,6 +323,11 @@ pub struct Hand {
     pub readings: HandReadings,
     /// Noise of the proximity sensors [counts].
     pub proximity_noise: f64,
+    /// This hand's own proximity sensors (gains, offsets, crosstalk): ideal for a bare
+    /// `Hand::new`; a world draws them from the hand's serial.
+    pub proximity_sensors: proximity::SensorInstance,
+    /// Ambient IR the proximity detectors see [counts].
+    pub ambient_ir: f64,
     /// Noise of the tactile cells [N].
     pub tactile_noise: f64,
     link_geoms: Vec<Vec<Geometry>>,
@@ -377,6 +382,7 @@ impl Hand {
             half: model.palm_half,
         });
         let spread = model.spread_range.0;
+        let pairs = model.fingers.iter().map(|f| f.proximity.len()).sum();
         Self {
             model,
             fingers,
@@ -386,6 +392,8 @@ impl Hand {
             contacts: Vec::new(),
             readings: HandReadings::default(),
             proximity_noise: proximity::DEFAULT_NOISE_COUNTS,
+            proximity_sensors: proximity::SensorInstance::ideal(pairs),
+            ambient_ir: proximity::DEFAULT_AMBIENT_COUNTS,
             tactile_noise: tactile::TAKKTILE_RESOLUTION,
             cache: vec![ContactCache::default(); link_geoms.len()],
             push_force: vec![0.0; link_geoms.len()],
@@ -937,6 +945,7 @@ impl Hand {
         };
         let has_prox = self.model.fingers.iter().any(|f| !f.proximity.is_empty());
         let has_tact = self.model.fingers.iter().any(|f| !f.tactile.is_empty());
+        let mut first_pair = 0;
         for i in 0..self.fingers.len() {
             let m = &self.model.fingers[i];
             let st = &self.fingers[i];
@@ -951,17 +960,24 @@ impl Hand {
                 .map(|t| palm * t)
                 .collect();
             if has_prox {
-                let mut v = Vec::with_capacity(m.proximity.len());
-                for s in &m.proximity {
-                    let fr = &frames[s.link.min(frames.len() - 1)];
-                    let origin = fr * Point3::from(s.position);
-                    let axis = (fr.rotation * s.direction).normalize();
-                    let counts = proximity_reading(&origin, &axis, obstacles);
-                    v.push(proximity::quantise(
-                        counts + gaussian(rng, self.proximity_noise),
-                    ));
-                }
-                r.proximity.push(v);
+                let ideal: Vec<f64> = m
+                    .proximity
+                    .iter()
+                    .map(|s| {
+                        let fr = &frames[s.link.min(frames.len() - 1)];
+                        proximity_reading(&s.pair_in(fr), obstacles)
+                    })
+                    .collect();
+                let channels = self.proximity_sensors.channels(first_pair, &ideal);
+                first_pair += ideal.len();
+                r.proximity.push(
+                    channels
+                        .iter()
+                        .map(|c| {
+                            proximity::read_pair(rng, *c, self.ambient_ir, self.proximity_noise)
+                        })
+                        .collect(),
+                );
             }
             if has_tact {
                 let mut v = vec![0.0; m.tactile.len()];
@@ -1012,52 +1028,26 @@ impl Hand {
     }
 }
 
-/// Noise-free proximity reading for a sensor at `origin` looking along `axis`: a centre ray
-/// and four cone rays, weighted, against every obstacle.
-pub fn proximity_reading(
-    origin: &Point3<f64>,
-    axis: &Vector3<f64>,
-    obstacles: &[Obstacle<'_>],
-) -> f64 {
-    let perp1 = axis
-        .cross(&if axis.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        })
-        .normalize();
-    let perp2 = axis.cross(&perp1);
-    let (s, c) = proximity::CONE_HALF_ANGLE.sin_cos();
-    let rays = [
-        (*axis, 0.4),
-        ((axis * c + perp1 * s).normalize(), 0.15),
-        ((axis * c - perp1 * s).normalize(), 0.15),
-        ((axis * c + perp2 * s).normalize(), 0.15),
-        ((axis * c - perp2 * s).normalize(), 0.15),
-    ];
-    let mut total = 0.0;
-    for (dir, w) in rays {
-        let mut best: Option<(f64, f64, f64)> = None; // distance, incidence, reflectivity
+/// An ideal proximity pair's reading (counts; no gain, offset, ambient light or noise) of
+/// whatever its emitter's rays meet first among `obstacles`.
+pub fn proximity_reading(pair: &proximity::Pair, obstacles: &[Obstacle<'_>]) -> f64 {
+    proximity::ideal_counts(pair, |origin, dir| {
+        let mut best: Option<proximity::Hit> = None;
         for o in obstacles {
             if let Some(h) = o
                 .geometry
-                .cast_ray(&o.pose, origin, &dir, proximity::MAX_RANGE)
-                && best.is_none_or(|b| h.distance < b.0)
+                .cast_ray(&o.pose, origin, dir, proximity::MAX_RANGE)
+                && best.is_none_or(|b| h.distance < b.distance)
             {
-                let inc = (-h.normal.dot(&dir)).clamp(-1.0, 1.0).acos();
-                best = Some((h.distance, inc, o.reflectivity));
+                best = Some(proximity::Hit {
+                    distance: h.distance,
+                    normal: h.normal,
+                    surface: o.optics,
+                });
             }
         }
-        if let Some((d, inc, refl)) = best {
-            // The sensor element sits INSET behind the pad; `d` is measured from it.
-            total += w
-                * refl.max(0.0)
-                * proximity::PEAK_COUNTS
-                * proximity::response(d)
-                * inc.cos().max(0.0);
-        }
-    }
-    total
+        best
+    })
 }
 
 /// Build a hand model from its kind and (Robotiq) tactile layout.

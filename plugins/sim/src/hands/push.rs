@@ -365,7 +365,7 @@ mod tests {
             geometry,
             pose,
             stiffness: 1e4,
-            reflectivity: 0.5,
+            optics: crate::sensors::proximity::Surface::matte(0.5),
         }
     }
 
