@@ -24,6 +24,7 @@ use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
 use crate::sensors::mouse::MouseSensor;
 use crate::sensors::noise::gaussian;
 use crate::sensors::proximity::SensorInstance;
+use crate::sensors::tactile::TactileInstance;
 use crate::truth::{ContactTruth, LIFT_HEIGHT, ObjectTruth, Truth};
 use crate::world_file::{FtSpec, MouseSpec, WorldFileError, WorldSpec};
 
@@ -231,6 +232,8 @@ impl World {
                 hand.proximity_sensors = SensorInstance::draw(h.serial, pairs);
                 hand.ambient_ir = spec.ambient_ir;
                 hand.tactile_noise = h.tactile_noise;
+                let cells = hand.tactile_sensors.dead.len();
+                hand.tactile_sensors = TactileInstance::draw(h.serial, cells);
                 (h.name.clone(), hand)
             });
             let mount = r

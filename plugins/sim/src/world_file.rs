@@ -137,8 +137,8 @@ pub struct HandSpec {
     /// Tactile noise, standard deviation [N].
     #[serde(default = "default_tactile_noise")]
     pub tactile_noise: f64,
-    /// The hand's serial number: its proximity sensors' gains, offsets and crosstalk are
-    /// drawn from it, so the same serial is the same physical hand in every world and trial
+    /// The hand's serial number: its proximity sensors' gains and its dead tactile cells
+    /// are drawn from it, so the same serial is the same physical hand in every world and trial
     /// (a calibration recorded on serial 1 belongs to serial 1).
     #[serde(default = "default_serial")]
     pub serial: u64,

@@ -330,6 +330,9 @@ pub struct Hand {
     pub ambient_ir: f64,
     /// Noise of the tactile cells [N].
     pub tactile_noise: f64,
+    /// This hand's own tactile cells (dead cells, crosstalk): ideal for a bare `Hand::new`; a
+    /// world draws them from the hand's serial.
+    pub tactile_sensors: tactile::TactileInstance,
     link_geoms: Vec<Vec<Geometry>>,
     palm_geom: Geometry,
     cache: Vec<ContactCache>,
@@ -383,6 +386,7 @@ impl Hand {
         });
         let spread = model.spread_range.0;
         let pairs = model.fingers.iter().map(|f| f.proximity.len()).sum();
+        let cells = model.fingers.iter().map(|f| f.tactile.len()).sum();
         Self {
             model,
             fingers,
@@ -395,6 +399,7 @@ impl Hand {
             proximity_sensors: proximity::SensorInstance::ideal(pairs),
             ambient_ir: proximity::DEFAULT_AMBIENT_COUNTS,
             tactile_noise: tactile::TAKKTILE_RESOLUTION,
+            tactile_sensors: tactile::TactileInstance::ideal(cells),
             cache: vec![ContactCache::default(); link_geoms.len()],
             push_force: vec![0.0; link_geoms.len()],
             link_geoms,
@@ -946,6 +951,7 @@ impl Hand {
         let has_prox = self.model.fingers.iter().any(|f| !f.proximity.is_empty());
         let has_tact = self.model.fingers.iter().any(|f| !f.tactile.is_empty());
         let mut first_pair = 0;
+        let mut first_cell = 0;
         for i in 0..self.fingers.len() {
             let m = &self.model.fingers[i];
             let st = &self.fingers[i];
@@ -996,9 +1002,14 @@ impl Hand {
                         }
                     }
                 }
-                for out in &mut v {
-                    *out = (*out + gaussian(rng, self.tactile_noise)).max(0.0);
+                let mut v = self.tactile_sensors.read(first_cell, &m.tactile, &v);
+                for (k, out) in v.iter_mut().enumerate() {
+                    let noise = gaussian(rng, self.tactile_noise);
+                    if !self.tactile_sensors.dead[first_cell + k] {
+                        *out = (*out + noise).max(0.0);
+                    }
                 }
+                first_cell += m.tactile.len();
                 r.tactile.push(v);
             }
         }

@@ -7,6 +7,14 @@
 //! its centre times its sensing area (a force, in N, like calibrated TakkTile values in 002),
 //! plus Gaussian noise. Cells are placed in the link frame (z along the link from the joint,
 //! y along the joint axis).
+//!
+//! A real hand's cells ([`TactileInstance`], drawn from the hand's serial number) also read a
+//! share of their neighbours' load through the rubber they share ([`CROSSTALK`]), and a few
+//! are dead and read nothing ([`DEAD_CELL_RATE`]). Both figures are stated assumptions: 002
+//! reports neither.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// TakkTile resolution (002: "resolution of < 0.01 N"), used as the default noise.
 pub const TAKKTILE_RESOLUTION: f64 = 0.01;
@@ -50,6 +58,72 @@ pub fn cell_force(n: f64, a: f64, r: f64, area: f64) -> f64 {
     }
     let p0 = 3.0 * n / (2.0 * std::f64::consts::PI * a * a);
     p0 * (1.0 - (r / a).powi(2)).sqrt() * area
+}
+
+/// Share of a neighbouring cell's load a cell reads through the shared rubber.
+pub const CROSSTALK: f64 = 0.08;
+/// Cells whose centres are at most this far apart on the same link are neighbours [m]: the
+/// adjacent cells of a TakkTile strip (8 mm) and of a Robotiq pad's grid (6 mm, diagonals).
+pub const NEIGHBOUR_DISTANCE: f64 = 0.0125;
+/// Probability that a given cell of a hand is dead.
+pub const DEAD_CELL_RATE: f64 = 0.02;
+
+/// One hand's own tactile cells: which are dead, and how much load leaks between neighbours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TactileInstance {
+    /// Per cell, in the hand's order (finger by finger): reads nothing.
+    pub dead: Vec<bool>,
+    /// Share of each neighbour's load a cell reads.
+    pub crosstalk: f64,
+}
+
+impl TactileInstance {
+    /// The cells of the hand with serial number `serial`, `cells` of them.
+    pub fn draw(serial: u64, cells: usize) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(serial ^ 0x7AC7_11E5);
+        Self {
+            dead: (0..cells)
+                .map(|_| rng.random::<f64>() < DEAD_CELL_RATE)
+                .collect(),
+            crosstalk: CROSSTALK,
+        }
+    }
+
+    /// Ideal cells: none dead, no crosstalk.
+    pub fn ideal(cells: usize) -> Self {
+        Self {
+            dead: vec![false; cells],
+            crosstalk: 0.0,
+        }
+    }
+
+    /// What one finger's cells (`cells`, the first of them cell `first` of the hand) report
+    /// for the loads `loads` on them, before noise: each its own load plus the crosstalk share
+    /// of its neighbours', dead cells nothing.
+    pub fn read(&self, first: usize, cells: &[TactileCell], loads: &[f64]) -> Vec<f64> {
+        cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if self.dead.get(first + i).copied().unwrap_or(false) {
+                    return 0.0;
+                }
+                let leaked: f64 = cells
+                    .iter()
+                    .zip(loads)
+                    .enumerate()
+                    .filter(|(j, (o, _))| {
+                        *j != i
+                            && o.link == c.link
+                            && ((o.along - c.along).powi(2) + (o.across - c.across).powi(2)).sqrt()
+                                <= NEIGHBOUR_DISTANCE
+                    })
+                    .map(|(_, (_, l))| *l)
+                    .sum();
+                loads[i] + self.crosstalk * leaked
+            })
+            .collect()
+    }
 }
 
 /// A strip of `count` cells along a link, starting `first` m from the joint.
@@ -107,6 +181,30 @@ mod tests {
         assert!(soft > hard);
         // Same force, larger area: lower peak cell force.
         assert!(cell_force(5.0, soft, 0.0, 1e-5) < cell_force(5.0, hard, 0.0, 1e-5));
+    }
+
+    #[test]
+    fn a_real_cell_reads_a_share_of_its_neighbours_and_a_dead_one_nothing() {
+        let cells = strip(0, 0.01, TAKKTILE_PITCH, 4, TAKKTILE_CELL_AREA);
+        let loads = [0.0, 1.0, 0.0, 0.0];
+        let ideal = TactileInstance::ideal(4).read(0, &cells, &loads);
+        assert_eq!(ideal, loads.to_vec());
+        let mut real = TactileInstance::ideal(4);
+        real.crosstalk = CROSSTALK;
+        let r = real.read(0, &cells, &loads);
+        // The loaded cell's two neighbours (8 mm) leak; the cell 16 mm away does not.
+        assert_eq!(r, vec![CROSSTALK, 1.0, CROSSTALK, 0.0]);
+        real.dead[1] = true;
+        assert_eq!(real.read(0, &cells, &loads)[1], 0.0);
+    }
+
+    #[test]
+    fn a_hands_dead_cells_follow_its_serial() {
+        let a = TactileInstance::draw(1, 400);
+        assert_eq!(a, TactileInstance::draw(1, 400));
+        assert_ne!(a.dead, TactileInstance::draw(2, 400).dead);
+        let dead = a.dead.iter().filter(|d| **d).count();
+        assert!((1..=20).contains(&dead), "{dead} of 400 dead");
     }
 
     #[test]
