@@ -62,6 +62,34 @@ impl PoseSpec {
 }
 
 impl ShapeSpec {
+    /// The shape scaled by `f` about the object frame's origin (parts' positions too).
+    pub fn scaled(&self, f: f64) -> Self {
+        match self {
+            Self::Box { size } => Self::Box {
+                size: (size.0 * f, size.1 * f, size.2 * f),
+            },
+            Self::Cylinder { diameter, height } => Self::Cylinder {
+                diameter: diameter * f,
+                height: height * f,
+            },
+            Self::Sphere { diameter } => Self::Sphere {
+                diameter: diameter * f,
+            },
+            Self::Compound { parts } => Self::Compound {
+                parts: parts
+                    .iter()
+                    .map(|p| CompoundPart {
+                        shape: p.shape.scaled(f),
+                        pose: PoseSpec {
+                            xyz: (p.pose.xyz.0 * f, p.pose.xyz.1 * f, p.pose.xyz.2 * f),
+                            rpy: p.pose.rpy,
+                        },
+                    })
+                    .collect(),
+            },
+        }
+    }
+
     /// Check sizes are positive and finite; compounds are one level deep and non-empty.
     pub fn validate(&self, nested: bool) -> Result<(), String> {
         let pos = |v: f64, what: &str| {
@@ -139,6 +167,57 @@ impl ShapeSpec {
     }
 }
 
+/// How far an object's physical properties may differ from the world file's, trial by trial:
+/// each is drawn once when the world is built (seeded), uniformly within ± its fraction of
+/// the nominal value. For experiments whose objects' masses, friction and sizes nobody
+/// measured: a controller must not depend on the one value the world file happens to give.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct PropertySpread {
+    /// Of the mass.
+    #[serde(default)]
+    pub mass: f64,
+    /// Of the friction coefficient.
+    #[serde(default)]
+    pub friction: f64,
+    /// Of the size (every dimension scaled together).
+    #[serde(default)]
+    pub size: f64,
+}
+
+impl PropertySpread {
+    /// The object `spec` with its properties drawn from `rng` (one draw per property, in a
+    /// fixed order, even for a zero spread, so adding a spread leaves later draws alone).
+    pub fn draw(&self, spec: &ObjectSpec, rng: &mut impl rand::Rng) -> ObjectSpec {
+        let mut factor = |spread: f64| {
+            let u: f64 = rng.random_range(-1.0..1.0);
+            1.0 + spread * u
+        };
+        let (m, mu, size) = (factor(self.mass), factor(self.friction), factor(self.size));
+        let mut o = spec.clone();
+        o.mass *= m;
+        o.friction *= mu;
+        if self.size > 0.0 {
+            o.shape = o.shape.scaled(size);
+        }
+        o
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        for (v, what) in [
+            (self.mass, "mass"),
+            (self.friction, "friction"),
+            (self.size, "size"),
+        ] {
+            if !(v.is_finite() && (0.0..0.9).contains(&v)) {
+                return Err(format!(
+                    "property spread of the {what} must be in [0, 0.9), got {v}"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Random placement error applied once when the world is built (seeded).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct PlacementNoise {
@@ -206,6 +285,9 @@ pub struct ObjectSpec {
     /// Placement noise.
     #[serde(default)]
     pub placement_noise: PlacementNoise,
+    /// Spread of the mass, friction and size drawn per world (default: none).
+    #[serde(default)]
+    pub property_spread: PropertySpread,
 }
 
 fn default_true() -> bool {
@@ -282,6 +364,7 @@ impl ObjectSpec {
         if !(self.placement_noise.xy >= 0.0 && self.placement_noise.yaw >= 0.0) {
             return Err("placement noise must be ≥ 0".into());
         }
+        self.property_spread.validate()?;
         Ok(())
     }
 }

@@ -183,9 +183,14 @@ impl World {
         // every other sensor as they were.
         let mut drift_rng = ChaCha8Rng::seed_from_u64(seed);
         drift_rng.set_stream(2);
+        // Object properties too, so that spreading them moves no placement or sensor draw.
+        let mut property_rng = ChaCha8Rng::seed_from_u64(seed);
+        property_rng.set_stream(3);
         let (table_geom, table_pose) = spec.table.body();
         let mut objects = Vec::with_capacity(spec.objects.len());
-        for o in &spec.objects {
+        for nominal in &spec.objects {
+            let drawn = nominal.property_spread.draw(nominal, &mut property_rng);
+            let o = &drawn;
             let n = o.placement_noise;
             let (dx, dy, dyaw) = (
                 gaussian(&mut place_rng, n.xy),

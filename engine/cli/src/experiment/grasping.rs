@@ -30,7 +30,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use tendon::session::{Options as RunOptions, Session};
 
 use serde::{Deserialize, Serialize};
-use tendon_sim::objects::{ObjectSpec, PlacementNoise};
+use tendon_sim::objects::{ObjectSpec, PlacementNoise, PropertySpread};
 use tendon_sim::world_file::{WorldSpec, load_world};
 
 /// The household objects the trials grasp (000 §V-C: Table I's six, the shiny can and the
@@ -420,11 +420,22 @@ pub const PLACE: (f64, f64) = (0.7, 0.15);
 /// The world of one object's trials: the robot and that object alone at [`PLACE`], with
 /// its placement noise set to (`xy`, `yaw`), as RON. One object at a time, as 000 grasped
 /// them: the open BH8 spans 37 cm, wider than the gaps between `household-000`'s objects.
+/// How far each trial's object departs from its world-file mass, friction and size (uniform,
+/// ± these fractions): 000 gives none of them, so no controller may rely on the values the
+/// world file happens to hold. Stated assumptions: ±25% mass, ±20% friction, ±5% size (the
+/// user's height estimate stays the nominal one, plus [`HEIGHT_NOISE`]).
+pub const PROPERTY_SPREAD: PropertySpread = PropertySpread {
+    mass: 0.25,
+    friction: 0.2,
+    size: 0.05,
+};
+
 fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<String, String> {
     let mut w = spec.clone();
     let mut o = object.clone();
     o.pose.xyz = (PLACE.0, PLACE.1, o.pose.xyz.2);
     o.placement_noise = PlacementNoise { xy, yaw };
+    o.property_spread = PROPERTY_SPREAD;
     w.name = format!("{}-{}", spec.name, object.name);
     w.objects = vec![o];
     w.agents.clear();
