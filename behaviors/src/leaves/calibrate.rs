@@ -372,11 +372,16 @@ impl StatefulAction for CollectCalibration {
                     }
                     return Status::Running;
                 }
+                // Only hand readings taken after the arm came to rest count: the hand's
+                // stream has its own sequence numbers, so note where it stands now.
+                self.last_sequence = match self.view.hand.state() {
+                    Ok(s) => s.sequence,
+                    Err(e) => return self.fail(&e.to_string()),
+                };
                 self.phase = Phase::Sampling;
                 self.since = ctx.now;
                 self.sum = [0.0; CONSTELLATION_SENSORS];
                 self.taken = 0;
-                self.last_sequence = state.sequence;
                 Status::Running
             }
             Phase::Sampling => {
@@ -384,7 +389,7 @@ impl StatefulAction for CollectCalibration {
                     Ok(s) => s,
                     Err(e) => return self.fail(&e.to_string()),
                 };
-                if state.sequence == self.last_sequence {
+                if state.sequence <= self.last_sequence {
                     return Status::Running;
                 }
                 self.last_sequence = state.sequence;

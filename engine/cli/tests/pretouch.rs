@@ -309,7 +309,7 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
 }
 
 #[test]
-#[ignore = "regressed by the simulated hand's own sensor gains (issue 17, stop 33): the reactive close now times out on this seed; run with --ignored"]
+#[ignore = "fails since the experiment measures reflectivity on the rig (issue 17, stop 33): measured 0.245 for the 0.25 box, and the close's gap schedule holds while F2 and F3 hover at the detection floor, until the timeout (it succeeds at 0.26); run with --ignored"]
 fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pose() {
     // At 4 cm placement noise, seed 3 puts the black box (reflectivity 0.25) 4.9 cm and
     // 3.1 cm off the pose the tree aims at. F2 reads it around the detection floor and F1

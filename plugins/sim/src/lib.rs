@@ -131,16 +131,20 @@
 //! others).
 //!
 //! **Sensors.** Proximity (000): `R(d) = (1 − e^{−(d/d_n)³})/(d + d_0)²`, peak ≈ 3 mm, far
-//! field ≈ 1/d², scaled by reflectivity and cos(incidence), cone of five rays, 10-bit,
-//! background subtraction leaving Gaussian noise; sensors inset 4 mm. Tactile: Hertzian
-//! patch pressure at each cell centre × cell area, patch widened by the pad layer.
+//! field ≈ 1/d², scaled by reflectivity plus a specular lobe (`gloss`, `roughness`) and
+//! cos(incidence), cone of five rays; each hand's pairs have their own gains, drawn from its
+//! `serial`; the emitter-on and -off reads each see the world's `ambient_ir` with flicker and
+//! shot noise and are clipped to 10 bits before the background subtraction; sensors inset
+//! 4 mm ([`sensors::proximity`]). Tactile: Hertzian patch pressure at each cell centre × cell
+//! area, patch widened by the pad layer; each cell also reads 8% of its neighbours' load
+//! through the rubber, and 2% of a hand's cells (drawn from its `serial`) are dead.
 //! F/T: the wrench the hand exerts on the sensor (hand weight and inertia, the held
 //! object's supported load including the receiver's pull, pushes, table contacts), in a
 //! frame at the flange with the palm's orientation (z = approach), with bias, noise and the
 //! Gamma's ranges. Mouse: counts of the surface motion in front of the palm at its cpi,
 //! nothing beyond `range` or on textureless surfaces, idle after `idle_after` with the first
 //! motion lost while waking, ±127 per read; count noise `noise_counts` (σ in counts per
-//! 10 ms of tracking, a random walk on the sub-count remainder, default 0) drawn from the
+//! 10 ms of tracking, a random walk on the sub-count remainder, default 0.5) drawn from the
 //! sensor-noise stream only while it counts a moving surface — none beyond range, when idle
 //! or waking, or over a still surface — so a zero σ draws nothing and leaves the stream
 //! (and every other sensor's noise) as without it.

@@ -160,17 +160,9 @@ fn a_fingertip_proximity_sensor_sees_the_fixed_card_as_the_sensor_model_says() {
     palm_to(&mut empty, palm);
     run_for(&mut empty, 0.002, 0.01).unwrap();
     let (origin, axis) = f3_sensor(&empty);
-    // Nothing in view without the card: the pair reads only the light its own window
-    // reflects (its offset) and what the multiplexer carries over from the last channel.
-    let dark = empty
-        .hand("hand")
-        .unwrap()
-        .proximity_sensors
-        .channels(8, &[0.0; 4])[0];
-    assert!(dark < 7.0, "{dark}");
     assert_eq!(
-        f64::from(empty.hand_state("hand").unwrap().proximity[2][0]),
-        dark.round(),
+        empty.hand_state("hand").unwrap().proximity[2][0],
+        0,
         "nothing in view without the card"
     );
     // The card 2 cm in front of the sensor, facing it (its normal along the sensor axis,
@@ -200,18 +192,15 @@ fn a_fingertip_proximity_sensor_sees_the_fixed_card_as_the_sensor_model_says() {
             optics: card.spec.optics(),
         },
     ];
-    // F3's four pairs as the hand sees them (its own gains; F1 and F2 carry pairs 0-7), read
+    // F3's first pair as the hand sees it (its own gain; F1 and F2 carry pairs 0-7), read
     // noise-free.
     let hand = w.hand("hand").unwrap();
     let frames = hand.link_poses(&w.palm_pose("hand").unwrap(), 2);
-    let ideal: Vec<f64> = hand.model.fingers[2]
-        .proximity
-        .iter()
-        .map(|m| hands::proximity_reading(&m.pair_in(&frames[m.link]), &obstacles))
-        .collect();
-    let channels = hand.proximity_sensors.channels(8, &ideal);
+    let m = hand.model.fingers[2].proximity[0];
+    let light = hand.proximity_sensors.gain(8)
+        * hands::proximity_reading(&m.pair_in(&frames[m.link]), &obstacles);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let expected = proximity::read_pair(&mut rng, channels[0], hand.ambient_ir, 0.0);
+    let expected = proximity::read_pair(&mut rng, light, hand.ambient_ir, 0.0);
     let got = w.hand_state("hand").unwrap().proximity[2][0];
     assert_eq!(got, expected);
     assert!(got > 50, "the card is seen: {got}");

@@ -22,12 +22,15 @@
 //! Only the sim's truth is used for scoring and for placing the object; the filter sees only
 //! readings and the hand's own kinematics.
 
+use std::ops::ControlFlow;
+
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use tendon_behaviors::hands::Bh8;
 use tendon_behaviors::leaves::pretouch::{ProximityModel, StartGate};
 use tendon_behaviors::pretouch::calibration::{PeakEstimator, Readings};
 use tendon_behaviors::pretouch::{BeliefFilter, BeliefParams, Reflectivity, SurfacePose};
+use tendon_sim::hands::HandReadings;
 use tendon_sim::objects::{ObjectSpec, PlacementNoise};
 use tendon_sim::world::World;
 use tendon_sim::world_file::{WorldSpec, load_world};
@@ -179,25 +182,37 @@ pub fn measure_reflectivity(
 ) -> Result<Reflectivity, String> {
     let (mut world, hand_name) = world_against(base, object, 0.0, seed)?;
     let mut peak = PeakEstimator::new(DETECTION_FLOOR);
+    through_the_close(&mut world, &hand_name, |_, r| {
+        peak.observe(&std::array::from_fn(|s| f64::from(r.proximity[FINGER][s])));
+        Ok(ControlFlow::Continue(()))
+    })?;
+    peak.estimate()
+        .map_err(|e| format!("`{}`: {e}", object.name))
+}
+
+/// Raw readings at or below this are no return (counts): well above the noise.
+const DETECTION_FLOOR: f64 = 15.0;
+
+/// Steps `world` through F3's slow close, handing every hand reading (at the BH8's 100 Hz)
+/// to `on_reading` until F3 is done, after that reading, or `on_reading` breaks.
+fn through_the_close(
+    world: &mut World,
+    hand: &str,
+    mut on_reading: impl FnMut(&World, &HandReadings) -> Result<ControlFlow<()>, String>,
+) -> Result<(), String> {
     let steps = ((PARALLEL_AT + 0.3) / (2.4 * SLOW) / STEP) as usize + 500;
     for n in 0..steps {
         world.step(STEP).map_err(|e| e.to_string())?;
         if n % READ_EVERY != 0 {
             continue;
         }
-        let r = world.hand_state(&hand_name).map_err(|e| e.to_string())?;
-        peak.observe(&std::array::from_fn(|s| f64::from(r.proximity[FINGER][s])));
-        if r.finger_done[FINGER] {
+        let r = world.hand_state(hand).map_err(|e| e.to_string())?.clone();
+        if on_reading(world, &r)?.is_break() || r.finger_done[FINGER] {
             break;
         }
     }
-    peak.estimate()
-        .map_err(|e| format!("`{}`: {e}", object.name))
+    Ok(())
 }
-
-/// Raw readings at or below this are no return (counts): well above a pair's offset and
-/// noise.
-const DETECTION_FLOOR: f64 = 15.0;
 
 /// How far above the object's top a palm facing down must be for the closing fingers'
 /// inner links (9.5 mm thick, sweeping down to 42 mm below the palm by the time the pads
@@ -243,28 +258,22 @@ fn close(
         .map_err(|e| e.to_string())?;
     let mut gate = StartGate::default();
     let mut scored = None;
-    let steps = ((PARALLEL_AT + 0.3) / (2.4 * SLOW) / STEP) as usize + 500;
-    for n in 0..steps {
-        world.step(STEP).map_err(|e| e.to_string())?;
-        if n % READ_EVERY != 0 {
-            continue;
+    through_the_close(&mut world, &hand_name, |world, r| {
+        if r.finger_done[FINGER] {
+            return Ok(ControlFlow::Break(()));
         }
-        let r = world.hand_state(&hand_name).map_err(|e| e.to_string())?;
         let a = r.actuator_positions[FINGER];
         let raw: Readings = std::array::from_fn(|s| f64::from(r.proximity[FINGER][s]));
-        if r.finger_done[FINGER] {
-            break;
-        }
         let pad = world.robots()[0].palm_pose() * kin.pad_in_palm(FINGER, a, r.spread);
-        let truth = true_surface(&world, &pad);
+        let truth = true_surface(world, &pad);
         // Scored before anything touches: a touch would push the object (and pre-touch is
         // about the estimate a grasp acts on before contact).
         let touched = !world.state_truth().contacts.is_empty();
         if touched || truth.is_some_and(|t| t.d < EVALUATE_AT_GAP) {
-            break;
+            return Ok(ControlFlow::Break(()));
         }
         if !gate.admit(model, refl, &raw) {
-            continue;
+            return Ok(ControlFlow::Continue(()));
         }
         filter
             .update(&model.table, &refl.normalise(&raw), &pad)
@@ -273,7 +282,8 @@ fn close(
         if let (Some(now), Some(t)) = (filter.seen_now(&est.mean, &pad), truth) {
             scored = Some((now, t));
         }
-    }
+        Ok(ControlFlow::Continue(()))
+    })?;
     Ok(CloseResult {
         updates: filter.updates(),
         scored,

@@ -224,7 +224,7 @@ fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldErr
             }
             let n = hand.fingers.len();
             if let Some(&s) = speed_scales.get(n) {
-                hand.speed_scale = s;
+                hand.set_spread_speed_scale(s);
             }
             hand.set_finger_speed_scales(&speed_scales[..n.min(speed_scales.len())]);
             hand.set_force_limits(&force_limits);

@@ -315,7 +315,8 @@ pub struct Hand {
     pub spread: f64,
     /// Spread target [rad].
     pub spread_target: f64,
-    /// Speed scale for the actuators (0, 1].
+    /// Speed scale (0, 1] of the spread drive (each finger has its own,
+    /// [`FingerState::speed_scale`]).
     pub speed_scale: f64,
     /// Contacts after the last step.
     pub contacts: Vec<LinkContact>,
@@ -323,8 +324,8 @@ pub struct Hand {
     pub readings: HandReadings,
     /// Noise of the proximity sensors [counts].
     pub proximity_noise: f64,
-    /// This hand's own proximity sensors (gains, offsets, crosstalk): ideal for a bare
-    /// `Hand::new`; a world draws them from the hand's serial.
+    /// This hand's own proximity sensors (their gains): ideal for a bare `Hand::new`; a
+    /// world draws them from the hand's serial.
     pub proximity_sensors: proximity::SensorInstance,
     /// Ambient IR the proximity detectors see [counts].
     pub ambient_ir: f64,
@@ -450,6 +451,13 @@ impl Hand {
             for f in &mut self.fingers {
                 f.speed_scale = self.speed_scale;
             }
+        }
+    }
+
+    /// The spread drive's speed scale (0, 1]; a non-finite value leaves it unchanged.
+    pub fn set_spread_speed_scale(&mut self, scale: f64) {
+        if scale.is_finite() {
+            self.speed_scale = scale.clamp(1e-3, 1.0);
         }
     }
 
@@ -966,24 +974,20 @@ impl Hand {
                 .map(|t| palm * t)
                 .collect();
             if has_prox {
-                let ideal: Vec<f64> = m
-                    .proximity
-                    .iter()
-                    .map(|s| {
-                        let fr = &frames[s.link.min(frames.len() - 1)];
-                        proximity_reading(&s.pair_in(fr), obstacles)
-                    })
-                    .collect();
-                let channels = self.proximity_sensors.channels(first_pair, &ideal);
-                first_pair += ideal.len();
-                r.proximity.push(
-                    channels
-                        .iter()
-                        .map(|c| {
-                            proximity::read_pair(rng, *c, self.ambient_ir, self.proximity_noise)
-                        })
-                        .collect(),
-                );
+                let mut v = Vec::with_capacity(m.proximity.len());
+                for (k, s) in m.proximity.iter().enumerate() {
+                    let fr = &frames[s.link.min(frames.len() - 1)];
+                    let light = self.proximity_sensors.gain(first_pair + k)
+                        * proximity_reading(&s.pair_in(fr), obstacles);
+                    v.push(proximity::read_pair(
+                        rng,
+                        light,
+                        self.ambient_ir,
+                        self.proximity_noise,
+                    ));
+                }
+                first_pair += m.proximity.len();
+                r.proximity.push(v);
             }
             if has_tact {
                 let mut v = vec![0.0; m.tactile.len()];

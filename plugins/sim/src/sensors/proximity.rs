@@ -232,14 +232,9 @@ impl SensorInstance {
         }
     }
 
-    /// The emitter light each of one finger's channels carries to the ADC, from its pairs'
-    /// ideal readings, the first of them pair `first` of the hand.
-    pub fn channels(&self, first: usize, ideal: &[f64]) -> Vec<f64> {
-        ideal
-            .iter()
-            .enumerate()
-            .map(|(k, s)| self.gain.get(first + k).copied().unwrap_or(1.0) * s.max(0.0))
-            .collect()
+    /// The gain of pair `pair` (1 for a pair the hand does not have).
+    pub fn gain(&self, pair: usize) -> f64 {
+        self.gain.get(pair).copied().unwrap_or(1.0)
     }
 }
 
@@ -385,15 +380,6 @@ mod tests {
         let b = SensorInstance::draw(2, 12);
         assert_ne!(a, b);
         assert!(a.gain.iter().all(|g| *g > 0.6 && *g < 1.6));
-    }
-
-    #[test]
-    fn each_channel_carries_its_pairs_light_times_its_gain() {
-        let s = SensorInstance {
-            gain: vec![1.0, 2.0, 1.0, 0.5],
-        };
-        let c = s.channels(2, &[100.0, 10.0]);
-        assert_eq!(c, vec![100.0, 5.0]);
     }
 
     #[test]
