@@ -783,7 +783,14 @@ fn btcpp_python() -> PathBuf {
     }
     let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/btcpp-venv");
     let python = venv.join("bin/python");
-    if !python.exists() {
+    // Not only "does the venv exist": an install cut off half-way leaves a venv without the
+    // package, and every later run would fail on it.
+    let installed = Command::new(&python)
+        .args(["-c", "import behaviortreepy"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !installed {
         let run = |cmd: &mut Command| {
             let st = cmd.status().expect("python3 runs");
             assert!(st.success(), "{cmd:?} failed: {st}");

@@ -268,6 +268,17 @@ impl GapSchedule {
         self.target
     }
 
+    /// The schedule starting no farther out than `gap` (and no nearer than its final gap):
+    /// for an object the sensors only see from `gap`, a finger held at `initial` would hover
+    /// where its readings sit at the detection floor, and the gap, waiting for it, would never
+    /// move on.
+    pub fn starting_within(mut self, gap: f64) -> Self {
+        if gap.is_finite() {
+            self.target = self.target.min(gap).max(self.final_gap);
+        }
+        self
+    }
+
     /// Whether the final gap has been reached.
     pub fn finished(&self) -> bool {
         self.target <= self.final_gap
@@ -297,6 +308,15 @@ mod tests {
         let d: Vec<f64> = (0..=30).map(|i| i as f64 * 0.001).collect();
         let r = d.iter().map(|d| [100.0 - 3000.0 * d; 3]).collect();
         ParallelProfile::from_samples(d, r).unwrap()
+    }
+
+    #[test]
+    fn a_schedule_starts_within_what_the_sensors_see() {
+        let s = GapSchedule::new(0.02, 0.0, 0.01, 0.002).unwrap();
+        assert_eq!(s.starting_within(0.012).target(), 0.012);
+        assert_eq!(s.starting_within(0.05).target(), 0.02);
+        assert_eq!(s.starting_within(-0.01).target(), 0.0);
+        assert_eq!(s.starting_within(f64::NAN).target(), 0.02);
     }
 
     #[test]

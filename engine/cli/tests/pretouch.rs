@@ -309,14 +309,16 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
 }
 
 #[test]
-#[ignore = "fails since the experiment measures reflectivity on the rig (issue 17, stop 33): measured 0.245 for the 0.25 box, and the close's gap schedule holds while F2 and F3 hover at the detection floor, until the timeout (it succeeds at 0.26); run with --ignored"]
 fn a_dim_box_read_around_the_detection_floor_is_grasped_far_off_its_expected_pose() {
     // At 4 cm placement noise, seed 3 puts the black box (reflectivity 0.25) 4.9 cm and
     // 3.1 cm off the pose the tree aims at. F2 reads it around the detection floor and F1
     // meets it blind: that once ended the close as "no optical return" on the cycles F2 saw
     // nothing (a touch after any finger saw the object is an arrival now; the hysteresis on
     // the floor keeps F2 seeing), and later F1, touching on and off, closed on and turned the
-    // box away (a touch now holds).
+    // box away (a touch now holds). Since the reflectivity is measured on the rig (0.245 for
+    // this 0.25 box), F2 and F3 hovered at the floor at the 2 cm starting gap, and the gap
+    // schedule, waiting for them, never moved on: the schedule now starts where the box is
+    // seen.
     let (g, _) = grasping(
         "black_plastic_box",
         3,

@@ -19,6 +19,7 @@ use crate::pretouch::blind_finger::{
     BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, arrived, blind_action, seek_budget,
     seek_pull,
 };
+use crate::pretouch::calibration::CONSTELLATION_SENSORS;
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
 };
@@ -53,6 +54,10 @@ const SEEK_DISTANCE: f64 = 0.01;
 /// it 59 / 54 of 60, with 0.75 60 / 56, with 0.5 55 / 54 (the black box, read at a quarter of
 /// the calibration's brightness, gets gaps from readings in the noise and its closes time out).
 const RELEASE_FLOOR: f64 = 0.75;
+/// The gap schedule starts where the object's parallel reading is this many times the
+/// detection floor, if that is nearer than `initial_gap` ([`GapSchedule::starting_within`]):
+/// a dark object read at the floor flickers in and out of view.
+const VISIBLE_MARGIN: f64 = 2.0;
 
 /// `PreTouchClose`: the reactive grasp closure controller of 000 §V.
 pub struct PreTouchClose {
@@ -222,11 +227,30 @@ impl StatefulAction for PreTouchClose {
             Some((_, t)) => ctx.now.saturating_sub(t).as_secs_f64(),
             None => 0.0,
         };
+        let first_cycle = self.last.is_none();
         self.last = Some((snap.hand_sequence, ctx.now));
         let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
             Ok(r) => r,
             Err(e) => return self.abort(&e),
         };
+        if first_cycle {
+            // Start the gap no farther out than this object is seen: where its parallel
+            // reading (the calibration's, scaled by its reflectivity) is `VISIBLE_MARGIN`
+            // times the detection floor on every sensor.
+            let visible = (0..CONSTELLATION_SENSORS)
+                .map(|s| {
+                    self.model
+                        .profile
+                        .apparent_distance(
+                            s,
+                            refl.normalise_one(VISIBLE_MARGIN * self.detection_floor),
+                        )
+                        // Brighter than the calibration's far end: seen over the whole range.
+                        .unwrap_or(f64::INFINITY)
+                })
+                .fold(f64::INFINITY, f64::min);
+            self.schedule = self.schedule_spec.starting_within(visible);
+        }
         // Each finger's estimate, copied out of the blackboard.
         let estimate: [Option<FingerSurface>; FINGERS] = {
             let e = self
