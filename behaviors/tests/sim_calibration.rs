@@ -69,6 +69,14 @@ fn no_code_outside_the_simulator_computes_the_simulated_sensor() {
                     found.push(format!("{}:{}: {name}", file.display(), n + 1));
                 }
             }
+            // Nor anything else of the sensor's module (its constants, its helpers), but for
+            // where a sensor sits behind the pad, which is geometry, not response.
+            let module = "sensors::proximity";
+            if line.contains(module) && !line.contains("sensors::proximity::INSET")
+                || line.contains("tendon_sim::sensors::{") && line.contains("proximity")
+            {
+                found.push(format!("{}:{}: {module}", file.display(), n + 1));
+            }
         }
     }
     assert!(

@@ -268,13 +268,14 @@ impl GapSchedule {
         self.target
     }
 
-    /// The schedule starting no farther out than `gap` (and no nearer than its final gap):
-    /// for an object the sensors only see from `gap`, a finger held at `initial` would hover
-    /// where its readings sit at the detection floor, and the gap, waiting for it, would never
-    /// move on.
+    /// The schedule starting no farther out than `gap`: for an object the sensors only see
+    /// from `gap`, a finger held at `initial` would hover where its readings sit at the
+    /// detection floor, and the gap, waiting for it, would never move on. A `gap` at or inside
+    /// the final gap (an object too dark to be seen before the fingers reach it) changes
+    /// nothing: the close then goes by what the fingers find, not straight to its end.
     pub fn starting_within(mut self, gap: f64) -> Self {
-        if gap.is_finite() {
-            self.target = self.target.min(gap).max(self.final_gap);
+        if gap.is_finite() && gap > self.final_gap {
+            self.target = self.target.min(gap);
         }
         self
     }
@@ -315,8 +316,11 @@ mod tests {
         let s = GapSchedule::new(0.02, 0.0, 0.01, 0.002).unwrap();
         assert_eq!(s.starting_within(0.012).target(), 0.012);
         assert_eq!(s.starting_within(0.05).target(), 0.02);
-        assert_eq!(s.starting_within(-0.01).target(), 0.0);
+        // Seen only at the final gap or not before contact: no start from it.
+        assert_eq!(s.starting_within(0.0).target(), 0.02);
+        assert_eq!(s.starting_within(-0.01).target(), 0.02);
         assert_eq!(s.starting_within(f64::NAN).target(), 0.02);
+        assert!(!s.starting_within(0.0).finished());
     }
 
     #[test]

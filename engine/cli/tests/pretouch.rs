@@ -163,14 +163,18 @@ fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
     );
     // Measuring the cup's reflectivity on the rig first stops before any grasp, with the
     // reason: the measuring finger never sees it.
+    // The work directory's files are named after the world and the placement noise.
     let work = temp("transparent-work");
+    let tag = "household-000-xy0.02-yaw0.2";
     let aimed =
-        json(&work.join("transparent_cup-1-reactive.json"))["blackboard"]["target"]["xyz"].clone();
+        json(&work.join(format!("{tag}-transparent_cup-1-reactive.json")))["blackboard"]["target"]
+            ["xyz"]
+            .clone();
     let target = format!(
         "target=Pose(frame: \"world\", xyz: ({}, {}, {}), rpy: (3.141592653589793, 0.0, 0.0))",
         aimed[0], aimed[1], aimed[2]
     );
-    let world = work.join("transparent_cup-world.ron");
+    let world = work.join(format!("{tag}-transparent_cup-world.ron"));
     let world = world.to_str().unwrap();
     let r = run(
         "trees/pretouch_grasp_new_object.ron",
@@ -252,6 +256,8 @@ fn a_calibration_recorded_again_on_the_rig_agrees_with_the_shipped_recording() {
     let sg = shipped.grid;
     let offset = |a: &tendon_behaviors::pretouch::pose_grid::Axis,
                   b: &tendon_behaviors::pretouch::pose_grid::Axis| {
+        // Same steps (else node j + o of the shipped grid is another angle), aligned starts.
+        assert!((a.step() - b.step()).abs() < 1e-12, "{a:?} {b:?}");
         let o = ((a.min - b.min) / b.step()).round();
         assert!((b.min + o * b.step() - a.min).abs() < 1e-9);
         o as usize
@@ -293,7 +299,7 @@ fn a_box_far_off_its_expected_pose_is_centred_on_and_grasped() {
     let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
-    let report = json(&work.join("cardboard_box-2-reactive.json"));
+    let report = json(&work.join("household-000-xy0.02-yaw0.2-cardboard_box-2-reactive.json"));
     let stood = placed(object(&report, "cardboard_box"), 0);
     let aimed = report["blackboard"]["target"]["xyz"][0].as_f64().unwrap();
     let palm = report["blackboard"]["grasp_pose"]["xyz"][0]
@@ -372,7 +378,9 @@ fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     // The first close found it: no retry.
     assert_eq!(reactive["failures"], serde_json::json!([]), "{reactive}");
-    let report = json(&temp("f1-f2-offset-work").join("yellow_box-8-reactive.json"));
+    let report = json(
+        &temp("f1-f2-offset-work").join("household-000-xy0.04-yaw0.2-yellow_box-8-reactive.json"),
+    );
     let boxed = object(&report, "yellow_box");
     let aimed = &report["blackboard"]["target"]["xyz"];
     let off = (

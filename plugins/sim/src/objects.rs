@@ -198,6 +198,8 @@ impl PropertySpread {
         o.friction *= mu;
         if self.size > 0.0 {
             o.shape = o.shape.scaled(size);
+            // The centre of mass scales with the shape, so it stays inside it.
+            o.com = (o.com.0 * size, o.com.1 * size, o.com.2 * size);
         }
         o
     }

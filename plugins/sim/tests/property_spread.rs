@@ -7,7 +7,7 @@ fn world(spread: &str, seed: u64) -> World {
     let text = format!(
         r#"World(name: "spread", table: (height: 0.75, size: (1.0, 1.0)),
       objects: [(name: "box", shape: Box(size: (0.1, 0.06, 0.2)), pose: (xyz: (0.6, 0.0, 0.0)),
-                 mass: 0.5, friction: 0.6, placement_noise: (xy: 0.02, yaw: 0.2){spread})])"#
+                 mass: 0.5, com: (0.0, 0.0, 0.08), friction: 0.6, placement_noise: (xy: 0.02, yaw: 0.2){spread})])"#
     );
     World::from_str(&text, "spread.ron", seed).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -31,6 +31,8 @@ fn properties_are_drawn_within_their_spread_per_seed_and_leave_the_placement_alo
         let f = size.0 / 0.1;
         assert!((f - 1.0).abs() <= 0.1 + 1e-12);
         assert!((size.1 / 0.06 - f).abs() < 1e-12 && (size.2 / 0.2 - f).abs() < 1e-12);
+        // The centre of mass scales with the shape (0.08 of a 0.1 half-height stays inside).
+        assert!((o.spec.com.2 / 0.08 - f).abs() < 1e-12, "{:?}", o.spec.com);
         // The same seed draws the same object; the placement is the unspread world's.
         assert_eq!(w.objects()[0].spec, world(spread, seed).objects()[0].spec);
         let plain = world("", seed);

@@ -1,8 +1,9 @@
 //! `tendon experiment pretouch-grasping`: 000's grasping trials — the reactive pre-touch tree
 //! (`trees/pretouch_grasp.ron`), the same with a blind close as its fallback
 //! (`trees/pretouch_grasp_fallback.ron`), and an open-loop close (`trees/pretouch_open_loop.ron`)
-//! on the household objects of `household-000`, one object at a time ([`PLACE`]), with its
-//! placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
+//! on the household objects of `household-000` (or every object of `--world`, e.g.
+//! `evaluation-000`'s objects kept for evaluation only), one object at a time ([`PLACE`]),
+//! with its placement noise raised to `--noise-xy` / `--noise-yaw`, on the same seeds.
 //!
 //! Each trial is a run of the tree through a [`Session`] (what `tendon run` does), on a world
 //! of the robot and that object, aimed at what a user would pass for the object's pose
@@ -46,6 +47,23 @@ pub const OBJECTS: [&str; 9] = [
     "transparent_cup",
     "ski_boot",
 ];
+
+/// The objects of `world` a hand can grasp, in the file's order (its fixtures left out):
+/// what the experiment runs when no `--object` is given. For `household-000` these are
+/// [`OBJECTS`].
+pub fn graspable_objects(world: &Path) -> Result<Vec<String>, String> {
+    let spec = load_world(world).map_err(|e| e.to_string())?;
+    let names: Vec<String> = spec
+        .objects
+        .iter()
+        .filter(|o| !o.fixed)
+        .map(|o| o.name.clone())
+        .collect();
+    if names.is_empty() {
+        return Err(format!("{} has no object to grasp", world.display()));
+    }
+    Ok(names)
+}
 
 /// The controllers compared: the pre-touch tree, the same with a blind close as its
 /// fallback, and the open-loop close.
@@ -135,6 +153,14 @@ pub struct Options<'a> {
 }
 
 impl Options<'_> {
+    /// What the names of this run's files in the work directory start with: the world and
+    /// the placement noise, so that runs side by side (σ 2 and 4 cm) do not read each
+    /// other's worlds. (Runs with other trees or calibrations need their own `--work-dir`.)
+    fn tag(&self) -> String {
+        let world = self.world.file_stem().unwrap_or_default().to_string_lossy();
+        format!("{world}-xy{}-yaw{}", self.noise_xy, self.noise_yaw)
+    }
+
     /// The seeds the trials run on.
     fn seed_range(&self) -> Result<std::ops::Range<u64>, String> {
         let end = self.first_seed.checked_add(self.seeds).ok_or_else(|| {
@@ -164,11 +190,12 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             .iter()
             .find(|x| &x.name == name)
             .ok_or_else(|| format!("{} has no object `{name}`", o.world.display()))?;
-        let world_path = o.work_dir.join(format!("{name}-world.ron"));
+        let world_path = o.work_dir.join(format!("{}-{name}-world.ron", o.tag()));
         let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         // Measured on the rig by the same simulated hand; nothing returned is 0.
         let measured = super::table1::measure_reflectivity(&spec, object, seeds.start)
+            .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
             .map_or(0.0, |r| r.relative_to(&model.reference));
         // No return at all (the shiny can, the cup): the tree gets the calibration surface's
         // brightness, and must fail on its own evidence.
@@ -196,7 +223,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             });
         }
     }
-    let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir)?;
+    let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir, &o.tag())?;
     Ok(assemble(o, seeds, reflectivity, trials))
 }
 
@@ -246,7 +273,12 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
     bar.set_message("objects");
     let next = AtomicUsize::new(0);
     let child = |name: &str| -> Result<Grasping, String> {
-        let json = o.work_dir.join(format!("{name}.json"));
+        let json = o.work_dir.join(format!(
+            "{}-{name}-seeds{}-{}.json",
+            o.tag(),
+            seeds.start,
+            seeds.end
+        ));
         let out = std::process::Command::new(&exe)
             .args([
                 "experiment",
@@ -353,12 +385,13 @@ fn run_jobs(
     jobs: &[Job],
     seeds: std::ops::Range<u64>,
     work_dir: &Path,
+    tag: &str,
 ) -> Result<Vec<Trial>, String> {
     let bar = progress_bar((jobs.len() * seeds.clone().count()) as u64);
     let mut trials = Vec::new();
     for job in jobs {
         bar.set_message(format!("{} on {}", job.controller, job.object));
-        trials.extend(run_job(registry, job, seeds.clone(), work_dir, &bar)?);
+        trials.extend(run_job(registry, job, seeds.clone(), work_dir, tag, &bar)?);
     }
     bar.finish_and_clear();
     Ok(trials)
@@ -385,6 +418,7 @@ fn run_job(
     job: &Job,
     seeds: std::ops::Range<u64>,
     work_dir: &Path,
+    tag: &str,
     bar: &ProgressBar,
 ) -> Result<Vec<Trial>, String> {
     let describe =
@@ -403,7 +437,10 @@ fn run_job(
                 return Err(describe(&e));
             }
         };
-        let report = work_dir.join(format!("{}-{seed}-{}.json", job.object, job.controller));
+        let report = work_dir.join(format!(
+            "{tag}-{}-{seed}-{}.json",
+            job.object, job.controller
+        ));
         let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
         std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
         trials.push(trial_of(&trial, &job.object, seed, job.controller));
@@ -417,9 +454,6 @@ fn run_job(
 /// facing down.
 pub const PLACE: (f64, f64) = (0.7, 0.15);
 
-/// The world of one object's trials: the robot and that object alone at [`PLACE`], with
-/// its placement noise set to (`xy`, `yaw`), as RON. One object at a time, as 000 grasped
-/// them: the open BH8 spans 37 cm, wider than the gaps between `household-000`'s objects.
 /// How far each trial's object departs from its world-file mass, friction and size (uniform,
 /// ± these fractions): 000 gives none of them, so no controller may rely on the values the
 /// world file happens to hold. Stated assumptions: ±25% mass, ±20% friction, ±5% size (the
@@ -430,6 +464,10 @@ pub const PROPERTY_SPREAD: PropertySpread = PropertySpread {
     size: 0.05,
 };
 
+/// The world of one object's trials: the robot and that object alone at [`PLACE`], with
+/// its placement noise set to (`xy`, `yaw`) and [`PROPERTY_SPREAD`], as RON. One object at a
+/// time, as 000 grasped them: the open BH8 spans 37 cm, wider than the gaps between
+/// `household-000`'s objects.
 fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<String, String> {
     let mut w = spec.clone();
     let mut o = object.clone();
@@ -520,5 +558,30 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         knocked_over: mine.iter().filter(|t| t.knocked_over).count(),
         mean_displacement_m: pushed.0,
         mean_displacement_interval_m: pushed.1,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../trees/worlds")
+            .join(name)
+    }
+
+    #[test]
+    fn the_default_objects_are_the_worlds_and_the_evaluation_objects_are_new() {
+        assert_eq!(
+            graspable_objects(&world("household-000.ron")).unwrap(),
+            OBJECTS
+        );
+        let evaluation = graspable_objects(&world("evaluation-000.ron")).unwrap();
+        assert!(evaluation.len() >= 6, "{evaluation:?}");
+        assert!(evaluation.iter().all(|o| !OBJECTS.contains(&o.as_str())));
+        // A world with only a fixture (the calibration card) has nothing to grasp.
+        let e = graspable_objects(&world("calibration-000.ron")).unwrap_err();
+        assert!(e.contains("no object to grasp"), "{e}");
     }
 }

@@ -26,8 +26,8 @@ pub enum Experiment {
         /// 1–100).
         #[arg(long, default_value_t = 1000)]
         first_seed: u64,
-        /// Serial number of the simulated hand that closes (its sensors' gains, offsets and
-        /// crosstalk). The shipped calibration was recorded on serial 1; another serial is
+        /// Serial number of the simulated hand that closes (its proximity sensors' gains and
+        /// its dead tactile cells are drawn from it). The shipped calibration was recorded on serial 1; another serial is
         /// the sensor-mismatch experiment: one hand's calibration used on another hand.
         #[arg(long)]
         hand_serial: Option<u64>,
@@ -148,7 +148,13 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             json,
         } => {
             let objects = if objects.is_empty() {
-                grasping::OBJECTS.iter().map(|s| s.to_string()).collect()
+                match grasping::graspable_objects(&world) {
+                    Ok(o) => o,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
             } else {
                 objects
             };
@@ -262,19 +268,44 @@ fn print_grasping(g: &grasping::Grasping) {
         );
     }
     let percent = |(lo, hi): (f64, f64)| format!("{:.0}–{:.0}%", 100.0 * lo, 100.0 * hi);
+    println!(
+        "{:<20} {:>6}  {}",
+        "object",
+        "refl.",
+        [grasping::REACTIVE, grasping::FALLBACK, grasping::OPEN_LOOP]
+            .map(|c| format!("{c:<24}"))
+            .join(" ")
+    );
+    for (object, measured) in &g.reflectivity {
+        let cells = [grasping::REACTIVE, grasping::FALLBACK, grasping::OPEN_LOOP].map(|c| {
+            let (n, s) = g
+                .trials
+                .iter()
+                .filter(|t| &t.object == object && t.controller == c)
+                .fold((0, 0), |(n, s), t| (n + 1, s + usize::from(t.success)));
+            format!("{:<24}", format!("{s}/{n} ({})", percent(wilson(s, n))))
+        });
+        println!("{object:<20} {measured:>6.3}  {}", cells.join(" "));
+    }
     for s in &g.totals {
+        let table1 = if s.table1_trials > 0 {
+            format!(
+                "; on Table I's six objects {}/{} ({})",
+                s.table1_successes,
+                s.table1_trials,
+                percent(wilson(s.table1_successes, s.table1_trials))
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}); on Table I's six objects \
-             {}/{} ({}); {} lifted, {} knocked over, mean push of held objects {:.1} cm \
-             ({:.1}–{:.1})",
+            "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}){table1}; {} lifted, {} \
+             knocked over, mean push of held objects {:.1} cm ({:.1}–{:.1})",
             s.controller,
             s.successes,
             s.trials,
             100.0 * s.success_rate,
             percent(s.success_interval),
-            s.table1_successes,
-            s.table1_trials,
-            percent(wilson(s.table1_successes, s.table1_trials)),
             s.lifted,
             s.knocked_over,
             100.0 * s.mean_displacement_m,

@@ -121,7 +121,9 @@ pub fn run(
             .ok_or_else(|| format!("{} has no object `{name}`", world_path.display()))?
             .clone();
         for seed in seeds.clone() {
-            let refl = measure_reflectivity(&spec, &object, seed)?;
+            let refl = measure_reflectivity(&spec, &object, seed)?.ok_or_else(|| {
+                format!("`{name}` returned no light to the measuring finger (seed {seed})")
+            })?;
             let reflectivity = refl.relative_to(&model.reference);
             for deg in ORIENTATIONS_DEG {
                 let r = close(&spec, &object, deg, seed, &model, &refl)?;
@@ -174,20 +176,21 @@ pub fn run(
 /// An object's reflectivity, measured on the rig as 000 §III-A does: the peak reading of
 /// sensors 1–3 over a slow close of F3 against the object's side, unturned, by the same
 /// simulated hand that will close on it ([`PeakEstimator`], the leaves' own estimator). The
-/// close stops at the touch, where the calibration's peak is taken.
+/// close stops at the touch, where the calibration's peak is taken. `None`: no reading rose
+/// above the detection floor (the shiny can, the transparent cup); an error is a rig that
+/// could not run the measurement.
 pub fn measure_reflectivity(
     base: &WorldSpec,
     object: &ObjectSpec,
     seed: u64,
-) -> Result<Reflectivity, String> {
+) -> Result<Option<Reflectivity>, String> {
     let (mut world, hand_name) = world_against(base, object, 0.0, seed)?;
     let mut peak = PeakEstimator::new(DETECTION_FLOOR);
     through_the_close(&mut world, &hand_name, |_, r| {
         peak.observe(&std::array::from_fn(|s| f64::from(r.proximity[FINGER][s])));
         Ok(ControlFlow::Continue(()))
     })?;
-    peak.estimate()
-        .map_err(|e| format!("`{}`: {e}", object.name))
+    Ok(peak.estimate().ok())
 }
 
 /// Raw readings at or below this are no return (counts): well above the noise.
@@ -302,6 +305,12 @@ fn world_against(
     let mut spec = base.clone();
     spec.objects.clear();
     spec.agents.clear();
+    if spec.robots.first().and_then(|r| r.hand.as_ref()).is_none() {
+        return Err(format!(
+            "the world `{}` has no robot with a hand",
+            spec.name
+        ));
+    }
     let pad_in_palm = Bh8.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
     let palm_goal = palm_down(PALM_XY.0, PALM_XY.1, palm_height(object, spec.table.height));
     let (joints, palm) = joints_for_palm(&spec, seed, &palm_goal)?;

@@ -1009,7 +1009,13 @@ impl Hand {
                 let mut v = self.tactile_sensors.read(first_cell, &m.tactile, &v);
                 for (k, out) in v.iter_mut().enumerate() {
                     let noise = gaussian(rng, self.tactile_noise);
-                    if !self.tactile_sensors.dead[first_cell + k] {
+                    if !self
+                        .tactile_sensors
+                        .dead
+                        .get(first_cell + k)
+                        .copied()
+                        .unwrap_or(false)
+                    {
                         *out = (*out + noise).max(0.0);
                     }
                 }

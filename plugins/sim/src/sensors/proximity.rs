@@ -401,6 +401,12 @@ mod tests {
         // 900 counts of signal over 300 of ambient: the on read clips at 1023.
         let clipped = mean(&mut rng, 900.0, 300.0);
         assert!((clipped - 723.0).abs() < 3.0, "{clipped}");
-        assert_eq!(read_pair(&mut rng, 5000.0, 0.0, 2.0), ADC_MAX);
+        // Without noise, a signal past the ADC's range reads exactly full scale; with it,
+        // the emitter-off read's noise (clipped at 0) only takes off a few counts.
+        assert_eq!(read_pair(&mut rng, 5000.0, 0.0, 0.0), ADC_MAX);
+        for _ in 0..100 {
+            let r = read_pair(&mut rng, 5000.0, 0.0, 2.0);
+            assert!((ADC_MAX - 8..=ADC_MAX).contains(&r), "{r}");
+        }
     }
 }

@@ -63,8 +63,9 @@ pub fn cell_force(n: f64, a: f64, r: f64, area: f64) -> f64 {
 /// Share of a neighbouring cell's load a cell reads through the shared rubber.
 pub const CROSSTALK: f64 = 0.08;
 /// Cells whose centres are at most this far apart on the same link are neighbours [m]: the
-/// adjacent cells of a TakkTile strip (8 mm) and of a Robotiq pad's grid (6 mm, diagonals).
-pub const NEIGHBOUR_DISTANCE: f64 = 0.0125;
+/// adjacent cells of a TakkTile strip (8 mm), of a Robotiq pad's grid (6 mm, 8.5 mm diagonally)
+/// and of the TakkTile kit (5 mm, 7.1 mm diagonally); cells two apart (10-12 mm) are not.
+pub const NEIGHBOUR_DISTANCE: f64 = 0.009;
 /// Probability that a given cell of a hand is dead.
 pub const DEAD_CELL_RATE: f64 = 0.02;
 
