@@ -3,7 +3,9 @@
 //! session (through which `sim/truth` could be queried), and the crate does not depend on
 //! the simulator, nor enable the engine's `ground-truth` feature, outside its tests.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 
 /// What a leaf must not name: the truth API on either side of the transport, the lock-step
 /// controls that carry it, the simulator crate, and the raw session under the clients.
@@ -18,39 +20,19 @@ const FORBIDDEN: [&str; 8] = [
     ".session()",
 ];
 
-fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            sources(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
-
 #[test]
 fn no_behaviour_names_the_simulated_worlds_truth() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mut files = Vec::new();
-    sources(&src, &mut files);
+    let files = common::rust_sources(&src);
     assert!(
         files.len() > 10,
         "only {} files under {}",
         files.len(),
         src.display()
     );
-    let mut found = Vec::new();
-    for file in &files {
-        let text = std::fs::read_to_string(file).unwrap();
-        for (n, line) in text.lines().enumerate() {
-            for name in FORBIDDEN {
-                if line.contains(name) {
-                    found.push(format!("{}:{}: {name}", file.display(), n + 1));
-                }
-            }
-        }
-    }
+    let found = common::lines_naming(&files, |line| {
+        FORBIDDEN.into_iter().filter(|n| line.contains(n)).collect()
+    });
     assert!(
         found.is_empty(),
         "behaviours that name ground truth:\n{}",

@@ -13,7 +13,9 @@
 //!
 //! (`engine/cli/tests/pretouch.rs` checks that a fresh recording on the rig agrees with it.)
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 
 use tendon_behaviors::pretouch::calibration::CalibrationSet;
 
@@ -32,53 +34,33 @@ const SENSOR_MODEL: [&str; 6] = [
     "proximity::Surface",
 ];
 
-fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if path.is_dir() {
-            if name != "target" && !name.starts_with('.') {
-                sources(&path, out);
-            }
-        } else if name.ends_with(".rs") {
-            out.push(path);
-        }
-    }
-}
-
 #[test]
 fn no_code_outside_the_simulator_computes_the_simulated_sensor() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut files = Vec::new();
-    for dir in ["behaviors", "engine", "plugins/api", "tests"] {
-        let d = root.join(dir);
-        if d.is_dir() {
-            sources(&d, &mut files);
-        }
-    }
+    let files: Vec<PathBuf> = ["behaviors", "engine", "plugins/api", "tests"]
+        .iter()
+        .map(|d| root.join(d))
+        .filter(|d| d.is_dir())
+        .flat_map(|d| common::rust_sources(&d))
+        // This file lists the names.
+        .filter(|f| !f.ends_with("sim_calibration.rs"))
+        .collect();
     assert!(files.len() > 50, "only {} files", files.len());
-    let mut found = Vec::new();
-    for file in &files {
-        if file.ends_with("sim_calibration.rs") {
-            continue; // this file lists the names
+    let found = common::lines_naming(&files, |line| {
+        let mut named: Vec<&'static str> = SENSOR_MODEL
+            .into_iter()
+            .filter(|n| line.contains(n))
+            .collect();
+        // Nor anything else of the sensor's module (its constants, its helpers), but for
+        // where a sensor sits behind the pad, which is geometry, not response.
+        let module = "sensors::proximity";
+        if line.contains(module) && !line.contains("sensors::proximity::INSET")
+            || line.contains("tendon_sim::sensors::{") && line.contains("proximity")
+        {
+            named.push(module);
         }
-        let text = std::fs::read_to_string(file).unwrap();
-        for (n, line) in text.lines().enumerate() {
-            for name in SENSOR_MODEL {
-                if line.contains(name) {
-                    found.push(format!("{}:{}: {name}", file.display(), n + 1));
-                }
-            }
-            // Nor anything else of the sensor's module (its constants, its helpers), but for
-            // where a sensor sits behind the pad, which is geometry, not response.
-            let module = "sensors::proximity";
-            if line.contains(module) && !line.contains("sensors::proximity::INSET")
-                || line.contains("tendon_sim::sensors::{") && line.contains("proximity")
-            {
-                found.push(format!("{}:{}: {module}", file.display(), n + 1));
-            }
-        }
-    }
+        named
+    });
     assert!(
         found.is_empty(),
         "the simulated sensor's model is used outside the simulator:\n{}",

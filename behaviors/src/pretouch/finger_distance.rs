@@ -92,6 +92,15 @@ impl ParallelProfile {
         Some(self.d[0])
     }
 
+    /// How near every sensor must come for its parallel reading to reach `reading`
+    /// (normalised): the least of their apparent distances, infinite when even the
+    /// calibration's far end reads brighter on all of them.
+    pub fn seen_within(&self, reading: f64) -> f64 {
+        (0..CONSTELLATION_SENSORS)
+            .map(|s| self.apparent_distance(s, reading).unwrap_or(f64::INFINITY))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The nearest apparent distance over sensors 1–3 (`None` if none sees anything).
     pub fn nearest_apparent_distance(&self, normalised: &Readings) -> Option<f64> {
         (0..CONSTELLATION_SENSORS)
@@ -338,6 +347,9 @@ mod tests {
         let d = p.nearest_apparent_distance(&[20.0, 55.0, 82.0]).unwrap();
         assert!((d - 0.006).abs() < 1e-12, "{d}");
         assert!((p.range() - 0.030).abs() < 1e-15);
+        // Where every sensor reads 55 or more: within 15 mm; 5 is read beyond the far end.
+        assert!((p.seen_within(55.0) - 0.015).abs() < 1e-12);
+        assert_eq!(p.seen_within(5.0), f64::INFINITY);
     }
 
     #[test]

@@ -19,7 +19,6 @@ use crate::pretouch::blind_finger::{
     BlindAction, BlindFailure, BlindFinger, Pad, SeekPull, arrived, blind_action, seek_budget,
     seek_pull,
 };
-use crate::pretouch::calibration::CONSTELLATION_SENSORS;
 use crate::pretouch::finger_distance::{
     FingerDistanceController, GapMeasurement, GapSchedule, GapSource, joint_rate,
 };
@@ -237,19 +236,10 @@ impl StatefulAction for PreTouchClose {
             // Start the gap no farther out than this object is seen: where its parallel
             // reading (the calibration's, scaled by its reflectivity) is `VISIBLE_MARGIN`
             // times the detection floor on every sensor.
-            let visible = (0..CONSTELLATION_SENSORS)
-                .map(|s| {
-                    self.model
-                        .profile
-                        .apparent_distance(
-                            s,
-                            refl.normalise_one(VISIBLE_MARGIN * self.detection_floor),
-                        )
-                        // Brighter than the calibration's far end: seen over the whole range.
-                        .unwrap_or(f64::INFINITY)
-                })
-                .fold(f64::INFINITY, f64::min);
-            self.schedule = self.schedule_spec.starting_within(visible);
+            let floor = refl.normalise_one(VISIBLE_MARGIN * self.detection_floor);
+            self.schedule = self
+                .schedule_spec
+                .starting_within(self.model.profile.seen_within(floor));
         }
         // Each finger's estimate, copied out of the blackboard.
         let estimate: [Option<FingerSurface>; FINGERS] = {

@@ -70,6 +70,8 @@ pub fn graspable_objects(world: &Path) -> Result<Vec<String>, String> {
 pub const REACTIVE: &str = "reactive";
 pub const FALLBACK: &str = "reactive+fallback";
 pub const OPEN_LOOP: &str = "open-loop";
+/// The three, in the order the tables print them.
+pub const CONTROLLERS: [&str; 3] = [REACTIVE, FALLBACK, OPEN_LOOP];
 
 /// One trial.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -236,17 +238,12 @@ fn assemble(
     mut trials: Vec<Trial>,
 ) -> Grasping {
     let order = |t: &Trial| {
-        let c = [REACTIVE, FALLBACK, OPEN_LOOP]
-            .iter()
-            .position(|c| *c == t.controller);
+        let c = CONTROLLERS.iter().position(|c| *c == t.controller);
         let obj = o.objects.iter().position(|n| *n == t.object);
         (obj, t.seed, c)
     };
     trials.sort_by_key(order);
-    let totals = [REACTIVE, FALLBACK, OPEN_LOOP]
-        .iter()
-        .map(|c| totals_of(&trials, c))
-        .collect();
+    let totals = CONTROLLERS.iter().map(|c| totals_of(&trials, c)).collect();
     Grasping {
         world: o.world.to_path_buf(),
         noise_xy_m: o.noise_xy,

@@ -272,12 +272,10 @@ fn print_grasping(g: &grasping::Grasping) {
         "{:<20} {:>6}  {}",
         "object",
         "refl.",
-        [grasping::REACTIVE, grasping::FALLBACK, grasping::OPEN_LOOP]
-            .map(|c| format!("{c:<24}"))
-            .join(" ")
+        grasping::CONTROLLERS.map(|c| format!("{c:<24}")).join(" ")
     );
     for (object, measured) in &g.reflectivity {
-        let cells = [grasping::REACTIVE, grasping::FALLBACK, grasping::OPEN_LOOP].map(|c| {
+        let cells = grasping::CONTROLLERS.map(|c| {
             let (n, s) = g
                 .trials
                 .iter()

@@ -305,12 +305,12 @@ fn world_against(
     let mut spec = base.clone();
     spec.objects.clear();
     spec.agents.clear();
-    if spec.robots.first().and_then(|r| r.hand.as_ref()).is_none() {
-        return Err(format!(
-            "the world `{}` has no robot with a hand",
-            spec.name
-        ));
-    }
+    let hand_name = spec
+        .robots
+        .first()
+        .and_then(|r| r.hand.as_ref())
+        .map(|h| h.name.clone())
+        .ok_or_else(|| format!("the world `{}` has no robot with a hand", spec.name))?;
     let pad_in_palm = Bh8.pad_in_palm(FINGER, PARALLEL_AT, 0.0);
     let palm_goal = palm_down(PALM_XY.0, PALM_XY.1, palm_height(object, spec.table.height));
     let (joints, palm) = joints_for_palm(&spec, seed, &palm_goal)?;
@@ -318,11 +318,6 @@ fn world_against(
     let pad = palm * pad_in_palm;
     spec.objects = vec![placed_against(object, &pad, deg, spec.table.height)?];
     let mut world = World::new(spec, seed).map_err(|e| e.to_string())?;
-    let hand_name = world.robots()[0]
-        .hand
-        .as_ref()
-        .map(|(n, _)| n.clone())
-        .ok_or("the world's robot has no hand")?;
     let hand = world.hand_mut(&hand_name).map_err(|e| e.to_string())?;
     hand.set_speed_scale(SLOW);
     hand.command_actuators(&[0.0, 0.0, PARALLEL_AT + 0.3]);
