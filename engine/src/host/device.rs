@@ -14,7 +14,7 @@
 use std::{
     fmt,
     sync::{
-        Arc, Mutex, MutexGuard, OnceLock,
+        Arc, Condvar, Mutex, MutexGuard, OnceLock,
         atomic::{AtomicBool, AtomicU64, Ordering},
     },
     time::{Duration, Instant},
@@ -219,6 +219,11 @@ pub(crate) struct DeviceShared {
     /// keep their fixed rate.
     wake_tx: Sender<()>,
     wake_rx: Receiver<()>,
+    /// Notified after every completed cycle and status change: what the lock-step waits
+    /// sleep on. (Polling with short sleeps cost each waiter a timer slice, about 0.1 ms, per
+    /// step and device.)
+    progress: Mutex<()>,
+    progressed: Condvar,
 }
 
 impl DeviceShared {
@@ -257,6 +262,8 @@ impl DeviceShared {
             served: AtomicU64::new(0),
             cycles_begun: AtomicU64::new(0),
             cycles_completed: AtomicU64::new(0),
+            progress: Mutex::new(()),
+            progressed: Condvar::new(),
         }
     }
 
@@ -449,6 +456,9 @@ impl DeviceShared {
     pub fn request_halt(&self, reason: String) {
         *lock(&self.halt) = Some(reason);
         self.requests.fetch_add(1, Ordering::SeqCst);
+        // A halt is not kept waiting for the next period (nor, in a lock-step simulation, for
+        // the next step).
+        self.wake();
     }
 
     /// Whether the device loop is still cycling (not faulted, stopped or abandoned).
@@ -466,40 +476,72 @@ impl DeviceShared {
             )
     }
 
-    /// Waits until `done` holds, the device stops cycling, or `patience` passes.
+    /// Waits until `done` holds, the device stops cycling, or `patience` passes. Woken by
+    /// [`Self::notify_progress`]; `done` and the status are checked under its lock, so no
+    /// notification falls between a check and the sleep.
     fn wait_for(&self, what: &str, mut done: impl FnMut() -> bool) -> Result<(), String> {
         let spec = &self.spec;
         let patience =
             Duration::from_secs_f64(2.0 * spec.watchdog.call_timeout_s + 4.0 / spec.rate_hz + 1.0);
         let deadline = Instant::now() + patience;
+        let mut guard = lock(&self.progress);
         while !done() && self.cycling() {
-            if Instant::now() > deadline {
+            let now = Instant::now();
+            if now > deadline {
                 return Err(format!(
                     "device `{}` did not {what} within {:.3} s",
                     spec.name,
                     patience.as_secs_f64()
                 ));
             }
-            std::thread::sleep(Duration::from_micros(50));
+            // The timeout only bounds a wait on a thread that was given up on (no more
+            // notifications come from it).
+            guard = self
+                .progressed
+                .wait_timeout(guard, (deadline - now).min(Duration::from_millis(5)))
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .0;
         }
         Ok(())
     }
 
-    /// Waits until every command and halt accepted so far has reached the driver (or the
-    /// device stopped cycling).
-    pub fn await_delivery(&self) -> Result<(), String> {
+    /// Wakes the lock-step waits: a cycle completed or the status changed.
+    fn notify_progress(&self) {
+        let _guard = lock(&self.progress);
+        self.progressed.notify_all();
+    }
+
+    /// Asks the loop for a cycle now if a request has not reached the driver yet; returns
+    /// the requests (commands and halts) accepted so far, for [`Self::await_delivery_of`]. (Asking every device first, then waiting for each, lets
+    /// their cycles overlap.)
+    pub fn ask_delivery(&self) -> u64 {
         let mark = self.requests.load(Ordering::SeqCst);
-        self.wake();
+        // Nothing new to deliver (a sensor, an arm between commands): no cycle needed.
+        if self.served.load(Ordering::SeqCst) < mark {
+            self.wake();
+        }
+        mark
+    }
+
+    /// Waits until the requests counted in `mark` have reached the driver (or the device
+    /// stopped cycling).
+    pub fn await_delivery_of(&self, mark: u64) -> Result<(), String> {
         self.wait_for("take its pending command", || {
             self.served.load(Ordering::SeqCst) >= mark
         })
     }
 
-    /// Waits until the device has published a reading taken after this call began (or the
-    /// device stopped cycling).
-    pub fn await_fresh_reading(&self) -> Result<(), String> {
+    /// Asks the loop for a cycle now; returns the cycles begun so far, for
+    /// [`Self::await_fresh_reading_after`].
+    pub fn ask_fresh_reading(&self) -> u64 {
         let mark = self.cycles_begun.load(Ordering::SeqCst);
         self.wake();
+        mark
+    }
+
+    /// Waits until a cycle begun after `mark` has published its readings (or the device
+    /// stopped cycling).
+    pub fn await_fresh_reading_after(&self, mark: u64) -> Result<(), String> {
         self.wait_for("read a fresh state", || {
             self.cycles_completed.load(Ordering::SeqCst) > mark
         })
@@ -601,6 +643,8 @@ impl DeviceShared {
         if !keep {
             *status = next;
         }
+        drop(status);
+        self.notify_progress();
     }
 
     /// Gives up on the device's thread if `call` is still the call in progress and has run
@@ -654,6 +698,11 @@ impl CommandPhase {
         }
     }
 }
+
+/// How often a device of a lock-step simulation cycles on its own, between the cycles the
+/// steps ask for: often enough that its readings stay fresh by the wall clock for a client
+/// that has not stepped yet (readings count as stale after 50 ms at the least).
+const LOCK_STEP_IDLE_PERIOD: Duration = Duration::from_millis(20);
 
 /// The device's I/O loop; returns when told to stop or when the device faults.
 pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
@@ -872,6 +921,7 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         shared.readings_in(sequence);
         shared.served.store(requests, Ordering::SeqCst);
         shared.cycles_completed.store(cycle, Ordering::SeqCst);
+        shared.notify_progress();
         if let Some(signal) = shared.reading_signal.get() {
             // Full means a wake is already pending: one is enough.
             let _ = signal.try_send(());
@@ -897,7 +947,12 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                 shared.set_status(DeviceStatus::SafeStopped(reason));
             }
         }
-        next_cycle += period;
+        // A device of a lock-step simulation cycles when a step's waits wake it; between
+        // steps its world stands still, so its own period would only reread it.
+        next_cycle += match shared.sim_clock.get() {
+            Some(_) => period.max(LOCK_STEP_IDLE_PERIOD),
+            None => period,
+        };
         let now = Instant::now();
         if next_cycle < now {
             // Overran a period: skip the missed cycles rather than burst to catch up.

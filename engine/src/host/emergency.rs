@@ -47,13 +47,16 @@ pub fn halt_all(reason: &str) -> Vec<(String, HaltOutcome)> {
             d.request_halt(reason.to_string());
         }
     }
+    // Every loop is woken before any is waited for: the halts reach the devices together.
+    let marks: Vec<u64> = devices.iter().map(|d| d.ask_delivery()).collect();
     devices
         .iter()
         .zip(reachable)
-        .map(|(d, reachable)| {
+        .zip(marks)
+        .map(|((d, reachable), mark)| {
             let outcome = if !reachable {
                 HaltOutcome::NotReached(format!("{:?}", d.status()))
-            } else if d.await_delivery().is_ok() && d.is_cycling() {
+            } else if d.await_delivery_of(mark).is_ok() && d.is_cycling() {
                 HaltOutcome::Stopped
             } else if d.is_cycling() {
                 HaltOutcome::Late

@@ -152,15 +152,20 @@ impl PluginSimulation {
     /// step, so that [`DriverHost::latest_state`](super::DriverHost::latest_state) shows the
     /// world as of that step. (A faulted or stopped device is not waited for.)
     pub fn await_fresh_readings(&self) -> Result<(), SimulationError> {
-        for device in &self.devices {
+        let marks: Vec<u64> = self.devices.iter().map(|d| d.ask_fresh_reading()).collect();
+        for (device, mark) in self.devices.iter().zip(marks) {
             device
-                .await_fresh_reading()
-                .map_err(|message| SimulationError::Request {
-                    plugin: self.plugin.name.clone(),
-                    message,
-                })?;
+                .await_fresh_reading_after(mark)
+                .map_err(|message| self.request_error(message))?;
         }
         Ok(())
+    }
+
+    fn request_error(&self, message: String) -> SimulationError {
+        SimulationError::Request {
+            plugin: self.plugin.name.clone(),
+            message,
+        }
     }
 
     /// The plugin whose world this controls.
@@ -202,13 +207,11 @@ impl PluginSimulation {
     /// commands the devices accepted since the last step and advances the world by `dt`.
     /// Returns the new step count.
     pub fn step(&self, dt: Duration) -> Result<u64, SimulationError> {
-        for device in &self.devices {
+        let marks: Vec<u64> = self.devices.iter().map(|d| d.ask_delivery()).collect();
+        for (device, mark) in self.devices.iter().zip(marks) {
             device
-                .await_delivery()
-                .map_err(|message| SimulationError::Request {
-                    plugin: self.plugin.name.clone(),
-                    message,
-                })?;
+                .await_delivery_of(mark)
+                .map_err(|message| self.request_error(message))?;
         }
         let dt_ns = u64::try_from(dt.as_nanos()).map_err(|_| SimulationError::Request {
             plugin: self.plugin.name.clone(),

@@ -28,7 +28,7 @@ use std::{
         atomic::{AtomicBool, Ordering},
     },
     thread::JoinHandle,
-    time::Duration,
+    time::{Duration, Instant},
 };
 
 use zenoh::{
@@ -556,6 +556,9 @@ impl HostBridge {
                 .wait()
                 .map_err(z)?,
         );
+        // When a step was last served: while a run steps the world, each step's answer
+        // publishes the readings (see `publish_states`).
+        let last_served_step: Arc<Mutex<Option<Instant>>> = Arc::default();
         if let Some(sim) = &options.sim {
             let s = sim.clone();
             let p = publishers.clone();
@@ -599,6 +602,7 @@ impl HostBridge {
             );
             let s = sim.clone();
             let p = publishers.clone();
+            let served = last_served_step.clone();
             let truth: Publisher<'static> = session
                 .declare_publisher(keys.sim_truth())
                 .wait()
@@ -614,6 +618,10 @@ impl HostBridge {
                         if let Ok(step) = result {
                             last_step.store(step, Ordering::Release);
                         }
+                        *served
+                            .lock()
+                            .unwrap_or_else(|poisoned| poisoned.into_inner()) =
+                            Some(Instant::now());
                         // Only for a listener: the truth can be costly (the sim judges a
                         // held object's grasp by shaking a copy of the world).
                         let listened = truth
@@ -644,7 +652,7 @@ impl HostBridge {
         let p = publishers.clone();
         let publisher = std::thread::Builder::new()
             .name("tendon-state-publisher".to_string())
-            .spawn(move || publish_states(p, poll, readings, s))
+            .spawn(move || publish_states(p, poll, readings, last_served_step, s))
             .map_err(z)?;
         Ok(HostBridge {
             host,
@@ -807,17 +815,36 @@ impl StatePublishers {
 
 /// Publishes each device's new readings and status changes until `stop`: woken by every new
 /// reading, and at least every `poll` for status changes that come without one.
+///
+/// While a run steps a simulated world (a step served within [`STEPPED_RECENTLY`]), each
+/// step's answer publishes every reading up to the step, and the tree reads none before it:
+/// this thread then only looks every [`STEPPED_RECENTLY`] for a status that changed between
+/// steps. (Woken by every reading, it published each device's reading of the world before
+/// the step too, at a cost of two thread wake-ups per device and step.)
 fn publish_states(
     publishers: Arc<StatePublishers>,
     poll: Duration,
     readings: crossbeam_channel::Receiver<()>,
+    last_served_step: Arc<Mutex<Option<Instant>>>,
     stop: Arc<AtomicBool>,
 ) {
     while !stop.load(Ordering::Acquire) {
         publishers.publish_changed();
-        let _ = readings.recv_timeout(poll);
+        let served = *last_served_step
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if served.is_some_and(|at| at.elapsed() < STEPPED_RECENTLY) {
+            std::thread::sleep(STEPPED_RECENTLY);
+            // The signals of readings the steps have published meanwhile.
+            while readings.try_recv().is_ok() {}
+        } else {
+            let _ = readings.recv_timeout(poll);
+        }
     }
 }
+
+/// See [`publish_states`].
+const STEPPED_RECENTLY: Duration = Duration::from_millis(20);
 
 /// A rig's plugin simulation as the bridge serves it: after a reset or a step, it waits until
 /// every device has read the world as of then (so the readings published with the answer
