@@ -237,6 +237,40 @@ fn table1_prints_our_errors_beside_the_papers() {
 }
 
 #[test]
+fn table1_runs_on_the_objects_of_another_world() {
+    // The evaluation world has none of Table I's objects: its own are the default, and
+    // `--object` picks from them.
+    let out_json = temp("table1-evaluation.json");
+    let out = succeed(
+        tendon()
+            .args(["experiment", "pretouch-table1", "--seeds", "1"])
+            .args(["--world", "trees/worlds/evaluation-000.ron"])
+            .args(["--object", "coffee_can", "--json"])
+            .arg(&out_json),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("coffee_can"), "by object: {stdout}");
+    let t = json(&out_json);
+    let trials = t["trials"].as_array().unwrap();
+    assert_eq!(trials.len() + t["unscored"].as_array().unwrap().len(), 3);
+    assert!(trials.iter().all(|r| r["object"] == "coffee_can"), "{t}");
+    assert!(
+        t["protocol"].as_str().unwrap().contains("evaluation-000"),
+        "{}",
+        t["protocol"]
+    );
+    let unknown = tendon()
+        .args(["experiment", "pretouch-table1", "--seeds", "1"])
+        .args(["--world", "trees/worlds/evaluation-000.ron"])
+        .args(["--object", "yellow_box"])
+        .output()
+        .unwrap();
+    assert!(!unknown.status.success());
+    let stderr = String::from_utf8_lossy(&unknown.stderr);
+    assert!(stderr.contains("has no object `yellow_box`"), "{stderr}");
+}
+
+#[test]
 fn a_calibration_recorded_again_on_the_rig_agrees_with_the_shipped_recording() {
     use tendon_behaviors::pretouch::calibration::CalibrationSet;
     let root = repo();
@@ -440,4 +474,42 @@ fn the_grasping_experiment_spread_over_processes_gives_the_trials_of_one_process
     assert_eq!(split["trials"], single["trials"]);
     assert_eq!(split["totals"], single["totals"]);
     assert_eq!(split["reflectivity"], single["reflectivity"]);
+}
+
+#[test]
+fn one_objects_seeds_split_over_processes_give_the_trials_of_one_process() {
+    // One object, two seeds, a child per seed: the second child measures the reflectivity
+    // on the run's first seed, as the single process does.
+    let run = |extra: &[&str], name: &str| {
+        let out_json = temp(&format!("{name}.json"));
+        succeed(
+            tendon()
+                .args([
+                    "experiment",
+                    "pretouch-grasping",
+                    "--object",
+                    "cardboard_box",
+                ])
+                .args(["--first-seed", "1003", "--seeds", "2"])
+                .args(extra)
+                .arg("--work-dir")
+                .arg(temp(&format!("{name}-work")))
+                .arg("--json")
+                .arg(&out_json),
+        );
+        json(&out_json)
+    };
+    let split = run(&["--workers", "2", "--seeds-per-child", "1"], "split-seeds");
+    let single = run(&["--workers", "1"], "single-seeds");
+    let trials = split["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 6, "two seeds × three controllers: {split}");
+    assert_eq!(trials[0]["seed"], 1003, "in seed order");
+    assert_eq!(split["trials"], single["trials"]);
+    assert_eq!(split["reflectivity"], single["reflectivity"]);
+    assert_eq!(
+        split["reflectivity"].as_array().unwrap().len(),
+        1,
+        "one object, one measurement: {}",
+        split["reflectivity"]
+    );
 }

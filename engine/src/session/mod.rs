@@ -321,7 +321,17 @@ impl Session {
         if self.world_link.is_none()
             && let Some(t) = transport.filter(|t| t.is_simulated())
         {
-            self.world_link = Some(SimLink::new(t, Duration::from_secs(10)).map_err(setup)?);
+            // A host in this process is stepped by a call, not a query.
+            let local = self
+                .link
+                .as_ref()
+                .and_then(|l| l.bridge.as_ref())
+                .and_then(|b| b.local_simulation());
+            self.world_link = Some(
+                SimLink::new(t, Duration::from_secs(10))
+                    .map_err(setup)?
+                    .stepping_locally(local),
+            );
         }
         if let Some(s) = self.world_link.as_mut() {
             let text =

@@ -262,6 +262,8 @@ pub struct BridgeOptions {
 /// (or drop it) before closing the session.
 pub struct HostBridge {
     host: Arc<DriverHost>,
+    /// What serves `sim/reset` and `sim/step`, for a simulated rig.
+    sim_server: Option<Arc<SimServer>>,
     _tokens: Vec<LivelinessToken>,
     _subscribers: Vec<Subscriber<()>>,
     _queryables: Vec<Queryable<()>>,
@@ -559,26 +561,34 @@ impl HostBridge {
         // When a step was last served: while a run steps the world, each step's answer
         // publishes the readings (see `publish_states`).
         let last_served_step: Arc<Mutex<Option<Instant>>> = Arc::default();
+        let mut sim_server = None;
         if let Some(sim) = &options.sim {
-            let s = sim.clone();
-            let p = publishers.clone();
-            queryables.push(
-                session
-                    .declare_queryable(keys.sim_reset())
-                    .callback(move |query| {
-                        let _ = serve_sim_request(&query, &p, "reset", |m| match m {
-                            SimMsg::Reset(m) => Some(s.reset(m.world.as_deref(), m.seed)),
-                            _ => None,
-                        });
-                    })
+            let last_step = Arc::new(std::sync::atomic::AtomicU64::new(0));
+            let server = Arc::new(SimServer {
+                sim: sim.clone(),
+                publishers: publishers.clone(),
+                last_step: last_step.clone(),
+                last_served_step: last_served_step.clone(),
+                truth: session
+                    .declare_publisher(keys.sim_truth())
                     .wait()
                     .map_err(z)?,
-            );
+            });
+            for (key, what) in [(keys.sim_reset(), "reset"), (keys.sim_step(), "step")] {
+                let server = server.clone();
+                queryables.push(
+                    session
+                        .declare_queryable(key)
+                        .callback(move |query| answer_sim_request(&query, &server, what))
+                        .wait()
+                        .map_err(z)?,
+                );
+            }
+            sim_server = Some(server);
             // `sim/truth` is also a queryable: the truth as of the last step, on request (the
             // tree side asks at the end of a trial, so the report does not depend on when
             // the last publication arrived).
             let s = sim.clone();
-            let last_step = Arc::new(std::sync::atomic::AtomicU64::new(0));
             let l = last_step.clone();
             queryables.push(
                 session
@@ -596,43 +606,6 @@ impl HostBridge {
                                 .wait(),
                             None => query.reply_err("the simulation has no ground truth").wait(),
                         };
-                    })
-                    .wait()
-                    .map_err(z)?,
-            );
-            let s = sim.clone();
-            let p = publishers.clone();
-            let served = last_served_step.clone();
-            let truth: Publisher<'static> = session
-                .declare_publisher(keys.sim_truth())
-                .wait()
-                .map_err(z)?;
-            queryables.push(
-                session
-                    .declare_queryable(keys.sim_step())
-                    .callback(move |query| {
-                        let result = serve_sim_request(&query, &p, "step", |m| match m {
-                            SimMsg::Step(m) => Some(s.step(Duration::from_nanos(m.dt_ns))),
-                            _ => None,
-                        });
-                        if let Ok(step) = result {
-                            last_step.store(step, Ordering::Release);
-                        }
-                        *served
-                            .lock()
-                            .unwrap_or_else(|poisoned| poisoned.into_inner()) =
-                            Some(Instant::now());
-                        // Only for a listener: the truth can be costly (the sim judges a
-                        // held object's grasp by shaking a copy of the world).
-                        let listened = truth
-                            .matching_status()
-                            .wait()
-                            .map_or(true, |m| m.matching());
-                        if let (true, Ok(step)) = (listened, result)
-                            && let Some(json) = s.truth()
-                        {
-                            let _ = truth.put(encode(&SimTruthMsg { step, json })).wait();
-                        }
                     })
                     .wait()
                     .map_err(z)?,
@@ -656,12 +629,19 @@ impl HostBridge {
             .map_err(z)?;
         Ok(HostBridge {
             host,
+            sim_server,
             _tokens: tokens,
             _subscribers: subscribers,
             _queryables: queryables,
             stop,
             publisher: Some(publisher),
         })
+    }
+
+    /// Its simulated world, to be stepped by a tree in this process without a query (see
+    /// [`LocalSimulation`]); `None` for a rig of real hardware.
+    pub fn local_simulation(&self) -> Option<LocalSimulation> {
+        self.sim_server.clone().map(LocalSimulation)
     }
 
     /// The host it serves.
@@ -699,34 +679,88 @@ impl Drop for HostBridge {
 /// Serves one `sim/<what>` request: decodes it, lets `call` run it (`None`: the message is
 /// not a `<what>` request), publishes the readings the call changed, and replies with the
 /// result and those readings. Returns the result.
-fn serve_sim_request(
-    query: &zenoh::query::Query,
-    publishers: &StatePublishers,
-    what: &str,
-    call: impl FnOnce(&SimMsg) -> Option<Result<u64, String>>,
-) -> Result<u64, String> {
-    let result = match query.payload().map(|p| p.to_bytes()) {
+/// Answers a `sim/reset` or `sim/step` query (`what`) with the server's reply.
+fn answer_sim_request(query: &zenoh::query::Query, server: &SimServer, what: &str) {
+    let reply = match query.payload().map(|p| p.to_bytes()) {
         Some(bytes) => match decode::<SimMsg>(&bytes) {
-            Ok(m) => call(&m).unwrap_or_else(|| Err(format!("not a sim {what} request: {m:?}"))),
-            Err(e) => Err(format!("bad sim {what} request: {e}")),
+            Ok(m) => server.serve(&m, what),
+            Err(e) => SimServer::refusal(format!("bad sim {what} request: {e}")),
         },
-        None => Err(format!("a sim {what} request needs a message")),
-    };
-    let readings = if result.is_ok() {
-        publishers.publish_changed()
-    } else {
-        Vec::new()
+        None => SimServer::refusal(format!("a sim {what} request needs a message")),
     };
     let _ = query
-        .reply(
-            query.key_expr().clone(),
-            encode(&SimMsg::Reply(SimReplyMsg {
-                result: result.clone(),
-                readings,
-            })),
-        )
+        .reply(query.key_expr().clone(), encode(&SimMsg::Reply(reply)))
         .wait();
-    result
+}
+
+/// Serves a simulated rig's `sim/reset` and `sim/step`: to the queryables, and directly to a
+/// tree in the same process ([`LocalSimulation`]).
+pub(crate) struct SimServer {
+    sim: Arc<dyn SimControl>,
+    publishers: Arc<StatePublishers>,
+    /// The last step served, for `sim/truth`'s answers.
+    last_step: Arc<std::sync::atomic::AtomicU64>,
+    last_served_step: Arc<Mutex<Option<Instant>>>,
+    truth: Publisher<'static>,
+}
+
+impl SimServer {
+    fn refusal(why: String) -> SimReplyMsg {
+        SimReplyMsg {
+            result: Err(why),
+            readings: Vec::new(),
+        }
+    }
+
+    /// Carries out `request`, a `what` (reset or step); the reply names each device's
+    /// newest reading, published before it returns.
+    pub(crate) fn serve(&self, request: &SimMsg, what: &str) -> SimReplyMsg {
+        let result = match (what, request) {
+            ("reset", SimMsg::Reset(m)) => self.sim.reset(m.world.as_deref(), m.seed),
+            ("step", SimMsg::Step(m)) => self.sim.step(Duration::from_nanos(m.dt_ns)),
+            (_, other) => return Self::refusal(format!("not a sim {what} request: {other:?}")),
+        };
+        let readings = match result {
+            Ok(_) => self.publishers.publish_changed(),
+            Err(_) => Vec::new(),
+        };
+        if let ("step", Ok(step)) = (what, &result) {
+            self.stepped(*step);
+        }
+        SimReplyMsg { result, readings }
+    }
+
+    fn stepped(&self, step: u64) {
+        self.last_step.store(step, Ordering::Release);
+        *self
+            .last_served_step
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner()) = Some(Instant::now());
+        // Only for a listener: the truth can be costly (the sim judges a held object's grasp
+        // by shaking a copy of the world).
+        let listened = self
+            .truth
+            .matching_status()
+            .wait()
+            .map_or(true, |m| m.matching());
+        if listened && let Some(json) = self.sim.truth() {
+            let _ = self.truth.put(encode(&SimTruthMsg { step, json })).wait();
+        }
+    }
+}
+
+/// The simulated world of a host in this process, stepped without a query: a tree that
+/// shares the host's zenoh session gets it from [`HostBridge::local_simulation`]. Its commands
+/// still travel as puts, which one session delivers inline, before the put returns
+/// (`shared/reference/zenoh.md` §2.1), so a step called after them still follows them; the
+/// readings are still published, and the reply is the one `sim/step` gives.
+#[derive(Clone)]
+pub struct LocalSimulation(pub(crate) Arc<SimServer>);
+
+impl std::fmt::Debug for LocalSimulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LocalSimulation")
+    }
 }
 
 struct StatePublishers {

@@ -19,7 +19,9 @@ pub use clients::{
     ArmClient, Batch, CommandId, DeviceError, DeviceLink, HandClient, MotionClient,
     ProximityClient, Sample, StateOf, Stream, TactileClient, WrenchClient,
 };
-pub use host_side::{BridgeError, BridgeOptions, HostBridge, SimControl, default_max_age};
+pub use host_side::{
+    BridgeError, BridgeOptions, HostBridge, LocalSimulation, SimControl, default_max_age,
+};
 pub use keys::{RigKeys, Topic};
 pub use messages::describe;
 pub use session::{Mode, SessionError, SessionOptions};

@@ -15,9 +15,9 @@
 //! per object as in Table I (the peak reading of a slow close,
 //! [`super::table1::measure_reflectivity`]) and given to the reactive trees
 //! (`reflectivity`). Every tree has the same budget: two attempts. With `--workers N` (default
-//! 2, one per core) the objects are spread over N child `tendon` processes, each running its
-//! objects' trials in-process, one session per (object, controller); `--workers 1` runs them
-//! all in this process. A progress bar shows on a terminal; each trial's report is written to
+//! 4, two per core) the trials are spread over child `tendon` processes, N at a time, each
+//! running one object on up to ten seeds in-process, one session per controller;
+//! `--workers 1` runs them all in this process. A progress bar shows on a terminal; each trial's report is written to
 //! the work directory. A trial succeeds when the tree succeeds,
 //! the ground truth shows the object lifted in the hand at the end, and the grasp holds it
 //! through the sim's shake test — 000 "picks up the object and moves it to verify that the
@@ -150,8 +150,13 @@ pub struct Options<'a> {
     pub noise_yaw: f64,
     pub objects: Vec<String>,
     pub work_dir: &'a Path,
-    /// Processes to spread the objects over (1: all in this one).
+    /// Processes to spread the trials over (1: all in this one).
     pub workers: usize,
+    /// The seed each object's reflectivity is measured on (default: the first seed): a
+    /// child running part of the seeds measures what the whole run would.
+    pub reflectivity_seed: Option<u64>,
+    /// Seeds of one object a child process runs (see [`SEEDS_PER_CHILD`]).
+    pub seeds_per_child: u64,
 }
 
 impl Options<'_> {
@@ -178,7 +183,7 @@ impl Options<'_> {
 /// Runs every object on every seed with both trees.
 pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, String> {
     let seeds = o.seed_range()?;
-    if o.workers > 1 && o.objects.len() > 1 {
+    if o.workers > 1 && (o.objects.len() > 1 || seeds.end - seeds.start > o.seeds_per_child) {
         return run_in_children(o, seeds);
     }
     let spec = load_world(o.world).map_err(|e| e.to_string())?;
@@ -196,9 +201,13 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         // Measured on the rig by the same simulated hand; nothing returned is 0.
-        let measured = super::table1::measure_reflectivity(&spec, object, seeds.start)
-            .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
-            .map_or(0.0, |r| r.relative_to(&model.reference));
+        let measured = super::table1::measure_reflectivity(
+            &spec,
+            object,
+            o.reflectivity_seed.unwrap_or(seeds.start),
+        )
+        .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
+        .map_or(0.0, |r| r.relative_to(&model.reference));
         // No return at all (the shiny can, the cup): the tree gets the calibration surface's
         // brightness, and must fail on its own evidence.
         let rel = if measured > 0.0 { measured } else { 1.0 };
@@ -259,22 +268,40 @@ fn assemble(
     }
 }
 
-/// Runs each object's trials in a child `tendon experiment pretouch-grasping --workers 1
-/// --object O` process, `o.workers` at a time, and merges what they write: one process per
-/// object because a plugin's simulated world is one per process.
+/// Seeds of one object a child process runs, by default: small enough that the children, `o.workers`
+/// at a time, end close together (whole objects left one worker running the last object
+/// alone for minutes).
+pub const SEEDS_PER_CHILD: u64 = 10;
+
+/// Runs the trials in child `tendon experiment pretouch-grasping --workers 1 --object O`
+/// processes, each on one object and up to `o.seeds_per_child` seeds, `o.workers` at a time,
+/// and merges what they write: one process per object because a plugin's simulated world is
+/// one per process. Every child measures its object's reflectivity on the run's first seed,
+/// so the split changes no result.
 fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping, String> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find tendon itself: {e}"))?;
-    let bar = progress_bar(o.objects.len() as u64);
-    bar.set_message("objects");
+    let parts: Vec<(&String, std::ops::Range<u64>)> = o
+        .objects
+        .iter()
+        .flat_map(|name| {
+            let per = o.seeds_per_child.max(1);
+            seeds
+                .clone()
+                .step_by(usize::try_from(per).unwrap_or(usize::MAX))
+                .map(move |a| (name, a..a.saturating_add(per).min(seeds.end)))
+        })
+        .collect();
+    let bar = progress_bar(parts.len() as u64);
+    bar.set_message("parts");
     let next = AtomicUsize::new(0);
-    let child = |name: &str| -> Result<Grasping, String> {
+    let child = |name: &str, part: &std::ops::Range<u64>| -> Result<Grasping, String> {
         let json = o.work_dir.join(format!(
             "{}-{name}-seeds{}-{}.json",
             o.tag(),
-            seeds.start,
-            seeds.end
+            part.start,
+            part.end
         ));
         let out = std::process::Command::new(&exe)
             .args([
@@ -295,8 +322,12 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .arg(o.fallback_tree)
             .arg("--open-loop")
             .arg(o.open_loop_tree)
-            .args(["--first-seed", &seeds.start.to_string()])
-            .args(["--seeds", &(seeds.end - seeds.start).to_string()])
+            .args(["--first-seed", &part.start.to_string()])
+            .args(["--seeds", &(part.end - part.start).to_string()])
+            .args([
+                "--reflectivity-seed",
+                &o.reflectivity_seed.unwrap_or(seeds.start).to_string(),
+            ])
             .args(["--noise-xy", &o.noise_xy.to_string()])
             .args(["--noise-yaw", &o.noise_yaw.to_string()])
             .arg("--work-dir")
@@ -316,12 +347,12 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", json.display()))
     };
     let results: Vec<Result<Vec<Grasping>, String>> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..o.workers.min(o.objects.len()))
+        let workers: Vec<_> = (0..o.workers.min(parts.len()))
             .map(|_| {
                 scope.spawn(|| {
                     let mut done = Vec::new();
-                    while let Some(name) = o.objects.get(next.fetch_add(1, Ordering::Relaxed)) {
-                        done.push(child(name)?);
+                    while let Some((name, part)) = parts.get(next.fetch_add(1, Ordering::Relaxed)) {
+                        done.push(child(name, part)?);
                         bar.inc(1);
                     }
                     Ok(done)
@@ -340,7 +371,12 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
     let (mut reflectivity, mut trials) = (Vec::new(), Vec::new());
     for r in results {
         for g in r? {
-            reflectivity.extend(g.reflectivity);
+            // Each part of an object measured the same reflectivity: keep one.
+            for (name, value) in g.reflectivity {
+                if !reflectivity.iter().any(|(n, _)| *n == name) {
+                    reflectivity.push((name, value));
+                }
+            }
             trials.extend(g.trials);
         }
     }

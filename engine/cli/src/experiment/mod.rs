@@ -16,6 +16,10 @@ pub enum Experiment {
         /// World with the objects (by name) and the WAM + BH8.
         #[arg(long, default_value = "trees/worlds/household-000.ron")]
         world: PathBuf,
+        /// Only these objects (repeatable; default: Table I's six if the world has them, e.g.
+        /// household-000, else every object of the world, e.g. evaluation-000's).
+        #[arg(long = "object")]
+        objects: Vec<String>,
         /// Calibration set of the fingertip sensors.
         #[arg(long, default_value = "trees/calibration/sim_bh8_proximity.ron")]
         calibration: PathBuf,
@@ -69,10 +73,18 @@ pub enum Experiment {
         /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
-        /// Child processes to spread the objects over (one per core; 1 runs every trial in
-        /// this process).
-        #[arg(long, default_value_t = 2)]
+        /// Child processes running at a time, each one object on up to ten seeds (two per
+        /// core: a lock-step trial waits on its device threads about half the time; 1 runs
+        /// every trial in this process).
+        #[arg(long, default_value_t = 4)]
         workers: usize,
+        /// The seed each object's reflectivity is measured on (default: the first seed; the
+        /// parent gives its children its own).
+        #[arg(long, hide = true)]
+        reflectivity_seed: Option<u64>,
+        /// Seeds of one object each child process runs.
+        #[arg(long, hide = true, default_value_t = grasping::SEEDS_PER_CHILD)]
+        seeds_per_child: u64,
         #[arg(long)]
         json: Option<PathBuf>,
     },
@@ -121,13 +133,20 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             seeds,
             first_seed,
             hand_serial,
+            objects,
             json,
         } => first_seed
             .checked_add(seeds.max(1))
             .ok_or_else(|| {
                 format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
             })
-            .and_then(|end| table1::run(&world, &calibration, first_seed..end, hand_serial))
+            .and_then(|end| {
+                let objects = match objects.is_empty() {
+                    true => table1::default_objects(&world)?,
+                    false => objects,
+                };
+                table1::run(&world, &calibration, first_seed..end, hand_serial, &objects)
+            })
             .and_then(|t| {
                 print_table1(&t);
                 write_json(&json, &t)
@@ -145,6 +164,8 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             objects,
             work_dir,
             workers,
+            reflectivity_seed,
+            seeds_per_child,
             json,
         } => {
             let objects = if objects.is_empty() {
@@ -173,6 +194,8 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                     objects,
                     work_dir: &work_dir,
                     workers: workers.max(1),
+                    reflectivity_seed,
+                    seeds_per_child,
                 },
             )
             .and_then(|g| {
@@ -229,6 +252,47 @@ fn print_table1(t: &table1::Table1) {
         t.paper_mean_abs_error[1],
         t.paper_mean_abs_error[2]
     );
+    // By object: where the mean comes from.
+    let mut names: Vec<&str> = t.trials.iter().map(|r| r.object.as_str()).collect();
+    names.dedup();
+    for name in names {
+        let of = |c: usize| -> Vec<f64> {
+            t.trials
+                .iter()
+                .filter(|r| r.object == name)
+                .map(|r| r.abs_error[c])
+                .collect()
+        };
+        let [d, x, z] = [0, 1, 2].map(|c| mean_interval(&of(c)));
+        println!(
+            "  {name:<31}  {:>8.2} {:>8.1} {:>8.1}   (95%: {:.2}–{:.2} cm, {:.1}–{:.1}°, {:.1}–{:.1}°; {} closes)",
+            d.0,
+            x.0,
+            z.0,
+            d.1.0,
+            d.1.1,
+            x.1.0,
+            x.1.1,
+            z.1.0,
+            z.1.1,
+            of(0).len()
+        );
+    }
+    if !t.unscored.is_empty() {
+        let mut counts: Vec<(&str, usize)> = Vec::new();
+        for u in &t.unscored {
+            match counts.iter_mut().find(|(n, _)| *n == u.object) {
+                Some((_, c)) => *c += 1,
+                None => counts.push((&u.object, 1)),
+            }
+        }
+        let list: Vec<String> = counts.iter().map(|(n, c)| format!("{n} {c}")).collect();
+        println!(
+            "not scored, not in the means (the finger never came within range): {} closes — {}",
+            t.unscored.len(),
+            list.join(", ")
+        );
+    }
 }
 
 fn print_grasping(g: &grasping::Grasping) {

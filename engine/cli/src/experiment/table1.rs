@@ -1,7 +1,8 @@
 //! `tendon experiment pretouch-table1`: 000's Table I — how well EstimatePose's belief filter
 //! recovers the surface pose (d, x_rot, z_rot) in front of a finger, on six household
 //! objects of different reflectivity at three orientations (0°, 10°, 20°), with the finger
-//! closing slowly.
+//! closing slowly; or on the objects of another world (`--world`, e.g. the evaluation
+//! objects) or of `--object`.
 //!
 //! Protocol, in the simulated world (`tendon-sim`, the WAM + BH8 of `household-000`):
 //! - the hand is held still with its palm facing down; finger F3 closes slowly (a tenth of
@@ -91,15 +92,38 @@ pub struct Table1 {
     /// Its 95% interval (normal approximation: mean ± 1.96 s/√n).
     pub mean_abs_error_interval: [(f64, f64); 3],
     pub paper_mean_abs_error: [f64; 3],
+    /// Closes that could not be scored (not in the means): an object the finger never came
+    /// within range of (one too low or too narrow for F3's sweep).
+    pub unscored: Vec<Unscored>,
     pub protocol: String,
 }
 
-/// Runs the table: every object at every orientation, once on each of `seeds`.
+/// A close that could not be scored, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct Unscored {
+    pub object: String,
+    pub orientation_deg: f64,
+    pub seed: u64,
+    pub why: String,
+}
+
+/// The objects the table runs on by default: Table I's six if `world` has them all
+/// (household-000), else every free object of `world` (an evaluation world's).
+pub fn default_objects(world: &std::path::Path) -> Result<Vec<String>, String> {
+    let all = super::grasping::graspable_objects(world)?;
+    Ok(match OBJECTS.iter().all(|o| all.iter().any(|a| a == o)) {
+        true => OBJECTS.iter().map(|o| o.to_string()).collect(),
+        false => all,
+    })
+}
+
+/// Runs the table: every one of `objects` at every orientation, once on each of `seeds`.
 pub fn run(
     world_path: &std::path::Path,
     calibration: &std::path::Path,
     seeds: std::ops::Range<u64>,
     hand_serial: Option<u64>,
+    objects: &[String],
 ) -> Result<Table1, String> {
     let mut spec = load_world(world_path).map_err(|e| e.to_string())?;
     let hand = spec
@@ -113,11 +137,12 @@ pub fn run(
     let serial = hand.serial;
     let model = ProximityModel::load(calibration)?;
     let mut trials = Vec::new();
-    for name in OBJECTS {
+    let mut unscored = Vec::new();
+    for name in objects {
         let object = spec
             .objects
             .iter()
-            .find(|o| o.name == name)
+            .find(|o| &o.name == name)
             .ok_or_else(|| format!("{} has no object `{name}`", world_path.display()))?
             .clone();
         for seed in seeds.clone() {
@@ -127,9 +152,15 @@ pub fn run(
             let reflectivity = refl.relative_to(&model.reference);
             for deg in ORIENTATIONS_DEG {
                 let r = close(&spec, &object, deg, seed, &model, &refl)?;
-                let (est, truth) = r.scored.ok_or_else(|| {
-                    format!("{name} at {deg}°: the finger never came within range of it")
-                })?;
+                let Some((est, truth)) = r.scored else {
+                    unscored.push(Unscored {
+                        object: name.to_string(),
+                        orientation_deg: deg,
+                        seed,
+                        why: "the finger never came within range of it".into(),
+                    });
+                    continue;
+                };
                 let wrap = |a: f64| {
                     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                         - std::f64::consts::PI
@@ -162,11 +193,14 @@ pub fn run(
         mean_abs_error: [d.0, x.0, z.0],
         mean_abs_error_interval: [d.1, x.1, z.1],
         paper_mean_abs_error: PAPER,
+        unscored,
         protocol: format!(
-            "household-000 objects, F3 of a still BH8 closing at {SLOW} of its speed, object \
+            "{} objects of {}, F3 of a still BH8 closing at {SLOW} of its speed, object \
              turned 0/10/20° about the vertical (hand serial {serial}); reflectivity the peak of a slow close \
              against it; estimate scored at the last reading before the true gap < {} mm or \
              the first touch",
+            objects.len(),
+            world_path.display(),
             EVALUATE_AT_GAP * 1000.0
         ),
         trials,

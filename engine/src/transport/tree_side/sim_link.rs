@@ -5,7 +5,10 @@ use std::{sync::atomic::Ordering, time::Duration};
 
 use zenoh::Wait;
 
-use super::super::messages::{SimMsg, SimResetMsg, SimStepMsg, SimTruthMsg, decode, encode};
+use super::super::host_side::LocalSimulation;
+use super::super::messages::{
+    SimMsg, SimReplyMsg, SimResetMsg, SimStepMsg, SimTruthMsg, decode, encode,
+};
 use super::{TreeTransport, TreeTransportError};
 use crate::runtime::TickHook;
 
@@ -17,6 +20,8 @@ use crate::runtime::TickHook;
 /// host has taken every command of the last tick before it steps.
 pub struct SimLink {
     transport: TreeTransport,
+    /// The world of a host in this process, stepped without a query.
+    local: Option<LocalSimulation>,
     timeout: Duration,
     step: u64,
     /// The first error, after which the world is no longer stepped.
@@ -30,18 +35,46 @@ impl SimLink {
     ) -> Result<SimLink, TreeTransportError> {
         Ok(SimLink {
             transport: transport.clone(),
+            local: None,
             timeout,
             step: 0,
             error: None,
         })
     }
 
-    fn ask(&self, key: String, payload: Vec<u8>) -> Result<u64, String> {
+    /// Steps (and resets) the world of `local`, a host in this process that shares the tree's
+    /// session, by a call instead of a query: the same reply, without the query's trip
+    /// through zenoh's runtime threads (about a tenth of a lock-step tick's wall time).
+    pub fn stepping_locally(mut self, local: Option<LocalSimulation>) -> SimLink {
+        self.local = local;
+        self
+    }
+
+    fn ask(&self, key: String, request: SimMsg) -> Result<u64, String> {
+        let reply = match &self.local {
+            Some(local) => {
+                let what = match request {
+                    SimMsg::Reset(_) => "reset",
+                    _ => "step",
+                };
+                local.0.serve(&request, what)
+            }
+            None => self.query(&key, encode(&request))?,
+        };
+        let steps = reply.result.map_err(|e| format!("{key}: {e}"))?;
+        self.transport
+            .wait_for_sequences(&reply.readings, self.timeout)
+            .map_err(|e| format!("{key}: {e}"))?;
+        self.transport.0.lock_step.store(true, Ordering::Release);
+        Ok(steps)
+    }
+
+    fn query(&self, key: &str, payload: Vec<u8>) -> Result<SimReplyMsg, String> {
         let replies = self
             .transport
             .0
             .session
-            .get(key.clone())
+            .get(key)
             .payload(payload)
             .priority(zenoh::qos::Priority::InteractiveHigh)
             .timeout(self.timeout)
@@ -68,12 +101,7 @@ impl SimLink {
                 ));
             }
         };
-        let steps = reply.result.map_err(|e| format!("{key}: {e}"))?;
-        self.transport
-            .wait_for_sequences(&reply.readings, self.timeout)
-            .map_err(|e| format!("{key}: {e}"))?;
-        self.transport.0.lock_step.store(true, Ordering::Release);
-        Ok(steps)
+        Ok(reply)
     }
 
     /// Starts a trial: the tree side chooses the world (its text) and the seed.
@@ -82,7 +110,7 @@ impl SimLink {
         self.error = None;
         let reset = self.ask(
             self.transport.0.keys.sim_reset(),
-            encode(&SimMsg::Reset(SimResetMsg { world, seed })),
+            SimMsg::Reset(SimResetMsg { world, seed }),
         );
         if reset.is_err() {
             // Not stepped by this run: its readings age by the wall clock.
@@ -120,7 +148,7 @@ impl TickHook for SimLink {
             step: self.step,
             dt_ns: dt.as_nanos() as u64,
         };
-        if let Err(e) = self.ask(self.transport.0.keys.sim_step(), encode(&SimMsg::Step(msg))) {
+        if let Err(e) = self.ask(self.transport.0.keys.sim_step(), SimMsg::Step(msg)) {
             tracing::error!("{e}");
             // The world is no longer stepped: its readings age by the wall clock again.
             self.transport.0.lock_step.store(false, Ordering::Release);
