@@ -676,9 +676,6 @@ impl Drop for HostBridge {
 /// The state publishers of a rig's devices and what each last published. Shared by the
 /// polling thread and the `sim/step` and `sim/reset` answers (which publish the readings of
 /// the new step before they reply); the lock keeps their publications in order.
-/// Serves one `sim/<what>` request: decodes it, lets `call` run it (`None`: the message is
-/// not a `<what>` request), publishes the readings the call changed, and replies with the
-/// result and those readings. Returns the result.
 /// Answers a `sim/reset` or `sim/step` query (`what`) with the server's reply.
 fn answer_sim_request(query: &zenoh::query::Query, server: &SimServer, what: &str) {
     let reply = match query.payload().map(|p| p.to_bytes()) {
@@ -751,9 +748,10 @@ impl SimServer {
 
 /// The simulated world of a host in this process, stepped without a query: a tree that
 /// shares the host's zenoh session gets it from [`HostBridge::local_simulation`]. Its commands
-/// still travel as puts, which one session delivers inline, before the put returns
-/// (`shared/reference/zenoh.md` §2.1), so a step called after them still follows them; the
-/// readings are still published, and the reply is the one `sim/step` gives.
+/// still travel as puts, which one session delivers inline, before the put returns (zenoh's
+/// `Session::resolve_put` runs local subscribers on the caller's thread), so a step called
+/// after them still follows them; the readings are still published, and the reply is the one
+/// `sim/step` gives.
 #[derive(Clone)]
 pub struct LocalSimulation(pub(crate) Arc<SimServer>);
 

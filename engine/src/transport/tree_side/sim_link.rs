@@ -44,7 +44,8 @@ impl SimLink {
 
     /// Steps (and resets) the world of `local`, a host in this process that shares the tree's
     /// session, by a call instead of a query: the same reply, without the query's trip
-    /// through zenoh's runtime threads (about a tenth of a lock-step tick's wall time).
+    /// through zenoh's runtime threads (which took about 6% of the flagship task's CPU
+    /// samples under `perf record`).
     pub fn stepping_locally(mut self, local: Option<LocalSimulation>) -> SimLink {
         self.local = local;
         self
