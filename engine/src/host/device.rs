@@ -512,8 +512,8 @@ impl DeviceShared {
     }
 
     /// Asks the loop for a cycle now if a request has not reached the driver yet; returns
-    /// the requests (commands and halts) accepted so far, for [`Self::await_delivery_of`]. (Asking every device first, then waiting for each, lets
-    /// their cycles overlap.)
+    /// the requests (commands and halts) accepted so far, for [`Self::await_delivery_of`].
+    /// (Asking every device first, then waiting for each, lets their cycles overlap.)
     pub fn ask_delivery(&self) -> u64 {
         let mark = self.requests.load(Ordering::SeqCst);
         // Nothing new to deliver (a sensor, an arm between commands): no cycle needed.

@@ -168,6 +168,11 @@ impl Options<'_> {
         format!("{world}-xy{}-yaw{}", self.noise_xy, self.noise_yaw)
     }
 
+    /// The seed each object's reflectivity is measured on.
+    fn reflectivity_measured_on(&self) -> u64 {
+        self.reflectivity_seed.unwrap_or(self.first_seed)
+    }
+
     /// The seeds the trials run on.
     fn seed_range(&self) -> Result<std::ops::Range<u64>, String> {
         let end = self.first_seed.checked_add(self.seeds).ok_or_else(|| {
@@ -201,13 +206,10 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         // Measured on the rig by the same simulated hand; nothing returned is 0.
-        let measured = super::table1::measure_reflectivity(
-            &spec,
-            object,
-            o.reflectivity_seed.unwrap_or(seeds.start),
-        )
-        .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
-        .map_or(0.0, |r| r.relative_to(&model.reference));
+        let measured =
+            super::table1::measure_reflectivity(&spec, object, o.reflectivity_measured_on())
+                .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
+                .map_or(0.0, |r| r.relative_to(&model.reference));
         // No return at all (the shiny can, the cup): the tree gets the calibration surface's
         // brightness, and must fail on its own evidence.
         let rel = if measured > 0.0 { measured } else { 1.0 };
@@ -268,9 +270,9 @@ fn assemble(
     }
 }
 
-/// Seeds of one object a child process runs, by default: small enough that the children, `o.workers`
-/// at a time, end close together (whole objects left one worker running the last object
-/// alone for minutes).
+/// Seeds of one object a child process runs, by default: small enough that the children,
+/// `o.workers` at a time, end close together (whole objects left one worker running the last
+/// object alone for minutes).
 pub const SEEDS_PER_CHILD: u64 = 10;
 
 /// Runs the trials in child `tendon experiment pretouch-grasping --workers 1 --object O`
@@ -326,7 +328,7 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .args(["--seeds", &(part.end - part.start).to_string()])
             .args([
                 "--reflectivity-seed",
-                &o.reflectivity_seed.unwrap_or(seeds.start).to_string(),
+                &o.reflectivity_measured_on().to_string(),
             ])
             .args(["--noise-xy", &o.noise_xy.to_string()])
             .args(["--noise-yaw", &o.noise_yaw.to_string()])

@@ -141,9 +141,10 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                 format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
             })
             .and_then(|end| {
-                let objects = match objects.is_empty() {
-                    true => table1::default_objects(&world)?,
-                    false => objects,
+                let objects = if objects.is_empty() {
+                    table1::default_objects(&world)?
+                } else {
+                    objects
                 };
                 table1::run(&world, &calibration, first_seed..end, hand_serial, &objects)
             })
@@ -263,19 +264,11 @@ fn print_table1(t: &table1::Table1) {
                 .map(|r| r.abs_error[c])
                 .collect()
         };
+        let closes = of(0).len();
         let [d, x, z] = [0, 1, 2].map(|c| mean_interval(&of(c)));
         println!(
-            "  {name:<31}  {:>8.2} {:>8.1} {:>8.1}   (95%: {:.2}–{:.2} cm, {:.1}–{:.1}°, {:.1}–{:.1}°; {} closes)",
-            d.0,
-            x.0,
-            z.0,
-            d.1.0,
-            d.1.1,
-            x.1.0,
-            x.1.1,
-            z.1.0,
-            z.1.1,
-            of(0).len()
+            "  {name:<31}  {:>8.2} {:>8.1} {:>8.1}   (95%: {:.2}–{:.2} cm, {:.1}–{:.1}°, {:.1}–{:.1}°; {closes} closes)",
+            d.0, x.0, z.0, d.1.0, d.1.1, x.1.0, x.1.1, z.1.0, z.1.1,
         );
     }
     if !t.unscored.is_empty() {

@@ -111,9 +111,10 @@ pub struct Unscored {
 /// (household-000), else every free object of `world` (an evaluation world's).
 pub fn default_objects(world: &std::path::Path) -> Result<Vec<String>, String> {
     let all = super::grasping::graspable_objects(world)?;
-    Ok(match OBJECTS.iter().all(|o| all.iter().any(|a| a == o)) {
-        true => OBJECTS.iter().map(|o| o.to_string()).collect(),
-        false => all,
+    Ok(if OBJECTS.iter().all(|o| all.iter().any(|a| a == o)) {
+        OBJECTS.iter().map(|o| o.to_string()).collect()
+    } else {
+        all
     })
 }
 
