@@ -122,6 +122,48 @@ fn every_sim_rig_starts_through_the_plugin_and_its_world_rests_until_stepped() {
     }
 }
 
+/// A lock-step run reads each device once per step, however long the caller takes between
+/// steps and whether or not a command waits to be delivered: a consumer of every sample (the
+/// pre-touch belief filter) then sees the same readings on a loaded machine as on a quiet one.
+/// (The device threads used to reread the unchanged world every 20 ms between steps, and the
+/// delivery of a command read it once more.)
+#[test]
+fn a_lock_step_device_is_read_once_per_step_however_slow_the_steps() {
+    let _serial = serial();
+    let rig = load_rig(&shipped_rig("sim_barrett_wam.ron"));
+    let host = start(&rig);
+    let sim = simulation(&host);
+    sim.reset(None, 11).unwrap();
+    sim.await_fresh_readings().unwrap();
+    let before = host.latest_state("hand").unwrap();
+    for step in 0..6 {
+        if step % 2 == 0 {
+            host.send("hand", close_bh8()).unwrap();
+        }
+        // Longer than the old 20 ms idle period, far shorter than a world nobody steps.
+        std::thread::sleep(Duration::from_millis(60));
+        sim.step(DT).unwrap();
+        sim.await_fresh_readings().unwrap();
+    }
+    let taken = host.samples_since("hand", before.sequence).unwrap();
+    assert_eq!(taken.missed, 0);
+    let times: Vec<u64> = taken.samples.iter().map(|s| s.device_time_ns).collect();
+    assert_eq!(
+        times.len(),
+        6,
+        "one reading per step, none between: device times {times:?} after {}",
+        before.device_time_ns
+    );
+    for (i, t) in times.iter().enumerate() {
+        assert_eq!(
+            *t - before.device_time_ns,
+            (i as u64 + 1) * DT.as_nanos() as u64,
+            "reading {i} shows step {}",
+            i + 1
+        );
+    }
+}
+
 /// The BH8's close command: all three fingers to 2 rad at 2 rad/s, the spread at 0.
 fn close_bh8() -> DeviceCommand {
     DeviceCommand::Hand(HandCommand::Move(JointTargets {

@@ -136,3 +136,44 @@ fn sessions_side_by_side_run_as_they_run_alone_and_a_plugin_serves_one_session()
     let t = run(&ur5, 1);
     assert_eq!(t.status, Status::Success, "free again once closed: {t:?}");
 }
+
+/// A lock-step trial is a function of its tree, world and seed alone: the trials its session
+/// ran before it leave nothing behind that changes it (device loops, envelope, clocks, the
+/// tree's links), and the machine's scheduling does not reach it, since each step cycles the
+/// devices on the stepping thread. The reactive pre-touch tree is the test: its belief
+/// filter takes in every reading of the close, so one reading more or less shows in the trace.
+#[test]
+fn a_trial_runs_the_same_after_other_trials_of_its_session_as_alone() {
+    let tree = "trees/pretouch_grasp.ron";
+    let alone_trace = temp("session-alone.jsonl");
+    let after_trace = temp("session-after.jsonl");
+    let mut s = open(tree);
+    let alone = s.run_traced(4, None, Some(&alone_trace)).unwrap();
+    s.close();
+    let mut s = open(tree);
+    let first = s.run(3, None).unwrap();
+    let after = s.run_traced(4, None, Some(&after_trace)).unwrap();
+    s.close();
+    assert!(
+        first.sim_time_s > 1.0 && alone.ticks > 100,
+        "both trials ran: {first:?} {alone:?}"
+    );
+    assert_eq!(outcome(&alone), outcome(&after));
+    let (alone_trace, after_trace) = (
+        std::fs::read_to_string(&alone_trace).unwrap(),
+        std::fs::read_to_string(&after_trace).unwrap(),
+    );
+    assert!(
+        alone_trace.contains("\"surfaces\""),
+        "the filter's estimates are traced"
+    );
+    let first_difference = alone_trace
+        .lines()
+        .zip(after_trace.lines())
+        .position(|(a, b)| a != b);
+    assert_eq!(
+        (first_difference, alone_trace.lines().count()),
+        (None, after_trace.lines().count()),
+        "the same trace alone and after another trial"
+    );
+}

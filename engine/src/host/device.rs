@@ -224,6 +224,9 @@ pub(crate) struct DeviceShared {
     /// step and device.)
     progress: Mutex<()>,
     progressed: Condvar,
+    /// The I/O loop's state once the device has started, until it ends: locked by whichever
+    /// thread runs a cycle (the device's own, or a lock-step step's).
+    cycler: Mutex<Option<DeviceLoop>>,
 }
 
 impl DeviceShared {
@@ -264,6 +267,7 @@ impl DeviceShared {
             cycles_completed: AtomicU64::new(0),
             progress: Mutex::new(()),
             progressed: Condvar::new(),
+            cycler: Mutex::new(None),
         }
     }
 
@@ -547,6 +551,77 @@ impl DeviceShared {
         })
     }
 
+    /// Runs one cycle of the device's I/O loop on the calling thread, after any cycle in
+    /// progress: how a lock-step step cycles its devices without waking their threads (each
+    /// wake cost a kernel round trip per device and step). False if the loop does not run
+    /// (not started yet, ended, or its thread given up on).
+    ///
+    /// A driver call that hangs then holds the calling thread, as it would the device's own;
+    /// the supervisor still faults the device and halts it through its emergency stop.
+    pub(crate) fn cycle_here(&self, what: Cycle) -> bool {
+        let Some(mut slot) = self.lock_loop() else {
+            return false;
+        };
+        let Some(device_loop) = slot.as_mut() else {
+            return false;
+        };
+        let ended = device_loop.cycle(self, what).is_err();
+        if ended && let Some(device_loop) = slot.take() {
+            device_loop.io(self).fail_safe(device_loop.driver);
+        }
+        drop(slot);
+        // For a step waiting on the lock (see `lock_loop`).
+        self.notify_progress();
+        !ended
+    }
+
+    /// The loop's state, once no other thread runs a cycle; `None` if the thread running
+    /// one was given up on.
+    fn lock_loop(&self) -> Option<MutexGuard<'_, Option<DeviceLoop>>> {
+        loop {
+            match self.cycler.try_lock() {
+                Ok(slot) => return Some(slot),
+                Err(std::sync::TryLockError::Poisoned(poisoned)) => {
+                    return Some(poisoned.into_inner());
+                }
+                Err(std::sync::TryLockError::WouldBlock) if self.is_abandoned() => return None,
+                Err(std::sync::TryLockError::WouldBlock) => {
+                    // Woken when the cycle in progress ends; the timeout covers a wake that
+                    // came between the try and the wait.
+                    let guard = lock(&self.progress);
+                    let _ = self
+                        .progressed
+                        .wait_timeout(guard, Duration::from_millis(1))
+                        .unwrap_or_else(|poisoned| poisoned.into_inner());
+                }
+            }
+        }
+    }
+
+    /// Writes every request accepted so far to the driver, on the calling thread if the loop
+    /// runs (see [`Self::cycle_here`]); otherwise waits for the device's thread to (or for the
+    /// device to stop cycling).
+    pub(crate) fn deliver_here(&self) -> Result<(), String> {
+        if self.served.load(Ordering::SeqCst) >= self.requests.load(Ordering::SeqCst)
+            || self.cycle_here(Cycle::Deliver)
+        {
+            return Ok(());
+        }
+        let mark = self.ask_delivery();
+        self.await_delivery_of(mark)
+    }
+
+    /// Reads the device afresh, on the calling thread if the loop runs (see
+    /// [`Self::cycle_here`]); otherwise waits for a fresh reading from its thread (or for the
+    /// device to stop cycling).
+    pub(crate) fn read_fresh_here(&self) -> Result<(), String> {
+        if self.cycle_here(Cycle::Full) {
+            return Ok(());
+        }
+        let mark = self.ask_fresh_reading();
+        self.await_fresh_reading_after(mark)
+    }
+
     /// Sends `signal` a message after every new reading (once; later calls are ignored).
     pub fn signal_readings(&self, signal: Sender<()>) {
         let _ = self.reading_signal.set(signal);
@@ -699,93 +774,169 @@ impl CommandPhase {
     }
 }
 
-/// How often a device of a lock-step simulation cycles on its own, between the cycles the
-/// steps ask for: often enough that its readings stay fresh by the wall clock for a client
-/// that has not stepped yet (readings count as stale after 50 ms at the least).
-const LOCK_STEP_IDLE_PERIOD: Duration = Duration::from_millis(20);
+/// How long a device of a lock-step simulation goes without a cycle before it cycles on its
+/// own. A run's steps cycle its devices on the stepping thread ([`DeviceShared::cycle_here`]),
+/// and between steps the world stands still, so a cycle of the device's own would only reread
+/// it — and hand a consumer of every sample (a filter over the hand's readings) a duplicate
+/// whose count would depend on how the threads were scheduled. Only a world nobody steps (a
+/// host serving a rig that no run steps yet) is reread, to keep its state coming to monitors.
+const LOCK_STEP_IDLE_PERIOD: Duration = Duration::from_secs(1);
 
-/// The device's I/O loop; returns when told to stop or when the device faults.
-pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
-    crate::runtime::clock::wake_on_time();
-    let io = DeviceIo {
-        shared: &shared,
-        driver_name: &info.name,
-    };
-    let Some(mut driver) = io.call(DriverCall::Open, || {
-        DriverInstance::open(info, &shared.spec.config.text)
-    }) else {
-        return;
-    };
-    let _ = shared.emergency.set(driver.emergency_line());
-    let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
-        return io.fail_safe(driver);
-    };
-    if let Some(problem) = description.problem() {
-        shared.fault(format!(
-            "driver `{}` describes its device inconsistently: {problem}",
-            info.name
-        ));
-        return io.fail_safe(driver);
+/// What a cycle of the I/O loop does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Cycle {
+    /// Writes what is pending, reads the device, runs the watchdog.
+    Full,
+    /// Only writes what is pending: a lock-step step's delivery before the world moves (a
+    /// read then would only repeat the last step's state).
+    Deliver,
+}
+
+/// The driver failed, or its thread was given up on: the loop ends.
+struct Ended;
+
+/// What a device's I/O loop keeps from cycle to cycle: the open driver, and what the reading
+/// checks and the watchdog remember. It lives in [`DeviceShared`] behind a lock, so that a
+/// lock-step step can run a cycle on its own thread; one cycle runs at a time, on whichever
+/// thread.
+pub(crate) struct DeviceLoop {
+    driver: DriverInstance,
+    info: &'static DriverInfo,
+    description: DeviceDescription,
+    /// The watchdog's `command_timeout_s`.
+    timeout: Duration,
+    /// When the loop started: the watchdog's quiet time of a device never commanded.
+    started: Instant,
+    /// The host's number of the newest sample queued.
+    sequence: u64,
+    /// The last sample's device number and time: the next must come after both.
+    last_from_device: Option<(u64, u64)>,
+    readings: Vec<tendon_plugin_api::Reading>,
+    /// Whether the watchdog has already stopped the current motion.
+    tripped: bool,
+    /// Where the last command is (the keep-alive contract in `transport/README.md`): a hand
+    /// whose command has come to rest holds its grasp, and its fingers moving on after that
+    /// (the object slipped, or was taken) are left alone.
+    command: CommandPhase,
+    holds_at_rest: bool,
+}
+
+impl DeviceLoop {
+    /// Opens, describes and starts the driver, and narrows the envelope to what it describes;
+    /// `None` if any of it failed (the device is faulted and, if it opened, brought to its
+    /// safe state and closed).
+    fn open(shared: &DeviceShared, info: &'static DriverInfo) -> Option<DeviceLoop> {
+        let io = DeviceIo {
+            shared,
+            driver_name: &info.name,
+        };
+        let mut driver = io.call(DriverCall::Open, || {
+            DriverInstance::open(info, &shared.spec.config.text)
+        })?;
+        let _ = shared.emergency.set(driver.emergency_line());
+        let Some(description) = io.call(DriverCall::Describe, || driver.describe()) else {
+            io.fail_safe(driver);
+            return None;
+        };
+        let problem = match description.problem() {
+            Some(problem) => Some(format!(
+                "driver `{}` describes its device inconsistently: {problem}",
+                info.name
+            )),
+            None if shared.spec.rate_hz > description.rates.max_hz => Some(format!(
+                "rate_hz {} is faster than the device's maximum rate, {} Hz",
+                shared.spec.rate_hz, description.rates.max_hz
+            )),
+            None if shared.spec.kind.takes_commands() => {
+                match SafetyEnvelope::within(&shared.spec.limits, &description) {
+                    Ok(mut envelope) => {
+                        envelope.set_device_period(1.0 / shared.spec.rate_hz);
+                        *lock(&shared.envelope) = envelope;
+                        None
+                    }
+                    Err(message) => Some(format!("driver `{}`: {message}", info.name)),
+                }
+            }
+            None => None,
+        };
+        if let Some(problem) = problem {
+            shared.fault(problem);
+            io.fail_safe(driver);
+            return None;
+        }
+        if shared.spec.queue_depth.is_none() {
+            lock(&shared.samples).set_depth(default_queue_depth(
+                shared.spec.rate_hz,
+                description.rates.sample_hz,
+            ));
+        }
+        *lock(&shared.description) = Some(description.clone());
+        if io.call(DriverCall::Start, || driver.start()).is_none() {
+            io.fail_safe(driver);
+            return None;
+        }
+        Some(DeviceLoop {
+            driver,
+            info,
+            description,
+            timeout: Duration::from_secs_f64(shared.spec.watchdog.command_timeout_s),
+            started: Instant::now(),
+            sequence: 0,
+            last_from_device: None,
+            readings: Vec::new(),
+            tripped: false,
+            command: CommandPhase::None,
+            holds_at_rest: shared.spec.kind == DeviceKind::Hand,
+        })
     }
-    if shared.spec.kind.takes_commands() {
-        match SafetyEnvelope::within(&shared.spec.limits, &description) {
-            Ok(mut envelope) => {
-                envelope.set_device_period(1.0 / shared.spec.rate_hz);
-                *lock(&shared.envelope) = envelope;
-            }
-            Err(message) => {
-                shared.fault(format!("driver `{}`: {message}", info.name));
-                return io.fail_safe(driver);
-            }
+
+    /// One cycle: handle a requested halt or write the pending command (if any) and the side
+    /// commands; for a [`Cycle::Full`], read the samples the device took since the last
+    /// cycle, check and queue them, and run the watchdog.
+    fn cycle(&mut self, shared: &DeviceShared, what: Cycle) -> Result<(), Ended> {
+        let cycle = match what {
+            Cycle::Full => Some(shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1),
+            Cycle::Deliver => None,
+        };
+        let requests = shared.requests.load(Ordering::SeqCst);
+        self.write_pending(shared)?;
+        let Some(cycle) = cycle else {
+            shared.readings_in(self.sequence);
+            shared.served.store(requests, Ordering::SeqCst);
+            shared.notify_progress();
+            return Ok(());
+        };
+        let moving = self.read(shared)?;
+        shared.readings_in(self.sequence);
+        shared.served.store(requests, Ordering::SeqCst);
+        shared.cycles_completed.store(cycle, Ordering::SeqCst);
+        shared.notify_progress();
+        if let Some(signal) = shared.reading_signal.get() {
+            // Full means a wake is already pending: one is enough.
+            let _ = signal.try_send(());
+        }
+        self.watch(shared, moving)
+    }
+
+    fn io<'a>(&self, shared: &'a DeviceShared) -> DeviceIo<'a> {
+        DeviceIo {
+            shared,
+            driver_name: &self.info.name,
         }
     }
-    if shared.spec.rate_hz > description.rates.max_hz {
-        shared.fault(format!(
-            "rate_hz {} is faster than the device's maximum rate, {} Hz",
-            shared.spec.rate_hz, description.rates.max_hz
-        ));
-        return io.fail_safe(driver);
-    }
-    if shared.spec.queue_depth.is_none() {
-        lock(&shared.samples).set_depth(default_queue_depth(
-            shared.spec.rate_hz,
-            description.rates.sample_hz,
-        ));
-    }
-    *lock(&shared.description) = Some(description.clone());
-    if io.call(DriverCall::Start, || driver.start()).is_none() {
-        return io.fail_safe(driver);
-    }
-    shared.set_status(DeviceStatus::Running);
 
-    let period = Duration::from_secs_f64(1.0 / shared.spec.rate_hz);
-    let timeout = Duration::from_secs_f64(shared.spec.watchdog.command_timeout_s);
-    let started = Instant::now();
-    let mut next_cycle = started;
-    let mut sequence = 0;
-    // The last sample's device number and time: the next must come after both.
-    let mut last_from_device: Option<(u64, u64)> = None;
-    let mut readings = Vec::new();
-    // Whether the watchdog has already stopped the current motion.
-    let mut tripped = false;
-    // Where the last command is (the keep-alive contract in `transport/README.md`): a hand
-    // whose command has come to rest holds its grasp, and its fingers moving on after that
-    // (the object slipped, or was taken) are left alone.
-    let mut command = CommandPhase::None;
-    let holds_at_rest = shared.spec.kind == DeviceKind::Hand;
-    loop {
-        let cycle = shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1;
-        let requests = shared.requests.load(Ordering::SeqCst);
+    /// Takes the pending halt, setpoint and side commands, and writes them.
+    fn write_pending(&mut self, shared: &DeviceShared) -> Result<(), Ended> {
+        let io = self.io(shared);
         let (halt, side, pending) = shared.take_pending();
         if let Some(reason) = halt {
             // A halt overrides any pending command.
-            if io.call(DriverCall::Stop, || driver.stop()).is_none() {
-                return io.fail_safe(driver);
-            }
+            io.call(DriverCall::Stop, || self.driver.stop())
+                .ok_or(Ended)?;
             // Still watched: a device that keeps moving after its stop is stopped again, and
             // the stop is recorded.
-            tripped = false;
-            command = CommandPhase::None;
+            self.tripped = false;
+            self.command = CommandPhase::None;
             shared.restart_quiet_clock();
             shared.set_status(DeviceStatus::SafeStopped(reason));
         } else if let Some(Posted {
@@ -796,15 +947,14 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
         {
             // Every stop, commanded or not, goes through the driver's one safe-state routine.
             let done = if sent.is_stop() {
-                io.call(DriverCall::Stop, || driver.stop())
+                io.call(DriverCall::Stop, || self.driver.stop())
                     .map(|()| Written::Taken)
             } else {
-                io.write(|| driver.write(&sent))
+                io.write(|| self.driver.write(&sent))
             };
-            match done {
-                None => return io.fail_safe(driver),
+            match done.ok_or(Ended)? {
                 // The device did not take the command: nothing about its motion changed.
-                Some(Written::Refused(reason)) => {
+                Written::Refused(reason) => {
                     tracing::warn!(device = %shared.spec.name, %reason, "command refused by the driver");
                     shared.end_stream();
                     // Its motion never started: the watchdog waits for nothing.
@@ -813,18 +963,19 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                         reply(reason);
                     }
                 }
-                Some(Written::DeviceFault { code, message }) => {
-                    command = CommandPhase::None;
-                    if !io.hold_in_fault(&mut driver, code, message, on_refusal) {
-                        return io.fail_safe(driver);
+                Written::DeviceFault { code, message } => {
+                    self.command = CommandPhase::None;
+                    if !io.hold_in_fault(&mut self.driver, code, message, on_refusal) {
+                        return Err(Ended);
                     }
                 }
-                Some(Written::Taken) => {
-                    tripped = false;
+                Written::Taken => {
+                    self.tripped = false;
                     // After a stop the device must stay still: no grasp is held by a stop.
-                    command = match sent.is_stop() {
-                        true => CommandPhase::None,
-                        false => CommandPhase::Sent { moved: false },
+                    self.command = if sent.is_stop() {
+                        CommandPhase::None
+                    } else {
+                        CommandPhase::Sent { moved: false }
                     };
                     let mut status = lock(&shared.status);
                     if matches!(*status, DeviceStatus::SafeStopped(_)) {
@@ -839,9 +990,8 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             ..
         } in side
         {
-            match io.write(|| driver.write(&sent)) {
-                None => return io.fail_safe(driver),
-                Some(Written::Taken) => {
+            match io.write(|| self.driver.write(&sent)).ok_or(Ended)? {
+                Written::Taken => {
                     let mut status = lock(&shared.status);
                     if sent == DeviceCommand::ResetFault
                         && matches!(*status, DeviceStatus::DeviceFault { .. })
@@ -849,135 +999,180 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
                         *status = DeviceStatus::Running;
                     }
                 }
-                Some(Written::Refused(reason)) => {
+                Written::Refused(reason) => {
                     if let Some(reply) = on_refusal {
                         reply(reason);
                     }
                 }
-                Some(Written::DeviceFault { code, message }) => {
-                    command = CommandPhase::None;
-                    if !io.hold_in_fault(&mut driver, code, message, on_refusal) {
-                        return io.fail_safe(driver);
+                Written::DeviceFault { code, message } => {
+                    self.command = CommandPhase::None;
+                    if !io.hold_in_fault(&mut self.driver, code, message, on_refusal) {
+                        return Err(Ended);
                     }
                 }
             }
         }
-        readings.clear();
-        let read = match io.run(DriverCall::Read, || driver.read(&mut readings)) {
-            None => return io.fail_safe(driver),
-            Some(read) => read,
-        };
+        Ok(())
+    }
+
+    /// Reads the device, checks the samples and queues them; returns whether the newest says
+    /// the device moves (a sensor never does).
+    fn read(&mut self, shared: &DeviceShared) -> Result<bool, Ended> {
+        let io = self.io(shared);
+        self.readings.clear();
+        let read = io
+            .run(DriverCall::Read, || self.driver.read(&mut self.readings))
+            .ok_or(Ended)?;
         match read {
             Ok(()) => {}
             // The device still answers, and reports a fault it can be reset from: held in
             // its safe state, this cycle without a reading.
             Err(CallFailure::Recoverable { code, message }) => {
-                readings.clear();
-                command = CommandPhase::None;
-                if !io.hold_in_fault(&mut driver, code, message, None) {
-                    return io.fail_safe(driver);
+                self.readings.clear();
+                self.command = CommandPhase::None;
+                if !io.hold_in_fault(&mut self.driver, code, message, None) {
+                    return Err(Ended);
                 }
             }
             Err(failure) => {
                 io.faulting::<()>(DriverCall::Read, Err(failure));
-                return io.fail_safe(driver);
+                return Err(Ended);
             }
         }
         let in_fault = matches!(shared.status(), DeviceStatus::DeviceFault { .. });
         let checked = check_readings(
-            &readings,
-            &description,
+            &self.readings,
+            &self.description,
             shared.spec.kind,
             in_fault,
-            &mut last_from_device,
+            &mut self.last_from_device,
         );
         let lost = match checked {
             Ok(lost) => lost,
             Err(problem) => {
-                shared.fault(format!("driver `{}` {problem}", info.name));
-                return io.fail_safe(driver);
+                shared.fault(format!("driver `{}` {problem}", self.info.name));
+                return Err(Ended);
             }
         };
         if lost > 0 {
             shared.device_lost.fetch_add(lost, Ordering::SeqCst);
         }
-        // The newest sample says whether the device moves now (a sensor never does).
-        let moving = readings.last().is_some_and(|r| r.state.is_moving());
-        {
-            let received = Instant::now();
-            let mut queue = lock(&shared.samples);
-            for reading in readings.drain(..) {
-                sequence += 1;
-                queue.push(StateSample {
-                    received,
-                    sequence,
-                    device_time_ns: reading.device_time_ns,
-                    device_sequence: reading.device_sequence,
-                    status: reading.status,
-                    state: reading.state,
-                });
-            }
+        let moving = self.readings.last().is_some_and(|r| r.state.is_moving());
+        let received = Instant::now();
+        let mut queue = lock(&shared.samples);
+        for reading in self.readings.drain(..) {
+            self.sequence += 1;
+            queue.push(StateSample {
+                received,
+                sequence: self.sequence,
+                device_time_ns: reading.device_time_ns,
+                device_sequence: reading.device_sequence,
+                status: reading.status,
+                state: reading.state,
+            });
         }
-        shared.readings_in(sequence);
-        shared.served.store(requests, Ordering::SeqCst);
-        shared.cycles_completed.store(cycle, Ordering::SeqCst);
-        shared.notify_progress();
-        if let Some(signal) = shared.reading_signal.get() {
-            // Full means a wake is already pending: one is enough.
-            let _ = signal.try_send(());
-        }
-        let quiet = shared.quiet_for(started);
-        command = command.after_reading(moving, quiet >= timeout);
-        let holding = holds_at_rest && command == CommandPhase::Rested;
-        if moving && !tripped && !holding {
-            if quiet > timeout {
-                if io.call(DriverCall::Stop, || driver.stop()).is_none() {
-                    return io.fail_safe(driver);
-                }
-                tripped = true;
-                shared.end_stream();
-                let reason = format!(
-                    "watchdog: no command for {:.3} s while moving (command_timeout_s {}); \
-                     brought to its safe state",
-                    quiet.as_secs_f64(),
-                    shared.spec.watchdog.command_timeout_s
-                );
-                tracing::warn!(device = %shared.spec.name, %reason);
-                lock(&shared.watchdog_stops).push(reason.clone());
-                shared.set_status(DeviceStatus::SafeStopped(reason));
-            }
-        }
-        // A device of a lock-step simulation cycles when a step's waits wake it; between
-        // steps its world stands still, so its own period would only reread it.
-        next_cycle += match shared.sim_clock.get() {
-            Some(_) => period.max(LOCK_STEP_IDLE_PERIOD),
-            None => period,
-        };
-        let now = Instant::now();
-        if next_cycle < now {
-            // Overran a period: skip the missed cycles rather than burst to catch up.
-            next_cycle = now;
-        }
-        crossbeam_channel::select! {
-            // The host dropped its sender, or sent: shut down.
-            recv(stop) -> _ => break,
-            // A lock-step wait wants a cycle now.
-            recv(shared.wake_rx) -> _ => next_cycle = Instant::now(),
-            default(next_cycle - now) => {}
-        }
+        Ok(moving)
     }
-    let Some(stopped) = io.run(DriverCall::Stop, || driver.stop()) else {
-        // Given up on during the stop: the driver is left alone, never closed (its emergency
-        // stop may be in use).
-        std::mem::forget(driver);
+
+    /// The watchdog: a device still moving a whole `command_timeout_s` after its last
+    /// command (beyond the time that command runs) is brought to its safe state.
+    fn watch(&mut self, shared: &DeviceShared, moving: bool) -> Result<(), Ended> {
+        let quiet = shared.quiet_for(self.started);
+        self.command = self.command.after_reading(moving, quiet >= self.timeout);
+        let holding = self.holds_at_rest && self.command == CommandPhase::Rested;
+        if !moving || self.tripped || holding || quiet <= self.timeout {
+            return Ok(());
+        }
+        self.io(shared)
+            .call(DriverCall::Stop, || self.driver.stop())
+            .ok_or(Ended)?;
+        self.tripped = true;
+        shared.end_stream();
+        let reason = format!(
+            "watchdog: no command for {:.3} s while moving (command_timeout_s {}); brought to \
+             its safe state",
+            quiet.as_secs_f64(),
+            shared.spec.watchdog.command_timeout_s
+        );
+        tracing::warn!(device = %shared.spec.name, %reason);
+        lock(&shared.watchdog_stops).push(reason.clone());
+        shared.set_status(DeviceStatus::SafeStopped(reason));
+        Ok(())
+    }
+
+    /// Brings the device to its safe state and closes the driver: the host is shutting down.
+    fn shut_down(mut self, shared: &DeviceShared) {
+        let io = self.io(shared);
+        let Some(stopped) = io.run(DriverCall::Stop, || self.driver.stop()) else {
+            // Given up on during the stop: the driver is left alone, never closed (its
+            // emergency stop may be in use).
+            std::mem::forget(self);
+            return;
+        };
+        io.faulting(DriverCall::Stop, stopped);
+        shared.set_status(DeviceStatus::Stopped);
+        let driver = self.driver;
+        io.call(DriverCall::Close, || {
+            drop(driver);
+            Ok(())
+        });
+    }
+}
+
+/// The device's I/O thread: opens the device, cycles it at the rig's rate (or when a
+/// lock-step wait or a halt wakes it), and shuts it down when told to stop; returns early if
+/// the device faults.
+pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, stop: Receiver<()>) {
+    crate::runtime::clock::wake_on_time();
+    let Some(device_loop) = DeviceLoop::open(&shared, info) else {
         return;
     };
-    io.faulting(DriverCall::Stop, stopped);
-    shared.set_status(DeviceStatus::Stopped);
-    io.call(DriverCall::Close, || {
-        drop(driver);
-        Ok(())
-    });
+    *lock(&shared.cycler) = Some(device_loop);
+    shared.set_status(DeviceStatus::Running);
+    let period = Duration::from_secs_f64(1.0 / shared.spec.rate_hz);
+    let mut next_cycle = Instant::now();
+    loop {
+        if !shared.cycle_here(Cycle::Full) {
+            return;
+        }
+        let mut seen = shared.cycles_completed.load(Ordering::SeqCst);
+        loop {
+            // A device of a lock-step simulation is cycled by the steps; on its own it cycles
+            // only when they stop coming (see `LOCK_STEP_IDLE_PERIOD`).
+            let lock_step = shared.sim_clock.get().is_some();
+            next_cycle += if lock_step {
+                period.max(LOCK_STEP_IDLE_PERIOD)
+            } else {
+                period
+            };
+            let now = Instant::now();
+            if next_cycle < now {
+                // Overran a period: skip the missed cycles rather than burst to catch up.
+                next_cycle = now;
+            }
+            crossbeam_channel::select! {
+                // The host dropped its sender, or sent: shut down.
+                recv(stop) -> _ => {
+                    if let Some(device_loop) = lock(&shared.cycler).take() {
+                        device_loop.shut_down(&shared);
+                    }
+                    return;
+                }
+                // A halt or a lock-step wait wants a cycle now.
+                recv(shared.wake_rx) -> _ => {
+                    next_cycle = Instant::now();
+                    break;
+                }
+                default(next_cycle - now) => {}
+            }
+            // A step cycled the device since: its next cycle of its own waits again.
+            let completed = shared.cycles_completed.load(Ordering::SeqCst);
+            if !lock_step || completed == seen {
+                break;
+            }
+            seen = completed;
+        }
+    }
 }
 
 /// Checks one cycle's `readings` against the device's description and the reading contract

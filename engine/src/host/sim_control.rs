@@ -30,9 +30,11 @@ use super::{device::DeviceShared, loader::Plugin};
 /// A loaded plugin's lock-step simulation control.
 ///
 /// Got from [`DriverHost::simulation`](super::DriverHost::simulation), it also knows the rig's
-/// devices, and [`step`](Self::step) first waits until every command the host accepted has
-/// reached its driver — so which step a command lands in depends on when it was sent relative
-/// to the step calls, not on how the device threads happened to be scheduled.
+/// devices, and [`step`](Self::step) first writes every command the host accepted to its
+/// driver — so which step a command lands in depends on when it was sent relative to the step
+/// calls, not on how the device threads happened to be scheduled. A step runs its devices'
+/// cycles on the calling thread (delivery before the world moves, a reading after), so that a
+/// run's readings are one per step and device, whatever the machine's load.
 pub struct PluginSimulation {
     plugin: &'static Plugin,
     declaration: &'static SimulationDeclaration,
@@ -148,14 +150,14 @@ impl PluginSimulation {
         self
     }
 
-    /// Waits until every device of the rig has published a reading taken after the last
-    /// step, so that [`DriverHost::latest_state`](super::DriverHost::latest_state) shows the
-    /// world as of that step. (A faulted or stopped device is not waited for.)
+    /// Reads every device of the rig afresh (on the calling thread, see
+    /// `DeviceShared::cycle_here`), so that
+    /// [`DriverHost::latest_state`](super::DriverHost::latest_state) shows the world as of the
+    /// last step. (A faulted or stopped device is not waited for.)
     pub fn await_fresh_readings(&self) -> Result<(), SimulationError> {
-        let marks: Vec<u64> = self.devices.iter().map(|d| d.ask_fresh_reading()).collect();
-        for (device, mark) in self.devices.iter().zip(marks) {
+        for device in &self.devices {
             device
-                .await_fresh_reading_after(mark)
+                .read_fresh_here()
                 .map_err(|message| self.request_error(message))?;
         }
         Ok(())
@@ -203,14 +205,13 @@ impl PluginSimulation {
         }
     }
 
-    /// Waits until every command the host accepted has reached its driver, then applies the
+    /// Writes every command the host accepted to its driver, then applies the
     /// commands the devices accepted since the last step and advances the world by `dt`.
     /// Returns the new step count.
     pub fn step(&self, dt: Duration) -> Result<u64, SimulationError> {
-        let marks: Vec<u64> = self.devices.iter().map(|d| d.ask_delivery()).collect();
-        for (device, mark) in self.devices.iter().zip(marks) {
+        for device in &self.devices {
             device
-                .await_delivery_of(mark)
+                .deliver_here()
                 .map_err(|message| self.request_error(message))?;
         }
         let dt_ns = u64::try_from(dt.as_nanos()).map_err(|_| SimulationError::Request {

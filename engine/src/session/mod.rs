@@ -260,7 +260,9 @@ impl Session {
         let mut task = file::load(&o.tree, &self.registry, catalog)?;
         apply_sets(&mut task, &o.sets, &self.registry).map_err(Error::Setup)?;
         let transport = self.link.as_ref().map(|l| &l.transport);
-        if let Some(t) = transport {
+        // A simulated rig's reset (below) waits for each device's reading of the reset world;
+        // a device of any other rig publishes readings at its rate.
+        if let Some(t) = transport.filter(|t| !t.is_simulated()) {
             t.wait_for_readings(Duration::from_secs(3))
                 .map_err(|e| setup(format!("{e} (within 3 s of the tree being built)")))?;
         }
