@@ -1,5 +1,8 @@
 //! One device: its shared state (status, queue of samples, pending command, the driver call
-//! in progress) and its I/O loop, which runs on the device's own thread.
+//! in progress) and its I/O loop, which runs on the device's own thread — or, for a device of
+//! a lock-step simulation, mostly on the thread that steps the world (see
+//! [`DeviceShared::cycle_here`]): a step then costs no thread wake-ups, and reads each device
+//! once, however the machine schedules its threads.
 //!
 //! The I/O loop, once per period at the rig's `rate_hz`: handle a requested halt or write the
 //! pending command (if any), read the samples the device took since the last cycle, run the
@@ -213,10 +216,9 @@ pub(crate) struct DeviceShared {
     /// a mark taken at some moment read its state after that moment.
     cycles_begun: AtomicU64,
     cycles_completed: AtomicU64,
-    /// Wakes the I/O loop for an early cycle. Only the lock-step waits use it: a simulated
-    /// world changes only in a step, so waiting out a slow device's period after each step
-    /// would only add latency (a 100 Hz hand made every step cost up to 10 ms). Real devices
-    /// keep their fixed rate.
+    /// Wakes the I/O loop for an early cycle: for a halt, and for a lock-step wait on a
+    /// device whose loop the step cannot run itself (one still starting). Real devices
+    /// otherwise keep their fixed rate.
     wake_tx: Sender<()>,
     wake_rx: Receiver<()>,
     /// Notified after every completed cycle and status change: what the lock-step waits

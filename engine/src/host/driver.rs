@@ -112,14 +112,16 @@ pub fn check_config(info: &DriverInfo, config: &str) -> Result<(), ConfigError> 
     }
 }
 
-/// An open driver. Owned by its device's I/O thread; calls are made one at a time.
+/// An open driver. Owned by its device's I/O loop, behind the loop's lock: calls are made one
+/// at a time, from whichever thread runs the cycle.
 pub struct DriverInstance {
     info: &'static DriverInfo,
     handle: DriverHandle,
 }
 
 // Safety: the `Driver` trait requires `Send`, so the instance behind the handle may move to
-// the device thread; the host never calls it from two threads at once.
+// the device thread (or be called, under the loop's lock, from a lock-step step's); the host
+// never calls it from two threads at once.
 unsafe impl Send for DriverInstance {}
 
 impl DriverInstance {

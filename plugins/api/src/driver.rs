@@ -9,7 +9,8 @@ use crate::{DeviceCommand, DeviceDescription, DeviceKind, Reading};
 
 /// A device driver.
 ///
-/// Lifecycle, as the tendon driver host runs it, all calls on the device's own I/O thread:
+/// Lifecycle, as the tendon driver host runs it, one call at a time, on the device's own I/O
+/// thread (a device of a lock-step simulation also on the thread that steps the world):
 /// `open(config)` → `start()` → (`write(cmd)`* `read(readings)`)* at the rig's rate → `stop()` →
 /// drop. `stop()` is also how the host brings the device to its safe state (watchdog, fault,
 /// halt): it must be idempotent, and reads and writes may follow it. Every command a driver

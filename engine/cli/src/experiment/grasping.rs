@@ -15,7 +15,7 @@
 //! per object as in Table I (the peak reading of a slow close,
 //! [`super::table1::measure_reflectivity`]) and given to the reactive trees
 //! (`reflectivity`). Every tree has the same budget: two attempts. With `--workers N` (default
-//! 4, two per core) the trials are spread over child `tendon` processes, N at a time, each
+//! 2, one per core) the trials are spread over child `tendon` processes, N at a time, each
 //! running one object on up to ten seeds in-process, one session per controller;
 //! `--workers 1` runs them all in this process. A progress bar shows on a terminal; each trial's report is written to
 //! the work directory. A trial succeeds when the tree succeeds,

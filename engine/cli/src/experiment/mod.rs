@@ -73,10 +73,9 @@ pub enum Experiment {
         /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
-        /// Child processes running at a time, each one object on up to ten seeds (two per
-        /// core: a lock-step trial waits on its device threads about half the time; 1 runs
-        /// every trial in this process).
-        #[arg(long, default_value_t = 4)]
+        /// Child processes running at a time, each one object on up to ten seeds (one per
+        /// core: a lock-step trial keeps its core busy; 1 runs every trial in this process).
+        #[arg(long, default_value_t = 2)]
         workers: usize,
         /// The seed each object's reflectivity is measured on (default: the first seed; the
         /// parent gives its children its own).
