@@ -46,7 +46,14 @@
 //! profile within each joint's speed and acceleration limits; Cartesian moves follow a
 //! straight line (lerp + slerp) solved by DLS IK each step (0.2 mm / 1 mrad tracking). No
 //! dynamics, no compliance, no tracking error (Baxter's ±5 mm accuracy is not modelled).
-//! A push on the arm is felt by the F/T sensor but does not deflect the arm.
+//! A push on the arm is felt by the F/T sensor but does not deflect the arm. **Payload:** an
+//! arm that carries more than its rated payload ([`arms::ArmModel::payload`]: UR5 5 kg, WAM
+//! 4 kg, Baxter 2.2 kg; counted as a rating counts it, the hand included: its mass plus
+//! every object it holds, statically) protective-stops where it is, as its controller would.
+//! Its driver then reports a fault it can be reset from on every read and every motion
+//! write; [`world::World`] refuses its motion commands; a `ResetFault` is taken only once
+//! the load is within the rating again (the hand let go) and applies at the next step.
+//! *Simplification:* the speed of the motion does not matter (no dynamic overload).
 //!
 //! **Fingers** are planar serial chains of capsules driven by one actuator coordinate each
 //! through per-joint transmission rates. Underactuation (003, 004, 002) and the BH8's

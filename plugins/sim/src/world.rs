@@ -39,6 +39,8 @@ pub enum WorldError {
     Kinematics(KinematicsError),
     /// A bad step size.
     BadStep(f64),
+    /// A motion commanded to an arm in a protective stop (the reason).
+    ProtectiveStop(String),
 }
 
 impl std::fmt::Display for WorldError {
@@ -48,6 +50,7 @@ impl std::fmt::Display for WorldError {
             Self::NoSuchDevice(n) => write!(f, "no device named \"{n}\" in this world"),
             Self::Kinematics(e) => e.fmt(f),
             Self::BadStep(dt) => write!(f, "step size must be positive and finite, got {dt}"),
+            Self::ProtectiveStop(why) => write!(f, "the arm takes no motion: {why}"),
         }
     }
 }
@@ -84,9 +87,17 @@ pub struct Robot {
     push: Vector3<f64>,
     /// The F/T's force zero, drifted so far [N] (sensor frame).
     ft_drift: Vector3<f64>,
+    /// Why the arm is in a protective stop, if it is: it carried more than its rated payload
+    /// (see [`World::carried_mass`]).
+    protective_stop: Option<String>,
 }
 
 impl Robot {
+    /// Why the arm is in a protective stop (it carried more than its rated payload), if it is.
+    pub fn protective_stop(&self) -> Option<&str> {
+        self.protective_stop.as_deref()
+    }
+
     /// Palm pose in the world.
     pub fn palm_pose(&self) -> Isometry3<f64> {
         self.arm.tool_pose() * self.mount
@@ -258,6 +269,7 @@ impl World {
                 }),
                 palm_prev: None,
                 ft_drift: Vector3::zeros(),
+                protective_stop: None,
                 palm_velocity: Vector3::zeros(),
                 palm_acceleration: Vector3::zeros(),
                 push: Vector3::zeros(),
@@ -356,6 +368,16 @@ impl World {
         Ok(&mut self.robots[i].arm)
     }
 
+    /// The robot of arm `arm`, for a motion command: refused while the arm is in a protective
+    /// stop.
+    fn robot_to_move(&self, arm: &str) -> Result<usize, WorldError> {
+        let i = self.robot_index(arm)?;
+        match &self.robots[i].protective_stop {
+            Some(why) => Err(WorldError::ProtectiveStop(why.clone())),
+            None => Ok(i),
+        }
+    }
+
     /// Start a joint-space move with each joint within its (speed, acceleration) cap.
     pub fn command_arm_joints(
         &mut self,
@@ -363,7 +385,8 @@ impl World {
         goal: &[f64],
         caps: &[(f64, f64)],
     ) -> Result<(), WorldError> {
-        Ok(self.arm_mut(arm)?.command_joints_capped(goal, caps)?)
+        let i = self.robot_to_move(arm)?;
+        Ok(self.robots[i].arm.command_joints_capped(goal, caps)?)
     }
 
     /// Start a straight-line move of the arm's tool (flange) frame at `speed` [m/s],
@@ -375,7 +398,8 @@ impl World {
         speed: f64,
         accel: f64,
     ) -> Result<(), WorldError> {
-        Ok(self.arm_mut(arm)?.command_pose_paced(goal, speed, accel)?)
+        let i = self.robot_to_move(arm)?;
+        Ok(self.robots[i].arm.command_pose_paced(goal, speed, accel)?)
     }
 
     /// One setpoint of a servo stream: be at `goal` `period` [s] from now.
@@ -385,7 +409,8 @@ impl World {
         goal: &[f64],
         period: f64,
     ) -> Result<(), WorldError> {
-        Ok(self.arm_mut(arm)?.command_servo(goal, period)?)
+        let i = self.robot_to_move(arm)?;
+        Ok(self.robots[i].arm.command_servo(goal, period)?)
     }
 
     /// Start a straight-line move that brings the palm of `arm`'s hand to `palm_goal`.
@@ -395,7 +420,7 @@ impl World {
         palm_goal: Isometry3<f64>,
         speed: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_index(arm)?;
+        let i = self.robot_to_move(arm)?;
         let flange_goal = palm_goal * self.robots[i].mount.inverse();
         Ok(self.robots[i].arm.command_pose(flange_goal, speed)?)
     }
@@ -409,7 +434,7 @@ impl World {
         speed: f64,
         accel: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_index(arm)?;
+        let i = self.robot_to_move(arm)?;
         let flange_goal = palm_goal * self.robots[i].mount.inverse();
         Ok(self.robots[i]
             .arm
@@ -423,7 +448,7 @@ impl World {
         palm_goal: Isometry3<f64>,
         speed_scale: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_index(arm)?;
+        let i = self.robot_to_move(arm)?;
         let flange_goal = palm_goal * self.robots[i].mount.inverse();
         Ok(self.robots[i]
             .arm
@@ -702,7 +727,10 @@ impl World {
         // 6. Wrist sensors.
         self.update_wrist_sensors(dt);
 
-        // 7. Truth flags.
+        // 7. Payloads.
+        self.check_payloads();
+
+        // 8. Truth flags.
         for (o, f) in self.objects.iter().zip(self.flags.iter_mut()) {
             if let ObjectMotion::Held { .. } = o.motion {
                 f.ever_held = true;
@@ -715,6 +743,67 @@ impl World {
             }
         }
         Ok(())
+    }
+
+    /// What robot `robot`'s arm carries [kg]: its hand and the objects the hand holds — what a
+    /// payload rating counts (everything past the flange), statically: the dynamic load of a
+    /// shake is not counted against it.
+    pub fn carried_mass(&self, robot: usize) -> f64 {
+        let hand = self.robots[robot]
+            .hand
+            .as_ref()
+            .map_or(0.0, |(_, h)| h.model.mass);
+        let held: f64 = self
+            .objects
+            .iter()
+            .filter(|o| o.motion == ObjectMotion::Held { hand: robot })
+            .map(|o| o.spec.mass)
+            .sum();
+        hand + held
+    }
+
+    /// An arm that carries more than its rated payload protective-stops, as its controller
+    /// would (a UR5 or a WAM faults on the joint torques it cannot hold): it stops where it
+    /// is, and stays stopped until [`World::reset_protective_stop`] finds the load within
+    /// the rating (the hand let go).
+    fn check_payloads(&mut self) {
+        for i in 0..self.robots.len() {
+            let (carried, rated) = (self.carried_mass(i), self.robots[i].arm.model.payload);
+            let robot = &mut self.robots[i];
+            if robot.protective_stop.is_none() && carried > rated {
+                robot.arm.stop();
+                robot.protective_stop = Some(format!(
+                    "protective stop: the arm carries {carried:.2} kg (its hand and what the hand \
+                     holds), more than its rated payload of {rated} kg"
+                ));
+            }
+        }
+    }
+
+    /// Ends arm `arm`'s protective stop if what it carries is within its rated payload now;
+    /// otherwise says why not.
+    pub fn reset_protective_stop(&mut self, arm: &str) -> Result<(), String> {
+        let i = self.load_within_rating(arm)?;
+        self.robots[i].protective_stop = None;
+        Ok(())
+    }
+
+    /// The index of arm `arm`'s robot if what the arm carries is within its rated payload;
+    /// otherwise why not.
+    pub fn load_within_rating(&self, arm: &str) -> Result<usize, String> {
+        let i = self
+            .robots
+            .iter()
+            .position(|r| r.name == arm)
+            .ok_or_else(|| format!("no arm named \"{arm}\""))?;
+        let (carried, rated) = (self.carried_mass(i), self.robots[i].arm.model.payload);
+        if carried > rated {
+            return Err(format!(
+                "the arm still carries {carried:.2} kg, more than its rated payload of {rated} \
+                 kg: open the hand first"
+            ));
+        }
+        Ok(i)
     }
 
     /// Per receiver agent: (force on the object, holding, object index).

@@ -204,6 +204,58 @@ fn lift_and_shake_reports_an_object_too_heavy_for_the_grip() {
     assert!(!r.stable(), "{r:?}");
 }
 
+/// An arm that comes to carry more than its rated payload protective-stops where it is,
+/// refuses motion, and takes a reset only once the hand has let go: the UR5's 5 kg, less the
+/// Robotiq's 2.3 kg, leaves 2.7 kg; a 3.2 kg can is too much, and at 2.5 kg the same grasp
+/// lifts it.
+#[test]
+fn an_arm_carrying_more_than_its_payload_protective_stops_until_the_hand_lets_go() {
+    let world = |mass: f64| {
+        let mut spec = load_world(&worlds_dir().join("ycb-varied-004.ron")).unwrap();
+        let can = spec
+            .objects
+            .iter_mut()
+            .find(|o| o.name == "tomato_soup_can")
+            .unwrap();
+        can.mass = mass;
+        can.friction = 1.0; // the grip holds it: only the payload stands in the way
+        World::new(spec, 9).unwrap()
+    };
+    let plan = |w: &World| TrialPlan::over(w, "tomato_soup_can", PALM_OVER_TABLE).unwrap();
+    let mut w = world(2.5);
+    let p = plan(&w);
+    let within = grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &p).unwrap();
+    assert!(within.lifted, "{within:?}");
+    assert_eq!(w.robots()[0].protective_stop(), None);
+    assert!((w.carried_mass(0) - 4.8).abs() < 1e-9);
+
+    let mut w = world(3.2);
+    let p = plan(&w);
+    let lift = grasp_trial(&mut w, "arm", "hand", "tomato_soup_can", &p).unwrap_err();
+    let why = w.robots()[0].protective_stop().expect("a protective stop");
+    assert!(
+        why.contains("5.50 kg") && why.contains("rated payload of 5 kg"),
+        "{why}"
+    );
+    assert!(
+        lift.to_string()
+            .contains("the arm takes no motion: protective stop"),
+        "the lift is refused: {lift}"
+    );
+    assert!(!w.robots()[0].arm.is_moving());
+    let t = w.truth();
+    assert!(!t.object("tomato_soup_can").unwrap().lifted);
+    let refused = w.reset_protective_stop("arm").unwrap_err();
+    assert!(refused.contains("open the hand"), "{refused}");
+    w.hand_mut("hand").unwrap().command_closure(0.0);
+    run_for(&mut w, 0.002, 1.5).unwrap();
+    assert!((w.carried_mass(0) - 2.3).abs() < 1e-9, "the hand let go");
+    assert_eq!(w.reset_protective_stop("arm"), Ok(()));
+    assert_eq!(w.robots()[0].protective_stop(), None);
+    let back = top_down(p.grasp_point + Vector3::new(0.0, 0.0, 0.2), 0.0);
+    w.command_palm_pose("arm", back, 0.25).unwrap();
+}
+
 fn holding_world(file: &str) -> World {
     let mut w = load(file, 1);
     let o = w.truth().object("tube").unwrap().pose.translation.vector;

@@ -58,6 +58,11 @@ impl Driver for SimArm {
         let (state, time) = {
             let mut w = lock(&self.device.world)?;
             w.take_fault(Role::Arm, &self.device.name)?;
+            // A protective stop holds the arm until a reset: its controller reports it, and
+            // the host holds the device in its fault, still reading.
+            if let Some(why) = w.protective_stop(&self.device.name) {
+                return Err(DriverError::recoverable(None, why));
+            }
             let arm = w
                 .arm(&self.device.name)
                 .map_err(|e| DriverError::new(e.to_string()))?;
@@ -80,6 +85,20 @@ impl Driver for SimArm {
         let name = self.device.name.as_str();
         let mut w = lock(&self.device.world)?;
         w.take_fault(Role::Arm, name)?;
+        match command {
+            // Takes effect at the next step, if the load allows it as of the last.
+            DeviceCommand::ResetFault => {
+                return w
+                    .defer_reset(name)
+                    .map_err(|why| DriverError::recoverable(None, why));
+            }
+            DeviceCommand::Arm(ArmCommand::Stop) => {}
+            _ => {
+                if let Some(why) = w.protective_stop(name) {
+                    return Err(DriverError::recoverable(None, why));
+                }
+            }
+        }
         let err = |e: crate::world::WorldError| DriverError::new(e.to_string());
         // Checked now, on a copy of the arm as of the last step (so a bad command is this
         // write's error), applied to the world at the next step.
@@ -226,5 +245,84 @@ impl Driver for SimArm {
         d.joints = joints;
         d.kinematics = kinematics;
         d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use tendon_plugin_api::{ErrorKind, HandCommand, JointTargets};
+
+    use super::*;
+    use crate::driver::{SimHand, session, step};
+    use crate::trial::{TrialPlan, grasp_trial};
+
+    /// ycb-varied-004 with its tomato soup can made 3.2 kg and grippy, written to a file of
+    /// its own (the driver opens worlds by file).
+    fn heavy_can_world() -> String {
+        let dir = env!("CARGO_MANIFEST_DIR");
+        let text = std::fs::read_to_string(format!("{dir}/../../trees/worlds/ycb-varied-004.ron"))
+            .unwrap()
+            .replace(
+                "pose: (xyz: (0.2, 0.02, 0.0)), mass: 0.349,",
+                "pose: (xyz: (0.2, 0.02, 0.0)), mass: 3.2, friction: 1.0,",
+            );
+        assert!(text.contains("mass: 3.2"));
+        let path =
+            std::env::temp_dir().join(format!("tendon-heavy-can-{}.ron", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        path.display().to_string()
+    }
+
+    /// The UR5's protective stop through its driver: a fault it can be reset from on every
+    /// read, no motion taken, and a reset refused until the hand lets go.
+    #[test]
+    fn an_overloaded_arm_reports_a_recoverable_fault_until_a_reset_after_the_hand_opens() {
+        let file = heavy_can_world();
+        let config = |device: &str| SimDeviceConfig {
+            world: file.clone(),
+            seed: 9,
+            device: device.into(),
+        };
+        let mut arm = SimArm::open(config("arm")).unwrap();
+        let mut hand = SimHand::open(config("hand")).unwrap();
+        {
+            // Grasped with the world's own script; the lift is refused.
+            let shared = session(&file, 9).unwrap();
+            let mut s = lock(&shared).unwrap();
+            let w = s.world_mut();
+            let plan = TrialPlan::over(w, "tomato_soup_can", 0.75 + 0.135).unwrap();
+            assert!(grasp_trial(w, "arm", "hand", "tomato_soup_can", &plan).is_err());
+        }
+        let mut readings = Vec::new();
+        let fault = arm.read(&mut readings).unwrap_err();
+        assert_eq!(fault.kind, ErrorKind::Recoverable, "{fault:?}");
+        assert!(fault.message.contains("rated payload of 5 kg"), "{fault:?}");
+        assert!(readings.is_empty());
+        let joints = DeviceCommand::Arm(ArmCommand::Joint {
+            positions: vec![0.0; 6],
+            velocities: Vec::new(),
+            accelerations: Vec::new(),
+        });
+        assert_eq!(arm.write(&joints).unwrap_err().kind, ErrorKind::Recoverable);
+        let refused = arm.write(&DeviceCommand::ResetFault).unwrap_err();
+        assert!(refused.message.contains("open the hand"), "{refused:?}");
+        arm.write(&DeviceCommand::Arm(ArmCommand::Stop)).unwrap();
+        hand.write(&DeviceCommand::Hand(HandCommand::Move(JointTargets {
+            positions: vec![0.0; 4],
+            velocities: Vec::new(),
+            efforts: Vec::new(),
+        })))
+        .unwrap();
+        for _ in 0..750 {
+            step(&file, 9, 0.002).unwrap();
+        }
+        arm.write(&DeviceCommand::ResetFault).unwrap();
+        // Until the next step applies the reset, reads no longer report the fault either.
+        arm.read(&mut readings).unwrap();
+        step(&file, 9, 0.002).unwrap();
+        arm.read(&mut readings).unwrap();
+        arm.write(&joints).unwrap();
+        drop((arm, hand));
+        let _ = std::fs::remove_file(&file);
     }
 }

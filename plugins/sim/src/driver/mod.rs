@@ -123,6 +123,9 @@ pub struct Session {
     /// A pending command that the world refused when it was applied (only possible after a
     /// reset changed the world under it): reported by the device's next read or write.
     faults: BTreeMap<(Role, String), String>,
+    /// Arms whose fault reset a write accepted since the last step: applied at the step,
+    /// before the commands.
+    resets: std::collections::BTreeSet<String>,
     /// Open devices: role, name, how many instances.
     devices: Vec<(Role, String, usize)>,
 }
@@ -138,6 +141,23 @@ impl Session {
     /// The world, mutable — for reads with side effects (the mouse) only.
     pub(crate) fn world_mut(&mut self) -> &mut World {
         &mut self.world
+    }
+
+    /// Why arm `name` is in a protective stop, unless a reset of it waits for the next step.
+    pub(crate) fn protective_stop(&self, name: &str) -> Option<String> {
+        if self.resets.contains(name) {
+            return None;
+        }
+        let robot = self.world.robots().iter().find(|r| r.name == name)?;
+        robot.protective_stop().map(str::to_string)
+    }
+
+    /// Queues arm `name`'s fault reset for the next step, if what it carries (as of the last
+    /// step) is within its rated payload; otherwise says why not.
+    pub(crate) fn defer_reset(&mut self, name: &str) -> Result<(), String> {
+        self.world.load_within_rating(name)?;
+        self.resets.insert(name.to_string());
+        Ok(())
     }
 
     /// Queues a command for the next step, superseding the device's pending one.
@@ -157,6 +177,11 @@ impl Session {
     pub fn step(&mut self, dt: f64) -> Result<(), WorldError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(WorldError::BadStep(dt));
+        }
+        for arm in std::mem::take(&mut self.resets) {
+            // Refused only if the load grew since the write: the stop stays, and the arm's
+            // next read reports it again.
+            let _ = self.world.reset_protective_stop(&arm);
         }
         for ((role, name), command) in std::mem::take(&mut self.pending) {
             if let Err(e) = apply(&mut self.world, &name, command) {
@@ -190,6 +215,7 @@ impl Session {
         self.world = world;
         self.pending.clear();
         self.faults.clear();
+        self.resets.clear();
         Ok(())
     }
 }
@@ -278,6 +304,7 @@ pub fn session(world: &str, seed: u64) -> Result<SharedWorld, DriverError> {
         file: world.to_string(),
         pending: BTreeMap::new(),
         faults: BTreeMap::new(),
+        resets: Default::default(),
         devices: Vec::new(),
     }));
     table.push((world.to_string(), seed, Arc::clone(&shared)));
