@@ -66,9 +66,12 @@
 //! its drive's limit; each finger moves at its own commanded speed (`velocities`, 0 or left
 //! out: the drive's full speed), the spread at its own.
 //! Contact stops are found by bisecting the joint increment (≤ 0.1 mm overshoot). The drive
-//! force is shared among the touching links by fixed gains. *Simplifications:* no finger
-//! dynamics; a distal-only contact stops the whole finger; spread/pre-shape motion ignores
-//! collisions. A stopped finger whose stopped link no longer touches anything (the object was
+//! force is shared among the touching links by fixed gains. The spread (pre-shape) drive
+//! stops on contact too: it turns the spreading fingers no further than a link touches an
+//! obstacle (bisected), never deeper into one it already presses, and turns on once the
+//! obstacle has gone. *Simplifications:* no finger dynamics; a distal-only contact stops the
+//! whole finger; the spread pushes nothing (every obstacle is immovable to it) and presses
+//! with no force (the grasp model sees only the fingers' drives). A stopped finger whose stopped link no longer touches anything (the object was
 //! pushed away, or released and settled) is free again and closes on from where it is.
 //!
 //! **Pushing** ([`hands::push`]): a free object resting on the table (not held) gives way to a

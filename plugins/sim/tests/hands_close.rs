@@ -432,3 +432,78 @@ fn each_finger_presses_with_its_commanded_effort_and_moves_at_its_own_speed() {
     hand.set_force_limits(&[100.0]);
     assert_eq!(hand.fingers[0].force_limit, limit);
 }
+
+/// The BH8's spread stops on contact: a sphere in the path of F1's curled fingertip holds the
+/// spread short of it, touching and not pressing into it, and once the sphere is gone the
+/// spread goes on to its target; with nothing in the way it gets there at once.
+#[test]
+fn the_spread_stops_on_an_obstacle_in_a_fingers_path() {
+    let palm = Isometry3::identity();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let curled = |hand: &mut Hand| {
+        hand.command_actuators(&[1.0, 1.0, 1.0]);
+        for _ in 0..1000 {
+            hand.step(0.002, &palm, &[], &mut rng.clone());
+        }
+    };
+    let mut free = Hand::new(hands::bh8::model());
+    curled(&mut free);
+    let start = free.spread;
+    let target = start + 1.2;
+    // F1's fingertip halfway through the sweep: in the way.
+    let joints = free.fingers[0].joints.clone();
+    let f1 = free.model.fingers[0].clone();
+    let tip_link = f1.links.len() - 1;
+    let frame = f1.link_frames(start + 0.6, &joints)[tip_link];
+    let tip = frame * nalgebra::Point3::new(0.0, 0.0, f1.links[tip_link].length);
+    let sphere = Geometry::single(Primitive::Sphere { radius: 0.01 });
+    let obstacle = |geometry| Obstacle {
+        id: ObstacleId::Object(0),
+        geometry,
+        pose: Isometry3::translation(tip.x, tip.y, tip.z),
+        stiffness: 20_000.0,
+        optics: tendon_sim::sensors::proximity::Surface::matte(0.5),
+    };
+    let mut blocked = free.clone();
+    free.command_spread(target);
+    blocked.command_spread(target);
+    for _ in 0..2000 {
+        free.step(0.002, &palm, &[], &mut rng);
+        blocked.step(0.002, &palm, &[obstacle(&sphere)], &mut rng);
+    }
+    assert!((free.spread - target).abs() < 1e-9, "free: {}", free.spread);
+    assert!(
+        blocked.spread > start + 0.1 && blocked.spread < start + 0.6,
+        "stopped short of the sphere: {} (from {start})",
+        blocked.spread
+    );
+    let touch = blocked
+        .contacts
+        .iter()
+        .find(|c| c.finger == 0 && c.obstacle == ObstacleId::Object(0));
+    assert!(
+        touch.is_some(),
+        "F1 touches the sphere: {:?}",
+        blocked.contacts
+    );
+    let frames = f1.link_frames(blocked.spread, &blocked.fingers[0].joints);
+    let deepest = frames
+        .iter()
+        .zip(&f1.links)
+        .map(|(frame, link)| {
+            let a = frame.translation.vector;
+            let b = (frame * nalgebra::Point3::new(0.0, 0.0, link.length)).coords;
+            let t = ((tip.coords - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+            0.01 + link.radius - (tip.coords - (a + (b - a) * t)).norm()
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(deepest < 0.001, "F1 presses {deepest} m into the sphere");
+    for _ in 0..2000 {
+        blocked.step(0.002, &palm, &[], &mut rng);
+    }
+    assert!(
+        (blocked.spread - target).abs() < 1e-9,
+        "resumed: {}",
+        blocked.spread
+    );
+}

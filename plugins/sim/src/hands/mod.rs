@@ -18,7 +18,7 @@
 //! hard enough: they slide or are knocked over ([`push`]), and the link keeps its motion.
 //!
 //! Simplifications (documented in the crate docs): link contact stops a joint instantly (no
-//! finger dynamics); spread / pre-shape motion ignores collisions; a distal-only contact stops
+//! finger dynamics); the spread stops on contact but pushes nothing; a distal-only contact stops
 //! the proximal joint as well; a stopped link stays stopped if the object is later pushed
 //! away from it (until the finger opens).
 
@@ -563,8 +563,7 @@ impl Hand {
             tilts: pushable.iter().map(|p| p.and_then(|p| p.tilt)).collect(),
         };
         if dt > 0.0 {
-            let ds = self.model.spread_speed * self.speed_scale * dt;
-            self.spread += (self.spread_target - self.spread).clamp(-ds, ds);
+            self.advance_spread(dt, palm, obstacles);
             for i in 0..self.fingers.len() {
                 let push = if pushing { Some(&mut ctx) } else { None };
                 self.step_finger(i, dt, palm, obstacles, push);
@@ -576,6 +575,65 @@ impl Hand {
         }
         self.sense(palm, obstacles, rng);
         ctx.events
+    }
+
+    /// Moves the spread towards its target by at most its speed over `dt`, stopping where a
+    /// spreading finger's link would press into an obstacle deeper than it does now: the
+    /// spread drive stops on contact as the finger drives do (and, like them, pushes again
+    /// once the obstacle has gone). Every obstacle is immovable to the spread: it pushes
+    /// nothing.
+    fn advance_spread(&mut self, dt: f64, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) {
+        let ds = self.model.spread_speed * self.speed_scale * dt;
+        let step = (self.spread_target - self.spread).clamp(-ds, ds);
+        if step == 0.0 {
+            return;
+        }
+        let now = self.spread;
+        // No deeper than now, and not into anything it does not already press into (a
+        // tolerance here would let it creep through an obstacle a step at a time).
+        let allowed = self.spread_penetration(now, palm, obstacles).max(0.0);
+        let blocked = |s: f64| self.spread_penetration(s, palm, obstacles) > allowed;
+        if !blocked(now + step) {
+            self.spread = now + step;
+            return;
+        }
+        // Bisect the increment to the contact (2⁻¹² of a step's travel).
+        let (mut free, mut hit) = (0.0, 1.0);
+        for _ in 0..12 {
+            let mid = 0.5 * (free + hit);
+            if blocked(now + step * mid) {
+                hit = mid;
+            } else {
+                free = mid;
+            }
+        }
+        self.spread = now + step * free;
+    }
+
+    /// How deep the links of the spreading fingers press into the obstacles at spread `spread`
+    /// [m]: the deepest penetration, negative if none touches.
+    fn spread_penetration(
+        &self,
+        spread: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) -> f64 {
+        let mut deepest = f64::NEG_INFINITY;
+        for (i, m) in self.model.fingers.iter().enumerate() {
+            if m.spread.is_none() {
+                continue;
+            }
+            for (j, frame) in m
+                .link_frames(spread, &self.fingers[i].joints)
+                .iter()
+                .enumerate()
+            {
+                if let Some((_, c)) = self.link_contact(i, j, &(palm * frame), obstacles) {
+                    deepest = deepest.max(-c.distance);
+                }
+            }
+        }
+        deepest
     }
 
     fn step_finger(
