@@ -174,7 +174,7 @@ fn the_grasping_experiment_fails_cleanly_on_a_transparent_cup() {
         "target=Pose(frame: \"world\", xyz: ({}, {}, {}), rpy: (3.141592653589793, 0.0, 0.0))",
         aimed[0], aimed[1], aimed[2]
     );
-    let world = work.join(format!("{tag}-transparent_cup-world.ron"));
+    let world = work.join(format!("{tag}-transparent_cup-seeds1-1-world.ron"));
     let world = world.to_str().unwrap();
     let r = run(
         "trees/pretouch_grasp_new_object.ron",

@@ -202,7 +202,14 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             .iter()
             .find(|x| &x.name == name)
             .ok_or_else(|| format!("{} has no object `{name}`", o.world.display()))?;
-        let world_path = o.work_dir.join(format!("{}-{name}-world.ron", o.tag()));
+        // One file per process: the children running one object's other seeds write theirs
+        // at the same time (a shared file was caught half-written by another child's reset).
+        let world_path = o.work_dir.join(format!(
+            "{}-{name}-seeds{}-{}-world.ron",
+            o.tag(),
+            seeds.start,
+            seeds.end - 1
+        ));
         let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         // Measured on the rig by the same simulated hand; nothing returned is 0.

@@ -115,6 +115,31 @@ pub fn mean_interval(values: &[f64]) -> (f64, (f64, f64)) {
     (mean, ((mean - half).max(0.0), mean + half))
 }
 
+/// The mean of `values` and its 95% interval (held at 0 below), where values of one
+/// cluster (the orientations of one placement) need not be independent — an object
+/// symmetric about the vertical gives the same close at every orientation — so the interval
+/// counts clusters, not values: the cluster-robust standard error of the mean,
+/// `Σ_c (Σ_{i∈c} (x_i − x̄))² / n² · C/(C − 1)`, which is s/√n when every value is its own
+/// cluster and the interval of the cluster means when a cluster's values are equal.
+pub fn clustered_mean_interval<K: PartialEq>(values: &[(K, f64)]) -> (f64, (f64, f64)) {
+    if values.is_empty() {
+        return (0.0, (0.0, 0.0));
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().map(|(_, v)| v).sum::<f64>() / n;
+    let mut sums: Vec<(&K, f64)> = Vec::new();
+    for (key, v) in values {
+        match sums.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, sum)) => *sum += v - mean,
+            None => sums.push((key, v - mean)),
+        }
+    }
+    let c = sums.len() as f64;
+    let var = sums.iter().map(|(_, s)| s * s).sum::<f64>() / (n * n) * c / (c - 1.0).max(1.0);
+    let half = 1.96 * var.sqrt();
+    (mean, ((mean - half).max(0.0), mean + half))
+}
+
 fn write_json(path: &Option<PathBuf>, value: &impl serde::Serialize) -> Result<(), String> {
     if let Some(p) = path {
         let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
@@ -256,15 +281,17 @@ fn print_table1(t: &table1::Table1) {
     let mut names: Vec<&str> = t.trials.iter().map(|r| r.object.as_str()).collect();
     names.dedup();
     for name in names {
-        let of = |c: usize| -> Vec<f64> {
+        // Clustered by placement: its orientations may give one close (see
+        // `clustered_mean_interval`).
+        let of = |c: usize| -> Vec<(u64, f64)> {
             t.trials
                 .iter()
                 .filter(|r| r.object == name)
-                .map(|r| r.abs_error[c])
+                .map(|r| (r.seed, r.abs_error[c]))
                 .collect()
         };
         let closes = of(0).len();
-        let [d, x, z] = [0, 1, 2].map(|c| mean_interval(&of(c)));
+        let [d, x, z] = [0, 1, 2].map(|c| clustered_mean_interval(&of(c)));
         println!(
             "  {name:<31}  {:>8.2} {:>8.1} {:>8.1}   (95%: {:.2}–{:.2} cm, {:.1}–{:.1}°, {:.1}–{:.1}°; {closes} closes)",
             d.0, x.0, z.0, d.1.0, d.1.1, x.1.0, x.1.1, z.1.0, z.1.1,
@@ -387,7 +414,29 @@ fn print_grasping(g: &grasping::Grasping) {
 
 #[cfg(test)]
 mod tests {
-    use super::wilson;
+    use super::{clustered_mean_interval, mean_interval, wilson};
+
+    #[test]
+    fn a_clustered_interval_counts_placements_not_their_repeats() {
+        let values = [0.3, 1.1, 0.7, 2.0, 0.2, 0.9];
+        let alone: Vec<(usize, f64)> = values.iter().copied().enumerate().collect();
+        assert_eq!(clustered_mean_interval(&alone), mean_interval(&values));
+        // Each placement's close three times over (a symmetric object's three orientations):
+        // the same mean, the interval of the six placements, not of eighteen closes.
+        let repeated: Vec<(usize, f64)> = alone.iter().flat_map(|&p| [p, p, p]).collect();
+        let (mean, (lo, hi)) = clustered_mean_interval(&repeated);
+        let (mean1, (lo1, hi1)) = mean_interval(&values);
+        assert!((mean - mean1).abs() < 1e-12);
+        assert!(
+            (lo - lo1).abs() < 1e-12 && (hi - hi1).abs() < 1e-12,
+            "{lo}–{hi} vs {lo1}–{hi1}"
+        );
+        let naive = mean_interval(&repeated.iter().map(|p| p.1).collect::<Vec<_>>()).1;
+        assert!(
+            naive.1 - naive.0 < 0.7 * (hi - lo),
+            "counting repeats narrows it: {naive:?}"
+        );
+    }
 
     #[test]
     fn wilson_intervals_match_the_published_values() {

@@ -89,7 +89,8 @@ pub struct Table1 {
     pub hand_serial: u64,
     /// Mean |error| over all trials: d (cm), x_rot (°), z_rot (°).
     pub mean_abs_error: [f64; 3],
-    /// Its 95% interval (normal approximation: mean ± 1.96 s/√n).
+    /// Its 95% interval (normal approximation, clustered by placement: see
+    /// `clustered_mean_interval`).
     pub mean_abs_error_interval: [(f64, f64); 3],
     pub paper_mean_abs_error: [f64; 3],
     /// Closes that could not be scored (not in the means): an object the finger never came
@@ -183,9 +184,14 @@ pub fn run(
             }
         }
     }
+    // Clustered by placement (object and seed): an object symmetric about the vertical gives
+    // the same close at every orientation.
     let stats = |c: usize| {
-        let errors: Vec<f64> = trials.iter().map(|t| t.abs_error[c]).collect();
-        super::mean_interval(&errors)
+        let errors: Vec<((&str, u64), f64)> = trials
+            .iter()
+            .map(|t| ((t.object.as_str(), t.seed), t.abs_error[c]))
+            .collect();
+        super::clustered_mean_interval(&errors)
     };
     let (d, x, z) = (stats(0), stats(1), stats(2));
     Ok(Table1 {
