@@ -177,3 +177,43 @@ fn a_trial_runs_the_same_after_other_trials_of_its_session_as_alone() {
         "the same trace alone and after another trial"
     );
 }
+
+/// A fault one trial's world raised does not hold a device in the next: the UR5 lifts a
+/// soup can made 3.2 kg (with the Robotiq's 2.3 kg, more than its rated 5 kg), protective-
+/// stops, and the trial fails; the next trial of the session, on the (light) mustard bottle,
+/// succeeds, since a world reset resets the fault.
+#[test]
+fn a_protective_stop_in_one_trial_does_not_hold_the_arm_in_the_next() {
+    let text = std::fs::read_to_string(repo().join("trees/worlds/ycb-varied-004.ron"))
+        .unwrap()
+        .replace(
+            "pose: (xyz: (0.2, 0.02, 0.0)), mass: 0.349,",
+            "pose: (xyz: (0.2, 0.02, 0.0)), mass: 3.2, friction: 1.0,",
+        );
+    assert!(
+        text.contains("mass: 3.2"),
+        "the tomato soup can of ycb-varied-004"
+    );
+    let world = temp("session-heavy-can.ron");
+    std::fs::write(&world, text).unwrap();
+    at_root();
+    let mut options = Options::new(repo().join("trees/pick_ur5_robotiq.ron"));
+    options.world = Some(world);
+    let mut s = Session::open(tendon_behaviors::registry(), options).unwrap();
+    let heavy = s.run(0, None).unwrap();
+    assert_eq!(heavy.status, Status::Failure, "{heavy:?}");
+    assert!(
+        heavy
+            .failures
+            .iter()
+            .any(|f| f.reason.contains("protective stop")),
+        "the arm's fault is the reason: {:?}",
+        heavy.failures
+    );
+    // The mustard bottle (0.058 × 0.095 × 0.19 m at (0.2, 0.15)), its top 3.4 cm below the palm.
+    let mustard = "Pose(frame: \"world\", xyz: (0.2, 0.15, 0.974), rpy: (3.14159265, 0.0, 0.0))";
+    s.set_overrides(vec![("target".into(), mustard.into())]);
+    let light = s.run(0, None).unwrap();
+    s.close();
+    assert_eq!(light.status, Status::Success, "{:?}", light.failures);
+}

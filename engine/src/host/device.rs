@@ -174,8 +174,9 @@ pub(crate) struct DeviceShared {
     /// setpoints, so none supersedes another or a setpoint, and none feeds the watchdog or
     /// resumes a stopped device.
     side: Mutex<std::collections::VecDeque<Posted>>,
-    /// Set from a cycle's take of its commands to the end of its readings: a command admitted
-    /// meanwhile is the next cycle's, whose first reading is known only then.
+    /// Set from a cycle's take of its commands to the end of its readings (of its writes, for
+    /// a delivery-only cycle): a command admitted meanwhile is the next cycle's, whose first
+    /// reading is known only then.
     reading_window: AtomicBool,
     last_command: Mutex<Option<Instant>>,
     /// For a device of a lock-step simulation: the simulated time its host has stepped
@@ -212,13 +213,13 @@ pub(crate) struct DeviceShared {
     /// The request count a completed cycle began with: every request up to it has reached
     /// the driver (lock-step delivery, see [`super::sim_control`]).
     served: AtomicU64,
-    /// Cycles begun so far, and the number of the last completed one: a cycle numbered above
-    /// a mark taken at some moment read its state after that moment.
+    /// Cycles that read begun so far (a delivery-only cycle is not counted), and the number of
+    /// the last completed one: a cycle numbered above a mark taken at some moment read its
+    /// state after that moment.
     cycles_begun: AtomicU64,
     cycles_completed: AtomicU64,
-    /// Wakes the I/O loop for an early cycle: for a halt, and for a lock-step wait on a
-    /// device whose loop the step cannot run itself (one still starting). Real devices
-    /// otherwise keep their fixed rate.
+    /// Wakes the I/O loop for an early cycle: a halt's, or one an e-stop waits for. Real
+    /// devices otherwise keep their fixed rate; a lock-step device is cycled by the steps.
     wake_tx: Sender<()>,
     wake_rx: Receiver<()>,
     /// Notified after every completed cycle and status change: what the lock-step waits
@@ -317,7 +318,8 @@ impl DeviceShared {
     /// queued under the envelope's lock, which the device loop also takes to take a command,
     /// so a setpoint's step always starts where the driver's last one ended. If the driver
     /// refuses the command ([`CallFailure::Rejected`]), `on_refusal` gets the reason, on the
-    /// device's thread, before the cycle's reading is published. A command superseded before
+    /// thread running the cycle (the device's, or a lock-step step's, with the loop's lock
+    /// held: it must not wait on this device), before the cycle's reading is published. A command superseded before
     /// it reaches the driver gets no answer.
     /// Returns the sequence of the reading of the cycle that will take the command.
     pub fn admit(
@@ -777,7 +779,7 @@ impl CommandPhase {
 }
 
 /// How long a device of a lock-step simulation goes without a cycle before it cycles on its
-/// own. A run's steps cycle its devices on the stepping thread ([`DeviceShared::cycle_here`]),
+/// own (up to twice this, since its thread looks on its own schedule). A run's steps cycle its devices on the stepping thread ([`DeviceShared::cycle_here`]),
 /// and between steps the world stands still, so a cycle of the device's own would only reread
 /// it — and hand a consumer of every sample (a filter over the hand's readings) a duplicate
 /// whose count would depend on how the threads were scheduled. Only a world nobody steps (a
@@ -1155,7 +1157,10 @@ pub(crate) fn run_device(shared: Arc<DeviceShared>, info: &'static DriverInfo, s
             crossbeam_channel::select! {
                 // The host dropped its sender, or sent: shut down.
                 recv(stop) -> _ => {
-                    if let Some(device_loop) = lock(&shared.cycler).take() {
+                    // After any cycle a step is running; not at all if that step's thread
+                    // was given up on (it is blocked in the driver).
+                    if let Some(device_loop) = shared.lock_loop().and_then(|mut slot| slot.take())
+                    {
                         device_loop.shut_down(&shared);
                     }
                     return;
@@ -1257,7 +1262,7 @@ enum Written {
     },
 }
 
-/// Runs driver calls on the device thread, recording them for the supervisor.
+/// Runs driver calls on the thread running the cycle, recording them for the supervisor.
 struct DeviceIo<'a> {
     shared: &'a DeviceShared,
     driver_name: &'a str,

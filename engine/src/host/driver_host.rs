@@ -383,7 +383,8 @@ impl DriverHost {
     }
 
     /// [`DriverHost::send`], and if the driver then refuses the command (a transient refusal,
-    /// not a fault), `on_refusal` gets its reason on the device's thread. Returns the sequence
+    /// not a fault), `on_refusal` gets its reason on the thread running the device's cycle (see
+    /// `DeviceShared::admit`). Returns the sequence
     /// of the device's first reading taken after the driver got the command (unless a newer
     /// command or a halt supersedes it first).
     pub fn send_then(

@@ -25,7 +25,12 @@ use std::{
 
 use tendon_plugin_api::abi::{ByteBuffer, CallStatus, SimulationDeclaration};
 
-use super::{device::DeviceShared, loader::Plugin};
+use tendon_plugin_api::DeviceCommand;
+
+use super::{
+    device::{DeviceShared, DeviceStatus},
+    loader::Plugin,
+};
 
 /// A loaded plugin's lock-step simulation control.
 ///
@@ -194,15 +199,26 @@ impl PluginSimulation {
     /// Starts a new trial: rebuilds the world from `world` (a world file's text) or, with
     /// `None`, from the world file the rig's devices name, seeded with `seed`; commands still
     /// pending are dropped. Returns the step count (0).
+    ///
+    /// A device the old world brought into a fault it can be reset from (an arm's protective
+    /// stop) is sent a `ResetFault`, written at its next cycle: the fault was the old world's,
+    /// and a trial must not inherit it from the trials before it.
     pub fn reset(&self, world: Option<&str>, seed: u64) -> Result<u64, SimulationError> {
         let (ptr, len) = world.map_or((std::ptr::null(), 0), |text| (text.as_ptr(), text.len()));
         let (mut steps, mut error) = (0u64, std::ptr::null_mut());
         // Safety: `len` readable bytes (or null) and valid output slots for the call.
         let status = unsafe { (self.declaration.reset)(ptr, len, seed, &mut steps, &mut error) };
-        match status {
-            CallStatus::OK => Ok(steps),
-            status => Err(self.failure(status, error)),
+        if status != CallStatus::OK {
+            return Err(self.failure(status, error));
         }
+        for device in &self.devices {
+            if matches!(device.status(), DeviceStatus::DeviceFault { .. }) {
+                device
+                    .admit(DeviceCommand::ResetFault, None)
+                    .map_err(|refused| self.request_error(refused.0))?;
+            }
+        }
+        Ok(steps)
     }
 
     /// Writes every command the host accepted to its driver, then applies the

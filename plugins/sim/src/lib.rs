@@ -52,7 +52,9 @@
 //! every object it holds, statically) protective-stops where it is, as its controller would.
 //! Its driver then reports a fault it can be reset from on every read and every motion
 //! write; [`world::World`] refuses its motion commands; a `ResetFault` is taken only once
-//! the load is within the rating again (the hand let go) and applies at the next step.
+//! the load is within the rating again (the hand let go) and applies at the next step. A world
+//! reset clears the stop, and the host then resets the fault it held the device in
+//! (`PluginSimulation::reset`): a trial does not inherit it.
 //! *Simplification:* the speed of the motion does not matter (no dynamic overload).
 //!
 //! **Fingers** are planar serial chains of capsules driven by one actuator coordinate each

@@ -413,6 +413,31 @@ impl World {
         Ok(self.robots[i].arm.command_servo(goal, period)?)
     }
 
+    /// Start a speed command: joint velocities reached at `accelerations`, held for
+    /// `duration` [s], then a stop.
+    pub fn command_arm_speed(
+        &mut self,
+        arm: &str,
+        velocities: &[f64],
+        accelerations: &[f64],
+        duration: f64,
+    ) -> Result<(), WorldError> {
+        let i = self.robot_to_move(arm)?;
+        Ok(self.robots[i]
+            .arm
+            .command_speed(velocities, accelerations, duration)?)
+    }
+
+    /// Start a timed joint trajectory (knots: time [s], positions, velocities).
+    pub fn command_arm_trajectory(
+        &mut self,
+        arm: &str,
+        knots: &[(f64, Vec<f64>, Vec<f64>)],
+    ) -> Result<(), WorldError> {
+        let i = self.robot_to_move(arm)?;
+        Ok(self.robots[i].arm.command_trajectory(knots)?)
+    }
+
     /// Start a straight-line move that brings the palm of `arm`'s hand to `palm_goal`.
     pub fn command_palm_pose(
         &mut self,

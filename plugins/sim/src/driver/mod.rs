@@ -179,8 +179,8 @@ impl Session {
             return Err(WorldError::BadStep(dt));
         }
         for arm in std::mem::take(&mut self.resets) {
-            // Refused only if the load grew since the write: the stop stays, and the arm's
-            // next read reports it again.
+            // Checked at the write against this same world (it changes only in a step), so
+            // this takes; were it refused, the stop would stay and the next read report it.
             let _ = self.world.reset_protective_stop(&arm);
         }
         for ((role, name), command) in std::mem::take(&mut self.pending) {
@@ -229,10 +229,8 @@ fn apply(world: &mut World, name: &str, command: Pending) -> Result<(), WorldErr
             velocities,
             accelerations,
             duration,
-        } => Ok(world
-            .arm_mut(name)?
-            .command_speed(&velocities, &accelerations, duration)?),
-        Pending::ArmTrajectory(knots) => Ok(world.arm_mut(name)?.command_trajectory(&knots)?),
+        } => world.command_arm_speed(name, &velocities, &accelerations, duration),
+        Pending::ArmTrajectory(knots) => world.command_arm_trajectory(name, &knots),
         Pending::ArmStop => {
             world.arm_mut(name)?.stop();
             Ok(())

@@ -589,10 +589,19 @@ impl Hand {
             return;
         }
         let now = self.spread;
-        // No deeper than now, and not into anything it does not already press into (a
-        // tolerance here would let it creep through an obstacle a step at a time).
-        let allowed = self.spread_penetration(now, palm, obstacles).max(0.0);
-        let blocked = |s: f64| self.spread_penetration(s, palm, obstacles) > allowed;
+        // No link deeper than it presses now, and none into anything it does not already press
+        // into (a tolerance here would let it creep through an obstacle a step at a time).
+        let allowed: Vec<f64> = self
+            .spread_penetrations(now, palm, obstacles)
+            .into_iter()
+            .map(|d| d.max(0.0))
+            .collect();
+        let blocked = |s: f64| {
+            self.spread_penetrations(s, palm, obstacles)
+                .iter()
+                .zip(&allowed)
+                .any(|(d, a)| d > a)
+        };
         if !blocked(now + step) {
             self.spread = now + step;
             return;
@@ -610,15 +619,16 @@ impl Hand {
         self.spread = now + step * free;
     }
 
-    /// How deep the links of the spreading fingers press into the obstacles at spread `spread`
-    /// [m]: the deepest penetration, negative if none touches.
-    fn spread_penetration(
+    /// How deep each link of the spreading fingers presses into the obstacles at spread
+    /// `spread` [m], link by link (the deepest obstacle for each): negative where it touches
+    /// nothing.
+    fn spread_penetrations(
         &self,
         spread: f64,
         palm: &Isometry3<f64>,
         obstacles: &[Obstacle<'_>],
-    ) -> f64 {
-        let mut deepest = f64::NEG_INFINITY;
+    ) -> Vec<f64> {
+        let mut depths = Vec::new();
         for (i, m) in self.model.fingers.iter().enumerate() {
             if m.spread.is_none() {
                 continue;
@@ -628,12 +638,13 @@ impl Hand {
                 .iter()
                 .enumerate()
             {
-                if let Some((_, c)) = self.link_contact(i, j, &(palm * frame), obstacles) {
-                    deepest = deepest.max(-c.distance);
-                }
+                depths.push(
+                    self.link_contact(i, j, &(palm * frame), obstacles)
+                        .map_or(f64::NEG_INFINITY, |(_, c)| -c.distance),
+                );
             }
         }
-        deepest
+        depths
     }
 
     fn step_finger(
