@@ -213,10 +213,8 @@ pub(crate) struct DeviceShared {
     /// The request count a completed cycle began with: every request up to it has reached
     /// the driver (lock-step delivery, see [`super::sim_control`]).
     served: AtomicU64,
-    /// Cycles that read begun so far (a delivery-only cycle is not counted), and the number of
-    /// the last completed one: a cycle numbered above a mark taken at some moment read its
-    /// state after that moment.
-    cycles_begun: AtomicU64,
+    /// Cycles that read, completed so far (a delivery-only cycle is not counted): the device
+    /// thread tells from it that a step cycled the device meanwhile.
     cycles_completed: AtomicU64,
     /// Wakes the I/O loop for an early cycle: a halt's, or one an e-stop waits for. Real
     /// devices otherwise keep their fixed rate; a lock-step device is cycled by the steps.
@@ -266,7 +264,6 @@ impl DeviceShared {
             watchdog_stops: Mutex::new(Vec::new()),
             requests: AtomicU64::new(0),
             served: AtomicU64::new(0),
-            cycles_begun: AtomicU64::new(0),
             cycles_completed: AtomicU64::new(0),
             progress: Mutex::new(()),
             progressed: Condvar::new(),
@@ -539,22 +536,6 @@ impl DeviceShared {
         })
     }
 
-    /// Asks the loop for a cycle now; returns the cycles begun so far, for
-    /// [`Self::await_fresh_reading_after`].
-    pub fn ask_fresh_reading(&self) -> u64 {
-        let mark = self.cycles_begun.load(Ordering::SeqCst);
-        self.wake();
-        mark
-    }
-
-    /// Waits until a cycle begun after `mark` has published its readings (or the device
-    /// stopped cycling).
-    pub fn await_fresh_reading_after(&self, mark: u64) -> Result<(), String> {
-        self.wait_for("read a fresh state", || {
-            self.cycles_completed.load(Ordering::SeqCst) > mark
-        })
-    }
-
     /// Runs one cycle of the device's I/O loop on the calling thread, after any cycle in
     /// progress: how a lock-step step cycles its devices without waking their threads (each
     /// wake cost a kernel round trip per device and step). False if the loop does not run
@@ -602,28 +583,18 @@ impl DeviceShared {
         }
     }
 
-    /// Writes every request accepted so far to the driver, on the calling thread if the loop
-    /// runs (see [`Self::cycle_here`]); otherwise waits for the device's thread to (or for the
-    /// device to stop cycling).
-    pub(crate) fn deliver_here(&self) -> Result<(), String> {
-        if self.served.load(Ordering::SeqCst) >= self.requests.load(Ordering::SeqCst)
-            || self.cycle_here(Cycle::Deliver)
-        {
-            return Ok(());
+    /// Writes every request accepted so far to the driver, on the calling thread (see
+    /// [`Self::cycle_here`]). A loop not running has nothing to deliver to: the host starts
+    /// no simulation before every device has left `Starting`.
+    pub(crate) fn deliver_here(&self) {
+        if self.served.load(Ordering::SeqCst) < self.requests.load(Ordering::SeqCst) {
+            self.cycle_here(Cycle::Deliver);
         }
-        let mark = self.ask_delivery();
-        self.await_delivery_of(mark)
     }
 
-    /// Reads the device afresh, on the calling thread if the loop runs (see
-    /// [`Self::cycle_here`]); otherwise waits for a fresh reading from its thread (or for the
-    /// device to stop cycling).
-    pub(crate) fn read_fresh_here(&self) -> Result<(), String> {
-        if self.cycle_here(Cycle::Full) {
-            return Ok(());
-        }
-        let mark = self.ask_fresh_reading();
-        self.await_fresh_reading_after(mark)
+    /// Reads the device afresh, on the calling thread (see [`Self::cycle_here`]).
+    pub(crate) fn read_fresh_here(&self) {
+        self.cycle_here(Cycle::Full);
     }
 
     /// Sends `signal` a message after every new reading (once; later calls are ignored).
@@ -898,23 +869,21 @@ impl DeviceLoop {
     /// commands; for a [`Cycle::Full`], read the samples the device took since the last
     /// cycle, check and queue them, and run the watchdog.
     fn cycle(&mut self, shared: &DeviceShared, what: Cycle) -> Result<(), Ended> {
-        let cycle = match what {
-            Cycle::Full => Some(shared.cycles_begun.fetch_add(1, Ordering::SeqCst) + 1),
-            Cycle::Deliver => None,
-        };
         let requests = shared.requests.load(Ordering::SeqCst);
         self.write_pending(shared)?;
-        let Some(cycle) = cycle else {
-            shared.readings_in(self.sequence);
-            shared.served.store(requests, Ordering::SeqCst);
-            shared.notify_progress();
-            return Ok(());
+        let moving = match what {
+            Cycle::Full => Some(self.read(shared)?),
+            Cycle::Deliver => None,
         };
-        let moving = self.read(shared)?;
         shared.readings_in(self.sequence);
         shared.served.store(requests, Ordering::SeqCst);
-        shared.cycles_completed.store(cycle, Ordering::SeqCst);
+        if moving.is_some() {
+            shared.cycles_completed.fetch_add(1, Ordering::SeqCst);
+        }
         shared.notify_progress();
+        let Some(moving) = moving else {
+            return Ok(());
+        };
         if let Some(signal) = shared.reading_signal.get() {
             // Full means a wake is already pending: one is enough.
             let _ = signal.try_send(());

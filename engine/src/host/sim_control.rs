@@ -161,9 +161,7 @@ impl PluginSimulation {
     /// last step. (A faulted or stopped device is not waited for.)
     pub fn await_fresh_readings(&self) -> Result<(), SimulationError> {
         for device in &self.devices {
-            device
-                .read_fresh_here()
-                .map_err(|message| self.request_error(message))?;
+            device.read_fresh_here();
         }
         Ok(())
     }
@@ -226,9 +224,7 @@ impl PluginSimulation {
     /// Returns the new step count.
     pub fn step(&self, dt: Duration) -> Result<u64, SimulationError> {
         for device in &self.devices {
-            device
-                .deliver_here()
-                .map_err(|message| self.request_error(message))?;
+            device.deliver_here();
         }
         let dt_ns = u64::try_from(dt.as_nanos()).map_err(|_| SimulationError::Request {
             plugin: self.plugin.name.clone(),

@@ -378,6 +378,12 @@ impl World {
         }
     }
 
+    /// The arm `arm`, for a motion command (see [`Self::robot_to_move`]).
+    fn arm_to_move(&mut self, arm: &str) -> Result<&mut Arm, WorldError> {
+        let i = self.robot_to_move(arm)?;
+        Ok(&mut self.robots[i].arm)
+    }
+
     /// Start a joint-space move with each joint within its (speed, acceleration) cap.
     pub fn command_arm_joints(
         &mut self,
@@ -385,8 +391,7 @@ impl World {
         goal: &[f64],
         caps: &[(f64, f64)],
     ) -> Result<(), WorldError> {
-        let i = self.robot_to_move(arm)?;
-        Ok(self.robots[i].arm.command_joints_capped(goal, caps)?)
+        Ok(self.arm_to_move(arm)?.command_joints_capped(goal, caps)?)
     }
 
     /// Start a straight-line move of the arm's tool (flange) frame at `speed` [m/s],
@@ -398,8 +403,9 @@ impl World {
         speed: f64,
         accel: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_to_move(arm)?;
-        Ok(self.robots[i].arm.command_pose_paced(goal, speed, accel)?)
+        Ok(self
+            .arm_to_move(arm)?
+            .command_pose_paced(goal, speed, accel)?)
     }
 
     /// One setpoint of a servo stream: be at `goal` `period` [s] from now.
@@ -409,8 +415,7 @@ impl World {
         goal: &[f64],
         period: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_to_move(arm)?;
-        Ok(self.robots[i].arm.command_servo(goal, period)?)
+        Ok(self.arm_to_move(arm)?.command_servo(goal, period)?)
     }
 
     /// Start a speed command: joint velocities reached at `accelerations`, held for
@@ -422,9 +427,8 @@ impl World {
         accelerations: &[f64],
         duration: f64,
     ) -> Result<(), WorldError> {
-        let i = self.robot_to_move(arm)?;
-        Ok(self.robots[i]
-            .arm
+        Ok(self
+            .arm_to_move(arm)?
             .command_speed(velocities, accelerations, duration)?)
     }
 
@@ -434,8 +438,7 @@ impl World {
         arm: &str,
         knots: &[(f64, Vec<f64>, Vec<f64>)],
     ) -> Result<(), WorldError> {
-        let i = self.robot_to_move(arm)?;
-        Ok(self.robots[i].arm.command_trajectory(knots)?)
+        Ok(self.arm_to_move(arm)?.command_trajectory(knots)?)
     }
 
     /// Start a straight-line move that brings the palm of `arm`'s hand to `palm_goal`.
