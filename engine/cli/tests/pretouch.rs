@@ -513,3 +513,38 @@ fn one_objects_seeds_split_over_processes_give_the_trials_of_one_process() {
         split["reflectivity"]
     );
 }
+
+#[test]
+fn in_clutter_each_object_stands_with_its_neighbour_flush_against_it() {
+    let (g, printed) = grasping("yellow_box", 1, "clutter", &["--clutter"]);
+    assert_eq!(
+        g["neighbours"],
+        serde_json::json!([["yellow_box", "shiny_can"]]),
+        "the world's next object"
+    );
+    assert!(printed.contains("shiny_can beside yellow_box"), "{printed}");
+    for controller in ["reactive", "reactive+fallback", "open-loop"] {
+        let t = trial(&g, controller);
+        let report = json(&temp("clutter-work").join(format!(
+            "household-000-clutter-xy0.02-yaw0.2-yellow_box-1-{controller}.json"
+        )));
+        let (boxed, can) = (object(&report, "yellow_box"), object(&report, "shiny_can"));
+        // Flush where they were placed: the box's half width (0.05 m) and the can's radius
+        // (0.033 m) apart, each within the ±5% size spread.
+        let apart = ((placed(boxed, 0) - placed(can, 0)).powi(2)
+            + (placed(boxed, 1) - placed(can, 1)).powi(2))
+        .sqrt();
+        assert!((0.077..0.089).contains(&apart), "{controller}: {apart}");
+        assert!(placed(can, 1) > placed(boxed, 1), "on the +y side");
+        let lifted_both = can["lifted"] == true;
+        assert_eq!(t["neighbour_lifted"], lifted_both, "{t}");
+        assert_eq!(
+            t["success"],
+            t["tree_status"] == "Success"
+                && t["lifted"] == true
+                && t["shake"] == "stable"
+                && !lifted_both,
+            "{t}"
+        );
+    }
+}

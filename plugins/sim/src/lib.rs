@@ -19,7 +19,8 @@
 //! - [`arms`]: the three arm models (DH tables of hardware-protocols.md §10, limits) and the
 //!   position servo.
 //! - [`geometry`]: the parry3d boundary (nalgebra ↔ glam conversion, shapes as convex parts).
-//! - [`objects`], [`world_file`]: objects, table, and the `trees/worlds/*.ron` format.
+//! - [`objects`], [`world_file`]: objects, table, and the `trees/worlds/*.ron` format;
+//!   [`placement`]: where a world puts its objects (noise, table, flush against another).
 //! - [`hands`]: the generic underactuated finger model and one file per hand;
 //!   [`hands::push`]: fingers and palm pushing free objects on the table.
 //! - [`sensors`]: proximity (000), tactile (002/004), F/T (003), mouse (003), noise.
@@ -106,6 +107,15 @@
 //! it); links the arm carries into an object caught between other contacts stay
 //! interpenetrating; finger pushes are resolved finger by finger within a step.
 //!
+//! **Placement and clutter** ([`placement`]). Objects may touch, never interpenetrate where
+//! the file places them (checked, 1 mm tolerance); placement noise is drawn per object, so
+//! independently placed objects need gaps that allow for it. An object flush against another
+//! (`flush_against`) moves with that one's draw and is slid against it after the draws, so
+//! the two stay in contact whatever sizes the property spread drew. Objects resting side by
+//! side do not press on or rub against each other: a pushed object stops at its neighbour
+//! (pushes do not chain), and lifting one drags nothing of the other (no friction between
+//! objects); a held object is not stopped by objects it is carried into.
+//!
 //! **Fixed objects** (`fixed: true` in the world file, [`objects::ObjectSpec::fixed`]):
 //! fixtures such as 000 §III-A's calibration card on a post. One stays exactly at its placed
 //! pose for the whole run — absolute with `on_table: false`; with `on_table: true` "fixed where
@@ -185,6 +195,7 @@ pub mod hands;
 pub mod kinematics;
 pub mod objects;
 pub mod outcomes;
+pub mod placement;
 pub mod sensors;
 pub mod trial;
 pub mod truth;

@@ -290,6 +290,12 @@ pub struct ObjectSpec {
     /// Spread of the mass, friction and size drawn per world (default: none).
     #[serde(default)]
     pub property_spread: PropertySpread,
+    /// The name of an object earlier in the file this one stands flush against (000 placed
+    /// "some objects flush against each other"): it moves with that object's placement draw
+    /// and is then slid along the line between their origins until the two touch
+    /// ([`crate::placement`]). Its own placement noise must be zero. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flush_against: Option<String>,
 }
 
 fn default_true() -> bool {
@@ -367,6 +373,12 @@ impl ObjectSpec {
             return Err("placement noise must be ≥ 0".into());
         }
         self.property_spread.validate()?;
+        if self.flush_against.is_some() && self.placement_noise != PlacementNoise::default() {
+            return Err(
+                "an object flush against another moves with it: its placement noise must be zero"
+                    .into(),
+            );
+        }
         Ok(())
     }
 }

@@ -19,7 +19,8 @@ use crate::geometry::Geometry;
 use crate::grasp::{self, GraspContact};
 use crate::hands::{self, Hand, HandReadings, Obstacle, ObstacleId, PALM, Pushable, Tilt};
 use crate::kinematics::KinematicsError;
-use crate::objects::{Object, ObjectMotion, TableSpec};
+use crate::objects::{Object, ObjectMotion, ObjectSpec, TableSpec};
+use crate::placement;
 use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
 use crate::sensors::mouse::MouseSensor;
 use crate::sensors::noise::gaussian;
@@ -198,44 +199,27 @@ impl World {
         let mut property_rng = ChaCha8Rng::seed_from_u64(seed);
         property_rng.set_stream(3);
         let (table_geom, table_pose) = spec.table.body();
-        let mut objects = Vec::with_capacity(spec.objects.len());
-        for nominal in &spec.objects {
-            let drawn = nominal.property_spread.draw(nominal, &mut property_rng);
-            let o = &drawn;
+        let drawn: Vec<ObjectSpec> = spec
+            .objects
+            .iter()
+            .map(|o| o.property_spread.draw(o, &mut property_rng))
+            .collect();
+        let objects = placement::place_objects(&drawn, spec.table.height, |o| {
             let n = o.placement_noise;
-            let (dx, dy, dyaw) = (
+            (
                 gaussian(&mut place_rng, n.xy),
                 gaussian(&mut place_rng, n.xy),
                 gaussian(&mut place_rng, n.yaw),
-            );
-            let base = o.pose.isometry();
-            let mut pose = Isometry3::from_parts(
-                Translation3::new(
-                    base.translation.x + dx,
-                    base.translation.y + dy,
-                    base.translation.z,
-                ),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), dyaw) * base.rotation,
-            );
-            let mut obj = Object::new(o.clone(), pose);
-            if o.on_table {
-                let lowest = obj.geometry.min_z(&pose);
-                pose.translation.z += spec.table.height + o.pose.xyz.2 - lowest;
-                obj.pose = pose;
-                obj.initial_pose = pose;
-                obj.rest_z = pose.translation.z;
-                if o.pose.xyz.2 > 1e-9 {
-                    obj.motion = ObjectMotion::Falling;
-                }
-            } else {
-                obj.motion = ObjectMotion::Falling;
-            }
-            if o.fixed {
-                // Held where it was placed: no gravity, whatever the gap (objects.rs).
-                obj.motion = ObjectMotion::Fixed;
-            }
-            objects.push(obj);
-        }
+            )
+        })
+        .map_err(|(_, message)| {
+            WorldError::File(WorldFileError {
+                file: spec.name.clone(),
+                line: 0,
+                col: 0,
+                message,
+            })
+        })?;
         let mut robots = Vec::with_capacity(spec.robots.len());
         for r in &spec.robots {
             let mut model = ArmModel::of(r.arm);

@@ -26,6 +26,16 @@
 //!  pose: (xyz: (0.7, 0.0, 0.95), rpy: (0.0, 1.5708, 0.0)), fixed: true, on_table: false,
 //!  mass: 0.05, reflectivity: 1.0)
 //! ```
+//! Objects may touch, not interpenetrate: a file whose objects overlap where it places them
+//! (by more than 1 mm) is an error at the second one. An object can stand flush against an
+//! earlier one (000 placed "some objects flush against each other"): it moves with that
+//! object's placement draw and is slid along the line between their origins until they touch
+//! ([`crate::placement`]), so its pose gives only the side and the height:
+//!
+//! ```ron
+//! (name: "can", shape: Cylinder(diameter: 0.066, height: 0.12),
+//!  pose: (xyz: (0.6, 0.3, 0.0)), mass: 0.35, flush_against: Some("soup_can"))
+//! ```
 //! Units are SI (metres, kilograms, seconds, newtons, radians). Object sizes in the bundled
 //! worlds are the published ones (see `object_sets`).
 
@@ -349,6 +359,20 @@ impl WorldSpec {
                 ));
             }
             names.push(&o.name);
+        }
+        // Where the file places them, before any noise: flush objects slid against theirs.
+        let nominal =
+            crate::placement::place_objects(&self.objects, t.height, |_| (0.0, 0.0, 0.0))?;
+        if let Some((i, j, depth)) = crate::placement::overlap(&nominal) {
+            let (a, b) = (&self.objects[i].name, &self.objects[j].name);
+            return Err((
+                b.clone(),
+                format!(
+                    "objects \"{a}\" and \"{b}\" overlap by {:.1} mm where the file places \
+                     them (objects may touch, not interpenetrate)",
+                    depth * 1e3
+                ),
+            ));
         }
         let mut devices: Vec<&str> = Vec::new();
         for r in &self.robots {

@@ -113,6 +113,60 @@ fn a_bad_world_file_reports_line_and_column() {
     );
 }
 
+#[test]
+fn objects_that_overlap_or_stand_flush_against_nothing_are_errors_at_their_line() {
+    let world = |second: &str| {
+        format!(
+            "World(\n    name: \"x\",\n    table: (height: 0.75, size: (1.0, 1.0)),\n    objects: [\n        \
+             (name: \"box\", shape: Box(size: (0.1, 0.1, 0.1)), pose: (xyz: (0.5, 0.0, 0.0)), mass: 0.2),\n        \
+             {second},\n    ],\n)"
+        )
+    };
+    let e = parse_world(
+        &world("(name: \"can\", shape: Cylinder(diameter: 0.06, height: 0.1), pose: (xyz: (0.5, 0.07, 0.0)), mass: 0.3)"),
+        "clutter.ron",
+    )
+    .unwrap_err();
+    assert_eq!(e.line, 6, "{e}");
+    assert!(
+        e.message.contains("\"box\" and \"can\" overlap by 10.0 mm"),
+        "{e}"
+    );
+    let e = parse_world(
+        &world("(name: \"can\", shape: Cylinder(diameter: 0.06, height: 0.1), pose: (xyz: (0.5, 0.2, 0.0)), mass: 0.3, flush_against: Some(\"shelf\"))"),
+        "clutter.ron",
+    )
+    .unwrap_err();
+    assert_eq!(e.line, 6, "{e}");
+    assert!(
+        e.message.contains("\"shelf\", which is not an object"),
+        "{e}"
+    );
+    // Flush is fine, and stays so while the world runs.
+    let text = world(
+        "(name: \"can\", shape: Cylinder(diameter: 0.06, height: 0.1), pose: (xyz: (0.5, 0.07, 0.0)), mass: 0.3, flush_against: Some(\"box\"))",
+    );
+    let mut w = World::from_str(&text, "clutter.ron", 3).unwrap();
+    for _ in 0..50 {
+        w.step(0.01).unwrap();
+    }
+    let (b, c) = (&w.objects()[0], &w.objects()[1]);
+    let gap = b
+        .geometry
+        .contact(&b.pose, &c.geometry, &c.pose, 1.0)
+        .unwrap()
+        .distance;
+    assert!(
+        (0.0..=tendon_sim::placement::FLUSH_GAP).contains(&gap),
+        "{gap}"
+    );
+    assert!(
+        (c.pose.translation.y - 0.08).abs() < 1e-4,
+        "{}",
+        c.pose.translation
+    );
+}
+
 fn everyday_trial(seed: u64) -> (tendon_sim::trial::TrialOutcome, String) {
     let mut w = load("ycb-varied-004.ron", seed);
     let plan = TrialPlan::over(&w, "tomato_soup_can", PALM_OVER_TABLE).unwrap();

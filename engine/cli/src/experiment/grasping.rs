@@ -91,6 +91,9 @@ pub struct Trial {
     /// How far the object's centre of mass ended from where it was placed (m).
     pub displacement_m: Option<f64>,
     pub knocked_over: bool,
+    /// In clutter, the neighbour was lifted too (the trial fails: the hand took both).
+    #[serde(default)]
+    pub neighbour_lifted: bool,
     pub sim_time_s: f64,
 }
 
@@ -114,6 +117,9 @@ pub struct Totals {
     pub table1_successes: usize,
     pub table1_trials: usize,
     pub knocked_over: usize,
+    /// Trials that lifted the neighbour too, in clutter.
+    #[serde(default)]
+    pub neighbour_lifted: usize,
     /// Mean displacement of the objects that were lifted (m).
     pub mean_displacement_m: f64,
     /// Its 95% interval (m).
@@ -129,6 +135,9 @@ pub struct Grasping {
     /// σ of the error in the object heights the trees are given (m).
     pub height_noise_m: f64,
     pub seeds: Vec<u64>,
+    /// In clutter: per object, the neighbour standing flush against it ([`neighbour_of`]).
+    #[serde(default)]
+    pub neighbours: Vec<(String, String)>,
     pub reflectivity: Vec<(String, f64)>,
     pub trials: Vec<Trial>,
     pub totals: Vec<Totals>,
@@ -157,6 +166,8 @@ pub struct Options<'a> {
     pub reflectivity_seed: Option<u64>,
     /// Seeds of one object a child process runs (see [`SEEDS_PER_CHILD`]).
     pub seeds_per_child: u64,
+    /// Grasp in clutter: each object with its neighbour flush against it ([`neighbour_of`]).
+    pub clutter: bool,
 }
 
 impl Options<'_> {
@@ -165,7 +176,8 @@ impl Options<'_> {
     /// other's worlds. (Runs with other trees or calibrations need their own `--work-dir`.)
     fn tag(&self) -> String {
         let world = self.world.file_stem().unwrap_or_default().to_string_lossy();
-        format!("{world}-xy{}-yaw{}", self.noise_xy, self.noise_yaw)
+        let clutter = if self.clutter { "-clutter" } else { "" };
+        format!("{world}{clutter}-xy{}-yaw{}", self.noise_xy, self.noise_yaw)
     }
 
     /// The seed each object's reflectivity is measured on.
@@ -196,6 +208,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
     let mut jobs = Vec::new();
     let mut reflectivity = Vec::new();
+    let mut neighbours = Vec::new();
     for name in &o.objects {
         let object = spec
             .objects
@@ -210,7 +223,14 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             seeds.start,
             seeds.end - 1
         ));
-        let world = alone(&spec, object, o.noise_xy, o.noise_yaw)?;
+        let neighbour = if o.clutter {
+            let n = neighbour_of(&spec, name)?;
+            neighbours.push((name.clone(), n.name.clone()));
+            Some(n)
+        } else {
+            None
+        };
+        let world = world_of(&spec, object, neighbour, o.noise_xy, o.noise_yaw)?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
         // Measured on the rig by the same simulated hand; nothing returned is 0.
         let measured =
@@ -237,6 +257,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             jobs.push(Job {
                 object: name.clone(),
                 controller,
+                neighbour: neighbour.map(|n| n.name.clone()),
                 options,
                 sets,
                 palm_height: z,
@@ -244,7 +265,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         }
     }
     let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir, &o.tag())?;
-    Ok(assemble(o, seeds, reflectivity, trials))
+    Ok(assemble(o, seeds, neighbours, reflectivity, trials))
 }
 
 /// The experiment's result from its trials: ordered as the table prints them (object, seed,
@@ -252,6 +273,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
 fn assemble(
     o: &Options,
     seeds: std::ops::Range<u64>,
+    neighbours: Vec<(String, String)>,
     reflectivity: Vec<(String, f64)>,
     mut trials: Vec<Trial>,
 ) -> Grasping {
@@ -268,6 +290,7 @@ fn assemble(
         noise_yaw_rad: o.noise_yaw,
         height_noise_m: HEIGHT_NOISE,
         seeds: seeds.collect(),
+        neighbours,
         reflectivity,
         trials,
         totals,
@@ -339,6 +362,7 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             ])
             .args(["--noise-xy", &o.noise_xy.to_string()])
             .args(["--noise-yaw", &o.noise_yaw.to_string()])
+            .args(o.clutter.then_some("--clutter"))
             .arg("--work-dir")
             .arg(o.work_dir)
             .arg("--json")
@@ -377,9 +401,14 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .collect()
     });
     bar.finish_and_clear();
-    let (mut reflectivity, mut trials) = (Vec::new(), Vec::new());
+    let (mut reflectivity, mut trials, mut neighbours) = (Vec::new(), Vec::new(), Vec::new());
     for r in results {
         for g in r? {
+            for pair in g.neighbours {
+                if !neighbours.contains(&pair) {
+                    neighbours.push(pair);
+                }
+            }
             // Each part of an object measured the same reflectivity: keep one.
             for (name, value) in g.reflectivity {
                 if !reflectivity.iter().any(|(n, _)| *n == name) {
@@ -390,13 +419,16 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
         }
     }
     reflectivity.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
-    Ok(assemble(o, seeds, reflectivity, trials))
+    neighbours.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
+    Ok(assemble(o, seeds, neighbours, reflectivity, trials))
 }
 
 /// One tree on one object's world, run on every seed in one session.
 struct Job {
     object: String,
     controller: &'static str,
+    /// In clutter, the object standing flush against it.
+    neighbour: Option<String>,
     options: RunOptions,
     /// `--set`s of every trial but the target.
     sets: Vec<(String, String)>,
@@ -485,7 +517,7 @@ fn run_job(
         ));
         let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
         std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
-        trials.push(trial_of(&trial, &job.object, seed, job.controller));
+        trials.push(trial_of(&trial, job, seed));
         bar.inc(1);
     }
     session.close();
@@ -506,11 +538,18 @@ pub const PROPERTY_SPREAD: PropertySpread = PropertySpread {
     size: 0.05,
 };
 
-/// The world of one object's trials: the robot and that object alone at [`PLACE`], with
-/// its placement noise set to (`xy`, `yaw`) and [`PROPERTY_SPREAD`], as RON. One object at a
-/// time, as 000 grasped them: the open BH8 spans 37 cm, wider than the gaps between
-/// `household-000`'s objects.
-fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<String, String> {
+/// The world of one object's trials: the robot and that object at [`PLACE`], with its
+/// placement noise set to (`xy`, `yaw`) and [`PROPERTY_SPREAD`], as RON. One object at a
+/// time, as 000 grasped them (the open BH8 spans 37 cm, wider than the gaps between
+/// `household-000`'s objects), or in clutter with `neighbour` flush against its +y side
+/// ([`neighbour_of`]).
+fn world_of(
+    spec: &WorldSpec,
+    object: &ObjectSpec,
+    neighbour: Option<&ObjectSpec>,
+    xy: f64,
+    yaw: f64,
+) -> Result<String, String> {
     let mut w = spec.clone();
     let mut o = object.clone();
     o.pose.xyz = (PLACE.0, PLACE.1, o.pose.xyz.2);
@@ -518,17 +557,60 @@ fn alone(spec: &WorldSpec, object: &ObjectSpec, xy: f64, yaw: f64) -> Result<Str
     o.property_spread = PROPERTY_SPREAD;
     w.name = format!("{}-{}", spec.name, object.name);
     w.objects = vec![o];
+    if let Some(n) = neighbour {
+        let mut n = n.clone();
+        // Given well clear on the +y side; the world slides it in until the two touch.
+        n.pose.xyz = (PLACE.0, PLACE.1 + NEIGHBOUR_OFFSET, n.pose.xyz.2);
+        n.placement_noise = PlacementNoise::default();
+        n.property_spread = PROPERTY_SPREAD;
+        n.flush_against = Some(object.name.clone());
+        w.objects.push(n);
+        w.name.push_str("-clutter");
+    }
     w.agents.clear();
     ron::ser::to_string_pretty(&w, ron::ser::PrettyConfig::default().struct_names(true))
         .map_err(|e| e.to_string())
 }
 
-fn trial_of(r: &tendon::session::Trial, name: &str, seed: u64, controller: &str) -> Trial {
+/// How far along +y a neighbour is given before the world slides it against its object [m]:
+/// farther than any two shipped objects' half widths.
+const NEIGHBOUR_OFFSET: f64 = 0.5;
+
+/// The neighbour of `name` in clutter: the next graspable object of the world file after it
+/// (the first after the last), whichever objects a run selects. It stands flush against the
+/// object's +y side, the side the fingers do not close on (the BH8 closes F3 against F1 and
+/// F2 along x), where F1 or F2, the spread or a placement error can still meet it and where
+/// the proximity sensors see it, as on 000's table of objects "flush against each other".
+pub fn neighbour_of<'a>(spec: &'a WorldSpec, name: &str) -> Result<&'a ObjectSpec, String> {
+    let graspable: Vec<&ObjectSpec> = spec.objects.iter().filter(|o| !o.fixed).collect();
+    let i = graspable
+        .iter()
+        .position(|o| o.name == name)
+        .ok_or_else(|| format!("{} has no object `{name}` to grasp", spec.name))?;
+    if graspable.len() < 2 {
+        return Err(format!(
+            "{} has no other object to stand beside `{name}`",
+            spec.name
+        ));
+    }
+    Ok(graspable[(i + 1) % graspable.len()])
+}
+
+fn trial_of(r: &tendon::session::Trial, job: &Job, seed: u64) -> Trial {
+    let (name, controller) = (job.object.as_str(), job.controller);
     let status = r.status.as_str().to_string();
-    let object = r.truth["objects"]
-        .as_array()
-        .and_then(|a| a.iter().find(|o| o["name"] == name));
+    let truth_of = |name: &str| {
+        r.truth["objects"]
+            .as_array()
+            .and_then(|a| a.iter().find(|o| o["name"] == name))
+    };
+    let object = truth_of(name);
     let lifted = object.is_some_and(|o| o["lifted"].as_bool() == Some(true));
+    let neighbour_lifted = job
+        .neighbour
+        .as_deref()
+        .and_then(truth_of)
+        .is_some_and(|o| o["lifted"].as_bool() == Some(true));
     let shake = r.truth["outcomes"]["objects"]
         .as_array()
         .and_then(|a| a.iter().find(|o| o["name"] == name))
@@ -544,7 +626,7 @@ fn trial_of(r: &tendon::session::Trial, name: &str, seed: u64, controller: &str)
         object: name.to_string(),
         seed,
         controller: controller.to_string(),
-        success: r.status == tendon::tree::Status::Success && lifted && stable,
+        success: r.status == tendon::tree::Status::Success && lifted && stable && !neighbour_lifted,
         tree_status: status,
         lifted,
         shake,
@@ -555,6 +637,7 @@ fn trial_of(r: &tendon::session::Trial, name: &str, seed: u64, controller: &str)
             .collect(),
         displacement_m: displacement,
         knocked_over: object.is_some_and(|o| o["knocked_over"].as_bool() == Some(true)),
+        neighbour_lifted,
         sim_time_s: r.sim_time_s,
     }
 }
@@ -598,6 +681,7 @@ fn totals_of(trials: &[Trial], controller: &str) -> Totals {
         table1_successes: table1.iter().filter(|t| t.success).count(),
         table1_trials: table1.len(),
         knocked_over: mine.iter().filter(|t| t.knocked_over).count(),
+        neighbour_lifted: mine.iter().filter(|t| t.neighbour_lifted).count(),
         mean_displacement_m: pushed.0,
         mean_displacement_interval_m: pushed.1,
     }
@@ -625,5 +709,19 @@ mod tests {
         // A world with only a fixture (the calibration card) has nothing to grasp.
         let e = graspable_objects(&world("calibration-000.ron")).unwrap_err();
         assert!(e.contains("no object to grasp"), "{e}");
+    }
+
+    #[test]
+    fn an_objects_neighbour_is_the_worlds_next_graspable_object_round_to_the_first() {
+        let spec = load_world(&world("household-000.ron")).unwrap();
+        let next = |name: &str| neighbour_of(&spec, name).map(|o| o.name.clone());
+        assert_eq!(next("brown_wood_bowl").unwrap(), "beige_plastic_bowl");
+        assert_eq!(next("ski_boot").unwrap(), "brown_wood_bowl");
+        let e = next("nothing").unwrap_err();
+        assert!(e.contains("no object `nothing`"), "{e}");
+        let mut lonely = spec.clone();
+        lonely.objects.truncate(1);
+        let e = neighbour_of(&lonely, "brown_wood_bowl").unwrap_err();
+        assert!(e.contains("no other object"), "{e}");
     }
 }

@@ -70,6 +70,10 @@ pub enum Experiment {
         /// Only these objects (repeatable; default: all nine).
         #[arg(long = "object")]
         objects: Vec<String>,
+        /// Grasping in clutter: each object stands with a neighbour (the world's next object)
+        /// flush against its side, as some of 000's objects stood.
+        #[arg(long)]
+        clutter: bool,
         /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
@@ -187,6 +191,7 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             noise_xy,
             noise_yaw,
             objects,
+            clutter,
             work_dir,
             workers,
             reflectivity_seed,
@@ -221,6 +226,7 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                     workers: workers.max(1),
                     reflectivity_seed,
                     seeds_per_child,
+                    clutter,
                 },
             )
             .and_then(|g| {
@@ -316,8 +322,13 @@ fn print_table1(t: &table1::Table1) {
 
 fn print_grasping(g: &grasping::Grasping) {
     println!(
-        "000 grasping trials, simulated: {} objects, seeds {:?}, placement noise {} m / {} rad",
+        "000 grasping trials, simulated: {} objects{}, seeds {:?}, placement noise {} m / {} rad",
         g.reflectivity.len(),
+        if g.neighbours.is_empty() {
+            ""
+        } else {
+            " in clutter (each with a neighbour flush against its +y side)"
+        },
         g.seeds,
         g.noise_xy_m,
         g.noise_yaw_rad
@@ -334,6 +345,7 @@ fn print_grasping(g: &grasping::Grasping) {
             t.controller,
             match (t.success, t.lifted) {
                 (true, _) => "success",
+                (false, true) if t.neighbour_lifted => "both",
                 (false, true) => "lifted",
                 (false, false) => "failed",
             },
@@ -368,6 +380,14 @@ fn print_grasping(g: &grasping::Grasping) {
         });
         println!("{object:<20} {measured:>6.3}  {}", cells.join(" "));
     }
+    if !g.neighbours.is_empty() {
+        let pairs: Vec<String> = g
+            .neighbours
+            .iter()
+            .map(|(o, n)| format!("{n} beside {o}"))
+            .collect();
+        println!("neighbours (flush, +y side): {}", pairs.join(", "));
+    }
     for s in &g.totals {
         let table1 = if s.table1_trials > 0 {
             format!(
@@ -380,7 +400,7 @@ fn print_grasping(g: &grasping::Grasping) {
             String::new()
         };
         println!(
-            "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}){table1}; {} lifted, {} \
+            "{:<17} {}/{} held through the shake ({:.0}%, 95% CI {}){table1}; {} lifted{}, {} \
              knocked over, mean push of held objects {:.1} cm ({:.1}–{:.1})",
             s.controller,
             s.successes,
@@ -388,6 +408,11 @@ fn print_grasping(g: &grasping::Grasping) {
             100.0 * s.success_rate,
             percent(s.success_interval),
             s.lifted,
+            if g.neighbours.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} with the neighbour)", s.neighbour_lifted)
+            },
             s.knocked_over,
             100.0 * s.mean_displacement_m,
             100.0 * s.mean_displacement_interval_m.0,
