@@ -405,15 +405,22 @@ fn a_box_far_off_along_the_f1_f2_line_is_grasped_without_pushing_it() {
     // the palm towards F1; F3, opposite, must hold too until the palm is over the box (closing
     // on, it met the box's corner and turned it away), and a finger that touches must stay
     // where it touched (its contact flag flickers, and closing on between flickers pushed the
-    // box off).
-    let (g, _) = grasping("yellow_box", 8, "f1-f2-offset", &["--noise-xy", "0.04"]);
+    // box off). The scenario is the world file's box (reflectivity 1): the instance seed 8
+    // draws under the default ±30% reflectivity spread (0.82) times both closes out.
+    let (g, _) = grasping(
+        "yellow_box",
+        8,
+        "f1-f2-offset",
+        &["--noise-xy", "0.04", "--reflectivity-spread", "0"],
+    );
     let reactive = trial(&g, "reactive");
     assert_eq!(reactive["success"], true, "{reactive}");
     assert_eq!(reactive["shake"], "stable", "{reactive}");
     // The first close found it: no retry.
     assert_eq!(reactive["failures"], serde_json::json!([]), "{reactive}");
     let report = json(
-        &temp("f1-f2-offset-work").join("household-000-xy0.04-yaw0.2-yellow_box-8-reactive.json"),
+        &temp("f1-f2-offset-work")
+            .join("household-000-refl0-xy0.04-yaw0.2-yellow_box-8-reactive.json"),
     );
     let boxed = object(&report, "yellow_box");
     let aimed = &report["blackboard"]["target"]["xyz"];
@@ -478,8 +485,8 @@ fn the_grasping_experiment_spread_over_processes_gives_the_trials_of_one_process
 
 #[test]
 fn one_objects_seeds_split_over_processes_give_the_trials_of_one_process() {
-    // One object, two seeds, a child per seed: the second child measures the reflectivity
-    // on the run's first seed, as the single process does.
+    // One object, two seeds, a child per seed: each trial's instance of the object (its
+    // reflectivity drawn ±30%) is measured on its own seed, in whichever process.
     let run = |extra: &[&str], name: &str| {
         let out_json = temp(&format!("{name}.json"));
         succeed(
@@ -509,8 +516,24 @@ fn one_objects_seeds_split_over_processes_give_the_trials_of_one_process() {
     assert_eq!(
         split["reflectivity"].as_array().unwrap().len(),
         1,
-        "one object, one measurement: {}",
+        "one object, one mean of its measurements: {}",
         split["reflectivity"]
+    );
+    let measured = |i: usize| trials[i]["reflectivity_measured"].as_f64().unwrap();
+    assert!(measured(0) > 0.0 && measured(3) > 0.0, "{split}");
+    assert!(
+        (0..3).all(|i| measured(i) == measured(0)) && (3..6).all(|i| measured(i) == measured(3)),
+        "one instance per seed, for every controller: {split}"
+    );
+    assert_ne!(measured(0), measured(3), "each seed draws its own instance");
+    // The reactive tree is given its trial's measurement.
+    let report = json(
+        &temp("split-seeds-work")
+            .join("household-000-xy0.02-yaw0.2-cardboard_box-1004-reactive.json"),
+    );
+    assert_eq!(
+        report["blackboard"]["reflectivity"].as_f64(),
+        Some(measured(3))
     );
 }
 
@@ -547,4 +570,25 @@ fn in_clutter_each_object_stands_with_its_neighbour_flush_against_it() {
             "{t}"
         );
     }
+}
+
+#[test]
+fn a_failed_close_opens_the_hand_before_the_retry_with_no_watchdog_stop() {
+    // The cup returns no light: both closes fail. Each used to send the open once and end,
+    // so the hand opened with nobody commanding it and the host's watchdog stopped it half
+    // open (715 of 3010 experiment reports had such a stop); the close now keeps the open
+    // commanded until the hand is open and still, and fails then.
+    let (g, _) = grasping("transparent_cup", 2, "open-after-failure", &[]);
+    let reactive = trial(&g, "reactive");
+    let failures = reactive["failures"].as_array().unwrap();
+    let closes = failures
+        .iter()
+        .filter(|f| f.as_str().unwrap().starts_with("PreTouchClose"))
+        .count();
+    assert_eq!(closes, 2, "both attempts closed and failed: {reactive}");
+    let report = json(
+        &temp("open-after-failure-work")
+            .join("household-000-xy0.02-yaw0.2-transparent_cup-2-reactive.json"),
+    );
+    assert_eq!(report["watchdog_stops"], serde_json::json!([]), "{}", report["watchdog_stops"]);
 }

@@ -39,7 +39,7 @@
 //!
 //! **Determinism.** `World::new(spec, seed)` seeds ChaCha8 streams (stream 0: placement
 //! noise, once; stream 1: sensor noise, drawn in a fixed order every step; stream 2: the
-//! F/T's zero drift). No hash-map
+//! F/T's zero drift; stream 3: the objects' property spreads, once). No hash-map
 //! iteration, no wall clock, no threads: the same world, seed and command sequence give a
 //! bit-identical run (tested).
 //!

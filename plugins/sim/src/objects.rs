@@ -169,8 +169,9 @@ impl ShapeSpec {
 
 /// How far an object's physical properties may differ from the world file's, trial by trial:
 /// each is drawn once when the world is built (seeded), uniformly within ± its fraction of
-/// the nominal value. For experiments whose objects' masses, friction and sizes nobody
-/// measured: a controller must not depend on the one value the world file happens to give.
+/// the nominal value. For experiments whose objects' masses, friction, sizes and brightness
+/// nobody measured: a controller must not depend on the one value the world file happens to
+/// give.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct PropertySpread {
     /// Of the mass.
@@ -182,6 +183,9 @@ pub struct PropertySpread {
     /// Of the size (every dimension scaled together).
     #[serde(default)]
     pub size: f64,
+    /// Of the IR reflectivity (held within the [0, 2] a surface may have).
+    #[serde(default)]
+    pub reflectivity: f64,
 }
 
 impl PropertySpread {
@@ -193,9 +197,11 @@ impl PropertySpread {
             1.0 + spread * u
         };
         let (m, mu, size) = (factor(self.mass), factor(self.friction), factor(self.size));
+        let brightness = factor(self.reflectivity);
         let mut o = spec.clone();
         o.mass *= m;
         o.friction *= mu;
+        o.reflectivity = (o.reflectivity * brightness).min(MAX_REFLECTIVITY);
         if self.size > 0.0 {
             o.shape = o.shape.scaled(size);
             // The centre of mass scales with the shape, so it stays inside it.
@@ -209,6 +215,7 @@ impl PropertySpread {
             (self.mass, "mass"),
             (self.friction, "friction"),
             (self.size, "size"),
+            (self.reflectivity, "reflectivity"),
         ] {
             if !(v.is_finite() && (0.0..0.9).contains(&v)) {
                 return Err(format!(
@@ -318,8 +325,25 @@ fn default_roughness() -> f64 {
 }
 
 /// Check a surface's optics (reflectivity, gloss, roughness).
+/// The brightest a surface may be, relative to the calibration surface.
+pub const MAX_REFLECTIVITY: f64 = 2.0;
+
+/// The properties of `objects` as a world built on `seed` draws them ([`PropertySpread`],
+/// one stream for all, in file order): what an experiment that measures an object's
+/// instance on its own rig must measure.
+pub fn drawn_properties(objects: &[ObjectSpec], seed: u64) -> Vec<ObjectSpec> {
+    use rand::SeedableRng;
+    // A stream of its own, so that spreading a property moves no placement or sensor draw.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(3);
+    objects
+        .iter()
+        .map(|o| o.property_spread.draw(o, &mut rng))
+        .collect()
+}
+
 fn validate_optics(reflectivity: f64, gloss: f64, roughness: f64) -> Result<(), String> {
-    if !(reflectivity.is_finite() && (0.0..=2.0).contains(&reflectivity)) {
+    if !(reflectivity.is_finite() && (0.0..=MAX_REFLECTIVITY).contains(&reflectivity)) {
         return Err(format!(
             "reflectivity must be in [0, 2], got {reflectivity}"
         ));

@@ -19,7 +19,7 @@ use crate::geometry::Geometry;
 use crate::grasp::{self, GraspContact};
 use crate::hands::{self, Hand, HandReadings, Obstacle, ObstacleId, PALM, Pushable, Tilt};
 use crate::kinematics::KinematicsError;
-use crate::objects::{Object, ObjectMotion, ObjectSpec, TableSpec};
+use crate::objects::{Object, ObjectMotion, TableSpec};
 use crate::placement;
 use crate::sensors::ft::{self, Wrench, WrenchAccumulator};
 use crate::sensors::mouse::MouseSensor;
@@ -195,15 +195,9 @@ impl World {
         // every other sensor as they were.
         let mut drift_rng = ChaCha8Rng::seed_from_u64(seed);
         drift_rng.set_stream(2);
-        // Object properties too, so that spreading them moves no placement or sensor draw.
-        let mut property_rng = ChaCha8Rng::seed_from_u64(seed);
-        property_rng.set_stream(3);
         let (table_geom, table_pose) = spec.table.body();
-        let drawn: Vec<ObjectSpec> = spec
-            .objects
-            .iter()
-            .map(|o| o.property_spread.draw(o, &mut property_rng))
-            .collect();
+        // Object properties on stream 3 (objects::drawn_properties).
+        let drawn = crate::objects::drawn_properties(&spec.objects, seed);
         let objects = placement::place_objects(&drawn, spec.table.height, |o| {
             let n = o.placement_noise;
             (

@@ -57,3 +57,36 @@ fn properties_are_drawn_within_their_spread_per_seed_and_leave_the_placement_alo
     .expect("refused");
     assert!(e.to_string().contains("property spread of the mass"), "{e}");
 }
+
+#[test]
+fn the_reflectivity_is_drawn_within_its_spread_and_as_drawn_properties_says() {
+    let spread = ", reflectivity: 1.8, property_spread: (reflectivity: 0.3)";
+    let mut seen = Vec::new();
+    for seed in 0..40 {
+        let w = world(spread, seed);
+        let r = w.objects()[0].spec.reflectivity;
+        // Within ±30% of 1.8, held at the brightest a surface may be (2).
+        assert!(
+            (1.26 - 1e-12..=tendon_sim::objects::MAX_REFLECTIVITY).contains(&r),
+            "{r}"
+        );
+        // What an experiment measuring the instance on its own rig draws.
+        let specs = tendon_sim::world_file::parse_world(
+            &format!(
+                r#"World(name: "spread", table: (height: 0.75, size: (1.0, 1.0)),
+      objects: [(name: "box", shape: Box(size: (0.1, 0.06, 0.2)), pose: (xyz: (0.6, 0.0, 0.0)),
+                 mass: 0.5, com: (0.0, 0.0, 0.08), friction: 0.6, placement_noise: (xy: 0.02, yaw: 0.2){spread})])"#
+            ),
+            "spread.ron",
+        )
+        .unwrap()
+        .objects;
+        let drawn = tendon_sim::objects::drawn_properties(&specs, seed);
+        assert_eq!(drawn[0], w.objects()[0].spec, "seed {seed}");
+        seen.push(r);
+    }
+    let (lo, hi) = seen
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), m| (l.min(*m), h.max(*m)));
+    assert!(lo < 1.8 * 0.8 && hi == 2.0, "{lo}..{hi}");
+}

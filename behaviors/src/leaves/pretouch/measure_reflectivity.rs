@@ -28,6 +28,7 @@ use crate::leaves::device_moves::{TOOL_RAMP_S, transport};
 
 use super::hand_view::HandView;
 use super::model::ProximityModel;
+use super::opening::{self, Opening};
 use super::{calibration, fail};
 
 /// How close the finger must be to its sideways posture, and the palm to a goal, to count
@@ -81,6 +82,8 @@ pub struct MeasureReflectivity {
     since: Duration,
     posture: [f64; FINGERS + 1],
     peak: f64,
+    /// The hand opening after the measurement failed or was halted ([`Opening`]).
+    opening: Option<Opening>,
 }
 
 /// Builds a `MeasureReflectivity` leaf.
@@ -104,6 +107,7 @@ pub fn measure_reflectivity(a: BuildArgs) -> Result<MeasureReflectivity, String>
         since: Duration::ZERO,
         posture: [0.0; FINGERS + 1],
         peak: 0.0,
+        opening: None,
     })
 }
 
@@ -120,10 +124,18 @@ impl MeasureReflectivity {
         self.view.open(POSTURE_RATE, self.force);
     }
 
-    fn failed(&self, reason: &str) -> Status {
-        let _ = self.view.arm.stop();
-        self.open_hand();
-        fail(&self.transport, &self.name, reason)
+    /// Fails the measurement with `reason` once the hand is open and the arm still
+    /// ([`Opening`]).
+    fn failed(&mut self, ctx: &Ctx, reason: &str) -> Status {
+        let opening = Opening::begin(
+            &self.view,
+            ctx,
+            POSTURE_RATE,
+            self.force,
+            Some(reason.to_string()),
+        );
+        self.opening = Some(opening);
+        Status::Running
     }
 }
 
@@ -139,13 +151,23 @@ impl StatefulAction for MeasureReflectivity {
         self.peak = 0.0;
         self.phase = Phase::Posture;
         self.since = ctx.now;
+        self.opening = None;
         self.on_running(ctx)
     }
 
     fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        if let Some(status) = opening::tick(
+            &mut self.opening,
+            &self.view,
+            ctx,
+            &self.transport,
+            &self.name,
+        ) {
+            return status;
+        }
         let snap = match self.view.read() {
             Ok(s) => s,
-            Err(e) => return self.failed(&e),
+            Err(e) => return self.failed(ctx, &e),
         };
         let f = self.finger;
         let elapsed = ctx.now.saturating_sub(self.since);
@@ -157,27 +179,30 @@ impl StatefulAction for MeasureReflectivity {
         if !matches!(self.phase, Phase::Opening { .. })
             && let Err(e) = self.hold_posture()
         {
-            return self.failed(&e);
+            return self.failed(ctx, &e);
         }
         match &mut self.phase {
             Phase::Posture => {
                 let there = (0..FINGERS)
                     .all(|g| (snap.actuators[g] - self.posture[g]).abs() < POSTURE_TOLERANCE);
                 if !there && elapsed > POSTURE_TIME {
-                    return self.failed(&format!(
-                        "the fingers did not reach the measuring posture {:.2?} in {} s (at \
+                    return self.failed(
+                        ctx,
+                        &format!(
+                            "the fingers did not reach the measuring posture {:.2?} in {} s (at \
                          {:.2?}: blocked by something they touch?)",
-                        &self.posture[..FINGERS],
-                        POSTURE_TIME.as_secs_f64(),
-                        snap.actuators
-                    ));
+                            &self.posture[..FINGERS],
+                            POSTURE_TIME.as_secs_f64(),
+                            snap.actuators
+                        ),
+                    );
                 }
                 if there {
                     // Along the pad normal, in the palm's plane: towards the object's side.
                     let palm_z = snap.palm.rotation * Vector3::z();
                     let n = snap.pads[f].rotation * Vector3::y();
                     let Some(dir) = (n - palm_z * n.dot(&palm_z)).try_normalize(1e-9) else {
-                        return self.failed("the finger's pad faces along the palm normal");
+                        return self.failed(ctx, "the finger's pad faces along the palm normal");
                     };
                     let goal = Translation3::from(dir * self.max_travel) * snap.palm;
                     self.phase = Phase::Approach {
@@ -241,11 +266,11 @@ impl StatefulAction for MeasureReflectivity {
                             f + 1
                         )
                     };
-                    return self.failed(&reason);
+                    return self.failed(ctx, &reason);
                 }
                 match self.move_palm(&goal, self.speed) {
                     Ok(()) => Status::Running,
-                    Err(e) => self.failed(&e),
+                    Err(e) => self.failed(ctx, &e),
                 }
             }
             Phase::Retreat {
@@ -255,7 +280,7 @@ impl StatefulAction for MeasureReflectivity {
                 let (start, reflectivity) = (*start, *reflectivity);
                 let allowed = self.max_travel / RETREAT_SPEED + SLACK_S;
                 if elapsed.as_secs_f64() > allowed {
-                    return self.failed(&format!(
+                    return self.failed(ctx, &format!(
                         "the palm did not get back to where the measurement began in {allowed:.1} s"
                     ));
                 }
@@ -268,7 +293,7 @@ impl StatefulAction for MeasureReflectivity {
                 }
                 match self.move_palm(&start, RETREAT_SPEED) {
                     Ok(()) => Status::Running,
-                    Err(e) => self.failed(&e),
+                    Err(e) => self.failed(ctx, &e),
                 }
             }
             Phase::Opening { reflectivity } => {
@@ -276,11 +301,14 @@ impl StatefulAction for MeasureReflectivity {
                 let open = snap.actuators.iter().all(|a| a.abs() < POSTURE_TOLERANCE);
                 if !open || snap.moving {
                     if elapsed > POSTURE_TIME {
-                        return self.failed(&format!(
-                            "the fingers did not open in {} s (at {:.2?})",
-                            POSTURE_TIME.as_secs_f64(),
-                            snap.actuators
-                        ));
+                        return self.failed(
+                            ctx,
+                            &format!(
+                                "the fingers did not open in {} s (at {:.2?})",
+                                POSTURE_TIME.as_secs_f64(),
+                                snap.actuators
+                            ),
+                        );
                     }
                     self.open_hand();
                     return Status::Running;
@@ -305,9 +333,8 @@ impl StatefulAction for MeasureReflectivity {
         }
     }
 
-    fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
-        let _ = self.view.arm.stop();
-        self.open_hand();
-        Halt::Done
+    fn on_halted(&mut self, ctx: &mut Ctx) -> Halt {
+        // As a failure leaves it: the arm still, the hand open.
+        opening::halt(&mut self.opening, &self.view, ctx, POSTURE_RATE, self.force)
     }
 }

@@ -33,6 +33,7 @@ mod estimate_pose;
 pub(crate) mod hand_view;
 mod measure_reflectivity;
 mod model;
+mod opening;
 mod pretouch_close;
 mod surfaces;
 

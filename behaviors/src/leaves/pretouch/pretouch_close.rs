@@ -26,8 +26,9 @@ use crate::pretouch::kinematic_configuration::KinematicConfigurationController;
 
 use super::hand_view::HandView;
 use super::model::ProximityModel;
+use super::opening::{self, Opening};
 use super::surfaces::{FingerSurface, SurfaceEstimate};
-use super::{calibration, fail, reflectivity};
+use super::{calibration, reflectivity};
 
 /// How far ahead of the current actuator position a closing command aims, as time at the
 /// commanded rate: long enough to keep the finger moving between cycles, short enough that
@@ -87,6 +88,8 @@ pub struct PreTouchClose {
     last_palm: Option<Vector3<f64>>,
     peak: f64,
     last: Option<(u64, Duration)>,
+    /// The hand opening after the close failed or was halted ([`Opening`]).
+    opening: Option<Opening>,
 }
 
 /// Builds a `PreTouchClose` leaf.
@@ -137,6 +140,7 @@ pub fn pretouch_close(a: BuildArgs) -> Result<PreTouchClose, String> {
         last_palm: None,
         peak: 0.0,
         last: None,
+        opening: None,
     })
 }
 
@@ -189,17 +193,18 @@ impl PreTouchClose {
         Some(kappa)
     }
 
-    fn open_hand(&self) {
-        self.view.open(MAX_ACTUATOR_RATE, self.force);
-    }
-
-    /// Fails the close with `reason`, leaving its safe state: the arm still and the hand
-    /// opening, rather than closing on until the host's watchdog stops it (best effort: a
-    /// device that cannot be reached is brought to its safe state by the host).
-    fn abort(&self, reason: &str) -> Status {
-        let _ = self.view.arm.stop();
-        self.open_hand();
-        fail(&self.transport, &self.name, reason)
+    /// Fails the close with `reason` once it has left its safe state: the arm still and the
+    /// hand open ([`Opening`]), rather than closing on until the host's watchdog stops it.
+    fn abort(&mut self, ctx: &Ctx, reason: &str) -> Status {
+        let opening = Opening::begin(
+            &self.view,
+            ctx,
+            MAX_ACTUATOR_RATE,
+            self.force,
+            Some(reason.to_string()),
+        );
+        self.opening = Some(opening);
+        Status::Running
     }
 }
 
@@ -213,13 +218,23 @@ impl StatefulAction for PreTouchClose {
         self.last_palm = None;
         self.peak = 0.0;
         self.last = None;
+        self.opening = None;
         self.on_running(ctx)
     }
 
     fn on_running(&mut self, ctx: &mut Ctx) -> Status {
+        if let Some(status) = opening::tick(
+            &mut self.opening,
+            &self.view,
+            ctx,
+            &self.transport,
+            &self.name,
+        ) {
+            return status;
+        }
         let snap = match self.view.read() {
             Ok(s) => s,
-            Err(e) => return self.abort(&e),
+            Err(e) => return self.abort(ctx, &e),
         };
         let dt = match self.last {
             Some((seq, _)) if seq == snap.hand_sequence => return Status::Running,
@@ -230,7 +245,7 @@ impl StatefulAction for PreTouchClose {
         self.last = Some((snap.hand_sequence, ctx.now));
         let refl = match reflectivity(&self.model, &self.reflectivity, ctx) {
             Ok(r) => r,
-            Err(e) => return self.abort(&e),
+            Err(e) => return self.abort(ctx, &e),
         };
         if first_cycle {
             // Start the gap no farther out than this object is seen: where its parallel
@@ -412,7 +427,7 @@ impl StatefulAction for PreTouchClose {
                     };
                     // The close fails either way; a refused write only loses the palm pose.
                     let _ = self.palm.set(ctx.bb, world_pose(&snap.palm));
-                    return self.abort(&reason);
+                    return self.abort(ctx, &reason);
                 }
             }
         }
@@ -437,7 +452,7 @@ impl StatefulAction for PreTouchClose {
             let _ = self.view.hand.stop();
             let _ = self.view.arm.stop();
             if let Err(e) = self.palm.set(ctx.bb, world_pose(&snap.palm)) {
-                return self.abort(&e.to_string());
+                return self.abort(ctx, &e.to_string());
             }
             // Blind fingers count as arrived, so the close can end with the object beside
             // the hand rather than in it: a grasp needs two fingers that face each other,
@@ -462,13 +477,13 @@ impl StatefulAction for PreTouchClose {
                         seeing.join(", ")
                     }
                 );
-                return self.abort(&reason);
+                return self.abort(ctx, &reason);
             }
             if let Err(e) = self
                 .observed_peak
                 .set(ctx.bb, self.peak / self.model.reference.peak)
             {
-                return self.abort(&e.to_string());
+                return self.abort(ctx, &e.to_string());
             }
             return Status::Success;
         }
@@ -492,7 +507,7 @@ impl StatefulAction for PreTouchClose {
             self.force,
         );
         if let Err(e) = self.view.hand.move_to(command) {
-            return self.abort(&e.to_string());
+            return self.abort(ctx, &e.to_string());
         }
         // Kinematic configuration controller, on every finger that sees a surface; a
         // blind finger holding at its sideways posture moves the palm towards its side
@@ -549,15 +564,20 @@ impl StatefulAction for PreTouchClose {
         if let Some(goal) = goal
             && let Err(e) = self.view.move_palm(&goal, RECONFIGURE_SPEED, TOOL_RAMP_S)
         {
-            return self.abort(&e);
+            return self.abort(ctx, &e);
         }
         Status::Running
     }
 
-    fn on_halted(&mut self, _ctx: &mut Ctx) -> Halt {
-        // The safe state of a pre-touch close: the arm still, the hand open.
-        let _ = self.view.arm.stop();
-        self.open_hand();
-        Halt::Done
+    fn on_halted(&mut self, ctx: &mut Ctx) -> Halt {
+        // The safe state of a pre-touch close: the arm still, the hand open. A halt while
+        // failing takes over that failure's opening (its failure is not reported).
+        opening::halt(
+            &mut self.opening,
+            &self.view,
+            ctx,
+            MAX_ACTUATOR_RATE,
+            self.force,
+        )
     }
 }

@@ -11,8 +11,9 @@
 //! (the world draws the true one with the placement noise), high enough for the fingers'
 //! inner links to clear the object's top as the user estimates it — its height plus a
 //! Gaussian error of [`HEIGHT_NOISE`], drawn per trial from the seed, the same for every
-//! controller ([`super::table1::palm_height`]). The object's reflectivity is measured once
-//! per object as in Table I (the peak reading of a slow close,
+//! controller ([`super::table1::palm_height`]). Every trial draws its object's
+//! properties, reflectivity included ([`PROPERTY_SPREAD`]), and that instance's reflectivity
+//! is measured on the rig as in Table I (the peak reading of a slow close,
 //! [`super::table1::measure_reflectivity`]) and given to the reactive trees
 //! (`reflectivity`). Every tree has the same budget: two attempts. With `--workers N` (default
 //! 2, one per core) the trials are spread over child `tendon` processes, N at a time, each
@@ -94,6 +95,10 @@ pub struct Trial {
     /// In clutter, the neighbour was lifted too (the trial fails: the hand took both).
     #[serde(default)]
     pub neighbour_lifted: bool,
+    /// The reflectivity measured on this trial's instance of the object (0: no return); the
+    /// reactive trees are given it.
+    #[serde(default)]
+    pub reflectivity_measured: f64,
     pub sim_time_s: f64,
 }
 
@@ -161,13 +166,13 @@ pub struct Options<'a> {
     pub work_dir: &'a Path,
     /// Processes to spread the trials over (1: all in this one).
     pub workers: usize,
-    /// The seed each object's reflectivity is measured on (default: the first seed): a
-    /// child running part of the seeds measures what the whole run would.
-    pub reflectivity_seed: Option<u64>,
     /// Seeds of one object a child process runs (see [`SEEDS_PER_CHILD`]).
     pub seeds_per_child: u64,
     /// Grasp in clutter: each object with its neighbour flush against it ([`neighbour_of`]).
     pub clutter: bool,
+    /// How far each trial's reflectivity departs from the world file's (± fraction; the
+    /// default, [`PROPERTY_SPREAD`]'s, is 0.3).
+    pub reflectivity_spread: f64,
 }
 
 impl Options<'_> {
@@ -177,12 +182,23 @@ impl Options<'_> {
     fn tag(&self) -> String {
         let world = self.world.file_stem().unwrap_or_default().to_string_lossy();
         let clutter = if self.clutter { "-clutter" } else { "" };
-        format!("{world}{clutter}-xy{}-yaw{}", self.noise_xy, self.noise_yaw)
+        let spread = if self.reflectivity_spread == PROPERTY_SPREAD.reflectivity {
+            String::new()
+        } else {
+            format!("-refl{}", self.reflectivity_spread)
+        };
+        format!(
+            "{world}{clutter}{spread}-xy{}-yaw{}",
+            self.noise_xy, self.noise_yaw
+        )
     }
 
-    /// The seed each object's reflectivity is measured on.
-    fn reflectivity_measured_on(&self) -> u64 {
-        self.reflectivity_seed.unwrap_or(self.first_seed)
+    /// What each trial's object properties are drawn from.
+    fn spread(&self) -> PropertySpread {
+        PropertySpread {
+            reflectivity: self.reflectivity_spread,
+            ..PROPERTY_SPREAD
+        }
     }
 
     /// The seeds the trials run on.
@@ -200,6 +216,12 @@ impl Options<'_> {
 /// Runs every object on every seed with both trees.
 pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, String> {
     let seeds = o.seed_range()?;
+    if !(0.0..0.9).contains(&o.reflectivity_spread) {
+        return Err(format!(
+            "--reflectivity-spread must be in [0, 0.9), got {}",
+            o.reflectivity_spread
+        ));
+    }
     if o.workers > 1 && (o.objects.len() > 1 || seeds.end - seeds.start > o.seeds_per_child) {
         return run_in_children(o, seeds);
     }
@@ -207,7 +229,6 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
     let mut jobs = Vec::new();
-    let mut reflectivity = Vec::new();
     let mut neighbours = Vec::new();
     for name in &o.objects {
         let object = spec
@@ -230,17 +251,18 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         } else {
             None
         };
-        let world = world_of(&spec, object, neighbour, o.noise_xy, o.noise_yaw)?;
+        let world = world_of(
+            &spec,
+            object,
+            neighbour,
+            o.spread(),
+            (o.noise_xy, o.noise_yaw),
+        )?;
         std::fs::write(&world_path, world).map_err(|e| format!("{}: {e}", world_path.display()))?;
-        // Measured on the rig by the same simulated hand; nothing returned is 0.
-        let measured =
-            super::table1::measure_reflectivity(&spec, object, o.reflectivity_measured_on())
-                .map_err(|e| format!("measuring the reflectivity of `{name}`: {e}"))?
-                .map_or(0.0, |r| r.relative_to(&model.reference));
-        // No return at all (the shiny can, the cup): the tree gets the calibration surface's
-        // brightness, and must fail on its own evidence.
-        let rel = if measured > 0.0 { measured } else { 1.0 };
-        reflectivity.push((name.clone(), measured));
+        let measured = seeds
+            .clone()
+            .map(|seed| measured_reflectivity(&spec, object, o.spread(), seed, &model.reference))
+            .collect::<Result<Vec<f64>, String>>()?;
         let z = super::table1::palm_height(object, spec.table.height);
         for (controller, tree) in [
             (REACTIVE, o.reactive_tree),
@@ -250,22 +272,38 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             let mut options = RunOptions::new(tree);
             options.world = Some(world_path.clone());
             options.time_limit_s = 120.0;
-            let mut sets = Vec::new();
-            if controller != OPEN_LOOP {
-                sets.push(("reflectivity".into(), rel.to_string()));
-            }
             jobs.push(Job {
                 object: name.clone(),
                 controller,
                 neighbour: neighbour.map(|n| n.name.clone()),
                 options,
-                sets,
+                measured: measured.clone(),
                 palm_height: z,
             });
         }
     }
     let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir, &o.tag())?;
-    Ok(assemble(o, seeds, neighbours, reflectivity, trials))
+    Ok(assemble(o, seeds, neighbours, trials))
+}
+
+/// The reflectivity of `object`'s instance on `seed` relative to the calibration surface
+/// (`reference`), measured on the rig by the same simulated hand (0: no return): its
+/// properties drawn as the trial's world draws them (from `spread`, the object first),
+/// then measured as 000 §III-A measured a new object ([`super::table1::measure_reflectivity`]).
+fn measured_reflectivity(
+    spec: &WorldSpec,
+    object: &ObjectSpec,
+    spread: PropertySpread,
+    seed: u64,
+    reference: &tendon_behaviors::pretouch::Reflectivity,
+) -> Result<f64, String> {
+    let mut spread_object = object.clone();
+    spread_object.property_spread = spread;
+    let mut instance = tendon_sim::objects::drawn_properties(&[spread_object], seed).remove(0);
+    instance.property_spread = PropertySpread::default();
+    Ok(super::table1::measure_reflectivity(spec, &instance, seed)
+        .map_err(|e| format!("measuring the reflectivity of `{}`: {e}", object.name))?
+        .map_or(0.0, |r| r.relative_to(reference)))
 }
 
 /// The experiment's result from its trials: ordered as the table prints them (object, seed,
@@ -274,7 +312,6 @@ fn assemble(
     o: &Options,
     seeds: std::ops::Range<u64>,
     neighbours: Vec<(String, String)>,
-    reflectivity: Vec<(String, f64)>,
     mut trials: Vec<Trial>,
 ) -> Grasping {
     let order = |t: &Trial| {
@@ -284,6 +321,19 @@ fn assemble(
     };
     trials.sort_by_key(order);
     let totals = CONTROLLERS.iter().map(|c| totals_of(&trials, c)).collect();
+    // Per object, the mean of its instances' measurements (one per seed).
+    let reflectivity = o
+        .objects
+        .iter()
+        .filter_map(|name| {
+            let of: Vec<f64> = trials
+                .iter()
+                .filter(|t| &t.object == name && t.controller == REACTIVE)
+                .map(|t| t.reflectivity_measured)
+                .collect();
+            (!of.is_empty()).then(|| (name.clone(), of.iter().sum::<f64>() / of.len() as f64))
+        })
+        .collect();
     Grasping {
         world: o.world.to_path_buf(),
         noise_xy_m: o.noise_xy,
@@ -308,8 +358,8 @@ pub const SEEDS_PER_CHILD: u64 = 10;
 /// Runs the trials in child `tendon experiment pretouch-grasping --workers 1 --object O`
 /// processes, each on one object and up to `o.seeds_per_child` seeds, `o.workers` at a time,
 /// and merges what they write: one process per object because a plugin's simulated world is
-/// one per process. Every child measures its object's reflectivity on the run's first seed,
-/// so the split changes no result.
+/// one per process. Each trial's object instance is measured on its own seed, so the split
+/// changes no result.
 fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping, String> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
@@ -356,13 +406,10 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .arg(o.open_loop_tree)
             .args(["--first-seed", &part.start.to_string()])
             .args(["--seeds", &(part.end - part.start).to_string()])
-            .args([
-                "--reflectivity-seed",
-                &o.reflectivity_measured_on().to_string(),
-            ])
             .args(["--noise-xy", &o.noise_xy.to_string()])
             .args(["--noise-yaw", &o.noise_yaw.to_string()])
             .args(o.clutter.then_some("--clutter"))
+            .args(["--reflectivity-spread", &o.reflectivity_spread.to_string()])
             .arg("--work-dir")
             .arg(o.work_dir)
             .arg("--json")
@@ -401,7 +448,7 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .collect()
     });
     bar.finish_and_clear();
-    let (mut reflectivity, mut trials, mut neighbours) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut trials, mut neighbours) = (Vec::new(), Vec::new());
     for r in results {
         for g in r? {
             for pair in g.neighbours {
@@ -409,18 +456,11 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
                     neighbours.push(pair);
                 }
             }
-            // Each part of an object measured the same reflectivity: keep one.
-            for (name, value) in g.reflectivity {
-                if !reflectivity.iter().any(|(n, _)| *n == name) {
-                    reflectivity.push((name, value));
-                }
-            }
             trials.extend(g.trials);
         }
     }
-    reflectivity.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
     neighbours.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
-    Ok(assemble(o, seeds, neighbours, reflectivity, trials))
+    Ok(assemble(o, seeds, neighbours, trials))
 }
 
 /// One tree on one object's world, run on every seed in one session.
@@ -430,8 +470,8 @@ struct Job {
     /// In clutter, the object standing flush against it.
     neighbour: Option<String>,
     options: RunOptions,
-    /// `--set`s of every trial but the target.
-    sets: Vec<(String, String)>,
+    /// Per seed (from the first), the reflectivity measured on the object's instance.
+    measured: Vec<f64>,
     /// The palm height over the object's true top [m]; each trial's target misses it by the
     /// user's height error.
     palm_height: f64,
@@ -500,9 +540,15 @@ fn run_job(
     let mut session =
         Session::open(registry.clone(), job.options.clone()).map_err(|e| describe(&e))?;
     let mut trials = Vec::new();
-    for seed in seeds {
-        let mut sets = job.sets.clone();
-        sets.push(("target".into(), job.target(seed)));
+    for (k, seed) in seeds.enumerate() {
+        let mut sets = vec![("target".to_string(), job.target(seed))];
+        let measured = job.measured[k];
+        if job.controller != OPEN_LOOP {
+            // No return at all (the shiny can, the cup): the tree gets the calibration
+            // surface's brightness, and must fail on its own evidence.
+            let given = if measured > 0.0 { measured } else { 1.0 };
+            sets.push(("reflectivity".into(), given.to_string()));
+        }
         session.set_overrides(sets);
         let trial = match session.run(seed, None) {
             Ok(t) => t,
@@ -517,7 +563,7 @@ fn run_job(
         ));
         let text = serde_json::to_string_pretty(&trial).map_err(|e| e.to_string())?;
         std::fs::write(&report, text).map_err(|e| format!("{}: {e}", report.display()))?;
-        trials.push(trial_of(&trial, job, seed));
+        trials.push(trial_of(&trial, job, seed, measured));
         bar.inc(1);
     }
     session.close();
@@ -528,18 +574,20 @@ fn run_job(
 /// facing down.
 pub const PLACE: (f64, f64) = (0.7, 0.15);
 
-/// How far each trial's object departs from its world-file mass, friction and size (uniform,
-/// ± these fractions): 000 gives none of them, so no controller may rely on the values the
-/// world file happens to hold. Stated assumptions: ±25% mass, ±20% friction, ±5% size (the
-/// user's height estimate stays the nominal one, plus [`HEIGHT_NOISE`]).
+/// How far each trial's object departs from its world-file mass, friction, size and
+/// reflectivity (uniform, ± these fractions): 000 gives none of them, so no controller may
+/// rely on the values the world file happens to hold. Stated assumptions: ±25% mass, ±20%
+/// friction, ±5% size (the user's height estimate stays the nominal one, plus
+/// [`HEIGHT_NOISE`]), ±30% reflectivity (each trial's instance is measured on the rig).
 pub const PROPERTY_SPREAD: PropertySpread = PropertySpread {
     mass: 0.25,
     friction: 0.2,
     size: 0.05,
+    reflectivity: 0.3,
 };
 
 /// The world of one object's trials: the robot and that object at [`PLACE`], with its
-/// placement noise set to (`xy`, `yaw`) and [`PROPERTY_SPREAD`], as RON. One object at a
+/// placement noise set to `noise` (xy, yaw) and its properties drawn from `spread`, as RON. One object at a
 /// time, as 000 grasped them (the open BH8 spans 37 cm, wider than the gaps between
 /// `household-000`'s objects), or in clutter with `neighbour` flush against its +y side
 /// ([`neighbour_of`]).
@@ -547,14 +595,14 @@ fn world_of(
     spec: &WorldSpec,
     object: &ObjectSpec,
     neighbour: Option<&ObjectSpec>,
-    xy: f64,
-    yaw: f64,
+    spread: PropertySpread,
+    (xy, yaw): (f64, f64),
 ) -> Result<String, String> {
     let mut w = spec.clone();
     let mut o = object.clone();
     o.pose.xyz = (PLACE.0, PLACE.1, o.pose.xyz.2);
     o.placement_noise = PlacementNoise { xy, yaw };
-    o.property_spread = PROPERTY_SPREAD;
+    o.property_spread = spread;
     w.name = format!("{}-{}", spec.name, object.name);
     w.objects = vec![o];
     if let Some(n) = neighbour {
@@ -562,7 +610,7 @@ fn world_of(
         // Given well clear on the +y side; the world slides it in until the two touch.
         n.pose.xyz = (PLACE.0, PLACE.1 + NEIGHBOUR_OFFSET, n.pose.xyz.2);
         n.placement_noise = PlacementNoise::default();
-        n.property_spread = PROPERTY_SPREAD;
+        n.property_spread = spread;
         n.flush_against = Some(object.name.clone());
         w.objects.push(n);
         w.name.push_str("-clutter");
@@ -596,7 +644,7 @@ pub fn neighbour_of<'a>(spec: &'a WorldSpec, name: &str) -> Result<&'a ObjectSpe
     Ok(graspable[(i + 1) % graspable.len()])
 }
 
-fn trial_of(r: &tendon::session::Trial, job: &Job, seed: u64) -> Trial {
+fn trial_of(r: &tendon::session::Trial, job: &Job, seed: u64, measured: f64) -> Trial {
     let (name, controller) = (job.object.as_str(), job.controller);
     let status = r.status.as_str().to_string();
     let truth_of = |name: &str| {
@@ -638,6 +686,7 @@ fn trial_of(r: &tendon::session::Trial, job: &Job, seed: u64) -> Trial {
         displacement_m: displacement,
         knocked_over: object.is_some_and(|o| o["knocked_over"].as_bool() == Some(true)),
         neighbour_lifted,
+        reflectivity_measured: measured,
         sim_time_s: r.sim_time_s,
     }
 }

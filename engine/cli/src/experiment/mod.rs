@@ -74,6 +74,10 @@ pub enum Experiment {
         /// flush against its side, as some of 000's objects stood.
         #[arg(long)]
         clutter: bool,
+        /// How far each trial's object reflectivity departs from the world file's (uniform,
+        /// ± this fraction; each instance is measured on the rig for the reactive trees).
+        #[arg(long, default_value_t = grasping::PROPERTY_SPREAD.reflectivity)]
+        reflectivity_spread: f64,
         /// Where the trials' worlds and reports go.
         #[arg(long, default_value = "target/experiments/pretouch-grasping")]
         work_dir: PathBuf,
@@ -81,10 +85,6 @@ pub enum Experiment {
         /// core: a lock-step trial keeps its core busy; 1 runs every trial in this process).
         #[arg(long, default_value_t = 2)]
         workers: usize,
-        /// The seed each object's reflectivity is measured on (default: the first seed; the
-        /// parent gives its children its own).
-        #[arg(long, hide = true)]
-        reflectivity_seed: Option<u64>,
         /// Seeds of one object each child process runs.
         #[arg(long, hide = true, default_value_t = grasping::SEEDS_PER_CHILD)]
         seeds_per_child: u64,
@@ -192,9 +192,9 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             noise_yaw,
             objects,
             clutter,
+            reflectivity_spread,
             work_dir,
             workers,
-            reflectivity_seed,
             seeds_per_child,
             json,
         } => {
@@ -224,9 +224,9 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                     objects,
                     work_dir: &work_dir,
                     workers: workers.max(1),
-                    reflectivity_seed,
                     seeds_per_child,
                     clutter,
+                    reflectivity_spread,
                 },
             )
             .and_then(|g| {
