@@ -484,7 +484,9 @@ fn a_speed_command_and_a_timed_trajectory_move_the_simulated_ur5_as_timed() {
     run(&sim, 400);
     let (end, moving) = arm_joints(&host);
     assert!(!moving);
-    assert!((end[5] - start[5]).abs() < 1e-9, "{start:?} → {end:?}");
+    // Settled on the trajectory's end, within the sim servo's settling band (0.1 mrad,
+    // `tendon_sim::arms::SETTLED_POSITION`).
+    assert!((end[5] - start[5]).abs() <= 1e-4, "{start:?} → {end:?}");
     assert!(host.watchdog_stops("arm").is_empty());
     // A payload within the UR5's rating is taken; one over it never reaches the driver.
     let payload = |mass_kg| {

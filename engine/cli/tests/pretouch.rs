@@ -590,5 +590,10 @@ fn a_failed_close_opens_the_hand_before_the_retry_with_no_watchdog_stop() {
         &temp("open-after-failure-work")
             .join("household-000-xy0.02-yaw0.2-transparent_cup-2-reactive.json"),
     );
-    assert_eq!(report["watchdog_stops"], serde_json::json!([]), "{}", report["watchdog_stops"]);
+    assert_eq!(
+        report["watchdog_stops"],
+        serde_json::json!([]),
+        "{}",
+        report["watchdog_stops"]
+    );
 }

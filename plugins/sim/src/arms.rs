@@ -1,7 +1,19 @@
 //! The simulated arms: UR5 (CB3), Barrett WAM 7-DOF and a Baxter arm, with their DH tables
 //! (`reference/hardware-protocols.md` §10), joint ranges and speeds, and a position-
-//! controlled joint servo that follows joint-space or Cartesian motions exactly (the real
-//! arms track to ≤ 1 mm; Baxter's ±5 mm accuracy (003) is not modelled as error).
+//! controlled joint servo.
+//!
+//! A motion (a joint move, a Cartesian line, a speed command, a timed trajectory, a servo
+//! stream) is planned as a **reference**, the setpoint the arm's controller generates; the
+//! joints follow it through a second-order servo per joint ([`Servo`]): a PD loop with the
+//! reference's velocity fed forward, `q̈ = ω²(r − q) + 2ζω(ṙ − q̇)`. On a smooth reference the
+//! joints lag by about `r̈/ω²`; where the reference turns abruptly (a new goal, a streamed
+//! setpoint, a stop) they lag, overshoot by `exp(−ζπ/√(1−ζ²))` of the step and settle. A
+//! motion is over once its reference has ended and the joints have settled on it. A stop
+//! holds the reference where the joints are and lets the servo bring them to rest (they
+//! coast a little: about `q̇/ω`). The joints stay within their ranges (hard stops). The
+//! gains are stated assumptions, not the vendors' (none publish them): stiff for the UR5,
+//! softer for the cable-driven WAM, softest for Baxter's series-elastic joints, whose ±5 mm
+//! accuracy (003) is otherwise not modelled as error.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -38,7 +50,25 @@ pub struct ArmModel {
     pub max_linear_speed: f64,
     /// Payload limit [kg] (Baxter 2.2 kg, 003; UR5 5 kg; WAM 4 kg).
     pub payload: f64,
+    /// How the joints follow the reference.
+    pub servo: Servo,
 }
+
+/// A joint servo's loop: its natural frequency and damping ratio (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Servo {
+    /// Natural frequency ω [rad/s].
+    pub frequency: f64,
+    /// Damping ratio ζ (below 1: a step overshoots).
+    pub damping: f64,
+}
+
+/// Joints count as settled on their reference within this [rad]...
+pub const SETTLED_POSITION: f64 = 1e-4;
+/// ...and this speed [rad/s].
+pub const SETTLED_SPEED: f64 = 2e-3;
+/// The longest integration step of the servo [s].
+const SERVO_STEP: f64 = 5e-4;
 
 fn lim(lower: f64, upper: f64, max_speed: f64, max_accel: f64) -> JointLimit {
     JointLimit {
@@ -101,6 +131,11 @@ impl ArmModel {
             limits: vec![l; 6],
             max_linear_speed: 1.0,
             payload: 5.0,
+            // Assumed: a stiff industrial position loop.
+            servo: Servo {
+                frequency: 40.0,
+                damping: 0.7,
+            },
         }
     }
 
@@ -122,6 +157,11 @@ impl ArmModel {
             ],
             max_linear_speed: 1.0,
             payload: 4.0,
+            // Assumed: softer, cable drives.
+            servo: Servo {
+                frequency: 30.0,
+                damping: 0.6,
+            },
         }
     }
 
@@ -143,6 +183,11 @@ impl ArmModel {
             ],
             max_linear_speed: 0.5,
             payload: 2.2,
+            // Assumed: softest, series-elastic actuators.
+            servo: Servo {
+                frequency: 15.0,
+                damping: 0.5,
+            },
         }
     }
 
@@ -207,13 +252,17 @@ pub enum ArmMotion {
     Timed(TimedMotion),
 }
 
-/// A simulated arm: model, joint state and the active motion.
+/// A simulated arm: model, joint state, the reference the joints follow, and the motion
+/// that generates it.
 #[derive(Debug, Clone)]
 pub struct Arm {
     /// Kinematics and limits.
     pub model: ArmModel,
     q: Vec<f64>,
     qd: Vec<f64>,
+    /// The servo's setpoint and its velocity.
+    reference: Vec<f64>,
+    reference_velocity: Vec<f64>,
     motion: ArmMotion,
     t_motion: f64,
     /// The speed the Cartesian motion under way was commanded at [m/s].
@@ -233,6 +282,8 @@ impl Arm {
             model,
             q: q.to_vec(),
             qd: vec![0.0; n],
+            reference: q.to_vec(),
+            reference_velocity: vec![0.0; n],
             motion: ArmMotion::Idle,
             t_motion: 0.0,
             cartesian_speed: 0.0,
@@ -265,9 +316,27 @@ impl Arm {
             .unwrap_or(self.model.chain.base)
     }
 
-    /// Whether a motion is in progress.
+    /// Whether a motion is in progress: its reference still moving, or the joints not yet
+    /// settled on it.
     pub fn is_moving(&self) -> bool {
-        !matches!(self.motion, ArmMotion::Idle)
+        !matches!(self.motion, ArmMotion::Idle) || !self.settled()
+    }
+
+    /// Whether the joints are at rest on the reference.
+    fn settled(&self) -> bool {
+        self.q
+            .iter()
+            .zip(&self.reference)
+            .all(|(q, r)| (q - r).abs() <= SETTLED_POSITION)
+            && self.qd.iter().all(|v| v.abs() <= SETTLED_SPEED)
+    }
+
+    /// The tool pose the reference puts the arm in (where the controller's plan has it).
+    fn reference_pose(&self) -> Isometry3<f64> {
+        self.model
+            .chain
+            .forward(&self.reference)
+            .unwrap_or(self.model.chain.base)
     }
 
     /// The last motion fault (IK failure along a Cartesian line), if any.
@@ -310,7 +379,7 @@ impl Arm {
             return Ok(());
         }
         self.begin(ArmMotion::Joint(JointMotion::plan_capped(
-            &self.q,
+            &self.reference,
             goal,
             &self.model.limits,
             caps,
@@ -352,15 +421,32 @@ impl Arm {
         {
             return Ok(());
         }
+        // The goal of a line that has ended, again (a controller keeping its watchdog fed
+        // while the joints settle): the reference is there within the IK's tolerance, and
+        // a new line would only stir it (a redundant arm's centring moves it on).
+        let there = self.reference_pose();
+        if matches!(self.motion, ArmMotion::Idle)
+            && (there.translation.vector - goal.translation.vector).norm()
+                <= self.ik.position_tolerance
+            && there.rotation.angle_to(&goal.rotation) <= self.ik.orientation_tolerance
+        {
+            return Ok(());
+        }
         let full = IkOptions {
             max_iterations: 300,
             ..self.ik
         };
-        solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
+        solve_ik(
+            &self.model.chain,
+            &self.model.limits,
+            &goal,
+            &self.reference,
+            &full,
+        )?;
         // A new goal while a line is under way (a controller streaming setpoints) starts
         // from the tool's current speed along the new line instead of from rest; otherwise
         // a goal replaced every tick would never get the tool moving.
-        let start = self.tool_pose();
+        let start = self.reference_pose();
         let start_speed = match &self.motion {
             ArmMotion::Cartesian(m) => {
                 let dir = (goal.translation.vector - start.translation.vector)
@@ -396,7 +482,13 @@ impl Arm {
             max_iterations: 300,
             ..self.ik
         };
-        let sol = solve_ik(&self.model.chain, &self.model.limits, &goal, &self.q, &full)?;
+        let sol = solve_ik(
+            &self.model.chain,
+            &self.model.limits,
+            &goal,
+            &self.reference,
+            &full,
+        )?;
         self.command_joints(&sol.q, speed_scale)
     }
 
@@ -405,7 +497,7 @@ impl Arm {
     pub fn command_servo(&mut self, goal: &[f64], period: f64) -> Result<(), KinematicsError> {
         self.model.check_joints(goal)?;
         self.begin(ArmMotion::Joint(JointMotion::servo(
-            &self.q,
+            &self.reference,
             goal,
             &self.model.limits,
             period,
@@ -439,8 +531,8 @@ impl Arm {
             )));
         }
         let motion = TimedMotion::Speed {
-            start: self.q.clone(),
-            v0: self.qd.clone(),
+            start: self.reference.clone(),
+            v0: self.reference_velocity.clone(),
             v: velocities.to_vec(),
             a: caps.iter().map(|c| c.1).collect(),
             hold_until: duration,
@@ -469,7 +561,7 @@ impl Arm {
                 "a trajectory needs at least one point".into(),
             ));
         }
-        let mut all = vec![(0.0, self.q.clone(), vec![0.0; n])];
+        let mut all = vec![(0.0, self.reference.clone(), vec![0.0; n])];
         for (t, q, v) in knots {
             self.model.check_joints(q)?;
             if v.len() != n || !(*t > all[all.len() - 1].0) {
@@ -491,41 +583,58 @@ impl Arm {
         self.fault = None;
     }
 
-    /// Stop where it is.
+    /// Stop: the reference held where the joints are; the servo brings them to rest.
     pub fn stop(&mut self) {
         self.motion = ArmMotion::Idle;
-        self.qd.iter_mut().for_each(|v| *v = 0.0);
+        self.reference.clone_from(&self.q);
+        self.reference_velocity.iter_mut().for_each(|v| *v = 0.0);
     }
 
-    /// Advance the servo by `dt`.
+    /// Advance the reference and the servo by `dt`.
     pub fn step(&mut self, dt: f64) {
         if dt <= 0.0 {
             return;
         }
+        let prev = self.reference.clone();
+        if self.advance_reference(dt) {
+            self.motion = ArmMotion::Idle;
+        }
+        for ((v, r), p) in self
+            .reference_velocity
+            .iter_mut()
+            .zip(&self.reference)
+            .zip(&prev)
+        {
+            *v = (r - p) / dt;
+        }
+        self.follow(&prev, dt);
+    }
+
+    /// Moves the reference along the motion by `dt`; whether the motion is over.
+    fn advance_reference(&mut self, dt: f64) -> bool {
         self.t_motion += dt;
-        let prev = self.q.clone();
-        let mut done = false;
         match &self.motion {
-            ArmMotion::Idle => {}
+            ArmMotion::Idle => false,
             ArmMotion::Joint(m) => {
-                m.sample(self.t_motion, &mut self.q);
-                done = self.t_motion >= m.duration();
+                m.sample(self.t_motion, &mut self.reference);
+                self.t_motion >= m.duration()
             }
             ArmMotion::Timed(m) => {
-                m.sample(self.t_motion, &mut self.q);
-                done = self.t_motion >= m.duration();
+                m.sample(self.t_motion, &mut self.reference);
+                self.t_motion >= m.duration()
             }
             ArmMotion::Cartesian(m) => {
                 let target = m.sample(self.t_motion);
+                let ended = self.t_motion >= m.duration();
                 // A redundant arm spends its spare freedom on staying clear of its joint
                 // limits (the IK below corrects the tool for the step's first-order drift).
                 let start = centring_step(
                     &self.model.chain,
                     &self.model.limits,
-                    &self.q,
+                    &self.reference,
                     CENTRING_SPEED * dt,
                 )
-                .unwrap_or_else(|_| self.q.clone());
+                .unwrap_or_else(|_| self.reference.clone());
                 // Track with the best iterate; fault only if it strays beyond a
                 // repeatability-scale bound (the goal itself was checked at command time).
                 match solve_ik_best(
@@ -539,7 +648,8 @@ impl Arm {
                         if sol.position_error <= TRACKING_FAULT_POSITION
                             && sol.orientation_error <= TRACKING_FAULT_ORIENTATION =>
                     {
-                        self.q = sol.q
+                        self.reference = sol.q;
+                        ended
                     }
                     Ok(sol) => {
                         let e = KinematicsError::IkNotConverged {
@@ -548,21 +658,43 @@ impl Arm {
                             iterations: sol.iterations,
                         };
                         self.fault = Some(e.to_string());
-                        done = true;
+                        true
                     }
                     Err(e) => {
                         self.fault = Some(e.to_string());
-                        done = true;
+                        true
                     }
                 }
-                done |= self.t_motion >= m.duration();
             }
         }
-        for ((v, q), p) in self.qd.iter_mut().zip(&self.q).zip(&prev) {
-            *v = (q - p) / dt;
-        }
-        if done {
-            self.motion = ArmMotion::Idle;
+    }
+
+    /// The joints follow the reference over `dt` (from `from`, linear across the step)
+    /// through the servo loop, in steps of at most [`SERVO_STEP`], within their speed limits,
+    /// stopped at their ranges.
+    fn follow(&mut self, from: &[f64], dt: f64) {
+        let Servo {
+            frequency: w,
+            damping: z,
+        } = self.model.servo;
+        let n = (dt / SERVO_STEP).ceil().max(1.0);
+        let h = dt / n;
+        for j in 0..self.q.len() {
+            let (rd, limit) = (self.reference_velocity[j], self.model.limits[j]);
+            let (mut q, mut v) = (self.q[j], self.qd[j]);
+            for k in 1..=(n as usize) {
+                let r = from[j] + rd * h * k as f64;
+                let a = w * w * (r - q) + 2.0 * z * w * (rd - v);
+                // The drives saturate at the joint's speed limit.
+                v = (v + a * h).clamp(-limit.max_speed, limit.max_speed);
+                q += v * h;
+                if q < limit.lower || q > limit.upper {
+                    q = q.clamp(limit.lower, limit.upper);
+                    v = 0.0;
+                }
+            }
+            self.q[j] = q;
+            self.qd[j] = v;
         }
     }
 }
@@ -612,7 +744,7 @@ mod tests {
         let other = [0.7, -1.2, 1.0, -1.0, -1.2, 0.3];
         let t_changed = time_to_arrive(&mut changed, |a| a.command_joints(&other, 0.5).unwrap());
         assert!(t_changed > t_once, "{t_changed} s vs {t_once} s");
-        assert!((changed.joints()[0] - 0.7).abs() < 1e-6);
+        assert!((changed.joints()[0] - 0.7).abs() <= SETTLED_POSITION);
     }
 
     #[test]
@@ -635,38 +767,95 @@ mod tests {
     }
 
     #[test]
-    fn a_servo_stream_is_followed_setpoint_by_setpoint_within_the_joints_speeds() {
+    fn a_servo_stream_is_followed_with_the_servos_lag_and_overshoot_within_the_joints_speeds() {
         let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
         let mut arm = Arm::new(ArmModel::ur5(), &start).unwrap();
         // 0.5 rad/s on the base, a setpoint every 8 ms (4 steps of 2 ms).
         let mut goal = start;
+        let mut lags = Vec::new();
         for _ in 0..50 {
             goal[0] += 0.5 * 0.008;
             arm.command_servo(&goal, 0.008).unwrap();
             for _ in 0..4 {
                 arm.step(0.002);
             }
-            assert!(
-                (arm.joints()[0] - goal[0]).abs() < 1e-6,
-                "{:?}",
-                arm.joints()
-            );
+            lags.push(goal[0] - arm.joints()[0]);
         }
-        // A stream that stops leaves the arm at its last setpoint, at rest.
-        arm.step(0.002);
+        // The joint trails the stream: most at its start (a step in speed), then less as the
+        // servo catches up with the fed-forward speed.
+        let first = lags[..5].iter().cloned().fold(0.0, f64::max);
+        assert!(first > 1e-3 && first < 0.02, "{lags:?}");
+        assert!(lags[49].abs() < 0.2 * first, "{lags:?}");
+        // A stream that stops: the joint runs past the last setpoint, comes back and settles
+        // on it, at rest.
+        let mut past: f64 = 0.0;
+        for _ in 0..1000 {
+            arm.step(0.002);
+            past = past.max(arm.joints()[0] - goal[0]);
+            if !arm.is_moving() {
+                break;
+            }
+        }
+        assert!(past > 1e-5 && past < 0.01, "overshoot {past}");
         assert!(!arm.is_moving());
-        assert!((arm.joints()[0] - goal[0]).abs() < 1e-12);
+        assert!((arm.joints()[0] - goal[0]).abs() <= SETTLED_POSITION);
         // A setpoint the base cannot reach in one period at its π rad/s is followed at that
-        // speed: 8 ms later it is 8 ms × π on, still moving.
+        // speed: 8 ms later its reference is 8 ms × π on; the joint follows behind it.
         let mut far = goal;
         far[0] += 0.5;
+        let before = arm.joints()[0];
         arm.command_servo(&far, 0.008).unwrap();
         for _ in 0..4 {
             arm.step(0.002);
         }
-        let moved = arm.joints()[0] - goal[0];
-        assert!((moved - PI * 0.008).abs() < 1e-6, "{moved}");
+        let moved = arm.joints()[0] - before;
+        assert!(moved > 0.0 && moved < PI * 0.008, "{moved}");
         assert!(arm.is_moving());
+    }
+
+    #[test]
+    fn a_step_overshoots_as_the_servos_damping_says_and_a_stop_coasts_to_rest() {
+        // A step of the reference 0.01 rad away: the UR5's 40 rad/s loop, damped 0.7,
+        // overshoots it by exp(−ζπ/√(1−ζ²)) ≈ 4.6%, then settles on it.
+        let start = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
+        let mut arm = Arm::new(ArmModel::ur5(), &start).unwrap();
+        arm.reference[0] = 0.01;
+        let mut peak: f64 = 0.0;
+        for _ in 0..1000 {
+            let held = arm.reference.clone();
+            arm.follow(&held, 0.002);
+            peak = peak.max(arm.joints()[0]);
+        }
+        let z: f64 = 0.7;
+        let expected = 0.01 * (1.0 + (-z * PI / (1.0 - z * z).sqrt()).exp());
+        assert!(
+            (peak - expected).abs() < 0.1 * (expected - 0.01),
+            "{peak} vs {expected}"
+        );
+        assert!(!arm.is_moving());
+        // A stop at speed: the joint does not halt on the spot but comes to rest a little on.
+        arm.command_joints(&[1.0, -1.57, 1.57, -1.57, -1.57, 0.0], 1.0)
+            .unwrap();
+        for _ in 0..200 {
+            arm.step(0.002);
+        }
+        let (at, speed) = (arm.joints()[0], arm.joint_velocities()[0]);
+        assert!(speed > 0.5, "{speed}");
+        arm.stop();
+        let mut last = at;
+        for _ in 0..1000 {
+            arm.step(0.002);
+            assert!(
+                arm.joint_velocities()[0] <= speed + 1e-9,
+                "a stop never speeds up"
+            );
+            last = arm.joints()[0];
+            if !arm.is_moving() {
+                break;
+            }
+        }
+        assert!(!arm.is_moving());
+        assert!(last > at && last - at < 2.0 * speed / 40.0, "{at} → {last}");
     }
 
     #[test]
@@ -840,7 +1029,7 @@ mod tests {
         }
         assert!(!arm.is_moving());
         for (a, b) in arm.joints().iter().zip(goal) {
-            assert!((a - b).abs() < 1e-12);
+            assert!((a - b).abs() <= SETTLED_POSITION);
         }
     }
 

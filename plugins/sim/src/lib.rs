@@ -43,10 +43,16 @@
 //! iteration, no wall clock, no threads: the same world, seed and command sequence give a
 //! bit-identical run (tested).
 //!
-//! **Arms** are ideal position servos: joint-space moves follow a synchronised trapezoidal
-//! profile within each joint's speed and acceleration limits; Cartesian moves follow a
-//! straight line (lerp + slerp) solved by DLS IK each step (0.2 mm / 1 mrad tracking). No
-//! dynamics, no compliance, no tracking error (Baxter's ±5 mm accuracy is not modelled).
+//! **Arms** are position servos ([`arms`]): a motion plans a reference — joint-space moves a
+//! synchronised trapezoidal profile within each joint's speed and acceleration limits,
+//! Cartesian moves a straight line (lerp + slerp) solved by DLS IK each step (0.2 mm / 1 mrad
+//! tracking of the line), speed commands, timed trajectories and servo streams their own —
+//! and each joint follows its reference through a second-order loop (natural frequency and
+//! damping per arm, stated assumptions: UR5 40 rad/s, ζ 0.7; WAM 30 rad/s, ζ 0.6; Baxter
+//! 15 rad/s, ζ 0.5) with the reference's velocity fed forward, saturated at the joint's speed
+//! limit. So a streamed command lags and overshoots, a stop coasts a little, and a move ends
+//! once the joints have settled on its end (0.1 mrad, 2 mrad/s). No link dynamics: the loop
+//! is the same whatever the arm carries or where it stands, and a load does not deflect it.
 //! A push on the arm is felt by the F/T sensor but does not deflect the arm. **Payload:** an
 //! arm that carries more than its rated payload ([`arms::ArmModel::payload`]: UR5 5 kg, WAM
 //! 4 kg, Baxter 2.2 kg; counted as a rating counts it, the hand included: its mass plus

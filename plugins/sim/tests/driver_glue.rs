@@ -67,7 +67,10 @@ fn devices_share_one_world_and_only_step_moves_it() {
         panic!()
     };
     for (q, g) in a2.joints.positions.iter().zip(&goal) {
-        assert!((q - g).abs() < 1e-9, "{q} vs {g}");
+        assert!(
+            (q - g).abs() <= tendon_sim::arms::SETTLED_POSITION,
+            "{q} vs {g}"
+        );
     }
     assert!(!a2.moving);
     // Each read is a sample numbered one past the last, dated by the world's clock.
