@@ -20,8 +20,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::Isometry3;
 
 use crate::kinematics::{
-    CartesianMotion, DhChain, DhLink, IkOptions, JointLimit, JointMotion, KinematicsError,
-    TimedMotion, centring_step, resolve_caps, solve_ik, solve_ik_best,
+    CartesianMotion, DhChain, DhLink, IkOptions, IkSolution, JointLimit, JointMotion,
+    KinematicsError, TimedMotion, centring_step, resolve_caps, solve_ik, solve_ik_best,
 };
 
 /// Which arm a model is.
@@ -331,6 +331,21 @@ impl Arm {
             && self.qd.iter().all(|v| v.abs() <= SETTLED_SPEED)
     }
 
+    /// The joints that put the tool at `goal`, searched from the reference (a full IK solve).
+    fn solve_from_reference(&self, goal: &Isometry3<f64>) -> Result<IkSolution, KinematicsError> {
+        let full = IkOptions {
+            max_iterations: 300,
+            ..self.ik
+        };
+        solve_ik(
+            &self.model.chain,
+            &self.model.limits,
+            goal,
+            &self.reference,
+            &full,
+        )
+    }
+
     /// The tool pose the reference puts the arm in (where the controller's plan has it).
     fn reference_pose(&self) -> Isometry3<f64> {
         self.model
@@ -432,17 +447,7 @@ impl Arm {
         {
             return Ok(());
         }
-        let full = IkOptions {
-            max_iterations: 300,
-            ..self.ik
-        };
-        solve_ik(
-            &self.model.chain,
-            &self.model.limits,
-            &goal,
-            &self.reference,
-            &full,
-        )?;
+        self.solve_from_reference(&goal)?;
         // A new goal while a line is under way (a controller streaming setpoints) starts
         // from the tool's current speed along the new line instead of from rest; otherwise
         // a goal replaced every tick would never get the tool moving.
@@ -478,17 +483,7 @@ impl Arm {
         goal: Isometry3<f64>,
         speed_scale: f64,
     ) -> Result<(), KinematicsError> {
-        let full = IkOptions {
-            max_iterations: 300,
-            ..self.ik
-        };
-        let sol = solve_ik(
-            &self.model.chain,
-            &self.model.limits,
-            &goal,
-            &self.reference,
-            &full,
-        )?;
+        let sol = self.solve_from_reference(&goal)?;
         self.command_joints(&sol.q, speed_scale)
     }
 

@@ -180,14 +180,15 @@ impl World {
 
     /// Build from a validated spec.
     pub fn new(spec: WorldSpec, seed: u64) -> Result<Self, WorldError> {
-        spec.validate().map_err(|(_, message)| {
+        let invalid = |(_, message): (String, String)| {
             WorldError::File(WorldFileError {
                 file: spec.name.clone(),
                 line: 0,
                 col: 0,
                 message,
             })
-        })?;
+        };
+        spec.validate().map_err(invalid)?;
         let mut place_rng = ChaCha8Rng::seed_from_u64(seed);
         let mut sensor_rng = ChaCha8Rng::seed_from_u64(seed);
         sensor_rng.set_stream(1);
@@ -206,14 +207,7 @@ impl World {
                 gaussian(&mut place_rng, n.yaw),
             )
         })
-        .map_err(|(_, message)| {
-            WorldError::File(WorldFileError {
-                file: spec.name.clone(),
-                line: 0,
-                col: 0,
-                message,
-            })
-        })?;
+        .map_err(invalid)?;
         let mut robots = Vec::with_capacity(spec.robots.len());
         for r in &spec.robots {
             let mut model = ArmModel::of(r.arm);

@@ -127,15 +127,13 @@ impl MeasureReflectivity {
     /// Fails the measurement with `reason` once the hand is open and the arm still
     /// ([`Opening`]).
     fn failed(&mut self, ctx: &Ctx, reason: &str) -> Status {
-        let opening = Opening::begin(
+        opening::fail_once_open(
+            &mut self.opening,
             &self.view,
             ctx,
-            POSTURE_RATE,
-            self.force,
-            Some(reason.to_string()),
-        );
-        self.opening = Some(opening);
-        Status::Running
+            (POSTURE_RATE, self.force),
+            reason,
+        )
     }
 }
 

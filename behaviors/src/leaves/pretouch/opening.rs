@@ -35,13 +35,7 @@ pub(crate) struct Opening {
 
 impl Opening {
     /// Stops the arm and starts opening the fingers at `rate` [rad/s] with at most `force`.
-    pub(crate) fn begin(
-        view: &HandView,
-        ctx: &Ctx,
-        rate: f64,
-        force: f64,
-        reason: Option<String>,
-    ) -> Self {
+    fn begin(view: &HandView, ctx: &Ctx, rate: f64, force: f64, reason: Option<String>) -> Self {
         let _ = view.arm.stop();
         view.open(rate, force);
         Opening {
@@ -66,6 +60,25 @@ impl Opening {
         view.open(self.rate, self.force);
         false
     }
+}
+
+/// Begins opening the hand (at `rate`, with at most `force`) for a leaf that fails with
+/// `reason` once it is open: the leaf's status meanwhile, `Running`.
+pub(crate) fn fail_once_open(
+    slot: &mut Option<Opening>,
+    view: &HandView,
+    ctx: &Ctx,
+    (rate, force): (f64, f64),
+    reason: &str,
+) -> Status {
+    *slot = Some(Opening::begin(
+        view,
+        ctx,
+        rate,
+        force,
+        Some(reason.to_string()),
+    ));
+    Status::Running
 }
 
 /// A leaf's tick while `slot` holds its hand's opening: `Running` until the hand is open,

@@ -196,15 +196,13 @@ impl PreTouchClose {
     /// Fails the close with `reason` once it has left its safe state: the arm still and the
     /// hand open ([`Opening`]), rather than closing on until the host's watchdog stops it.
     fn abort(&mut self, ctx: &Ctx, reason: &str) -> Status {
-        let opening = Opening::begin(
+        opening::fail_once_open(
+            &mut self.opening,
             &self.view,
             ctx,
-            MAX_ACTUATOR_RATE,
-            self.force,
-            Some(reason.to_string()),
-        );
-        self.opening = Some(opening);
-        Status::Running
+            (MAX_ACTUATOR_RATE, self.force),
+            reason,
+        )
     }
 }
 
