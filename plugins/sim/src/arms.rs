@@ -8,9 +8,10 @@
 //! reference's velocity fed forward, `q̈ = ω²(r − q) + 2ζω(ṙ − q̇)`. On a smooth reference the
 //! joints lag by about `r̈/ω²`; where the reference turns abruptly (a new goal, a streamed
 //! setpoint, a stop) they lag, overshoot by `exp(−ζπ/√(1−ζ²))` of the step and settle. A
-//! motion is over once its reference has ended and the joints have settled on it. A stop
-//! holds the reference where the joints are and lets the servo bring them to rest (they
-//! coast a little: about `q̇/ω`). The joints stay within their ranges (hard stops). The
+//! motion is over once its reference has ended and the joints have settled on it; settled,
+//! they hold the reference exactly, as a servo holds its encoder count. A stop ramps the
+//! reference to rest at each joint's acceleration limit, along the path it was on, and the
+//! joints follow. The joints stay within their ranges (hard stops). The
 //! gains are stated assumptions, not the vendors' (none publish them): stiff for the UR5,
 //! softer for the cable-driven WAM, softest for Baxter's series-elastic joints, whose ±5 mm
 //! accuracy (003) is otherwise not modelled as error.
@@ -578,11 +579,18 @@ impl Arm {
         self.fault = None;
     }
 
-    /// Stop: the reference held where the joints are; the servo brings them to rest.
+    /// Stop: the reference ramps from its speed to rest at each joint's acceleration limit
+    /// (a controlled stop, along the path it was on) and the joints follow it to rest. The
+    /// last motion's fault, if any, stays.
     pub fn stop(&mut self) {
-        self.motion = ArmMotion::Idle;
-        self.reference.clone_from(&self.q);
-        self.reference_velocity.iter_mut().for_each(|v| *v = 0.0);
+        self.motion = ArmMotion::Timed(TimedMotion::Speed {
+            start: self.reference.clone(),
+            v0: self.reference_velocity.clone(),
+            v: self.reference_velocity.clone(),
+            a: self.model.limits.iter().map(|l| l.max_accel).collect(),
+            hold_until: 0.0,
+        });
+        self.t_motion = 0.0;
     }
 
     /// Advance the reference and the servo by `dt`.
@@ -603,6 +611,12 @@ impl Arm {
             *v = (r - p) / dt;
         }
         self.follow(&prev, dt);
+        if matches!(self.motion, ArmMotion::Idle) && self.settled() {
+            // At rest on the reference: the servo holds it (as a real one holds its encoder
+            // count), rather than creeping towards it for ever.
+            self.q.clone_from(&self.reference);
+            self.qd.iter_mut().for_each(|v| *v = 0.0);
+        }
     }
 
     /// Moves the reference along the motion by `dt`; whether the motion is over.
@@ -828,10 +842,12 @@ mod tests {
             "{peak} vs {expected}"
         );
         assert!(!arm.is_moving());
-        // A stop at speed: the joint does not halt on the spot but comes to rest a little on.
-        arm.command_joints(&[1.0, -1.57, 1.57, -1.57, -1.57, 0.0], 1.0)
+        // A stop at speed: the joint ramps down at its acceleration limit and comes to rest
+        // that far on (v²/2a), give or take the servo's lag. Stopped while it cruises, so that
+        // the joint moves at the reference's speed.
+        arm.command_joints(&[3.0, -1.57, 1.57, -1.57, -1.57, 0.0], 1.0)
             .unwrap();
-        for _ in 0..200 {
+        for _ in 0..400 {
             arm.step(0.002);
         }
         let (at, speed) = (arm.joints()[0], arm.joint_velocities()[0]);
@@ -850,7 +866,11 @@ mod tests {
             }
         }
         assert!(!arm.is_moving());
-        assert!(last > at && last - at < 2.0 * speed / 40.0, "{at} → {last}");
+        let ramp = speed * speed / (2.0 * arm.model.limits[0].max_accel);
+        assert!(
+            (last - at - ramp).abs() < speed / 40.0,
+            "{at} → {last}, ramp {ramp}"
+        );
     }
 
     #[test]

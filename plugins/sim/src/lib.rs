@@ -50,8 +50,9 @@
 //! and each joint follows its reference through a second-order loop (natural frequency and
 //! damping per arm, stated assumptions: UR5 40 rad/s, ζ 0.7; WAM 30 rad/s, ζ 0.6; Baxter
 //! 15 rad/s, ζ 0.5) with the reference's velocity fed forward, saturated at the joint's speed
-//! limit. So a streamed command lags and overshoots, a stop coasts a little, and a move ends
-//! once the joints have settled on its end (0.1 mrad, 2 mrad/s). No link dynamics: the loop
+//! limit. So a streamed command lags and overshoots, a stop ramps down at the joints'
+//! acceleration limits, and a move ends once the joints have settled on its end (0.1 mrad,
+//! 2 mrad/s), where they are then held exactly. No link dynamics: the loop
 //! is the same whatever the arm carries or where it stands, and a load does not deflect it.
 //! A push on the arm is felt by the F/T sensor but does not deflect the arm. **Payload:** an
 //! arm that carries more than its rated payload ([`arms::ArmModel::payload`]: UR5 5 kg, WAM

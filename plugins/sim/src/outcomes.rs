@@ -17,9 +17,10 @@ use crate::world::{World, WorldError};
 /// pushed by hand"; 003 drives the arm by hand "to obtain a fast motion and stress the grasp
 /// with relatively high inertial forces". The default is such a motion: strokes of 5 cm
 /// along x, y and z in turn (there and back), each a trapezoid at 0.5 m/s, ramping at
-/// 12 m/s² (1.2 g) — the palm's peak acceleration, at least 1 g, reported in
-/// [`ShakeResult::peak_acceleration`]. A stroke up loads the grasp with 2.2 g, one down
-/// with 0.2 g, sideways with 1.6 g at 45° off gravity.
+/// 12 m/s² (1.2 g). The arm's servo overshoots the ramps' steps, so the palm peaks higher —
+/// 14.2 m/s² on the WAM, 15.3 m/s² on the UR5 (measured) — reported in
+/// [`ShakeResult::peak_acceleration`]. At the commanded 1.2 g a stroke up loads the grasp
+/// with 2.2 g, one down with 0.2 g, sideways with 1.6 g at 45° off gravity.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShakeTest {
     /// Stroke length along each axis [m].
