@@ -229,7 +229,6 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
     std::fs::create_dir_all(o.work_dir).map_err(|e| format!("{}: {e}", o.work_dir.display()))?;
     let model = tendon_behaviors::leaves::pretouch::ProximityModel::load(o.calibration)?;
     let mut jobs = Vec::new();
-    let mut neighbours = Vec::new();
     for name in &o.objects {
         let object = spec
             .objects
@@ -245,9 +244,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
             seeds.end - 1
         ));
         let neighbour = if o.clutter {
-            let n = neighbour_of(&spec, name)?;
-            neighbours.push((name.clone(), n.name.clone()));
-            Some(n)
+            Some(neighbour_of(&spec, name)?)
         } else {
             None
         };
@@ -283,7 +280,7 @@ pub fn run(registry: &tendon::tree::Registry, o: &Options) -> Result<Grasping, S
         }
     }
     let trials = run_jobs(registry, &jobs, seeds.clone(), o.work_dir, &o.tag())?;
-    Ok(assemble(o, seeds, neighbours, trials))
+    Ok(assemble(o, &spec, seeds, trials))
 }
 
 /// The reflectivity of `object`'s instance on `seed` relative to the calibration surface
@@ -310,10 +307,20 @@ fn measured_reflectivity(
 /// controller), with the totals.
 fn assemble(
     o: &Options,
+    spec: &WorldSpec,
     seeds: std::ops::Range<u64>,
-    neighbours: Vec<(String, String)>,
     mut trials: Vec<Trial>,
 ) -> Grasping {
+    // In clutter, each object's neighbour, as the trials' worlds placed it.
+    let neighbours = o
+        .objects
+        .iter()
+        .filter(|_| o.clutter)
+        .filter_map(|name| {
+            let n = neighbour_of(spec, name).ok()?;
+            Some((name.clone(), n.name.clone()))
+        })
+        .collect();
     let order = |t: &Trial| {
         let c = CONTROLLERS.iter().position(|c| *c == t.controller);
         let obj = o.objects.iter().position(|n| *n == t.object);
@@ -448,19 +455,14 @@ fn run_in_children(o: &Options, seeds: std::ops::Range<u64>) -> Result<Grasping,
             .collect()
     });
     bar.finish_and_clear();
-    let (mut trials, mut neighbours) = (Vec::new(), Vec::new());
+    let mut trials = Vec::new();
     for r in results {
         for g in r? {
-            for pair in g.neighbours {
-                if !neighbours.contains(&pair) {
-                    neighbours.push(pair);
-                }
-            }
             trials.extend(g.trials);
         }
     }
-    neighbours.sort_by_key(|(n, _)| o.objects.iter().position(|x| x == n));
-    Ok(assemble(o, seeds, neighbours, trials))
+    let spec = load_world(o.world).map_err(|e| e.to_string())?;
+    Ok(assemble(o, &spec, seeds, trials))
 }
 
 /// One tree on one object's world, run on every seed in one session.
