@@ -101,9 +101,13 @@
 //! table, a discrete event flagged in the truth (it stays a free object). A tilt that no
 //! push or contact holds any more falls back upright. Otherwise the link stops on it as on any
 //! obstacle, so the drive limit decides: a 15 N BH8 finger moves a 2 kg box (μ m g ≈ 9 N)
-//! but not a 5 kg one (≈ 22 N). Opposed contacts cancel: another finger or the palm touching
-//! the object from the far side (n · u < −0.1) blocks the push outright (the object is
-//! pinched and the grasp model decides), whatever the two drives' limits. A push that would
+//! but not a 5 kg one (≈ 22 N). A finger touching the object from the far side (n · u <
+//! −0.1) holds it back with its own force limit times −n · u, which adds to the force the
+//! push needs: a finger closing harder than a backdrivable one across pushes the object into
+//! it, and that finger gives way (it opens just clear of the object's new place and closes on
+//! to it again). A BH8 finger (worm drive, not backdrivable), a finger open as far as it goes,
+//! or the palm across blocks the push outright (the object is pinched and the grasp model
+//! decides). A push that would
 //! make the object interpenetrate another object (by more than 0.1 mm) is refused: the pushed
 //! object stops, the other is treated as immovable, and the pusher stops on the first. An
 //! object pushed until its centre of mass leaves the table falls. *Simplifications:* no

@@ -1,6 +1,7 @@
 //! Free objects on the table give way to a finger or the palm that presses on them hard
 //! enough: they slide at the friction limit, tip over an edge and fall, stop against other
-//! objects; a pinch from both sides is a grasp, not a push.
+//! objects; a pinch from both sides is a grasp, not a push, unless one side presses harder
+//! than the other, backdrivable, can hold back.
 
 mod common;
 
@@ -361,5 +362,56 @@ fn a_push_across_a_tipping_box_does_not_tip_it_further() {
     assert!(
         most <= tipped + 1e-3 && !o.knocked_over,
         "a push along y tipped it further about its x edge: lean {most} after {tipped}, {o:?}"
+    );
+}
+
+/// A ReFlex SF (backdrivable fingers) over a light box 1 cm off centre towards fingers 1 and
+/// 2, so that they touch it before finger 3 does from the other side, all closing with the
+/// given force limits; returns how far the box moved and how deep the deepest finger
+/// contact presses into it.
+fn reflex_close_with_limits(limits: [f64; 3]) -> (Vector3<f64>, f64) {
+    let text = format!(
+        r#"World(name: "push", table: (height: 0.75, center: (0.65, 0.0), size: (1.0, 1.3), friction: 0.4),
+      objects: [{}],
+      robots: [(name: "arm", arm: Wam7, base: (xyz: (0.2, 0.0, 0.75)),
+                joints: [0.0, 0.0, 0.0, 1.57, 0.0, 0.0, 0.0],
+                hand: Some((name: "hand", model: ReflexSf)), ft: None, mouse: None)])"#,
+        object("box", "Box(size: (0.05, 0.05, 0.06))", 0.66, 0.0, 0.1)
+    );
+    let mut w = World::from_str(&text, "push.ron", 1).unwrap_or_else(|e| panic!("{e}"));
+    // The proximal links meet the box's sides from 9 cm above the table.
+    palm_to(&mut w, Vector3::new(0.65, 0.0, 0.90));
+    let hand = w.hand_mut("hand").unwrap();
+    hand.set_force_limits(&limits);
+    hand.command_closure(1.0);
+    run_for(&mut w, 0.002, 3.0).unwrap();
+    let deepest = w
+        .hand_mut("hand")
+        .unwrap()
+        .contacts
+        .iter()
+        .map(|c| -c.distance)
+        .fold(0.0, f64::max);
+    (w.truth().object("box").unwrap().displacement, deepest)
+}
+
+#[test]
+fn a_finger_pressing_harder_than_the_backdrivable_ones_across_pushes_the_object_into_them() {
+    // 100 g: the table holds it with ≈ 0.44 N, more than a 0.3 N finger can push. Fingers 1
+    // and 2 touch first and stop on it; finger 3, as weak, stops on it from the other side.
+    let (weak, _) = reflex_close_with_limits([0.3, 0.3, 0.3]);
+    assert!(weak.norm() < 1e-9, "no finger could push it: {weak:?}");
+    // Finger 3 at 12 N against fingers 1 and 2 holding back with 0.3 N each, not a pinch
+    // that blocks it (as it was while any touch from the far side vetoed a push).
+    let (stronger, deepest) = reflex_close_with_limits([0.3, 0.3, 12.0]);
+    assert!(
+        stronger.x > 0.005,
+        "pushed towards fingers 1 and 2: {stronger:?}"
+    );
+    // Fingers 1 and 2 gave way to it (backdriven): the box is not pushed into their links.
+    assert!(
+        deepest < 1e-4,
+        "a finger link {:.2} mm inside the pushed box",
+        deepest * 1e3
     );
 }

@@ -561,20 +561,35 @@ impl Hand {
             blockers,
             events: Vec::new(),
             tilts: pushable.iter().map(|p| p.and_then(|p| p.tilt)).collect(),
+            yielding: Vec::new(),
         };
         if dt > 0.0 {
             self.advance_spread(dt, palm, obstacles);
             for i in 0..self.fingers.len() {
                 let push = if pushing { Some(&mut ctx) } else { None };
                 self.step_finger(i, dt, palm, obstacles, push);
+                self.give_way_all(&mut ctx, palm, obstacles);
             }
         }
         self.update_contacts(palm, obstacles);
         if pushing && self.push_carried(palm, obstacles, &mut ctx) {
+            self.give_way_all(&mut ctx, palm, obstacles);
             self.update_contacts(palm, obstacles);
         }
         self.sense(palm, obstacles, rng);
         ctx.events
+    }
+
+    /// The fingers a push moved an object into give way to it ([`Hand::give_way`]).
+    fn give_way_all(
+        &mut self,
+        ctx: &mut PushCtx<'_, '_>,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) {
+        for j in std::mem::take(&mut ctx.yielding) {
+            self.give_way(j, palm, obstacles);
+        }
     }
 
     /// Moves the spread towards its target by at most its speed over `dt`, stopping where a

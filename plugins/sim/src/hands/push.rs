@@ -10,11 +10,16 @@
 //!
 //! `F_slide = μ (m g + F_down)`, μ = √(μ_object μ_table),
 //!
-//! where `F_down` is the downward part of the pusher's force. Opposed contacts cancel: if
-//! another finger or the palm touches the object from the far side (`n_j · u < −0.1`) the
-//! object is pinched and nothing pushes it (the drives of the hands' fingers are equal, and the
-//! grasp model decides what a pinch does; links the arm carries into an object caught between
-//! them stay interpenetrating, as before this model). The force needed to tip it over the support
+//! where `F_down` is the downward part of the pusher's force. A finger touching the object
+//! from the far side (`n_j · u < −0.1`) holds it back with up to its drive's force limit times
+//! `−n_j · u`, which adds to the force needed, so a finger closing harder than the one across
+//! pushes the object into it (each finger presses with its own commanded effort), and that
+//! finger is backdriven: it opens just far enough to clear the object's new place, then closes
+//! on to it again ([`Hand::give_way`]). A finger that is not backdrivable (the BH8's worm
+//! drives), one open as far as it goes, or the palm on the far side holds it back without
+//! limit: the object is pinched, nothing pushes it, and the grasp model decides what the pinch
+//! does (links the arm carries into an object caught between them stay interpenetrating, as
+//! before this model). The force needed to tip it over the support
 //! edge in the push direction is `F_tip = m g · lever / h` (lever: horizontal distance from the
 //! centre of mass to the edge of the footprint along `u`; h: height of the contact above the
 //! table); spheres do not tip. If the pusher can supply more than `min(F_slide, F_tip)`
@@ -113,6 +118,9 @@ pub(super) struct PushCtx<'p, 'b> {
     pub events: Vec<PushEvent>,
     /// Tip in progress per obstacle (parallel to the obstacle slice).
     pub tilts: Vec<Option<Tilt>>,
+    /// Backdrivable fingers a push moved an object into, to give way before the next
+    /// finger moves ([`Hand::give_way`]).
+    pub yielding: Vec<usize>,
 }
 
 /// The contact that pushes.
@@ -154,29 +162,44 @@ fn blocked(o: &Obstacle<'_>, pose: &Isometry3<f64>, blockers: &[Obstacle<'_>]) -
 }
 
 impl Hand {
-    /// Whether another finger or the palm touches `o` from the far side of a push along `u`
-    /// (the object is pinched).
-    fn opposed(
+    /// How hard the contacts on the far side of a push along `u` can hold `o` back
+    /// (horizontally, along −u) [N], and which fingers give way if it moves: a backdrivable
+    /// finger holds back with up to its force limit times the share of its normal along the
+    /// push; a finger that is not backdrivable (a BH8's worm drive), one already open as far
+    /// as it goes, or the palm (held by the arm) hold back without limit — the object is
+    /// pinched.
+    fn opposition(
         &self,
         finger: usize,
         o: &Obstacle<'_>,
         u: &Vector3<f64>,
         palm: &Isometry3<f64>,
-    ) -> bool {
+    ) -> (f64, Vec<usize>) {
+        let pinched = (f64::INFINITY, Vec::new());
         let one = std::slice::from_ref(o);
+        let mut holding_back = 0.0;
+        let mut yielding = Vec::new();
         for j in 0..self.fingers.len() {
             if j == finger {
                 continue;
             }
             let m = &self.model.fingers[j];
             let frames = m.link_frames(self.spread, &self.fingers[j].joints);
-            for (l, fr) in frames.iter().enumerate() {
-                if let Some((_, c)) = self.link_contact(j, l, &(palm * fr), one)
-                    && c.distance <= TOUCH_TOLERANCE
-                    && c.normal1.dot(u) < OPPOSED
-                {
-                    return true;
+            // The link that opposes most: one finger's links share its one drive.
+            let along = frames
+                .iter()
+                .enumerate()
+                .filter_map(|(l, fr)| self.link_contact(j, l, &(palm * fr), one))
+                .filter(|(_, c)| c.distance <= TOUCH_TOLERANCE)
+                .map(|(_, c)| -c.normal1.dot(u))
+                .fold(f64::NEG_INFINITY, f64::max);
+            if along > -OPPOSED {
+                let fully_open = self.fingers[j].actuator <= m.actuator.range.0;
+                if !m.actuator.backdrivable || fully_open {
+                    return pinched;
                 }
+                holding_back += self.fingers[j].force_limit * along;
+                yielding.push(j);
             }
         }
         if finger != PALM {
@@ -187,10 +210,51 @@ impl Hand {
                 && c.distance <= TOUCH_TOLERANCE
                 && c.normal1.dot(u) < OPPOSED
             {
-                return true;
+                return pinched;
             }
         }
-        false
+        (holding_back, yielding)
+    }
+
+    /// Finger `j`, backdriven by an object pushed into it, opens just far enough that none
+    /// of its links presses into the obstacles (at most to its open end); it then closes
+    /// again from there as its target says, and stops on the object's new surface.
+    pub(super) fn give_way(&mut self, j: usize, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) {
+        let m = &self.model.fingers[j];
+        let st = &self.fingers[j];
+        let joints_at = |back: f64| -> Vec<f64> {
+            let free = m.free_joints(st.actuator - back);
+            st.joints.iter().zip(free).map(|(q, f)| q.min(f)).collect()
+        };
+        let presses = |joints: &[f64]| {
+            m.link_frames(self.spread, joints)
+                .iter()
+                .enumerate()
+                .any(|(l, fr)| {
+                    self.link_contact(j, l, &(palm * fr), obstacles)
+                        .is_some_and(|(_, c)| c.distance < 0.0)
+                })
+        };
+        if !presses(&st.joints) {
+            return;
+        }
+        // Bisect the actuator travel back to where nothing is pressed (2⁻¹⁶ of the travel).
+        let (mut lo, mut hi) = (0.0, st.actuator - m.actuator.range.0);
+        for _ in 0..16 {
+            let mid = 0.5 * (lo + hi);
+            if presses(&joints_at(mid)) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let joints = joints_at(hi);
+        let st = &mut self.fingers[j];
+        st.joints = joints;
+        st.actuator -= hi;
+        st.excess = 0.0;
+        st.stopped_upto = None;
+        st.force_limited = false;
     }
 
     /// Try to resolve the pusher's penetration into obstacle `k` by moving the obstacle
@@ -214,7 +278,8 @@ impl Hand {
         let u = nh / slope;
         let o = obstacles[k];
         let limited = pusher.force_limit.is_finite();
-        if self.opposed(pusher.finger, &o, &u, palm) {
+        let (held_back, yielding) = self.opposition(pusher.finger, &o, &u, palm);
+        if held_back.is_infinite() {
             return None;
         }
         let down = if limited {
@@ -235,7 +300,8 @@ impl Hand {
         } else {
             f64::INFINITY
         };
-        let need = slide.min(tip);
+        // What opposes from the far side adds to whichever way the object would give.
+        let need = slide.min(tip) + held_back;
         // Horizontal force the pusher can supply (infinite for the arm).
         if pusher.force_limit * slope <= need {
             return None;
@@ -307,6 +373,11 @@ impl Hand {
         }
         obstacles[k].pose = pose;
         ctx.tilts[k] = tilt;
+        for j in yielding {
+            if !ctx.yielding.contains(&j) {
+                ctx.yielding.push(j);
+            }
+        }
         ctx.events.push(PushEvent {
             obstacle: o.id,
             knocked_over: knocked,
