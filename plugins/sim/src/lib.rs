@@ -72,6 +72,13 @@
 //! actuator travel stretches the series spring of drive and object (`k_series = k_drive ·
 //! k_obj / (k_drive + k_obj)`) into grip force, up to the finger's force limit, where the
 //! actuator stalls (so soft objects let the actuator travel further — 002's stiffness cue).
+//! The BH8's TorqueSwitch adds a clutch in front of the inner link: an inner link that touches
+//! first presses on with the drive (the fingertip does not move) until its contact force
+//! reaches the clutch's breakaway force (assumed 5 N: Barrett publishes it only as a curve),
+//! then the clutch slips, the inner link holds where it stopped and keeps pressing with that
+//! force, and the drive closes the fingertip alone until the finger opens again; a finger
+//! commanded below the breakaway force stalls on its inner link, and an inner link pushes a
+//! free object with no more than the breakaway force.
 //! The force limit is the commanded effort of that finger (`JointTargets::efforts`), held to
 //! its drive's limit; each finger moves at its own commanded speed (`velocities`, 0 or left
 //! out: the drive's full speed), the spread at its own.

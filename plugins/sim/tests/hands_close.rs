@@ -507,3 +507,78 @@ fn the_spread_stops_on_an_obstacle_in_a_fingers_path() {
         blocked.spread
     );
 }
+
+/// A BH8 with every finger's force limit at `limit` closed on a box so wide and so low that
+/// the inner links touch its top edges and the fingertips reach over it.
+fn bh8_on_a_low_box(limit: f64) -> Hand {
+    // Half extents before the test's quarter turn about x: becomes 120 × 80 × 30 mm, its
+    // base 5 mm above the palm.
+    let g = Geometry::single(Primitive::Cuboid {
+        half: Vector3::new(0.06, 0.015, 0.04),
+    });
+    let mut model = hands::bh8::model();
+    // `close` starts from a fresh hand: apply the limit through the model's drive instead.
+    for f in &mut model.fingers {
+        f.actuator.max_force = limit;
+    }
+    close(model, &g, 0.02)
+}
+
+/// Force of finger `i`'s contacts on link `link` [N].
+fn link_force(hand: &Hand, i: usize, link: usize) -> f64 {
+    hand.contacts
+        .iter()
+        .filter(|c| c.finger == i && c.link == link)
+        .map(|c| c.force)
+        .sum()
+}
+
+#[test]
+fn a_bh8_inner_link_presses_with_the_torqueswitch_breakaway_force_and_the_drive_turns_the_fingertip()
+ {
+    let b = hands::bh8::BREAKAWAY_FORCE;
+    let hand = bh8_on_a_low_box(15.0);
+    let outer_max = hand.model.fingers[0].links[1].limit.1;
+    for (i, f) in hand.fingers.iter().enumerate() {
+        assert!(
+            f.clutch_slipped,
+            "finger {i}: the clutch did not slip ({f:?})"
+        );
+        let inner = link_force(&hand, i, 0);
+        assert!(
+            (inner - b).abs() < 1e-9,
+            "finger {i}: inner link presses {inner} N, not the breakaway {b} N"
+        );
+        // The fingertip closed on over the box to its stop, where the drive stalled at its
+        // full force; none of that force reaches the held inner link.
+        assert!(
+            (f.joints[1] - outer_max).abs() < 1e-9 && f.force_limited,
+            "finger {i}: {f:?}"
+        );
+    }
+}
+
+#[test]
+fn a_bh8_finger_commanded_below_the_breakaway_force_stalls_on_its_inner_link() {
+    let hand = bh8_on_a_low_box(3.0);
+    let coupling = hands::bh8::OUTER_COUPLING;
+    for (i, f) in hand.fingers.iter().enumerate() {
+        assert!(
+            !f.clutch_slipped,
+            "finger {i}: the clutch slipped below its breakaway"
+        );
+        assert_eq!(f.stopped_upto, Some(0), "finger {i}");
+        // The fingertip stayed coupled to the stopped inner link: it did not wrap.
+        assert!(
+            (f.joints[1] - coupling * f.joints[0]).abs() < 1e-9,
+            "finger {i}: fingertip {} moved on from {}",
+            f.joints[1],
+            coupling * f.joints[0]
+        );
+        let inner = link_force(&hand, i, 0);
+        assert!(
+            f.force_limited && (inner - 3.0).abs() < 1e-9,
+            "finger {i}: inner link presses {inner} N"
+        );
+    }
+}

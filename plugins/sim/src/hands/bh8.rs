@@ -1,6 +1,7 @@
 //! Barrett BH8 (000): three fingers, each a flexion motor driving the inner link with the
 //! outer link coupled at a fixed ratio and a TorqueSwitch that lets the outer link keep
-//! closing after the inner one is stopped; a spread motor turns fingers 1 and 2
+//! closing after the inner one is stopped (once the inner link presses with the clutch's
+//! breakaway force, [`BREAKAWAY_FORCE`]); a spread motor turns fingers 1 and 2
 //! symmetrically about their bases (0 to π); finger 3 does not spread. Each fingertip (outer
 //! link) carries 4 optical proximity pairs (000 §III): sensors 1–3 in a triangle on the
 //! finger face, sensor 4 tilted 45° towards the fingertip.
@@ -35,6 +36,11 @@ pub const OUTER_BEND: f64 = 42.0 * PI / 180.0;
 pub const INNER_BEND: f64 = 2.46 * PI / 180.0;
 /// Outer/inner coupling ratio while both move.
 pub const OUTER_COUPLING: f64 = 1.0 / 3.0;
+/// Normal force at an inner link's contact at which its TorqueSwitch slips [N]. Barrett
+/// sets the threshold with the motor torque that closes the clutch when the finger opens
+/// against its stop and publishes it only as a curve over the `OT` property; no source we
+/// have gives the default's value. Assumed: a third of the drive's 15 N fingertip limit.
+pub const BREAKAWAY_FORCE: f64 = 5.0;
 
 fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCoupling>) -> FingerModel {
     let x = FINGER_RADIUS - INSET;
@@ -79,6 +85,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             preload: 2.0,
             // Worm drives: a load on a finger cannot turn it back.
             backdrivable: false,
+            breakaway: Some(BREAKAWAY_FORCE),
         },
         proximity: vec![
             mount(-0.006, 0.022, Vector3::x()),

@@ -7,7 +7,10 @@
 //! and every joint proximal to it; the joints distal to it keep moving at their "wrap"
 //! rates; when no joint can move the finger is stalled and further actuator travel turns
 //! into grip force** through the series stiffness of drive and object, up to the actuator's
-//! force limit, where the actuator itself stalls (002's t1: target − actual > 20°).
+//! force limit, where the actuator itself stalls (002's t1: target − actual > 20°). A drive
+//! with a clutch before the proximal link ([`ActuatorModel::breakaway`], the TorqueSwitch)
+//! first presses a touching proximal link on up to the clutch's breakaway force, and only
+//! then lets the distal links wrap.
 //!
 //! Frames. Palm frame: origin at the palm centre, z the approach direction (out of the
 //! palm), the palm surface at z = 0. Finger base frame: origin at the proximal joint, y the
@@ -91,6 +94,12 @@ pub struct ActuatorModel {
     /// not (the BH8's worm drives) holds its position against any load the grasp model puts
     /// on it — which adds no friction: that still comes from the squeeze alone.
     pub backdrivable: bool,
+    /// A clutch between the drive and the proximal link (the BH8's TorqueSwitch): the
+    /// proximal link's contact force at which it slips [N]. Until then a proximal link that
+    /// touches presses on with the drive (and the distal ones do not move); once it slips
+    /// that link holds where it stopped, pressing with this force, while the distal links
+    /// close on, until the finger opens. `None`: the drive has no such clutch.
+    pub breakaway: Option<f64>,
 }
 
 /// Spread / pre-shape: the finger base turns about the palm normal through `pivot`.
@@ -266,6 +275,9 @@ pub struct FingerState {
     pub force_limit: f64,
     /// The finger's own speed as a fraction of its actuator's (0, 1].
     pub speed_scale: f64,
+    /// Its proximal clutch ([`ActuatorModel::breakaway`]) has slipped: the proximal link is
+    /// held where it stopped until the finger opens.
+    pub clutch_slipped: bool,
 }
 
 /// Readings a hand's own sensors produce each step.
@@ -365,6 +377,7 @@ impl Hand {
                 force_limited: false,
                 force_limit: f.actuator.max_force,
                 speed_scale: 1.0,
+                clutch_slipped: false,
             })
             .collect();
         let link_geoms: Vec<Vec<Geometry>> = model
@@ -686,6 +699,7 @@ impl Hand {
                     *q = q.min(f);
                 }
                 st.stopped_upto = None;
+                st.clutch_slipped = false;
             }
             st.force_limited = false;
             return;
@@ -696,8 +710,12 @@ impl Hand {
         // A finger stopped on something that has since moved away (released and settled, or
         // pushed by another finger) closes on, as a drive does once nothing resists it. When
         // nothing moved relative to the finger since the last contact query (a held object
-        // lifted with the hand), that query's contacts answer.
-        if let Some(j) = self.fingers[i].stopped_upto {
+        // lifted with the hand), that query's contacts answer. A proximal link held by a
+        // slipped clutch stays where it is.
+        let held = self.fingers[i].clutch_slipped.then_some(0);
+        if let Some(j) = self.fingers[i].stopped_upto
+            && Some(j) != held
+        {
             let touches = if self.cache_holds(i, palm, obstacles) {
                 self.cache[i].contacts.iter().any(|c| c.link == j)
             } else {
@@ -707,7 +725,7 @@ impl Hand {
             };
             if !touches {
                 let st = &mut self.fingers[i];
-                st.stopped_upto = None;
+                st.stopped_upto = held;
                 st.excess = 0.0;
                 st.force_limited = false;
             }
@@ -727,7 +745,28 @@ impl Hand {
                 let m = &self.model.fingers[i];
                 let st = &mut self.fingers[i];
                 let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
+                if let Some(b) = m.actuator.breakaway
+                    && st.stopped_upto == Some(0)
+                    && !st.clutch_slipped
+                    && force >= b
+                    && b < st.force_limit
+                {
+                    // The proximal link presses with the clutch's breakaway force: it slips,
+                    // and the drive turns the distal links from here on.
+                    st.clutch_slipped = true;
+                    st.excess = 0.0;
+                    st.actuator += d;
+                    continue;
+                }
                 if force >= st.force_limit {
+                    // Travel only as far as the force limit, not the whole sub-step.
+                    let k_lever = k * m.actuator.lever;
+                    if k_lever > 0.0 {
+                        let reach = ((st.force_limit - m.actuator.preload) / k_lever - st.excess)
+                            .clamp(0.0, d);
+                        st.excess += reach;
+                        st.actuator += reach;
+                    }
                     st.force_limited = true;
                     break;
                 }
@@ -806,7 +845,7 @@ impl Hand {
             };
             let pusher = Pusher {
                 finger: i,
-                force_limit: self.fingers[i].force_limit,
+                force_limit: self.link_force_limit(i, j),
                 point: c.point2,
                 normal: c.normal1,
                 distance: c.distance,
@@ -841,11 +880,26 @@ impl Hand {
         st.stopped_upto = Some(st.stopped_upto.map_or(hit, |s| s.max(hit)));
     }
 
-    /// No joint of the finger can move: the last link stopped, or every free joint is at
-    /// its limit.
+    /// The largest normal force link `j` of finger `i` can press with while it moves [N]:
+    /// the finger's force limit, or for a proximal link behind a clutch that has not slipped,
+    /// the clutch's breakaway force if that is lower.
+    fn link_force_limit(&self, i: usize, j: usize) -> f64 {
+        let st = &self.fingers[i];
+        match self.model.fingers[i].actuator.breakaway {
+            Some(b) if j == 0 && !st.clutch_slipped => st.force_limit.min(b),
+            _ => st.force_limit,
+        }
+    }
+
+    /// No joint of the finger can move: the last link stopped, every free joint is at its
+    /// limit, or the proximal link stopped behind a clutch that has not slipped (the drive
+    /// presses it on, and turns nothing else, until the clutch slips).
     fn finger_stalled(&self, i: usize) -> bool {
         let m = &self.model.fingers[i];
         let st = &self.fingers[i];
+        if m.actuator.breakaway.is_some() && st.stopped_upto == Some(0) && !st.clutch_slipped {
+            return true;
+        }
         let first_free = st.stopped_upto.map_or(0, |j| j + 1);
         let wrapping = st.stopped_upto.is_some();
         m.links.iter().enumerate().skip(first_free).all(|(j, l)| {
@@ -979,13 +1033,24 @@ impl Hand {
             };
             // A finger that pushed a free object presses with the friction limit.
             let drive = drive.max(self.push_force[i]);
-            // The drive force is shared by the touching links in proportion to their gains.
+            // The drive force is shared by the touching links in proportion to their gains;
+            // a proximal link held by a slipped clutch presses with the breakaway force
+            // instead, and the drive acts on the distal links alone.
+            let held = match m.actuator.breakaway {
+                Some(b) if st.clutch_slipped => Some(b.min(st.force_limit)),
+                _ => None,
+            };
+            let driven = |c: &LinkContact| held.is_none() || c.link > 0;
             let gains: f64 = contacts[first..]
                 .iter()
+                .filter(|c| driven(c))
                 .map(|c: &LinkContact| m.links[c.link].force_gain)
                 .sum();
-            if gains > 0.0 {
-                for c in &mut contacts[first..] {
+            let held_contacts = contacts[first..].iter().filter(|c| !driven(c)).count();
+            for c in &mut contacts[first..] {
+                if !driven(c) {
+                    c.force = held.unwrap_or(0.0) / held_contacts as f64;
+                } else if gains > 0.0 {
                     c.force = drive * m.links[c.link].force_gain / gains;
                 }
             }
@@ -1163,5 +1228,29 @@ pub fn model_for(spec: crate::world_file::HandModelSpec) -> HandModel {
         S::ReflexSf => reflex_sf::model(),
         S::T42 => t42::model(),
         S::Robotiq3f { pads } => robotiq3f::model(pads),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bh8_inner_link_presses_free_objects_with_no_more_than_the_breakaway_force() {
+        let b = bh8::BREAKAWAY_FORCE;
+        let mut hand = Hand::new(bh8::model());
+        // Clutch engaged: the inner link pushes with the breakaway force at most, the
+        // fingertip with the finger's whole limit.
+        assert_eq!(hand.link_force_limit(0, 0), b);
+        assert_eq!(hand.link_force_limit(0, 1), 15.0);
+        // A finger commanded below the breakaway presses its inner link with its own limit.
+        hand.set_force_limits(&[3.0, 15.0, 15.0]);
+        assert_eq!(hand.link_force_limit(0, 0), 3.0);
+        // Once the clutch has slipped the inner link is held, not driven by the clutch.
+        hand.fingers[1].clutch_slipped = true;
+        assert_eq!(hand.link_force_limit(1, 0), 15.0);
+        // Hands without a clutch: every link the finger's limit.
+        let reflex = Hand::new(reflex_sf::model());
+        assert_eq!(reflex.link_force_limit(0, 0), reflex.fingers[0].force_limit);
     }
 }

@@ -52,6 +52,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             lever: 0.03,
             preload: 1.0,
             backdrivable: true,
+            breakaway: None,
         },
         proximity: Vec::new(),
         tactile: Vec::new(),

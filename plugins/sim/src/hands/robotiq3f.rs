@@ -84,6 +84,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, pads: RobotiqPadsSpec) -> Fi
             lever: 0.05,
             preload: 3.0,
             backdrivable: true,
+            breakaway: None,
         },
         proximity: Vec::new(),
         tactile,

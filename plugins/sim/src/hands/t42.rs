@@ -74,6 +74,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> F
             lever: 0.03,
             preload: 0.8,
             backdrivable: true,
+            breakaway: None,
         },
         proximity: Vec::new(),
         tactile: cells,
