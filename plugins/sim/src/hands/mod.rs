@@ -186,6 +186,16 @@ impl FingerModel {
         out
     }
 
+    /// The joints of a finger at `joints` once its actuator has opened back to `s`: each
+    /// joint no further closed than free motion at `s` allows (the springs open them).
+    pub fn opened_joints(&self, joints: &[f64], s: f64) -> Vec<f64> {
+        joints
+            .iter()
+            .zip(self.free_joints(s))
+            .map(|(q, f)| q.min(f))
+            .collect()
+    }
+
     /// Free-motion joint values at actuator position `s`.
     pub fn free_joints(&self, s: f64) -> Vec<f64> {
         let t = s - self.actuator.range.0;
@@ -351,6 +361,12 @@ pub struct Hand {
     cache: Vec<ContactCache>,
     /// Normal force each finger pushed a free object with during this step [N].
     push_force: Vec<f64>,
+}
+
+/// The finger's proximal link has stopped on contact behind a clutch that has not slipped
+/// ([`ActuatorModel::breakaway`]): the drive presses it on and turns nothing else.
+fn clutch_holds(m: &FingerModel, st: &FingerState) -> bool {
+    m.actuator.breakaway.is_some() && st.stopped_upto == Some(0) && !st.clutch_slipped
 }
 
 fn series(a: f64, b: f64) -> f64 {
@@ -694,10 +710,7 @@ impl Hand {
             st.excess -= unload;
             st.actuator += delta;
             if -delta > unload {
-                let free = m.free_joints(st.actuator);
-                for (q, f) in st.joints.iter_mut().zip(free) {
-                    *q = q.min(f);
-                }
+                st.joints = m.opened_joints(&st.joints, st.actuator);
                 st.stopped_upto = None;
                 st.clutch_slipped = false;
             }
@@ -746,8 +759,7 @@ impl Hand {
                 let st = &mut self.fingers[i];
                 let force = m.actuator.preload + k * m.actuator.lever * (st.excess + d);
                 if let Some(b) = m.actuator.breakaway
-                    && st.stopped_upto == Some(0)
-                    && !st.clutch_slipped
+                    && clutch_holds(m, st)
                     && force >= b
                     && b < st.force_limit
                 {
@@ -897,7 +909,7 @@ impl Hand {
     fn finger_stalled(&self, i: usize) -> bool {
         let m = &self.model.fingers[i];
         let st = &self.fingers[i];
-        if m.actuator.breakaway.is_some() && st.stopped_upto == Some(0) && !st.clutch_slipped {
+        if clutch_holds(m, st) {
             return true;
         }
         let first_free = st.stopped_upto.map_or(0, |j| j + 1);

@@ -222,10 +222,7 @@ impl Hand {
     pub(super) fn give_way(&mut self, j: usize, palm: &Isometry3<f64>, obstacles: &[Obstacle<'_>]) {
         let m = &self.model.fingers[j];
         let st = &self.fingers[j];
-        let joints_at = |back: f64| -> Vec<f64> {
-            let free = m.free_joints(st.actuator - back);
-            st.joints.iter().zip(free).map(|(q, f)| q.min(f)).collect()
-        };
+        let joints_at = |back: f64| m.opened_joints(&st.joints, st.actuator - back);
         let presses = |joints: &[f64]| {
             m.link_frames(self.spread, joints)
                 .iter()
