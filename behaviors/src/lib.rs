@@ -5,6 +5,7 @@
 //! their issues (pre-touch, classification, stability, handover); this crate is the home
 //! they plug into.
 
+pub mod classify;
 pub mod hands;
 pub mod leaves;
 
