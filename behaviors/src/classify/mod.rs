@@ -11,13 +11,19 @@
 //!   and the fit of its gains (002 §5.3.1);
 //! - [`contacts`]: SC(t), grasp type, G_S and the stiffness metric S_M (002 §5.3.2, §5.3.4);
 //! - [`polygon`]: the grasp polygon, its aperture and a round object's pose (002 §5.3.3, §5.3.5);
+//! - [`parametric`]: the parametric scheme end to end (002 Fig. 11);
+//! - [`collaboration`]: which classes a measured aperture rules out (002 §6.3.1);
+//! - [`model`]: the versioned model file, and classification with the collaboration step;
 //! - [`validation`]: stratified k-fold cross-validation (002 §6).
 
+pub mod collaboration;
 pub mod contacts;
 pub mod dataset;
 pub mod features;
 pub mod forest;
 pub mod kinematics;
+pub mod model;
+pub mod parametric;
 pub mod polygon;
 pub mod record;
 pub mod tree;
