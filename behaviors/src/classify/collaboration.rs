@@ -1,12 +1,12 @@
 //! 002's collaboration of the two schemes (§6.3.1): when the aperture the parametric
 //! scheme measured contradicts the size of the class the forest chose, the decision is
 //! rejected, the forest retrained without every class of inconsistent size, and the grasp
-//! classified again. Retraining happens in [`super::model::ClassifierModel::decide`]; this
+//! classified again. Retraining happens in [`super::model::Classifier::decide`]; this
 //! module only says which classes a measured aperture rules out.
 
 use serde::{Deserialize, Serialize};
 
-/// The widths a class can present between the fingers [m]: its narrowest and widest
+/// The widths a class can present between the fingers (m): its narrowest and widest
 /// cross-section over the orientations it is grasped in.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SizeRange {

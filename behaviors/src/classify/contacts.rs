@@ -79,7 +79,7 @@ impl GraspType {
 
 /// S_M = |F(t1)|/SC(t1) + |F(t2)|/SC(t2), F(t) the summed force of the cells in contact
 /// (002 eq. 5–6): the mean force per contact at the stall and at steady state, which
-/// grows with the object's stiffness under the same open-loop squeeze [N]. An instant with
+/// grows with the object's stiffness under the same open-loop squeeze (N). An instant with
 /// no contact adds nothing.
 pub fn stiffness_metric(record: &GraspRecord, at: Instants, contact: f64) -> f64 {
     [at.t1, at.t2]
@@ -111,7 +111,8 @@ mod tests {
             proximal_length: 0.06,
             proximal_limit: 2.0,
             distal_limit: 1.5,
-            pad_offset: 0.01,
+            proximal_pad: 0.01,
+            distal_pad: 0.01,
             proximal_cells: vec![0.01, 0.02],
             distal_cells: vec![0.01],
             gains: Gains {

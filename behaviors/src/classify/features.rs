@@ -7,7 +7,7 @@
 use super::record::{GraspRecord, RecordLayout};
 
 /// 002's stall threshold: t1 is the first sample at which the summed actuator targets lead
-/// the summed actual positions by more than this [rad] (20°).
+/// the summed actual positions by more than this (rad) (20°).
 pub const STALL_THRESHOLD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 /// The two instants features are taken at, as sample indices.

@@ -34,7 +34,7 @@ pub struct Gains {
     pub distal_wrap: f64,
 }
 
-/// Force thresholds [N, calibrated]: T_C makes a cell a contact, T_P and T_D (on the summed
+/// Force thresholds (N, calibrated): T_C makes a cell a contact, T_P and T_D (on the summed
 /// forces of a link, higher than T_C) stop a joint.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Thresholds {
@@ -47,20 +47,21 @@ pub struct Thresholds {
 /// plane. x runs between the fingers, y away from the palm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FingerLayout {
-    /// The proximal joint [m].
+    /// The proximal joint (m).
     pub base: Point2<f64>,
     /// +1 if the finger closes towards +x, −1 towards −x.
     pub closes_towards: f64,
-    /// Proximal joint to distal joint [m].
+    /// Proximal joint to distal joint (m).
     pub proximal_length: f64,
-    /// Joint ranges [rad], 0 = straight up from the palm.
+    /// Joint ranges (rad), 0 = straight up from the palm.
     pub proximal_limit: f64,
     pub distal_limit: f64,
-    /// From a link's axis to its cells' surface, towards the inside of the grasp [m].
-    pub pad_offset: f64,
-    /// Each proximal cell's distance from the proximal joint along the link [m].
+    /// From each link's axis to its cells' surface, towards the inside of the grasp (m).
+    pub proximal_pad: f64,
+    pub distal_pad: f64,
+    /// Each proximal cell's distance from the proximal joint along the link (m).
     pub proximal_cells: Vec<f64>,
-    /// Each distal cell's distance from the distal joint [m].
+    /// Each distal cell's distance from the distal joint (m).
     pub distal_cells: Vec<f64>,
     pub gains: Gains,
 }
@@ -90,11 +91,11 @@ impl FingerLayout {
         let proximal = self
             .proximal_cells
             .iter()
-            .map(move |&s| self.base + s * self.along(p) + self.pad_offset * self.inward(p));
+            .map(move |&s| self.base + s * self.along(p) + self.proximal_pad * self.inward(p));
         let distal = self
             .distal_cells
             .iter()
-            .map(move |&s| knuckle + s * self.along(d) + self.pad_offset * self.inward(d));
+            .map(move |&s| knuckle + s * self.along(d) + self.distal_pad * self.inward(d));
         proximal.chain(distal)
     }
 }
@@ -166,7 +167,7 @@ impl Mode {
     }
 }
 
-/// A finger's estimated joint angles [rad] and mode.
+/// A finger's estimated joint angles (rad) and mode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Joints {
     pub proximal: f64,
@@ -283,7 +284,8 @@ mod tests {
             proximal_length: 0.06,
             proximal_limit: 2.0,
             distal_limit: 1.5,
-            pad_offset: 0.01,
+            proximal_pad: 0.01,
+            distal_pad: 0.01,
             proximal_cells: vec![0.01, 0.02],
             distal_cells: vec![0.01],
             gains: Gains {

@@ -15,6 +15,24 @@
 //! - [`collaboration`]: which classes a measured aperture rules out (002 §6.3.1);
 //! - [`model`]: the versioned model file, and classification with the collaboration step;
 //! - [`validation`]: stratified k-fold cross-validation (002 §6).
+//!
+//! ```text
+//!   grasp record ──► features (t1, t2) ──► Forest / Classifier ──► class, probability
+//!   (raw cells)                                       ▲ ruled-out classes
+//!        │ calibrate                                   │
+//!        └──► parametric: joints, SC(t), grasp type, G_S, polygon ──► aperture, S_M, pose
+//! ```
+//!
+//! # Cost
+//!
+//! `cargo bench -p tendon-behaviors --bench classify -- --warm-up-time 1 --measurement-time 3`
+//! on the 2-vCPU build machine, 2026-12-22 (synthetic record and rows; see the bench):
+//! features of a 3250-sample record 9 µs; the parametric scheme on it, calibration
+//! included, 98 µs (002: < 30 ms in Matlab); one classification 0.14 µs with 10 trees and
+//! 1.5 µs with 100; growing 100 trees on 240 grasps of 36 features 17 ms. The
+//! collaboration step as 002 does it, retraining on 11 of 12 classes and classifying
+//! again, takes 1.5 ms with 10 trees and 15 ms with 100 (002: < 65 ms); with the forests
+//! grown in advance ([`model::Classifier`]) it takes 0.43 µs and 2.9 µs.
 
 pub mod collaboration;
 pub mod contacts;

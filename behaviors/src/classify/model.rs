@@ -25,7 +25,7 @@ pub struct ClassInfo {
     pub name: String,
     /// The widths the object presents between the fingers; `None` for the empty hand.
     pub size: Option<SizeRange>,
-    /// The diameter of a round object's cross-section, for its pose in hand [m].
+    /// The diameter of a round object's cross-section, for its pose in hand (m).
     pub round: Option<f64>,
 }
 
@@ -108,10 +108,94 @@ pub struct ClassifierModel {
     pub classes: Vec<ClassInfo>,
     pub config: ForestConfig,
     /// Largest disagreement between an aperture and a class's size that still admits the
-    /// class [m].
+    /// class (m).
     pub size_tolerance: f64,
     pub training: TrainingRows,
     pub forest: Forest,
+}
+
+/// A model ready to classify at grasp time: besides the model's forest, one forest for
+/// every set of classes some aperture can rule out, grown when the classifier is built.
+/// An aperture only ever rules out the classes whose size interval it lies outside, so as
+/// it varies the set changes only at the intervals' ends: at most 2·classes + 1 sets. With
+/// those forests ready, 002's "retrain and reclassify" costs one classification; the
+/// forests are the ones retraining would grow (same rows, same seed), so every decision is
+/// the same as [`ClassifierModel::decide_by_retraining`]'s.
+#[derive(Debug, Clone)]
+pub struct Classifier {
+    pub model: ClassifierModel,
+    /// Each reachable non-empty set of ruled-out classes, and the forest grown without them
+    /// (`None` when that leaves no rows).
+    without: Vec<(Vec<usize>, Option<Forest>)>,
+}
+
+impl Classifier {
+    /// Grows the forests of every set of classes an aperture can rule out.
+    pub fn new(model: ClassifierModel) -> Self {
+        let tol = model.size_tolerance;
+        let mut ends: Vec<f64> = model
+            .classes
+            .iter()
+            .filter_map(|c| c.size)
+            .flat_map(|s| [s.min - tol, s.max + tol])
+            .collect();
+        ends.sort_by(f64::total_cmp);
+        // An aperture at each end, between each two, and beyond the outermost reaches every
+        // set (an interval admits its own ends).
+        let mut probes: Vec<f64> = ends.clone();
+        probes.extend(ends.windows(2).map(|w| (w[0] + w[1]) / 2.0));
+        if let (Some(&lo), Some(&hi)) = (ends.first(), ends.last()) {
+            probes.extend([lo - 1.0, hi + 1.0]);
+        }
+        let mut without: Vec<(Vec<usize>, Option<Forest>)> = Vec::new();
+        for a in probes {
+            let set = model.ruled_out(Some(a));
+            if !set.is_empty() && !without.iter().any(|(s, _)| *s == set) {
+                let forest = model.forest_without(&set);
+                without.push((set, forest));
+            }
+        }
+        Self { model, without }
+    }
+
+    /// How many forests were grown in advance.
+    pub fn prepared(&self) -> usize {
+        self.without.len()
+    }
+
+    /// Classifies `row`; if `aperture` rules out the chosen class, classifies again by the
+    /// forest grown without every class it rules out (002 §6.3.1).
+    pub fn decide(&self, row: &[f64], aperture: Option<f64>) -> Decision {
+        let (class, probability) = self.model.forest.predict(row);
+        let excluded = self.model.ruled_out(aperture);
+        if !excluded.contains(&class) {
+            return Decision {
+                class,
+                probability,
+                rejected: None,
+            };
+        }
+        let forest = self
+            .without
+            .iter()
+            .find(|(s, _)| *s == excluded)
+            .and_then(|(_, f)| f.as_ref());
+        match forest {
+            Some(f) => {
+                let (second, p) = f.predict(row);
+                Decision {
+                    class: second,
+                    probability: p,
+                    rejected: Some(class),
+                }
+            }
+            None => Decision {
+                class,
+                probability,
+                rejected: Some(class),
+            },
+        }
+    }
 }
 
 /// One classification.
@@ -166,11 +250,12 @@ impl ClassifierModel {
     }
 
     /// Classifies `row`; if `aperture` rules out the chosen class, retrains without every
-    /// class it rules out and classifies again (002 §6.3.1).
-    pub fn decide(&self, row: &[f64], aperture: Option<f64>) -> Decision {
+    /// class it rules out and classifies again (002 §6.3.1). This is the paper's procedure,
+    /// kept as the reference [`Classifier::decide`] must agree with; a grasp-time caller
+    /// uses [`Classifier`], which grew those forests in advance.
+    pub fn decide_by_retraining(&self, row: &[f64], aperture: Option<f64>) -> Decision {
         let (class, probability) = self.forest.predict(row);
-        let sizes: Vec<Option<SizeRange>> = self.classes.iter().map(|c| c.size).collect();
-        let excluded = inconsistent_classes(&sizes, aperture, self.size_tolerance);
+        let excluded = self.ruled_out(aperture);
         if !excluded.contains(&class) {
             return Decision {
                 class,
@@ -178,21 +263,34 @@ impl ClassifierModel {
                 rejected: None,
             };
         }
-        let data = self.dataset().without_classes(&excluded);
-        if data.is_empty() {
+        match self.forest_without(&excluded) {
+            Some(forest) => {
+                let (second, p) = forest.predict(row);
+                Decision {
+                    class: second,
+                    probability: p,
+                    rejected: Some(class),
+                }
+            }
             // Every class with rows is ruled out: keep the forest's choice, flagged.
-            return Decision {
+            None => Decision {
                 class,
                 probability,
                 rejected: Some(class),
-            };
+            },
         }
-        let (second, p) = Forest::train(&data, &self.config).forest.predict(row);
-        Decision {
-            class: second,
-            probability: p,
-            rejected: Some(class),
-        }
+    }
+
+    /// The classes `aperture` rules out.
+    fn ruled_out(&self, aperture: Option<f64>) -> Vec<usize> {
+        let sizes: Vec<Option<SizeRange>> = self.classes.iter().map(|c| c.size).collect();
+        inconsistent_classes(&sizes, aperture, self.size_tolerance)
+    }
+
+    /// The forest retrained without the classes `excluded` (`None` if no row is left).
+    fn forest_without(&self, excluded: &[usize]) -> Option<Forest> {
+        let data = self.dataset().without_classes(excluded);
+        (!data.is_empty()).then(|| Forest::train(&data, &self.config).forest)
     }
 
     /// Refuses to run on a hand whose records have another layout.
@@ -364,10 +462,29 @@ mod tests {
         let m = model();
         // A row of class 0 with an aperture of 8 cm: class 0 is ruled out; of the rest, the
         // closest in feature space is class 1.
-        let d = m.decide(&[0.05; 4], Some(0.08));
+        let d = m.decide_by_retraining(&[0.05; 4], Some(0.08));
         assert_eq!((d.class, d.rejected), (1, Some(0)));
-        let d = m.decide(&[0.05; 4], Some(0.05));
+        let d = m.decide_by_retraining(&[0.05; 4], Some(0.05));
         assert_eq!((d.class, d.rejected), (0, None));
-        assert_eq!(m.decide(&[0.05; 4], None).class, 0);
+        assert_eq!(m.decide_by_retraining(&[0.05; 4], None).class, 0);
+    }
+
+    #[test]
+    fn forests_grown_in_advance_decide_as_retraining_does() {
+        let m = model();
+        let c = Classifier::new(m.clone());
+        // Sizes 5 and 8 cm, 1 cm tolerance: below 4, 4–6, 6–7, 7–9, above 9 cm rule out
+        // {0, 1}, {1}, {0, 1}, {0}, {0, 1}: three distinct sets.
+        assert_eq!(c.prepared(), 3);
+        for k in 0..=120 {
+            let a = 0.001 * k as f64;
+            for row in [[0.05; 4], [1.0; 4], [1.6; 4], [2.0; 4]] {
+                assert_eq!(
+                    c.decide(&row, Some(a)),
+                    m.decide_by_retraining(&row, Some(a)),
+                    "aperture {a}"
+                );
+            }
+        }
     }
 }

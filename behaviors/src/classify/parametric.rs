@@ -15,7 +15,7 @@ use super::record::GraspRecord;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ParametricConfig {
     pub thresholds: Thresholds,
-    /// T_Stall [rad].
+    /// T_Stall (rad).
     pub stall: f64,
 }
 
@@ -45,9 +45,9 @@ pub struct ParametricEstimate {
     /// The convex hull of the cells in contact at the grasp instant.
     pub polygon: Option<GraspPolygon>,
     /// The polygon's width along the axis from the first finger's base to the second's,
-    /// when cells on at least two fingers touch [m].
+    /// when cells on at least two fingers touch (m).
     pub aperture: Option<f64>,
-    /// S_M [N per contact].
+    /// S_M (N per contact).
     pub stiffness: f64,
 }
 
@@ -116,7 +116,8 @@ mod tests {
             proximal_length: 0.06,
             proximal_limit: 2.0,
             distal_limit: 1.5,
-            pad_offset: 0.0,
+            proximal_pad: 0.0,
+            distal_pad: 0.0,
             proximal_cells: vec![0.02, 0.04],
             distal_cells: vec![0.02],
             gains: Gains {

@@ -46,7 +46,7 @@ impl GraspPolygon {
     }
 
     /// The polygon's extent along `axis` (a unit vector; 002's aperture is the width across
-    /// the fingers, along the axis joining their bases) [m].
+    /// the fingers, along the axis joining their bases) (m).
     pub fn width_along(&self, axis: Vector2<f64>) -> f64 {
         let (lo, hi) = self
             .vertices

@@ -162,14 +162,14 @@ impl GraspRecord {
 /// A tactile cell's linear calibration: force = (reading − offset) · scale.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CellCalibration {
-    /// Reading with nothing touching [counts].
+    /// Reading with nothing touching (counts).
     pub offset: f64,
     /// Newtons per count.
     pub scale: f64,
 }
 
 impl CellCalibration {
-    /// The force a reading stands for [N].
+    /// The force a reading stands for (N).
     pub fn force(&self, reading: f64) -> f64 {
         (reading - self.offset) * self.scale
     }

@@ -3,5 +3,6 @@
 //! in agreement by tests, as a real hand's manual and its driver would be.
 
 pub mod bh8;
+pub mod t42;
 
 pub use bh8::Bh8;
