@@ -30,6 +30,7 @@ pub mod push;
 pub mod reflex_sf;
 pub mod robotiq3f;
 pub mod t42;
+pub mod tendon;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
