@@ -12,10 +12,10 @@
 
 use nalgebra::Point2;
 
-use crate::classify::kinematics::{FingerLayout, Gains, HandLayout};
+use crate::classify::kinematics::{FingerLayout, Gains, HandLayout, Thresholds};
 
 /// Each finger's proximal joint sits this far from the hand's centre line (m).
-pub const BASE_HALF_SPAN: f64 = 0.04;
+pub const BASE_HALF_SPAN: f64 = 0.065;
 /// Proximal joint to distal joint (m).
 pub const PROXIMAL_LENGTH: f64 = 0.0625;
 /// Distal link length (m).
@@ -61,3 +61,13 @@ pub fn layout(left: Gains, right: Gains) -> HandLayout {
         ],
     }
 }
+
+/// The parametric scheme's force thresholds for this hand's TakkTile cells (newtons):
+/// a cell is in contact above 0.05 N (five times the cells' 0.01 N noise); a link's summed
+/// force stops its joint above 0.2 N. 002 determined theirs experimentally and does not
+/// publish them; these were chosen before any experiment ran.
+pub const THRESHOLDS: Thresholds = Thresholds {
+    contact: 0.05,
+    proximal: 0.2,
+    distal: 0.2,
+};

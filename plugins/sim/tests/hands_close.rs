@@ -85,8 +85,11 @@ fn every_hand_closes_on_every_primitive_and_every_finger_presses() {
                     "{hname} finger {i} does not touch the {pname}: joints {:?}",
                     f.joints
                 );
+                // A finger that stops link by link stopped on contact; a tendon-driven one
+                // has no such stop, its servo stalls on the object.
+                let tendon = hand.model.fingers[i].tendon.is_some();
                 assert!(
-                    f.stopped_upto.is_some(),
+                    f.stopped_upto.is_some() || tendon && f.force_limited,
                     "{hname} finger {i} on {pname} never stopped on contact"
                 );
                 assert!(

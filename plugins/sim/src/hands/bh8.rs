@@ -93,6 +93,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             mount(0.0, 0.034, Vector3::x()),
             mount(0.0, 0.048, tilted),
         ],
+        tendon: None,
         tactile: Vec::new(),
     }
 }

@@ -133,6 +133,9 @@ pub struct FingerModel {
     pub proximity: Vec<ProximityMount>,
     /// Tactile cells.
     pub tactile: Vec<TactileCell>,
+    /// A tendon-driven finger's transmission: its joints then follow the tendon's
+    /// equilibrium ([`tendon`]) instead of stopping link by link on contact.
+    pub tendon: Option<tendon::TendonModel>,
 }
 
 /// A hand model.
@@ -533,27 +536,106 @@ impl Hand {
         frame: &Isometry3<f64>,
         obstacles: &[Obstacle<'_>],
     ) -> Option<(ObstacleId, crate::geometry::ContactPoint)> {
-        let lm = &self.model.fingers[finger].links[link];
-        let pose = Self::capsule_pose(frame, lm);
-        let g = &self.link_geoms[finger][link];
-        // Broad phase: the link's bounding box against each obstacle's.
-        let a = frame.translation.vector;
-        let b = (frame * Point3::new(0.0, 0.0, lm.length)).coords;
-        let pad = Vector3::repeat(lm.radius + TOUCH_TOLERANCE);
-        let (lo, hi) = (a.inf(&b) - pad, a.sup(&b) + pad);
         let mut best: Option<(ObstacleId, crate::geometry::ContactPoint)> = None;
         for o in obstacles {
-            let (olo, ohi) = o.geometry.aabb(&o.pose);
-            if (0..3).any(|k| hi[k] < olo[k] || lo[k] > ohi[k]) {
-                continue;
-            }
-            if let Some(c) = g.contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+            if let Some(c) = self.link_contact_with(finger, link, frame, o)
                 && best.is_none_or(|(_, b)| c.distance < b.distance)
             {
                 best = Some((o.id, c));
             }
         }
         best
+    }
+
+    /// The contact of one link with one obstacle, if they are within the touch tolerance.
+    fn link_contact_with(
+        &self,
+        finger: usize,
+        link: usize,
+        frame: &Isometry3<f64>,
+        o: &Obstacle<'_>,
+    ) -> Option<crate::geometry::ContactPoint> {
+        let lm = &self.model.fingers[finger].links[link];
+        // Broad phase: the link's bounding box against the obstacle's.
+        let a = frame.translation.vector;
+        let b = (frame * Point3::new(0.0, 0.0, lm.length)).coords;
+        let pad = Vector3::repeat(lm.radius + TOUCH_TOLERANCE);
+        let (lo, hi) = (a.inf(&b) - pad, a.sup(&b) + pad);
+        let (olo, ohi) = o.geometry.aabb(&o.pose);
+        if (0..3).any(|k| hi[k] < olo[k] || lo[k] > ohi[k]) {
+            return None;
+        }
+        let pose = Self::capsule_pose(frame, lm);
+        self.link_geoms[finger][link].contact(&pose, o.geometry, &o.pose, TOUCH_TOLERANCE)
+    }
+
+    /// Σ ½ k p² over finger `i`'s links at `joints`: every link pressing `p` into an
+    /// obstacle, `k` the pad in series with the obstacle (the tendon finger's contact
+    /// energy, [`tendon`]).
+    fn contact_energy(
+        &self,
+        i: usize,
+        joints: &[f64],
+        pad: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) -> f64 {
+        let frames = self.model.fingers[i].link_frames(self.spread, joints);
+        let mut e = 0.0;
+        for (j, fr) in frames.iter().enumerate() {
+            let frame = palm * fr;
+            for o in obstacles {
+                if let Some(c) = self.link_contact_with(i, j, &frame, o)
+                    && c.distance < 0.0
+                {
+                    e += 0.5 * series(pad, o.stiffness) * c.distance * c.distance;
+                }
+            }
+        }
+        e
+    }
+
+    /// One step of a tendon-driven finger: the servo moves towards its target at its speed
+    /// while its torque stays within the limit (a commanded effort below the finger's
+    /// largest scales that limit down), and the joints take the tendon's equilibrium.
+    fn step_tendon_finger(
+        &mut self,
+        i: usize,
+        t: tendon::TendonModel,
+        dt: f64,
+        palm: &Isometry3<f64>,
+        obstacles: &[Obstacle<'_>],
+    ) {
+        let m = &self.model.fingers[i];
+        let st = &self.fingers[i];
+        let max_move = m.actuator.speed * st.speed_scale * dt;
+        let to = st.actuator + (st.target - st.actuator).clamp(-max_move, max_move);
+        // Stalled against something that has not moved relative to the hand: nothing changes.
+        if st.force_limited && to >= st.actuator && self.cache_holds(i, palm, obstacles) {
+            return;
+        }
+        let effort = (st.force_limit / m.actuator.max_force).clamp(0.0, 1.0);
+        let t = tendon::TendonModel {
+            torque_limit: t.torque_limit * effort,
+            ..t
+        };
+        let limits = [m.links[0].limit, m.links[1].limit];
+        let energy = |th: [f64; 2]| self.contact_energy(i, &th, t.pad_stiffness, palm, obstacles);
+        let result = t.advance(st.actuator, to, limits, st.joints[0], energy);
+        let st = &mut self.fingers[i];
+        st.stopped_upto = None;
+        st.excess = 0.0;
+        match result {
+            Some((phi, e, stalled)) => {
+                st.actuator = phi;
+                st.joints = e.joints.to_vec();
+                st.drive_force = e.tension;
+                st.force_limited = stalled;
+            }
+            // The joints cannot take up even the present excursion (both at their limits):
+            // the servo holds where it is.
+            None => st.force_limited = true,
+        }
     }
 
     /// Advance actuators, spread and fingers by `dt` with the palm at `palm` (world), then
@@ -700,6 +782,10 @@ impl Hand {
         obstacles: &mut [Obstacle<'_>],
         mut push: Option<&mut PushCtx<'_, '_>>,
     ) {
+        if let Some(t) = self.model.fingers[i].tendon {
+            self.step_tendon_finger(i, t, dt, palm, obstacles);
+            return;
+        }
         let m = &self.model.fingers[i];
         let st = &self.fingers[i];
         let max_move = m.actuator.speed * st.speed_scale * dt;
@@ -1032,6 +1118,20 @@ impl Hand {
                 self.cache[i].contacts = contacts[first..].to_vec();
             }
             let any = contacts.len() > first;
+            if let Some(t) = m.tendon {
+                // A tendon finger's links press as deep as its equilibrium put them.
+                for c in &mut contacts[first..] {
+                    let k = obstacles
+                        .iter()
+                        .find(|o| o.id == c.obstacle)
+                        .map_or(t.pad_stiffness, |o| series(t.pad_stiffness, o.stiffness));
+                    c.force = k * (-c.distance).max(0.0);
+                }
+                if !any {
+                    self.fingers[i].drive_force = 0.0;
+                }
+                continue;
+            }
             let k = if k_obj.is_finite() {
                 series(m.actuator.stiffness, k_obj)
             } else {

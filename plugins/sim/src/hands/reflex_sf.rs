@@ -55,6 +55,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, spread: Option<SpreadCouplin
             breakaway: None,
         },
         proximity: Vec::new(),
+        tendon: None,
         tactile: Vec::new(),
     }
 }

@@ -88,6 +88,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, pads: RobotiqPadsSpec) -> Fi
         },
         proximity: Vec::new(),
         tactile,
+        tendon: None,
     }
 }
 

@@ -4,15 +4,18 @@
 //! cells per finger, five on the proximal and three on the distal link, 8 mm apart.
 //! Grasping is open loop: 270° of actuator over 3.25 s at constant velocity (002 §5.1).
 //!
-//! Transmission: the ratios of 002's kinematics estimator (§5.3.3): in free motion the
-//! distal joint moves G_D1/G_P as fast as the proximal one, and G_D2/G_P once the proximal
-//! link is stopped; left gains G_P = 3.58, G_D1 = 0.26, G_D2 = 5.29, right 3.38, 0.11, 5.06.
-//! Proximal travel for the full 270° is about 100° [assumption].
+//! The fingers are tendon-driven ([`super::tendon`]): their joints take the tendon's
+//! equilibrium against the joint springs and whatever the links press on, and the servo
+//! stalls at its torque limit. None of 002's estimator gains goes into this model: the
+//! moment arms, springs and spool below are assumptions about the hardware (002 publishes
+//! none of them), and `tendon experiment classify-gains` fits the gains on this hand as 002
+//! fitted theirs.
 
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
+use super::tendon::TendonModel;
 use super::{ActuatorModel, FingerModel, HandKind, HandModel, LinkModel};
 use crate::sensors::tactile::{self, TAKKTILE_CELL_AREA, TAKKTILE_PITCH};
 
@@ -20,19 +23,36 @@ use crate::sensors::tactile::{self, TAKKTILE_CELL_AREA, TAKKTILE_PITCH};
 pub const STROKE: f64 = 270.0 * PI / 180.0;
 /// Open-loop closing time [s] (002).
 pub const CLOSE_TIME: f64 = 3.25;
-/// Proximal joint travel per actuator radian [assumption: 100° over the 270° stroke].
-pub const PROXIMAL_RATE: f64 = 100.0 / 270.0;
-/// Estimator gains (G_P, G_D1, G_D2) of the left finger (002).
-pub const LEFT_GAINS: (f64, f64, f64) = (3.58, 0.26, 5.29);
-/// Estimator gains of the right finger (002).
-pub const RIGHT_GAINS: (f64, f64, f64) = (3.38, 0.11, 5.06);
 /// Proximal link length [m] [approximate ReFlex finger].
 pub const PROXIMAL_LENGTH: f64 = 0.0625;
 /// Distal link length [m].
 pub const DISTAL_LENGTH: f64 = 0.045;
+/// Each finger's proximal joint from the hand's centre line [m] [assumption: wide enough
+/// that 002's largest object, the 102 mm coffee can, fits between the open pads].
+pub const BASE_HALF_SPAN: f64 = 0.065;
+/// The transmission [assumptions: moment arms 10 and 2.5 mm (a distal arm well under a
+/// third of the proximal one, so that the finger closes proximal-first and wraps), springs
+/// 0.02 and 0.05 N·m/rad, a 4 mm spool; a torque limit of 0.3 N·m, 12 % of the MX-28's
+/// 2.5 N·m stall torque, which caps the tendon at 75 N; pad rubber 20 000 N/m].
+pub const TENDON: TendonModel = TendonModel {
+    moment_arms: [0.010, 0.0025],
+    joint_stiffness: [0.02, 0.05],
+    spool_radius: 0.004,
+    torque_limit: 0.3,
+    pad_stiffness: 20_000.0,
+};
 
-fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> FingerModel {
-    let (gp, gd1, gd2) = gains;
+/// Joint motion per actuator radian in free motion (the tendon's equilibrium with no
+/// contact): what `free_joints` reports before anything is touched.
+fn free_rates() -> (f64, f64) {
+    let [rp, rd] = TENDON.moment_arms;
+    let [kp, kd] = TENDON.joint_stiffness;
+    let per_metre = 1.0 / (rp * rp / kp + rd * rd / kd);
+    let r = TENDON.spool_radius;
+    (r * per_metre * rp / kp, r * per_metre * rd / kd)
+}
+
+fn finger(name: &'static str, base: Isometry3<f64>) -> FingerModel {
     let mut cells = tactile::strip(0, 0.012, TAKKTILE_PITCH, 5, TAKKTILE_CELL_AREA);
     cells.extend(tactile::strip(
         1,
@@ -41,6 +61,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> F
         3,
         TAKKTILE_CELL_AREA,
     ));
+    let (free_p, free_d) = free_rates();
     FingerModel {
         name,
         base,
@@ -52,7 +73,7 @@ fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> F
                 radius: 0.009,
                 fixed_offset: 0.0,
                 limit: (0.0, 1.92),
-                free_rate: PROXIMAL_RATE,
+                free_rate: free_p,
                 wrap_rate: 0.0,
                 force_gain: 1.0,
             },
@@ -61,23 +82,27 @@ fn finger(name: &'static str, base: Isometry3<f64>, gains: (f64, f64, f64)) -> F
                 radius: 0.008,
                 fixed_offset: 0.0,
                 limit: (0.0, 1.6),
-                free_rate: PROXIMAL_RATE * gd1 / gp,
-                wrap_rate: PROXIMAL_RATE * gd2 / gp,
-                force_gain: 0.6,
+                free_rate: free_d,
+                wrap_rate: TENDON.spool_radius / TENDON.moment_arms[1],
+                force_gain: 1.0,
             },
         ],
         actuator: ActuatorModel {
             range: (0.0, STROKE),
             speed: STROKE / CLOSE_TIME,
-            max_force: 8.0,
-            stiffness: 2000.0,
-            lever: 0.03,
-            preload: 0.8,
+            // The largest tendon tension over the proximal moment arm, at mid-link: the
+            // scale a commanded effort is a fraction of.
+            max_force: TENDON.torque_limit / TENDON.spool_radius * TENDON.moment_arms[0]
+                / (PROXIMAL_LENGTH / 2.0),
+            stiffness: TENDON.pad_stiffness,
+            lever: 0.0,
+            preload: 0.0,
             backdrivable: true,
             breakaway: None,
         },
         proximity: Vec::new(),
         tactile: cells,
+        tendon: Some(TENDON),
     }
 }
 
@@ -87,14 +112,13 @@ pub fn model() -> HandModel {
     HandModel {
         kind: HandKind::T42,
         fingers: vec![
-            finger("left", Isometry3::translation(-0.04, 0.0, 0.0), LEFT_GAINS),
+            finger("left", Isometry3::translation(-BASE_HALF_SPAN, 0.0, 0.0)),
             finger(
                 "right",
-                Isometry3::from_parts(Translation3::new(0.04, 0.0, 0.0), facing_minus_x),
-                RIGHT_GAINS,
+                Isometry3::from_parts(Translation3::new(BASE_HALF_SPAN, 0.0, 0.0), facing_minus_x),
             ),
         ],
-        palm_half: Vector3::new(0.05, 0.035, 0.02),
+        palm_half: Vector3::new(0.08, 0.035, 0.02),
         mass: 0.45,
         com: Vector3::new(0.0, 0.0, -0.03),
         spread_range: (0.0, 0.0),

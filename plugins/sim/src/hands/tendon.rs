@@ -151,7 +151,8 @@ impl TendonModel {
             return None;
         }
         let hi = hi.max(lo);
-        let energy = |th: [f64; 2]| 0.5 * kp * th[0] * th[0] + 0.5 * kd * th[1] * th[1] + contact_energy(th);
+        let energy =
+            |th: [f64; 2]| 0.5 * kp * th[0] * th[0] + 0.5 * kd * th[1] * th[1] + contact_energy(th);
         let along = |u: f64| energy([u, distal(u)]);
         let (a, b) = bracket(&along, start.clamp(lo, hi), lo, hi);
         let u = golden_section(&along, a, b);
@@ -165,7 +166,10 @@ impl TendonModel {
         } else {
             (energy([u, th[1] + h]) - energy([u, th[1] - h])) / (2.0 * h) / rd
         };
-        Some(Equilibrium { joints: th, tension: tension.max(0.0) })
+        Some(Equilibrium {
+            joints: th,
+            tension: tension.max(0.0),
+        })
     }
 
     /// The servo's torque at tension `tension` (N·m).
@@ -212,9 +216,8 @@ impl TendonModel {
             }
             // The limit lies within this increment: bisect for it.
             let (mut ok, mut bad) = (phi, next);
-            let mut best = last.or_else(|| {
-                self.equilibrium(self.spool_radius * phi, limits, u, &contact_energy)
-            });
+            let mut best = last
+                .or_else(|| self.equilibrium(self.spool_radius * phi, limits, u, &contact_energy));
             for _ in 0..STALL_STEPS {
                 let mid = 0.5 * (ok + bad);
                 match at(mid, u) {
@@ -302,12 +305,22 @@ mod tests {
         };
         let first = steps.iter().position(|(e, _)| proximal(e) > 0.0).unwrap();
         let (end, stalled) = steps.last().unwrap();
-        assert!(distal(&steps[first].0) == 0.0, "the proximal link touches first");
+        assert!(
+            distal(&steps[first].0) == 0.0,
+            "the proximal link touches first"
+        );
         assert!(*stalled && (MODEL.torque(end.tension) - MODEL.torque_limit).abs() < 1e-3);
         assert!(proximal(end) > 0.0 && distal(end) > 0.0, "caged: {end:?}");
-        assert!(end.joints[1] > steps[first].0.joints[1] + 0.5, "the distal joint wrapped");
+        assert!(
+            end.joints[1] > steps[first].0.joints[1] + 0.5,
+            "the distal joint wrapped"
+        );
         // No link ever went through the disc.
-        assert!(steps.iter().all(|(e, _)| proximal(e) < 0.005 && distal(e) < 0.005));
+        assert!(
+            steps
+                .iter()
+                .all(|(e, _)| proximal(e) < 0.005 && distal(e) < 0.005)
+        );
     }
 
     #[test]
@@ -325,7 +338,11 @@ mod tests {
         // and the distal one gives way (the contact's moment about it), here until the distal
         // link is straight and the servo stalls: with these moment arms a fingertip contact
         // above the object's middle ends in a straight-finger press, not a wrap.
-        assert!(end.joints[0] > steps[first].0.joints[0] + 0.005, "{:?} {end:?}", steps[first]);
+        assert!(
+            end.joints[0] > steps[first].0.joints[0] + 0.005,
+            "{:?} {end:?}",
+            steps[first]
+        );
         assert!(end.joints[1] < steps[first - 1].0.joints[1]);
     }
 
@@ -349,9 +366,15 @@ mod tests {
         let touch = 0.5f64.asin();
         let before = MODEL.equilibrium(0.0055, LIMITS, 0.0, &peg).unwrap();
         let after = MODEL.equilibrium(0.0075, LIMITS, 0.0, &peg).unwrap();
-        assert!(before.joints[0] > touch && before.joints[0] < touch + 0.01, "{before:?}");
+        assert!(
+            before.joints[0] > touch && before.joints[0] < touch + 0.01,
+            "{before:?}"
+        );
         assert!((after.joints[0] - before.joints[0]).abs() < 0.01);
-        assert!(after.joints[1] - before.joints[1] > 0.5, "{before:?} {after:?}");
+        assert!(
+            after.joints[1] - before.joints[1] > 0.5,
+            "{before:?} {after:?}"
+        );
         assert!(after.tension > before.tension);
     }
 
@@ -361,7 +384,10 @@ mod tests {
         let (phi, e, stalled) = MODEL.advance(1.0, 4.0, LIMITS, 0.5, &peg).unwrap();
         assert!(stalled, "{phi} {e:?}");
         assert!(phi > 1.0 && phi < 4.0);
-        assert!((MODEL.torque(e.tension) - MODEL.torque_limit).abs() < 0.01, "{e:?}");
+        assert!(
+            (MODEL.torque(e.tension) - MODEL.torque_limit).abs() < 0.01,
+            "{e:?}"
+        );
         // Free of the peg the same step goes all the way.
         let (phi, _, stalled) = MODEL.advance(0.1, 0.2, LIMITS, 0.0, |_| 0.0).unwrap();
         assert!(!stalled && phi == 0.2);
