@@ -108,6 +108,7 @@ mod tests {
         let f = |x: f64, s: f64| FingerLayout {
             base: Point2::new(x, 0.0),
             closes_towards: s,
+            rest_angle: 0.0,
             proximal_length: 0.06,
             proximal_limit: 2.0,
             distal_limit: 1.5,

@@ -51,6 +51,9 @@ pub struct FingerLayout {
     pub base: Point2<f64>,
     /// +1 if the finger closes towards +x, −1 towards −x.
     pub closes_towards: f64,
+    /// The proximal link's angle from +y with the joints at 0, positive towards the
+    /// closing side (a finger that rests leaning out has a negative one) (rad).
+    pub rest_angle: f64,
     /// Proximal joint to distal joint (m).
     pub proximal_length: f64,
     /// Joint ranges (rad), 0 = straight up from the palm.
@@ -85,8 +88,8 @@ impl FingerLayout {
     /// Where each of this finger's cells is at joint angles `joints` (proximal cells
     /// first).
     pub fn cell_positions(&self, joints: Joints) -> impl Iterator<Item = Point2<f64>> + '_ {
-        let p = joints.proximal;
-        let d = joints.proximal + joints.distal;
+        let p = self.rest_angle + joints.proximal;
+        let d = p + joints.distal;
         let knuckle = self.base + self.proximal_length * self.along(p);
         let proximal = self
             .proximal_cells
@@ -281,6 +284,7 @@ mod tests {
         FingerLayout {
             base: Point2::new(x, 0.0),
             closes_towards,
+            rest_angle: 0.0,
             proximal_length: 0.06,
             proximal_limit: 2.0,
             distal_limit: 1.5,

@@ -15,7 +15,9 @@ use nalgebra::Point2;
 use crate::classify::kinematics::{FingerLayout, Gains, HandLayout, Thresholds};
 
 /// Each finger's proximal joint sits this far from the hand's centre line (m).
-pub const BASE_HALF_SPAN: f64 = 0.065;
+pub const BASE_HALF_SPAN: f64 = 0.045;
+/// The open fingers' lean from the palm normal, outwards negative (rad).
+pub const REST_ANGLE: f64 = -0.35;
 /// Proximal joint to distal joint (m).
 pub const PROXIMAL_LENGTH: f64 = 0.0625;
 /// Distal link length (m).
@@ -41,6 +43,7 @@ pub fn layout(left: Gains, right: Gains) -> HandLayout {
     let finger = |x: f64, closes_towards: f64, gains: Gains| FingerLayout {
         base: Point2::new(x, 0.0),
         closes_towards,
+        rest_angle: REST_ANGLE,
         proximal_length: PROXIMAL_LENGTH,
         proximal_limit: PROXIMAL_LIMIT,
         distal_limit: DISTAL_LIMIT,

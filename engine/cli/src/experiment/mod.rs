@@ -1,6 +1,7 @@
 //! `tendon experiment`: the source documents' experiments, rerun in the simulated world, with
 //! our numbers printed beside the paper's (`--json FILE` writes them).
 
+pub mod classify_gains;
 pub mod grasping;
 pub mod table1;
 
@@ -88,6 +89,19 @@ pub enum Experiment {
         /// Seeds of one object each child process runs.
         #[arg(long, hide = true, default_value_t = grasping::SEEDS_PER_CHILD)]
         seeds_per_child: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// 002 §5.3.1: the kinematics estimator's gains fitted on the simulated T42 as 002
+    /// fitted theirs (an empty grasp, a rigid 70 mm cylinder), printed beside 002's, and the
+    /// estimator checked on model-set-1 grasps placed by held-out seeds.
+    ClassifyGains {
+        /// Check grasps (one per seed, from --first-seed).
+        #[arg(long, default_value_t = 60)]
+        seeds: u64,
+        /// The first seed of the check (held out: 1000 up).
+        #[arg(long, default_value_t = 1000)]
+        first_seed: u64,
         #[arg(long)]
         json: Option<PathBuf>,
     },
@@ -234,6 +248,20 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                 write_json(&json, &g)
             })
         }
+        Experiment::ClassifyGains {
+            seeds,
+            first_seed,
+            json,
+        } => first_seed
+            .checked_add(seeds)
+            .ok_or_else(|| {
+                format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
+            })
+            .and_then(|end| classify_gains::run(first_seed..end))
+            .and_then(|r| {
+                classify_gains::print(&r);
+                write_json(&json, &r)
+            }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -236,6 +236,25 @@ pub struct Obstacle<'a> {
     pub optics: proximity::Surface,
 }
 
+impl<'a> Obstacle<'a> {
+    /// An obstacle with a plain matte grey surface, for rigs whose hands have no
+    /// proximity sensors (what the light does there does not matter).
+    pub fn matte(
+        id: ObstacleId,
+        geometry: &'a Geometry,
+        pose: Isometry3<f64>,
+        stiffness: f64,
+    ) -> Self {
+        Self {
+            id,
+            geometry,
+            pose,
+            stiffness,
+            optics: proximity::Surface::matte(0.5),
+        }
+    }
+}
+
 /// A link (or palm) contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkContact {

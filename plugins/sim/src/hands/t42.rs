@@ -27,9 +27,11 @@ pub const CLOSE_TIME: f64 = 3.25;
 pub const PROXIMAL_LENGTH: f64 = 0.0625;
 /// Distal link length [m].
 pub const DISTAL_LENGTH: f64 = 0.045;
-/// Each finger's proximal joint from the hand's centre line [m] [assumption: wide enough
+/// Each finger's proximal joint from the hand's centre line [m] [assumption].
+pub const BASE_HALF_SPAN: f64 = 0.045;
+/// The open fingers lean out by this much from the palm normal [rad] [assumption: 20°, so
 /// that 002's largest object, the 102 mm coffee can, fits between the open pads].
-pub const BASE_HALF_SPAN: f64 = 0.065;
+pub const REST_ANGLE: f64 = -0.35;
 /// The transmission [assumptions: moment arms 10 and 2.5 mm (a distal arm well under a
 /// third of the proximal one, so that the finger closes proximal-first and wraps), springs
 /// 0.02 and 0.05 N·m/rad, a 4 mm spool; a torque limit of 0.3 N·m, 12 % of the MX-28's
@@ -66,7 +68,7 @@ fn finger(name: &'static str, base: Isometry3<f64>) -> FingerModel {
         name,
         base,
         spread: None,
-        zero_angle: 0.0,
+        zero_angle: REST_ANGLE,
         links: vec![
             LinkModel {
                 length: PROXIMAL_LENGTH,
