@@ -17,7 +17,6 @@
 //! The objects stand still: the hand-level simulation here does not push them, so 002's
 //! "case 1" (a finger pushing an offset object to the centre) is not reproduced.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -25,122 +24,33 @@ use tendon_behaviors::classify::kinematics::{
     Gains, JointObservation, Mode, estimate_joints, fit_gains,
 };
 use tendon_behaviors::classify::parametric::{ParametricConfig, estimate};
-use tendon_behaviors::classify::record::{GraspRecord, RecordLayout};
 use tendon_behaviors::hands::t42 as layout;
-use tendon_sim::geometry::{Geometry, Primitive};
-use tendon_sim::hands::{Hand, Obstacle, ObstacleId, t42};
+use tendon_sim::objects::ShapeSpec;
 
 use super::mean_interval;
+use super::t42_rig::{CLOSE_END, Grasp, Placement, grasp};
 
 /// 002's gains (left, right): G_P, G_D1, G_D2 (units unpublished).
 pub const PAPER: [(f64, f64, f64); 2] = [(3.58, 0.26, 5.29), (3.38, 0.11, 5.06)];
-/// Log period (002: 100 Hz).
-const PERIOD: f64 = 0.01;
-/// Samples: the 3.25 s close and the 250 ms hold.
-const SAMPLES: usize = 350;
 /// Frames per calibration grasp (002: ten video frames).
 const FRAMES: usize = 10;
 /// Stiffness of the rigid (ABS) objects (N/m; the model-set-1 cylinders' in
 /// trees/worlds/model-sets-002.ron).
 const RIGID: f64 = 97_286.0;
 
-/// 002's calibration object, a rigid 70 mm cylinder, placed so that the proximal links meet
-/// it on their cells (a contact the cells do not see cannot switch the estimator's mode).
+/// 002's calibration object, a rigid 70 mm cylinder, placed 1 mm from the palm so that the
+/// proximal links meet it on their cells (a contact the cells do not see cannot switch the
+/// estimator's mode).
 pub const CALIBRATION_CYLINDER: Placement = Placement {
-    shape: "cylinder",
-    size: 0.07,
-    height: 0.036,
+    shape: ShapeSpec::Cylinder {
+        diameter: 0.07,
+        height: 0.1,
+    },
+    stiffness: RIGID,
+    gap: 0.001,
     offset: 0.0,
     yaw: 0.0,
 };
-
-/// One open-loop grasp: the hand's record and the simulator's joint angles at each sample.
-struct Grasp {
-    record: GraspRecord,
-    joints: Vec<[[f64; 2]; 2]>,
-}
-
-/// An object between the fingers: its cross-section in the closing plane, `height` m in
-/// front of the palm, `offset` m to the side, turned `yaw` about its (vertical) axis.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct Placement {
-    pub shape: &'static str,
-    pub size: f64,
-    pub height: f64,
-    pub offset: f64,
-    pub yaw: f64,
-}
-
-impl Placement {
-    fn geometry(&self) -> Geometry {
-        let half = self.size / 2.0;
-        Geometry::single(match self.shape {
-            "cylinder" => Primitive::Cylinder {
-                radius: half,
-                half_height: 0.05,
-            },
-            _ => Primitive::Cuboid {
-                half: Vector3::new(half, half, 0.05),
-            },
-        })
-    }
-
-    /// Its axis along the palm's y (across the closing plane), turned by `yaw` about it.
-    fn pose(&self) -> Isometry3<f64> {
-        let upright =
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-        let turn = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.yaw);
-        Isometry3::from_parts(
-            Translation3::new(self.offset, 0.0, self.height),
-            turn * upright,
-        )
-    }
-
-    /// The object's extent along the line between the fingers (m).
-    pub fn width(&self) -> f64 {
-        match self.shape {
-            "cylinder" => self.size,
-            _ => self.size * (self.yaw.cos().abs() + self.yaw.sin().abs()),
-        }
-    }
-}
-
-fn grasp(object: Option<&Placement>, seed: u64) -> Grasp {
-    let mut hand = Hand::new(t42::model());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let geometry = object.map(Placement::geometry);
-    let obstacles: Vec<Obstacle<'_>> = match (object, &geometry) {
-        (Some(p), Some(g)) => vec![Obstacle::matte(ObstacleId::Object(0), g, p.pose(), RIGID)],
-        _ => Vec::new(),
-    };
-    let cells = hand.model.fingers.iter().map(|f| f.tactile.len()).sum();
-    let mut record = GraspRecord::new(
-        PERIOD,
-        RecordLayout {
-            actuators: 2,
-            cells,
-        },
-    );
-    let mut joints = Vec::with_capacity(SAMPLES + 1);
-    let rate = t42::STROKE / t42::CLOSE_TIME;
-    let palm = Isometry3::identity();
-    for k in 0..=SAMPLES {
-        let target = (rate * k as f64 * PERIOD).min(t42::STROKE);
-        if k > 0 {
-            hand.command_actuators(&[target, target]);
-            hand.step(PERIOD, &palm, &obstacles, &mut rng);
-        } else {
-            hand.step(0.0, &palm, &obstacles, &mut rng);
-        }
-        let r = &hand.readings;
-        let tactile: Vec<f64> = r.tactile.concat();
-        record
-            .push(&[target, target], &r.actuator_positions, &tactile)
-            .expect("the hand's own readings fit its record");
-        joints.push([0, 1].map(|f| [hand.fingers[f].joints[0], hand.fingers[f].joints[1]]));
-    }
-    Grasp { record, joints }
-}
 
 /// `FRAMES` evenly spaced picks of `samples`.
 fn frames(samples: &[usize]) -> Vec<usize> {
@@ -203,7 +113,7 @@ pub fn run(seeds: std::ops::Range<u64>) -> Result<GainsReport, String> {
     };
     let cal = wrap.record.clone();
     let modes = estimate_joints(&cal, &layout::layout(any, any), &layout::THRESHOLDS);
-    let closing: Vec<usize> = (0..=((t42::CLOSE_TIME / PERIOD) as usize)).collect();
+    let closing: Vec<usize> = (0..=CLOSE_END).collect();
     let mut fitted = Vec::new();
     let mut gains = Vec::new();
     for (f, name) in ["left", "right"].into_iter().enumerate() {
@@ -232,24 +142,31 @@ pub fn run(seeds: std::ops::Range<u64>) -> Result<GainsReport, String> {
     let mut checks = Vec::new();
     for seed in seeds {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let shape = if rng.random_bool(0.5) {
-            "cylinder"
-        } else {
-            "box"
-        };
+        let cylinder = rng.random_bool(0.5);
         let size = [0.05, 0.07, 0.09][rng.random_range(0..3)];
+        let shape = if cylinder {
+            ShapeSpec::Cylinder {
+                diameter: size,
+                height: 0.1,
+            }
+        } else {
+            ShapeSpec::Box {
+                size: (size, size, 0.1),
+            }
+        };
         let placement = Placement {
             shape,
-            size,
-            height: size / 2.0 + rng.random_range(0.001..0.02),
+            stiffness: RIGID,
+            gap: rng.random_range(0.001..0.02),
             offset: rng.random_range(-0.005..0.005),
-            yaw: if shape == "box" {
-                rng.random_range(-0.785..0.785)
-            } else {
+            yaw: if cylinder {
                 0.0
+            } else {
+                rng.random_range(-0.785..0.785)
             },
         };
         let g = grasp(Some(&placement), seed);
+        let width = placement.width();
         let Some(e) = estimate(&g.record, &hand, &config) else {
             continue;
         };
@@ -267,7 +184,7 @@ pub fn run(seeds: std::ops::Range<u64>) -> Result<GainsReport, String> {
             seed,
             placement,
             joint_error_deg,
-            aperture_error_mm: e.aperture.map(|a| (a - placement.width()) * 1000.0),
+            aperture_error_mm: e.aperture.map(|a| (a - width) * 1000.0),
         });
     }
     Ok(GainsReport {
@@ -349,7 +266,7 @@ mod tests {
         // The empty grasp: the estimate follows the simulator's joints through the whole close.
         let empty = grasp(None, 7);
         let track = estimate_joints(&empty.record, &hand, &layout::THRESHOLDS);
-        for t in 0..=SAMPLES {
+        for t in 0..=crate::experiment::t42_rig::SAMPLES {
             for f in 0..2 {
                 let (e, truth) = (track.at(t)[f], empty.joints[t][f]);
                 assert!(

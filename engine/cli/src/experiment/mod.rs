@@ -3,6 +3,7 @@
 
 pub mod classify_gains;
 pub mod grasping;
+pub mod t42_rig;
 pub mod table1;
 
 use std::path::PathBuf;
