@@ -1,12 +1,13 @@
 //! `tendon experiment`: the source documents' experiments, rerun in the simulated world, with
 //! our numbers printed beside the paper's (`--json FILE` writes them).
 
+pub mod classify;
 pub mod classify_gains;
 pub mod grasping;
 pub mod t42_rig;
 pub mod table1;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Subcommand;
@@ -90,6 +91,29 @@ pub enum Experiment {
         /// Seeds of one object each child process runs.
         #[arg(long, hide = true, default_value_t = grasping::SEEDS_PER_CHILD)]
         seeds_per_child: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// 002 Table 4: single-grasp classification accuracy (random forest, 100 trees,
+    /// 10-fold cross-validation) on model sets 1 and 2 and on the everyday objects in
+    /// constrained and free orientations.
+    ClassifyTable4 {
+        /// Grasps per object (002: 20), one seed each.
+        #[arg(long, default_value_t = 20)]
+        grasps: usize,
+        /// The first seed (held out: 1000 up).
+        #[arg(long, default_value_t = 1000)]
+        first_seed: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// 002 Table 6: accuracy with 16, 8, 6 and 4 cells, kept by out-of-bag permutation
+    /// importance (everyday objects, free orientations).
+    ClassifySensors {
+        #[arg(long, default_value_t = 20)]
+        grasps: usize,
+        #[arg(long, default_value_t = 1000)]
+        first_seed: u64,
         #[arg(long)]
         json: Option<PathBuf>,
     },
@@ -249,6 +273,22 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                 write_json(&json, &g)
             })
         }
+        Experiment::ClassifyTable4 {
+            grasps,
+            first_seed,
+            json,
+        } => classify::table4(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
+            classify::print_table4(&t);
+            write_json(&json, &t)
+        }),
+        Experiment::ClassifySensors {
+            grasps,
+            first_seed,
+            json,
+        } => classify::table6(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
+            classify::print_table6(&t);
+            write_json(&json, &t)
+        }),
         Experiment::ClassifyGains {
             seeds,
             first_seed,
