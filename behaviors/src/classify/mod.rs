@@ -14,6 +14,8 @@
 //! - [`parametric`]: the parametric scheme end to end (002 Fig. 11);
 //! - [`collaboration`]: which classes a measured aperture rules out (002 §6.3.1);
 //! - [`model`]: the versioned model file, and classification with the collaboration step;
+//! - [`lda`], [`mlp`] (on [`standardise`]d features): two of 002's Table 5 baselines that
+//!   no crate provides as classifiers;
 //! - [`validation`]: stratified k-fold cross-validation (002 §6).
 //!
 //! ```text
@@ -40,9 +42,12 @@ pub mod dataset;
 pub mod features;
 pub mod forest;
 pub mod kinematics;
+pub mod lda;
+pub mod mlp;
 pub mod model;
 pub mod parametric;
 pub mod polygon;
 pub mod record;
+pub mod standardise;
 pub mod tree;
 pub mod validation;

@@ -1,6 +1,8 @@
 //! 002's classification experiments on the simulated rig ([`super::t42_rig`]): Table 4
-//! (model sets 1 and 2, everyday objects in constrained and free orientations) and
-//! Table 6 (fewer sensors, chosen by out-of-bag permutation importance).
+//! (model sets 1 and 2, everyday objects in constrained and free orientations), Table 5
+//! (other classifiers: LDA and the network written in `tendon_behaviors::classify`, naive
+//! Bayes and SVM from smartcore) and Table 6 (fewer sensors, chosen by out-of-bag
+//! permutation importance).
 //!
 //! Each object is grasped `grasps` times (002: 20), each grasp placed by its own seed:
 //! 1–20 mm clear of the palm, ±5 mm to one side, turned uniformly within ±45° (constrained,
@@ -16,9 +18,16 @@ use std::path::Path;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use smartcore::linalg::basic::matrix::DenseMatrix;
+use smartcore::naive_bayes::gaussian::{GaussianNB, GaussianNBParameters};
+use smartcore::svm::Kernels;
+use smartcore::svm::svc::{MultiClassSVC, SVCParameters};
 use tendon_behaviors::classify::dataset::Dataset;
 use tendon_behaviors::classify::features::{FeatureLayout, STALL_THRESHOLD, features, instants};
 use tendon_behaviors::classify::forest::{Forest, ForestConfig};
+use tendon_behaviors::classify::lda::Lda;
+use tendon_behaviors::classify::mlp::{Mlp, MlpConfig};
+use tendon_behaviors::classify::standardise::Standardiser;
 use tendon_behaviors::classify::validation::{cross_validate, split, stratified_folds};
 use tendon_sim::world_file::load_world;
 
@@ -296,6 +305,171 @@ pub fn table6(root: &Path, grasps: usize, first_seed: u64) -> Result<Table6, Str
     Ok(Table6 { first_seed, rows })
 }
 
+/// One row of Table 5.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClassifierRow {
+    pub classifier: String,
+    pub correct: usize,
+    pub grasps: usize,
+    pub accuracy: f64,
+    pub interval: (f64, f64),
+    pub paper: f64,
+}
+
+/// Table 5: classifiers compared on the everyday objects in constrained orientations.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table5 {
+    pub first_seed: u64,
+    pub rows: Vec<ClassifierRow>,
+    /// The SVM settings tried; its row is the best of them, as 002 reported its best kernel.
+    pub svm_settings: Vec<(String, f64)>,
+}
+
+/// A baseline: trains on its first argument, predicts the second's rows.
+type Baseline<'a> = Box<dyn FnMut(&Dataset, &Dataset) -> Vec<usize> + 'a>;
+
+fn smartcore_rows(d: &Dataset, scaling: &Standardiser) -> DenseMatrix<f64> {
+    let rows: Vec<Vec<f64>> = (0..d.len())
+        .map(|i| scaling.row(d.row(i)).iter().copied().collect())
+        .collect();
+    DenseMatrix::from_2d_vec(&rows).expect("rows of one length")
+}
+
+fn naive_bayes(train: &Dataset, test: &Dataset) -> Vec<usize> {
+    let scaling = Standardiser::fit(train);
+    let y: Vec<u32> = train.labels().iter().map(|&c| c as u32).collect();
+    let model = GaussianNB::fit(
+        &smartcore_rows(train, &scaling),
+        &y,
+        GaussianNBParameters::default(),
+    )
+    .expect("naive Bayes fits");
+    let p: Vec<u32> = model
+        .predict(&smartcore_rows(test, &scaling))
+        .expect("naive Bayes predicts");
+    p.into_iter().map(|c| c as usize).collect()
+}
+
+fn svm(train: &Dataset, test: &Dataset, rbf: bool, c: f64) -> Vec<usize> {
+    let scaling = Standardiser::fit(train);
+    let x = smartcore_rows(train, &scaling);
+    let y: Vec<i32> = train.labels().iter().map(|&l| l as i32).collect();
+    let kernel = if rbf {
+        Kernels::rbf().with_gamma(1.0 / train.features() as f64)
+    } else {
+        Kernels::linear()
+    };
+    let params = SVCParameters::default()
+        .with_c(c)
+        .with_kernel(kernel)
+        .with_seed(Some(1));
+    let model = MultiClassSVC::fit(&x, &y, &params).expect("the SVM fits");
+    let p: Vec<f64> = model
+        .predict(&smartcore_rows(test, &scaling))
+        .expect("the SVM predicts");
+    p.into_iter().map(|c| c.round().max(0.0) as usize).collect()
+}
+
+/// 002 Table 5's classifiers and accuracies.
+const PAPER_CLASSIFIERS: [(&str, f64); 6] = [
+    ("LDA", 0.8974),
+    ("naive Bayes", 0.9041),
+    ("neural network (15 hidden)", 0.9565),
+    ("SVM (best kernel)", 0.9230),
+    ("random forest, 10 trees", 0.9804),
+    ("random forest, 100 trees", 1.0),
+];
+
+/// Runs Table 5 on seeds from `first_seed`: every classifier on the same folds.
+pub fn table5(root: &Path, grasps: usize, first_seed: u64) -> Result<Table5, String> {
+    let g = collect(root, ObjectSet::EverydayConstrained, grasps, first_seed)?;
+    let seed = first_seed + g.data.len() as u64;
+    let folds = stratified_folds(g.data.labels(), 10, seed);
+    let score =
+        |f: &mut dyn FnMut(&Dataset, &Dataset) -> Vec<usize>| cross_validate(&g.data, &folds, f);
+    let mut svm_settings = Vec::new();
+    let mut best_svm = (0, 0);
+    for rbf in [false, true] {
+        for c in [1.0, 10.0, 100.0] {
+            let (ok, n) = score(&mut |tr: &Dataset, te: &Dataset| svm(tr, te, rbf, c));
+            svm_settings.push((
+                format!("{} C={c}", if rbf { "RBF" } else { "linear" }),
+                ok as f64 / n as f64,
+            ));
+            if ok > best_svm.0 {
+                best_svm = (ok, n);
+            }
+        }
+    }
+    let mut baselines: Vec<Baseline<'_>> = vec![
+        Box::new(|tr: &Dataset, te: &Dataset| {
+            let m = Lda::fit(tr);
+            (0..te.len()).map(|i| m.predict(te.row(i))).collect()
+        }),
+        Box::new(naive_bayes),
+        Box::new(|tr: &Dataset, te: &Dataset| {
+            let m = Mlp::fit(tr, &MlpConfig::default());
+            (0..te.len()).map(|i| m.predict(te.row(i))).collect()
+        }),
+    ];
+    let mut results: Vec<(usize, usize)> =
+        baselines.iter_mut().map(|b| score(b.as_mut())).collect();
+    results.push(best_svm);
+    for trees in [10, 100] {
+        results.push(score(&mut |tr: &Dataset, te: &Dataset| {
+            let forest = Forest::train(tr, &ForestConfig::new(trees, seed)).forest;
+            (0..te.len()).map(|i| forest.predict(te.row(i)).0).collect()
+        }));
+    }
+    let rows = PAPER_CLASSIFIERS
+        .iter()
+        .zip(results)
+        .map(|(&(name, paper), (correct, n))| ClassifierRow {
+            classifier: name.into(),
+            correct,
+            grasps: n,
+            accuracy: correct as f64 / n as f64,
+            interval: wilson(correct, n),
+            paper,
+        })
+        .collect();
+    Ok(Table5 {
+        first_seed,
+        rows,
+        svm_settings,
+    })
+}
+
+pub fn print_table5(t: &Table5) {
+    println!(
+        "002 Table 5, simulated T42: everyday objects, constrained orientations (seeds from {})",
+        t.first_seed
+    );
+    println!(
+        "{:<28} {:>9} {:>17} {:>8}",
+        "classifier", "accuracy", "95% interval", "002"
+    );
+    for r in &t.rows {
+        println!(
+            "{:<28} {:>8.1}% {:>8.1}–{:<5.1}%  {:>6.1}%",
+            r.classifier,
+            100.0 * r.accuracy,
+            100.0 * r.interval.0,
+            100.0 * r.interval.1,
+            100.0 * r.paper
+        );
+    }
+    let tried: Vec<String> = t
+        .svm_settings
+        .iter()
+        .map(|(s, a)| format!("{s} {:.1}%", 100.0 * a))
+        .collect();
+    println!(
+        "SVM settings tried (the row is the best, as 002 reported its best): {}",
+        tried.join(", ")
+    );
+}
+
 pub fn print_table4(t: &Table4) {
     println!(
         "002 Table 4, simulated T42 ({} grasps per object, seeds from {})",
@@ -379,5 +553,33 @@ mod tests {
         // The coffee can stalls the actuators before the end of the close.
         let can = a.data.row(0);
         assert!(can[0] < empty[0] - 0.5, "{can:?}");
+    }
+
+    #[test]
+    fn the_smartcore_baselines_return_our_labels() {
+        // Three well separated classes in 4 features, labels 0–2, trained and tested apart.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut rows = Vec::new();
+        let mut labels = Vec::new();
+        for i in 0..90 {
+            let c = i % 3;
+            rows.push(
+                (0..4)
+                    .map(|j| if j == c { 5.0 } else { 0.0 } + rng.random_range(-1.0..1.0))
+                    .collect(),
+            );
+            labels.push(c);
+        }
+        let d = Dataset::new(&rows, &labels, 3).unwrap();
+        let folds = stratified_folds(d.labels(), 3, 1);
+        let (train, test) = split(&d, &folds, 0);
+        for (name, p) in [
+            ("naive Bayes", naive_bayes(&train, &test)),
+            ("linear SVM", svm(&train, &test, false, 1.0)),
+            ("RBF SVM", svm(&train, &test, true, 10.0)),
+        ] {
+            let correct = p.iter().zip(test.labels()).filter(|(a, b)| a == b).count();
+            assert_eq!(correct, test.len(), "{name}: {p:?} vs {:?}", test.labels());
+        }
     }
 }

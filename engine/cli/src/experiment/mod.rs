@@ -107,6 +107,16 @@ pub enum Experiment {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// 002 Table 5: LDA, naive Bayes, a neural network, an SVM and random forests of 10 and
+    /// 100 trees on the same folds (everyday objects, constrained orientations).
+    ClassifyTable5 {
+        #[arg(long, default_value_t = 20)]
+        grasps: usize,
+        #[arg(long, default_value_t = 1000)]
+        first_seed: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// 002 Table 6: accuracy with 16, 8, 6 and 4 cells, kept by out-of-bag permutation
     /// importance (everyday objects, free orientations).
     ClassifySensors {
@@ -279,6 +289,14 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
             json,
         } => classify::table4(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
             classify::print_table4(&t);
+            write_json(&json, &t)
+        }),
+        Experiment::ClassifyTable5 {
+            grasps,
+            first_seed,
+            json,
+        } => classify::table5(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
+            classify::print_table5(&t);
             write_json(&json, &t)
         }),
         Experiment::ClassifySensors {
