@@ -143,6 +143,7 @@ fn bench(c: &mut Criterion) {
         assert!(
             model
                 .decide_by_retraining(&row, Some(0.09))
+                .unwrap()
                 .rejected
                 .is_some()
         );

@@ -5,6 +5,7 @@
 //! RON, versioned by [`FORMAT`]: a file of another format, or trained on another feature
 //! layout than the hand records, is refused with an error that says which.
 
+use std::borrow::Cow;
 use std::fmt;
 use std::path::Path;
 
@@ -53,6 +54,11 @@ pub enum ModelError {
         trained: FeatureLayout,
         recorded: FeatureLayout,
     },
+    /// A row to classify has the wrong number of features.
+    Row {
+        len: usize,
+        expected: usize,
+    },
     /// The file's parts do not fit together.
     Invalid {
         file: String,
@@ -85,6 +91,12 @@ impl fmt::Display for ModelError {
                 recorded.record.cells
             ),
             Self::Invalid { file, message } => write!(f, "{file}: {message}"),
+            Self::Row { len, expected } => {
+                write!(
+                    f,
+                    "a grasp of {len} features, but the model takes {expected}"
+                )
+            }
         }
     }
 }
@@ -165,36 +177,14 @@ impl Classifier {
 
     /// Classifies `row`; if `aperture` rules out the chosen class, classifies again by the
     /// forest grown without every class it rules out (002 §6.3.1).
-    pub fn decide(&self, row: &[f64], aperture: Option<f64>) -> Decision {
-        let (class, probability) = self.model.forest.predict(row);
-        let excluded = self.model.ruled_out(aperture);
-        if !excluded.contains(&class) {
-            return Decision {
-                class,
-                probability,
-                rejected: None,
-            };
-        }
-        let forest = self
-            .without
-            .iter()
-            .find(|(s, _)| *s == excluded)
-            .and_then(|(_, f)| f.as_ref());
-        match forest {
-            Some(f) => {
-                let (second, p) = f.predict(row);
-                Decision {
-                    class: second,
-                    probability: p,
-                    rejected: Some(class),
-                }
-            }
-            None => Decision {
-                class,
-                probability,
-                rejected: Some(class),
-            },
-        }
+    pub fn decide(&self, row: &[f64], aperture: Option<f64>) -> Result<Decision, ModelError> {
+        self.model.decide_with(row, aperture, |excluded| {
+            self.without
+                .iter()
+                .find(|(s, _)| s == excluded)
+                .and_then(|(_, f)| f.as_ref())
+                .map(Cow::Borrowed)
+        })
     }
 }
 
@@ -253,17 +243,41 @@ impl ClassifierModel {
     /// class it rules out and classifies again (002 §6.3.1). This is the paper's procedure,
     /// kept as the reference [`Classifier::decide`] must agree with; a grasp-time caller
     /// uses [`Classifier`], which grew those forests in advance.
-    pub fn decide_by_retraining(&self, row: &[f64], aperture: Option<f64>) -> Decision {
+    pub fn decide_by_retraining(
+        &self,
+        row: &[f64],
+        aperture: Option<f64>,
+    ) -> Result<Decision, ModelError> {
+        self.decide_with(row, aperture, |excluded| {
+            self.forest_without(excluded).map(Cow::Owned)
+        })
+    }
+
+    /// The collaboration step with the forest `without` gives for a set of ruled-out
+    /// classes (`None`: every class with rows is ruled out, and the first choice stands,
+    /// flagged).
+    fn decide_with<'a>(
+        &self,
+        row: &[f64],
+        aperture: Option<f64>,
+        without: impl FnOnce(&[usize]) -> Option<Cow<'a, Forest>>,
+    ) -> Result<Decision, ModelError> {
+        if row.len() != self.layout.len() {
+            return Err(ModelError::Row {
+                len: row.len(),
+                expected: self.layout.len(),
+            });
+        }
         let (class, probability) = self.forest.predict(row);
         let excluded = self.ruled_out(aperture);
         if !excluded.contains(&class) {
-            return Decision {
+            return Ok(Decision {
                 class,
                 probability,
                 rejected: None,
-            };
+            });
         }
-        match self.forest_without(&excluded) {
+        Ok(match without(&excluded) {
             Some(forest) => {
                 let (second, p) = forest.predict(row);
                 Decision {
@@ -272,13 +286,12 @@ impl ClassifierModel {
                     rejected: Some(class),
                 }
             }
-            // Every class with rows is ruled out: keep the forest's choice, flagged.
             None => Decision {
                 class,
                 probability,
                 rejected: Some(class),
             },
-        }
+        })
     }
 
     /// The classes `aperture` rules out.
@@ -462,11 +475,16 @@ mod tests {
         let m = model();
         // A row of class 0 with an aperture of 8 cm: class 0 is ruled out; of the rest, the
         // closest in feature space is class 1.
-        let d = m.decide_by_retraining(&[0.05; 4], Some(0.08));
+        let d = m.decide_by_retraining(&[0.05; 4], Some(0.08)).unwrap();
         assert_eq!((d.class, d.rejected), (1, Some(0)));
-        let d = m.decide_by_retraining(&[0.05; 4], Some(0.05));
+        let d = m.decide_by_retraining(&[0.05; 4], Some(0.05)).unwrap();
         assert_eq!((d.class, d.rejected), (0, None));
-        assert_eq!(m.decide_by_retraining(&[0.05; 4], None).class, 0);
+        assert_eq!(m.decide_by_retraining(&[0.05; 4], None).unwrap().class, 0);
+        let e = m.decide_by_retraining(&[0.05; 3], None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a grasp of 3 features, but the model takes 4"
+        );
     }
 
     #[test]
@@ -480,8 +498,8 @@ mod tests {
             let a = 0.001 * k as f64;
             for row in [[0.05; 4], [1.0; 4], [1.6; 4], [2.0; 4]] {
                 assert_eq!(
-                    c.decide(&row, Some(a)),
-                    m.decide_by_retraining(&row, Some(a)),
+                    c.decide(&row, Some(a)).unwrap(),
+                    m.decide_by_retraining(&row, Some(a)).unwrap(),
                     "aperture {a}"
                 );
             }
