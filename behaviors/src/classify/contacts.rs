@@ -100,31 +100,20 @@ pub fn stiffness_metric(record: &GraspRecord, at: Instants, contact: f64) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::classify::kinematics::{FingerLayout, Gains};
+    use crate::classify::kinematics::{Gains, test_hand};
     use crate::classify::record::RecordLayout;
-    use nalgebra::Point2;
 
     fn hand() -> HandLayout {
-        let f = |x: f64, s: f64| FingerLayout {
-            base: Point2::new(x, 0.0),
-            closes_towards: s,
-            rest_angle: 0.0,
-            proximal_length: 0.06,
-            proximal_limit: 2.0,
-            distal_limit: 1.5,
-            proximal_pad: 0.01,
-            distal_pad: 0.01,
-            proximal_cells: vec![0.01, 0.02],
-            distal_cells: vec![0.01],
-            gains: Gains {
+        test_hand(
+            0.01,
+            &[0.01, 0.02],
+            &[0.01],
+            Gains {
                 proximal: 0.4,
                 distal_free: 0.05,
                 distal_wrap: 0.6,
             },
-        };
-        HandLayout {
-            fingers: vec![f(-0.04, 1.0), f(0.04, -1.0)],
-        }
+        )
     }
 
     #[test]

@@ -275,35 +275,50 @@ pub fn fit_gains(free: &[JointObservation], wrapping: &[JointObservation]) -> Op
     })
 }
 
+/// A test hand: two straight fingers whose proximal joints sit 4 cm either side of the
+/// centre line, 6 cm proximal links, cells at `proximal_cells` and `distal_cells`, pads `pad`
+/// off the links' axes.
+#[cfg(test)]
+pub(crate) fn test_hand(
+    pad: f64,
+    proximal_cells: &[f64],
+    distal_cells: &[f64],
+    gains: Gains,
+) -> HandLayout {
+    let finger = |x: f64, closes_towards: f64| FingerLayout {
+        base: Point2::new(x, 0.0),
+        closes_towards,
+        rest_angle: 0.0,
+        proximal_length: 0.06,
+        proximal_limit: 2.0,
+        distal_limit: 1.5,
+        proximal_pad: pad,
+        distal_pad: pad,
+        proximal_cells: proximal_cells.to_vec(),
+        distal_cells: distal_cells.to_vec(),
+        gains,
+    };
+    HandLayout {
+        fingers: vec![finger(-0.04, 1.0), finger(0.04, -1.0)],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::classify::record::RecordLayout;
 
-    fn finger(closes_towards: f64, x: f64) -> FingerLayout {
-        FingerLayout {
-            base: Point2::new(x, 0.0),
-            closes_towards,
-            rest_angle: 0.0,
-            proximal_length: 0.06,
-            proximal_limit: 2.0,
-            distal_limit: 1.5,
-            proximal_pad: 0.01,
-            distal_pad: 0.01,
-            proximal_cells: vec![0.01, 0.02],
-            distal_cells: vec![0.01],
-            gains: Gains {
+    fn hand() -> HandLayout {
+        test_hand(
+            0.01,
+            &[0.01, 0.02],
+            &[0.01],
+            Gains {
                 proximal: 0.4,
                 distal_free: 0.05,
                 distal_wrap: 0.6,
             },
-        }
-    }
-
-    fn hand() -> HandLayout {
-        HandLayout {
-            fingers: vec![finger(1.0, -0.04), finger(-1.0, 0.04)],
-        }
+        )
     }
 
     const T: Thresholds = Thresholds {

@@ -103,33 +103,22 @@ pub fn estimate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::classify::kinematics::{FingerLayout, Gains};
+    use crate::classify::kinematics::{Gains, test_hand};
     use crate::classify::record::RecordLayout;
-    use nalgebra::Point2;
 
     /// Two straight fingers 8 cm apart whose proximal joints close 0.5 rad per actuator
     /// radian; a 4 cm wide object centred between them.
     fn hand() -> HandLayout {
-        let f = |x: f64, s: f64| FingerLayout {
-            base: Point2::new(x, 0.0),
-            closes_towards: s,
-            rest_angle: 0.0,
-            proximal_length: 0.06,
-            proximal_limit: 2.0,
-            distal_limit: 1.5,
-            proximal_pad: 0.0,
-            distal_pad: 0.0,
-            proximal_cells: vec![0.02, 0.04],
-            distal_cells: vec![0.02],
-            gains: Gains {
+        test_hand(
+            0.0,
+            &[0.02, 0.04],
+            &[0.02],
+            Gains {
                 proximal: 0.5,
                 distal_free: 0.0,
                 distal_wrap: 0.8,
             },
-        };
-        HandLayout {
-            fingers: vec![f(-0.04, 1.0), f(0.04, -1.0)],
-        }
+        )
     }
 
     #[test]

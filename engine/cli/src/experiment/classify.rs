@@ -440,6 +440,17 @@ pub fn table5(root: &Path, grasps: usize, first_seed: u64) -> Result<Table5, Str
     })
 }
 
+/// An accuracy, its interval and 002's, as the tables print them.
+fn rate(accuracy: f64, interval: (f64, f64), paper: f64) -> String {
+    format!(
+        "{:>8.1}% {:>8.1}–{:<5.1}%  {:>6.1}%",
+        100.0 * accuracy,
+        100.0 * interval.0,
+        100.0 * interval.1,
+        100.0 * paper
+    )
+}
+
 pub fn print_table5(t: &Table5) {
     println!(
         "002 Table 5, simulated T42: everyday objects, constrained orientations (seeds from {})",
@@ -451,12 +462,9 @@ pub fn print_table5(t: &Table5) {
     );
     for r in &t.rows {
         println!(
-            "{:<28} {:>8.1}% {:>8.1}–{:<5.1}%  {:>6.1}%",
+            "{:<28} {}",
             r.classifier,
-            100.0 * r.accuracy,
-            100.0 * r.interval.0,
-            100.0 * r.interval.1,
-            100.0 * r.paper
+            rate(r.accuracy, r.interval, r.paper)
         );
     }
     let tried: Vec<String> = t
@@ -481,13 +489,10 @@ pub fn print_table4(t: &Table4) {
     );
     for r in &t.rows {
         println!(
-            "{:<34} {:>7} {:>8.1}% {:>8.1}–{:<5.1}%  {:>6.1}%",
+            "{:<34} {:>7} {}",
             r.name,
             r.classes,
-            100.0 * r.accuracy,
-            100.0 * r.interval.0,
-            100.0 * r.interval.1,
-            100.0 * r.paper
+            rate(r.accuracy, r.interval, r.paper)
         );
         let wrong: Vec<String> = r
             .per_class
@@ -518,12 +523,9 @@ pub fn print_table6(t: &Table6) {
             .map(|c| (c + 1).to_string())
             .collect();
         println!(
-            "{:>5} {:>8.1}% {:>8.1}–{:<5.1}%  {:>6.1}%   {}",
+            "{:>5} {}   {}",
             r.cells,
-            100.0 * r.accuracy,
-            100.0 * r.interval.0,
-            100.0 * r.interval.1,
-            100.0 * r.paper,
+            rate(r.accuracy, r.interval, r.paper),
             top.join(" ")
         );
     }

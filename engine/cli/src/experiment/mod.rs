@@ -97,36 +97,13 @@ pub enum Experiment {
     /// 002 Table 4: single-grasp classification accuracy (random forest, 100 trees,
     /// 10-fold cross-validation) on model sets 1 and 2 and on the everyday objects in
     /// constrained and free orientations.
-    ClassifyTable4 {
-        /// Grasps per object (002: 20), one seed each.
-        #[arg(long, default_value_t = 20)]
-        grasps: usize,
-        /// The first seed (held out: 1000 up).
-        #[arg(long, default_value_t = 1000)]
-        first_seed: u64,
-        #[arg(long)]
-        json: Option<PathBuf>,
-    },
+    ClassifyTable4(ClassifyRun),
     /// 002 Table 5: LDA, naive Bayes, a neural network, an SVM and random forests of 10 and
     /// 100 trees on the same folds (everyday objects, constrained orientations).
-    ClassifyTable5 {
-        #[arg(long, default_value_t = 20)]
-        grasps: usize,
-        #[arg(long, default_value_t = 1000)]
-        first_seed: u64,
-        #[arg(long)]
-        json: Option<PathBuf>,
-    },
+    ClassifyTable5(ClassifyRun),
     /// 002 Table 6: accuracy with 16, 8, 6 and 4 cells, kept by out-of-bag permutation
     /// importance (everyday objects, free orientations).
-    ClassifySensors {
-        #[arg(long, default_value_t = 20)]
-        grasps: usize,
-        #[arg(long, default_value_t = 1000)]
-        first_seed: u64,
-        #[arg(long)]
-        json: Option<PathBuf>,
-    },
+    ClassifySensors(ClassifyRun),
     /// 002 §5.3.1: the kinematics estimator's gains fitted on the simulated T42 as 002
     /// fitted theirs (an empty grasp, a rigid 70 mm cylinder), printed beside 002's, and the
     /// estimator checked on model-set-1 grasps placed by held-out seeds.
@@ -140,6 +117,31 @@ pub enum Experiment {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+}
+
+/// The settings 002's classification tables share.
+#[derive(clap::Args)]
+pub struct ClassifyRun {
+    /// Grasps per object (002: 20), one seed each.
+    #[arg(long, default_value_t = 20)]
+    grasps: usize,
+    /// The first seed (held out: 1000 up).
+    #[arg(long, default_value_t = 1000)]
+    first_seed: u64,
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// Prints a finished experiment with `print` and writes it to `json` if asked.
+fn report<T: serde::Serialize>(
+    json: &Option<PathBuf>,
+    result: Result<T, String>,
+    print: fn(&T),
+) -> Result<(), String> {
+    result.and_then(|t| {
+        print(&t);
+        write_json(json, &t)
+    })
 }
 
 /// The 95% Wilson score interval of `successes` out of `n` trials (0..1); (0, 1) for none.
@@ -283,44 +285,37 @@ pub fn run(registry: &tendon::tree::Registry, e: Experiment) -> ExitCode {
                 write_json(&json, &g)
             })
         }
-        Experiment::ClassifyTable4 {
-            grasps,
-            first_seed,
-            json,
-        } => classify::table4(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
-            classify::print_table4(&t);
-            write_json(&json, &t)
-        }),
-        Experiment::ClassifyTable5 {
-            grasps,
-            first_seed,
-            json,
-        } => classify::table5(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
-            classify::print_table5(&t);
-            write_json(&json, &t)
-        }),
-        Experiment::ClassifySensors {
-            grasps,
-            first_seed,
-            json,
-        } => classify::table6(Path::new("."), grasps.max(1), first_seed).and_then(|t| {
-            classify::print_table6(&t);
-            write_json(&json, &t)
-        }),
+        Experiment::ClassifyTable4(r) => report(
+            &r.json,
+            classify::table4(Path::new("."), r.grasps.max(1), r.first_seed),
+            classify::print_table4,
+        ),
+        Experiment::ClassifyTable5(r) => report(
+            &r.json,
+            classify::table5(Path::new("."), r.grasps.max(1), r.first_seed),
+            classify::print_table5,
+        ),
+        Experiment::ClassifySensors(r) => report(
+            &r.json,
+            classify::table6(Path::new("."), r.grasps.max(1), r.first_seed),
+            classify::print_table6,
+        ),
         Experiment::ClassifyGains {
             seeds,
             first_seed,
             json,
-        } => first_seed
-            .checked_add(seeds)
-            .ok_or_else(|| {
-                format!("--first-seed {first_seed} with --seeds {seeds} runs past the largest seed")
-            })
-            .and_then(|end| classify_gains::run(first_seed..end))
-            .and_then(|r| {
-                classify_gains::print(&r);
-                write_json(&json, &r)
-            }),
+        } => report(
+            &json,
+            first_seed
+                .checked_add(seeds)
+                .ok_or_else(|| {
+                    format!(
+                        "--first-seed {first_seed} with --seeds {seeds} runs past the largest seed"
+                    )
+                })
+                .and_then(|end| classify_gains::run(first_seed..end)),
+            classify_gains::print,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
