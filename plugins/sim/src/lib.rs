@@ -65,9 +65,17 @@
 //! (`PluginSimulation::reset`): a trial does not inherit it.
 //! *Simplification:* the speed of the motion does not matter (no dynamic overload).
 //!
-//! **Fingers** are planar serial chains of capsules driven by one actuator coordinate each
-//! through per-joint transmission rates. Underactuation (003, 004, 002) and the BH8's
-//! TorqueSwitch (000) share one rule: a link that touches stops itself and every joint
+//! **Fingers** are planar serial chains of capsules driven by one actuator coordinate each.
+//! The T42's tendon-driven ReFlex fingers (002) follow a torque balance
+//! ([`hands::tendon`]): at each tendon excursion the joints take the least-energy state of
+//! the joint springs and the compressed contacts that the tendon allows (a contact's force
+//! is its compression times the pad's and object's series stiffness), followed continuously
+//! from the last state; the MX-28 stalls where the tension reaches its torque limit, scaled
+//! by the commanded effort. *Simplifications:* these fingers push no free object yet (an
+//! object they press on stays put), the cells see only the compression at each link's
+//! deepest contact, and joint friction and the servo's own compliance are left out.
+//! The other hands' fingers move through per-joint transmission rates. Underactuation
+//! (003's ReFlex SF, 004) and the BH8's TorqueSwitch (000) share one rule: a link that touches stops itself and every joint
 //! proximal to it; distal joints continue at their wrap rates; when nothing can move, further
 //! actuator travel stretches the series spring of drive and object (`k_series = k_drive ·
 //! k_obj / (k_drive + k_obj)`) into grip force, up to the finger's force limit, where the

@@ -10,7 +10,8 @@
 //! force limit, where the actuator itself stalls (002's t1: target − actual > 20°). A drive
 //! with a clutch before the proximal link ([`ActuatorModel::breakaway`], the TorqueSwitch)
 //! first presses a touching proximal link on up to the clutch's breakaway force, and only
-//! then lets the distal links wrap.
+//! then lets the distal links wrap. The T42's fingers are the exception: tendon-driven, they
+//! take the tendon's equilibrium instead ([`tendon`]).
 //!
 //! Frames. Palm frame: origin at the palm centre, z the approach direction (out of the
 //! palm), the palm surface at z = 0. Finger base frame: origin at the proximal joint, y the
