@@ -124,17 +124,9 @@ pub fn collect(
         .filter(|o| set.includes(&o.name))
         .collect();
     let mut classes: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
-    let mut rows = Vec::new();
-    let mut labels = Vec::new();
+    // Every grasp's placement and seed first, in order; then the grasps, on every core.
+    let mut jobs: Vec<(Option<Placement>, u64, usize)> = Vec::new();
     let mut seed = first_seed;
-    let mut record =
-        |placement: Option<&Placement>, seed: u64, label: usize| -> Result<(), String> {
-            let g = grasp(placement, seed);
-            let at = instants(&g.record, STALL_THRESHOLD).ok_or("an empty record")?;
-            rows.push(features(&g.record, at));
-            labels.push(label);
-            Ok(())
-        };
     for (label, o) in objects.iter().enumerate() {
         for _ in 0..grasps {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -146,19 +138,56 @@ pub fn collect(
                 offset: rng.random_range(-0.005..0.005),
                 yaw: rng.random_range(-max_yaw..max_yaw),
             };
-            record(Some(&placement), seed, label)?;
+            jobs.push((Some(placement), seed, label));
             seed += 1;
         }
     }
     if set.has_empty() {
         classes.push("empty".into());
         for _ in 0..EMPTY_GRASPS {
-            record(None, seed, classes.len() - 1)?;
+            jobs.push((None, seed, classes.len() - 1));
             seed += 1;
         }
     }
+    let rows = grasp_features(&jobs)?;
+    let labels: Vec<usize> = jobs.iter().map(|j| j.2).collect();
     let data = Dataset::new(&rows, &labels, classes.len()).map_err(|e| e.to_string())?;
     Ok(Grasps { data, classes })
+}
+
+/// The features of each job's grasp, in the jobs' order, the grasps shared among the
+/// machine's cores (each grasp depends on its own seed alone, so the split changes nothing).
+fn grasp_features(jobs: &[(Option<Placement>, u64, usize)]) -> Result<Vec<Vec<f64>>, String> {
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(jobs.len().max(1));
+    let chunk = jobs.len().div_ceil(workers).max(1);
+    let parts: Vec<Result<Vec<Vec<f64>>, String>> = std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .chunks(chunk)
+            .map(|part| {
+                s.spawn(move || {
+                    part.iter()
+                        .map(|(placement, seed, _)| {
+                            let g = grasp(placement.as_ref(), *seed);
+                            let at =
+                                instants(&g.record, STALL_THRESHOLD).ok_or("an empty record")?;
+                            Ok(features(&g.record, at))
+                        })
+                        .collect()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a grasp thread panicked"))
+            .collect()
+    });
+    let mut rows = Vec::with_capacity(jobs.len());
+    for p in parts {
+        rows.extend(p?);
+    }
+    Ok(rows)
 }
 
 /// Cross-validated predictions of a forest on `data`'s `columns`.
@@ -350,24 +379,54 @@ fn naive_bayes(train: &Dataset, test: &Dataset) -> Vec<usize> {
     p.into_iter().map(|c| c as usize).collect()
 }
 
+/// An SVM, one against one over every pair of classes: smartcore's SVC on each pair, then a
+/// vote with ties to the lower class. (smartcore's multi-class SVC over all classes counts
+/// votes in a hash map and breaks ties in its iteration order, so its results change from
+/// run to run; on two classes it casts one vote.)
 fn svm(train: &Dataset, test: &Dataset, rbf: bool, c: f64) -> Vec<usize> {
     let scaling = Standardiser::fit(train);
-    let x = smartcore_rows(train, &scaling);
-    let y: Vec<i32> = train.labels().iter().map(|&l| l as i32).collect();
+    let test_x = smartcore_rows(test, &scaling);
     let kernel = if rbf {
         Kernels::rbf().with_gamma(1.0 / train.features() as f64)
     } else {
         Kernels::linear()
     };
-    let params = SVCParameters::default()
-        .with_c(c)
-        .with_kernel(kernel)
-        .with_seed(Some(1));
-    let model = MultiClassSVC::fit(&x, &y, &params).expect("the SVM fits");
-    let p: Vec<f64> = model
-        .predict(&smartcore_rows(test, &scaling))
-        .expect("the SVM predicts");
-    p.into_iter().map(|c| c.round().max(0.0) as usize).collect()
+    let present: Vec<usize> = (0..train.classes())
+        .filter(|&k| train.labels().contains(&k))
+        .collect();
+    let mut votes = vec![vec![0usize; train.classes()]; test.len()];
+    for (a, &i) in present.iter().enumerate() {
+        for &j in &present[a + 1..] {
+            let rows: Vec<usize> = (0..train.len())
+                .filter(|&r| [i, j].contains(&train.label(r)))
+                .collect();
+            // smartcore 0.7's solver reads only the first n values of each row, n the rows
+            // it is given (`take(n)` in `Optimizer`); fewer rows than features would truncate
+            // them. Every row repeated k times with C/k is the same soft-margin problem.
+            let k = train.features().div_ceil(rows.len()).max(1);
+            let repeated: Vec<usize> = rows
+                .iter()
+                .flat_map(|&r| std::iter::repeat_n(r, k))
+                .collect();
+            let pair = train.subset(&repeated);
+            let params = SVCParameters::default()
+                .with_c(c / k as f64)
+                .with_kernel(kernel.clone())
+                .with_seed(Some(1));
+            let x = smartcore_rows(&pair, &scaling);
+            let y: Vec<i32> = pair.labels().iter().map(|&l| l as i32).collect();
+            // Two classes: one binary machine, one vote, no tie.
+            let model = MultiClassSVC::fit(&x, &y, &params).expect("the SVM fits");
+            let predicted: Vec<f64> = model.predict(&test_x).expect("the SVM predicts");
+            for (v, p) in votes.iter_mut().zip(predicted) {
+                v[if p.round() as usize == j { j } else { i }] += 1;
+            }
+        }
+    }
+    votes
+        .iter()
+        .map(|v| (0..v.len()).fold(0, |best, k| if v[k] > v[best] { k } else { best }))
+        .collect()
 }
 
 /// 002 Table 5's classifiers and accuracies.
