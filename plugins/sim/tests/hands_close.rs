@@ -585,3 +585,41 @@ fn a_bh8_finger_commanded_below_the_breakaway_force_stalls_on_its_inner_link() {
         );
     }
 }
+
+#[test]
+fn a_stalled_tendon_finger_presses_harder_when_its_effort_is_raised() {
+    let g = Geometry::single(Primitive::Cylinder {
+        radius: 0.035,
+        half_height: 0.05,
+    });
+    let pose = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, 0.036),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let obstacles = [Obstacle::matte(ObstacleId::Object(0), &g, pose, 97_286.0)];
+    let mut hand = Hand::new(hands::t42::model());
+    let full = hand.model.fingers[0].actuator.max_force;
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    hand.set_force_limits(&[full / 2.0, full / 2.0]);
+    hand.command_closure(1.0);
+    for _ in 0..400 {
+        hand.step(0.01, &Isometry3::identity(), &obstacles, &mut rng);
+    }
+    let half: Vec<f64> = hand.fingers.iter().map(|f| f.drive_force).collect();
+    assert!(
+        hand.fingers.iter().all(|f| f.force_limited),
+        "stalled at half effort"
+    );
+    hand.set_force_limits(&[full, full]);
+    for _ in 0..100 {
+        hand.step(0.01, &Isometry3::identity(), &obstacles, &mut rng);
+    }
+    for (f, h) in hand.fingers.iter().zip(&half) {
+        // The tendon's tension doubles with the servo's torque limit.
+        assert!(
+            (f.drive_force / h - 2.0).abs() < 0.1,
+            "{} vs {h}",
+            f.drive_force
+        );
+    }
+}

@@ -134,7 +134,7 @@ pub struct FingerModel {
     pub proximity: Vec<ProximityMount>,
     /// Tactile cells.
     pub tactile: Vec<TactileCell>,
-    /// A tendon-driven finger's transmission: its joints then follow the tendon's
+    /// A tendon-driven two-link finger's transmission: its joints then follow the tendon's
     /// equilibrium ([`tendon`]) instead of stopping link by link on contact.
     pub tendon: Option<tendon::TendonModel>,
 }
@@ -312,6 +312,9 @@ pub struct FingerState {
     /// Its proximal clutch ([`ActuatorModel::breakaway`]) has slipped: the proximal link is
     /// held where it stopped until the finger opens.
     pub clutch_slipped: bool,
+    /// A tendon-driven finger stalled at this torque limit (N·m) and has not moved since:
+    /// until the limit or what it presses on changes, nothing does.
+    pub stalled_at_torque: Option<f64>,
 }
 
 /// Readings a hand's own sensors produce each step.
@@ -418,6 +421,7 @@ impl Hand {
                 force_limit: f.actuator.max_force,
                 speed_scale: 1.0,
                 clutch_slipped: false,
+                stalled_at_torque: None,
             })
             .collect();
         let link_geoms: Vec<Vec<Geometry>> = model
@@ -630,15 +634,19 @@ impl Hand {
         let st = &self.fingers[i];
         let max_move = m.actuator.speed * st.speed_scale * dt;
         let to = st.actuator + (st.target - st.actuator).clamp(-max_move, max_move);
-        // Stalled against something that has not moved relative to the hand: nothing changes.
-        if st.force_limited && to >= st.actuator && self.cache_holds(i, palm, obstacles) {
-            return;
-        }
         let effort = (st.force_limit / m.actuator.max_force).clamp(0.0, 1.0);
         let t = tendon::TendonModel {
             torque_limit: t.torque_limit * effort,
             ..t
         };
+        // Stalled at this limit against something that has not moved relative to the hand:
+        // nothing changes. (A raised effort presses on.)
+        if st.stalled_at_torque == Some(t.torque_limit)
+            && to >= st.actuator
+            && self.cache_holds(i, palm, obstacles)
+        {
+            return;
+        }
         let limits = [m.links[0].limit, m.links[1].limit];
         let energy = |th: [f64; 2]| self.contact_energy(i, &th, t.pad_stiffness, palm, obstacles);
         let result = t.advance(st.actuator, to, limits, st.joints[0], energy);
@@ -651,10 +659,14 @@ impl Hand {
                 st.joints = e.joints.to_vec();
                 st.drive_force = e.tension;
                 st.force_limited = stalled;
+                st.stalled_at_torque = stalled.then_some(t.torque_limit);
             }
             // The joints cannot take up even the present excursion (both at their limits):
             // the servo holds where it is.
-            None => st.force_limited = true,
+            None => {
+                st.force_limited = true;
+                st.stalled_at_torque = Some(t.torque_limit);
+            }
         }
     }
 

@@ -55,8 +55,9 @@ pub struct Equilibrium {
     pub tension: f64,
 }
 
-/// Golden-section iterations: a bracket shrinks to 0.618⁴⁰ of itself (10⁻⁸).
-const GOLDEN_STEPS: usize = 40;
+/// Golden-section iterations: a bracket (a few milliradians) shrinks to 0.618³⁰ of itself,
+/// under 10⁻⁸ rad.
+const GOLDEN_STEPS: usize = 30;
 /// First step of the downhill walk that brackets the minimum (rad).
 const WALK_STEP: f64 = 1e-3;
 /// Step of the central difference that gives the tension (rad).
@@ -154,8 +155,21 @@ impl TendonModel {
         let energy =
             |th: [f64; 2]| 0.5 * kp * th[0] * th[0] + 0.5 * kd * th[1] * th[1] + contact_energy(th);
         let along = |u: f64| energy([u, distal(u)]);
-        let (a, b) = bracket(&along, start.clamp(lo, hi), lo, hi);
-        let u = golden_section(&along, a, b);
+        // Free motion: with no contact the energy along the constraint is a convex quadratic,
+        // whose minimum over [lo, hi] is its own clamped. Taken when it touches nothing, nor
+        // does the start, and lies within two joint steps of it (so no object between).
+        let start = start.clamp(lo, hi);
+        let free = (s * rp / kp / (rp * rp / kp + rd * rd / kd)).clamp(lo, hi);
+        let untouched = |u: f64| contact_energy([u, distal(u)]) == 0.0;
+        let u = if (free - start).abs() <= 2.0 * MAX_JOINT_STEP
+            && untouched(free)
+            && untouched(start)
+        {
+            free
+        } else {
+            let (a, b) = bracket(&along, start, lo, hi);
+            golden_section(&along, a, b)
+        };
         let th = [u, distal(u)];
         // With θ_D at a limit the constraint moves θ_P instead: the tension balances the
         // proximal joint.
