@@ -100,21 +100,8 @@ pub fn stiffness_metric(record: &GraspRecord, at: Instants, contact: f64) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::classify::kinematics::{Gains, test_hand};
+    use crate::classify::kinematics::small_test_hand as hand;
     use crate::classify::record::RecordLayout;
-
-    fn hand() -> HandLayout {
-        test_hand(
-            0.01,
-            &[0.01, 0.02],
-            &[0.01],
-            Gains {
-                proximal: 0.4,
-                distal_free: 0.05,
-                distal_wrap: 0.6,
-            },
-        )
-    }
 
     #[test]
     fn grasp_types_follow_which_links_touch() {

@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::argmax;
 use super::dataset::Dataset;
 use super::tree::Tree;
 
@@ -127,20 +128,17 @@ impl Forest {
         &self.trees
     }
 
-    /// Builds a forest from trees read from a file, refusing trees that do not fit.
-    pub fn from_trees(trees: Vec<Tree>, features: usize, classes: usize) -> Result<Self, String> {
-        if trees.is_empty() {
+    /// Checks a forest read from a file: it has trees, and every tree fits its features and
+    /// classes ([`Tree::check`]).
+    pub fn check(&self) -> Result<(), String> {
+        if self.trees.is_empty() {
             return Err("a forest needs at least one tree".into());
         }
-        for (k, t) in trees.iter().enumerate() {
-            t.check(features, classes)
+        for (k, t) in self.trees.iter().enumerate() {
+            t.check(self.features, self.classes)
                 .map_err(|e| format!("tree {k}: {e}"))?;
         }
-        Ok(Self {
-            trees,
-            features,
-            classes,
-        })
+        Ok(())
     }
 
     /// Counts each class's votes for `row` into `votes` (length [`Forest::classes`]),
@@ -246,17 +244,6 @@ impl Trained {
     }
 }
 
-/// Index of the largest value (the lowest index on a tie).
-fn argmax<T: PartialOrd + Copy>(values: &[T]) -> usize {
-    let mut best = 0;
-    for (i, &v) in values.iter().enumerate() {
-        if v > values[best] {
-            best = i;
-        }
-    }
-    best
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -348,9 +335,14 @@ mod tests {
     fn trees_that_do_not_fit_the_layout_are_refused() {
         let d = informative_first_feature(40, 7);
         let f = Forest::train(&d, &ForestConfig::new(3, 3)).forest;
-        assert!(Forest::from_trees(f.trees().to_vec(), 6, 2).is_ok());
-        let e = Forest::from_trees(f.trees().to_vec(), 0, 2).unwrap_err();
+        let with = |trees: Vec<Tree>, features: usize| Forest {
+            trees,
+            features,
+            classes: 2,
+        };
+        assert!(with(f.trees().to_vec(), 6).check().is_ok());
+        let e = with(f.trees().to_vec(), 0).check().unwrap_err();
         assert!(e.starts_with("tree 0: node 0 splits on feature"), "{e}");
-        assert!(Forest::from_trees(Vec::new(), 6, 2).is_err());
+        assert!(with(Vec::new(), 6).check().is_err());
     }
 }

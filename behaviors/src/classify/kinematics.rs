@@ -303,23 +303,28 @@ pub(crate) fn test_hand(
     }
 }
 
+/// The test hand most tests use: two cells 1 and 2 cm along each proximal link, one 1 cm
+/// along each distal link, pads 1 cm off the axes.
+#[cfg(test)]
+pub(crate) fn small_test_hand() -> HandLayout {
+    test_hand(
+        0.01,
+        &[0.01, 0.02],
+        &[0.01],
+        Gains {
+            proximal: 0.4,
+            distal_free: 0.05,
+            distal_wrap: 0.6,
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::classify::record::RecordLayout;
 
-    fn hand() -> HandLayout {
-        test_hand(
-            0.01,
-            &[0.01, 0.02],
-            &[0.01],
-            Gains {
-                proximal: 0.4,
-                distal_free: 0.05,
-                distal_wrap: 0.6,
-            },
-        )
-    }
+    use super::small_test_hand as hand;
+    use crate::classify::record::RecordLayout;
 
     const T: Thresholds = Thresholds {
         contact: 0.05,

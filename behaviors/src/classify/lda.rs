@@ -39,11 +39,8 @@ impl Lda {
                 means[(j, c)] += x[(i, j)];
             }
         }
-        for c in 0..k {
-            if counts[c] > 0 {
-                let m = counts[c] as f64;
-                means.column_mut(c).iter_mut().for_each(|v| *v /= m);
-            }
+        for (c, &m) in counts.iter().enumerate().filter(|(_, m)| **m > 0) {
+            means.column_mut(c).iter_mut().for_each(|v| *v /= m as f64);
         }
         let mut cov = DMatrix::<f64>::zeros(p, p);
         for i in 0..n {

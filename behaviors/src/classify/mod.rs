@@ -51,3 +51,15 @@ pub mod record;
 pub mod standardise;
 pub mod tree;
 pub mod validation;
+
+/// Index of the largest value, the lowest index on a tie (a vote's winner: the forest's,
+/// a tree leaf's majority, a one-against-one vote's).
+pub fn argmax<T: PartialOrd + Copy>(values: &[T]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if v > values[best] {
+            best = i;
+        }
+    }
+    best
+}

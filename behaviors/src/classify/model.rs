@@ -355,12 +355,6 @@ impl ClassifierModel {
                 model.layout.len()
             )));
         }
-        Forest::from_trees(
-            model.forest.trees().to_vec(),
-            model.layout.len(),
-            model.classes.len(),
-        )
-        .map_err(|e| invalid(format!("forest: {e}")))?;
         if model.forest.features() != model.layout.len()
             || model.forest.classes() != model.classes.len()
         {
@@ -368,6 +362,10 @@ impl ClassifierModel {
                 "the forest does not match the layout and classes".into(),
             ));
         }
+        model
+            .forest
+            .check()
+            .map_err(|e| invalid(format!("forest: {e}")))?;
         Ok(model)
     }
 

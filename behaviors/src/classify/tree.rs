@@ -5,6 +5,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::argmax;
 use super::dataset::Dataset;
 
 /// A node of a grown tree. Children always come after their parent in [`Tree::nodes`].
@@ -70,7 +71,7 @@ impl Tree {
             for &i in &work[lo..hi] {
                 counts[data.label(i)] += 1;
             }
-            let majority = majority(&counts);
+            let majority = argmax(&counts);
             let cut = if counts[majority] == hi - lo {
                 None
             } else {
@@ -183,17 +184,6 @@ impl Tree {
         }
         Ok(())
     }
-}
-
-/// The most frequent class (the lowest index on a tie).
-fn majority(counts: &[usize]) -> usize {
-    let mut best = 0;
-    for (c, &n) in counts.iter().enumerate() {
-        if n > counts[best] {
-            best = c;
-        }
-    }
-    best
 }
 
 /// The split of `rows` of lowest weighted Gini index over a random subset of the features,

@@ -22,6 +22,7 @@ use smartcore::linalg::basic::matrix::DenseMatrix;
 use smartcore::naive_bayes::gaussian::{GaussianNB, GaussianNBParameters};
 use smartcore::svm::Kernels;
 use smartcore::svm::svc::{MultiClassSVC, SVCParameters};
+use tendon_behaviors::classify::argmax;
 use tendon_behaviors::classify::dataset::Dataset;
 use tendon_behaviors::classify::features::{FeatureLayout, STALL_THRESHOLD, features, instants};
 use tendon_behaviors::classify::forest::{Forest, ForestConfig};
@@ -190,9 +191,9 @@ fn grasp_features(jobs: &[(Option<Placement>, u64, usize)]) -> Result<Vec<Vec<f6
     Ok(rows)
 }
 
-/// Cross-validated predictions of a forest on `data`'s `columns`.
-fn forest_predictions(train: &Dataset, test: &Dataset, seed: u64) -> Vec<usize> {
-    let forest = Forest::train(train, &ForestConfig::new(TREES, seed)).forest;
+/// The predictions for `test`'s rows of a forest of `trees` trees grown on `train`.
+fn forest_predictions(train: &Dataset, test: &Dataset, trees: usize, seed: u64) -> Vec<usize> {
+    let forest = Forest::train(train, &ForestConfig::new(trees, seed)).forest;
     (0..test.len())
         .map(|i| forest.predict(test.row(i)).0)
         .collect()
@@ -234,7 +235,7 @@ pub fn table4(root: &Path, grasps: usize, first_seed: u64) -> Result<Table4, Str
         let mut fold = 0u64;
         let (correct, n) = cross_validate(&g.data, &folds, |train, test| {
             fold += 1;
-            let p = forest_predictions(train, test, seed + fold);
+            let p = forest_predictions(train, test, TREES, seed + fold);
             for (i, &c) in p.iter().enumerate() {
                 let truth = test.label(i);
                 per_class[truth].2 += 1;
@@ -322,7 +323,7 @@ pub fn table6(root: &Path, grasps: usize, first_seed: u64) -> Result<Table6, Str
                 train.select_features(&columns),
                 test.select_features(&columns),
             );
-            let p = forest_predictions(&tr, &te, seed + 100 + fold as u64);
+            let p = forest_predictions(&tr, &te, TREES, seed + 100 + fold as u64);
             row.correct += p.iter().zip(te.labels()).filter(|(a, b)| a == b).count();
             row.grasps += te.len();
         }
@@ -423,10 +424,7 @@ fn svm(train: &Dataset, test: &Dataset, rbf: bool, c: f64) -> Vec<usize> {
             }
         }
     }
-    votes
-        .iter()
-        .map(|v| (0..v.len()).fold(0, |best, k| if v[k] > v[best] { k } else { best }))
-        .collect()
+    votes.iter().map(|v| argmax(v)).collect()
 }
 
 /// 002 Table 5's classifiers and accuracies.
@@ -476,8 +474,7 @@ pub fn table5(root: &Path, grasps: usize, first_seed: u64) -> Result<Table5, Str
     results.push(best_svm);
     for trees in [10, 100] {
         results.push(score(&mut |tr: &Dataset, te: &Dataset| {
-            let forest = Forest::train(tr, &ForestConfig::new(trees, seed)).forest;
-            (0..te.len()).map(|i| forest.predict(te.row(i)).0).collect()
+            forest_predictions(tr, te, trees, seed)
         }));
     }
     let rows = PAPER_CLASSIFIERS

@@ -31,7 +31,18 @@ use super::mean_interval;
 use super::t42_rig::{CLOSE_END, Grasp, Placement, grasp};
 
 /// 002's gains (left, right): G_P, G_D1, G_D2 (units unpublished).
-pub const PAPER: [(f64, f64, f64); 2] = [(3.58, 0.26, 5.29), (3.38, 0.11, 5.06)];
+pub const PAPER: [Gains; 2] = [
+    Gains {
+        proximal: 3.58,
+        distal_free: 0.26,
+        distal_wrap: 5.29,
+    },
+    Gains {
+        proximal: 3.38,
+        distal_free: 0.11,
+        distal_wrap: 5.06,
+    },
+];
 /// Frames per calibration grasp (002: ten video frames).
 const FRAMES: usize = 10;
 /// Stiffness of the rigid (ABS) objects (N/m; the model-set-1 cylinders' in
@@ -77,8 +88,8 @@ fn observations(g: &Grasp, finger: usize, samples: &[usize]) -> Vec<JointObserva
 #[derive(Debug, Clone, Serialize)]
 pub struct FittedFinger {
     pub finger: &'static str,
-    pub gains: (f64, f64, f64),
-    pub paper: (f64, f64, f64),
+    pub gains: Gains,
+    pub paper: Gains,
     /// Frames of the cylinder grasp in mode 2 the G_D2 fit used.
     pub wrap_frames: usize,
 }
@@ -111,11 +122,9 @@ pub fn run(seeds: std::ops::Range<u64>) -> Result<GainsReport, String> {
         distal_free: 0.0,
         distal_wrap: 1.0,
     };
-    let cal = wrap.record.clone();
-    let modes = estimate_joints(&cal, &layout::layout(any, any), &layout::THRESHOLDS);
+    let modes = estimate_joints(&wrap.record, &layout::layout(any, any), &layout::THRESHOLDS);
     let closing: Vec<usize> = (0..=CLOSE_END).collect();
     let mut fitted = Vec::new();
-    let mut gains = Vec::new();
     for (f, name) in ["left", "right"].into_iter().enumerate() {
         let wrapping: Vec<usize> = closing
             .iter()
@@ -129,15 +138,14 @@ pub fn run(seeds: std::ops::Range<u64>) -> Result<GainsReport, String> {
         .ok_or_else(|| {
             format!("the {name} finger's calibration grasps gave too few frames to fit")
         })?;
-        gains.push(g);
         fitted.push(FittedFinger {
             finger: name,
-            gains: (g.proximal, g.distal_free, g.distal_wrap),
+            gains: g,
             paper: PAPER[f],
             wrap_frames: frames(&wrapping).len(),
         });
     }
-    let hand = layout::layout(gains[0], gains[1]);
+    let hand = layout::layout(fitted[0].gains, fitted[1].gains);
     let config = ParametricConfig::new(layout::THRESHOLDS);
     let mut checks = Vec::new();
     for seed in seeds {
@@ -203,8 +211,8 @@ pub fn print(r: &GainsReport) {
         "finger", "G_P", "G_D1", "G_D2", "002 G_P", "G_D1", "G_D2", "D1/P", "D2/P"
     );
     for f in &r.fingers {
-        let (p, d1, d2) = f.gains;
-        let (pp, pd1, pd2) = f.paper;
+        let (p, d1, d2) = (f.gains.proximal, f.gains.distal_free, f.gains.distal_wrap);
+        let (pp, pd1, pd2) = (f.paper.proximal, f.paper.distal_free, f.paper.distal_wrap);
         println!(
             "{:<6} {p:>7.3} {d1:>7.3} {d2:>7.3}   {pp:>7.2} {pd1:>7.2} {pd2:>7.2}   {:>4.3}/{:<4.3} {:>4.2}/{:<4.2}",
             f.finger,
@@ -245,15 +253,7 @@ mod tests {
     #[test]
     fn fitted_gains_track_the_simulated_joints_of_a_free_close_and_a_caging_grasp() {
         let r = run(1000..1002).unwrap();
-        let g: Vec<Gains> = r
-            .fingers
-            .iter()
-            .map(|f| Gains {
-                proximal: f.gains.0,
-                distal_free: f.gains.1,
-                distal_wrap: f.gains.2,
-            })
-            .collect();
+        let g: Vec<Gains> = r.fingers.iter().map(|f| f.gains).collect();
         for (f, gains) in r.fingers.iter().zip(&g) {
             // A finger that leads with its proximal joint and wraps once that one stops.
             assert!(

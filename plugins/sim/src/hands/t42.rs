@@ -44,16 +44,6 @@ pub const TENDON: TendonModel = TendonModel {
     pad_stiffness: 20_000.0,
 };
 
-/// Joint motion per actuator radian in free motion (the tendon's equilibrium with no
-/// contact): what `free_joints` reports before anything is touched.
-fn free_rates() -> (f64, f64) {
-    let [rp, rd] = TENDON.moment_arms;
-    let [kp, kd] = TENDON.joint_stiffness;
-    let per_metre = 1.0 / (rp * rp / kp + rd * rd / kd);
-    let r = TENDON.spool_radius;
-    (r * per_metre * rp / kp, r * per_metre * rd / kd)
-}
-
 fn finger(name: &'static str, base: Isometry3<f64>) -> FingerModel {
     let mut cells = tactile::strip(0, 0.012, TAKKTILE_PITCH, 5, TAKKTILE_CELL_AREA);
     cells.extend(tactile::strip(
@@ -63,7 +53,8 @@ fn finger(name: &'static str, base: Isometry3<f64>) -> FingerModel {
         3,
         TAKKTILE_CELL_AREA,
     ));
-    let (free_p, free_d) = free_rates();
+    // What `free_joints` reports before anything is touched: the tendon's free motion.
+    let [free_p, free_d] = TENDON.free_joints(TENDON.spool_radius);
     FingerModel {
         name,
         base,

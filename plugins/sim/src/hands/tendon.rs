@@ -159,7 +159,7 @@ impl TendonModel {
         // whose minimum over [lo, hi] is its own clamped. Taken when it touches nothing, nor
         // does the start, and lies within two joint steps of it (so no object between).
         let start = start.clamp(lo, hi);
-        let free = (s * rp / kp / (rp * rp / kp + rd * rd / kd)).clamp(lo, hi);
+        let free = self.free_proximal(s).clamp(lo, hi);
         let untouched = |u: f64| contact_energy([u, distal(u)]) == 0.0;
         let u = if (free - start).abs() <= 2.0 * MAX_JOINT_STEP
             && untouched(free)
@@ -184,6 +184,26 @@ impl TendonModel {
             joints: th,
             tension: tension.max(0.0),
         })
+    }
+
+    /// The joints in free motion at excursion `s` (m), before joint limits: the springs share
+    /// the tendon, T r_j = k_j θ_j with r · θ = s.
+    pub fn free_joints(&self, s: f64) -> [f64; 2] {
+        [self.free_proximal(s), self.free_distal(s)]
+    }
+
+    fn compliance(&self) -> f64 {
+        let [rp, rd] = self.moment_arms;
+        let [kp, kd] = self.joint_stiffness;
+        rp * rp / kp + rd * rd / kd
+    }
+
+    fn free_proximal(&self, s: f64) -> f64 {
+        s * self.moment_arms[0] / self.joint_stiffness[0] / self.compliance()
+    }
+
+    fn free_distal(&self, s: f64) -> f64 {
+        s * self.moment_arms[1] / self.joint_stiffness[1] / self.compliance()
     }
 
     /// The servo's torque at tension `tension` (N·m).
